@@ -1,0 +1,208 @@
+"""A scripted pure-pursuit driver: follows lane centrelines, takes random legal turns.
+
+It stands in for the paper's human driver when collecting frames, serves as a
+baseline, and drives the tests. It reads the env's privileged state (pose, lane,
+network), never the observation. Steering noise, deliberate drifts towards the
+lane edge with recoveries, and varied target speeds are options, so that
+off-centre views end up in recorded data. All randomness comes from ``rng``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.sim.network import Connection, Lane
+
+PLAN_AHEAD = 60.0  # [m] keep at least this much path ahead of the ego
+LANE_CHANGE_LENGTH = 25.0  # [m] length of a blended lane change
+MAX_LATERAL_ACCEL = 2.0  # [m/s^2] slows down for curves
+
+
+@dataclass
+class DriverOptions:
+    """Behaviour knobs. The defaults drive cleanly (no noise, no drift)."""
+
+    target_speed: float = 7.0  # [m/s]
+    speed_range: tuple[float, float] | None = None  # [m/s] resample the target speed in it
+    speed_change_every: float = 8.0  # [s] mean time between target-speed changes
+    steer_noise: float = 0.0  # std of the (smoothed) steering noise, in action units
+    drift_rate: float = 0.0  # [1/s] rate of starting a deliberate drift
+    drift_offset: tuple[float, float] = (0.6, 1.4)  # [m] drift size range, either side
+    drift_duration: tuple[float, float] = (1.0, 3.0)  # [s] time held at the offset
+
+
+class ScriptedDriver:
+    """Pure pursuit on a randomly extended path of lanes. Call :meth:`reset` after
+    each ``env.reset`` and :meth:`act` before each ``env.step``."""
+
+    def __init__(self, env: LaneFollowEnv, rng: np.random.Generator | None = None,
+                 options: DriverOptions | None = None) -> None:
+        self.env = env
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.options = options or DriverOptions()
+
+    # -- path ------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Plan from the lane the ego stands on."""
+        env = self.env
+        lane = env.lane if env.lane is not None and not env.lane.internal else \
+            env.network.lanes[env.network.spawn_lanes[0]]
+        self._chunks: list[np.ndarray] = [lane.shape.copy()]
+        self._tail_lane = lane
+        self._rebuild()
+        self._index, self._s = 0, 0.0  # segment index and arc length [m] of the ego
+        self._index, self._s = self._project(np.array([env.ego.x, env.ego.y]))
+        self._drift, self._drift_target, self._drift_left = 0.0, 0.0, 0.0
+        self._noise = 0.0
+        self._speed_target = self.options.target_speed
+        self._extend()
+
+    def _rebuild(self) -> None:
+        points = np.concatenate(self._chunks)
+        keep = np.concatenate([[True], np.hypot(*np.diff(points, axis=0).T) > 1e-6])
+        self._points = points[keep]
+        steps = np.hypot(*np.diff(self._points, axis=0).T)
+        self._cum = np.concatenate([[0.0], np.cumsum(steps)])
+
+    def _extend(self) -> None:
+        """Append random legal moves until the path reaches PLAN_AHEAD past the ego."""
+        for _ in range(100):
+            if self._cum[-1] - self._s >= PLAN_AHEAD:
+                return
+            self._append_next_lane()
+            self._drop_driven_chunks()
+
+    def _append_next_lane(self) -> None:
+        network = self.env.network
+        lane = self._tail_lane
+        moves = network.outgoing.get(lane.id, [])
+        if not moves:
+            lane, moves = self._change_to_lane_with_moves(lane)
+        if not moves:
+            raise RuntimeError(f"scripted driver stranded: lane {lane.id} has no way on")
+        move = self._pick(moves)
+        if move.via_lane is not None:
+            self._chunks.append(network.lanes[move.via_lane].shape)
+        self._tail_lane = network.lanes[move.to_lane]
+        self._chunks.append(self._tail_lane.shape)
+        self._rebuild()
+
+    def _drop_driven_chunks(self) -> None:
+        """Forget path pieces that lie more than 20 m behind the ego."""
+        dropped = 0.0
+        while len(self._chunks) > 2:
+            first = float(np.hypot(*np.diff(self._chunks[0], axis=0).T).sum())
+            if self._s - dropped - first < 20.0:
+                break
+            dropped += first
+            self._chunks.pop(0)
+        if dropped:
+            self._rebuild()
+            self._s = max(self._s - dropped, 0.0)
+            self._index = min(int(np.searchsorted(self._cum, self._s, side="right")) - 1,
+                              len(self._cum) - 2)
+
+    def _pick(self, moves: list[Connection]) -> Connection:
+        forward = [m for m in moves if m.direction != "t"]  # U-turns are tighter than a car
+        moves = forward or moves
+        return moves[int(self.rng.integers(len(moves)))]
+
+    def _change_to_lane_with_moves(self, lane: Lane) -> tuple[Lane, list[Connection]]:
+        """Blend the tail of the path from ``lane`` onto the nearest sibling lane that has
+        a way on (a lane change), and return that lane and its moves."""
+        network = self.env.network
+        siblings = [network.lanes[i] for i in network.edge_lanes.get(lane.edge_id, [])]
+        siblings = [s for s in siblings if network.outgoing.get(s.id)]
+        if not siblings:
+            return lane, []
+        target = min(siblings, key=lambda s: abs(s.index - lane.index))
+        self._chunks[-1] = _blend(lane, target)
+        return target, network.outgoing[target.id]
+
+    def _project(self, point: np.ndarray) -> tuple[int, float]:
+        """Segment index and arc length [m] of ``point``'s projection on the path, searched
+        a little behind and ahead of the last one."""
+        start = max(self._index - 2, 0)
+        stop = min(self._index + 40, len(self._points) - 1)
+        a, b = self._points[start:stop], self._points[start + 1:stop + 1]
+        ab = b - a
+        length2 = np.maximum((ab * ab).sum(axis=1), 1e-12)
+        t = np.clip(((point - a) * ab).sum(axis=1) / length2, 0.0, 1.0)
+        distance = np.hypot(*(a + t[:, None] * ab - point).T)
+        best = int(np.argmin(distance))
+        i = start + best
+        return i, float(self._cum[i] + t[best] * math.sqrt(length2[best]))
+
+    # -- control ---------------------------------------------------------------------
+    def act(self) -> np.ndarray:
+        """The action [steer, throttle] for the env's current state."""
+        env = self.env
+        ego, model = env.ego, env._model
+        half_base = 0.5 * model.wheelbase  # pure pursuit steers about the rear axle
+        position = np.array([ego.x - half_base * math.cos(ego.yaw),
+                             ego.y - half_base * math.sin(ego.yaw)])
+        self._index, self._s = self._project(position)
+        self._extend()
+        self._update_randomness(env.dt)
+        lookahead = float(np.clip(1.5 + 0.5 * abs(ego.speed), 3.5, 10.0))  # [m]
+        target = self._point_at(self._s + lookahead, self._drift)
+        alpha = math.atan2(target[1] - position[1], target[0] - position[0]) - ego.yaw
+        alpha = math.atan2(math.sin(alpha), math.cos(alpha))
+        wheel = math.atan2(2.0 * model.wheelbase * math.sin(alpha), lookahead)
+        steer = -wheel / model.max_steer + self._noise
+        speed_goal = min(self._speed_target, self._curve_speed())
+        throttle = float(np.clip(1.0 * (speed_goal - ego.speed), -1.0, 1.0))
+        return np.array([np.clip(steer, -1.0, 1.0), throttle], dtype=np.float32)
+
+    def _point_at(self, s: float, lateral: float) -> np.ndarray:
+        """Path point at arc length ``s`` [m], shifted ``lateral`` [m] to the left."""
+        s = min(s, self._cum[-1])
+        i = min(int(np.searchsorted(self._cum, s, side="right")) - 1, len(self._cum) - 2)
+        seg = self._cum[i + 1] - self._cum[i]
+        t = (s - self._cum[i]) / seg if seg > 0 else 0.0
+        a, b = self._points[i], self._points[i + 1]
+        direction = (b - a) / max(seg, 1e-9)
+        return a + t * (b - a) + lateral * np.array([-direction[1], direction[0]])
+
+    def _curve_speed(self) -> float:
+        """Highest speed [m/s] that keeps lateral acceleration bounded over the next 20 m."""
+        s0 = self._s
+        headings = []
+        for s in (s0, s0 + 5.0, s0 + 10.0, s0 + 15.0, s0 + 20.0):
+            a, b = self._point_at(s, 0.0), self._point_at(s + 1.0, 0.0)
+            headings.append(math.atan2(b[1] - a[1], b[0] - a[0]))
+        turns = [abs(math.remainder(h2 - h1, math.tau)) for h1, h2 in zip(headings, headings[1:])]
+        curvature = max(turns) / 5.0  # [1/m]
+        return math.sqrt(MAX_LATERAL_ACCEL / curvature) if curvature > 1e-4 else math.inf
+
+    def _update_randomness(self, dt: float) -> None:
+        opts, rng = self.options, self.rng
+        if opts.steer_noise > 0:
+            self._noise = 0.8 * self._noise + rng.normal(0.0, opts.steer_noise)
+        if self._drift_left > 0:
+            self._drift_left -= dt
+            if self._drift_left <= 0:
+                self._drift_target = 0.0  # recover to the centre
+        elif opts.drift_rate > 0 and rng.random() < opts.drift_rate * dt:
+            self._drift_target = rng.uniform(*opts.drift_offset) * rng.choice([-1.0, 1.0])
+            self._drift_left = rng.uniform(*opts.drift_duration)
+        self._drift += (self._drift_target - self._drift) * min(dt / 0.8, 1.0)
+        if opts.speed_range is not None and rng.random() < dt / opts.speed_change_every:
+            self._speed_target = rng.uniform(*opts.speed_range)
+
+
+def _blend(source: Lane, target: Lane) -> np.ndarray:
+    """``source``'s centreline easing onto ``target``'s over its last stretch."""
+    count = max(len(source.shape) * 4, 20)
+    s = np.linspace(0.0, source.length, count)
+    start = max(source.length - LANE_CHANGE_LENGTH, 0.0)
+    t = np.clip((s - start) / max(source.length - start, 1e-6), 0.0, 1.0)
+    w = t * t * (3 - 2 * t)  # smoothstep
+    scale = target.length / max(source.length, 1e-6)
+    a = np.array([source.point_at(v) for v in s])
+    b = np.array([target.point_at(v * scale) for v in s])
+    return (1 - w)[:, None] * a + w[:, None] * b

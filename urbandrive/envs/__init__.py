@@ -1,0 +1,5 @@
+"""Gymnasium environments."""
+
+from urbandrive.envs.lane_follow import LaneFollowEnv
+
+__all__ = ["LaneFollowEnv"]

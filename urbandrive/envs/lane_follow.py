@@ -1,0 +1,272 @@
+"""The lane-following Gymnasium env: reset/step loop, rewards and infractions.
+
+One step: the action drives a kinematic bicycle model; the new pose goes to SUMO
+(``moveToXY`` + speed, then ``simulationStep``); the ego is read back from SUMO;
+infractions are checked against our own drivable-area geometry and SUMO's
+collisions; the named reward terms are weighted by config; the observation type
+renders what the agent sees.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import cv2
+import gymnasium as gym
+import numpy as np
+from shapely.geometry import Polygon
+
+from urbandrive.config import make_config
+from urbandrive.observations import make_observation
+from urbandrive.render.birdseye import BirdseyeView, TownRaster, town_raster
+from urbandrive.render.camera import CameraSpec, FrontCamera
+from urbandrive.sim.ego import BicycleModel, EgoState, VehicleLimits, wrap_angle
+from urbandrive.sim.network import Lane, Network, load_network
+from urbandrive.sim.sumo import EgoReading, SimError, SumoSim
+
+ACTION_NAMES = ("steer", "throttle")  # steer > 0 turns right; throttle < 0 brakes
+
+
+class LaneFollowEnv(gym.Env):
+    """Follow lanes through a SUMO town from a front camera (or another observation).
+
+    Keyword arguments override :data:`urbandrive.config.DEFAULT_CONFIG`, e.g.
+    ``LaneFollowEnv(net="curvy", observation={"type": "birdseye"})``;
+    ``observation="kinematics"`` is short for ``observation={"type": "kinematics"}``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, config: dict[str, Any] | None = None, render_mode: str | None = None,
+                 **overrides: Any) -> None:
+        if isinstance(overrides.get("observation"), str):
+            overrides["observation"] = {"type": overrides["observation"]}
+        self.config = make_config({**(config or {}), **overrides})
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode '{render_mode}'; use one of"
+                             f" {self.metadata['render_modes']} or None")
+        self.render_mode = render_mode
+        self.network: Network = load_network(self.config["net"],
+                                             self.config["ego"]["vtype"]["vclass"])
+        self.dt: float = self.config["sim"]["step_length"]  # [s]
+        self._sim = SumoSim(self.network.path, self.dt, self.config["sim"]["collision_check"],
+                            self.config["sim"]["time_to_teleport"])
+        self.limits = self._limits_from_config()
+        self._observation = make_observation(self, self.config["observation"])
+        self.observation_space = self._observation.space()
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self._area = self.network.prepared_area(self.config["termination"]["offroad_margin"])
+        self._needs_start = True
+        self._viewer: tuple[FrontCamera, BirdseyeView] | None = None
+        self._clear_episode()
+
+    # -- public state, read by observations, drivers and metrics ---------------------
+    ego: EgoState
+    lane: Lane | None  # lane the ego is on (SUMO's, else our nearest)
+    lane_s: float  # [m] arc length of the ego centre along ``lane``
+    lateral_offset: float  # [m] from the lane centre, left +
+    heading_error: float  # [rad] ego yaw minus lane heading
+
+    def town_raster(self) -> TownRaster:
+        """The rasterised town (built on first use, shared within the process)."""
+        return town_raster(self.network, self.config["render"]["px_per_m"])
+
+    # -- gymnasium API ---------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is not None or self._needs_start:
+            self._start_sim()
+        spawn = self._spawn_state((options or {}).get("spawn"))
+        self._clear_episode()
+        self._apply_reading(self._sim.move_ego(spawn), moved_from=None)
+        return self._observation.observe(), self._info({}, None)
+
+    def step(self, action):
+        steer, throttle = self._checked_action(action)
+        previous = self.ego
+        try:
+            reading = self._sim.move_ego(self._model.step(previous, steer, throttle, self.dt))
+            self._apply_reading(reading, moved_from=previous)
+            infraction = self._infraction(reading)
+        except SimError:
+            infraction = "sim_error"
+            self._needs_start = True
+        self.steps += 1
+        self._last_action = (steer, throttle)
+        terms = self._rewards(previous)
+        terminated = infraction is not None and (
+            infraction in self.config["termination"]["terminate_on"] or infraction == "sim_error")
+        reward = 0.0 if terminated else self._weighted(terms)
+        truncated = not terminated and self.steps >= self.config["termination"][
+            "max_episode_steps"]
+        self.episode_return += reward
+        self._last_reward = reward
+        info = self._info(terms, infraction)
+        if terminated or truncated:
+            info["reason"] = infraction if terminated else "time_limit"
+        return self._observation.observe(), reward, terminated, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        return self._render_frame()
+
+    def close(self) -> None:
+        self._sim.close()
+        self._needs_start = True
+
+    # -- internals -------------------------------------------------------------------
+    def _limits_from_config(self) -> VehicleLimits:
+        """Limits until SUMO reports the vType's own (at the first reset)."""
+        vtype = self.config["ego"]["vtype"]
+        return VehicleLimits(vtype["length"], vtype["width"], vtype["height"], vtype["accel"],
+                             vtype["decel"], vtype["max_speed"])
+
+    def _start_sim(self) -> None:
+        ego = self.config["ego"]
+        self._sim.start(int(self.np_random.integers(0, 2**31 - 1)))
+        first_lane = self.network.lanes[self.network.spawn_lanes[0]]
+        self.limits = self._sim.add_ego(ego["vtype"], first_lane.edge_id)
+        self._model = BicycleModel(self.limits, ego["wheelbase"],
+                                   math.radians(ego["max_steer_deg"]), ego["allow_reverse"],
+                                   ego["max_reverse_speed"])
+        self._needs_start = False
+
+    def _spawn_state(self, fixed: dict | None) -> EgoState:
+        """A random spawn, or ``options["spawn"] = {"lane": id, "s": [m],
+        "heading_offset": [rad]}`` for a fixed one (evaluation, tests)."""
+        speed = min(self.config["ego"]["initial_speed"], self.limits.max_speed)
+        if fixed is None:
+            lane, s = self.network.sample_spawn(self.np_random,
+                                                self.config["spawn"]["junction_margin"])
+            offset = 0.0
+        else:
+            unknown = set(fixed) - {"lane", "s", "heading_offset"}
+            if unknown or fixed.get("lane") not in self.network.lanes:
+                raise ValueError(f"options['spawn'] needs a drivable 'lane' id of this net and"
+                                 f" takes 's' [m] and 'heading_offset' [rad]; got {fixed!r}")
+            lane = self.network.lanes[fixed["lane"]]
+            s, offset = float(fixed.get("s", lane.length / 2)), float(fixed.get("heading_offset", 0))
+        x, y = lane.point_at(s)
+        return EgoState(float(x), float(y), wrap_angle(lane.heading_at(s) + offset), speed)
+
+    def _clear_episode(self) -> None:
+        self.steps = 0
+        self.distance = 0.0  # [m] driven this episode
+        self.episode_return = 0.0
+        self._stuck_steps = 0  # consecutive steps crawling
+        self._wrong_way_steps = 0  # consecutive steps against the lane
+        self._last_action = (0.0, 0.0)
+        self._last_reward = 0.0
+        self._collision_with: tuple[str, ...] = ()
+        self.ego = getattr(self, "ego", EgoState(0.0, 0.0, 0.0, 0.0))
+        self.lane, self.lane_s, self.lateral_offset, self.heading_error = None, 0.0, 0.0, 0.0
+
+    def _checked_action(self, action) -> tuple[float, float]:
+        values = np.asarray(action, dtype=np.float64).reshape(-1)
+        if values.shape != (2,):
+            raise ValueError(f"action must have 2 values [steer, throttle], got shape"
+                             f" {np.shape(action)}")
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"action contains NaN or inf: {values.tolist()}. The policy has"
+                             " diverged; check its inputs and learning rate.")
+        steer, throttle = np.clip(values, -1.0, 1.0)
+        return float(steer), float(throttle)
+
+    def _apply_reading(self, reading: EgoReading, moved_from: EgoState | None) -> None:
+        """Adopt SUMO's view of the ego and locate it on a lane."""
+        self.ego = reading.state
+        if moved_from is not None:
+            self.distance += math.hypot(self.ego.x - moved_from.x, self.ego.y - moved_from.y)
+        lane = self.network.lanes.get(reading.lane_id)
+        if lane is not None:
+            front_s = lane.geometric_pos(reading.lane_pos)
+            self.lane_s = max(front_s - 0.5 * self.limits.length, 0.0)
+            self.lateral_offset = reading.lateral
+        else:  # off every lane: our own geometry
+            lane, self.lane_s, self.lateral_offset = self.network.nearest_lane(self.ego.x,
+                                                                               self.ego.y)
+        self.lane = lane
+        self.heading_error = wrap_angle(self.ego.yaw - lane.heading_at(self.lane_s))
+        self._collision_with = reading.colliders
+
+    def _infraction(self, reading: EgoReading) -> str | None:
+        """The first infraction this step, or None."""
+        term = self.config["termination"]
+        if not self._area.contains(self._footprint()):
+            return "off_road"
+        if reading.colliders:
+            return "collision"
+        if self.lane is not None and not self.lane.internal:  # junction lanes overlap
+            against = abs(self.heading_error) > math.pi / 2
+            self._wrong_way_steps = self._wrong_way_steps + 1 if against else 0
+        if self._wrong_way_steps > self._steps_for(term["wrong_way_grace"]):
+            return "wrong_way"
+        crawling = abs(self.ego.speed) < term["stuck_speed"]
+        self._stuck_steps = self._stuck_steps + 1 if crawling else 0
+        if self._stuck_steps >= self._steps_for(term["stuck_timeout"]):
+            return "stuck"
+        return None
+
+    def _steps_for(self, seconds: float) -> int:
+        """Whole steps in ``seconds`` [s] (rounded, so 5 s at 0.1 s is exactly 50)."""
+        return round(seconds / self.dt)
+
+    def _footprint(self) -> Polygon:
+        """The ego's rectangle in world coordinates."""
+        ego, half_l, half_w = self.ego, self.limits.length / 2, self.limits.width / 2
+        c, s = math.cos(ego.yaw), math.sin(ego.yaw)
+        corners = [(ego.x + dx * c - dy * s, ego.y + dx * s + dy * c)
+                   for dx, dy in ((half_l, half_w), (half_l, -half_w), (-half_l, -half_w),
+                                  (-half_l, half_w))]
+        return Polygon(corners)
+
+    def _rewards(self, previous: EgoState) -> dict[str, float]:
+        """Named reward terms; the config's ``reward.weights`` has a weight per name."""
+        along = 0.0
+        if self.lane is not None:
+            heading = self.lane.heading_at(self.lane_s)
+            along = ((self.ego.x - previous.x) * math.cos(heading)
+                     + (self.ego.y - previous.y) * math.sin(heading))
+        fast = abs(self.ego.speed) > self.config["reward"]["v_target"]
+        crawling = abs(self.ego.speed) < self.config["termination"]["stuck_speed"]
+        return {"progress": 0.0 if fast else max(along, 0.0), "live": float(crawling)}
+
+    def _weighted(self, terms: dict[str, float]) -> float:
+        weights = self.config["reward"]["weights"]
+        return float(sum(weights[name] * value for name, value in terms.items()))
+
+    def _info(self, terms: dict[str, float], infraction: str | None) -> dict[str, Any]:
+        return {
+            "rewards": terms,
+            "infraction": infraction,
+            "collision_with": self._collision_with[0] if self._collision_with else None,
+            "distance": self.distance,  # [m]
+            "speed": self.ego.speed,  # [m/s]
+            "lateral_offset": self.lateral_offset,  # [m]
+            "heading_error": self.heading_error,  # [rad]
+            "lane_id": self.lane.id if self.lane is not None else "",
+            "pose": (self.ego.x, self.ego.y, self.ego.yaw),  # [m, m, rad]
+            "episode_step": self.steps,
+        }
+
+    def _render_frame(self) -> np.ndarray:
+        """Front view and bird's-eye view side by side, 256 px high, with a HUD line."""
+        if self._viewer is None:
+            spec = CameraSpec.from_config({**self.config["observation"]["camera"],
+                                           "width": 256, "height": 256})
+            self._viewer = (FrontCamera(self.town_raster(), spec),
+                            BirdseyeView(self.town_raster(), 256, 256, 0.2, 0.7,
+                                         self.limits.length, self.limits.width))
+        camera, birdseye = self._viewer
+        ego = self.ego
+        frame = np.concatenate([camera.render(ego.x, ego.y, ego.yaw),
+                                birdseye.render(ego.x, ego.y, ego.yaw)], axis=1)
+        hud = np.full((28, frame.shape[1], 3), 20, np.uint8)
+        text = (f"v {ego.speed * 3.6:5.1f} km/h  steer {self._last_action[0]:+.2f}  "
+                f"thr {self._last_action[1]:+.2f}  r {self._last_reward:+.2f}  "
+                f"R {self.episode_return:7.1f}  {self.distance:6.0f} m")
+        cv2.putText(hud, text, (6, 19), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (235, 235, 235), 1,
+                    cv2.LINE_AA)
+        return np.concatenate([frame, hud], axis=0)

@@ -1,0 +1,117 @@
+"""Observation types, chosen by ``config["observation"]["type"]`` through a registry.
+
+Each type knows its Gymnasium space and turns the env's current state into an
+observation. The env stays unaware of what the agent sees.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from gymnasium import spaces
+
+from urbandrive.config import ConfigError
+from urbandrive.render.birdseye import BirdseyeView
+from urbandrive.render.camera import CameraSpec, FrontCamera
+
+if TYPE_CHECKING:
+    from urbandrive.envs.lane_follow import LaneFollowEnv
+
+CURVATURE_LOOKAHEAD = 10.0  # [m] window for the kinematics curvature estimate
+
+
+class ObservationType:
+    """Base class: a space and an ``observe()`` reading the env's state."""
+
+    def __init__(self, env: LaneFollowEnv, config: dict[str, Any]) -> None:
+        self.env = env
+        self.config = config
+
+    def space(self) -> spaces.Space:
+        raise NotImplementedError
+
+    def observe(self) -> np.ndarray:
+        raise NotImplementedError
+
+
+class CameraObservation(ObservationType):
+    """The ego's front view: RGB uint8, H x W x 3."""
+
+    def __init__(self, env: LaneFollowEnv, config: dict[str, Any]) -> None:
+        super().__init__(env, config)
+        self.camera = FrontCamera(env.town_raster(), CameraSpec.from_config(config["camera"]))
+
+    def space(self) -> spaces.Box:
+        spec = self.camera.spec
+        return spaces.Box(0, 255, (spec.height, spec.width, 3), np.uint8)
+
+    def observe(self) -> np.ndarray:
+        ego = self.env.ego
+        return self.camera.render(ego.x, ego.y, ego.yaw)
+
+
+class BirdseyeObservation(ObservationType):
+    """A top-down raster centred on the ego, heading up: RGB uint8, H x W x 3."""
+
+    def __init__(self, env: LaneFollowEnv, config: dict[str, Any]) -> None:
+        super().__init__(env, config)
+        view = config["birdseye"]
+        limits = env.limits
+        self.view = BirdseyeView(env.town_raster(), view["width"], view["height"],
+                                 view["m_per_px"], view["ego_row_frac"],
+                                 limits.length, limits.width)
+
+    def space(self) -> spaces.Box:
+        width, height = self.view.size
+        return spaces.Box(0, 255, (height, width, 3), np.uint8)
+
+    def observe(self) -> np.ndarray:
+        ego = self.env.ego
+        return self.view.render(ego.x, ego.y, ego.yaw)
+
+
+class KinematicsObservation(ObservationType):
+    """[speed [m/s], lateral offset [m, left +], heading error [rad], curvature ahead [1/m]].
+
+    Curvature is the heading change over the next 10 m of the current lane (shorter
+    near the lane's end), for debugging and scripted baselines.
+    """
+
+    LOW = np.array([-50.0, -20.0, -math.pi, -1.0], np.float32)
+    HIGH = np.array([50.0, 20.0, math.pi, 1.0], np.float32)
+
+    def space(self) -> spaces.Box:
+        return spaces.Box(self.LOW, self.HIGH, dtype=np.float32)
+
+    def observe(self) -> np.ndarray:
+        env = self.env
+        values = [env.ego.speed, env.lateral_offset, env.heading_error, self._curvature()]
+        return np.clip(np.array(values, np.float32), self.LOW, self.HIGH)
+
+    def _curvature(self) -> float:
+        lane, s = self.env.lane, self.env.lane_s
+        if lane is None:
+            return 0.0
+        ahead = min(s + CURVATURE_LOOKAHEAD, lane.length)
+        if ahead - s < 1.0:
+            return 0.0
+        turn = math.remainder(lane.heading_at(ahead) - lane.heading_at(s), math.tau)
+        return turn / (ahead - s)
+
+
+OBSERVATION_TYPES: dict[str, type[ObservationType]] = {
+    "camera": CameraObservation,
+    "birdseye": BirdseyeObservation,
+    "kinematics": KinematicsObservation,
+}
+
+
+def make_observation(env: LaneFollowEnv, config: dict[str, Any]) -> ObservationType:
+    """Build the observation type named by ``config["type"]``."""
+    name = config["type"]
+    if name not in OBSERVATION_TYPES:
+        raise ConfigError(f"unknown observation type '{name}'; choose one of"
+                          f" {', '.join(OBSERVATION_TYPES)}.")
+    return OBSERVATION_TYPES[name](env, config)

@@ -1,0 +1,151 @@
+"""Front-view pinhole camera: the town raster projected through the ground homography.
+
+Every ground pixel of the frame is looked up in the town raster with one
+``cv2.warpPerspective``: the ground plane z = 0 maps to the image by a 3x3
+homography. Rows at or above the horizon show sky; they are never warped, so
+nothing behind the camera can leak into the frame. Far ground fades into haze.
+The frame is rendered at ``supersample`` times its size and averaged down.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from urbandrive.render.birdseye import GRASS, TownRaster
+
+SKY_TOP = np.array([92, 140, 205], np.float32)
+SKY_HORIZON = np.array([178, 198, 220], np.float32)
+HAZE = np.array([150, 170, 160], np.float32)
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """Camera settings; see ``observation.camera`` in the config."""
+
+    width: int  # [px]
+    height: int  # [px]
+    hfov_deg: float  # [deg]
+    mount_height: float  # [m]
+    pitch_deg: float  # [deg] downwards
+    offset_x: float  # [m] forward of the vehicle centre
+    offset_y: float  # [m] left of the vehicle centre
+    supersample: int
+    fade_start: float  # [m]
+    fade_end: float  # [m]
+
+    @classmethod
+    def from_config(cls, camera: dict) -> CameraSpec:
+        return cls(**{key: camera[key] for key in cls.__dataclass_fields__})
+
+    def focal(self, scale: int = 1) -> float:
+        """Focal length [px] at ``scale`` times the output size."""
+        return (self.width * scale / 2) / math.tan(math.radians(self.hfov_deg) / 2)
+
+    def intrinsics(self, scale: int = 1) -> np.ndarray:
+        f = self.focal(scale)
+        return np.array([[f, 0.0, (self.width * scale - 1) / 2],
+                         [0.0, f, (self.height * scale - 1) / 2],
+                         [0.0, 0.0, 1.0]])
+
+    def ground_distance(self, rows: np.ndarray, scale: int = 1) -> np.ndarray:
+        """Forward ground distance [m] seen by each image row; inf at or above the horizon."""
+        f, cy = self.focal(scale), (self.height * scale - 1) / 2
+        pitch = math.radians(self.pitch_deg)
+        below = pitch + np.arctan((rows - cy) / f)  # ray angle below the horizontal
+        with np.errstate(divide="ignore"):
+            distance = self.mount_height / np.tan(below)
+        return np.where(below > 1e-6, distance, np.inf)
+
+
+class FrontCamera:
+    """Renders the ego's front view from a :class:`TownRaster`."""
+
+    def __init__(self, raster: TownRaster, spec: CameraSpec) -> None:
+        self.raster = raster
+        self.spec = spec
+        self.k = spec.supersample
+        self._intrinsics = spec.intrinsics(self.k)
+        self._pitch = math.radians(spec.pitch_deg)
+        self._first_ground_row, self._gain, self._bias = self._sky_and_haze()
+        self._blend_rows = self._rows_to_blend()
+        self._sky = self._bias[: self._first_ground_row].astype(np.uint8)
+        rows = spec.height - self._first_ground_row
+        self._warp_size = (spec.width * self.k, rows * self.k)  # (w, h) of the warped part
+        self._row_shift = np.array([[1.0, 0.0, 0.0],
+                                    [0.0, 1.0, self._first_ground_row * self.k],
+                                    [0.0, 0.0, 1.0]])
+
+    def _sky_and_haze(self) -> tuple[int, np.ndarray, np.ndarray]:
+        """Per output row: ground gain and a constant (sky + haze) image, and the first row
+        that holds any ground. ``frame = ground * gain + bias``."""
+        spec, k = self.spec, self.k
+        sub_rows = np.arange(spec.height * k, dtype=np.float64)
+        distance = spec.ground_distance(sub_rows, k).reshape(spec.height, k)
+        is_sky = ~np.isfinite(distance)
+        span = max(spec.fade_end - spec.fade_start, 1e-6)
+        fade = np.clip((np.where(is_sky, spec.fade_end, distance) - spec.fade_start) / span, 0, 1)
+        ground_share = np.where(is_sky, 0.0, 1.0 - fade).mean(axis=1)  # (H,)
+        haze_share = np.where(is_sky, 0.0, fade).mean(axis=1)
+        sky_share = is_sky.mean(axis=1)
+        sky_colour = self._sky_gradient()
+        bias = haze_share[:, None, None] * HAZE + sky_share[:, None, None] * sky_colour
+        bias = np.broadcast_to(bias, (spec.height, spec.width, 3)).astype(np.float32)
+        first_ground = int(np.argmax(sky_share < 1.0)) if (sky_share < 1.0).any() \
+            else spec.height
+        return first_ground, ground_share.astype(np.float32), bias
+
+    def _sky_gradient(self) -> np.ndarray:
+        """(H, 1, 3) sky colour per row, from the top of the frame to the horizon."""
+        spec = self.spec
+        horizon = (spec.height - 1) / 2 - spec.focal() * math.tan(self._pitch)
+        t = np.clip(np.arange(spec.height) / max(horizon, 1.0), 0.0, 1.0)[:, None, None]
+        return (1 - t) * SKY_TOP + t * SKY_HORIZON
+
+    def _rows_to_blend(self) -> slice:
+        """The ground rows whose pixels are not plain raster samples (haze or sky share)."""
+        plain = (self._gain >= 1.0 - 1e-6) & (self._bias.max(axis=(1, 2)) < 1e-6)
+        last = self.spec.height - int(np.argmin(plain[::-1])) if not plain.all() else 0
+        return slice(self._first_ground_row, max(last, self._first_ground_row))
+
+    def homography(self, x: float, y: float, yaw: float) -> np.ndarray:
+        """3x3 homography: raster pixel -> (supersampled) image pixel, for the ego pose."""
+        spec = self.spec
+        forward = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+        left = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
+        up = np.array([0.0, 0.0, 1.0])
+        cp, sp = math.cos(self._pitch), math.sin(self._pitch)
+        rotation = np.stack([-left, -sp * forward - cp * up, cp * forward - sp * up])
+        centre = np.array([x, y, 0.0]) + spec.offset_x * forward + spec.offset_y * left
+        centre[2] = spec.mount_height
+        translation = -rotation @ centre
+        world_to_image = self._intrinsics @ np.column_stack(
+            [rotation[:, 0], rotation[:, 1], translation])
+        return world_to_image @ np.linalg.inv(self.raster.world_to_pixel_matrix())
+
+    def render(self, x: float, y: float, yaw: float) -> np.ndarray:
+        """(H, W, 3) uint8 RGB front view for the vehicle centre (x, y) [m] and yaw [rad]."""
+        spec = self.spec
+        frame = np.empty((spec.height, spec.width, 3), np.uint8)
+        frame[: self._first_ground_row] = self._sky
+        if self._first_ground_row < spec.height:
+            image_to_raster = np.linalg.inv(self.homography(x, y, yaw)) @ self._row_shift
+            ground = cv2.warpPerspective(
+                self.raster.image, image_to_raster, self._warp_size,
+                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                borderMode=cv2.BORDER_CONSTANT, borderValue=GRASS)
+            if self.k > 1:
+                ground = cv2.resize(ground, (spec.width, spec.height - self._first_ground_row),
+                                    interpolation=cv2.INTER_AREA)
+            frame[self._first_ground_row:] = ground
+            self._apply_haze(frame)
+        return frame
+
+    def _apply_haze(self, frame: np.ndarray) -> None:
+        rows = self._blend_rows
+        if rows.stop > rows.start:
+            part = frame[rows].astype(np.float32) * self._gain[rows, None, None] + self._bias[rows]
+            frame[rows] = np.clip(part, 0, 255).astype(np.uint8)

@@ -1,0 +1,1 @@
+"""Simulation backend: the road network, SUMO, and the ego's kinematics."""

@@ -1,0 +1,343 @@
+"""Load a SUMO network once: lanes, drivable area, spatial index, spawn points.
+
+This module reads ``.net.xml`` / ``.net.xml.gz`` files with sumolib (a pure XML
+reader); it never talks to a running simulation. Only ``sim/sumo.py`` does that.
+"""
+
+from __future__ import annotations
+
+import functools
+import gzip
+import hashlib
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import shapely
+import sumolib
+from shapely.geometry import LineString, Point, Polygon
+from shapely.prepared import PreparedGeometry, prep
+
+BUNDLED_NETS_DIR = Path(__file__).resolve().parents[2] / "sumo_nets"
+
+
+class NetworkError(ValueError):
+    """The network file cannot be used for driving."""
+
+
+@dataclass(frozen=True, eq=False)
+class Lane:
+    """One lane's geometry. Arc lengths are geometric (along ``shape``) in metres."""
+
+    id: str
+    edge_id: str
+    index: int  # 0 is the rightmost lane of its edge
+    width: float  # [m]
+    sumo_length: float  # [m] SUMO's lane length (may differ from the shape length)
+    shape: np.ndarray  # (N, 2) centreline [m]
+    cum: np.ndarray  # (N,) arc length at each shape point [m]
+    internal: bool  # junction-internal lane
+    drivable: bool  # the ego's vClass may use it
+
+    @property
+    def length(self) -> float:
+        """Geometric length of the centreline [m]."""
+        return float(self.cum[-1])
+
+    def segment_at(self, s: float) -> int:
+        """Index i of the shape segment [i, i+1] that holds arc length ``s``."""
+        i = int(np.searchsorted(self.cum, s, side="right")) - 1
+        return min(max(i, 0), len(self.cum) - 2)
+
+    def heading_at(self, s: float) -> float:
+        """Direction of travel at arc length ``s`` [rad, counter-clockwise from +x]."""
+        i = self.segment_at(s)
+        dx, dy = self.shape[i + 1] - self.shape[i]
+        return math.atan2(dy, dx)
+
+    def point_at(self, s: float) -> np.ndarray:
+        """Centreline point at arc length ``s`` [m], clamped to the lane."""
+        s = min(max(s, 0.0), self.length)
+        i = self.segment_at(s)
+        seg = self.cum[i + 1] - self.cum[i]
+        t = (s - self.cum[i]) / seg if seg > 0 else 0.0
+        return self.shape[i] + t * (self.shape[i + 1] - self.shape[i])
+
+    def geometric_pos(self, sumo_pos: float) -> float:
+        """Convert SUMO's lane position to an arc length along ``shape``."""
+        if self.sumo_length <= 0:
+            return 0.0
+        return sumo_pos * self.length / self.sumo_length
+
+
+@dataclass(frozen=True)
+class Connection:
+    """A legal move from the end of one lane onto the next, maybe via a junction lane."""
+
+    to_lane: str
+    via_lane: str | None  # junction-internal lane, if the net has them
+    direction: str  # SUMO's: s straight, l/r left/right, L/R sharp, t turnaround
+
+
+@dataclass(eq=False)
+class Network:
+    """Everything the env, renderer and drivers need from one net file."""
+
+    path: Path
+    sha256: str
+    vclass: str
+    lanes: dict[str, Lane]  # drivable lanes, junction-internal ones included
+    outgoing: dict[str, list[Connection]]  # normal drivable lane -> its connections
+    bounds: tuple[float, float, float, float]  # xmin, ymin, xmax, ymax [m]
+    drivable_area: shapely.Geometry
+    junction_shapes: list[np.ndarray]
+    sidewalks: list[Lane]  # pedestrian-only lanes, for rendering
+    crossings: list[Lane]  # pedestrian crossings over the road, for rendering
+    edge_lanes: dict[str, list[str]]  # normal drivable edge -> lane ids by index
+    opposite_edge: dict[str, str]  # edge -> edge between the same junctions, reversed
+    spawn_lanes: list[str] = field(default_factory=list)
+    _lane_ids: list[str] = field(default_factory=list, repr=False)
+    _lane_tree: shapely.STRtree | None = field(default=None, repr=False)
+    _area_cache: dict[float, PreparedGeometry] = field(default_factory=dict, repr=False)
+
+    @property
+    def drivable_km(self) -> float:
+        """Length of all normal drivable lanes [km]."""
+        return sum(lane.length for lane in self.lanes.values() if not lane.internal) / 1000.0
+
+    def prepared_area(self, margin: float) -> PreparedGeometry:
+        """The drivable area grown by ``margin`` [m], prepared for fast ``contains``."""
+        if margin not in self._area_cache:
+            area = self.drivable_area.buffer(margin) if margin > 0 else self.drivable_area
+            self._area_cache[margin] = prep(area)
+        return self._area_cache[margin]
+
+    def nearest_lane(self, x: float, y: float) -> tuple[Lane, float, float]:
+        """Nearest drivable lane to (x, y): the lane, arc length [m], signed offset [m, left +]."""
+        if self._lane_tree is None:
+            self._lane_ids = list(self.lanes)
+            lines = [LineString(self.lanes[i].shape) for i in self._lane_ids]
+            self._lane_tree = shapely.STRtree(lines)
+        point = Point(x, y)
+        index = int(self._lane_tree.query_nearest(point)[0])
+        lane = self.lanes[self._lane_ids[index]]
+        line = self._lane_tree.geometries[index]
+        s = float(line.project(point))
+        return lane, s, signed_offset(lane, s, x, y)
+
+    def sample_spawn(self, rng: np.random.Generator, margin: float) -> tuple[Lane, float]:
+        """A random lane, weighted by its length, and an arc length away from its ends."""
+        lanes = [self.lanes[i] for i in self.spawn_lanes]
+        usable = np.array([max(lane.length - 2 * margin, 0.0) for lane in lanes])
+        if usable.sum() <= 0:  # tiny net: fall back to lane middles
+            lane = lanes[int(rng.integers(len(lanes)))]
+            return lane, lane.length / 2
+        lane = lanes[int(rng.choice(len(lanes), p=usable / usable.sum()))]
+        return lane, float(margin + rng.uniform(0.0, max(lane.length - 2 * margin, 0.0)))
+
+
+def signed_offset(lane: Lane, s: float, x: float, y: float) -> float:
+    """Signed distance of (x, y) from the lane centreline at arc length s [m, left +]."""
+    px, py = lane.point_at(s)
+    heading = lane.heading_at(s)
+    return -(x - px) * math.sin(heading) + (y - py) * math.cos(heading)
+
+
+def resolve_net_path(net: str | Path) -> Path:
+    """A bundled town name (``"grid"``) or a file path -> an existing file path."""
+    text = str(net)
+    candidate = Path(text).expanduser()
+    if not candidate.suffix and "/" not in text and "\\" not in text:
+        candidate = BUNDLED_NETS_DIR / f"{text}.net.xml"
+    if not candidate.is_file():
+        raise FileNotFoundError(
+            f"SUMO network not found: '{text}'. Give a path to a .net.xml or .net.xml.gz file,"
+            f" or a bundled town name: {', '.join(bundled_towns()) or '(none found)'}.")
+    return candidate.resolve()
+
+
+def bundled_towns() -> list[str]:
+    """Names of the towns shipped in ``sumo_nets/``."""
+    return sorted(p.name[: -len(".net.xml")] for p in BUNDLED_NETS_DIR.glob("*.net.xml"))
+
+
+def load_network(net: str | Path, vclass: str = "passenger") -> Network:
+    """Load (once per process, cached by content hash) a net for vehicles of ``vclass``."""
+    path = resolve_net_path(net)
+    return _load_cached(path, _file_sha256(path), vclass)
+
+
+@functools.lru_cache(maxsize=8)
+def _load_cached(path: Path, sha256: str, vclass: str) -> Network:
+    _check_is_net_file(path)
+    try:
+        net = sumolib.net.readNet(str(path), withInternal=True)
+    except Exception as exc:  # sumolib raises SAX, OS and value errors alike
+        raise NetworkError(f"could not read SUMO network {path}: {exc}. Is the file complete?"
+                           " Rebuild it with netconvert.") from None
+    return _build_network(net, path, sha256, vclass)
+
+
+def _file_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _check_is_net_file(path: Path) -> None:
+    """Raise NetworkError unless the file's root XML element is ``<net>``."""
+    opener = gzip.open if _is_gzip(path) else open
+    try:
+        with opener(path, "rb") as handle:
+            for _event, element in ET.iterparse(handle, events=("start",)):
+                if element.tag != "net":
+                    raise NetworkError(
+                        f"{path} is not a SUMO network: its root element is <{element.tag}>,"
+                        " not <net>. Pass a .net.xml built by netconvert or netgenerate.")
+                return
+    except (ET.ParseError, OSError, EOFError) as exc:
+        raise NetworkError(f"{path} is not a readable SUMO network ({exc}). Pass a complete"
+                           " .net.xml or .net.xml.gz built by netconvert.") from None
+    raise NetworkError(f"{path} is empty; pass a .net.xml built by netconvert.")
+
+
+def _is_gzip(path: Path) -> bool:
+    with path.open("rb") as handle:
+        return handle.read(2) == b"\x1f\x8b"
+
+
+def _build_network(net: sumolib.net.Net, path: Path, sha256: str, vclass: str) -> Network:
+    lanes = _drivable_lanes(net, vclass)
+    if not any(not lane.internal for lane in lanes.values()):
+        raise NetworkError(
+            f"{path} has no lane that vClass '{vclass}' may use, so the ego cannot drive there."
+            " Use a net with road lanes (e.g. netconvert --keep-edges.by-vclass passenger).")
+    edge_lanes = _edge_lanes(lanes)
+    xmin, ymin, xmax, ymax = net.getBoundary()
+    network = Network(
+        path=path, sha256=sha256, vclass=vclass, lanes=lanes,
+        outgoing=_connections(net, lanes),
+        bounds=(float(xmin), float(ymin), float(xmax), float(ymax)),
+        drivable_area=_drivable_area(lanes.values(), _junction_shapes(net)),
+        junction_shapes=_junction_shapes(net),
+        sidewalks=_pedestrian_lanes(net, function="normal"),
+        crossings=_pedestrian_lanes(net, function="crossing"),
+        edge_lanes=edge_lanes,
+        opposite_edge=_opposite_edges(net, edge_lanes),
+    )
+    network.spawn_lanes = [i for i, lane in lanes.items() if not lane.internal]
+    return network
+
+
+def _make_lane(lane: sumolib.net.lane.Lane, drivable: bool) -> Lane | None:
+    shape = _dedupe(np.asarray(lane.getShape(), dtype=np.float64)[:, :2])
+    if len(shape) < 2:
+        return None
+    steps = np.hypot(*np.diff(shape, axis=0).T)
+    edge = lane.getEdge()
+    return Lane(
+        id=lane.getID(), edge_id=edge.getID(), index=lane.getIndex(),
+        width=float(lane.getWidth()), sumo_length=float(lane.getLength()), shape=shape,
+        cum=np.concatenate([[0.0], np.cumsum(steps)]),
+        internal=edge.getFunction() == "internal", drivable=drivable)
+
+
+def _dedupe(points: np.ndarray) -> np.ndarray:
+    """Drop consecutive duplicate points, which make zero-length segments."""
+    if len(points) < 2:
+        return points
+    keep = np.concatenate([[True], np.hypot(*np.diff(points, axis=0).T) > 1e-6])
+    return points[keep]
+
+
+def _drivable_lanes(net: sumolib.net.Net, vclass: str) -> dict[str, Lane]:
+    lanes: dict[str, Lane] = {}
+    for edge in net.getEdges(withInternal=True):
+        if edge.getFunction() not in ("", "normal", "internal"):
+            continue
+        for sumo_lane in edge.getLanes():
+            if sumo_lane.allows(vclass):
+                lane = _make_lane(sumo_lane, drivable=True)
+                if lane is not None:
+                    lanes[lane.id] = lane
+    return lanes
+
+
+def _pedestrian_lanes(net: sumolib.net.Net, function: str) -> list[Lane]:
+    """Sidewalks (``function="normal"``) or crossings that no car may use."""
+    found = []
+    for edge in net.getEdges(withInternal=True):
+        if (edge.getFunction() or "normal") != function:
+            continue
+        for sumo_lane in edge.getLanes():
+            if sumo_lane.allows("pedestrian") and not sumo_lane.allows("passenger"):
+                lane = _make_lane(sumo_lane, drivable=False)
+                if lane is not None:
+                    found.append(lane)
+    return found
+
+
+def _connections(net: sumolib.net.Net, lanes: dict[str, Lane]) -> dict[str, list[Connection]]:
+    outgoing: dict[str, list[Connection]] = {}
+    for lane_id, lane in lanes.items():
+        if lane.internal:
+            continue
+        moves = []
+        for conn in net.getLane(lane_id).getOutgoing():
+            to_id = conn.getToLane().getID()
+            via = conn.getViaLaneID() or None
+            if to_id in lanes and (via is None or via in lanes):
+                moves.append(Connection(to_id, via, conn.getDirection()))
+        outgoing[lane_id] = moves
+    return outgoing
+
+
+def _edge_lanes(lanes: dict[str, Lane]) -> dict[str, list[str]]:
+    by_edge: dict[str, list[Lane]] = {}
+    for lane in lanes.values():
+        if not lane.internal:
+            by_edge.setdefault(lane.edge_id, []).append(lane)
+    return {edge: [lane.id for lane in sorted(group, key=lambda la: la.index)]
+            for edge, group in by_edge.items()}
+
+
+def _opposite_edges(net: sumolib.net.Net, edge_lanes: dict[str, list[str]]) -> dict[str, str]:
+    """Map each drivable edge to the drivable edge running the other way, if any."""
+    by_nodes: dict[tuple[str, str], str] = {}
+    for edge_id in edge_lanes:
+        edge = net.getEdge(edge_id)
+        by_nodes[(edge.getFromNode().getID(), edge.getToNode().getID())] = edge_id
+    opposite = {}
+    for (start, end), edge_id in by_nodes.items():
+        if (end, start) in by_nodes:
+            opposite[edge_id] = by_nodes[(end, start)]
+    return opposite
+
+
+def _junction_shapes(net: sumolib.net.Net) -> list[np.ndarray]:
+    shapes = []
+    for node in net.getNodes():
+        shape = np.asarray(node.getShape() or [], dtype=np.float64)
+        if len(shape) >= 3:
+            shapes.append(shape[:, :2])
+    return shapes
+
+
+def _drivable_area(lanes, junction_shapes: list[np.ndarray]) -> shapely.Geometry:
+    """Union of every drivable lane's surface (a 5 cm overlap closes seams between lanes)
+    and the paved junction areas they cross."""
+    lanes = list(lanes)
+    lines = [LineString(lane.shape) for lane in lanes]
+    widths = np.array([lane.width / 2 + 0.05 for lane in lanes])
+    polygons = shapely.buffer(lines, widths, cap_style="flat", join_style="round")
+    polygons = [p for p in polygons if isinstance(p, (Polygon, shapely.MultiPolygon))
+                and not p.is_empty]
+    junctions = [Polygon(shape).buffer(0) for shape in junction_shapes]
+    road = shapely.union_all(polygons)
+    paved = [j for j in junctions if j.is_valid and not j.is_empty and j.intersects(road)]
+    return shapely.union_all([road, *paved])
+

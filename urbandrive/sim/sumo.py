@@ -1,0 +1,186 @@
+"""The only module that talks to SUMO (through libsumo, in-process).
+
+libsumo runs one simulation per process. A :class:`SumoSim` that starts while
+another one in the same process is live takes the simulation over; the old one
+then refuses to step with a message that points to ``SubprocVecEnv``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import libsumo
+
+from urbandrive.sim.ego import EgoState, VehicleLimits, sumo_angle_to_yaw, yaw_to_sumo_angle
+
+EGO_ID = "ego"
+EGO_TYPE = "urbandrive_ego"
+EGO_ROUTE = "urbandrive_ego_route"
+INVALID = -(2**30) + 1  # values at or below this are SUMO's "no value" markers
+
+_live_owner: SumoSim | None = None  # the SumoSim that holds this process's simulation
+
+
+class SimError(RuntimeError):
+    """SUMO lost or refused the ego; the episode cannot go on."""
+
+
+@dataclass(frozen=True)
+class EgoReading:
+    """The ego as SUMO reports it after a step. SUMO is the source of truth."""
+
+    state: EgoState  # vehicle centre pose and speed
+    lane_id: str  # "" when SUMO maps the ego onto no lane
+    lane_pos: float  # [m] SUMO lane position of the front bumper; nan without a lane
+    lateral: float  # [m] SUMO lateral offset from the lane centre; nan without a lane
+    colliders: tuple[str, ...]  # ids of vehicles SUMO saw colliding with the ego this step
+
+
+class SumoSim:
+    """A headless SUMO simulation of one net with one externally driven ego vehicle."""
+
+    def __init__(self, net_path: Path, step_length: float, collision_check: bool = True,
+                 time_to_teleport: float = -1.0) -> None:
+        self.net_path = Path(net_path)
+        self.step_length = step_length  # [s]
+        self.collision_check = collision_check
+        self.time_to_teleport = time_to_teleport  # [s]
+        self._running = False
+        self._ego_length = 0.0  # [m]
+
+    # -- lifecycle -------------------------------------------------------------------
+    def start(self, seed: int) -> None:
+        """(Re)start the simulation with SUMO's RNG seeded by ``seed``."""
+        global _live_owner
+        args = self._sumo_args(seed)
+        if _live_owner is not None and _live_owner is not self:
+            _live_owner._running = False  # taken over; see module docstring
+            libsumo.close()
+        try:
+            if self._running:
+                libsumo.load(args[1:])
+            else:
+                if _live_owner is None and _libsumo_is_loaded():
+                    libsumo.close()
+                libsumo.start(args)
+        except libsumo.TraCIException as exc:
+            raise SimError(f"SUMO failed to start on {self.net_path}: {exc}") from None
+        _live_owner = self
+        self._running = True
+
+    def close(self) -> None:
+        """Stop the simulation. Safe to call more than once."""
+        global _live_owner
+        if self._running and _live_owner is self:
+            libsumo.close()
+            _live_owner = None
+        self._running = False
+
+    def _sumo_args(self, seed: int) -> list[str]:
+        args = ["sumo", "-n", str(self.net_path), "--step-length", f"{self.step_length}",
+                "--seed", str(int(seed)), "--no-step-log", "true", "--no-warnings", "true",
+                "--xml-validation", "never", "--duration-log.disable", "true",
+                "--time-to-teleport", f"{self.time_to_teleport}"]
+        if self.collision_check:
+            args += ["--collision.action", "warn", "--collision.check-junctions", "true"]
+        else:
+            args += ["--collision.action", "none"]
+        return args
+
+    def _require_running(self) -> None:
+        if not self._running:
+            raise RuntimeError(
+                "this env's SUMO simulation is closed or was taken over by another env in the"
+                " same process. libsumo runs one simulation per process: close the other env,"
+                " or run several envs with SubprocVecEnv / AsyncVectorEnv.")
+
+    # -- the ego ---------------------------------------------------------------------
+    def add_ego(self, vtype: dict[str, Any], edge_id: str) -> VehicleLimits:
+        """Create the ego's vType and the ego vehicle; return the limits SUMO holds."""
+        self._require_running()
+        libsumo.vehicletype.copy("DEFAULT_VEHTYPE", EGO_TYPE)
+        libsumo.vehicletype.setVehicleClass(EGO_TYPE, vtype["vclass"])
+        libsumo.vehicletype.setLength(EGO_TYPE, vtype["length"])
+        libsumo.vehicletype.setWidth(EGO_TYPE, vtype["width"])
+        libsumo.vehicletype.setHeight(EGO_TYPE, vtype["height"])
+        libsumo.vehicletype.setAccel(EGO_TYPE, vtype["accel"])
+        libsumo.vehicletype.setDecel(EGO_TYPE, vtype["decel"])
+        libsumo.vehicletype.setMaxSpeed(EGO_TYPE, vtype["max_speed"])
+        libsumo.vehicletype.setColor(EGO_TYPE, (220, 40, 40, 255))
+        libsumo.route.add(EGO_ROUTE, [edge_id])
+        libsumo.vehicle.add(EGO_ID, EGO_ROUTE, typeID=EGO_TYPE, departSpeed="0")
+        libsumo.vehicle.setSpeedMode(EGO_ID, 0)  # no SUMO safety checks on the ego's speed
+        libsumo.vehicle.setLaneChangeMode(EGO_ID, 0)
+        self._ego_length = libsumo.vehicletype.getLength(EGO_TYPE)
+        return VehicleLimits(
+            length=self._ego_length,
+            width=libsumo.vehicletype.getWidth(EGO_TYPE),
+            height=libsumo.vehicletype.getHeight(EGO_TYPE),
+            accel=libsumo.vehicletype.getAccel(EGO_TYPE),
+            decel=libsumo.vehicletype.getDecel(EGO_TYPE),
+            max_speed=libsumo.vehicletype.getMaxSpeed(EGO_TYPE),
+        )
+
+    def move_ego(self, state: EgoState) -> EgoReading:
+        """Put the ego at ``state`` (centre pose), advance SUMO one step, read it back."""
+        self._require_running()
+        half = 0.5 * self._ego_length
+        front_x = state.x + half * math.cos(state.yaw)  # SUMO positions the front bumper
+        front_y = state.y + half * math.sin(state.yaw)
+        try:
+            libsumo.vehicle.moveToXY(EGO_ID, "", -1, front_x, front_y,
+                                     yaw_to_sumo_angle(state.yaw), keepRoute=2)
+            libsumo.vehicle.setSpeed(EGO_ID, max(state.speed, 0.0))
+            libsumo.simulationStep()
+            return self._read_ego(state.speed)
+        except libsumo.TraCIException as exc:
+            raise SimError(f"SUMO lost the ego vehicle: {exc}") from None
+
+    def _read_ego(self, commanded_speed: float) -> EgoReading:
+        front_x, front_y = libsumo.vehicle.getPosition(EGO_ID)
+        yaw = sumo_angle_to_yaw(libsumo.vehicle.getAngle(EGO_ID))
+        half = 0.5 * self._ego_length
+        speed = libsumo.vehicle.getSpeed(EGO_ID)
+        if commanded_speed < 0.0:  # SUMO has no negative speeds; reversing is ours
+            speed = commanded_speed
+        lane_id = libsumo.vehicle.getLaneID(EGO_ID)
+        lane_pos = libsumo.vehicle.getLanePosition(EGO_ID) if lane_id else math.nan
+        lateral = libsumo.vehicle.getLateralLanePosition(EGO_ID) if lane_id else math.nan
+        if lateral <= INVALID:
+            lane_id, lane_pos, lateral = "", math.nan, math.nan
+        return EgoReading(
+            state=EgoState(front_x - half * math.cos(yaw), front_y - half * math.sin(yaw),
+                           yaw, speed),
+            lane_id=lane_id, lane_pos=lane_pos, lateral=lateral,
+            colliders=self._ego_colliders() if self.collision_check else (),
+        )
+
+    def _ego_colliders(self) -> tuple[str, ...]:
+        others = []
+        for collision in libsumo.simulation.getCollisions():
+            if collision.collider == EGO_ID:
+                others.append(collision.victim)
+            elif collision.victim == EGO_ID:
+                others.append(collision.collider)
+        return tuple(others)
+
+    @property
+    def time(self) -> float:
+        """Simulation time [s]."""
+        return libsumo.simulation.getTime()
+
+
+def _libsumo_is_loaded() -> bool:
+    try:
+        libsumo.simulation.getTime()
+        return True
+    except Exception:  # noqa: BLE001 - libsumo raises a plain error when nothing is loaded
+        return False
+
+
+def sumo_version() -> str:
+    """The SUMO version string of the linked libsumo."""
+    return str(libsumo.getVersion()[1])
