@@ -14,14 +14,18 @@ build.py to verify freshly built nets.
 from __future__ import annotations
 
 import json
+import math
 import sys
+import xml.etree.ElementTree as ET
 from collections import deque
 from pathlib import Path
 
+import numpy as np
 import sumolib
 
 HERE = Path(__file__).resolve().parent
 VCLASS = "passenger"
+RADIUS_WINDOW = 2.0  # [m] arc length over which a turning radius is measured
 
 
 def load(path: Path | str) -> sumolib.net.Net:
@@ -80,6 +84,128 @@ def strongly_connected(graph: dict[str, set[str]]) -> bool:
         for b in succ:
             rev.setdefault(b, set()).add(a)
     return len(_reach(rev, start)) == len(graph)
+
+
+# ----------------------------------------------------------------------------
+# curvature of the paths a car follows through junctions
+# ----------------------------------------------------------------------------
+def _resample(points: np.ndarray, step: float) -> np.ndarray:
+    """Points every ``step`` metres along a polyline (its last point included)."""
+    seg = np.hypot(*np.diff(points, axis=0).T)
+    keep = np.concatenate([[True], seg > 1e-6])
+    points = points[keep]
+    cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(points, axis=0).T))])
+    if cum[-1] <= 0:
+        return points[:1]
+    s = np.arange(0.0, cum[-1] - 0.5 * step, step)
+    s = np.append(s, cum[-1])  # the last step is 0.5 to 1.5 steps long
+    return np.column_stack([np.interp(s, cum, points[:, 0]), np.interp(s, cum, points[:, 1])])
+
+
+def min_turn_radius(points, window: float = RADIUS_WINDOW, step: float = 0.1) -> float:
+    """Smallest turning radius [m] of a polyline: over every ``window`` metres of arc
+    length (slid in ``step`` increments), arc length / |heading change|.  Exact for a
+    finely sampled circle; a kink of angle a counts as radius window / a.  inf if
+    straight or shorter than the window."""
+    pts = _resample(np.asarray(points, dtype=float), step)
+    if len(pts) < 3:
+        return math.inf
+    d = np.diff(pts, axis=0)
+    heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    lengths = np.hypot(d[:, 0], d[:, 1])
+    n = max(int(round(window / step)), 1)
+    if len(heading) <= n:
+        turn, arc = abs(heading[-1] - heading[0]), lengths.sum()
+        return arc / turn if turn > 1e-9 else math.inf
+    turn = np.abs(heading[n:] - heading[:-n])
+    arc = n * step
+    worst = float(turn.max())
+    return arc / worst if worst > 1e-9 else math.inf
+
+
+def _shape(text: str) -> np.ndarray:
+    return np.array([[float(v) for v in p.split(",")[:2]] for p in text.split()])
+
+
+def junction_paths(path: Path | str) -> list[tuple[str, np.ndarray]]:
+    """Every path a passenger car can take through a junction: for each connection
+    between two passenger lanes that runs over internal lanes, the last
+    RADIUS_WINDOW metres of the incoming lane, the internal lane(s) (following
+    the via chain through internal junctions) and the first RADIUS_WINDOW metres of
+    the outgoing lane.  Returned as (first internal lane id, points)."""
+    root = ET.parse(str(path)).getroot()
+    lanes: dict[str, np.ndarray] = {}
+    allowed: dict[str, bool] = {}
+    for edge in root.iter("edge"):
+        if edge.get("function") in ("crossing", "walkingarea"):
+            continue
+        for lane in edge.iter("lane"):
+            lanes[lane.get("id")] = _shape(lane.get("shape"))
+            allow, disallow = lane.get("allow"), lane.get("disallow")
+            ok = True
+            if allow is not None:
+                ok = VCLASS in allow.split() or "all" in allow.split()
+            elif disallow is not None:
+                ok = VCLASS not in disallow.split() and disallow != "all"
+            allowed[lane.get("id")] = ok
+    nxt: dict[str, tuple[str, str | None]] = {}  # internal lane -> (to lane, via)
+    starts = []
+    for c in root.iter("connection"):
+        frm = f"{c.get('from')}_{c.get('fromLane')}"
+        to = f"{c.get('to')}_{c.get('toLane')}"
+        if frm not in lanes or to not in lanes:
+            continue  # pedestrian links
+        if c.get("from").startswith(":"):
+            nxt[frm] = (to, c.get("via"))
+        elif c.get("via") and c.get("dir") != "t":
+            starts.append((frm, c.get("via"), to))
+    out = []
+    for frm, via, to in starts:
+        chain = [via]
+        while chain[-1] in nxt and nxt[chain[-1]][1]:
+            chain.append(nxt[chain[-1]][1])
+        if not all(allowed.get(i, False) for i in (frm, to, *chain)):
+            continue
+        pieces = [_tail(lanes[frm], RADIUS_WINDOW)]
+        pieces += [lanes[i] for i in chain]
+        pieces.append(_tail(lanes[to][::-1], RADIUS_WINDOW)[::-1])
+        out.append((via, np.concatenate(pieces)))
+    return out
+
+
+def _tail(points: np.ndarray, length: float) -> np.ndarray:
+    """The last ``length`` metres of a polyline."""
+    seg = np.hypot(*np.diff(points, axis=0).T)
+    rev = np.concatenate([[0.0], np.cumsum(seg[::-1])])  # distance from the end
+    k = int(np.searchsorted(rev, length))
+    if k >= len(rev):
+        return points
+    i = len(points) - 1 - k  # points[i] lies >= length before the end
+    t = (rev[k] - length) / max(rev[k] - rev[k - 1], 1e-12)
+    start = points[i] + t * (points[i + 1] - points[i])
+    return np.vstack([start, points[i + 1:]])
+
+
+def min_junction_radius(path: Path | str) -> tuple[float, str]:
+    """(smallest turning radius [m] over all junction paths, its internal lane)."""
+    best = (math.inf, "")
+    for lane_id, pts in junction_paths(path):
+        r = min_turn_radius(pts)
+        if r < best[0]:
+            best = (r, lane_id)
+    return best
+
+
+def min_lane_radius(path: Path | str) -> tuple[float, str]:
+    """(smallest turning radius [m] along the normal passenger lanes, that lane)."""
+    net = load(path)
+    best = (math.inf, "")
+    for e in normal_edges(net):
+        for lane in drivable_lanes(e):
+            r = min_turn_radius(lane.getShape())
+            if r < best[0]:
+                best = (r, lane.getID())
+    return best
 
 
 def analyse(path: Path | str) -> dict:

@@ -52,7 +52,7 @@ def test_same_seed_same_trajectory(make_env):
     _rollout(env, 3, actions)  # something else in between
     frames_b, poses_b = _rollout(env, 7, actions)
     assert poses_a == poses_b
-    assert all(np.array_equal(a, b) for a, b in zip(frames_a, frames_b))
+    assert all(np.array_equal(a, b) for a, b in zip(frames_a, frames_b, strict=True))
     frames_c, _ = _rollout(env, 8, actions)
     assert not np.array_equal(frames_a[0], frames_c[0])
 
@@ -111,8 +111,8 @@ def _drive(env, action, steps, options=None, seed=0):
 def test_hard_steer_goes_off_road(make_env):
     env = make_env(observation="kinematics")
     lane = _straight_lane(env)
-    reward, terminated, info = _drive(env, [1.0, 1.0], 200, {"spawn": {"lane": lane.id,
-                                                                        "s": 10.0}})
+    spawn = {"lane": lane.id, "s": 10.0}
+    reward, terminated, info = _drive(env, [1.0, 1.0], 200, {"spawn": spawn})
     assert terminated and info["reason"] == "off_road" and reward == 0.0
 
 
@@ -146,7 +146,7 @@ def test_progress_reward_is_metres_along_the_lane(make_env):
         assert not terminated
         total += info["rewards"]["progress"]
     assert total == pytest.approx(info["distance"], rel=1e-3)
-    assert info["distance"] == pytest.approx(0.5 * (0.5 * 2.6) * 3.0 ** 2, rel=0.05)  # x = a t^2 / 2
+    assert info["distance"] == pytest.approx(0.5 * (0.5 * 2.6) * 3.0 ** 2, rel=0.05)  # at^2/2
 
 
 def test_no_progress_reward_above_target_speed(make_env):
@@ -161,7 +161,7 @@ def test_no_progress_reward_above_target_speed(make_env):
 def test_truncation_at_max_episode_steps(make_env):
     env = make_env(observation="kinematics", termination={"max_episode_steps": 5})
     env.reset(seed=0)
-    for step in range(5):
+    for _ in range(5):
         _, _, terminated, truncated, info = env.step(np.array([0.0, 0.2], np.float32))
     assert truncated and not terminated and info["reason"] == "time_limit"
 

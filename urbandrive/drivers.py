@@ -175,7 +175,8 @@ class ScriptedDriver:
         for s in (s0, s0 + 5.0, s0 + 10.0, s0 + 15.0, s0 + 20.0):
             a, b = self._point_at(s, 0.0), self._point_at(s + 1.0, 0.0)
             headings.append(math.atan2(b[1] - a[1], b[0] - a[0]))
-        turns = [abs(math.remainder(h2 - h1, math.tau)) for h1, h2 in zip(headings, headings[1:])]
+        turns = [abs(math.remainder(b - a, math.tau))
+                 for a, b in zip(headings, headings[1:], strict=False)]
         curvature = max(turns) / 5.0  # [1/m]
         return math.sqrt(MAX_LATERAL_ACCEL / curvature) if curvature > 1e-4 else math.inf
 

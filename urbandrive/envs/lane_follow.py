@@ -147,7 +147,8 @@ class LaneFollowEnv(gym.Env):
                 raise ValueError(f"options['spawn'] needs a drivable 'lane' id of this net and"
                                  f" takes 's' [m] and 'heading_offset' [rad]; got {fixed!r}")
             lane = self.network.lanes[fixed["lane"]]
-            s, offset = float(fixed.get("s", lane.length / 2)), float(fixed.get("heading_offset", 0))
+            s = float(fixed.get("s", lane.length / 2))
+            offset = float(fixed.get("heading_offset", 0.0))
         x, y = lane.point_at(s)
         return EgoState(float(x), float(y), wrap_angle(lane.heading_at(s) + offset), speed)
 

@@ -75,9 +75,10 @@ class FrontCamera:
         self._sky = self._bias[: self._first_ground_row].astype(np.uint8)
         rows = spec.height - self._first_ground_row
         self._warp_size = (spec.width * self.k, rows * self.k)  # (w, h) of the warped part
-        self._row_shift = np.array([[1.0, 0.0, 0.0],
-                                    [0.0, 1.0, self._first_ground_row * self.k],
-                                    [0.0, 0.0, 1.0]])
+        row_shift = np.array([[1.0, 0.0, 0.0],
+                              [0.0, 1.0, self._first_ground_row * self.k],
+                              [0.0, 0.0, 1.0]])  # the warp starts at the first ground row
+        self._image_to_vehicle = np.linalg.inv(self._vehicle_to_image()) @ row_shift
 
     def _sky_and_haze(self) -> tuple[int, np.ndarray, np.ndarray]:
         """Per output row: ground gain and a constant (sky + haze) image, and the first row
@@ -111,20 +112,30 @@ class FrontCamera:
         last = self.spec.height - int(np.argmin(plain[::-1])) if not plain.all() else 0
         return slice(self._first_ground_row, max(last, self._first_ground_row))
 
-    def homography(self, x: float, y: float, yaw: float) -> np.ndarray:
-        """3x3 homography: raster pixel -> (supersampled) image pixel, for the ego pose."""
+    def _vehicle_to_image(self) -> np.ndarray:
+        """3x3 homography: ground point in the vehicle frame (x forward, y left) [m] ->
+        supersampled image pixel. Constant for a camera rigidly mounted on the car."""
         spec = self.spec
-        forward = np.array([math.cos(yaw), math.sin(yaw), 0.0])
-        left = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
-        up = np.array([0.0, 0.0, 1.0])
+        forward, left, up = np.eye(3)
         cp, sp = math.cos(self._pitch), math.sin(self._pitch)
         rotation = np.stack([-left, -sp * forward - cp * up, cp * forward - sp * up])
-        centre = np.array([x, y, 0.0]) + spec.offset_x * forward + spec.offset_y * left
-        centre[2] = spec.mount_height
+        centre = np.array([spec.offset_x, spec.offset_y, spec.mount_height])
         translation = -rotation @ centre
-        world_to_image = self._intrinsics @ np.column_stack(
-            [rotation[:, 0], rotation[:, 1], translation])
-        return world_to_image @ np.linalg.inv(self.raster.world_to_pixel_matrix())
+        return self._intrinsics @ np.column_stack([rotation[:, 0], rotation[:, 1], translation])
+
+    def homography(self, x: float, y: float, yaw: float) -> np.ndarray:
+        """3x3 homography: raster pixel -> (supersampled) image pixel, for the ego pose."""
+        return np.linalg.inv(self._image_to_raster(x, y, yaw))
+
+    def _image_to_raster(self, x: float, y: float, yaw: float) -> np.ndarray:
+        """3x3 map from a pixel of the warped (ground) part of the frame to the raster."""
+        c, s, k = math.cos(yaw), math.sin(yaw), self.raster.px_per_m
+        ox, oy = self.raster.origin_x, self.raster.origin_y
+        # vehicle frame -> world -> raster pixel, as one affine matrix
+        vehicle_to_raster = np.array([[k * c, -k * s, k * (x - ox)],
+                                      [-k * s, -k * c, k * (oy - y)],
+                                      [0.0, 0.0, 1.0]])
+        return vehicle_to_raster @ self._image_to_vehicle
 
     def render(self, x: float, y: float, yaw: float) -> np.ndarray:
         """(H, W, 3) uint8 RGB front view for the vehicle centre (x, y) [m] and yaw [rad]."""
@@ -132,9 +143,8 @@ class FrontCamera:
         frame = np.empty((spec.height, spec.width, 3), np.uint8)
         frame[: self._first_ground_row] = self._sky
         if self._first_ground_row < spec.height:
-            image_to_raster = np.linalg.inv(self.homography(x, y, yaw)) @ self._row_shift
             ground = cv2.warpPerspective(
-                self.raster.image, image_to_raster, self._warp_size,
+                self.raster.image, self._image_to_raster(x, y, yaw), self._warp_size,
                 flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                 borderMode=cv2.BORDER_CONSTANT, borderValue=GRASS)
             if self.k > 1:

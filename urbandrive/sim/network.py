@@ -174,7 +174,7 @@ def _load_cached(path: Path, sha256: str, vclass: str) -> Network:
     _check_is_net_file(path)
     try:
         net = sumolib.net.readNet(str(path), withInternal=True)
-    except Exception as exc:  # sumolib raises SAX, OS and value errors alike
+    except Exception as exc:  # noqa: BLE001 - sumolib raises SAX, OS, value errors alike
         raise NetworkError(f"could not read SUMO network {path}: {exc}. Is the file complete?"
                            " Rebuild it with netconvert.") from None
     return _build_network(net, path, sha256, vclass)

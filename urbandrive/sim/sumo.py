@@ -20,6 +20,8 @@ EGO_ID = "ego"
 EGO_TYPE = "urbandrive_ego"
 EGO_ROUTE = "urbandrive_ego_route"
 INVALID = -(2**30) + 1  # values at or below this are SUMO's "no value" markers
+MATCH_RADIUS = 5.0  # [m] moveToXY maps the ego to lanes this close (SUMO's default 100 m
+#                     costs ~8x more); farther off the ego is off every lane
 
 _live_owner: SumoSim | None = None  # the SumoSim that holds this process's simulation
 
@@ -132,7 +134,8 @@ class SumoSim:
         front_y = state.y + half * math.sin(state.yaw)
         try:
             libsumo.vehicle.moveToXY(EGO_ID, "", -1, front_x, front_y,
-                                     yaw_to_sumo_angle(state.yaw), keepRoute=2)
+                                     yaw_to_sumo_angle(state.yaw), keepRoute=2,
+                                     matchThreshold=MATCH_RADIUS)
             libsumo.vehicle.setSpeed(EGO_ID, max(state.speed, 0.0))
             libsumo.simulationStep()
             return self._read_ego(state.speed)

@@ -1,0 +1,119 @@
+"""Benchmark: env steps/s per observation type and town, with a cost breakdown.
+
+``python -m urbandrive.bench [--steps 5000] [--out docs/bench/bench.json]``
+
+Single process, one thread. Actions come from the noise-free scripted driver, whose
+own cost is excluded; only ``env.step`` is timed. The breakdown times the three
+parts of a step: SUMO (moveToXY + simulationStep + read-back), checks (off-road,
+wrong-way, stuck, collision) and the observation (render). The rest is the env's
+own Python (reward terms, info). This is a benchmark, not a test: nothing asserts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from urbandrive.drivers import ScriptedDriver
+from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.io import atomic_write_text
+from urbandrive.sim.network import bundled_towns
+
+PARTS = ("sumo", "checks", "observe")
+
+
+class _Timer:
+    """Accumulates the wall time of calls to one bound method."""
+
+    def __init__(self, method: Callable) -> None:
+        self.method, self.seconds = method, 0.0
+
+    def __call__(self, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return self.method(*args, **kwargs)
+        finally:
+            self.seconds += time.perf_counter() - start
+
+
+def _instrument(env: LaneFollowEnv) -> dict[str, _Timer]:
+    timers = {"sumo": _Timer(env._sim.move_ego), "checks": _Timer(env._infraction),
+              "observe": _Timer(env._observation.observe)}
+    env._sim.move_ego = timers["sumo"]
+    env._infraction = timers["checks"]
+    env._observation.observe = timers["observe"]
+    return timers
+
+
+def bench_one(net: str, observation: str, steps: int, traffic: dict | None = None) -> dict:
+    """Steps/s and per-part microseconds for one (town, observation) pair."""
+    env = LaneFollowEnv(net=net, observation=observation)
+    try:
+        env.reset(seed=0)
+        driver = ScriptedDriver(env, np.random.default_rng(0))
+        driver.reset()
+        for _ in range(50):  # warm-up: raster build, caches
+            env.step(driver.act())
+        env.reset(seed=1)
+        driver.reset()
+        timers = _instrument(env)
+        stepping, resets = 0.0, 0
+        for _ in range(steps):
+            action = driver.act()
+            start = time.perf_counter()
+            _, _, terminated, truncated, _ = env.step(action)
+            stepping += time.perf_counter() - start
+            if terminated or truncated:
+                env.reset()
+                driver.reset()
+                resets += 1
+    finally:
+        env.close()
+    per_step = {part: timers[part].seconds / steps * 1e6 for part in PARTS}  # [us]
+    total_us = stepping / steps * 1e6
+    observe_during_step = per_step["observe"] * steps / (steps + resets)
+    return {"net": net, "observation": observation, "steps": steps,
+            "steps_per_s": steps / stepping, "step_us": total_us,
+            "sumo_us": per_step["sumo"], "checks_us": per_step["checks"],
+            "observe_us": observe_during_step,
+            "other_us": total_us - per_step["sumo"] - per_step["checks"] - observe_during_step,
+            "resets": resets}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m urbandrive.bench", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=5000)
+    parser.add_argument("--net", action="append", help="towns (default: all bundled)")
+    parser.add_argument("--obs", action="append", help="observation types (default: all)")
+    parser.add_argument("--out", help="write the results as JSON here")
+    args = parser.parse_args(argv)
+    import torch  # only to pin the thread count the way training runs use it
+
+    torch.set_num_threads(1)
+    rows = []
+    print(f"{'town':10s} {'obs':11s} {'steps/s':>8s} {'step us':>8s} {'sumo':>6s} "
+          f"{'checks':>6s} {'obs':>6s} {'other':>6s}")
+    for net in args.net or bundled_towns():
+        for observation in args.obs or ["camera", "birdseye", "kinematics"]:
+            row = bench_one(net, observation, args.steps)
+            rows.append(row)
+            print(f"{net:10s} {observation:11s} {row['steps_per_s']:8.0f} {row['step_us']:8.1f}"
+                  f" {row['sumo_us']:6.1f} {row['checks_us']:6.1f} {row['observe_us']:6.1f}"
+                  f" {row['other_us']:6.1f}", flush=True)
+    if args.out:
+        machine = {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
+                   "python": sys.version.split()[0]}
+        atomic_write_text(args.out, json.dumps({"machine": machine, "rows": rows}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,20 @@
+"""Command-line entry points behind train.py and evaluate.py."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+from urbandrive.sim.sumo import SimError
+
+
+def run_cli(main: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
+    """Run ``main``; turn user-facing errors into one line on stderr and exit code 2."""
+    try:
+        return main(argv)
+    except (FileNotFoundError, ValueError, SimError, PermissionError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,81 @@
+"""``python train.py [COMMAND]``: the urbandrive pipeline.
+
+Commands:
+  pipeline (default)  collect frames on the default town, then run what else exists
+  collect             record front-camera frames with the noisy scripted driver
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from urbandrive.cli import run_cli
+from urbandrive.config import load_yaml_config
+from urbandrive.vae.data import collect_frames, save_frames
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="train.py", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    commands = parser.add_subparsers(dest="command")
+    pipeline = commands.add_parser("pipeline", help="the main job on one town (default)")
+    pipeline.add_argument("--net", default="grid", help="bundled town name or net path")
+    pipeline.add_argument("--frames", type=int, default=10000)
+    pipeline.add_argument("--seed", type=int, default=0)
+    pipeline.add_argument("--out", default="data", help="output folder")
+    collect = commands.add_parser("collect", help="record camera frames")
+    collect.add_argument("--net", action="append", required=True,
+                         help="bundled town name or net path; repeat for several")
+    collect.add_argument("--frames", type=int, default=10000)
+    collect.add_argument("--seed", type=int, default=0)
+    collect.add_argument("--out", required=True, help="output .npz path")
+    collect.add_argument("--config", help="YAML file of env overrides (e.g. camera size)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.command in (None, "pipeline"):
+        if args.command is None:
+            args = build_parser().parse_args(["pipeline", *(argv or [])])
+        return _pipeline(args)
+    return _collect(args.net, args.frames, args.seed, Path(args.out),
+                    load_yaml_config(args.config) if args.config else None)
+
+
+def _collect(nets: list[str], frames: int, seed: int, out: Path,
+             overrides: dict | None = None) -> int:
+    start = time.perf_counter()
+    data, meta = collect_frames(nets, frames, seed, overrides)
+    path = save_frames(out, data, meta)
+    elapsed = time.perf_counter() - start
+    preview = path.with_suffix(".preview.png")
+    cv2.imwrite(str(preview), cv2.cvtColor(_contact_sheet(data), cv2.COLOR_RGB2BGR))
+    print(f"wrote {len(data)} frames {data.shape[1:]} to {path} in {elapsed:.1f} s"
+          f" ({len(data) / elapsed:.0f} frames/s); preview {preview}")
+    return 0
+
+
+def _pipeline(args: argparse.Namespace) -> int:
+    name = Path(args.net).name.split(".")[0]
+    return _collect([args.net], args.frames, args.seed, Path(args.out) / f"frames_{name}.npz")
+
+
+def _contact_sheet(frames: np.ndarray, columns: int = 8, rows: int = 4) -> np.ndarray:
+    """A grid of evenly spaced frames, each shown at 2x."""
+    picks = np.linspace(0, len(frames) - 1, min(columns * rows, len(frames))).astype(int)
+    tiles = [cv2.resize(frames[i], None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)
+             for i in picks]
+    tiles += [np.zeros_like(tiles[0])] * (columns * rows - len(tiles))
+    return np.concatenate([np.concatenate(tiles[r * columns:(r + 1) * columns], axis=1)
+                           for r in range(rows)], axis=0)
+
+
+if __name__ == "__main__":
+    sys.exit(run_cli(main))

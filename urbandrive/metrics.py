@@ -1,0 +1,105 @@
+"""Episode metrics: return, distance, infractions per km, lane-centre error, success."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from urbandrive.config import INFRACTIONS
+
+
+@dataclass
+class EpisodeRecord:
+    """One finished episode."""
+
+    episode_return: float
+    length: int  # [steps]
+    distance: float  # [m]
+    mean_speed: float  # [m/s]
+    reason: str  # an infraction name, or "time_limit"
+    lateral_rmse: float  # [m] lane-centre error
+    wall_time: float  # [s]
+
+    @property
+    def success(self) -> bool:
+        """Reached the episode limit without an infraction."""
+        return self.reason == "time_limit"
+
+    def as_row(self) -> dict[str, Any]:
+        return {**asdict(self), "success": self.success}
+
+
+@dataclass
+class EpisodeTracker:
+    """Feed it each step's ``info``; it returns an :class:`EpisodeRecord` at the end."""
+
+    _return: float = 0.0
+    _steps: int = 0
+    _speed_sum: float = 0.0
+    _lateral_sq: float = 0.0
+    _start: float = field(default_factory=time.perf_counter)
+
+    def reset(self) -> None:
+        self.__init__()
+
+    def update(self, reward: float, terminated: bool, truncated: bool,
+               info: dict[str, Any]) -> EpisodeRecord | None:
+        self._return += float(reward)
+        self._steps += 1
+        self._speed_sum += abs(info["speed"])
+        offset = info["lateral_offset"]
+        self._lateral_sq += offset * offset if math.isfinite(offset) else 0.0
+        if not (terminated or truncated):
+            return None
+        record = EpisodeRecord(
+            episode_return=self._return, length=self._steps, distance=info["distance"],
+            mean_speed=self._speed_sum / self._steps,
+            reason=info.get("reason") or ("time_limit" if truncated else "unknown"),
+            lateral_rmse=math.sqrt(self._lateral_sq / self._steps),
+            wall_time=time.perf_counter() - self._start)
+        self.reset()
+        return record
+
+
+def summarize(records: list[EpisodeRecord]) -> dict[str, Any]:
+    """Aggregate metrics over episodes, as written to ``eval.json``."""
+    if not records:
+        raise ValueError("no episodes to summarize")
+    returns = np.array([r.episode_return for r in records])
+    km = sum(r.distance for r in records) / 1000.0
+    counts = {name: sum(r.reason == name for r in records) for name in INFRACTIONS}
+    return {
+        "episodes": len(records),
+        "return_mean": float(returns.mean()),
+        "return_std": float(returns.std()),
+        "success_rate": float(np.mean([r.success for r in records])),
+        "distance_mean": float(np.mean([r.distance for r in records])),  # [m]
+        "total_km": km,
+        "infractions_per_km": {name: (n / km if km > 0 else math.nan)
+                               for name, n in counts.items()},
+        "infraction_counts": counts,
+        "lateral_rmse": float(np.sqrt(np.mean([r.lateral_rmse ** 2 for r in records]))),
+        "mean_speed": float(np.mean([r.mean_speed for r in records])),  # [m/s]
+    }
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """A small plain-text table of :func:`summarize`'s output."""
+    lines = [
+        f"episodes            {summary['episodes']}",
+        f"return              {summary['return_mean']:.1f} +- {summary['return_std']:.1f}",
+        f"success rate        {summary['success_rate'] * 100:.0f} %",
+        f"distance / episode  {summary['distance_mean']:.0f} m  ({summary['total_km']:.2f} km)",
+        f"lane-centre RMSE    {summary['lateral_rmse']:.2f} m",
+        f"mean speed          {summary['mean_speed'] * 3.6:.1f} km/h",
+        "infractions / km    " + ", ".join(
+            f"{name} {value:.2f}" for name, value in summary["infractions_per_km"].items()
+            if summary["infraction_counts"][name]) or "infractions / km    none",
+    ]
+    if not any(summary["infraction_counts"].values()):
+        lines[-1] = "infractions / km    none"
+    return "\n".join(lines)

@@ -1,0 +1,1 @@
+"""The VAE state representation: frame datasets, model and training."""
