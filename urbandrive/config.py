@@ -44,7 +44,9 @@ DEFAULT_CONFIG: dict[str, Any] = {
         "junction_margin": 8.0,  # [m] keep spawns this far from both lane ends
     },
     "observation": {
-        "type": "camera",  # camera | birdseye | kinematics
+        "type": "camera",  # camera | birdseye | kinematics | latent
+        "vae": None,  # latent only: path of a VAE checkpoint from 'train.py vae'
+        "latent_extras": [],  # latent only: append any of "speed", "action"
         "camera": {
             "width": 64,  # [px]
             "height": 64,  # [px]
@@ -167,6 +169,10 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _in_range(config, "render.px_per_m", 0.5, 50.0)
     _positive(config, "reward.v_target")
     _int_in_range(config, "termination.max_episode_steps", 1, 10**9)
+    extras = set(config["observation"]["latent_extras"]) - {"speed", "action"}
+    if extras:
+        raise ConfigError(f"observation.latent_extras has unknown entries {sorted(extras)};"
+                          " valid: 'speed', 'action'")
     unknown = set(config["termination"]["terminate_on"]) - set(INFRACTIONS)
     if unknown:
         raise ConfigError(f"termination.terminate_on has unknown infractions {sorted(unknown)};"

@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from urbandrive.envs.lane_follow import LaneFollowEnv
 
 CURVATURE_LOOKAHEAD = 10.0  # [m] window for the kinematics curvature estimate
+LATENT_BOUND = 1000.0  # latent means are O(1); the box is finite so checkers accept it
 
 
 class ObservationType:
@@ -101,10 +102,43 @@ class KinematicsObservation(ObservationType):
         return turn / (ahead - s)
 
 
+class LatentObservation(CameraObservation):
+    """The camera frame encoded by a frozen VAE encoder: the latent mean mu (float32),
+    optionally followed by the speed [m/s] and the last action (``latent_extras``)."""
+
+    def __init__(self, env: LaneFollowEnv, config: dict[str, Any]) -> None:
+        super().__init__(env, config)
+        if not config["vae"]:
+            raise ConfigError("observation type 'latent' needs observation.vae, the path of"
+                              " a checkpoint from 'python train.py vae'.")
+        from urbandrive.vae.model import FrozenEncoder, check_camera, load_vae_cached
+
+        model, meta = load_vae_cached(config["vae"])
+        check_camera(meta, config["camera"], config["vae"])
+        self.encoder = FrozenEncoder(model)
+        self.extras = list(config["latent_extras"])
+
+    def space(self) -> spaces.Box:
+        size = self.encoder.latent_dim + ("speed" in self.extras) + 2 * ("action" in self.extras)
+        return spaces.Box(-LATENT_BOUND, LATENT_BOUND, (size,), np.float32)
+
+    def observe(self) -> np.ndarray:
+        latent = np.clip(self.encoder(super().observe()), -LATENT_BOUND, LATENT_BOUND)
+        if not self.extras:
+            return latent
+        parts = [latent]
+        if "speed" in self.extras:
+            parts.append(np.array([self.env.ego.speed], np.float32))
+        if "action" in self.extras:
+            parts.append(np.asarray(self.env.last_action, np.float32))
+        return np.concatenate(parts)
+
+
 OBSERVATION_TYPES: dict[str, type[ObservationType]] = {
     "camera": CameraObservation,
     "birdseye": BirdseyeObservation,
     "kinematics": KinematicsObservation,
+    "latent": LatentObservation,
 }
 
 

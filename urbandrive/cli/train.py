@@ -3,6 +3,7 @@
 Commands:
   pipeline (default)  collect frames on the default town, then run what else exists
   collect             record front-camera frames with the noisy scripted driver
+  vae                 train the VAE offline on collected frames
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import fields
 from pathlib import Path
 
 import cv2
@@ -17,7 +19,8 @@ import numpy as np
 
 from urbandrive.cli import run_cli
 from urbandrive.config import load_yaml_config
-from urbandrive.vae.data import collect_frames, save_frames
+from urbandrive.vae.data import collect_frames, load_datasets, save_frames
+from urbandrive.vae.train import VAETrainConfig, save_outputs, train_vae
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,6 +39,15 @@ def build_parser() -> argparse.ArgumentParser:
     collect.add_argument("--seed", type=int, default=0)
     collect.add_argument("--out", required=True, help="output .npz path")
     collect.add_argument("--config", help="YAML file of env overrides (e.g. camera size)")
+    vae = commands.add_parser("vae", help="train the VAE on collected frames")
+    vae.add_argument("--data", nargs="+", required=True, help="frame datasets (.npz)")
+    vae.add_argument("--out", required=True, help="checkpoint path (.pt)")
+    defaults = VAETrainConfig()
+    for field in fields(VAETrainConfig):
+        flag = "--" + field.name.replace("_", "-")
+        kind = float if field.name == "time_limit" else type(getattr(defaults, field.name))
+        vae.add_argument(flag, type=kind, default=getattr(defaults, field.name),
+                         help=f"(default {getattr(defaults, field.name)})")
     return parser
 
 
@@ -45,15 +57,32 @@ def main(argv: list[str] | None = None) -> int:
         if args.command is None:
             args = build_parser().parse_args(["pipeline", *(argv or [])])
         return _pipeline(args)
+    if args.command == "vae":
+        config = VAETrainConfig(**{f.name: getattr(args, f.name) for f in fields(VAETrainConfig)})
+        return _train_vae(args.data, Path(args.out), config)
     return _collect(args.net, args.frames, args.seed, Path(args.out),
                     load_yaml_config(args.config) if args.config else None)
+
+
+def _train_vae(data_paths: list[str], out: Path, config: VAETrainConfig) -> int:
+    frames, camera, datasets = load_datasets(data_paths)
+    start = time.perf_counter()
+    model, history = train_vae(frames, config)
+    elapsed = time.perf_counter() - start
+    paths = save_outputs(out, model, camera, frames, history, config, datasets)
+    best = min(history, key=lambda h: h.val_loss)
+    print(f"trained on {len(frames)} frames in {elapsed:.0f} s ({len(history)} epochs);"
+          f" best validation MSE {best.val_mse:.5f} at epoch {best.epoch}")
+    for name, path in paths.items():
+        print(f"  {name:10s} {path}")
+    return 0
 
 
 def _collect(nets: list[str], frames: int, seed: int, out: Path,
              overrides: dict | None = None) -> int:
     start = time.perf_counter()
-    data, meta = collect_frames(nets, frames, seed, overrides)
-    path = save_frames(out, data, meta)
+    data, labels, meta = collect_frames(nets, frames, seed, overrides)
+    path = save_frames(out, data, labels, meta)
     elapsed = time.perf_counter() - start
     preview = path.with_suffix(".preview.png")
     cv2.imwrite(str(preview), cv2.cvtColor(_contact_sheet(data), cv2.COLOR_RGB2BGR))

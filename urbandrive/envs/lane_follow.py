@@ -68,6 +68,11 @@ class LaneFollowEnv(gym.Env):
     lateral_offset: float  # [m] from the lane centre, left +
     heading_error: float  # [rad] ego yaw minus lane heading
 
+    @property
+    def last_action(self) -> tuple[float, float]:
+        """The last clipped action applied, (steer, throttle)."""
+        return self._last_action
+
     def town_raster(self) -> TownRaster:
         """The rasterised town (built on first use, shared within the process)."""
         return town_raster(self.network, self.config["render"]["px_per_m"])

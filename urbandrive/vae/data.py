@@ -4,7 +4,9 @@ This is the paper's "drive around the town and record ~10,000 frames": random
 spawns over the whole town, random turns, steering noise, drifts towards the lane
 edge with recoveries, and varied speeds. Frames are stored exactly as the camera
 observation produces them (uint8, H x W x 3) in an ``.npz`` with a JSON ``meta``
-entry: nets and their hashes, camera config, seed and frame count.
+entry (nets and their hashes, camera config, seed and frame count) and per-frame
+``labels`` (LABELS: lateral offset [m], heading error [rad], speed [m/s]) that the
+linear probe uses; the VAE never sees them.
 """
 
 from __future__ import annotations
@@ -25,31 +27,36 @@ from urbandrive.io import atomic_write
 COLLECT_DRIVER = DriverOptions(target_speed=6.0, speed_range=(2.0, 8.3), steer_noise=0.03,
                                drift_rate=0.15, drift_offset=(0.5, 1.3))
 EPISODE_STEPS = 400  # [steps] short episodes spread the spawns over the town
+LABELS = ("lateral_offset", "heading_error", "speed")
 
 
 def collect_frames(nets: Sequence[str], frames: int, seed: int = 0,
                    env_overrides: dict[str, Any] | None = None,
-                   progress: bool = True) -> tuple[np.ndarray, dict[str, Any]]:
-    """Drive each net in turn and record ``frames`` camera frames in total."""
+                   progress: bool = True) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """Drive each net in turn and record ``frames`` camera frames in total.
+    Returns (frames, labels, meta)."""
     if frames < 1:
         raise ValueError(f"--frames must be at least 1, got {frames}")
     rng = np.random.default_rng(seed)
     shares = np.diff(np.linspace(0, frames, len(nets) + 1).round().astype(int))
-    chunks, net_meta, camera = [], [], None
+    chunks, label_chunks, net_meta, camera = [], [], [], None
     envs = [LaneFollowEnv(**_collect_overrides(net, env_overrides)) for net in nets[:1]]
     bar = tqdm(total=frames, desc="collect", unit="frame", disable=not progress)
     for index, (net, share) in enumerate(zip(nets, shares, strict=True)):
         env = envs[0] if index == 0 else LaneFollowEnv(**_collect_overrides(net, env_overrides))
         try:
-            chunks.append(_drive_and_record(env, int(share), rng, bar))
+            frames_part, labels_part = _drive_and_record(env, int(share), rng, bar)
+            chunks.append(frames_part)
+            label_chunks.append(labels_part)
             net_meta.append({"path": str(env.network.path), "sha256": env.network.sha256})
             camera = env.config["observation"]["camera"]
         finally:
             env.close()
     bar.close()
     meta = {"nets": net_meta, "camera": camera, "seed": seed, "frames": frames,
-            "driver": COLLECT_DRIVER.__dict__, "urbandrive": urbandrive.__version__}
-    return np.concatenate(chunks), meta
+            "driver": COLLECT_DRIVER.__dict__, "labels": list(LABELS),
+            "urbandrive": urbandrive.__version__}
+    return np.concatenate(chunks), np.concatenate(label_chunks), meta
 
 
 def _collect_overrides(net: str, extra: dict[str, Any] | None) -> dict[str, Any]:
@@ -64,29 +71,38 @@ def _collect_overrides(net: str, extra: dict[str, Any] | None) -> dict[str, Any]
 
 
 def _drive_and_record(env: LaneFollowEnv, count: int, rng: np.random.Generator,
-                      bar: tqdm) -> np.ndarray:
+                      bar: tqdm) -> tuple[np.ndarray, np.ndarray]:
     frames = np.empty((count, *env.observation_space.shape), np.uint8)
+    labels = np.empty((count, len(LABELS)), np.float32)
     driver = ScriptedDriver(env, rng, COLLECT_DRIVER)
-    obs, _ = env.reset(seed=int(rng.integers(2**31 - 1)))  # later resets only re-place
+    obs, info = env.reset(seed=int(rng.integers(2**31 - 1)))  # later resets only re-place
     driver.reset()
     done = False
     for i in range(count):
         if done:
-            obs, _ = env.reset()
+            obs, info = env.reset()
             driver.reset()
         frames[i] = obs
-        obs, _, terminated, truncated, _ = env.step(driver.act())
+        labels[i] = [info[name] for name in LABELS]
+        obs, _, terminated, truncated, info = env.step(driver.act())
         done = terminated or truncated
         bar.update(1)
-    return frames
+    return frames, labels
 
 
-def save_frames(path: str | Path, frames: np.ndarray, meta: dict[str, Any]) -> Path:
-    """Write frames and metadata to ``path`` (.npz) atomically."""
+def save_frames(path: str | Path, frames: np.ndarray, labels: np.ndarray,
+                meta: dict[str, Any]) -> Path:
+    """Write frames, labels and metadata to ``path`` (.npz) atomically."""
     path = Path(path)
     with atomic_write(path) as handle:
-        np.savez(handle, frames=frames, meta=np.array(json.dumps(meta)))
+        np.savez(handle, frames=frames, labels=labels, meta=np.array(json.dumps(meta)))
     return path
+
+
+def load_labels(path: str | Path) -> np.ndarray:
+    """The per-frame labels of a dataset (columns named by ``meta["labels"]``)."""
+    with np.load(path, allow_pickle=False) as data:
+        return data["labels"]
 
 
 def load_frames(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
@@ -101,3 +117,18 @@ def load_frames(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
     except (KeyError, ValueError, OSError) as exc:
         raise ValueError(f"{path} is not a frame dataset made by 'train.py collect': {exc}")\
             from None
+
+
+def load_datasets(paths: Sequence[str | Path]) -> tuple[np.ndarray, dict, list[dict]]:
+    """Concatenate datasets made with the same camera; returns frames, camera, metadata."""
+    chunks, metas = [], []
+    for path in paths:
+        frames, meta = load_frames(path)
+        if metas and meta["camera"] != metas[0]["camera"]:
+            raise ValueError(f"{path} was recorded with camera {meta['camera']}, but {paths[0]}"
+                             f" with {metas[0]['camera']}; train on datasets of one camera.")
+        chunks.append(frames)
+        metas.append({**meta, "path": str(path)})
+    if not chunks:
+        raise ValueError("no frame datasets given")
+    return np.concatenate(chunks), metas[0]["camera"], metas

@@ -1,0 +1,160 @@
+"""Frames -> VAE -> frozen latent observation, on tiny budgets with real SUMO and torch."""
+
+import os
+import warnings
+
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+from tests.conftest import TINY_NET
+from urbandrive.cli.train import main as train_main
+from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.vae.data import collect_frames, load_frames, load_labels, save_frames
+from urbandrive.vae.model import VAE, FrozenEncoder, load_vae, save_vae
+from urbandrive.vae.probe import fit_ridge, predict_ridge, r_squared
+from urbandrive.vae.train import VAETrainConfig, evaluate_vae, train_vae
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    """300 frames from the tiny town, saved by the CLI."""
+    out = tmp_path_factory.mktemp("data") / "frames_tiny.npz"
+    assert train_main(["collect", "--net", str(TINY_NET), "--frames", "300", "--seed", "3",
+                       "--out", str(out)]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def checkpoint(dataset, tmp_path_factory):
+    out = tmp_path_factory.mktemp("models") / "vae_tiny.pt"
+    assert train_main(["vae", "--data", str(dataset), "--out", str(out), "--epochs", "1",
+                       "--batch-size", "50"]) == 0
+    return out
+
+
+def test_collected_dataset_format(dataset):
+    frames, meta = load_frames(dataset)
+    assert frames.shape == (300, 64, 64, 3) and frames.dtype == np.uint8
+    assert meta["frames"] == 300 and meta["seed"] == 3
+    assert meta["camera"]["width"] == 64 and len(meta["nets"][0]["sha256"]) == 64
+    assert load_labels(dataset).shape == (300, 3)
+    assert not [p for p in os.listdir(dataset.parent) if p.endswith(".tmp")]
+
+
+def test_collection_is_reproducible_and_varied():
+    first = collect_frames([str(TINY_NET)], 120, seed=9, progress=False)
+    second = collect_frames([str(TINY_NET)], 120, seed=9, progress=False)
+    assert np.array_equal(first[0], second[0])
+    lateral = first[1][:, 0]
+    assert lateral.std() > 0.05  # the noisy driver puts off-centre views in the data
+
+
+@pytest.mark.parametrize("size", [(64, 64), (80, 160), (48, 72)])
+def test_vae_any_camera_size(size):
+    model = VAE(*size)
+    x = torch.rand(2, 3, *size)
+    reconstruction, mu, logvar = model(x)
+    assert reconstruction.shape == x.shape and mu.shape == (2, 64)
+    total, recon, kl = model.loss(x)
+    assert total >= recon + 0.5 * 64 - 1e-4  # the KL term never counts below its tolerance
+
+
+def test_training_reduces_validation_loss():
+    frames, _, _ = collect_frames([str(TINY_NET)], 200, seed=1, progress=False)
+    config = VAETrainConfig(epochs=3, batch_size=50, lr=1e-3, patience=5)
+    torch.manual_seed(config.seed)
+    untrained = VAE()
+    before, _ = evaluate_vae(untrained, frames[:40])
+    model, history = train_vae(frames, config, progress=False)
+    assert len(history) == 3
+    assert history[-1].val_loss < before
+
+
+def test_checkpoint_round_trip(checkpoint, dataset):
+    model, meta = load_vae(checkpoint)
+    frames, data_meta = load_frames(dataset)
+    assert meta["camera"] == data_meta["camera"] and meta["kwargs"]["latent_dim"] == 64
+    for suffix in (".recon.png", ".losses.png", ".history.csv"):
+        assert checkpoint.with_suffix(suffix).is_file()
+    resaved = checkpoint.parent / "copy.pt"
+    save_vae(resaved, model, meta["camera"])
+    again, _ = load_vae(resaved)
+    encoder_a, encoder_b = FrozenEncoder(model), FrozenEncoder(again)
+    assert np.allclose(encoder_a(frames[:4]), encoder_b(frames[:4]), atol=1e-6)
+    eager, _ = model.encode(torch.from_numpy(frames[:4]).permute(0, 3, 1, 2).float() / 255)
+    assert np.allclose(encoder_a(frames[:4]), eager.numpy(), atol=1e-4)
+
+
+def test_latent_observation_passes_checks(checkpoint):
+    for extras in ([], ["speed", "action"]):
+        env = LaneFollowEnv(net=str(TINY_NET), observation={
+            "type": "latent", "vae": str(checkpoint), "latent_extras": extras})
+        try:
+            assert env.observation_space.shape == (64 + 3 * bool(extras),)
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                gym_check_env(env, skip_render_check=True)
+                sb3_check_env(env, warn=True)
+            obs, _ = env.reset(seed=0)
+            obs2, *_ = env.step(np.array([0.1, 0.5], np.float32))
+            if extras:
+                assert obs2[-2:] == pytest.approx([0.1, 0.5])
+        finally:
+            env.close()
+
+
+def test_camera_mismatch_names_both_configs(checkpoint):
+    with pytest.raises(ValueError, match=r"trained on camera .*'width': 64.*this env's camera"
+                                         r" is .*'width': 96.*differ in width"):
+        LaneFollowEnv(net=str(TINY_NET), observation={
+            "type": "latent", "vae": str(checkpoint), "camera": {"width": 96}})
+
+
+def test_not_a_checkpoint(dataset, tmp_path):
+    with pytest.raises(ValueError, match="not a urbandrive VAE checkpoint"):
+        load_vae(dataset)
+    with pytest.raises(FileNotFoundError, match="VAE checkpoint not found"):
+        load_vae(tmp_path / "missing.pt")
+
+
+def test_checkpoint_with_code_is_refused(tmp_path):
+    path = tmp_path / "evil.pt"
+
+    class Payload:
+        def __reduce__(self):
+            return (os.system, ("echo pwned > " + str(tmp_path / "pwned"),))
+
+    torch.save({"meta": Payload()}, path)
+    with pytest.raises(ValueError, match="not a urbandrive VAE checkpoint"):
+        load_vae(path)
+    assert not (tmp_path / "pwned").exists()
+
+
+def test_latent_without_vae_path():
+    with pytest.raises(ValueError, match="needs observation.vae"):
+        LaneFollowEnv(net=str(TINY_NET), observation="latent")
+
+
+def test_datasets_with_different_cameras_refused(dataset, tmp_path, capsys):
+    frames, labels, meta = collect_frames([str(TINY_NET)], 20, seed=0, progress=False,
+                                          env_overrides={"observation": {"camera": {
+                                              "width": 48, "height": 48}}})
+    other = save_frames(tmp_path / "small.npz", frames, labels, meta)
+    from urbandrive.cli import run_cli
+
+    code = run_cli(train_main, ["vae", "--data", str(dataset), str(other),
+                                "--out", str(tmp_path / "x.pt")])
+    assert code == 2 and "train on datasets of one camera" in capsys.readouterr().err
+    assert not (tmp_path / "x.pt").exists()
+
+
+def test_ridge_probe_recovers_a_linear_signal():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(400, 16))
+    y = np.stack([x[:, 0] * 2 - x[:, 3], np.sin(x[:, 5])], axis=1)
+    model = fit_ridge(x[:300], y[:300], alpha=1e-3)
+    scores = r_squared(y[300:], predict_ridge(model, x[300:]))
+    assert scores[0] > 0.999 and 0.3 < scores[1] < 0.95  # linear part exact, sine partly

@@ -1,0 +1,217 @@
+"""The paper's VAE: four stride-2 conv layers (32, 64, 128, 256), 64-d latent, mirrored
+transposed-conv decoder. Works for any frame size of at least 46 px a side (smaller
+frames are padded).
+
+Checkpoints are one ``.pt`` file holding plain tensors and a JSON string (constructor
+arguments, the camera config of the frames, training summary), loaded with
+``torch.load(weights_only=True)`` so that a file can never run code.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from urbandrive.io import atomic_write
+
+CHECKPOINT_FORMAT = "urbandrive-vae/1"
+CHANNELS = (32, 64, 128, 256)
+KERNEL, STRIDE = 4, 2
+MIN_SIZE = 46  # [px] smallest side the four valid convolutions can take; smaller is padded
+
+
+def conv_sizes(size: int) -> list[int]:
+    """Side lengths through the encoder, input first: s' = (s - 4) // 2 + 1."""
+    sizes = [max(size, MIN_SIZE)]
+    for _ in CHANNELS:
+        sizes.append((sizes[-1] - KERNEL) // STRIDE + 1)
+    return sizes
+
+
+class VAE(nn.Module):
+    """World-Models-style convolutional VAE on RGB frames, (N, 3, H, W) floats in [0, 1].
+
+    Encoder: 4 x (Conv2d k4 s2, ReLU) with 32/64/128/256 channels, then linear heads for
+    mu and log sigma^2. Decoder: linear, then transposed convolutions that mirror the
+    encoder's sizes exactly, sigmoid output. Any frame size works.
+    """
+
+    def __init__(self, height: int = 64, width: int = 64, latent_dim: int = 64,
+                 kl_tolerance: float = 0.5) -> None:
+        super().__init__()
+        self.kwargs = {"height": height, "width": width, "latent_dim": latent_dim,
+                       "kl_tolerance": kl_tolerance}
+        self.height, self.width, self.latent_dim = height, width, latent_dim
+        self.kl_tolerance = kl_tolerance  # free nats per latent dimension
+        rows, cols = conv_sizes(height), conv_sizes(width)
+        self.padded = (rows[0], cols[0])
+        self.grid = (rows[-1], cols[-1])
+        layers, previous = [], 3
+        for channels in CHANNELS:
+            layers += [nn.Conv2d(previous, channels, KERNEL, stride=STRIDE), nn.ReLU()]
+            previous = channels
+        self.encoder = nn.Sequential(*layers, nn.Flatten())
+        flat = CHANNELS[-1] * self.grid[0] * self.grid[1]
+        self.fc_mu = nn.Linear(flat, latent_dim)
+        self.fc_logvar = nn.Linear(flat, latent_dim)
+        self.fc_decode = nn.Linear(latent_dim, flat)
+        self.decoder = nn.Sequential(*self._decoder_layers(rows, cols))
+
+    @staticmethod
+    def _decoder_layers(rows: list[int], cols: list[int]) -> list[nn.Module]:
+        layers: list[nn.Module] = []
+        outs = (*CHANNELS[-2::-1], 3)
+        for i, (channels_in, channels_out) in enumerate(zip(CHANNELS[::-1], outs,
+                                                            strict=True)):
+            target = len(CHANNELS) - 1 - i  # the encoder size this layer restores
+            extra = ((rows[target] - KERNEL) % STRIDE, (cols[target] - KERNEL) % STRIDE)
+            layers += [nn.ConvTranspose2d(channels_in, channels_out, KERNEL, stride=STRIDE,
+                                          output_padding=extra), nn.ReLU()]
+        layers[-1] = nn.Sigmoid()
+        return layers
+
+    def _pad(self, x: torch.Tensor) -> torch.Tensor:
+        pad_h, pad_w = self.padded[0] - x.shape[-2], self.padded[1] - x.shape[-1]
+        return F.pad(x, (0, pad_w, 0, pad_h), mode="replicate") if pad_h or pad_w else x
+
+    def encode(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(mu, log variance) of q(z | x)."""
+        features = self.encoder(self._pad(x))
+        return self.fc_mu(features), self.fc_logvar(features)
+
+    def decode(self, z: torch.Tensor) -> torch.Tensor:
+        grid = self.fc_decode(z).view(-1, CHANNELS[-1], *self.grid)
+        return self.decoder(grid)[..., : self.height, : self.width]
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        mu, logvar = self.encode(x)
+        z = mu + torch.randn_like(mu) * torch.exp(0.5 * logvar)  # reparameterisation
+        return self.decode(z), mu, logvar
+
+    def loss(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(total, reconstruction, KL), each a batch mean of per-image sums. The KL term
+        counts only above ``kl_tolerance * latent_dim`` (World-Models style)."""
+        reconstruction, mu, logvar = self(x)
+        recon = F.mse_loss(reconstruction, x, reduction="none").sum(dim=(1, 2, 3)).mean()
+        kl = (-0.5 * (1 + logvar - mu.pow(2) - logvar.exp()).sum(dim=1)).mean()
+        floor = torch.tensor(self.kl_tolerance * self.latent_dim, device=x.device)
+        return recon + torch.maximum(kl, floor), recon, kl
+
+
+def frames_to_tensor(frames: np.ndarray | torch.Tensor) -> torch.Tensor:
+    """uint8 (N, H, W, 3) -> float (N, 3, H, W) in [0, 1], channels-last in memory."""
+    tensor = torch.as_tensor(frames)
+    return tensor.permute(0, 3, 1, 2).float().div_(255.0).contiguous(
+        memory_format=torch.channels_last)
+
+
+def save_vae(path: str | Path, model: VAE, camera: dict[str, Any],
+             extra: dict[str, Any] | None = None) -> Path:
+    """Write the checkpoint atomically: weights, constructor args, camera config."""
+    meta = {"format": CHECKPOINT_FORMAT, "kwargs": model.kwargs, "camera": camera,
+            **(extra or {})}
+    state = {key: value.detach().cpu().contiguous() for key, value in
+             model.state_dict().items()}
+    path = Path(path)
+    with atomic_write(path) as handle:
+        torch.save({"state_dict": state, "meta": json.dumps(meta)}, handle)
+    return path
+
+
+def load_vae(path: str | Path) -> tuple[VAE, dict[str, Any]]:
+    """Rebuild a VAE from its checkpoint (no code from the file is ever executed)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"VAE checkpoint not found: {path}. Train one with"
+                                " 'python train.py vae --data FRAMES.npz --out PATH'.")
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=True)
+        meta = json.loads(blob["meta"])
+        state = blob["state_dict"]
+    except Exception as exc:  # noqa: BLE001 - pickle, zip and key errors alike
+        raise ValueError(f"{path} is not a urbandrive VAE checkpoint ({type(exc).__name__}:"
+                         f" {exc}). Train one with 'python train.py vae'.") from None
+    if not isinstance(meta, dict) or meta.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{path} is not a urbandrive VAE checkpoint (format"
+                         f" {meta.get('format') if isinstance(meta, dict) else None!r},"
+                         f" expected {CHECKPOINT_FORMAT!r}).")
+    model = VAE(**meta["kwargs"])
+    model.load_state_dict(state)
+    model.eval()
+    return model, meta
+
+
+_CACHE: dict[tuple[str, float], tuple[VAE, dict[str, Any]]] = {}
+
+
+def load_vae_cached(path: str | Path) -> tuple[VAE, dict[str, Any]]:
+    """:func:`load_vae`, once per process and file version (envs share the model)."""
+    resolved = Path(path).expanduser().resolve()
+    key = (str(resolved), resolved.stat().st_mtime if resolved.is_file() else 0.0)
+    if key not in _CACHE:
+        _CACHE[key] = load_vae(resolved)
+    return _CACHE[key]
+
+
+def check_camera(meta: dict[str, Any], camera: dict[str, Any], path: str | Path) -> None:
+    """Refuse a checkpoint trained on frames from a different camera."""
+    if meta["camera"] != camera:
+        differ = sorted(k for k in set(camera) | set(meta["camera"])
+                        if camera.get(k) != meta["camera"].get(k))
+        raise ValueError(
+            f"VAE {path} was trained on camera {meta['camera']}, but this env's camera is"
+            f" {camera} (they differ in {', '.join(differ)}). Use the checkpoint's camera"
+            " settings (observation.camera) or train a VAE on frames from this camera.")
+
+
+class _MeanEncoder(nn.Module):
+    """frames (N, 3, H, W) in [0, 1] -> mu: the part of the VAE a latent agent needs."""
+
+    def __init__(self, model: VAE) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.model.encode(x)[0]
+
+
+class FrozenEncoder:
+    """The VAE's encoder, frozen: frames in, latent means out (no sampling, no grads).
+
+    For speed it is traced once and optimised for inference (fused oneDNN conv + ReLU,
+    ~1.4x faster per frame on CPU); if tracing is unavailable it runs eagerly.
+    """
+
+    def __init__(self, model: VAE) -> None:
+        self.model = model.eval()
+        for parameter in self.model.parameters():
+            parameter.requires_grad_(False)
+        self.latent_dim = model.latent_dim
+        self._forward = self._optimised(model)
+
+    @staticmethod
+    def _optimised(model: VAE):
+        example = torch.zeros(1, 3, model.height, model.width)
+        module = _MeanEncoder(model).eval()
+        try:
+            with warnings.catch_warnings(), torch.inference_mode():
+                warnings.simplefilter("ignore")  # TorchScript is deprecated, still shipped
+                return torch.jit.optimize_for_inference(torch.jit.trace(module, example))
+        except Exception:  # noqa: BLE001 - any tracing failure falls back to eager
+            return module
+
+    @torch.inference_mode()
+    def __call__(self, frames: np.ndarray) -> np.ndarray:
+        """uint8 (N, H, W, 3) or (H, W, 3) -> float32 (N, latent) or (latent,)."""
+        single = frames.ndim == 3
+        batch = torch.from_numpy(np.ascontiguousarray(frames[None] if single else frames))
+        x = batch.permute(0, 3, 1, 2).float().div_(255.0).contiguous()
+        out = self._forward(x).numpy().astype(np.float32, copy=True)
+        return out[0] if single else out

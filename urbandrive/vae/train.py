@@ -1,0 +1,191 @@
+"""Offline VAE training on collected frames: train/validation split, progress bar,
+early stopping on validation loss, atomic checkpoint, reconstruction and loss PNGs.
+
+Speed on a 2-core CPU comes from keeping the frames as one uint8 tensor in memory
+(converted per batch), channels-last convolutions and all cores for torch.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from urbandrive.vae.model import VAE, frames_to_tensor, save_vae
+
+
+@dataclass
+class VAETrainConfig:
+    """Defaults are the paper's (Adam, lr 1e-4, batch 100, 64-d latent)."""
+
+    epochs: int = 30
+    batch_size: int = 100
+    lr: float = 1e-4
+    latent_dim: int = 64
+    kl_tolerance: float = 0.5  # free nats per latent dimension
+    val_fraction: float = 0.1
+    patience: int = 3  # epochs without validation improvement before stopping
+    time_limit: float | None = None  # [s] stop after the epoch that passes it
+    seed: int = 0
+
+    def check(self) -> None:
+        if self.epochs < 1 or self.batch_size < 1 or self.lr <= 0:
+            raise ValueError("epochs, batch_size and lr must be positive")
+        if not 0.0 < self.val_fraction < 0.5:
+            raise ValueError(f"val_fraction must be in (0, 0.5), got {self.val_fraction}")
+
+
+@dataclass
+class EpochStats:
+    epoch: int
+    train_loss: float
+    train_recon: float
+    train_kl: float
+    val_loss: float
+    val_mse: float  # per-pixel, per-channel mean squared error of the mean decoding
+    seconds: float  # [s] since training started
+
+
+def split_indices(count: int, val_fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Shuffled train and validation indices."""
+    order = np.random.default_rng(seed).permutation(count)
+    n_val = max(1, int(round(count * val_fraction)))
+    if count - n_val < 1:
+        raise ValueError(f"need at least 2 frames to train a VAE, got {count}")
+    return order[n_val:], order[:n_val]
+
+
+def train_vae(frames: np.ndarray, config: VAETrainConfig,
+              progress: bool = True) -> tuple[VAE, list[EpochStats]]:
+    """Train on uint8 frames (N, H, W, 3); return the best model (by validation loss)."""
+    config.check()
+    torch.manual_seed(config.seed)
+    torch.set_num_threads(os.cpu_count() or 1)
+    data = torch.from_numpy(np.ascontiguousarray(frames))
+    train_idx, val_idx = split_indices(len(data), config.val_fraction, config.seed)
+    model = VAE(frames.shape[1], frames.shape[2], config.latent_dim, config.kl_tolerance)
+    model = model.to(memory_format=torch.channels_last)
+    optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
+    rng = np.random.default_rng(config.seed + 1)
+    history: list[EpochStats] = []
+    best_loss, best_state, stale, start = math.inf, None, 0, time.perf_counter()
+    for epoch in range(1, config.epochs + 1):
+        sums = _train_epoch(model, optimiser, data, rng.permutation(train_idx),
+                            config.batch_size, epoch, progress)
+        val_loss, val_mse = evaluate_vae(model, data[val_idx], config.batch_size)
+        history.append(EpochStats(epoch, *sums, val_loss, val_mse,
+                                  time.perf_counter() - start))
+        if val_loss < best_loss - 1e-6:
+            best_loss, best_state, stale = val_loss, copy.deepcopy(model.state_dict()), 0
+        else:
+            stale += 1
+        if progress:
+            tqdm.write(f"epoch {epoch}: val loss {val_loss:.1f}  val MSE {val_mse:.5f}")
+        if stale >= config.patience or (config.time_limit is not None
+                                        and time.perf_counter() - start > config.time_limit):
+            break
+    model.load_state_dict(best_state)
+    return model.eval(), history
+
+
+def _train_epoch(model: VAE, optimiser: torch.optim.Optimizer, data: torch.Tensor,
+                 order: np.ndarray, batch_size: int, epoch: int,
+                 progress: bool) -> tuple[float, float, float]:
+    model.train()
+    totals = np.zeros(3)
+    batches = range(0, len(order), batch_size)
+    bar = tqdm(batches, desc=f"vae epoch {epoch}", unit="batch", disable=not progress,
+               leave=False)
+    for count, begin in enumerate(bar, start=1):
+        x = frames_to_tensor(data[order[begin:begin + batch_size]])
+        loss, recon, kl = model.loss(x)
+        optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        optimiser.step()
+        totals += [loss.item(), recon.item(), kl.item()]
+        bar.set_postfix(loss=f"{totals[0] / count:.1f}", recon=f"{totals[1] / count:.1f}",
+                        kl=f"{totals[2] / count:.1f}")
+    return tuple(totals / max(len(batches), 1))
+
+
+@torch.inference_mode()
+def evaluate_vae(model: VAE, frames: torch.Tensor | np.ndarray,
+                 batch_size: int = 200) -> tuple[float, float]:
+    """(loss, per-pixel MSE of the mean reconstruction) over uint8 frames."""
+    model.eval()
+    loss_sum, sq_sum, count = 0.0, 0.0, 0
+    for begin in range(0, len(frames), batch_size):
+        x = frames_to_tensor(frames[begin:begin + batch_size])
+        loss, _, _ = model.loss(x)
+        mu, _ = model.encode(x)
+        sq_sum += float(((model.decode(mu) - x) ** 2).sum())
+        loss_sum += float(loss) * len(x)
+        count += len(x)
+    return loss_sum / count, sq_sum / (count * int(np.prod(frames.shape[1:])))
+
+
+@torch.inference_mode()
+def reconstruct(model: VAE, frames: np.ndarray) -> np.ndarray:
+    """uint8 mean reconstructions of uint8 frames."""
+    mu, _ = model.encode(frames_to_tensor(frames))
+    out = model.decode(mu).permute(0, 2, 3, 1).numpy()
+    return np.clip(out * 255.0 + 0.5, 0, 255).astype(np.uint8)
+
+
+def save_outputs(out: Path, model: VAE, camera: dict[str, Any], frames: np.ndarray,
+                 history: list[EpochStats], config: VAETrainConfig,
+                 datasets: list[dict[str, Any]]) -> dict[str, Path]:
+    """Checkpoint plus ``<out>.recon.png``, ``<out>.losses.png`` and ``<out>.history.csv``."""
+    import cv2
+
+    _, val_idx = split_indices(len(frames), config.val_fraction, config.seed)
+    summary = {"train": asdict(config), "datasets": datasets,
+               "history": [asdict(h) for h in history]}
+    paths = {"checkpoint": save_vae(out, model, camera, summary)}
+    sample = frames[np.sort(val_idx)[:16]]
+    grid = np.concatenate([np.concatenate(list(sample), axis=1),
+                           np.concatenate(list(reconstruct(model, sample)), axis=1)], axis=0)
+    grid = cv2.resize(grid, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)
+    paths["recon"] = out.with_suffix(".recon.png")
+    cv2.imwrite(str(paths["recon"]), cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))
+    paths["losses"] = out.with_suffix(".losses.png")
+    _plot_losses(history, paths["losses"])
+    paths["history"] = out.with_suffix(".history.csv")
+    _write_history(history, paths["history"])
+    return paths
+
+
+def _plot_losses(history: list[EpochStats], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    epochs = [h.epoch for h in history]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.2))
+    left.plot(epochs, [h.train_loss for h in history], label="train loss")
+    left.plot(epochs, [h.val_loss for h in history], label="validation loss")
+    left.set_xlabel("epoch")
+    left.legend()
+    right.plot(epochs, [h.val_mse for h in history], color="C2")
+    right.set_xlabel("epoch")
+    right.set_ylabel("validation MSE per pixel")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _write_history(history: list[EpochStats], path: Path) -> None:
+    from urbandrive.io import atomic_write_text
+
+    fields = list(asdict(history[0]))
+    lines = [",".join(fields)] + [",".join(str(v) for v in asdict(h).values()) for h in history]
+    atomic_write_text(path, "\n".join(lines) + "\n")
