@@ -35,7 +35,9 @@ def build_parser() -> argparse.ArgumentParser:
 def evaluate_scripted(net: str, episodes: int, seed: int,
                       overrides: dict | None = None) -> list[EpisodeRecord]:
     """Episodes of the noise-free scripted driver; episode i uses seed ``seed + i``."""
-    env = LaneFollowEnv(**{**(overrides or {}), "net": net, "observation": "kinematics"})
+    overrides = dict(overrides or {})
+    overrides["observation"] = {**overrides.get("observation", {}), "type": "kinematics"}
+    env = LaneFollowEnv(**{**overrides, "net": net})
     records, tracker = [], EpisodeTracker()
     try:
         for episode in range(episodes):

@@ -1,7 +1,7 @@
 """``python train.py [COMMAND]``: the urbandrive pipeline.
 
 Commands:
-  pipeline (default)  collect frames on the default town, then run what else exists
+  pipeline (default)  collect frames on one town, then train the VAE on them
   collect             record front-camera frames with the noisy scripted driver
   vae                 train the VAE offline on collected frames
 """
@@ -31,7 +31,10 @@ def build_parser() -> argparse.ArgumentParser:
     pipeline.add_argument("--net", default="grid", help="bundled town name or net path")
     pipeline.add_argument("--frames", type=int, default=10000)
     pipeline.add_argument("--seed", type=int, default=0)
-    pipeline.add_argument("--out", default="data", help="output folder")
+    pipeline.add_argument("--data-dir", default="data", help="where frames go")
+    pipeline.add_argument("--model-dir", default="models", help="where the VAE goes")
+    pipeline.add_argument("--vae-time-limit", type=float, default=300.0,
+                          help="[s] stop VAE training after the epoch that passes this")
     collect = commands.add_parser("collect", help="record camera frames")
     collect.add_argument("--net", action="append", required=True,
                          help="bundled town name or net path; repeat for several")
@@ -93,7 +96,10 @@ def _collect(nets: list[str], frames: int, seed: int, out: Path,
 
 def _pipeline(args: argparse.Namespace) -> int:
     name = Path(args.net).name.split(".")[0]
-    return _collect([args.net], args.frames, args.seed, Path(args.out) / f"frames_{name}.npz")
+    frames = Path(args.data_dir) / f"frames_{name}.npz"
+    _collect([args.net], args.frames, args.seed, frames)
+    config = VAETrainConfig(seed=args.seed, time_limit=args.vae_time_limit)
+    return _train_vae([str(frames)], Path(args.model_dir) / f"vae_{name}.pt", config)
 
 
 def _contact_sheet(frames: np.ndarray, columns: int = 8, rows: int = 4) -> np.ndarray:

@@ -1,0 +1,56 @@
+"""The CLIs as a user runs them: one readable line and a non-zero exit for bad input."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import FIXTURES, TINY_NET
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=300)
+
+
+@pytest.mark.parametrize("net, message", [
+    ("nowhere.net.xml", "SUMO network not found"),
+    (str(FIXTURES / "not_a_net.xml"), "is not a SUMO network"),
+    (str(FIXTURES / "sidewalk_only.net.xml"), "no lane that vClass 'passenger' may use"),
+])
+def test_bad_net_gives_one_line_and_exit_2(net, message):
+    for script in (["train.py", "collect", "--frames", "5", "--out", "/tmp/x.npz"],
+                   ["evaluate.py", "--episodes", "1"]):
+        result = run(*script, "--net", net)
+        assert result.returncode == 2
+        errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+        assert len(errors) == 1 and message in errors[0]
+        assert "Traceback" not in result.stderr
+
+
+def test_unknown_config_key_in_yaml(tmp_path):
+    config = tmp_path / "env.yml"
+    config.write_text("observation:\n  camra: {width: 32}\n")
+    result = run("evaluate.py", "--net", str(TINY_NET), "--episodes", "1", "--config",
+                 str(config))
+    assert result.returncode == 2 and "unknown config key 'observation.camra'" in result.stderr
+
+
+def test_missing_dataset_for_vae(tmp_path):
+    result = run("train.py", "vae", "--data", str(tmp_path / "none.npz"), "--out",
+                 str(tmp_path / "v.pt"))
+    assert result.returncode == 2 and "frame dataset not found" in result.stderr
+
+
+def test_evaluate_scripted_writes_eval_json(tmp_path):
+    out = tmp_path / "eval.json"
+    result = run("evaluate.py", "--net", str(TINY_NET), "--episodes", "2", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    assert "success rate" in result.stdout
+    summary = json.loads(out.read_text())[str(TINY_NET)]["summary"]
+    assert summary["episodes"] == 2 and summary["total_km"] > 0
+    assert set(summary["infractions_per_km"]) >= {"off_road", "wrong_way", "collision", "stuck"}
