@@ -4,8 +4,9 @@
 <netconvertConfiguration xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/netconvertConfiguration.xsd">
 
     <input>
-        <node-files value="arterial.nod.xml"/>
-        <edge-files value="arterial.edg.xml"/>
+        <node-files value=".build/arterial.nod.xml"/>
+        <edge-files value=".build/arterial.edg.xml"/>
+        <connection-files value=".build/arterial.con.xml"/>
         <type-files value="arterial.typ.xml"/>
     </input>
 
@@ -19,6 +20,8 @@
 
     <junctions>
         <no-turnarounds.except-deadend value="true"/>
+        <junctions.corner-detail value="10"/>
+        <junctions.internal-link-detail value="16"/>
     </junctions>
 
     <pedestrian>
@@ -29,7 +32,7 @@
 </netconvertConfiguration>
 -->
 
-<net version="1.20" junctionCornerDetail="5" walkingareas="true" limitTurnSpeed="5.50" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/net_file.xsd">
+<net version="1.20" junctionCornerDetail="10" junctionLinkDetail="16" walkingareas="true" limitTurnSpeed="5.50" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/net_file.xsd">
 
     <location netOffset="0.00,0.00" convBoundary="0.00,0.00,900.00,700.00" origBoundary="0.00,0.00,900.00,700.00" projParameter="!"/>
 
@@ -38,2442 +41,2178 @@
     <type id="local" priority="1" numLanes="1" speed="8.33"/>
 
     <edge id=":n0_0_0" function="internal">
-        <lane id=":n0_0_0_0" index="0" disallow="pedestrian" speed="7.10" length="10.97" shape="-1.60,5.20 -1.18,2.22 0.10,0.10 2.22,-1.17 5.20,-1.60"/>
+        <lane id=":n0_0_0_0" index="0" disallow="pedestrian" speed="8.33" length="2.58" shape="6.47,4.67 6.28,4.81 6.12,4.94 5.97,5.06 5.84,5.16 5.73,5.26 5.62,5.35 5.53,5.44 5.44,5.53 5.35,5.63 5.26,5.73 5.16,5.85 5.05,5.98 4.94,6.12 4.81,6.29 4.66,6.48"/>
     </edge>
     <edge id=":n0_0_1" function="internal">
-        <lane id=":n0_0_1_0" index="0" disallow="pedestrian" speed="5.37" length="5.81" shape="5.20,1.60 3.62,1.82 2.50,2.50 1.82,3.62 1.60,5.20"/>
+        <lane id=":n0_0_1_0" index="0" disallow="pedestrian" speed="8.33" length="3.40" shape="2.13,4.52 2.33,4.27 2.50,4.05 2.65,3.85 2.79,3.68 2.91,3.53 3.04,3.39 3.15,3.27 3.28,3.15 3.40,3.03 3.54,2.91 3.69,2.78 3.86,2.64 4.06,2.49 4.28,2.32 4.53,2.13"/>
     </edge>
-    <edge id=":n0_0_c0" function="crossing" crossingEdges="ns_n0_0_n0_1 -ns_n0_0_n0_1">
-        <lane id=":n0_0_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="3.20,3.20 -3.20,3.20" outlineShape="3.30,5.20 -3.30,5.20 -4.64,1.20 -4.91,2.02 -5.20,5.20 -3.40,5.20 -3.20,1.20 3.20,1.20 5.20,3.20 4.59,3.26 4.09,3.42 3.70,3.70 3.42,4.09 3.26,4.59"/>
+    <edge id=":n0_0_c0" function="crossing" crossingEdges="ew_n0_0_n1_0 -ew_n0_0_n1_0">
+        <lane id=":n0_0_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.41" width="4.00" shape="1.97,2.08 5.87,7.16" outlineShape="3.55,0.86 7.46,5.94 6.87,8.19 7.51,8.68 8.67,7.52 7.51,6.02 4.28,8.38 0.38,3.30 0.12,2.96 0.87,3.53 1.16,3.17 1.40,2.85 1.61,2.59 1.80,2.36 1.99,2.16 2.17,1.98 2.37,1.80 2.60,1.61 2.86,1.39 3.18,1.15"/>
     </edge>
     <edge id=":n0_0_w0" function="walkingarea">
-        <lane id=":n0_0_w0_0" index="0" allow="pedestrian" speed="2.78" length="8.91" width="4.00" shape="5.20,-3.20 5.20,-5.20 2.02,-4.91 -0.58,-4.04 -2.60,-2.60 -4.04,-0.58 -4.91,2.02 -5.20,5.20 -3.20,5.20 -2.97,2.63 -2.27,0.53 -1.10,-1.10 0.53,-2.27 2.63,-2.97"/>
+        <lane id=":n0_0_w0_0" index="0" allow="pedestrian" speed="2.78" length="1.79" width="4.00" shape="5.93,7.46 7.51,8.68 8.67,7.52 7.44,5.94 7.24,6.10 7.06,6.24 6.91,6.36 6.78,6.47 6.67,6.57 6.57,6.68 6.46,6.79 6.35,6.92 6.23,7.07 6.09,7.24"/>
     </edge>
     <edge id=":n0_0_w1" function="walkingarea">
-        <lane id=":n0_0_w1_0" index="0" allow="pedestrian" speed="2.78" length="1.96" width="4.00" shape="3.20,5.20 5.20,5.20 5.20,3.20 4.59,3.26 4.09,3.42 3.70,3.70 3.42,4.09 3.26,4.59"/>
+        <lane id=":n0_0_w1_0" index="0" allow="pedestrian" speed="2.78" length="2.79" width="4.00" shape="3.56,0.86 2.34,-0.73 1.91,-0.40 1.55,-0.12 1.25,0.12 1.00,0.33 0.77,0.54 0.56,0.75 0.35,0.98 0.13,1.23 -0.11,1.53 -0.39,1.89 -0.71,2.32 0.87,3.53 1.16,3.17 1.40,2.85 1.61,2.59 1.80,2.36 1.99,2.16 2.17,1.98 2.37,1.80 2.60,1.61 2.86,1.39 3.18,1.15"/>
     </edge>
     <edge id=":n0_1_0" function="internal">
-        <lane id=":n0_1_0_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="-1.60,187.20 -1.60,172.80"/>
+        <lane id=":n0_1_0_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="-1.60,195.20 -1.60,164.80"/>
     </edge>
     <edge id=":n0_1_1" function="internal">
-        <lane id=":n0_1_1_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="-1.60,187.20 -1.05,183.35 -0.96,183.20"/>
-    </edge>
-    <edge id=":n0_1_6" function="internal">
-        <lane id=":n0_1_6_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="-0.96,183.20 0.60,180.60 3.35,178.95 7.20,178.40"/>
+        <lane id=":n0_1_1_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="-1.60,195.20 -1.53,193.03 -1.30,191.02 -0.93,189.15 -0.41,187.43 0.27,185.87 1.09,184.45 2.06,183.18 3.18,182.06 4.45,181.09 5.87,180.27 7.43,179.59 9.15,179.07 11.02,178.70 13.03,178.47 15.20,178.40"/>
     </edge>
     <edge id=":n0_1_2" function="internal">
-        <lane id=":n0_1_2_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="7.20,181.60 4.75,181.95 3.00,183.00 1.95,184.75 1.60,187.20"/>
+        <lane id=":n0_1_2_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="15.20,181.60 13.45,181.66 11.82,181.84 10.30,182.14 8.91,182.57 7.64,183.11 6.50,183.78 5.47,184.56 4.56,185.47 3.78,186.50 3.11,187.64 2.57,188.91 2.14,190.30 1.84,191.82 1.66,193.45 1.60,195.20"/>
     </edge>
     <edge id=":n0_1_3" function="internal">
-        <lane id=":n0_1_3_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="7.20,181.60 3.35,181.05 0.60,179.40 -1.05,176.65 -1.60,172.80"/>
+        <lane id=":n0_1_3_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="15.20,181.60 13.03,181.53 11.02,181.30 9.15,180.93 7.43,180.41 5.87,179.73 4.45,178.91 3.18,177.94 2.06,176.82 1.09,175.55 0.27,174.13 -0.41,172.57 -0.93,170.85 -1.30,168.98 -1.53,166.97 -1.60,164.80"/>
     </edge>
     <edge id=":n0_1_4" function="internal">
-        <lane id=":n0_1_4_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="1.60,172.80 1.95,175.25 3.00,177.00 3.20,177.12"/>
+        <lane id=":n0_1_4_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="1.60,164.80 1.66,166.55 1.84,168.18 2.14,169.70 2.57,171.09 3.11,172.36 3.78,173.50 4.56,174.53 5.47,175.44 6.50,176.22 7.64,176.89 8.91,177.43 10.30,177.86 11.82,178.16 13.45,178.34 15.20,178.40"/>
     </edge>
     <edge id=":n0_1_5" function="internal">
-        <lane id=":n0_1_5_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="1.60,172.80 1.60,187.20"/>
-    </edge>
-    <edge id=":n0_1_7" function="internal">
-        <lane id=":n0_1_7_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="3.20,177.12 4.75,178.05 7.20,178.40"/>
+        <lane id=":n0_1_5_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="1.60,164.80 1.60,195.20"/>
     </edge>
     <edge id=":n0_1_c0" function="crossing" crossingEdges="ns_n0_1_n0_2 -ns_n0_1_n0_2">
-        <lane id=":n0_1_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="3.20,185.20 -3.20,185.20" outlineShape="3.20,187.20 -3.20,187.20 -3.20,183.20 7.20,183.20 5.98,183.31 4.98,183.64 4.20,184.20 3.64,184.98 3.31,185.98"/>
+        <lane id=":n0_1_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="3.20,193.20 -3.20,193.20" outlineShape="3.20,195.20 -3.20,195.20 -3.20,191.20 3.61,191.20 3.30,193.12"/>
     </edge>
     <edge id=":n0_1_c1" function="crossing" crossingEdges="ew_n0_1_n1_1 -ew_n0_1_n1_1">
-        <lane id=":n0_1_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="5.20,176.80 5.20,183.20" outlineShape="7.20,176.70 7.20,183.30 3.20,187.20 5.20,187.20 7.20,185.20 7.20,183.20 3.20,187.20 3.20,172.80 3.31,174.02 3.64,175.02 4.20,175.80 4.98,176.36 5.98,176.69"/>
+        <lane id=":n0_1_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="13.20,176.80 13.20,183.20" outlineShape="15.20,176.70 15.20,183.30 13.12,183.30 11.23,183.60 11.20,176.39 13.12,176.70"/>
     </edge>
     <edge id=":n0_1_c2" function="crossing" crossingEdges="-ns_n0_0_n0_1 ns_n0_0_n0_1">
-        <lane id=":n0_1_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="-3.20,174.80 3.20,174.80" outlineShape="-3.20,172.80 3.20,172.80 3.31,174.02 3.64,175.02 4.20,175.80 4.98,176.36 5.31,176.47 3.20,176.80 -3.20,176.80"/>
+        <lane id=":n0_1_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="-3.20,166.80 3.20,166.80" outlineShape="-3.20,164.80 3.20,164.80 3.30,164.80 3.20,164.80 3.30,166.88 3.60,168.77 -3.20,168.80"/>
     </edge>
     <edge id=":n0_1_w0" function="walkingarea">
-        <lane id=":n0_1_w0_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="-3.20,176.80 -3.20,172.80 -5.20,172.80 -5.20,187.20 -3.20,187.20 -3.20,183.20"/>
+        <lane id=":n0_1_w0_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="-3.20,168.80 -3.20,164.80 -5.20,164.80 -5.20,195.20 -3.20,195.20 -3.20,191.20"/>
     </edge>
     <edge id=":n0_1_w1" function="walkingarea">
-        <lane id=":n0_1_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="3.20,187.20 5.20,187.20 7.20,185.20 7.20,183.20 5.98,183.31 4.98,183.64 4.20,184.20 3.64,184.98 3.31,185.98"/>
+        <lane id=":n0_1_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="3.20,195.20 5.20,195.20 15.20,185.20 15.20,183.20 13.12,183.30 11.23,183.60 9.55,184.09 8.06,184.79 6.77,185.68 5.68,186.77 4.79,188.06 4.09,189.55 3.60,191.23 3.30,193.12"/>
     </edge>
     <edge id=":n0_1_w2" function="walkingarea">
-        <lane id=":n0_1_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="7.20,176.80 7.20,174.80 5.20,172.80 3.20,172.80 3.31,174.02 3.64,175.02 4.20,175.80 4.98,176.36 5.98,176.69"/>
+        <lane id=":n0_1_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="15.20,176.80 15.20,174.80 5.20,164.80 3.20,164.80 3.30,166.88 3.60,168.77 4.09,170.45 4.79,171.94 5.68,173.23 6.77,174.32 8.06,175.21 9.55,175.91 11.23,176.40 13.12,176.70"/>
     </edge>
     <edge id=":n0_2_0" function="internal">
-        <lane id=":n0_2_0_0" index="0" disallow="pedestrian" speed="8.33" length="27.20" shape="-1.60,363.60 -1.60,336.40"/>
+        <lane id=":n0_2_0_0" index="0" disallow="pedestrian" speed="8.33" length="43.20" shape="-1.60,371.60 -1.60,328.40"/>
     </edge>
     <edge id=":n0_2_1" function="internal">
-        <lane id=":n0_2_1_0" index="0" disallow="pedestrian" speed="9.94" length="22.48" shape="-1.60,363.60 -1.05,355.55 0.60,349.80 3.35,346.35 7.20,345.20"/>
-        <lane id=":n0_2_1_1" index="1" disallow="pedestrian" speed="9.32" length="19.63" shape="-1.60,363.60 -1.05,356.95 0.60,352.20 3.35,349.35 7.20,348.40"/>
+        <lane id=":n0_2_1_0" index="0" disallow="pedestrian" speed="11.11" length="35.39" shape="-1.60,371.60 -1.53,368.20 -1.30,365.03 -0.93,362.10 -0.41,359.40 0.27,356.93 1.09,354.70 2.06,352.71 3.18,350.95 4.45,349.42 5.87,348.13 7.43,347.08 9.15,346.26 11.02,345.67 13.03,345.32 15.20,345.20"/>
+        <lane id=":n0_2_1_1" index="1" disallow="pedestrian" speed="11.11" length="32.61" shape="-1.60,371.60 -1.53,368.61 -1.30,365.83 -0.93,363.25 -0.41,360.88 0.27,358.71 1.09,356.75 2.06,355.00 3.18,353.45 4.45,352.11 5.87,350.98 7.43,350.05 9.15,349.33 11.02,348.81 13.03,348.50 15.20,348.40"/>
     </edge>
     <edge id=":n0_2_3" function="internal">
-        <lane id=":n0_2_3_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="7.20,358.00 4.75,358.35 3.00,359.40 2.88,359.60"/>
+        <lane id=":n0_2_3_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="15.20,358.00 13.45,358.06 11.82,358.24 10.30,358.54 8.91,358.97 7.64,359.51 6.50,360.18 5.47,360.96 4.56,361.87 3.78,362.90 3.11,364.04 2.57,365.31 2.14,366.70 1.84,368.22 1.66,369.85 1.60,371.60"/>
     </edge>
     <edge id=":n0_2_4" function="internal">
-        <lane id=":n0_2_4_0" index="0" disallow="pedestrian" speed="9.32" length="19.63" shape="7.20,351.60 3.35,350.65 0.60,347.80 -1.05,343.05 -1.60,336.40"/>
-    </edge>
-    <edge id=":n0_2_7" function="internal">
-        <lane id=":n0_2_7_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="2.88,359.60 1.95,361.15 1.60,363.60"/>
+        <lane id=":n0_2_4_0" index="0" disallow="pedestrian" speed="11.11" length="32.61" shape="15.20,351.60 13.03,351.50 11.02,351.19 9.15,350.67 7.43,349.95 5.87,349.02 4.45,347.89 3.18,346.55 2.06,345.00 1.09,343.25 0.27,341.29 -0.41,339.12 -0.93,336.75 -1.30,334.17 -1.53,331.39 -1.60,328.40"/>
     </edge>
     <edge id=":n0_2_5" function="internal">
-        <lane id=":n0_2_5_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="1.60,336.40 1.95,338.85 3.00,340.60 4.75,341.65 7.20,342.00"/>
+        <lane id=":n0_2_5_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="1.60,328.40 1.66,330.15 1.84,331.78 2.14,333.30 2.57,334.69 3.11,335.96 3.78,337.10 4.56,338.13 5.47,339.04 6.50,339.82 7.64,340.49 8.91,341.03 10.30,341.46 11.82,341.76 13.45,341.94 15.20,342.00"/>
     </edge>
     <edge id=":n0_2_6" function="internal">
-        <lane id=":n0_2_6_0" index="0" disallow="pedestrian" speed="8.33" length="27.20" shape="1.60,336.40 1.60,363.60"/>
+        <lane id=":n0_2_6_0" index="0" disallow="pedestrian" speed="8.33" length="43.20" shape="1.60,328.40 1.60,371.60"/>
     </edge>
     <edge id=":n0_2_c0" function="crossing" crossingEdges="ns_n0_2_n0_3 -ns_n0_2_n0_3">
-        <lane id=":n0_2_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="3.20,361.60 -3.20,361.60" outlineShape="3.20,363.60 -3.20,363.60 -5.20,359.60 -5.20,363.60 -3.20,363.60 -3.20,359.60 3.20,359.60 5.31,359.93 4.98,360.04 4.20,360.60 3.64,361.38 3.31,362.38"/>
+        <lane id=":n0_2_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="3.20,369.60 -3.20,369.60" outlineShape="3.20,371.60 -3.20,371.60 -3.20,367.60 3.61,367.60 3.30,369.52"/>
     </edge>
     <edge id=":n0_2_c1" function="crossing" crossingEdges="ew_n0_2_n1_2s -ew_n0_2_n1_2s">
-        <lane id=":n0_2_c1_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="5.20,340.40 5.20,359.60" outlineShape="7.20,340.40 7.20,359.60 3.20,363.60 5.20,363.60 7.20,361.60 7.20,359.60 3.20,363.60 3.20,336.40 3.31,337.62 3.64,338.62 4.20,339.40 4.98,339.96 5.98,340.29"/>
+        <lane id=":n0_2_c1_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="13.20,340.40 13.20,359.60" outlineShape="15.20,340.40 15.20,359.60 13.12,359.70 11.23,360.00 11.20,339.99 13.12,340.30"/>
     </edge>
     <edge id=":n0_2_c2" function="crossing" crossingEdges="-ns_n0_1_n0_2 ns_n0_1_n0_2">
-        <lane id=":n0_2_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="-3.20,338.40 3.20,338.40" outlineShape="-3.20,336.40 3.20,336.40 3.31,337.62 3.64,338.62 4.20,339.40 4.98,339.96 5.31,340.07 3.20,340.40 -3.20,340.40"/>
+        <lane id=":n0_2_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="-3.20,330.40 3.20,330.40" outlineShape="-3.20,328.40 3.30,328.40 3.20,328.40 3.30,330.48 3.60,332.37 -3.20,332.40"/>
     </edge>
     <edge id=":n0_2_w0" function="walkingarea">
-        <lane id=":n0_2_w0_0" index="0" allow="pedestrian" speed="2.78" length="17.55" width="4.00" shape="-3.20,340.40 -3.20,336.40 -5.20,336.40 -5.20,363.60 -3.20,363.60 -3.20,359.60"/>
+        <lane id=":n0_2_w0_0" index="0" allow="pedestrian" speed="2.78" length="28.22" width="4.00" shape="-3.20,332.40 -3.20,328.40 -5.20,328.40 -5.20,371.60 -3.20,371.60 -3.20,367.60"/>
     </edge>
     <edge id=":n0_2_w1" function="walkingarea">
-        <lane id=":n0_2_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="3.20,363.60 5.20,363.60 7.20,361.60 7.20,359.60 5.98,359.71 4.98,360.04 4.20,360.60 3.64,361.38 3.31,362.38"/>
+        <lane id=":n0_2_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="3.20,371.60 5.20,371.60 15.20,361.60 15.20,359.60 13.12,359.70 11.23,360.00 9.55,360.49 8.06,361.19 6.77,362.08 5.68,363.17 4.79,364.46 4.09,365.95 3.60,367.63 3.30,369.52"/>
     </edge>
     <edge id=":n0_2_w2" function="walkingarea">
-        <lane id=":n0_2_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="7.20,340.40 7.20,338.40 5.20,336.40 3.20,336.40 3.31,337.62 3.64,338.62 4.20,339.40 4.98,339.96 5.98,340.29"/>
+        <lane id=":n0_2_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="15.20,340.40 15.20,338.40 5.20,328.40 3.20,328.40 3.30,330.48 3.60,332.37 4.09,334.05 4.79,335.54 5.68,336.83 6.77,337.92 8.06,338.81 9.55,339.51 11.23,340.00 13.12,340.30"/>
     </edge>
     <edge id=":n0_3_0" function="internal">
-        <lane id=":n0_3_0_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="-1.60,527.20 -1.60,512.80"/>
+        <lane id=":n0_3_0_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="-1.60,535.20 -1.60,504.80"/>
     </edge>
     <edge id=":n0_3_1" function="internal">
-        <lane id=":n0_3_1_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="-1.60,527.20 -1.05,523.35 -0.96,523.20"/>
-    </edge>
-    <edge id=":n0_3_6" function="internal">
-        <lane id=":n0_3_6_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="-0.96,523.20 0.60,520.60 3.35,518.95 7.20,518.40"/>
+        <lane id=":n0_3_1_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="-1.60,535.20 -1.53,533.03 -1.30,531.02 -0.93,529.15 -0.41,527.43 0.27,525.87 1.09,524.45 2.06,523.18 3.18,522.06 4.45,521.09 5.87,520.27 7.43,519.59 9.15,519.07 11.02,518.70 13.03,518.47 15.20,518.40"/>
     </edge>
     <edge id=":n0_3_2" function="internal">
-        <lane id=":n0_3_2_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="7.20,521.60 4.75,521.95 3.00,523.00 1.95,524.75 1.60,527.20"/>
+        <lane id=":n0_3_2_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="15.20,521.60 13.45,521.66 11.82,521.84 10.30,522.14 8.91,522.57 7.64,523.11 6.50,523.78 5.47,524.56 4.56,525.47 3.78,526.50 3.11,527.64 2.57,528.91 2.14,530.30 1.84,531.82 1.66,533.45 1.60,535.20"/>
     </edge>
     <edge id=":n0_3_3" function="internal">
-        <lane id=":n0_3_3_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="7.20,521.60 3.35,521.05 0.60,519.40 -1.05,516.65 -1.60,512.80"/>
+        <lane id=":n0_3_3_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="15.20,521.60 13.03,521.53 11.02,521.30 9.15,520.93 7.43,520.41 5.87,519.73 4.45,518.91 3.18,517.94 2.06,516.82 1.09,515.55 0.27,514.13 -0.41,512.57 -0.93,510.85 -1.30,508.98 -1.53,506.97 -1.60,504.80"/>
     </edge>
     <edge id=":n0_3_4" function="internal">
-        <lane id=":n0_3_4_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="1.60,512.80 1.95,515.25 3.00,517.00 3.20,517.12"/>
+        <lane id=":n0_3_4_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="1.60,504.80 1.66,506.55 1.84,508.18 2.14,509.70 2.57,511.09 3.11,512.36 3.78,513.50 4.56,514.53 5.47,515.44 6.50,516.22 7.64,516.89 8.91,517.43 10.30,517.86 11.82,518.16 13.45,518.34 15.20,518.40"/>
     </edge>
     <edge id=":n0_3_5" function="internal">
-        <lane id=":n0_3_5_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="1.60,512.80 1.60,527.20"/>
-    </edge>
-    <edge id=":n0_3_7" function="internal">
-        <lane id=":n0_3_7_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="3.20,517.12 4.75,518.05 7.20,518.40"/>
+        <lane id=":n0_3_5_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="1.60,504.80 1.60,535.20"/>
     </edge>
     <edge id=":n0_3_c0" function="crossing" crossingEdges="ns_n0_3_n0_4 -ns_n0_3_n0_4">
-        <lane id=":n0_3_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="3.20,525.20 -3.20,525.20" outlineShape="3.20,527.20 -3.20,527.20 -5.20,523.20 -5.20,527.20 -3.20,527.20 -3.20,523.20 3.20,523.20 5.31,523.53 4.98,523.64 4.20,524.20 3.64,524.98 3.31,525.98"/>
+        <lane id=":n0_3_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="3.20,533.20 -3.20,533.20" outlineShape="3.20,535.20 -3.20,535.20 -3.30,535.20 -3.20,535.20 -3.20,531.20 3.61,531.20 3.30,533.12"/>
     </edge>
     <edge id=":n0_3_c1" function="crossing" crossingEdges="ew_n0_3_n1_3 -ew_n0_3_n1_3">
-        <lane id=":n0_3_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="5.20,516.80 5.20,523.20" outlineShape="7.20,516.80 7.20,523.20 3.20,527.20 5.20,527.20 7.20,525.20 7.20,523.20 3.20,527.20 3.20,512.80 3.31,514.02 3.64,515.02 4.20,515.80 4.98,516.36 5.98,516.69"/>
+        <lane id=":n0_3_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="13.20,516.80 13.20,523.20" outlineShape="15.20,516.80 15.20,523.20 13.12,523.30 11.23,523.60 11.20,516.39 13.12,516.70"/>
     </edge>
     <edge id=":n0_3_c2" function="crossing" crossingEdges="-ns_n0_2_n0_3 ns_n0_2_n0_3">
-        <lane id=":n0_3_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="-3.20,514.80 3.20,514.80" outlineShape="-3.20,512.80 3.20,512.80 3.31,514.02 3.64,515.02 4.20,515.80 4.98,516.36 5.31,516.47 3.20,516.80 -3.20,516.80"/>
+        <lane id=":n0_3_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="-3.20,506.80 3.20,506.80" outlineShape="-3.20,504.80 3.30,504.80 3.20,504.80 3.30,506.88 3.60,508.77 -3.20,508.80"/>
     </edge>
     <edge id=":n0_3_w0" function="walkingarea">
-        <lane id=":n0_3_w0_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="-3.20,516.80 -3.20,512.80 -5.20,512.80 -5.20,527.20 -3.20,527.20 -3.20,523.20"/>
+        <lane id=":n0_3_w0_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="-3.20,508.80 -3.20,504.80 -5.20,504.80 -5.20,535.20 -3.20,535.20 -3.20,531.20"/>
     </edge>
     <edge id=":n0_3_w1" function="walkingarea">
-        <lane id=":n0_3_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="3.20,527.20 5.20,527.20 7.20,525.20 7.20,523.20 5.98,523.31 4.98,523.64 4.20,524.20 3.64,524.98 3.31,525.98"/>
+        <lane id=":n0_3_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="3.20,535.20 5.20,535.20 15.20,525.20 15.20,523.20 13.12,523.30 11.23,523.60 9.55,524.09 8.06,524.79 6.77,525.68 5.68,526.77 4.79,528.06 4.09,529.55 3.60,531.23 3.30,533.12"/>
     </edge>
     <edge id=":n0_3_w2" function="walkingarea">
-        <lane id=":n0_3_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="7.20,516.80 7.20,514.80 5.20,512.80 3.20,512.80 3.31,514.02 3.64,515.02 4.20,515.80 4.98,516.36 5.98,516.69"/>
+        <lane id=":n0_3_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="15.20,516.80 15.20,514.80 5.20,504.80 3.20,504.80 3.30,506.88 3.60,508.77 4.09,510.45 4.79,511.94 5.68,513.23 6.77,514.32 8.06,515.21 9.55,515.91 11.23,516.40 13.12,516.70"/>
     </edge>
     <edge id=":n0_4_0" function="internal">
-        <lane id=":n0_4_0_0" index="0" disallow="pedestrian" speed="7.10" length="10.97" shape="5.20,701.60 2.22,701.17 0.10,699.90 -1.17,697.78 -1.60,694.80"/>
+        <lane id=":n0_4_0_0" index="0" disallow="pedestrian" speed="8.33" length="3.40" shape="4.52,697.87 4.27,697.67 4.05,697.50 3.85,697.35 3.68,697.21 3.53,697.09 3.39,696.96 3.27,696.85 3.15,696.72 3.03,696.60 2.91,696.46 2.78,696.31 2.64,696.14 2.49,695.94 2.32,695.72 2.13,695.47"/>
     </edge>
     <edge id=":n0_4_1" function="internal">
-        <lane id=":n0_4_1_0" index="0" disallow="pedestrian" speed="5.37" length="5.81" shape="1.60,694.80 1.82,696.37 2.50,697.50 3.62,698.17 5.20,698.40"/>
+        <lane id=":n0_4_1_0" index="0" disallow="pedestrian" speed="8.33" length="2.58" shape="4.67,693.53 4.81,693.72 4.94,693.88 5.06,694.03 5.16,694.16 5.26,694.27 5.35,694.38 5.44,694.47 5.53,694.56 5.63,694.65 5.73,694.74 5.85,694.84 5.98,694.95 6.12,695.06 6.29,695.19 6.48,695.34"/>
     </edge>
     <edge id=":n0_4_c0" function="crossing" crossingEdges="ew_n0_4_n1_4 -ew_n0_4_n1_4">
-        <lane id=":n0_4_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="3.20,696.80 3.20,703.20" outlineShape="5.20,696.80 5.20,703.20 1.20,704.64 2.02,704.91 5.20,705.20 5.20,703.20 1.20,703.20 1.20,696.80 3.20,694.80 3.26,695.41 3.42,695.91 3.70,696.30 4.09,696.58 4.59,696.74"/>
+        <lane id=":n0_4_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.41" width="4.00" shape="5.87,692.85 1.96,697.92" outlineShape="7.46,694.07 3.54,699.14 -0.55,697.89 -0.40,698.09 -0.12,698.45 0.12,698.75 0.33,699.00 0.54,699.23 0.75,699.44 0.98,699.65 1.23,699.87 1.53,700.11 1.89,700.39 2.32,700.71 3.47,699.21 0.37,696.69 4.29,691.62 6.89,691.82 5.94,692.56 6.10,692.76 6.24,692.94 6.36,693.09 6.47,693.22 6.57,693.33 6.68,693.43 6.79,693.54 6.92,693.65 7.07,693.77 7.24,693.91"/>
     </edge>
     <edge id=":n0_4_w0" function="walkingarea">
-        <lane id=":n0_4_w0_0" index="0" allow="pedestrian" speed="2.78" length="8.91" width="4.00" shape="-3.20,694.80 -5.20,694.80 -4.91,697.98 -4.04,700.58 -2.60,702.60 -0.58,704.04 2.02,704.91 5.20,705.20 5.20,703.20 2.63,702.97 0.53,702.27 -1.10,701.10 -2.27,699.47 -2.97,697.37"/>
+        <lane id=":n0_4_w0_0" index="0" allow="pedestrian" speed="2.78" length="2.79" width="4.00" shape="0.86,696.44 -0.73,697.66 -0.40,698.09 -0.12,698.45 0.12,698.75 0.33,699.00 0.54,699.23 0.75,699.44 0.98,699.65 1.23,699.87 1.53,700.11 1.89,700.39 2.32,700.71 3.53,699.13 3.17,698.84 2.85,698.60 2.59,698.39 2.36,698.20 2.16,698.01 1.98,697.83 1.80,697.63 1.61,697.40 1.39,697.14 1.15,696.82"/>
     </edge>
     <edge id=":n0_4_w1" function="walkingarea">
-        <lane id=":n0_4_w1_0" index="0" allow="pedestrian" speed="2.78" length="1.96" width="4.00" shape="5.20,696.80 5.20,694.80 3.20,694.80 3.26,695.41 3.42,695.91 3.70,696.30 4.09,696.58 4.59,696.74"/>
+        <lane id=":n0_4_w1_0" index="0" allow="pedestrian" speed="2.78" length="1.79" width="4.00" shape="7.46,694.07 8.68,692.49 7.52,691.33 5.94,692.56 6.10,692.76 6.24,692.94 6.36,693.09 6.47,693.22 6.57,693.33 6.68,693.43 6.79,693.54 6.92,693.65 7.07,693.77 7.24,693.91"/>
     </edge>
     <edge id=":n1_0_0" function="internal">
-        <lane id=":n1_0_0_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="138.40,7.20 138.05,4.75 137.00,3.00 135.25,1.95 132.80,1.60"/>
+        <lane id=":n1_0_0_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="138.40,15.20 138.34,13.45 138.16,11.82 137.86,10.30 137.43,8.91 136.89,7.64 136.22,6.50 135.44,5.47 134.53,4.56 133.50,3.78 132.36,3.11 131.09,2.57 129.70,2.14 128.18,1.84 126.55,1.66 124.80,1.60"/>
     </edge>
     <edge id=":n1_0_1" function="internal">
-        <lane id=":n1_0_1_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="138.40,7.20 138.95,3.35 140.60,0.60 143.35,-1.05 147.20,-1.60"/>
+        <lane id=":n1_0_1_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="138.40,15.20 138.47,13.03 138.70,11.02 139.07,9.15 139.59,7.43 140.27,5.87 141.09,4.45 142.06,3.18 143.18,2.06 144.45,1.09 145.87,0.27 147.43,-0.41 149.15,-0.93 151.02,-1.30 153.03,-1.53 155.20,-1.60"/>
     </edge>
     <edge id=":n1_0_2" function="internal">
-        <lane id=":n1_0_2_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="147.20,1.60 144.75,1.95 143.00,3.00 142.88,3.20"/>
+        <lane id=":n1_0_2_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="155.20,1.60 153.45,1.66 151.82,1.84 150.30,2.14 148.91,2.57 147.64,3.11 146.50,3.78 145.47,4.56 144.56,5.47 143.78,6.50 143.11,7.64 142.57,8.91 142.14,10.30 141.84,11.82 141.66,13.45 141.60,15.20"/>
     </edge>
     <edge id=":n1_0_3" function="internal">
-        <lane id=":n1_0_3_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="147.20,1.60 132.80,1.60"/>
-    </edge>
-    <edge id=":n1_0_6" function="internal">
-        <lane id=":n1_0_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="142.88,3.20 141.95,4.75 141.60,7.20"/>
+        <lane id=":n1_0_3_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="155.20,1.60 124.80,1.60"/>
     </edge>
     <edge id=":n1_0_4" function="internal">
-        <lane id=":n1_0_4_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="132.80,-1.60 147.20,-1.60"/>
+        <lane id=":n1_0_4_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="124.80,-1.60 155.20,-1.60"/>
     </edge>
     <edge id=":n1_0_5" function="internal">
-        <lane id=":n1_0_5_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="132.80,-1.60 136.65,-1.05 136.80,-0.96"/>
-    </edge>
-    <edge id=":n1_0_7" function="internal">
-        <lane id=":n1_0_7_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="136.80,-0.96 139.40,0.60 141.05,3.35 141.60,7.20"/>
+        <lane id=":n1_0_5_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="124.80,-1.60 126.97,-1.53 128.98,-1.30 130.85,-0.93 132.57,-0.41 134.13,0.27 135.55,1.09 136.82,2.06 137.94,3.18 138.91,4.45 139.73,5.87 140.41,7.43 140.93,9.15 141.30,11.02 141.53,13.03 141.60,15.20"/>
     </edge>
     <edge id=":n1_0_c0" function="crossing" crossingEdges="ns_n1_0_n1_1 -ns_n1_0_n1_1">
-        <lane id=":n1_0_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="143.20,5.20 136.80,5.20" outlineShape="143.30,7.20 136.70,7.20 132.80,3.20 132.80,5.20 134.80,7.20 136.80,7.20 132.80,3.20 147.20,3.20 145.98,3.31 144.98,3.64 144.20,4.20 143.64,4.98 143.31,5.98"/>
+        <lane id=":n1_0_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="143.20,13.20 136.80,13.20" outlineShape="143.30,15.20 136.70,15.20 136.70,13.12 136.40,11.23 143.61,11.20 143.30,13.12"/>
     </edge>
     <edge id=":n1_0_c1" function="crossing" crossingEdges="ew_n1_0_n2_0 -ew_n1_0_n2_0">
-        <lane id=":n1_0_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="145.20,-3.20 145.20,3.20" outlineShape="147.20,-3.20 147.20,3.30 147.20,3.20 145.98,3.31 144.98,3.64 144.20,4.20 143.64,4.98 143.53,5.31 143.20,3.20 143.20,-3.20"/>
+        <lane id=":n1_0_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="153.20,-3.20 153.20,3.20" outlineShape="155.20,-3.20 155.20,3.20 153.12,3.30 151.23,3.60 151.20,-3.20"/>
     </edge>
     <edge id=":n1_0_c2" function="crossing" crossingEdges="-ew_n0_0_n1_0 ew_n0_0_n1_0">
-        <lane id=":n1_0_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="134.80,3.20 134.80,-3.20" outlineShape="132.80,3.20 132.80,-3.20 136.80,-5.20 132.80,-5.20 132.80,-3.20 136.80,-3.20 136.80,3.20 136.47,5.31 136.36,4.98 135.80,4.20 135.02,3.64 134.02,3.31"/>
+        <lane id=":n1_0_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="126.80,3.20 126.80,-3.20" outlineShape="124.80,3.20 124.80,-3.20 128.80,-3.20 128.80,3.61 126.88,3.30"/>
     </edge>
     <edge id=":n1_0_w0" function="walkingarea">
-        <lane id=":n1_0_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="132.80,3.20 132.80,5.20 134.80,7.20 136.80,7.20 136.69,5.98 136.36,4.98 135.80,4.20 135.02,3.64 134.02,3.31"/>
+        <lane id=":n1_0_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="124.80,3.20 124.80,5.20 134.80,15.20 136.80,15.20 136.70,13.12 136.40,11.23 135.91,9.55 135.21,8.06 134.32,6.77 133.23,5.68 131.94,4.79 130.45,4.09 128.77,3.60 126.88,3.30"/>
     </edge>
     <edge id=":n1_0_w1" function="walkingarea">
-        <lane id=":n1_0_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="143.20,7.20 145.20,7.20 147.20,5.20 147.20,3.20 145.98,3.31 144.98,3.64 144.20,4.20 143.64,4.98 143.31,5.98"/>
+        <lane id=":n1_0_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="143.20,15.20 145.20,15.20 155.20,5.20 155.20,3.20 153.12,3.30 151.23,3.60 149.55,4.09 148.06,4.79 146.77,5.68 145.68,6.77 144.79,8.06 144.09,9.55 143.60,11.23 143.30,13.12"/>
     </edge>
     <edge id=":n1_0_w2" function="walkingarea">
-        <lane id=":n1_0_w2_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="143.20,-3.20 147.20,-3.20 147.20,-5.20 132.80,-5.20 132.80,-3.20 136.80,-3.20"/>
+        <lane id=":n1_0_w2_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="151.20,-3.20 155.20,-3.20 155.20,-5.20 124.80,-5.20 124.80,-3.20 128.80,-3.20"/>
     </edge>
     <edge id=":n1_1_0" function="internal">
-        <lane id=":n1_1_0_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="138.40,187.20 138.05,184.75 137.00,183.00 136.80,182.88"/>
+        <lane id=":n1_1_0_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="138.40,195.20 138.34,193.45 138.16,191.82 137.86,190.30 137.43,188.91 136.89,187.64 136.22,186.50 135.44,185.47 134.53,184.56 133.50,183.78 132.36,183.11 131.09,182.57 129.70,182.14 128.18,181.84 126.55,181.66 124.80,181.60"/>
     </edge>
     <edge id=":n1_1_1" function="internal">
-        <lane id=":n1_1_1_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="138.40,187.20 138.40,172.80"/>
+        <lane id=":n1_1_1_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="138.40,195.20 138.40,164.80"/>
     </edge>
     <edge id=":n1_1_2" function="internal">
-        <lane id=":n1_1_2_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="138.40,187.20 138.95,183.35 139.04,183.20"/>
-    </edge>
-    <edge id=":n1_1_12" function="internal">
-        <lane id=":n1_1_12_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="136.80,182.88 135.25,181.95 132.80,181.60"/>
-    </edge>
-    <edge id=":n1_1_13" function="internal">
-        <lane id=":n1_1_13_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="139.04,183.20 140.60,180.60 143.35,178.95 147.20,178.40"/>
+        <lane id=":n1_1_2_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="138.40,195.20 138.47,193.03 138.70,191.02 139.07,189.15 139.59,187.43 140.27,185.87 141.09,184.45 142.06,183.18 143.18,182.06 144.45,181.09 145.87,180.27 147.43,179.59 149.15,179.07 151.02,178.70 153.03,178.47 155.20,178.40"/>
     </edge>
     <edge id=":n1_1_3" function="internal">
-        <lane id=":n1_1_3_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="147.20,181.60 144.75,181.95 143.00,183.00 141.95,184.75 141.60,187.20"/>
+        <lane id=":n1_1_3_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="155.20,181.60 153.45,181.66 151.82,181.84 150.30,182.14 148.91,182.57 147.64,183.11 146.50,183.78 145.47,184.56 144.56,185.47 143.78,186.50 143.11,187.64 142.57,188.91 142.14,190.30 141.84,191.82 141.66,193.45 141.60,195.20"/>
     </edge>
     <edge id=":n1_1_4" function="internal">
-        <lane id=":n1_1_4_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="147.20,181.60 132.80,181.60"/>
+        <lane id=":n1_1_4_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="155.20,181.60 124.80,181.60"/>
     </edge>
     <edge id=":n1_1_5" function="internal">
-        <lane id=":n1_1_5_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="147.20,181.60 143.35,181.05 140.60,179.40 138.95,176.65 138.40,172.80"/>
+        <lane id=":n1_1_5_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="155.20,181.60 153.03,181.53 151.02,181.30 149.15,180.93 147.43,180.41 145.87,179.73 144.45,178.91 143.18,177.94 142.06,176.82 141.09,175.55 140.27,174.13 139.59,172.57 139.07,170.85 138.70,168.98 138.47,166.97 138.40,164.80"/>
     </edge>
     <edge id=":n1_1_6" function="internal">
-        <lane id=":n1_1_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="141.60,172.80 141.95,175.25 143.00,177.00 143.20,177.12"/>
+        <lane id=":n1_1_6_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="141.60,164.80 141.66,166.55 141.84,168.18 142.14,169.70 142.57,171.09 143.11,172.36 143.78,173.50 144.56,174.53 145.47,175.44 146.50,176.22 147.64,176.89 148.91,177.43 150.30,177.86 151.82,178.16 153.45,178.34 155.20,178.40"/>
     </edge>
     <edge id=":n1_1_7" function="internal">
-        <lane id=":n1_1_7_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="141.60,172.80 141.60,187.20"/>
+        <lane id=":n1_1_7_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="141.60,164.80 141.60,195.20"/>
     </edge>
     <edge id=":n1_1_8" function="internal">
-        <lane id=":n1_1_8_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="141.60,172.80 141.05,176.65 140.96,176.80"/>
-    </edge>
-    <edge id=":n1_1_14" function="internal">
-        <lane id=":n1_1_14_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="143.20,177.12 144.75,178.05 147.20,178.40"/>
-    </edge>
-    <edge id=":n1_1_15" function="internal">
-        <lane id=":n1_1_15_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="140.96,176.80 139.40,179.40 136.65,181.05 132.80,181.60"/>
+        <lane id=":n1_1_8_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="141.60,164.80 141.53,166.97 141.30,168.98 140.93,170.85 140.41,172.57 139.73,174.13 138.91,175.55 137.94,176.82 136.82,177.94 135.55,178.91 134.13,179.73 132.57,180.41 130.85,180.93 128.98,181.30 126.97,181.53 124.80,181.60"/>
     </edge>
     <edge id=":n1_1_9" function="internal">
-        <lane id=":n1_1_9_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="132.80,178.40 135.25,178.05 137.00,177.00 138.05,175.25 138.40,172.80"/>
+        <lane id=":n1_1_9_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="124.80,178.40 126.55,178.34 128.18,178.16 129.70,177.86 131.09,177.43 132.36,176.89 133.50,176.22 134.53,175.44 135.44,174.53 136.22,173.50 136.89,172.36 137.43,171.09 137.86,169.70 138.16,168.18 138.34,166.55 138.40,164.80"/>
     </edge>
     <edge id=":n1_1_10" function="internal">
-        <lane id=":n1_1_10_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="132.80,178.40 147.20,178.40"/>
+        <lane id=":n1_1_10_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="124.80,178.40 155.20,178.40"/>
     </edge>
     <edge id=":n1_1_11" function="internal">
-        <lane id=":n1_1_11_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="132.80,178.40 136.65,178.95 139.40,180.60 141.05,183.35 141.60,187.20"/>
+        <lane id=":n1_1_11_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="124.80,178.40 126.97,178.47 128.98,178.70 130.85,179.07 132.57,179.59 134.13,180.27 135.55,181.09 136.82,182.06 137.94,183.18 138.91,184.45 139.73,185.87 140.41,187.43 140.93,189.15 141.30,191.02 141.53,193.03 141.60,195.20"/>
     </edge>
     <edge id=":n1_1_c0" function="crossing" crossingEdges="ns_n1_1_n1_2s -ns_n1_1_n1_2s">
-        <lane id=":n1_1_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="143.20,185.20 136.80,185.20" outlineShape="143.30,187.20 136.70,187.20 132.80,183.20 132.80,185.20 134.80,187.20 136.80,187.20 132.80,183.20 147.20,183.20 145.98,183.31 144.98,183.64 144.20,184.20 143.64,184.98 143.31,185.98"/>
+        <lane id=":n1_1_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="143.20,193.20 136.80,193.20" outlineShape="143.30,195.20 136.70,195.20 136.70,193.12 136.40,191.23 143.61,191.20 143.30,193.12"/>
     </edge>
     <edge id=":n1_1_c1" function="crossing" crossingEdges="ew_n1_1_n2_1 -ew_n1_1_n2_1">
-        <lane id=":n1_1_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="145.20,176.80 145.20,183.20" outlineShape="147.20,176.70 147.20,183.30 143.20,187.20 145.20,187.20 147.20,185.20 147.20,183.20 143.20,187.20 143.20,172.80 143.31,174.02 143.64,175.02 144.20,175.80 144.98,176.36 145.98,176.69"/>
+        <lane id=":n1_1_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="153.20,176.80 153.20,183.20" outlineShape="155.20,176.70 155.20,183.30 153.12,183.30 151.23,183.60 151.20,176.39 153.12,176.70"/>
     </edge>
     <edge id=":n1_1_c2" function="crossing" crossingEdges="-ns_n1_0_n1_1 ns_n1_0_n1_1">
-        <lane id=":n1_1_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="136.80,174.80 143.20,174.80" outlineShape="136.70,172.80 143.30,172.80 147.20,176.80 147.20,174.80 145.20,172.80 143.20,172.80 147.20,176.80 132.80,176.80 134.02,176.69 135.02,176.36 135.80,175.80 136.36,175.02 136.69,174.02"/>
+        <lane id=":n1_1_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="136.80,166.80 143.20,166.80" outlineShape="136.70,164.80 143.30,164.80 143.30,166.88 143.60,168.77 136.39,168.80 136.70,166.88"/>
     </edge>
     <edge id=":n1_1_c3" function="crossing" crossingEdges="-ew_n0_1_n1_1 ew_n0_1_n1_1">
-        <lane id=":n1_1_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="134.80,183.20 134.80,176.80" outlineShape="132.80,183.30 132.80,176.70 136.80,172.80 134.80,172.80 132.80,174.80 132.80,176.80 136.80,172.80 136.80,187.20 136.69,185.98 136.36,184.98 135.80,184.20 135.02,183.64 134.02,183.31"/>
+        <lane id=":n1_1_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="126.80,183.20 126.80,176.80" outlineShape="124.80,183.30 124.80,176.70 126.88,176.70 128.77,176.40 128.80,183.61 126.88,183.30"/>
     </edge>
     <edge id=":n1_1_w0" function="walkingarea">
-        <lane id=":n1_1_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="132.80,183.20 132.80,185.20 134.80,187.20 136.80,187.20 136.69,185.98 136.36,184.98 135.80,184.20 135.02,183.64 134.02,183.31"/>
+        <lane id=":n1_1_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="124.80,183.20 124.80,185.20 134.80,195.20 136.80,195.20 136.70,193.12 136.40,191.23 135.91,189.55 135.21,188.06 134.32,186.77 133.23,185.68 131.94,184.79 130.45,184.09 128.77,183.60 126.88,183.30"/>
     </edge>
     <edge id=":n1_1_w1" function="walkingarea">
-        <lane id=":n1_1_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="143.20,187.20 145.20,187.20 147.20,185.20 147.20,183.20 145.98,183.31 144.98,183.64 144.20,184.20 143.64,184.98 143.31,185.98"/>
+        <lane id=":n1_1_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="143.20,195.20 145.20,195.20 155.20,185.20 155.20,183.20 153.12,183.30 151.23,183.60 149.55,184.09 148.06,184.79 146.77,185.68 145.68,186.77 144.79,188.06 144.09,189.55 143.60,191.23 143.30,193.12"/>
     </edge>
     <edge id=":n1_1_w2" function="walkingarea">
-        <lane id=":n1_1_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="147.20,176.80 147.20,174.80 145.20,172.80 143.20,172.80 143.31,174.02 143.64,175.02 144.20,175.80 144.98,176.36 145.98,176.69"/>
+        <lane id=":n1_1_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="155.20,176.80 155.20,174.80 145.20,164.80 143.20,164.80 143.30,166.88 143.60,168.77 144.09,170.45 144.79,171.94 145.68,173.23 146.77,174.32 148.06,175.21 149.55,175.91 151.23,176.40 153.12,176.70"/>
     </edge>
     <edge id=":n1_1_w3" function="walkingarea">
-        <lane id=":n1_1_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="136.80,172.80 134.80,172.80 132.80,174.80 132.80,176.80 134.02,176.69 135.02,176.36 135.80,175.80 136.36,175.02 136.69,174.02"/>
+        <lane id=":n1_1_w3_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="136.80,164.80 134.80,164.80 124.80,174.80 124.80,176.80 126.88,176.70 128.77,176.40 130.45,175.91 131.94,175.21 133.23,174.32 134.32,173.23 135.21,171.94 135.91,170.45 136.40,168.77 136.70,166.88"/>
     </edge>
     <edge id=":n1_2n_0" function="internal">
-        <lane id=":n1_2n_0_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="183.40,363.60 183.05,361.15 182.00,359.40 180.25,358.35 177.80,358.00"/>
+        <lane id=":n1_2n_0_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="183.40,371.60 183.34,369.85 183.16,368.22 182.86,366.70 182.43,365.31 181.89,364.04 181.22,362.90 180.44,361.87 179.53,360.96 178.50,360.18 177.36,359.51 176.09,358.97 174.70,358.54 173.18,358.24 171.55,358.06 169.80,358.00"/>
     </edge>
     <edge id=":n1_2n_1" function="internal">
-        <lane id=":n1_2n_1_0" index="0" disallow="pedestrian" speed="9.94" length="22.48" shape="183.40,363.60 183.95,355.55 185.60,349.80 188.35,346.35 192.20,345.20"/>
-        <lane id=":n1_2n_1_1" index="1" disallow="pedestrian" speed="9.32" length="19.63" shape="183.40,363.60 183.95,356.95 185.60,352.20 188.35,349.35 192.20,348.40"/>
+        <lane id=":n1_2n_1_0" index="0" disallow="pedestrian" speed="11.11" length="35.39" shape="183.40,371.60 183.47,368.20 183.70,365.03 184.07,362.10 184.59,359.40 185.27,356.93 186.09,354.70 187.06,352.71 188.18,350.95 189.45,349.42 190.87,348.13 192.43,347.08 194.15,346.26 196.02,345.67 198.03,345.32 200.20,345.20"/>
+        <lane id=":n1_2n_1_1" index="1" disallow="pedestrian" speed="11.11" length="32.61" shape="183.40,371.60 183.47,368.61 183.70,365.83 184.07,363.25 184.59,360.88 185.27,358.71 186.09,356.75 187.06,355.00 188.18,353.45 189.45,352.11 190.87,350.98 192.43,350.05 194.15,349.33 196.02,348.81 198.03,348.50 200.20,348.40"/>
     </edge>
     <edge id=":n1_2n_3" function="internal">
-        <lane id=":n1_2n_3_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="192.20,358.00 189.75,358.35 188.00,359.40 187.88,359.60"/>
+        <lane id=":n1_2n_3_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="200.20,358.00 198.45,358.06 196.82,358.24 195.30,358.54 193.91,358.97 192.64,359.51 191.50,360.18 190.47,360.96 189.56,361.87 188.78,362.90 188.11,364.04 187.57,365.31 187.14,366.70 186.84,368.22 186.66,369.85 186.60,371.60"/>
     </edge>
     <edge id=":n1_2n_4" function="internal">
-        <lane id=":n1_2n_4_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="192.20,358.00 177.80,358.00"/>
-        <lane id=":n1_2n_4_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="192.20,354.80 177.80,354.80"/>
-        <lane id=":n1_2n_4_2" index="2" disallow="pedestrian" speed="13.89" length="14.40" shape="192.20,351.60 177.80,351.60"/>
-    </edge>
-    <edge id=":n1_2n_11" function="internal">
-        <lane id=":n1_2n_11_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="187.88,359.60 186.95,361.15 186.60,363.60"/>
+        <lane id=":n1_2n_4_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="200.20,358.00 169.80,358.00"/>
+        <lane id=":n1_2n_4_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="200.20,354.80 169.80,354.80"/>
+        <lane id=":n1_2n_4_2" index="2" disallow="pedestrian" speed="13.89" length="30.40" shape="200.20,351.60 169.80,351.60"/>
     </edge>
     <edge id=":n1_2n_7" function="internal">
-        <lane id=":n1_2n_7_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="177.80,342.00 192.20,342.00"/>
-        <lane id=":n1_2n_7_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="177.80,345.20 192.20,345.20"/>
-        <lane id=":n1_2n_7_2" index="2" disallow="pedestrian" speed="13.89" length="14.40" shape="177.80,348.40 192.20,348.40"/>
+        <lane id=":n1_2n_7_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="169.80,342.00 200.20,342.00"/>
+        <lane id=":n1_2n_7_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="169.80,345.20 200.20,345.20"/>
+        <lane id=":n1_2n_7_2" index="2" disallow="pedestrian" speed="13.89" length="30.40" shape="169.80,348.40 200.20,348.40"/>
     </edge>
     <edge id=":n1_2n_10" function="internal">
-        <lane id=":n1_2n_10_0" index="0" disallow="pedestrian" speed="9.32" length="3.03" shape="177.80,348.40 180.74,349.13"/>
-    </edge>
-    <edge id=":n1_2n_12" function="internal">
-        <lane id=":n1_2n_12_0" index="0" disallow="pedestrian" speed="9.32" length="16.60" shape="180.74,349.13 181.65,349.35 184.40,352.20 186.05,356.95 186.60,363.60"/>
+        <lane id=":n1_2n_10_0" index="0" disallow="pedestrian" speed="11.11" length="32.61" shape="169.80,348.40 171.97,348.50 173.98,348.81 175.85,349.33 177.57,350.05 179.13,350.98 180.55,352.11 181.82,353.45 182.94,355.00 183.91,356.75 184.73,358.71 185.41,360.88 185.93,363.25 186.30,365.83 186.53,368.61 186.60,371.60"/>
     </edge>
     <edge id=":n1_2n_c0" function="crossing" crossingEdges="ns_n1_2n_n1_3 -ns_n1_2n_n1_3">
-        <lane id=":n1_2n_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="188.20,361.60 181.80,361.60" outlineShape="188.30,363.60 181.70,363.60 177.80,359.60 177.80,361.60 179.80,363.60 181.80,363.60 177.80,359.60 192.20,359.60 190.98,359.71 189.98,360.04 189.20,360.60 188.64,361.38 188.31,362.38"/>
+        <lane id=":n1_2n_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="188.20,369.60 181.80,369.60" outlineShape="188.30,371.60 181.70,371.60 181.70,369.52 181.40,367.63 188.61,367.60 188.30,369.52"/>
     </edge>
     <edge id=":n1_2n_c1" function="crossing" crossingEdges="ew_n1_2n_n2_2s -ew_n1_2n_n2_2s">
-        <lane id=":n1_2n_c1_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="190.20,340.40 190.20,359.60" outlineShape="192.20,340.40 192.20,359.60 188.20,363.60 190.20,363.60 192.20,361.60 192.20,359.60 188.20,363.60 188.20,340.40"/>
+        <lane id=":n1_2n_c1_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="198.20,340.40 198.20,359.60" outlineShape="200.20,340.40 200.20,359.60 198.12,359.70 196.23,360.00 196.20,340.40"/>
     </edge>
     <edge id=":n1_2n_c2" function="crossing" crossingEdges="-ew_n1_2s_n1_2n ew_n1_2s_n1_2n">
-        <lane id=":n1_2n_c2_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="179.80,359.60 179.80,340.40" outlineShape="177.80,359.60 177.80,340.40 181.80,340.40 181.80,363.60 181.69,362.38 181.36,361.38 180.80,360.60 180.02,360.04 179.02,359.71"/>
+        <lane id=":n1_2n_c2_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="171.80,359.60 171.80,340.40" outlineShape="169.80,359.60 169.80,340.40 173.80,340.40 173.80,360.01 171.88,359.70"/>
     </edge>
     <edge id=":n1_2n_w0" function="walkingarea">
-        <lane id=":n1_2n_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="177.80,359.60 177.80,361.60 179.80,363.60 181.80,363.60 181.69,362.38 181.36,361.38 180.80,360.60 180.02,360.04 179.02,359.71"/>
+        <lane id=":n1_2n_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="169.80,359.60 169.80,361.60 179.80,371.60 181.80,371.60 181.70,369.52 181.40,367.63 180.91,365.95 180.21,364.46 179.32,363.17 178.23,362.08 176.94,361.19 175.45,360.49 173.77,360.00 171.88,359.70"/>
     </edge>
     <edge id=":n1_2n_w1" function="walkingarea">
-        <lane id=":n1_2n_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="188.20,363.60 190.20,363.60 192.20,361.60 192.20,359.60 190.98,359.71 189.98,360.04 189.20,360.60 188.64,361.38 188.31,362.38"/>
+        <lane id=":n1_2n_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="188.20,371.60 190.20,371.60 200.20,361.60 200.20,359.60 198.12,359.70 196.23,360.00 194.55,360.49 193.06,361.19 191.77,362.08 190.68,363.17 189.79,364.46 189.09,365.95 188.60,367.63 188.30,369.52"/>
     </edge>
     <edge id=":n1_2n_w2" function="walkingarea">
-        <lane id=":n1_2n_w2_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="188.20,340.40 192.20,340.40 192.20,338.40 177.80,338.40 177.80,340.40 181.80,340.40"/>
+        <lane id=":n1_2n_w2_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="196.20,340.40 200.20,340.40 200.20,338.40 169.80,338.40 169.80,340.40 173.80,340.40"/>
     </edge>
     <edge id=":n1_2s_0" function="internal">
-        <lane id=":n1_2s_0_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="147.20,358.00 132.80,358.00"/>
-        <lane id=":n1_2s_0_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="147.20,354.80 132.80,354.80"/>
-        <lane id=":n1_2s_0_2" index="2" disallow="pedestrian" speed="13.89" length="14.40" shape="147.20,351.60 132.80,351.60"/>
+        <lane id=":n1_2s_0_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="155.20,358.00 124.80,358.00"/>
+        <lane id=":n1_2s_0_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="155.20,354.80 124.80,354.80"/>
+        <lane id=":n1_2s_0_2" index="2" disallow="pedestrian" speed="13.89" length="30.40" shape="155.20,351.60 124.80,351.60"/>
     </edge>
     <edge id=":n1_2s_3" function="internal">
-        <lane id=":n1_2s_3_0" index="0" disallow="pedestrian" speed="9.32" length="3.03" shape="147.20,351.60 144.26,350.87"/>
-    </edge>
-    <edge id=":n1_2s_11" function="internal">
-        <lane id=":n1_2s_11_0" index="0" disallow="pedestrian" speed="9.32" length="16.60" shape="144.26,350.87 143.35,350.65 140.60,347.80 138.95,343.05 138.40,336.40"/>
+        <lane id=":n1_2s_3_0" index="0" disallow="pedestrian" speed="11.11" length="32.61" shape="155.20,351.60 153.03,351.50 151.02,351.19 149.15,350.67 147.43,349.95 145.87,349.02 144.45,347.89 143.18,346.55 142.06,345.00 141.09,343.25 140.27,341.29 139.59,339.12 139.07,336.75 138.70,334.17 138.47,331.39 138.40,328.40"/>
     </edge>
     <edge id=":n1_2s_4" function="internal">
-        <lane id=":n1_2s_4_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="141.60,336.40 141.95,338.85 143.00,340.60 144.75,341.65 147.20,342.00"/>
+        <lane id=":n1_2s_4_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="141.60,328.40 141.66,330.15 141.84,331.78 142.14,333.30 142.57,334.69 143.11,335.96 143.78,337.10 144.56,338.13 145.47,339.04 146.50,339.82 147.64,340.49 148.91,341.03 150.30,341.46 151.82,341.76 153.45,341.94 155.20,342.00"/>
     </edge>
     <edge id=":n1_2s_5" function="internal">
-        <lane id=":n1_2s_5_0" index="0" disallow="pedestrian" speed="9.94" length="22.48" shape="141.60,336.40 141.05,344.45 139.40,350.20 136.65,353.65 132.80,354.80"/>
-        <lane id=":n1_2s_5_1" index="1" disallow="pedestrian" speed="9.32" length="19.63" shape="141.60,336.40 141.05,343.05 139.40,347.80 136.65,350.65 132.80,351.60"/>
+        <lane id=":n1_2s_5_0" index="0" disallow="pedestrian" speed="11.11" length="35.39" shape="141.60,328.40 141.53,331.80 141.30,334.97 140.93,337.90 140.41,340.60 139.73,343.07 138.91,345.30 137.94,347.29 136.82,349.05 135.55,350.58 134.13,351.87 132.57,352.92 130.85,353.74 128.98,354.33 126.97,354.68 124.80,354.80"/>
+        <lane id=":n1_2s_5_1" index="1" disallow="pedestrian" speed="11.11" length="32.61" shape="141.60,328.40 141.53,331.39 141.30,334.17 140.93,336.75 140.41,339.12 139.73,341.29 138.91,343.25 137.94,345.00 136.82,346.55 135.55,347.89 134.13,349.02 132.57,349.95 130.85,350.67 128.98,351.19 126.97,351.50 124.80,351.60"/>
     </edge>
     <edge id=":n1_2s_7" function="internal">
-        <lane id=":n1_2s_7_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="132.80,342.00 135.25,341.65 137.00,340.60 137.12,340.40"/>
+        <lane id=":n1_2s_7_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="124.80,342.00 126.55,341.94 128.18,341.76 129.70,341.46 131.09,341.03 132.36,340.49 133.50,339.82 134.53,339.04 135.44,338.13 136.22,337.10 136.89,335.96 137.43,334.69 137.86,333.30 138.16,331.78 138.34,330.15 138.40,328.40"/>
     </edge>
     <edge id=":n1_2s_8" function="internal">
-        <lane id=":n1_2s_8_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="132.80,342.00 147.20,342.00"/>
-        <lane id=":n1_2s_8_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="132.80,345.20 147.20,345.20"/>
-        <lane id=":n1_2s_8_2" index="2" disallow="pedestrian" speed="13.89" length="14.40" shape="132.80,348.40 147.20,348.40"/>
-    </edge>
-    <edge id=":n1_2s_12" function="internal">
-        <lane id=":n1_2s_12_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="137.12,340.40 138.05,338.85 138.40,336.40"/>
+        <lane id=":n1_2s_8_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="124.80,342.00 155.20,342.00"/>
+        <lane id=":n1_2s_8_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="124.80,345.20 155.20,345.20"/>
+        <lane id=":n1_2s_8_2" index="2" disallow="pedestrian" speed="13.89" length="30.40" shape="124.80,348.40 155.20,348.40"/>
     </edge>
     <edge id=":n1_2s_c0" function="crossing" crossingEdges="ew_n1_2s_n1_2n -ew_n1_2s_n1_2n">
-        <lane id=":n1_2s_c0_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="145.20,340.40 145.20,359.60" outlineShape="147.20,340.40 147.20,359.60 143.20,359.60 143.20,336.40 143.31,337.62 143.64,338.62 144.20,339.40 144.98,339.96 145.98,340.29"/>
+        <lane id=":n1_2s_c0_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="153.20,340.40 153.20,359.60" outlineShape="155.20,340.40 155.20,359.60 151.20,359.60 151.20,339.99 153.12,340.30"/>
     </edge>
     <edge id=":n1_2s_c1" function="crossing" crossingEdges="-ns_n1_1_n1_2s ns_n1_1_n1_2s">
-        <lane id=":n1_2s_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="136.80,338.40 143.20,338.40" outlineShape="136.70,336.40 143.30,336.40 147.20,340.40 147.20,338.40 145.20,336.40 143.20,336.40 147.20,340.40 132.80,340.40 134.02,340.29 135.02,339.96 135.80,339.40 136.36,338.62 136.69,337.62"/>
+        <lane id=":n1_2s_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="136.80,330.40 143.20,330.40" outlineShape="136.70,328.40 143.30,328.40 143.30,330.48 143.60,332.37 136.39,332.40 136.70,330.48"/>
     </edge>
     <edge id=":n1_2s_c2" function="crossing" crossingEdges="-ew_n0_2_n1_2s ew_n0_2_n1_2s">
-        <lane id=":n1_2s_c2_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="134.80,359.60 134.80,340.40" outlineShape="132.80,359.60 132.80,340.40 136.80,336.40 134.80,336.40 132.80,338.40 132.80,340.40 136.80,336.40 136.80,359.60"/>
+        <lane id=":n1_2s_c2_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="126.80,359.60 126.80,340.40" outlineShape="124.80,359.60 124.80,340.40 126.88,340.30 128.77,340.00 128.80,359.60"/>
     </edge>
     <edge id=":n1_2s_w0" function="walkingarea">
-        <lane id=":n1_2s_w0_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="136.80,359.60 132.80,359.60 132.80,361.60 147.20,361.60 147.20,359.60 143.20,359.60"/>
+        <lane id=":n1_2s_w0_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="128.80,359.60 124.80,359.60 124.80,361.60 155.20,361.60 155.20,359.60 151.20,359.60"/>
     </edge>
     <edge id=":n1_2s_w1" function="walkingarea">
-        <lane id=":n1_2s_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="147.20,340.40 147.20,338.40 145.20,336.40 143.20,336.40 143.31,337.62 143.64,338.62 144.20,339.40 144.98,339.96 145.98,340.29"/>
+        <lane id=":n1_2s_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="155.20,340.40 155.20,338.40 145.20,328.40 143.20,328.40 143.30,330.48 143.60,332.37 144.09,334.05 144.79,335.54 145.68,336.83 146.77,337.92 148.06,338.81 149.55,339.51 151.23,340.00 153.12,340.30"/>
     </edge>
     <edge id=":n1_2s_w2" function="walkingarea">
-        <lane id=":n1_2s_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="136.80,336.40 134.80,336.40 132.80,338.40 132.80,340.40 134.02,340.29 135.02,339.96 135.80,339.40 136.36,338.62 136.69,337.62"/>
+        <lane id=":n1_2s_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="136.80,328.40 134.80,328.40 124.80,338.40 124.80,340.40 126.88,340.30 128.77,340.00 130.45,339.51 131.94,338.81 133.23,337.92 134.32,336.83 135.21,335.54 135.91,334.05 136.40,332.37 136.70,330.48"/>
     </edge>
     <edge id=":n1_3_0" function="internal">
-        <lane id=":n1_3_0_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="183.40,527.20 183.05,524.75 182.00,523.00 181.80,522.88"/>
+        <lane id=":n1_3_0_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="183.40,535.20 183.34,533.45 183.16,531.82 182.86,530.30 182.43,528.91 181.89,527.64 181.22,526.50 180.44,525.47 179.53,524.56 178.50,523.78 177.36,523.11 176.09,522.57 174.70,522.14 173.18,521.84 171.55,521.66 169.80,521.60"/>
     </edge>
     <edge id=":n1_3_1" function="internal">
-        <lane id=":n1_3_1_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="183.40,527.20 183.40,512.80"/>
+        <lane id=":n1_3_1_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="183.40,535.20 183.40,504.80"/>
     </edge>
     <edge id=":n1_3_2" function="internal">
-        <lane id=":n1_3_2_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="183.40,527.20 183.95,523.35 184.04,523.20"/>
-    </edge>
-    <edge id=":n1_3_12" function="internal">
-        <lane id=":n1_3_12_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="181.80,522.88 180.25,521.95 177.80,521.60"/>
-    </edge>
-    <edge id=":n1_3_13" function="internal">
-        <lane id=":n1_3_13_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="184.04,523.20 185.60,520.60 188.35,518.95 192.20,518.40"/>
+        <lane id=":n1_3_2_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="183.40,535.20 183.47,533.03 183.70,531.02 184.07,529.15 184.59,527.43 185.27,525.87 186.09,524.45 187.06,523.18 188.18,522.06 189.45,521.09 190.87,520.27 192.43,519.59 194.15,519.07 196.02,518.70 198.03,518.47 200.20,518.40"/>
     </edge>
     <edge id=":n1_3_3" function="internal">
-        <lane id=":n1_3_3_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="192.20,521.60 189.75,521.95 188.00,523.00 186.95,524.75 186.60,527.20"/>
+        <lane id=":n1_3_3_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="200.20,521.60 198.45,521.66 196.82,521.84 195.30,522.14 193.91,522.57 192.64,523.11 191.50,523.78 190.47,524.56 189.56,525.47 188.78,526.50 188.11,527.64 187.57,528.91 187.14,530.30 186.84,531.82 186.66,533.45 186.60,535.20"/>
     </edge>
     <edge id=":n1_3_4" function="internal">
-        <lane id=":n1_3_4_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="192.20,521.60 177.80,521.60"/>
+        <lane id=":n1_3_4_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="200.20,521.60 169.80,521.60"/>
     </edge>
     <edge id=":n1_3_5" function="internal">
-        <lane id=":n1_3_5_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="192.20,521.60 188.35,521.05 185.60,519.40 183.95,516.65 183.40,512.80"/>
+        <lane id=":n1_3_5_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="200.20,521.60 198.03,521.53 196.02,521.30 194.15,520.93 192.43,520.41 190.87,519.73 189.45,518.91 188.18,517.94 187.06,516.82 186.09,515.55 185.27,514.13 184.59,512.57 184.07,510.85 183.70,508.98 183.47,506.97 183.40,504.80"/>
     </edge>
     <edge id=":n1_3_6" function="internal">
-        <lane id=":n1_3_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="186.60,512.80 186.95,515.25 188.00,517.00 188.20,517.12"/>
+        <lane id=":n1_3_6_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="186.60,504.80 186.66,506.55 186.84,508.18 187.14,509.70 187.57,511.09 188.11,512.36 188.78,513.50 189.56,514.53 190.47,515.44 191.50,516.22 192.64,516.89 193.91,517.43 195.30,517.86 196.82,518.16 198.45,518.34 200.20,518.40"/>
     </edge>
     <edge id=":n1_3_7" function="internal">
-        <lane id=":n1_3_7_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="186.60,512.80 186.60,527.20"/>
+        <lane id=":n1_3_7_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="186.60,504.80 186.60,535.20"/>
     </edge>
     <edge id=":n1_3_8" function="internal">
-        <lane id=":n1_3_8_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="186.60,512.80 186.05,516.65 185.96,516.80"/>
-    </edge>
-    <edge id=":n1_3_14" function="internal">
-        <lane id=":n1_3_14_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="188.20,517.12 189.75,518.05 192.20,518.40"/>
-    </edge>
-    <edge id=":n1_3_15" function="internal">
-        <lane id=":n1_3_15_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="185.96,516.80 184.40,519.40 181.65,521.05 177.80,521.60"/>
+        <lane id=":n1_3_8_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="186.60,504.80 186.53,506.97 186.30,508.98 185.93,510.85 185.41,512.57 184.73,514.13 183.91,515.55 182.94,516.82 181.82,517.94 180.55,518.91 179.13,519.73 177.57,520.41 175.85,520.93 173.98,521.30 171.97,521.53 169.80,521.60"/>
     </edge>
     <edge id=":n1_3_9" function="internal">
-        <lane id=":n1_3_9_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="177.80,518.40 180.25,518.05 182.00,517.00 183.05,515.25 183.40,512.80"/>
+        <lane id=":n1_3_9_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="169.80,518.40 171.55,518.34 173.18,518.16 174.70,517.86 176.09,517.43 177.36,516.89 178.50,516.22 179.53,515.44 180.44,514.53 181.22,513.50 181.89,512.36 182.43,511.09 182.86,509.70 183.16,508.18 183.34,506.55 183.40,504.80"/>
     </edge>
     <edge id=":n1_3_10" function="internal">
-        <lane id=":n1_3_10_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="177.80,518.40 192.20,518.40"/>
+        <lane id=":n1_3_10_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="169.80,518.40 200.20,518.40"/>
     </edge>
     <edge id=":n1_3_11" function="internal">
-        <lane id=":n1_3_11_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="177.80,518.40 181.65,518.95 184.40,520.60 186.05,523.35 186.60,527.20"/>
+        <lane id=":n1_3_11_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="169.80,518.40 171.97,518.47 173.98,518.70 175.85,519.07 177.57,519.59 179.13,520.27 180.55,521.09 181.82,522.06 182.94,523.18 183.91,524.45 184.73,525.87 185.41,527.43 185.93,529.15 186.30,531.02 186.53,533.03 186.60,535.20"/>
     </edge>
     <edge id=":n1_3_c0" function="crossing" crossingEdges="ns_n1_3_n1_4 -ns_n1_3_n1_4">
-        <lane id=":n1_3_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="188.20,525.20 181.80,525.20" outlineShape="188.30,527.20 181.70,527.20 177.80,523.20 177.80,525.20 179.80,527.20 181.80,527.20 177.80,523.20 192.20,523.20 190.98,523.31 189.98,523.64 189.20,524.20 188.64,524.98 188.31,525.98"/>
+        <lane id=":n1_3_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="188.20,533.20 181.80,533.20" outlineShape="188.30,535.20 181.70,535.20 181.70,533.12 181.40,531.23 188.61,531.20 188.30,533.12"/>
     </edge>
     <edge id=":n1_3_c1" function="crossing" crossingEdges="ew_n1_3_n2_3 -ew_n1_3_n2_3">
-        <lane id=":n1_3_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="190.20,516.80 190.20,523.20" outlineShape="192.20,516.80 192.20,523.20 188.20,527.20 190.20,527.20 192.20,525.20 192.20,523.20 188.20,527.20 188.20,512.80 188.31,514.02 188.64,515.02 189.20,515.80 189.98,516.36 190.98,516.69"/>
+        <lane id=":n1_3_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="198.20,516.80 198.20,523.20" outlineShape="200.20,516.80 200.20,523.20 198.12,523.30 196.23,523.60 196.20,516.39 198.12,516.70"/>
     </edge>
     <edge id=":n1_3_c2" function="crossing" crossingEdges="-ns_n1_2n_n1_3 ns_n1_2n_n1_3">
-        <lane id=":n1_3_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="181.80,514.80 188.20,514.80" outlineShape="181.70,512.80 188.30,512.80 192.20,516.80 192.20,514.80 190.20,512.80 188.20,512.80 192.20,516.80 177.80,516.80 179.02,516.69 180.02,516.36 180.80,515.80 181.36,515.02 181.69,514.02"/>
+        <lane id=":n1_3_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="181.80,506.80 188.20,506.80" outlineShape="181.70,504.80 188.30,504.80 188.30,506.88 188.60,508.77 181.39,508.80 181.70,506.88"/>
     </edge>
     <edge id=":n1_3_c3" function="crossing" crossingEdges="-ew_n0_3_n1_3 ew_n0_3_n1_3">
-        <lane id=":n1_3_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="179.80,523.20 179.80,516.80" outlineShape="177.80,523.20 177.80,516.80 181.80,512.80 179.80,512.80 177.80,514.80 177.80,516.80 181.80,512.80 181.80,527.20 181.69,525.98 181.36,524.98 180.80,524.20 180.02,523.64 179.02,523.31"/>
+        <lane id=":n1_3_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="171.80,523.20 171.80,516.80" outlineShape="169.80,523.20 169.80,516.80 171.88,516.70 173.77,516.40 173.80,523.61 171.88,523.30"/>
     </edge>
     <edge id=":n1_3_w0" function="walkingarea">
-        <lane id=":n1_3_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="177.80,523.20 177.80,525.20 179.80,527.20 181.80,527.20 181.69,525.98 181.36,524.98 180.80,524.20 180.02,523.64 179.02,523.31"/>
+        <lane id=":n1_3_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="169.80,523.20 169.80,525.20 179.80,535.20 181.80,535.20 181.70,533.12 181.40,531.23 180.91,529.55 180.21,528.06 179.32,526.77 178.23,525.68 176.94,524.79 175.45,524.09 173.77,523.60 171.88,523.30"/>
     </edge>
     <edge id=":n1_3_w1" function="walkingarea">
-        <lane id=":n1_3_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="188.20,527.20 190.20,527.20 192.20,525.20 192.20,523.20 190.98,523.31 189.98,523.64 189.20,524.20 188.64,524.98 188.31,525.98"/>
+        <lane id=":n1_3_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="188.20,535.20 190.20,535.20 200.20,525.20 200.20,523.20 198.12,523.30 196.23,523.60 194.55,524.09 193.06,524.79 191.77,525.68 190.68,526.77 189.79,528.06 189.09,529.55 188.60,531.23 188.30,533.12"/>
     </edge>
     <edge id=":n1_3_w2" function="walkingarea">
-        <lane id=":n1_3_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="192.20,516.80 192.20,514.80 190.20,512.80 188.20,512.80 188.31,514.02 188.64,515.02 189.20,515.80 189.98,516.36 190.98,516.69"/>
+        <lane id=":n1_3_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="200.20,516.80 200.20,514.80 190.20,504.80 188.20,504.80 188.30,506.88 188.60,508.77 189.09,510.45 189.79,511.94 190.68,513.23 191.77,514.32 193.06,515.21 194.55,515.91 196.23,516.40 198.12,516.70"/>
     </edge>
     <edge id=":n1_3_w3" function="walkingarea">
-        <lane id=":n1_3_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="181.80,512.80 179.80,512.80 177.80,514.80 177.80,516.80 179.02,516.69 180.02,516.36 180.80,515.80 181.36,515.02 181.69,514.02"/>
+        <lane id=":n1_3_w3_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="181.80,504.80 179.80,504.80 169.80,514.80 169.80,516.80 171.88,516.70 173.77,516.40 175.45,515.91 176.94,515.21 178.23,514.32 179.32,513.23 180.21,511.94 180.91,510.45 181.40,508.77 181.70,506.88"/>
     </edge>
     <edge id=":n1_4_0" function="internal">
-        <lane id=":n1_4_0_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="192.20,701.60 177.80,701.60"/>
+        <lane id=":n1_4_0_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="200.20,701.60 169.80,701.60"/>
     </edge>
     <edge id=":n1_4_1" function="internal">
-        <lane id=":n1_4_1_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="192.20,701.60 188.35,701.05 188.20,700.96"/>
-    </edge>
-    <edge id=":n1_4_6" function="internal">
-        <lane id=":n1_4_6_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="188.20,700.96 185.60,699.40 183.95,696.65 183.40,692.80"/>
+        <lane id=":n1_4_1_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="200.20,701.60 198.03,701.53 196.02,701.30 194.15,700.93 192.43,700.41 190.87,699.73 189.45,698.91 188.18,697.94 187.06,696.82 186.09,695.55 185.27,694.13 184.59,692.57 184.07,690.85 183.70,688.98 183.47,686.97 183.40,684.80"/>
     </edge>
     <edge id=":n1_4_2" function="internal">
-        <lane id=":n1_4_2_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="186.60,692.80 186.95,695.25 188.00,697.00 189.75,698.05 192.20,698.40"/>
+        <lane id=":n1_4_2_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="186.60,684.80 186.66,686.55 186.84,688.18 187.14,689.70 187.57,691.09 188.11,692.36 188.78,693.50 189.56,694.53 190.47,695.44 191.50,696.22 192.64,696.89 193.91,697.43 195.30,697.86 196.82,698.16 198.45,698.34 200.20,698.40"/>
     </edge>
     <edge id=":n1_4_3" function="internal">
-        <lane id=":n1_4_3_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="186.60,692.80 186.05,696.65 184.40,699.40 181.65,701.05 177.80,701.60"/>
+        <lane id=":n1_4_3_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="186.60,684.80 186.53,686.97 186.30,688.98 185.93,690.85 185.41,692.57 184.73,694.13 183.91,695.55 182.94,696.82 181.82,697.94 180.55,698.91 179.13,699.73 177.57,700.41 175.85,700.93 173.98,701.30 171.97,701.53 169.80,701.60"/>
     </edge>
     <edge id=":n1_4_4" function="internal">
-        <lane id=":n1_4_4_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="177.80,698.40 180.25,698.05 182.00,697.00 182.12,696.80"/>
+        <lane id=":n1_4_4_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="169.80,698.40 171.55,698.34 173.18,698.16 174.70,697.86 176.09,697.43 177.36,696.89 178.50,696.22 179.53,695.44 180.44,694.53 181.22,693.50 181.89,692.36 182.43,691.09 182.86,689.70 183.16,688.18 183.34,686.55 183.40,684.80"/>
     </edge>
     <edge id=":n1_4_5" function="internal">
-        <lane id=":n1_4_5_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="177.80,698.40 192.20,698.40"/>
-    </edge>
-    <edge id=":n1_4_7" function="internal">
-        <lane id=":n1_4_7_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="182.12,696.80 183.05,695.25 183.40,692.80"/>
+        <lane id=":n1_4_5_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="169.80,698.40 200.20,698.40"/>
     </edge>
     <edge id=":n1_4_c0" function="crossing" crossingEdges="ew_n1_4_n2_4 -ew_n1_4_n2_4">
-        <lane id=":n1_4_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="190.20,696.80 190.20,703.20" outlineShape="192.20,696.80 192.20,703.20 188.20,703.20 188.20,692.80 188.31,694.02 188.64,695.02 189.20,695.80 189.98,696.36 190.98,696.69"/>
+        <lane id=":n1_4_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="198.20,696.80 198.20,703.20" outlineShape="200.20,696.80 200.20,703.20 196.20,703.20 196.20,696.39 198.12,696.70"/>
     </edge>
     <edge id=":n1_4_c1" function="crossing" crossingEdges="-ns_n1_3_n1_4 ns_n1_3_n1_4">
-        <lane id=":n1_4_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="181.80,694.80 188.20,694.80" outlineShape="181.70,692.80 188.30,692.80 192.20,696.80 192.20,694.80 190.20,692.80 188.20,692.80 192.20,696.80 177.80,696.80 179.02,696.69 180.02,696.36 180.80,695.80 181.36,695.02 181.69,694.02"/>
+        <lane id=":n1_4_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="181.80,686.80 188.20,686.80" outlineShape="181.70,684.80 188.30,684.80 188.30,686.88 188.60,688.77 181.39,688.80 181.70,686.88"/>
     </edge>
     <edge id=":n1_4_c2" function="crossing" crossingEdges="-ew_n0_4_n1_4 ew_n0_4_n1_4">
-        <lane id=":n1_4_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="179.80,703.20 179.80,696.80" outlineShape="177.80,703.20 177.80,696.80 181.80,692.80 179.80,692.80 177.80,694.80 177.80,696.80 181.80,692.80 181.80,703.20"/>
+        <lane id=":n1_4_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="171.80,703.20 171.80,696.80" outlineShape="169.80,703.20 169.80,696.80 169.80,696.70 169.80,696.80 171.88,696.70 173.77,696.40 173.80,703.20 169.80,703.20 169.80,705.20 200.20,705.20 200.20,703.20 196.20,703.20 173.80,703.20"/>
     </edge>
     <edge id=":n1_4_w0" function="walkingarea">
-        <lane id=":n1_4_w0_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="181.80,703.20 177.80,703.20 177.80,705.20 192.20,705.20 192.20,703.20 188.20,703.20"/>
+        <lane id=":n1_4_w0_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="173.80,703.20 169.80,703.20 169.80,705.20 200.20,705.20 200.20,703.20 196.20,703.20"/>
     </edge>
     <edge id=":n1_4_w1" function="walkingarea">
-        <lane id=":n1_4_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="192.20,696.80 192.20,694.80 190.20,692.80 188.20,692.80 188.31,694.02 188.64,695.02 189.20,695.80 189.98,696.36 190.98,696.69"/>
+        <lane id=":n1_4_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="200.20,696.80 200.20,694.80 190.20,684.80 188.20,684.80 188.30,686.88 188.60,688.77 189.09,690.45 189.79,691.94 190.68,693.23 191.77,694.32 193.06,695.21 194.55,695.91 196.23,696.40 198.12,696.70"/>
     </edge>
     <edge id=":n1_4_w2" function="walkingarea">
-        <lane id=":n1_4_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="181.80,692.80 179.80,692.80 177.80,694.80 177.80,696.80 179.02,696.69 180.02,696.36 180.80,695.80 181.36,695.02 181.69,694.02"/>
+        <lane id=":n1_4_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="181.80,684.80 179.80,684.80 169.80,694.80 169.80,696.80 171.88,696.70 173.77,696.40 175.45,695.91 176.94,695.21 178.23,694.32 179.32,693.23 180.21,691.94 180.91,690.45 181.40,688.77 181.70,686.88"/>
     </edge>
     <edge id=":n2_0_0" function="internal">
-        <lane id=":n2_0_0_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="298.40,7.20 298.05,4.75 297.00,3.00 295.25,1.95 292.80,1.60"/>
+        <lane id=":n2_0_0_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="298.40,15.20 298.34,13.45 298.16,11.82 297.86,10.30 297.43,8.91 296.89,7.64 296.22,6.50 295.44,5.47 294.53,4.56 293.50,3.78 292.36,3.11 291.09,2.57 289.70,2.14 288.18,1.84 286.55,1.66 284.80,1.60"/>
     </edge>
     <edge id=":n2_0_1" function="internal">
-        <lane id=":n2_0_1_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="298.40,7.20 298.95,3.35 300.60,0.60 303.35,-1.05 307.20,-1.60"/>
+        <lane id=":n2_0_1_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="298.40,15.20 298.47,13.03 298.70,11.02 299.07,9.15 299.59,7.43 300.27,5.87 301.09,4.45 302.06,3.18 303.18,2.06 304.45,1.09 305.87,0.27 307.43,-0.41 309.15,-0.93 311.02,-1.30 313.03,-1.53 315.20,-1.60"/>
     </edge>
     <edge id=":n2_0_2" function="internal">
-        <lane id=":n2_0_2_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="307.20,1.60 304.75,1.95 303.00,3.00 302.88,3.20"/>
+        <lane id=":n2_0_2_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="315.20,1.60 313.45,1.66 311.82,1.84 310.30,2.14 308.91,2.57 307.64,3.11 306.50,3.78 305.47,4.56 304.56,5.47 303.78,6.50 303.11,7.64 302.57,8.91 302.14,10.30 301.84,11.82 301.66,13.45 301.60,15.20"/>
     </edge>
     <edge id=":n2_0_3" function="internal">
-        <lane id=":n2_0_3_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="307.20,1.60 292.80,1.60"/>
-    </edge>
-    <edge id=":n2_0_6" function="internal">
-        <lane id=":n2_0_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="302.88,3.20 301.95,4.75 301.60,7.20"/>
+        <lane id=":n2_0_3_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="315.20,1.60 284.80,1.60"/>
     </edge>
     <edge id=":n2_0_4" function="internal">
-        <lane id=":n2_0_4_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="292.80,-1.60 307.20,-1.60"/>
+        <lane id=":n2_0_4_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="284.80,-1.60 315.20,-1.60"/>
     </edge>
     <edge id=":n2_0_5" function="internal">
-        <lane id=":n2_0_5_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="292.80,-1.60 296.65,-1.05 296.80,-0.96"/>
-    </edge>
-    <edge id=":n2_0_7" function="internal">
-        <lane id=":n2_0_7_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="296.80,-0.96 299.40,0.60 301.05,3.35 301.60,7.20"/>
+        <lane id=":n2_0_5_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="284.80,-1.60 286.97,-1.53 288.98,-1.30 290.85,-0.93 292.57,-0.41 294.13,0.27 295.55,1.09 296.82,2.06 297.94,3.18 298.91,4.45 299.73,5.87 300.41,7.43 300.93,9.15 301.30,11.02 301.53,13.03 301.60,15.20"/>
     </edge>
     <edge id=":n2_0_c0" function="crossing" crossingEdges="ns_n2_0_n2_1 -ns_n2_0_n2_1">
-        <lane id=":n2_0_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="303.20,5.20 296.80,5.20" outlineShape="303.20,7.20 296.80,7.20 292.80,3.20 292.80,5.20 294.80,7.20 296.80,7.20 292.80,3.20 307.20,3.20 305.98,3.31 304.98,3.64 304.20,4.20 303.64,4.98 303.31,5.98"/>
+        <lane id=":n2_0_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="303.20,13.20 296.80,13.20" outlineShape="303.20,15.20 296.80,15.20 296.70,13.12 296.40,11.23 303.61,11.20 303.30,13.12"/>
     </edge>
     <edge id=":n2_0_c1" function="crossing" crossingEdges="ew_n2_0_n3_0 -ew_n2_0_n3_0">
-        <lane id=":n2_0_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="305.20,-3.20 305.20,3.20" outlineShape="307.20,-3.20 307.20,3.20 305.98,3.31 304.98,3.64 304.20,4.20 303.64,4.98 303.53,5.31 303.20,3.20 303.20,-3.20"/>
+        <lane id=":n2_0_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="313.20,-3.20 313.20,3.20" outlineShape="315.20,-3.20 315.20,3.20 313.12,3.30 311.23,3.60 311.20,-3.20"/>
     </edge>
     <edge id=":n2_0_c2" function="crossing" crossingEdges="-ew_n1_0_n2_0 ew_n1_0_n2_0">
-        <lane id=":n2_0_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="294.80,3.20 294.80,-3.20" outlineShape="292.80,3.20 292.80,-3.20 296.80,-5.20 292.80,-5.20 292.80,-3.20 296.80,-3.20 296.80,3.20 296.47,5.31 296.36,4.98 295.80,4.20 295.02,3.64 294.02,3.31"/>
+        <lane id=":n2_0_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="286.80,3.20 286.80,-3.20" outlineShape="284.80,3.20 284.80,-3.20 288.80,-3.20 288.80,3.61 286.88,3.30"/>
     </edge>
     <edge id=":n2_0_w0" function="walkingarea">
-        <lane id=":n2_0_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="292.80,3.20 292.80,5.20 294.80,7.20 296.80,7.20 296.69,5.98 296.36,4.98 295.80,4.20 295.02,3.64 294.02,3.31"/>
+        <lane id=":n2_0_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="284.80,3.20 284.80,5.20 294.80,15.20 296.80,15.20 296.70,13.12 296.40,11.23 295.91,9.55 295.21,8.06 294.32,6.77 293.23,5.68 291.94,4.79 290.45,4.09 288.77,3.60 286.88,3.30"/>
     </edge>
     <edge id=":n2_0_w1" function="walkingarea">
-        <lane id=":n2_0_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="303.20,7.20 305.20,7.20 307.20,5.20 307.20,3.20 305.98,3.31 304.98,3.64 304.20,4.20 303.64,4.98 303.31,5.98"/>
+        <lane id=":n2_0_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="303.20,15.20 305.20,15.20 315.20,5.20 315.20,3.20 313.12,3.30 311.23,3.60 309.55,4.09 308.06,4.79 306.77,5.68 305.68,6.77 304.79,8.06 304.09,9.55 303.60,11.23 303.30,13.12"/>
     </edge>
     <edge id=":n2_0_w2" function="walkingarea">
-        <lane id=":n2_0_w2_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="303.20,-3.20 307.20,-3.20 307.20,-5.20 292.80,-5.20 292.80,-3.20 296.80,-3.20"/>
+        <lane id=":n2_0_w2_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="311.20,-3.20 315.20,-3.20 315.20,-5.20 284.80,-5.20 284.80,-3.20 288.80,-3.20"/>
     </edge>
     <edge id=":n2_1_0" function="internal">
-        <lane id=":n2_1_0_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="298.40,187.20 298.05,184.75 297.00,183.00 296.80,182.88"/>
+        <lane id=":n2_1_0_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="298.40,195.20 298.34,193.45 298.16,191.82 297.86,190.30 297.43,188.91 296.89,187.64 296.22,186.50 295.44,185.47 294.53,184.56 293.50,183.78 292.36,183.11 291.09,182.57 289.70,182.14 288.18,181.84 286.55,181.66 284.80,181.60"/>
     </edge>
     <edge id=":n2_1_1" function="internal">
-        <lane id=":n2_1_1_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="298.40,187.20 298.40,172.80"/>
+        <lane id=":n2_1_1_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="298.40,195.20 298.40,164.80"/>
     </edge>
     <edge id=":n2_1_2" function="internal">
-        <lane id=":n2_1_2_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="298.40,187.20 298.95,183.35 299.04,183.20"/>
-    </edge>
-    <edge id=":n2_1_12" function="internal">
-        <lane id=":n2_1_12_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="296.80,182.88 295.25,181.95 292.80,181.60"/>
-    </edge>
-    <edge id=":n2_1_13" function="internal">
-        <lane id=":n2_1_13_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="299.04,183.20 300.60,180.60 303.35,178.95 307.20,178.40"/>
+        <lane id=":n2_1_2_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="298.40,195.20 298.47,193.03 298.70,191.02 299.07,189.15 299.59,187.43 300.27,185.87 301.09,184.45 302.06,183.18 303.18,182.06 304.45,181.09 305.87,180.27 307.43,179.59 309.15,179.07 311.02,178.70 313.03,178.47 315.20,178.40"/>
     </edge>
     <edge id=":n2_1_3" function="internal">
-        <lane id=":n2_1_3_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="307.20,181.60 304.75,181.95 303.00,183.00 301.95,184.75 301.60,187.20"/>
+        <lane id=":n2_1_3_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="315.20,181.60 313.45,181.66 311.82,181.84 310.30,182.14 308.91,182.57 307.64,183.11 306.50,183.78 305.47,184.56 304.56,185.47 303.78,186.50 303.11,187.64 302.57,188.91 302.14,190.30 301.84,191.82 301.66,193.45 301.60,195.20"/>
     </edge>
     <edge id=":n2_1_4" function="internal">
-        <lane id=":n2_1_4_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="307.20,181.60 292.80,181.60"/>
+        <lane id=":n2_1_4_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="315.20,181.60 284.80,181.60"/>
     </edge>
     <edge id=":n2_1_5" function="internal">
-        <lane id=":n2_1_5_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="307.20,181.60 303.35,181.05 300.60,179.40 298.95,176.65 298.40,172.80"/>
+        <lane id=":n2_1_5_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="315.20,181.60 313.03,181.53 311.02,181.30 309.15,180.93 307.43,180.41 305.87,179.73 304.45,178.91 303.18,177.94 302.06,176.82 301.09,175.55 300.27,174.13 299.59,172.57 299.07,170.85 298.70,168.98 298.47,166.97 298.40,164.80"/>
     </edge>
     <edge id=":n2_1_6" function="internal">
-        <lane id=":n2_1_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="301.60,172.80 301.95,175.25 303.00,177.00 303.20,177.12"/>
+        <lane id=":n2_1_6_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="301.60,164.80 301.66,166.55 301.84,168.18 302.14,169.70 302.57,171.09 303.11,172.36 303.78,173.50 304.56,174.53 305.47,175.44 306.50,176.22 307.64,176.89 308.91,177.43 310.30,177.86 311.82,178.16 313.45,178.34 315.20,178.40"/>
     </edge>
     <edge id=":n2_1_7" function="internal">
-        <lane id=":n2_1_7_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="301.60,172.80 301.60,187.20"/>
+        <lane id=":n2_1_7_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="301.60,164.80 301.60,195.20"/>
     </edge>
     <edge id=":n2_1_8" function="internal">
-        <lane id=":n2_1_8_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="301.60,172.80 301.05,176.65 300.96,176.80"/>
-    </edge>
-    <edge id=":n2_1_14" function="internal">
-        <lane id=":n2_1_14_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="303.20,177.12 304.75,178.05 307.20,178.40"/>
-    </edge>
-    <edge id=":n2_1_15" function="internal">
-        <lane id=":n2_1_15_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="300.96,176.80 299.40,179.40 296.65,181.05 292.80,181.60"/>
+        <lane id=":n2_1_8_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="301.60,164.80 301.53,166.97 301.30,168.98 300.93,170.85 300.41,172.57 299.73,174.13 298.91,175.55 297.94,176.82 296.82,177.94 295.55,178.91 294.13,179.73 292.57,180.41 290.85,180.93 288.98,181.30 286.97,181.53 284.80,181.60"/>
     </edge>
     <edge id=":n2_1_9" function="internal">
-        <lane id=":n2_1_9_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="292.80,178.40 295.25,178.05 297.00,177.00 298.05,175.25 298.40,172.80"/>
+        <lane id=":n2_1_9_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="284.80,178.40 286.55,178.34 288.18,178.16 289.70,177.86 291.09,177.43 292.36,176.89 293.50,176.22 294.53,175.44 295.44,174.53 296.22,173.50 296.89,172.36 297.43,171.09 297.86,169.70 298.16,168.18 298.34,166.55 298.40,164.80"/>
     </edge>
     <edge id=":n2_1_10" function="internal">
-        <lane id=":n2_1_10_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="292.80,178.40 307.20,178.40"/>
+        <lane id=":n2_1_10_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="284.80,178.40 315.20,178.40"/>
     </edge>
     <edge id=":n2_1_11" function="internal">
-        <lane id=":n2_1_11_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="292.80,178.40 296.65,178.95 299.40,180.60 301.05,183.35 301.60,187.20"/>
+        <lane id=":n2_1_11_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="284.80,178.40 286.97,178.47 288.98,178.70 290.85,179.07 292.57,179.59 294.13,180.27 295.55,181.09 296.82,182.06 297.94,183.18 298.91,184.45 299.73,185.87 300.41,187.43 300.93,189.15 301.30,191.02 301.53,193.03 301.60,195.20"/>
     </edge>
     <edge id=":n2_1_c0" function="crossing" crossingEdges="ns_n2_1_n2_2s -ns_n2_1_n2_2s">
-        <lane id=":n2_1_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="303.20,185.20 296.80,185.20" outlineShape="303.20,187.20 296.80,187.20 292.80,183.20 292.80,185.20 294.80,187.20 296.80,187.20 292.80,183.20 307.20,183.20 305.98,183.31 304.98,183.64 304.20,184.20 303.64,184.98 303.31,185.98"/>
+        <lane id=":n2_1_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="303.20,193.20 296.80,193.20" outlineShape="303.20,195.20 296.80,195.20 296.70,193.12 296.40,191.23 303.61,191.20 303.30,193.12"/>
     </edge>
     <edge id=":n2_1_c1" function="crossing" crossingEdges="ew_n2_1_n3_1 -ew_n2_1_n3_1">
-        <lane id=":n2_1_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="305.20,176.80 305.20,183.20" outlineShape="307.20,176.70 307.20,183.30 303.20,187.20 305.20,187.20 307.20,185.20 307.20,183.20 303.20,187.20 303.20,172.80 303.31,174.02 303.64,175.02 304.20,175.80 304.98,176.36 305.98,176.69"/>
+        <lane id=":n2_1_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="313.20,176.80 313.20,183.20" outlineShape="315.20,176.70 315.20,183.30 313.12,183.30 311.23,183.60 311.20,176.39 313.12,176.70"/>
     </edge>
     <edge id=":n2_1_c2" function="crossing" crossingEdges="-ns_n2_0_n2_1 ns_n2_0_n2_1">
-        <lane id=":n2_1_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="296.80,174.80 303.20,174.80" outlineShape="296.80,172.80 303.20,172.80 307.20,176.80 307.20,174.80 305.20,172.80 303.20,172.80 307.20,176.80 292.80,176.80 294.02,176.69 295.02,176.36 295.80,175.80 296.36,175.02 296.69,174.02"/>
+        <lane id=":n2_1_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="296.80,166.80 303.20,166.80" outlineShape="296.80,164.80 303.20,164.80 303.30,166.88 303.60,168.77 296.39,168.80 296.70,166.88"/>
     </edge>
     <edge id=":n2_1_c3" function="crossing" crossingEdges="-ew_n1_1_n2_1 ew_n1_1_n2_1">
-        <lane id=":n2_1_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="294.80,183.20 294.80,176.80" outlineShape="292.80,183.30 292.80,176.70 296.80,172.80 294.80,172.80 292.80,174.80 292.80,176.80 296.80,172.80 296.80,187.20 296.69,185.98 296.36,184.98 295.80,184.20 295.02,183.64 294.02,183.31"/>
+        <lane id=":n2_1_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="286.80,183.20 286.80,176.80" outlineShape="284.80,183.30 284.80,176.70 286.88,176.70 288.77,176.40 288.80,183.61 286.88,183.30"/>
     </edge>
     <edge id=":n2_1_w0" function="walkingarea">
-        <lane id=":n2_1_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="292.80,183.20 292.80,185.20 294.80,187.20 296.80,187.20 296.69,185.98 296.36,184.98 295.80,184.20 295.02,183.64 294.02,183.31"/>
+        <lane id=":n2_1_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="284.80,183.20 284.80,185.20 294.80,195.20 296.80,195.20 296.70,193.12 296.40,191.23 295.91,189.55 295.21,188.06 294.32,186.77 293.23,185.68 291.94,184.79 290.45,184.09 288.77,183.60 286.88,183.30"/>
     </edge>
     <edge id=":n2_1_w1" function="walkingarea">
-        <lane id=":n2_1_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="303.20,187.20 305.20,187.20 307.20,185.20 307.20,183.20 305.98,183.31 304.98,183.64 304.20,184.20 303.64,184.98 303.31,185.98"/>
+        <lane id=":n2_1_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="303.20,195.20 305.20,195.20 315.20,185.20 315.20,183.20 313.12,183.30 311.23,183.60 309.55,184.09 308.06,184.79 306.77,185.68 305.68,186.77 304.79,188.06 304.09,189.55 303.60,191.23 303.30,193.12"/>
     </edge>
     <edge id=":n2_1_w2" function="walkingarea">
-        <lane id=":n2_1_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="307.20,176.80 307.20,174.80 305.20,172.80 303.20,172.80 303.31,174.02 303.64,175.02 304.20,175.80 304.98,176.36 305.98,176.69"/>
+        <lane id=":n2_1_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="315.20,176.80 315.20,174.80 305.20,164.80 303.20,164.80 303.30,166.88 303.60,168.77 304.09,170.45 304.79,171.94 305.68,173.23 306.77,174.32 308.06,175.21 309.55,175.91 311.23,176.40 313.12,176.70"/>
     </edge>
     <edge id=":n2_1_w3" function="walkingarea">
-        <lane id=":n2_1_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="296.80,172.80 294.80,172.80 292.80,174.80 292.80,176.80 294.02,176.69 295.02,176.36 295.80,175.80 296.36,175.02 296.69,174.02"/>
+        <lane id=":n2_1_w3_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="296.80,164.80 294.80,164.80 284.80,174.80 284.80,176.80 286.88,176.70 288.77,176.40 290.45,175.91 291.94,175.21 293.23,174.32 294.32,173.23 295.21,171.94 295.91,170.45 296.40,168.77 296.70,166.88"/>
     </edge>
     <edge id=":n2_2s_0" function="internal">
-        <lane id=":n2_2s_0_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="298.40,363.60 298.05,361.15 297.00,359.40 295.25,358.35 292.80,358.00"/>
+        <lane id=":n2_2s_0_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="298.40,371.60 298.34,369.85 298.16,368.22 297.86,366.70 297.43,365.31 296.89,364.04 296.22,362.90 295.44,361.87 294.53,360.96 293.50,360.18 292.36,359.51 291.09,358.97 289.70,358.54 288.18,358.24 286.55,358.06 284.80,358.00"/>
     </edge>
     <edge id=":n2_2s_1" function="internal">
-        <lane id=":n2_2s_1_0" index="0" disallow="pedestrian" speed="8.33" length="27.20" shape="298.40,363.60 298.40,336.40"/>
+        <lane id=":n2_2s_1_0" index="0" disallow="pedestrian" speed="8.33" length="43.20" shape="298.40,371.60 298.40,328.40"/>
     </edge>
     <edge id=":n2_2s_2" function="internal">
-        <lane id=":n2_2s_2_0" index="0" disallow="pedestrian" speed="9.32" length="19.63" shape="298.40,363.60 298.95,356.95 300.60,352.20 303.35,349.35 307.20,348.40"/>
+        <lane id=":n2_2s_2_0" index="0" disallow="pedestrian" speed="11.11" length="32.61" shape="298.40,371.60 298.47,368.61 298.70,365.83 299.07,363.25 299.59,360.88 300.27,358.71 301.09,356.75 302.06,355.00 303.18,353.45 304.45,352.11 305.87,350.98 307.43,350.05 309.15,349.33 311.02,348.81 313.03,348.50 315.20,348.40"/>
     </edge>
     <edge id=":n2_2s_3" function="internal">
-        <lane id=":n2_2s_3_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="307.20,358.00 304.75,358.35 303.00,359.40 302.88,359.60"/>
+        <lane id=":n2_2s_3_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="315.20,358.00 313.45,358.06 311.82,358.24 310.30,358.54 308.91,358.97 307.64,359.51 306.50,360.18 305.47,360.96 304.56,361.87 303.78,362.90 303.11,364.04 302.57,365.31 302.14,366.70 301.84,368.22 301.66,369.85 301.60,371.60"/>
     </edge>
     <edge id=":n2_2s_4" function="internal">
-        <lane id=":n2_2s_4_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="307.20,358.00 292.80,358.00"/>
-        <lane id=":n2_2s_4_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="307.20,354.80 292.80,354.80"/>
-        <lane id=":n2_2s_4_2" index="2" disallow="pedestrian" speed="13.89" length="14.40" shape="307.20,351.60 292.80,351.60"/>
+        <lane id=":n2_2s_4_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="315.20,358.00 284.80,358.00"/>
+        <lane id=":n2_2s_4_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="315.20,354.80 284.80,354.80"/>
+        <lane id=":n2_2s_4_2" index="2" disallow="pedestrian" speed="13.89" length="30.40" shape="315.20,351.60 284.80,351.60"/>
     </edge>
     <edge id=":n2_2s_7" function="internal">
-        <lane id=":n2_2s_7_0" index="0" disallow="pedestrian" speed="9.32" length="3.03" shape="307.20,351.60 304.26,350.87"/>
-    </edge>
-    <edge id=":n2_2s_16" function="internal">
-        <lane id=":n2_2s_16_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="302.88,359.60 301.95,361.15 301.60,363.60"/>
-    </edge>
-    <edge id=":n2_2s_17" function="internal">
-        <lane id=":n2_2s_17_0" index="0" disallow="pedestrian" speed="9.32" length="16.60" shape="304.26,350.87 303.35,350.65 300.60,347.80 298.95,343.05 298.40,336.40"/>
+        <lane id=":n2_2s_7_0" index="0" disallow="pedestrian" speed="11.11" length="32.61" shape="315.20,351.60 313.03,351.50 311.02,351.19 309.15,350.67 307.43,349.95 305.87,349.02 304.45,347.89 303.18,346.55 302.06,345.00 301.09,343.25 300.27,341.29 299.59,339.12 299.07,336.75 298.70,334.17 298.47,331.39 298.40,328.40"/>
     </edge>
     <edge id=":n2_2s_8" function="internal">
-        <lane id=":n2_2s_8_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="301.60,336.40 301.95,338.85 303.00,340.60 304.75,341.65 307.20,342.00"/>
+        <lane id=":n2_2s_8_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="301.60,328.40 301.66,330.15 301.84,331.78 302.14,333.30 302.57,334.69 303.11,335.96 303.78,337.10 304.56,338.13 305.47,339.04 306.50,339.82 307.64,340.49 308.91,341.03 310.30,341.46 311.82,341.76 313.45,341.94 315.20,342.00"/>
     </edge>
     <edge id=":n2_2s_9" function="internal">
-        <lane id=":n2_2s_9_0" index="0" disallow="pedestrian" speed="8.33" length="27.20" shape="301.60,336.40 301.60,363.60"/>
+        <lane id=":n2_2s_9_0" index="0" disallow="pedestrian" speed="8.33" length="43.20" shape="301.60,328.40 301.60,371.60"/>
     </edge>
     <edge id=":n2_2s_10" function="internal">
-        <lane id=":n2_2s_10_0" index="0" disallow="pedestrian" speed="9.32" length="19.63" shape="301.60,336.40 301.05,343.05 299.40,347.80 296.65,350.65 292.80,351.60"/>
+        <lane id=":n2_2s_10_0" index="0" disallow="pedestrian" speed="11.11" length="32.61" shape="301.60,328.40 301.53,331.39 301.30,334.17 300.93,336.75 300.41,339.12 299.73,341.29 298.91,343.25 297.94,345.00 296.82,346.55 295.55,347.89 294.13,349.02 292.57,349.95 290.85,350.67 288.98,351.19 286.97,351.50 284.80,351.60"/>
     </edge>
     <edge id=":n2_2s_11" function="internal">
-        <lane id=":n2_2s_11_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="292.80,342.00 295.25,341.65 297.00,340.60 297.12,340.40"/>
+        <lane id=":n2_2s_11_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="284.80,342.00 286.55,341.94 288.18,341.76 289.70,341.46 291.09,341.03 292.36,340.49 293.50,339.82 294.53,339.04 295.44,338.13 296.22,337.10 296.89,335.96 297.43,334.69 297.86,333.30 298.16,331.78 298.34,330.15 298.40,328.40"/>
     </edge>
     <edge id=":n2_2s_12" function="internal">
-        <lane id=":n2_2s_12_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="292.80,342.00 307.20,342.00"/>
-        <lane id=":n2_2s_12_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="292.80,345.20 307.20,345.20"/>
-        <lane id=":n2_2s_12_2" index="2" disallow="pedestrian" speed="13.89" length="14.40" shape="292.80,348.40 307.20,348.40"/>
+        <lane id=":n2_2s_12_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="284.80,342.00 315.20,342.00"/>
+        <lane id=":n2_2s_12_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="284.80,345.20 315.20,345.20"/>
+        <lane id=":n2_2s_12_2" index="2" disallow="pedestrian" speed="13.89" length="30.40" shape="284.80,348.40 315.20,348.40"/>
     </edge>
     <edge id=":n2_2s_15" function="internal">
-        <lane id=":n2_2s_15_0" index="0" disallow="pedestrian" speed="9.32" length="3.03" shape="292.80,348.40 295.74,349.13"/>
-    </edge>
-    <edge id=":n2_2s_18" function="internal">
-        <lane id=":n2_2s_18_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="297.12,340.40 298.05,338.85 298.40,336.40"/>
-    </edge>
-    <edge id=":n2_2s_19" function="internal">
-        <lane id=":n2_2s_19_0" index="0" disallow="pedestrian" speed="9.32" length="16.60" shape="295.74,349.13 296.65,349.35 299.40,352.20 301.05,356.95 301.60,363.60"/>
+        <lane id=":n2_2s_15_0" index="0" disallow="pedestrian" speed="11.11" length="32.61" shape="284.80,348.40 286.97,348.50 288.98,348.81 290.85,349.33 292.57,350.05 294.13,350.98 295.55,352.11 296.82,353.45 297.94,355.00 298.91,356.75 299.73,358.71 300.41,360.88 300.93,363.25 301.30,365.83 301.53,368.61 301.60,371.60"/>
     </edge>
     <edge id=":n2_2s_c0" function="crossing" crossingEdges="ns_n2_2s_n2_3 -ns_n2_2s_n2_3">
-        <lane id=":n2_2s_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="303.20,361.60 296.80,361.60" outlineShape="303.20,363.60 296.80,363.60 292.80,359.60 292.80,361.60 294.80,363.60 296.80,363.60 292.80,359.60 307.20,359.60 305.98,359.71 304.98,360.04 304.20,360.60 303.64,361.38 303.31,362.38"/>
+        <lane id=":n2_2s_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="303.20,369.60 296.80,369.60" outlineShape="303.20,371.60 296.80,371.60 296.70,369.52 296.40,367.63 303.61,367.60 303.30,369.52"/>
     </edge>
     <edge id=":n2_2s_c1" function="crossing" crossingEdges="ew_n2_2s_n3_2 -ew_n2_2s_n3_2">
-        <lane id=":n2_2s_c1_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="305.20,340.40 305.20,359.60" outlineShape="307.20,340.40 307.20,359.60 303.20,363.60 305.20,363.60 307.20,361.60 307.20,359.60 303.20,363.60 303.20,336.40 303.31,337.62 303.64,338.62 304.20,339.40 304.98,339.96 305.98,340.29"/>
+        <lane id=":n2_2s_c1_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="313.20,340.40 313.20,359.60" outlineShape="315.20,340.40 315.20,359.60 313.12,359.70 311.23,360.00 311.20,339.99 313.12,340.30"/>
     </edge>
     <edge id=":n2_2s_c2" function="crossing" crossingEdges="-ns_n2_1_n2_2s ns_n2_1_n2_2s">
-        <lane id=":n2_2s_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="296.80,338.40 303.20,338.40" outlineShape="296.80,336.40 303.20,336.40 307.20,340.40 307.20,338.40 305.20,336.40 303.20,336.40 307.20,340.40 292.80,340.40 294.02,340.29 295.02,339.96 295.80,339.40 296.36,338.62 296.69,337.62"/>
+        <lane id=":n2_2s_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="296.80,330.40 303.20,330.40" outlineShape="296.80,328.40 303.20,328.40 303.30,330.48 303.60,332.37 296.39,332.40 296.70,330.48"/>
     </edge>
     <edge id=":n2_2s_c3" function="crossing" crossingEdges="-ew_n1_2n_n2_2s ew_n1_2n_n2_2s">
-        <lane id=":n2_2s_c3_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="294.80,359.60 294.80,340.40" outlineShape="292.80,359.60 292.80,340.40 296.80,336.40 294.80,336.40 292.80,338.40 292.80,340.40 296.80,336.40 296.80,363.60 296.69,362.38 296.36,361.38 295.80,360.60 295.02,360.04 294.02,359.71"/>
+        <lane id=":n2_2s_c3_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="286.80,359.60 286.80,340.40" outlineShape="284.80,359.60 284.80,340.40 286.88,340.30 288.77,340.00 288.80,360.01 286.88,359.70"/>
     </edge>
     <edge id=":n2_2s_w0" function="walkingarea">
-        <lane id=":n2_2s_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="292.80,359.60 292.80,361.60 294.80,363.60 296.80,363.60 296.69,362.38 296.36,361.38 295.80,360.60 295.02,360.04 294.02,359.71"/>
+        <lane id=":n2_2s_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="284.80,359.60 284.80,361.60 294.80,371.60 296.80,371.60 296.70,369.52 296.40,367.63 295.91,365.95 295.21,364.46 294.32,363.17 293.23,362.08 291.94,361.19 290.45,360.49 288.77,360.00 286.88,359.70"/>
     </edge>
     <edge id=":n2_2s_w1" function="walkingarea">
-        <lane id=":n2_2s_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="303.20,363.60 305.20,363.60 307.20,361.60 307.20,359.60 305.98,359.71 304.98,360.04 304.20,360.60 303.64,361.38 303.31,362.38"/>
+        <lane id=":n2_2s_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="303.20,371.60 305.20,371.60 315.20,361.60 315.20,359.60 313.12,359.70 311.23,360.00 309.55,360.49 308.06,361.19 306.77,362.08 305.68,363.17 304.79,364.46 304.09,365.95 303.60,367.63 303.30,369.52"/>
     </edge>
     <edge id=":n2_2s_w2" function="walkingarea">
-        <lane id=":n2_2s_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="307.20,340.40 307.20,338.40 305.20,336.40 303.20,336.40 303.31,337.62 303.64,338.62 304.20,339.40 304.98,339.96 305.98,340.29"/>
+        <lane id=":n2_2s_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="315.20,340.40 315.20,338.40 305.20,328.40 303.20,328.40 303.30,330.48 303.60,332.37 304.09,334.05 304.79,335.54 305.68,336.83 306.77,337.92 308.06,338.81 309.55,339.51 311.23,340.00 313.12,340.30"/>
     </edge>
     <edge id=":n2_2s_w3" function="walkingarea">
-        <lane id=":n2_2s_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="296.80,336.40 294.80,336.40 292.80,338.40 292.80,340.40 294.02,340.29 295.02,339.96 295.80,339.40 296.36,338.62 296.69,337.62"/>
+        <lane id=":n2_2s_w3_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="296.80,328.40 294.80,328.40 284.80,338.40 284.80,340.40 286.88,340.30 288.77,340.00 290.45,339.51 291.94,338.81 293.23,337.92 294.32,336.83 295.21,335.54 295.91,334.05 296.40,332.37 296.70,330.48"/>
     </edge>
     <edge id=":n2_3_0" function="internal">
-        <lane id=":n2_3_0_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="298.40,527.20 298.05,524.75 297.00,523.00 296.80,522.88"/>
+        <lane id=":n2_3_0_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="298.40,535.20 298.34,533.45 298.16,531.82 297.86,530.30 297.43,528.91 296.89,527.64 296.22,526.50 295.44,525.47 294.53,524.56 293.50,523.78 292.36,523.11 291.09,522.57 289.70,522.14 288.18,521.84 286.55,521.66 284.80,521.60"/>
     </edge>
     <edge id=":n2_3_1" function="internal">
-        <lane id=":n2_3_1_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="298.40,527.20 298.40,512.80"/>
+        <lane id=":n2_3_1_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="298.40,535.20 298.40,504.80"/>
     </edge>
     <edge id=":n2_3_2" function="internal">
-        <lane id=":n2_3_2_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="298.40,527.20 298.95,523.35 299.04,523.20"/>
-    </edge>
-    <edge id=":n2_3_12" function="internal">
-        <lane id=":n2_3_12_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="296.80,522.88 295.25,521.95 292.80,521.60"/>
-    </edge>
-    <edge id=":n2_3_13" function="internal">
-        <lane id=":n2_3_13_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="299.04,523.20 300.60,520.60 303.35,518.95 307.20,518.40"/>
+        <lane id=":n2_3_2_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="298.40,535.20 298.47,533.03 298.70,531.02 299.07,529.15 299.59,527.43 300.27,525.87 301.09,524.45 302.06,523.18 303.18,522.06 304.45,521.09 305.87,520.27 307.43,519.59 309.15,519.07 311.02,518.70 313.03,518.47 315.20,518.40"/>
     </edge>
     <edge id=":n2_3_3" function="internal">
-        <lane id=":n2_3_3_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="307.20,521.60 304.75,521.95 303.00,523.00 301.95,524.75 301.60,527.20"/>
+        <lane id=":n2_3_3_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="315.20,521.60 313.45,521.66 311.82,521.84 310.30,522.14 308.91,522.57 307.64,523.11 306.50,523.78 305.47,524.56 304.56,525.47 303.78,526.50 303.11,527.64 302.57,528.91 302.14,530.30 301.84,531.82 301.66,533.45 301.60,535.20"/>
     </edge>
     <edge id=":n2_3_4" function="internal">
-        <lane id=":n2_3_4_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="307.20,521.60 292.80,521.60"/>
+        <lane id=":n2_3_4_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="315.20,521.60 284.80,521.60"/>
     </edge>
     <edge id=":n2_3_5" function="internal">
-        <lane id=":n2_3_5_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="307.20,521.60 303.35,521.05 300.60,519.40 298.95,516.65 298.40,512.80"/>
+        <lane id=":n2_3_5_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="315.20,521.60 313.03,521.53 311.02,521.30 309.15,520.93 307.43,520.41 305.87,519.73 304.45,518.91 303.18,517.94 302.06,516.82 301.09,515.55 300.27,514.13 299.59,512.57 299.07,510.85 298.70,508.98 298.47,506.97 298.40,504.80"/>
     </edge>
     <edge id=":n2_3_6" function="internal">
-        <lane id=":n2_3_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="301.60,512.80 301.95,515.25 303.00,517.00 303.20,517.12"/>
+        <lane id=":n2_3_6_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="301.60,504.80 301.66,506.55 301.84,508.18 302.14,509.70 302.57,511.09 303.11,512.36 303.78,513.50 304.56,514.53 305.47,515.44 306.50,516.22 307.64,516.89 308.91,517.43 310.30,517.86 311.82,518.16 313.45,518.34 315.20,518.40"/>
     </edge>
     <edge id=":n2_3_7" function="internal">
-        <lane id=":n2_3_7_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="301.60,512.80 301.60,527.20"/>
+        <lane id=":n2_3_7_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="301.60,504.80 301.60,535.20"/>
     </edge>
     <edge id=":n2_3_8" function="internal">
-        <lane id=":n2_3_8_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="301.60,512.80 301.05,516.65 300.96,516.80"/>
-    </edge>
-    <edge id=":n2_3_14" function="internal">
-        <lane id=":n2_3_14_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="303.20,517.12 304.75,518.05 307.20,518.40"/>
-    </edge>
-    <edge id=":n2_3_15" function="internal">
-        <lane id=":n2_3_15_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="300.96,516.80 299.40,519.40 296.65,521.05 292.80,521.60"/>
+        <lane id=":n2_3_8_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="301.60,504.80 301.53,506.97 301.30,508.98 300.93,510.85 300.41,512.57 299.73,514.13 298.91,515.55 297.94,516.82 296.82,517.94 295.55,518.91 294.13,519.73 292.57,520.41 290.85,520.93 288.98,521.30 286.97,521.53 284.80,521.60"/>
     </edge>
     <edge id=":n2_3_9" function="internal">
-        <lane id=":n2_3_9_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="292.80,518.40 295.25,518.05 297.00,517.00 298.05,515.25 298.40,512.80"/>
+        <lane id=":n2_3_9_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="284.80,518.40 286.55,518.34 288.18,518.16 289.70,517.86 291.09,517.43 292.36,516.89 293.50,516.22 294.53,515.44 295.44,514.53 296.22,513.50 296.89,512.36 297.43,511.09 297.86,509.70 298.16,508.18 298.34,506.55 298.40,504.80"/>
     </edge>
     <edge id=":n2_3_10" function="internal">
-        <lane id=":n2_3_10_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="292.80,518.40 307.20,518.40"/>
+        <lane id=":n2_3_10_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="284.80,518.40 315.20,518.40"/>
     </edge>
     <edge id=":n2_3_11" function="internal">
-        <lane id=":n2_3_11_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="292.80,518.40 296.65,518.95 299.40,520.60 301.05,523.35 301.60,527.20"/>
+        <lane id=":n2_3_11_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="284.80,518.40 286.97,518.47 288.98,518.70 290.85,519.07 292.57,519.59 294.13,520.27 295.55,521.09 296.82,522.06 297.94,523.18 298.91,524.45 299.73,525.87 300.41,527.43 300.93,529.15 301.30,531.02 301.53,533.03 301.60,535.20"/>
     </edge>
     <edge id=":n2_3_c0" function="crossing" crossingEdges="ns_n2_3_n2_4 -ns_n2_3_n2_4">
-        <lane id=":n2_3_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="303.20,525.20 296.80,525.20" outlineShape="303.20,527.20 296.80,527.20 292.80,523.20 292.80,525.20 294.80,527.20 296.80,527.20 292.80,523.20 307.20,523.20 305.98,523.31 304.98,523.64 304.20,524.20 303.64,524.98 303.31,525.98"/>
+        <lane id=":n2_3_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="303.20,533.20 296.80,533.20" outlineShape="303.20,535.20 296.80,535.20 296.70,533.12 296.40,531.23 303.61,531.20 303.30,533.12"/>
     </edge>
     <edge id=":n2_3_c1" function="crossing" crossingEdges="ew_n2_3_n3_3 -ew_n2_3_n3_3">
-        <lane id=":n2_3_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="305.20,516.80 305.20,523.20" outlineShape="307.20,516.80 307.20,523.20 303.20,527.20 305.20,527.20 307.20,525.20 307.20,523.20 303.20,527.20 303.20,512.80 303.31,514.02 303.64,515.02 304.20,515.80 304.98,516.36 305.98,516.69"/>
+        <lane id=":n2_3_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="313.20,516.80 313.20,523.20" outlineShape="315.20,516.80 315.20,523.20 313.12,523.30 311.23,523.60 311.20,516.39 313.12,516.70"/>
     </edge>
     <edge id=":n2_3_c2" function="crossing" crossingEdges="-ns_n2_2s_n2_3 ns_n2_2s_n2_3">
-        <lane id=":n2_3_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="296.80,514.80 303.20,514.80" outlineShape="296.80,512.80 303.20,512.80 307.20,516.80 307.20,514.80 305.20,512.80 303.20,512.80 307.20,516.80 292.80,516.80 294.02,516.69 295.02,516.36 295.80,515.80 296.36,515.02 296.69,514.02"/>
+        <lane id=":n2_3_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="296.80,506.80 303.20,506.80" outlineShape="296.80,504.80 303.20,504.80 303.30,506.88 303.60,508.77 296.39,508.80 296.70,506.88"/>
     </edge>
     <edge id=":n2_3_c3" function="crossing" crossingEdges="-ew_n1_3_n2_3 ew_n1_3_n2_3">
-        <lane id=":n2_3_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="294.80,523.20 294.80,516.80" outlineShape="292.80,523.20 292.80,516.80 296.80,512.80 294.80,512.80 292.80,514.80 292.80,516.80 296.80,512.80 296.80,527.20 296.69,525.98 296.36,524.98 295.80,524.20 295.02,523.64 294.02,523.31"/>
+        <lane id=":n2_3_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="286.80,523.20 286.80,516.80" outlineShape="284.80,523.20 284.80,516.80 286.88,516.70 288.77,516.40 288.80,523.61 286.88,523.30"/>
     </edge>
     <edge id=":n2_3_w0" function="walkingarea">
-        <lane id=":n2_3_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="292.80,523.20 292.80,525.20 294.80,527.20 296.80,527.20 296.69,525.98 296.36,524.98 295.80,524.20 295.02,523.64 294.02,523.31"/>
+        <lane id=":n2_3_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="284.80,523.20 284.80,525.20 294.80,535.20 296.80,535.20 296.70,533.12 296.40,531.23 295.91,529.55 295.21,528.06 294.32,526.77 293.23,525.68 291.94,524.79 290.45,524.09 288.77,523.60 286.88,523.30"/>
     </edge>
     <edge id=":n2_3_w1" function="walkingarea">
-        <lane id=":n2_3_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="303.20,527.20 305.20,527.20 307.20,525.20 307.20,523.20 305.98,523.31 304.98,523.64 304.20,524.20 303.64,524.98 303.31,525.98"/>
+        <lane id=":n2_3_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="303.20,535.20 305.20,535.20 315.20,525.20 315.20,523.20 313.12,523.30 311.23,523.60 309.55,524.09 308.06,524.79 306.77,525.68 305.68,526.77 304.79,528.06 304.09,529.55 303.60,531.23 303.30,533.12"/>
     </edge>
     <edge id=":n2_3_w2" function="walkingarea">
-        <lane id=":n2_3_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="307.20,516.80 307.20,514.80 305.20,512.80 303.20,512.80 303.31,514.02 303.64,515.02 304.20,515.80 304.98,516.36 305.98,516.69"/>
+        <lane id=":n2_3_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="315.20,516.80 315.20,514.80 305.20,504.80 303.20,504.80 303.30,506.88 303.60,508.77 304.09,510.45 304.79,511.94 305.68,513.23 306.77,514.32 308.06,515.21 309.55,515.91 311.23,516.40 313.12,516.70"/>
     </edge>
     <edge id=":n2_3_w3" function="walkingarea">
-        <lane id=":n2_3_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="296.80,512.80 294.80,512.80 292.80,514.80 292.80,516.80 294.02,516.69 295.02,516.36 295.80,515.80 296.36,515.02 296.69,514.02"/>
+        <lane id=":n2_3_w3_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="296.80,504.80 294.80,504.80 284.80,514.80 284.80,516.80 286.88,516.70 288.77,516.40 290.45,515.91 291.94,515.21 293.23,514.32 294.32,513.23 295.21,511.94 295.91,510.45 296.40,508.77 296.70,506.88"/>
     </edge>
     <edge id=":n2_4_0" function="internal">
-        <lane id=":n2_4_0_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="307.20,701.60 292.80,701.60"/>
+        <lane id=":n2_4_0_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="315.20,701.60 284.80,701.60"/>
     </edge>
     <edge id=":n2_4_1" function="internal">
-        <lane id=":n2_4_1_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="307.20,701.60 303.35,701.05 303.20,700.96"/>
-    </edge>
-    <edge id=":n2_4_6" function="internal">
-        <lane id=":n2_4_6_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="303.20,700.96 300.60,699.40 298.95,696.65 298.40,692.80"/>
+        <lane id=":n2_4_1_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="315.20,701.60 313.03,701.53 311.02,701.30 309.15,700.93 307.43,700.41 305.87,699.73 304.45,698.91 303.18,697.94 302.06,696.82 301.09,695.55 300.27,694.13 299.59,692.57 299.07,690.85 298.70,688.98 298.47,686.97 298.40,684.80"/>
     </edge>
     <edge id=":n2_4_2" function="internal">
-        <lane id=":n2_4_2_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="301.60,692.80 301.95,695.25 303.00,697.00 304.75,698.05 307.20,698.40"/>
+        <lane id=":n2_4_2_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="301.60,684.80 301.66,686.55 301.84,688.18 302.14,689.70 302.57,691.09 303.11,692.36 303.78,693.50 304.56,694.53 305.47,695.44 306.50,696.22 307.64,696.89 308.91,697.43 310.30,697.86 311.82,698.16 313.45,698.34 315.20,698.40"/>
     </edge>
     <edge id=":n2_4_3" function="internal">
-        <lane id=":n2_4_3_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="301.60,692.80 301.05,696.65 299.40,699.40 296.65,701.05 292.80,701.60"/>
+        <lane id=":n2_4_3_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="301.60,684.80 301.53,686.97 301.30,688.98 300.93,690.85 300.41,692.57 299.73,694.13 298.91,695.55 297.94,696.82 296.82,697.94 295.55,698.91 294.13,699.73 292.57,700.41 290.85,700.93 288.98,701.30 286.97,701.53 284.80,701.60"/>
     </edge>
     <edge id=":n2_4_4" function="internal">
-        <lane id=":n2_4_4_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="292.80,698.40 295.25,698.05 297.00,697.00 297.12,696.80"/>
+        <lane id=":n2_4_4_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="284.80,698.40 286.55,698.34 288.18,698.16 289.70,697.86 291.09,697.43 292.36,696.89 293.50,696.22 294.53,695.44 295.44,694.53 296.22,693.50 296.89,692.36 297.43,691.09 297.86,689.70 298.16,688.18 298.34,686.55 298.40,684.80"/>
     </edge>
     <edge id=":n2_4_5" function="internal">
-        <lane id=":n2_4_5_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="292.80,698.40 307.20,698.40"/>
-    </edge>
-    <edge id=":n2_4_7" function="internal">
-        <lane id=":n2_4_7_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="297.12,696.80 298.05,695.25 298.40,692.80"/>
+        <lane id=":n2_4_5_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="284.80,698.40 315.20,698.40"/>
     </edge>
     <edge id=":n2_4_c0" function="crossing" crossingEdges="ew_n2_4_n3_4 -ew_n2_4_n3_4">
-        <lane id=":n2_4_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="305.20,696.80 305.20,703.20" outlineShape="307.20,696.80 307.20,703.20 303.20,703.20 303.20,692.80 303.31,694.02 303.64,695.02 304.20,695.80 304.98,696.36 305.98,696.69"/>
+        <lane id=":n2_4_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="313.20,696.80 313.20,703.20" outlineShape="315.20,696.80 315.20,703.20 311.20,703.20 311.20,696.39 313.12,696.70"/>
     </edge>
     <edge id=":n2_4_c1" function="crossing" crossingEdges="-ns_n2_3_n2_4 ns_n2_3_n2_4">
-        <lane id=":n2_4_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="296.80,694.80 303.20,694.80" outlineShape="296.80,692.80 303.20,692.80 307.20,696.80 307.20,694.80 305.20,692.80 303.20,692.80 307.20,696.80 292.80,696.80 294.02,696.69 295.02,696.36 295.80,695.80 296.36,695.02 296.69,694.02"/>
+        <lane id=":n2_4_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="296.80,686.80 303.20,686.80" outlineShape="296.80,684.80 303.20,684.80 303.30,686.88 303.60,688.77 296.39,688.80 296.70,686.88"/>
     </edge>
     <edge id=":n2_4_c2" function="crossing" crossingEdges="-ew_n1_4_n2_4 ew_n1_4_n2_4">
-        <lane id=":n2_4_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="294.80,703.20 294.80,696.80" outlineShape="292.80,703.20 292.80,696.80 296.80,692.80 294.80,692.80 292.80,694.80 292.80,696.80 296.80,692.80 296.80,703.20"/>
+        <lane id=":n2_4_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="286.80,703.20 286.80,696.80" outlineShape="284.80,703.20 284.80,696.80 286.88,696.70 288.77,696.40 288.80,703.20"/>
     </edge>
     <edge id=":n2_4_w0" function="walkingarea">
-        <lane id=":n2_4_w0_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="296.80,703.20 292.80,703.20 292.80,705.20 307.20,705.20 307.20,703.20 303.20,703.20"/>
+        <lane id=":n2_4_w0_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="288.80,703.20 284.80,703.20 284.80,705.20 315.20,705.20 315.20,703.20 311.20,703.20"/>
     </edge>
     <edge id=":n2_4_w1" function="walkingarea">
-        <lane id=":n2_4_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="307.20,696.80 307.20,694.80 305.20,692.80 303.20,692.80 303.31,694.02 303.64,695.02 304.20,695.80 304.98,696.36 305.98,696.69"/>
+        <lane id=":n2_4_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="315.20,696.80 315.20,694.80 305.20,684.80 303.20,684.80 303.30,686.88 303.60,688.77 304.09,690.45 304.79,691.94 305.68,693.23 306.77,694.32 308.06,695.21 309.55,695.91 311.23,696.40 313.12,696.70"/>
     </edge>
     <edge id=":n2_4_w2" function="walkingarea">
-        <lane id=":n2_4_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="296.80,692.80 294.80,692.80 292.80,694.80 292.80,696.80 294.02,696.69 295.02,696.36 295.80,695.80 296.36,695.02 296.69,694.02"/>
+        <lane id=":n2_4_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="296.80,684.80 294.80,684.80 284.80,694.80 284.80,696.80 286.88,696.70 288.77,696.40 290.45,695.91 291.94,695.21 293.23,694.32 294.32,693.23 295.21,691.94 295.91,690.45 296.40,688.77 296.70,686.88"/>
     </edge>
     <edge id=":n3_0_0" function="internal">
-        <lane id=":n3_0_0_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="445.20,7.20 444.85,4.75 443.80,3.00 443.60,2.88"/>
+        <lane id=":n3_0_0_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="445.20,15.20 445.14,13.45 444.96,11.82 444.66,10.30 444.23,8.91 443.69,7.64 443.02,6.50 442.24,5.47 441.33,4.56 440.30,3.78 439.16,3.11 437.89,2.57 436.50,2.14 434.98,1.84 433.35,1.66 431.60,1.60"/>
     </edge>
     <edge id=":n3_0_1" function="internal">
-        <lane id=":n3_0_1_0" index="0" disallow="pedestrian" speed="8.67" length="16.85" shape="448.40,7.20 449.15,3.35 451.40,0.60 455.15,-1.05 460.40,-1.60"/>
-    </edge>
-    <edge id=":n3_0_6" function="internal">
-        <lane id=":n3_0_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="443.60,2.88 442.05,1.95 439.60,1.60"/>
+        <lane id=":n3_0_1_0" index="0" disallow="pedestrian" speed="11.11" length="29.90" shape="448.40,15.20 448.49,13.03 448.76,11.02 449.20,9.15 449.82,7.43 450.62,5.87 451.60,4.45 452.76,3.18 454.09,2.06 455.60,1.09 457.29,0.27 459.16,-0.41 461.20,-0.93 463.42,-1.30 465.82,-1.53 468.40,-1.60"/>
     </edge>
     <edge id=":n3_0_2" function="internal">
-        <lane id=":n3_0_2_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="460.40,1.60 457.95,1.95 456.20,3.00 455.15,4.75 454.80,7.20"/>
+        <lane id=":n3_0_2_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="468.40,1.60 466.65,1.66 465.02,1.84 463.50,2.14 462.11,2.57 460.84,3.11 459.70,3.78 458.67,4.56 457.76,5.47 456.98,6.50 456.31,7.64 455.77,8.91 455.34,10.30 455.04,11.82 454.86,13.45 454.80,15.20"/>
     </edge>
     <edge id=":n3_0_3" function="internal">
-        <lane id=":n3_0_3_0" index="0" disallow="pedestrian" speed="8.33" length="20.80" shape="460.40,1.60 439.60,1.60"/>
+        <lane id=":n3_0_3_0" index="0" disallow="pedestrian" speed="8.33" length="36.80" shape="468.40,1.60 431.60,1.60"/>
     </edge>
     <edge id=":n3_0_4" function="internal">
-        <lane id=":n3_0_4_0" index="0" disallow="pedestrian" speed="8.33" length="20.80" shape="439.60,-1.60 460.40,-1.60"/>
+        <lane id=":n3_0_4_0" index="0" disallow="pedestrian" speed="8.33" length="36.80" shape="431.60,-1.60 468.40,-1.60"/>
     </edge>
     <edge id=":n3_0_5" function="internal">
-        <lane id=":n3_0_5_0" index="0" disallow="pedestrian" speed="8.67" length="16.85" shape="439.60,-1.60 444.85,-1.05 448.60,0.60 450.85,3.35 451.60,7.20"/>
+        <lane id=":n3_0_5_0" index="0" disallow="pedestrian" speed="11.11" length="29.90" shape="431.60,-1.60 434.18,-1.53 436.58,-1.30 438.80,-0.93 440.84,-0.41 442.71,0.27 444.40,1.09 445.91,2.06 447.24,3.18 448.40,4.45 449.38,5.87 450.18,7.43 450.80,9.15 451.24,11.02 451.51,13.03 451.60,15.20"/>
     </edge>
     <edge id=":n3_0_c0" function="crossing" crossingEdges="ns_n3_0_n3_1 -ns_n3_0_n3_1">
-        <lane id=":n3_0_c0_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="456.40,5.20 443.60,5.20" outlineShape="456.40,7.20 443.60,7.20 439.60,3.20 439.60,5.20 441.60,7.20 443.60,7.20 439.60,3.20 460.40,3.20 459.18,3.31 458.18,3.64 457.40,4.20 456.84,4.98 456.51,5.98"/>
+        <lane id=":n3_0_c0_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="456.40,13.20 443.60,13.20" outlineShape="456.40,15.20 443.60,15.20 443.50,13.12 443.20,11.23 456.81,11.20 456.50,13.12"/>
     </edge>
     <edge id=":n3_0_c1" function="crossing" crossingEdges="ew_n3_0_n4_0 -ew_n3_0_n4_0">
-        <lane id=":n3_0_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="458.40,-3.20 458.40,3.20" outlineShape="460.40,-3.20 460.40,3.20 459.18,3.31 458.18,3.64 457.40,4.20 456.84,4.98 456.73,5.31 456.40,3.20 456.40,-3.20"/>
+        <lane id=":n3_0_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="466.40,-3.20 466.40,3.20" outlineShape="468.40,-3.20 468.40,3.20 466.32,3.30 464.43,3.60 464.40,-3.20"/>
     </edge>
     <edge id=":n3_0_c2" function="crossing" crossingEdges="-ew_n2_0_n3_0 ew_n2_0_n3_0">
-        <lane id=":n3_0_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="441.60,3.20 441.60,-3.20" outlineShape="439.60,3.20 439.60,-3.20 443.60,-5.20 439.60,-5.20 439.60,-3.20 443.60,-3.20 443.60,3.20 443.27,5.31 443.16,4.98 442.60,4.20 441.82,3.64 440.82,3.31"/>
+        <lane id=":n3_0_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="433.60,3.20 433.60,-3.20" outlineShape="431.60,3.20 431.60,-3.20 435.60,-3.20 435.60,3.61 433.68,3.30"/>
     </edge>
     <edge id=":n3_0_w0" function="walkingarea">
-        <lane id=":n3_0_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="439.60,3.20 439.60,5.20 441.60,7.20 443.60,7.20 443.49,5.98 443.16,4.98 442.60,4.20 441.82,3.64 440.82,3.31"/>
+        <lane id=":n3_0_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="431.60,3.20 431.60,5.20 441.60,15.20 443.60,15.20 443.50,13.12 443.20,11.23 442.71,9.55 442.01,8.06 441.12,6.77 440.03,5.68 438.74,4.79 437.25,4.09 435.57,3.60 433.68,3.30"/>
     </edge>
     <edge id=":n3_0_w1" function="walkingarea">
-        <lane id=":n3_0_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="456.40,7.20 458.40,7.20 460.40,5.20 460.40,3.20 459.18,3.31 458.18,3.64 457.40,4.20 456.84,4.98 456.51,5.98"/>
+        <lane id=":n3_0_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="456.40,15.20 458.40,15.20 468.40,5.20 468.40,3.20 466.32,3.30 464.43,3.60 462.75,4.09 461.26,4.79 459.97,5.68 458.88,6.77 457.99,8.06 457.29,9.55 456.80,11.23 456.50,13.12"/>
     </edge>
     <edge id=":n3_0_w2" function="walkingarea">
-        <lane id=":n3_0_w2_0" index="0" allow="pedestrian" speed="2.78" length="13.29" width="4.00" shape="456.40,-3.20 460.40,-3.20 460.40,-5.20 439.60,-5.20 439.60,-3.20 443.60,-3.20"/>
+        <lane id=":n3_0_w2_0" index="0" allow="pedestrian" speed="2.78" length="23.95" width="4.00" shape="464.40,-3.20 468.40,-3.20 468.40,-5.20 431.60,-5.20 431.60,-3.20 435.60,-3.20"/>
     </edge>
     <edge id=":n3_1_0" function="internal">
-        <lane id=":n3_1_0_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="445.20,187.20 444.85,184.75 443.80,183.00 443.60,182.88"/>
+        <lane id=":n3_1_0_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="445.20,195.20 445.14,193.45 444.96,191.82 444.66,190.30 444.23,188.91 443.69,187.64 443.02,186.50 442.24,185.47 441.33,184.56 440.30,183.78 439.16,183.11 437.89,182.57 436.50,182.14 434.98,181.84 433.35,181.66 431.60,181.60"/>
     </edge>
     <edge id=":n3_1_1" function="internal">
-        <lane id=":n3_1_1_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="445.20,187.20 445.20,172.80"/>
-        <lane id=":n3_1_1_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="448.40,187.20 448.40,172.80"/>
+        <lane id=":n3_1_1_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="445.20,195.20 445.20,164.80"/>
+        <lane id=":n3_1_1_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="448.40,195.20 448.40,164.80"/>
     </edge>
     <edge id=":n3_1_3" function="internal">
-        <lane id=":n3_1_3_0" index="0" disallow="pedestrian" speed="8.67" length="3.71" shape="448.40,187.20 449.11,183.56"/>
-    </edge>
-    <edge id=":n3_1_14" function="internal">
-        <lane id=":n3_1_14_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="443.60,182.88 442.05,181.95 439.60,181.60"/>
-    </edge>
-    <edge id=":n3_1_15" function="internal">
-        <lane id=":n3_1_15_0" index="0" disallow="pedestrian" speed="8.67" length="13.14" shape="449.11,183.56 449.15,183.35 451.40,180.60 455.15,178.95 460.40,178.40"/>
+        <lane id=":n3_1_3_0" index="0" disallow="pedestrian" speed="11.11" length="29.90" shape="448.40,195.20 448.49,193.03 448.76,191.02 449.20,189.15 449.82,187.43 450.62,185.87 451.60,184.45 452.76,183.18 454.09,182.06 455.60,181.09 457.29,180.27 459.16,179.59 461.20,179.07 463.42,178.70 465.82,178.47 468.40,178.40"/>
     </edge>
     <edge id=":n3_1_4" function="internal">
-        <lane id=":n3_1_4_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="460.40,181.60 457.95,181.95 456.20,183.00 455.15,184.75 454.80,187.20"/>
+        <lane id=":n3_1_4_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="468.40,181.60 466.65,181.66 465.02,181.84 463.50,182.14 462.11,182.57 460.84,183.11 459.70,183.78 458.67,184.56 457.76,185.47 456.98,186.50 456.31,187.64 455.77,188.91 455.34,190.30 455.04,191.82 454.86,193.45 454.80,195.20"/>
     </edge>
     <edge id=":n3_1_5" function="internal">
-        <lane id=":n3_1_5_0" index="0" disallow="pedestrian" speed="8.33" length="20.80" shape="460.40,181.60 439.60,181.60"/>
+        <lane id=":n3_1_5_0" index="0" disallow="pedestrian" speed="8.33" length="36.80" shape="468.40,181.60 431.60,181.60"/>
     </edge>
     <edge id=":n3_1_6" function="internal">
-        <lane id=":n3_1_6_0" index="0" disallow="pedestrian" speed="8.67" length="16.85" shape="460.40,181.60 455.15,181.05 451.40,179.40 449.15,176.65 448.40,172.80"/>
+        <lane id=":n3_1_6_0" index="0" disallow="pedestrian" speed="11.11" length="29.90" shape="468.40,181.60 465.82,181.53 463.42,181.30 461.20,180.93 459.16,180.41 457.29,179.73 455.60,178.91 454.09,177.94 452.76,176.82 451.60,175.55 450.62,174.13 449.82,172.57 449.20,170.85 448.76,168.98 448.49,166.97 448.40,164.80"/>
     </edge>
     <edge id=":n3_1_7" function="internal">
-        <lane id=":n3_1_7_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="454.80,172.80 455.15,175.25 456.20,177.00 456.40,177.12"/>
+        <lane id=":n3_1_7_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="454.80,164.80 454.86,166.55 455.04,168.18 455.34,169.70 455.77,171.09 456.31,172.36 456.98,173.50 457.76,174.53 458.67,175.44 459.70,176.22 460.84,176.89 462.11,177.43 463.50,177.86 465.02,178.16 466.65,178.34 468.40,178.40"/>
     </edge>
     <edge id=":n3_1_8" function="internal">
-        <lane id=":n3_1_8_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="454.80,172.80 454.80,187.20"/>
-        <lane id=":n3_1_8_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="451.60,172.80 451.60,187.20"/>
+        <lane id=":n3_1_8_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="454.80,164.80 454.80,195.20"/>
+        <lane id=":n3_1_8_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="451.60,164.80 451.60,195.20"/>
     </edge>
     <edge id=":n3_1_10" function="internal">
-        <lane id=":n3_1_10_0" index="0" disallow="pedestrian" speed="8.67" length="3.71" shape="451.60,172.80 450.89,176.44"/>
-    </edge>
-    <edge id=":n3_1_16" function="internal">
-        <lane id=":n3_1_16_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="456.40,177.12 457.95,178.05 460.40,178.40"/>
-    </edge>
-    <edge id=":n3_1_17" function="internal">
-        <lane id=":n3_1_17_0" index="0" disallow="pedestrian" speed="8.67" length="13.14" shape="450.89,176.44 450.85,176.65 448.60,179.40 444.85,181.05 439.60,181.60"/>
+        <lane id=":n3_1_10_0" index="0" disallow="pedestrian" speed="11.11" length="29.90" shape="451.60,164.80 451.51,166.97 451.24,168.98 450.80,170.85 450.18,172.57 449.38,174.13 448.40,175.55 447.24,176.82 445.91,177.94 444.40,178.91 442.71,179.73 440.84,180.41 438.80,180.93 436.58,181.30 434.18,181.53 431.60,181.60"/>
     </edge>
     <edge id=":n3_1_11" function="internal">
-        <lane id=":n3_1_11_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="439.60,178.40 442.05,178.05 443.80,177.00 444.85,175.25 445.20,172.80"/>
+        <lane id=":n3_1_11_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="431.60,178.40 433.35,178.34 434.98,178.16 436.50,177.86 437.89,177.43 439.16,176.89 440.30,176.22 441.33,175.44 442.24,174.53 443.02,173.50 443.69,172.36 444.23,171.09 444.66,169.70 444.96,168.18 445.14,166.55 445.20,164.80"/>
     </edge>
     <edge id=":n3_1_12" function="internal">
-        <lane id=":n3_1_12_0" index="0" disallow="pedestrian" speed="8.33" length="20.80" shape="439.60,178.40 460.40,178.40"/>
+        <lane id=":n3_1_12_0" index="0" disallow="pedestrian" speed="8.33" length="36.80" shape="431.60,178.40 468.40,178.40"/>
     </edge>
     <edge id=":n3_1_13" function="internal">
-        <lane id=":n3_1_13_0" index="0" disallow="pedestrian" speed="8.67" length="16.85" shape="439.60,178.40 444.85,178.95 448.60,180.60 450.85,183.35 451.60,187.20"/>
+        <lane id=":n3_1_13_0" index="0" disallow="pedestrian" speed="11.11" length="29.90" shape="431.60,178.40 434.18,178.47 436.58,178.70 438.80,179.07 440.84,179.59 442.71,180.27 444.40,181.09 445.91,182.06 447.24,183.18 448.40,184.45 449.38,185.87 450.18,187.43 450.80,189.15 451.24,191.02 451.51,193.03 451.60,195.20"/>
     </edge>
     <edge id=":n3_1_c0" function="crossing" crossingEdges="ns_n3_1_n3_2 -ns_n3_1_n3_2">
-        <lane id=":n3_1_c0_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="456.40,185.20 443.60,185.20" outlineShape="456.40,187.20 443.60,187.20 439.60,183.20 439.60,185.20 441.60,187.20 443.60,187.20 439.60,183.20 460.40,183.20 459.18,183.31 458.18,183.64 457.40,184.20 456.84,184.98 456.51,185.98"/>
+        <lane id=":n3_1_c0_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="456.40,193.20 443.60,193.20" outlineShape="456.40,195.20 443.60,195.20 443.50,193.12 443.20,191.23 456.81,191.20 456.50,193.12"/>
     </edge>
     <edge id=":n3_1_c1" function="crossing" crossingEdges="ew_n3_1_n4_1 -ew_n3_1_n4_1">
-        <lane id=":n3_1_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="458.40,176.80 458.40,183.20" outlineShape="460.40,176.70 460.40,183.30 456.40,187.20 458.40,187.20 460.40,185.20 460.40,183.20 456.40,187.20 456.40,172.80 456.51,174.02 456.84,175.02 457.40,175.80 458.18,176.36 459.18,176.69"/>
+        <lane id=":n3_1_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="466.40,176.80 466.40,183.20" outlineShape="468.40,176.70 468.40,183.30 466.32,183.30 464.43,183.60 464.40,176.39 466.32,176.70"/>
     </edge>
     <edge id=":n3_1_c2" function="crossing" crossingEdges="-ns_n3_0_n3_1 ns_n3_0_n3_1">
-        <lane id=":n3_1_c2_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="443.60,174.80 456.40,174.80" outlineShape="443.60,172.80 456.40,172.80 460.40,176.80 460.40,174.80 458.40,172.80 456.40,172.80 460.40,176.80 439.60,176.80 440.82,176.69 441.82,176.36 442.60,175.80 443.16,175.02 443.49,174.02"/>
+        <lane id=":n3_1_c2_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="443.60,166.80 456.40,166.80" outlineShape="443.60,164.80 456.40,164.80 456.50,166.88 456.80,168.77 443.19,168.80 443.50,166.88"/>
     </edge>
     <edge id=":n3_1_c3" function="crossing" crossingEdges="-ew_n2_1_n3_1 ew_n2_1_n3_1">
-        <lane id=":n3_1_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="441.60,183.20 441.60,176.80" outlineShape="439.60,183.30 439.60,176.70 443.60,172.80 441.60,172.80 439.60,174.80 439.60,176.80 443.60,172.80 443.60,187.20 443.49,185.98 443.16,184.98 442.60,184.20 441.82,183.64 440.82,183.31"/>
+        <lane id=":n3_1_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="433.60,183.20 433.60,176.80" outlineShape="431.60,183.30 431.60,176.70 433.68,176.70 435.57,176.40 435.60,183.61 433.68,183.30"/>
     </edge>
     <edge id=":n3_1_w0" function="walkingarea">
-        <lane id=":n3_1_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="439.60,183.20 439.60,185.20 441.60,187.20 443.60,187.20 443.49,185.98 443.16,184.98 442.60,184.20 441.82,183.64 440.82,183.31"/>
+        <lane id=":n3_1_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="431.60,183.20 431.60,185.20 441.60,195.20 443.60,195.20 443.50,193.12 443.20,191.23 442.71,189.55 442.01,188.06 441.12,186.77 440.03,185.68 438.74,184.79 437.25,184.09 435.57,183.60 433.68,183.30"/>
     </edge>
     <edge id=":n3_1_w1" function="walkingarea">
-        <lane id=":n3_1_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="456.40,187.20 458.40,187.20 460.40,185.20 460.40,183.20 459.18,183.31 458.18,183.64 457.40,184.20 456.84,184.98 456.51,185.98"/>
+        <lane id=":n3_1_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="456.40,195.20 458.40,195.20 468.40,185.20 468.40,183.20 466.32,183.30 464.43,183.60 462.75,184.09 461.26,184.79 459.97,185.68 458.88,186.77 457.99,188.06 457.29,189.55 456.80,191.23 456.50,193.12"/>
     </edge>
     <edge id=":n3_1_w2" function="walkingarea">
-        <lane id=":n3_1_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="460.40,176.80 460.40,174.80 458.40,172.80 456.40,172.80 456.51,174.02 456.84,175.02 457.40,175.80 458.18,176.36 459.18,176.69"/>
+        <lane id=":n3_1_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="468.40,176.80 468.40,174.80 458.40,164.80 456.40,164.80 456.50,166.88 456.80,168.77 457.29,170.45 457.99,171.94 458.88,173.23 459.97,174.32 461.26,175.21 462.75,175.91 464.43,176.40 466.32,176.70"/>
     </edge>
     <edge id=":n3_1_w3" function="walkingarea">
-        <lane id=":n3_1_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="443.60,172.80 441.60,172.80 439.60,174.80 439.60,176.80 440.82,176.69 441.82,176.36 442.60,175.80 443.16,175.02 443.49,174.02"/>
+        <lane id=":n3_1_w3_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="443.60,164.80 441.60,164.80 431.60,174.80 431.60,176.80 433.68,176.70 435.57,176.40 437.25,175.91 438.74,175.21 440.03,174.32 441.12,173.23 442.01,171.94 442.71,170.45 443.20,168.77 443.50,166.88"/>
     </edge>
     <edge id=":n3_2_0" function="internal">
-        <lane id=":n3_2_0_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="445.20,363.60 444.85,361.15 443.80,359.40 442.05,358.35 439.60,358.00"/>
+        <lane id=":n3_2_0_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="445.20,371.60 445.14,369.85 444.96,368.22 444.66,366.70 444.23,365.31 443.69,364.04 443.02,362.90 442.24,361.87 441.33,360.96 440.30,360.18 439.16,359.51 437.89,358.97 436.50,358.54 434.98,358.24 433.35,358.06 431.60,358.00"/>
     </edge>
     <edge id=":n3_2_1" function="internal">
-        <lane id=":n3_2_1_0" index="0" disallow="pedestrian" speed="13.89" length="27.20" shape="445.20,363.60 445.20,336.40"/>
-        <lane id=":n3_2_1_1" index="1" disallow="pedestrian" speed="13.89" length="27.20" shape="448.40,363.60 448.40,336.40"/>
+        <lane id=":n3_2_1_0" index="0" disallow="pedestrian" speed="13.89" length="43.20" shape="445.20,371.60 445.20,328.40"/>
+        <lane id=":n3_2_1_1" index="1" disallow="pedestrian" speed="13.89" length="43.20" shape="448.40,371.60 448.40,328.40"/>
     </edge>
     <edge id=":n3_2_3" function="internal">
-        <lane id=":n3_2_3_0" index="0" disallow="pedestrian" speed="9.84" length="21.99" shape="448.40,363.60 449.15,356.95 451.40,352.20 455.15,349.35 460.40,348.40"/>
+        <lane id=":n3_2_3_0" index="0" disallow="pedestrian" speed="12.32" length="35.08" shape="448.40,371.60 448.49,368.61 448.76,365.83 449.20,363.25 449.82,360.88 450.62,358.71 451.60,356.75 452.76,355.00 454.09,353.45 455.60,352.11 457.29,350.98 459.16,350.05 461.20,349.33 463.42,348.81 465.82,348.50 468.40,348.40"/>
     </edge>
     <edge id=":n3_2_4" function="internal">
-        <lane id=":n3_2_4_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="460.40,358.00 457.95,358.35 456.20,359.40 456.08,359.60"/>
+        <lane id=":n3_2_4_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="468.40,358.00 466.65,358.06 465.02,358.24 463.50,358.54 462.11,358.97 460.84,359.51 459.70,360.18 458.67,360.96 457.76,361.87 456.98,362.90 456.31,364.04 455.77,365.31 455.34,366.70 455.04,368.22 454.86,369.85 454.80,371.60"/>
     </edge>
     <edge id=":n3_2_5" function="internal">
-        <lane id=":n3_2_5_0" index="0" disallow="pedestrian" speed="13.89" length="20.80" shape="460.40,358.00 439.60,358.00"/>
-        <lane id=":n3_2_5_1" index="1" disallow="pedestrian" speed="13.89" length="20.80" shape="460.40,354.80 439.60,354.80"/>
-        <lane id=":n3_2_5_2" index="2" disallow="pedestrian" speed="13.89" length="20.80" shape="460.40,351.60 439.60,351.60"/>
+        <lane id=":n3_2_5_0" index="0" disallow="pedestrian" speed="13.89" length="36.80" shape="468.40,358.00 431.60,358.00"/>
+        <lane id=":n3_2_5_1" index="1" disallow="pedestrian" speed="13.89" length="36.80" shape="468.40,354.80 431.60,354.80"/>
+        <lane id=":n3_2_5_2" index="2" disallow="pedestrian" speed="13.89" length="36.80" shape="468.40,351.60 431.60,351.60"/>
     </edge>
     <edge id=":n3_2_8" function="internal">
-        <lane id=":n3_2_8_0" index="0" disallow="pedestrian" speed="9.84" length="4.01" shape="460.40,351.60 456.45,350.89"/>
-    </edge>
-    <edge id=":n3_2_18" function="internal">
-        <lane id=":n3_2_18_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="456.08,359.60 455.15,361.15 454.80,363.60"/>
-    </edge>
-    <edge id=":n3_2_19" function="internal">
-        <lane id=":n3_2_19_0" index="0" disallow="pedestrian" speed="9.84" length="17.98" shape="456.45,350.89 455.15,350.65 451.40,347.80 449.15,343.05 448.40,336.40"/>
+        <lane id=":n3_2_8_0" index="0" disallow="pedestrian" speed="12.32" length="35.08" shape="468.40,351.60 465.82,351.50 463.42,351.19 461.20,350.67 459.16,349.95 457.29,349.02 455.60,347.89 454.09,346.55 452.76,345.00 451.60,343.25 450.62,341.29 449.82,339.12 449.20,336.75 448.76,334.17 448.49,331.39 448.40,328.40"/>
     </edge>
     <edge id=":n3_2_9" function="internal">
-        <lane id=":n3_2_9_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="454.80,336.40 455.15,338.85 456.20,340.60 457.95,341.65 460.40,342.00"/>
+        <lane id=":n3_2_9_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="454.80,328.40 454.86,330.15 455.04,331.78 455.34,333.30 455.77,334.69 456.31,335.96 456.98,337.10 457.76,338.13 458.67,339.04 459.70,339.82 460.84,340.49 462.11,341.03 463.50,341.46 465.02,341.76 466.65,341.94 468.40,342.00"/>
     </edge>
     <edge id=":n3_2_10" function="internal">
-        <lane id=":n3_2_10_0" index="0" disallow="pedestrian" speed="13.89" length="27.20" shape="454.80,336.40 454.80,363.60"/>
-        <lane id=":n3_2_10_1" index="1" disallow="pedestrian" speed="13.89" length="27.20" shape="451.60,336.40 451.60,363.60"/>
+        <lane id=":n3_2_10_0" index="0" disallow="pedestrian" speed="13.89" length="43.20" shape="454.80,328.40 454.80,371.60"/>
+        <lane id=":n3_2_10_1" index="1" disallow="pedestrian" speed="13.89" length="43.20" shape="451.60,328.40 451.60,371.60"/>
     </edge>
     <edge id=":n3_2_12" function="internal">
-        <lane id=":n3_2_12_0" index="0" disallow="pedestrian" speed="9.84" length="21.99" shape="451.60,336.40 450.85,343.05 448.60,347.80 444.85,350.65 439.60,351.60"/>
+        <lane id=":n3_2_12_0" index="0" disallow="pedestrian" speed="12.32" length="35.08" shape="451.60,328.40 451.51,331.39 451.24,334.17 450.80,336.75 450.18,339.12 449.38,341.29 448.40,343.25 447.24,345.00 445.91,346.55 444.40,347.89 442.71,349.02 440.84,349.95 438.80,350.67 436.58,351.19 434.18,351.50 431.60,351.60"/>
     </edge>
     <edge id=":n3_2_13" function="internal">
-        <lane id=":n3_2_13_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="439.60,342.00 442.05,341.65 443.80,340.60 443.92,340.40"/>
+        <lane id=":n3_2_13_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="431.60,342.00 433.35,341.94 434.98,341.76 436.50,341.46 437.89,341.03 439.16,340.49 440.30,339.82 441.33,339.04 442.24,338.13 443.02,337.10 443.69,335.96 444.23,334.69 444.66,333.30 444.96,331.78 445.14,330.15 445.20,328.40"/>
     </edge>
     <edge id=":n3_2_14" function="internal">
-        <lane id=":n3_2_14_0" index="0" disallow="pedestrian" speed="13.89" length="20.80" shape="439.60,342.00 460.40,342.00"/>
-        <lane id=":n3_2_14_1" index="1" disallow="pedestrian" speed="13.89" length="20.80" shape="439.60,345.20 460.40,345.20"/>
-        <lane id=":n3_2_14_2" index="2" disallow="pedestrian" speed="13.89" length="20.80" shape="439.60,348.40 460.40,348.40"/>
+        <lane id=":n3_2_14_0" index="0" disallow="pedestrian" speed="13.89" length="36.80" shape="431.60,342.00 468.40,342.00"/>
+        <lane id=":n3_2_14_1" index="1" disallow="pedestrian" speed="13.89" length="36.80" shape="431.60,345.20 468.40,345.20"/>
+        <lane id=":n3_2_14_2" index="2" disallow="pedestrian" speed="13.89" length="36.80" shape="431.60,348.40 468.40,348.40"/>
     </edge>
     <edge id=":n3_2_17" function="internal">
-        <lane id=":n3_2_17_0" index="0" disallow="pedestrian" speed="9.84" length="4.01" shape="439.60,348.40 443.55,349.11"/>
-    </edge>
-    <edge id=":n3_2_20" function="internal">
-        <lane id=":n3_2_20_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="443.92,340.40 444.85,338.85 445.20,336.40"/>
-    </edge>
-    <edge id=":n3_2_21" function="internal">
-        <lane id=":n3_2_21_0" index="0" disallow="pedestrian" speed="9.84" length="17.98" shape="443.55,349.11 444.85,349.35 448.60,352.20 450.85,356.95 451.60,363.60"/>
+        <lane id=":n3_2_17_0" index="0" disallow="pedestrian" speed="12.32" length="35.08" shape="431.60,348.40 434.18,348.50 436.58,348.81 438.80,349.33 440.84,350.05 442.71,350.98 444.40,352.11 445.91,353.45 447.24,355.00 448.40,356.75 449.38,358.71 450.18,360.88 450.80,363.25 451.24,365.83 451.51,368.61 451.60,371.60"/>
     </edge>
     <edge id=":n3_2_c0" function="crossing" crossingEdges="ns_n3_2_n3_3 -ns_n3_2_n3_3">
-        <lane id=":n3_2_c0_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="456.40,361.60 443.60,361.60" outlineShape="456.40,363.60 443.60,363.60 439.60,359.60 439.60,361.60 441.60,363.60 443.60,363.60 439.60,359.60 460.40,359.60 459.18,359.71 458.18,360.04 457.40,360.60 456.84,361.38 456.51,362.38"/>
+        <lane id=":n3_2_c0_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="456.40,369.60 443.60,369.60" outlineShape="456.40,371.60 443.60,371.60 443.50,369.52 443.20,367.63 456.81,367.60 456.50,369.52"/>
     </edge>
     <edge id=":n3_2_c1" function="crossing" crossingEdges="ew_n3_2_n4_2n -ew_n3_2_n4_2n">
-        <lane id=":n3_2_c1_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="458.40,340.40 458.40,359.60" outlineShape="460.40,340.40 460.40,359.60 456.40,363.60 458.40,363.60 460.40,361.60 460.40,359.60 456.40,363.60 456.40,336.40 456.51,337.62 456.84,338.62 457.40,339.40 458.18,339.96 459.18,340.29"/>
+        <lane id=":n3_2_c1_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="466.40,340.40 466.40,359.60" outlineShape="468.40,340.40 468.40,359.60 466.32,359.70 464.43,360.00 464.40,339.99 466.32,340.30"/>
     </edge>
     <edge id=":n3_2_c2" function="crossing" crossingEdges="-ns_n3_1_n3_2 ns_n3_1_n3_2">
-        <lane id=":n3_2_c2_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="443.60,338.40 456.40,338.40" outlineShape="443.60,336.40 456.40,336.40 460.40,340.40 460.40,338.40 458.40,336.40 456.40,336.40 460.40,340.40 439.60,340.40 440.82,340.29 441.82,339.96 442.60,339.40 443.16,338.62 443.49,337.62"/>
+        <lane id=":n3_2_c2_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="443.60,330.40 456.40,330.40" outlineShape="443.60,328.40 456.40,328.40 456.50,330.48 456.80,332.37 443.19,332.40 443.50,330.48"/>
     </edge>
     <edge id=":n3_2_c3" function="crossing" crossingEdges="-ew_n2_2s_n3_2 ew_n2_2s_n3_2">
-        <lane id=":n3_2_c3_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="441.60,359.60 441.60,340.40" outlineShape="439.60,359.60 439.60,340.40 443.60,336.40 441.60,336.40 439.60,338.40 439.60,340.40 443.60,336.40 443.60,363.60 443.49,362.38 443.16,361.38 442.60,360.60 441.82,360.04 440.82,359.71"/>
+        <lane id=":n3_2_c3_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="433.60,359.60 433.60,340.40" outlineShape="431.60,359.60 431.60,340.40 433.68,340.30 435.57,340.00 435.60,360.01 433.68,359.70"/>
     </edge>
     <edge id=":n3_2_w0" function="walkingarea">
-        <lane id=":n3_2_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="439.60,359.60 439.60,361.60 441.60,363.60 443.60,363.60 443.49,362.38 443.16,361.38 442.60,360.60 441.82,360.04 440.82,359.71"/>
+        <lane id=":n3_2_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="431.60,359.60 431.60,361.60 441.60,371.60 443.60,371.60 443.50,369.52 443.20,367.63 442.71,365.95 442.01,364.46 441.12,363.17 440.03,362.08 438.74,361.19 437.25,360.49 435.57,360.00 433.68,359.70"/>
     </edge>
     <edge id=":n3_2_w1" function="walkingarea">
-        <lane id=":n3_2_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="456.40,363.60 458.40,363.60 460.40,361.60 460.40,359.60 459.18,359.71 458.18,360.04 457.40,360.60 456.84,361.38 456.51,362.38"/>
+        <lane id=":n3_2_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="456.40,371.60 458.40,371.60 468.40,361.60 468.40,359.60 466.32,359.70 464.43,360.00 462.75,360.49 461.26,361.19 459.97,362.08 458.88,363.17 457.99,364.46 457.29,365.95 456.80,367.63 456.50,369.52"/>
     </edge>
     <edge id=":n3_2_w2" function="walkingarea">
-        <lane id=":n3_2_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="460.40,340.40 460.40,338.40 458.40,336.40 456.40,336.40 456.51,337.62 456.84,338.62 457.40,339.40 458.18,339.96 459.18,340.29"/>
+        <lane id=":n3_2_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="468.40,340.40 468.40,338.40 458.40,328.40 456.40,328.40 456.50,330.48 456.80,332.37 457.29,334.05 457.99,335.54 458.88,336.83 459.97,337.92 461.26,338.81 462.75,339.51 464.43,340.00 466.32,340.30"/>
     </edge>
     <edge id=":n3_2_w3" function="walkingarea">
-        <lane id=":n3_2_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="443.60,336.40 441.60,336.40 439.60,338.40 439.60,340.40 440.82,340.29 441.82,339.96 442.60,339.40 443.16,338.62 443.49,337.62"/>
+        <lane id=":n3_2_w3_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="443.60,328.40 441.60,328.40 431.60,338.40 431.60,340.40 433.68,340.30 435.57,340.00 437.25,339.51 438.74,338.81 440.03,337.92 441.12,336.83 442.01,335.54 442.71,334.05 443.20,332.37 443.50,330.48"/>
     </edge>
     <edge id=":n3_3_0" function="internal">
-        <lane id=":n3_3_0_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="445.20,527.20 444.85,524.75 443.80,523.00 443.60,522.88"/>
+        <lane id=":n3_3_0_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="445.20,535.20 445.14,533.45 444.96,531.82 444.66,530.30 444.23,528.91 443.69,527.64 443.02,526.50 442.24,525.47 441.33,524.56 440.30,523.78 439.16,523.11 437.89,522.57 436.50,522.14 434.98,521.84 433.35,521.66 431.60,521.60"/>
     </edge>
     <edge id=":n3_3_1" function="internal">
-        <lane id=":n3_3_1_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="445.20,527.20 445.20,512.80"/>
-        <lane id=":n3_3_1_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="448.40,527.20 448.40,512.80"/>
+        <lane id=":n3_3_1_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="445.20,535.20 445.20,504.80"/>
+        <lane id=":n3_3_1_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="448.40,535.20 448.40,504.80"/>
     </edge>
     <edge id=":n3_3_3" function="internal">
-        <lane id=":n3_3_3_0" index="0" disallow="pedestrian" speed="8.67" length="3.71" shape="448.40,527.20 449.11,523.56"/>
-    </edge>
-    <edge id=":n3_3_14" function="internal">
-        <lane id=":n3_3_14_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="443.60,522.88 442.05,521.95 439.60,521.60"/>
-    </edge>
-    <edge id=":n3_3_15" function="internal">
-        <lane id=":n3_3_15_0" index="0" disallow="pedestrian" speed="8.67" length="13.14" shape="449.11,523.56 449.15,523.35 451.40,520.60 455.15,518.95 460.40,518.40"/>
+        <lane id=":n3_3_3_0" index="0" disallow="pedestrian" speed="11.11" length="29.90" shape="448.40,535.20 448.49,533.03 448.76,531.02 449.20,529.15 449.82,527.43 450.62,525.87 451.60,524.45 452.76,523.18 454.09,522.06 455.60,521.09 457.29,520.27 459.16,519.59 461.20,519.07 463.42,518.70 465.82,518.47 468.40,518.40"/>
     </edge>
     <edge id=":n3_3_4" function="internal">
-        <lane id=":n3_3_4_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="460.40,521.60 457.95,521.95 456.20,523.00 455.15,524.75 454.80,527.20"/>
+        <lane id=":n3_3_4_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="468.40,521.60 466.65,521.66 465.02,521.84 463.50,522.14 462.11,522.57 460.84,523.11 459.70,523.78 458.67,524.56 457.76,525.47 456.98,526.50 456.31,527.64 455.77,528.91 455.34,530.30 455.04,531.82 454.86,533.45 454.80,535.20"/>
     </edge>
     <edge id=":n3_3_5" function="internal">
-        <lane id=":n3_3_5_0" index="0" disallow="pedestrian" speed="8.33" length="20.80" shape="460.40,521.60 439.60,521.60"/>
+        <lane id=":n3_3_5_0" index="0" disallow="pedestrian" speed="8.33" length="36.80" shape="468.40,521.60 431.60,521.60"/>
     </edge>
     <edge id=":n3_3_6" function="internal">
-        <lane id=":n3_3_6_0" index="0" disallow="pedestrian" speed="8.67" length="16.85" shape="460.40,521.60 455.15,521.05 451.40,519.40 449.15,516.65 448.40,512.80"/>
+        <lane id=":n3_3_6_0" index="0" disallow="pedestrian" speed="11.11" length="29.90" shape="468.40,521.60 465.82,521.53 463.42,521.30 461.20,520.93 459.16,520.41 457.29,519.73 455.60,518.91 454.09,517.94 452.76,516.82 451.60,515.55 450.62,514.13 449.82,512.57 449.20,510.85 448.76,508.98 448.49,506.97 448.40,504.80"/>
     </edge>
     <edge id=":n3_3_7" function="internal">
-        <lane id=":n3_3_7_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="454.80,512.80 455.15,515.25 456.20,517.00 456.40,517.12"/>
+        <lane id=":n3_3_7_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="454.80,504.80 454.86,506.55 455.04,508.18 455.34,509.70 455.77,511.09 456.31,512.36 456.98,513.50 457.76,514.53 458.67,515.44 459.70,516.22 460.84,516.89 462.11,517.43 463.50,517.86 465.02,518.16 466.65,518.34 468.40,518.40"/>
     </edge>
     <edge id=":n3_3_8" function="internal">
-        <lane id=":n3_3_8_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="454.80,512.80 454.80,527.20"/>
-        <lane id=":n3_3_8_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="451.60,512.80 451.60,527.20"/>
+        <lane id=":n3_3_8_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="454.80,504.80 454.80,535.20"/>
+        <lane id=":n3_3_8_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="451.60,504.80 451.60,535.20"/>
     </edge>
     <edge id=":n3_3_10" function="internal">
-        <lane id=":n3_3_10_0" index="0" disallow="pedestrian" speed="8.67" length="3.71" shape="451.60,512.80 450.89,516.44"/>
-    </edge>
-    <edge id=":n3_3_16" function="internal">
-        <lane id=":n3_3_16_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="456.40,517.12 457.95,518.05 460.40,518.40"/>
-    </edge>
-    <edge id=":n3_3_17" function="internal">
-        <lane id=":n3_3_17_0" index="0" disallow="pedestrian" speed="8.67" length="13.14" shape="450.89,516.44 450.85,516.65 448.60,519.40 444.85,521.05 439.60,521.60"/>
+        <lane id=":n3_3_10_0" index="0" disallow="pedestrian" speed="11.11" length="29.90" shape="451.60,504.80 451.51,506.97 451.24,508.98 450.80,510.85 450.18,512.57 449.38,514.13 448.40,515.55 447.24,516.82 445.91,517.94 444.40,518.91 442.71,519.73 440.84,520.41 438.80,520.93 436.58,521.30 434.18,521.53 431.60,521.60"/>
     </edge>
     <edge id=":n3_3_11" function="internal">
-        <lane id=":n3_3_11_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="439.60,518.40 442.05,518.05 443.80,517.00 444.85,515.25 445.20,512.80"/>
+        <lane id=":n3_3_11_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="431.60,518.40 433.35,518.34 434.98,518.16 436.50,517.86 437.89,517.43 439.16,516.89 440.30,516.22 441.33,515.44 442.24,514.53 443.02,513.50 443.69,512.36 444.23,511.09 444.66,509.70 444.96,508.18 445.14,506.55 445.20,504.80"/>
     </edge>
     <edge id=":n3_3_12" function="internal">
-        <lane id=":n3_3_12_0" index="0" disallow="pedestrian" speed="8.33" length="20.80" shape="439.60,518.40 460.40,518.40"/>
+        <lane id=":n3_3_12_0" index="0" disallow="pedestrian" speed="8.33" length="36.80" shape="431.60,518.40 468.40,518.40"/>
     </edge>
     <edge id=":n3_3_13" function="internal">
-        <lane id=":n3_3_13_0" index="0" disallow="pedestrian" speed="8.67" length="16.85" shape="439.60,518.40 444.85,518.95 448.60,520.60 450.85,523.35 451.60,527.20"/>
+        <lane id=":n3_3_13_0" index="0" disallow="pedestrian" speed="11.11" length="29.90" shape="431.60,518.40 434.18,518.47 436.58,518.70 438.80,519.07 440.84,519.59 442.71,520.27 444.40,521.09 445.91,522.06 447.24,523.18 448.40,524.45 449.38,525.87 450.18,527.43 450.80,529.15 451.24,531.02 451.51,533.03 451.60,535.20"/>
     </edge>
     <edge id=":n3_3_c0" function="crossing" crossingEdges="ns_n3_3_n3_4 -ns_n3_3_n3_4">
-        <lane id=":n3_3_c0_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="456.40,525.20 443.60,525.20" outlineShape="456.40,527.20 443.60,527.20 439.60,523.20 439.60,525.20 441.60,527.20 443.60,527.20 439.60,523.20 460.40,523.20 459.18,523.31 458.18,523.64 457.40,524.20 456.84,524.98 456.51,525.98"/>
+        <lane id=":n3_3_c0_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="456.40,533.20 443.60,533.20" outlineShape="456.40,535.20 443.60,535.20 443.50,533.12 443.20,531.23 456.81,531.20 456.50,533.12"/>
     </edge>
     <edge id=":n3_3_c1" function="crossing" crossingEdges="ew_n3_3_n4_3 -ew_n3_3_n4_3">
-        <lane id=":n3_3_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="458.40,516.80 458.40,523.20" outlineShape="460.40,516.80 460.40,523.20 456.40,527.20 458.40,527.20 460.40,525.20 460.40,523.20 456.40,527.20 456.40,512.80 456.51,514.02 456.84,515.02 457.40,515.80 458.18,516.36 459.18,516.69"/>
+        <lane id=":n3_3_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="466.40,516.80 466.40,523.20" outlineShape="468.40,516.80 468.40,523.20 466.32,523.30 464.43,523.60 464.40,516.39 466.32,516.70"/>
     </edge>
     <edge id=":n3_3_c2" function="crossing" crossingEdges="-ns_n3_2_n3_3 ns_n3_2_n3_3">
-        <lane id=":n3_3_c2_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="443.60,514.80 456.40,514.80" outlineShape="443.60,512.80 456.40,512.80 460.40,516.80 460.40,514.80 458.40,512.80 456.40,512.80 460.40,516.80 439.60,516.80 440.82,516.69 441.82,516.36 442.60,515.80 443.16,515.02 443.49,514.02"/>
+        <lane id=":n3_3_c2_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="443.60,506.80 456.40,506.80" outlineShape="443.60,504.80 456.40,504.80 456.50,506.88 456.80,508.77 443.19,508.80 443.50,506.88"/>
     </edge>
     <edge id=":n3_3_c3" function="crossing" crossingEdges="-ew_n2_3_n3_3 ew_n2_3_n3_3">
-        <lane id=":n3_3_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="441.60,523.20 441.60,516.80" outlineShape="439.60,523.20 439.60,516.80 443.60,512.80 441.60,512.80 439.60,514.80 439.60,516.80 443.60,512.80 443.60,527.20 443.49,525.98 443.16,524.98 442.60,524.20 441.82,523.64 440.82,523.31"/>
+        <lane id=":n3_3_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="433.60,523.20 433.60,516.80" outlineShape="431.60,523.20 431.60,516.80 433.68,516.70 435.57,516.40 435.60,523.61 433.68,523.30"/>
     </edge>
     <edge id=":n3_3_w0" function="walkingarea">
-        <lane id=":n3_3_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="439.60,523.20 439.60,525.20 441.60,527.20 443.60,527.20 443.49,525.98 443.16,524.98 442.60,524.20 441.82,523.64 440.82,523.31"/>
+        <lane id=":n3_3_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="431.60,523.20 431.60,525.20 441.60,535.20 443.60,535.20 443.50,533.12 443.20,531.23 442.71,529.55 442.01,528.06 441.12,526.77 440.03,525.68 438.74,524.79 437.25,524.09 435.57,523.60 433.68,523.30"/>
     </edge>
     <edge id=":n3_3_w1" function="walkingarea">
-        <lane id=":n3_3_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="456.40,527.20 458.40,527.20 460.40,525.20 460.40,523.20 459.18,523.31 458.18,523.64 457.40,524.20 456.84,524.98 456.51,525.98"/>
+        <lane id=":n3_3_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="456.40,535.20 458.40,535.20 468.40,525.20 468.40,523.20 466.32,523.30 464.43,523.60 462.75,524.09 461.26,524.79 459.97,525.68 458.88,526.77 457.99,528.06 457.29,529.55 456.80,531.23 456.50,533.12"/>
     </edge>
     <edge id=":n3_3_w2" function="walkingarea">
-        <lane id=":n3_3_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="460.40,516.80 460.40,514.80 458.40,512.80 456.40,512.80 456.51,514.02 456.84,515.02 457.40,515.80 458.18,516.36 459.18,516.69"/>
+        <lane id=":n3_3_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="468.40,516.80 468.40,514.80 458.40,504.80 456.40,504.80 456.50,506.88 456.80,508.77 457.29,510.45 457.99,511.94 458.88,513.23 459.97,514.32 461.26,515.21 462.75,515.91 464.43,516.40 466.32,516.70"/>
     </edge>
     <edge id=":n3_3_w3" function="walkingarea">
-        <lane id=":n3_3_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="443.60,512.80 441.60,512.80 439.60,514.80 439.60,516.80 440.82,516.69 441.82,516.36 442.60,515.80 443.16,515.02 443.49,514.02"/>
+        <lane id=":n3_3_w3_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="443.60,504.80 441.60,504.80 431.60,514.80 431.60,516.80 433.68,516.70 435.57,516.40 437.25,515.91 438.74,515.21 440.03,514.32 441.12,513.23 442.01,511.94 442.71,510.45 443.20,508.77 443.50,506.88"/>
     </edge>
     <edge id=":n3_4_0" function="internal">
-        <lane id=":n3_4_0_0" index="0" disallow="pedestrian" speed="8.33" length="20.80" shape="460.40,701.60 439.60,701.60"/>
+        <lane id=":n3_4_0_0" index="0" disallow="pedestrian" speed="8.33" length="36.80" shape="468.40,701.60 431.60,701.60"/>
     </edge>
     <edge id=":n3_4_1" function="internal">
-        <lane id=":n3_4_1_0" index="0" disallow="pedestrian" speed="8.67" length="16.85" shape="460.40,701.60 455.15,701.05 451.40,699.40 449.15,696.65 448.40,692.80"/>
+        <lane id=":n3_4_1_0" index="0" disallow="pedestrian" speed="11.11" length="29.90" shape="468.40,701.60 465.82,701.53 463.42,701.30 461.20,700.93 459.16,700.41 457.29,699.73 455.60,698.91 454.09,697.94 452.76,696.82 451.60,695.55 450.62,694.13 449.82,692.57 449.20,690.85 448.76,688.98 448.49,686.97 448.40,684.80"/>
     </edge>
     <edge id=":n3_4_2" function="internal">
-        <lane id=":n3_4_2_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="454.80,692.80 455.15,695.25 456.20,697.00 456.40,697.12"/>
+        <lane id=":n3_4_2_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="454.80,684.80 454.86,686.55 455.04,688.18 455.34,689.70 455.77,691.09 456.31,692.36 456.98,693.50 457.76,694.53 458.67,695.44 459.70,696.22 460.84,696.89 462.11,697.43 463.50,697.86 465.02,698.16 466.65,698.34 468.40,698.40"/>
     </edge>
     <edge id=":n3_4_3" function="internal">
-        <lane id=":n3_4_3_0" index="0" disallow="pedestrian" speed="8.67" length="16.85" shape="451.60,692.80 450.85,696.65 448.60,699.40 444.85,701.05 439.60,701.60"/>
-    </edge>
-    <edge id=":n3_4_6" function="internal">
-        <lane id=":n3_4_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="456.40,697.12 457.95,698.05 460.40,698.40"/>
+        <lane id=":n3_4_3_0" index="0" disallow="pedestrian" speed="11.11" length="29.90" shape="451.60,684.80 451.51,686.97 451.24,688.98 450.80,690.85 450.18,692.57 449.38,694.13 448.40,695.55 447.24,696.82 445.91,697.94 444.40,698.91 442.71,699.73 440.84,700.41 438.80,700.93 436.58,701.30 434.18,701.53 431.60,701.60"/>
     </edge>
     <edge id=":n3_4_4" function="internal">
-        <lane id=":n3_4_4_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="439.60,698.40 442.05,698.05 443.80,697.00 444.85,695.25 445.20,692.80"/>
+        <lane id=":n3_4_4_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="431.60,698.40 433.35,698.34 434.98,698.16 436.50,697.86 437.89,697.43 439.16,696.89 440.30,696.22 441.33,695.44 442.24,694.53 443.02,693.50 443.69,692.36 444.23,691.09 444.66,689.70 444.96,688.18 445.14,686.55 445.20,684.80"/>
     </edge>
     <edge id=":n3_4_5" function="internal">
-        <lane id=":n3_4_5_0" index="0" disallow="pedestrian" speed="8.33" length="20.80" shape="439.60,698.40 460.40,698.40"/>
+        <lane id=":n3_4_5_0" index="0" disallow="pedestrian" speed="8.33" length="36.80" shape="431.60,698.40 468.40,698.40"/>
     </edge>
     <edge id=":n3_4_c0" function="crossing" crossingEdges="ew_n3_4_n4_4 -ew_n3_4_n4_4">
-        <lane id=":n3_4_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="458.40,696.80 458.40,703.20" outlineShape="460.40,696.80 460.40,703.20 456.40,703.20 456.40,692.80 456.51,694.02 456.84,695.02 457.40,695.80 458.18,696.36 459.18,696.69"/>
+        <lane id=":n3_4_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="466.40,696.80 466.40,703.20" outlineShape="468.40,696.80 468.40,703.20 464.40,703.20 464.40,696.39 466.32,696.70"/>
     </edge>
     <edge id=":n3_4_c1" function="crossing" crossingEdges="-ns_n3_3_n3_4 ns_n3_3_n3_4">
-        <lane id=":n3_4_c1_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="443.60,694.80 456.40,694.80" outlineShape="443.60,692.80 456.40,692.80 460.40,696.80 460.40,694.80 458.40,692.80 456.40,692.80 460.40,696.80 439.60,696.80 440.82,696.69 441.82,696.36 442.60,695.80 443.16,695.02 443.49,694.02"/>
+        <lane id=":n3_4_c1_0" index="0" allow="pedestrian" speed="2.78" length="12.80" width="4.00" shape="443.60,686.80 456.40,686.80" outlineShape="443.60,684.80 456.40,684.80 456.50,686.88 456.80,688.77 443.19,688.80 443.50,686.88"/>
     </edge>
     <edge id=":n3_4_c2" function="crossing" crossingEdges="-ew_n2_4_n3_4 ew_n2_4_n3_4">
-        <lane id=":n3_4_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="441.60,703.20 441.60,696.80" outlineShape="439.60,703.20 439.60,696.80 443.60,692.80 441.60,692.80 439.60,694.80 439.60,696.80 443.60,692.80 443.60,703.20"/>
+        <lane id=":n3_4_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="433.60,703.20 433.60,696.80" outlineShape="431.60,703.20 431.60,696.80 433.68,696.70 435.57,696.40 435.60,703.20"/>
     </edge>
     <edge id=":n3_4_w0" function="walkingarea">
-        <lane id=":n3_4_w0_0" index="0" allow="pedestrian" speed="2.78" length="13.29" width="4.00" shape="443.60,703.20 439.60,703.20 439.60,705.20 460.40,705.20 460.40,703.20 456.40,703.20"/>
+        <lane id=":n3_4_w0_0" index="0" allow="pedestrian" speed="2.78" length="23.95" width="4.00" shape="435.60,703.20 431.60,703.20 431.60,705.20 468.40,705.20 468.40,703.20 464.40,703.20"/>
     </edge>
     <edge id=":n3_4_w1" function="walkingarea">
-        <lane id=":n3_4_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="460.40,696.80 460.40,694.80 458.40,692.80 456.40,692.80 456.51,694.02 456.84,695.02 457.40,695.80 458.18,696.36 459.18,696.69"/>
+        <lane id=":n3_4_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="468.40,696.80 468.40,694.80 458.40,684.80 456.40,684.80 456.50,686.88 456.80,688.77 457.29,690.45 457.99,691.94 458.88,693.23 459.97,694.32 461.26,695.21 462.75,695.91 464.43,696.40 466.32,696.70"/>
     </edge>
     <edge id=":n3_4_w2" function="walkingarea">
-        <lane id=":n3_4_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="443.60,692.80 441.60,692.80 439.60,694.80 439.60,696.80 440.82,696.69 441.82,696.36 442.60,695.80 443.16,695.02 443.49,694.02"/>
+        <lane id=":n3_4_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="443.60,684.80 441.60,684.80 431.60,694.80 431.60,696.80 433.68,696.70 435.57,696.40 437.25,695.91 438.74,695.21 440.03,694.32 441.12,693.23 442.01,691.94 442.71,690.45 443.20,688.77 443.50,686.88"/>
     </edge>
     <edge id=":n4_0_0" function="internal">
-        <lane id=":n4_0_0_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="608.40,7.20 608.05,4.75 607.00,3.00 605.25,1.95 602.80,1.60"/>
+        <lane id=":n4_0_0_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="608.40,15.20 608.34,13.45 608.16,11.82 607.86,10.30 607.43,8.91 606.89,7.64 606.22,6.50 605.44,5.47 604.53,4.56 603.50,3.78 602.36,3.11 601.09,2.57 599.70,2.14 598.18,1.84 596.55,1.66 594.80,1.60"/>
     </edge>
     <edge id=":n4_0_1" function="internal">
-        <lane id=":n4_0_1_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="608.40,7.20 608.95,3.35 610.60,0.60 613.35,-1.05 617.20,-1.60"/>
+        <lane id=":n4_0_1_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="608.40,15.20 608.47,13.03 608.70,11.02 609.07,9.15 609.59,7.43 610.27,5.87 611.09,4.45 612.06,3.18 613.18,2.06 614.45,1.09 615.87,0.27 617.43,-0.41 619.15,-0.93 621.02,-1.30 623.03,-1.53 625.20,-1.60"/>
     </edge>
     <edge id=":n4_0_2" function="internal">
-        <lane id=":n4_0_2_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="617.20,1.60 614.75,1.95 613.00,3.00 612.88,3.20"/>
+        <lane id=":n4_0_2_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="625.20,1.60 623.45,1.66 621.82,1.84 620.30,2.14 618.91,2.57 617.64,3.11 616.50,3.78 615.47,4.56 614.56,5.47 613.78,6.50 613.11,7.64 612.57,8.91 612.14,10.30 611.84,11.82 611.66,13.45 611.60,15.20"/>
     </edge>
     <edge id=":n4_0_3" function="internal">
-        <lane id=":n4_0_3_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="617.20,1.60 602.80,1.60"/>
-    </edge>
-    <edge id=":n4_0_6" function="internal">
-        <lane id=":n4_0_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="612.88,3.20 611.95,4.75 611.60,7.20"/>
+        <lane id=":n4_0_3_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="625.20,1.60 594.80,1.60"/>
     </edge>
     <edge id=":n4_0_4" function="internal">
-        <lane id=":n4_0_4_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="602.80,-1.60 617.20,-1.60"/>
+        <lane id=":n4_0_4_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="594.80,-1.60 625.20,-1.60"/>
     </edge>
     <edge id=":n4_0_5" function="internal">
-        <lane id=":n4_0_5_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="602.80,-1.60 606.65,-1.05 606.80,-0.96"/>
-    </edge>
-    <edge id=":n4_0_7" function="internal">
-        <lane id=":n4_0_7_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="606.80,-0.96 609.40,0.60 611.05,3.35 611.60,7.20"/>
+        <lane id=":n4_0_5_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="594.80,-1.60 596.97,-1.53 598.98,-1.30 600.85,-0.93 602.57,-0.41 604.13,0.27 605.55,1.09 606.82,2.06 607.94,3.18 608.91,4.45 609.73,5.87 610.41,7.43 610.93,9.15 611.30,11.02 611.53,13.03 611.60,15.20"/>
     </edge>
     <edge id=":n4_0_c0" function="crossing" crossingEdges="ns_n4_0_n4_1 -ns_n4_0_n4_1">
-        <lane id=":n4_0_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="613.20,5.20 606.80,5.20" outlineShape="613.20,7.20 606.80,7.20 602.80,3.20 602.80,5.20 604.80,7.20 606.80,7.20 602.80,3.20 617.20,3.20 615.98,3.31 614.98,3.64 614.20,4.20 613.64,4.98 613.31,5.98"/>
+        <lane id=":n4_0_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="613.20,13.20 606.80,13.20" outlineShape="613.20,15.20 606.80,15.20 606.70,13.12 606.40,11.23 613.61,11.20 613.30,13.12"/>
     </edge>
     <edge id=":n4_0_c1" function="crossing" crossingEdges="ew_n4_0_n5_0 -ew_n4_0_n5_0">
-        <lane id=":n4_0_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="615.20,-3.20 615.20,3.20" outlineShape="617.20,-3.20 617.20,3.20 615.98,3.31 614.98,3.64 614.20,4.20 613.64,4.98 613.53,5.31 613.20,3.20 613.20,-3.20"/>
+        <lane id=":n4_0_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="623.20,-3.20 623.20,3.20" outlineShape="625.20,-3.20 625.20,3.20 623.12,3.30 621.23,3.60 621.20,-3.20"/>
     </edge>
     <edge id=":n4_0_c2" function="crossing" crossingEdges="-ew_n3_0_n4_0 ew_n3_0_n4_0">
-        <lane id=":n4_0_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="604.80,3.20 604.80,-3.20" outlineShape="602.80,3.20 602.80,-3.20 606.80,-5.20 602.80,-5.20 602.80,-3.20 606.80,-3.20 606.80,3.20 606.47,5.31 606.36,4.98 605.80,4.20 605.02,3.64 604.02,3.31"/>
+        <lane id=":n4_0_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="596.80,3.20 596.80,-3.20" outlineShape="594.80,3.20 594.80,-3.20 598.80,-3.20 598.80,3.61 596.88,3.30"/>
     </edge>
     <edge id=":n4_0_w0" function="walkingarea">
-        <lane id=":n4_0_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="602.80,3.20 602.80,5.20 604.80,7.20 606.80,7.20 606.69,5.98 606.36,4.98 605.80,4.20 605.02,3.64 604.02,3.31"/>
+        <lane id=":n4_0_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="594.80,3.20 594.80,5.20 604.80,15.20 606.80,15.20 606.70,13.12 606.40,11.23 605.91,9.55 605.21,8.06 604.32,6.77 603.23,5.68 601.94,4.79 600.45,4.09 598.77,3.60 596.88,3.30"/>
     </edge>
     <edge id=":n4_0_w1" function="walkingarea">
-        <lane id=":n4_0_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="613.20,7.20 615.20,7.20 617.20,5.20 617.20,3.20 615.98,3.31 614.98,3.64 614.20,4.20 613.64,4.98 613.31,5.98"/>
+        <lane id=":n4_0_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="613.20,15.20 615.20,15.20 625.20,5.20 625.20,3.20 623.12,3.30 621.23,3.60 619.55,4.09 618.06,4.79 616.77,5.68 615.68,6.77 614.79,8.06 614.09,9.55 613.60,11.23 613.30,13.12"/>
     </edge>
     <edge id=":n4_0_w2" function="walkingarea">
-        <lane id=":n4_0_w2_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="613.20,-3.20 617.20,-3.20 617.20,-5.20 602.80,-5.20 602.80,-3.20 606.80,-3.20"/>
+        <lane id=":n4_0_w2_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="621.20,-3.20 625.20,-3.20 625.20,-5.20 594.80,-5.20 594.80,-3.20 598.80,-3.20"/>
     </edge>
     <edge id=":n4_1_0" function="internal">
-        <lane id=":n4_1_0_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="608.40,187.20 608.05,184.75 607.00,183.00 606.80,182.88"/>
+        <lane id=":n4_1_0_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="608.40,195.20 608.34,193.45 608.16,191.82 607.86,190.30 607.43,188.91 606.89,187.64 606.22,186.50 605.44,185.47 604.53,184.56 603.50,183.78 602.36,183.11 601.09,182.57 599.70,182.14 598.18,181.84 596.55,181.66 594.80,181.60"/>
     </edge>
     <edge id=":n4_1_1" function="internal">
-        <lane id=":n4_1_1_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="608.40,187.20 608.40,172.80"/>
+        <lane id=":n4_1_1_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="608.40,195.20 608.40,164.80"/>
     </edge>
     <edge id=":n4_1_2" function="internal">
-        <lane id=":n4_1_2_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="608.40,187.20 608.95,183.35 609.04,183.20"/>
-    </edge>
-    <edge id=":n4_1_12" function="internal">
-        <lane id=":n4_1_12_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="606.80,182.88 605.25,181.95 602.80,181.60"/>
-    </edge>
-    <edge id=":n4_1_13" function="internal">
-        <lane id=":n4_1_13_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="609.04,183.20 610.60,180.60 613.35,178.95 617.20,178.40"/>
+        <lane id=":n4_1_2_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="608.40,195.20 608.47,193.03 608.70,191.02 609.07,189.15 609.59,187.43 610.27,185.87 611.09,184.45 612.06,183.18 613.18,182.06 614.45,181.09 615.87,180.27 617.43,179.59 619.15,179.07 621.02,178.70 623.03,178.47 625.20,178.40"/>
     </edge>
     <edge id=":n4_1_3" function="internal">
-        <lane id=":n4_1_3_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="617.20,181.60 614.75,181.95 613.00,183.00 611.95,184.75 611.60,187.20"/>
+        <lane id=":n4_1_3_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="625.20,181.60 623.45,181.66 621.82,181.84 620.30,182.14 618.91,182.57 617.64,183.11 616.50,183.78 615.47,184.56 614.56,185.47 613.78,186.50 613.11,187.64 612.57,188.91 612.14,190.30 611.84,191.82 611.66,193.45 611.60,195.20"/>
     </edge>
     <edge id=":n4_1_4" function="internal">
-        <lane id=":n4_1_4_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="617.20,181.60 602.80,181.60"/>
+        <lane id=":n4_1_4_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="625.20,181.60 594.80,181.60"/>
     </edge>
     <edge id=":n4_1_5" function="internal">
-        <lane id=":n4_1_5_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="617.20,181.60 613.35,181.05 610.60,179.40 608.95,176.65 608.40,172.80"/>
+        <lane id=":n4_1_5_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="625.20,181.60 623.03,181.53 621.02,181.30 619.15,180.93 617.43,180.41 615.87,179.73 614.45,178.91 613.18,177.94 612.06,176.82 611.09,175.55 610.27,174.13 609.59,172.57 609.07,170.85 608.70,168.98 608.47,166.97 608.40,164.80"/>
     </edge>
     <edge id=":n4_1_6" function="internal">
-        <lane id=":n4_1_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="611.60,172.80 611.95,175.25 613.00,177.00 613.20,177.12"/>
+        <lane id=":n4_1_6_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="611.60,164.80 611.66,166.55 611.84,168.18 612.14,169.70 612.57,171.09 613.11,172.36 613.78,173.50 614.56,174.53 615.47,175.44 616.50,176.22 617.64,176.89 618.91,177.43 620.30,177.86 621.82,178.16 623.45,178.34 625.20,178.40"/>
     </edge>
     <edge id=":n4_1_7" function="internal">
-        <lane id=":n4_1_7_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="611.60,172.80 611.60,187.20"/>
+        <lane id=":n4_1_7_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="611.60,164.80 611.60,195.20"/>
     </edge>
     <edge id=":n4_1_8" function="internal">
-        <lane id=":n4_1_8_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="611.60,172.80 611.05,176.65 610.96,176.80"/>
-    </edge>
-    <edge id=":n4_1_14" function="internal">
-        <lane id=":n4_1_14_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="613.20,177.12 614.75,178.05 617.20,178.40"/>
-    </edge>
-    <edge id=":n4_1_15" function="internal">
-        <lane id=":n4_1_15_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="610.96,176.80 609.40,179.40 606.65,181.05 602.80,181.60"/>
+        <lane id=":n4_1_8_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="611.60,164.80 611.53,166.97 611.30,168.98 610.93,170.85 610.41,172.57 609.73,174.13 608.91,175.55 607.94,176.82 606.82,177.94 605.55,178.91 604.13,179.73 602.57,180.41 600.85,180.93 598.98,181.30 596.97,181.53 594.80,181.60"/>
     </edge>
     <edge id=":n4_1_9" function="internal">
-        <lane id=":n4_1_9_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="602.80,178.40 605.25,178.05 607.00,177.00 608.05,175.25 608.40,172.80"/>
+        <lane id=":n4_1_9_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="594.80,178.40 596.55,178.34 598.18,178.16 599.70,177.86 601.09,177.43 602.36,176.89 603.50,176.22 604.53,175.44 605.44,174.53 606.22,173.50 606.89,172.36 607.43,171.09 607.86,169.70 608.16,168.18 608.34,166.55 608.40,164.80"/>
     </edge>
     <edge id=":n4_1_10" function="internal">
-        <lane id=":n4_1_10_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="602.80,178.40 617.20,178.40"/>
+        <lane id=":n4_1_10_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="594.80,178.40 625.20,178.40"/>
     </edge>
     <edge id=":n4_1_11" function="internal">
-        <lane id=":n4_1_11_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="602.80,178.40 606.65,178.95 609.40,180.60 611.05,183.35 611.60,187.20"/>
+        <lane id=":n4_1_11_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="594.80,178.40 596.97,178.47 598.98,178.70 600.85,179.07 602.57,179.59 604.13,180.27 605.55,181.09 606.82,182.06 607.94,183.18 608.91,184.45 609.73,185.87 610.41,187.43 610.93,189.15 611.30,191.02 611.53,193.03 611.60,195.20"/>
     </edge>
     <edge id=":n4_1_c0" function="crossing" crossingEdges="ns_n4_1_n4_2s -ns_n4_1_n4_2s">
-        <lane id=":n4_1_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="613.20,185.20 606.80,185.20" outlineShape="613.20,187.20 606.80,187.20 602.80,183.20 602.80,185.20 604.80,187.20 606.80,187.20 602.80,183.20 617.20,183.20 615.98,183.31 614.98,183.64 614.20,184.20 613.64,184.98 613.31,185.98"/>
+        <lane id=":n4_1_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="613.20,193.20 606.80,193.20" outlineShape="613.20,195.20 606.80,195.20 606.70,193.12 606.40,191.23 613.61,191.20 613.30,193.12"/>
     </edge>
     <edge id=":n4_1_c1" function="crossing" crossingEdges="ew_n4_1_n5_1 -ew_n4_1_n5_1">
-        <lane id=":n4_1_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="615.20,176.80 615.20,183.20" outlineShape="617.20,176.70 617.20,183.30 613.20,187.20 615.20,187.20 617.20,185.20 617.20,183.20 613.20,187.20 613.20,172.80 613.31,174.02 613.64,175.02 614.20,175.80 614.98,176.36 615.98,176.69"/>
+        <lane id=":n4_1_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="623.20,176.80 623.20,183.20" outlineShape="625.20,176.70 625.20,183.30 623.12,183.30 621.23,183.60 621.20,176.39 623.12,176.70"/>
     </edge>
     <edge id=":n4_1_c2" function="crossing" crossingEdges="-ns_n4_0_n4_1 ns_n4_0_n4_1">
-        <lane id=":n4_1_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="606.80,174.80 613.20,174.80" outlineShape="606.80,172.80 613.20,172.80 617.20,176.80 617.20,174.80 615.20,172.80 613.20,172.80 617.20,176.80 602.80,176.80 604.02,176.69 605.02,176.36 605.80,175.80 606.36,175.02 606.69,174.02"/>
+        <lane id=":n4_1_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="606.80,166.80 613.20,166.80" outlineShape="606.80,164.80 613.20,164.80 613.30,166.88 613.60,168.77 606.39,168.80 606.70,166.88"/>
     </edge>
     <edge id=":n4_1_c3" function="crossing" crossingEdges="-ew_n3_1_n4_1 ew_n3_1_n4_1">
-        <lane id=":n4_1_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="604.80,183.20 604.80,176.80" outlineShape="602.80,183.30 602.80,176.70 606.80,172.80 604.80,172.80 602.80,174.80 602.80,176.80 606.80,172.80 606.80,187.20 606.69,185.98 606.36,184.98 605.80,184.20 605.02,183.64 604.02,183.31"/>
+        <lane id=":n4_1_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="596.80,183.20 596.80,176.80" outlineShape="594.80,183.30 594.80,176.70 596.88,176.70 598.77,176.40 598.80,183.61 596.88,183.30"/>
     </edge>
     <edge id=":n4_1_w0" function="walkingarea">
-        <lane id=":n4_1_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="602.80,183.20 602.80,185.20 604.80,187.20 606.80,187.20 606.69,185.98 606.36,184.98 605.80,184.20 605.02,183.64 604.02,183.31"/>
+        <lane id=":n4_1_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="594.80,183.20 594.80,185.20 604.80,195.20 606.80,195.20 606.70,193.12 606.40,191.23 605.91,189.55 605.21,188.06 604.32,186.77 603.23,185.68 601.94,184.79 600.45,184.09 598.77,183.60 596.88,183.30"/>
     </edge>
     <edge id=":n4_1_w1" function="walkingarea">
-        <lane id=":n4_1_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="613.20,187.20 615.20,187.20 617.20,185.20 617.20,183.20 615.98,183.31 614.98,183.64 614.20,184.20 613.64,184.98 613.31,185.98"/>
+        <lane id=":n4_1_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="613.20,195.20 615.20,195.20 625.20,185.20 625.20,183.20 623.12,183.30 621.23,183.60 619.55,184.09 618.06,184.79 616.77,185.68 615.68,186.77 614.79,188.06 614.09,189.55 613.60,191.23 613.30,193.12"/>
     </edge>
     <edge id=":n4_1_w2" function="walkingarea">
-        <lane id=":n4_1_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="617.20,176.80 617.20,174.80 615.20,172.80 613.20,172.80 613.31,174.02 613.64,175.02 614.20,175.80 614.98,176.36 615.98,176.69"/>
+        <lane id=":n4_1_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="625.20,176.80 625.20,174.80 615.20,164.80 613.20,164.80 613.30,166.88 613.60,168.77 614.09,170.45 614.79,171.94 615.68,173.23 616.77,174.32 618.06,175.21 619.55,175.91 621.23,176.40 623.12,176.70"/>
     </edge>
     <edge id=":n4_1_w3" function="walkingarea">
-        <lane id=":n4_1_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="606.80,172.80 604.80,172.80 602.80,174.80 602.80,176.80 604.02,176.69 605.02,176.36 605.80,175.80 606.36,175.02 606.69,174.02"/>
+        <lane id=":n4_1_w3_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="606.80,164.80 604.80,164.80 594.80,174.80 594.80,176.80 596.88,176.70 598.77,176.40 600.45,175.91 601.94,175.21 603.23,174.32 604.32,173.23 605.21,171.94 605.91,170.45 606.40,168.77 606.70,166.88"/>
     </edge>
     <edge id=":n4_2n_0" function="internal">
-        <lane id=":n4_2n_0_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="558.40,363.60 558.05,361.15 557.00,359.40 555.25,358.35 552.80,358.00"/>
+        <lane id=":n4_2n_0_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="558.40,371.60 558.34,369.85 558.16,368.22 557.86,366.70 557.43,365.31 556.89,364.04 556.22,362.90 555.44,361.87 554.53,360.96 553.50,360.18 552.36,359.51 551.09,358.97 549.70,358.54 548.18,358.24 546.55,358.06 544.80,358.00"/>
     </edge>
     <edge id=":n4_2n_1" function="internal">
-        <lane id=":n4_2n_1_0" index="0" disallow="pedestrian" speed="9.94" length="22.48" shape="558.40,363.60 558.95,355.55 560.60,349.80 563.35,346.35 567.20,345.20"/>
-        <lane id=":n4_2n_1_1" index="1" disallow="pedestrian" speed="9.32" length="19.63" shape="558.40,363.60 558.95,356.95 560.60,352.20 563.35,349.35 567.20,348.40"/>
+        <lane id=":n4_2n_1_0" index="0" disallow="pedestrian" speed="11.11" length="35.39" shape="558.40,371.60 558.47,368.20 558.70,365.03 559.07,362.10 559.59,359.40 560.27,356.93 561.09,354.70 562.06,352.71 563.18,350.95 564.45,349.42 565.87,348.13 567.43,347.08 569.15,346.26 571.02,345.67 573.03,345.32 575.20,345.20"/>
+        <lane id=":n4_2n_1_1" index="1" disallow="pedestrian" speed="11.11" length="32.61" shape="558.40,371.60 558.47,368.61 558.70,365.83 559.07,363.25 559.59,360.88 560.27,358.71 561.09,356.75 562.06,355.00 563.18,353.45 564.45,352.11 565.87,350.98 567.43,350.05 569.15,349.33 571.02,348.81 573.03,348.50 575.20,348.40"/>
     </edge>
     <edge id=":n4_2n_3" function="internal">
-        <lane id=":n4_2n_3_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="567.20,358.00 564.75,358.35 563.00,359.40 562.88,359.60"/>
+        <lane id=":n4_2n_3_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="575.20,358.00 573.45,358.06 571.82,358.24 570.30,358.54 568.91,358.97 567.64,359.51 566.50,360.18 565.47,360.96 564.56,361.87 563.78,362.90 563.11,364.04 562.57,365.31 562.14,366.70 561.84,368.22 561.66,369.85 561.60,371.60"/>
     </edge>
     <edge id=":n4_2n_4" function="internal">
-        <lane id=":n4_2n_4_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="567.20,358.00 552.80,358.00"/>
-        <lane id=":n4_2n_4_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="567.20,354.80 552.80,354.80"/>
-        <lane id=":n4_2n_4_2" index="2" disallow="pedestrian" speed="13.89" length="14.40" shape="567.20,351.60 552.80,351.60"/>
-    </edge>
-    <edge id=":n4_2n_11" function="internal">
-        <lane id=":n4_2n_11_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="562.88,359.60 561.95,361.15 561.60,363.60"/>
+        <lane id=":n4_2n_4_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="575.20,358.00 544.80,358.00"/>
+        <lane id=":n4_2n_4_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="575.20,354.80 544.80,354.80"/>
+        <lane id=":n4_2n_4_2" index="2" disallow="pedestrian" speed="13.89" length="30.40" shape="575.20,351.60 544.80,351.60"/>
     </edge>
     <edge id=":n4_2n_7" function="internal">
-        <lane id=":n4_2n_7_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="552.80,342.00 567.20,342.00"/>
-        <lane id=":n4_2n_7_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="552.80,345.20 567.20,345.20"/>
-        <lane id=":n4_2n_7_2" index="2" disallow="pedestrian" speed="13.89" length="14.40" shape="552.80,348.40 567.20,348.40"/>
+        <lane id=":n4_2n_7_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="544.80,342.00 575.20,342.00"/>
+        <lane id=":n4_2n_7_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="544.80,345.20 575.20,345.20"/>
+        <lane id=":n4_2n_7_2" index="2" disallow="pedestrian" speed="13.89" length="30.40" shape="544.80,348.40 575.20,348.40"/>
     </edge>
     <edge id=":n4_2n_10" function="internal">
-        <lane id=":n4_2n_10_0" index="0" disallow="pedestrian" speed="9.32" length="3.03" shape="552.80,348.40 555.74,349.13"/>
-    </edge>
-    <edge id=":n4_2n_12" function="internal">
-        <lane id=":n4_2n_12_0" index="0" disallow="pedestrian" speed="9.32" length="16.60" shape="555.74,349.13 556.65,349.35 559.40,352.20 561.05,356.95 561.60,363.60"/>
+        <lane id=":n4_2n_10_0" index="0" disallow="pedestrian" speed="11.11" length="32.61" shape="544.80,348.40 546.97,348.50 548.98,348.81 550.85,349.33 552.57,350.05 554.13,350.98 555.55,352.11 556.82,353.45 557.94,355.00 558.91,356.75 559.73,358.71 560.41,360.88 560.93,363.25 561.30,365.83 561.53,368.61 561.60,371.60"/>
     </edge>
     <edge id=":n4_2n_c0" function="crossing" crossingEdges="ns_n4_2n_n4_3 -ns_n4_2n_n4_3">
-        <lane id=":n4_2n_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="563.20,361.60 556.80,361.60" outlineShape="563.20,363.60 556.80,363.60 552.80,359.60 552.80,361.60 554.80,363.60 556.80,363.60 552.80,359.60 567.20,359.60 565.98,359.71 564.98,360.04 564.20,360.60 563.64,361.38 563.31,362.38"/>
+        <lane id=":n4_2n_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="563.20,369.60 556.80,369.60" outlineShape="563.20,371.60 556.80,371.60 556.70,369.52 556.40,367.63 563.61,367.60 563.30,369.52"/>
     </edge>
     <edge id=":n4_2n_c1" function="crossing" crossingEdges="ew_n4_2n_n4_2s -ew_n4_2n_n4_2s">
-        <lane id=":n4_2n_c1_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="565.20,340.40 565.20,359.60" outlineShape="567.20,340.40 567.20,359.60 563.20,363.60 565.20,363.60 567.20,361.60 567.20,359.60 563.20,363.60 563.20,340.40"/>
+        <lane id=":n4_2n_c1_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="573.20,340.40 573.20,359.60" outlineShape="575.20,340.40 575.20,359.60 573.12,359.70 571.23,360.00 571.20,340.40"/>
     </edge>
     <edge id=":n4_2n_c2" function="crossing" crossingEdges="-ew_n3_2_n4_2n ew_n3_2_n4_2n">
-        <lane id=":n4_2n_c2_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="554.80,359.60 554.80,340.40" outlineShape="552.80,359.60 552.80,340.40 556.80,340.40 556.80,363.60 556.69,362.38 556.36,361.38 555.80,360.60 555.02,360.04 554.02,359.71"/>
+        <lane id=":n4_2n_c2_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="546.80,359.60 546.80,340.40" outlineShape="544.80,359.60 544.80,340.40 548.80,340.40 548.80,360.01 546.88,359.70"/>
     </edge>
     <edge id=":n4_2n_w0" function="walkingarea">
-        <lane id=":n4_2n_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="552.80,359.60 552.80,361.60 554.80,363.60 556.80,363.60 556.69,362.38 556.36,361.38 555.80,360.60 555.02,360.04 554.02,359.71"/>
+        <lane id=":n4_2n_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="544.80,359.60 544.80,361.60 554.80,371.60 556.80,371.60 556.70,369.52 556.40,367.63 555.91,365.95 555.21,364.46 554.32,363.17 553.23,362.08 551.94,361.19 550.45,360.49 548.77,360.00 546.88,359.70"/>
     </edge>
     <edge id=":n4_2n_w1" function="walkingarea">
-        <lane id=":n4_2n_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="563.20,363.60 565.20,363.60 567.20,361.60 567.20,359.60 565.98,359.71 564.98,360.04 564.20,360.60 563.64,361.38 563.31,362.38"/>
+        <lane id=":n4_2n_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="563.20,371.60 565.20,371.60 575.20,361.60 575.20,359.60 573.12,359.70 571.23,360.00 569.55,360.49 568.06,361.19 566.77,362.08 565.68,363.17 564.79,364.46 564.09,365.95 563.60,367.63 563.30,369.52"/>
     </edge>
     <edge id=":n4_2n_w2" function="walkingarea">
-        <lane id=":n4_2n_w2_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="563.20,340.40 567.20,340.40 567.20,338.40 552.80,338.40 552.80,340.40 556.80,340.40"/>
+        <lane id=":n4_2n_w2_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="571.20,340.40 575.20,340.40 575.20,338.40 544.80,338.40 544.80,340.40 548.80,340.40"/>
     </edge>
     <edge id=":n4_2s_0" function="internal">
-        <lane id=":n4_2s_0_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="617.20,358.00 602.80,358.00"/>
-        <lane id=":n4_2s_0_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="617.20,354.80 602.80,354.80"/>
-        <lane id=":n4_2s_0_2" index="2" disallow="pedestrian" speed="13.89" length="14.40" shape="617.20,351.60 602.80,351.60"/>
+        <lane id=":n4_2s_0_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="625.20,358.00 594.80,358.00"/>
+        <lane id=":n4_2s_0_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="625.20,354.80 594.80,354.80"/>
+        <lane id=":n4_2s_0_2" index="2" disallow="pedestrian" speed="13.89" length="30.40" shape="625.20,351.60 594.80,351.60"/>
     </edge>
     <edge id=":n4_2s_3" function="internal">
-        <lane id=":n4_2s_3_0" index="0" disallow="pedestrian" speed="9.32" length="3.03" shape="617.20,351.60 614.26,350.87"/>
-    </edge>
-    <edge id=":n4_2s_11" function="internal">
-        <lane id=":n4_2s_11_0" index="0" disallow="pedestrian" speed="9.32" length="16.60" shape="614.26,350.87 613.35,350.65 610.60,347.80 608.95,343.05 608.40,336.40"/>
+        <lane id=":n4_2s_3_0" index="0" disallow="pedestrian" speed="11.11" length="32.61" shape="625.20,351.60 623.03,351.50 621.02,351.19 619.15,350.67 617.43,349.95 615.87,349.02 614.45,347.89 613.18,346.55 612.06,345.00 611.09,343.25 610.27,341.29 609.59,339.12 609.07,336.75 608.70,334.17 608.47,331.39 608.40,328.40"/>
     </edge>
     <edge id=":n4_2s_4" function="internal">
-        <lane id=":n4_2s_4_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="611.60,336.40 611.95,338.85 613.00,340.60 614.75,341.65 617.20,342.00"/>
+        <lane id=":n4_2s_4_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="611.60,328.40 611.66,330.15 611.84,331.78 612.14,333.30 612.57,334.69 613.11,335.96 613.78,337.10 614.56,338.13 615.47,339.04 616.50,339.82 617.64,340.49 618.91,341.03 620.30,341.46 621.82,341.76 623.45,341.94 625.20,342.00"/>
     </edge>
     <edge id=":n4_2s_5" function="internal">
-        <lane id=":n4_2s_5_0" index="0" disallow="pedestrian" speed="9.94" length="22.48" shape="611.60,336.40 611.05,344.45 609.40,350.20 606.65,353.65 602.80,354.80"/>
-        <lane id=":n4_2s_5_1" index="1" disallow="pedestrian" speed="9.32" length="19.63" shape="611.60,336.40 611.05,343.05 609.40,347.80 606.65,350.65 602.80,351.60"/>
+        <lane id=":n4_2s_5_0" index="0" disallow="pedestrian" speed="11.11" length="35.39" shape="611.60,328.40 611.53,331.80 611.30,334.97 610.93,337.90 610.41,340.60 609.73,343.07 608.91,345.30 607.94,347.29 606.82,349.05 605.55,350.58 604.13,351.87 602.57,352.92 600.85,353.74 598.98,354.33 596.97,354.68 594.80,354.80"/>
+        <lane id=":n4_2s_5_1" index="1" disallow="pedestrian" speed="11.11" length="32.61" shape="611.60,328.40 611.53,331.39 611.30,334.17 610.93,336.75 610.41,339.12 609.73,341.29 608.91,343.25 607.94,345.00 606.82,346.55 605.55,347.89 604.13,349.02 602.57,349.95 600.85,350.67 598.98,351.19 596.97,351.50 594.80,351.60"/>
     </edge>
     <edge id=":n4_2s_7" function="internal">
-        <lane id=":n4_2s_7_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="602.80,342.00 605.25,341.65 607.00,340.60 607.12,340.40"/>
+        <lane id=":n4_2s_7_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="594.80,342.00 596.55,341.94 598.18,341.76 599.70,341.46 601.09,341.03 602.36,340.49 603.50,339.82 604.53,339.04 605.44,338.13 606.22,337.10 606.89,335.96 607.43,334.69 607.86,333.30 608.16,331.78 608.34,330.15 608.40,328.40"/>
     </edge>
     <edge id=":n4_2s_8" function="internal">
-        <lane id=":n4_2s_8_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="602.80,342.00 617.20,342.00"/>
-        <lane id=":n4_2s_8_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="602.80,345.20 617.20,345.20"/>
-        <lane id=":n4_2s_8_2" index="2" disallow="pedestrian" speed="13.89" length="14.40" shape="602.80,348.40 617.20,348.40"/>
-    </edge>
-    <edge id=":n4_2s_12" function="internal">
-        <lane id=":n4_2s_12_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="607.12,340.40 608.05,338.85 608.40,336.40"/>
+        <lane id=":n4_2s_8_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="594.80,342.00 625.20,342.00"/>
+        <lane id=":n4_2s_8_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="594.80,345.20 625.20,345.20"/>
+        <lane id=":n4_2s_8_2" index="2" disallow="pedestrian" speed="13.89" length="30.40" shape="594.80,348.40 625.20,348.40"/>
     </edge>
     <edge id=":n4_2s_c0" function="crossing" crossingEdges="ew_n4_2s_n5_2s -ew_n4_2s_n5_2s">
-        <lane id=":n4_2s_c0_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="615.20,340.40 615.20,359.60" outlineShape="617.20,340.40 617.20,359.60 613.20,359.60 613.20,336.40 613.31,337.62 613.64,338.62 614.20,339.40 614.98,339.96 615.98,340.29"/>
+        <lane id=":n4_2s_c0_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="623.20,340.40 623.20,359.60" outlineShape="625.20,340.40 625.20,359.60 621.20,359.60 621.20,339.99 623.12,340.30"/>
     </edge>
     <edge id=":n4_2s_c1" function="crossing" crossingEdges="-ns_n4_1_n4_2s ns_n4_1_n4_2s">
-        <lane id=":n4_2s_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="606.80,338.40 613.20,338.40" outlineShape="606.80,336.40 613.20,336.40 617.20,340.40 617.20,338.40 615.20,336.40 613.20,336.40 617.20,340.40 602.80,340.40 604.02,340.29 605.02,339.96 605.80,339.40 606.36,338.62 606.69,337.62"/>
+        <lane id=":n4_2s_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="606.80,330.40 613.20,330.40" outlineShape="606.80,328.40 613.20,328.40 613.30,330.48 613.60,332.37 606.39,332.40 606.70,330.48"/>
     </edge>
     <edge id=":n4_2s_c2" function="crossing" crossingEdges="-ew_n4_2n_n4_2s ew_n4_2n_n4_2s">
-        <lane id=":n4_2s_c2_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="604.80,359.60 604.80,340.40" outlineShape="602.80,359.60 602.80,340.40 606.80,336.40 604.80,336.40 602.80,338.40 602.80,340.40 606.80,336.40 606.80,359.60"/>
+        <lane id=":n4_2s_c2_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="596.80,359.60 596.80,340.40" outlineShape="594.80,359.60 594.80,340.40 596.88,340.30 598.77,340.00 598.80,359.60"/>
     </edge>
     <edge id=":n4_2s_w0" function="walkingarea">
-        <lane id=":n4_2s_w0_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="606.80,359.60 602.80,359.60 602.80,361.60 617.20,361.60 617.20,359.60 613.20,359.60"/>
+        <lane id=":n4_2s_w0_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="598.80,359.60 594.80,359.60 594.80,361.60 625.20,361.60 625.20,359.60 621.20,359.60"/>
     </edge>
     <edge id=":n4_2s_w1" function="walkingarea">
-        <lane id=":n4_2s_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="617.20,340.40 617.20,338.40 615.20,336.40 613.20,336.40 613.31,337.62 613.64,338.62 614.20,339.40 614.98,339.96 615.98,340.29"/>
+        <lane id=":n4_2s_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="625.20,340.40 625.20,338.40 615.20,328.40 613.20,328.40 613.30,330.48 613.60,332.37 614.09,334.05 614.79,335.54 615.68,336.83 616.77,337.92 618.06,338.81 619.55,339.51 621.23,340.00 623.12,340.30"/>
     </edge>
     <edge id=":n4_2s_w2" function="walkingarea">
-        <lane id=":n4_2s_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="606.80,336.40 604.80,336.40 602.80,338.40 602.80,340.40 604.02,340.29 605.02,339.96 605.80,339.40 606.36,338.62 606.69,337.62"/>
+        <lane id=":n4_2s_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="606.80,328.40 604.80,328.40 594.80,338.40 594.80,340.40 596.88,340.30 598.77,340.00 600.45,339.51 601.94,338.81 603.23,337.92 604.32,336.83 605.21,335.54 605.91,334.05 606.40,332.37 606.70,330.48"/>
     </edge>
     <edge id=":n4_3_0" function="internal">
-        <lane id=":n4_3_0_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="558.40,527.20 558.05,524.75 557.00,523.00 556.80,522.88"/>
+        <lane id=":n4_3_0_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="558.40,535.20 558.34,533.45 558.16,531.82 557.86,530.30 557.43,528.91 556.89,527.64 556.22,526.50 555.44,525.47 554.53,524.56 553.50,523.78 552.36,523.11 551.09,522.57 549.70,522.14 548.18,521.84 546.55,521.66 544.80,521.60"/>
     </edge>
     <edge id=":n4_3_1" function="internal">
-        <lane id=":n4_3_1_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="558.40,527.20 558.40,512.80"/>
+        <lane id=":n4_3_1_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="558.40,535.20 558.40,504.80"/>
     </edge>
     <edge id=":n4_3_2" function="internal">
-        <lane id=":n4_3_2_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="558.40,527.20 558.95,523.35 559.04,523.20"/>
-    </edge>
-    <edge id=":n4_3_12" function="internal">
-        <lane id=":n4_3_12_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="556.80,522.88 555.25,521.95 552.80,521.60"/>
-    </edge>
-    <edge id=":n4_3_13" function="internal">
-        <lane id=":n4_3_13_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="559.04,523.20 560.60,520.60 563.35,518.95 567.20,518.40"/>
+        <lane id=":n4_3_2_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="558.40,535.20 558.47,533.03 558.70,531.02 559.07,529.15 559.59,527.43 560.27,525.87 561.09,524.45 562.06,523.18 563.18,522.06 564.45,521.09 565.87,520.27 567.43,519.59 569.15,519.07 571.02,518.70 573.03,518.47 575.20,518.40"/>
     </edge>
     <edge id=":n4_3_3" function="internal">
-        <lane id=":n4_3_3_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="567.20,521.60 564.75,521.95 563.00,523.00 561.95,524.75 561.60,527.20"/>
+        <lane id=":n4_3_3_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="575.20,521.60 573.45,521.66 571.82,521.84 570.30,522.14 568.91,522.57 567.64,523.11 566.50,523.78 565.47,524.56 564.56,525.47 563.78,526.50 563.11,527.64 562.57,528.91 562.14,530.30 561.84,531.82 561.66,533.45 561.60,535.20"/>
     </edge>
     <edge id=":n4_3_4" function="internal">
-        <lane id=":n4_3_4_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="567.20,521.60 552.80,521.60"/>
+        <lane id=":n4_3_4_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="575.20,521.60 544.80,521.60"/>
     </edge>
     <edge id=":n4_3_5" function="internal">
-        <lane id=":n4_3_5_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="567.20,521.60 563.35,521.05 560.60,519.40 558.95,516.65 558.40,512.80"/>
+        <lane id=":n4_3_5_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="575.20,521.60 573.03,521.53 571.02,521.30 569.15,520.93 567.43,520.41 565.87,519.73 564.45,518.91 563.18,517.94 562.06,516.82 561.09,515.55 560.27,514.13 559.59,512.57 559.07,510.85 558.70,508.98 558.47,506.97 558.40,504.80"/>
     </edge>
     <edge id=":n4_3_6" function="internal">
-        <lane id=":n4_3_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="561.60,512.80 561.95,515.25 563.00,517.00 563.20,517.12"/>
+        <lane id=":n4_3_6_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="561.60,504.80 561.66,506.55 561.84,508.18 562.14,509.70 562.57,511.09 563.11,512.36 563.78,513.50 564.56,514.53 565.47,515.44 566.50,516.22 567.64,516.89 568.91,517.43 570.30,517.86 571.82,518.16 573.45,518.34 575.20,518.40"/>
     </edge>
     <edge id=":n4_3_7" function="internal">
-        <lane id=":n4_3_7_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="561.60,512.80 561.60,527.20"/>
+        <lane id=":n4_3_7_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="561.60,504.80 561.60,535.20"/>
     </edge>
     <edge id=":n4_3_8" function="internal">
-        <lane id=":n4_3_8_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="561.60,512.80 561.05,516.65 560.96,516.80"/>
-    </edge>
-    <edge id=":n4_3_14" function="internal">
-        <lane id=":n4_3_14_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="563.20,517.12 564.75,518.05 567.20,518.40"/>
-    </edge>
-    <edge id=":n4_3_15" function="internal">
-        <lane id=":n4_3_15_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="560.96,516.80 559.40,519.40 556.65,521.05 552.80,521.60"/>
+        <lane id=":n4_3_8_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="561.60,504.80 561.53,506.97 561.30,508.98 560.93,510.85 560.41,512.57 559.73,514.13 558.91,515.55 557.94,516.82 556.82,517.94 555.55,518.91 554.13,519.73 552.57,520.41 550.85,520.93 548.98,521.30 546.97,521.53 544.80,521.60"/>
     </edge>
     <edge id=":n4_3_9" function="internal">
-        <lane id=":n4_3_9_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="552.80,518.40 555.25,518.05 557.00,517.00 558.05,515.25 558.40,512.80"/>
+        <lane id=":n4_3_9_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="544.80,518.40 546.55,518.34 548.18,518.16 549.70,517.86 551.09,517.43 552.36,516.89 553.50,516.22 554.53,515.44 555.44,514.53 556.22,513.50 556.89,512.36 557.43,511.09 557.86,509.70 558.16,508.18 558.34,506.55 558.40,504.80"/>
     </edge>
     <edge id=":n4_3_10" function="internal">
-        <lane id=":n4_3_10_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="552.80,518.40 567.20,518.40"/>
+        <lane id=":n4_3_10_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="544.80,518.40 575.20,518.40"/>
     </edge>
     <edge id=":n4_3_11" function="internal">
-        <lane id=":n4_3_11_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="552.80,518.40 556.65,518.95 559.40,520.60 561.05,523.35 561.60,527.20"/>
+        <lane id=":n4_3_11_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="544.80,518.40 546.97,518.47 548.98,518.70 550.85,519.07 552.57,519.59 554.13,520.27 555.55,521.09 556.82,522.06 557.94,523.18 558.91,524.45 559.73,525.87 560.41,527.43 560.93,529.15 561.30,531.02 561.53,533.03 561.60,535.20"/>
     </edge>
     <edge id=":n4_3_c0" function="crossing" crossingEdges="ns_n4_3_n4_4 -ns_n4_3_n4_4">
-        <lane id=":n4_3_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="563.20,525.20 556.80,525.20" outlineShape="563.20,527.20 556.80,527.20 552.80,523.20 552.80,525.20 554.80,527.20 556.80,527.20 552.80,523.20 567.20,523.20 565.98,523.31 564.98,523.64 564.20,524.20 563.64,524.98 563.31,525.98"/>
+        <lane id=":n4_3_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="563.20,533.20 556.80,533.20" outlineShape="563.20,535.20 556.80,535.20 556.70,533.12 556.40,531.23 563.61,531.20 563.30,533.12"/>
     </edge>
     <edge id=":n4_3_c1" function="crossing" crossingEdges="ew_n4_3_n5_3 -ew_n4_3_n5_3">
-        <lane id=":n4_3_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="565.20,516.80 565.20,523.20" outlineShape="567.20,516.80 567.20,523.20 563.20,527.20 565.20,527.20 567.20,525.20 567.20,523.20 563.20,527.20 563.20,512.80 563.31,514.02 563.64,515.02 564.20,515.80 564.98,516.36 565.98,516.69"/>
+        <lane id=":n4_3_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="573.20,516.80 573.20,523.20" outlineShape="575.20,516.80 575.20,523.20 573.12,523.30 571.23,523.60 571.20,516.39 573.12,516.70"/>
     </edge>
     <edge id=":n4_3_c2" function="crossing" crossingEdges="-ns_n4_2n_n4_3 ns_n4_2n_n4_3">
-        <lane id=":n4_3_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="556.80,514.80 563.20,514.80" outlineShape="556.80,512.80 563.20,512.80 567.20,516.80 567.20,514.80 565.20,512.80 563.20,512.80 567.20,516.80 552.80,516.80 554.02,516.69 555.02,516.36 555.80,515.80 556.36,515.02 556.69,514.02"/>
+        <lane id=":n4_3_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="556.80,506.80 563.20,506.80" outlineShape="556.80,504.80 563.20,504.80 563.30,506.88 563.60,508.77 556.39,508.80 556.70,506.88"/>
     </edge>
     <edge id=":n4_3_c3" function="crossing" crossingEdges="-ew_n3_3_n4_3 ew_n3_3_n4_3">
-        <lane id=":n4_3_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="554.80,523.20 554.80,516.80" outlineShape="552.80,523.20 552.80,516.80 556.80,512.80 554.80,512.80 552.80,514.80 552.80,516.80 556.80,512.80 556.80,527.20 556.69,525.98 556.36,524.98 555.80,524.20 555.02,523.64 554.02,523.31"/>
+        <lane id=":n4_3_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="546.80,523.20 546.80,516.80" outlineShape="544.80,523.20 544.80,516.80 546.88,516.70 548.77,516.40 548.80,523.61 546.88,523.30"/>
     </edge>
     <edge id=":n4_3_w0" function="walkingarea">
-        <lane id=":n4_3_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="552.80,523.20 552.80,525.20 554.80,527.20 556.80,527.20 556.69,525.98 556.36,524.98 555.80,524.20 555.02,523.64 554.02,523.31"/>
+        <lane id=":n4_3_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="544.80,523.20 544.80,525.20 554.80,535.20 556.80,535.20 556.70,533.12 556.40,531.23 555.91,529.55 555.21,528.06 554.32,526.77 553.23,525.68 551.94,524.79 550.45,524.09 548.77,523.60 546.88,523.30"/>
     </edge>
     <edge id=":n4_3_w1" function="walkingarea">
-        <lane id=":n4_3_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="563.20,527.20 565.20,527.20 567.20,525.20 567.20,523.20 565.98,523.31 564.98,523.64 564.20,524.20 563.64,524.98 563.31,525.98"/>
+        <lane id=":n4_3_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="563.20,535.20 565.20,535.20 575.20,525.20 575.20,523.20 573.12,523.30 571.23,523.60 569.55,524.09 568.06,524.79 566.77,525.68 565.68,526.77 564.79,528.06 564.09,529.55 563.60,531.23 563.30,533.12"/>
     </edge>
     <edge id=":n4_3_w2" function="walkingarea">
-        <lane id=":n4_3_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="567.20,516.80 567.20,514.80 565.20,512.80 563.20,512.80 563.31,514.02 563.64,515.02 564.20,515.80 564.98,516.36 565.98,516.69"/>
+        <lane id=":n4_3_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="575.20,516.80 575.20,514.80 565.20,504.80 563.20,504.80 563.30,506.88 563.60,508.77 564.09,510.45 564.79,511.94 565.68,513.23 566.77,514.32 568.06,515.21 569.55,515.91 571.23,516.40 573.12,516.70"/>
     </edge>
     <edge id=":n4_3_w3" function="walkingarea">
-        <lane id=":n4_3_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="556.80,512.80 554.80,512.80 552.80,514.80 552.80,516.80 554.02,516.69 555.02,516.36 555.80,515.80 556.36,515.02 556.69,514.02"/>
+        <lane id=":n4_3_w3_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="556.80,504.80 554.80,504.80 544.80,514.80 544.80,516.80 546.88,516.70 548.77,516.40 550.45,515.91 551.94,515.21 553.23,514.32 554.32,513.23 555.21,511.94 555.91,510.45 556.40,508.77 556.70,506.88"/>
     </edge>
     <edge id=":n4_4_0" function="internal">
-        <lane id=":n4_4_0_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="567.20,701.60 552.80,701.60"/>
+        <lane id=":n4_4_0_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="575.20,701.60 544.80,701.60"/>
     </edge>
     <edge id=":n4_4_1" function="internal">
-        <lane id=":n4_4_1_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="567.20,701.60 563.35,701.05 563.20,700.96"/>
-    </edge>
-    <edge id=":n4_4_6" function="internal">
-        <lane id=":n4_4_6_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="563.20,700.96 560.60,699.40 558.95,696.65 558.40,692.80"/>
+        <lane id=":n4_4_1_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="575.20,701.60 573.03,701.53 571.02,701.30 569.15,700.93 567.43,700.41 565.87,699.73 564.45,698.91 563.18,697.94 562.06,696.82 561.09,695.55 560.27,694.13 559.59,692.57 559.07,690.85 558.70,688.98 558.47,686.97 558.40,684.80"/>
     </edge>
     <edge id=":n4_4_2" function="internal">
-        <lane id=":n4_4_2_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="561.60,692.80 561.95,695.25 563.00,697.00 564.75,698.05 567.20,698.40"/>
+        <lane id=":n4_4_2_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="561.60,684.80 561.66,686.55 561.84,688.18 562.14,689.70 562.57,691.09 563.11,692.36 563.78,693.50 564.56,694.53 565.47,695.44 566.50,696.22 567.64,696.89 568.91,697.43 570.30,697.86 571.82,698.16 573.45,698.34 575.20,698.40"/>
     </edge>
     <edge id=":n4_4_3" function="internal">
-        <lane id=":n4_4_3_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="561.60,692.80 561.05,696.65 559.40,699.40 556.65,701.05 552.80,701.60"/>
+        <lane id=":n4_4_3_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="561.60,684.80 561.53,686.97 561.30,688.98 560.93,690.85 560.41,692.57 559.73,694.13 558.91,695.55 557.94,696.82 556.82,697.94 555.55,698.91 554.13,699.73 552.57,700.41 550.85,700.93 548.98,701.30 546.97,701.53 544.80,701.60"/>
     </edge>
     <edge id=":n4_4_4" function="internal">
-        <lane id=":n4_4_4_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="552.80,698.40 555.25,698.05 557.00,697.00 557.12,696.80"/>
+        <lane id=":n4_4_4_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="544.80,698.40 546.55,698.34 548.18,698.16 549.70,697.86 551.09,697.43 552.36,696.89 553.50,696.22 554.53,695.44 555.44,694.53 556.22,693.50 556.89,692.36 557.43,691.09 557.86,689.70 558.16,688.18 558.34,686.55 558.40,684.80"/>
     </edge>
     <edge id=":n4_4_5" function="internal">
-        <lane id=":n4_4_5_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="552.80,698.40 567.20,698.40"/>
-    </edge>
-    <edge id=":n4_4_7" function="internal">
-        <lane id=":n4_4_7_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="557.12,696.80 558.05,695.25 558.40,692.80"/>
+        <lane id=":n4_4_5_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="544.80,698.40 575.20,698.40"/>
     </edge>
     <edge id=":n4_4_c0" function="crossing" crossingEdges="ew_n4_4_n5_4 -ew_n4_4_n5_4">
-        <lane id=":n4_4_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="565.20,696.80 565.20,703.20" outlineShape="567.20,696.80 567.20,703.20 563.20,703.20 563.20,692.80 563.31,694.02 563.64,695.02 564.20,695.80 564.98,696.36 565.98,696.69"/>
+        <lane id=":n4_4_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="573.20,696.80 573.20,703.20" outlineShape="575.20,696.80 575.20,703.20 571.20,703.20 571.20,696.39 573.12,696.70"/>
     </edge>
     <edge id=":n4_4_c1" function="crossing" crossingEdges="-ns_n4_3_n4_4 ns_n4_3_n4_4">
-        <lane id=":n4_4_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="556.80,694.80 563.20,694.80" outlineShape="556.80,692.80 563.20,692.80 567.20,696.80 567.20,694.80 565.20,692.80 563.20,692.80 567.20,696.80 552.80,696.80 554.02,696.69 555.02,696.36 555.80,695.80 556.36,695.02 556.69,694.02"/>
+        <lane id=":n4_4_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="556.80,686.80 563.20,686.80" outlineShape="556.80,684.80 563.20,684.80 563.30,686.88 563.60,688.77 556.39,688.80 556.70,686.88"/>
     </edge>
     <edge id=":n4_4_c2" function="crossing" crossingEdges="-ew_n3_4_n4_4 ew_n3_4_n4_4">
-        <lane id=":n4_4_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="554.80,703.20 554.80,696.80" outlineShape="552.80,703.20 552.80,696.80 556.80,692.80 554.80,692.80 552.80,694.80 552.80,696.80 556.80,692.80 556.80,703.20"/>
+        <lane id=":n4_4_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="546.80,703.20 546.80,696.80" outlineShape="544.80,703.20 544.80,696.80 546.88,696.70 548.77,696.40 548.80,703.20"/>
     </edge>
     <edge id=":n4_4_w0" function="walkingarea">
-        <lane id=":n4_4_w0_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="556.80,703.20 552.80,703.20 552.80,705.20 567.20,705.20 567.20,703.20 563.20,703.20"/>
+        <lane id=":n4_4_w0_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="548.80,703.20 544.80,703.20 544.80,705.20 575.20,705.20 575.20,703.20 571.20,703.20"/>
     </edge>
     <edge id=":n4_4_w1" function="walkingarea">
-        <lane id=":n4_4_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="567.20,696.80 567.20,694.80 565.20,692.80 563.20,692.80 563.31,694.02 563.64,695.02 564.20,695.80 564.98,696.36 565.98,696.69"/>
+        <lane id=":n4_4_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="575.20,696.80 575.20,694.80 565.20,684.80 563.20,684.80 563.30,686.88 563.60,688.77 564.09,690.45 564.79,691.94 565.68,693.23 566.77,694.32 568.06,695.21 569.55,695.91 571.23,696.40 573.12,696.70"/>
     </edge>
     <edge id=":n4_4_w2" function="walkingarea">
-        <lane id=":n4_4_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="556.80,692.80 554.80,692.80 552.80,694.80 552.80,696.80 554.02,696.69 555.02,696.36 555.80,695.80 556.36,695.02 556.69,694.02"/>
+        <lane id=":n4_4_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="556.80,684.80 554.80,684.80 544.80,694.80 544.80,696.80 546.88,696.70 548.77,696.40 550.45,695.91 551.94,695.21 553.23,694.32 554.32,693.23 555.21,691.94 555.91,690.45 556.40,688.77 556.70,686.88"/>
     </edge>
     <edge id=":n5_0_0" function="internal">
-        <lane id=":n5_0_0_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="758.40,7.20 758.05,4.75 757.00,3.00 755.25,1.95 752.80,1.60"/>
+        <lane id=":n5_0_0_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="758.40,15.20 758.34,13.45 758.16,11.82 757.86,10.30 757.43,8.91 756.89,7.64 756.22,6.50 755.44,5.47 754.53,4.56 753.50,3.78 752.36,3.11 751.09,2.57 749.70,2.14 748.18,1.84 746.55,1.66 744.80,1.60"/>
     </edge>
     <edge id=":n5_0_1" function="internal">
-        <lane id=":n5_0_1_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="758.40,7.20 758.95,3.35 760.60,0.60 763.35,-1.05 767.20,-1.60"/>
+        <lane id=":n5_0_1_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="758.40,15.20 758.47,13.03 758.70,11.02 759.07,9.15 759.59,7.43 760.27,5.87 761.09,4.45 762.06,3.18 763.18,2.06 764.45,1.09 765.87,0.27 767.43,-0.41 769.15,-0.93 771.02,-1.30 773.03,-1.53 775.20,-1.60"/>
     </edge>
     <edge id=":n5_0_2" function="internal">
-        <lane id=":n5_0_2_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="767.20,1.60 764.75,1.95 763.00,3.00 762.88,3.20"/>
+        <lane id=":n5_0_2_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="775.20,1.60 773.45,1.66 771.82,1.84 770.30,2.14 768.91,2.57 767.64,3.11 766.50,3.78 765.47,4.56 764.56,5.47 763.78,6.50 763.11,7.64 762.57,8.91 762.14,10.30 761.84,11.82 761.66,13.45 761.60,15.20"/>
     </edge>
     <edge id=":n5_0_3" function="internal">
-        <lane id=":n5_0_3_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="767.20,1.60 752.80,1.60"/>
-    </edge>
-    <edge id=":n5_0_6" function="internal">
-        <lane id=":n5_0_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="762.88,3.20 761.95,4.75 761.60,7.20"/>
+        <lane id=":n5_0_3_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="775.20,1.60 744.80,1.60"/>
     </edge>
     <edge id=":n5_0_4" function="internal">
-        <lane id=":n5_0_4_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="752.80,-1.60 767.20,-1.60"/>
+        <lane id=":n5_0_4_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="744.80,-1.60 775.20,-1.60"/>
     </edge>
     <edge id=":n5_0_5" function="internal">
-        <lane id=":n5_0_5_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="752.80,-1.60 756.65,-1.05 756.80,-0.96"/>
-    </edge>
-    <edge id=":n5_0_7" function="internal">
-        <lane id=":n5_0_7_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="756.80,-0.96 759.40,0.60 761.05,3.35 761.60,7.20"/>
+        <lane id=":n5_0_5_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="744.80,-1.60 746.97,-1.53 748.98,-1.30 750.85,-0.93 752.57,-0.41 754.13,0.27 755.55,1.09 756.82,2.06 757.94,3.18 758.91,4.45 759.73,5.87 760.41,7.43 760.93,9.15 761.30,11.02 761.53,13.03 761.60,15.20"/>
     </edge>
     <edge id=":n5_0_c0" function="crossing" crossingEdges="ns_n5_0_n5_1 -ns_n5_0_n5_1">
-        <lane id=":n5_0_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="763.20,5.20 756.80,5.20" outlineShape="763.20,7.20 756.80,7.20 752.80,3.20 752.80,5.20 754.80,7.20 756.80,7.20 752.80,3.20 767.20,3.20 765.98,3.31 764.98,3.64 764.20,4.20 763.64,4.98 763.31,5.98"/>
+        <lane id=":n5_0_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="763.20,13.20 756.80,13.20" outlineShape="763.20,15.20 756.80,15.20 756.70,13.12 756.40,11.23 763.61,11.20 763.30,13.12"/>
     </edge>
     <edge id=":n5_0_c1" function="crossing" crossingEdges="ew_n5_0_n6_0 -ew_n5_0_n6_0">
-        <lane id=":n5_0_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="765.20,-3.20 765.20,3.20" outlineShape="767.20,-3.20 767.20,3.20 765.98,3.31 764.98,3.64 764.20,4.20 763.64,4.98 763.53,5.31 763.20,3.20 763.20,-3.20"/>
+        <lane id=":n5_0_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="773.20,-3.20 773.20,3.20" outlineShape="775.20,-3.20 775.20,3.20 775.20,3.30 775.20,3.20 773.12,3.30 771.23,3.60 771.20,-3.20"/>
     </edge>
     <edge id=":n5_0_c2" function="crossing" crossingEdges="-ew_n4_0_n5_0 ew_n4_0_n5_0">
-        <lane id=":n5_0_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="754.80,3.20 754.80,-3.20" outlineShape="752.80,3.20 752.80,-3.20 756.80,-3.20 756.80,7.20 756.69,5.98 756.36,4.98 755.80,4.20 755.02,3.64 754.02,3.31"/>
+        <lane id=":n5_0_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="746.80,3.20 746.80,-3.20" outlineShape="744.80,3.20 744.80,-3.20 748.80,-3.20 748.80,3.61 746.88,3.30"/>
     </edge>
     <edge id=":n5_0_w0" function="walkingarea">
-        <lane id=":n5_0_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="752.80,3.20 752.80,5.20 754.80,7.20 756.80,7.20 756.69,5.98 756.36,4.98 755.80,4.20 755.02,3.64 754.02,3.31"/>
+        <lane id=":n5_0_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="744.80,3.20 744.80,5.20 754.80,15.20 756.80,15.20 756.70,13.12 756.40,11.23 755.91,9.55 755.21,8.06 754.32,6.77 753.23,5.68 751.94,4.79 750.45,4.09 748.77,3.60 746.88,3.30"/>
     </edge>
     <edge id=":n5_0_w1" function="walkingarea">
-        <lane id=":n5_0_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="763.20,7.20 765.20,7.20 767.20,5.20 767.20,3.20 765.98,3.31 764.98,3.64 764.20,4.20 763.64,4.98 763.31,5.98"/>
+        <lane id=":n5_0_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="763.20,15.20 765.20,15.20 775.20,5.20 775.20,3.20 773.12,3.30 771.23,3.60 769.55,4.09 768.06,4.79 766.77,5.68 765.68,6.77 764.79,8.06 764.09,9.55 763.60,11.23 763.30,13.12"/>
     </edge>
     <edge id=":n5_0_w2" function="walkingarea">
-        <lane id=":n5_0_w2_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="763.20,-3.20 767.20,-3.20 767.20,-5.20 752.80,-5.20 752.80,-3.20 756.80,-3.20"/>
+        <lane id=":n5_0_w2_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="771.20,-3.20 775.20,-3.20 775.20,-5.20 744.80,-5.20 744.80,-3.20 748.80,-3.20"/>
     </edge>
     <edge id=":n5_1_0" function="internal">
-        <lane id=":n5_1_0_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="758.40,187.20 758.05,184.75 757.00,183.00 756.80,182.88"/>
+        <lane id=":n5_1_0_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="758.40,195.20 758.34,193.45 758.16,191.82 757.86,190.30 757.43,188.91 756.89,187.64 756.22,186.50 755.44,185.47 754.53,184.56 753.50,183.78 752.36,183.11 751.09,182.57 749.70,182.14 748.18,181.84 746.55,181.66 744.80,181.60"/>
     </edge>
     <edge id=":n5_1_1" function="internal">
-        <lane id=":n5_1_1_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="758.40,187.20 758.40,172.80"/>
+        <lane id=":n5_1_1_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="758.40,195.20 758.40,164.80"/>
     </edge>
     <edge id=":n5_1_2" function="internal">
-        <lane id=":n5_1_2_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="758.40,187.20 758.95,183.35 759.04,183.20"/>
-    </edge>
-    <edge id=":n5_1_12" function="internal">
-        <lane id=":n5_1_12_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="756.80,182.88 755.25,181.95 752.80,181.60"/>
-    </edge>
-    <edge id=":n5_1_13" function="internal">
-        <lane id=":n5_1_13_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="759.04,183.20 760.60,180.60 763.35,178.95 767.20,178.40"/>
+        <lane id=":n5_1_2_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="758.40,195.20 758.47,193.03 758.70,191.02 759.07,189.15 759.59,187.43 760.27,185.87 761.09,184.45 762.06,183.18 763.18,182.06 764.45,181.09 765.87,180.27 767.43,179.59 769.15,179.07 771.02,178.70 773.03,178.47 775.20,178.40"/>
     </edge>
     <edge id=":n5_1_3" function="internal">
-        <lane id=":n5_1_3_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="767.20,181.60 764.75,181.95 763.00,183.00 761.95,184.75 761.60,187.20"/>
+        <lane id=":n5_1_3_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="775.20,181.60 773.45,181.66 771.82,181.84 770.30,182.14 768.91,182.57 767.64,183.11 766.50,183.78 765.47,184.56 764.56,185.47 763.78,186.50 763.11,187.64 762.57,188.91 762.14,190.30 761.84,191.82 761.66,193.45 761.60,195.20"/>
     </edge>
     <edge id=":n5_1_4" function="internal">
-        <lane id=":n5_1_4_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="767.20,181.60 752.80,181.60"/>
+        <lane id=":n5_1_4_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="775.20,181.60 744.80,181.60"/>
     </edge>
     <edge id=":n5_1_5" function="internal">
-        <lane id=":n5_1_5_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="767.20,181.60 763.35,181.05 760.60,179.40 758.95,176.65 758.40,172.80"/>
+        <lane id=":n5_1_5_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="775.20,181.60 773.03,181.53 771.02,181.30 769.15,180.93 767.43,180.41 765.87,179.73 764.45,178.91 763.18,177.94 762.06,176.82 761.09,175.55 760.27,174.13 759.59,172.57 759.07,170.85 758.70,168.98 758.47,166.97 758.40,164.80"/>
     </edge>
     <edge id=":n5_1_6" function="internal">
-        <lane id=":n5_1_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="761.60,172.80 761.95,175.25 763.00,177.00 763.20,177.12"/>
+        <lane id=":n5_1_6_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="761.60,164.80 761.66,166.55 761.84,168.18 762.14,169.70 762.57,171.09 763.11,172.36 763.78,173.50 764.56,174.53 765.47,175.44 766.50,176.22 767.64,176.89 768.91,177.43 770.30,177.86 771.82,178.16 773.45,178.34 775.20,178.40"/>
     </edge>
     <edge id=":n5_1_7" function="internal">
-        <lane id=":n5_1_7_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="761.60,172.80 761.60,187.20"/>
+        <lane id=":n5_1_7_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="761.60,164.80 761.60,195.20"/>
     </edge>
     <edge id=":n5_1_8" function="internal">
-        <lane id=":n5_1_8_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="761.60,172.80 761.05,176.65 760.96,176.80"/>
-    </edge>
-    <edge id=":n5_1_14" function="internal">
-        <lane id=":n5_1_14_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="763.20,177.12 764.75,178.05 767.20,178.40"/>
-    </edge>
-    <edge id=":n5_1_15" function="internal">
-        <lane id=":n5_1_15_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="760.96,176.80 759.40,179.40 756.65,181.05 752.80,181.60"/>
+        <lane id=":n5_1_8_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="761.60,164.80 761.53,166.97 761.30,168.98 760.93,170.85 760.41,172.57 759.73,174.13 758.91,175.55 757.94,176.82 756.82,177.94 755.55,178.91 754.13,179.73 752.57,180.41 750.85,180.93 748.98,181.30 746.97,181.53 744.80,181.60"/>
     </edge>
     <edge id=":n5_1_9" function="internal">
-        <lane id=":n5_1_9_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="752.80,178.40 755.25,178.05 757.00,177.00 758.05,175.25 758.40,172.80"/>
+        <lane id=":n5_1_9_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="744.80,178.40 746.55,178.34 748.18,178.16 749.70,177.86 751.09,177.43 752.36,176.89 753.50,176.22 754.53,175.44 755.44,174.53 756.22,173.50 756.89,172.36 757.43,171.09 757.86,169.70 758.16,168.18 758.34,166.55 758.40,164.80"/>
     </edge>
     <edge id=":n5_1_10" function="internal">
-        <lane id=":n5_1_10_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="752.80,178.40 767.20,178.40"/>
+        <lane id=":n5_1_10_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="744.80,178.40 775.20,178.40"/>
     </edge>
     <edge id=":n5_1_11" function="internal">
-        <lane id=":n5_1_11_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="752.80,178.40 756.65,178.95 759.40,180.60 761.05,183.35 761.60,187.20"/>
+        <lane id=":n5_1_11_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="744.80,178.40 746.97,178.47 748.98,178.70 750.85,179.07 752.57,179.59 754.13,180.27 755.55,181.09 756.82,182.06 757.94,183.18 758.91,184.45 759.73,185.87 760.41,187.43 760.93,189.15 761.30,191.02 761.53,193.03 761.60,195.20"/>
     </edge>
     <edge id=":n5_1_c0" function="crossing" crossingEdges="ns_n5_1_n5_2s -ns_n5_1_n5_2s">
-        <lane id=":n5_1_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="763.20,185.20 756.80,185.20" outlineShape="763.20,187.20 756.80,187.20 752.80,183.20 752.80,185.20 754.80,187.20 756.80,187.20 752.80,183.20 767.20,183.20 765.98,183.31 764.98,183.64 764.20,184.20 763.64,184.98 763.31,185.98"/>
+        <lane id=":n5_1_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="763.20,193.20 756.80,193.20" outlineShape="763.20,195.20 756.80,195.20 756.70,193.12 756.40,191.23 763.61,191.20 763.30,193.12"/>
     </edge>
     <edge id=":n5_1_c1" function="crossing" crossingEdges="ew_n5_1_n6_1 -ew_n5_1_n6_1">
-        <lane id=":n5_1_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="765.20,176.80 765.20,183.20" outlineShape="767.20,176.70 767.20,183.30 763.20,187.20 765.20,187.20 767.20,185.20 767.20,183.20 763.20,187.20 763.20,172.80 763.31,174.02 763.64,175.02 764.20,175.80 764.98,176.36 765.98,176.69"/>
+        <lane id=":n5_1_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="773.20,176.80 773.20,183.20" outlineShape="775.20,176.70 775.20,183.30 773.12,183.30 771.23,183.60 771.20,176.39 773.12,176.70"/>
     </edge>
     <edge id=":n5_1_c2" function="crossing" crossingEdges="-ns_n5_0_n5_1 ns_n5_0_n5_1">
-        <lane id=":n5_1_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="756.80,174.80 763.20,174.80" outlineShape="756.80,172.80 763.20,172.80 767.20,176.80 767.20,174.80 765.20,172.80 763.20,172.80 767.20,176.80 752.80,176.80 754.02,176.69 755.02,176.36 755.80,175.80 756.36,175.02 756.69,174.02"/>
+        <lane id=":n5_1_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="756.80,166.80 763.20,166.80" outlineShape="756.80,164.80 763.20,164.80 763.30,166.88 763.60,168.77 756.39,168.80 756.70,166.88"/>
     </edge>
     <edge id=":n5_1_c3" function="crossing" crossingEdges="-ew_n4_1_n5_1 ew_n4_1_n5_1">
-        <lane id=":n5_1_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="754.80,183.20 754.80,176.80" outlineShape="752.80,183.30 752.80,176.70 756.80,172.80 754.80,172.80 752.80,174.80 752.80,176.80 756.80,172.80 756.80,187.20 756.69,185.98 756.36,184.98 755.80,184.20 755.02,183.64 754.02,183.31"/>
+        <lane id=":n5_1_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="746.80,183.20 746.80,176.80" outlineShape="744.80,183.30 744.80,176.70 746.88,176.70 748.77,176.40 748.80,183.61 746.88,183.30"/>
     </edge>
     <edge id=":n5_1_w0" function="walkingarea">
-        <lane id=":n5_1_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="752.80,183.20 752.80,185.20 754.80,187.20 756.80,187.20 756.69,185.98 756.36,184.98 755.80,184.20 755.02,183.64 754.02,183.31"/>
+        <lane id=":n5_1_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="744.80,183.20 744.80,185.20 754.80,195.20 756.80,195.20 756.70,193.12 756.40,191.23 755.91,189.55 755.21,188.06 754.32,186.77 753.23,185.68 751.94,184.79 750.45,184.09 748.77,183.60 746.88,183.30"/>
     </edge>
     <edge id=":n5_1_w1" function="walkingarea">
-        <lane id=":n5_1_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="763.20,187.20 765.20,187.20 767.20,185.20 767.20,183.20 765.98,183.31 764.98,183.64 764.20,184.20 763.64,184.98 763.31,185.98"/>
+        <lane id=":n5_1_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="763.20,195.20 765.20,195.20 775.20,185.20 775.20,183.20 773.12,183.30 771.23,183.60 769.55,184.09 768.06,184.79 766.77,185.68 765.68,186.77 764.79,188.06 764.09,189.55 763.60,191.23 763.30,193.12"/>
     </edge>
     <edge id=":n5_1_w2" function="walkingarea">
-        <lane id=":n5_1_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="767.20,176.80 767.20,174.80 765.20,172.80 763.20,172.80 763.31,174.02 763.64,175.02 764.20,175.80 764.98,176.36 765.98,176.69"/>
+        <lane id=":n5_1_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="775.20,176.80 775.20,174.80 765.20,164.80 763.20,164.80 763.30,166.88 763.60,168.77 764.09,170.45 764.79,171.94 765.68,173.23 766.77,174.32 768.06,175.21 769.55,175.91 771.23,176.40 773.12,176.70"/>
     </edge>
     <edge id=":n5_1_w3" function="walkingarea">
-        <lane id=":n5_1_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="756.80,172.80 754.80,172.80 752.80,174.80 752.80,176.80 754.02,176.69 755.02,176.36 755.80,175.80 756.36,175.02 756.69,174.02"/>
+        <lane id=":n5_1_w3_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="756.80,164.80 754.80,164.80 744.80,174.80 744.80,176.80 746.88,176.70 748.77,176.40 750.45,175.91 751.94,175.21 753.23,174.32 754.32,173.23 755.21,171.94 755.91,170.45 756.40,168.77 756.70,166.88"/>
     </edge>
     <edge id=":n5_2n_0" function="internal">
-        <lane id=":n5_2n_0_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="798.40,363.60 798.05,361.15 797.00,359.40 795.25,358.35 792.80,358.00"/>
+        <lane id=":n5_2n_0_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="798.40,371.60 798.34,369.85 798.16,368.22 797.86,366.70 797.43,365.31 796.89,364.04 796.22,362.90 795.44,361.87 794.53,360.96 793.50,360.18 792.36,359.51 791.09,358.97 789.70,358.54 788.18,358.24 786.55,358.06 784.80,358.00"/>
     </edge>
     <edge id=":n5_2n_1" function="internal">
-        <lane id=":n5_2n_1_0" index="0" disallow="pedestrian" speed="9.94" length="22.48" shape="798.40,363.60 798.95,355.55 800.60,349.80 803.35,346.35 807.20,345.20"/>
-        <lane id=":n5_2n_1_1" index="1" disallow="pedestrian" speed="9.32" length="19.63" shape="798.40,363.60 798.95,356.95 800.60,352.20 803.35,349.35 807.20,348.40"/>
+        <lane id=":n5_2n_1_0" index="0" disallow="pedestrian" speed="11.11" length="35.39" shape="798.40,371.60 798.47,368.20 798.70,365.03 799.07,362.10 799.59,359.40 800.27,356.93 801.09,354.70 802.06,352.71 803.18,350.95 804.45,349.42 805.87,348.13 807.43,347.08 809.15,346.26 811.02,345.67 813.03,345.32 815.20,345.20"/>
+        <lane id=":n5_2n_1_1" index="1" disallow="pedestrian" speed="11.11" length="32.61" shape="798.40,371.60 798.47,368.61 798.70,365.83 799.07,363.25 799.59,360.88 800.27,358.71 801.09,356.75 802.06,355.00 803.18,353.45 804.45,352.11 805.87,350.98 807.43,350.05 809.15,349.33 811.02,348.81 813.03,348.50 815.20,348.40"/>
     </edge>
     <edge id=":n5_2n_3" function="internal">
-        <lane id=":n5_2n_3_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="807.20,358.00 804.75,358.35 803.00,359.40 802.88,359.60"/>
+        <lane id=":n5_2n_3_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="815.20,358.00 813.45,358.06 811.82,358.24 810.30,358.54 808.91,358.97 807.64,359.51 806.50,360.18 805.47,360.96 804.56,361.87 803.78,362.90 803.11,364.04 802.57,365.31 802.14,366.70 801.84,368.22 801.66,369.85 801.60,371.60"/>
     </edge>
     <edge id=":n5_2n_4" function="internal">
-        <lane id=":n5_2n_4_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="807.20,358.00 792.80,358.00"/>
-        <lane id=":n5_2n_4_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="807.20,354.80 792.80,354.80"/>
-        <lane id=":n5_2n_4_2" index="2" disallow="pedestrian" speed="13.89" length="14.40" shape="807.20,351.60 792.80,351.60"/>
-    </edge>
-    <edge id=":n5_2n_11" function="internal">
-        <lane id=":n5_2n_11_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="802.88,359.60 801.95,361.15 801.60,363.60"/>
+        <lane id=":n5_2n_4_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="815.20,358.00 784.80,358.00"/>
+        <lane id=":n5_2n_4_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="815.20,354.80 784.80,354.80"/>
+        <lane id=":n5_2n_4_2" index="2" disallow="pedestrian" speed="13.89" length="30.40" shape="815.20,351.60 784.80,351.60"/>
     </edge>
     <edge id=":n5_2n_7" function="internal">
-        <lane id=":n5_2n_7_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="792.80,342.00 807.20,342.00"/>
-        <lane id=":n5_2n_7_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="792.80,345.20 807.20,345.20"/>
-        <lane id=":n5_2n_7_2" index="2" disallow="pedestrian" speed="13.89" length="14.40" shape="792.80,348.40 807.20,348.40"/>
+        <lane id=":n5_2n_7_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="784.80,342.00 815.20,342.00"/>
+        <lane id=":n5_2n_7_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="784.80,345.20 815.20,345.20"/>
+        <lane id=":n5_2n_7_2" index="2" disallow="pedestrian" speed="13.89" length="30.40" shape="784.80,348.40 815.20,348.40"/>
     </edge>
     <edge id=":n5_2n_10" function="internal">
-        <lane id=":n5_2n_10_0" index="0" disallow="pedestrian" speed="9.32" length="3.03" shape="792.80,348.40 795.74,349.13"/>
-    </edge>
-    <edge id=":n5_2n_12" function="internal">
-        <lane id=":n5_2n_12_0" index="0" disallow="pedestrian" speed="9.32" length="16.60" shape="795.74,349.13 796.65,349.35 799.40,352.20 801.05,356.95 801.60,363.60"/>
+        <lane id=":n5_2n_10_0" index="0" disallow="pedestrian" speed="11.11" length="32.61" shape="784.80,348.40 786.97,348.50 788.98,348.81 790.85,349.33 792.57,350.05 794.13,350.98 795.55,352.11 796.82,353.45 797.94,355.00 798.91,356.75 799.73,358.71 800.41,360.88 800.93,363.25 801.30,365.83 801.53,368.61 801.60,371.60"/>
     </edge>
     <edge id=":n5_2n_c0" function="crossing" crossingEdges="ns_n5_2n_n5_3 -ns_n5_2n_n5_3">
-        <lane id=":n5_2n_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="803.20,361.60 796.80,361.60" outlineShape="803.20,363.60 796.80,363.60 792.80,359.60 792.80,361.60 794.80,363.60 796.80,363.60 792.80,359.60 807.20,359.60 805.98,359.71 804.98,360.04 804.20,360.60 803.64,361.38 803.31,362.38"/>
+        <lane id=":n5_2n_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="803.20,369.60 796.80,369.60" outlineShape="803.20,371.60 796.80,371.60 796.70,369.52 796.40,367.63 803.61,367.60 803.30,369.52"/>
     </edge>
     <edge id=":n5_2n_c1" function="crossing" crossingEdges="ew_n5_2n_n6_2 -ew_n5_2n_n6_2">
-        <lane id=":n5_2n_c1_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="805.20,340.40 805.20,359.60" outlineShape="807.20,340.40 807.20,359.60 803.20,363.60 805.20,363.60 807.20,361.60 807.20,359.60 803.20,363.60 803.20,340.40"/>
+        <lane id=":n5_2n_c1_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="813.20,340.40 813.20,359.60" outlineShape="815.20,340.40 815.20,359.60 813.12,359.70 811.23,360.00 811.20,340.40"/>
     </edge>
     <edge id=":n5_2n_c2" function="crossing" crossingEdges="-ew_n5_2s_n5_2n ew_n5_2s_n5_2n">
-        <lane id=":n5_2n_c2_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="794.80,359.60 794.80,340.40" outlineShape="792.80,359.60 792.80,340.40 796.80,340.40 796.80,363.60 796.69,362.38 796.36,361.38 795.80,360.60 795.02,360.04 794.02,359.71"/>
+        <lane id=":n5_2n_c2_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="786.80,359.60 786.80,340.40" outlineShape="784.80,359.60 784.80,340.40 788.80,340.40 788.80,360.01 786.88,359.70"/>
     </edge>
     <edge id=":n5_2n_w0" function="walkingarea">
-        <lane id=":n5_2n_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="792.80,359.60 792.80,361.60 794.80,363.60 796.80,363.60 796.69,362.38 796.36,361.38 795.80,360.60 795.02,360.04 794.02,359.71"/>
+        <lane id=":n5_2n_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="784.80,359.60 784.80,361.60 794.80,371.60 796.80,371.60 796.70,369.52 796.40,367.63 795.91,365.95 795.21,364.46 794.32,363.17 793.23,362.08 791.94,361.19 790.45,360.49 788.77,360.00 786.88,359.70"/>
     </edge>
     <edge id=":n5_2n_w1" function="walkingarea">
-        <lane id=":n5_2n_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="803.20,363.60 805.20,363.60 807.20,361.60 807.20,359.60 805.98,359.71 804.98,360.04 804.20,360.60 803.64,361.38 803.31,362.38"/>
+        <lane id=":n5_2n_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="803.20,371.60 805.20,371.60 815.20,361.60 815.20,359.60 813.12,359.70 811.23,360.00 809.55,360.49 808.06,361.19 806.77,362.08 805.68,363.17 804.79,364.46 804.09,365.95 803.60,367.63 803.30,369.52"/>
     </edge>
     <edge id=":n5_2n_w2" function="walkingarea">
-        <lane id=":n5_2n_w2_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="803.20,340.40 807.20,340.40 807.20,338.40 792.80,338.40 792.80,340.40 796.80,340.40"/>
+        <lane id=":n5_2n_w2_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="811.20,340.40 815.20,340.40 815.20,338.40 784.80,338.40 784.80,340.40 788.80,340.40"/>
     </edge>
     <edge id=":n5_2s_0" function="internal">
-        <lane id=":n5_2s_0_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="767.20,358.00 752.80,358.00"/>
-        <lane id=":n5_2s_0_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="767.20,354.80 752.80,354.80"/>
-        <lane id=":n5_2s_0_2" index="2" disallow="pedestrian" speed="13.89" length="14.40" shape="767.20,351.60 752.80,351.60"/>
+        <lane id=":n5_2s_0_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="775.20,358.00 744.80,358.00"/>
+        <lane id=":n5_2s_0_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="775.20,354.80 744.80,354.80"/>
+        <lane id=":n5_2s_0_2" index="2" disallow="pedestrian" speed="13.89" length="30.40" shape="775.20,351.60 744.80,351.60"/>
     </edge>
     <edge id=":n5_2s_3" function="internal">
-        <lane id=":n5_2s_3_0" index="0" disallow="pedestrian" speed="9.32" length="3.03" shape="767.20,351.60 764.26,350.87"/>
-    </edge>
-    <edge id=":n5_2s_11" function="internal">
-        <lane id=":n5_2s_11_0" index="0" disallow="pedestrian" speed="9.32" length="16.60" shape="764.26,350.87 763.35,350.65 760.60,347.80 758.95,343.05 758.40,336.40"/>
+        <lane id=":n5_2s_3_0" index="0" disallow="pedestrian" speed="11.11" length="32.61" shape="775.20,351.60 773.03,351.50 771.02,351.19 769.15,350.67 767.43,349.95 765.87,349.02 764.45,347.89 763.18,346.55 762.06,345.00 761.09,343.25 760.27,341.29 759.59,339.12 759.07,336.75 758.70,334.17 758.47,331.39 758.40,328.40"/>
     </edge>
     <edge id=":n5_2s_4" function="internal">
-        <lane id=":n5_2s_4_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="761.60,336.40 761.95,338.85 763.00,340.60 764.75,341.65 767.20,342.00"/>
+        <lane id=":n5_2s_4_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="761.60,328.40 761.66,330.15 761.84,331.78 762.14,333.30 762.57,334.69 763.11,335.96 763.78,337.10 764.56,338.13 765.47,339.04 766.50,339.82 767.64,340.49 768.91,341.03 770.30,341.46 771.82,341.76 773.45,341.94 775.20,342.00"/>
     </edge>
     <edge id=":n5_2s_5" function="internal">
-        <lane id=":n5_2s_5_0" index="0" disallow="pedestrian" speed="9.94" length="22.48" shape="761.60,336.40 761.05,344.45 759.40,350.20 756.65,353.65 752.80,354.80"/>
-        <lane id=":n5_2s_5_1" index="1" disallow="pedestrian" speed="9.32" length="19.63" shape="761.60,336.40 761.05,343.05 759.40,347.80 756.65,350.65 752.80,351.60"/>
+        <lane id=":n5_2s_5_0" index="0" disallow="pedestrian" speed="11.11" length="35.39" shape="761.60,328.40 761.53,331.80 761.30,334.97 760.93,337.90 760.41,340.60 759.73,343.07 758.91,345.30 757.94,347.29 756.82,349.05 755.55,350.58 754.13,351.87 752.57,352.92 750.85,353.74 748.98,354.33 746.97,354.68 744.80,354.80"/>
+        <lane id=":n5_2s_5_1" index="1" disallow="pedestrian" speed="11.11" length="32.61" shape="761.60,328.40 761.53,331.39 761.30,334.17 760.93,336.75 760.41,339.12 759.73,341.29 758.91,343.25 757.94,345.00 756.82,346.55 755.55,347.89 754.13,349.02 752.57,349.95 750.85,350.67 748.98,351.19 746.97,351.50 744.80,351.60"/>
     </edge>
     <edge id=":n5_2s_7" function="internal">
-        <lane id=":n5_2s_7_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="752.80,342.00 755.25,341.65 757.00,340.60 757.12,340.40"/>
+        <lane id=":n5_2s_7_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="744.80,342.00 746.55,341.94 748.18,341.76 749.70,341.46 751.09,341.03 752.36,340.49 753.50,339.82 754.53,339.04 755.44,338.13 756.22,337.10 756.89,335.96 757.43,334.69 757.86,333.30 758.16,331.78 758.34,330.15 758.40,328.40"/>
     </edge>
     <edge id=":n5_2s_8" function="internal">
-        <lane id=":n5_2s_8_0" index="0" disallow="pedestrian" speed="13.89" length="14.40" shape="752.80,342.00 767.20,342.00"/>
-        <lane id=":n5_2s_8_1" index="1" disallow="pedestrian" speed="13.89" length="14.40" shape="752.80,345.20 767.20,345.20"/>
-        <lane id=":n5_2s_8_2" index="2" disallow="pedestrian" speed="13.89" length="14.40" shape="752.80,348.40 767.20,348.40"/>
-    </edge>
-    <edge id=":n5_2s_12" function="internal">
-        <lane id=":n5_2s_12_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="757.12,340.40 758.05,338.85 758.40,336.40"/>
+        <lane id=":n5_2s_8_0" index="0" disallow="pedestrian" speed="13.89" length="30.40" shape="744.80,342.00 775.20,342.00"/>
+        <lane id=":n5_2s_8_1" index="1" disallow="pedestrian" speed="13.89" length="30.40" shape="744.80,345.20 775.20,345.20"/>
+        <lane id=":n5_2s_8_2" index="2" disallow="pedestrian" speed="13.89" length="30.40" shape="744.80,348.40 775.20,348.40"/>
     </edge>
     <edge id=":n5_2s_c0" function="crossing" crossingEdges="ew_n5_2s_n5_2n -ew_n5_2s_n5_2n">
-        <lane id=":n5_2s_c0_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="765.20,340.40 765.20,359.60" outlineShape="767.20,340.40 767.20,359.60 763.20,359.60 763.20,336.40 763.31,337.62 763.64,338.62 764.20,339.40 764.98,339.96 765.98,340.29"/>
+        <lane id=":n5_2s_c0_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="773.20,340.40 773.20,359.60" outlineShape="775.20,340.40 775.20,359.60 771.20,359.60 771.20,339.99 773.12,340.30"/>
     </edge>
     <edge id=":n5_2s_c1" function="crossing" crossingEdges="-ns_n5_1_n5_2s ns_n5_1_n5_2s">
-        <lane id=":n5_2s_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="756.80,338.40 763.20,338.40" outlineShape="756.80,336.40 763.20,336.40 767.20,340.40 767.20,338.40 765.20,336.40 763.20,336.40 767.20,340.40 752.80,340.40 754.02,340.29 755.02,339.96 755.80,339.40 756.36,338.62 756.69,337.62"/>
+        <lane id=":n5_2s_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="756.80,330.40 763.20,330.40" outlineShape="756.80,328.40 763.20,328.40 763.30,330.48 763.60,332.37 756.39,332.40 756.70,330.48"/>
     </edge>
     <edge id=":n5_2s_c2" function="crossing" crossingEdges="-ew_n4_2s_n5_2s ew_n4_2s_n5_2s">
-        <lane id=":n5_2s_c2_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="754.80,359.60 754.80,340.40" outlineShape="752.80,359.60 752.80,340.40 756.80,336.40 754.80,336.40 752.80,338.40 752.80,340.40 756.80,336.40 756.80,359.60"/>
+        <lane id=":n5_2s_c2_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="746.80,359.60 746.80,340.40" outlineShape="744.80,359.60 744.80,340.40 746.88,340.30 748.77,340.00 748.80,359.60"/>
     </edge>
     <edge id=":n5_2s_w0" function="walkingarea">
-        <lane id=":n5_2s_w0_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="756.80,359.60 752.80,359.60 752.80,361.60 767.20,361.60 767.20,359.60 763.20,359.60"/>
+        <lane id=":n5_2s_w0_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="748.80,359.60 744.80,359.60 744.80,361.60 775.20,361.60 775.20,359.60 771.20,359.60"/>
     </edge>
     <edge id=":n5_2s_w1" function="walkingarea">
-        <lane id=":n5_2s_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="767.20,340.40 767.20,338.40 765.20,336.40 763.20,336.40 763.31,337.62 763.64,338.62 764.20,339.40 764.98,339.96 765.98,340.29"/>
+        <lane id=":n5_2s_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="775.20,340.40 775.20,338.40 765.20,328.40 763.20,328.40 763.30,330.48 763.60,332.37 764.09,334.05 764.79,335.54 765.68,336.83 766.77,337.92 768.06,338.81 769.55,339.51 771.23,340.00 773.12,340.30"/>
     </edge>
     <edge id=":n5_2s_w2" function="walkingarea">
-        <lane id=":n5_2s_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="756.80,336.40 754.80,336.40 752.80,338.40 752.80,340.40 754.02,340.29 755.02,339.96 755.80,339.40 756.36,338.62 756.69,337.62"/>
+        <lane id=":n5_2s_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="756.80,328.40 754.80,328.40 744.80,338.40 744.80,340.40 746.88,340.30 748.77,340.00 750.45,339.51 751.94,338.81 753.23,337.92 754.32,336.83 755.21,335.54 755.91,334.05 756.40,332.37 756.70,330.48"/>
     </edge>
     <edge id=":n5_3_0" function="internal">
-        <lane id=":n5_3_0_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="798.40,527.20 798.05,524.75 797.00,523.00 796.80,522.88"/>
+        <lane id=":n5_3_0_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="798.40,535.20 798.34,533.45 798.16,531.82 797.86,530.30 797.43,528.91 796.89,527.64 796.22,526.50 795.44,525.47 794.53,524.56 793.50,523.78 792.36,523.11 791.09,522.57 789.70,522.14 788.18,521.84 786.55,521.66 784.80,521.60"/>
     </edge>
     <edge id=":n5_3_1" function="internal">
-        <lane id=":n5_3_1_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="798.40,527.20 798.40,512.80"/>
+        <lane id=":n5_3_1_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="798.40,535.20 798.40,504.80"/>
     </edge>
     <edge id=":n5_3_2" function="internal">
-        <lane id=":n5_3_2_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="798.40,527.20 798.95,523.35 799.04,523.20"/>
-    </edge>
-    <edge id=":n5_3_12" function="internal">
-        <lane id=":n5_3_12_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="796.80,522.88 795.25,521.95 792.80,521.60"/>
-    </edge>
-    <edge id=":n5_3_13" function="internal">
-        <lane id=":n5_3_13_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="799.04,523.20 800.60,520.60 803.35,518.95 807.20,518.40"/>
+        <lane id=":n5_3_2_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="798.40,535.20 798.47,533.03 798.70,531.02 799.07,529.15 799.59,527.43 800.27,525.87 801.09,524.45 802.06,523.18 803.18,522.06 804.45,521.09 805.87,520.27 807.43,519.59 809.15,519.07 811.02,518.70 813.03,518.47 815.20,518.40"/>
     </edge>
     <edge id=":n5_3_3" function="internal">
-        <lane id=":n5_3_3_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="807.20,521.60 804.75,521.95 803.00,523.00 801.95,524.75 801.60,527.20"/>
+        <lane id=":n5_3_3_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="815.20,521.60 813.45,521.66 811.82,521.84 810.30,522.14 808.91,522.57 807.64,523.11 806.50,523.78 805.47,524.56 804.56,525.47 803.78,526.50 803.11,527.64 802.57,528.91 802.14,530.30 801.84,531.82 801.66,533.45 801.60,535.20"/>
     </edge>
     <edge id=":n5_3_4" function="internal">
-        <lane id=":n5_3_4_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="807.20,521.60 792.80,521.60"/>
+        <lane id=":n5_3_4_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="815.20,521.60 784.80,521.60"/>
     </edge>
     <edge id=":n5_3_5" function="internal">
-        <lane id=":n5_3_5_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="807.20,521.60 803.35,521.05 800.60,519.40 798.95,516.65 798.40,512.80"/>
+        <lane id=":n5_3_5_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="815.20,521.60 813.03,521.53 811.02,521.30 809.15,520.93 807.43,520.41 805.87,519.73 804.45,518.91 803.18,517.94 802.06,516.82 801.09,515.55 800.27,514.13 799.59,512.57 799.07,510.85 798.70,508.98 798.47,506.97 798.40,504.80"/>
     </edge>
     <edge id=":n5_3_6" function="internal">
-        <lane id=":n5_3_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="801.60,512.80 801.95,515.25 803.00,517.00 803.20,517.12"/>
+        <lane id=":n5_3_6_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="801.60,504.80 801.66,506.55 801.84,508.18 802.14,509.70 802.57,511.09 803.11,512.36 803.78,513.50 804.56,514.53 805.47,515.44 806.50,516.22 807.64,516.89 808.91,517.43 810.30,517.86 811.82,518.16 813.45,518.34 815.20,518.40"/>
     </edge>
     <edge id=":n5_3_7" function="internal">
-        <lane id=":n5_3_7_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="801.60,512.80 801.60,527.20"/>
+        <lane id=":n5_3_7_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="801.60,504.80 801.60,535.20"/>
     </edge>
     <edge id=":n5_3_8" function="internal">
-        <lane id=":n5_3_8_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="801.60,512.80 801.05,516.65 800.96,516.80"/>
-    </edge>
-    <edge id=":n5_3_14" function="internal">
-        <lane id=":n5_3_14_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="803.20,517.12 804.75,518.05 807.20,518.40"/>
-    </edge>
-    <edge id=":n5_3_15" function="internal">
-        <lane id=":n5_3_15_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="800.96,516.80 799.40,519.40 796.65,521.05 792.80,521.60"/>
+        <lane id=":n5_3_8_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="801.60,504.80 801.53,506.97 801.30,508.98 800.93,510.85 800.41,512.57 799.73,514.13 798.91,515.55 797.94,516.82 796.82,517.94 795.55,518.91 794.13,519.73 792.57,520.41 790.85,520.93 788.98,521.30 786.97,521.53 784.80,521.60"/>
     </edge>
     <edge id=":n5_3_9" function="internal">
-        <lane id=":n5_3_9_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="792.80,518.40 795.25,518.05 797.00,517.00 798.05,515.25 798.40,512.80"/>
+        <lane id=":n5_3_9_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="784.80,518.40 786.55,518.34 788.18,518.16 789.70,517.86 791.09,517.43 792.36,516.89 793.50,516.22 794.53,515.44 795.44,514.53 796.22,513.50 796.89,512.36 797.43,511.09 797.86,509.70 798.16,508.18 798.34,506.55 798.40,504.80"/>
     </edge>
     <edge id=":n5_3_10" function="internal">
-        <lane id=":n5_3_10_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="792.80,518.40 807.20,518.40"/>
+        <lane id=":n5_3_10_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="784.80,518.40 815.20,518.40"/>
     </edge>
     <edge id=":n5_3_11" function="internal">
-        <lane id=":n5_3_11_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="792.80,518.40 796.65,518.95 799.40,520.60 801.05,523.35 801.60,527.20"/>
+        <lane id=":n5_3_11_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="784.80,518.40 786.97,518.47 788.98,518.70 790.85,519.07 792.57,519.59 794.13,520.27 795.55,521.09 796.82,522.06 797.94,523.18 798.91,524.45 799.73,525.87 800.41,527.43 800.93,529.15 801.30,531.02 801.53,533.03 801.60,535.20"/>
     </edge>
     <edge id=":n5_3_c0" function="crossing" crossingEdges="ns_n5_3_n5_4 -ns_n5_3_n5_4">
-        <lane id=":n5_3_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="803.20,525.20 796.80,525.20" outlineShape="803.20,527.20 796.80,527.20 792.80,523.20 792.80,525.20 794.80,527.20 796.80,527.20 792.80,523.20 807.20,523.20 805.98,523.31 804.98,523.64 804.20,524.20 803.64,524.98 803.31,525.98"/>
+        <lane id=":n5_3_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="803.20,533.20 796.80,533.20" outlineShape="803.20,535.20 796.80,535.20 796.70,533.12 796.40,531.23 803.61,531.20 803.30,533.12"/>
     </edge>
     <edge id=":n5_3_c1" function="crossing" crossingEdges="ew_n5_3_n6_3 -ew_n5_3_n6_3">
-        <lane id=":n5_3_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="805.20,516.80 805.20,523.20" outlineShape="807.20,516.80 807.20,523.20 803.20,527.20 805.20,527.20 807.20,525.20 807.20,523.20 803.20,527.20 803.20,512.80 803.31,514.02 803.64,515.02 804.20,515.80 804.98,516.36 805.98,516.69"/>
+        <lane id=":n5_3_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="813.20,516.80 813.20,523.20" outlineShape="815.20,516.80 815.20,523.20 813.12,523.30 811.23,523.60 811.20,516.39 813.12,516.70"/>
     </edge>
     <edge id=":n5_3_c2" function="crossing" crossingEdges="-ns_n5_2n_n5_3 ns_n5_2n_n5_3">
-        <lane id=":n5_3_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="796.80,514.80 803.20,514.80" outlineShape="796.80,512.80 803.20,512.80 807.20,516.80 807.20,514.80 805.20,512.80 803.20,512.80 807.20,516.80 792.80,516.80 794.02,516.69 795.02,516.36 795.80,515.80 796.36,515.02 796.69,514.02"/>
+        <lane id=":n5_3_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="796.80,506.80 803.20,506.80" outlineShape="796.80,504.80 803.20,504.80 803.30,506.88 803.60,508.77 796.39,508.80 796.70,506.88"/>
     </edge>
     <edge id=":n5_3_c3" function="crossing" crossingEdges="-ew_n4_3_n5_3 ew_n4_3_n5_3">
-        <lane id=":n5_3_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="794.80,523.20 794.80,516.80" outlineShape="792.80,523.20 792.80,516.80 796.80,512.80 794.80,512.80 792.80,514.80 792.80,516.80 796.80,512.80 796.80,527.20 796.69,525.98 796.36,524.98 795.80,524.20 795.02,523.64 794.02,523.31"/>
+        <lane id=":n5_3_c3_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="786.80,523.20 786.80,516.80" outlineShape="784.80,523.20 784.80,516.80 786.88,516.70 788.77,516.40 788.80,523.61 786.88,523.30"/>
     </edge>
     <edge id=":n5_3_w0" function="walkingarea">
-        <lane id=":n5_3_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="792.80,523.20 792.80,525.20 794.80,527.20 796.80,527.20 796.69,525.98 796.36,524.98 795.80,524.20 795.02,523.64 794.02,523.31"/>
+        <lane id=":n5_3_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="784.80,523.20 784.80,525.20 794.80,535.20 796.80,535.20 796.70,533.12 796.40,531.23 795.91,529.55 795.21,528.06 794.32,526.77 793.23,525.68 791.94,524.79 790.45,524.09 788.77,523.60 786.88,523.30"/>
     </edge>
     <edge id=":n5_3_w1" function="walkingarea">
-        <lane id=":n5_3_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="803.20,527.20 805.20,527.20 807.20,525.20 807.20,523.20 805.98,523.31 804.98,523.64 804.20,524.20 803.64,524.98 803.31,525.98"/>
+        <lane id=":n5_3_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="803.20,535.20 805.20,535.20 815.20,525.20 815.20,523.20 813.12,523.30 811.23,523.60 809.55,524.09 808.06,524.79 806.77,525.68 805.68,526.77 804.79,528.06 804.09,529.55 803.60,531.23 803.30,533.12"/>
     </edge>
     <edge id=":n5_3_w2" function="walkingarea">
-        <lane id=":n5_3_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="807.20,516.80 807.20,514.80 805.20,512.80 803.20,512.80 803.31,514.02 803.64,515.02 804.20,515.80 804.98,516.36 805.98,516.69"/>
+        <lane id=":n5_3_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="815.20,516.80 815.20,514.80 805.20,504.80 803.20,504.80 803.30,506.88 803.60,508.77 804.09,510.45 804.79,511.94 805.68,513.23 806.77,514.32 808.06,515.21 809.55,515.91 811.23,516.40 813.12,516.70"/>
     </edge>
     <edge id=":n5_3_w3" function="walkingarea">
-        <lane id=":n5_3_w3_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="796.80,512.80 794.80,512.80 792.80,514.80 792.80,516.80 794.02,516.69 795.02,516.36 795.80,515.80 796.36,515.02 796.69,514.02"/>
+        <lane id=":n5_3_w3_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="796.80,504.80 794.80,504.80 784.80,514.80 784.80,516.80 786.88,516.70 788.77,516.40 790.45,515.91 791.94,515.21 793.23,514.32 794.32,513.23 795.21,511.94 795.91,510.45 796.40,508.77 796.70,506.88"/>
     </edge>
     <edge id=":n5_4_0" function="internal">
-        <lane id=":n5_4_0_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="807.20,701.60 792.80,701.60"/>
+        <lane id=":n5_4_0_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="815.20,701.60 784.80,701.60"/>
     </edge>
     <edge id=":n5_4_1" function="internal">
-        <lane id=":n5_4_1_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="807.20,701.60 803.35,701.05 803.20,700.96"/>
-    </edge>
-    <edge id=":n5_4_6" function="internal">
-        <lane id=":n5_4_6_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="803.20,700.96 800.60,699.40 798.95,696.65 798.40,692.80"/>
+        <lane id=":n5_4_1_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="815.20,701.60 813.03,701.53 811.02,701.30 809.15,700.93 807.43,700.41 805.87,699.73 804.45,698.91 803.18,697.94 802.06,696.82 801.09,695.55 800.27,694.13 799.59,692.57 799.07,690.85 798.70,688.98 798.47,686.97 798.40,684.80"/>
     </edge>
     <edge id=":n5_4_2" function="internal">
-        <lane id=":n5_4_2_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="801.60,692.80 801.95,695.25 803.00,697.00 804.75,698.05 807.20,698.40"/>
+        <lane id=":n5_4_2_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="801.60,684.80 801.66,686.55 801.84,688.18 802.14,689.70 802.57,691.09 803.11,692.36 803.78,693.50 804.56,694.53 805.47,695.44 806.50,696.22 807.64,696.89 808.91,697.43 810.30,697.86 811.82,698.16 813.45,698.34 815.20,698.40"/>
     </edge>
     <edge id=":n5_4_3" function="internal">
-        <lane id=":n5_4_3_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="801.60,692.80 801.05,696.65 799.40,699.40 796.65,701.05 792.80,701.60"/>
+        <lane id=":n5_4_3_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="801.60,684.80 801.53,686.97 801.30,688.98 800.93,690.85 800.41,692.57 799.73,694.13 798.91,695.55 797.94,696.82 796.82,697.94 795.55,698.91 794.13,699.73 792.57,700.41 790.85,700.93 788.98,701.30 786.97,701.53 784.80,701.60"/>
     </edge>
     <edge id=":n5_4_4" function="internal">
-        <lane id=":n5_4_4_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="792.80,698.40 795.25,698.05 797.00,697.00 797.12,696.80"/>
+        <lane id=":n5_4_4_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="784.80,698.40 786.55,698.34 788.18,698.16 789.70,697.86 791.09,697.43 792.36,696.89 793.50,696.22 794.53,695.44 795.44,694.53 796.22,693.50 796.89,692.36 797.43,691.09 797.86,689.70 798.16,688.18 798.34,686.55 798.40,684.80"/>
     </edge>
     <edge id=":n5_4_5" function="internal">
-        <lane id=":n5_4_5_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="792.80,698.40 807.20,698.40"/>
-    </edge>
-    <edge id=":n5_4_7" function="internal">
-        <lane id=":n5_4_7_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="797.12,696.80 798.05,695.25 798.40,692.80"/>
+        <lane id=":n5_4_5_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="784.80,698.40 815.20,698.40"/>
     </edge>
     <edge id=":n5_4_c0" function="crossing" crossingEdges="ew_n5_4_n6_4 -ew_n5_4_n6_4">
-        <lane id=":n5_4_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="805.20,696.80 805.20,703.20" outlineShape="807.20,696.80 807.20,703.20 803.20,703.20 803.20,692.80 803.31,694.02 803.64,695.02 804.20,695.80 804.98,696.36 805.98,696.69"/>
+        <lane id=":n5_4_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="813.20,696.80 813.20,703.20" outlineShape="815.20,696.80 815.20,703.20 815.20,703.30 815.20,703.20 811.20,703.20 811.20,696.39 813.12,696.70"/>
     </edge>
     <edge id=":n5_4_c1" function="crossing" crossingEdges="-ns_n5_3_n5_4 ns_n5_3_n5_4">
-        <lane id=":n5_4_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="796.80,694.80 803.20,694.80" outlineShape="796.80,692.80 803.20,692.80 807.20,696.80 807.20,694.80 805.20,692.80 803.20,692.80 807.20,696.80 792.80,696.80 794.02,696.69 795.02,696.36 795.80,695.80 796.36,695.02 796.69,694.02"/>
+        <lane id=":n5_4_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="796.80,686.80 803.20,686.80" outlineShape="796.80,684.80 803.20,684.80 803.30,686.88 803.60,688.77 796.39,688.80 796.70,686.88"/>
     </edge>
     <edge id=":n5_4_c2" function="crossing" crossingEdges="-ew_n4_4_n5_4 ew_n4_4_n5_4">
-        <lane id=":n5_4_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="794.80,703.20 794.80,696.80" outlineShape="792.80,703.20 792.80,696.80 796.80,692.80 794.80,692.80 792.80,694.80 792.80,696.80 796.80,692.80 796.80,703.20"/>
+        <lane id=":n5_4_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="786.80,703.20 786.80,696.80" outlineShape="784.80,703.20 784.80,696.80 786.88,696.70 788.77,696.40 788.80,703.20"/>
     </edge>
     <edge id=":n5_4_w0" function="walkingarea">
-        <lane id=":n5_4_w0_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="796.80,703.20 792.80,703.20 792.80,705.20 807.20,705.20 807.20,703.20 803.20,703.20"/>
+        <lane id=":n5_4_w0_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="788.80,703.20 784.80,703.20 784.80,705.20 815.20,705.20 815.20,703.20 811.20,703.20"/>
     </edge>
     <edge id=":n5_4_w1" function="walkingarea">
-        <lane id=":n5_4_w1_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="807.20,696.80 807.20,694.80 805.20,692.80 803.20,692.80 803.31,694.02 803.64,695.02 804.20,695.80 804.98,696.36 805.98,696.69"/>
+        <lane id=":n5_4_w1_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="815.20,696.80 815.20,694.80 805.20,684.80 803.20,684.80 803.30,686.88 803.60,688.77 804.09,690.45 804.79,691.94 805.68,693.23 806.77,694.32 808.06,695.21 809.55,695.91 811.23,696.40 813.12,696.70"/>
     </edge>
     <edge id=":n5_4_w2" function="walkingarea">
-        <lane id=":n5_4_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="796.80,692.80 794.80,692.80 792.80,694.80 792.80,696.80 794.02,696.69 795.02,696.36 795.80,695.80 796.36,695.02 796.69,694.02"/>
+        <lane id=":n5_4_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="796.80,684.80 794.80,684.80 784.80,694.80 784.80,696.80 786.88,696.70 788.77,696.40 790.45,695.91 791.94,695.21 793.23,694.32 794.32,693.23 795.21,691.94 795.91,690.45 796.40,688.77 796.70,686.88"/>
     </edge>
     <edge id=":n6_0_0" function="internal">
-        <lane id=":n6_0_0_0" index="0" disallow="pedestrian" speed="5.37" length="5.81" shape="898.40,5.20 898.17,3.62 897.50,2.50 896.38,1.82 894.80,1.60"/>
+        <lane id=":n6_0_0_0" index="0" disallow="pedestrian" speed="8.33" length="2.58" shape="895.33,6.47 895.19,6.28 895.06,6.12 894.94,5.97 894.84,5.84 894.74,5.73 894.65,5.62 894.56,5.53 894.47,5.44 894.37,5.35 894.27,5.26 894.15,5.16 894.02,5.05 893.88,4.94 893.71,4.81 893.52,4.66"/>
     </edge>
     <edge id=":n6_0_1" function="internal">
-        <lane id=":n6_0_1_0" index="0" disallow="pedestrian" speed="7.10" length="10.97" shape="894.80,-1.60 897.77,-1.18 899.90,0.10 901.18,2.22 901.60,5.20"/>
+        <lane id=":n6_0_1_0" index="0" disallow="pedestrian" speed="8.33" length="3.40" shape="895.48,2.13 895.73,2.33 895.95,2.50 896.15,2.65 896.32,2.79 896.47,2.91 896.61,3.04 896.73,3.15 896.85,3.28 896.97,3.40 897.09,3.54 897.22,3.69 897.36,3.86 897.51,4.06 897.68,4.28 897.87,4.53"/>
     </edge>
     <edge id=":n6_0_c0" function="crossing" crossingEdges="ns_n6_0_n6_1 -ns_n6_0_n6_1">
-        <lane id=":n6_0_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="903.20,3.20 896.80,3.20" outlineShape="903.20,5.20 896.80,5.20 894.80,3.20 894.80,5.20 896.80,5.20 896.80,1.20 903.20,1.20 904.64,1.20 904.04,-0.58 902.60,-2.60 900.58,-4.04 897.98,-4.91 894.80,-5.20 894.80,-3.20 897.37,-2.97 899.47,-2.27 901.10,-1.10 902.27,0.53 902.97,2.63"/>
+        <lane id=":n6_0_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.41" width="4.00" shape="897.92,1.97 892.84,5.87" outlineShape="899.14,3.55 894.06,7.46 891.81,6.87 891.32,7.51 892.48,8.67 893.98,7.51 891.62,4.28 896.70,0.38 897.04,0.12 896.47,0.87 896.83,1.16 897.15,1.40 897.41,1.61 897.64,1.80 897.84,1.99 898.02,2.17 898.20,2.37 898.39,2.60 898.61,2.86 898.85,3.18"/>
     </edge>
     <edge id=":n6_0_w0" function="walkingarea">
-        <lane id=":n6_0_w0_0" index="0" allow="pedestrian" speed="2.78" length="1.96" width="4.00" shape="894.80,3.20 894.80,5.20 896.80,5.20 896.74,4.59 896.58,4.09 896.30,3.70 895.91,3.42 895.41,3.26"/>
+        <lane id=":n6_0_w0_0" index="0" allow="pedestrian" speed="2.78" length="1.79" width="4.00" shape="892.54,5.93 891.32,7.51 892.48,8.67 894.06,7.44 893.90,7.24 893.76,7.06 893.64,6.91 893.53,6.78 893.43,6.67 893.32,6.57 893.21,6.46 893.08,6.35 892.93,6.23 892.76,6.09"/>
     </edge>
     <edge id=":n6_0_w1" function="walkingarea">
-        <lane id=":n6_0_w1_0" index="0" allow="pedestrian" speed="2.78" length="8.91" width="4.00" shape="903.20,5.20 905.20,5.20 904.91,2.02 904.04,-0.58 902.60,-2.60 900.58,-4.04 897.98,-4.91 894.80,-5.20 894.80,-3.20 897.37,-2.97 899.47,-2.27 901.10,-1.10 902.27,0.53 902.97,2.63"/>
+        <lane id=":n6_0_w1_0" index="0" allow="pedestrian" speed="2.78" length="2.79" width="4.00" shape="899.14,3.56 900.73,2.34 900.40,1.91 900.12,1.55 899.88,1.25 899.67,1.00 899.46,0.77 899.25,0.56 899.02,0.35 898.77,0.13 898.47,-0.11 898.11,-0.39 897.68,-0.71 896.47,0.87 896.83,1.16 897.15,1.40 897.41,1.61 897.64,1.80 897.84,1.99 898.02,2.17 898.20,2.37 898.39,2.60 898.61,2.86 898.85,3.18"/>
     </edge>
     <edge id=":n6_1_0" function="internal">
-        <lane id=":n6_1_0_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="898.40,187.20 898.05,184.75 897.00,183.00 896.80,182.88"/>
+        <lane id=":n6_1_0_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="898.40,195.20 898.34,193.45 898.16,191.82 897.86,190.30 897.43,188.91 896.89,187.64 896.22,186.50 895.44,185.47 894.53,184.56 893.50,183.78 892.36,183.11 891.09,182.57 889.70,182.14 888.18,181.84 886.55,181.66 884.80,181.60"/>
     </edge>
     <edge id=":n6_1_1" function="internal">
-        <lane id=":n6_1_1_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="898.40,187.20 898.40,172.80"/>
-    </edge>
-    <edge id=":n6_1_6" function="internal">
-        <lane id=":n6_1_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="896.80,182.88 895.25,181.95 892.80,181.60"/>
+        <lane id=":n6_1_1_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="898.40,195.20 898.40,164.80"/>
     </edge>
     <edge id=":n6_1_2" function="internal">
-        <lane id=":n6_1_2_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="901.60,172.80 901.60,187.20"/>
+        <lane id=":n6_1_2_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="901.60,164.80 901.60,195.20"/>
     </edge>
     <edge id=":n6_1_3" function="internal">
-        <lane id=":n6_1_3_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="901.60,172.80 901.05,176.65 900.96,176.80"/>
-    </edge>
-    <edge id=":n6_1_7" function="internal">
-        <lane id=":n6_1_7_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="900.96,176.80 899.40,179.40 896.65,181.05 892.80,181.60"/>
+        <lane id=":n6_1_3_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="901.60,164.80 901.53,166.97 901.30,168.98 900.93,170.85 900.41,172.57 899.73,174.13 898.91,175.55 897.94,176.82 896.82,177.94 895.55,178.91 894.13,179.73 892.57,180.41 890.85,180.93 888.98,181.30 886.97,181.53 884.80,181.60"/>
     </edge>
     <edge id=":n6_1_4" function="internal">
-        <lane id=":n6_1_4_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="892.80,178.40 895.25,178.05 897.00,177.00 898.05,175.25 898.40,172.80"/>
+        <lane id=":n6_1_4_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="884.80,178.40 886.55,178.34 888.18,178.16 889.70,177.86 891.09,177.43 892.36,176.89 893.50,176.22 894.53,175.44 895.44,174.53 896.22,173.50 896.89,172.36 897.43,171.09 897.86,169.70 898.16,168.18 898.34,166.55 898.40,164.80"/>
     </edge>
     <edge id=":n6_1_5" function="internal">
-        <lane id=":n6_1_5_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="892.80,178.40 896.65,178.95 899.40,180.60 901.05,183.35 901.60,187.20"/>
+        <lane id=":n6_1_5_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="884.80,178.40 886.97,178.47 888.98,178.70 890.85,179.07 892.57,179.59 894.13,180.27 895.55,181.09 896.82,182.06 897.94,183.18 898.91,184.45 899.73,185.87 900.41,187.43 900.93,189.15 901.30,191.02 901.53,193.03 901.60,195.20"/>
     </edge>
     <edge id=":n6_1_c0" function="crossing" crossingEdges="ns_n6_1_n6_2 -ns_n6_1_n6_2">
-        <lane id=":n6_1_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="903.20,185.20 896.80,185.20" outlineShape="903.20,187.20 896.80,187.20 892.80,183.20 892.80,185.20 894.80,187.20 896.80,187.20 892.80,183.20 903.20,183.20"/>
+        <lane id=":n6_1_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="903.20,193.20 896.80,193.20" outlineShape="903.20,195.20 896.80,195.20 896.70,193.12 896.40,191.23 903.20,191.20"/>
     </edge>
     <edge id=":n6_1_c1" function="crossing" crossingEdges="-ns_n6_0_n6_1 ns_n6_0_n6_1">
-        <lane id=":n6_1_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="896.80,174.80 903.20,174.80" outlineShape="896.80,172.80 903.20,172.80 903.20,176.80 892.80,176.80 894.02,176.69 895.02,176.36 895.80,175.80 896.36,175.02 896.69,174.02"/>
+        <lane id=":n6_1_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="896.80,166.80 903.20,166.80" outlineShape="896.80,164.80 903.20,164.80 903.30,164.80 903.20,164.80 903.20,168.80 896.39,168.80 896.70,166.88"/>
     </edge>
     <edge id=":n6_1_c2" function="crossing" crossingEdges="-ew_n5_1_n6_1 ew_n5_1_n6_1">
-        <lane id=":n6_1_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="894.80,183.20 894.80,176.80" outlineShape="892.80,183.30 892.80,176.70 896.80,172.80 894.80,172.80 892.80,174.80 892.80,176.80 896.80,172.80 896.80,187.20 896.69,185.98 896.36,184.98 895.80,184.20 895.02,183.64 894.02,183.31"/>
+        <lane id=":n6_1_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="886.80,183.20 886.80,176.80" outlineShape="884.80,183.30 884.80,176.70 886.88,176.70 888.77,176.40 888.80,183.61 886.88,183.30"/>
     </edge>
     <edge id=":n6_1_w0" function="walkingarea">
-        <lane id=":n6_1_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="892.80,183.20 892.80,185.20 894.80,187.20 896.80,187.20 896.69,185.98 896.36,184.98 895.80,184.20 895.02,183.64 894.02,183.31"/>
+        <lane id=":n6_1_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="884.80,183.20 884.80,185.20 894.80,195.20 896.80,195.20 896.70,193.12 896.40,191.23 895.91,189.55 895.21,188.06 894.32,186.77 893.23,185.68 891.94,184.79 890.45,184.09 888.77,183.60 886.88,183.30"/>
     </edge>
     <edge id=":n6_1_w1" function="walkingarea">
-        <lane id=":n6_1_w1_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="903.20,183.20 903.20,187.20 905.20,187.20 905.20,172.80 903.20,172.80 903.20,176.80"/>
+        <lane id=":n6_1_w1_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="903.20,191.20 903.20,195.20 905.20,195.20 905.20,164.80 903.20,164.80 903.20,168.80"/>
     </edge>
     <edge id=":n6_1_w2" function="walkingarea">
-        <lane id=":n6_1_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="896.80,172.80 894.80,172.80 892.80,174.80 892.80,176.80 894.02,176.69 895.02,176.36 895.80,175.80 896.36,175.02 896.69,174.02"/>
+        <lane id=":n6_1_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="896.80,164.80 894.80,164.80 884.80,174.80 884.80,176.80 886.88,176.70 888.77,176.40 890.45,175.91 891.94,175.21 893.23,174.32 894.32,173.23 895.21,171.94 895.91,170.45 896.40,168.77 896.70,166.88"/>
     </edge>
     <edge id=":n6_2_0" function="internal">
-        <lane id=":n6_2_0_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="898.40,363.60 898.05,361.15 897.00,359.40 895.25,358.35 892.80,358.00"/>
+        <lane id=":n6_2_0_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="898.40,371.60 898.34,369.85 898.16,368.22 897.86,366.70 897.43,365.31 896.89,364.04 896.22,362.90 895.44,361.87 894.53,360.96 893.50,360.18 892.36,359.51 891.09,358.97 889.70,358.54 888.18,358.24 886.55,358.06 884.80,358.00"/>
     </edge>
     <edge id=":n6_2_1" function="internal">
-        <lane id=":n6_2_1_0" index="0" disallow="pedestrian" speed="8.33" length="27.20" shape="898.40,363.60 898.40,336.40"/>
+        <lane id=":n6_2_1_0" index="0" disallow="pedestrian" speed="8.33" length="43.20" shape="898.40,371.60 898.40,328.40"/>
     </edge>
     <edge id=":n6_2_2" function="internal">
-        <lane id=":n6_2_2_0" index="0" disallow="pedestrian" speed="8.33" length="27.20" shape="901.60,336.40 901.60,363.60"/>
+        <lane id=":n6_2_2_0" index="0" disallow="pedestrian" speed="8.33" length="43.20" shape="901.60,328.40 901.60,371.60"/>
     </edge>
     <edge id=":n6_2_3" function="internal">
-        <lane id=":n6_2_3_0" index="0" disallow="pedestrian" speed="9.94" length="22.48" shape="901.60,336.40 901.05,344.45 899.40,350.20 896.65,353.65 892.80,354.80"/>
-        <lane id=":n6_2_3_1" index="1" disallow="pedestrian" speed="9.32" length="19.63" shape="901.60,336.40 901.05,343.05 899.40,347.80 896.65,350.65 892.80,351.60"/>
+        <lane id=":n6_2_3_0" index="0" disallow="pedestrian" speed="11.11" length="35.39" shape="901.60,328.40 901.53,331.80 901.30,334.97 900.93,337.90 900.41,340.60 899.73,343.07 898.91,345.30 897.94,347.29 896.82,349.05 895.55,350.58 894.13,351.87 892.57,352.92 890.85,353.74 888.98,354.33 886.97,354.68 884.80,354.80"/>
+        <lane id=":n6_2_3_1" index="1" disallow="pedestrian" speed="11.11" length="32.61" shape="901.60,328.40 901.53,331.39 901.30,334.17 900.93,336.75 900.41,339.12 899.73,341.29 898.91,343.25 897.94,345.00 896.82,346.55 895.55,347.89 894.13,349.02 892.57,349.95 890.85,350.67 888.98,351.19 886.97,351.50 884.80,351.60"/>
     </edge>
     <edge id=":n6_2_5" function="internal">
-        <lane id=":n6_2_5_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="892.80,342.00 895.25,341.65 897.00,340.60 897.12,340.40"/>
+        <lane id=":n6_2_5_0" index="0" disallow="pedestrian" speed="9.85" length="22.07" shape="884.80,342.00 886.55,341.94 888.18,341.76 889.70,341.46 891.09,341.03 892.36,340.49 893.50,339.82 894.53,339.04 895.44,338.13 896.22,337.10 896.89,335.96 897.43,334.69 897.86,333.30 898.16,331.78 898.34,330.15 898.40,328.40"/>
     </edge>
     <edge id=":n6_2_6" function="internal">
-        <lane id=":n6_2_6_0" index="0" disallow="pedestrian" speed="9.32" length="19.63" shape="892.80,348.40 896.65,349.35 899.40,352.20 901.05,356.95 901.60,363.60"/>
-    </edge>
-    <edge id=":n6_2_7" function="internal">
-        <lane id=":n6_2_7_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="897.12,340.40 898.05,338.85 898.40,336.40"/>
+        <lane id=":n6_2_6_0" index="0" disallow="pedestrian" speed="11.11" length="32.61" shape="884.80,348.40 886.97,348.50 888.98,348.81 890.85,349.33 892.57,350.05 894.13,350.98 895.55,352.11 896.82,353.45 897.94,355.00 898.91,356.75 899.73,358.71 900.41,360.88 900.93,363.25 901.30,365.83 901.53,368.61 901.60,371.60"/>
     </edge>
     <edge id=":n6_2_c0" function="crossing" crossingEdges="ns_n6_2_n6_3 -ns_n6_2_n6_3">
-        <lane id=":n6_2_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="903.20,361.60 896.80,361.60" outlineShape="903.20,363.60 896.80,363.60 892.80,359.60 892.80,361.60 894.80,363.60 896.80,363.60 892.80,359.60 903.20,359.60"/>
+        <lane id=":n6_2_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="903.20,369.60 896.80,369.60" outlineShape="903.20,371.60 896.80,371.60 896.70,369.52 896.40,367.63 903.20,367.60"/>
     </edge>
     <edge id=":n6_2_c1" function="crossing" crossingEdges="-ns_n6_1_n6_2 ns_n6_1_n6_2">
-        <lane id=":n6_2_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="896.80,338.40 903.20,338.40" outlineShape="896.80,336.40 903.20,336.40 903.20,340.40 892.80,340.40 894.02,340.29 895.02,339.96 895.80,339.40 896.36,338.62 896.69,337.62"/>
+        <lane id=":n6_2_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="896.80,330.40 903.20,330.40" outlineShape="896.80,328.40 903.20,328.40 903.20,332.40 896.39,332.40 896.70,330.48"/>
     </edge>
     <edge id=":n6_2_c2" function="crossing" crossingEdges="-ew_n5_2n_n6_2 ew_n5_2n_n6_2">
-        <lane id=":n6_2_c2_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="894.80,359.60 894.80,340.40" outlineShape="892.80,359.60 892.80,340.40 896.80,336.40 894.80,336.40 892.80,338.40 892.80,340.40 896.80,336.40 896.80,363.60 896.69,362.38 896.36,361.38 895.80,360.60 895.02,360.04 894.02,359.71"/>
+        <lane id=":n6_2_c2_0" index="0" allow="pedestrian" speed="2.78" length="19.20" width="4.00" shape="886.80,359.60 886.80,340.40" outlineShape="884.80,359.60 884.80,340.40 886.88,340.30 888.77,340.00 888.80,360.01 886.88,359.70"/>
     </edge>
     <edge id=":n6_2_w0" function="walkingarea">
-        <lane id=":n6_2_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="892.80,359.60 892.80,361.60 894.80,363.60 896.80,363.60 896.69,362.38 896.36,361.38 895.80,360.60 895.02,360.04 894.02,359.71"/>
+        <lane id=":n6_2_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="884.80,359.60 884.80,361.60 894.80,371.60 896.80,371.60 896.70,369.52 896.40,367.63 895.91,365.95 895.21,364.46 894.32,363.17 893.23,362.08 891.94,361.19 890.45,360.49 888.77,360.00 886.88,359.70"/>
     </edge>
     <edge id=":n6_2_w1" function="walkingarea">
-        <lane id=":n6_2_w1_0" index="0" allow="pedestrian" speed="2.78" length="17.55" width="4.00" shape="903.20,359.60 903.20,363.60 905.20,363.60 905.20,336.40 903.20,336.40 903.20,340.40"/>
+        <lane id=":n6_2_w1_0" index="0" allow="pedestrian" speed="2.78" length="28.22" width="4.00" shape="903.20,367.60 903.20,371.60 905.20,371.60 905.20,328.40 903.20,328.40 903.20,332.40"/>
     </edge>
     <edge id=":n6_2_w2" function="walkingarea">
-        <lane id=":n6_2_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="896.80,336.40 894.80,336.40 892.80,338.40 892.80,340.40 894.02,340.29 895.02,339.96 895.80,339.40 896.36,338.62 896.69,337.62"/>
+        <lane id=":n6_2_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="896.80,328.40 894.80,328.40 884.80,338.40 884.80,340.40 886.88,340.30 888.77,340.00 890.45,339.51 891.94,338.81 893.23,337.92 894.32,336.83 895.21,335.54 895.91,334.05 896.40,332.37 896.70,330.48"/>
     </edge>
     <edge id=":n6_3_0" function="internal">
-        <lane id=":n6_3_0_0" index="0" disallow="pedestrian" speed="6.51" length="4.75" shape="898.40,527.20 898.05,524.75 897.00,523.00 896.80,522.88"/>
+        <lane id=":n6_3_0_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="898.40,535.20 898.34,533.45 898.16,531.82 897.86,530.30 897.43,528.91 896.89,527.64 896.22,526.50 895.44,525.47 894.53,524.56 893.50,523.78 892.36,523.11 891.09,522.57 889.70,522.14 888.18,521.84 886.55,521.66 884.80,521.60"/>
     </edge>
     <edge id=":n6_3_1" function="internal">
-        <lane id=":n6_3_1_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="898.40,527.20 898.40,512.80"/>
-    </edge>
-    <edge id=":n6_3_6" function="internal">
-        <lane id=":n6_3_6_0" index="0" disallow="pedestrian" speed="6.51" length="4.28" shape="896.80,522.88 895.25,521.95 892.80,521.60"/>
+        <lane id=":n6_3_1_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="898.40,535.20 898.40,504.80"/>
     </edge>
     <edge id=":n6_3_2" function="internal">
-        <lane id=":n6_3_2_0" index="0" disallow="pedestrian" speed="8.33" length="14.40" shape="901.60,512.80 901.60,527.20"/>
+        <lane id=":n6_3_2_0" index="0" disallow="pedestrian" speed="8.33" length="30.40" shape="901.60,504.80 901.60,535.20"/>
     </edge>
     <edge id=":n6_3_3" function="internal">
-        <lane id=":n6_3_3_0" index="0" disallow="pedestrian" speed="8.00" length="4.07" shape="901.60,512.80 901.05,516.65 900.96,516.80"/>
-    </edge>
-    <edge id=":n6_3_7" function="internal">
-        <lane id=":n6_3_7_0" index="0" disallow="pedestrian" speed="8.00" length="10.13" shape="900.96,516.80 899.40,519.40 896.65,521.05 892.80,521.60"/>
+        <lane id=":n6_3_3_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="901.60,504.80 901.53,506.97 901.30,508.98 900.93,510.85 900.41,512.57 899.73,514.13 898.91,515.55 897.94,516.82 896.82,517.94 895.55,518.91 894.13,519.73 892.57,520.41 890.85,520.93 888.98,521.30 886.97,521.53 884.80,521.60"/>
     </edge>
     <edge id=":n6_3_4" function="internal">
-        <lane id=":n6_3_4_0" index="0" disallow="pedestrian" speed="6.51" length="9.03" shape="892.80,518.40 895.25,518.05 897.00,517.00 898.05,515.25 898.40,512.80"/>
+        <lane id=":n6_3_4_0" index="0" disallow="pedestrian" speed="8.33" length="22.07" shape="884.80,518.40 886.55,518.34 888.18,518.16 889.70,517.86 891.09,517.43 892.36,516.89 893.50,516.22 894.53,515.44 895.44,514.53 896.22,513.50 896.89,512.36 897.43,511.09 897.86,509.70 898.16,508.18 898.34,506.55 898.40,504.80"/>
     </edge>
     <edge id=":n6_3_5" function="internal">
-        <lane id=":n6_3_5_0" index="0" disallow="pedestrian" speed="8.00" length="14.19" shape="892.80,518.40 896.65,518.95 899.40,520.60 901.05,523.35 901.60,527.20"/>
+        <lane id=":n6_3_5_0" index="0" disallow="pedestrian" speed="8.33" length="27.26" shape="884.80,518.40 886.97,518.47 888.98,518.70 890.85,519.07 892.57,519.59 894.13,520.27 895.55,521.09 896.82,522.06 897.94,523.18 898.91,524.45 899.73,525.87 900.41,527.43 900.93,529.15 901.30,531.02 901.53,533.03 901.60,535.20"/>
     </edge>
     <edge id=":n6_3_c0" function="crossing" crossingEdges="ns_n6_3_n6_4 -ns_n6_3_n6_4">
-        <lane id=":n6_3_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="903.20,525.20 896.80,525.20" outlineShape="903.20,527.20 896.80,527.20 892.80,523.20 892.80,525.20 894.80,527.20 896.80,527.20 892.80,523.20 903.20,523.20"/>
+        <lane id=":n6_3_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="903.20,533.20 896.80,533.20" outlineShape="903.20,535.20 896.80,535.20 896.70,535.20 896.80,535.20 896.70,533.12 896.40,531.23 903.20,531.20 903.20,535.20 905.20,535.20 905.20,504.80 903.20,504.80 903.20,508.80 903.20,531.20"/>
     </edge>
     <edge id=":n6_3_c1" function="crossing" crossingEdges="-ns_n6_2_n6_3 ns_n6_2_n6_3">
-        <lane id=":n6_3_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="896.80,514.80 903.20,514.80" outlineShape="896.80,512.80 903.20,512.80 903.20,516.80 892.80,516.80 894.02,516.69 895.02,516.36 895.80,515.80 896.36,515.02 896.69,514.02"/>
+        <lane id=":n6_3_c1_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="896.80,506.80 903.20,506.80" outlineShape="896.80,504.80 903.20,504.80 903.20,508.80 896.39,508.80 896.70,506.88"/>
     </edge>
     <edge id=":n6_3_c2" function="crossing" crossingEdges="-ew_n5_3_n6_3 ew_n5_3_n6_3">
-        <lane id=":n6_3_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="894.80,523.20 894.80,516.80" outlineShape="892.80,523.20 892.80,516.80 896.80,512.80 894.80,512.80 892.80,514.80 892.80,516.80 896.80,512.80 896.80,527.20 896.69,525.98 896.36,524.98 895.80,524.20 895.02,523.64 894.02,523.31"/>
+        <lane id=":n6_3_c2_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="886.80,523.20 886.80,516.80" outlineShape="884.80,523.20 884.80,516.80 886.88,516.70 888.77,516.40 888.80,523.61 886.88,523.30"/>
     </edge>
     <edge id=":n6_3_w0" function="walkingarea">
-        <lane id=":n6_3_w0_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="892.80,523.20 892.80,525.20 894.80,527.20 896.80,527.20 896.69,525.98 896.36,524.98 895.80,524.20 895.02,523.64 894.02,523.31"/>
+        <lane id=":n6_3_w0_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="884.80,523.20 884.80,525.20 894.80,535.20 896.80,535.20 896.70,533.12 896.40,531.23 895.91,529.55 895.21,528.06 894.32,526.77 893.23,525.68 891.94,524.79 890.45,524.09 888.77,523.60 886.88,523.30"/>
     </edge>
     <edge id=":n6_3_w1" function="walkingarea">
-        <lane id=":n6_3_w1_0" index="0" allow="pedestrian" speed="2.78" length="9.03" width="4.00" shape="903.20,523.20 903.20,527.20 905.20,527.20 905.20,512.80 903.20,512.80 903.20,516.80"/>
+        <lane id=":n6_3_w1_0" index="0" allow="pedestrian" speed="2.78" length="19.68" width="4.00" shape="903.20,531.20 903.20,535.20 905.20,535.20 905.20,504.80 903.20,504.80 903.20,508.80"/>
     </edge>
     <edge id=":n6_3_w2" function="walkingarea">
-        <lane id=":n6_3_w2_0" index="0" allow="pedestrian" speed="2.78" length="3.30" width="4.00" shape="896.80,512.80 894.80,512.80 892.80,514.80 892.80,516.80 894.02,516.69 895.02,516.36 895.80,515.80 896.36,515.02 896.69,514.02"/>
+        <lane id=":n6_3_w2_0" index="0" allow="pedestrian" speed="2.78" length="10.70" width="4.00" shape="896.80,504.80 894.80,504.80 884.80,514.80 884.80,516.80 886.88,516.70 888.77,516.40 890.45,515.91 891.94,515.21 893.23,514.32 894.32,513.23 895.21,511.94 895.91,510.45 896.40,508.77 896.70,506.88"/>
     </edge>
     <edge id=":n6_4_0" function="internal">
-        <lane id=":n6_4_0_0" index="0" disallow="pedestrian" speed="7.10" length="10.97" shape="901.60,694.80 901.17,697.77 899.90,699.90 897.78,701.18 894.80,701.60"/>
+        <lane id=":n6_4_0_0" index="0" disallow="pedestrian" speed="8.33" length="3.40" shape="897.87,695.48 897.67,695.73 897.50,695.95 897.35,696.15 897.21,696.32 897.09,696.47 896.96,696.61 896.85,696.73 896.72,696.85 896.60,696.97 896.46,697.09 896.31,697.22 896.14,697.36 895.94,697.51 895.72,697.68 895.47,697.87"/>
     </edge>
     <edge id=":n6_4_1" function="internal">
-        <lane id=":n6_4_1_0" index="0" disallow="pedestrian" speed="5.37" length="5.81" shape="894.80,698.40 896.37,698.17 897.50,697.50 898.17,696.38 898.40,694.80"/>
+        <lane id=":n6_4_1_0" index="0" disallow="pedestrian" speed="8.33" length="2.58" shape="893.53,695.33 893.72,695.19 893.88,695.06 894.03,694.94 894.16,694.84 894.27,694.74 894.38,694.65 894.47,694.56 894.56,694.47 894.65,694.37 894.74,694.27 894.84,694.15 894.95,694.02 895.06,693.88 895.19,693.71 895.34,693.52"/>
     </edge>
     <edge id=":n6_4_c0" function="crossing" crossingEdges="-ns_n6_3_n6_4 ns_n6_3_n6_4">
-        <lane id=":n6_4_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.40" width="4.00" shape="896.80,696.80 903.20,696.80" outlineShape="896.80,694.80 903.20,694.80 904.64,698.80 904.91,697.98 905.20,694.80 903.20,694.80 903.20,698.80 896.80,698.80 894.80,696.80 895.41,696.74 895.91,696.58 896.30,696.30 896.58,695.91 896.74,695.41"/>
+        <lane id=":n6_4_c0_0" index="0" allow="pedestrian" speed="2.78" length="6.41" width="4.00" shape="892.85,694.13 897.92,698.04" outlineShape="894.07,692.54 899.14,696.46 897.89,700.55 898.09,700.40 898.45,700.12 898.75,699.88 899.00,699.67 899.23,699.46 899.44,699.25 899.65,699.02 899.87,698.77 900.11,698.47 900.39,698.11 900.71,697.68 899.21,696.53 896.69,699.63 891.62,695.71 891.82,693.11 892.56,694.06 892.76,693.90 892.94,693.76 893.09,693.64 893.22,693.53 893.33,693.43 893.43,693.32 893.54,693.21 893.65,693.08 893.77,692.93 893.91,692.76"/>
     </edge>
     <edge id=":n6_4_w0" function="walkingarea">
-        <lane id=":n6_4_w0_0" index="0" allow="pedestrian" speed="2.78" length="8.91" width="4.00" shape="894.80,703.20 894.80,705.20 897.98,704.91 900.58,704.04 902.60,702.60 904.04,700.58 904.91,697.98 905.20,694.80 903.20,694.80 902.97,697.37 902.27,699.47 901.10,701.10 899.47,702.27 897.37,702.97"/>
+        <lane id=":n6_4_w0_0" index="0" allow="pedestrian" speed="2.78" length="2.79" width="4.00" shape="896.44,699.14 897.66,700.73 898.09,700.40 898.45,700.12 898.75,699.88 899.00,699.67 899.23,699.46 899.44,699.25 899.65,699.02 899.87,698.77 900.11,698.47 900.39,698.11 900.71,697.68 899.13,696.47 898.84,696.83 898.60,697.15 898.39,697.41 898.20,697.64 898.01,697.84 897.83,698.02 897.63,698.20 897.40,698.39 897.14,698.61 896.82,698.85"/>
     </edge>
     <edge id=":n6_4_w1" function="walkingarea">
-        <lane id=":n6_4_w1_0" index="0" allow="pedestrian" speed="2.78" length="1.96" width="4.00" shape="896.80,694.80 894.80,694.80 894.80,696.80 895.41,696.74 895.91,696.58 896.30,696.30 896.58,695.91 896.74,695.41"/>
+        <lane id=":n6_4_w1_0" index="0" allow="pedestrian" speed="2.78" length="1.79" width="4.00" shape="894.07,692.54 892.49,691.32 891.33,692.48 892.56,694.06 892.76,693.90 892.94,693.76 893.09,693.64 893.22,693.53 893.33,693.43 893.43,693.32 893.54,693.21 893.65,693.08 893.77,692.93 893.91,692.76"/>
     </edge>
 
-    <edge id="-ew_n0_0_n1_0" from="n1_0" to="n0_0" priority="1" type="local">
-        <lane id="-ew_n0_0_n1_0_0" index="0" allow="pedestrian" speed="8.33" length="127.60" width="2.00" shape="132.80,4.20 5.20,4.20"/>
-        <lane id="-ew_n0_0_n1_0_1" index="1" disallow="pedestrian" speed="8.33" length="127.60" shape="132.80,1.60 5.20,1.60"/>
+    <edge id="-ew_n0_0_n1_0" from="n1_0" to="n0_0" priority="1" type="local" shape="140.00,0.00 15.00,0.00 14.07,0.03 13.14,0.12 12.21,0.26 11.30,0.46 10.40,0.72 9.52,1.04 8.66,1.40 7.83,1.83 7.02,2.30 6.25,2.82 5.51,3.39">
+        <lane id="-ew_n0_0_n1_0_0" index="0" allow="pedestrian" speed="8.33" length="118.19" width="2.00" shape="124.80,4.20 15.00,4.20 14.34,4.22 13.66,4.29 12.97,4.39 12.33,4.53 11.70,4.71 11.05,4.95 10.44,5.20 9.85,5.51 9.25,5.86 8.71,6.23 8.06,6.73"/>
+        <lane id="-ew_n0_0_n1_0_1" index="1" disallow="pedestrian" speed="8.33" length="118.19" shape="124.80,1.60 15.00,1.60 14.17,1.63 13.34,1.71 12.50,1.83 11.69,2.01 10.90,2.24 10.10,2.53 9.34,2.85 8.60,3.23 7.87,3.66 7.19,4.12 6.47,4.67"/>
     </edge>
     <edge id="-ew_n0_1_n1_1" from="n1_1" to="n0_1" priority="1" type="local">
-        <lane id="-ew_n0_1_n1_1_0" index="0" allow="pedestrian" speed="8.33" length="125.60" width="2.00" shape="132.80,184.20 7.20,184.20"/>
-        <lane id="-ew_n0_1_n1_1_1" index="1" disallow="pedestrian" speed="8.33" length="125.60" shape="132.80,181.60 7.20,181.60"/>
+        <lane id="-ew_n0_1_n1_1_0" index="0" allow="pedestrian" speed="8.33" length="109.60" width="2.00" shape="124.80,184.20 15.20,184.20"/>
+        <lane id="-ew_n0_1_n1_1_1" index="1" disallow="pedestrian" speed="8.33" length="109.60" shape="124.80,181.60 15.20,181.60"/>
     </edge>
     <edge id="-ew_n0_2_n1_2s" from="n1_2s" to="n0_2" priority="3" type="avenue3">
-        <lane id="-ew_n0_2_n1_2s_0" index="0" allow="pedestrian" speed="13.89" length="125.60" width="2.00" shape="132.80,360.60 7.20,360.60"/>
-        <lane id="-ew_n0_2_n1_2s_1" index="1" disallow="pedestrian" speed="13.89" length="125.60" shape="132.80,358.00 7.20,358.00"/>
-        <lane id="-ew_n0_2_n1_2s_2" index="2" disallow="pedestrian" speed="13.89" length="125.60" shape="132.80,354.80 7.20,354.80"/>
-        <lane id="-ew_n0_2_n1_2s_3" index="3" disallow="pedestrian" speed="13.89" length="125.60" shape="132.80,351.60 7.20,351.60"/>
+        <lane id="-ew_n0_2_n1_2s_0" index="0" allow="pedestrian" speed="13.89" length="109.60" width="2.00" shape="124.80,360.60 15.20,360.60"/>
+        <lane id="-ew_n0_2_n1_2s_1" index="1" disallow="pedestrian" speed="13.89" length="109.60" shape="124.80,358.00 15.20,358.00"/>
+        <lane id="-ew_n0_2_n1_2s_2" index="2" disallow="pedestrian" speed="13.89" length="109.60" shape="124.80,354.80 15.20,354.80"/>
+        <lane id="-ew_n0_2_n1_2s_3" index="3" disallow="pedestrian" speed="13.89" length="109.60" shape="124.80,351.60 15.20,351.60"/>
     </edge>
     <edge id="-ew_n0_3_n1_3" from="n1_3" to="n0_3" priority="1" type="local">
-        <lane id="-ew_n0_3_n1_3_0" index="0" allow="pedestrian" speed="8.33" length="170.60" width="2.00" shape="177.80,524.20 7.20,524.20"/>
-        <lane id="-ew_n0_3_n1_3_1" index="1" disallow="pedestrian" speed="8.33" length="170.60" shape="177.80,521.60 7.20,521.60"/>
+        <lane id="-ew_n0_3_n1_3_0" index="0" allow="pedestrian" speed="8.33" length="154.60" width="2.00" shape="169.80,524.20 15.20,524.20"/>
+        <lane id="-ew_n0_3_n1_3_1" index="1" disallow="pedestrian" speed="8.33" length="154.60" shape="169.80,521.60 15.20,521.60"/>
     </edge>
-    <edge id="-ew_n0_4_n1_4" from="n1_4" to="n0_4" priority="1" type="local">
-        <lane id="-ew_n0_4_n1_4_0" index="0" allow="pedestrian" speed="8.33" length="172.60" width="2.00" shape="177.80,704.20 5.20,704.20"/>
-        <lane id="-ew_n0_4_n1_4_1" index="1" disallow="pedestrian" speed="8.33" length="172.60" shape="177.80,701.60 5.20,701.60"/>
+    <edge id="-ew_n0_4_n1_4" from="n1_4" to="n0_4" priority="1" type="local" shape="185.00,700.00 15.00,700.00 14.07,699.97 13.14,699.88 12.21,699.74 11.30,699.54 10.40,699.28 9.52,698.96 8.66,698.60 7.83,698.17 7.02,697.70 6.25,697.18 5.51,696.61">
+        <lane id="-ew_n0_4_n1_4_0" index="0" allow="pedestrian" speed="8.33" length="167.00" width="2.00" shape="169.80,704.20 15.00,704.20 13.80,704.16 12.62,704.05 11.45,703.87 10.27,703.61 9.10,703.27 7.99,702.87 6.88,702.40 5.81,701.85 4.79,701.26 3.79,700.59 2.93,699.92"/>
+        <lane id="-ew_n0_4_n1_4_1" index="1" disallow="pedestrian" speed="8.33" length="167.00" shape="169.80,701.60 15.00,701.60 13.97,701.57 12.94,701.47 11.92,701.31 10.91,701.09 9.90,700.80 8.94,700.45 7.98,700.05 7.06,699.57 6.17,699.06 5.31,698.48 4.52,697.87"/>
     </edge>
     <edge id="-ew_n1_0_n2_0" from="n2_0" to="n1_0" priority="1" type="local">
-        <lane id="-ew_n1_0_n2_0_0" index="0" allow="pedestrian" speed="8.33" length="145.60" width="2.00" shape="292.80,4.20 147.20,4.20"/>
-        <lane id="-ew_n1_0_n2_0_1" index="1" disallow="pedestrian" speed="8.33" length="145.60" shape="292.80,1.60 147.20,1.60"/>
+        <lane id="-ew_n1_0_n2_0_0" index="0" allow="pedestrian" speed="8.33" length="129.60" width="2.00" shape="284.80,4.20 155.20,4.20"/>
+        <lane id="-ew_n1_0_n2_0_1" index="1" disallow="pedestrian" speed="8.33" length="129.60" shape="284.80,1.60 155.20,1.60"/>
     </edge>
     <edge id="-ew_n1_1_n2_1" from="n2_1" to="n1_1" priority="1" type="local">
-        <lane id="-ew_n1_1_n2_1_0" index="0" allow="pedestrian" speed="8.33" length="145.60" width="2.00" shape="292.80,184.20 147.20,184.20"/>
-        <lane id="-ew_n1_1_n2_1_1" index="1" disallow="pedestrian" speed="8.33" length="145.60" shape="292.80,181.60 147.20,181.60"/>
+        <lane id="-ew_n1_1_n2_1_0" index="0" allow="pedestrian" speed="8.33" length="129.60" width="2.00" shape="284.80,184.20 155.20,184.20"/>
+        <lane id="-ew_n1_1_n2_1_1" index="1" disallow="pedestrian" speed="8.33" length="129.60" shape="284.80,181.60 155.20,181.60"/>
     </edge>
     <edge id="-ew_n1_2n_n2_2s" from="n2_2s" to="n1_2n" priority="3" type="avenue3">
-        <lane id="-ew_n1_2n_n2_2s_0" index="0" allow="pedestrian" speed="13.89" length="100.60" width="2.00" shape="292.80,360.60 192.20,360.60"/>
-        <lane id="-ew_n1_2n_n2_2s_1" index="1" disallow="pedestrian" speed="13.89" length="100.60" shape="292.80,358.00 192.20,358.00"/>
-        <lane id="-ew_n1_2n_n2_2s_2" index="2" disallow="pedestrian" speed="13.89" length="100.60" shape="292.80,354.80 192.20,354.80"/>
-        <lane id="-ew_n1_2n_n2_2s_3" index="3" disallow="pedestrian" speed="13.89" length="100.60" shape="292.80,351.60 192.20,351.60"/>
+        <lane id="-ew_n1_2n_n2_2s_0" index="0" allow="pedestrian" speed="13.89" length="84.60" width="2.00" shape="284.80,360.60 200.20,360.60"/>
+        <lane id="-ew_n1_2n_n2_2s_1" index="1" disallow="pedestrian" speed="13.89" length="84.60" shape="284.80,358.00 200.20,358.00"/>
+        <lane id="-ew_n1_2n_n2_2s_2" index="2" disallow="pedestrian" speed="13.89" length="84.60" shape="284.80,354.80 200.20,354.80"/>
+        <lane id="-ew_n1_2n_n2_2s_3" index="3" disallow="pedestrian" speed="13.89" length="84.60" shape="284.80,351.60 200.20,351.60"/>
     </edge>
     <edge id="-ew_n1_2s_n1_2n" from="n1_2n" to="n1_2s" priority="3" type="avenue3">
-        <lane id="-ew_n1_2s_n1_2n_0" index="0" allow="pedestrian" speed="13.89" length="30.60" width="2.00" shape="177.80,360.60 147.20,360.60"/>
-        <lane id="-ew_n1_2s_n1_2n_1" index="1" disallow="pedestrian" speed="13.89" length="30.60" shape="177.80,358.00 147.20,358.00"/>
-        <lane id="-ew_n1_2s_n1_2n_2" index="2" disallow="pedestrian" speed="13.89" length="30.60" shape="177.80,354.80 147.20,354.80"/>
-        <lane id="-ew_n1_2s_n1_2n_3" index="3" disallow="pedestrian" speed="13.89" length="30.60" shape="177.80,351.60 147.20,351.60"/>
+        <lane id="-ew_n1_2s_n1_2n_0" index="0" allow="pedestrian" speed="13.89" length="14.60" width="2.00" shape="169.80,360.60 155.20,360.60"/>
+        <lane id="-ew_n1_2s_n1_2n_1" index="1" disallow="pedestrian" speed="13.89" length="14.60" shape="169.80,358.00 155.20,358.00"/>
+        <lane id="-ew_n1_2s_n1_2n_2" index="2" disallow="pedestrian" speed="13.89" length="14.60" shape="169.80,354.80 155.20,354.80"/>
+        <lane id="-ew_n1_2s_n1_2n_3" index="3" disallow="pedestrian" speed="13.89" length="14.60" shape="169.80,351.60 155.20,351.60"/>
     </edge>
     <edge id="-ew_n1_3_n2_3" from="n2_3" to="n1_3" priority="1" type="local">
-        <lane id="-ew_n1_3_n2_3_0" index="0" allow="pedestrian" speed="8.33" length="100.60" width="2.00" shape="292.80,524.20 192.20,524.20"/>
-        <lane id="-ew_n1_3_n2_3_1" index="1" disallow="pedestrian" speed="8.33" length="100.60" shape="292.80,521.60 192.20,521.60"/>
+        <lane id="-ew_n1_3_n2_3_0" index="0" allow="pedestrian" speed="8.33" length="84.60" width="2.00" shape="284.80,524.20 200.20,524.20"/>
+        <lane id="-ew_n1_3_n2_3_1" index="1" disallow="pedestrian" speed="8.33" length="84.60" shape="284.80,521.60 200.20,521.60"/>
     </edge>
     <edge id="-ew_n1_4_n2_4" from="n2_4" to="n1_4" priority="1" type="local">
-        <lane id="-ew_n1_4_n2_4_0" index="0" allow="pedestrian" speed="8.33" length="100.60" width="2.00" shape="292.80,704.20 192.20,704.20"/>
-        <lane id="-ew_n1_4_n2_4_1" index="1" disallow="pedestrian" speed="8.33" length="100.60" shape="292.80,701.60 192.20,701.60"/>
+        <lane id="-ew_n1_4_n2_4_0" index="0" allow="pedestrian" speed="8.33" length="84.60" width="2.00" shape="284.80,704.20 200.20,704.20"/>
+        <lane id="-ew_n1_4_n2_4_1" index="1" disallow="pedestrian" speed="8.33" length="84.60" shape="284.80,701.60 200.20,701.60"/>
     </edge>
     <edge id="-ew_n2_0_n3_0" from="n3_0" to="n2_0" priority="1" type="local">
-        <lane id="-ew_n2_0_n3_0_0" index="0" allow="pedestrian" speed="8.33" length="132.40" width="2.00" shape="439.60,4.20 307.20,4.20"/>
-        <lane id="-ew_n2_0_n3_0_1" index="1" disallow="pedestrian" speed="8.33" length="132.40" shape="439.60,1.60 307.20,1.60"/>
+        <lane id="-ew_n2_0_n3_0_0" index="0" allow="pedestrian" speed="8.33" length="116.40" width="2.00" shape="431.60,4.20 315.20,4.20"/>
+        <lane id="-ew_n2_0_n3_0_1" index="1" disallow="pedestrian" speed="8.33" length="116.40" shape="431.60,1.60 315.20,1.60"/>
     </edge>
     <edge id="-ew_n2_1_n3_1" from="n3_1" to="n2_1" priority="1" type="local">
-        <lane id="-ew_n2_1_n3_1_0" index="0" allow="pedestrian" speed="8.33" length="132.40" width="2.00" shape="439.60,184.20 307.20,184.20"/>
-        <lane id="-ew_n2_1_n3_1_1" index="1" disallow="pedestrian" speed="8.33" length="132.40" shape="439.60,181.60 307.20,181.60"/>
+        <lane id="-ew_n2_1_n3_1_0" index="0" allow="pedestrian" speed="8.33" length="116.40" width="2.00" shape="431.60,184.20 315.20,184.20"/>
+        <lane id="-ew_n2_1_n3_1_1" index="1" disallow="pedestrian" speed="8.33" length="116.40" shape="431.60,181.60 315.20,181.60"/>
     </edge>
     <edge id="-ew_n2_2s_n3_2" from="n3_2" to="n2_2s" priority="3" type="avenue3">
-        <lane id="-ew_n2_2s_n3_2_0" index="0" allow="pedestrian" speed="13.89" length="132.40" width="2.00" shape="439.60,360.60 307.20,360.60"/>
-        <lane id="-ew_n2_2s_n3_2_1" index="1" disallow="pedestrian" speed="13.89" length="132.40" shape="439.60,358.00 307.20,358.00"/>
-        <lane id="-ew_n2_2s_n3_2_2" index="2" disallow="pedestrian" speed="13.89" length="132.40" shape="439.60,354.80 307.20,354.80"/>
-        <lane id="-ew_n2_2s_n3_2_3" index="3" disallow="pedestrian" speed="13.89" length="132.40" shape="439.60,351.60 307.20,351.60"/>
+        <lane id="-ew_n2_2s_n3_2_0" index="0" allow="pedestrian" speed="13.89" length="116.40" width="2.00" shape="431.60,360.60 315.20,360.60"/>
+        <lane id="-ew_n2_2s_n3_2_1" index="1" disallow="pedestrian" speed="13.89" length="116.40" shape="431.60,358.00 315.20,358.00"/>
+        <lane id="-ew_n2_2s_n3_2_2" index="2" disallow="pedestrian" speed="13.89" length="116.40" shape="431.60,354.80 315.20,354.80"/>
+        <lane id="-ew_n2_2s_n3_2_3" index="3" disallow="pedestrian" speed="13.89" length="116.40" shape="431.60,351.60 315.20,351.60"/>
     </edge>
     <edge id="-ew_n2_3_n3_3" from="n3_3" to="n2_3" priority="1" type="local">
-        <lane id="-ew_n2_3_n3_3_0" index="0" allow="pedestrian" speed="8.33" length="132.40" width="2.00" shape="439.60,524.20 307.20,524.20"/>
-        <lane id="-ew_n2_3_n3_3_1" index="1" disallow="pedestrian" speed="8.33" length="132.40" shape="439.60,521.60 307.20,521.60"/>
+        <lane id="-ew_n2_3_n3_3_0" index="0" allow="pedestrian" speed="8.33" length="116.40" width="2.00" shape="431.60,524.20 315.20,524.20"/>
+        <lane id="-ew_n2_3_n3_3_1" index="1" disallow="pedestrian" speed="8.33" length="116.40" shape="431.60,521.60 315.20,521.60"/>
     </edge>
     <edge id="-ew_n2_4_n3_4" from="n3_4" to="n2_4" priority="1" type="local">
-        <lane id="-ew_n2_4_n3_4_0" index="0" allow="pedestrian" speed="8.33" length="132.40" width="2.00" shape="439.60,704.20 307.20,704.20"/>
-        <lane id="-ew_n2_4_n3_4_1" index="1" disallow="pedestrian" speed="8.33" length="132.40" shape="439.60,701.60 307.20,701.60"/>
+        <lane id="-ew_n2_4_n3_4_0" index="0" allow="pedestrian" speed="8.33" length="116.40" width="2.00" shape="431.60,704.20 315.20,704.20"/>
+        <lane id="-ew_n2_4_n3_4_1" index="1" disallow="pedestrian" speed="8.33" length="116.40" shape="431.60,701.60 315.20,701.60"/>
     </edge>
     <edge id="-ew_n3_0_n4_0" from="n4_0" to="n3_0" priority="1" type="local">
-        <lane id="-ew_n3_0_n4_0_0" index="0" allow="pedestrian" speed="8.33" length="142.40" width="2.00" shape="602.80,4.20 460.40,4.20"/>
-        <lane id="-ew_n3_0_n4_0_1" index="1" disallow="pedestrian" speed="8.33" length="142.40" shape="602.80,1.60 460.40,1.60"/>
+        <lane id="-ew_n3_0_n4_0_0" index="0" allow="pedestrian" speed="8.33" length="126.40" width="2.00" shape="594.80,4.20 468.40,4.20"/>
+        <lane id="-ew_n3_0_n4_0_1" index="1" disallow="pedestrian" speed="8.33" length="126.40" shape="594.80,1.60 468.40,1.60"/>
     </edge>
     <edge id="-ew_n3_1_n4_1" from="n4_1" to="n3_1" priority="1" type="local">
-        <lane id="-ew_n3_1_n4_1_0" index="0" allow="pedestrian" speed="8.33" length="142.40" width="2.00" shape="602.80,184.20 460.40,184.20"/>
-        <lane id="-ew_n3_1_n4_1_1" index="1" disallow="pedestrian" speed="8.33" length="142.40" shape="602.80,181.60 460.40,181.60"/>
+        <lane id="-ew_n3_1_n4_1_0" index="0" allow="pedestrian" speed="8.33" length="126.40" width="2.00" shape="594.80,184.20 468.40,184.20"/>
+        <lane id="-ew_n3_1_n4_1_1" index="1" disallow="pedestrian" speed="8.33" length="126.40" shape="594.80,181.60 468.40,181.60"/>
     </edge>
     <edge id="-ew_n3_2_n4_2n" from="n4_2n" to="n3_2" priority="3" type="avenue3">
-        <lane id="-ew_n3_2_n4_2n_0" index="0" allow="pedestrian" speed="13.89" length="92.40" width="2.00" shape="552.80,360.60 460.40,360.60"/>
-        <lane id="-ew_n3_2_n4_2n_1" index="1" disallow="pedestrian" speed="13.89" length="92.40" shape="552.80,358.00 460.40,358.00"/>
-        <lane id="-ew_n3_2_n4_2n_2" index="2" disallow="pedestrian" speed="13.89" length="92.40" shape="552.80,354.80 460.40,354.80"/>
-        <lane id="-ew_n3_2_n4_2n_3" index="3" disallow="pedestrian" speed="13.89" length="92.40" shape="552.80,351.60 460.40,351.60"/>
+        <lane id="-ew_n3_2_n4_2n_0" index="0" allow="pedestrian" speed="13.89" length="76.40" width="2.00" shape="544.80,360.60 468.40,360.60"/>
+        <lane id="-ew_n3_2_n4_2n_1" index="1" disallow="pedestrian" speed="13.89" length="76.40" shape="544.80,358.00 468.40,358.00"/>
+        <lane id="-ew_n3_2_n4_2n_2" index="2" disallow="pedestrian" speed="13.89" length="76.40" shape="544.80,354.80 468.40,354.80"/>
+        <lane id="-ew_n3_2_n4_2n_3" index="3" disallow="pedestrian" speed="13.89" length="76.40" shape="544.80,351.60 468.40,351.60"/>
     </edge>
     <edge id="-ew_n3_3_n4_3" from="n4_3" to="n3_3" priority="1" type="local">
-        <lane id="-ew_n3_3_n4_3_0" index="0" allow="pedestrian" speed="8.33" length="92.40" width="2.00" shape="552.80,524.20 460.40,524.20"/>
-        <lane id="-ew_n3_3_n4_3_1" index="1" disallow="pedestrian" speed="8.33" length="92.40" shape="552.80,521.60 460.40,521.60"/>
+        <lane id="-ew_n3_3_n4_3_0" index="0" allow="pedestrian" speed="8.33" length="76.40" width="2.00" shape="544.80,524.20 468.40,524.20"/>
+        <lane id="-ew_n3_3_n4_3_1" index="1" disallow="pedestrian" speed="8.33" length="76.40" shape="544.80,521.60 468.40,521.60"/>
     </edge>
     <edge id="-ew_n3_4_n4_4" from="n4_4" to="n3_4" priority="1" type="local">
-        <lane id="-ew_n3_4_n4_4_0" index="0" allow="pedestrian" speed="8.33" length="92.40" width="2.00" shape="552.80,704.20 460.40,704.20"/>
-        <lane id="-ew_n3_4_n4_4_1" index="1" disallow="pedestrian" speed="8.33" length="92.40" shape="552.80,701.60 460.40,701.60"/>
+        <lane id="-ew_n3_4_n4_4_0" index="0" allow="pedestrian" speed="8.33" length="76.40" width="2.00" shape="544.80,704.20 468.40,704.20"/>
+        <lane id="-ew_n3_4_n4_4_1" index="1" disallow="pedestrian" speed="8.33" length="76.40" shape="544.80,701.60 468.40,701.60"/>
     </edge>
     <edge id="-ew_n4_0_n5_0" from="n5_0" to="n4_0" priority="1" type="local">
-        <lane id="-ew_n4_0_n5_0_0" index="0" allow="pedestrian" speed="8.33" length="135.60" width="2.00" shape="752.80,4.20 617.20,4.20"/>
-        <lane id="-ew_n4_0_n5_0_1" index="1" disallow="pedestrian" speed="8.33" length="135.60" shape="752.80,1.60 617.20,1.60"/>
+        <lane id="-ew_n4_0_n5_0_0" index="0" allow="pedestrian" speed="8.33" length="119.60" width="2.00" shape="744.80,4.20 625.20,4.20"/>
+        <lane id="-ew_n4_0_n5_0_1" index="1" disallow="pedestrian" speed="8.33" length="119.60" shape="744.80,1.60 625.20,1.60"/>
     </edge>
     <edge id="-ew_n4_1_n5_1" from="n5_1" to="n4_1" priority="1" type="local">
-        <lane id="-ew_n4_1_n5_1_0" index="0" allow="pedestrian" speed="8.33" length="135.60" width="2.00" shape="752.80,184.20 617.20,184.20"/>
-        <lane id="-ew_n4_1_n5_1_1" index="1" disallow="pedestrian" speed="8.33" length="135.60" shape="752.80,181.60 617.20,181.60"/>
+        <lane id="-ew_n4_1_n5_1_0" index="0" allow="pedestrian" speed="8.33" length="119.60" width="2.00" shape="744.80,184.20 625.20,184.20"/>
+        <lane id="-ew_n4_1_n5_1_1" index="1" disallow="pedestrian" speed="8.33" length="119.60" shape="744.80,181.60 625.20,181.60"/>
     </edge>
     <edge id="-ew_n4_2n_n4_2s" from="n4_2s" to="n4_2n" priority="3" type="avenue3">
-        <lane id="-ew_n4_2n_n4_2s_0" index="0" allow="pedestrian" speed="13.89" length="35.60" width="2.00" shape="602.80,360.60 567.20,360.60"/>
-        <lane id="-ew_n4_2n_n4_2s_1" index="1" disallow="pedestrian" speed="13.89" length="35.60" shape="602.80,358.00 567.20,358.00"/>
-        <lane id="-ew_n4_2n_n4_2s_2" index="2" disallow="pedestrian" speed="13.89" length="35.60" shape="602.80,354.80 567.20,354.80"/>
-        <lane id="-ew_n4_2n_n4_2s_3" index="3" disallow="pedestrian" speed="13.89" length="35.60" shape="602.80,351.60 567.20,351.60"/>
+        <lane id="-ew_n4_2n_n4_2s_0" index="0" allow="pedestrian" speed="13.89" length="19.60" width="2.00" shape="594.80,360.60 575.20,360.60"/>
+        <lane id="-ew_n4_2n_n4_2s_1" index="1" disallow="pedestrian" speed="13.89" length="19.60" shape="594.80,358.00 575.20,358.00"/>
+        <lane id="-ew_n4_2n_n4_2s_2" index="2" disallow="pedestrian" speed="13.89" length="19.60" shape="594.80,354.80 575.20,354.80"/>
+        <lane id="-ew_n4_2n_n4_2s_3" index="3" disallow="pedestrian" speed="13.89" length="19.60" shape="594.80,351.60 575.20,351.60"/>
     </edge>
     <edge id="-ew_n4_2s_n5_2s" from="n5_2s" to="n4_2s" priority="3" type="avenue3">
-        <lane id="-ew_n4_2s_n5_2s_0" index="0" allow="pedestrian" speed="13.89" length="135.60" width="2.00" shape="752.80,360.60 617.20,360.60"/>
-        <lane id="-ew_n4_2s_n5_2s_1" index="1" disallow="pedestrian" speed="13.89" length="135.60" shape="752.80,358.00 617.20,358.00"/>
-        <lane id="-ew_n4_2s_n5_2s_2" index="2" disallow="pedestrian" speed="13.89" length="135.60" shape="752.80,354.80 617.20,354.80"/>
-        <lane id="-ew_n4_2s_n5_2s_3" index="3" disallow="pedestrian" speed="13.89" length="135.60" shape="752.80,351.60 617.20,351.60"/>
+        <lane id="-ew_n4_2s_n5_2s_0" index="0" allow="pedestrian" speed="13.89" length="119.60" width="2.00" shape="744.80,360.60 625.20,360.60"/>
+        <lane id="-ew_n4_2s_n5_2s_1" index="1" disallow="pedestrian" speed="13.89" length="119.60" shape="744.80,358.00 625.20,358.00"/>
+        <lane id="-ew_n4_2s_n5_2s_2" index="2" disallow="pedestrian" speed="13.89" length="119.60" shape="744.80,354.80 625.20,354.80"/>
+        <lane id="-ew_n4_2s_n5_2s_3" index="3" disallow="pedestrian" speed="13.89" length="119.60" shape="744.80,351.60 625.20,351.60"/>
     </edge>
     <edge id="-ew_n4_3_n5_3" from="n5_3" to="n4_3" priority="1" type="local">
-        <lane id="-ew_n4_3_n5_3_0" index="0" allow="pedestrian" speed="8.33" length="225.60" width="2.00" shape="792.80,524.20 567.20,524.20"/>
-        <lane id="-ew_n4_3_n5_3_1" index="1" disallow="pedestrian" speed="8.33" length="225.60" shape="792.80,521.60 567.20,521.60"/>
+        <lane id="-ew_n4_3_n5_3_0" index="0" allow="pedestrian" speed="8.33" length="209.60" width="2.00" shape="784.80,524.20 575.20,524.20"/>
+        <lane id="-ew_n4_3_n5_3_1" index="1" disallow="pedestrian" speed="8.33" length="209.60" shape="784.80,521.60 575.20,521.60"/>
     </edge>
     <edge id="-ew_n4_4_n5_4" from="n5_4" to="n4_4" priority="1" type="local">
-        <lane id="-ew_n4_4_n5_4_0" index="0" allow="pedestrian" speed="8.33" length="225.60" width="2.00" shape="792.80,704.20 567.20,704.20"/>
-        <lane id="-ew_n4_4_n5_4_1" index="1" disallow="pedestrian" speed="8.33" length="225.60" shape="792.80,701.60 567.20,701.60"/>
+        <lane id="-ew_n4_4_n5_4_0" index="0" allow="pedestrian" speed="8.33" length="209.60" width="2.00" shape="784.80,704.20 575.20,704.20"/>
+        <lane id="-ew_n4_4_n5_4_1" index="1" disallow="pedestrian" speed="8.33" length="209.60" shape="784.80,701.60 575.20,701.60"/>
     </edge>
-    <edge id="-ew_n5_0_n6_0" from="n6_0" to="n5_0" priority="1" type="local">
-        <lane id="-ew_n5_0_n6_0_0" index="0" allow="pedestrian" speed="8.33" length="127.60" width="2.00" shape="894.80,4.20 767.20,4.20"/>
-        <lane id="-ew_n5_0_n6_0_1" index="1" disallow="pedestrian" speed="8.33" length="127.60" shape="894.80,1.60 767.20,1.60"/>
+    <edge id="-ew_n5_0_n6_0" from="n6_0" to="n5_0" priority="1" type="local" shape="894.49,3.39 893.75,2.82 892.98,2.30 892.17,1.83 891.34,1.40 890.48,1.04 889.60,0.72 888.70,0.46 887.79,0.26 886.86,0.12 885.93,0.03 885.00,0.00 760.00,0.00">
+        <lane id="-ew_n5_0_n6_0_0" index="0" allow="pedestrian" speed="8.33" length="118.18" width="2.00" shape="891.93,6.72 891.29,6.23 890.75,5.86 890.15,5.51 889.56,5.20 888.95,4.95 888.30,4.71 887.67,4.53 887.03,4.39 886.34,4.29 885.66,4.22 884.93,4.20 775.20,4.20"/>
+        <lane id="-ew_n5_0_n6_0_1" index="1" disallow="pedestrian" speed="8.33" length="118.18" shape="893.52,4.66 892.81,4.12 892.13,3.66 891.40,3.23 890.66,2.85 889.90,2.53 889.10,2.24 888.31,2.01 887.50,1.83 886.66,1.71 885.83,1.63 884.97,1.60 775.20,1.60"/>
     </edge>
     <edge id="-ew_n5_1_n6_1" from="n6_1" to="n5_1" priority="1" type="local">
-        <lane id="-ew_n5_1_n6_1_0" index="0" allow="pedestrian" speed="8.33" length="125.60" width="2.00" shape="892.80,184.20 767.20,184.20"/>
-        <lane id="-ew_n5_1_n6_1_1" index="1" disallow="pedestrian" speed="8.33" length="125.60" shape="892.80,181.60 767.20,181.60"/>
+        <lane id="-ew_n5_1_n6_1_0" index="0" allow="pedestrian" speed="8.33" length="109.60" width="2.00" shape="884.80,184.20 775.20,184.20"/>
+        <lane id="-ew_n5_1_n6_1_1" index="1" disallow="pedestrian" speed="8.33" length="109.60" shape="884.80,181.60 775.20,181.60"/>
     </edge>
     <edge id="-ew_n5_2n_n6_2" from="n6_2" to="n5_2n" priority="3" type="avenue3">
-        <lane id="-ew_n5_2n_n6_2_0" index="0" allow="pedestrian" speed="13.89" length="85.60" width="2.00" shape="892.80,360.60 807.20,360.60"/>
-        <lane id="-ew_n5_2n_n6_2_1" index="1" disallow="pedestrian" speed="13.89" length="85.60" shape="892.80,358.00 807.20,358.00"/>
-        <lane id="-ew_n5_2n_n6_2_2" index="2" disallow="pedestrian" speed="13.89" length="85.60" shape="892.80,354.80 807.20,354.80"/>
-        <lane id="-ew_n5_2n_n6_2_3" index="3" disallow="pedestrian" speed="13.89" length="85.60" shape="892.80,351.60 807.20,351.60"/>
+        <lane id="-ew_n5_2n_n6_2_0" index="0" allow="pedestrian" speed="13.89" length="69.60" width="2.00" shape="884.80,360.60 815.20,360.60"/>
+        <lane id="-ew_n5_2n_n6_2_1" index="1" disallow="pedestrian" speed="13.89" length="69.60" shape="884.80,358.00 815.20,358.00"/>
+        <lane id="-ew_n5_2n_n6_2_2" index="2" disallow="pedestrian" speed="13.89" length="69.60" shape="884.80,354.80 815.20,354.80"/>
+        <lane id="-ew_n5_2n_n6_2_3" index="3" disallow="pedestrian" speed="13.89" length="69.60" shape="884.80,351.60 815.20,351.60"/>
     </edge>
     <edge id="-ew_n5_2s_n5_2n" from="n5_2n" to="n5_2s" priority="3" type="avenue3">
-        <lane id="-ew_n5_2s_n5_2n_0" index="0" allow="pedestrian" speed="13.89" length="25.60" width="2.00" shape="792.80,360.60 767.20,360.60"/>
-        <lane id="-ew_n5_2s_n5_2n_1" index="1" disallow="pedestrian" speed="13.89" length="25.60" shape="792.80,358.00 767.20,358.00"/>
-        <lane id="-ew_n5_2s_n5_2n_2" index="2" disallow="pedestrian" speed="13.89" length="25.60" shape="792.80,354.80 767.20,354.80"/>
-        <lane id="-ew_n5_2s_n5_2n_3" index="3" disallow="pedestrian" speed="13.89" length="25.60" shape="792.80,351.60 767.20,351.60"/>
+        <lane id="-ew_n5_2s_n5_2n_0" index="0" allow="pedestrian" speed="13.89" length="9.60" width="2.00" shape="784.80,360.60 775.20,360.60"/>
+        <lane id="-ew_n5_2s_n5_2n_1" index="1" disallow="pedestrian" speed="13.89" length="9.60" shape="784.80,358.00 775.20,358.00"/>
+        <lane id="-ew_n5_2s_n5_2n_2" index="2" disallow="pedestrian" speed="13.89" length="9.60" shape="784.80,354.80 775.20,354.80"/>
+        <lane id="-ew_n5_2s_n5_2n_3" index="3" disallow="pedestrian" speed="13.89" length="9.60" shape="784.80,351.60 775.20,351.60"/>
     </edge>
     <edge id="-ew_n5_3_n6_3" from="n6_3" to="n5_3" priority="1" type="local">
-        <lane id="-ew_n5_3_n6_3_0" index="0" allow="pedestrian" speed="8.33" length="85.60" width="2.00" shape="892.80,524.20 807.20,524.20"/>
-        <lane id="-ew_n5_3_n6_3_1" index="1" disallow="pedestrian" speed="8.33" length="85.60" shape="892.80,521.60 807.20,521.60"/>
+        <lane id="-ew_n5_3_n6_3_0" index="0" allow="pedestrian" speed="8.33" length="69.60" width="2.00" shape="884.80,524.20 815.20,524.20"/>
+        <lane id="-ew_n5_3_n6_3_1" index="1" disallow="pedestrian" speed="8.33" length="69.60" shape="884.80,521.60 815.20,521.60"/>
     </edge>
-    <edge id="-ew_n5_4_n6_4" from="n6_4" to="n5_4" priority="1" type="local">
-        <lane id="-ew_n5_4_n6_4_0" index="0" allow="pedestrian" speed="8.33" length="87.60" width="2.00" shape="894.80,704.20 807.20,704.20"/>
-        <lane id="-ew_n5_4_n6_4_1" index="1" disallow="pedestrian" speed="8.33" length="87.60" shape="894.80,701.60 807.20,701.60"/>
+    <edge id="-ew_n5_4_n6_4" from="n6_4" to="n5_4" priority="1" type="local" shape="894.49,696.61 893.75,697.18 892.98,697.70 892.17,698.17 891.34,698.60 890.48,698.96 889.60,699.28 888.70,699.54 887.79,699.74 886.86,699.88 885.93,699.97 885.00,700.00 800.00,700.00">
+        <lane id="-ew_n5_4_n6_4_0" index="0" allow="pedestrian" speed="8.33" length="81.98" width="2.00" shape="897.05,699.94 896.21,700.59 895.21,701.26 894.19,701.85 893.12,702.40 892.01,702.87 890.90,703.27 889.73,703.61 888.55,703.87 887.38,704.05 886.20,704.16 885.07,704.20 815.20,704.20"/>
+        <lane id="-ew_n5_4_n6_4_1" index="1" disallow="pedestrian" speed="8.33" length="81.98" shape="895.47,697.87 894.69,698.48 893.83,699.06 892.94,699.57 892.02,700.05 891.06,700.45 890.10,700.80 889.09,701.09 888.08,701.31 887.06,701.47 886.03,701.57 885.03,701.60 815.20,701.60"/>
     </edge>
-    <edge id="-ns_n0_0_n0_1" from="n0_1" to="n0_0" priority="1" type="local">
-        <lane id="-ns_n0_0_n0_1_0" index="0" allow="pedestrian" speed="8.33" length="167.60" width="2.00" shape="-4.20,172.80 -4.20,5.20"/>
-        <lane id="-ns_n0_0_n0_1_1" index="1" disallow="pedestrian" speed="8.33" length="167.60" shape="-1.60,172.80 -1.60,5.20"/>
+    <edge id="-ns_n0_0_n0_1" from="n0_1" to="n0_0" priority="1" type="local" shape="0.00,180.00 0.00,15.00 0.03,14.07 0.12,13.14 0.26,12.21 0.46,11.30 0.72,10.40 1.04,9.52 1.40,8.66 1.83,7.83 2.30,7.02 2.82,6.25 3.39,5.51">
+        <lane id="-ns_n0_0_n0_1_0" index="0" allow="pedestrian" speed="8.33" length="162.00" width="2.00" shape="-4.20,164.80 -4.20,15.00 -4.16,13.80 -4.05,12.62 -3.87,11.45 -3.61,10.27 -3.27,9.10 -2.87,7.99 -2.40,6.88 -1.85,5.81 -1.26,4.79 -0.59,3.79 0.08,2.93"/>
+        <lane id="-ns_n0_0_n0_1_1" index="1" disallow="pedestrian" speed="8.33" length="162.00" shape="-1.60,164.80 -1.60,15.00 -1.57,13.97 -1.47,12.94 -1.31,11.92 -1.09,10.91 -0.80,9.90 -0.45,8.94 -0.05,7.98 0.43,7.06 0.94,6.17 1.52,5.31 2.13,4.52"/>
     </edge>
     <edge id="-ns_n0_1_n0_2" from="n0_2" to="n0_1" priority="1" type="local">
-        <lane id="-ns_n0_1_n0_2_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="-4.20,336.40 -4.20,187.20"/>
-        <lane id="-ns_n0_1_n0_2_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="-1.60,336.40 -1.60,187.20"/>
+        <lane id="-ns_n0_1_n0_2_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="-4.20,328.40 -4.20,195.20"/>
+        <lane id="-ns_n0_1_n0_2_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="-1.60,328.40 -1.60,195.20"/>
     </edge>
     <edge id="-ns_n0_2_n0_3" from="n0_3" to="n0_2" priority="1" type="local">
-        <lane id="-ns_n0_2_n0_3_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="-4.20,512.80 -4.20,363.60"/>
-        <lane id="-ns_n0_2_n0_3_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="-1.60,512.80 -1.60,363.60"/>
+        <lane id="-ns_n0_2_n0_3_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="-4.20,504.80 -4.20,371.60"/>
+        <lane id="-ns_n0_2_n0_3_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="-1.60,504.80 -1.60,371.60"/>
     </edge>
-    <edge id="-ns_n0_3_n0_4" from="n0_4" to="n0_3" priority="1" type="local">
-        <lane id="-ns_n0_3_n0_4_0" index="0" allow="pedestrian" speed="8.33" length="167.60" width="2.00" shape="-4.20,694.80 -4.20,527.20"/>
-        <lane id="-ns_n0_3_n0_4_1" index="1" disallow="pedestrian" speed="8.33" length="167.60" shape="-1.60,694.80 -1.60,527.20"/>
+    <edge id="-ns_n0_3_n0_4" from="n0_4" to="n0_3" priority="1" type="local" shape="3.39,694.49 2.82,693.75 2.30,692.98 1.83,692.17 1.40,691.34 1.04,690.48 0.72,689.60 0.46,688.70 0.26,687.79 0.12,686.86 0.03,685.93 0.00,685.00 0.00,520.00">
+        <lane id="-ns_n0_3_n0_4_0" index="0" allow="pedestrian" speed="8.33" length="161.98" width="2.00" shape="0.06,697.05 -0.59,696.21 -1.26,695.21 -1.85,694.19 -2.40,693.12 -2.87,692.01 -3.27,690.90 -3.61,689.73 -3.87,688.55 -4.05,687.38 -4.16,686.20 -4.20,685.07 -4.20,535.20"/>
+        <lane id="-ns_n0_3_n0_4_1" index="1" disallow="pedestrian" speed="8.33" length="161.98" shape="2.13,695.47 1.52,694.69 0.94,693.83 0.43,692.94 -0.05,692.02 -0.45,691.06 -0.80,690.10 -1.09,689.09 -1.31,688.08 -1.47,687.06 -1.57,686.03 -1.60,685.03 -1.60,535.20"/>
     </edge>
     <edge id="-ns_n1_0_n1_1" from="n1_1" to="n1_0" priority="1" type="local">
-        <lane id="-ns_n1_0_n1_1_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="135.80,172.80 135.80,7.20"/>
-        <lane id="-ns_n1_0_n1_1_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="138.40,172.80 138.40,7.20"/>
+        <lane id="-ns_n1_0_n1_1_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="135.80,164.80 135.80,15.20"/>
+        <lane id="-ns_n1_0_n1_1_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="138.40,164.80 138.40,15.20"/>
     </edge>
     <edge id="-ns_n1_1_n1_2s" from="n1_2s" to="n1_1" priority="1" type="local">
-        <lane id="-ns_n1_1_n1_2s_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="135.80,336.40 135.80,187.20"/>
-        <lane id="-ns_n1_1_n1_2s_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="138.40,336.40 138.40,187.20"/>
+        <lane id="-ns_n1_1_n1_2s_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="135.80,328.40 135.80,195.20"/>
+        <lane id="-ns_n1_1_n1_2s_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="138.40,328.40 138.40,195.20"/>
     </edge>
     <edge id="-ns_n1_2n_n1_3" from="n1_3" to="n1_2n" priority="1" type="local">
-        <lane id="-ns_n1_2n_n1_3_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="180.80,512.80 180.80,363.60"/>
-        <lane id="-ns_n1_2n_n1_3_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="183.40,512.80 183.40,363.60"/>
+        <lane id="-ns_n1_2n_n1_3_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="180.80,504.80 180.80,371.60"/>
+        <lane id="-ns_n1_2n_n1_3_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="183.40,504.80 183.40,371.60"/>
     </edge>
     <edge id="-ns_n1_3_n1_4" from="n1_4" to="n1_3" priority="1" type="local">
-        <lane id="-ns_n1_3_n1_4_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="180.80,692.80 180.80,527.20"/>
-        <lane id="-ns_n1_3_n1_4_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="183.40,692.80 183.40,527.20"/>
+        <lane id="-ns_n1_3_n1_4_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="180.80,684.80 180.80,535.20"/>
+        <lane id="-ns_n1_3_n1_4_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="183.40,684.80 183.40,535.20"/>
     </edge>
     <edge id="-ns_n2_0_n2_1" from="n2_1" to="n2_0" priority="1" type="local">
-        <lane id="-ns_n2_0_n2_1_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="295.80,172.80 295.80,7.20"/>
-        <lane id="-ns_n2_0_n2_1_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="298.40,172.80 298.40,7.20"/>
+        <lane id="-ns_n2_0_n2_1_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="295.80,164.80 295.80,15.20"/>
+        <lane id="-ns_n2_0_n2_1_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="298.40,164.80 298.40,15.20"/>
     </edge>
     <edge id="-ns_n2_1_n2_2s" from="n2_2s" to="n2_1" priority="1" type="local">
-        <lane id="-ns_n2_1_n2_2s_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="295.80,336.40 295.80,187.20"/>
-        <lane id="-ns_n2_1_n2_2s_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="298.40,336.40 298.40,187.20"/>
+        <lane id="-ns_n2_1_n2_2s_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="295.80,328.40 295.80,195.20"/>
+        <lane id="-ns_n2_1_n2_2s_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="298.40,328.40 298.40,195.20"/>
     </edge>
     <edge id="-ns_n2_2s_n2_3" from="n2_3" to="n2_2s" priority="1" type="local">
-        <lane id="-ns_n2_2s_n2_3_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="295.80,512.80 295.80,363.60"/>
-        <lane id="-ns_n2_2s_n2_3_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="298.40,512.80 298.40,363.60"/>
+        <lane id="-ns_n2_2s_n2_3_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="295.80,504.80 295.80,371.60"/>
+        <lane id="-ns_n2_2s_n2_3_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="298.40,504.80 298.40,371.60"/>
     </edge>
     <edge id="-ns_n2_3_n2_4" from="n2_4" to="n2_3" priority="1" type="local">
-        <lane id="-ns_n2_3_n2_4_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="295.80,692.80 295.80,527.20"/>
-        <lane id="-ns_n2_3_n2_4_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="298.40,692.80 298.40,527.20"/>
+        <lane id="-ns_n2_3_n2_4_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="295.80,684.80 295.80,535.20"/>
+        <lane id="-ns_n2_3_n2_4_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="298.40,684.80 298.40,535.20"/>
     </edge>
     <edge id="-ns_n3_0_n3_1" from="n3_1" to="n3_0" priority="2" type="avenue2">
-        <lane id="-ns_n3_0_n3_1_0" index="0" allow="pedestrian" speed="13.89" length="165.60" width="2.00" shape="442.60,172.80 442.60,7.20"/>
-        <lane id="-ns_n3_0_n3_1_1" index="1" disallow="pedestrian" speed="13.89" length="165.60" shape="445.20,172.80 445.20,7.20"/>
-        <lane id="-ns_n3_0_n3_1_2" index="2" disallow="pedestrian" speed="13.89" length="165.60" shape="448.40,172.80 448.40,7.20"/>
+        <lane id="-ns_n3_0_n3_1_0" index="0" allow="pedestrian" speed="13.89" length="149.60" width="2.00" shape="442.60,164.80 442.60,15.20"/>
+        <lane id="-ns_n3_0_n3_1_1" index="1" disallow="pedestrian" speed="13.89" length="149.60" shape="445.20,164.80 445.20,15.20"/>
+        <lane id="-ns_n3_0_n3_1_2" index="2" disallow="pedestrian" speed="13.89" length="149.60" shape="448.40,164.80 448.40,15.20"/>
     </edge>
     <edge id="-ns_n3_1_n3_2" from="n3_2" to="n3_1" priority="2" type="avenue2">
-        <lane id="-ns_n3_1_n3_2_0" index="0" allow="pedestrian" speed="13.89" length="149.20" width="2.00" shape="442.60,336.40 442.60,187.20"/>
-        <lane id="-ns_n3_1_n3_2_1" index="1" disallow="pedestrian" speed="13.89" length="149.20" shape="445.20,336.40 445.20,187.20"/>
-        <lane id="-ns_n3_1_n3_2_2" index="2" disallow="pedestrian" speed="13.89" length="149.20" shape="448.40,336.40 448.40,187.20"/>
+        <lane id="-ns_n3_1_n3_2_0" index="0" allow="pedestrian" speed="13.89" length="133.20" width="2.00" shape="442.60,328.40 442.60,195.20"/>
+        <lane id="-ns_n3_1_n3_2_1" index="1" disallow="pedestrian" speed="13.89" length="133.20" shape="445.20,328.40 445.20,195.20"/>
+        <lane id="-ns_n3_1_n3_2_2" index="2" disallow="pedestrian" speed="13.89" length="133.20" shape="448.40,328.40 448.40,195.20"/>
     </edge>
     <edge id="-ns_n3_2_n3_3" from="n3_3" to="n3_2" priority="2" type="avenue2">
-        <lane id="-ns_n3_2_n3_3_0" index="0" allow="pedestrian" speed="13.89" length="149.20" width="2.00" shape="442.60,512.80 442.60,363.60"/>
-        <lane id="-ns_n3_2_n3_3_1" index="1" disallow="pedestrian" speed="13.89" length="149.20" shape="445.20,512.80 445.20,363.60"/>
-        <lane id="-ns_n3_2_n3_3_2" index="2" disallow="pedestrian" speed="13.89" length="149.20" shape="448.40,512.80 448.40,363.60"/>
+        <lane id="-ns_n3_2_n3_3_0" index="0" allow="pedestrian" speed="13.89" length="133.20" width="2.00" shape="442.60,504.80 442.60,371.60"/>
+        <lane id="-ns_n3_2_n3_3_1" index="1" disallow="pedestrian" speed="13.89" length="133.20" shape="445.20,504.80 445.20,371.60"/>
+        <lane id="-ns_n3_2_n3_3_2" index="2" disallow="pedestrian" speed="13.89" length="133.20" shape="448.40,504.80 448.40,371.60"/>
     </edge>
     <edge id="-ns_n3_3_n3_4" from="n3_4" to="n3_3" priority="2" type="avenue2">
-        <lane id="-ns_n3_3_n3_4_0" index="0" allow="pedestrian" speed="13.89" length="165.60" width="2.00" shape="442.60,692.80 442.60,527.20"/>
-        <lane id="-ns_n3_3_n3_4_1" index="1" disallow="pedestrian" speed="13.89" length="165.60" shape="445.20,692.80 445.20,527.20"/>
-        <lane id="-ns_n3_3_n3_4_2" index="2" disallow="pedestrian" speed="13.89" length="165.60" shape="448.40,692.80 448.40,527.20"/>
+        <lane id="-ns_n3_3_n3_4_0" index="0" allow="pedestrian" speed="13.89" length="149.60" width="2.00" shape="442.60,684.80 442.60,535.20"/>
+        <lane id="-ns_n3_3_n3_4_1" index="1" disallow="pedestrian" speed="13.89" length="149.60" shape="445.20,684.80 445.20,535.20"/>
+        <lane id="-ns_n3_3_n3_4_2" index="2" disallow="pedestrian" speed="13.89" length="149.60" shape="448.40,684.80 448.40,535.20"/>
     </edge>
     <edge id="-ns_n4_0_n4_1" from="n4_1" to="n4_0" priority="1" type="local">
-        <lane id="-ns_n4_0_n4_1_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="605.80,172.80 605.80,7.20"/>
-        <lane id="-ns_n4_0_n4_1_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="608.40,172.80 608.40,7.20"/>
+        <lane id="-ns_n4_0_n4_1_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="605.80,164.80 605.80,15.20"/>
+        <lane id="-ns_n4_0_n4_1_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="608.40,164.80 608.40,15.20"/>
     </edge>
     <edge id="-ns_n4_1_n4_2s" from="n4_2s" to="n4_1" priority="1" type="local">
-        <lane id="-ns_n4_1_n4_2s_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="605.80,336.40 605.80,187.20"/>
-        <lane id="-ns_n4_1_n4_2s_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="608.40,336.40 608.40,187.20"/>
+        <lane id="-ns_n4_1_n4_2s_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="605.80,328.40 605.80,195.20"/>
+        <lane id="-ns_n4_1_n4_2s_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="608.40,328.40 608.40,195.20"/>
     </edge>
     <edge id="-ns_n4_2n_n4_3" from="n4_3" to="n4_2n" priority="1" type="local">
-        <lane id="-ns_n4_2n_n4_3_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="555.80,512.80 555.80,363.60"/>
-        <lane id="-ns_n4_2n_n4_3_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="558.40,512.80 558.40,363.60"/>
+        <lane id="-ns_n4_2n_n4_3_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="555.80,504.80 555.80,371.60"/>
+        <lane id="-ns_n4_2n_n4_3_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="558.40,504.80 558.40,371.60"/>
     </edge>
     <edge id="-ns_n4_3_n4_4" from="n4_4" to="n4_3" priority="1" type="local">
-        <lane id="-ns_n4_3_n4_4_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="555.80,692.80 555.80,527.20"/>
-        <lane id="-ns_n4_3_n4_4_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="558.40,692.80 558.40,527.20"/>
+        <lane id="-ns_n4_3_n4_4_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="555.80,684.80 555.80,535.20"/>
+        <lane id="-ns_n4_3_n4_4_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="558.40,684.80 558.40,535.20"/>
     </edge>
     <edge id="-ns_n5_0_n5_1" from="n5_1" to="n5_0" priority="1" type="local">
-        <lane id="-ns_n5_0_n5_1_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="755.80,172.80 755.80,7.20"/>
-        <lane id="-ns_n5_0_n5_1_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="758.40,172.80 758.40,7.20"/>
+        <lane id="-ns_n5_0_n5_1_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="755.80,164.80 755.80,15.20"/>
+        <lane id="-ns_n5_0_n5_1_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="758.40,164.80 758.40,15.20"/>
     </edge>
     <edge id="-ns_n5_1_n5_2s" from="n5_2s" to="n5_1" priority="1" type="local">
-        <lane id="-ns_n5_1_n5_2s_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="755.80,336.40 755.80,187.20"/>
-        <lane id="-ns_n5_1_n5_2s_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="758.40,336.40 758.40,187.20"/>
+        <lane id="-ns_n5_1_n5_2s_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="755.80,328.40 755.80,195.20"/>
+        <lane id="-ns_n5_1_n5_2s_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="758.40,328.40 758.40,195.20"/>
     </edge>
     <edge id="-ns_n5_2n_n5_3" from="n5_3" to="n5_2n" priority="1" type="local">
-        <lane id="-ns_n5_2n_n5_3_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="795.80,512.80 795.80,363.60"/>
-        <lane id="-ns_n5_2n_n5_3_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="798.40,512.80 798.40,363.60"/>
+        <lane id="-ns_n5_2n_n5_3_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="795.80,504.80 795.80,371.60"/>
+        <lane id="-ns_n5_2n_n5_3_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="798.40,504.80 798.40,371.60"/>
     </edge>
     <edge id="-ns_n5_3_n5_4" from="n5_4" to="n5_3" priority="1" type="local">
-        <lane id="-ns_n5_3_n5_4_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="795.80,692.80 795.80,527.20"/>
-        <lane id="-ns_n5_3_n5_4_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="798.40,692.80 798.40,527.20"/>
+        <lane id="-ns_n5_3_n5_4_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="795.80,684.80 795.80,535.20"/>
+        <lane id="-ns_n5_3_n5_4_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="798.40,684.80 798.40,535.20"/>
     </edge>
-    <edge id="-ns_n6_0_n6_1" from="n6_1" to="n6_0" priority="1" type="local">
-        <lane id="-ns_n6_0_n6_1_0" index="0" allow="pedestrian" speed="8.33" length="167.60" width="2.00" shape="895.80,172.80 895.80,5.20"/>
-        <lane id="-ns_n6_0_n6_1_1" index="1" disallow="pedestrian" speed="8.33" length="167.60" shape="898.40,172.80 898.40,5.20"/>
+    <edge id="-ns_n6_0_n6_1" from="n6_1" to="n6_0" priority="1" type="local" shape="900.00,180.00 900.00,15.00 899.97,14.07 899.88,13.14 899.74,12.21 899.54,11.30 899.28,10.40 898.96,9.52 898.60,8.66 898.17,7.83 897.70,7.02 897.18,6.25 896.61,5.51">
+        <lane id="-ns_n6_0_n6_1_0" index="0" allow="pedestrian" speed="8.33" length="158.19" width="2.00" shape="895.80,164.80 895.80,15.00 895.78,14.34 895.71,13.66 895.61,12.97 895.47,12.33 895.29,11.70 895.05,11.05 894.80,10.44 894.49,9.85 894.14,9.25 893.77,8.71 893.27,8.06"/>
+        <lane id="-ns_n6_0_n6_1_1" index="1" disallow="pedestrian" speed="8.33" length="158.19" shape="898.40,164.80 898.40,15.00 898.37,14.17 898.29,13.34 898.17,12.50 897.99,11.69 897.76,10.90 897.47,10.10 897.15,9.34 896.77,8.60 896.34,7.87 895.88,7.19 895.33,6.47"/>
     </edge>
     <edge id="-ns_n6_1_n6_2" from="n6_2" to="n6_1" priority="1" type="local">
-        <lane id="-ns_n6_1_n6_2_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="895.80,336.40 895.80,187.20"/>
-        <lane id="-ns_n6_1_n6_2_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="898.40,336.40 898.40,187.20"/>
+        <lane id="-ns_n6_1_n6_2_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="895.80,328.40 895.80,195.20"/>
+        <lane id="-ns_n6_1_n6_2_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="898.40,328.40 898.40,195.20"/>
     </edge>
     <edge id="-ns_n6_2_n6_3" from="n6_3" to="n6_2" priority="1" type="local">
-        <lane id="-ns_n6_2_n6_3_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="895.80,512.80 895.80,363.60"/>
-        <lane id="-ns_n6_2_n6_3_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="898.40,512.80 898.40,363.60"/>
+        <lane id="-ns_n6_2_n6_3_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="895.80,504.80 895.80,371.60"/>
+        <lane id="-ns_n6_2_n6_3_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="898.40,504.80 898.40,371.60"/>
     </edge>
-    <edge id="-ns_n6_3_n6_4" from="n6_4" to="n6_3" priority="1" type="local">
-        <lane id="-ns_n6_3_n6_4_0" index="0" allow="pedestrian" speed="8.33" length="167.60" width="2.00" shape="895.80,694.80 895.80,527.20"/>
-        <lane id="-ns_n6_3_n6_4_1" index="1" disallow="pedestrian" speed="8.33" length="167.60" shape="898.40,694.80 898.40,527.20"/>
+    <edge id="-ns_n6_3_n6_4" from="n6_4" to="n6_3" priority="1" type="local" shape="896.61,694.49 897.18,693.75 897.70,692.98 898.17,692.17 898.60,691.34 898.96,690.48 899.28,689.60 899.54,688.70 899.74,687.79 899.88,686.86 899.97,685.93 900.00,685.00 900.00,520.00">
+        <lane id="-ns_n6_3_n6_4_0" index="0" allow="pedestrian" speed="8.33" length="158.18" width="2.00" shape="893.28,691.93 893.77,691.29 894.14,690.75 894.49,690.15 894.80,689.56 895.05,688.95 895.29,688.30 895.47,687.67 895.61,687.03 895.71,686.34 895.78,685.66 895.80,684.93 895.80,535.20"/>
+        <lane id="-ns_n6_3_n6_4_1" index="1" disallow="pedestrian" speed="8.33" length="158.18" shape="895.34,693.52 895.88,692.81 896.34,692.13 896.77,691.40 897.15,690.66 897.47,689.90 897.76,689.10 897.99,688.31 898.17,687.50 898.29,686.66 898.37,685.83 898.40,684.97 898.40,535.20"/>
     </edge>
-    <edge id="ew_n0_0_n1_0" from="n0_0" to="n1_0" priority="1" type="local">
-        <lane id="ew_n0_0_n1_0_0" index="0" allow="pedestrian" speed="8.33" length="127.60" width="2.00" shape="5.20,-4.20 132.80,-4.20"/>
-        <lane id="ew_n0_0_n1_0_1" index="1" disallow="pedestrian" speed="8.33" length="127.60" shape="5.20,-1.60 132.80,-1.60"/>
+    <edge id="ew_n0_0_n1_0" from="n0_0" to="n1_0" priority="1" type="local" shape="5.51,3.39 6.25,2.82 7.02,2.30 7.83,1.83 8.66,1.40 9.52,1.04 10.40,0.72 11.30,0.46 12.21,0.26 13.14,0.12 14.07,0.03 15.00,0.00 140.00,0.00">
+        <lane id="ew_n0_0_n1_0_0" index="0" allow="pedestrian" speed="8.33" length="121.98" width="2.00" shape="2.95,0.06 3.79,-0.59 4.79,-1.26 5.81,-1.85 6.88,-2.40 7.99,-2.87 9.10,-3.27 10.27,-3.61 11.45,-3.87 12.62,-4.05 13.80,-4.16 14.93,-4.20 124.80,-4.20"/>
+        <lane id="ew_n0_0_n1_0_1" index="1" disallow="pedestrian" speed="8.33" length="121.98" shape="4.53,2.13 5.31,1.52 6.17,0.94 7.06,0.43 7.98,-0.05 8.94,-0.45 9.90,-0.80 10.91,-1.09 11.92,-1.31 12.94,-1.47 13.97,-1.57 14.97,-1.60 124.80,-1.60"/>
     </edge>
     <edge id="ew_n0_1_n1_1" from="n0_1" to="n1_1" priority="1" type="local">
-        <lane id="ew_n0_1_n1_1_0" index="0" allow="pedestrian" speed="8.33" length="125.60" width="2.00" shape="7.20,175.80 132.80,175.80"/>
-        <lane id="ew_n0_1_n1_1_1" index="1" disallow="pedestrian" speed="8.33" length="125.60" shape="7.20,178.40 132.80,178.40"/>
+        <lane id="ew_n0_1_n1_1_0" index="0" allow="pedestrian" speed="8.33" length="109.60" width="2.00" shape="15.20,175.80 124.80,175.80"/>
+        <lane id="ew_n0_1_n1_1_1" index="1" disallow="pedestrian" speed="8.33" length="109.60" shape="15.20,178.40 124.80,178.40"/>
     </edge>
     <edge id="ew_n0_2_n1_2s" from="n0_2" to="n1_2s" priority="3" type="avenue3">
-        <lane id="ew_n0_2_n1_2s_0" index="0" allow="pedestrian" speed="13.89" length="125.60" width="2.00" shape="7.20,339.40 132.80,339.40"/>
-        <lane id="ew_n0_2_n1_2s_1" index="1" disallow="pedestrian" speed="13.89" length="125.60" shape="7.20,342.00 132.80,342.00"/>
-        <lane id="ew_n0_2_n1_2s_2" index="2" disallow="pedestrian" speed="13.89" length="125.60" shape="7.20,345.20 132.80,345.20"/>
-        <lane id="ew_n0_2_n1_2s_3" index="3" disallow="pedestrian" speed="13.89" length="125.60" shape="7.20,348.40 132.80,348.40"/>
+        <lane id="ew_n0_2_n1_2s_0" index="0" allow="pedestrian" speed="13.89" length="109.60" width="2.00" shape="15.20,339.40 124.80,339.40"/>
+        <lane id="ew_n0_2_n1_2s_1" index="1" disallow="pedestrian" speed="13.89" length="109.60" shape="15.20,342.00 124.80,342.00"/>
+        <lane id="ew_n0_2_n1_2s_2" index="2" disallow="pedestrian" speed="13.89" length="109.60" shape="15.20,345.20 124.80,345.20"/>
+        <lane id="ew_n0_2_n1_2s_3" index="3" disallow="pedestrian" speed="13.89" length="109.60" shape="15.20,348.40 124.80,348.40"/>
     </edge>
     <edge id="ew_n0_3_n1_3" from="n0_3" to="n1_3" priority="1" type="local">
-        <lane id="ew_n0_3_n1_3_0" index="0" allow="pedestrian" speed="8.33" length="170.60" width="2.00" shape="7.20,515.80 177.80,515.80"/>
-        <lane id="ew_n0_3_n1_3_1" index="1" disallow="pedestrian" speed="8.33" length="170.60" shape="7.20,518.40 177.80,518.40"/>
+        <lane id="ew_n0_3_n1_3_0" index="0" allow="pedestrian" speed="8.33" length="154.60" width="2.00" shape="15.20,515.80 169.80,515.80"/>
+        <lane id="ew_n0_3_n1_3_1" index="1" disallow="pedestrian" speed="8.33" length="154.60" shape="15.20,518.40 169.80,518.40"/>
     </edge>
-    <edge id="ew_n0_4_n1_4" from="n0_4" to="n1_4" priority="1" type="local">
-        <lane id="ew_n0_4_n1_4_0" index="0" allow="pedestrian" speed="8.33" length="172.60" width="2.00" shape="5.20,695.80 177.80,695.80"/>
-        <lane id="ew_n0_4_n1_4_1" index="1" disallow="pedestrian" speed="8.33" length="172.60" shape="5.20,698.40 177.80,698.40"/>
+    <edge id="ew_n0_4_n1_4" from="n0_4" to="n1_4" priority="1" type="local" shape="5.51,696.61 6.25,697.18 7.02,697.70 7.83,698.17 8.66,698.60 9.52,698.96 10.40,699.28 11.30,699.54 12.21,699.74 13.14,699.88 14.07,699.97 15.00,700.00 185.00,700.00">
+        <lane id="ew_n0_4_n1_4_0" index="0" allow="pedestrian" speed="8.33" length="163.18" width="2.00" shape="8.07,693.28 8.71,693.77 9.25,694.14 9.85,694.49 10.44,694.80 11.05,695.05 11.70,695.29 12.33,695.47 12.97,695.61 13.66,695.71 14.34,695.78 15.07,695.80 169.80,695.80"/>
+        <lane id="ew_n0_4_n1_4_1" index="1" disallow="pedestrian" speed="8.33" length="163.18" shape="6.48,695.34 7.19,695.88 7.87,696.34 8.60,696.77 9.34,697.15 10.10,697.47 10.90,697.76 11.69,697.99 12.50,698.17 13.34,698.29 14.17,698.37 15.03,698.40 169.80,698.40"/>
     </edge>
     <edge id="ew_n1_0_n2_0" from="n1_0" to="n2_0" priority="1" type="local">
-        <lane id="ew_n1_0_n2_0_0" index="0" allow="pedestrian" speed="8.33" length="145.60" width="2.00" shape="147.20,-4.20 292.80,-4.20"/>
-        <lane id="ew_n1_0_n2_0_1" index="1" disallow="pedestrian" speed="8.33" length="145.60" shape="147.20,-1.60 292.80,-1.60"/>
+        <lane id="ew_n1_0_n2_0_0" index="0" allow="pedestrian" speed="8.33" length="129.60" width="2.00" shape="155.20,-4.20 284.80,-4.20"/>
+        <lane id="ew_n1_0_n2_0_1" index="1" disallow="pedestrian" speed="8.33" length="129.60" shape="155.20,-1.60 284.80,-1.60"/>
     </edge>
     <edge id="ew_n1_1_n2_1" from="n1_1" to="n2_1" priority="1" type="local">
-        <lane id="ew_n1_1_n2_1_0" index="0" allow="pedestrian" speed="8.33" length="145.60" width="2.00" shape="147.20,175.80 292.80,175.80"/>
-        <lane id="ew_n1_1_n2_1_1" index="1" disallow="pedestrian" speed="8.33" length="145.60" shape="147.20,178.40 292.80,178.40"/>
+        <lane id="ew_n1_1_n2_1_0" index="0" allow="pedestrian" speed="8.33" length="129.60" width="2.00" shape="155.20,175.80 284.80,175.80"/>
+        <lane id="ew_n1_1_n2_1_1" index="1" disallow="pedestrian" speed="8.33" length="129.60" shape="155.20,178.40 284.80,178.40"/>
     </edge>
     <edge id="ew_n1_2n_n2_2s" from="n1_2n" to="n2_2s" priority="3" type="avenue3">
-        <lane id="ew_n1_2n_n2_2s_0" index="0" allow="pedestrian" speed="13.89" length="100.60" width="2.00" shape="192.20,339.40 292.80,339.40"/>
-        <lane id="ew_n1_2n_n2_2s_1" index="1" disallow="pedestrian" speed="13.89" length="100.60" shape="192.20,342.00 292.80,342.00"/>
-        <lane id="ew_n1_2n_n2_2s_2" index="2" disallow="pedestrian" speed="13.89" length="100.60" shape="192.20,345.20 292.80,345.20"/>
-        <lane id="ew_n1_2n_n2_2s_3" index="3" disallow="pedestrian" speed="13.89" length="100.60" shape="192.20,348.40 292.80,348.40"/>
+        <lane id="ew_n1_2n_n2_2s_0" index="0" allow="pedestrian" speed="13.89" length="84.60" width="2.00" shape="200.20,339.40 284.80,339.40"/>
+        <lane id="ew_n1_2n_n2_2s_1" index="1" disallow="pedestrian" speed="13.89" length="84.60" shape="200.20,342.00 284.80,342.00"/>
+        <lane id="ew_n1_2n_n2_2s_2" index="2" disallow="pedestrian" speed="13.89" length="84.60" shape="200.20,345.20 284.80,345.20"/>
+        <lane id="ew_n1_2n_n2_2s_3" index="3" disallow="pedestrian" speed="13.89" length="84.60" shape="200.20,348.40 284.80,348.40"/>
     </edge>
     <edge id="ew_n1_2s_n1_2n" from="n1_2s" to="n1_2n" priority="3" type="avenue3">
-        <lane id="ew_n1_2s_n1_2n_0" index="0" allow="pedestrian" speed="13.89" length="30.60" width="2.00" shape="147.20,339.40 177.80,339.40"/>
-        <lane id="ew_n1_2s_n1_2n_1" index="1" disallow="pedestrian" speed="13.89" length="30.60" shape="147.20,342.00 177.80,342.00"/>
-        <lane id="ew_n1_2s_n1_2n_2" index="2" disallow="pedestrian" speed="13.89" length="30.60" shape="147.20,345.20 177.80,345.20"/>
-        <lane id="ew_n1_2s_n1_2n_3" index="3" disallow="pedestrian" speed="13.89" length="30.60" shape="147.20,348.40 177.80,348.40"/>
+        <lane id="ew_n1_2s_n1_2n_0" index="0" allow="pedestrian" speed="13.89" length="14.60" width="2.00" shape="155.20,339.40 169.80,339.40"/>
+        <lane id="ew_n1_2s_n1_2n_1" index="1" disallow="pedestrian" speed="13.89" length="14.60" shape="155.20,342.00 169.80,342.00"/>
+        <lane id="ew_n1_2s_n1_2n_2" index="2" disallow="pedestrian" speed="13.89" length="14.60" shape="155.20,345.20 169.80,345.20"/>
+        <lane id="ew_n1_2s_n1_2n_3" index="3" disallow="pedestrian" speed="13.89" length="14.60" shape="155.20,348.40 169.80,348.40"/>
     </edge>
     <edge id="ew_n1_3_n2_3" from="n1_3" to="n2_3" priority="1" type="local">
-        <lane id="ew_n1_3_n2_3_0" index="0" allow="pedestrian" speed="8.33" length="100.60" width="2.00" shape="192.20,515.80 292.80,515.80"/>
-        <lane id="ew_n1_3_n2_3_1" index="1" disallow="pedestrian" speed="8.33" length="100.60" shape="192.20,518.40 292.80,518.40"/>
+        <lane id="ew_n1_3_n2_3_0" index="0" allow="pedestrian" speed="8.33" length="84.60" width="2.00" shape="200.20,515.80 284.80,515.80"/>
+        <lane id="ew_n1_3_n2_3_1" index="1" disallow="pedestrian" speed="8.33" length="84.60" shape="200.20,518.40 284.80,518.40"/>
     </edge>
     <edge id="ew_n1_4_n2_4" from="n1_4" to="n2_4" priority="1" type="local">
-        <lane id="ew_n1_4_n2_4_0" index="0" allow="pedestrian" speed="8.33" length="100.60" width="2.00" shape="192.20,695.80 292.80,695.80"/>
-        <lane id="ew_n1_4_n2_4_1" index="1" disallow="pedestrian" speed="8.33" length="100.60" shape="192.20,698.40 292.80,698.40"/>
+        <lane id="ew_n1_4_n2_4_0" index="0" allow="pedestrian" speed="8.33" length="84.60" width="2.00" shape="200.20,695.80 284.80,695.80"/>
+        <lane id="ew_n1_4_n2_4_1" index="1" disallow="pedestrian" speed="8.33" length="84.60" shape="200.20,698.40 284.80,698.40"/>
     </edge>
     <edge id="ew_n2_0_n3_0" from="n2_0" to="n3_0" priority="1" type="local">
-        <lane id="ew_n2_0_n3_0_0" index="0" allow="pedestrian" speed="8.33" length="132.40" width="2.00" shape="307.20,-4.20 439.60,-4.20"/>
-        <lane id="ew_n2_0_n3_0_1" index="1" disallow="pedestrian" speed="8.33" length="132.40" shape="307.20,-1.60 439.60,-1.60"/>
+        <lane id="ew_n2_0_n3_0_0" index="0" allow="pedestrian" speed="8.33" length="116.40" width="2.00" shape="315.20,-4.20 431.60,-4.20"/>
+        <lane id="ew_n2_0_n3_0_1" index="1" disallow="pedestrian" speed="8.33" length="116.40" shape="315.20,-1.60 431.60,-1.60"/>
     </edge>
     <edge id="ew_n2_1_n3_1" from="n2_1" to="n3_1" priority="1" type="local">
-        <lane id="ew_n2_1_n3_1_0" index="0" allow="pedestrian" speed="8.33" length="132.40" width="2.00" shape="307.20,175.80 439.60,175.80"/>
-        <lane id="ew_n2_1_n3_1_1" index="1" disallow="pedestrian" speed="8.33" length="132.40" shape="307.20,178.40 439.60,178.40"/>
+        <lane id="ew_n2_1_n3_1_0" index="0" allow="pedestrian" speed="8.33" length="116.40" width="2.00" shape="315.20,175.80 431.60,175.80"/>
+        <lane id="ew_n2_1_n3_1_1" index="1" disallow="pedestrian" speed="8.33" length="116.40" shape="315.20,178.40 431.60,178.40"/>
     </edge>
     <edge id="ew_n2_2s_n3_2" from="n2_2s" to="n3_2" priority="3" type="avenue3">
-        <lane id="ew_n2_2s_n3_2_0" index="0" allow="pedestrian" speed="13.89" length="132.40" width="2.00" shape="307.20,339.40 439.60,339.40"/>
-        <lane id="ew_n2_2s_n3_2_1" index="1" disallow="pedestrian" speed="13.89" length="132.40" shape="307.20,342.00 439.60,342.00"/>
-        <lane id="ew_n2_2s_n3_2_2" index="2" disallow="pedestrian" speed="13.89" length="132.40" shape="307.20,345.20 439.60,345.20"/>
-        <lane id="ew_n2_2s_n3_2_3" index="3" disallow="pedestrian" speed="13.89" length="132.40" shape="307.20,348.40 439.60,348.40"/>
+        <lane id="ew_n2_2s_n3_2_0" index="0" allow="pedestrian" speed="13.89" length="116.40" width="2.00" shape="315.20,339.40 431.60,339.40"/>
+        <lane id="ew_n2_2s_n3_2_1" index="1" disallow="pedestrian" speed="13.89" length="116.40" shape="315.20,342.00 431.60,342.00"/>
+        <lane id="ew_n2_2s_n3_2_2" index="2" disallow="pedestrian" speed="13.89" length="116.40" shape="315.20,345.20 431.60,345.20"/>
+        <lane id="ew_n2_2s_n3_2_3" index="3" disallow="pedestrian" speed="13.89" length="116.40" shape="315.20,348.40 431.60,348.40"/>
     </edge>
     <edge id="ew_n2_3_n3_3" from="n2_3" to="n3_3" priority="1" type="local">
-        <lane id="ew_n2_3_n3_3_0" index="0" allow="pedestrian" speed="8.33" length="132.40" width="2.00" shape="307.20,515.80 439.60,515.80"/>
-        <lane id="ew_n2_3_n3_3_1" index="1" disallow="pedestrian" speed="8.33" length="132.40" shape="307.20,518.40 439.60,518.40"/>
+        <lane id="ew_n2_3_n3_3_0" index="0" allow="pedestrian" speed="8.33" length="116.40" width="2.00" shape="315.20,515.80 431.60,515.80"/>
+        <lane id="ew_n2_3_n3_3_1" index="1" disallow="pedestrian" speed="8.33" length="116.40" shape="315.20,518.40 431.60,518.40"/>
     </edge>
     <edge id="ew_n2_4_n3_4" from="n2_4" to="n3_4" priority="1" type="local">
-        <lane id="ew_n2_4_n3_4_0" index="0" allow="pedestrian" speed="8.33" length="132.40" width="2.00" shape="307.20,695.80 439.60,695.80"/>
-        <lane id="ew_n2_4_n3_4_1" index="1" disallow="pedestrian" speed="8.33" length="132.40" shape="307.20,698.40 439.60,698.40"/>
+        <lane id="ew_n2_4_n3_4_0" index="0" allow="pedestrian" speed="8.33" length="116.40" width="2.00" shape="315.20,695.80 431.60,695.80"/>
+        <lane id="ew_n2_4_n3_4_1" index="1" disallow="pedestrian" speed="8.33" length="116.40" shape="315.20,698.40 431.60,698.40"/>
     </edge>
     <edge id="ew_n3_0_n4_0" from="n3_0" to="n4_0" priority="1" type="local">
-        <lane id="ew_n3_0_n4_0_0" index="0" allow="pedestrian" speed="8.33" length="142.40" width="2.00" shape="460.40,-4.20 602.80,-4.20"/>
-        <lane id="ew_n3_0_n4_0_1" index="1" disallow="pedestrian" speed="8.33" length="142.40" shape="460.40,-1.60 602.80,-1.60"/>
+        <lane id="ew_n3_0_n4_0_0" index="0" allow="pedestrian" speed="8.33" length="126.40" width="2.00" shape="468.40,-4.20 594.80,-4.20"/>
+        <lane id="ew_n3_0_n4_0_1" index="1" disallow="pedestrian" speed="8.33" length="126.40" shape="468.40,-1.60 594.80,-1.60"/>
     </edge>
     <edge id="ew_n3_1_n4_1" from="n3_1" to="n4_1" priority="1" type="local">
-        <lane id="ew_n3_1_n4_1_0" index="0" allow="pedestrian" speed="8.33" length="142.40" width="2.00" shape="460.40,175.80 602.80,175.80"/>
-        <lane id="ew_n3_1_n4_1_1" index="1" disallow="pedestrian" speed="8.33" length="142.40" shape="460.40,178.40 602.80,178.40"/>
+        <lane id="ew_n3_1_n4_1_0" index="0" allow="pedestrian" speed="8.33" length="126.40" width="2.00" shape="468.40,175.80 594.80,175.80"/>
+        <lane id="ew_n3_1_n4_1_1" index="1" disallow="pedestrian" speed="8.33" length="126.40" shape="468.40,178.40 594.80,178.40"/>
     </edge>
     <edge id="ew_n3_2_n4_2n" from="n3_2" to="n4_2n" priority="3" type="avenue3">
-        <lane id="ew_n3_2_n4_2n_0" index="0" allow="pedestrian" speed="13.89" length="92.40" width="2.00" shape="460.40,339.40 552.80,339.40"/>
-        <lane id="ew_n3_2_n4_2n_1" index="1" disallow="pedestrian" speed="13.89" length="92.40" shape="460.40,342.00 552.80,342.00"/>
-        <lane id="ew_n3_2_n4_2n_2" index="2" disallow="pedestrian" speed="13.89" length="92.40" shape="460.40,345.20 552.80,345.20"/>
-        <lane id="ew_n3_2_n4_2n_3" index="3" disallow="pedestrian" speed="13.89" length="92.40" shape="460.40,348.40 552.80,348.40"/>
+        <lane id="ew_n3_2_n4_2n_0" index="0" allow="pedestrian" speed="13.89" length="76.40" width="2.00" shape="468.40,339.40 544.80,339.40"/>
+        <lane id="ew_n3_2_n4_2n_1" index="1" disallow="pedestrian" speed="13.89" length="76.40" shape="468.40,342.00 544.80,342.00"/>
+        <lane id="ew_n3_2_n4_2n_2" index="2" disallow="pedestrian" speed="13.89" length="76.40" shape="468.40,345.20 544.80,345.20"/>
+        <lane id="ew_n3_2_n4_2n_3" index="3" disallow="pedestrian" speed="13.89" length="76.40" shape="468.40,348.40 544.80,348.40"/>
     </edge>
     <edge id="ew_n3_3_n4_3" from="n3_3" to="n4_3" priority="1" type="local">
-        <lane id="ew_n3_3_n4_3_0" index="0" allow="pedestrian" speed="8.33" length="92.40" width="2.00" shape="460.40,515.80 552.80,515.80"/>
-        <lane id="ew_n3_3_n4_3_1" index="1" disallow="pedestrian" speed="8.33" length="92.40" shape="460.40,518.40 552.80,518.40"/>
+        <lane id="ew_n3_3_n4_3_0" index="0" allow="pedestrian" speed="8.33" length="76.40" width="2.00" shape="468.40,515.80 544.80,515.80"/>
+        <lane id="ew_n3_3_n4_3_1" index="1" disallow="pedestrian" speed="8.33" length="76.40" shape="468.40,518.40 544.80,518.40"/>
     </edge>
     <edge id="ew_n3_4_n4_4" from="n3_4" to="n4_4" priority="1" type="local">
-        <lane id="ew_n3_4_n4_4_0" index="0" allow="pedestrian" speed="8.33" length="92.40" width="2.00" shape="460.40,695.80 552.80,695.80"/>
-        <lane id="ew_n3_4_n4_4_1" index="1" disallow="pedestrian" speed="8.33" length="92.40" shape="460.40,698.40 552.80,698.40"/>
+        <lane id="ew_n3_4_n4_4_0" index="0" allow="pedestrian" speed="8.33" length="76.40" width="2.00" shape="468.40,695.80 544.80,695.80"/>
+        <lane id="ew_n3_4_n4_4_1" index="1" disallow="pedestrian" speed="8.33" length="76.40" shape="468.40,698.40 544.80,698.40"/>
     </edge>
     <edge id="ew_n4_0_n5_0" from="n4_0" to="n5_0" priority="1" type="local">
-        <lane id="ew_n4_0_n5_0_0" index="0" allow="pedestrian" speed="8.33" length="135.60" width="2.00" shape="617.20,-4.20 752.80,-4.20"/>
-        <lane id="ew_n4_0_n5_0_1" index="1" disallow="pedestrian" speed="8.33" length="135.60" shape="617.20,-1.60 752.80,-1.60"/>
+        <lane id="ew_n4_0_n5_0_0" index="0" allow="pedestrian" speed="8.33" length="119.60" width="2.00" shape="625.20,-4.20 744.80,-4.20"/>
+        <lane id="ew_n4_0_n5_0_1" index="1" disallow="pedestrian" speed="8.33" length="119.60" shape="625.20,-1.60 744.80,-1.60"/>
     </edge>
     <edge id="ew_n4_1_n5_1" from="n4_1" to="n5_1" priority="1" type="local">
-        <lane id="ew_n4_1_n5_1_0" index="0" allow="pedestrian" speed="8.33" length="135.60" width="2.00" shape="617.20,175.80 752.80,175.80"/>
-        <lane id="ew_n4_1_n5_1_1" index="1" disallow="pedestrian" speed="8.33" length="135.60" shape="617.20,178.40 752.80,178.40"/>
+        <lane id="ew_n4_1_n5_1_0" index="0" allow="pedestrian" speed="8.33" length="119.60" width="2.00" shape="625.20,175.80 744.80,175.80"/>
+        <lane id="ew_n4_1_n5_1_1" index="1" disallow="pedestrian" speed="8.33" length="119.60" shape="625.20,178.40 744.80,178.40"/>
     </edge>
     <edge id="ew_n4_2n_n4_2s" from="n4_2n" to="n4_2s" priority="3" type="avenue3">
-        <lane id="ew_n4_2n_n4_2s_0" index="0" allow="pedestrian" speed="13.89" length="35.60" width="2.00" shape="567.20,339.40 602.80,339.40"/>
-        <lane id="ew_n4_2n_n4_2s_1" index="1" disallow="pedestrian" speed="13.89" length="35.60" shape="567.20,342.00 602.80,342.00"/>
-        <lane id="ew_n4_2n_n4_2s_2" index="2" disallow="pedestrian" speed="13.89" length="35.60" shape="567.20,345.20 602.80,345.20"/>
-        <lane id="ew_n4_2n_n4_2s_3" index="3" disallow="pedestrian" speed="13.89" length="35.60" shape="567.20,348.40 602.80,348.40"/>
+        <lane id="ew_n4_2n_n4_2s_0" index="0" allow="pedestrian" speed="13.89" length="19.60" width="2.00" shape="575.20,339.40 594.80,339.40"/>
+        <lane id="ew_n4_2n_n4_2s_1" index="1" disallow="pedestrian" speed="13.89" length="19.60" shape="575.20,342.00 594.80,342.00"/>
+        <lane id="ew_n4_2n_n4_2s_2" index="2" disallow="pedestrian" speed="13.89" length="19.60" shape="575.20,345.20 594.80,345.20"/>
+        <lane id="ew_n4_2n_n4_2s_3" index="3" disallow="pedestrian" speed="13.89" length="19.60" shape="575.20,348.40 594.80,348.40"/>
     </edge>
     <edge id="ew_n4_2s_n5_2s" from="n4_2s" to="n5_2s" priority="3" type="avenue3">
-        <lane id="ew_n4_2s_n5_2s_0" index="0" allow="pedestrian" speed="13.89" length="135.60" width="2.00" shape="617.20,339.40 752.80,339.40"/>
-        <lane id="ew_n4_2s_n5_2s_1" index="1" disallow="pedestrian" speed="13.89" length="135.60" shape="617.20,342.00 752.80,342.00"/>
-        <lane id="ew_n4_2s_n5_2s_2" index="2" disallow="pedestrian" speed="13.89" length="135.60" shape="617.20,345.20 752.80,345.20"/>
-        <lane id="ew_n4_2s_n5_2s_3" index="3" disallow="pedestrian" speed="13.89" length="135.60" shape="617.20,348.40 752.80,348.40"/>
+        <lane id="ew_n4_2s_n5_2s_0" index="0" allow="pedestrian" speed="13.89" length="119.60" width="2.00" shape="625.20,339.40 744.80,339.40"/>
+        <lane id="ew_n4_2s_n5_2s_1" index="1" disallow="pedestrian" speed="13.89" length="119.60" shape="625.20,342.00 744.80,342.00"/>
+        <lane id="ew_n4_2s_n5_2s_2" index="2" disallow="pedestrian" speed="13.89" length="119.60" shape="625.20,345.20 744.80,345.20"/>
+        <lane id="ew_n4_2s_n5_2s_3" index="3" disallow="pedestrian" speed="13.89" length="119.60" shape="625.20,348.40 744.80,348.40"/>
     </edge>
     <edge id="ew_n4_3_n5_3" from="n4_3" to="n5_3" priority="1" type="local">
-        <lane id="ew_n4_3_n5_3_0" index="0" allow="pedestrian" speed="8.33" length="225.60" width="2.00" shape="567.20,515.80 792.80,515.80"/>
-        <lane id="ew_n4_3_n5_3_1" index="1" disallow="pedestrian" speed="8.33" length="225.60" shape="567.20,518.40 792.80,518.40"/>
+        <lane id="ew_n4_3_n5_3_0" index="0" allow="pedestrian" speed="8.33" length="209.60" width="2.00" shape="575.20,515.80 784.80,515.80"/>
+        <lane id="ew_n4_3_n5_3_1" index="1" disallow="pedestrian" speed="8.33" length="209.60" shape="575.20,518.40 784.80,518.40"/>
     </edge>
     <edge id="ew_n4_4_n5_4" from="n4_4" to="n5_4" priority="1" type="local">
-        <lane id="ew_n4_4_n5_4_0" index="0" allow="pedestrian" speed="8.33" length="225.60" width="2.00" shape="567.20,695.80 792.80,695.80"/>
-        <lane id="ew_n4_4_n5_4_1" index="1" disallow="pedestrian" speed="8.33" length="225.60" shape="567.20,698.40 792.80,698.40"/>
+        <lane id="ew_n4_4_n5_4_0" index="0" allow="pedestrian" speed="8.33" length="209.60" width="2.00" shape="575.20,695.80 784.80,695.80"/>
+        <lane id="ew_n4_4_n5_4_1" index="1" disallow="pedestrian" speed="8.33" length="209.60" shape="575.20,698.40 784.80,698.40"/>
     </edge>
-    <edge id="ew_n5_0_n6_0" from="n5_0" to="n6_0" priority="1" type="local">
-        <lane id="ew_n5_0_n6_0_0" index="0" allow="pedestrian" speed="8.33" length="127.60" width="2.00" shape="767.20,-4.20 894.80,-4.20"/>
-        <lane id="ew_n5_0_n6_0_1" index="1" disallow="pedestrian" speed="8.33" length="127.60" shape="767.20,-1.60 894.80,-1.60"/>
+    <edge id="ew_n5_0_n6_0" from="n5_0" to="n6_0" priority="1" type="local" shape="760.00,0.00 885.00,0.00 885.93,0.03 886.86,0.12 887.79,0.26 888.70,0.46 889.60,0.72 890.48,1.04 891.34,1.40 892.17,1.83 892.98,2.30 893.75,2.82 894.49,3.39">
+        <lane id="ew_n5_0_n6_0_0" index="0" allow="pedestrian" speed="8.33" length="122.00" width="2.00" shape="775.20,-4.20 885.00,-4.20 886.20,-4.16 887.38,-4.05 888.55,-3.87 889.73,-3.61 890.90,-3.27 892.01,-2.87 893.12,-2.40 894.19,-1.85 895.21,-1.26 896.21,-0.59 897.07,0.08"/>
+        <lane id="ew_n5_0_n6_0_1" index="1" disallow="pedestrian" speed="8.33" length="122.00" shape="775.20,-1.60 885.00,-1.60 886.03,-1.57 887.06,-1.47 888.08,-1.31 889.09,-1.09 890.10,-0.80 891.06,-0.45 892.02,-0.05 892.94,0.43 893.83,0.94 894.69,1.52 895.48,2.13"/>
     </edge>
     <edge id="ew_n5_1_n6_1" from="n5_1" to="n6_1" priority="1" type="local">
-        <lane id="ew_n5_1_n6_1_0" index="0" allow="pedestrian" speed="8.33" length="125.60" width="2.00" shape="767.20,175.80 892.80,175.80"/>
-        <lane id="ew_n5_1_n6_1_1" index="1" disallow="pedestrian" speed="8.33" length="125.60" shape="767.20,178.40 892.80,178.40"/>
+        <lane id="ew_n5_1_n6_1_0" index="0" allow="pedestrian" speed="8.33" length="109.60" width="2.00" shape="775.20,175.80 884.80,175.80"/>
+        <lane id="ew_n5_1_n6_1_1" index="1" disallow="pedestrian" speed="8.33" length="109.60" shape="775.20,178.40 884.80,178.40"/>
     </edge>
     <edge id="ew_n5_2n_n6_2" from="n5_2n" to="n6_2" priority="3" type="avenue3">
-        <lane id="ew_n5_2n_n6_2_0" index="0" allow="pedestrian" speed="13.89" length="85.60" width="2.00" shape="807.20,339.40 892.80,339.40"/>
-        <lane id="ew_n5_2n_n6_2_1" index="1" disallow="pedestrian" speed="13.89" length="85.60" shape="807.20,342.00 892.80,342.00"/>
-        <lane id="ew_n5_2n_n6_2_2" index="2" disallow="pedestrian" speed="13.89" length="85.60" shape="807.20,345.20 892.80,345.20"/>
-        <lane id="ew_n5_2n_n6_2_3" index="3" disallow="pedestrian" speed="13.89" length="85.60" shape="807.20,348.40 892.80,348.40"/>
+        <lane id="ew_n5_2n_n6_2_0" index="0" allow="pedestrian" speed="13.89" length="69.60" width="2.00" shape="815.20,339.40 884.80,339.40"/>
+        <lane id="ew_n5_2n_n6_2_1" index="1" disallow="pedestrian" speed="13.89" length="69.60" shape="815.20,342.00 884.80,342.00"/>
+        <lane id="ew_n5_2n_n6_2_2" index="2" disallow="pedestrian" speed="13.89" length="69.60" shape="815.20,345.20 884.80,345.20"/>
+        <lane id="ew_n5_2n_n6_2_3" index="3" disallow="pedestrian" speed="13.89" length="69.60" shape="815.20,348.40 884.80,348.40"/>
     </edge>
     <edge id="ew_n5_2s_n5_2n" from="n5_2s" to="n5_2n" priority="3" type="avenue3">
-        <lane id="ew_n5_2s_n5_2n_0" index="0" allow="pedestrian" speed="13.89" length="25.60" width="2.00" shape="767.20,339.40 792.80,339.40"/>
-        <lane id="ew_n5_2s_n5_2n_1" index="1" disallow="pedestrian" speed="13.89" length="25.60" shape="767.20,342.00 792.80,342.00"/>
-        <lane id="ew_n5_2s_n5_2n_2" index="2" disallow="pedestrian" speed="13.89" length="25.60" shape="767.20,345.20 792.80,345.20"/>
-        <lane id="ew_n5_2s_n5_2n_3" index="3" disallow="pedestrian" speed="13.89" length="25.60" shape="767.20,348.40 792.80,348.40"/>
+        <lane id="ew_n5_2s_n5_2n_0" index="0" allow="pedestrian" speed="13.89" length="9.60" width="2.00" shape="775.20,339.40 784.80,339.40"/>
+        <lane id="ew_n5_2s_n5_2n_1" index="1" disallow="pedestrian" speed="13.89" length="9.60" shape="775.20,342.00 784.80,342.00"/>
+        <lane id="ew_n5_2s_n5_2n_2" index="2" disallow="pedestrian" speed="13.89" length="9.60" shape="775.20,345.20 784.80,345.20"/>
+        <lane id="ew_n5_2s_n5_2n_3" index="3" disallow="pedestrian" speed="13.89" length="9.60" shape="775.20,348.40 784.80,348.40"/>
     </edge>
     <edge id="ew_n5_3_n6_3" from="n5_3" to="n6_3" priority="1" type="local">
-        <lane id="ew_n5_3_n6_3_0" index="0" allow="pedestrian" speed="8.33" length="85.60" width="2.00" shape="807.20,515.80 892.80,515.80"/>
-        <lane id="ew_n5_3_n6_3_1" index="1" disallow="pedestrian" speed="8.33" length="85.60" shape="807.20,518.40 892.80,518.40"/>
+        <lane id="ew_n5_3_n6_3_0" index="0" allow="pedestrian" speed="8.33" length="69.60" width="2.00" shape="815.20,515.80 884.80,515.80"/>
+        <lane id="ew_n5_3_n6_3_1" index="1" disallow="pedestrian" speed="8.33" length="69.60" shape="815.20,518.40 884.80,518.40"/>
     </edge>
-    <edge id="ew_n5_4_n6_4" from="n5_4" to="n6_4" priority="1" type="local">
-        <lane id="ew_n5_4_n6_4_0" index="0" allow="pedestrian" speed="8.33" length="87.60" width="2.00" shape="807.20,695.80 894.80,695.80"/>
-        <lane id="ew_n5_4_n6_4_1" index="1" disallow="pedestrian" speed="8.33" length="87.60" shape="807.20,698.40 894.80,698.40"/>
+    <edge id="ew_n5_4_n6_4" from="n5_4" to="n6_4" priority="1" type="local" shape="800.00,700.00 885.00,700.00 885.93,699.97 886.86,699.88 887.79,699.74 888.70,699.54 889.60,699.28 890.48,698.96 891.34,698.60 892.17,698.17 892.98,697.70 893.75,697.18 894.49,696.61">
+        <lane id="ew_n5_4_n6_4_0" index="0" allow="pedestrian" speed="8.33" length="78.19" width="2.00" shape="815.20,695.80 885.00,695.80 885.66,695.78 886.34,695.71 887.03,695.61 887.67,695.47 888.30,695.29 888.95,695.05 889.56,694.80 890.15,694.49 890.75,694.14 891.29,693.77 891.94,693.27"/>
+        <lane id="ew_n5_4_n6_4_1" index="1" disallow="pedestrian" speed="8.33" length="78.19" shape="815.20,698.40 885.00,698.40 885.83,698.37 886.66,698.29 887.50,698.17 888.31,697.99 889.10,697.76 889.90,697.47 890.66,697.15 891.40,696.77 892.13,696.34 892.81,695.88 893.53,695.33"/>
     </edge>
-    <edge id="ns_n0_0_n0_1" from="n0_0" to="n0_1" priority="1" type="local">
-        <lane id="ns_n0_0_n0_1_0" index="0" allow="pedestrian" speed="8.33" length="167.60" width="2.00" shape="4.20,5.20 4.20,172.80"/>
-        <lane id="ns_n0_0_n0_1_1" index="1" disallow="pedestrian" speed="8.33" length="167.60" shape="1.60,5.20 1.60,172.80"/>
+    <edge id="ns_n0_0_n0_1" from="n0_0" to="n0_1" priority="1" type="local" shape="3.39,5.51 2.82,6.25 2.30,7.02 1.83,7.83 1.40,8.66 1.04,9.52 0.72,10.40 0.46,11.30 0.26,12.21 0.12,13.14 0.03,14.07 0.00,15.00 0.00,180.00">
+        <lane id="ns_n0_0_n0_1_0" index="0" allow="pedestrian" speed="8.33" length="158.18" width="2.00" shape="6.72,8.07 6.23,8.71 5.86,9.25 5.51,9.85 5.20,10.44 4.95,11.05 4.71,11.70 4.53,12.33 4.39,12.97 4.29,13.66 4.22,14.34 4.20,15.07 4.20,164.80"/>
+        <lane id="ns_n0_0_n0_1_1" index="1" disallow="pedestrian" speed="8.33" length="158.18" shape="4.66,6.48 4.12,7.19 3.66,7.87 3.23,8.60 2.85,9.34 2.53,10.10 2.24,10.90 2.01,11.69 1.83,12.50 1.71,13.34 1.63,14.17 1.60,15.03 1.60,164.80"/>
     </edge>
     <edge id="ns_n0_1_n0_2" from="n0_1" to="n0_2" priority="1" type="local">
-        <lane id="ns_n0_1_n0_2_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="4.20,187.20 4.20,336.40"/>
-        <lane id="ns_n0_1_n0_2_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="1.60,187.20 1.60,336.40"/>
+        <lane id="ns_n0_1_n0_2_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="4.20,195.20 4.20,328.40"/>
+        <lane id="ns_n0_1_n0_2_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="1.60,195.20 1.60,328.40"/>
     </edge>
     <edge id="ns_n0_2_n0_3" from="n0_2" to="n0_3" priority="1" type="local">
-        <lane id="ns_n0_2_n0_3_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="4.20,363.60 4.20,512.80"/>
-        <lane id="ns_n0_2_n0_3_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="1.60,363.60 1.60,512.80"/>
+        <lane id="ns_n0_2_n0_3_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="4.20,371.60 4.20,504.80"/>
+        <lane id="ns_n0_2_n0_3_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="1.60,371.60 1.60,504.80"/>
     </edge>
-    <edge id="ns_n0_3_n0_4" from="n0_3" to="n0_4" priority="1" type="local">
-        <lane id="ns_n0_3_n0_4_0" index="0" allow="pedestrian" speed="8.33" length="167.60" width="2.00" shape="4.20,527.20 4.20,694.80"/>
-        <lane id="ns_n0_3_n0_4_1" index="1" disallow="pedestrian" speed="8.33" length="167.60" shape="1.60,527.20 1.60,694.80"/>
+    <edge id="ns_n0_3_n0_4" from="n0_3" to="n0_4" priority="1" type="local" shape="0.00,520.00 0.00,685.00 0.03,685.93 0.12,686.86 0.26,687.79 0.46,688.70 0.72,689.60 1.04,690.48 1.40,691.34 1.83,692.17 2.30,692.98 2.82,693.75 3.39,694.49">
+        <lane id="ns_n0_3_n0_4_0" index="0" allow="pedestrian" speed="8.33" length="158.19" width="2.00" shape="4.20,535.20 4.20,685.00 4.22,685.66 4.29,686.34 4.39,687.03 4.53,687.67 4.71,688.30 4.95,688.95 5.20,689.56 5.51,690.15 5.86,690.75 6.23,691.29 6.73,691.94"/>
+        <lane id="ns_n0_3_n0_4_1" index="1" disallow="pedestrian" speed="8.33" length="158.19" shape="1.60,535.20 1.60,685.00 1.63,685.83 1.71,686.66 1.83,687.50 2.01,688.31 2.24,689.10 2.53,689.90 2.85,690.66 3.23,691.40 3.66,692.13 4.12,692.81 4.67,693.53"/>
     </edge>
     <edge id="ns_n1_0_n1_1" from="n1_0" to="n1_1" priority="1" type="local">
-        <lane id="ns_n1_0_n1_1_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="144.20,7.20 144.20,172.80"/>
-        <lane id="ns_n1_0_n1_1_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="141.60,7.20 141.60,172.80"/>
+        <lane id="ns_n1_0_n1_1_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="144.20,15.20 144.20,164.80"/>
+        <lane id="ns_n1_0_n1_1_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="141.60,15.20 141.60,164.80"/>
     </edge>
     <edge id="ns_n1_1_n1_2s" from="n1_1" to="n1_2s" priority="1" type="local">
-        <lane id="ns_n1_1_n1_2s_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="144.20,187.20 144.20,336.40"/>
-        <lane id="ns_n1_1_n1_2s_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="141.60,187.20 141.60,336.40"/>
+        <lane id="ns_n1_1_n1_2s_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="144.20,195.20 144.20,328.40"/>
+        <lane id="ns_n1_1_n1_2s_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="141.60,195.20 141.60,328.40"/>
     </edge>
     <edge id="ns_n1_2n_n1_3" from="n1_2n" to="n1_3" priority="1" type="local">
-        <lane id="ns_n1_2n_n1_3_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="189.20,363.60 189.20,512.80"/>
-        <lane id="ns_n1_2n_n1_3_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="186.60,363.60 186.60,512.80"/>
+        <lane id="ns_n1_2n_n1_3_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="189.20,371.60 189.20,504.80"/>
+        <lane id="ns_n1_2n_n1_3_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="186.60,371.60 186.60,504.80"/>
     </edge>
     <edge id="ns_n1_3_n1_4" from="n1_3" to="n1_4" priority="1" type="local">
-        <lane id="ns_n1_3_n1_4_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="189.20,527.20 189.20,692.80"/>
-        <lane id="ns_n1_3_n1_4_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="186.60,527.20 186.60,692.80"/>
+        <lane id="ns_n1_3_n1_4_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="189.20,535.20 189.20,684.80"/>
+        <lane id="ns_n1_3_n1_4_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="186.60,535.20 186.60,684.80"/>
     </edge>
     <edge id="ns_n2_0_n2_1" from="n2_0" to="n2_1" priority="1" type="local">
-        <lane id="ns_n2_0_n2_1_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="304.20,7.20 304.20,172.80"/>
-        <lane id="ns_n2_0_n2_1_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="301.60,7.20 301.60,172.80"/>
+        <lane id="ns_n2_0_n2_1_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="304.20,15.20 304.20,164.80"/>
+        <lane id="ns_n2_0_n2_1_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="301.60,15.20 301.60,164.80"/>
     </edge>
     <edge id="ns_n2_1_n2_2s" from="n2_1" to="n2_2s" priority="1" type="local">
-        <lane id="ns_n2_1_n2_2s_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="304.20,187.20 304.20,336.40"/>
-        <lane id="ns_n2_1_n2_2s_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="301.60,187.20 301.60,336.40"/>
+        <lane id="ns_n2_1_n2_2s_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="304.20,195.20 304.20,328.40"/>
+        <lane id="ns_n2_1_n2_2s_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="301.60,195.20 301.60,328.40"/>
     </edge>
     <edge id="ns_n2_2s_n2_3" from="n2_2s" to="n2_3" priority="1" type="local">
-        <lane id="ns_n2_2s_n2_3_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="304.20,363.60 304.20,512.80"/>
-        <lane id="ns_n2_2s_n2_3_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="301.60,363.60 301.60,512.80"/>
+        <lane id="ns_n2_2s_n2_3_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="304.20,371.60 304.20,504.80"/>
+        <lane id="ns_n2_2s_n2_3_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="301.60,371.60 301.60,504.80"/>
     </edge>
     <edge id="ns_n2_3_n2_4" from="n2_3" to="n2_4" priority="1" type="local">
-        <lane id="ns_n2_3_n2_4_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="304.20,527.20 304.20,692.80"/>
-        <lane id="ns_n2_3_n2_4_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="301.60,527.20 301.60,692.80"/>
+        <lane id="ns_n2_3_n2_4_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="304.20,535.20 304.20,684.80"/>
+        <lane id="ns_n2_3_n2_4_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="301.60,535.20 301.60,684.80"/>
     </edge>
     <edge id="ns_n3_0_n3_1" from="n3_0" to="n3_1" priority="2" type="avenue2">
-        <lane id="ns_n3_0_n3_1_0" index="0" allow="pedestrian" speed="13.89" length="165.60" width="2.00" shape="457.40,7.20 457.40,172.80"/>
-        <lane id="ns_n3_0_n3_1_1" index="1" disallow="pedestrian" speed="13.89" length="165.60" shape="454.80,7.20 454.80,172.80"/>
-        <lane id="ns_n3_0_n3_1_2" index="2" disallow="pedestrian" speed="13.89" length="165.60" shape="451.60,7.20 451.60,172.80"/>
+        <lane id="ns_n3_0_n3_1_0" index="0" allow="pedestrian" speed="13.89" length="149.60" width="2.00" shape="457.40,15.20 457.40,164.80"/>
+        <lane id="ns_n3_0_n3_1_1" index="1" disallow="pedestrian" speed="13.89" length="149.60" shape="454.80,15.20 454.80,164.80"/>
+        <lane id="ns_n3_0_n3_1_2" index="2" disallow="pedestrian" speed="13.89" length="149.60" shape="451.60,15.20 451.60,164.80"/>
     </edge>
     <edge id="ns_n3_1_n3_2" from="n3_1" to="n3_2" priority="2" type="avenue2">
-        <lane id="ns_n3_1_n3_2_0" index="0" allow="pedestrian" speed="13.89" length="149.20" width="2.00" shape="457.40,187.20 457.40,336.40"/>
-        <lane id="ns_n3_1_n3_2_1" index="1" disallow="pedestrian" speed="13.89" length="149.20" shape="454.80,187.20 454.80,336.40"/>
-        <lane id="ns_n3_1_n3_2_2" index="2" disallow="pedestrian" speed="13.89" length="149.20" shape="451.60,187.20 451.60,336.40"/>
+        <lane id="ns_n3_1_n3_2_0" index="0" allow="pedestrian" speed="13.89" length="133.20" width="2.00" shape="457.40,195.20 457.40,328.40"/>
+        <lane id="ns_n3_1_n3_2_1" index="1" disallow="pedestrian" speed="13.89" length="133.20" shape="454.80,195.20 454.80,328.40"/>
+        <lane id="ns_n3_1_n3_2_2" index="2" disallow="pedestrian" speed="13.89" length="133.20" shape="451.60,195.20 451.60,328.40"/>
     </edge>
     <edge id="ns_n3_2_n3_3" from="n3_2" to="n3_3" priority="2" type="avenue2">
-        <lane id="ns_n3_2_n3_3_0" index="0" allow="pedestrian" speed="13.89" length="149.20" width="2.00" shape="457.40,363.60 457.40,512.80"/>
-        <lane id="ns_n3_2_n3_3_1" index="1" disallow="pedestrian" speed="13.89" length="149.20" shape="454.80,363.60 454.80,512.80"/>
-        <lane id="ns_n3_2_n3_3_2" index="2" disallow="pedestrian" speed="13.89" length="149.20" shape="451.60,363.60 451.60,512.80"/>
+        <lane id="ns_n3_2_n3_3_0" index="0" allow="pedestrian" speed="13.89" length="133.20" width="2.00" shape="457.40,371.60 457.40,504.80"/>
+        <lane id="ns_n3_2_n3_3_1" index="1" disallow="pedestrian" speed="13.89" length="133.20" shape="454.80,371.60 454.80,504.80"/>
+        <lane id="ns_n3_2_n3_3_2" index="2" disallow="pedestrian" speed="13.89" length="133.20" shape="451.60,371.60 451.60,504.80"/>
     </edge>
     <edge id="ns_n3_3_n3_4" from="n3_3" to="n3_4" priority="2" type="avenue2">
-        <lane id="ns_n3_3_n3_4_0" index="0" allow="pedestrian" speed="13.89" length="165.60" width="2.00" shape="457.40,527.20 457.40,692.80"/>
-        <lane id="ns_n3_3_n3_4_1" index="1" disallow="pedestrian" speed="13.89" length="165.60" shape="454.80,527.20 454.80,692.80"/>
-        <lane id="ns_n3_3_n3_4_2" index="2" disallow="pedestrian" speed="13.89" length="165.60" shape="451.60,527.20 451.60,692.80"/>
+        <lane id="ns_n3_3_n3_4_0" index="0" allow="pedestrian" speed="13.89" length="149.60" width="2.00" shape="457.40,535.20 457.40,684.80"/>
+        <lane id="ns_n3_3_n3_4_1" index="1" disallow="pedestrian" speed="13.89" length="149.60" shape="454.80,535.20 454.80,684.80"/>
+        <lane id="ns_n3_3_n3_4_2" index="2" disallow="pedestrian" speed="13.89" length="149.60" shape="451.60,535.20 451.60,684.80"/>
     </edge>
     <edge id="ns_n4_0_n4_1" from="n4_0" to="n4_1" priority="1" type="local">
-        <lane id="ns_n4_0_n4_1_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="614.20,7.20 614.20,172.80"/>
-        <lane id="ns_n4_0_n4_1_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="611.60,7.20 611.60,172.80"/>
+        <lane id="ns_n4_0_n4_1_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="614.20,15.20 614.20,164.80"/>
+        <lane id="ns_n4_0_n4_1_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="611.60,15.20 611.60,164.80"/>
     </edge>
     <edge id="ns_n4_1_n4_2s" from="n4_1" to="n4_2s" priority="1" type="local">
-        <lane id="ns_n4_1_n4_2s_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="614.20,187.20 614.20,336.40"/>
-        <lane id="ns_n4_1_n4_2s_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="611.60,187.20 611.60,336.40"/>
+        <lane id="ns_n4_1_n4_2s_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="614.20,195.20 614.20,328.40"/>
+        <lane id="ns_n4_1_n4_2s_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="611.60,195.20 611.60,328.40"/>
     </edge>
     <edge id="ns_n4_2n_n4_3" from="n4_2n" to="n4_3" priority="1" type="local">
-        <lane id="ns_n4_2n_n4_3_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="564.20,363.60 564.20,512.80"/>
-        <lane id="ns_n4_2n_n4_3_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="561.60,363.60 561.60,512.80"/>
+        <lane id="ns_n4_2n_n4_3_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="564.20,371.60 564.20,504.80"/>
+        <lane id="ns_n4_2n_n4_3_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="561.60,371.60 561.60,504.80"/>
     </edge>
     <edge id="ns_n4_3_n4_4" from="n4_3" to="n4_4" priority="1" type="local">
-        <lane id="ns_n4_3_n4_4_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="564.20,527.20 564.20,692.80"/>
-        <lane id="ns_n4_3_n4_4_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="561.60,527.20 561.60,692.80"/>
+        <lane id="ns_n4_3_n4_4_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="564.20,535.20 564.20,684.80"/>
+        <lane id="ns_n4_3_n4_4_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="561.60,535.20 561.60,684.80"/>
     </edge>
     <edge id="ns_n5_0_n5_1" from="n5_0" to="n5_1" priority="1" type="local">
-        <lane id="ns_n5_0_n5_1_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="764.20,7.20 764.20,172.80"/>
-        <lane id="ns_n5_0_n5_1_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="761.60,7.20 761.60,172.80"/>
+        <lane id="ns_n5_0_n5_1_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="764.20,15.20 764.20,164.80"/>
+        <lane id="ns_n5_0_n5_1_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="761.60,15.20 761.60,164.80"/>
     </edge>
     <edge id="ns_n5_1_n5_2s" from="n5_1" to="n5_2s" priority="1" type="local">
-        <lane id="ns_n5_1_n5_2s_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="764.20,187.20 764.20,336.40"/>
-        <lane id="ns_n5_1_n5_2s_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="761.60,187.20 761.60,336.40"/>
+        <lane id="ns_n5_1_n5_2s_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="764.20,195.20 764.20,328.40"/>
+        <lane id="ns_n5_1_n5_2s_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="761.60,195.20 761.60,328.40"/>
     </edge>
     <edge id="ns_n5_2n_n5_3" from="n5_2n" to="n5_3" priority="1" type="local">
-        <lane id="ns_n5_2n_n5_3_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="804.20,363.60 804.20,512.80"/>
-        <lane id="ns_n5_2n_n5_3_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="801.60,363.60 801.60,512.80"/>
+        <lane id="ns_n5_2n_n5_3_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="804.20,371.60 804.20,504.80"/>
+        <lane id="ns_n5_2n_n5_3_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="801.60,371.60 801.60,504.80"/>
     </edge>
     <edge id="ns_n5_3_n5_4" from="n5_3" to="n5_4" priority="1" type="local">
-        <lane id="ns_n5_3_n5_4_0" index="0" allow="pedestrian" speed="8.33" length="165.60" width="2.00" shape="804.20,527.20 804.20,692.80"/>
-        <lane id="ns_n5_3_n5_4_1" index="1" disallow="pedestrian" speed="8.33" length="165.60" shape="801.60,527.20 801.60,692.80"/>
+        <lane id="ns_n5_3_n5_4_0" index="0" allow="pedestrian" speed="8.33" length="149.60" width="2.00" shape="804.20,535.20 804.20,684.80"/>
+        <lane id="ns_n5_3_n5_4_1" index="1" disallow="pedestrian" speed="8.33" length="149.60" shape="801.60,535.20 801.60,684.80"/>
     </edge>
-    <edge id="ns_n6_0_n6_1" from="n6_0" to="n6_1" priority="1" type="local">
-        <lane id="ns_n6_0_n6_1_0" index="0" allow="pedestrian" speed="8.33" length="167.60" width="2.00" shape="904.20,5.20 904.20,172.80"/>
-        <lane id="ns_n6_0_n6_1_1" index="1" disallow="pedestrian" speed="8.33" length="167.60" shape="901.60,5.20 901.60,172.80"/>
+    <edge id="ns_n6_0_n6_1" from="n6_0" to="n6_1" priority="1" type="local" shape="896.61,5.51 897.18,6.25 897.70,7.02 898.17,7.83 898.60,8.66 898.96,9.52 899.28,10.40 899.54,11.30 899.74,12.21 899.88,13.14 899.97,14.07 900.00,15.00 900.00,180.00">
+        <lane id="ns_n6_0_n6_1_0" index="0" allow="pedestrian" speed="8.33" length="161.98" width="2.00" shape="899.94,2.95 900.59,3.79 901.26,4.79 901.85,5.81 902.40,6.88 902.87,7.99 903.27,9.10 903.61,10.27 903.87,11.45 904.05,12.62 904.16,13.80 904.20,14.93 904.20,164.80"/>
+        <lane id="ns_n6_0_n6_1_1" index="1" disallow="pedestrian" speed="8.33" length="161.98" shape="897.87,4.53 898.48,5.31 899.06,6.17 899.57,7.06 900.05,7.98 900.45,8.94 900.80,9.90 901.09,10.91 901.31,11.92 901.47,12.94 901.57,13.97 901.60,14.97 901.60,164.80"/>
     </edge>
     <edge id="ns_n6_1_n6_2" from="n6_1" to="n6_2" priority="1" type="local">
-        <lane id="ns_n6_1_n6_2_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="904.20,187.20 904.20,336.40"/>
-        <lane id="ns_n6_1_n6_2_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="901.60,187.20 901.60,336.40"/>
+        <lane id="ns_n6_1_n6_2_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="904.20,195.20 904.20,328.40"/>
+        <lane id="ns_n6_1_n6_2_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="901.60,195.20 901.60,328.40"/>
     </edge>
     <edge id="ns_n6_2_n6_3" from="n6_2" to="n6_3" priority="1" type="local">
-        <lane id="ns_n6_2_n6_3_0" index="0" allow="pedestrian" speed="8.33" length="149.20" width="2.00" shape="904.20,363.60 904.20,512.80"/>
-        <lane id="ns_n6_2_n6_3_1" index="1" disallow="pedestrian" speed="8.33" length="149.20" shape="901.60,363.60 901.60,512.80"/>
+        <lane id="ns_n6_2_n6_3_0" index="0" allow="pedestrian" speed="8.33" length="133.20" width="2.00" shape="904.20,371.60 904.20,504.80"/>
+        <lane id="ns_n6_2_n6_3_1" index="1" disallow="pedestrian" speed="8.33" length="133.20" shape="901.60,371.60 901.60,504.80"/>
     </edge>
-    <edge id="ns_n6_3_n6_4" from="n6_3" to="n6_4" priority="1" type="local">
-        <lane id="ns_n6_3_n6_4_0" index="0" allow="pedestrian" speed="8.33" length="167.60" width="2.00" shape="904.20,527.20 904.20,694.80"/>
-        <lane id="ns_n6_3_n6_4_1" index="1" disallow="pedestrian" speed="8.33" length="167.60" shape="901.60,527.20 901.60,694.80"/>
+    <edge id="ns_n6_3_n6_4" from="n6_3" to="n6_4" priority="1" type="local" shape="900.00,520.00 900.00,685.00 899.97,685.93 899.88,686.86 899.74,687.79 899.54,688.70 899.28,689.60 898.96,690.48 898.60,691.34 898.17,692.17 897.70,692.98 897.18,693.75 896.61,694.49">
+        <lane id="ns_n6_3_n6_4_0" index="0" allow="pedestrian" speed="8.33" length="162.00" width="2.00" shape="904.20,535.20 904.20,685.00 904.16,686.20 904.05,687.38 903.87,688.55 903.61,689.73 903.27,690.90 902.87,692.01 902.40,693.12 901.85,694.19 901.26,695.21 900.59,696.21 899.92,697.07"/>
+        <lane id="ns_n6_3_n6_4_1" index="1" disallow="pedestrian" speed="8.33" length="162.00" shape="901.60,535.20 901.60,685.00 901.57,686.03 901.47,687.06 901.31,688.08 901.09,689.09 900.80,690.10 900.45,691.06 900.05,692.02 899.57,692.94 899.06,693.83 898.48,694.69 897.87,695.48"/>
     </edge>
 
-    <junction id="n0_0" type="priority" x="0.00" y="0.00" incLanes="-ns_n0_0_n0_1_0 -ns_n0_0_n0_1_1 -ew_n0_0_n1_0_0 -ew_n0_0_n1_0_1 :n0_0_w1_0" intLanes=":n0_0_0_0 :n0_0_1_0 :n0_0_c0_0" shape="-5.20,5.20 5.20,5.20 5.20,-5.20 2.02,-4.91 -0.58,-4.04 -2.60,-2.60 -4.04,-0.58 -4.91,2.02">
+    <junction id="n0_0" type="priority" x="4.39" y="4.39" incLanes="-ew_n0_0_n1_0_0 -ew_n0_0_n1_0_1 -ns_n0_0_n0_1_0 -ns_n0_0_n0_1_1 :n0_0_w1_0" intLanes=":n0_0_0_0 :n0_0_1_0 :n0_0_c0_0" shape="8.66,7.52 2.34,-0.73 1.55,-0.13 1.25,0.11 1.00,0.33 0.77,0.54 0.56,0.75 0.35,0.97 0.13,1.23 -0.11,1.53 -0.38,1.89 -0.71,2.31 7.51,8.68 7.74,8.39 7.83,8.27 7.91,8.18 7.99,8.09 8.07,8.01 8.16,7.93 8.25,7.85 8.37,7.76">
         <request index="0" response="000" foes="100" cont="0"/>
-        <request index="1" response="100" foes="100" cont="0"/>
-        <request index="2" response="001" foes="011" cont="0"/>
+        <request index="1" response="000" foes="100" cont="0"/>
+        <request index="2" response="011" foes="011" cont="0"/>
     </junction>
-    <junction id="n0_1" type="priority" x="0.00" y="180.00" incLanes="-ns_n0_1_n0_2_0 -ns_n0_1_n0_2_1 -ew_n0_1_n1_1_0 -ew_n0_1_n1_1_1 ns_n0_0_n0_1_0 ns_n0_0_n0_1_1 :n0_1_w1_0 :n0_1_w2_0 :n0_1_w0_0" intLanes=":n0_1_0_0 :n0_1_6_0 :n0_1_2_0 :n0_1_3_0 :n0_1_7_0 :n0_1_5_0 :n0_1_c0_0 :n0_1_c1_0 :n0_1_c2_0" shape="-5.20,187.20 5.20,187.20 5.42,186.09 5.70,185.70 6.09,185.42 6.59,185.26 7.20,185.20 7.20,174.80 6.09,174.58 5.70,174.30 5.42,173.91 5.26,173.41 5.20,172.80 -5.20,172.80">
+    <junction id="n0_1" type="priority" x="0.00" y="180.00" incLanes="-ns_n0_1_n0_2_0 -ns_n0_1_n0_2_1 -ew_n0_1_n1_1_0 -ew_n0_1_n1_1_1 ns_n0_0_n0_1_0 ns_n0_0_n0_1_1 :n0_1_w1_0 :n0_1_w2_0 :n0_1_w0_0" intLanes=":n0_1_0_0 :n0_1_1_0 :n0_1_2_0 :n0_1_3_0 :n0_1_4_0 :n0_1_5_0 :n0_1_c0_0 :n0_1_c1_0 :n0_1_c2_0" shape="-5.20,195.20 5.20,195.20 5.53,191.89 5.94,190.49 6.52,189.25 7.27,188.18 8.18,187.27 9.25,186.52 10.49,185.94 11.89,185.53 13.46,185.28 15.20,185.20 15.20,174.80 11.89,174.47 10.49,174.06 9.25,173.48 8.18,172.73 7.27,171.82 6.52,170.75 5.94,169.51 5.53,168.11 5.28,166.54 5.20,164.80 -5.20,164.80" radius="10.00">
         <request index="0" response="000000000" foes="101001000" cont="0"/>
-        <request index="1" response="010110000" foes="011111000" cont="1"/>
+        <request index="1" response="010110000" foes="011111000" cont="0"/>
         <request index="2" response="001100000" foes="011100000" cont="0"/>
         <request index="3" response="100100011" foes="110100011" cont="0"/>
-        <request index="4" response="010000000" foes="110000010" cont="1"/>
+        <request index="4" response="010000000" foes="110000010" cont="0"/>
         <request index="5" response="000000000" foes="101001110" cont="0"/>
         <request index="6" response="000100011" foes="000100111" cont="0"/>
         <request index="7" response="000001100" foes="000011110" cont="0"/>
         <request index="8" response="000110001" foes="000111001" cont="0"/>
     </junction>
-    <junction id="n0_2" type="priority" x="0.00" y="350.00" incLanes="-ns_n0_2_n0_3_0 -ns_n0_2_n0_3_1 -ew_n0_2_n1_2s_0 -ew_n0_2_n1_2s_1 -ew_n0_2_n1_2s_2 -ew_n0_2_n1_2s_3 ns_n0_1_n0_2_0 ns_n0_1_n0_2_1 :n0_2_w1_0 :n0_2_w2_0 :n0_2_w0_0" intLanes=":n0_2_0_0 :n0_2_1_0 :n0_2_1_1 :n0_2_7_0 :n0_2_4_0 :n0_2_5_0 :n0_2_6_0 :n0_2_c0_0 :n0_2_c1_0 :n0_2_c2_0" shape="-5.20,363.60 5.20,363.60 5.42,362.49 5.70,362.10 6.09,361.82 6.59,361.66 7.20,361.60 7.20,338.40 6.09,338.18 5.70,337.90 5.42,337.51 5.26,337.01 5.20,336.40 -5.20,336.40">
+    <junction id="n0_2" type="priority" x="0.00" y="350.00" incLanes="-ns_n0_2_n0_3_0 -ns_n0_2_n0_3_1 -ew_n0_2_n1_2s_0 -ew_n0_2_n1_2s_1 -ew_n0_2_n1_2s_2 -ew_n0_2_n1_2s_3 ns_n0_1_n0_2_0 ns_n0_1_n0_2_1 :n0_2_w1_0 :n0_2_w2_0 :n0_2_w0_0" intLanes=":n0_2_0_0 :n0_2_1_0 :n0_2_1_1 :n0_2_3_0 :n0_2_4_0 :n0_2_5_0 :n0_2_6_0 :n0_2_c0_0 :n0_2_c1_0 :n0_2_c2_0" shape="-5.20,371.60 5.20,371.60 5.53,368.29 5.94,366.89 6.52,365.65 7.27,364.58 8.18,363.67 9.25,362.92 10.49,362.34 11.89,361.93 13.46,361.68 15.20,361.60 15.20,338.40 11.89,338.07 10.49,337.66 9.25,337.08 8.18,336.33 7.27,335.42 6.52,334.35 5.94,333.11 5.53,331.71 5.28,330.14 5.20,328.40 -5.20,328.40" radius="10.00">
         <request index="0" response="0000010000" foes="1010010000" cont="0"/>
         <request index="1" response="0101010000" foes="0111010000" cont="0"/>
         <request index="2" response="0101010000" foes="0111010000" cont="0"/>
-        <request index="3" response="0010000000" foes="0111000000" cont="1"/>
+        <request index="3" response="0010000000" foes="0111000000" cont="0"/>
         <request index="4" response="1000000000" foes="1101000111" cont="0"/>
         <request index="5" response="0100000000" foes="1100000000" cont="0"/>
         <request index="6" response="0000011000" foes="1010011110" cont="0"/>
@@ -2481,76 +2220,76 @@
         <request index="8" response="0000011000" foes="0000111110" cont="0"/>
         <request index="9" response="0001100001" foes="0001110001" cont="0"/>
     </junction>
-    <junction id="n0_3" type="priority" x="0.00" y="520.00" incLanes="-ns_n0_3_n0_4_0 -ns_n0_3_n0_4_1 -ew_n0_3_n1_3_0 -ew_n0_3_n1_3_1 ns_n0_2_n0_3_0 ns_n0_2_n0_3_1 :n0_3_w1_0 :n0_3_w2_0 :n0_3_w0_0" intLanes=":n0_3_0_0 :n0_3_6_0 :n0_3_2_0 :n0_3_3_0 :n0_3_7_0 :n0_3_5_0 :n0_3_c0_0 :n0_3_c1_0 :n0_3_c2_0" shape="-5.20,527.20 5.20,527.20 5.42,526.09 5.70,525.70 6.09,525.42 6.59,525.26 7.20,525.20 7.20,514.80 6.09,514.58 5.70,514.30 5.42,513.91 5.26,513.41 5.20,512.80 -5.20,512.80">
+    <junction id="n0_3" type="priority" x="0.00" y="520.00" incLanes="-ns_n0_3_n0_4_0 -ns_n0_3_n0_4_1 -ew_n0_3_n1_3_0 -ew_n0_3_n1_3_1 ns_n0_2_n0_3_0 ns_n0_2_n0_3_1 :n0_3_w1_0 :n0_3_w2_0 :n0_3_w0_0" intLanes=":n0_3_0_0 :n0_3_1_0 :n0_3_2_0 :n0_3_3_0 :n0_3_4_0 :n0_3_5_0 :n0_3_c0_0 :n0_3_c1_0 :n0_3_c2_0" shape="-5.20,535.20 5.20,535.20 5.53,531.89 5.94,530.49 6.52,529.25 7.27,528.18 8.18,527.27 9.25,526.52 10.49,525.94 11.89,525.53 13.46,525.28 15.20,525.20 15.20,514.80 11.89,514.47 10.49,514.06 9.25,513.48 8.18,512.73 7.27,511.82 6.52,510.75 5.94,509.51 5.53,508.11 5.28,506.54 5.20,504.80 -5.20,504.80" radius="10.00">
         <request index="0" response="000000000" foes="101001000" cont="0"/>
-        <request index="1" response="010110000" foes="011111000" cont="1"/>
+        <request index="1" response="010110000" foes="011111000" cont="0"/>
         <request index="2" response="001100000" foes="011100000" cont="0"/>
         <request index="3" response="100100011" foes="110100011" cont="0"/>
-        <request index="4" response="010000000" foes="110000010" cont="1"/>
+        <request index="4" response="010000000" foes="110000010" cont="0"/>
         <request index="5" response="000000000" foes="101001110" cont="0"/>
         <request index="6" response="000100011" foes="000100111" cont="0"/>
         <request index="7" response="000001100" foes="000011110" cont="0"/>
         <request index="8" response="000110001" foes="000111001" cont="0"/>
     </junction>
-    <junction id="n0_4" type="priority" x="0.00" y="700.00" incLanes="-ew_n0_4_n1_4_0 -ew_n0_4_n1_4_1 ns_n0_3_n0_4_0 ns_n0_3_n0_4_1 :n0_4_w1_0" intLanes=":n0_4_0_0 :n0_4_1_0 :n0_4_c0_0" shape="5.20,705.20 5.20,694.80 -5.20,694.80 -4.91,697.98 -4.04,700.58 -2.60,702.60 -0.58,704.04 2.02,704.91">
+    <junction id="n0_4" type="priority" x="4.39" y="695.61" incLanes="-ew_n0_4_n1_4_0 -ew_n0_4_n1_4_1 ns_n0_3_n0_4_0 ns_n0_3_n0_4_1 :n0_4_w1_0" intLanes=":n0_4_0_0 :n0_4_1_0 :n0_4_c0_0" shape="2.31,700.71 8.68,692.49 8.39,692.26 8.27,692.17 8.18,692.09 8.09,692.01 8.01,691.93 7.93,691.84 7.85,691.75 7.76,691.63 7.52,691.34 -0.73,697.66 -0.13,698.45 0.11,698.75 0.33,699.00 0.54,699.23 0.75,699.44 0.97,699.65 1.23,699.87 1.53,700.11 1.89,700.38">
         <request index="0" response="000" foes="100" cont="0"/>
-        <request index="1" response="100" foes="100" cont="0"/>
-        <request index="2" response="001" foes="011" cont="0"/>
+        <request index="1" response="000" foes="100" cont="0"/>
+        <request index="2" response="011" foes="011" cont="0"/>
     </junction>
-    <junction id="n1_0" type="priority" x="140.00" y="0.00" incLanes="-ns_n1_0_n1_1_0 -ns_n1_0_n1_1_1 -ew_n1_0_n2_0_0 -ew_n1_0_n2_0_1 ew_n0_0_n1_0_0 ew_n0_0_n1_0_1 :n1_0_w1_0 :n1_0_w2_0 :n1_0_w0_0" intLanes=":n1_0_0_0 :n1_0_1_0 :n1_0_6_0 :n1_0_3_0 :n1_0_4_0 :n1_0_7_0 :n1_0_c0_0 :n1_0_c1_0 :n1_0_c2_0" shape="134.80,7.20 145.20,7.20 145.42,6.09 145.70,5.70 146.09,5.42 146.59,5.26 147.20,5.20 147.20,-5.20 132.80,-5.20 132.80,5.20 133.91,5.42 134.30,5.70 134.58,6.09 134.74,6.59">
+    <junction id="n1_0" type="priority" x="140.00" y="0.00" incLanes="-ns_n1_0_n1_1_0 -ns_n1_0_n1_1_1 -ew_n1_0_n2_0_0 -ew_n1_0_n2_0_1 ew_n0_0_n1_0_0 ew_n0_0_n1_0_1 :n1_0_w1_0 :n1_0_w2_0 :n1_0_w0_0" intLanes=":n1_0_0_0 :n1_0_1_0 :n1_0_2_0 :n1_0_3_0 :n1_0_4_0 :n1_0_5_0 :n1_0_c0_0 :n1_0_c1_0 :n1_0_c2_0" shape="134.80,15.20 145.20,15.20 145.53,11.89 145.94,10.49 146.52,9.25 147.27,8.18 148.18,7.27 149.25,6.52 150.49,5.94 151.89,5.53 153.46,5.28 155.20,5.20 155.20,-5.20 124.80,-5.20 124.80,5.20 128.11,5.53 129.51,5.94 130.75,6.52 131.82,7.27 132.73,8.18 133.48,9.25 134.06,10.49 134.47,11.89 134.72,13.46" radius="10.00">
         <request index="0" response="100001000" foes="101001000" cont="0"/>
         <request index="1" response="010111000" foes="011111000" cont="0"/>
-        <request index="2" response="001000000" foes="011100000" cont="1"/>
+        <request index="2" response="001000000" foes="011100000" cont="0"/>
         <request index="3" response="000000000" foes="110100011" cont="0"/>
         <request index="4" response="000000000" foes="110000010" cont="0"/>
-        <request index="5" response="001001100" foes="101001110" cont="1"/>
+        <request index="5" response="001001100" foes="101001110" cont="0"/>
         <request index="6" response="000000011" foes="000100111" cont="0"/>
         <request index="7" response="000011100" foes="000011110" cont="0"/>
         <request index="8" response="000111000" foes="000111001" cont="0"/>
     </junction>
-    <junction id="n1_1" type="priority" x="140.00" y="180.00" incLanes="-ns_n1_1_n1_2s_0 -ns_n1_1_n1_2s_1 -ew_n1_1_n2_1_0 -ew_n1_1_n2_1_1 ns_n1_0_n1_1_0 ns_n1_0_n1_1_1 ew_n0_1_n1_1_0 ew_n0_1_n1_1_1 :n1_1_w1_0 :n1_1_w2_0 :n1_1_w3_0 :n1_1_w0_0" intLanes=":n1_1_12_0 :n1_1_1_0 :n1_1_13_0 :n1_1_3_0 :n1_1_4_0 :n1_1_5_0 :n1_1_14_0 :n1_1_7_0 :n1_1_15_0 :n1_1_9_0 :n1_1_10_0 :n1_1_11_0 :n1_1_c0_0 :n1_1_c1_0 :n1_1_c2_0 :n1_1_c3_0" shape="134.80,187.20 145.20,187.20 145.42,186.09 145.70,185.70 146.09,185.42 146.59,185.26 147.20,185.20 147.20,174.80 146.09,174.58 145.70,174.30 145.42,173.91 145.26,173.41 145.20,172.80 134.80,172.80 134.58,173.91 134.30,174.30 133.91,174.58 133.41,174.74 132.80,174.80 132.80,185.20 133.91,185.42 134.30,185.70 134.58,186.09 134.74,186.59">
-        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="1"/>
+    <junction id="n1_1" type="priority" x="140.00" y="180.00" incLanes="-ns_n1_1_n1_2s_0 -ns_n1_1_n1_2s_1 -ew_n1_1_n2_1_0 -ew_n1_1_n2_1_1 ns_n1_0_n1_1_0 ns_n1_0_n1_1_1 ew_n0_1_n1_1_0 ew_n0_1_n1_1_1 :n1_1_w1_0 :n1_1_w2_0 :n1_1_w3_0 :n1_1_w0_0" intLanes=":n1_1_0_0 :n1_1_1_0 :n1_1_2_0 :n1_1_3_0 :n1_1_4_0 :n1_1_5_0 :n1_1_6_0 :n1_1_7_0 :n1_1_8_0 :n1_1_9_0 :n1_1_10_0 :n1_1_11_0 :n1_1_c0_0 :n1_1_c1_0 :n1_1_c2_0 :n1_1_c3_0" shape="134.80,195.20 145.20,195.20 145.53,191.89 145.94,190.49 146.52,189.25 147.27,188.18 148.18,187.27 149.25,186.52 150.49,185.94 151.89,185.53 153.46,185.28 155.20,185.20 155.20,174.80 151.89,174.47 150.49,174.06 149.25,173.48 148.18,172.73 147.27,171.82 146.52,170.75 145.94,169.51 145.53,168.11 145.28,166.54 145.20,164.80 134.80,164.80 134.47,168.11 134.06,169.51 133.48,170.75 132.73,171.82 131.82,172.73 130.75,173.48 129.51,174.06 128.11,174.47 126.54,174.72 124.80,174.80 124.80,185.20 128.11,185.53 129.51,185.94 130.75,186.52 131.82,187.27 132.73,188.18 133.48,189.25 134.06,190.49 134.47,191.89 134.72,193.46" radius="10.00">
+        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="0"/>
         <request index="1"  response="0000000000000000" foes="0101111100110000" cont="0"/>
-        <request index="2"  response="0010000111000000" foes="0011110111110000" cont="1"/>
+        <request index="2"  response="0010000011000000" foes="0011110011110000" cont="0"/>
         <request index="3"  response="0001000010000000" foes="0011100010000000" cont="0"/>
         <request index="4"  response="0000000110000111" foes="1010100110000111" cont="0"/>
-        <request index="5"  response="0100111110000110" foes="0110111110000110" cont="0"/>
-        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="1"/>
+        <request index="5"  response="0100011110000110" foes="0110011110000110" cont="0"/>
+        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="0"/>
         <request index="7"  response="0000000000000000" foes="0101110000111100" cont="0"/>
-        <request index="8"  response="1000000000000011" foes="1100110000110111" cont="1"/>
+        <request index="8"  response="1000000000000011" foes="1100110000110011" cont="0"/>
         <request index="9"  response="0100000000000010" foes="1100000000100010" cont="0"/>
         <request index="10" response="0000000111000110" foes="1010000111100110" cont="0"/>
-        <request index="11" response="0001000110011110" foes="1001000110111110" cont="0"/>
+        <request index="11" response="0001000110011110" foes="1001000110011110" cont="0"/>
         <request index="12" response="0000000010000111" foes="0000100010001111" cont="0"/>
         <request index="13" response="0000010000111000" foes="0000010001111100" cont="0"/>
         <request index="14" response="0000000111000010" foes="0000001111100010" cont="0"/>
         <request index="15" response="0000111000010000" foes="0000111100010001" cont="0"/>
     </junction>
-    <junction id="n1_2n" type="priority" x="185.00" y="350.00" incLanes="-ns_n1_2n_n1_3_0 -ns_n1_2n_n1_3_1 -ew_n1_2n_n2_2s_0 -ew_n1_2n_n2_2s_1 -ew_n1_2n_n2_2s_2 -ew_n1_2n_n2_2s_3 ew_n1_2s_n1_2n_0 ew_n1_2s_n1_2n_1 ew_n1_2s_n1_2n_2 ew_n1_2s_n1_2n_3 :n1_2n_w1_0 :n1_2n_w2_0 :n1_2n_w0_0" intLanes=":n1_2n_0_0 :n1_2n_1_0 :n1_2n_1_1 :n1_2n_11_0 :n1_2n_4_0 :n1_2n_4_1 :n1_2n_4_2 :n1_2n_7_0 :n1_2n_7_1 :n1_2n_7_2 :n1_2n_12_0 :n1_2n_c0_0 :n1_2n_c1_0 :n1_2n_c2_0" shape="179.80,363.60 190.20,363.60 190.42,362.49 190.70,362.10 191.09,361.82 191.59,361.66 192.20,361.60 192.20,338.40 177.80,338.40 177.80,361.60 178.91,361.82 179.30,362.10 179.58,362.49 179.74,362.99">
+    <junction id="n1_2n" type="priority" x="185.00" y="350.00" incLanes="-ns_n1_2n_n1_3_0 -ns_n1_2n_n1_3_1 -ew_n1_2n_n2_2s_0 -ew_n1_2n_n2_2s_1 -ew_n1_2n_n2_2s_2 -ew_n1_2n_n2_2s_3 ew_n1_2s_n1_2n_0 ew_n1_2s_n1_2n_1 ew_n1_2s_n1_2n_2 ew_n1_2s_n1_2n_3 :n1_2n_w1_0 :n1_2n_w2_0 :n1_2n_w0_0" intLanes=":n1_2n_0_0 :n1_2n_1_0 :n1_2n_1_1 :n1_2n_3_0 :n1_2n_4_0 :n1_2n_4_1 :n1_2n_4_2 :n1_2n_7_0 :n1_2n_7_1 :n1_2n_7_2 :n1_2n_10_0 :n1_2n_c0_0 :n1_2n_c1_0 :n1_2n_c2_0" shape="179.80,371.60 190.20,371.60 190.53,368.29 190.94,366.89 191.52,365.65 192.27,364.58 193.18,363.67 194.25,362.92 195.49,362.34 196.89,361.93 198.46,361.68 200.20,361.60 200.20,338.40 169.80,338.40 169.80,361.60 173.11,361.93 174.51,362.34 175.75,362.92 176.82,363.67 177.73,364.58 178.48,365.65 179.06,366.89 179.47,368.29 179.72,369.86" radius="10.00">
         <request index="0"  response="10000001110000" foes="10100001110000" cont="0"/>
         <request index="1"  response="01011111110000" foes="01111111110000" cont="0"/>
         <request index="2"  response="01011111110000" foes="01111111110000" cont="0"/>
-        <request index="3"  response="00100000000000" foes="01110000000000" cont="1"/>
+        <request index="3"  response="00100000000000" foes="01110000000000" cont="0"/>
         <request index="4"  response="00000000000000" foes="11010000000111" cont="0"/>
         <request index="5"  response="00000000000000" foes="11010000000111" cont="0"/>
         <request index="6"  response="00000000000000" foes="11010000000111" cont="0"/>
         <request index="7"  response="00000000000000" foes="11000000000110" cont="0"/>
         <request index="8"  response="00000000000000" foes="11000000000110" cont="0"/>
         <request index="9"  response="00000000000000" foes="11000000000110" cont="0"/>
-        <request index="10" response="00100001111000" foes="10100001111110" cont="1"/>
+        <request index="10" response="00100001111000" foes="10100001111110" cont="0"/>
         <request index="11" response="00000000000111" foes="00010000001111" cont="0"/>
         <request index="12" response="00001111111000" foes="00001111111110" cont="0"/>
         <request index="13" response="00011111110000" foes="00011111110001" cont="0"/>
     </junction>
-    <junction id="n1_2s" type="priority" x="140.00" y="350.00" incLanes="-ew_n1_2s_n1_2n_0 -ew_n1_2s_n1_2n_1 -ew_n1_2s_n1_2n_2 -ew_n1_2s_n1_2n_3 ns_n1_1_n1_2s_0 ns_n1_1_n1_2s_1 ew_n0_2_n1_2s_0 ew_n0_2_n1_2s_1 ew_n0_2_n1_2s_2 ew_n0_2_n1_2s_3 :n1_2s_w1_0 :n1_2s_w2_0 :n1_2s_w0_0" intLanes=":n1_2s_0_0 :n1_2s_0_1 :n1_2s_0_2 :n1_2s_11_0 :n1_2s_4_0 :n1_2s_5_0 :n1_2s_5_1 :n1_2s_12_0 :n1_2s_8_0 :n1_2s_8_1 :n1_2s_8_2 :n1_2s_c0_0 :n1_2s_c1_0 :n1_2s_c2_0" shape="147.20,361.60 147.20,338.40 146.09,338.18 145.70,337.90 145.42,337.51 145.26,337.01 145.20,336.40 134.80,336.40 134.58,337.51 134.30,337.90 133.91,338.18 133.41,338.34 132.80,338.40 132.80,361.60">
+    <junction id="n1_2s" type="priority" x="140.00" y="350.00" incLanes="-ew_n1_2s_n1_2n_0 -ew_n1_2s_n1_2n_1 -ew_n1_2s_n1_2n_2 -ew_n1_2s_n1_2n_3 ns_n1_1_n1_2s_0 ns_n1_1_n1_2s_1 ew_n0_2_n1_2s_0 ew_n0_2_n1_2s_1 ew_n0_2_n1_2s_2 ew_n0_2_n1_2s_3 :n1_2s_w1_0 :n1_2s_w2_0 :n1_2s_w0_0" intLanes=":n1_2s_0_0 :n1_2s_0_1 :n1_2s_0_2 :n1_2s_3_0 :n1_2s_4_0 :n1_2s_5_0 :n1_2s_5_1 :n1_2s_7_0 :n1_2s_8_0 :n1_2s_8_1 :n1_2s_8_2 :n1_2s_c0_0 :n1_2s_c1_0 :n1_2s_c2_0" shape="155.20,361.60 155.20,338.40 151.89,338.07 150.49,337.66 149.25,337.08 148.18,336.33 147.27,335.42 146.52,334.35 145.94,333.11 145.53,331.71 145.28,330.14 145.20,328.40 134.80,328.40 134.47,331.71 134.06,333.11 133.48,334.35 132.73,335.42 131.82,336.33 130.75,337.08 129.51,337.66 128.11,338.07 126.54,338.32 124.80,338.40 124.80,361.60" radius="10.00">
         <request index="0"  response="00000000000000" foes="10100001100000" cont="0"/>
         <request index="1"  response="00000000000000" foes="10100001100000" cont="0"/>
         <request index="2"  response="00000000000000" foes="10100001100000" cont="0"/>
-        <request index="3"  response="01011110000000" foes="01111111100000" cont="1"/>
+        <request index="3"  response="01011110000000" foes="01111111100000" cont="0"/>
         <request index="4"  response="00111100000000" foes="01111100000000" cont="0"/>
         <request index="5"  response="10011100001111" foes="11011100001111" cont="0"/>
         <request index="6"  response="10011100001111" foes="11011100001111" cont="0"/>
-        <request index="7"  response="01000000000000" foes="11000000001000" cont="1"/>
+        <request index="7"  response="01000000000000" foes="11000000001000" cont="0"/>
         <request index="8"  response="00000000000000" foes="10100001111000" cont="0"/>
         <request index="9"  response="00000000000000" foes="10100001111000" cont="0"/>
         <request index="10" response="00000000000000" foes="10100001111000" cont="0"/>
@@ -2558,117 +2297,117 @@
         <request index="12" response="00000001110000" foes="00000011111000" cont="0"/>
         <request index="13" response="00011110000111" foes="00011111100111" cont="0"/>
     </junction>
-    <junction id="n1_3" type="priority" x="185.00" y="520.00" incLanes="-ns_n1_3_n1_4_0 -ns_n1_3_n1_4_1 -ew_n1_3_n2_3_0 -ew_n1_3_n2_3_1 ns_n1_2n_n1_3_0 ns_n1_2n_n1_3_1 ew_n0_3_n1_3_0 ew_n0_3_n1_3_1 :n1_3_w1_0 :n1_3_w2_0 :n1_3_w3_0 :n1_3_w0_0" intLanes=":n1_3_12_0 :n1_3_1_0 :n1_3_13_0 :n1_3_3_0 :n1_3_4_0 :n1_3_5_0 :n1_3_14_0 :n1_3_7_0 :n1_3_15_0 :n1_3_9_0 :n1_3_10_0 :n1_3_11_0 :n1_3_c0_0 :n1_3_c1_0 :n1_3_c2_0 :n1_3_c3_0" shape="179.80,527.20 190.20,527.20 190.42,526.09 190.70,525.70 191.09,525.42 191.59,525.26 192.20,525.20 192.20,514.80 191.09,514.58 190.70,514.30 190.42,513.91 190.26,513.41 190.20,512.80 179.80,512.80 179.58,513.91 179.30,514.30 178.91,514.58 178.41,514.74 177.80,514.80 177.80,525.20 178.91,525.42 179.30,525.70 179.58,526.09 179.74,526.59">
-        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="1"/>
+    <junction id="n1_3" type="priority" x="185.00" y="520.00" incLanes="-ns_n1_3_n1_4_0 -ns_n1_3_n1_4_1 -ew_n1_3_n2_3_0 -ew_n1_3_n2_3_1 ns_n1_2n_n1_3_0 ns_n1_2n_n1_3_1 ew_n0_3_n1_3_0 ew_n0_3_n1_3_1 :n1_3_w1_0 :n1_3_w2_0 :n1_3_w3_0 :n1_3_w0_0" intLanes=":n1_3_0_0 :n1_3_1_0 :n1_3_2_0 :n1_3_3_0 :n1_3_4_0 :n1_3_5_0 :n1_3_6_0 :n1_3_7_0 :n1_3_8_0 :n1_3_9_0 :n1_3_10_0 :n1_3_11_0 :n1_3_c0_0 :n1_3_c1_0 :n1_3_c2_0 :n1_3_c3_0" shape="179.80,535.20 190.20,535.20 190.53,531.89 190.94,530.49 191.52,529.25 192.27,528.18 193.18,527.27 194.25,526.52 195.49,525.94 196.89,525.53 198.46,525.28 200.20,525.20 200.20,514.80 196.89,514.47 195.49,514.06 194.25,513.48 193.18,512.73 192.27,511.82 191.52,510.75 190.94,509.51 190.53,508.11 190.28,506.54 190.20,504.80 179.80,504.80 179.47,508.11 179.06,509.51 178.48,510.75 177.73,511.82 176.82,512.73 175.75,513.48 174.51,514.06 173.11,514.47 171.54,514.72 169.80,514.80 169.80,525.20 173.11,525.53 174.51,525.94 175.75,526.52 176.82,527.27 177.73,528.18 178.48,529.25 179.06,530.49 179.47,531.89 179.72,533.46" radius="10.00">
+        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="0"/>
         <request index="1"  response="0000000000000000" foes="0101111100110000" cont="0"/>
-        <request index="2"  response="0010000111000000" foes="0011110111110000" cont="1"/>
+        <request index="2"  response="0010000011000000" foes="0011110011110000" cont="0"/>
         <request index="3"  response="0001000010000000" foes="0011100010000000" cont="0"/>
         <request index="4"  response="0000000110000111" foes="1010100110000111" cont="0"/>
-        <request index="5"  response="0100111110000110" foes="0110111110000110" cont="0"/>
-        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="1"/>
+        <request index="5"  response="0100011110000110" foes="0110011110000110" cont="0"/>
+        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="0"/>
         <request index="7"  response="0000000000000000" foes="0101110000111100" cont="0"/>
-        <request index="8"  response="1000000000000011" foes="1100110000110111" cont="1"/>
+        <request index="8"  response="1000000000000011" foes="1100110000110011" cont="0"/>
         <request index="9"  response="0100000000000010" foes="1100000000100010" cont="0"/>
         <request index="10" response="0000000111000110" foes="1010000111100110" cont="0"/>
-        <request index="11" response="0001000110011110" foes="1001000110111110" cont="0"/>
+        <request index="11" response="0001000110011110" foes="1001000110011110" cont="0"/>
         <request index="12" response="0000000010000111" foes="0000100010001111" cont="0"/>
         <request index="13" response="0000010000111000" foes="0000010001111100" cont="0"/>
         <request index="14" response="0000000111000010" foes="0000001111100010" cont="0"/>
         <request index="15" response="0000111000010000" foes="0000111100010001" cont="0"/>
     </junction>
-    <junction id="n1_4" type="priority" x="185.00" y="700.00" incLanes="-ew_n1_4_n2_4_0 -ew_n1_4_n2_4_1 ns_n1_3_n1_4_0 ns_n1_3_n1_4_1 ew_n0_4_n1_4_0 ew_n0_4_n1_4_1 :n1_4_w1_0 :n1_4_w2_0 :n1_4_w0_0" intLanes=":n1_4_0_0 :n1_4_6_0 :n1_4_2_0 :n1_4_3_0 :n1_4_7_0 :n1_4_5_0 :n1_4_c0_0 :n1_4_c1_0 :n1_4_c2_0" shape="192.20,705.20 192.20,694.80 191.09,694.58 190.70,694.30 190.42,693.91 190.26,693.41 190.20,692.80 179.80,692.80 179.58,693.91 179.30,694.30 178.91,694.58 178.41,694.74 177.80,694.80 177.80,705.20">
+    <junction id="n1_4" type="priority" x="185.00" y="700.00" incLanes="-ew_n1_4_n2_4_0 -ew_n1_4_n2_4_1 ns_n1_3_n1_4_0 ns_n1_3_n1_4_1 ew_n0_4_n1_4_0 ew_n0_4_n1_4_1 :n1_4_w1_0 :n1_4_w2_0 :n1_4_w0_0" intLanes=":n1_4_0_0 :n1_4_1_0 :n1_4_2_0 :n1_4_3_0 :n1_4_4_0 :n1_4_5_0 :n1_4_c0_0 :n1_4_c1_0 :n1_4_c2_0" shape="200.20,705.20 200.20,694.80 196.89,694.47 195.49,694.06 194.25,693.48 193.18,692.73 192.27,691.82 191.52,690.75 190.94,689.51 190.53,688.11 190.28,686.54 190.20,684.80 179.80,684.80 179.47,688.11 179.06,689.51 178.48,690.75 177.73,691.82 176.82,692.73 175.75,693.48 174.51,694.06 173.11,694.47 171.54,694.72 169.80,694.80 169.80,705.20" radius="10.00">
         <request index="0" response="000000000" foes="101001000" cont="0"/>
-        <request index="1" response="010110000" foes="011111000" cont="1"/>
+        <request index="1" response="010110000" foes="011111000" cont="0"/>
         <request index="2" response="001100000" foes="011100000" cont="0"/>
         <request index="3" response="100100011" foes="110100011" cont="0"/>
-        <request index="4" response="010000000" foes="110000010" cont="1"/>
+        <request index="4" response="010000000" foes="110000010" cont="0"/>
         <request index="5" response="000000000" foes="101001110" cont="0"/>
         <request index="6" response="000100011" foes="000100111" cont="0"/>
         <request index="7" response="000001100" foes="000011110" cont="0"/>
         <request index="8" response="000110001" foes="000111001" cont="0"/>
     </junction>
-    <junction id="n2_0" type="priority" x="300.00" y="0.00" incLanes="-ns_n2_0_n2_1_0 -ns_n2_0_n2_1_1 -ew_n2_0_n3_0_0 -ew_n2_0_n3_0_1 ew_n1_0_n2_0_0 ew_n1_0_n2_0_1 :n2_0_w1_0 :n2_0_w2_0 :n2_0_w0_0" intLanes=":n2_0_0_0 :n2_0_1_0 :n2_0_6_0 :n2_0_3_0 :n2_0_4_0 :n2_0_7_0 :n2_0_c0_0 :n2_0_c1_0 :n2_0_c2_0" shape="294.80,7.20 305.20,7.20 305.42,6.09 305.70,5.70 306.09,5.42 306.59,5.26 307.20,5.20 307.20,-5.20 292.80,-5.20 292.80,5.20 293.91,5.42 294.30,5.70 294.58,6.09 294.74,6.59">
+    <junction id="n2_0" type="priority" x="300.00" y="0.00" incLanes="-ns_n2_0_n2_1_0 -ns_n2_0_n2_1_1 -ew_n2_0_n3_0_0 -ew_n2_0_n3_0_1 ew_n1_0_n2_0_0 ew_n1_0_n2_0_1 :n2_0_w1_0 :n2_0_w2_0 :n2_0_w0_0" intLanes=":n2_0_0_0 :n2_0_1_0 :n2_0_2_0 :n2_0_3_0 :n2_0_4_0 :n2_0_5_0 :n2_0_c0_0 :n2_0_c1_0 :n2_0_c2_0" shape="294.80,15.20 305.20,15.20 305.53,11.89 305.94,10.49 306.52,9.25 307.27,8.18 308.18,7.27 309.25,6.52 310.49,5.94 311.89,5.53 313.46,5.28 315.20,5.20 315.20,-5.20 284.80,-5.20 284.80,5.20 288.11,5.53 289.51,5.94 290.75,6.52 291.82,7.27 292.73,8.18 293.48,9.25 294.06,10.49 294.47,11.89 294.72,13.46" radius="10.00">
         <request index="0" response="100001000" foes="101001000" cont="0"/>
         <request index="1" response="010111000" foes="011111000" cont="0"/>
-        <request index="2" response="001000000" foes="011100000" cont="1"/>
+        <request index="2" response="001000000" foes="011100000" cont="0"/>
         <request index="3" response="000000000" foes="110100011" cont="0"/>
         <request index="4" response="000000000" foes="110000010" cont="0"/>
-        <request index="5" response="001001100" foes="101001110" cont="1"/>
+        <request index="5" response="001001100" foes="101001110" cont="0"/>
         <request index="6" response="000000011" foes="000100111" cont="0"/>
         <request index="7" response="000011100" foes="000011110" cont="0"/>
         <request index="8" response="000111000" foes="000111001" cont="0"/>
     </junction>
-    <junction id="n2_1" type="priority" x="300.00" y="180.00" incLanes="-ns_n2_1_n2_2s_0 -ns_n2_1_n2_2s_1 -ew_n2_1_n3_1_0 -ew_n2_1_n3_1_1 ns_n2_0_n2_1_0 ns_n2_0_n2_1_1 ew_n1_1_n2_1_0 ew_n1_1_n2_1_1 :n2_1_w1_0 :n2_1_w2_0 :n2_1_w3_0 :n2_1_w0_0" intLanes=":n2_1_12_0 :n2_1_1_0 :n2_1_13_0 :n2_1_3_0 :n2_1_4_0 :n2_1_5_0 :n2_1_14_0 :n2_1_7_0 :n2_1_15_0 :n2_1_9_0 :n2_1_10_0 :n2_1_11_0 :n2_1_c0_0 :n2_1_c1_0 :n2_1_c2_0 :n2_1_c3_0" shape="294.80,187.20 305.20,187.20 305.42,186.09 305.70,185.70 306.09,185.42 306.59,185.26 307.20,185.20 307.20,174.80 306.09,174.58 305.70,174.30 305.42,173.91 305.26,173.41 305.20,172.80 294.80,172.80 294.58,173.91 294.30,174.30 293.91,174.58 293.41,174.74 292.80,174.80 292.80,185.20 293.91,185.42 294.30,185.70 294.58,186.09 294.74,186.59">
-        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="1"/>
+    <junction id="n2_1" type="priority" x="300.00" y="180.00" incLanes="-ns_n2_1_n2_2s_0 -ns_n2_1_n2_2s_1 -ew_n2_1_n3_1_0 -ew_n2_1_n3_1_1 ns_n2_0_n2_1_0 ns_n2_0_n2_1_1 ew_n1_1_n2_1_0 ew_n1_1_n2_1_1 :n2_1_w1_0 :n2_1_w2_0 :n2_1_w3_0 :n2_1_w0_0" intLanes=":n2_1_0_0 :n2_1_1_0 :n2_1_2_0 :n2_1_3_0 :n2_1_4_0 :n2_1_5_0 :n2_1_6_0 :n2_1_7_0 :n2_1_8_0 :n2_1_9_0 :n2_1_10_0 :n2_1_11_0 :n2_1_c0_0 :n2_1_c1_0 :n2_1_c2_0 :n2_1_c3_0" shape="294.80,195.20 305.20,195.20 305.53,191.89 305.94,190.49 306.52,189.25 307.27,188.18 308.18,187.27 309.25,186.52 310.49,185.94 311.89,185.53 313.46,185.28 315.20,185.20 315.20,174.80 311.89,174.47 310.49,174.06 309.25,173.48 308.18,172.73 307.27,171.82 306.52,170.75 305.94,169.51 305.53,168.11 305.28,166.54 305.20,164.80 294.80,164.80 294.47,168.11 294.06,169.51 293.48,170.75 292.73,171.82 291.82,172.73 290.75,173.48 289.51,174.06 288.11,174.47 286.54,174.72 284.80,174.80 284.80,185.20 288.11,185.53 289.51,185.94 290.75,186.52 291.82,187.27 292.73,188.18 293.48,189.25 294.06,190.49 294.47,191.89 294.72,193.46" radius="10.00">
+        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="0"/>
         <request index="1"  response="0000000000000000" foes="0101111100110000" cont="0"/>
-        <request index="2"  response="0010000111000000" foes="0011110111110000" cont="1"/>
+        <request index="2"  response="0010000011000000" foes="0011110011110000" cont="0"/>
         <request index="3"  response="0001000010000000" foes="0011100010000000" cont="0"/>
         <request index="4"  response="0000000110000111" foes="1010100110000111" cont="0"/>
-        <request index="5"  response="0100111110000110" foes="0110111110000110" cont="0"/>
-        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="1"/>
+        <request index="5"  response="0100011110000110" foes="0110011110000110" cont="0"/>
+        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="0"/>
         <request index="7"  response="0000000000000000" foes="0101110000111100" cont="0"/>
-        <request index="8"  response="1000000000000011" foes="1100110000110111" cont="1"/>
+        <request index="8"  response="1000000000000011" foes="1100110000110011" cont="0"/>
         <request index="9"  response="0100000000000010" foes="1100000000100010" cont="0"/>
         <request index="10" response="0000000111000110" foes="1010000111100110" cont="0"/>
-        <request index="11" response="0001000110011110" foes="1001000110111110" cont="0"/>
+        <request index="11" response="0001000110011110" foes="1001000110011110" cont="0"/>
         <request index="12" response="0000000010000111" foes="0000100010001111" cont="0"/>
         <request index="13" response="0000010000111000" foes="0000010001111100" cont="0"/>
         <request index="14" response="0000000111000010" foes="0000001111100010" cont="0"/>
         <request index="15" response="0000111000010000" foes="0000111100010001" cont="0"/>
     </junction>
-    <junction id="n2_2s" type="priority" x="300.00" y="350.00" incLanes="-ns_n2_2s_n2_3_0 -ns_n2_2s_n2_3_1 -ew_n2_2s_n3_2_0 -ew_n2_2s_n3_2_1 -ew_n2_2s_n3_2_2 -ew_n2_2s_n3_2_3 ns_n2_1_n2_2s_0 ns_n2_1_n2_2s_1 ew_n1_2n_n2_2s_0 ew_n1_2n_n2_2s_1 ew_n1_2n_n2_2s_2 ew_n1_2n_n2_2s_3 :n2_2s_w1_0 :n2_2s_w2_0 :n2_2s_w3_0 :n2_2s_w0_0" intLanes=":n2_2s_0_0 :n2_2s_1_0 :n2_2s_2_0 :n2_2s_16_0 :n2_2s_4_0 :n2_2s_4_1 :n2_2s_4_2 :n2_2s_17_0 :n2_2s_8_0 :n2_2s_9_0 :n2_2s_10_0 :n2_2s_18_0 :n2_2s_12_0 :n2_2s_12_1 :n2_2s_12_2 :n2_2s_19_0 :n2_2s_c0_0 :n2_2s_c1_0 :n2_2s_c2_0 :n2_2s_c3_0" shape="294.80,363.60 305.20,363.60 305.42,362.49 305.70,362.10 306.09,361.82 306.59,361.66 307.20,361.60 307.20,338.40 306.09,338.18 305.70,337.90 305.42,337.51 305.26,337.01 305.20,336.40 294.80,336.40 294.58,337.51 294.30,337.90 293.91,338.18 293.41,338.34 292.80,338.40 292.80,361.60 293.91,361.82 294.30,362.10 294.58,362.49 294.74,362.99">
+    <junction id="n2_2s" type="priority" x="300.00" y="350.00" incLanes="-ns_n2_2s_n2_3_0 -ns_n2_2s_n2_3_1 -ew_n2_2s_n3_2_0 -ew_n2_2s_n3_2_1 -ew_n2_2s_n3_2_2 -ew_n2_2s_n3_2_3 ns_n2_1_n2_2s_0 ns_n2_1_n2_2s_1 ew_n1_2n_n2_2s_0 ew_n1_2n_n2_2s_1 ew_n1_2n_n2_2s_2 ew_n1_2n_n2_2s_3 :n2_2s_w1_0 :n2_2s_w2_0 :n2_2s_w3_0 :n2_2s_w0_0" intLanes=":n2_2s_0_0 :n2_2s_1_0 :n2_2s_2_0 :n2_2s_3_0 :n2_2s_4_0 :n2_2s_4_1 :n2_2s_4_2 :n2_2s_7_0 :n2_2s_8_0 :n2_2s_9_0 :n2_2s_10_0 :n2_2s_11_0 :n2_2s_12_0 :n2_2s_12_1 :n2_2s_12_2 :n2_2s_15_0 :n2_2s_c0_0 :n2_2s_c1_0 :n2_2s_c2_0 :n2_2s_c3_0" shape="294.80,371.60 305.20,371.60 305.53,368.29 305.94,366.89 306.52,365.65 307.27,364.58 308.18,363.67 309.25,362.92 310.49,362.34 311.89,361.93 313.46,361.68 315.20,361.60 315.20,338.40 311.89,338.07 310.49,337.66 309.25,337.08 308.18,336.33 307.27,335.42 306.52,334.35 305.94,333.11 305.53,331.71 305.28,330.14 305.20,328.40 294.80,328.40 294.47,331.71 294.06,333.11 293.48,334.35 292.73,335.42 291.82,336.33 290.75,337.08 289.51,337.66 288.11,338.07 286.54,338.32 284.80,338.40 284.80,361.60 288.11,361.93 289.51,362.34 290.75,362.92 291.82,363.67 292.73,364.58 293.48,365.65 294.06,366.89 294.47,368.29 294.72,369.86" radius="10.00">
         <request index="0"  response="10000000000001110000" foes="10010000000001110000" cont="0"/>
         <request index="1"  response="00001111100011110000" foes="01011111110011110000" cont="0"/>
         <request index="2"  response="00101111001011110000" foes="00111111001011110000" cont="0"/>
-        <request index="3"  response="00010000000000000000" foes="00111000001000000000" cont="1"/>
+        <request index="3"  response="00010000000000000000" foes="00111000001000000000" cont="0"/>
         <request index="4"  response="00000000000000000000" foes="10101000011000000111" cont="0"/>
         <request index="5"  response="00000000000000000000" foes="10101000011000000111" cont="0"/>
         <request index="6"  response="00000000000000000000" foes="10101000011000000111" cont="0"/>
-        <request index="7"  response="01000111100000000000" foes="01100111111000000110" cont="1"/>
+        <request index="7"  response="01000111100000000000" foes="01100111111000000110" cont="0"/>
         <request index="8"  response="00100111000000000000" foes="01100111000000000000" cont="0"/>
         <request index="9"  response="00001111000011111000" foes="01011111000011111100" cont="0"/>
         <request index="10" response="10001111000011110010" foes="11001111000011110010" cont="0"/>
-        <request index="11" response="01000000000000000000" foes="11000000000010000010" cont="1"/>
+        <request index="11" response="01000000000000000000" foes="11000000000010000010" cont="0"/>
         <request index="12" response="00000000000000000000" foes="10100000011110000110" cont="0"/>
         <request index="13" response="00000000000000000000" foes="10100000011110000110" cont="0"/>
         <request index="14" response="00000000000000000000" foes="10100000011110000110" cont="0"/>
-        <request index="15" response="00010000000001111000" foes="10010000011001111110" cont="1"/>
+        <request index="15" response="00010000000001111000" foes="10010000011001111110" cont="0"/>
         <request index="16" response="00000000001000000111" foes="00001000001000001111" cont="0"/>
         <request index="17" response="00000111000011111000" foes="00000111000111111100" cont="0"/>
         <request index="18" response="00000000011100000010" foes="00000000111110000010" cont="0"/>
         <request index="19" response="00001111100001110000" foes="00001111110001110001" cont="0"/>
     </junction>
-    <junction id="n2_3" type="priority" x="300.00" y="520.00" incLanes="-ns_n2_3_n2_4_0 -ns_n2_3_n2_4_1 -ew_n2_3_n3_3_0 -ew_n2_3_n3_3_1 ns_n2_2s_n2_3_0 ns_n2_2s_n2_3_1 ew_n1_3_n2_3_0 ew_n1_3_n2_3_1 :n2_3_w1_0 :n2_3_w2_0 :n2_3_w3_0 :n2_3_w0_0" intLanes=":n2_3_12_0 :n2_3_1_0 :n2_3_13_0 :n2_3_3_0 :n2_3_4_0 :n2_3_5_0 :n2_3_14_0 :n2_3_7_0 :n2_3_15_0 :n2_3_9_0 :n2_3_10_0 :n2_3_11_0 :n2_3_c0_0 :n2_3_c1_0 :n2_3_c2_0 :n2_3_c3_0" shape="294.80,527.20 305.20,527.20 305.42,526.09 305.70,525.70 306.09,525.42 306.59,525.26 307.20,525.20 307.20,514.80 306.09,514.58 305.70,514.30 305.42,513.91 305.26,513.41 305.20,512.80 294.80,512.80 294.58,513.91 294.30,514.30 293.91,514.58 293.41,514.74 292.80,514.80 292.80,525.20 293.91,525.42 294.30,525.70 294.58,526.09 294.74,526.59">
-        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="1"/>
+    <junction id="n2_3" type="priority" x="300.00" y="520.00" incLanes="-ns_n2_3_n2_4_0 -ns_n2_3_n2_4_1 -ew_n2_3_n3_3_0 -ew_n2_3_n3_3_1 ns_n2_2s_n2_3_0 ns_n2_2s_n2_3_1 ew_n1_3_n2_3_0 ew_n1_3_n2_3_1 :n2_3_w1_0 :n2_3_w2_0 :n2_3_w3_0 :n2_3_w0_0" intLanes=":n2_3_0_0 :n2_3_1_0 :n2_3_2_0 :n2_3_3_0 :n2_3_4_0 :n2_3_5_0 :n2_3_6_0 :n2_3_7_0 :n2_3_8_0 :n2_3_9_0 :n2_3_10_0 :n2_3_11_0 :n2_3_c0_0 :n2_3_c1_0 :n2_3_c2_0 :n2_3_c3_0" shape="294.80,535.20 305.20,535.20 305.53,531.89 305.94,530.49 306.52,529.25 307.27,528.18 308.18,527.27 309.25,526.52 310.49,525.94 311.89,525.53 313.46,525.28 315.20,525.20 315.20,514.80 311.89,514.47 310.49,514.06 309.25,513.48 308.18,512.73 307.27,511.82 306.52,510.75 305.94,509.51 305.53,508.11 305.28,506.54 305.20,504.80 294.80,504.80 294.47,508.11 294.06,509.51 293.48,510.75 292.73,511.82 291.82,512.73 290.75,513.48 289.51,514.06 288.11,514.47 286.54,514.72 284.80,514.80 284.80,525.20 288.11,525.53 289.51,525.94 290.75,526.52 291.82,527.27 292.73,528.18 293.48,529.25 294.06,530.49 294.47,531.89 294.72,533.46" radius="10.00">
+        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="0"/>
         <request index="1"  response="0000000000000000" foes="0101111100110000" cont="0"/>
-        <request index="2"  response="0010000111000000" foes="0011110111110000" cont="1"/>
+        <request index="2"  response="0010000011000000" foes="0011110011110000" cont="0"/>
         <request index="3"  response="0001000010000000" foes="0011100010000000" cont="0"/>
         <request index="4"  response="0000000110000111" foes="1010100110000111" cont="0"/>
-        <request index="5"  response="0100111110000110" foes="0110111110000110" cont="0"/>
-        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="1"/>
+        <request index="5"  response="0100011110000110" foes="0110011110000110" cont="0"/>
+        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="0"/>
         <request index="7"  response="0000000000000000" foes="0101110000111100" cont="0"/>
-        <request index="8"  response="1000000000000011" foes="1100110000110111" cont="1"/>
+        <request index="8"  response="1000000000000011" foes="1100110000110011" cont="0"/>
         <request index="9"  response="0100000000000010" foes="1100000000100010" cont="0"/>
         <request index="10" response="0000000111000110" foes="1010000111100110" cont="0"/>
-        <request index="11" response="0001000110011110" foes="1001000110111110" cont="0"/>
+        <request index="11" response="0001000110011110" foes="1001000110011110" cont="0"/>
         <request index="12" response="0000000010000111" foes="0000100010001111" cont="0"/>
         <request index="13" response="0000010000111000" foes="0000010001111100" cont="0"/>
         <request index="14" response="0000000111000010" foes="0000001111100010" cont="0"/>
         <request index="15" response="0000111000010000" foes="0000111100010001" cont="0"/>
     </junction>
-    <junction id="n2_4" type="priority" x="300.00" y="700.00" incLanes="-ew_n2_4_n3_4_0 -ew_n2_4_n3_4_1 ns_n2_3_n2_4_0 ns_n2_3_n2_4_1 ew_n1_4_n2_4_0 ew_n1_4_n2_4_1 :n2_4_w1_0 :n2_4_w2_0 :n2_4_w0_0" intLanes=":n2_4_0_0 :n2_4_6_0 :n2_4_2_0 :n2_4_3_0 :n2_4_7_0 :n2_4_5_0 :n2_4_c0_0 :n2_4_c1_0 :n2_4_c2_0" shape="307.20,705.20 307.20,694.80 306.09,694.58 305.70,694.30 305.42,693.91 305.26,693.41 305.20,692.80 294.80,692.80 294.58,693.91 294.30,694.30 293.91,694.58 293.41,694.74 292.80,694.80 292.80,705.20">
+    <junction id="n2_4" type="priority" x="300.00" y="700.00" incLanes="-ew_n2_4_n3_4_0 -ew_n2_4_n3_4_1 ns_n2_3_n2_4_0 ns_n2_3_n2_4_1 ew_n1_4_n2_4_0 ew_n1_4_n2_4_1 :n2_4_w1_0 :n2_4_w2_0 :n2_4_w0_0" intLanes=":n2_4_0_0 :n2_4_1_0 :n2_4_2_0 :n2_4_3_0 :n2_4_4_0 :n2_4_5_0 :n2_4_c0_0 :n2_4_c1_0 :n2_4_c2_0" shape="315.20,705.20 315.20,694.80 311.89,694.47 310.49,694.06 309.25,693.48 308.18,692.73 307.27,691.82 306.52,690.75 305.94,689.51 305.53,688.11 305.28,686.54 305.20,684.80 294.80,684.80 294.47,688.11 294.06,689.51 293.48,690.75 292.73,691.82 291.82,692.73 290.75,693.48 289.51,694.06 288.11,694.47 286.54,694.72 284.80,694.80 284.80,705.20" radius="10.00">
         <request index="0" response="000000000" foes="101001000" cont="0"/>
-        <request index="1" response="010110000" foes="011111000" cont="1"/>
+        <request index="1" response="010110000" foes="011111000" cont="0"/>
         <request index="2" response="001100000" foes="011100000" cont="0"/>
         <request index="3" response="100100011" foes="110100011" cont="0"/>
-        <request index="4" response="010000000" foes="110000010" cont="1"/>
+        <request index="4" response="010000000" foes="110000010" cont="0"/>
         <request index="5" response="000000000" foes="101001110" cont="0"/>
         <request index="6" response="000100011" foes="000100111" cont="0"/>
         <request index="7" response="000001100" foes="000011110" cont="0"/>
         <request index="8" response="000110001" foes="000111001" cont="0"/>
     </junction>
-    <junction id="n3_0" type="priority" x="450.00" y="0.00" incLanes="-ns_n3_0_n3_1_0 -ns_n3_0_n3_1_1 -ns_n3_0_n3_1_2 -ew_n3_0_n4_0_0 -ew_n3_0_n4_0_1 ew_n2_0_n3_0_0 ew_n2_0_n3_0_1 :n3_0_w1_0 :n3_0_w2_0 :n3_0_w0_0" intLanes=":n3_0_6_0 :n3_0_1_0 :n3_0_2_0 :n3_0_3_0 :n3_0_4_0 :n3_0_5_0 :n3_0_c0_0 :n3_0_c1_0 :n3_0_c2_0" shape="441.60,7.20 458.40,7.20 458.62,6.09 458.90,5.70 459.29,5.42 459.79,5.26 460.40,5.20 460.40,-5.20 439.60,-5.20 439.60,5.20 440.71,5.42 441.10,5.70 441.38,6.09 441.54,6.59">
-        <request index="0" response="100000000" foes="101001000" cont="1"/>
+    <junction id="n3_0" type="priority" x="450.00" y="0.00" incLanes="-ns_n3_0_n3_1_0 -ns_n3_0_n3_1_1 -ns_n3_0_n3_1_2 -ew_n3_0_n4_0_0 -ew_n3_0_n4_0_1 ew_n2_0_n3_0_0 ew_n2_0_n3_0_1 :n3_0_w1_0 :n3_0_w2_0 :n3_0_w0_0" intLanes=":n3_0_0_0 :n3_0_1_0 :n3_0_2_0 :n3_0_3_0 :n3_0_4_0 :n3_0_5_0 :n3_0_c0_0 :n3_0_c1_0 :n3_0_c2_0" shape="441.60,15.20 458.40,15.20 458.73,11.89 459.14,10.49 459.72,9.25 460.47,8.18 461.38,7.27 462.45,6.52 463.69,5.94 465.09,5.53 466.66,5.28 468.40,5.20 468.40,-5.20 431.60,-5.20 431.60,5.20 434.91,5.53 436.31,5.94 437.55,6.52 438.62,7.27 439.53,8.18 440.28,9.25 440.86,10.49 441.27,11.89 441.52,13.46" radius="10.00">
+        <request index="0" response="100000000" foes="101001000" cont="0"/>
         <request index="1" response="010000000" foes="011111000" cont="0"/>
         <request index="2" response="001000000" foes="011000000" cont="0"/>
         <request index="3" response="000000011" foes="110100011" cont="0"/>
@@ -2678,18 +2417,18 @@
         <request index="7" response="000011100" foes="000011110" cont="0"/>
         <request index="8" response="000111000" foes="000111001" cont="0"/>
     </junction>
-    <junction id="n3_1" type="priority" x="450.00" y="180.00" incLanes="-ns_n3_1_n3_2_0 -ns_n3_1_n3_2_1 -ns_n3_1_n3_2_2 -ew_n3_1_n4_1_0 -ew_n3_1_n4_1_1 ns_n3_0_n3_1_0 ns_n3_0_n3_1_1 ns_n3_0_n3_1_2 ew_n2_1_n3_1_0 ew_n2_1_n3_1_1 :n3_1_w1_0 :n3_1_w2_0 :n3_1_w3_0 :n3_1_w0_0" intLanes=":n3_1_14_0 :n3_1_1_0 :n3_1_1_1 :n3_1_15_0 :n3_1_4_0 :n3_1_5_0 :n3_1_6_0 :n3_1_16_0 :n3_1_8_0 :n3_1_8_1 :n3_1_17_0 :n3_1_11_0 :n3_1_12_0 :n3_1_13_0 :n3_1_c0_0 :n3_1_c1_0 :n3_1_c2_0 :n3_1_c3_0" shape="441.60,187.20 458.40,187.20 458.62,186.09 458.90,185.70 459.29,185.42 459.79,185.26 460.40,185.20 460.40,174.80 459.29,174.58 458.90,174.30 458.62,173.91 458.46,173.41 458.40,172.80 441.60,172.80 441.38,173.91 441.10,174.30 440.71,174.58 440.21,174.74 439.60,174.80 439.60,185.20 440.71,185.42 441.10,185.70 441.38,186.09 441.54,186.59">
-        <request index="0"  response="100000000000000000" foes="100100010000100000" cont="1"/>
+    <junction id="n3_1" type="priority" x="450.00" y="180.00" incLanes="-ns_n3_1_n3_2_0 -ns_n3_1_n3_2_1 -ns_n3_1_n3_2_2 -ew_n3_1_n4_1_0 -ew_n3_1_n4_1_1 ns_n3_0_n3_1_0 ns_n3_0_n3_1_1 ns_n3_0_n3_1_2 ew_n2_1_n3_1_0 ew_n2_1_n3_1_1 :n3_1_w1_0 :n3_1_w2_0 :n3_1_w3_0 :n3_1_w0_0" intLanes=":n3_1_0_0 :n3_1_1_0 :n3_1_1_1 :n3_1_3_0 :n3_1_4_0 :n3_1_5_0 :n3_1_6_0 :n3_1_7_0 :n3_1_8_0 :n3_1_8_1 :n3_1_10_0 :n3_1_11_0 :n3_1_12_0 :n3_1_13_0 :n3_1_c0_0 :n3_1_c1_0 :n3_1_c2_0 :n3_1_c3_0" shape="441.60,195.20 458.40,195.20 458.73,191.89 459.14,190.49 459.72,189.25 460.47,188.18 461.38,187.27 462.45,186.52 463.69,185.94 465.09,185.53 466.66,185.28 468.40,185.20 468.40,174.80 465.09,174.47 463.69,174.06 462.45,173.48 461.38,172.73 460.47,171.82 459.72,170.75 459.14,169.51 458.73,168.11 458.48,166.54 458.40,164.80 441.60,164.80 441.27,168.11 440.86,169.51 440.28,170.75 439.53,171.82 438.62,172.73 437.55,173.48 436.31,174.06 434.91,174.47 433.34,174.72 431.60,174.80 431.60,185.20 434.91,185.53 436.31,185.94 437.55,186.52 438.62,187.27 439.53,188.18 440.28,189.25 440.86,190.49 441.27,191.89 441.52,193.46" radius="10.00">
+        <request index="0"  response="100000000000000000" foes="100100010000100000" cont="0"/>
         <request index="1"  response="000000000000000000" foes="010111110001100000" cont="0"/>
         <request index="2"  response="000000000000000000" foes="010111110001100000" cont="0"/>
-        <request index="3"  response="001000001110000000" foes="001111001111100000" cont="1"/>
+        <request index="3"  response="001000001110000000" foes="001111001111100000" cont="0"/>
         <request index="4"  response="000100001100000000" foes="001100001100000000" cont="0"/>
         <request index="5"  response="000000011100001111" foes="101010011100001111" cont="0"/>
         <request index="6"  response="010001011100001110" foes="011001011100001110" cont="0"/>
-        <request index="7"  response="001000000000000000" foes="011001000000001000" cont="1"/>
+        <request index="7"  response="001000000000000000" foes="011001000000001000" cont="0"/>
         <request index="8"  response="000000000000000000" foes="010111000001111000" cont="0"/>
         <request index="9"  response="000000000000000000" foes="010111000001111000" cont="0"/>
-        <request index="10" response="100000000000000111" foes="110011000001100111" cont="1"/>
+        <request index="10" response="100000000000000111" foes="110011000001100111" cont="0"/>
         <request index="11" response="010000000000000110" foes="110000000000000110" cont="0"/>
         <request index="12" response="000000011110001110" foes="101000011111001110" cont="0"/>
         <request index="13" response="000100011100101110" foes="100100011100101110" cont="0"/>
@@ -2698,42 +2437,42 @@
         <request index="16" response="000000011110000110" foes="000000111111000110" cont="0"/>
         <request index="17" response="000011100000100000" foes="000011110000100001" cont="0"/>
     </junction>
-    <junction id="n3_2" type="priority" x="450.00" y="350.00" incLanes="-ns_n3_2_n3_3_0 -ns_n3_2_n3_3_1 -ns_n3_2_n3_3_2 -ew_n3_2_n4_2n_0 -ew_n3_2_n4_2n_1 -ew_n3_2_n4_2n_2 -ew_n3_2_n4_2n_3 ns_n3_1_n3_2_0 ns_n3_1_n3_2_1 ns_n3_1_n3_2_2 ew_n2_2s_n3_2_0 ew_n2_2s_n3_2_1 ew_n2_2s_n3_2_2 ew_n2_2s_n3_2_3 :n3_2_w1_0 :n3_2_w2_0 :n3_2_w3_0 :n3_2_w0_0" intLanes=":n3_2_0_0 :n3_2_1_0 :n3_2_1_1 :n3_2_3_0 :n3_2_18_0 :n3_2_5_0 :n3_2_5_1 :n3_2_5_2 :n3_2_19_0 :n3_2_9_0 :n3_2_10_0 :n3_2_10_1 :n3_2_12_0 :n3_2_20_0 :n3_2_14_0 :n3_2_14_1 :n3_2_14_2 :n3_2_21_0 :n3_2_c0_0 :n3_2_c1_0 :n3_2_c2_0 :n3_2_c3_0" shape="441.60,363.60 458.40,363.60 458.62,362.49 458.90,362.10 459.29,361.82 459.79,361.66 460.40,361.60 460.40,338.40 459.29,338.18 458.90,337.90 458.62,337.51 458.46,337.01 458.40,336.40 441.60,336.40 441.38,337.51 441.10,337.90 440.71,338.18 440.21,338.34 439.60,338.40 439.60,361.60 440.71,361.82 441.10,362.10 441.38,362.49 441.54,362.99">
+    <junction id="n3_2" type="priority" x="450.00" y="350.00" incLanes="-ns_n3_2_n3_3_0 -ns_n3_2_n3_3_1 -ns_n3_2_n3_3_2 -ew_n3_2_n4_2n_0 -ew_n3_2_n4_2n_1 -ew_n3_2_n4_2n_2 -ew_n3_2_n4_2n_3 ns_n3_1_n3_2_0 ns_n3_1_n3_2_1 ns_n3_1_n3_2_2 ew_n2_2s_n3_2_0 ew_n2_2s_n3_2_1 ew_n2_2s_n3_2_2 ew_n2_2s_n3_2_3 :n3_2_w1_0 :n3_2_w2_0 :n3_2_w3_0 :n3_2_w0_0" intLanes=":n3_2_0_0 :n3_2_1_0 :n3_2_1_1 :n3_2_3_0 :n3_2_4_0 :n3_2_5_0 :n3_2_5_1 :n3_2_5_2 :n3_2_8_0 :n3_2_9_0 :n3_2_10_0 :n3_2_10_1 :n3_2_12_0 :n3_2_13_0 :n3_2_14_0 :n3_2_14_1 :n3_2_14_2 :n3_2_17_0 :n3_2_c0_0 :n3_2_c1_0 :n3_2_c2_0 :n3_2_c3_0" shape="441.60,371.60 458.40,371.60 458.73,368.29 459.14,366.89 459.72,365.65 460.47,364.58 461.38,363.67 462.45,362.92 463.69,362.34 465.09,361.93 466.66,361.68 468.40,361.60 468.40,338.40 465.09,338.07 463.69,337.66 462.45,337.08 461.38,336.33 460.47,335.42 459.72,334.35 459.14,333.11 458.73,331.71 458.48,330.14 458.40,328.40 441.60,328.40 441.27,331.71 440.86,333.11 440.28,334.35 439.53,335.42 438.62,336.33 437.55,337.08 436.31,337.66 434.91,338.07 433.34,338.32 431.60,338.40 431.60,361.60 434.91,361.93 436.31,362.34 437.55,362.92 438.62,363.67 439.53,364.58 440.28,365.65 440.86,366.89 441.27,368.29 441.52,369.86" radius="10.00">
         <request index="0"  response="1000000000000011100000" foes="1001000000000011100000" cont="0"/>
         <request index="1"  response="0000111110000111100000" foes="0101111111000111100000" cont="0"/>
         <request index="2"  response="0000111110000111100000" foes="0101111111000111100000" cont="0"/>
         <request index="3"  response="0010111100110111100000" foes="0011111100110111100000" cont="0"/>
-        <request index="4"  response="0001000000000000000000" foes="0011000000110000000000" cont="1"/>
+        <request index="4"  response="0001000000000000000000" foes="0011000000110000000000" cont="0"/>
         <request index="5"  response="0000000000000000000000" foes="1010100001110000001111" cont="0"/>
         <request index="6"  response="0000000000000000000000" foes="1010100001110000001111" cont="0"/>
         <request index="7"  response="0000000000000000000000" foes="1010100001110000001111" cont="0"/>
-        <request index="8"  response="0100011100000000000000" foes="0110011101110000001110" cont="1"/>
+        <request index="8"  response="0100011100000000000000" foes="0110011101110000001110" cont="0"/>
         <request index="9"  response="0010011100000000000000" foes="0110011100000000000000" cont="0"/>
         <request index="10" response="0000111100000111110000" foes="0101111100000111111000" cont="0"/>
         <request index="11" response="0000111100000111110000" foes="0101111100000111111000" cont="0"/>
         <request index="12" response="1000111100000111100110" foes="1100111100000111100110" cont="0"/>
-        <request index="13" response="0100000000000000000000" foes="1100000000000000000110" cont="1"/>
+        <request index="13" response="0100000000000000000000" foes="1100000000000000000110" cont="0"/>
         <request index="14" response="0000000000000000000000" foes="1010000001111100001110" cont="0"/>
         <request index="15" response="0000000000000000000000" foes="1010000001111100001110" cont="0"/>
         <request index="16" response="0000000000000000000000" foes="1010000001111100001110" cont="0"/>
-        <request index="17" response="0001000000000011100000" foes="1001000001110011101110" cont="1"/>
+        <request index="17" response="0001000000000011100000" foes="1001000001110011101110" cont="0"/>
         <request index="18" response="0000000000110000001111" foes="0000100000110000011111" cont="0"/>
         <request index="19" response="0000011100000111110000" foes="0000011100001111111000" cont="0"/>
         <request index="20" response="0000000001111000000110" foes="0000000011111100000110" cont="0"/>
         <request index="21" response="0000111110000011100000" foes="0000111111000011100001" cont="0"/>
     </junction>
-    <junction id="n3_3" type="priority" x="450.00" y="520.00" incLanes="-ns_n3_3_n3_4_0 -ns_n3_3_n3_4_1 -ns_n3_3_n3_4_2 -ew_n3_3_n4_3_0 -ew_n3_3_n4_3_1 ns_n3_2_n3_3_0 ns_n3_2_n3_3_1 ns_n3_2_n3_3_2 ew_n2_3_n3_3_0 ew_n2_3_n3_3_1 :n3_3_w1_0 :n3_3_w2_0 :n3_3_w3_0 :n3_3_w0_0" intLanes=":n3_3_14_0 :n3_3_1_0 :n3_3_1_1 :n3_3_15_0 :n3_3_4_0 :n3_3_5_0 :n3_3_6_0 :n3_3_16_0 :n3_3_8_0 :n3_3_8_1 :n3_3_17_0 :n3_3_11_0 :n3_3_12_0 :n3_3_13_0 :n3_3_c0_0 :n3_3_c1_0 :n3_3_c2_0 :n3_3_c3_0" shape="441.60,527.20 458.40,527.20 458.62,526.09 458.90,525.70 459.29,525.42 459.79,525.26 460.40,525.20 460.40,514.80 459.29,514.58 458.90,514.30 458.62,513.91 458.46,513.41 458.40,512.80 441.60,512.80 441.38,513.91 441.10,514.30 440.71,514.58 440.21,514.74 439.60,514.80 439.60,525.20 440.71,525.42 441.10,525.70 441.38,526.09 441.54,526.59">
-        <request index="0"  response="100000000000000000" foes="100100010000100000" cont="1"/>
+    <junction id="n3_3" type="priority" x="450.00" y="520.00" incLanes="-ns_n3_3_n3_4_0 -ns_n3_3_n3_4_1 -ns_n3_3_n3_4_2 -ew_n3_3_n4_3_0 -ew_n3_3_n4_3_1 ns_n3_2_n3_3_0 ns_n3_2_n3_3_1 ns_n3_2_n3_3_2 ew_n2_3_n3_3_0 ew_n2_3_n3_3_1 :n3_3_w1_0 :n3_3_w2_0 :n3_3_w3_0 :n3_3_w0_0" intLanes=":n3_3_0_0 :n3_3_1_0 :n3_3_1_1 :n3_3_3_0 :n3_3_4_0 :n3_3_5_0 :n3_3_6_0 :n3_3_7_0 :n3_3_8_0 :n3_3_8_1 :n3_3_10_0 :n3_3_11_0 :n3_3_12_0 :n3_3_13_0 :n3_3_c0_0 :n3_3_c1_0 :n3_3_c2_0 :n3_3_c3_0" shape="441.60,535.20 458.40,535.20 458.73,531.89 459.14,530.49 459.72,529.25 460.47,528.18 461.38,527.27 462.45,526.52 463.69,525.94 465.09,525.53 466.66,525.28 468.40,525.20 468.40,514.80 465.09,514.47 463.69,514.06 462.45,513.48 461.38,512.73 460.47,511.82 459.72,510.75 459.14,509.51 458.73,508.11 458.48,506.54 458.40,504.80 441.60,504.80 441.27,508.11 440.86,509.51 440.28,510.75 439.53,511.82 438.62,512.73 437.55,513.48 436.31,514.06 434.91,514.47 433.34,514.72 431.60,514.80 431.60,525.20 434.91,525.53 436.31,525.94 437.55,526.52 438.62,527.27 439.53,528.18 440.28,529.25 440.86,530.49 441.27,531.89 441.52,533.46" radius="10.00">
+        <request index="0"  response="100000000000000000" foes="100100010000100000" cont="0"/>
         <request index="1"  response="000000000000000000" foes="010111110001100000" cont="0"/>
         <request index="2"  response="000000000000000000" foes="010111110001100000" cont="0"/>
-        <request index="3"  response="001000001110000000" foes="001111001111100000" cont="1"/>
+        <request index="3"  response="001000001110000000" foes="001111001111100000" cont="0"/>
         <request index="4"  response="000100001100000000" foes="001100001100000000" cont="0"/>
         <request index="5"  response="000000011100001111" foes="101010011100001111" cont="0"/>
         <request index="6"  response="010001011100001110" foes="011001011100001110" cont="0"/>
-        <request index="7"  response="001000000000000000" foes="011001000000001000" cont="1"/>
+        <request index="7"  response="001000000000000000" foes="011001000000001000" cont="0"/>
         <request index="8"  response="000000000000000000" foes="010111000001111000" cont="0"/>
         <request index="9"  response="000000000000000000" foes="010111000001111000" cont="0"/>
-        <request index="10" response="100000000000000111" foes="110011000001100111" cont="1"/>
+        <request index="10" response="100000000000000111" foes="110011000001100111" cont="0"/>
         <request index="11" response="010000000000000110" foes="110000000000000110" cont="0"/>
         <request index="12" response="000000011110001110" foes="101000011111001110" cont="0"/>
         <request index="13" response="000100011100101110" foes="100100011100101110" cont="0"/>
@@ -2742,10 +2481,10 @@
         <request index="16" response="000000011110000110" foes="000000111111000110" cont="0"/>
         <request index="17" response="000011100000100000" foes="000011110000100001" cont="0"/>
     </junction>
-    <junction id="n3_4" type="priority" x="450.00" y="700.00" incLanes="-ew_n3_4_n4_4_0 -ew_n3_4_n4_4_1 ns_n3_3_n3_4_0 ns_n3_3_n3_4_1 ns_n3_3_n3_4_2 ew_n2_4_n3_4_0 ew_n2_4_n3_4_1 :n3_4_w1_0 :n3_4_w2_0 :n3_4_w0_0" intLanes=":n3_4_0_0 :n3_4_1_0 :n3_4_6_0 :n3_4_3_0 :n3_4_4_0 :n3_4_5_0 :n3_4_c0_0 :n3_4_c1_0 :n3_4_c2_0" shape="460.40,705.20 460.40,694.80 459.29,694.58 458.90,694.30 458.62,693.91 458.46,693.41 458.40,692.80 441.60,692.80 441.38,693.91 441.10,694.30 440.71,694.58 440.21,694.74 439.60,694.80 439.60,705.20">
+    <junction id="n3_4" type="priority" x="450.00" y="700.00" incLanes="-ew_n3_4_n4_4_0 -ew_n3_4_n4_4_1 ns_n3_3_n3_4_0 ns_n3_3_n3_4_1 ns_n3_3_n3_4_2 ew_n2_4_n3_4_0 ew_n2_4_n3_4_1 :n3_4_w1_0 :n3_4_w2_0 :n3_4_w0_0" intLanes=":n3_4_0_0 :n3_4_1_0 :n3_4_2_0 :n3_4_3_0 :n3_4_4_0 :n3_4_5_0 :n3_4_c0_0 :n3_4_c1_0 :n3_4_c2_0" shape="468.40,705.20 468.40,694.80 465.09,694.47 463.69,694.06 462.45,693.48 461.38,692.73 460.47,691.82 459.72,690.75 459.14,689.51 458.73,688.11 458.48,686.54 458.40,684.80 441.60,684.80 441.27,688.11 440.86,689.51 440.28,690.75 439.53,691.82 438.62,692.73 437.55,693.48 436.31,694.06 434.91,694.47 433.34,694.72 431.60,694.80 431.60,705.20" radius="10.00">
         <request index="0" response="000001000" foes="101001000" cont="0"/>
         <request index="1" response="010101000" foes="011101000" cont="0"/>
-        <request index="2" response="001000000" foes="011100000" cont="1"/>
+        <request index="2" response="001000000" foes="011100000" cont="0"/>
         <request index="3" response="100000000" foes="110100011" cont="0"/>
         <request index="4" response="010000000" foes="110000000" cont="0"/>
         <request index="5" response="000001100" foes="101001110" cont="0"/>
@@ -2753,60 +2492,60 @@
         <request index="7" response="000001100" foes="000011110" cont="0"/>
         <request index="8" response="000110001" foes="000111001" cont="0"/>
     </junction>
-    <junction id="n4_0" type="priority" x="610.00" y="0.00" incLanes="-ns_n4_0_n4_1_0 -ns_n4_0_n4_1_1 -ew_n4_0_n5_0_0 -ew_n4_0_n5_0_1 ew_n3_0_n4_0_0 ew_n3_0_n4_0_1 :n4_0_w1_0 :n4_0_w2_0 :n4_0_w0_0" intLanes=":n4_0_0_0 :n4_0_1_0 :n4_0_6_0 :n4_0_3_0 :n4_0_4_0 :n4_0_7_0 :n4_0_c0_0 :n4_0_c1_0 :n4_0_c2_0" shape="604.80,7.20 615.20,7.20 615.42,6.09 615.70,5.70 616.09,5.42 616.59,5.26 617.20,5.20 617.20,-5.20 602.80,-5.20 602.80,5.20 603.91,5.42 604.30,5.70 604.58,6.09 604.74,6.59">
+    <junction id="n4_0" type="priority" x="610.00" y="0.00" incLanes="-ns_n4_0_n4_1_0 -ns_n4_0_n4_1_1 -ew_n4_0_n5_0_0 -ew_n4_0_n5_0_1 ew_n3_0_n4_0_0 ew_n3_0_n4_0_1 :n4_0_w1_0 :n4_0_w2_0 :n4_0_w0_0" intLanes=":n4_0_0_0 :n4_0_1_0 :n4_0_2_0 :n4_0_3_0 :n4_0_4_0 :n4_0_5_0 :n4_0_c0_0 :n4_0_c1_0 :n4_0_c2_0" shape="604.80,15.20 615.20,15.20 615.53,11.89 615.94,10.49 616.52,9.25 617.27,8.18 618.18,7.27 619.25,6.52 620.49,5.94 621.89,5.53 623.46,5.28 625.20,5.20 625.20,-5.20 594.80,-5.20 594.80,5.20 598.11,5.53 599.51,5.94 600.75,6.52 601.82,7.27 602.73,8.18 603.48,9.25 604.06,10.49 604.47,11.89 604.72,13.46" radius="10.00">
         <request index="0" response="100001000" foes="101001000" cont="0"/>
         <request index="1" response="010111000" foes="011111000" cont="0"/>
-        <request index="2" response="001000000" foes="011100000" cont="1"/>
+        <request index="2" response="001000000" foes="011100000" cont="0"/>
         <request index="3" response="000000000" foes="110100011" cont="0"/>
         <request index="4" response="000000000" foes="110000010" cont="0"/>
-        <request index="5" response="001001100" foes="101001110" cont="1"/>
+        <request index="5" response="001001100" foes="101001110" cont="0"/>
         <request index="6" response="000000011" foes="000100111" cont="0"/>
         <request index="7" response="000011100" foes="000011110" cont="0"/>
         <request index="8" response="000111000" foes="000111001" cont="0"/>
     </junction>
-    <junction id="n4_1" type="priority" x="610.00" y="180.00" incLanes="-ns_n4_1_n4_2s_0 -ns_n4_1_n4_2s_1 -ew_n4_1_n5_1_0 -ew_n4_1_n5_1_1 ns_n4_0_n4_1_0 ns_n4_0_n4_1_1 ew_n3_1_n4_1_0 ew_n3_1_n4_1_1 :n4_1_w1_0 :n4_1_w2_0 :n4_1_w3_0 :n4_1_w0_0" intLanes=":n4_1_12_0 :n4_1_1_0 :n4_1_13_0 :n4_1_3_0 :n4_1_4_0 :n4_1_5_0 :n4_1_14_0 :n4_1_7_0 :n4_1_15_0 :n4_1_9_0 :n4_1_10_0 :n4_1_11_0 :n4_1_c0_0 :n4_1_c1_0 :n4_1_c2_0 :n4_1_c3_0" shape="604.80,187.20 615.20,187.20 615.42,186.09 615.70,185.70 616.09,185.42 616.59,185.26 617.20,185.20 617.20,174.80 616.09,174.58 615.70,174.30 615.42,173.91 615.26,173.41 615.20,172.80 604.80,172.80 604.58,173.91 604.30,174.30 603.91,174.58 603.41,174.74 602.80,174.80 602.80,185.20 603.91,185.42 604.30,185.70 604.58,186.09 604.74,186.59">
-        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="1"/>
+    <junction id="n4_1" type="priority" x="610.00" y="180.00" incLanes="-ns_n4_1_n4_2s_0 -ns_n4_1_n4_2s_1 -ew_n4_1_n5_1_0 -ew_n4_1_n5_1_1 ns_n4_0_n4_1_0 ns_n4_0_n4_1_1 ew_n3_1_n4_1_0 ew_n3_1_n4_1_1 :n4_1_w1_0 :n4_1_w2_0 :n4_1_w3_0 :n4_1_w0_0" intLanes=":n4_1_0_0 :n4_1_1_0 :n4_1_2_0 :n4_1_3_0 :n4_1_4_0 :n4_1_5_0 :n4_1_6_0 :n4_1_7_0 :n4_1_8_0 :n4_1_9_0 :n4_1_10_0 :n4_1_11_0 :n4_1_c0_0 :n4_1_c1_0 :n4_1_c2_0 :n4_1_c3_0" shape="604.80,195.20 615.20,195.20 615.53,191.89 615.94,190.49 616.52,189.25 617.27,188.18 618.18,187.27 619.25,186.52 620.49,185.94 621.89,185.53 623.46,185.28 625.20,185.20 625.20,174.80 621.89,174.47 620.49,174.06 619.25,173.48 618.18,172.73 617.27,171.82 616.52,170.75 615.94,169.51 615.53,168.11 615.28,166.54 615.20,164.80 604.80,164.80 604.47,168.11 604.06,169.51 603.48,170.75 602.73,171.82 601.82,172.73 600.75,173.48 599.51,174.06 598.11,174.47 596.54,174.72 594.80,174.80 594.80,185.20 598.11,185.53 599.51,185.94 600.75,186.52 601.82,187.27 602.73,188.18 603.48,189.25 604.06,190.49 604.47,191.89 604.72,193.46" radius="10.00">
+        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="0"/>
         <request index="1"  response="0000000000000000" foes="0101111100110000" cont="0"/>
-        <request index="2"  response="0010000111000000" foes="0011110111110000" cont="1"/>
+        <request index="2"  response="0010000011000000" foes="0011110011110000" cont="0"/>
         <request index="3"  response="0001000010000000" foes="0011100010000000" cont="0"/>
         <request index="4"  response="0000000110000111" foes="1010100110000111" cont="0"/>
-        <request index="5"  response="0100111110000110" foes="0110111110000110" cont="0"/>
-        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="1"/>
+        <request index="5"  response="0100011110000110" foes="0110011110000110" cont="0"/>
+        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="0"/>
         <request index="7"  response="0000000000000000" foes="0101110000111100" cont="0"/>
-        <request index="8"  response="1000000000000011" foes="1100110000110111" cont="1"/>
+        <request index="8"  response="1000000000000011" foes="1100110000110011" cont="0"/>
         <request index="9"  response="0100000000000010" foes="1100000000100010" cont="0"/>
         <request index="10" response="0000000111000110" foes="1010000111100110" cont="0"/>
-        <request index="11" response="0001000110011110" foes="1001000110111110" cont="0"/>
+        <request index="11" response="0001000110011110" foes="1001000110011110" cont="0"/>
         <request index="12" response="0000000010000111" foes="0000100010001111" cont="0"/>
         <request index="13" response="0000010000111000" foes="0000010001111100" cont="0"/>
         <request index="14" response="0000000111000010" foes="0000001111100010" cont="0"/>
         <request index="15" response="0000111000010000" foes="0000111100010001" cont="0"/>
     </junction>
-    <junction id="n4_2n" type="priority" x="560.00" y="350.00" incLanes="-ns_n4_2n_n4_3_0 -ns_n4_2n_n4_3_1 -ew_n4_2n_n4_2s_0 -ew_n4_2n_n4_2s_1 -ew_n4_2n_n4_2s_2 -ew_n4_2n_n4_2s_3 ew_n3_2_n4_2n_0 ew_n3_2_n4_2n_1 ew_n3_2_n4_2n_2 ew_n3_2_n4_2n_3 :n4_2n_w1_0 :n4_2n_w2_0 :n4_2n_w0_0" intLanes=":n4_2n_0_0 :n4_2n_1_0 :n4_2n_1_1 :n4_2n_11_0 :n4_2n_4_0 :n4_2n_4_1 :n4_2n_4_2 :n4_2n_7_0 :n4_2n_7_1 :n4_2n_7_2 :n4_2n_12_0 :n4_2n_c0_0 :n4_2n_c1_0 :n4_2n_c2_0" shape="554.80,363.60 565.20,363.60 565.42,362.49 565.70,362.10 566.09,361.82 566.59,361.66 567.20,361.60 567.20,338.40 552.80,338.40 552.80,361.60 553.91,361.82 554.30,362.10 554.58,362.49 554.74,362.99">
+    <junction id="n4_2n" type="priority" x="560.00" y="350.00" incLanes="-ns_n4_2n_n4_3_0 -ns_n4_2n_n4_3_1 -ew_n4_2n_n4_2s_0 -ew_n4_2n_n4_2s_1 -ew_n4_2n_n4_2s_2 -ew_n4_2n_n4_2s_3 ew_n3_2_n4_2n_0 ew_n3_2_n4_2n_1 ew_n3_2_n4_2n_2 ew_n3_2_n4_2n_3 :n4_2n_w1_0 :n4_2n_w2_0 :n4_2n_w0_0" intLanes=":n4_2n_0_0 :n4_2n_1_0 :n4_2n_1_1 :n4_2n_3_0 :n4_2n_4_0 :n4_2n_4_1 :n4_2n_4_2 :n4_2n_7_0 :n4_2n_7_1 :n4_2n_7_2 :n4_2n_10_0 :n4_2n_c0_0 :n4_2n_c1_0 :n4_2n_c2_0" shape="554.80,371.60 565.20,371.60 565.53,368.29 565.94,366.89 566.52,365.65 567.27,364.58 568.18,363.67 569.25,362.92 570.49,362.34 571.89,361.93 573.46,361.68 575.20,361.60 575.20,338.40 544.80,338.40 544.80,361.60 548.11,361.93 549.51,362.34 550.75,362.92 551.82,363.67 552.73,364.58 553.48,365.65 554.06,366.89 554.47,368.29 554.72,369.86" radius="10.00">
         <request index="0"  response="10000001110000" foes="10100001110000" cont="0"/>
         <request index="1"  response="01011111110000" foes="01111111110000" cont="0"/>
         <request index="2"  response="01011111110000" foes="01111111110000" cont="0"/>
-        <request index="3"  response="00100000000000" foes="01110000000000" cont="1"/>
+        <request index="3"  response="00100000000000" foes="01110000000000" cont="0"/>
         <request index="4"  response="00000000000000" foes="11010000000111" cont="0"/>
         <request index="5"  response="00000000000000" foes="11010000000111" cont="0"/>
         <request index="6"  response="00000000000000" foes="11010000000111" cont="0"/>
         <request index="7"  response="00000000000000" foes="11000000000110" cont="0"/>
         <request index="8"  response="00000000000000" foes="11000000000110" cont="0"/>
         <request index="9"  response="00000000000000" foes="11000000000110" cont="0"/>
-        <request index="10" response="00100001111000" foes="10100001111110" cont="1"/>
+        <request index="10" response="00100001111000" foes="10100001111110" cont="0"/>
         <request index="11" response="00000000000111" foes="00010000001111" cont="0"/>
         <request index="12" response="00001111111000" foes="00001111111110" cont="0"/>
         <request index="13" response="00011111110000" foes="00011111110001" cont="0"/>
     </junction>
-    <junction id="n4_2s" type="priority" x="610.00" y="350.00" incLanes="-ew_n4_2s_n5_2s_0 -ew_n4_2s_n5_2s_1 -ew_n4_2s_n5_2s_2 -ew_n4_2s_n5_2s_3 ns_n4_1_n4_2s_0 ns_n4_1_n4_2s_1 ew_n4_2n_n4_2s_0 ew_n4_2n_n4_2s_1 ew_n4_2n_n4_2s_2 ew_n4_2n_n4_2s_3 :n4_2s_w1_0 :n4_2s_w2_0 :n4_2s_w0_0" intLanes=":n4_2s_0_0 :n4_2s_0_1 :n4_2s_0_2 :n4_2s_11_0 :n4_2s_4_0 :n4_2s_5_0 :n4_2s_5_1 :n4_2s_12_0 :n4_2s_8_0 :n4_2s_8_1 :n4_2s_8_2 :n4_2s_c0_0 :n4_2s_c1_0 :n4_2s_c2_0" shape="617.20,361.60 617.20,338.40 616.09,338.18 615.70,337.90 615.42,337.51 615.26,337.01 615.20,336.40 604.80,336.40 604.58,337.51 604.30,337.90 603.91,338.18 603.41,338.34 602.80,338.40 602.80,361.60">
+    <junction id="n4_2s" type="priority" x="610.00" y="350.00" incLanes="-ew_n4_2s_n5_2s_0 -ew_n4_2s_n5_2s_1 -ew_n4_2s_n5_2s_2 -ew_n4_2s_n5_2s_3 ns_n4_1_n4_2s_0 ns_n4_1_n4_2s_1 ew_n4_2n_n4_2s_0 ew_n4_2n_n4_2s_1 ew_n4_2n_n4_2s_2 ew_n4_2n_n4_2s_3 :n4_2s_w1_0 :n4_2s_w2_0 :n4_2s_w0_0" intLanes=":n4_2s_0_0 :n4_2s_0_1 :n4_2s_0_2 :n4_2s_3_0 :n4_2s_4_0 :n4_2s_5_0 :n4_2s_5_1 :n4_2s_7_0 :n4_2s_8_0 :n4_2s_8_1 :n4_2s_8_2 :n4_2s_c0_0 :n4_2s_c1_0 :n4_2s_c2_0" shape="625.20,361.60 625.20,338.40 621.89,338.07 620.49,337.66 619.25,337.08 618.18,336.33 617.27,335.42 616.52,334.35 615.94,333.11 615.53,331.71 615.28,330.14 615.20,328.40 604.80,328.40 604.47,331.71 604.06,333.11 603.48,334.35 602.73,335.42 601.82,336.33 600.75,337.08 599.51,337.66 598.11,338.07 596.54,338.32 594.80,338.40 594.80,361.60" radius="10.00">
         <request index="0"  response="00000000000000" foes="10100001100000" cont="0"/>
         <request index="1"  response="00000000000000" foes="10100001100000" cont="0"/>
         <request index="2"  response="00000000000000" foes="10100001100000" cont="0"/>
-        <request index="3"  response="01011110000000" foes="01111111100000" cont="1"/>
+        <request index="3"  response="01011110000000" foes="01111111100000" cont="0"/>
         <request index="4"  response="00111100000000" foes="01111100000000" cont="0"/>
         <request index="5"  response="10011100001111" foes="11011100001111" cont="0"/>
         <request index="6"  response="10011100001111" foes="11011100001111" cont="0"/>
-        <request index="7"  response="01000000000000" foes="11000000001000" cont="1"/>
+        <request index="7"  response="01000000000000" foes="11000000001000" cont="0"/>
         <request index="8"  response="00000000000000" foes="10100001111000" cont="0"/>
         <request index="9"  response="00000000000000" foes="10100001111000" cont="0"/>
         <request index="10" response="00000000000000" foes="10100001111000" cont="0"/>
@@ -2814,89 +2553,89 @@
         <request index="12" response="00000001110000" foes="00000011111000" cont="0"/>
         <request index="13" response="00011110000111" foes="00011111100111" cont="0"/>
     </junction>
-    <junction id="n4_3" type="priority" x="560.00" y="520.00" incLanes="-ns_n4_3_n4_4_0 -ns_n4_3_n4_4_1 -ew_n4_3_n5_3_0 -ew_n4_3_n5_3_1 ns_n4_2n_n4_3_0 ns_n4_2n_n4_3_1 ew_n3_3_n4_3_0 ew_n3_3_n4_3_1 :n4_3_w1_0 :n4_3_w2_0 :n4_3_w3_0 :n4_3_w0_0" intLanes=":n4_3_12_0 :n4_3_1_0 :n4_3_13_0 :n4_3_3_0 :n4_3_4_0 :n4_3_5_0 :n4_3_14_0 :n4_3_7_0 :n4_3_15_0 :n4_3_9_0 :n4_3_10_0 :n4_3_11_0 :n4_3_c0_0 :n4_3_c1_0 :n4_3_c2_0 :n4_3_c3_0" shape="554.80,527.20 565.20,527.20 565.42,526.09 565.70,525.70 566.09,525.42 566.59,525.26 567.20,525.20 567.20,514.80 566.09,514.58 565.70,514.30 565.42,513.91 565.26,513.41 565.20,512.80 554.80,512.80 554.58,513.91 554.30,514.30 553.91,514.58 553.41,514.74 552.80,514.80 552.80,525.20 553.91,525.42 554.30,525.70 554.58,526.09 554.74,526.59">
-        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="1"/>
+    <junction id="n4_3" type="priority" x="560.00" y="520.00" incLanes="-ns_n4_3_n4_4_0 -ns_n4_3_n4_4_1 -ew_n4_3_n5_3_0 -ew_n4_3_n5_3_1 ns_n4_2n_n4_3_0 ns_n4_2n_n4_3_1 ew_n3_3_n4_3_0 ew_n3_3_n4_3_1 :n4_3_w1_0 :n4_3_w2_0 :n4_3_w3_0 :n4_3_w0_0" intLanes=":n4_3_0_0 :n4_3_1_0 :n4_3_2_0 :n4_3_3_0 :n4_3_4_0 :n4_3_5_0 :n4_3_6_0 :n4_3_7_0 :n4_3_8_0 :n4_3_9_0 :n4_3_10_0 :n4_3_11_0 :n4_3_c0_0 :n4_3_c1_0 :n4_3_c2_0 :n4_3_c3_0" shape="554.80,535.20 565.20,535.20 565.53,531.89 565.94,530.49 566.52,529.25 567.27,528.18 568.18,527.27 569.25,526.52 570.49,525.94 571.89,525.53 573.46,525.28 575.20,525.20 575.20,514.80 571.89,514.47 570.49,514.06 569.25,513.48 568.18,512.73 567.27,511.82 566.52,510.75 565.94,509.51 565.53,508.11 565.28,506.54 565.20,504.80 554.80,504.80 554.47,508.11 554.06,509.51 553.48,510.75 552.73,511.82 551.82,512.73 550.75,513.48 549.51,514.06 548.11,514.47 546.54,514.72 544.80,514.80 544.80,525.20 548.11,525.53 549.51,525.94 550.75,526.52 551.82,527.27 552.73,528.18 553.48,529.25 554.06,530.49 554.47,531.89 554.72,533.46" radius="10.00">
+        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="0"/>
         <request index="1"  response="0000000000000000" foes="0101111100110000" cont="0"/>
-        <request index="2"  response="0010000111000000" foes="0011110111110000" cont="1"/>
+        <request index="2"  response="0010000011000000" foes="0011110011110000" cont="0"/>
         <request index="3"  response="0001000010000000" foes="0011100010000000" cont="0"/>
         <request index="4"  response="0000000110000111" foes="1010100110000111" cont="0"/>
-        <request index="5"  response="0100111110000110" foes="0110111110000110" cont="0"/>
-        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="1"/>
+        <request index="5"  response="0100011110000110" foes="0110011110000110" cont="0"/>
+        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="0"/>
         <request index="7"  response="0000000000000000" foes="0101110000111100" cont="0"/>
-        <request index="8"  response="1000000000000011" foes="1100110000110111" cont="1"/>
+        <request index="8"  response="1000000000000011" foes="1100110000110011" cont="0"/>
         <request index="9"  response="0100000000000010" foes="1100000000100010" cont="0"/>
         <request index="10" response="0000000111000110" foes="1010000111100110" cont="0"/>
-        <request index="11" response="0001000110011110" foes="1001000110111110" cont="0"/>
+        <request index="11" response="0001000110011110" foes="1001000110011110" cont="0"/>
         <request index="12" response="0000000010000111" foes="0000100010001111" cont="0"/>
         <request index="13" response="0000010000111000" foes="0000010001111100" cont="0"/>
         <request index="14" response="0000000111000010" foes="0000001111100010" cont="0"/>
         <request index="15" response="0000111000010000" foes="0000111100010001" cont="0"/>
     </junction>
-    <junction id="n4_4" type="priority" x="560.00" y="700.00" incLanes="-ew_n4_4_n5_4_0 -ew_n4_4_n5_4_1 ns_n4_3_n4_4_0 ns_n4_3_n4_4_1 ew_n3_4_n4_4_0 ew_n3_4_n4_4_1 :n4_4_w1_0 :n4_4_w2_0 :n4_4_w0_0" intLanes=":n4_4_0_0 :n4_4_6_0 :n4_4_2_0 :n4_4_3_0 :n4_4_7_0 :n4_4_5_0 :n4_4_c0_0 :n4_4_c1_0 :n4_4_c2_0" shape="567.20,705.20 567.20,694.80 566.09,694.58 565.70,694.30 565.42,693.91 565.26,693.41 565.20,692.80 554.80,692.80 554.58,693.91 554.30,694.30 553.91,694.58 553.41,694.74 552.80,694.80 552.80,705.20">
+    <junction id="n4_4" type="priority" x="560.00" y="700.00" incLanes="-ew_n4_4_n5_4_0 -ew_n4_4_n5_4_1 ns_n4_3_n4_4_0 ns_n4_3_n4_4_1 ew_n3_4_n4_4_0 ew_n3_4_n4_4_1 :n4_4_w1_0 :n4_4_w2_0 :n4_4_w0_0" intLanes=":n4_4_0_0 :n4_4_1_0 :n4_4_2_0 :n4_4_3_0 :n4_4_4_0 :n4_4_5_0 :n4_4_c0_0 :n4_4_c1_0 :n4_4_c2_0" shape="575.20,705.20 575.20,694.80 571.89,694.47 570.49,694.06 569.25,693.48 568.18,692.73 567.27,691.82 566.52,690.75 565.94,689.51 565.53,688.11 565.28,686.54 565.20,684.80 554.80,684.80 554.47,688.11 554.06,689.51 553.48,690.75 552.73,691.82 551.82,692.73 550.75,693.48 549.51,694.06 548.11,694.47 546.54,694.72 544.80,694.80 544.80,705.20" radius="10.00">
         <request index="0" response="000000000" foes="101001000" cont="0"/>
-        <request index="1" response="010110000" foes="011111000" cont="1"/>
+        <request index="1" response="010110000" foes="011111000" cont="0"/>
         <request index="2" response="001100000" foes="011100000" cont="0"/>
         <request index="3" response="100100011" foes="110100011" cont="0"/>
-        <request index="4" response="010000000" foes="110000010" cont="1"/>
+        <request index="4" response="010000000" foes="110000010" cont="0"/>
         <request index="5" response="000000000" foes="101001110" cont="0"/>
         <request index="6" response="000100011" foes="000100111" cont="0"/>
         <request index="7" response="000001100" foes="000011110" cont="0"/>
         <request index="8" response="000110001" foes="000111001" cont="0"/>
     </junction>
-    <junction id="n5_0" type="priority" x="760.00" y="0.00" incLanes="-ns_n5_0_n5_1_0 -ns_n5_0_n5_1_1 -ew_n5_0_n6_0_0 -ew_n5_0_n6_0_1 ew_n4_0_n5_0_0 ew_n4_0_n5_0_1 :n5_0_w1_0 :n5_0_w2_0 :n5_0_w0_0" intLanes=":n5_0_0_0 :n5_0_1_0 :n5_0_6_0 :n5_0_3_0 :n5_0_4_0 :n5_0_7_0 :n5_0_c0_0 :n5_0_c1_0 :n5_0_c2_0" shape="754.80,7.20 765.20,7.20 765.42,6.09 765.70,5.70 766.09,5.42 766.59,5.26 767.20,5.20 767.20,-5.20 752.80,-5.20 752.80,5.20 753.91,5.42 754.30,5.70 754.58,6.09 754.74,6.59">
+    <junction id="n5_0" type="priority" x="760.00" y="0.00" incLanes="-ns_n5_0_n5_1_0 -ns_n5_0_n5_1_1 -ew_n5_0_n6_0_0 -ew_n5_0_n6_0_1 ew_n4_0_n5_0_0 ew_n4_0_n5_0_1 :n5_0_w1_0 :n5_0_w2_0 :n5_0_w0_0" intLanes=":n5_0_0_0 :n5_0_1_0 :n5_0_2_0 :n5_0_3_0 :n5_0_4_0 :n5_0_5_0 :n5_0_c0_0 :n5_0_c1_0 :n5_0_c2_0" shape="754.80,15.20 765.20,15.20 765.53,11.89 765.94,10.49 766.52,9.25 767.27,8.18 768.18,7.27 769.25,6.52 770.49,5.94 771.89,5.53 773.46,5.28 775.20,5.20 775.20,-5.20 744.80,-5.20 744.80,5.20 748.11,5.53 749.51,5.94 750.75,6.52 751.82,7.27 752.73,8.18 753.48,9.25 754.06,10.49 754.47,11.89 754.72,13.46" radius="10.00">
         <request index="0" response="100001000" foes="101001000" cont="0"/>
         <request index="1" response="010111000" foes="011111000" cont="0"/>
-        <request index="2" response="001000000" foes="011100000" cont="1"/>
+        <request index="2" response="001000000" foes="011100000" cont="0"/>
         <request index="3" response="000000000" foes="110100011" cont="0"/>
         <request index="4" response="000000000" foes="110000010" cont="0"/>
-        <request index="5" response="001001100" foes="101001110" cont="1"/>
+        <request index="5" response="001001100" foes="101001110" cont="0"/>
         <request index="6" response="000000011" foes="000100111" cont="0"/>
         <request index="7" response="000011100" foes="000011110" cont="0"/>
         <request index="8" response="000111000" foes="000111001" cont="0"/>
     </junction>
-    <junction id="n5_1" type="priority" x="760.00" y="180.00" incLanes="-ns_n5_1_n5_2s_0 -ns_n5_1_n5_2s_1 -ew_n5_1_n6_1_0 -ew_n5_1_n6_1_1 ns_n5_0_n5_1_0 ns_n5_0_n5_1_1 ew_n4_1_n5_1_0 ew_n4_1_n5_1_1 :n5_1_w1_0 :n5_1_w2_0 :n5_1_w3_0 :n5_1_w0_0" intLanes=":n5_1_12_0 :n5_1_1_0 :n5_1_13_0 :n5_1_3_0 :n5_1_4_0 :n5_1_5_0 :n5_1_14_0 :n5_1_7_0 :n5_1_15_0 :n5_1_9_0 :n5_1_10_0 :n5_1_11_0 :n5_1_c0_0 :n5_1_c1_0 :n5_1_c2_0 :n5_1_c3_0" shape="754.80,187.20 765.20,187.20 765.42,186.09 765.70,185.70 766.09,185.42 766.59,185.26 767.20,185.20 767.20,174.80 766.09,174.58 765.70,174.30 765.42,173.91 765.26,173.41 765.20,172.80 754.80,172.80 754.58,173.91 754.30,174.30 753.91,174.58 753.41,174.74 752.80,174.80 752.80,185.20 753.91,185.42 754.30,185.70 754.58,186.09 754.74,186.59">
-        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="1"/>
+    <junction id="n5_1" type="priority" x="760.00" y="180.00" incLanes="-ns_n5_1_n5_2s_0 -ns_n5_1_n5_2s_1 -ew_n5_1_n6_1_0 -ew_n5_1_n6_1_1 ns_n5_0_n5_1_0 ns_n5_0_n5_1_1 ew_n4_1_n5_1_0 ew_n4_1_n5_1_1 :n5_1_w1_0 :n5_1_w2_0 :n5_1_w3_0 :n5_1_w0_0" intLanes=":n5_1_0_0 :n5_1_1_0 :n5_1_2_0 :n5_1_3_0 :n5_1_4_0 :n5_1_5_0 :n5_1_6_0 :n5_1_7_0 :n5_1_8_0 :n5_1_9_0 :n5_1_10_0 :n5_1_11_0 :n5_1_c0_0 :n5_1_c1_0 :n5_1_c2_0 :n5_1_c3_0" shape="754.80,195.20 765.20,195.20 765.53,191.89 765.94,190.49 766.52,189.25 767.27,188.18 768.18,187.27 769.25,186.52 770.49,185.94 771.89,185.53 773.46,185.28 775.20,185.20 775.20,174.80 771.89,174.47 770.49,174.06 769.25,173.48 768.18,172.73 767.27,171.82 766.52,170.75 765.94,169.51 765.53,168.11 765.28,166.54 765.20,164.80 754.80,164.80 754.47,168.11 754.06,169.51 753.48,170.75 752.73,171.82 751.82,172.73 750.75,173.48 749.51,174.06 748.11,174.47 746.54,174.72 744.80,174.80 744.80,185.20 748.11,185.53 749.51,185.94 750.75,186.52 751.82,187.27 752.73,188.18 753.48,189.25 754.06,190.49 754.47,191.89 754.72,193.46" radius="10.00">
+        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="0"/>
         <request index="1"  response="0000000000000000" foes="0101111100110000" cont="0"/>
-        <request index="2"  response="0010000111000000" foes="0011110111110000" cont="1"/>
+        <request index="2"  response="0010000011000000" foes="0011110011110000" cont="0"/>
         <request index="3"  response="0001000010000000" foes="0011100010000000" cont="0"/>
         <request index="4"  response="0000000110000111" foes="1010100110000111" cont="0"/>
-        <request index="5"  response="0100111110000110" foes="0110111110000110" cont="0"/>
-        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="1"/>
+        <request index="5"  response="0100011110000110" foes="0110011110000110" cont="0"/>
+        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="0"/>
         <request index="7"  response="0000000000000000" foes="0101110000111100" cont="0"/>
-        <request index="8"  response="1000000000000011" foes="1100110000110111" cont="1"/>
+        <request index="8"  response="1000000000000011" foes="1100110000110011" cont="0"/>
         <request index="9"  response="0100000000000010" foes="1100000000100010" cont="0"/>
         <request index="10" response="0000000111000110" foes="1010000111100110" cont="0"/>
-        <request index="11" response="0001000110011110" foes="1001000110111110" cont="0"/>
+        <request index="11" response="0001000110011110" foes="1001000110011110" cont="0"/>
         <request index="12" response="0000000010000111" foes="0000100010001111" cont="0"/>
         <request index="13" response="0000010000111000" foes="0000010001111100" cont="0"/>
         <request index="14" response="0000000111000010" foes="0000001111100010" cont="0"/>
         <request index="15" response="0000111000010000" foes="0000111100010001" cont="0"/>
     </junction>
-    <junction id="n5_2n" type="priority" x="800.00" y="350.00" incLanes="-ns_n5_2n_n5_3_0 -ns_n5_2n_n5_3_1 -ew_n5_2n_n6_2_0 -ew_n5_2n_n6_2_1 -ew_n5_2n_n6_2_2 -ew_n5_2n_n6_2_3 ew_n5_2s_n5_2n_0 ew_n5_2s_n5_2n_1 ew_n5_2s_n5_2n_2 ew_n5_2s_n5_2n_3 :n5_2n_w1_0 :n5_2n_w2_0 :n5_2n_w0_0" intLanes=":n5_2n_0_0 :n5_2n_1_0 :n5_2n_1_1 :n5_2n_11_0 :n5_2n_4_0 :n5_2n_4_1 :n5_2n_4_2 :n5_2n_7_0 :n5_2n_7_1 :n5_2n_7_2 :n5_2n_12_0 :n5_2n_c0_0 :n5_2n_c1_0 :n5_2n_c2_0" shape="794.80,363.60 805.20,363.60 805.42,362.49 805.70,362.10 806.09,361.82 806.59,361.66 807.20,361.60 807.20,338.40 792.80,338.40 792.80,361.60 793.91,361.82 794.30,362.10 794.58,362.49 794.74,362.99">
+    <junction id="n5_2n" type="priority" x="800.00" y="350.00" incLanes="-ns_n5_2n_n5_3_0 -ns_n5_2n_n5_3_1 -ew_n5_2n_n6_2_0 -ew_n5_2n_n6_2_1 -ew_n5_2n_n6_2_2 -ew_n5_2n_n6_2_3 ew_n5_2s_n5_2n_0 ew_n5_2s_n5_2n_1 ew_n5_2s_n5_2n_2 ew_n5_2s_n5_2n_3 :n5_2n_w1_0 :n5_2n_w2_0 :n5_2n_w0_0" intLanes=":n5_2n_0_0 :n5_2n_1_0 :n5_2n_1_1 :n5_2n_3_0 :n5_2n_4_0 :n5_2n_4_1 :n5_2n_4_2 :n5_2n_7_0 :n5_2n_7_1 :n5_2n_7_2 :n5_2n_10_0 :n5_2n_c0_0 :n5_2n_c1_0 :n5_2n_c2_0" shape="794.80,371.60 805.20,371.60 805.53,368.29 805.94,366.89 806.52,365.65 807.27,364.58 808.18,363.67 809.25,362.92 810.49,362.34 811.89,361.93 813.46,361.68 815.20,361.60 815.20,338.40 784.80,338.40 784.80,361.60 788.11,361.93 789.51,362.34 790.75,362.92 791.82,363.67 792.73,364.58 793.48,365.65 794.06,366.89 794.47,368.29 794.72,369.86" radius="10.00">
         <request index="0"  response="10000001110000" foes="10100001110000" cont="0"/>
         <request index="1"  response="01011111110000" foes="01111111110000" cont="0"/>
         <request index="2"  response="01011111110000" foes="01111111110000" cont="0"/>
-        <request index="3"  response="00100000000000" foes="01110000000000" cont="1"/>
+        <request index="3"  response="00100000000000" foes="01110000000000" cont="0"/>
         <request index="4"  response="00000000000000" foes="11010000000111" cont="0"/>
         <request index="5"  response="00000000000000" foes="11010000000111" cont="0"/>
         <request index="6"  response="00000000000000" foes="11010000000111" cont="0"/>
         <request index="7"  response="00000000000000" foes="11000000000110" cont="0"/>
         <request index="8"  response="00000000000000" foes="11000000000110" cont="0"/>
         <request index="9"  response="00000000000000" foes="11000000000110" cont="0"/>
-        <request index="10" response="00100001111000" foes="10100001111110" cont="1"/>
+        <request index="10" response="00100001111000" foes="10100001111110" cont="0"/>
         <request index="11" response="00000000000111" foes="00010000001111" cont="0"/>
         <request index="12" response="00001111111000" foes="00001111111110" cont="0"/>
         <request index="13" response="00011111110000" foes="00011111110001" cont="0"/>
     </junction>
-    <junction id="n5_2s" type="priority" x="760.00" y="350.00" incLanes="-ew_n5_2s_n5_2n_0 -ew_n5_2s_n5_2n_1 -ew_n5_2s_n5_2n_2 -ew_n5_2s_n5_2n_3 ns_n5_1_n5_2s_0 ns_n5_1_n5_2s_1 ew_n4_2s_n5_2s_0 ew_n4_2s_n5_2s_1 ew_n4_2s_n5_2s_2 ew_n4_2s_n5_2s_3 :n5_2s_w1_0 :n5_2s_w2_0 :n5_2s_w0_0" intLanes=":n5_2s_0_0 :n5_2s_0_1 :n5_2s_0_2 :n5_2s_11_0 :n5_2s_4_0 :n5_2s_5_0 :n5_2s_5_1 :n5_2s_12_0 :n5_2s_8_0 :n5_2s_8_1 :n5_2s_8_2 :n5_2s_c0_0 :n5_2s_c1_0 :n5_2s_c2_0" shape="767.20,361.60 767.20,338.40 766.09,338.18 765.70,337.90 765.42,337.51 765.26,337.01 765.20,336.40 754.80,336.40 754.58,337.51 754.30,337.90 753.91,338.18 753.41,338.34 752.80,338.40 752.80,361.60">
+    <junction id="n5_2s" type="priority" x="760.00" y="350.00" incLanes="-ew_n5_2s_n5_2n_0 -ew_n5_2s_n5_2n_1 -ew_n5_2s_n5_2n_2 -ew_n5_2s_n5_2n_3 ns_n5_1_n5_2s_0 ns_n5_1_n5_2s_1 ew_n4_2s_n5_2s_0 ew_n4_2s_n5_2s_1 ew_n4_2s_n5_2s_2 ew_n4_2s_n5_2s_3 :n5_2s_w1_0 :n5_2s_w2_0 :n5_2s_w0_0" intLanes=":n5_2s_0_0 :n5_2s_0_1 :n5_2s_0_2 :n5_2s_3_0 :n5_2s_4_0 :n5_2s_5_0 :n5_2s_5_1 :n5_2s_7_0 :n5_2s_8_0 :n5_2s_8_1 :n5_2s_8_2 :n5_2s_c0_0 :n5_2s_c1_0 :n5_2s_c2_0" shape="775.20,361.60 775.20,338.40 771.89,338.07 770.49,337.66 769.25,337.08 768.18,336.33 767.27,335.42 766.52,334.35 765.94,333.11 765.53,331.71 765.28,330.14 765.20,328.40 754.80,328.40 754.47,331.71 754.06,333.11 753.48,334.35 752.73,335.42 751.82,336.33 750.75,337.08 749.51,337.66 748.11,338.07 746.54,338.32 744.80,338.40 744.80,361.60" radius="10.00">
         <request index="0"  response="00000000000000" foes="10100001100000" cont="0"/>
         <request index="1"  response="00000000000000" foes="10100001100000" cont="0"/>
         <request index="2"  response="00000000000000" foes="10100001100000" cont="0"/>
-        <request index="3"  response="01011110000000" foes="01111111100000" cont="1"/>
+        <request index="3"  response="01011110000000" foes="01111111100000" cont="0"/>
         <request index="4"  response="00111100000000" foes="01111100000000" cont="0"/>
         <request index="5"  response="10011100001111" foes="11011100001111" cont="0"/>
         <request index="6"  response="10011100001111" foes="11011100001111" cont="0"/>
-        <request index="7"  response="01000000000000" foes="11000000001000" cont="1"/>
+        <request index="7"  response="01000000000000" foes="11000000001000" cont="0"/>
         <request index="8"  response="00000000000000" foes="10100001111000" cont="0"/>
         <request index="9"  response="00000000000000" foes="10100001111000" cont="0"/>
         <request index="10" response="00000000000000" foes="10100001111000" cont="0"/>
@@ -2904,692 +2643,561 @@
         <request index="12" response="00000001110000" foes="00000011111000" cont="0"/>
         <request index="13" response="00011110000111" foes="00011111100111" cont="0"/>
     </junction>
-    <junction id="n5_3" type="priority" x="800.00" y="520.00" incLanes="-ns_n5_3_n5_4_0 -ns_n5_3_n5_4_1 -ew_n5_3_n6_3_0 -ew_n5_3_n6_3_1 ns_n5_2n_n5_3_0 ns_n5_2n_n5_3_1 ew_n4_3_n5_3_0 ew_n4_3_n5_3_1 :n5_3_w1_0 :n5_3_w2_0 :n5_3_w3_0 :n5_3_w0_0" intLanes=":n5_3_12_0 :n5_3_1_0 :n5_3_13_0 :n5_3_3_0 :n5_3_4_0 :n5_3_5_0 :n5_3_14_0 :n5_3_7_0 :n5_3_15_0 :n5_3_9_0 :n5_3_10_0 :n5_3_11_0 :n5_3_c0_0 :n5_3_c1_0 :n5_3_c2_0 :n5_3_c3_0" shape="794.80,527.20 805.20,527.20 805.42,526.09 805.70,525.70 806.09,525.42 806.59,525.26 807.20,525.20 807.20,514.80 806.09,514.58 805.70,514.30 805.42,513.91 805.26,513.41 805.20,512.80 794.80,512.80 794.58,513.91 794.30,514.30 793.91,514.58 793.41,514.74 792.80,514.80 792.80,525.20 793.91,525.42 794.30,525.70 794.58,526.09 794.74,526.59">
-        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="1"/>
+    <junction id="n5_3" type="priority" x="800.00" y="520.00" incLanes="-ns_n5_3_n5_4_0 -ns_n5_3_n5_4_1 -ew_n5_3_n6_3_0 -ew_n5_3_n6_3_1 ns_n5_2n_n5_3_0 ns_n5_2n_n5_3_1 ew_n4_3_n5_3_0 ew_n4_3_n5_3_1 :n5_3_w1_0 :n5_3_w2_0 :n5_3_w3_0 :n5_3_w0_0" intLanes=":n5_3_0_0 :n5_3_1_0 :n5_3_2_0 :n5_3_3_0 :n5_3_4_0 :n5_3_5_0 :n5_3_6_0 :n5_3_7_0 :n5_3_8_0 :n5_3_9_0 :n5_3_10_0 :n5_3_11_0 :n5_3_c0_0 :n5_3_c1_0 :n5_3_c2_0 :n5_3_c3_0" shape="794.80,535.20 805.20,535.20 805.53,531.89 805.94,530.49 806.52,529.25 807.27,528.18 808.18,527.27 809.25,526.52 810.49,525.94 811.89,525.53 813.46,525.28 815.20,525.20 815.20,514.80 811.89,514.47 810.49,514.06 809.25,513.48 808.18,512.73 807.27,511.82 806.52,510.75 805.94,509.51 805.53,508.11 805.28,506.54 805.20,504.80 794.80,504.80 794.47,508.11 794.06,509.51 793.48,510.75 792.73,511.82 791.82,512.73 790.75,513.48 789.51,514.06 788.11,514.47 786.54,514.72 784.80,514.80 784.80,525.20 788.11,525.53 789.51,525.94 790.75,526.52 791.82,527.27 792.73,528.18 793.48,529.25 794.06,530.49 794.47,531.89 794.72,533.46" radius="10.00">
+        <request index="0"  response="1000000000000000" foes="1001000100010000" cont="0"/>
         <request index="1"  response="0000000000000000" foes="0101111100110000" cont="0"/>
-        <request index="2"  response="0010000111000000" foes="0011110111110000" cont="1"/>
+        <request index="2"  response="0010000011000000" foes="0011110011110000" cont="0"/>
         <request index="3"  response="0001000010000000" foes="0011100010000000" cont="0"/>
         <request index="4"  response="0000000110000111" foes="1010100110000111" cont="0"/>
-        <request index="5"  response="0100111110000110" foes="0110111110000110" cont="0"/>
-        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="1"/>
+        <request index="5"  response="0100011110000110" foes="0110011110000110" cont="0"/>
+        <request index="6"  response="0010000000000000" foes="0110010000000100" cont="0"/>
         <request index="7"  response="0000000000000000" foes="0101110000111100" cont="0"/>
-        <request index="8"  response="1000000000000011" foes="1100110000110111" cont="1"/>
+        <request index="8"  response="1000000000000011" foes="1100110000110011" cont="0"/>
         <request index="9"  response="0100000000000010" foes="1100000000100010" cont="0"/>
         <request index="10" response="0000000111000110" foes="1010000111100110" cont="0"/>
-        <request index="11" response="0001000110011110" foes="1001000110111110" cont="0"/>
+        <request index="11" response="0001000110011110" foes="1001000110011110" cont="0"/>
         <request index="12" response="0000000010000111" foes="0000100010001111" cont="0"/>
         <request index="13" response="0000010000111000" foes="0000010001111100" cont="0"/>
         <request index="14" response="0000000111000010" foes="0000001111100010" cont="0"/>
         <request index="15" response="0000111000010000" foes="0000111100010001" cont="0"/>
     </junction>
-    <junction id="n5_4" type="priority" x="800.00" y="700.00" incLanes="-ew_n5_4_n6_4_0 -ew_n5_4_n6_4_1 ns_n5_3_n5_4_0 ns_n5_3_n5_4_1 ew_n4_4_n5_4_0 ew_n4_4_n5_4_1 :n5_4_w1_0 :n5_4_w2_0 :n5_4_w0_0" intLanes=":n5_4_0_0 :n5_4_6_0 :n5_4_2_0 :n5_4_3_0 :n5_4_7_0 :n5_4_5_0 :n5_4_c0_0 :n5_4_c1_0 :n5_4_c2_0" shape="807.20,705.20 807.20,694.80 806.09,694.58 805.70,694.30 805.42,693.91 805.26,693.41 805.20,692.80 794.80,692.80 794.58,693.91 794.30,694.30 793.91,694.58 793.41,694.74 792.80,694.80 792.80,705.20">
+    <junction id="n5_4" type="priority" x="800.00" y="700.00" incLanes="-ew_n5_4_n6_4_0 -ew_n5_4_n6_4_1 ns_n5_3_n5_4_0 ns_n5_3_n5_4_1 ew_n4_4_n5_4_0 ew_n4_4_n5_4_1 :n5_4_w1_0 :n5_4_w2_0 :n5_4_w0_0" intLanes=":n5_4_0_0 :n5_4_1_0 :n5_4_2_0 :n5_4_3_0 :n5_4_4_0 :n5_4_5_0 :n5_4_c0_0 :n5_4_c1_0 :n5_4_c2_0" shape="815.20,705.20 815.20,694.80 811.89,694.47 810.49,694.06 809.25,693.48 808.18,692.73 807.27,691.82 806.52,690.75 805.94,689.51 805.53,688.11 805.28,686.54 805.20,684.80 794.80,684.80 794.47,688.11 794.06,689.51 793.48,690.75 792.73,691.82 791.82,692.73 790.75,693.48 789.51,694.06 788.11,694.47 786.54,694.72 784.80,694.80 784.80,705.20" radius="10.00">
         <request index="0" response="000000000" foes="101001000" cont="0"/>
-        <request index="1" response="010110000" foes="011111000" cont="1"/>
+        <request index="1" response="010110000" foes="011111000" cont="0"/>
         <request index="2" response="001100000" foes="011100000" cont="0"/>
         <request index="3" response="100100011" foes="110100011" cont="0"/>
-        <request index="4" response="010000000" foes="110000010" cont="1"/>
+        <request index="4" response="010000000" foes="110000010" cont="0"/>
         <request index="5" response="000000000" foes="101001110" cont="0"/>
         <request index="6" response="000100011" foes="000100111" cont="0"/>
         <request index="7" response="000001100" foes="000011110" cont="0"/>
         <request index="8" response="000110001" foes="000111001" cont="0"/>
     </junction>
-    <junction id="n6_0" type="priority" x="900.00" y="0.00" incLanes="-ns_n6_0_n6_1_0 -ns_n6_0_n6_1_1 ew_n5_0_n6_0_0 ew_n5_0_n6_0_1 :n6_0_w1_0" intLanes=":n6_0_0_0 :n6_0_1_0 :n6_0_c0_0" shape="894.80,5.20 905.20,5.20 904.91,2.02 904.04,-0.58 902.60,-2.60 900.58,-4.04 897.98,-4.91 894.80,-5.20">
+    <junction id="n6_0" type="priority" x="895.61" y="4.39" incLanes="-ns_n6_0_n6_1_0 -ns_n6_0_n6_1_1 ew_n5_0_n6_0_0 ew_n5_0_n6_0_1 :n6_0_w1_0" intLanes=":n6_0_0_0 :n6_0_1_0 :n6_0_c0_0" shape="892.48,8.66 900.73,2.34 900.13,1.55 899.89,1.25 899.67,1.00 899.46,0.77 899.25,0.56 899.03,0.35 898.77,0.13 898.47,-0.11 898.11,-0.38 897.69,-0.71 891.32,7.51 891.61,7.74 891.73,7.83 891.82,7.91 891.91,7.99 891.99,8.07 892.07,8.16 892.15,8.25 892.24,8.37">
         <request index="0" response="000" foes="100" cont="0"/>
-        <request index="1" response="100" foes="100" cont="0"/>
-        <request index="2" response="001" foes="011" cont="0"/>
+        <request index="1" response="000" foes="100" cont="0"/>
+        <request index="2" response="011" foes="011" cont="0"/>
     </junction>
-    <junction id="n6_1" type="priority" x="900.00" y="180.00" incLanes="-ns_n6_1_n6_2_0 -ns_n6_1_n6_2_1 ns_n6_0_n6_1_0 ns_n6_0_n6_1_1 ew_n5_1_n6_1_0 ew_n5_1_n6_1_1 :n6_1_w1_0 :n6_1_w2_0 :n6_1_w0_0" intLanes=":n6_1_6_0 :n6_1_1_0 :n6_1_2_0 :n6_1_7_0 :n6_1_4_0 :n6_1_5_0 :n6_1_c0_0 :n6_1_c1_0 :n6_1_c2_0" shape="894.80,187.20 905.20,187.20 905.20,172.80 894.80,172.80 894.58,173.91 894.30,174.30 893.91,174.58 893.41,174.74 892.80,174.80 892.80,185.20 893.91,185.42 894.30,185.70 894.58,186.09 894.74,186.59">
-        <request index="0" response="100000000" foes="101001000" cont="1"/>
+    <junction id="n6_1" type="priority" x="900.00" y="180.00" incLanes="-ns_n6_1_n6_2_0 -ns_n6_1_n6_2_1 ns_n6_0_n6_1_0 ns_n6_0_n6_1_1 ew_n5_1_n6_1_0 ew_n5_1_n6_1_1 :n6_1_w1_0 :n6_1_w2_0 :n6_1_w0_0" intLanes=":n6_1_0_0 :n6_1_1_0 :n6_1_2_0 :n6_1_3_0 :n6_1_4_0 :n6_1_5_0 :n6_1_c0_0 :n6_1_c1_0 :n6_1_c2_0" shape="894.80,195.20 905.20,195.20 905.20,164.80 894.80,164.80 894.47,168.11 894.06,169.51 893.48,170.75 892.73,171.82 891.82,172.73 890.75,173.48 889.51,174.06 888.11,174.47 886.54,174.72 884.80,174.80 884.80,185.20 888.11,185.53 889.51,185.94 890.75,186.52 891.82,187.27 892.73,188.18 893.48,189.25 894.06,190.49 894.47,191.89 894.72,193.46" radius="10.00">
+        <request index="0" response="100000000" foes="101001000" cont="0"/>
         <request index="1" response="000000000" foes="011111000" cont="0"/>
         <request index="2" response="000000000" foes="011100000" cont="0"/>
-        <request index="3" response="100000011" foes="110100011" cont="1"/>
+        <request index="3" response="100000011" foes="110100011" cont="0"/>
         <request index="4" response="010000010" foes="110000010" cont="0"/>
         <request index="5" response="001001110" foes="101001110" cont="0"/>
         <request index="6" response="000000111" foes="000100111" cont="0"/>
         <request index="7" response="000001110" foes="000011110" cont="0"/>
         <request index="8" response="000110000" foes="000111001" cont="0"/>
     </junction>
-    <junction id="n6_2" type="priority" x="900.00" y="350.00" incLanes="-ns_n6_2_n6_3_0 -ns_n6_2_n6_3_1 ns_n6_1_n6_2_0 ns_n6_1_n6_2_1 ew_n5_2n_n6_2_0 ew_n5_2n_n6_2_1 ew_n5_2n_n6_2_2 ew_n5_2n_n6_2_3 :n6_2_w1_0 :n6_2_w2_0 :n6_2_w0_0" intLanes=":n6_2_0_0 :n6_2_1_0 :n6_2_2_0 :n6_2_3_0 :n6_2_3_1 :n6_2_7_0 :n6_2_6_0 :n6_2_c0_0 :n6_2_c1_0 :n6_2_c2_0" shape="894.80,363.60 905.20,363.60 905.20,336.40 894.80,336.40 894.58,337.51 894.30,337.90 893.91,338.18 893.41,338.34 892.80,338.40 892.80,361.60 893.91,361.82 894.30,362.10 894.58,362.49 894.74,362.99">
+    <junction id="n6_2" type="priority" x="900.00" y="350.00" incLanes="-ns_n6_2_n6_3_0 -ns_n6_2_n6_3_1 ns_n6_1_n6_2_0 ns_n6_1_n6_2_1 ew_n5_2n_n6_2_0 ew_n5_2n_n6_2_1 ew_n5_2n_n6_2_2 ew_n5_2n_n6_2_3 :n6_2_w1_0 :n6_2_w2_0 :n6_2_w0_0" intLanes=":n6_2_0_0 :n6_2_1_0 :n6_2_2_0 :n6_2_3_0 :n6_2_3_1 :n6_2_5_0 :n6_2_6_0 :n6_2_c0_0 :n6_2_c1_0 :n6_2_c2_0" shape="894.80,371.60 905.20,371.60 905.20,328.40 894.80,328.40 894.47,331.71 894.06,333.11 893.48,334.35 892.73,335.42 891.82,336.33 890.75,337.08 889.51,337.66 888.11,338.07 886.54,338.32 884.80,338.40 884.80,361.60 888.11,361.93 889.51,362.34 890.75,362.92 891.82,363.67 892.73,364.58 893.48,365.65 894.06,366.89 894.47,368.29 894.72,369.86" radius="10.00">
         <request index="0" response="1000000000" foes="1010000000" cont="0"/>
         <request index="1" response="0001100000" foes="0111111000" cont="0"/>
         <request index="2" response="0001000000" foes="0111000000" cont="0"/>
         <request index="3" response="1001000010" foes="1101000010" cont="0"/>
         <request index="4" response="1001000010" foes="1101000010" cont="0"/>
-        <request index="5" response="0100000000" foes="1100000010" cont="1"/>
+        <request index="5" response="0100000000" foes="1100000010" cont="0"/>
         <request index="6" response="0010000000" foes="1010011110" cont="0"/>
         <request index="7" response="0000000111" foes="0001000111" cont="0"/>
         <request index="8" response="0000011110" foes="0000111110" cont="0"/>
         <request index="9" response="0001100000" foes="0001111001" cont="0"/>
     </junction>
-    <junction id="n6_3" type="priority" x="900.00" y="520.00" incLanes="-ns_n6_3_n6_4_0 -ns_n6_3_n6_4_1 ns_n6_2_n6_3_0 ns_n6_2_n6_3_1 ew_n5_3_n6_3_0 ew_n5_3_n6_3_1 :n6_3_w1_0 :n6_3_w2_0 :n6_3_w0_0" intLanes=":n6_3_6_0 :n6_3_1_0 :n6_3_2_0 :n6_3_7_0 :n6_3_4_0 :n6_3_5_0 :n6_3_c0_0 :n6_3_c1_0 :n6_3_c2_0" shape="894.80,527.20 905.20,527.20 905.20,512.80 894.80,512.80 894.58,513.91 894.30,514.30 893.91,514.58 893.41,514.74 892.80,514.80 892.80,525.20 893.91,525.42 894.30,525.70 894.58,526.09 894.74,526.59">
-        <request index="0" response="100000000" foes="101001000" cont="1"/>
+    <junction id="n6_3" type="priority" x="900.00" y="520.00" incLanes="-ns_n6_3_n6_4_0 -ns_n6_3_n6_4_1 ns_n6_2_n6_3_0 ns_n6_2_n6_3_1 ew_n5_3_n6_3_0 ew_n5_3_n6_3_1 :n6_3_w1_0 :n6_3_w2_0 :n6_3_w0_0" intLanes=":n6_3_0_0 :n6_3_1_0 :n6_3_2_0 :n6_3_3_0 :n6_3_4_0 :n6_3_5_0 :n6_3_c0_0 :n6_3_c1_0 :n6_3_c2_0" shape="894.80,535.20 905.20,535.20 905.20,504.80 894.80,504.80 894.47,508.11 894.06,509.51 893.48,510.75 892.73,511.82 891.82,512.73 890.75,513.48 889.51,514.06 888.11,514.47 886.54,514.72 884.80,514.80 884.80,525.20 888.11,525.53 889.51,525.94 890.75,526.52 891.82,527.27 892.73,528.18 893.48,529.25 894.06,530.49 894.47,531.89 894.72,533.46" radius="10.00">
+        <request index="0" response="100000000" foes="101001000" cont="0"/>
         <request index="1" response="000000000" foes="011111000" cont="0"/>
         <request index="2" response="000000000" foes="011100000" cont="0"/>
-        <request index="3" response="100000011" foes="110100011" cont="1"/>
+        <request index="3" response="100000011" foes="110100011" cont="0"/>
         <request index="4" response="010000010" foes="110000010" cont="0"/>
         <request index="5" response="001001110" foes="101001110" cont="0"/>
         <request index="6" response="000000111" foes="000100111" cont="0"/>
         <request index="7" response="000001110" foes="000011110" cont="0"/>
         <request index="8" response="000110000" foes="000111001" cont="0"/>
     </junction>
-    <junction id="n6_4" type="priority" x="900.00" y="700.00" incLanes="ns_n6_3_n6_4_0 ns_n6_3_n6_4_1 ew_n5_4_n6_4_0 ew_n5_4_n6_4_1 :n6_4_w1_0" intLanes=":n6_4_0_0 :n6_4_1_0 :n6_4_c0_0" shape="905.20,694.80 894.80,694.80 894.80,705.20 897.98,704.91 900.58,704.04 902.60,702.60 904.04,700.58 904.91,697.98">
+    <junction id="n6_4" type="priority" x="895.61" y="695.61" incLanes="ns_n6_3_n6_4_0 ns_n6_3_n6_4_1 ew_n5_4_n6_4_0 ew_n5_4_n6_4_1 :n6_4_w1_0" intLanes=":n6_4_0_0 :n6_4_1_0 :n6_4_c0_0" shape="900.71,697.69 892.49,691.32 892.26,691.61 892.17,691.73 892.09,691.82 892.01,691.91 891.93,691.99 891.84,692.07 891.75,692.15 891.63,692.24 891.34,692.48 897.66,700.73 898.45,700.13 898.75,699.89 899.00,699.67 899.23,699.46 899.44,699.25 899.65,699.03 899.87,698.77 900.11,698.47 900.38,698.11">
         <request index="0" response="000" foes="100" cont="0"/>
-        <request index="1" response="100" foes="100" cont="0"/>
-        <request index="2" response="001" foes="011" cont="0"/>
+        <request index="1" response="000" foes="100" cont="0"/>
+        <request index="2" response="011" foes="011" cont="0"/>
     </junction>
 
-    <junction id=":n0_1_6_0" type="internal" x="-0.96" y="183.20" incLanes=":n0_1_1_0 ns_n0_0_n0_1_1" intLanes=":n0_1_3_0 :n0_1_4_0 :n0_1_5_0 :n0_1_c0_0 :n0_1_c1_0"/>
-    <junction id=":n0_1_7_0" type="internal" x="3.20" y="177.12" incLanes=":n0_1_4_0" intLanes=":n0_1_1_0 :n0_1_c1_0 :n0_1_c2_0"/>
-    <junction id=":n0_2_7_0" type="internal" x="2.88" y="359.60" incLanes=":n0_2_3_0" intLanes=":n0_2_6_0 :n0_2_c0_0 :n0_2_c1_0"/>
-    <junction id=":n0_3_6_0" type="internal" x="-0.96" y="523.20" incLanes=":n0_3_1_0 ns_n0_2_n0_3_1" intLanes=":n0_3_3_0 :n0_3_4_0 :n0_3_5_0 :n0_3_c0_0 :n0_3_c1_0"/>
-    <junction id=":n0_3_7_0" type="internal" x="3.20" y="517.12" incLanes=":n0_3_4_0" intLanes=":n0_3_1_0 :n0_3_c1_0 :n0_3_c2_0"/>
-    <junction id=":n1_0_6_0" type="internal" x="142.88" y="3.20" incLanes=":n1_0_2_0" intLanes=":n1_0_5_0 :n1_0_c0_0 :n1_0_c1_0"/>
-    <junction id=":n1_0_7_0" type="internal" x="136.80" y="-0.96" incLanes=":n1_0_5_0 -ew_n1_0_n2_0_1" intLanes=":n1_0_1_0 :n1_0_2_0 :n1_0_3_0 :n1_0_c0_0 :n1_0_c2_0"/>
-    <junction id=":n1_1_12_0" type="internal" x="136.80" y="182.88" incLanes=":n1_1_0_0" intLanes=":n1_1_4_0 :n1_1_8_0 :n1_1_c0_0 :n1_1_c3_0"/>
-    <junction id=":n1_1_13_0" type="internal" x="139.04" y="183.20" incLanes=":n1_1_2_0 ns_n1_0_n1_1_1" intLanes=":n1_1_4_0 :n1_1_5_0 :n1_1_6_0 :n1_1_7_0 :n1_1_10_0 :n1_1_11_0 :n1_1_c0_0 :n1_1_c1_0"/>
-    <junction id=":n1_1_14_0" type="internal" x="143.20" y="177.12" incLanes=":n1_1_6_0" intLanes=":n1_1_2_0 :n1_1_10_0 :n1_1_c1_0 :n1_1_c2_0"/>
-    <junction id=":n1_1_15_0" type="internal" x="140.96" y="176.80" incLanes=":n1_1_8_0 -ns_n1_1_n1_2s_1" intLanes=":n1_1_0_0 :n1_1_1_0 :n1_1_4_0 :n1_1_5_0 :n1_1_10_0 :n1_1_11_0 :n1_1_c2_0 :n1_1_c3_0"/>
-    <junction id=":n1_2n_11_0" type="internal" x="187.88" y="359.60" incLanes=":n1_2n_3_0" intLanes=":n1_2n_10_0 :n1_2n_c0_0 :n1_2n_c1_0"/>
-    <junction id=":n1_2n_12_0" type="internal" x="180.74" y="349.13" incLanes=":n1_2n_10_0 -ew_n1_2n_n2_2s_1 -ew_n1_2n_n2_2s_2 -ew_n1_2n_n2_2s_3" intLanes=":n1_2n_1_0 :n1_2n_1_1 :n1_2n_3_0 :n1_2n_4_0 :n1_2n_4_1 :n1_2n_4_2 :n1_2n_c0_0 :n1_2n_c2_0"/>
-    <junction id=":n1_2s_11_0" type="internal" x="144.26" y="350.87" incLanes=":n1_2s_3_0 ew_n0_2_n1_2s_1 ew_n0_2_n1_2s_2 ew_n0_2_n1_2s_3" intLanes=":n1_2s_5_0 :n1_2s_5_1 :n1_2s_7_0 :n1_2s_8_0 :n1_2s_8_1 :n1_2s_8_2 :n1_2s_c0_0 :n1_2s_c1_0"/>
-    <junction id=":n1_2s_12_0" type="internal" x="137.12" y="340.40" incLanes=":n1_2s_7_0" intLanes=":n1_2s_3_0 :n1_2s_c1_0 :n1_2s_c2_0"/>
-    <junction id=":n1_3_12_0" type="internal" x="181.80" y="522.88" incLanes=":n1_3_0_0" intLanes=":n1_3_4_0 :n1_3_8_0 :n1_3_c0_0 :n1_3_c3_0"/>
-    <junction id=":n1_3_13_0" type="internal" x="184.04" y="523.20" incLanes=":n1_3_2_0 ns_n1_2n_n1_3_1" intLanes=":n1_3_4_0 :n1_3_5_0 :n1_3_6_0 :n1_3_7_0 :n1_3_10_0 :n1_3_11_0 :n1_3_c0_0 :n1_3_c1_0"/>
-    <junction id=":n1_3_14_0" type="internal" x="188.20" y="517.12" incLanes=":n1_3_6_0" intLanes=":n1_3_2_0 :n1_3_10_0 :n1_3_c1_0 :n1_3_c2_0"/>
-    <junction id=":n1_3_15_0" type="internal" x="185.96" y="516.80" incLanes=":n1_3_8_0 -ns_n1_3_n1_4_1" intLanes=":n1_3_0_0 :n1_3_1_0 :n1_3_4_0 :n1_3_5_0 :n1_3_10_0 :n1_3_11_0 :n1_3_c2_0 :n1_3_c3_0"/>
-    <junction id=":n1_4_6_0" type="internal" x="188.20" y="700.96" incLanes=":n1_4_1_0 ew_n0_4_n1_4_1" intLanes=":n1_4_3_0 :n1_4_4_0 :n1_4_5_0 :n1_4_c0_0 :n1_4_c1_0"/>
-    <junction id=":n1_4_7_0" type="internal" x="182.12" y="696.80" incLanes=":n1_4_4_0" intLanes=":n1_4_1_0 :n1_4_c1_0 :n1_4_c2_0"/>
-    <junction id=":n2_0_6_0" type="internal" x="302.88" y="3.20" incLanes=":n2_0_2_0" intLanes=":n2_0_5_0 :n2_0_c0_0 :n2_0_c1_0"/>
-    <junction id=":n2_0_7_0" type="internal" x="296.80" y="-0.96" incLanes=":n2_0_5_0 -ew_n2_0_n3_0_1" intLanes=":n2_0_1_0 :n2_0_2_0 :n2_0_3_0 :n2_0_c0_0 :n2_0_c2_0"/>
-    <junction id=":n2_1_12_0" type="internal" x="296.80" y="182.88" incLanes=":n2_1_0_0" intLanes=":n2_1_4_0 :n2_1_8_0 :n2_1_c0_0 :n2_1_c3_0"/>
-    <junction id=":n2_1_13_0" type="internal" x="299.04" y="183.20" incLanes=":n2_1_2_0 ns_n2_0_n2_1_1" intLanes=":n2_1_4_0 :n2_1_5_0 :n2_1_6_0 :n2_1_7_0 :n2_1_10_0 :n2_1_11_0 :n2_1_c0_0 :n2_1_c1_0"/>
-    <junction id=":n2_1_14_0" type="internal" x="303.20" y="177.12" incLanes=":n2_1_6_0" intLanes=":n2_1_2_0 :n2_1_10_0 :n2_1_c1_0 :n2_1_c2_0"/>
-    <junction id=":n2_1_15_0" type="internal" x="300.96" y="176.80" incLanes=":n2_1_8_0 -ns_n2_1_n2_2s_1" intLanes=":n2_1_0_0 :n2_1_1_0 :n2_1_4_0 :n2_1_5_0 :n2_1_10_0 :n2_1_11_0 :n2_1_c2_0 :n2_1_c3_0"/>
-    <junction id=":n2_2s_16_0" type="internal" x="302.88" y="359.60" incLanes=":n2_2s_3_0" intLanes=":n2_2s_9_0 :n2_2s_15_0 :n2_2s_c0_0 :n2_2s_c1_0"/>
-    <junction id=":n2_2s_17_0" type="internal" x="304.26" y="350.87" incLanes=":n2_2s_7_0 ew_n1_2n_n2_2s_1 ew_n1_2n_n2_2s_2 ew_n1_2n_n2_2s_3" intLanes=":n2_2s_1_0 :n2_2s_2_0 :n2_2s_9_0 :n2_2s_10_0 :n2_2s_11_0 :n2_2s_12_0 :n2_2s_12_1 :n2_2s_12_2 :n2_2s_c1_0 :n2_2s_c2_0"/>
-    <junction id=":n2_2s_18_0" type="internal" x="297.12" y="340.40" incLanes=":n2_2s_11_0" intLanes=":n2_2s_1_0 :n2_2s_7_0 :n2_2s_c2_0 :n2_2s_c3_0"/>
-    <junction id=":n2_2s_19_0" type="internal" x="295.74" y="349.13" incLanes=":n2_2s_15_0 -ew_n2_2s_n3_2_1 -ew_n2_2s_n3_2_2 -ew_n2_2s_n3_2_3" intLanes=":n2_2s_1_0 :n2_2s_2_0 :n2_2s_3_0 :n2_2s_4_0 :n2_2s_4_1 :n2_2s_4_2 :n2_2s_9_0 :n2_2s_10_0 :n2_2s_c0_0 :n2_2s_c3_0"/>
-    <junction id=":n2_3_12_0" type="internal" x="296.80" y="522.88" incLanes=":n2_3_0_0" intLanes=":n2_3_4_0 :n2_3_8_0 :n2_3_c0_0 :n2_3_c3_0"/>
-    <junction id=":n2_3_13_0" type="internal" x="299.04" y="523.20" incLanes=":n2_3_2_0 ns_n2_2s_n2_3_1" intLanes=":n2_3_4_0 :n2_3_5_0 :n2_3_6_0 :n2_3_7_0 :n2_3_10_0 :n2_3_11_0 :n2_3_c0_0 :n2_3_c1_0"/>
-    <junction id=":n2_3_14_0" type="internal" x="303.20" y="517.12" incLanes=":n2_3_6_0" intLanes=":n2_3_2_0 :n2_3_10_0 :n2_3_c1_0 :n2_3_c2_0"/>
-    <junction id=":n2_3_15_0" type="internal" x="300.96" y="516.80" incLanes=":n2_3_8_0 -ns_n2_3_n2_4_1" intLanes=":n2_3_0_0 :n2_3_1_0 :n2_3_4_0 :n2_3_5_0 :n2_3_10_0 :n2_3_11_0 :n2_3_c2_0 :n2_3_c3_0"/>
-    <junction id=":n2_4_6_0" type="internal" x="303.20" y="700.96" incLanes=":n2_4_1_0 ew_n1_4_n2_4_1" intLanes=":n2_4_3_0 :n2_4_4_0 :n2_4_5_0 :n2_4_c0_0 :n2_4_c1_0"/>
-    <junction id=":n2_4_7_0" type="internal" x="297.12" y="696.80" incLanes=":n2_4_4_0" intLanes=":n2_4_1_0 :n2_4_c1_0 :n2_4_c2_0"/>
-    <junction id=":n3_0_6_0" type="internal" x="443.60" y="2.88" incLanes=":n3_0_0_0" intLanes=":n3_0_3_0 :n3_0_c0_0 :n3_0_c2_0"/>
-    <junction id=":n3_1_14_0" type="internal" x="443.60" y="182.88" incLanes=":n3_1_0_0" intLanes=":n3_1_5_0 :n3_1_10_0 :n3_1_c0_0 :n3_1_c3_0"/>
-    <junction id=":n3_1_15_0" type="internal" x="449.11" y="183.56" incLanes=":n3_1_3_0 ns_n3_0_n3_1_1 ns_n3_0_n3_1_2" intLanes=":n3_1_5_0 :n3_1_6_0 :n3_1_7_0 :n3_1_8_0 :n3_1_8_1 :n3_1_12_0 :n3_1_13_0 :n3_1_c0_0 :n3_1_c1_0"/>
-    <junction id=":n3_1_16_0" type="internal" x="456.40" y="177.12" incLanes=":n3_1_7_0" intLanes=":n3_1_3_0 :n3_1_12_0 :n3_1_c1_0 :n3_1_c2_0"/>
-    <junction id=":n3_1_17_0" type="internal" x="450.89" y="176.44" incLanes=":n3_1_10_0 -ns_n3_1_n3_2_1 -ns_n3_1_n3_2_2" intLanes=":n3_1_0_0 :n3_1_1_0 :n3_1_1_1 :n3_1_5_0 :n3_1_6_0 :n3_1_12_0 :n3_1_13_0 :n3_1_c2_0 :n3_1_c3_0"/>
-    <junction id=":n3_2_18_0" type="internal" x="456.08" y="359.60" incLanes=":n3_2_4_0" intLanes=":n3_2_10_0 :n3_2_10_1 :n3_2_17_0 :n3_2_c0_0 :n3_2_c1_0"/>
-    <junction id=":n3_2_19_0" type="internal" x="456.45" y="350.89" incLanes=":n3_2_8_0 ew_n2_2s_n3_2_1 ew_n2_2s_n3_2_2 ew_n2_2s_n3_2_3" intLanes=":n3_2_1_0 :n3_2_1_1 :n3_2_3_0 :n3_2_10_0 :n3_2_10_1 :n3_2_12_0 :n3_2_13_0 :n3_2_14_0 :n3_2_14_1 :n3_2_14_2 :n3_2_c1_0 :n3_2_c2_0"/>
-    <junction id=":n3_2_20_0" type="internal" x="443.92" y="340.40" incLanes=":n3_2_13_0" intLanes=":n3_2_1_0 :n3_2_1_1 :n3_2_8_0 :n3_2_c2_0 :n3_2_c3_0"/>
-    <junction id=":n3_2_21_0" type="internal" x="443.55" y="349.11" incLanes=":n3_2_17_0 -ew_n3_2_n4_2n_1 -ew_n3_2_n4_2n_2 -ew_n3_2_n4_2n_3" intLanes=":n3_2_1_0 :n3_2_1_1 :n3_2_3_0 :n3_2_4_0 :n3_2_5_0 :n3_2_5_1 :n3_2_5_2 :n3_2_10_0 :n3_2_10_1 :n3_2_12_0 :n3_2_c0_0 :n3_2_c3_0"/>
-    <junction id=":n3_3_14_0" type="internal" x="443.60" y="522.88" incLanes=":n3_3_0_0" intLanes=":n3_3_5_0 :n3_3_10_0 :n3_3_c0_0 :n3_3_c3_0"/>
-    <junction id=":n3_3_15_0" type="internal" x="449.11" y="523.56" incLanes=":n3_3_3_0 ns_n3_2_n3_3_1 ns_n3_2_n3_3_2" intLanes=":n3_3_5_0 :n3_3_6_0 :n3_3_7_0 :n3_3_8_0 :n3_3_8_1 :n3_3_12_0 :n3_3_13_0 :n3_3_c0_0 :n3_3_c1_0"/>
-    <junction id=":n3_3_16_0" type="internal" x="456.40" y="517.12" incLanes=":n3_3_7_0" intLanes=":n3_3_3_0 :n3_3_12_0 :n3_3_c1_0 :n3_3_c2_0"/>
-    <junction id=":n3_3_17_0" type="internal" x="450.89" y="516.44" incLanes=":n3_3_10_0 -ns_n3_3_n3_4_1 -ns_n3_3_n3_4_2" intLanes=":n3_3_0_0 :n3_3_1_0 :n3_3_1_1 :n3_3_5_0 :n3_3_6_0 :n3_3_12_0 :n3_3_13_0 :n3_3_c2_0 :n3_3_c3_0"/>
-    <junction id=":n3_4_6_0" type="internal" x="456.40" y="697.12" incLanes=":n3_4_2_0" intLanes=":n3_4_5_0 :n3_4_c0_0 :n3_4_c1_0"/>
-    <junction id=":n4_0_6_0" type="internal" x="612.88" y="3.20" incLanes=":n4_0_2_0" intLanes=":n4_0_5_0 :n4_0_c0_0 :n4_0_c1_0"/>
-    <junction id=":n4_0_7_0" type="internal" x="606.80" y="-0.96" incLanes=":n4_0_5_0 -ew_n4_0_n5_0_1" intLanes=":n4_0_1_0 :n4_0_2_0 :n4_0_3_0 :n4_0_c0_0 :n4_0_c2_0"/>
-    <junction id=":n4_1_12_0" type="internal" x="606.80" y="182.88" incLanes=":n4_1_0_0" intLanes=":n4_1_4_0 :n4_1_8_0 :n4_1_c0_0 :n4_1_c3_0"/>
-    <junction id=":n4_1_13_0" type="internal" x="609.04" y="183.20" incLanes=":n4_1_2_0 ns_n4_0_n4_1_1" intLanes=":n4_1_4_0 :n4_1_5_0 :n4_1_6_0 :n4_1_7_0 :n4_1_10_0 :n4_1_11_0 :n4_1_c0_0 :n4_1_c1_0"/>
-    <junction id=":n4_1_14_0" type="internal" x="613.20" y="177.12" incLanes=":n4_1_6_0" intLanes=":n4_1_2_0 :n4_1_10_0 :n4_1_c1_0 :n4_1_c2_0"/>
-    <junction id=":n4_1_15_0" type="internal" x="610.96" y="176.80" incLanes=":n4_1_8_0 -ns_n4_1_n4_2s_1" intLanes=":n4_1_0_0 :n4_1_1_0 :n4_1_4_0 :n4_1_5_0 :n4_1_10_0 :n4_1_11_0 :n4_1_c2_0 :n4_1_c3_0"/>
-    <junction id=":n4_2n_11_0" type="internal" x="562.88" y="359.60" incLanes=":n4_2n_3_0" intLanes=":n4_2n_10_0 :n4_2n_c0_0 :n4_2n_c1_0"/>
-    <junction id=":n4_2n_12_0" type="internal" x="555.74" y="349.13" incLanes=":n4_2n_10_0 -ew_n4_2n_n4_2s_1 -ew_n4_2n_n4_2s_2 -ew_n4_2n_n4_2s_3" intLanes=":n4_2n_1_0 :n4_2n_1_1 :n4_2n_3_0 :n4_2n_4_0 :n4_2n_4_1 :n4_2n_4_2 :n4_2n_c0_0 :n4_2n_c2_0"/>
-    <junction id=":n4_2s_11_0" type="internal" x="614.26" y="350.87" incLanes=":n4_2s_3_0 ew_n4_2n_n4_2s_1 ew_n4_2n_n4_2s_2 ew_n4_2n_n4_2s_3" intLanes=":n4_2s_5_0 :n4_2s_5_1 :n4_2s_7_0 :n4_2s_8_0 :n4_2s_8_1 :n4_2s_8_2 :n4_2s_c0_0 :n4_2s_c1_0"/>
-    <junction id=":n4_2s_12_0" type="internal" x="607.12" y="340.40" incLanes=":n4_2s_7_0" intLanes=":n4_2s_3_0 :n4_2s_c1_0 :n4_2s_c2_0"/>
-    <junction id=":n4_3_12_0" type="internal" x="556.80" y="522.88" incLanes=":n4_3_0_0" intLanes=":n4_3_4_0 :n4_3_8_0 :n4_3_c0_0 :n4_3_c3_0"/>
-    <junction id=":n4_3_13_0" type="internal" x="559.04" y="523.20" incLanes=":n4_3_2_0 ns_n4_2n_n4_3_1" intLanes=":n4_3_4_0 :n4_3_5_0 :n4_3_6_0 :n4_3_7_0 :n4_3_10_0 :n4_3_11_0 :n4_3_c0_0 :n4_3_c1_0"/>
-    <junction id=":n4_3_14_0" type="internal" x="563.20" y="517.12" incLanes=":n4_3_6_0" intLanes=":n4_3_2_0 :n4_3_10_0 :n4_3_c1_0 :n4_3_c2_0"/>
-    <junction id=":n4_3_15_0" type="internal" x="560.96" y="516.80" incLanes=":n4_3_8_0 -ns_n4_3_n4_4_1" intLanes=":n4_3_0_0 :n4_3_1_0 :n4_3_4_0 :n4_3_5_0 :n4_3_10_0 :n4_3_11_0 :n4_3_c2_0 :n4_3_c3_0"/>
-    <junction id=":n4_4_6_0" type="internal" x="563.20" y="700.96" incLanes=":n4_4_1_0 ew_n3_4_n4_4_1" intLanes=":n4_4_3_0 :n4_4_4_0 :n4_4_5_0 :n4_4_c0_0 :n4_4_c1_0"/>
-    <junction id=":n4_4_7_0" type="internal" x="557.12" y="696.80" incLanes=":n4_4_4_0" intLanes=":n4_4_1_0 :n4_4_c1_0 :n4_4_c2_0"/>
-    <junction id=":n5_0_6_0" type="internal" x="762.88" y="3.20" incLanes=":n5_0_2_0" intLanes=":n5_0_5_0 :n5_0_c0_0 :n5_0_c1_0"/>
-    <junction id=":n5_0_7_0" type="internal" x="756.80" y="-0.96" incLanes=":n5_0_5_0 -ew_n5_0_n6_0_1" intLanes=":n5_0_1_0 :n5_0_2_0 :n5_0_3_0 :n5_0_c0_0 :n5_0_c2_0"/>
-    <junction id=":n5_1_12_0" type="internal" x="756.80" y="182.88" incLanes=":n5_1_0_0" intLanes=":n5_1_4_0 :n5_1_8_0 :n5_1_c0_0 :n5_1_c3_0"/>
-    <junction id=":n5_1_13_0" type="internal" x="759.04" y="183.20" incLanes=":n5_1_2_0 ns_n5_0_n5_1_1" intLanes=":n5_1_4_0 :n5_1_5_0 :n5_1_6_0 :n5_1_7_0 :n5_1_10_0 :n5_1_11_0 :n5_1_c0_0 :n5_1_c1_0"/>
-    <junction id=":n5_1_14_0" type="internal" x="763.20" y="177.12" incLanes=":n5_1_6_0" intLanes=":n5_1_2_0 :n5_1_10_0 :n5_1_c1_0 :n5_1_c2_0"/>
-    <junction id=":n5_1_15_0" type="internal" x="760.96" y="176.80" incLanes=":n5_1_8_0 -ns_n5_1_n5_2s_1" intLanes=":n5_1_0_0 :n5_1_1_0 :n5_1_4_0 :n5_1_5_0 :n5_1_10_0 :n5_1_11_0 :n5_1_c2_0 :n5_1_c3_0"/>
-    <junction id=":n5_2n_11_0" type="internal" x="802.88" y="359.60" incLanes=":n5_2n_3_0" intLanes=":n5_2n_10_0 :n5_2n_c0_0 :n5_2n_c1_0"/>
-    <junction id=":n5_2n_12_0" type="internal" x="795.74" y="349.13" incLanes=":n5_2n_10_0 -ew_n5_2n_n6_2_1 -ew_n5_2n_n6_2_2 -ew_n5_2n_n6_2_3" intLanes=":n5_2n_1_0 :n5_2n_1_1 :n5_2n_3_0 :n5_2n_4_0 :n5_2n_4_1 :n5_2n_4_2 :n5_2n_c0_0 :n5_2n_c2_0"/>
-    <junction id=":n5_2s_11_0" type="internal" x="764.26" y="350.87" incLanes=":n5_2s_3_0 ew_n4_2s_n5_2s_1 ew_n4_2s_n5_2s_2 ew_n4_2s_n5_2s_3" intLanes=":n5_2s_5_0 :n5_2s_5_1 :n5_2s_7_0 :n5_2s_8_0 :n5_2s_8_1 :n5_2s_8_2 :n5_2s_c0_0 :n5_2s_c1_0"/>
-    <junction id=":n5_2s_12_0" type="internal" x="757.12" y="340.40" incLanes=":n5_2s_7_0" intLanes=":n5_2s_3_0 :n5_2s_c1_0 :n5_2s_c2_0"/>
-    <junction id=":n5_3_12_0" type="internal" x="796.80" y="522.88" incLanes=":n5_3_0_0" intLanes=":n5_3_4_0 :n5_3_8_0 :n5_3_c0_0 :n5_3_c3_0"/>
-    <junction id=":n5_3_13_0" type="internal" x="799.04" y="523.20" incLanes=":n5_3_2_0 ns_n5_2n_n5_3_1" intLanes=":n5_3_4_0 :n5_3_5_0 :n5_3_6_0 :n5_3_7_0 :n5_3_10_0 :n5_3_11_0 :n5_3_c0_0 :n5_3_c1_0"/>
-    <junction id=":n5_3_14_0" type="internal" x="803.20" y="517.12" incLanes=":n5_3_6_0" intLanes=":n5_3_2_0 :n5_3_10_0 :n5_3_c1_0 :n5_3_c2_0"/>
-    <junction id=":n5_3_15_0" type="internal" x="800.96" y="516.80" incLanes=":n5_3_8_0 -ns_n5_3_n5_4_1" intLanes=":n5_3_0_0 :n5_3_1_0 :n5_3_4_0 :n5_3_5_0 :n5_3_10_0 :n5_3_11_0 :n5_3_c2_0 :n5_3_c3_0"/>
-    <junction id=":n5_4_6_0" type="internal" x="803.20" y="700.96" incLanes=":n5_4_1_0 ew_n4_4_n5_4_1" intLanes=":n5_4_3_0 :n5_4_4_0 :n5_4_5_0 :n5_4_c0_0 :n5_4_c1_0"/>
-    <junction id=":n5_4_7_0" type="internal" x="797.12" y="696.80" incLanes=":n5_4_4_0" intLanes=":n5_4_1_0 :n5_4_c1_0 :n5_4_c2_0"/>
-    <junction id=":n6_1_6_0" type="internal" x="896.80" y="182.88" incLanes=":n6_1_0_0" intLanes=":n6_1_3_0 :n6_1_c0_0 :n6_1_c2_0"/>
-    <junction id=":n6_1_7_0" type="internal" x="900.96" y="176.80" incLanes=":n6_1_3_0 -ns_n6_1_n6_2_1" intLanes=":n6_1_0_0 :n6_1_1_0 :n6_1_5_0 :n6_1_c1_0 :n6_1_c2_0"/>
-    <junction id=":n6_2_7_0" type="internal" x="897.12" y="340.40" incLanes=":n6_2_5_0" intLanes=":n6_2_1_0 :n6_2_c1_0 :n6_2_c2_0"/>
-    <junction id=":n6_3_6_0" type="internal" x="896.80" y="522.88" incLanes=":n6_3_0_0" intLanes=":n6_3_3_0 :n6_3_c0_0 :n6_3_c2_0"/>
-    <junction id=":n6_3_7_0" type="internal" x="900.96" y="516.80" incLanes=":n6_3_3_0 -ns_n6_3_n6_4_1" intLanes=":n6_3_0_0 :n6_3_1_0 :n6_3_5_0 :n6_3_c1_0 :n6_3_c2_0"/>
-
-    <connection from="-ew_n0_0_n1_0" to="ns_n0_0_n0_1" fromLane="1" toLane="1" via=":n0_0_1_0" dir="r" state="m"/>
+    <connection from="-ew_n0_0_n1_0" to="ns_n0_0_n0_1" fromLane="1" toLane="1" via=":n0_0_0_0" dir="s" state="M"/>
     <connection from="-ew_n0_1_n1_1" to="ns_n0_1_n0_2" fromLane="1" toLane="1" via=":n0_1_2_0" dir="r" state="m"/>
     <connection from="-ew_n0_1_n1_1" to="-ns_n0_0_n0_1" fromLane="1" toLane="1" via=":n0_1_3_0" dir="l" state="m"/>
-    <connection from="-ew_n0_2_n1_2s" to="ns_n0_2_n0_3" fromLane="1" toLane="1" via=":n0_2_3_0" dir="r" state="m"/>
+    <connection from="-ew_n0_2_n1_2s" to="ns_n0_2_n0_3" fromLane="1" toLane="1" contPos="0.00" via=":n0_2_3_0" dir="r" state="m"/>
     <connection from="-ew_n0_2_n1_2s" to="-ns_n0_1_n0_2" fromLane="3" toLane="1" via=":n0_2_4_0" dir="l" state="m"/>
     <connection from="-ew_n0_3_n1_3" to="ns_n0_3_n0_4" fromLane="1" toLane="1" via=":n0_3_2_0" dir="r" state="m"/>
     <connection from="-ew_n0_3_n1_3" to="-ns_n0_2_n0_3" fromLane="1" toLane="1" via=":n0_3_3_0" dir="l" state="m"/>
-    <connection from="-ew_n0_4_n1_4" to="-ns_n0_3_n0_4" fromLane="1" toLane="1" via=":n0_4_0_0" dir="l" state="M"/>
-    <connection from="-ew_n1_0_n2_0" to="ns_n1_0_n1_1" fromLane="1" toLane="1" via=":n1_0_2_0" dir="r" state="m"/>
+    <connection from="-ew_n0_4_n1_4" to="-ns_n0_3_n0_4" fromLane="1" toLane="1" via=":n0_4_0_0" dir="s" state="M"/>
+    <connection from="-ew_n1_0_n2_0" to="ns_n1_0_n1_1" fromLane="1" toLane="1" contPos="0.00" via=":n1_0_2_0" dir="r" state="m"/>
     <connection from="-ew_n1_0_n2_0" to="-ew_n0_0_n1_0" fromLane="1" toLane="1" via=":n1_0_3_0" dir="s" state="M"/>
     <connection from="-ew_n1_1_n2_1" to="ns_n1_1_n1_2s" fromLane="1" toLane="1" via=":n1_1_3_0" dir="r" state="m"/>
     <connection from="-ew_n1_1_n2_1" to="-ew_n0_1_n1_1" fromLane="1" toLane="1" via=":n1_1_4_0" dir="s" state="m"/>
     <connection from="-ew_n1_1_n2_1" to="-ns_n1_0_n1_1" fromLane="1" toLane="1" via=":n1_1_5_0" dir="l" state="m"/>
-    <connection from="-ew_n1_2n_n2_2s" to="ns_n1_2n_n1_3" fromLane="1" toLane="1" via=":n1_2n_3_0" dir="r" state="m"/>
+    <connection from="-ew_n1_2n_n2_2s" to="ns_n1_2n_n1_3" fromLane="1" toLane="1" contPos="0.00" via=":n1_2n_3_0" dir="r" state="m"/>
     <connection from="-ew_n1_2n_n2_2s" to="-ew_n1_2s_n1_2n" fromLane="1" toLane="1" via=":n1_2n_4_0" dir="s" state="M"/>
     <connection from="-ew_n1_2n_n2_2s" to="-ew_n1_2s_n1_2n" fromLane="2" toLane="2" via=":n1_2n_4_1" dir="s" state="M"/>
     <connection from="-ew_n1_2n_n2_2s" to="-ew_n1_2s_n1_2n" fromLane="3" toLane="3" via=":n1_2n_4_2" dir="s" state="M"/>
     <connection from="-ew_n1_2s_n1_2n" to="-ew_n0_2_n1_2s" fromLane="1" toLane="1" via=":n1_2s_0_0" dir="s" state="M"/>
     <connection from="-ew_n1_2s_n1_2n" to="-ew_n0_2_n1_2s" fromLane="2" toLane="2" via=":n1_2s_0_1" dir="s" state="M"/>
     <connection from="-ew_n1_2s_n1_2n" to="-ew_n0_2_n1_2s" fromLane="3" toLane="3" via=":n1_2s_0_2" dir="s" state="M"/>
-    <connection from="-ew_n1_2s_n1_2n" to="-ns_n1_1_n1_2s" fromLane="3" toLane="1" via=":n1_2s_3_0" dir="l" state="m"/>
+    <connection from="-ew_n1_2s_n1_2n" to="-ns_n1_1_n1_2s" fromLane="3" toLane="1" contPos="0.00" via=":n1_2s_3_0" dir="l" state="m"/>
     <connection from="-ew_n1_3_n2_3" to="ns_n1_3_n1_4" fromLane="1" toLane="1" via=":n1_3_3_0" dir="r" state="m"/>
     <connection from="-ew_n1_3_n2_3" to="-ew_n0_3_n1_3" fromLane="1" toLane="1" via=":n1_3_4_0" dir="s" state="m"/>
     <connection from="-ew_n1_3_n2_3" to="-ns_n1_2n_n1_3" fromLane="1" toLane="1" via=":n1_3_5_0" dir="l" state="m"/>
     <connection from="-ew_n1_4_n2_4" to="-ew_n0_4_n1_4" fromLane="1" toLane="1" via=":n1_4_0_0" dir="s" state="M"/>
-    <connection from="-ew_n1_4_n2_4" to="-ns_n1_3_n1_4" fromLane="1" toLane="1" via=":n1_4_1_0" dir="l" state="m"/>
-    <connection from="-ew_n2_0_n3_0" to="ns_n2_0_n2_1" fromLane="1" toLane="1" via=":n2_0_2_0" dir="r" state="m"/>
+    <connection from="-ew_n1_4_n2_4" to="-ns_n1_3_n1_4" fromLane="1" toLane="1" contPos="0.00" via=":n1_4_1_0" dir="l" state="m"/>
+    <connection from="-ew_n2_0_n3_0" to="ns_n2_0_n2_1" fromLane="1" toLane="1" contPos="0.00" via=":n2_0_2_0" dir="r" state="m"/>
     <connection from="-ew_n2_0_n3_0" to="-ew_n1_0_n2_0" fromLane="1" toLane="1" via=":n2_0_3_0" dir="s" state="M"/>
     <connection from="-ew_n2_1_n3_1" to="ns_n2_1_n2_2s" fromLane="1" toLane="1" via=":n2_1_3_0" dir="r" state="m"/>
     <connection from="-ew_n2_1_n3_1" to="-ew_n1_1_n2_1" fromLane="1" toLane="1" via=":n2_1_4_0" dir="s" state="m"/>
     <connection from="-ew_n2_1_n3_1" to="-ns_n2_0_n2_1" fromLane="1" toLane="1" via=":n2_1_5_0" dir="l" state="m"/>
-    <connection from="-ew_n2_2s_n3_2" to="ns_n2_2s_n2_3" fromLane="1" toLane="1" via=":n2_2s_3_0" dir="r" state="m"/>
+    <connection from="-ew_n2_2s_n3_2" to="ns_n2_2s_n2_3" fromLane="1" toLane="1" contPos="0.00" via=":n2_2s_3_0" dir="r" state="m"/>
     <connection from="-ew_n2_2s_n3_2" to="-ew_n1_2n_n2_2s" fromLane="1" toLane="1" via=":n2_2s_4_0" dir="s" state="M"/>
     <connection from="-ew_n2_2s_n3_2" to="-ew_n1_2n_n2_2s" fromLane="2" toLane="2" via=":n2_2s_4_1" dir="s" state="M"/>
     <connection from="-ew_n2_2s_n3_2" to="-ew_n1_2n_n2_2s" fromLane="3" toLane="3" via=":n2_2s_4_2" dir="s" state="M"/>
-    <connection from="-ew_n2_2s_n3_2" to="-ns_n2_1_n2_2s" fromLane="3" toLane="1" via=":n2_2s_7_0" dir="l" state="m"/>
+    <connection from="-ew_n2_2s_n3_2" to="-ns_n2_1_n2_2s" fromLane="3" toLane="1" contPos="0.00" via=":n2_2s_7_0" dir="l" state="m"/>
     <connection from="-ew_n2_3_n3_3" to="ns_n2_3_n2_4" fromLane="1" toLane="1" via=":n2_3_3_0" dir="r" state="m"/>
     <connection from="-ew_n2_3_n3_3" to="-ew_n1_3_n2_3" fromLane="1" toLane="1" via=":n2_3_4_0" dir="s" state="m"/>
     <connection from="-ew_n2_3_n3_3" to="-ns_n2_2s_n2_3" fromLane="1" toLane="1" via=":n2_3_5_0" dir="l" state="m"/>
     <connection from="-ew_n2_4_n3_4" to="-ew_n1_4_n2_4" fromLane="1" toLane="1" via=":n2_4_0_0" dir="s" state="M"/>
-    <connection from="-ew_n2_4_n3_4" to="-ns_n2_3_n2_4" fromLane="1" toLane="1" via=":n2_4_1_0" dir="l" state="m"/>
+    <connection from="-ew_n2_4_n3_4" to="-ns_n2_3_n2_4" fromLane="1" toLane="1" contPos="0.00" via=":n2_4_1_0" dir="l" state="m"/>
     <connection from="-ew_n3_0_n4_0" to="ns_n3_0_n3_1" fromLane="1" toLane="1" via=":n3_0_2_0" dir="r" state="m"/>
     <connection from="-ew_n3_0_n4_0" to="-ew_n2_0_n3_0" fromLane="1" toLane="1" via=":n3_0_3_0" dir="s" state="m"/>
     <connection from="-ew_n3_1_n4_1" to="ns_n3_1_n3_2" fromLane="1" toLane="1" via=":n3_1_4_0" dir="r" state="m"/>
     <connection from="-ew_n3_1_n4_1" to="-ew_n2_1_n3_1" fromLane="1" toLane="1" via=":n3_1_5_0" dir="s" state="m"/>
     <connection from="-ew_n3_1_n4_1" to="-ns_n3_0_n3_1" fromLane="1" toLane="2" via=":n3_1_6_0" dir="l" state="m"/>
-    <connection from="-ew_n3_2_n4_2n" to="ns_n3_2_n3_3" fromLane="1" toLane="1" via=":n3_2_4_0" dir="r" state="m"/>
+    <connection from="-ew_n3_2_n4_2n" to="ns_n3_2_n3_3" fromLane="1" toLane="1" contPos="0.00" via=":n3_2_4_0" dir="r" state="m"/>
     <connection from="-ew_n3_2_n4_2n" to="-ew_n2_2s_n3_2" fromLane="1" toLane="1" via=":n3_2_5_0" dir="s" state="M"/>
     <connection from="-ew_n3_2_n4_2n" to="-ew_n2_2s_n3_2" fromLane="2" toLane="2" via=":n3_2_5_1" dir="s" state="M"/>
     <connection from="-ew_n3_2_n4_2n" to="-ew_n2_2s_n3_2" fromLane="3" toLane="3" via=":n3_2_5_2" dir="s" state="M"/>
-    <connection from="-ew_n3_2_n4_2n" to="-ns_n3_1_n3_2" fromLane="3" toLane="2" via=":n3_2_8_0" dir="l" state="m"/>
+    <connection from="-ew_n3_2_n4_2n" to="-ns_n3_1_n3_2" fromLane="3" toLane="2" contPos="0.00" via=":n3_2_8_0" dir="l" state="m"/>
     <connection from="-ew_n3_3_n4_3" to="ns_n3_3_n3_4" fromLane="1" toLane="1" via=":n3_3_4_0" dir="r" state="m"/>
     <connection from="-ew_n3_3_n4_3" to="-ew_n2_3_n3_3" fromLane="1" toLane="1" via=":n3_3_5_0" dir="s" state="m"/>
     <connection from="-ew_n3_3_n4_3" to="-ns_n3_2_n3_3" fromLane="1" toLane="2" via=":n3_3_6_0" dir="l" state="m"/>
     <connection from="-ew_n3_4_n4_4" to="-ew_n2_4_n3_4" fromLane="1" toLane="1" via=":n3_4_0_0" dir="s" state="m"/>
     <connection from="-ew_n3_4_n4_4" to="-ns_n3_3_n3_4" fromLane="1" toLane="2" via=":n3_4_1_0" dir="l" state="m"/>
-    <connection from="-ew_n4_0_n5_0" to="ns_n4_0_n4_1" fromLane="1" toLane="1" via=":n4_0_2_0" dir="r" state="m"/>
+    <connection from="-ew_n4_0_n5_0" to="ns_n4_0_n4_1" fromLane="1" toLane="1" contPos="0.00" via=":n4_0_2_0" dir="r" state="m"/>
     <connection from="-ew_n4_0_n5_0" to="-ew_n3_0_n4_0" fromLane="1" toLane="1" via=":n4_0_3_0" dir="s" state="M"/>
     <connection from="-ew_n4_1_n5_1" to="ns_n4_1_n4_2s" fromLane="1" toLane="1" via=":n4_1_3_0" dir="r" state="m"/>
     <connection from="-ew_n4_1_n5_1" to="-ew_n3_1_n4_1" fromLane="1" toLane="1" via=":n4_1_4_0" dir="s" state="m"/>
     <connection from="-ew_n4_1_n5_1" to="-ns_n4_0_n4_1" fromLane="1" toLane="1" via=":n4_1_5_0" dir="l" state="m"/>
-    <connection from="-ew_n4_2n_n4_2s" to="ns_n4_2n_n4_3" fromLane="1" toLane="1" via=":n4_2n_3_0" dir="r" state="m"/>
+    <connection from="-ew_n4_2n_n4_2s" to="ns_n4_2n_n4_3" fromLane="1" toLane="1" contPos="0.00" via=":n4_2n_3_0" dir="r" state="m"/>
     <connection from="-ew_n4_2n_n4_2s" to="-ew_n3_2_n4_2n" fromLane="1" toLane="1" via=":n4_2n_4_0" dir="s" state="M"/>
     <connection from="-ew_n4_2n_n4_2s" to="-ew_n3_2_n4_2n" fromLane="2" toLane="2" via=":n4_2n_4_1" dir="s" state="M"/>
     <connection from="-ew_n4_2n_n4_2s" to="-ew_n3_2_n4_2n" fromLane="3" toLane="3" via=":n4_2n_4_2" dir="s" state="M"/>
     <connection from="-ew_n4_2s_n5_2s" to="-ew_n4_2n_n4_2s" fromLane="1" toLane="1" via=":n4_2s_0_0" dir="s" state="M"/>
     <connection from="-ew_n4_2s_n5_2s" to="-ew_n4_2n_n4_2s" fromLane="2" toLane="2" via=":n4_2s_0_1" dir="s" state="M"/>
     <connection from="-ew_n4_2s_n5_2s" to="-ew_n4_2n_n4_2s" fromLane="3" toLane="3" via=":n4_2s_0_2" dir="s" state="M"/>
-    <connection from="-ew_n4_2s_n5_2s" to="-ns_n4_1_n4_2s" fromLane="3" toLane="1" via=":n4_2s_3_0" dir="l" state="m"/>
+    <connection from="-ew_n4_2s_n5_2s" to="-ns_n4_1_n4_2s" fromLane="3" toLane="1" contPos="0.00" via=":n4_2s_3_0" dir="l" state="m"/>
     <connection from="-ew_n4_3_n5_3" to="ns_n4_3_n4_4" fromLane="1" toLane="1" via=":n4_3_3_0" dir="r" state="m"/>
     <connection from="-ew_n4_3_n5_3" to="-ew_n3_3_n4_3" fromLane="1" toLane="1" via=":n4_3_4_0" dir="s" state="m"/>
     <connection from="-ew_n4_3_n5_3" to="-ns_n4_2n_n4_3" fromLane="1" toLane="1" via=":n4_3_5_0" dir="l" state="m"/>
     <connection from="-ew_n4_4_n5_4" to="-ew_n3_4_n4_4" fromLane="1" toLane="1" via=":n4_4_0_0" dir="s" state="M"/>
-    <connection from="-ew_n4_4_n5_4" to="-ns_n4_3_n4_4" fromLane="1" toLane="1" via=":n4_4_1_0" dir="l" state="m"/>
-    <connection from="-ew_n5_0_n6_0" to="ns_n5_0_n5_1" fromLane="1" toLane="1" via=":n5_0_2_0" dir="r" state="m"/>
+    <connection from="-ew_n4_4_n5_4" to="-ns_n4_3_n4_4" fromLane="1" toLane="1" contPos="0.00" via=":n4_4_1_0" dir="l" state="m"/>
+    <connection from="-ew_n5_0_n6_0" to="ns_n5_0_n5_1" fromLane="1" toLane="1" contPos="0.00" via=":n5_0_2_0" dir="r" state="m"/>
     <connection from="-ew_n5_0_n6_0" to="-ew_n4_0_n5_0" fromLane="1" toLane="1" via=":n5_0_3_0" dir="s" state="M"/>
     <connection from="-ew_n5_1_n6_1" to="ns_n5_1_n5_2s" fromLane="1" toLane="1" via=":n5_1_3_0" dir="r" state="m"/>
     <connection from="-ew_n5_1_n6_1" to="-ew_n4_1_n5_1" fromLane="1" toLane="1" via=":n5_1_4_0" dir="s" state="m"/>
     <connection from="-ew_n5_1_n6_1" to="-ns_n5_0_n5_1" fromLane="1" toLane="1" via=":n5_1_5_0" dir="l" state="m"/>
-    <connection from="-ew_n5_2n_n6_2" to="ns_n5_2n_n5_3" fromLane="1" toLane="1" via=":n5_2n_3_0" dir="r" state="m"/>
+    <connection from="-ew_n5_2n_n6_2" to="ns_n5_2n_n5_3" fromLane="1" toLane="1" contPos="0.00" via=":n5_2n_3_0" dir="r" state="m"/>
     <connection from="-ew_n5_2n_n6_2" to="-ew_n5_2s_n5_2n" fromLane="1" toLane="1" via=":n5_2n_4_0" dir="s" state="M"/>
     <connection from="-ew_n5_2n_n6_2" to="-ew_n5_2s_n5_2n" fromLane="2" toLane="2" via=":n5_2n_4_1" dir="s" state="M"/>
     <connection from="-ew_n5_2n_n6_2" to="-ew_n5_2s_n5_2n" fromLane="3" toLane="3" via=":n5_2n_4_2" dir="s" state="M"/>
     <connection from="-ew_n5_2s_n5_2n" to="-ew_n4_2s_n5_2s" fromLane="1" toLane="1" via=":n5_2s_0_0" dir="s" state="M"/>
     <connection from="-ew_n5_2s_n5_2n" to="-ew_n4_2s_n5_2s" fromLane="2" toLane="2" via=":n5_2s_0_1" dir="s" state="M"/>
     <connection from="-ew_n5_2s_n5_2n" to="-ew_n4_2s_n5_2s" fromLane="3" toLane="3" via=":n5_2s_0_2" dir="s" state="M"/>
-    <connection from="-ew_n5_2s_n5_2n" to="-ns_n5_1_n5_2s" fromLane="3" toLane="1" via=":n5_2s_3_0" dir="l" state="m"/>
+    <connection from="-ew_n5_2s_n5_2n" to="-ns_n5_1_n5_2s" fromLane="3" toLane="1" contPos="0.00" via=":n5_2s_3_0" dir="l" state="m"/>
     <connection from="-ew_n5_3_n6_3" to="ns_n5_3_n5_4" fromLane="1" toLane="1" via=":n5_3_3_0" dir="r" state="m"/>
     <connection from="-ew_n5_3_n6_3" to="-ew_n4_3_n5_3" fromLane="1" toLane="1" via=":n5_3_4_0" dir="s" state="m"/>
     <connection from="-ew_n5_3_n6_3" to="-ns_n5_2n_n5_3" fromLane="1" toLane="1" via=":n5_3_5_0" dir="l" state="m"/>
     <connection from="-ew_n5_4_n6_4" to="-ew_n4_4_n5_4" fromLane="1" toLane="1" via=":n5_4_0_0" dir="s" state="M"/>
-    <connection from="-ew_n5_4_n6_4" to="-ns_n5_3_n5_4" fromLane="1" toLane="1" via=":n5_4_1_0" dir="l" state="m"/>
-    <connection from="-ns_n0_0_n0_1" to="ew_n0_0_n1_0" fromLane="1" toLane="1" via=":n0_0_0_0" dir="l" state="M"/>
+    <connection from="-ew_n5_4_n6_4" to="-ns_n5_3_n5_4" fromLane="1" toLane="1" contPos="0.00" via=":n5_4_1_0" dir="l" state="m"/>
+    <connection from="-ns_n0_0_n0_1" to="ew_n0_0_n1_0" fromLane="1" toLane="1" via=":n0_0_1_0" dir="s" state="M"/>
     <connection from="-ns_n0_1_n0_2" to="-ns_n0_0_n0_1" fromLane="1" toLane="1" via=":n0_1_0_0" dir="s" state="M"/>
-    <connection from="-ns_n0_1_n0_2" to="ew_n0_1_n1_1" fromLane="1" toLane="1" via=":n0_1_1_0" dir="l" state="m"/>
+    <connection from="-ns_n0_1_n0_2" to="ew_n0_1_n1_1" fromLane="1" toLane="1" contPos="0.00" via=":n0_1_1_0" dir="l" state="m"/>
     <connection from="-ns_n0_2_n0_3" to="-ns_n0_1_n0_2" fromLane="1" toLane="1" via=":n0_2_0_0" dir="s" state="m"/>
     <connection from="-ns_n0_2_n0_3" to="ew_n0_2_n1_2s" fromLane="1" toLane="2" via=":n0_2_1_0" dir="l" state="m"/>
     <connection from="-ns_n0_2_n0_3" to="ew_n0_2_n1_2s" fromLane="1" toLane="3" via=":n0_2_1_1" dir="l" state="m"/>
     <connection from="-ns_n0_3_n0_4" to="-ns_n0_2_n0_3" fromLane="1" toLane="1" via=":n0_3_0_0" dir="s" state="M"/>
-    <connection from="-ns_n0_3_n0_4" to="ew_n0_3_n1_3" fromLane="1" toLane="1" via=":n0_3_1_0" dir="l" state="m"/>
+    <connection from="-ns_n0_3_n0_4" to="ew_n0_3_n1_3" fromLane="1" toLane="1" contPos="0.00" via=":n0_3_1_0" dir="l" state="m"/>
     <connection from="-ns_n1_0_n1_1" to="-ew_n0_0_n1_0" fromLane="1" toLane="1" via=":n1_0_0_0" dir="r" state="m"/>
     <connection from="-ns_n1_0_n1_1" to="ew_n1_0_n2_0" fromLane="1" toLane="1" via=":n1_0_1_0" dir="l" state="m"/>
-    <connection from="-ns_n1_1_n1_2s" to="-ew_n0_1_n1_1" fromLane="1" toLane="1" via=":n1_1_0_0" dir="r" state="m"/>
+    <connection from="-ns_n1_1_n1_2s" to="-ew_n0_1_n1_1" fromLane="1" toLane="1" contPos="0.00" via=":n1_1_0_0" dir="r" state="m"/>
     <connection from="-ns_n1_1_n1_2s" to="-ns_n1_0_n1_1" fromLane="1" toLane="1" via=":n1_1_1_0" dir="s" state="M"/>
-    <connection from="-ns_n1_1_n1_2s" to="ew_n1_1_n2_1" fromLane="1" toLane="1" via=":n1_1_2_0" dir="l" state="m"/>
+    <connection from="-ns_n1_1_n1_2s" to="ew_n1_1_n2_1" fromLane="1" toLane="1" contPos="0.00" via=":n1_1_2_0" dir="l" state="m"/>
     <connection from="-ns_n1_2n_n1_3" to="-ew_n1_2s_n1_2n" fromLane="1" toLane="1" via=":n1_2n_0_0" dir="r" state="m"/>
     <connection from="-ns_n1_2n_n1_3" to="ew_n1_2n_n2_2s" fromLane="1" toLane="2" via=":n1_2n_1_0" dir="l" state="m"/>
     <connection from="-ns_n1_2n_n1_3" to="ew_n1_2n_n2_2s" fromLane="1" toLane="3" via=":n1_2n_1_1" dir="l" state="m"/>
-    <connection from="-ns_n1_3_n1_4" to="-ew_n0_3_n1_3" fromLane="1" toLane="1" via=":n1_3_0_0" dir="r" state="m"/>
+    <connection from="-ns_n1_3_n1_4" to="-ew_n0_3_n1_3" fromLane="1" toLane="1" contPos="0.00" via=":n1_3_0_0" dir="r" state="m"/>
     <connection from="-ns_n1_3_n1_4" to="-ns_n1_2n_n1_3" fromLane="1" toLane="1" via=":n1_3_1_0" dir="s" state="M"/>
-    <connection from="-ns_n1_3_n1_4" to="ew_n1_3_n2_3" fromLane="1" toLane="1" via=":n1_3_2_0" dir="l" state="m"/>
+    <connection from="-ns_n1_3_n1_4" to="ew_n1_3_n2_3" fromLane="1" toLane="1" contPos="0.00" via=":n1_3_2_0" dir="l" state="m"/>
     <connection from="-ns_n2_0_n2_1" to="-ew_n1_0_n2_0" fromLane="1" toLane="1" via=":n2_0_0_0" dir="r" state="m"/>
     <connection from="-ns_n2_0_n2_1" to="ew_n2_0_n3_0" fromLane="1" toLane="1" via=":n2_0_1_0" dir="l" state="m"/>
-    <connection from="-ns_n2_1_n2_2s" to="-ew_n1_1_n2_1" fromLane="1" toLane="1" via=":n2_1_0_0" dir="r" state="m"/>
+    <connection from="-ns_n2_1_n2_2s" to="-ew_n1_1_n2_1" fromLane="1" toLane="1" contPos="0.00" via=":n2_1_0_0" dir="r" state="m"/>
     <connection from="-ns_n2_1_n2_2s" to="-ns_n2_0_n2_1" fromLane="1" toLane="1" via=":n2_1_1_0" dir="s" state="M"/>
-    <connection from="-ns_n2_1_n2_2s" to="ew_n2_1_n3_1" fromLane="1" toLane="1" via=":n2_1_2_0" dir="l" state="m"/>
+    <connection from="-ns_n2_1_n2_2s" to="ew_n2_1_n3_1" fromLane="1" toLane="1" contPos="0.00" via=":n2_1_2_0" dir="l" state="m"/>
     <connection from="-ns_n2_2s_n2_3" to="-ew_n1_2n_n2_2s" fromLane="1" toLane="1" via=":n2_2s_0_0" dir="r" state="m"/>
     <connection from="-ns_n2_2s_n2_3" to="-ns_n2_1_n2_2s" fromLane="1" toLane="1" via=":n2_2s_1_0" dir="s" state="m"/>
     <connection from="-ns_n2_2s_n2_3" to="ew_n2_2s_n3_2" fromLane="1" toLane="3" via=":n2_2s_2_0" dir="l" state="m"/>
-    <connection from="-ns_n2_3_n2_4" to="-ew_n1_3_n2_3" fromLane="1" toLane="1" via=":n2_3_0_0" dir="r" state="m"/>
+    <connection from="-ns_n2_3_n2_4" to="-ew_n1_3_n2_3" fromLane="1" toLane="1" contPos="0.00" via=":n2_3_0_0" dir="r" state="m"/>
     <connection from="-ns_n2_3_n2_4" to="-ns_n2_2s_n2_3" fromLane="1" toLane="1" via=":n2_3_1_0" dir="s" state="M"/>
-    <connection from="-ns_n2_3_n2_4" to="ew_n2_3_n3_3" fromLane="1" toLane="1" via=":n2_3_2_0" dir="l" state="m"/>
-    <connection from="-ns_n3_0_n3_1" to="-ew_n2_0_n3_0" fromLane="1" toLane="1" via=":n3_0_0_0" dir="r" state="m"/>
+    <connection from="-ns_n2_3_n2_4" to="ew_n2_3_n3_3" fromLane="1" toLane="1" contPos="0.00" via=":n2_3_2_0" dir="l" state="m"/>
+    <connection from="-ns_n3_0_n3_1" to="-ew_n2_0_n3_0" fromLane="1" toLane="1" contPos="0.00" via=":n3_0_0_0" dir="r" state="m"/>
     <connection from="-ns_n3_0_n3_1" to="ew_n3_0_n4_0" fromLane="2" toLane="1" via=":n3_0_1_0" dir="l" state="m"/>
-    <connection from="-ns_n3_1_n3_2" to="-ew_n2_1_n3_1" fromLane="1" toLane="1" via=":n3_1_0_0" dir="r" state="m"/>
+    <connection from="-ns_n3_1_n3_2" to="-ew_n2_1_n3_1" fromLane="1" toLane="1" contPos="0.00" via=":n3_1_0_0" dir="r" state="m"/>
     <connection from="-ns_n3_1_n3_2" to="-ns_n3_0_n3_1" fromLane="1" toLane="1" via=":n3_1_1_0" dir="s" state="M"/>
     <connection from="-ns_n3_1_n3_2" to="-ns_n3_0_n3_1" fromLane="2" toLane="2" via=":n3_1_1_1" dir="s" state="M"/>
-    <connection from="-ns_n3_1_n3_2" to="ew_n3_1_n4_1" fromLane="2" toLane="1" via=":n3_1_3_0" dir="l" state="m"/>
+    <connection from="-ns_n3_1_n3_2" to="ew_n3_1_n4_1" fromLane="2" toLane="1" contPos="0.00" via=":n3_1_3_0" dir="l" state="m"/>
     <connection from="-ns_n3_2_n3_3" to="-ew_n2_2s_n3_2" fromLane="1" toLane="1" via=":n3_2_0_0" dir="r" state="m"/>
     <connection from="-ns_n3_2_n3_3" to="-ns_n3_1_n3_2" fromLane="1" toLane="1" via=":n3_2_1_0" dir="s" state="m"/>
     <connection from="-ns_n3_2_n3_3" to="-ns_n3_1_n3_2" fromLane="2" toLane="2" via=":n3_2_1_1" dir="s" state="m"/>
     <connection from="-ns_n3_2_n3_3" to="ew_n3_2_n4_2n" fromLane="2" toLane="3" via=":n3_2_3_0" dir="l" state="m"/>
-    <connection from="-ns_n3_3_n3_4" to="-ew_n2_3_n3_3" fromLane="1" toLane="1" via=":n3_3_0_0" dir="r" state="m"/>
+    <connection from="-ns_n3_3_n3_4" to="-ew_n2_3_n3_3" fromLane="1" toLane="1" contPos="0.00" via=":n3_3_0_0" dir="r" state="m"/>
     <connection from="-ns_n3_3_n3_4" to="-ns_n3_2_n3_3" fromLane="1" toLane="1" via=":n3_3_1_0" dir="s" state="M"/>
     <connection from="-ns_n3_3_n3_4" to="-ns_n3_2_n3_3" fromLane="2" toLane="2" via=":n3_3_1_1" dir="s" state="M"/>
-    <connection from="-ns_n3_3_n3_4" to="ew_n3_3_n4_3" fromLane="2" toLane="1" via=":n3_3_3_0" dir="l" state="m"/>
+    <connection from="-ns_n3_3_n3_4" to="ew_n3_3_n4_3" fromLane="2" toLane="1" contPos="0.00" via=":n3_3_3_0" dir="l" state="m"/>
     <connection from="-ns_n4_0_n4_1" to="-ew_n3_0_n4_0" fromLane="1" toLane="1" via=":n4_0_0_0" dir="r" state="m"/>
     <connection from="-ns_n4_0_n4_1" to="ew_n4_0_n5_0" fromLane="1" toLane="1" via=":n4_0_1_0" dir="l" state="m"/>
-    <connection from="-ns_n4_1_n4_2s" to="-ew_n3_1_n4_1" fromLane="1" toLane="1" via=":n4_1_0_0" dir="r" state="m"/>
+    <connection from="-ns_n4_1_n4_2s" to="-ew_n3_1_n4_1" fromLane="1" toLane="1" contPos="0.00" via=":n4_1_0_0" dir="r" state="m"/>
     <connection from="-ns_n4_1_n4_2s" to="-ns_n4_0_n4_1" fromLane="1" toLane="1" via=":n4_1_1_0" dir="s" state="M"/>
-    <connection from="-ns_n4_1_n4_2s" to="ew_n4_1_n5_1" fromLane="1" toLane="1" via=":n4_1_2_0" dir="l" state="m"/>
+    <connection from="-ns_n4_1_n4_2s" to="ew_n4_1_n5_1" fromLane="1" toLane="1" contPos="0.00" via=":n4_1_2_0" dir="l" state="m"/>
     <connection from="-ns_n4_2n_n4_3" to="-ew_n3_2_n4_2n" fromLane="1" toLane="1" via=":n4_2n_0_0" dir="r" state="m"/>
     <connection from="-ns_n4_2n_n4_3" to="ew_n4_2n_n4_2s" fromLane="1" toLane="2" via=":n4_2n_1_0" dir="l" state="m"/>
     <connection from="-ns_n4_2n_n4_3" to="ew_n4_2n_n4_2s" fromLane="1" toLane="3" via=":n4_2n_1_1" dir="l" state="m"/>
-    <connection from="-ns_n4_3_n4_4" to="-ew_n3_3_n4_3" fromLane="1" toLane="1" via=":n4_3_0_0" dir="r" state="m"/>
+    <connection from="-ns_n4_3_n4_4" to="-ew_n3_3_n4_3" fromLane="1" toLane="1" contPos="0.00" via=":n4_3_0_0" dir="r" state="m"/>
     <connection from="-ns_n4_3_n4_4" to="-ns_n4_2n_n4_3" fromLane="1" toLane="1" via=":n4_3_1_0" dir="s" state="M"/>
-    <connection from="-ns_n4_3_n4_4" to="ew_n4_3_n5_3" fromLane="1" toLane="1" via=":n4_3_2_0" dir="l" state="m"/>
+    <connection from="-ns_n4_3_n4_4" to="ew_n4_3_n5_3" fromLane="1" toLane="1" contPos="0.00" via=":n4_3_2_0" dir="l" state="m"/>
     <connection from="-ns_n5_0_n5_1" to="-ew_n4_0_n5_0" fromLane="1" toLane="1" via=":n5_0_0_0" dir="r" state="m"/>
     <connection from="-ns_n5_0_n5_1" to="ew_n5_0_n6_0" fromLane="1" toLane="1" via=":n5_0_1_0" dir="l" state="m"/>
-    <connection from="-ns_n5_1_n5_2s" to="-ew_n4_1_n5_1" fromLane="1" toLane="1" via=":n5_1_0_0" dir="r" state="m"/>
+    <connection from="-ns_n5_1_n5_2s" to="-ew_n4_1_n5_1" fromLane="1" toLane="1" contPos="0.00" via=":n5_1_0_0" dir="r" state="m"/>
     <connection from="-ns_n5_1_n5_2s" to="-ns_n5_0_n5_1" fromLane="1" toLane="1" via=":n5_1_1_0" dir="s" state="M"/>
-    <connection from="-ns_n5_1_n5_2s" to="ew_n5_1_n6_1" fromLane="1" toLane="1" via=":n5_1_2_0" dir="l" state="m"/>
+    <connection from="-ns_n5_1_n5_2s" to="ew_n5_1_n6_1" fromLane="1" toLane="1" contPos="0.00" via=":n5_1_2_0" dir="l" state="m"/>
     <connection from="-ns_n5_2n_n5_3" to="-ew_n5_2s_n5_2n" fromLane="1" toLane="1" via=":n5_2n_0_0" dir="r" state="m"/>
     <connection from="-ns_n5_2n_n5_3" to="ew_n5_2n_n6_2" fromLane="1" toLane="2" via=":n5_2n_1_0" dir="l" state="m"/>
     <connection from="-ns_n5_2n_n5_3" to="ew_n5_2n_n6_2" fromLane="1" toLane="3" via=":n5_2n_1_1" dir="l" state="m"/>
-    <connection from="-ns_n5_3_n5_4" to="-ew_n4_3_n5_3" fromLane="1" toLane="1" via=":n5_3_0_0" dir="r" state="m"/>
+    <connection from="-ns_n5_3_n5_4" to="-ew_n4_3_n5_3" fromLane="1" toLane="1" contPos="0.00" via=":n5_3_0_0" dir="r" state="m"/>
     <connection from="-ns_n5_3_n5_4" to="-ns_n5_2n_n5_3" fromLane="1" toLane="1" via=":n5_3_1_0" dir="s" state="M"/>
-    <connection from="-ns_n5_3_n5_4" to="ew_n5_3_n6_3" fromLane="1" toLane="1" via=":n5_3_2_0" dir="l" state="m"/>
-    <connection from="-ns_n6_0_n6_1" to="-ew_n5_0_n6_0" fromLane="1" toLane="1" via=":n6_0_0_0" dir="r" state="M"/>
-    <connection from="-ns_n6_1_n6_2" to="-ew_n5_1_n6_1" fromLane="1" toLane="1" via=":n6_1_0_0" dir="r" state="m"/>
+    <connection from="-ns_n5_3_n5_4" to="ew_n5_3_n6_3" fromLane="1" toLane="1" contPos="0.00" via=":n5_3_2_0" dir="l" state="m"/>
+    <connection from="-ns_n6_0_n6_1" to="-ew_n5_0_n6_0" fromLane="1" toLane="1" via=":n6_0_0_0" dir="s" state="M"/>
+    <connection from="-ns_n6_1_n6_2" to="-ew_n5_1_n6_1" fromLane="1" toLane="1" contPos="0.00" via=":n6_1_0_0" dir="r" state="m"/>
     <connection from="-ns_n6_1_n6_2" to="-ns_n6_0_n6_1" fromLane="1" toLane="1" via=":n6_1_1_0" dir="s" state="M"/>
     <connection from="-ns_n6_2_n6_3" to="-ew_n5_2n_n6_2" fromLane="1" toLane="1" via=":n6_2_0_0" dir="r" state="m"/>
     <connection from="-ns_n6_2_n6_3" to="-ns_n6_1_n6_2" fromLane="1" toLane="1" via=":n6_2_1_0" dir="s" state="m"/>
-    <connection from="-ns_n6_3_n6_4" to="-ew_n5_3_n6_3" fromLane="1" toLane="1" via=":n6_3_0_0" dir="r" state="m"/>
+    <connection from="-ns_n6_3_n6_4" to="-ew_n5_3_n6_3" fromLane="1" toLane="1" contPos="0.00" via=":n6_3_0_0" dir="r" state="m"/>
     <connection from="-ns_n6_3_n6_4" to="-ns_n6_2_n6_3" fromLane="1" toLane="1" via=":n6_3_1_0" dir="s" state="M"/>
     <connection from="ew_n0_0_n1_0" to="ew_n1_0_n2_0" fromLane="1" toLane="1" via=":n1_0_4_0" dir="s" state="M"/>
-    <connection from="ew_n0_0_n1_0" to="ns_n1_0_n1_1" fromLane="1" toLane="1" via=":n1_0_5_0" dir="l" state="m"/>
+    <connection from="ew_n0_0_n1_0" to="ns_n1_0_n1_1" fromLane="1" toLane="1" contPos="0.00" via=":n1_0_5_0" dir="l" state="m"/>
     <connection from="ew_n0_1_n1_1" to="-ns_n1_0_n1_1" fromLane="1" toLane="1" via=":n1_1_9_0" dir="r" state="m"/>
     <connection from="ew_n0_1_n1_1" to="ew_n1_1_n2_1" fromLane="1" toLane="1" via=":n1_1_10_0" dir="s" state="m"/>
     <connection from="ew_n0_1_n1_1" to="ns_n1_1_n1_2s" fromLane="1" toLane="1" via=":n1_1_11_0" dir="l" state="m"/>
-    <connection from="ew_n0_2_n1_2s" to="-ns_n1_1_n1_2s" fromLane="1" toLane="1" via=":n1_2s_7_0" dir="r" state="m"/>
+    <connection from="ew_n0_2_n1_2s" to="-ns_n1_1_n1_2s" fromLane="1" toLane="1" contPos="0.00" via=":n1_2s_7_0" dir="r" state="m"/>
     <connection from="ew_n0_2_n1_2s" to="ew_n1_2s_n1_2n" fromLane="1" toLane="1" via=":n1_2s_8_0" dir="s" state="M"/>
     <connection from="ew_n0_2_n1_2s" to="ew_n1_2s_n1_2n" fromLane="2" toLane="2" via=":n1_2s_8_1" dir="s" state="M"/>
     <connection from="ew_n0_2_n1_2s" to="ew_n1_2s_n1_2n" fromLane="3" toLane="3" via=":n1_2s_8_2" dir="s" state="M"/>
     <connection from="ew_n0_3_n1_3" to="-ns_n1_2n_n1_3" fromLane="1" toLane="1" via=":n1_3_9_0" dir="r" state="m"/>
     <connection from="ew_n0_3_n1_3" to="ew_n1_3_n2_3" fromLane="1" toLane="1" via=":n1_3_10_0" dir="s" state="m"/>
     <connection from="ew_n0_3_n1_3" to="ns_n1_3_n1_4" fromLane="1" toLane="1" via=":n1_3_11_0" dir="l" state="m"/>
-    <connection from="ew_n0_4_n1_4" to="-ns_n1_3_n1_4" fromLane="1" toLane="1" via=":n1_4_4_0" dir="r" state="m"/>
+    <connection from="ew_n0_4_n1_4" to="-ns_n1_3_n1_4" fromLane="1" toLane="1" contPos="0.00" via=":n1_4_4_0" dir="r" state="m"/>
     <connection from="ew_n0_4_n1_4" to="ew_n1_4_n2_4" fromLane="1" toLane="1" via=":n1_4_5_0" dir="s" state="M"/>
     <connection from="ew_n1_0_n2_0" to="ew_n2_0_n3_0" fromLane="1" toLane="1" via=":n2_0_4_0" dir="s" state="M"/>
-    <connection from="ew_n1_0_n2_0" to="ns_n2_0_n2_1" fromLane="1" toLane="1" via=":n2_0_5_0" dir="l" state="m"/>
+    <connection from="ew_n1_0_n2_0" to="ns_n2_0_n2_1" fromLane="1" toLane="1" contPos="0.00" via=":n2_0_5_0" dir="l" state="m"/>
     <connection from="ew_n1_1_n2_1" to="-ns_n2_0_n2_1" fromLane="1" toLane="1" via=":n2_1_9_0" dir="r" state="m"/>
     <connection from="ew_n1_1_n2_1" to="ew_n2_1_n3_1" fromLane="1" toLane="1" via=":n2_1_10_0" dir="s" state="m"/>
     <connection from="ew_n1_1_n2_1" to="ns_n2_1_n2_2s" fromLane="1" toLane="1" via=":n2_1_11_0" dir="l" state="m"/>
-    <connection from="ew_n1_2n_n2_2s" to="-ns_n2_1_n2_2s" fromLane="1" toLane="1" via=":n2_2s_11_0" dir="r" state="m"/>
+    <connection from="ew_n1_2n_n2_2s" to="-ns_n2_1_n2_2s" fromLane="1" toLane="1" contPos="0.00" via=":n2_2s_11_0" dir="r" state="m"/>
     <connection from="ew_n1_2n_n2_2s" to="ew_n2_2s_n3_2" fromLane="1" toLane="1" via=":n2_2s_12_0" dir="s" state="M"/>
     <connection from="ew_n1_2n_n2_2s" to="ew_n2_2s_n3_2" fromLane="2" toLane="2" via=":n2_2s_12_1" dir="s" state="M"/>
     <connection from="ew_n1_2n_n2_2s" to="ew_n2_2s_n3_2" fromLane="3" toLane="3" via=":n2_2s_12_2" dir="s" state="M"/>
-    <connection from="ew_n1_2n_n2_2s" to="ns_n2_2s_n2_3" fromLane="3" toLane="1" via=":n2_2s_15_0" dir="l" state="m"/>
+    <connection from="ew_n1_2n_n2_2s" to="ns_n2_2s_n2_3" fromLane="3" toLane="1" contPos="0.00" via=":n2_2s_15_0" dir="l" state="m"/>
     <connection from="ew_n1_2s_n1_2n" to="ew_n1_2n_n2_2s" fromLane="1" toLane="1" via=":n1_2n_7_0" dir="s" state="M"/>
     <connection from="ew_n1_2s_n1_2n" to="ew_n1_2n_n2_2s" fromLane="2" toLane="2" via=":n1_2n_7_1" dir="s" state="M"/>
     <connection from="ew_n1_2s_n1_2n" to="ew_n1_2n_n2_2s" fromLane="3" toLane="3" via=":n1_2n_7_2" dir="s" state="M"/>
-    <connection from="ew_n1_2s_n1_2n" to="ns_n1_2n_n1_3" fromLane="3" toLane="1" via=":n1_2n_10_0" dir="l" state="m"/>
+    <connection from="ew_n1_2s_n1_2n" to="ns_n1_2n_n1_3" fromLane="3" toLane="1" contPos="0.00" via=":n1_2n_10_0" dir="l" state="m"/>
     <connection from="ew_n1_3_n2_3" to="-ns_n2_2s_n2_3" fromLane="1" toLane="1" via=":n2_3_9_0" dir="r" state="m"/>
     <connection from="ew_n1_3_n2_3" to="ew_n2_3_n3_3" fromLane="1" toLane="1" via=":n2_3_10_0" dir="s" state="m"/>
     <connection from="ew_n1_3_n2_3" to="ns_n2_3_n2_4" fromLane="1" toLane="1" via=":n2_3_11_0" dir="l" state="m"/>
-    <connection from="ew_n1_4_n2_4" to="-ns_n2_3_n2_4" fromLane="1" toLane="1" via=":n2_4_4_0" dir="r" state="m"/>
+    <connection from="ew_n1_4_n2_4" to="-ns_n2_3_n2_4" fromLane="1" toLane="1" contPos="0.00" via=":n2_4_4_0" dir="r" state="m"/>
     <connection from="ew_n1_4_n2_4" to="ew_n2_4_n3_4" fromLane="1" toLane="1" via=":n2_4_5_0" dir="s" state="M"/>
     <connection from="ew_n2_0_n3_0" to="ew_n3_0_n4_0" fromLane="1" toLane="1" via=":n3_0_4_0" dir="s" state="m"/>
     <connection from="ew_n2_0_n3_0" to="ns_n3_0_n3_1" fromLane="1" toLane="2" via=":n3_0_5_0" dir="l" state="m"/>
     <connection from="ew_n2_1_n3_1" to="-ns_n3_0_n3_1" fromLane="1" toLane="1" via=":n3_1_11_0" dir="r" state="m"/>
     <connection from="ew_n2_1_n3_1" to="ew_n3_1_n4_1" fromLane="1" toLane="1" via=":n3_1_12_0" dir="s" state="m"/>
     <connection from="ew_n2_1_n3_1" to="ns_n3_1_n3_2" fromLane="1" toLane="2" via=":n3_1_13_0" dir="l" state="m"/>
-    <connection from="ew_n2_2s_n3_2" to="-ns_n3_1_n3_2" fromLane="1" toLane="1" via=":n3_2_13_0" dir="r" state="m"/>
+    <connection from="ew_n2_2s_n3_2" to="-ns_n3_1_n3_2" fromLane="1" toLane="1" contPos="0.00" via=":n3_2_13_0" dir="r" state="m"/>
     <connection from="ew_n2_2s_n3_2" to="ew_n3_2_n4_2n" fromLane="1" toLane="1" via=":n3_2_14_0" dir="s" state="M"/>
     <connection from="ew_n2_2s_n3_2" to="ew_n3_2_n4_2n" fromLane="2" toLane="2" via=":n3_2_14_1" dir="s" state="M"/>
     <connection from="ew_n2_2s_n3_2" to="ew_n3_2_n4_2n" fromLane="3" toLane="3" via=":n3_2_14_2" dir="s" state="M"/>
-    <connection from="ew_n2_2s_n3_2" to="ns_n3_2_n3_3" fromLane="3" toLane="2" via=":n3_2_17_0" dir="l" state="m"/>
+    <connection from="ew_n2_2s_n3_2" to="ns_n3_2_n3_3" fromLane="3" toLane="2" contPos="0.00" via=":n3_2_17_0" dir="l" state="m"/>
     <connection from="ew_n2_3_n3_3" to="-ns_n3_2_n3_3" fromLane="1" toLane="1" via=":n3_3_11_0" dir="r" state="m"/>
     <connection from="ew_n2_3_n3_3" to="ew_n3_3_n4_3" fromLane="1" toLane="1" via=":n3_3_12_0" dir="s" state="m"/>
     <connection from="ew_n2_3_n3_3" to="ns_n3_3_n3_4" fromLane="1" toLane="2" via=":n3_3_13_0" dir="l" state="m"/>
     <connection from="ew_n2_4_n3_4" to="-ns_n3_3_n3_4" fromLane="1" toLane="1" via=":n3_4_4_0" dir="r" state="m"/>
     <connection from="ew_n2_4_n3_4" to="ew_n3_4_n4_4" fromLane="1" toLane="1" via=":n3_4_5_0" dir="s" state="m"/>
     <connection from="ew_n3_0_n4_0" to="ew_n4_0_n5_0" fromLane="1" toLane="1" via=":n4_0_4_0" dir="s" state="M"/>
-    <connection from="ew_n3_0_n4_0" to="ns_n4_0_n4_1" fromLane="1" toLane="1" via=":n4_0_5_0" dir="l" state="m"/>
+    <connection from="ew_n3_0_n4_0" to="ns_n4_0_n4_1" fromLane="1" toLane="1" contPos="0.00" via=":n4_0_5_0" dir="l" state="m"/>
     <connection from="ew_n3_1_n4_1" to="-ns_n4_0_n4_1" fromLane="1" toLane="1" via=":n4_1_9_0" dir="r" state="m"/>
     <connection from="ew_n3_1_n4_1" to="ew_n4_1_n5_1" fromLane="1" toLane="1" via=":n4_1_10_0" dir="s" state="m"/>
     <connection from="ew_n3_1_n4_1" to="ns_n4_1_n4_2s" fromLane="1" toLane="1" via=":n4_1_11_0" dir="l" state="m"/>
     <connection from="ew_n3_2_n4_2n" to="ew_n4_2n_n4_2s" fromLane="1" toLane="1" via=":n4_2n_7_0" dir="s" state="M"/>
     <connection from="ew_n3_2_n4_2n" to="ew_n4_2n_n4_2s" fromLane="2" toLane="2" via=":n4_2n_7_1" dir="s" state="M"/>
     <connection from="ew_n3_2_n4_2n" to="ew_n4_2n_n4_2s" fromLane="3" toLane="3" via=":n4_2n_7_2" dir="s" state="M"/>
-    <connection from="ew_n3_2_n4_2n" to="ns_n4_2n_n4_3" fromLane="3" toLane="1" via=":n4_2n_10_0" dir="l" state="m"/>
+    <connection from="ew_n3_2_n4_2n" to="ns_n4_2n_n4_3" fromLane="3" toLane="1" contPos="0.00" via=":n4_2n_10_0" dir="l" state="m"/>
     <connection from="ew_n3_3_n4_3" to="-ns_n4_2n_n4_3" fromLane="1" toLane="1" via=":n4_3_9_0" dir="r" state="m"/>
     <connection from="ew_n3_3_n4_3" to="ew_n4_3_n5_3" fromLane="1" toLane="1" via=":n4_3_10_0" dir="s" state="m"/>
     <connection from="ew_n3_3_n4_3" to="ns_n4_3_n4_4" fromLane="1" toLane="1" via=":n4_3_11_0" dir="l" state="m"/>
-    <connection from="ew_n3_4_n4_4" to="-ns_n4_3_n4_4" fromLane="1" toLane="1" via=":n4_4_4_0" dir="r" state="m"/>
+    <connection from="ew_n3_4_n4_4" to="-ns_n4_3_n4_4" fromLane="1" toLane="1" contPos="0.00" via=":n4_4_4_0" dir="r" state="m"/>
     <connection from="ew_n3_4_n4_4" to="ew_n4_4_n5_4" fromLane="1" toLane="1" via=":n4_4_5_0" dir="s" state="M"/>
     <connection from="ew_n4_0_n5_0" to="ew_n5_0_n6_0" fromLane="1" toLane="1" via=":n5_0_4_0" dir="s" state="M"/>
-    <connection from="ew_n4_0_n5_0" to="ns_n5_0_n5_1" fromLane="1" toLane="1" via=":n5_0_5_0" dir="l" state="m"/>
+    <connection from="ew_n4_0_n5_0" to="ns_n5_0_n5_1" fromLane="1" toLane="1" contPos="0.00" via=":n5_0_5_0" dir="l" state="m"/>
     <connection from="ew_n4_1_n5_1" to="-ns_n5_0_n5_1" fromLane="1" toLane="1" via=":n5_1_9_0" dir="r" state="m"/>
     <connection from="ew_n4_1_n5_1" to="ew_n5_1_n6_1" fromLane="1" toLane="1" via=":n5_1_10_0" dir="s" state="m"/>
     <connection from="ew_n4_1_n5_1" to="ns_n5_1_n5_2s" fromLane="1" toLane="1" via=":n5_1_11_0" dir="l" state="m"/>
-    <connection from="ew_n4_2n_n4_2s" to="-ns_n4_1_n4_2s" fromLane="1" toLane="1" via=":n4_2s_7_0" dir="r" state="m"/>
+    <connection from="ew_n4_2n_n4_2s" to="-ns_n4_1_n4_2s" fromLane="1" toLane="1" contPos="0.00" via=":n4_2s_7_0" dir="r" state="m"/>
     <connection from="ew_n4_2n_n4_2s" to="ew_n4_2s_n5_2s" fromLane="1" toLane="1" via=":n4_2s_8_0" dir="s" state="M"/>
     <connection from="ew_n4_2n_n4_2s" to="ew_n4_2s_n5_2s" fromLane="2" toLane="2" via=":n4_2s_8_1" dir="s" state="M"/>
     <connection from="ew_n4_2n_n4_2s" to="ew_n4_2s_n5_2s" fromLane="3" toLane="3" via=":n4_2s_8_2" dir="s" state="M"/>
-    <connection from="ew_n4_2s_n5_2s" to="-ns_n5_1_n5_2s" fromLane="1" toLane="1" via=":n5_2s_7_0" dir="r" state="m"/>
+    <connection from="ew_n4_2s_n5_2s" to="-ns_n5_1_n5_2s" fromLane="1" toLane="1" contPos="0.00" via=":n5_2s_7_0" dir="r" state="m"/>
     <connection from="ew_n4_2s_n5_2s" to="ew_n5_2s_n5_2n" fromLane="1" toLane="1" via=":n5_2s_8_0" dir="s" state="M"/>
     <connection from="ew_n4_2s_n5_2s" to="ew_n5_2s_n5_2n" fromLane="2" toLane="2" via=":n5_2s_8_1" dir="s" state="M"/>
     <connection from="ew_n4_2s_n5_2s" to="ew_n5_2s_n5_2n" fromLane="3" toLane="3" via=":n5_2s_8_2" dir="s" state="M"/>
     <connection from="ew_n4_3_n5_3" to="-ns_n5_2n_n5_3" fromLane="1" toLane="1" via=":n5_3_9_0" dir="r" state="m"/>
     <connection from="ew_n4_3_n5_3" to="ew_n5_3_n6_3" fromLane="1" toLane="1" via=":n5_3_10_0" dir="s" state="m"/>
     <connection from="ew_n4_3_n5_3" to="ns_n5_3_n5_4" fromLane="1" toLane="1" via=":n5_3_11_0" dir="l" state="m"/>
-    <connection from="ew_n4_4_n5_4" to="-ns_n5_3_n5_4" fromLane="1" toLane="1" via=":n5_4_4_0" dir="r" state="m"/>
+    <connection from="ew_n4_4_n5_4" to="-ns_n5_3_n5_4" fromLane="1" toLane="1" contPos="0.00" via=":n5_4_4_0" dir="r" state="m"/>
     <connection from="ew_n4_4_n5_4" to="ew_n5_4_n6_4" fromLane="1" toLane="1" via=":n5_4_5_0" dir="s" state="M"/>
-    <connection from="ew_n5_0_n6_0" to="ns_n6_0_n6_1" fromLane="1" toLane="1" via=":n6_0_1_0" dir="l" state="m"/>
+    <connection from="ew_n5_0_n6_0" to="ns_n6_0_n6_1" fromLane="1" toLane="1" via=":n6_0_1_0" dir="s" state="M"/>
     <connection from="ew_n5_1_n6_1" to="-ns_n6_0_n6_1" fromLane="1" toLane="1" via=":n6_1_4_0" dir="r" state="m"/>
     <connection from="ew_n5_1_n6_1" to="ns_n6_1_n6_2" fromLane="1" toLane="1" via=":n6_1_5_0" dir="l" state="m"/>
-    <connection from="ew_n5_2n_n6_2" to="-ns_n6_1_n6_2" fromLane="1" toLane="1" via=":n6_2_5_0" dir="r" state="m"/>
+    <connection from="ew_n5_2n_n6_2" to="-ns_n6_1_n6_2" fromLane="1" toLane="1" contPos="0.00" via=":n6_2_5_0" dir="r" state="m"/>
     <connection from="ew_n5_2n_n6_2" to="ns_n6_2_n6_3" fromLane="3" toLane="1" via=":n6_2_6_0" dir="l" state="m"/>
     <connection from="ew_n5_2s_n5_2n" to="ew_n5_2n_n6_2" fromLane="1" toLane="1" via=":n5_2n_7_0" dir="s" state="M"/>
     <connection from="ew_n5_2s_n5_2n" to="ew_n5_2n_n6_2" fromLane="2" toLane="2" via=":n5_2n_7_1" dir="s" state="M"/>
     <connection from="ew_n5_2s_n5_2n" to="ew_n5_2n_n6_2" fromLane="3" toLane="3" via=":n5_2n_7_2" dir="s" state="M"/>
-    <connection from="ew_n5_2s_n5_2n" to="ns_n5_2n_n5_3" fromLane="3" toLane="1" via=":n5_2n_10_0" dir="l" state="m"/>
+    <connection from="ew_n5_2s_n5_2n" to="ns_n5_2n_n5_3" fromLane="3" toLane="1" contPos="0.00" via=":n5_2n_10_0" dir="l" state="m"/>
     <connection from="ew_n5_3_n6_3" to="-ns_n6_2_n6_3" fromLane="1" toLane="1" via=":n6_3_4_0" dir="r" state="m"/>
     <connection from="ew_n5_3_n6_3" to="ns_n6_3_n6_4" fromLane="1" toLane="1" via=":n6_3_5_0" dir="l" state="m"/>
-    <connection from="ew_n5_4_n6_4" to="-ns_n6_3_n6_4" fromLane="1" toLane="1" via=":n6_4_1_0" dir="r" state="m"/>
-    <connection from="ns_n0_0_n0_1" to="ew_n0_1_n1_1" fromLane="1" toLane="1" via=":n0_1_4_0" dir="r" state="m"/>
+    <connection from="ew_n5_4_n6_4" to="-ns_n6_3_n6_4" fromLane="1" toLane="1" via=":n6_4_1_0" dir="s" state="M"/>
+    <connection from="ns_n0_0_n0_1" to="ew_n0_1_n1_1" fromLane="1" toLane="1" contPos="0.00" via=":n0_1_4_0" dir="r" state="m"/>
     <connection from="ns_n0_0_n0_1" to="ns_n0_1_n0_2" fromLane="1" toLane="1" via=":n0_1_5_0" dir="s" state="M"/>
     <connection from="ns_n0_1_n0_2" to="ew_n0_2_n1_2s" fromLane="1" toLane="1" via=":n0_2_5_0" dir="r" state="m"/>
     <connection from="ns_n0_1_n0_2" to="ns_n0_2_n0_3" fromLane="1" toLane="1" via=":n0_2_6_0" dir="s" state="m"/>
-    <connection from="ns_n0_2_n0_3" to="ew_n0_3_n1_3" fromLane="1" toLane="1" via=":n0_3_4_0" dir="r" state="m"/>
+    <connection from="ns_n0_2_n0_3" to="ew_n0_3_n1_3" fromLane="1" toLane="1" contPos="0.00" via=":n0_3_4_0" dir="r" state="m"/>
     <connection from="ns_n0_2_n0_3" to="ns_n0_3_n0_4" fromLane="1" toLane="1" via=":n0_3_5_0" dir="s" state="M"/>
-    <connection from="ns_n0_3_n0_4" to="ew_n0_4_n1_4" fromLane="1" toLane="1" via=":n0_4_1_0" dir="r" state="m"/>
-    <connection from="ns_n1_0_n1_1" to="ew_n1_1_n2_1" fromLane="1" toLane="1" via=":n1_1_6_0" dir="r" state="m"/>
+    <connection from="ns_n0_3_n0_4" to="ew_n0_4_n1_4" fromLane="1" toLane="1" via=":n0_4_1_0" dir="s" state="M"/>
+    <connection from="ns_n1_0_n1_1" to="ew_n1_1_n2_1" fromLane="1" toLane="1" contPos="0.00" via=":n1_1_6_0" dir="r" state="m"/>
     <connection from="ns_n1_0_n1_1" to="ns_n1_1_n1_2s" fromLane="1" toLane="1" via=":n1_1_7_0" dir="s" state="M"/>
-    <connection from="ns_n1_0_n1_1" to="-ew_n0_1_n1_1" fromLane="1" toLane="1" via=":n1_1_8_0" dir="l" state="m"/>
+    <connection from="ns_n1_0_n1_1" to="-ew_n0_1_n1_1" fromLane="1" toLane="1" contPos="0.00" via=":n1_1_8_0" dir="l" state="m"/>
     <connection from="ns_n1_1_n1_2s" to="ew_n1_2s_n1_2n" fromLane="1" toLane="1" via=":n1_2s_4_0" dir="r" state="m"/>
     <connection from="ns_n1_1_n1_2s" to="-ew_n0_2_n1_2s" fromLane="1" toLane="2" via=":n1_2s_5_0" dir="l" state="m"/>
     <connection from="ns_n1_1_n1_2s" to="-ew_n0_2_n1_2s" fromLane="1" toLane="3" via=":n1_2s_5_1" dir="l" state="m"/>
-    <connection from="ns_n1_2n_n1_3" to="ew_n1_3_n2_3" fromLane="1" toLane="1" via=":n1_3_6_0" dir="r" state="m"/>
+    <connection from="ns_n1_2n_n1_3" to="ew_n1_3_n2_3" fromLane="1" toLane="1" contPos="0.00" via=":n1_3_6_0" dir="r" state="m"/>
     <connection from="ns_n1_2n_n1_3" to="ns_n1_3_n1_4" fromLane="1" toLane="1" via=":n1_3_7_0" dir="s" state="M"/>
-    <connection from="ns_n1_2n_n1_3" to="-ew_n0_3_n1_3" fromLane="1" toLane="1" via=":n1_3_8_0" dir="l" state="m"/>
+    <connection from="ns_n1_2n_n1_3" to="-ew_n0_3_n1_3" fromLane="1" toLane="1" contPos="0.00" via=":n1_3_8_0" dir="l" state="m"/>
     <connection from="ns_n1_3_n1_4" to="ew_n1_4_n2_4" fromLane="1" toLane="1" via=":n1_4_2_0" dir="r" state="m"/>
     <connection from="ns_n1_3_n1_4" to="-ew_n0_4_n1_4" fromLane="1" toLane="1" via=":n1_4_3_0" dir="l" state="m"/>
-    <connection from="ns_n2_0_n2_1" to="ew_n2_1_n3_1" fromLane="1" toLane="1" via=":n2_1_6_0" dir="r" state="m"/>
+    <connection from="ns_n2_0_n2_1" to="ew_n2_1_n3_1" fromLane="1" toLane="1" contPos="0.00" via=":n2_1_6_0" dir="r" state="m"/>
     <connection from="ns_n2_0_n2_1" to="ns_n2_1_n2_2s" fromLane="1" toLane="1" via=":n2_1_7_0" dir="s" state="M"/>
-    <connection from="ns_n2_0_n2_1" to="-ew_n1_1_n2_1" fromLane="1" toLane="1" via=":n2_1_8_0" dir="l" state="m"/>
+    <connection from="ns_n2_0_n2_1" to="-ew_n1_1_n2_1" fromLane="1" toLane="1" contPos="0.00" via=":n2_1_8_0" dir="l" state="m"/>
     <connection from="ns_n2_1_n2_2s" to="ew_n2_2s_n3_2" fromLane="1" toLane="1" via=":n2_2s_8_0" dir="r" state="m"/>
     <connection from="ns_n2_1_n2_2s" to="ns_n2_2s_n2_3" fromLane="1" toLane="1" via=":n2_2s_9_0" dir="s" state="m"/>
     <connection from="ns_n2_1_n2_2s" to="-ew_n1_2n_n2_2s" fromLane="1" toLane="3" via=":n2_2s_10_0" dir="l" state="m"/>
-    <connection from="ns_n2_2s_n2_3" to="ew_n2_3_n3_3" fromLane="1" toLane="1" via=":n2_3_6_0" dir="r" state="m"/>
+    <connection from="ns_n2_2s_n2_3" to="ew_n2_3_n3_3" fromLane="1" toLane="1" contPos="0.00" via=":n2_3_6_0" dir="r" state="m"/>
     <connection from="ns_n2_2s_n2_3" to="ns_n2_3_n2_4" fromLane="1" toLane="1" via=":n2_3_7_0" dir="s" state="M"/>
-    <connection from="ns_n2_2s_n2_3" to="-ew_n1_3_n2_3" fromLane="1" toLane="1" via=":n2_3_8_0" dir="l" state="m"/>
+    <connection from="ns_n2_2s_n2_3" to="-ew_n1_3_n2_3" fromLane="1" toLane="1" contPos="0.00" via=":n2_3_8_0" dir="l" state="m"/>
     <connection from="ns_n2_3_n2_4" to="ew_n2_4_n3_4" fromLane="1" toLane="1" via=":n2_4_2_0" dir="r" state="m"/>
     <connection from="ns_n2_3_n2_4" to="-ew_n1_4_n2_4" fromLane="1" toLane="1" via=":n2_4_3_0" dir="l" state="m"/>
-    <connection from="ns_n3_0_n3_1" to="ew_n3_1_n4_1" fromLane="1" toLane="1" via=":n3_1_7_0" dir="r" state="m"/>
+    <connection from="ns_n3_0_n3_1" to="ew_n3_1_n4_1" fromLane="1" toLane="1" contPos="0.00" via=":n3_1_7_0" dir="r" state="m"/>
     <connection from="ns_n3_0_n3_1" to="ns_n3_1_n3_2" fromLane="1" toLane="1" via=":n3_1_8_0" dir="s" state="M"/>
     <connection from="ns_n3_0_n3_1" to="ns_n3_1_n3_2" fromLane="2" toLane="2" via=":n3_1_8_1" dir="s" state="M"/>
-    <connection from="ns_n3_0_n3_1" to="-ew_n2_1_n3_1" fromLane="2" toLane="1" via=":n3_1_10_0" dir="l" state="m"/>
+    <connection from="ns_n3_0_n3_1" to="-ew_n2_1_n3_1" fromLane="2" toLane="1" contPos="0.00" via=":n3_1_10_0" dir="l" state="m"/>
     <connection from="ns_n3_1_n3_2" to="ew_n3_2_n4_2n" fromLane="1" toLane="1" via=":n3_2_9_0" dir="r" state="m"/>
     <connection from="ns_n3_1_n3_2" to="ns_n3_2_n3_3" fromLane="1" toLane="1" via=":n3_2_10_0" dir="s" state="m"/>
     <connection from="ns_n3_1_n3_2" to="ns_n3_2_n3_3" fromLane="2" toLane="2" via=":n3_2_10_1" dir="s" state="m"/>
     <connection from="ns_n3_1_n3_2" to="-ew_n2_2s_n3_2" fromLane="2" toLane="3" via=":n3_2_12_0" dir="l" state="m"/>
-    <connection from="ns_n3_2_n3_3" to="ew_n3_3_n4_3" fromLane="1" toLane="1" via=":n3_3_7_0" dir="r" state="m"/>
+    <connection from="ns_n3_2_n3_3" to="ew_n3_3_n4_3" fromLane="1" toLane="1" contPos="0.00" via=":n3_3_7_0" dir="r" state="m"/>
     <connection from="ns_n3_2_n3_3" to="ns_n3_3_n3_4" fromLane="1" toLane="1" via=":n3_3_8_0" dir="s" state="M"/>
     <connection from="ns_n3_2_n3_3" to="ns_n3_3_n3_4" fromLane="2" toLane="2" via=":n3_3_8_1" dir="s" state="M"/>
-    <connection from="ns_n3_2_n3_3" to="-ew_n2_3_n3_3" fromLane="2" toLane="1" via=":n3_3_10_0" dir="l" state="m"/>
-    <connection from="ns_n3_3_n3_4" to="ew_n3_4_n4_4" fromLane="1" toLane="1" via=":n3_4_2_0" dir="r" state="m"/>
+    <connection from="ns_n3_2_n3_3" to="-ew_n2_3_n3_3" fromLane="2" toLane="1" contPos="0.00" via=":n3_3_10_0" dir="l" state="m"/>
+    <connection from="ns_n3_3_n3_4" to="ew_n3_4_n4_4" fromLane="1" toLane="1" contPos="0.00" via=":n3_4_2_0" dir="r" state="m"/>
     <connection from="ns_n3_3_n3_4" to="-ew_n2_4_n3_4" fromLane="2" toLane="1" via=":n3_4_3_0" dir="l" state="m"/>
-    <connection from="ns_n4_0_n4_1" to="ew_n4_1_n5_1" fromLane="1" toLane="1" via=":n4_1_6_0" dir="r" state="m"/>
+    <connection from="ns_n4_0_n4_1" to="ew_n4_1_n5_1" fromLane="1" toLane="1" contPos="0.00" via=":n4_1_6_0" dir="r" state="m"/>
     <connection from="ns_n4_0_n4_1" to="ns_n4_1_n4_2s" fromLane="1" toLane="1" via=":n4_1_7_0" dir="s" state="M"/>
-    <connection from="ns_n4_0_n4_1" to="-ew_n3_1_n4_1" fromLane="1" toLane="1" via=":n4_1_8_0" dir="l" state="m"/>
+    <connection from="ns_n4_0_n4_1" to="-ew_n3_1_n4_1" fromLane="1" toLane="1" contPos="0.00" via=":n4_1_8_0" dir="l" state="m"/>
     <connection from="ns_n4_1_n4_2s" to="ew_n4_2s_n5_2s" fromLane="1" toLane="1" via=":n4_2s_4_0" dir="r" state="m"/>
     <connection from="ns_n4_1_n4_2s" to="-ew_n4_2n_n4_2s" fromLane="1" toLane="2" via=":n4_2s_5_0" dir="l" state="m"/>
     <connection from="ns_n4_1_n4_2s" to="-ew_n4_2n_n4_2s" fromLane="1" toLane="3" via=":n4_2s_5_1" dir="l" state="m"/>
-    <connection from="ns_n4_2n_n4_3" to="ew_n4_3_n5_3" fromLane="1" toLane="1" via=":n4_3_6_0" dir="r" state="m"/>
+    <connection from="ns_n4_2n_n4_3" to="ew_n4_3_n5_3" fromLane="1" toLane="1" contPos="0.00" via=":n4_3_6_0" dir="r" state="m"/>
     <connection from="ns_n4_2n_n4_3" to="ns_n4_3_n4_4" fromLane="1" toLane="1" via=":n4_3_7_0" dir="s" state="M"/>
-    <connection from="ns_n4_2n_n4_3" to="-ew_n3_3_n4_3" fromLane="1" toLane="1" via=":n4_3_8_0" dir="l" state="m"/>
+    <connection from="ns_n4_2n_n4_3" to="-ew_n3_3_n4_3" fromLane="1" toLane="1" contPos="0.00" via=":n4_3_8_0" dir="l" state="m"/>
     <connection from="ns_n4_3_n4_4" to="ew_n4_4_n5_4" fromLane="1" toLane="1" via=":n4_4_2_0" dir="r" state="m"/>
     <connection from="ns_n4_3_n4_4" to="-ew_n3_4_n4_4" fromLane="1" toLane="1" via=":n4_4_3_0" dir="l" state="m"/>
-    <connection from="ns_n5_0_n5_1" to="ew_n5_1_n6_1" fromLane="1" toLane="1" via=":n5_1_6_0" dir="r" state="m"/>
+    <connection from="ns_n5_0_n5_1" to="ew_n5_1_n6_1" fromLane="1" toLane="1" contPos="0.00" via=":n5_1_6_0" dir="r" state="m"/>
     <connection from="ns_n5_0_n5_1" to="ns_n5_1_n5_2s" fromLane="1" toLane="1" via=":n5_1_7_0" dir="s" state="M"/>
-    <connection from="ns_n5_0_n5_1" to="-ew_n4_1_n5_1" fromLane="1" toLane="1" via=":n5_1_8_0" dir="l" state="m"/>
+    <connection from="ns_n5_0_n5_1" to="-ew_n4_1_n5_1" fromLane="1" toLane="1" contPos="0.00" via=":n5_1_8_0" dir="l" state="m"/>
     <connection from="ns_n5_1_n5_2s" to="ew_n5_2s_n5_2n" fromLane="1" toLane="1" via=":n5_2s_4_0" dir="r" state="m"/>
     <connection from="ns_n5_1_n5_2s" to="-ew_n4_2s_n5_2s" fromLane="1" toLane="2" via=":n5_2s_5_0" dir="l" state="m"/>
     <connection from="ns_n5_1_n5_2s" to="-ew_n4_2s_n5_2s" fromLane="1" toLane="3" via=":n5_2s_5_1" dir="l" state="m"/>
-    <connection from="ns_n5_2n_n5_3" to="ew_n5_3_n6_3" fromLane="1" toLane="1" via=":n5_3_6_0" dir="r" state="m"/>
+    <connection from="ns_n5_2n_n5_3" to="ew_n5_3_n6_3" fromLane="1" toLane="1" contPos="0.00" via=":n5_3_6_0" dir="r" state="m"/>
     <connection from="ns_n5_2n_n5_3" to="ns_n5_3_n5_4" fromLane="1" toLane="1" via=":n5_3_7_0" dir="s" state="M"/>
-    <connection from="ns_n5_2n_n5_3" to="-ew_n4_3_n5_3" fromLane="1" toLane="1" via=":n5_3_8_0" dir="l" state="m"/>
+    <connection from="ns_n5_2n_n5_3" to="-ew_n4_3_n5_3" fromLane="1" toLane="1" contPos="0.00" via=":n5_3_8_0" dir="l" state="m"/>
     <connection from="ns_n5_3_n5_4" to="ew_n5_4_n6_4" fromLane="1" toLane="1" via=":n5_4_2_0" dir="r" state="m"/>
     <connection from="ns_n5_3_n5_4" to="-ew_n4_4_n5_4" fromLane="1" toLane="1" via=":n5_4_3_0" dir="l" state="m"/>
     <connection from="ns_n6_0_n6_1" to="ns_n6_1_n6_2" fromLane="1" toLane="1" via=":n6_1_2_0" dir="s" state="M"/>
-    <connection from="ns_n6_0_n6_1" to="-ew_n5_1_n6_1" fromLane="1" toLane="1" via=":n6_1_3_0" dir="l" state="m"/>
+    <connection from="ns_n6_0_n6_1" to="-ew_n5_1_n6_1" fromLane="1" toLane="1" contPos="0.00" via=":n6_1_3_0" dir="l" state="m"/>
     <connection from="ns_n6_1_n6_2" to="ns_n6_2_n6_3" fromLane="1" toLane="1" via=":n6_2_2_0" dir="s" state="m"/>
     <connection from="ns_n6_1_n6_2" to="-ew_n5_2n_n6_2" fromLane="1" toLane="2" via=":n6_2_3_0" dir="l" state="m"/>
     <connection from="ns_n6_1_n6_2" to="-ew_n5_2n_n6_2" fromLane="1" toLane="3" via=":n6_2_3_1" dir="l" state="m"/>
     <connection from="ns_n6_2_n6_3" to="ns_n6_3_n6_4" fromLane="1" toLane="1" via=":n6_3_2_0" dir="s" state="M"/>
-    <connection from="ns_n6_2_n6_3" to="-ew_n5_3_n6_3" fromLane="1" toLane="1" via=":n6_3_3_0" dir="l" state="m"/>
-    <connection from="ns_n6_3_n6_4" to="-ew_n5_4_n6_4" fromLane="1" toLane="1" via=":n6_4_0_0" dir="l" state="M"/>
+    <connection from="ns_n6_2_n6_3" to="-ew_n5_3_n6_3" fromLane="1" toLane="1" contPos="0.00" via=":n6_3_3_0" dir="l" state="m"/>
+    <connection from="ns_n6_3_n6_4" to="-ew_n5_4_n6_4" fromLane="1" toLane="1" via=":n6_4_0_0" dir="s" state="M"/>
 
-    <connection from=":n0_0_0" to="ew_n0_0_n1_0" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n0_0_1" to="ns_n0_0_n0_1" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":n0_0_0" to="ns_n0_0_n0_1" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":n0_0_1" to="ew_n0_0_n1_0" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n0_1_0" to="-ns_n0_0_n0_1" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n0_1_1" to="ew_n0_1_n1_1" fromLane="0" toLane="1" via=":n0_1_6_0" dir="l" state="m"/>
-    <connection from=":n0_1_6" to="ew_n0_1_n1_1" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n0_1_1" to="ew_n0_1_n1_1" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n0_1_2" to="ns_n0_1_n0_2" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n0_1_3" to="-ns_n0_0_n0_1" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n0_1_4" to="ew_n0_1_n1_1" fromLane="0" toLane="1" via=":n0_1_7_0" dir="r" state="m"/>
-    <connection from=":n0_1_7" to="ew_n0_1_n1_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n0_1_4" to="ew_n0_1_n1_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n0_1_5" to="ns_n0_1_n0_2" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n0_2_0" to="-ns_n0_1_n0_2" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n0_2_1" to="ew_n0_2_n1_2s" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":n0_2_1" to="ew_n0_2_n1_2s" fromLane="1" toLane="3" dir="l" state="M"/>
-    <connection from=":n0_2_3" to="ns_n0_2_n0_3" fromLane="0" toLane="1" via=":n0_2_7_0" dir="r" state="m"/>
-    <connection from=":n0_2_7" to="ns_n0_2_n0_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n0_2_3" to="ns_n0_2_n0_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n0_2_4" to="-ns_n0_1_n0_2" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n0_2_5" to="ew_n0_2_n1_2s" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n0_2_6" to="ns_n0_2_n0_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n0_3_0" to="-ns_n0_2_n0_3" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n0_3_1" to="ew_n0_3_n1_3" fromLane="0" toLane="1" via=":n0_3_6_0" dir="l" state="m"/>
-    <connection from=":n0_3_6" to="ew_n0_3_n1_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n0_3_1" to="ew_n0_3_n1_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n0_3_2" to="ns_n0_3_n0_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n0_3_3" to="-ns_n0_2_n0_3" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n0_3_4" to="ew_n0_3_n1_3" fromLane="0" toLane="1" via=":n0_3_7_0" dir="r" state="m"/>
-    <connection from=":n0_3_7" to="ew_n0_3_n1_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n0_3_4" to="ew_n0_3_n1_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n0_3_5" to="ns_n0_3_n0_4" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n0_4_0" to="-ns_n0_3_n0_4" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n0_4_1" to="ew_n0_4_n1_4" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":n0_4_0" to="-ns_n0_3_n0_4" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":n0_4_1" to="ew_n0_4_n1_4" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n1_0_0" to="-ew_n0_0_n1_0" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_0_1" to="ew_n1_0_n2_0" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n1_0_2" to="ns_n1_0_n1_1" fromLane="0" toLane="1" via=":n1_0_6_0" dir="r" state="m"/>
-    <connection from=":n1_0_6" to="ns_n1_0_n1_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n1_0_2" to="ns_n1_0_n1_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_0_3" to="-ew_n0_0_n1_0" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n1_0_4" to="ew_n1_0_n2_0" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n1_0_5" to="ns_n1_0_n1_1" fromLane="0" toLane="1" via=":n1_0_7_0" dir="l" state="m"/>
-    <connection from=":n1_0_7" to="ns_n1_0_n1_1" fromLane="0" toLane="1" dir="l" state="m"/>
-    <connection from=":n1_1_0" to="-ew_n0_1_n1_1" fromLane="0" toLane="1" via=":n1_1_12_0" dir="r" state="m"/>
-    <connection from=":n1_1_12" to="-ew_n0_1_n1_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n1_0_5" to="ns_n1_0_n1_1" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":n1_1_0" to="-ew_n0_1_n1_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_1_1" to="-ns_n1_0_n1_1" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n1_1_2" to="ew_n1_1_n2_1" fromLane="0" toLane="1" via=":n1_1_13_0" dir="l" state="m"/>
-    <connection from=":n1_1_13" to="ew_n1_1_n2_1" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n1_1_2" to="ew_n1_1_n2_1" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n1_1_3" to="ns_n1_1_n1_2s" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_1_4" to="-ew_n0_1_n1_1" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n1_1_5" to="-ns_n1_0_n1_1" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n1_1_6" to="ew_n1_1_n2_1" fromLane="0" toLane="1" via=":n1_1_14_0" dir="r" state="m"/>
-    <connection from=":n1_1_14" to="ew_n1_1_n2_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n1_1_6" to="ew_n1_1_n2_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_1_7" to="ns_n1_1_n1_2s" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n1_1_8" to="-ew_n0_1_n1_1" fromLane="0" toLane="1" via=":n1_1_15_0" dir="l" state="m"/>
-    <connection from=":n1_1_15" to="-ew_n0_1_n1_1" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n1_1_8" to="-ew_n0_1_n1_1" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n1_1_9" to="-ns_n1_0_n1_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_1_10" to="ew_n1_1_n2_1" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n1_1_11" to="ns_n1_1_n1_2s" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n1_2n_0" to="-ew_n1_2s_n1_2n" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_2n_1" to="ew_n1_2n_n2_2s" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":n1_2n_1" to="ew_n1_2n_n2_2s" fromLane="1" toLane="3" dir="l" state="M"/>
-    <connection from=":n1_2n_3" to="ns_n1_2n_n1_3" fromLane="0" toLane="1" via=":n1_2n_11_0" dir="r" state="m"/>
-    <connection from=":n1_2n_11" to="ns_n1_2n_n1_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n1_2n_3" to="ns_n1_2n_n1_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_2n_4" to="-ew_n1_2s_n1_2n" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n1_2n_4" to="-ew_n1_2s_n1_2n" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n1_2n_4" to="-ew_n1_2s_n1_2n" fromLane="2" toLane="3" dir="s" state="M"/>
     <connection from=":n1_2n_7" to="ew_n1_2n_n2_2s" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n1_2n_7" to="ew_n1_2n_n2_2s" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n1_2n_7" to="ew_n1_2n_n2_2s" fromLane="2" toLane="3" dir="s" state="M"/>
-    <connection from=":n1_2n_10" to="ns_n1_2n_n1_3" fromLane="0" toLane="1" via=":n1_2n_12_0" dir="l" state="m"/>
-    <connection from=":n1_2n_12" to="ns_n1_2n_n1_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n1_2n_10" to="ns_n1_2n_n1_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n1_2s_0" to="-ew_n0_2_n1_2s" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n1_2s_0" to="-ew_n0_2_n1_2s" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n1_2s_0" to="-ew_n0_2_n1_2s" fromLane="2" toLane="3" dir="s" state="M"/>
-    <connection from=":n1_2s_3" to="-ns_n1_1_n1_2s" fromLane="0" toLane="1" via=":n1_2s_11_0" dir="l" state="m"/>
-    <connection from=":n1_2s_11" to="-ns_n1_1_n1_2s" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n1_2s_3" to="-ns_n1_1_n1_2s" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n1_2s_4" to="ew_n1_2s_n1_2n" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_2s_5" to="-ew_n0_2_n1_2s" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":n1_2s_5" to="-ew_n0_2_n1_2s" fromLane="1" toLane="3" dir="l" state="M"/>
-    <connection from=":n1_2s_7" to="-ns_n1_1_n1_2s" fromLane="0" toLane="1" via=":n1_2s_12_0" dir="r" state="m"/>
-    <connection from=":n1_2s_12" to="-ns_n1_1_n1_2s" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n1_2s_7" to="-ns_n1_1_n1_2s" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_2s_8" to="ew_n1_2s_n1_2n" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n1_2s_8" to="ew_n1_2s_n1_2n" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n1_2s_8" to="ew_n1_2s_n1_2n" fromLane="2" toLane="3" dir="s" state="M"/>
-    <connection from=":n1_3_0" to="-ew_n0_3_n1_3" fromLane="0" toLane="1" via=":n1_3_12_0" dir="r" state="m"/>
-    <connection from=":n1_3_12" to="-ew_n0_3_n1_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n1_3_0" to="-ew_n0_3_n1_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_3_1" to="-ns_n1_2n_n1_3" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n1_3_2" to="ew_n1_3_n2_3" fromLane="0" toLane="1" via=":n1_3_13_0" dir="l" state="m"/>
-    <connection from=":n1_3_13" to="ew_n1_3_n2_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n1_3_2" to="ew_n1_3_n2_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n1_3_3" to="ns_n1_3_n1_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_3_4" to="-ew_n0_3_n1_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n1_3_5" to="-ns_n1_2n_n1_3" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n1_3_6" to="ew_n1_3_n2_3" fromLane="0" toLane="1" via=":n1_3_14_0" dir="r" state="m"/>
-    <connection from=":n1_3_14" to="ew_n1_3_n2_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n1_3_6" to="ew_n1_3_n2_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_3_7" to="ns_n1_3_n1_4" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n1_3_8" to="-ew_n0_3_n1_3" fromLane="0" toLane="1" via=":n1_3_15_0" dir="l" state="m"/>
-    <connection from=":n1_3_15" to="-ew_n0_3_n1_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n1_3_8" to="-ew_n0_3_n1_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n1_3_9" to="-ns_n1_2n_n1_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_3_10" to="ew_n1_3_n2_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n1_3_11" to="ns_n1_3_n1_4" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n1_4_0" to="-ew_n0_4_n1_4" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n1_4_1" to="-ns_n1_3_n1_4" fromLane="0" toLane="1" via=":n1_4_6_0" dir="l" state="m"/>
-    <connection from=":n1_4_6" to="-ns_n1_3_n1_4" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n1_4_1" to="-ns_n1_3_n1_4" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n1_4_2" to="ew_n1_4_n2_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_4_3" to="-ew_n0_4_n1_4" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n1_4_4" to="-ns_n1_3_n1_4" fromLane="0" toLane="1" via=":n1_4_7_0" dir="r" state="m"/>
-    <connection from=":n1_4_7" to="-ns_n1_3_n1_4" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n1_4_4" to="-ns_n1_3_n1_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n1_4_5" to="ew_n1_4_n2_4" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n2_0_0" to="-ew_n1_0_n2_0" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_0_1" to="ew_n2_0_n3_0" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n2_0_2" to="ns_n2_0_n2_1" fromLane="0" toLane="1" via=":n2_0_6_0" dir="r" state="m"/>
-    <connection from=":n2_0_6" to="ns_n2_0_n2_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n2_0_2" to="ns_n2_0_n2_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_0_3" to="-ew_n1_0_n2_0" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n2_0_4" to="ew_n2_0_n3_0" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n2_0_5" to="ns_n2_0_n2_1" fromLane="0" toLane="1" via=":n2_0_7_0" dir="l" state="m"/>
-    <connection from=":n2_0_7" to="ns_n2_0_n2_1" fromLane="0" toLane="1" dir="l" state="m"/>
-    <connection from=":n2_1_0" to="-ew_n1_1_n2_1" fromLane="0" toLane="1" via=":n2_1_12_0" dir="r" state="m"/>
-    <connection from=":n2_1_12" to="-ew_n1_1_n2_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n2_0_5" to="ns_n2_0_n2_1" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":n2_1_0" to="-ew_n1_1_n2_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_1_1" to="-ns_n2_0_n2_1" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n2_1_2" to="ew_n2_1_n3_1" fromLane="0" toLane="1" via=":n2_1_13_0" dir="l" state="m"/>
-    <connection from=":n2_1_13" to="ew_n2_1_n3_1" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n2_1_2" to="ew_n2_1_n3_1" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n2_1_3" to="ns_n2_1_n2_2s" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_1_4" to="-ew_n1_1_n2_1" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n2_1_5" to="-ns_n2_0_n2_1" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n2_1_6" to="ew_n2_1_n3_1" fromLane="0" toLane="1" via=":n2_1_14_0" dir="r" state="m"/>
-    <connection from=":n2_1_14" to="ew_n2_1_n3_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n2_1_6" to="ew_n2_1_n3_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_1_7" to="ns_n2_1_n2_2s" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n2_1_8" to="-ew_n1_1_n2_1" fromLane="0" toLane="1" via=":n2_1_15_0" dir="l" state="m"/>
-    <connection from=":n2_1_15" to="-ew_n1_1_n2_1" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n2_1_8" to="-ew_n1_1_n2_1" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n2_1_9" to="-ns_n2_0_n2_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_1_10" to="ew_n2_1_n3_1" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n2_1_11" to="ns_n2_1_n2_2s" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n2_2s_0" to="-ew_n1_2n_n2_2s" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_2s_1" to="-ns_n2_1_n2_2s" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n2_2s_2" to="ew_n2_2s_n3_2" fromLane="0" toLane="3" dir="l" state="M"/>
-    <connection from=":n2_2s_3" to="ns_n2_2s_n2_3" fromLane="0" toLane="1" via=":n2_2s_16_0" dir="r" state="m"/>
-    <connection from=":n2_2s_16" to="ns_n2_2s_n2_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n2_2s_3" to="ns_n2_2s_n2_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_2s_4" to="-ew_n1_2n_n2_2s" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n2_2s_4" to="-ew_n1_2n_n2_2s" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n2_2s_4" to="-ew_n1_2n_n2_2s" fromLane="2" toLane="3" dir="s" state="M"/>
-    <connection from=":n2_2s_7" to="-ns_n2_1_n2_2s" fromLane="0" toLane="1" via=":n2_2s_17_0" dir="l" state="m"/>
-    <connection from=":n2_2s_17" to="-ns_n2_1_n2_2s" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n2_2s_7" to="-ns_n2_1_n2_2s" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n2_2s_8" to="ew_n2_2s_n3_2" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_2s_9" to="ns_n2_2s_n2_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n2_2s_10" to="-ew_n1_2n_n2_2s" fromLane="0" toLane="3" dir="l" state="M"/>
-    <connection from=":n2_2s_11" to="-ns_n2_1_n2_2s" fromLane="0" toLane="1" via=":n2_2s_18_0" dir="r" state="m"/>
-    <connection from=":n2_2s_18" to="-ns_n2_1_n2_2s" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n2_2s_11" to="-ns_n2_1_n2_2s" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_2s_12" to="ew_n2_2s_n3_2" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n2_2s_12" to="ew_n2_2s_n3_2" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n2_2s_12" to="ew_n2_2s_n3_2" fromLane="2" toLane="3" dir="s" state="M"/>
-    <connection from=":n2_2s_15" to="ns_n2_2s_n2_3" fromLane="0" toLane="1" via=":n2_2s_19_0" dir="l" state="m"/>
-    <connection from=":n2_2s_19" to="ns_n2_2s_n2_3" fromLane="0" toLane="1" dir="l" state="m"/>
-    <connection from=":n2_3_0" to="-ew_n1_3_n2_3" fromLane="0" toLane="1" via=":n2_3_12_0" dir="r" state="m"/>
-    <connection from=":n2_3_12" to="-ew_n1_3_n2_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n2_2s_15" to="ns_n2_2s_n2_3" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":n2_3_0" to="-ew_n1_3_n2_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_3_1" to="-ns_n2_2s_n2_3" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n2_3_2" to="ew_n2_3_n3_3" fromLane="0" toLane="1" via=":n2_3_13_0" dir="l" state="m"/>
-    <connection from=":n2_3_13" to="ew_n2_3_n3_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n2_3_2" to="ew_n2_3_n3_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n2_3_3" to="ns_n2_3_n2_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_3_4" to="-ew_n1_3_n2_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n2_3_5" to="-ns_n2_2s_n2_3" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n2_3_6" to="ew_n2_3_n3_3" fromLane="0" toLane="1" via=":n2_3_14_0" dir="r" state="m"/>
-    <connection from=":n2_3_14" to="ew_n2_3_n3_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n2_3_6" to="ew_n2_3_n3_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_3_7" to="ns_n2_3_n2_4" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n2_3_8" to="-ew_n1_3_n2_3" fromLane="0" toLane="1" via=":n2_3_15_0" dir="l" state="m"/>
-    <connection from=":n2_3_15" to="-ew_n1_3_n2_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n2_3_8" to="-ew_n1_3_n2_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n2_3_9" to="-ns_n2_2s_n2_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_3_10" to="ew_n2_3_n3_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n2_3_11" to="ns_n2_3_n2_4" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n2_4_0" to="-ew_n1_4_n2_4" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n2_4_1" to="-ns_n2_3_n2_4" fromLane="0" toLane="1" via=":n2_4_6_0" dir="l" state="m"/>
-    <connection from=":n2_4_6" to="-ns_n2_3_n2_4" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n2_4_1" to="-ns_n2_3_n2_4" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n2_4_2" to="ew_n2_4_n3_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_4_3" to="-ew_n1_4_n2_4" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n2_4_4" to="-ns_n2_3_n2_4" fromLane="0" toLane="1" via=":n2_4_7_0" dir="r" state="m"/>
-    <connection from=":n2_4_7" to="-ns_n2_3_n2_4" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n2_4_4" to="-ns_n2_3_n2_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n2_4_5" to="ew_n2_4_n3_4" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n3_0_0" to="-ew_n2_0_n3_0" fromLane="0" toLane="1" via=":n3_0_6_0" dir="r" state="m"/>
-    <connection from=":n3_0_6" to="-ew_n2_0_n3_0" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n3_0_0" to="-ew_n2_0_n3_0" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_0_1" to="ew_n3_0_n4_0" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n3_0_2" to="ns_n3_0_n3_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_0_3" to="-ew_n2_0_n3_0" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_0_4" to="ew_n3_0_n4_0" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_0_5" to="ns_n3_0_n3_1" fromLane="0" toLane="2" dir="l" state="M"/>
-    <connection from=":n3_1_0" to="-ew_n2_1_n3_1" fromLane="0" toLane="1" via=":n3_1_14_0" dir="r" state="m"/>
-    <connection from=":n3_1_14" to="-ew_n2_1_n3_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n3_1_0" to="-ew_n2_1_n3_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_1_1" to="-ns_n3_0_n3_1" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_1_1" to="-ns_n3_0_n3_1" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":n3_1_3" to="ew_n3_1_n4_1" fromLane="0" toLane="1" via=":n3_1_15_0" dir="l" state="m"/>
-    <connection from=":n3_1_15" to="ew_n3_1_n4_1" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n3_1_3" to="ew_n3_1_n4_1" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n3_1_4" to="ns_n3_1_n3_2" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_1_5" to="-ew_n2_1_n3_1" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_1_6" to="-ns_n3_0_n3_1" fromLane="0" toLane="2" dir="l" state="M"/>
-    <connection from=":n3_1_7" to="ew_n3_1_n4_1" fromLane="0" toLane="1" via=":n3_1_16_0" dir="r" state="m"/>
-    <connection from=":n3_1_16" to="ew_n3_1_n4_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n3_1_7" to="ew_n3_1_n4_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_1_8" to="ns_n3_1_n3_2" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_1_8" to="ns_n3_1_n3_2" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":n3_1_10" to="-ew_n2_1_n3_1" fromLane="0" toLane="1" via=":n3_1_17_0" dir="l" state="m"/>
-    <connection from=":n3_1_17" to="-ew_n2_1_n3_1" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n3_1_10" to="-ew_n2_1_n3_1" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n3_1_11" to="-ns_n3_0_n3_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_1_12" to="ew_n3_1_n4_1" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_1_13" to="ns_n3_1_n3_2" fromLane="0" toLane="2" dir="l" state="M"/>
@@ -3597,205 +3205,162 @@
     <connection from=":n3_2_1" to="-ns_n3_1_n3_2" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_2_1" to="-ns_n3_1_n3_2" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n3_2_3" to="ew_n3_2_n4_2n" fromLane="0" toLane="3" dir="l" state="M"/>
-    <connection from=":n3_2_4" to="ns_n3_2_n3_3" fromLane="0" toLane="1" via=":n3_2_18_0" dir="r" state="m"/>
-    <connection from=":n3_2_18" to="ns_n3_2_n3_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n3_2_4" to="ns_n3_2_n3_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_2_5" to="-ew_n2_2s_n3_2" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_2_5" to="-ew_n2_2s_n3_2" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n3_2_5" to="-ew_n2_2s_n3_2" fromLane="2" toLane="3" dir="s" state="M"/>
-    <connection from=":n3_2_8" to="-ns_n3_1_n3_2" fromLane="0" toLane="2" via=":n3_2_19_0" dir="l" state="m"/>
-    <connection from=":n3_2_19" to="-ns_n3_1_n3_2" fromLane="0" toLane="2" dir="l" state="m"/>
+    <connection from=":n3_2_8" to="-ns_n3_1_n3_2" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":n3_2_9" to="ew_n3_2_n4_2n" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_2_10" to="ns_n3_2_n3_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_2_10" to="ns_n3_2_n3_3" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n3_2_12" to="-ew_n2_2s_n3_2" fromLane="0" toLane="3" dir="l" state="M"/>
-    <connection from=":n3_2_13" to="-ns_n3_1_n3_2" fromLane="0" toLane="1" via=":n3_2_20_0" dir="r" state="m"/>
-    <connection from=":n3_2_20" to="-ns_n3_1_n3_2" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n3_2_13" to="-ns_n3_1_n3_2" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_2_14" to="ew_n3_2_n4_2n" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_2_14" to="ew_n3_2_n4_2n" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n3_2_14" to="ew_n3_2_n4_2n" fromLane="2" toLane="3" dir="s" state="M"/>
-    <connection from=":n3_2_17" to="ns_n3_2_n3_3" fromLane="0" toLane="2" via=":n3_2_21_0" dir="l" state="m"/>
-    <connection from=":n3_2_21" to="ns_n3_2_n3_3" fromLane="0" toLane="2" dir="l" state="m"/>
-    <connection from=":n3_3_0" to="-ew_n2_3_n3_3" fromLane="0" toLane="1" via=":n3_3_14_0" dir="r" state="m"/>
-    <connection from=":n3_3_14" to="-ew_n2_3_n3_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n3_2_17" to="ns_n3_2_n3_3" fromLane="0" toLane="2" dir="l" state="M"/>
+    <connection from=":n3_3_0" to="-ew_n2_3_n3_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_3_1" to="-ns_n3_2_n3_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_3_1" to="-ns_n3_2_n3_3" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":n3_3_3" to="ew_n3_3_n4_3" fromLane="0" toLane="1" via=":n3_3_15_0" dir="l" state="m"/>
-    <connection from=":n3_3_15" to="ew_n3_3_n4_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n3_3_3" to="ew_n3_3_n4_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n3_3_4" to="ns_n3_3_n3_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_3_5" to="-ew_n2_3_n3_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_3_6" to="-ns_n3_2_n3_3" fromLane="0" toLane="2" dir="l" state="M"/>
-    <connection from=":n3_3_7" to="ew_n3_3_n4_3" fromLane="0" toLane="1" via=":n3_3_16_0" dir="r" state="m"/>
-    <connection from=":n3_3_16" to="ew_n3_3_n4_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n3_3_7" to="ew_n3_3_n4_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_3_8" to="ns_n3_3_n3_4" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_3_8" to="ns_n3_3_n3_4" fromLane="1" toLane="2" dir="s" state="M"/>
-    <connection from=":n3_3_10" to="-ew_n2_3_n3_3" fromLane="0" toLane="1" via=":n3_3_17_0" dir="l" state="m"/>
-    <connection from=":n3_3_17" to="-ew_n2_3_n3_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n3_3_10" to="-ew_n2_3_n3_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n3_3_11" to="-ns_n3_2_n3_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_3_12" to="ew_n3_3_n4_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_3_13" to="ns_n3_3_n3_4" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":n3_4_0" to="-ew_n2_4_n3_4" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n3_4_1" to="-ns_n3_3_n3_4" fromLane="0" toLane="2" dir="l" state="M"/>
-    <connection from=":n3_4_2" to="ew_n3_4_n4_4" fromLane="0" toLane="1" via=":n3_4_6_0" dir="r" state="m"/>
-    <connection from=":n3_4_6" to="ew_n3_4_n4_4" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n3_4_2" to="ew_n3_4_n4_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_4_3" to="-ew_n2_4_n3_4" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n3_4_4" to="-ns_n3_3_n3_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n3_4_5" to="ew_n3_4_n4_4" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n4_0_0" to="-ew_n3_0_n4_0" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_0_1" to="ew_n4_0_n5_0" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n4_0_2" to="ns_n4_0_n4_1" fromLane="0" toLane="1" via=":n4_0_6_0" dir="r" state="m"/>
-    <connection from=":n4_0_6" to="ns_n4_0_n4_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n4_0_2" to="ns_n4_0_n4_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_0_3" to="-ew_n3_0_n4_0" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n4_0_4" to="ew_n4_0_n5_0" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n4_0_5" to="ns_n4_0_n4_1" fromLane="0" toLane="1" via=":n4_0_7_0" dir="l" state="m"/>
-    <connection from=":n4_0_7" to="ns_n4_0_n4_1" fromLane="0" toLane="1" dir="l" state="m"/>
-    <connection from=":n4_1_0" to="-ew_n3_1_n4_1" fromLane="0" toLane="1" via=":n4_1_12_0" dir="r" state="m"/>
-    <connection from=":n4_1_12" to="-ew_n3_1_n4_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n4_0_5" to="ns_n4_0_n4_1" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":n4_1_0" to="-ew_n3_1_n4_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_1_1" to="-ns_n4_0_n4_1" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n4_1_2" to="ew_n4_1_n5_1" fromLane="0" toLane="1" via=":n4_1_13_0" dir="l" state="m"/>
-    <connection from=":n4_1_13" to="ew_n4_1_n5_1" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n4_1_2" to="ew_n4_1_n5_1" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n4_1_3" to="ns_n4_1_n4_2s" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_1_4" to="-ew_n3_1_n4_1" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n4_1_5" to="-ns_n4_0_n4_1" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n4_1_6" to="ew_n4_1_n5_1" fromLane="0" toLane="1" via=":n4_1_14_0" dir="r" state="m"/>
-    <connection from=":n4_1_14" to="ew_n4_1_n5_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n4_1_6" to="ew_n4_1_n5_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_1_7" to="ns_n4_1_n4_2s" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n4_1_8" to="-ew_n3_1_n4_1" fromLane="0" toLane="1" via=":n4_1_15_0" dir="l" state="m"/>
-    <connection from=":n4_1_15" to="-ew_n3_1_n4_1" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n4_1_8" to="-ew_n3_1_n4_1" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n4_1_9" to="-ns_n4_0_n4_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_1_10" to="ew_n4_1_n5_1" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n4_1_11" to="ns_n4_1_n4_2s" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n4_2n_0" to="-ew_n3_2_n4_2n" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_2n_1" to="ew_n4_2n_n4_2s" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":n4_2n_1" to="ew_n4_2n_n4_2s" fromLane="1" toLane="3" dir="l" state="M"/>
-    <connection from=":n4_2n_3" to="ns_n4_2n_n4_3" fromLane="0" toLane="1" via=":n4_2n_11_0" dir="r" state="m"/>
-    <connection from=":n4_2n_11" to="ns_n4_2n_n4_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n4_2n_3" to="ns_n4_2n_n4_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_2n_4" to="-ew_n3_2_n4_2n" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n4_2n_4" to="-ew_n3_2_n4_2n" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n4_2n_4" to="-ew_n3_2_n4_2n" fromLane="2" toLane="3" dir="s" state="M"/>
     <connection from=":n4_2n_7" to="ew_n4_2n_n4_2s" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n4_2n_7" to="ew_n4_2n_n4_2s" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n4_2n_7" to="ew_n4_2n_n4_2s" fromLane="2" toLane="3" dir="s" state="M"/>
-    <connection from=":n4_2n_10" to="ns_n4_2n_n4_3" fromLane="0" toLane="1" via=":n4_2n_12_0" dir="l" state="m"/>
-    <connection from=":n4_2n_12" to="ns_n4_2n_n4_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n4_2n_10" to="ns_n4_2n_n4_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n4_2s_0" to="-ew_n4_2n_n4_2s" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n4_2s_0" to="-ew_n4_2n_n4_2s" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n4_2s_0" to="-ew_n4_2n_n4_2s" fromLane="2" toLane="3" dir="s" state="M"/>
-    <connection from=":n4_2s_3" to="-ns_n4_1_n4_2s" fromLane="0" toLane="1" via=":n4_2s_11_0" dir="l" state="m"/>
-    <connection from=":n4_2s_11" to="-ns_n4_1_n4_2s" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n4_2s_3" to="-ns_n4_1_n4_2s" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n4_2s_4" to="ew_n4_2s_n5_2s" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_2s_5" to="-ew_n4_2n_n4_2s" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":n4_2s_5" to="-ew_n4_2n_n4_2s" fromLane="1" toLane="3" dir="l" state="M"/>
-    <connection from=":n4_2s_7" to="-ns_n4_1_n4_2s" fromLane="0" toLane="1" via=":n4_2s_12_0" dir="r" state="m"/>
-    <connection from=":n4_2s_12" to="-ns_n4_1_n4_2s" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n4_2s_7" to="-ns_n4_1_n4_2s" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_2s_8" to="ew_n4_2s_n5_2s" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n4_2s_8" to="ew_n4_2s_n5_2s" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n4_2s_8" to="ew_n4_2s_n5_2s" fromLane="2" toLane="3" dir="s" state="M"/>
-    <connection from=":n4_3_0" to="-ew_n3_3_n4_3" fromLane="0" toLane="1" via=":n4_3_12_0" dir="r" state="m"/>
-    <connection from=":n4_3_12" to="-ew_n3_3_n4_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n4_3_0" to="-ew_n3_3_n4_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_3_1" to="-ns_n4_2n_n4_3" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n4_3_2" to="ew_n4_3_n5_3" fromLane="0" toLane="1" via=":n4_3_13_0" dir="l" state="m"/>
-    <connection from=":n4_3_13" to="ew_n4_3_n5_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n4_3_2" to="ew_n4_3_n5_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n4_3_3" to="ns_n4_3_n4_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_3_4" to="-ew_n3_3_n4_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n4_3_5" to="-ns_n4_2n_n4_3" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n4_3_6" to="ew_n4_3_n5_3" fromLane="0" toLane="1" via=":n4_3_14_0" dir="r" state="m"/>
-    <connection from=":n4_3_14" to="ew_n4_3_n5_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n4_3_6" to="ew_n4_3_n5_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_3_7" to="ns_n4_3_n4_4" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n4_3_8" to="-ew_n3_3_n4_3" fromLane="0" toLane="1" via=":n4_3_15_0" dir="l" state="m"/>
-    <connection from=":n4_3_15" to="-ew_n3_3_n4_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n4_3_8" to="-ew_n3_3_n4_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n4_3_9" to="-ns_n4_2n_n4_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_3_10" to="ew_n4_3_n5_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n4_3_11" to="ns_n4_3_n4_4" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n4_4_0" to="-ew_n3_4_n4_4" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n4_4_1" to="-ns_n4_3_n4_4" fromLane="0" toLane="1" via=":n4_4_6_0" dir="l" state="m"/>
-    <connection from=":n4_4_6" to="-ns_n4_3_n4_4" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n4_4_1" to="-ns_n4_3_n4_4" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n4_4_2" to="ew_n4_4_n5_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_4_3" to="-ew_n3_4_n4_4" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n4_4_4" to="-ns_n4_3_n4_4" fromLane="0" toLane="1" via=":n4_4_7_0" dir="r" state="m"/>
-    <connection from=":n4_4_7" to="-ns_n4_3_n4_4" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n4_4_4" to="-ns_n4_3_n4_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n4_4_5" to="ew_n4_4_n5_4" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n5_0_0" to="-ew_n4_0_n5_0" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_0_1" to="ew_n5_0_n6_0" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n5_0_2" to="ns_n5_0_n5_1" fromLane="0" toLane="1" via=":n5_0_6_0" dir="r" state="m"/>
-    <connection from=":n5_0_6" to="ns_n5_0_n5_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n5_0_2" to="ns_n5_0_n5_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_0_3" to="-ew_n4_0_n5_0" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n5_0_4" to="ew_n5_0_n6_0" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n5_0_5" to="ns_n5_0_n5_1" fromLane="0" toLane="1" via=":n5_0_7_0" dir="l" state="m"/>
-    <connection from=":n5_0_7" to="ns_n5_0_n5_1" fromLane="0" toLane="1" dir="l" state="m"/>
-    <connection from=":n5_1_0" to="-ew_n4_1_n5_1" fromLane="0" toLane="1" via=":n5_1_12_0" dir="r" state="m"/>
-    <connection from=":n5_1_12" to="-ew_n4_1_n5_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n5_0_5" to="ns_n5_0_n5_1" fromLane="0" toLane="1" dir="l" state="M"/>
+    <connection from=":n5_1_0" to="-ew_n4_1_n5_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_1_1" to="-ns_n5_0_n5_1" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n5_1_2" to="ew_n5_1_n6_1" fromLane="0" toLane="1" via=":n5_1_13_0" dir="l" state="m"/>
-    <connection from=":n5_1_13" to="ew_n5_1_n6_1" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n5_1_2" to="ew_n5_1_n6_1" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n5_1_3" to="ns_n5_1_n5_2s" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_1_4" to="-ew_n4_1_n5_1" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n5_1_5" to="-ns_n5_0_n5_1" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n5_1_6" to="ew_n5_1_n6_1" fromLane="0" toLane="1" via=":n5_1_14_0" dir="r" state="m"/>
-    <connection from=":n5_1_14" to="ew_n5_1_n6_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n5_1_6" to="ew_n5_1_n6_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_1_7" to="ns_n5_1_n5_2s" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n5_1_8" to="-ew_n4_1_n5_1" fromLane="0" toLane="1" via=":n5_1_15_0" dir="l" state="m"/>
-    <connection from=":n5_1_15" to="-ew_n4_1_n5_1" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n5_1_8" to="-ew_n4_1_n5_1" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n5_1_9" to="-ns_n5_0_n5_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_1_10" to="ew_n5_1_n6_1" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n5_1_11" to="ns_n5_1_n5_2s" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n5_2n_0" to="-ew_n5_2s_n5_2n" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_2n_1" to="ew_n5_2n_n6_2" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":n5_2n_1" to="ew_n5_2n_n6_2" fromLane="1" toLane="3" dir="l" state="M"/>
-    <connection from=":n5_2n_3" to="ns_n5_2n_n5_3" fromLane="0" toLane="1" via=":n5_2n_11_0" dir="r" state="m"/>
-    <connection from=":n5_2n_11" to="ns_n5_2n_n5_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n5_2n_3" to="ns_n5_2n_n5_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_2n_4" to="-ew_n5_2s_n5_2n" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n5_2n_4" to="-ew_n5_2s_n5_2n" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n5_2n_4" to="-ew_n5_2s_n5_2n" fromLane="2" toLane="3" dir="s" state="M"/>
     <connection from=":n5_2n_7" to="ew_n5_2n_n6_2" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n5_2n_7" to="ew_n5_2n_n6_2" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n5_2n_7" to="ew_n5_2n_n6_2" fromLane="2" toLane="3" dir="s" state="M"/>
-    <connection from=":n5_2n_10" to="ns_n5_2n_n5_3" fromLane="0" toLane="1" via=":n5_2n_12_0" dir="l" state="m"/>
-    <connection from=":n5_2n_12" to="ns_n5_2n_n5_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n5_2n_10" to="ns_n5_2n_n5_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n5_2s_0" to="-ew_n4_2s_n5_2s" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n5_2s_0" to="-ew_n4_2s_n5_2s" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n5_2s_0" to="-ew_n4_2s_n5_2s" fromLane="2" toLane="3" dir="s" state="M"/>
-    <connection from=":n5_2s_3" to="-ns_n5_1_n5_2s" fromLane="0" toLane="1" via=":n5_2s_11_0" dir="l" state="m"/>
-    <connection from=":n5_2s_11" to="-ns_n5_1_n5_2s" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n5_2s_3" to="-ns_n5_1_n5_2s" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n5_2s_4" to="ew_n5_2s_n5_2n" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_2s_5" to="-ew_n4_2s_n5_2s" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":n5_2s_5" to="-ew_n4_2s_n5_2s" fromLane="1" toLane="3" dir="l" state="M"/>
-    <connection from=":n5_2s_7" to="-ns_n5_1_n5_2s" fromLane="0" toLane="1" via=":n5_2s_12_0" dir="r" state="m"/>
-    <connection from=":n5_2s_12" to="-ns_n5_1_n5_2s" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n5_2s_7" to="-ns_n5_1_n5_2s" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_2s_8" to="ew_n5_2s_n5_2n" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n5_2s_8" to="ew_n5_2s_n5_2n" fromLane="1" toLane="2" dir="s" state="M"/>
     <connection from=":n5_2s_8" to="ew_n5_2s_n5_2n" fromLane="2" toLane="3" dir="s" state="M"/>
-    <connection from=":n5_3_0" to="-ew_n4_3_n5_3" fromLane="0" toLane="1" via=":n5_3_12_0" dir="r" state="m"/>
-    <connection from=":n5_3_12" to="-ew_n4_3_n5_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n5_3_0" to="-ew_n4_3_n5_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_3_1" to="-ns_n5_2n_n5_3" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n5_3_2" to="ew_n5_3_n6_3" fromLane="0" toLane="1" via=":n5_3_13_0" dir="l" state="m"/>
-    <connection from=":n5_3_13" to="ew_n5_3_n6_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n5_3_2" to="ew_n5_3_n6_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n5_3_3" to="ns_n5_3_n5_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_3_4" to="-ew_n4_3_n5_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n5_3_5" to="-ns_n5_2n_n5_3" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n5_3_6" to="ew_n5_3_n6_3" fromLane="0" toLane="1" via=":n5_3_14_0" dir="r" state="m"/>
-    <connection from=":n5_3_14" to="ew_n5_3_n6_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n5_3_6" to="ew_n5_3_n6_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_3_7" to="ns_n5_3_n5_4" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n5_3_8" to="-ew_n4_3_n5_3" fromLane="0" toLane="1" via=":n5_3_15_0" dir="l" state="m"/>
-    <connection from=":n5_3_15" to="-ew_n4_3_n5_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n5_3_8" to="-ew_n4_3_n5_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n5_3_9" to="-ns_n5_2n_n5_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_3_10" to="ew_n5_3_n6_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n5_3_11" to="ns_n5_3_n5_4" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n5_4_0" to="-ew_n4_4_n5_4" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n5_4_1" to="-ns_n5_3_n5_4" fromLane="0" toLane="1" via=":n5_4_6_0" dir="l" state="m"/>
-    <connection from=":n5_4_6" to="-ns_n5_3_n5_4" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n5_4_1" to="-ns_n5_3_n5_4" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n5_4_2" to="ew_n5_4_n6_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_4_3" to="-ew_n4_4_n5_4" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n5_4_4" to="-ns_n5_3_n5_4" fromLane="0" toLane="1" via=":n5_4_7_0" dir="r" state="m"/>
-    <connection from=":n5_4_7" to="-ns_n5_3_n5_4" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n5_4_4" to="-ns_n5_3_n5_4" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n5_4_5" to="ew_n5_4_n6_4" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n6_0_0" to="-ew_n5_0_n6_0" fromLane="0" toLane="1" dir="r" state="M"/>
-    <connection from=":n6_0_1" to="ns_n6_0_n6_1" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n6_1_0" to="-ew_n5_1_n6_1" fromLane="0" toLane="1" via=":n6_1_6_0" dir="r" state="m"/>
-    <connection from=":n6_1_6" to="-ew_n5_1_n6_1" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n6_0_0" to="-ew_n5_0_n6_0" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":n6_0_1" to="ns_n6_0_n6_1" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":n6_1_0" to="-ew_n5_1_n6_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n6_1_1" to="-ns_n6_0_n6_1" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n6_1_2" to="ns_n6_1_n6_2" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n6_1_3" to="-ew_n5_1_n6_1" fromLane="0" toLane="1" via=":n6_1_7_0" dir="l" state="m"/>
-    <connection from=":n6_1_7" to="-ew_n5_1_n6_1" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n6_1_3" to="-ew_n5_1_n6_1" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n6_1_4" to="-ns_n6_0_n6_1" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n6_1_5" to="ns_n6_1_n6_2" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n6_2_0" to="-ew_n5_2n_n6_2" fromLane="0" toLane="1" dir="r" state="M"/>
@@ -3803,26 +3368,23 @@
     <connection from=":n6_2_2" to="ns_n6_2_n6_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n6_2_3" to="-ew_n5_2n_n6_2" fromLane="0" toLane="2" dir="l" state="M"/>
     <connection from=":n6_2_3" to="-ew_n5_2n_n6_2" fromLane="1" toLane="3" dir="l" state="M"/>
-    <connection from=":n6_2_5" to="-ns_n6_1_n6_2" fromLane="0" toLane="1" via=":n6_2_7_0" dir="r" state="m"/>
-    <connection from=":n6_2_7" to="-ns_n6_1_n6_2" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n6_2_5" to="-ns_n6_1_n6_2" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n6_2_6" to="ns_n6_2_n6_3" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n6_3_0" to="-ew_n5_3_n6_3" fromLane="0" toLane="1" via=":n6_3_6_0" dir="r" state="m"/>
-    <connection from=":n6_3_6" to="-ew_n5_3_n6_3" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":n6_3_0" to="-ew_n5_3_n6_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n6_3_1" to="-ns_n6_2_n6_3" fromLane="0" toLane="1" dir="s" state="M"/>
     <connection from=":n6_3_2" to="ns_n6_3_n6_4" fromLane="0" toLane="1" dir="s" state="M"/>
-    <connection from=":n6_3_3" to="-ew_n5_3_n6_3" fromLane="0" toLane="1" via=":n6_3_7_0" dir="l" state="m"/>
-    <connection from=":n6_3_7" to="-ew_n5_3_n6_3" fromLane="0" toLane="1" dir="l" state="m"/>
+    <connection from=":n6_3_3" to="-ew_n5_3_n6_3" fromLane="0" toLane="1" dir="l" state="M"/>
     <connection from=":n6_3_4" to="-ns_n6_2_n6_3" fromLane="0" toLane="1" dir="r" state="M"/>
     <connection from=":n6_3_5" to="ns_n6_3_n6_4" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n6_4_0" to="-ew_n5_4_n6_4" fromLane="0" toLane="1" dir="l" state="M"/>
-    <connection from=":n6_4_1" to="-ns_n6_3_n6_4" fromLane="0" toLane="1" dir="r" state="M"/>
+    <connection from=":n6_4_0" to="-ew_n5_4_n6_4" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":n6_4_1" to="-ns_n6_3_n6_4" fromLane="0" toLane="1" dir="s" state="M"/>
 
     <connection from=":n0_0_c0" to=":n0_0_w0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":n0_0_w0" to="ew_n0_0_n1_0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-ns_n0_0_n0_1" to=":n0_0_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":n0_0_w0" to="ns_n0_0_n0_1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-ew_n0_0_n1_0" to=":n0_0_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":n0_0_w1" to=":n0_0_c0" fromLane="0" toLane="0" dir="s" state="m"/>
-    <connection from=":n0_0_w1" to="ns_n0_0_n0_1" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from="-ew_n0_0_n1_0" to=":n0_0_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":n0_0_w1" to="ew_n0_0_n1_0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="-ns_n0_0_n0_1" to=":n0_0_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":n0_1_c0" to=":n0_1_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":n0_1_c1" to=":n0_1_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":n0_1_c2" to=":n0_1_w2" fromLane="0" toLane="0" dir="s" state="M"/>

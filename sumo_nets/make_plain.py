@@ -33,14 +33,19 @@ def lerp(a: Point, b: Point, t: float) -> Point:
 
 
 def s_curve(a: Point, b: Point, amp: float, n: int = 24) -> list[Point]:
-    """Straight line a->b with a full sine wave (amplitude amp) across it."""
+    """Straight line a->b with a full wave (amplitude amp) across it: one bump to
+    each side, sin(u) * |sin(u)| shaped, so the curve leaves a, crosses the chord
+    half way and reaches b along the chord.  Roads that meet there do so at the
+    angle of the chords, not skewed by the wave (skewed, acute junction corners
+    need very large junctions for car-sized turning radii)."""
     dx, dy = b[0] - a[0], b[1] - a[1]
     length = math.hypot(dx, dy)
     nx, ny = -dy / length, dx / length
     pts = []
     for i in range(n + 1):
         t = i / n
-        off = amp * math.sin(2 * math.pi * t)
+        wave = math.sin(2 * math.pi * t)
+        off = amp * wave * abs(wave)
         x, y = lerp(a, b, t)
         pts.append((x + nx * off, y + ny * off))
     return pts

@@ -6,13 +6,15 @@
 
 Per town: km of passenger-drivable lanes, edge / junction counts, bounding
 box, roundabouts, max drivable lanes per edge, sidewalks, crossings, traffic
-lights and whether the passenger network is strongly connected.  The helpers
-(`analyse`, `passenger_graph`, `strongly_connected`) are also used by
-build.py to verify freshly built nets.
+lights, whether the passenger network is strongly connected, and the
+tightest turning radius a car has to drive through any junction.  The helpers
+(`analyse`, `passenger_graph`, `strongly_connected`, `junction_radii`) are
+also used by build.py to verify freshly built nets.
 """
 
 from __future__ import annotations
 
+import gzip
 import json
 import math
 import sys
@@ -102,25 +104,65 @@ def _resample(points: np.ndarray, step: float) -> np.ndarray:
     return np.column_stack([np.interp(s, cum, points[:, 0]), np.interp(s, cum, points[:, 1])])
 
 
-def min_turn_radius(points, window: float = RADIUS_WINDOW, step: float = 0.1) -> float:
-    """Smallest turning radius [m] of a polyline: over every ``window`` metres of arc
-    length (slid in ``step`` increments), arc length / |heading change|.  Exact for a
-    finely sampled circle; a kink of angle a counts as radius window / a.  inf if
-    straight or shorter than the window."""
-    pts = _resample(np.asarray(points, dtype=float), step)
+def _fillet(points: np.ndarray, tolerance: float, step: float) -> np.ndarray:
+    """The polyline with every vertex rounded by a circular arc (sampled every
+    ``step`` m): the largest arc that uses at most half of each adjacent segment
+    and passes within ``tolerance`` m of the vertex.  A polyline that samples a
+    curve (SUMO writes curves as polylines, coordinates rounded to 1 cm) becomes
+    that curve again; a real kink stays a kink."""
+    seg = np.hypot(*np.diff(points, axis=0).T)
+    points = points[np.concatenate([[True], seg > 1e-6])]
+    if len(points) < 3:
+        return points
+    out = [points[0]]
+    for i in range(1, len(points) - 1):
+        a, v, b = points[i - 1], points[i], points[i + 1]
+        u0, u1 = v - a, b - v
+        l0, l1 = float(np.hypot(*u0)), float(np.hypot(*u1))
+        u0, u1 = u0 / l0, u1 / l1
+        turn = math.atan2(u0[0] * u1[1] - u0[1] * u1[0], float(u0 @ u1))
+        half = abs(turn) / 2
+        if half < 1e-9:
+            out.append(v)
+            continue
+        t = min(l0 / 2, l1 / 2)
+        if half < math.pi / 2 - 1e-9:  # tangent length of the arc `tolerance` off the vertex
+            t = min(t, tolerance * math.tan(half) / (1 / math.cos(half) - 1))
+        else:
+            t = 0.0
+        radius = t / math.tan(half) if t > 0 else 0.0
+        n = max(int(math.ceil(radius * abs(turn) / step)), 1)
+        p0 = v - t * u0
+        normal = np.array([-u0[1], u0[0]]) * math.copysign(1.0, turn)
+        centre = p0 + radius * normal
+        for k in range(n + 1):
+            ang = turn * k / n
+            c, s_ = math.cos(ang), math.sin(ang)
+            r0 = p0 - centre
+            out.append(centre + np.array([c * r0[0] - s_ * r0[1], s_ * r0[0] + c * r0[1]]))
+    out.append(points[-1])
+    return np.array(out)
+
+
+def min_turn_radius(
+    points, window: float = RADIUS_WINDOW, step: float = 0.1, tolerance: float = 0.1
+) -> float:
+    """Smallest turning radius [m] along a polyline: arc length / |heading change|
+    over every ``window`` m (slid in ``step`` increments) of the polyline with its
+    vertices rounded off (see _fillet: a sampled circle measures as that circle, a
+    kink of angle a as about window / a).  inf if straight."""
+    pts = _fillet(np.asarray(points, dtype=float), tolerance, step / 2)
+    pts = _resample(pts, step)
     if len(pts) < 3:
         return math.inf
     d = np.diff(pts, axis=0)
     heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
-    lengths = np.hypot(d[:, 0], d[:, 1])
     n = max(int(round(window / step)), 1)
     if len(heading) <= n:
-        turn, arc = abs(heading[-1] - heading[0]), lengths.sum()
-        return arc / turn if turn > 1e-9 else math.inf
-    turn = np.abs(heading[n:] - heading[:-n])
-    arc = n * step
-    worst = float(turn.max())
-    return arc / worst if worst > 1e-9 else math.inf
+        turn, arc = abs(heading[-1] - heading[0]), float(np.hypot(*d.T).sum())
+    else:
+        turn, arc = float(np.abs(heading[n:] - heading[:-n]).max()), n * step
+    return arc / turn if turn > 1e-9 else math.inf
 
 
 def _shape(text: str) -> np.ndarray:
@@ -133,7 +175,10 @@ def junction_paths(path: Path | str) -> list[tuple[str, np.ndarray]]:
     RADIUS_WINDOW metres of the incoming lane, the internal lane(s) (following
     the via chain through internal junctions) and the first RADIUS_WINDOW metres of
     the outgoing lane.  Returned as (first internal lane id, points)."""
-    root = ET.parse(str(path)).getroot()
+    with open(path, "rb") as f:
+        gz = f.read(2) == b"\x1f\x8b"
+    with (gzip.open if gz else open)(path, "rb") as f:
+        root = ET.parse(f).getroot()
     lanes: dict[str, np.ndarray] = {}
     allowed: dict[str, bool] = {}
     for edge in root.iter("edge"):
@@ -183,17 +228,24 @@ def _tail(points: np.ndarray, length: float) -> np.ndarray:
     i = len(points) - 1 - k  # points[i] lies >= length before the end
     t = (rev[k] - length) / max(rev[k] - rev[k - 1], 1e-12)
     start = points[i] + t * (points[i + 1] - points[i])
-    return np.vstack([start, points[i + 1:]])
+    return np.vstack([start, points[i + 1 :]])
+
+
+def junction_radii(path: Path | str) -> dict[str, tuple[float, str]]:
+    """Junction id -> (smallest turning radius [m] of the paths through it, the
+    first internal lane of that path)."""
+    out: dict[str, tuple[float, str]] = {}
+    for lane_id, pts in junction_paths(path):
+        node = lane_id[1:].rsplit("_", 2)[0]  # internal lane ids are :NODE_INDEX_LANE
+        r = min_turn_radius(pts)
+        if node not in out or r < out[node][0]:
+            out[node] = (r, lane_id)
+    return out
 
 
 def min_junction_radius(path: Path | str) -> tuple[float, str]:
     """(smallest turning radius [m] over all junction paths, its internal lane)."""
-    best = (math.inf, "")
-    for lane_id, pts in junction_paths(path):
-        r = min_turn_radius(pts)
-        if r < best[0]:
-            best = (r, lane_id)
-    return best
+    return min(junction_radii(path).values(), default=(math.inf, ""))
 
 
 def min_lane_radius(path: Path | str) -> tuple[float, str]:
@@ -251,6 +303,7 @@ def analyse(path: Path | str) -> dict:
     g_no_u = passenger_graph(net, allow_uturns=False)
     dead_ends = sorted(k for k, v in g_no_u.items() if not v)
     km = sum(lane.getLength() for e in drive_edges for lane in drivable_lanes(e)) / 1000.0
+    radius, radius_lane = min_junction_radius(path)
     return {
         "passenger_lane_km": round(km, 3),
         "edges": len(edges),
@@ -274,6 +327,8 @@ def analyse(path: Path | str) -> dict:
         "strongly_connected": strongly_connected(g),
         "strongly_connected_without_uturns": strongly_connected(g_no_u),
         "edges_needing_uturn": dead_ends,
+        "min_junction_turn_radius_m": round(radius, 1) if math.isfinite(radius) else None,
+        "min_junction_turn_radius_lane": radius_lane,
     }
 
 
@@ -296,7 +351,8 @@ def main(argv: list[str]) -> int:
             f"{s['junctions']:3d} junctions  {b['width']:.0f} x {b['height']:.0f} m  "
             f"roundabouts={s['roundabouts']}  maxlanes={s['max_lanes_per_edge']}  "
             f"sidewalks={s['has_sidewalks']}  crossings={s['crossings']}  "
-            f"tls={s['traffic_lights']}  strongly_connected={s['strongly_connected']}"
+            f"tls={s['traffic_lights']}  strongly_connected={s['strongly_connected']}  "
+            f"junction_turn_radius>={s['min_junction_turn_radius_m']} m"
         )
     out = HERE / "stats.json"
     out.write_text(json.dumps(stats, indent=2, sort_keys=True) + "\n")
