@@ -4,6 +4,7 @@ Commands:
   pipeline (default)  collect frames on one town, then train the VAE on them
   collect             record front-camera frames with the noisy scripted driver
   vae                 train the VAE offline on collected frames
+  agent               train SAC / PPO / DDPG on the latent or on pixels (resumable)
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from urbandrive.agents.run import RunDir
+from urbandrive.agents.train import agent_config, train_agent
 from urbandrive.cli import run_cli
 from urbandrive.config import load_yaml_config
 from urbandrive.vae.data import collect_frames, load_datasets, save_frames
@@ -51,6 +54,23 @@ def build_parser() -> argparse.ArgumentParser:
         kind = float if field.name == "time_limit" else type(getattr(defaults, field.name))
         vae.add_argument(flag, type=kind, default=getattr(defaults, field.name),
                          help=f"(default {getattr(defaults, field.name)})")
+    agent = commands.add_parser("agent", help="train an RL agent into a run directory")
+    agent.add_argument("--algo", choices=["sac", "ppo", "ddpg"], default="sac")
+    agent.add_argument("--obs", choices=["latent", "camera"], default="latent",
+                       help="latent: frozen VAE; camera: the raw-pixel baseline")
+    agent.add_argument("--net", default="grid", help="bundled town name or net path")
+    agent.add_argument("--vae", help="VAE checkpoint (for --obs latent)")
+    budget = agent.add_mutually_exclusive_group()
+    budget.add_argument("--episodes", type=int, help="training budget in episodes (default 100)")
+    budget.add_argument("--steps", type=int, help="training budget in env steps")
+    agent.add_argument("--seed", type=int, default=0)
+    agent.add_argument("--n-envs", type=int, default=1, help="SubprocVecEnv workers")
+    agent.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
+                       help="override hyperparams/<algo>.yml (values parsed as YAML)")
+    agent.add_argument("--config", help="YAML file of env overrides")
+    agent.add_argument("--checkpoint-every", type=int, default=10, help="[episodes]")
+    agent.add_argument("--out", help="run directory (default runs/<algo>_<obs>_<net>_s<seed>)")
+    agent.add_argument("--resume", metavar="RUN", help="continue a run from its last checkpoint")
     return parser
 
 
@@ -60,11 +80,33 @@ def main(argv: list[str] | None = None) -> int:
         if args.command is None:
             args = build_parser().parse_args(["pipeline", *(argv or [])])
         return _pipeline(args)
+    if args.command == "agent":
+        return _agent(args, argv)
     if args.command == "vae":
         config = VAETrainConfig(**{f.name: getattr(args, f.name) for f in fields(VAETrainConfig)})
         return _train_vae(args.data, Path(args.out), config)
     return _collect(args.net, args.frames, args.seed, Path(args.out),
                     load_yaml_config(args.config) if args.config else None)
+
+
+def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
+    if args.resume:
+        run = RunDir(args.resume)
+        run.load_config()  # a clear error if it is not a run
+    else:
+        episodes = args.episodes if args.episodes is not None or args.steps else 100
+        config = agent_config(args.algo, args.obs, args.net, args.vae, args.seed, episodes,
+                              args.steps, args.n_envs, args.hyperparams,
+                              load_yaml_config(args.config) if args.config else None,
+                              args.checkpoint_every)
+        name = Path(args.net).name.split(".")[0]
+        run = RunDir(args.out or f"runs/{args.algo}_{args.obs}_{name}_s{args.seed}")
+        run.create(config, ["python", "train.py", *(sys.argv[1:] if argv is None else argv)])
+    start = time.perf_counter()
+    state = train_agent(run)
+    print(f"trained {state['episodes']} episodes, {state['timesteps']} steps in"
+          f" {time.perf_counter() - start:.0f} s; run directory {run.path}")
+    return 0
 
 
 def _train_vae(data_paths: list[str], out: Path, config: VAETrainConfig) -> int:

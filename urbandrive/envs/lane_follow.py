@@ -22,7 +22,7 @@ from urbandrive.observations import make_observation
 from urbandrive.render.birdseye import BirdseyeView, TownRaster, town_raster
 from urbandrive.render.camera import CameraSpec, FrontCamera
 from urbandrive.sim.ego import BicycleModel, EgoState, VehicleLimits, wrap_angle
-from urbandrive.sim.network import Lane, Network, load_network
+from urbandrive.sim.network import Lane, Network, load_network, signed_offset
 from urbandrive.sim.sumo import EgoReading, SimError, SumoSim
 
 ACTION_NAMES = ("steer", "throttle")  # steer > 0 turns right; throttle < 0 brakes
@@ -186,10 +186,10 @@ class LaneFollowEnv(gym.Env):
         if moved_from is not None:
             self.distance += math.hypot(self.ego.x - moved_from.x, self.ego.y - moved_from.y)
         lane = self.network.lanes.get(reading.lane_id)
-        if lane is not None:
+        if lane is not None:  # SUMO's lane and position are of the front bumper
             front_s = lane.geometric_pos(reading.lane_pos)
             self.lane_s = max(front_s - 0.5 * self.limits.length, 0.0)
-            self.lateral_offset = reading.lateral
+            self.lateral_offset = signed_offset(lane, self.lane_s, self.ego.x, self.ego.y)
         else:  # off every lane: our own geometry
             lane, self.lane_s, self.lateral_offset = self.network.nearest_lane(self.ego.x,
                                                                                self.ego.y)

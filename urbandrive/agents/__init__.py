@@ -1,0 +1,1 @@
+"""Stable-Baselines3 agents: construction, the pixel CNN, logging and run directories."""

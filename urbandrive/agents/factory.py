@@ -1,0 +1,114 @@
+"""Build SB3 agents from ``hyperparams/<algo>.yml`` (keyed by observation mode) plus
+literal ``key=value`` overrides, and the vectorised envs they train on."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from stable_baselines3 import DDPG, PPO, SAC
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+
+from urbandrive.agents.features import PaperCNN
+
+ALGOS: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "ppo": PPO, "ddpg": DDPG}
+OBS_MODES = ("latent", "camera")
+HYPERPARAMS_DIR = Path(__file__).resolve().parents[2] / "hyperparams"
+FEATURE_EXTRACTORS = {"paper_cnn": PaperCNN}
+
+
+def check_algo(algo: str) -> type[BaseAlgorithm]:
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algo '{algo}'; choose one of {', '.join(ALGOS)}")
+    return ALGOS[algo]
+
+
+def load_hyperparams(algo: str, obs_mode: str, overrides: list[str] | None = None,
+                     directory: Path = HYPERPARAMS_DIR) -> dict[str, Any]:
+    """The paper's settings for ``algo`` on ``obs_mode``, with ``key=value`` overrides
+    (values parsed by ``yaml.safe_load``: literal, never evaluated)."""
+    check_algo(algo)
+    if obs_mode not in OBS_MODES:
+        raise ValueError(f"unknown observation mode '{obs_mode}'; choose one of"
+                         f" {', '.join(OBS_MODES)}")
+    path = directory / f"{algo}.yml"
+    table = yaml.safe_load(path.read_text()) or {}
+    params = copy.deepcopy(table.get(obs_mode, {}))
+    for item in overrides or []:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--hyperparams takes key=value, got '{item}'")
+        params[key.strip()] = yaml.safe_load(text)
+    return params
+
+
+def build_model(algo: str, params: dict[str, Any], env: VecEnv, seed: int,
+                tensorboard_log: str | None = None) -> BaseAlgorithm:
+    """Construct the agent; unknown hyperparameter names are reported by name."""
+    cls = check_algo(algo)
+    kwargs = sb3_kwargs(params, env.action_space.shape[0])
+    try:
+        return cls(env=env, seed=seed, tensorboard_log=tensorboard_log, verbose=0, **kwargs)
+    except TypeError as exc:
+        raise ValueError(f"bad hyperparameter for {algo}: {exc}") from None
+
+
+def sb3_kwargs(params: dict[str, Any], action_dim: int) -> dict[str, Any]:
+    """YAML-friendly hyperparameters -> SB3 constructor arguments."""
+    kwargs = copy.deepcopy(params)
+    if isinstance(kwargs.get("train_freq"), list):
+        kwargs["train_freq"] = tuple(kwargs["train_freq"])
+    if "action_noise" in kwargs:
+        kwargs["action_noise"] = make_action_noise(kwargs["action_noise"], action_dim)
+    policy_kwargs = kwargs.get("policy_kwargs") or {}
+    name = policy_kwargs.pop("features_extractor", None)
+    if name is not None:
+        if name not in FEATURE_EXTRACTORS:
+            raise ValueError(f"unknown features_extractor '{name}'; choose one of"
+                             f" {', '.join(FEATURE_EXTRACTORS)}")
+        policy_kwargs["features_extractor_class"] = FEATURE_EXTRACTORS[name]
+        policy_kwargs.setdefault("features_extractor_kwargs", {"features_dim": 64})
+    if policy_kwargs:
+        kwargs["policy_kwargs"] = policy_kwargs
+    return kwargs
+
+
+def make_action_noise(spec: dict[str, Any] | None, action_dim: int):
+    """``{type: ornstein_uhlenbeck | normal, sigma, theta}`` -> an SB3 action noise."""
+    if not spec:
+        return None
+    zeros, ones = np.zeros(action_dim), np.ones(action_dim)
+    kind = spec.get("type")
+    if kind == "ornstein_uhlenbeck":
+        return OrnsteinUhlenbeckActionNoise(zeros, spec["sigma"] * ones,
+                                            theta=spec.get("theta", 0.15))
+    if kind == "normal":
+        return NormalActionNoise(zeros, spec["sigma"] * ones)
+    raise ValueError(f"unknown action_noise type '{kind}'; use ornstein_uhlenbeck or normal")
+
+
+def _env_factory(env_config: dict[str, Any]):
+    def make():
+        import urbandrive  # noqa: F401  (registers the ids in a worker process)
+        from urbandrive.envs.lane_follow import LaneFollowEnv
+
+        return Monitor(LaneFollowEnv(**env_config))
+    return make
+
+
+def make_vec_env(env_config: dict[str, Any], n_envs: int, seed: int) -> VecEnv:
+    """``n_envs`` envs: in this process for 1, one SubprocVecEnv worker each otherwise
+    (libsumo runs one simulation per process)."""
+    if n_envs < 1:
+        raise ValueError(f"--n-envs must be at least 1, got {n_envs}")
+    factories = [_env_factory(env_config) for _ in range(n_envs)]
+    vec = DummyVecEnv(factories) if n_envs == 1 else SubprocVecEnv(factories,
+                                                                  start_method="forkserver")
+    vec.seed(seed)
+    return vec

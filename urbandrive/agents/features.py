@@ -1,0 +1,33 @@
+"""The pixel baseline's feature extractor: the VAE encoder's four conv layers and a
+64-unit dense layer (like the VAE's latent layer), trained end to end by the agent."""
+
+from __future__ import annotations
+
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+from urbandrive.vae.model import CHANNELS, KERNEL, STRIDE, conv_sizes
+
+
+class PaperCNN(BaseFeaturesExtractor):
+    """Channel-first image (SB3 transposes and scales it) -> 64 features."""
+
+    def __init__(self, observation_space: spaces.Box, features_dim: int = 64) -> None:
+        super().__init__(observation_space, features_dim)
+        channels, height, width = observation_space.shape
+        layers, previous = [], channels
+        for out in CHANNELS:
+            layers += [nn.Conv2d(previous, out, KERNEL, stride=STRIDE), nn.ReLU()]
+            previous = out
+        self.cnn = nn.Sequential(*layers, nn.Flatten())
+        self.pad = (conv_sizes(height)[0] - height, conv_sizes(width)[0] - width)
+        flat = CHANNELS[-1] * conv_sizes(height)[-1] * conv_sizes(width)[-1]
+        self.linear = nn.Sequential(nn.Linear(flat, features_dim), nn.ReLU())
+
+    def forward(self, observations: torch.Tensor) -> torch.Tensor:
+        if any(self.pad):
+            observations = nn.functional.pad(observations, (0, self.pad[1], 0, self.pad[0]),
+                                             mode="replicate")
+        return self.linear(self.cnn(observations))

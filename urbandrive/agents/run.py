@@ -1,0 +1,180 @@
+"""A training run directory: everything needed to reproduce, resume and evaluate.
+
+```
+runs/NAME/
+  config.yml        algo, observation, env config, hyperparameters, budget, seed
+  command.txt       the command line that created the run
+  versions.json     torch, SB3, SUMO, urbandrive versions
+  episodes.csv      one row per training episode (appended and flushed as they end)
+  state.json        the latest complete checkpoint (written last, atomically)
+  checkpoints/      ep_NNNNNN.zip (+ ep_NNNNNN.replay.pkl for off-policy agents)
+  tb/               TensorBoard logs
+  final.zip         the trained agent
+```
+
+Every file is written atomically; ``state.json`` only ever names checkpoint files that
+are complete, so a run killed at any moment resumes from its last checkpoint.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import platform
+import shlex
+import sys
+from pathlib import Path
+from typing import Any
+
+import yaml
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+from urbandrive.io import atomic_write, atomic_write_text
+
+CSV_FIELDS = ["episode", "timesteps", "return", "length", "distance", "mean_speed", "reason",
+              "lateral_rmse", "success", "wall_time"]
+KEEP_CHECKPOINTS = 2
+
+
+class RunDir:
+    """Files of one run; see the module docstring for the layout."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+
+    # -- creation --------------------------------------------------------------------
+    def create(self, config: dict[str, Any], argv: list[str]) -> None:
+        """Start a new run; refuses a folder that already holds one."""
+        if (self.path / "config.yml").exists():
+            raise ValueError(f"{self.path} already holds a run; resume it with --resume"
+                             f" {self.path}, or choose another --out")
+        self.check_writable()
+        atomic_write_text(self.path / "config.yml", yaml.safe_dump(config, sort_keys=False))
+        atomic_write_text(self.path / "command.txt", shlex.join(argv) + "\n")
+        atomic_write_text(self.path / "versions.json", json.dumps(versions(), indent=2))
+
+    def check_writable(self) -> None:
+        """Fail before training if the folder cannot be written."""
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(self.path / ".write_test", "ok")
+            (self.path / ".write_test").unlink()
+        except OSError as exc:
+            raise ValueError(f"cannot write the run directory {self.path}: {exc}") from None
+
+    def load_config(self) -> dict[str, Any]:
+        path = self.path / "config.yml"
+        if not path.is_file():
+            raise FileNotFoundError(f"{self.path} is not a run directory (no config.yml)")
+        return yaml.safe_load(path.read_text())
+
+    # -- episodes.csv ----------------------------------------------------------------
+    @property
+    def csv_path(self) -> Path:
+        return self.path / "episodes.csv"
+
+    def append_episode(self, row: dict[str, Any]) -> None:
+        new = not self.csv_path.exists()
+        with self.csv_path.open("a", newline="") as handle:
+            writer = csv.DictWriter(handle, CSV_FIELDS)
+            if new:
+                writer.writeheader()
+            writer.writerow({key: row[key] for key in CSV_FIELDS})
+            handle.flush()
+            os.fsync(handle.fileno())
+
+    def episodes(self) -> list[dict[str, str]]:
+        """Complete rows of ``episodes.csv`` (a torn last line is skipped)."""
+        if not self.csv_path.exists():
+            return []
+        with self.csv_path.open(newline="") as handle:
+            return [row for row in csv.DictReader(handle)
+                    if None not in row.values() and len(row) == len(CSV_FIELDS)]
+
+    def keep_episodes(self, count: int) -> None:
+        """Keep the first ``count`` rows; later ones (after the checkpoint being resumed)
+        move to ``episodes.discarded.csv`` so nothing is silently lost."""
+        rows = self.episodes()
+        kept, dropped = rows[:count], rows[count:]
+        if dropped:
+            with (self.path / "episodes.discarded.csv").open("a", newline="") as handle:
+                csv.DictWriter(handle, CSV_FIELDS).writerows(dropped)
+        buffer = io.StringIO()
+        writer = csv.DictWriter(buffer, CSV_FIELDS)
+        writer.writeheader()
+        writer.writerows(kept)
+        atomic_write_text(self.csv_path, buffer.getvalue())
+
+    # -- checkpoints -----------------------------------------------------------------
+    def save_checkpoint(self, model: BaseAlgorithm, episodes: int, wall_time: float,
+                        finished: bool = False) -> dict[str, Any]:
+        """Write model (and replay buffer) files, then point ``state.json`` at them."""
+        folder = self.path / "checkpoints"
+        stem = f"ep_{episodes:06d}"
+        _save_model(model, folder / f"{stem}.zip")
+        state = {"episodes": episodes, "timesteps": int(model.num_timesteps),
+                 "wall_time": wall_time, "checkpoint": f"checkpoints/{stem}.zip",
+                 "replay_buffer": None, "finished": finished}
+        if isinstance(model, OffPolicyAlgorithm):
+            buffer = io.BytesIO()
+            model.save_replay_buffer(buffer)
+            with atomic_write(folder / f"{stem}.replay.pkl") as handle:
+                handle.write(buffer.getvalue())
+            state["replay_buffer"] = f"checkpoints/{stem}.replay.pkl"
+        atomic_write_text(self.path / "state.json", json.dumps(state, indent=2))
+        self._prune_checkpoints(keep=stem)
+        return state
+
+    def save_final(self, model: BaseAlgorithm) -> Path:
+        _save_model(model, self.path / "final.zip")
+        return self.path / "final.zip"
+
+    def state(self) -> dict[str, Any] | None:
+        """The latest complete checkpoint, or None before the first one."""
+        path = self.path / "state.json"
+        return json.loads(path.read_text()) if path.is_file() else None
+
+    def model_path(self) -> Path:
+        """``final.zip``, else the latest checkpoint."""
+        if (self.path / "final.zip").is_file():
+            return self.path / "final.zip"
+        state = self.state()
+        if state is None:
+            raise FileNotFoundError(f"{self.path} has no model yet (no final.zip and no"
+                                    " checkpoint); train it with 'train.py agent'")
+        return self.path / state["checkpoint"]
+
+    def _prune_checkpoints(self, keep: str) -> None:
+        stems = sorted({p.name.split(".")[0] for p in (self.path / "checkpoints").glob("ep_*")})
+        for stem in stems[:-KEEP_CHECKPOINTS]:
+            if stem == keep:
+                continue
+            for path in (self.path / "checkpoints").glob(f"{stem}.*"):
+                path.unlink()
+        for path in (self.path / "checkpoints").glob("*.replay.pkl"):
+            if not path.name.startswith(keep):  # one replay buffer is enough (they are big)
+                path.unlink()
+
+
+def _save_model(model: BaseAlgorithm, path: Path) -> None:
+    buffer = io.BytesIO()
+    model.save(buffer)
+    with atomic_write(path) as handle:
+        handle.write(buffer.getvalue())
+
+
+def versions() -> dict[str, str]:
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    import urbandrive
+    from urbandrive.sim.sumo import sumo_version
+
+    return {"urbandrive": urbandrive.__version__, "torch": torch.__version__,
+            "stable_baselines3": stable_baselines3.__version__,
+            "gymnasium": gymnasium.__version__, "sumo": sumo_version(),
+            "python": sys.version.split()[0], "platform": platform.platform()}

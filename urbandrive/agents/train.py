@@ -1,0 +1,113 @@
+"""Train (or resume) an SB3 agent into a run directory."""
+
+from __future__ import annotations
+
+import hashlib
+import signal
+from pathlib import Path
+from typing import Any
+
+from urbandrive.agents.callbacks import TrainingMonitor
+from urbandrive.agents.factory import check_algo, load_hyperparams, make_vec_env
+from urbandrive.agents.run import RunDir
+from urbandrive.config import make_config
+
+
+def agent_config(algo: str, obs: str, net: str, vae: str | None, seed: int,
+                 episodes: int | None, steps: int | None, n_envs: int,
+                 hyperparams: list[str] | None, env_overrides: dict[str, Any] | None,
+                 checkpoint_every: int) -> dict[str, Any]:
+    """The full, self-contained description of a run (written as ``config.yml``)."""
+    check_algo(algo)
+    if (episodes is None) == (steps is None):
+        raise ValueError("give the budget as --episodes N or as --steps N (one of them)")
+    if obs == "latent" and not vae:
+        raise ValueError("--obs latent needs --vae PATH (a checkpoint from 'train.py vae')")
+    env = dict(env_overrides or {})
+    observation = {**env.get("observation", {}), "type": obs}
+    if obs == "latent":
+        observation["vae"] = str(Path(vae).resolve()) if Path(vae).exists() else vae
+    env.update({"net": net, "observation": observation})
+    make_config(env)  # validate before anything is written
+    params = load_hyperparams(algo, obs, hyperparams)
+    if n_envs > 1 and _episodic(params):
+        raise ValueError(f"{algo} trains between episodes (train_freq in episodes), which SB3"
+                         " supports with one env only; use --n-envs 1 or set"
+                         " --hyperparams train_freq=[N,step]")
+    config = {"algo": algo, "obs": obs, "seed": seed,
+              "budget": {"episodes": episodes, "steps": steps}, "n_envs": n_envs,
+              "checkpoint_every": checkpoint_every, "hyperparams": params, "env": env}
+    if obs == "latent":
+        config["vae_sha256"] = _sha256(observation["vae"])
+    return config
+
+
+def _episodic(params: dict[str, Any]) -> bool:
+    freq = params.get("train_freq")
+    return isinstance(freq, (list, tuple)) and len(freq) == 2 and freq[1] == "episode"
+
+
+def _sha256(path: str) -> str:
+    file = Path(path)
+    if not file.is_file():
+        raise FileNotFoundError(f"VAE checkpoint not found: {path}. Train one with"
+                                " 'python train.py vae --data FRAMES.npz --out PATH'.")
+    return hashlib.sha256(file.read_bytes()).hexdigest()
+
+
+def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
+    """Train the run described by ``run/config.yml`` from scratch or from its latest
+    checkpoint. Returns the final ``state.json`` content."""
+    from urbandrive.agents.factory import build_model
+
+    config = run.load_config()
+    state = run.state()
+    if state is not None and state.get("finished"):
+        return state
+    cls = check_algo(config["algo"])
+    if config["obs"] == "latent" and _sha256(config["env"]["observation"]["vae"]) != \
+            config.get("vae_sha256"):
+        raise ValueError(f"the VAE {config['env']['observation']['vae']} changed since the run"
+                         " started; restore it or start a new run")
+    done = state["episodes"] if state else 0
+    vec = make_vec_env(config["env"], config["n_envs"], config["seed"] + 7919 * done)
+    try:
+        if state is None:
+            model = build_model(config["algo"], config["hyperparams"], vec, config["seed"],
+                                str(run.path / "tb"))
+        else:
+            model = _restore(cls, run, state, vec, config["seed"] + done)
+        monitor = TrainingMonitor(run, config["budget"]["episodes"], config["checkpoint_every"],
+                                  start_episode=done,
+                                  start_wall=state["wall_time"] if state else 0.0,
+                                  progress=progress)
+        model.learn(total_timesteps=_remaining_steps(config, model), callback=monitor,
+                    reset_num_timesteps=state is None, tb_log_name="tb")
+        finished = monitor.stop_signal is None
+        state = run.save_checkpoint(model, monitor.episodes, monitor.wall_time, finished)
+        if finished:
+            run.save_final(model)
+        else:
+            raise KeyboardInterrupt(signal.Signals(monitor.stop_signal).name)
+        return state
+    finally:
+        vec.close()
+
+
+def _restore(cls, run: RunDir, state: dict[str, Any], vec, seed: int):
+    model = cls.load(run.path / state["checkpoint"], env=vec, tensorboard_log=str(run.path /
+                                                                                   "tb"))
+    if state.get("replay_buffer"):
+        model.load_replay_buffer(run.path / state["replay_buffer"])
+    model.set_random_seed(seed)
+    run.keep_episodes(state["episodes"])
+    return model
+
+
+def _remaining_steps(config: dict[str, Any], model) -> int:
+    budget = config["budget"]
+    if budget["steps"] is not None:
+        return max(int(budget["steps"]) - int(model.num_timesteps), 0)
+    max_steps = make_config(config["env"])["termination"]["max_episode_steps"]
+    return int(budget["episodes"]) * max_steps * config["n_envs"] + 1  # the callback stops
+
