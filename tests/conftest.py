@@ -27,3 +27,25 @@ def make_env():
     yield factory
     for env in made:
         env.close()
+
+
+@pytest.fixture(scope="session")
+def dataset(tmp_path_factory):
+    """300 camera frames from the tiny town, collected by the CLI."""
+    from urbandrive.cli.train import main as train_main
+
+    out = tmp_path_factory.mktemp("data") / "frames_tiny.npz"
+    assert train_main(["collect", "--net", str(TINY_NET), "--frames", "300", "--seed", "3",
+                       "--out", str(out)]) == 0
+    return out
+
+
+@pytest.fixture(scope="session")
+def checkpoint(dataset, tmp_path_factory):
+    """A VAE trained for one epoch on ``dataset`` by the CLI."""
+    from urbandrive.cli.train import main as train_main
+
+    out = tmp_path_factory.mktemp("models") / "vae_tiny.pt"
+    assert train_main(["vae", "--data", str(dataset), "--out", str(out), "--epochs", "1",
+                       "--batch-size", "50"]) == 0
+    return out

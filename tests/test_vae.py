@@ -18,29 +18,12 @@ from urbandrive.vae.probe import fit_ridge, predict_ridge, r_squared
 from urbandrive.vae.train import VAETrainConfig, evaluate_vae, train_vae
 
 
-@pytest.fixture(scope="module")
-def dataset(tmp_path_factory):
-    """300 frames from the tiny town, saved by the CLI."""
-    out = tmp_path_factory.mktemp("data") / "frames_tiny.npz"
-    assert train_main(["collect", "--net", str(TINY_NET), "--frames", "300", "--seed", "3",
-                       "--out", str(out)]) == 0
-    return out
-
-
-@pytest.fixture(scope="module")
-def checkpoint(dataset, tmp_path_factory):
-    out = tmp_path_factory.mktemp("models") / "vae_tiny.pt"
-    assert train_main(["vae", "--data", str(dataset), "--out", str(out), "--epochs", "1",
-                       "--batch-size", "50"]) == 0
-    return out
-
-
 def test_collected_dataset_format(dataset):
     frames, meta = load_frames(dataset)
     assert frames.shape == (300, 64, 64, 3) and frames.dtype == np.uint8
     assert meta["frames"] == 300 and meta["seed"] == 3
     assert meta["camera"]["width"] == 64 and len(meta["nets"][0]["sha256"]) == 64
-    assert load_labels(dataset).shape == (300, 3)
+    assert load_labels(dataset).shape == (300, 4)
     assert not [p for p in os.listdir(dataset.parent) if p.endswith(".tmp")]
 
 

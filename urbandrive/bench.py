@@ -2,7 +2,7 @@
 
 ``python -m urbandrive.bench [--steps 5000] [--out docs/bench/bench.json]``
 
-Single process, one thread. Actions come from the noise-free scripted driver, whose
+Single process (torch may use both cores for the latent encoder). Actions come from the noise-free scripted driver, whose
 own cost is excluded; only ``env.step`` is timed. The breakdown times the three
 parts of a step: SUMO (moveToXY + simulationStep + read-back), checks (off-road,
 wrong-way, stuck, collision) and the observation (render). The rest is the env's
@@ -18,6 +18,7 @@ import platform
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -52,9 +53,9 @@ def _instrument(env: LaneFollowEnv) -> dict[str, _Timer]:
     return timers
 
 
-def bench_one(net: str, observation: str, steps: int, traffic: dict | None = None) -> dict:
+def bench_one(net: str, observation: str, steps: int, vae: str | None = None) -> dict:
     """Steps/s and per-part microseconds for one (town, observation) pair."""
-    env = LaneFollowEnv(net=net, observation=observation)
+    env = LaneFollowEnv(net=net, observation={"type": observation, "vae": vae})
     try:
         env.reset(seed=0)
         driver = ScriptedDriver(env, np.random.default_rng(0))
@@ -87,23 +88,37 @@ def bench_one(net: str, observation: str, steps: int, traffic: dict | None = Non
             "resets": resets}
 
 
+def markdown_table(rows: list[dict]) -> str:
+    """The README's table: steps/s and the per-step cost breakdown [us]."""
+    lines = ["| town | observation | steps/s | step [us] | SUMO [us] | checks [us] |"
+             " observation [us] | other [us] |", "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['net']} | {r['observation']} | {r['steps_per_s']:.0f} |"
+                     f" {r['step_us']:.0f} | {r['sumo_us']:.0f} | {r['checks_us']:.0f} |"
+                     f" {r['observe_us']:.0f} | {r['other_us']:.0f} |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m urbandrive.bench", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--net", action="append", help="towns (default: all bundled)")
     parser.add_argument("--obs", action="append", help="observation types (default: all)")
+    parser.add_argument("--vae", help="a VAE checkpoint: adds the latent observation")
     parser.add_argument("--out", help="write the results as JSON here")
+    parser.add_argument("--table", metavar="JSON", help="print a results file as markdown")
     args = parser.parse_args(argv)
-    import torch  # only to pin the thread count the way training runs use it
-
-    torch.set_num_threads(1)
+    if args.table:
+        print(markdown_table(json.loads(Path(args.table).read_text())["rows"]))
+        return 0
     rows = []
     print(f"{'town':10s} {'obs':11s} {'steps/s':>8s} {'step us':>8s} {'sumo':>6s} "
           f"{'checks':>6s} {'obs':>6s} {'other':>6s}")
+    default_obs = ["camera", "birdseye", "kinematics"] + (["latent"] if args.vae else [])
     for net in args.net or bundled_towns():
-        for observation in args.obs or ["camera", "birdseye", "kinematics"]:
-            row = bench_one(net, observation, args.steps)
+        for observation in args.obs or default_obs:
+            row = bench_one(net, observation, args.steps, args.vae)
             rows.append(row)
             print(f"{net:10s} {observation:11s} {row['steps_per_s']:8.0f} {row['step_us']:8.1f}"
                   f" {row['sumo_us']:6.1f} {row['checks_us']:6.1f} {row['observe_us']:6.1f}"

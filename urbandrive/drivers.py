@@ -85,8 +85,7 @@ class ScriptedDriver:
         if not moves:
             raise RuntimeError(f"scripted driver stranded: lane {lane.id} has no way on")
         move = self._pick(moves)
-        if move.via_lane is not None:
-            self._chunks.append(network.lanes[move.via_lane].shape)
+        self._chunks.extend(network.lanes[via].shape for via in move.via_lanes)
         self._tail_lane = network.lanes[move.to_lane]
         self._chunks.append(self._tail_lane.shape)
         self._rebuild()

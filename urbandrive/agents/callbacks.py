@@ -4,6 +4,7 @@ checkpoints, the episode budget, and a clean stop on Ctrl-C / SIGTERM."""
 from __future__ import annotations
 
 import signal
+import sys
 import time
 from collections import deque
 
@@ -48,7 +49,7 @@ class TrainingMonitor(BaseCallback):
 
     def _request_stop(self, signum, _frame) -> None:
         self.stop_signal = signum
-        tqdm.write("stopping: a checkpoint is written before exit")
+        tqdm.write("stopping: a checkpoint is written before exit", file=sys.stderr)
 
     @property
     def wall_time(self) -> float:

@@ -1,75 +1,151 @@
-"""``python evaluate.py``: run deterministic episodes headless and report metrics.
+"""``python evaluate.py``: evaluate runs headless and report metrics.
 
-Until trained agents exist this evaluates the scripted driver (``--driver scripted``),
-which is also the reference every agent is compared with.
+  python evaluate.py runs/NAME [runs/OTHER ...] [--net PATH ...] --episodes 20 --seed 1000
+                     [--video out.mp4] [--out eval.json] [--csv matrix.csv] [--jobs N]
+  python evaluate.py --driver scripted --net grid          the scripted reference driver
+  python evaluate.py curves runs/A* runs/B* --out curves.png   learning curves
+
+Several runs x several nets are evaluated in parallel processes (one SUMO each) and
+reported as one matrix. Model zips are pickles: evaluate only runs you trust.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import io
 import json
+import os
 import sys
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 
-import numpy as np
-
+from urbandrive.agents.evaluation import evaluate_run, evaluate_scripted, summary_row
+from urbandrive.agents.run import RunDir
 from urbandrive.cli import run_cli
 from urbandrive.config import load_yaml_config
-from urbandrive.drivers import ScriptedDriver
-from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.io import atomic_write_text
-from urbandrive.metrics import EpisodeRecord, EpisodeTracker, format_summary, summarize
+from urbandrive.metrics import format_summary, summarize
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="evaluate.py", description=__doc__)
-    parser.add_argument("--driver", choices=["scripted"], default="scripted")
-    parser.add_argument("--net", action="append", help="town name or net path; repeatable")
+    parser = argparse.ArgumentParser(prog="evaluate.py", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("runs", nargs="*", help="run directories made by 'train.py agent'")
+    parser.add_argument("--driver", choices=["scripted"],
+                        help="evaluate the scripted driver instead of runs")
+    parser.add_argument("--net", action="append",
+                        help="town name or net path; repeatable (default: each run's own)")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=1000)
-    parser.add_argument("--config", help="YAML file of env overrides")
-    parser.add_argument("--out", help="write eval.json here (a file path)")
+    parser.add_argument("--config", help="YAML env overrides (scripted driver only)")
+    parser.add_argument("--video", help="write an MP4 (or .gif) of the episodes (one job only)")
+    parser.add_argument("--out", help="write eval.json here")
+    parser.add_argument("--csv", help="write the run x net matrix as CSV here")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                        help="parallel processes for several runs/nets")
     return parser
 
 
-def evaluate_scripted(net: str, episodes: int, seed: int,
-                      overrides: dict | None = None) -> list[EpisodeRecord]:
-    """Episodes of the noise-free scripted driver; episode i uses seed ``seed + i``."""
-    overrides = dict(overrides or {})
-    overrides["observation"] = {**overrides.get("observation", {}), "type": "kinematics"}
-    env = LaneFollowEnv(**{**overrides, "net": net})
-    records, tracker = [], EpisodeTracker()
-    try:
-        for episode in range(episodes):
-            env.reset(seed=seed + episode)
-            driver = ScriptedDriver(env, np.random.default_rng(seed + episode))
-            driver.reset()
-            tracker.reset()
-            record = None
-            while record is None:
-                _, reward, terminated, truncated, info = env.step(driver.act())
-                record = tracker.update(reward, terminated, truncated, info)
-            records.append(record)
-    finally:
-        env.close()
-    return records
+def curves_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="evaluate.py curves",
+                                     description="learning curves from episodes.csv: return"
+                                     " against episode, mean and 95%% CI across seeds")
+    parser.add_argument("runs", nargs="+")
+    parser.add_argument("--out", required=True, help="PNG path")
+    parser.add_argument("--window", type=int, default=1, help="moving-average window")
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["curves"]:
+        from urbandrive.agents.curves import plot_curves
+
+        args = curves_parser().parse_args(argv[1:])
+        groups = plot_curves(args.runs, args.out, args.window)
+        print(f"wrote {args.out}: " + ", ".join(f"{k} ({n} runs)" for k, n in groups.items()))
+        return 0
     args = build_parser().parse_args(argv)
     if args.episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
-    overrides = load_yaml_config(args.config) if args.config else None
-    results = {}
-    for net in args.net or ["grid"]:
-        records = evaluate_scripted(net, args.episodes, args.seed, overrides)
+    jobs = _jobs(args)
+    if args.video and len(jobs) > 1:
+        raise ValueError("--video records one run on one net; give a single run and net")
+    results = _run_jobs(jobs, args)
+    return _report(results, args)
+
+
+def _jobs(args: argparse.Namespace) -> list[tuple[str, str | None]]:
+    if args.driver:
+        if args.runs:
+            raise ValueError("give either run directories or --driver scripted, not both")
+        return [("scripted", net) for net in args.net or ["grid"]]
+    if not args.runs:
+        raise ValueError("nothing to evaluate: give run directories or --driver scripted")
+    for run in args.runs:  # clear errors for a folder that is no run or has no model
+        RunDir(run).load_config()
+        RunDir(run).model_path()
+    return [(run, net) for run in args.runs for net in (args.net or [None])]
+
+
+def _evaluate_job(job: tuple[str, str | None], args: argparse.Namespace):
+    name, net = job
+    if name == "scripted":
+        overrides = load_yaml_config(args.config) if args.config else None
+        records = evaluate_scripted(net, args.episodes, args.seed, overrides, args.video)
+    else:
+        records = evaluate_run(name, net, args.episodes, args.seed, args.video)
+        net = net or RunDir(name).load_config()["env"]["net"]
+    return name, net, records
+
+
+def _run_jobs(jobs, args):
+    if len(jobs) == 1 or args.jobs <= 1:
+        return [_evaluate_job(job, args) for job in jobs]
+    context = get_context("forkserver")
+    with ProcessPoolExecutor(max_workers=min(args.jobs, len(jobs)), mp_context=context,
+                             max_tasks_per_child=1) as pool:
+        return list(pool.map(_evaluate_job, jobs, [args] * len(jobs)))
+
+
+def _report(results, args: argparse.Namespace) -> int:
+    report, rows = {}, []
+    for name, net, records in results:
         summary = summarize(records)
-        results[net] = {"summary": summary, "episodes": [r.as_row() for r in records]}
-        print(f"== {args.driver} driver on {net}\n{format_summary(summary)}\n")
+        report.setdefault(name, {})[net] = {"summary": summary,
+                                            "episodes": [r.as_row() for r in records]}
+        rows.append(summary_row(name, net, summary))
+        print(f"== {name} on {net}\n{format_summary(summary)}\n")
+    if len(rows) > 1:
+        print(_matrix(rows))
     if args.out:
-        atomic_write_text(Path(args.out), json.dumps(results, indent=2))
+        atomic_write_text(Path(args.out), json.dumps(report, indent=2))
         print(f"wrote {args.out}")
+    if args.csv:
+        buffer = io.StringIO()
+        writer = csv.DictWriter(buffer, list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+        atomic_write_text(Path(args.csv), buffer.getvalue())
+        print(f"wrote {args.csv}")
     return 0
+
+
+def _matrix(rows: list[dict]) -> str:
+    """Success rate [%] of each run (rows) on each net (columns)."""
+    runs = list(dict.fromkeys(r["run"] for r in rows))
+    nets = list(dict.fromkeys(r["net"] for r in rows))
+    cell = {(r["run"], r["net"]): r["success_rate"] for r in rows}
+    width = max(len(str(n)) for n in nets) + 2
+    lines = ["success rate [%]".ljust(40) + "".join(Path(str(n)).name[:width - 2].rjust(width)
+                                                   for n in nets)]
+    for run in runs:
+        values = "".join((f"{cell[(run, n)] * 100:.0f}" if (run, n) in cell else "-")
+                         .rjust(width) for n in nets)
+        lines.append(str(run)[-40:].ljust(40) + values)
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

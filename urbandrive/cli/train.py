@@ -1,7 +1,9 @@
 """``python train.py [COMMAND]``: the urbandrive pipeline.
 
 Commands:
-  pipeline (default)  collect frames on one town, then train the VAE on them
+  pipeline (default)  the main job on one town: collect frames, train the VAE, train
+                      SAC on the latent for 100 episodes, evaluate it (each step reuses
+                      its output if it is already there; --fresh redoes everything)
   collect             record front-camera frames with the noisy scripted driver
   vae                 train the VAE offline on collected frames
   agent               train SAC / PPO / DDPG on the latent or on pixels (resumable)
@@ -10,6 +12,8 @@ Commands:
 from __future__ import annotations
 
 import argparse
+import json
+import shutil
 import sys
 import time
 from dataclasses import fields
@@ -22,6 +26,8 @@ from urbandrive.agents.run import RunDir
 from urbandrive.agents.train import agent_config, train_agent
 from urbandrive.cli import run_cli
 from urbandrive.config import load_yaml_config
+from urbandrive.io import atomic_write_text
+from urbandrive.metrics import format_summary, summarize
 from urbandrive.vae.data import collect_frames, load_datasets, save_frames
 from urbandrive.vae.train import VAETrainConfig, save_outputs, train_vae
 
@@ -38,6 +44,10 @@ def build_parser() -> argparse.ArgumentParser:
     pipeline.add_argument("--model-dir", default="models", help="where the VAE goes")
     pipeline.add_argument("--vae-time-limit", type=float, default=300.0,
                           help="[s] stop VAE training after the epoch that passes this")
+    pipeline.add_argument("--run-dir", default="runs", help="where the agent's run goes")
+    pipeline.add_argument("--episodes", type=int, default=100, help="SAC training episodes")
+    pipeline.add_argument("--eval-episodes", type=int, default=20)
+    pipeline.add_argument("--fresh", action="store_true", help="redo every step")
     collect = commands.add_parser("collect", help="record camera frames")
     collect.add_argument("--net", action="append", required=True,
                          help="bundled town name or net path; repeat for several")
@@ -137,11 +147,37 @@ def _collect(nets: list[str], frames: int, seed: int, out: Path,
 
 
 def _pipeline(args: argparse.Namespace) -> int:
+    """Frames -> VAE -> SAC on the latent -> evaluation, reusing finished steps."""
+    start = time.perf_counter()
     name = Path(args.net).name.split(".")[0]
     frames = Path(args.data_dir) / f"frames_{name}.npz"
-    _collect([args.net], args.frames, args.seed, frames)
-    config = VAETrainConfig(seed=args.seed, time_limit=args.vae_time_limit)
-    return _train_vae([str(frames)], Path(args.model_dir) / f"vae_{name}.pt", config)
+    vae = Path(args.model_dir) / f"vae_{name}.pt"
+    run = RunDir(Path(args.run_dir) / f"sac_latent_{name}_s{args.seed}")
+    if args.fresh or not frames.is_file():
+        _collect([args.net], args.frames, args.seed, frames)
+    else:
+        print(f"reusing frames {frames}")
+    if args.fresh or not vae.is_file():
+        config = VAETrainConfig(seed=args.seed, time_limit=args.vae_time_limit)
+        _train_vae([str(frames)], vae, config)
+    else:
+        print(f"reusing VAE {vae}")
+    if args.fresh and run.path.exists():
+        shutil.rmtree(run.path)
+    if not (run.path / "config.yml").exists():
+        run.create(agent_config("sac", "latent", args.net, str(vae), args.seed, args.episodes,
+                                None, 1, [], None, 10), ["python", "train.py", *sys.argv[1:]])
+    state = train_agent(run)
+    print(f"agent: {state['episodes']} episodes, {state['timesteps']} steps; run {run.path}")
+    from urbandrive.agents.evaluation import evaluate_run
+
+    summary = summarize(evaluate_run(run.path, None, args.eval_episodes, 1000))
+    atomic_write_text(run.path / "eval.json", json.dumps(summary, indent=2))
+    print(f"== SAC + VAE on {args.net}, {args.eval_episodes} evaluation episodes\n"
+          f"{format_summary(summary)}")
+    print(f"\nframes {frames}\nVAE {vae}\nrun {run.path} (eval.json, episodes.csv, final.zip)"
+          f"\ntotal {time.perf_counter() - start:.0f} s")
+    return 0
 
 
 def _contact_sheet(frames: np.ndarray, columns: int = 8, rows: int = 4) -> np.ndarray:

@@ -77,7 +77,7 @@ class Connection:
     """A legal move from the end of one lane onto the next, maybe via a junction lane."""
 
     to_lane: str
-    via_lane: str | None  # junction-internal lane, if the net has them
+    via_lanes: tuple[str, ...]  # junction-internal lanes in driving order (maybe none)
     direction: str  # SUMO's: s straight, l/r left/right, L/R sharp, t turnaround
 
 
@@ -289,11 +289,24 @@ def _connections(net: sumolib.net.Net, lanes: dict[str, Lane]) -> dict[str, list
         moves = []
         for conn in net.getLane(lane_id).getOutgoing():
             to_id = conn.getToLane().getID()
-            via = conn.getViaLaneID() or None
-            if to_id in lanes and (via is None or via in lanes):
+            via = _via_chain(net, conn.getViaLaneID(), to_id)
+            if to_id in lanes and all(v in lanes for v in via):
                 moves.append(Connection(to_id, via, conn.getDirection()))
         outgoing[lane_id] = moves
     return outgoing
+
+
+def _via_chain(net: sumolib.net.Net, first: str, to_lane: str) -> tuple[str, ...]:
+    """Internal lanes from ``first`` to ``to_lane``: a turn that waits inside the junction
+    (an internal junction) is split into several internal lanes."""
+    chain = []
+    current = first
+    while current and len(chain) < 8:
+        chain.append(current)
+        onward = [c.getViaLaneID() for c in net.getLane(current).getOutgoing()
+                  if c.getToLane().getID() == to_lane]
+        current = onward[0] if onward else ""
+    return tuple(chain)
 
 
 def _edge_lanes(lanes: dict[str, Lane]) -> dict[str, list[str]]:

@@ -5,8 +5,8 @@ spawns over the whole town, random turns, steering noise, drifts towards the lan
 edge with recoveries, and varied speeds. Frames are stored exactly as the camera
 observation produces them (uint8, H x W x 3) in an ``.npz`` with a JSON ``meta``
 entry (nets and their hashes, camera config, seed and frame count) and per-frame
-``labels`` (LABELS: lateral offset [m], heading error [rad], speed [m/s]) that the
-linear probe uses; the VAE never sees them.
+``labels`` (LABELS: lateral offset [m], heading error [rad], speed [m/s], and 1 on a
+junction-internal lane) that the linear probe uses; the VAE never sees them.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from urbandrive.io import atomic_write
 COLLECT_DRIVER = DriverOptions(target_speed=6.0, speed_range=(2.0, 8.3), steer_noise=0.03,
                                drift_rate=0.15, drift_offset=(0.5, 1.3))
 EPISODE_STEPS = 400  # [steps] short episodes spread the spawns over the town
-LABELS = ("lateral_offset", "heading_error", "speed")
+LABELS = ("lateral_offset", "heading_error", "speed", "on_junction")
 
 
 def collect_frames(nets: Sequence[str], frames: int, seed: int = 0,
@@ -83,11 +83,16 @@ def _drive_and_record(env: LaneFollowEnv, count: int, rng: np.random.Generator,
             obs, info = env.reset()
             driver.reset()
         frames[i] = obs
-        labels[i] = [info[name] for name in LABELS]
+        labels[i] = _labels(info)
         obs, _, terminated, truncated, info = env.step(driver.act())
         done = terminated or truncated
         bar.update(1)
     return frames, labels
+
+
+def _labels(info: dict[str, Any]) -> list[float]:
+    return [info["lateral_offset"], info["heading_error"], info["speed"],
+            float(info["lane_id"].startswith(":"))]
 
 
 def save_frames(path: str | Path, frames: np.ndarray, labels: np.ndarray,

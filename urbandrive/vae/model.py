@@ -63,6 +63,9 @@ class VAE(nn.Module):
         self.fc_logvar = nn.Linear(flat, latent_dim)
         self.fc_decode = nn.Linear(latent_dim, flat)
         self.decoder = nn.Sequential(*self._decoder_layers(rows, cols))
+        # per-pixel output bias (logits); set to the mean training frame before training so
+        # the decoder only has to learn deviations from it (see init_output_bias)
+        self.output_bias = nn.Parameter(torch.zeros(3, self.padded[0], self.padded[1]))
 
     @staticmethod
     def _decoder_layers(rows: list[int], cols: list[int]) -> list[nn.Module]:
@@ -74,8 +77,7 @@ class VAE(nn.Module):
             extra = ((rows[target] - KERNEL) % STRIDE, (cols[target] - KERNEL) % STRIDE)
             layers += [nn.ConvTranspose2d(channels_in, channels_out, KERNEL, stride=STRIDE,
                                           output_padding=extra), nn.ReLU()]
-        layers[-1] = nn.Sigmoid()
-        return layers
+        return layers[:-1]  # logits; decode() adds the output bias, then the sigmoid
 
     def _pad(self, x: torch.Tensor) -> torch.Tensor:
         pad_h, pad_w = self.padded[0] - x.shape[-2], self.padded[1] - x.shape[-1]
@@ -88,7 +90,15 @@ class VAE(nn.Module):
 
     def decode(self, z: torch.Tensor) -> torch.Tensor:
         grid = self.fc_decode(z).view(-1, CHANNELS[-1], *self.grid)
-        return self.decoder(grid)[..., : self.height, : self.width]
+        logits = self.decoder(grid) + self.output_bias
+        return torch.sigmoid(logits[..., : self.height, : self.width])
+
+    @torch.no_grad()
+    def init_output_bias(self, mean_frame: torch.Tensor) -> None:
+        """Start the decoder at the mean frame ((3, H, W) in [0, 1]) instead of grey."""
+        logits = torch.logit(mean_frame.clamp(0.01, 0.99))
+        self.output_bias.zero_()
+        self.output_bias[:, : self.height, : self.width] = logits
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         mu, logvar = self.encode(x)

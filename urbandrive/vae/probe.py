@@ -7,6 +7,9 @@ offset and heading error, scored by R^2 on held-out frames.
 Each dataset is split 80/20 (shuffled by seed); the probe is fitted on the first
 dataset's training part and scored on every dataset's held-out part, so a second
 dataset from a town the VAE never saw measures transfer.
+
+Frames on junction-internal lanes are left out: there several internal lanes overlap,
+and the label depends on which of them SUMO maps the car to, not on the image.
 """
 
 from __future__ import annotations
@@ -61,8 +64,11 @@ def probe(vae_path: str, data_paths: list[str], seed: int = 0) -> dict:
         frames, data_meta = load_frames(path)
         check_camera(meta, data_meta["camera"], vae_path)
         latents = np.concatenate([encoder(frames[i:i + 500]) for i in range(0, len(frames), 500)])
-        targets = load_labels(path)[:, columns].astype(np.float64)
+        labels = load_labels(path)
+        targets = labels[:, columns].astype(np.float64)
+        on_road = labels[:, LABELS.index("on_junction")] == 0
         train, test = _split(len(frames), seed)
+        train, test = train[on_road[train]], test[on_road[test]]
         if ridge is None:
             ridge = fit_ridge(latents[train], targets[train])
         scores = r_squared(targets[test], predict_ridge(ridge, latents[test]))

@@ -32,7 +32,7 @@ class VAETrainConfig:
     latent_dim: int = 64
     kl_tolerance: float = 0.5  # free nats per latent dimension
     val_fraction: float = 0.1
-    patience: int = 3  # epochs without validation improvement before stopping
+    patience: int = 5  # epochs without validation improvement before stopping
     time_limit: float | None = None  # [s] stop after the epoch that passes it
     seed: int = 0
 
@@ -72,6 +72,7 @@ def train_vae(frames: np.ndarray, config: VAETrainConfig,
     data = torch.from_numpy(np.ascontiguousarray(frames))
     train_idx, val_idx = split_indices(len(data), config.val_fraction, config.seed)
     model = VAE(frames.shape[1], frames.shape[2], config.latent_dim, config.kl_tolerance)
+    model.init_output_bias(frames_to_tensor(data[train_idx[:2000]]).mean(dim=0))
     model = model.to(memory_format=torch.channels_last)
     optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
     rng = np.random.default_rng(config.seed + 1)

@@ -1,0 +1,185 @@
+"""train.py agent / evaluate.py on runs: every algo x observation on tiny budgets,
+resume after SIGTERM and after kill -9, evaluation, curves, and bad input."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import TINY_NET
+from urbandrive.agents.run import CSV_FIELDS, RunDir
+from urbandrive.cli import run_cli
+from urbandrive.cli.evaluate import main as evaluate_main
+from urbandrive.cli.train import main as train_main
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY_BUDGET = {
+    "sac": ["gradient_steps=4", "learning_starts=16", "buffer_size=500", "batch_size=16"],
+    "ddpg": ["gradient_steps=4", "learning_starts=16", "buffer_size=500", "batch_size=16"],
+    "ppo": ["n_steps=32", "batch_size=16", "n_epochs=1"],
+}
+
+
+def _train(tmp_path, algo, obs, checkpoint, *extra):
+    out = tmp_path / f"{algo}_{obs}"
+    args = ["agent", "--algo", algo, "--obs", obs, "--net", str(TINY_NET), "--steps", "64",
+            "--out", str(out), "--hyperparams", *TINY_BUDGET[algo], *extra]
+    if obs == "latent":
+        args += ["--vae", str(checkpoint)]
+    assert train_main(args) == 0
+    return out
+
+
+@pytest.mark.parametrize("algo", ["sac", "ppo", "ddpg"])
+@pytest.mark.parametrize("obs", ["latent", "camera"])
+def test_smoke_every_algo_and_observation(tmp_path, checkpoint, algo, obs):
+    out = _train(tmp_path, algo, obs, checkpoint)
+    run = RunDir(out)
+    for name in ("config.yml", "command.txt", "versions.json", "final.zip", "state.json"):
+        assert (out / name).is_file(), name
+    assert run.state()["timesteps"] >= 64 and run.state()["finished"]
+    config = run.load_config()
+    assert config["algo"] == algo and config["obs"] == obs
+    assert (out / "tb").is_dir()
+    if algo != "ppo":
+        assert run.state()["replay_buffer"] and (out / run.state()["replay_buffer"]).is_file()
+    for row in run.episodes():
+        assert set(row) == set(CSV_FIELDS)
+
+
+def test_pixel_baseline_uses_the_paper_cnn(tmp_path, checkpoint):
+    from stable_baselines3 import DDPG
+
+    out = _train(tmp_path, "ddpg", "camera", checkpoint)
+    model = DDPG.load(out / "final.zip", device="cpu")
+    extractor = model.actor.features_extractor
+    assert type(extractor).__name__ == "PaperCNN"
+    convs = [m for m in extractor.cnn if m.__class__.__name__ == "Conv2d"]
+    assert [c.out_channels for c in convs] == [32, 64, 128, 256]
+    assert extractor.features_dim == 64
+
+
+def _start(args):
+    return subprocess.Popen([sys.executable, "train.py", *args], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_checkpoint(run: RunDir, proc, timeout=120):
+    deadline = time.time() + timeout
+    while time.time() < deadline and proc.poll() is None:
+        if run.state() is not None:
+            return
+        time.sleep(0.2)
+    raise AssertionError(f"no checkpoint appeared: {proc.communicate()[1][-2000:]}")
+
+
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGKILL])
+def test_interrupted_run_resumes_to_its_budget(tmp_path, checkpoint, stop):
+    out = tmp_path / "run"
+    args = ["agent", "--algo", "sac", "--obs", "latent", "--vae", str(checkpoint), "--net",
+            str(TINY_NET), "--episodes", "12", "--checkpoint-every", "2", "--out", str(out),
+            "--hyperparams", *TINY_BUDGET["sac"], "--config", str(_short_episodes(tmp_path))]
+    run = RunDir(out)
+    proc = _start(args)
+    _wait_for_checkpoint(run, proc)
+    proc.send_signal(stop)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode != 0
+    if stop == signal.SIGTERM:
+        assert "checkpoint is written" in err and not run.state()["finished"]
+    interrupted_at = run.state()["episodes"]
+    assert interrupted_at < 12
+    assert train_main(["agent", "--resume", str(out)]) == 0
+    rows = run.episodes()
+    assert [int(r["episode"]) for r in rows] == list(range(1, 13))
+    assert run.state()["finished"] and run.state()["episodes"] == 12
+    timesteps = [int(r["timesteps"]) for r in rows]
+    assert timesteps == sorted(timesteps)
+
+
+def _short_episodes(tmp_path):
+    path = tmp_path / "short.yml"
+    path.write_text("termination: {max_episode_steps: 40}\n")
+    return path
+
+
+def test_evaluate_a_saved_run_and_plot_curves(tmp_path, checkpoint):
+    out = _train(tmp_path, "sac", "latent", checkpoint, "--checkpoint-every", "1")
+    report = tmp_path / "eval.json"
+    video = tmp_path / "drive.mp4"
+    assert evaluate_main([str(out), "--episodes", "2", "--out", str(report),
+                          "--video", str(video)]) == 0
+    summary = json.loads(report.read_text())[str(out)][str(TINY_NET)]["summary"]
+    assert summary["episodes"] == 2 and 0.0 <= summary["success_rate"] <= 1.0
+    assert video.stat().st_size > 1000
+    png = tmp_path / "curves.png"
+    assert evaluate_main(["curves", str(out), "--out", str(png)]) == 0
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_batch_matrix_of_runs_and_nets(tmp_path, checkpoint):
+    out = _train(tmp_path, "ppo", "latent", checkpoint)
+    matrix = tmp_path / "matrix.csv"
+    assert evaluate_main([str(out), "--net", str(TINY_NET), "--net", "grid", "--episodes", "1",
+                          "--csv", str(matrix), "--jobs", "2"]) == 0
+    lines = matrix.read_text().splitlines()
+    assert lines[0].startswith("run,net,episodes,success_rate") and len(lines) == 3
+
+
+@pytest.mark.parametrize("command", [[], ["pipeline"], ["collect"], ["vae"], ["agent"]])
+def test_help_of_every_subcommand(command):
+    result = subprocess.run([sys.executable, "train.py", *command, "--help"], cwd=ROOT,
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0 and "usage:" in result.stdout
+
+
+def test_evaluate_help():
+    for args in (["--help"], ["curves", "--help"]):
+        result = subprocess.run([sys.executable, "evaluate.py", *args], cwd=ROOT,
+                                capture_output=True, text=True, timeout=120)
+        assert result.returncode == 0 and "usage:" in result.stdout
+
+
+def _error(capsys, main, args):
+    code = run_cli(main, args)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    return err
+
+
+def test_bad_agent_inputs(tmp_path, capsys, checkpoint):
+    with pytest.raises(SystemExit) as exit_info:  # argparse rejects an unknown algo
+        train_main(["agent", "--algo", "a3c"])
+    assert exit_info.value.code == 2
+    assert "invalid choice: 'a3c'" in capsys.readouterr().err
+    err = _error(capsys, train_main, ["agent", "--obs", "latent", "--vae",
+                                      str(tmp_path / "none.pt"), "--out", str(tmp_path / "r")])
+    assert "VAE checkpoint not found" in err
+    err = _error(capsys, train_main, ["agent", "--obs", "latent", "--out", str(tmp_path / "r")])
+    assert "needs --vae" in err
+    err = _error(capsys, train_main, ["agent", "--obs", "latent", "--vae", str(checkpoint),
+                                      "--net", str(TINY_NET), "--out", str(tmp_path / "r2"),
+                                      "--steps", "10", "--config", str(_wide_camera(tmp_path))])
+    assert "trained on camera" in err and "differ in width" in err
+    empty = tmp_path / "empty_run"
+    empty.mkdir()
+    assert "not a run directory" in _error(capsys, evaluate_main, [str(empty)])
+    err = _error(capsys, train_main, ["agent", "--steps", "10", "--hyperparams", "lr",
+                                      "--vae", str(checkpoint), "--out", str(tmp_path / "r3")])
+    assert "key=value" in err
+
+
+def _wide_camera(tmp_path):
+    path = tmp_path / "wide.yml"
+    path.write_text("observation: {camera: {width: 96}}\n")
+    return path
+
+
+def test_run_without_model(tmp_path, capsys, checkpoint):
+    run = RunDir(tmp_path / "fresh")
+    run.create({"algo": "sac", "obs": "latent", "env": {"net": "grid"}}, ["train.py"])
+    assert "has no model yet" in _error(capsys, evaluate_main, [str(run.path)])

@@ -1,0 +1,74 @@
+"""Learning curves from runs' ``episodes.csv``: return against episode, the mean and a
+95% confidence band across seeds, one colour per agent (algo + observation + town)."""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from urbandrive.agents.run import RunDir
+
+T_95 = {1: 12.71, 2: 4.30, 3: 3.18, 4: 2.78, 5: 2.57, 6: 2.45, 7: 2.36, 8: 2.31, 9: 2.26}
+
+
+def agent_label(run: RunDir) -> str:
+    config = run.load_config()
+    return f"{config['algo'].upper()} {config['obs']} {Path(str(config['env']['net'])).stem}"
+
+
+def returns(run: RunDir, window: int = 1) -> np.ndarray:
+    """Episode returns, optionally smoothed by a trailing moving average."""
+    values = np.array([float(row["return"]) for row in run.episodes()])
+    if window > 1 and len(values):
+        kernel = np.ones(window)
+        sums = np.convolve(values, kernel)[: len(values)]
+        counts = np.convolve(np.ones_like(values), kernel)[: len(values)]
+        values = sums / counts
+    return values
+
+
+def mean_and_ci(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-episode mean and 95% CI half-width (Student t) over the runs that reached it."""
+    length = max(len(c) for c in curves)
+    table = np.full((len(curves), length), np.nan)
+    for i, curve in enumerate(curves):
+        table[i, : len(curve)] = curve
+    counts = np.sum(~np.isnan(table), axis=0)
+    mean = np.nanmean(table, axis=0)
+    std = np.nanstd(table, axis=0, ddof=1) if len(curves) > 1 else np.zeros(length)
+    t = np.array([T_95.get(int(n) - 1, 1.96) if n > 1 else math.nan for n in counts])
+    half = np.where(counts > 1, t * np.nan_to_num(std) / np.sqrt(np.maximum(counts, 1)), 0.0)
+    return np.arange(1, length + 1), mean, half
+
+
+def plot_curves(run_paths: list[str], out: str | Path, window: int = 1) -> dict[str, int]:
+    """Write the PNG; returns the number of runs per agent label."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    groups: dict[str, list[np.ndarray]] = defaultdict(list)
+    for path in run_paths:
+        run = RunDir(path)
+        curve = returns(run, window)
+        if len(curve) == 0:
+            raise ValueError(f"{path} has no finished episodes in episodes.csv yet")
+        groups[agent_label(run)].append(curve)
+    fig, axis = plt.subplots(figsize=(7, 4))
+    for colour, (label, curves) in enumerate(sorted(groups.items())):
+        episodes, mean, half = mean_and_ci(curves)
+        axis.plot(episodes, mean, color=f"C{colour}", label=f"{label} (n={len(curves)})")
+        axis.fill_between(episodes, mean - half, mean + half, color=f"C{colour}", alpha=0.2)
+    axis.set_xlabel("training episode")
+    axis.set_ylabel("episode return (m driven well)")
+    axis.legend(fontsize=8)
+    axis.grid(alpha=0.3)
+    fig.tight_layout()
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return {label: len(curves) for label, curves in groups.items()}

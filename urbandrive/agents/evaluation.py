@@ -1,0 +1,147 @@
+"""Evaluate trained runs (and the scripted driver): deterministic episodes, headless."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from urbandrive.agents.factory import check_algo
+from urbandrive.agents.run import RunDir
+from urbandrive.drivers import ScriptedDriver
+from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.io import default_file_mode
+from urbandrive.metrics import EpisodeRecord, EpisodeTracker
+
+
+def load_agent(run: RunDir):
+    """The run's model, its config, and the env config it was trained with."""
+    config = run.load_config()
+    cls = check_algo(config["algo"])
+    path = run.model_path()
+    try:
+        model = cls.load(path, device="cpu")
+    except Exception as exc:  # noqa: BLE001 - zip, pickle and shape errors alike
+        raise ValueError(f"could not load the agent {path}: {exc}") from None
+    return model, config
+
+
+def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int,
+                 video: str | Path | None = None) -> list[EpisodeRecord]:
+    """Episodes of a trained agent with deterministic actions; episode i uses seed+i."""
+    run = RunDir(run_path)
+    model, config = load_agent(run)
+    env_config = {**config["env"], **({"net": net} if net else {})}
+    env = LaneFollowEnv(**env_config, render_mode="rgb_array" if video else None)
+    if env.observation_space.shape != model.observation_space.shape and \
+            env.observation_space.shape[::-1] != model.observation_space.shape[::-1]:
+        env.close()
+        raise ValueError(f"the agent in {run_path} expects observations of shape"
+                         f" {model.observation_space.shape}, the env gives"
+                         f" {env.observation_space.shape}")
+    policy = lambda obs: model.predict(obs, deterministic=True)[0]  # noqa: E731
+    return _episodes(env, policy, episodes, seed, video)
+
+
+def evaluate_scripted(net: str, episodes: int, seed: int, overrides: dict | None = None,
+                      video: str | Path | None = None) -> list[EpisodeRecord]:
+    """Episodes of the noise-free scripted driver."""
+    overrides = dict(overrides or {})
+    observation = {**overrides.get("observation", {}), "type": "kinematics"}
+    env = LaneFollowEnv(**{**overrides, "net": net, "observation": observation},
+                        render_mode="rgb_array" if video else None)
+    driver = ScriptedDriver(env)
+
+    def policy(_obs):
+        return driver.act()
+
+    return _episodes(env, policy, episodes, seed, video, driver=driver)
+
+
+def _episodes(env: LaneFollowEnv, policy, episodes: int, seed: int,
+              video: str | Path | None, driver: ScriptedDriver | None = None
+              ) -> list[EpisodeRecord]:
+    records, tracker = [], EpisodeTracker()
+    writer = _VideoWriter(video, env.metadata["render_fps"]) if video else None
+    try:
+        for episode in range(episodes):
+            obs, _ = env.reset(seed=seed + episode)
+            if driver is not None:
+                driver.rng = np.random.default_rng(seed + episode)
+                driver.reset()
+            tracker.reset()
+            record = None
+            while record is None:
+                obs, reward, terminated, truncated, info = env.step(policy(obs))
+                if writer is not None:
+                    writer.add(env.render())
+                record = tracker.update(reward, terminated, truncated, info)
+            records.append(record)
+        if writer is not None:
+            writer.finish()
+    finally:
+        if writer is not None:
+            writer.abort()
+        env.close()
+    return records
+
+
+class _VideoWriter:
+    """MP4 (or GIF) written to a temporary file and renamed when complete."""
+
+    def __init__(self, path: str | Path, fps: float) -> None:
+        self.path, self.fps = Path(path), fps
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.gif = self.path.suffix.lower() == ".gif"
+        handle, name = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.",
+                                        suffix=".mp4")
+        os.close(handle)
+        self.tmp = Path(name)
+        self.frames: list[np.ndarray] = []
+        self.writer: cv2.VideoWriter | None = None
+
+    def add(self, frame: np.ndarray) -> None:
+        if self.gif:
+            self.frames.append(frame[::2, ::2].copy())
+            return
+        if self.writer is None:
+            height, width = frame.shape[:2]
+            self.writer = cv2.VideoWriter(str(self.tmp), cv2.VideoWriter_fourcc(*"mp4v"),
+                                          self.fps, (width, height))
+        self.writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
+
+    def finish(self) -> None:
+        if self.gif:
+            _write_gif(self.frames, self.tmp, self.fps)
+        elif self.writer is not None:
+            self.writer.release()
+        os.chmod(self.tmp, default_file_mode())
+        os.replace(self.tmp, self.path)
+
+    def abort(self) -> None:
+        if self.writer is not None:
+            self.writer.release()
+        with contextlib.suppress(FileNotFoundError):
+            self.tmp.unlink()
+
+
+def _write_gif(frames: list[np.ndarray], path: Path, fps: float) -> None:
+    from PIL import Image  # matplotlib depends on pillow
+
+    images = [Image.fromarray(frame) for frame in frames]
+    images[0].save(path, format="GIF", save_all=True, append_images=images[1:],
+                   duration=int(1000 / fps), loop=0)
+
+
+def summary_row(run: str, net: str, summary: dict[str, Any]) -> dict[str, Any]:
+    """One line of the batch matrix."""
+    return {"run": run, "net": net, "episodes": summary["episodes"],
+            "success_rate": summary["success_rate"], "return_mean": summary["return_mean"],
+            "return_std": summary["return_std"], "distance_mean": summary["distance_mean"],
+            "lateral_rmse": summary["lateral_rmse"], "mean_speed": summary["mean_speed"],
+            **{f"per_km_{k}": v for k, v in summary["infractions_per_km"].items()}}
