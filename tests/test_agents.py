@@ -183,3 +183,16 @@ def test_run_without_model(tmp_path, capsys, checkpoint):
     run = RunDir(tmp_path / "fresh")
     run.create({"algo": "sac", "obs": "latent", "env": {"net": "grid"}}, ["train.py"])
     assert "has no model yet" in _error(capsys, evaluate_main, [str(run.path)])
+
+
+def test_pipeline_end_to_end_on_a_tiny_budget(tmp_path, capsys):
+    args = ["pipeline", "--net", str(TINY_NET), "--frames", "200", "--vae-time-limit", "1",
+            "--episodes", "2", "--eval-episodes", "1", "--data-dir", str(tmp_path / "d"),
+            "--model-dir", str(tmp_path / "m"), "--run-dir", str(tmp_path / "r")]
+    assert train_main(args) == 0
+    out = capsys.readouterr().out
+    assert "SAC + VAE" in out and "success rate" in out
+    run = RunDir(tmp_path / "r" / "sac_latent_tiny_s0")
+    assert (run.path / "eval.json").is_file() and run.state()["episodes"] == 2
+    assert train_main(args) == 0  # a second call reuses frames, VAE and the finished run
+    assert "reusing frames" in capsys.readouterr().out

@@ -141,3 +141,18 @@ def test_ridge_probe_recovers_a_linear_signal():
     model = fit_ridge(x[:300], y[:300], alpha=1e-3)
     scores = r_squared(y[300:], predict_ridge(model, x[300:]))
     assert scores[0] > 0.999 and 0.3 < scores[1] < 0.95  # linear part exact, sine partly
+
+
+@pytest.mark.slow
+def test_latent_carries_the_road(tmp_path):
+    """The README's probe claim on a fresh VAE: 10,000 frames, 5 minutes of training."""
+    from urbandrive.vae.probe import probe
+
+    data = tmp_path / "frames.npz"
+    assert train_main(["collect", "--net", "grid", "--frames", "10000", "--out", str(data)]) == 0
+    vae = tmp_path / "vae.pt"
+    assert train_main(["vae", "--data", str(data), "--out", str(vae), "--time-limit",
+                       "290"]) == 0
+    scores = probe(str(vae), [str(data)])["results"][str(data)]
+    assert scores["r2_lateral_offset"] >= 0.8
+    assert scores["r2_heading_error"] >= 0.5

@@ -2,11 +2,12 @@
 
 ``python -m urbandrive.bench [--steps 5000] [--out docs/bench/bench.json]``
 
-Single process (torch may use both cores for the latent encoder). Actions come from the noise-free scripted driver, whose
-own cost is excluded; only ``env.step`` is timed. The breakdown times the three
-parts of a step: SUMO (moveToXY + simulationStep + read-back), checks (off-road,
-wrong-way, stuck, collision) and the observation (render). The rest is the env's
-own Python (reward terms, info). This is a benchmark, not a test: nothing asserts.
+Single process (torch may use both cores for the latent encoder). Actions come from
+the noise-free scripted driver, whose own cost is excluded; only ``env.step`` is
+timed. The breakdown times the three parts of a step: SUMO (moveToXY +
+simulationStep + read-back), checks (off-road, wrong-way, stuck, collision) and the
+observation (render). The rest is the env's own Python (reward terms, info). This is
+a benchmark, not a test: nothing asserts.
 """
 
 from __future__ import annotations

@@ -77,6 +77,8 @@ def build_parser() -> argparse.ArgumentParser:
     agent.add_argument("--n-envs", type=int, default=1, help="SubprocVecEnv workers")
     agent.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
                        help="override hyperparams/<algo>.yml (values parsed as YAML)")
+    agent.add_argument("--latent-extras", nargs="*", choices=["speed", "action"], default=[],
+                       help="append these to the latent (the paper uses none)")
     agent.add_argument("--config", help="YAML file of env overrides")
     agent.add_argument("--checkpoint-every", type=int, default=10, help="[episodes]")
     agent.add_argument("--out", help="run directory (default runs/<algo>_<obs>_<net>_s<seed>)")
@@ -105,9 +107,12 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
         run.load_config()  # a clear error if it is not a run
     else:
         episodes = args.episodes if args.episodes is not None or args.steps else 100
+        overrides = load_yaml_config(args.config) if args.config else {}
+        if args.latent_extras:
+            overrides["observation"] = {**overrides.get("observation", {}),
+                                        "latent_extras": args.latent_extras}
         config = agent_config(args.algo, args.obs, args.net, args.vae, args.seed, episodes,
-                              args.steps, args.n_envs, args.hyperparams,
-                              load_yaml_config(args.config) if args.config else None,
+                              args.steps, args.n_envs, args.hyperparams, overrides,
                               args.checkpoint_every)
         name = Path(args.net).name.split(".")[0]
         run = RunDir(args.out or f"runs/{args.algo}_{args.obs}_{name}_s{args.seed}")
@@ -146,6 +151,12 @@ def _collect(nets: list[str], frames: int, seed: int, out: Path,
     return 0
 
 
+# The default run gives the agent its speed and last action next to the latent: a single
+# frame does not show the speed, and without it SAC drives too fast for v_target and
+# crashes (0 % success after 100 episodes on grid; see README "Default run").
+PIPELINE_ENV = {"observation": {"latent_extras": ["speed", "action"]}}
+
+
 def _pipeline(args: argparse.Namespace) -> int:
     """Frames -> VAE -> SAC on the latent -> evaluation, reusing finished steps."""
     start = time.perf_counter()
@@ -166,7 +177,8 @@ def _pipeline(args: argparse.Namespace) -> int:
         shutil.rmtree(run.path)
     if not (run.path / "config.yml").exists():
         run.create(agent_config("sac", "latent", args.net, str(vae), args.seed, args.episodes,
-                                None, 1, [], None, 10), ["python", "train.py", *sys.argv[1:]])
+                                None, 1, [], PIPELINE_ENV, 10),
+                   ["python", "train.py", *sys.argv[1:]])
     state = train_agent(run)
     print(f"agent: {state['episodes']} episodes, {state['timesteps']} steps; run {run.path}")
     from urbandrive.agents.evaluation import evaluate_run
