@@ -196,3 +196,24 @@ def test_pipeline_end_to_end_on_a_tiny_budget(tmp_path, capsys):
     assert (run.path / "eval.json").is_file() and run.state()["episodes"] == 2
     assert train_main(args) == 0  # a second call reuses frames, VAE and the finished run
     assert "reusing frames" in capsys.readouterr().out
+
+
+def test_hyperparams_are_the_papers_and_overrides_are_literal():
+    from urbandrive.agents.factory import load_hyperparams, sb3_kwargs
+
+    sac = load_hyperparams("sac", "latent")
+    assert (sac["buffer_size"], sac["gradient_steps"], sac["batch_size"]) == (30000, 600, 64)
+    assert sac["learning_rate"] == 3e-4 and sac["train_freq"] == [1, "episode"]
+    ddpg = load_hyperparams("ddpg", "camera")
+    assert ddpg["action_noise"] == {"type": "ornstein_uhlenbeck", "theta": 0.15, "sigma": 0.2}
+    assert (ddpg["buffer_size"], ddpg["gradient_steps"], ddpg["tau"]) == (10000, 300, 0.005)
+    ppo = load_hyperparams("ppo", "latent")
+    assert (ppo["n_steps"], ppo["batch_size"], ppo["n_epochs"]) == (256, 64, 10)
+    assert ppo["learning_rate"] == 3e-3 and ppo["ent_coef"] == 0.0
+    custom = load_hyperparams("sac", "latent", ["gamma=0.95", "train_freq=[4, step]",
+                                                "policy=__import__('os')"])
+    assert custom["gamma"] == 0.95 and custom["policy"] == "__import__('os')"
+    kwargs = sb3_kwargs(custom, 2)
+    assert kwargs["train_freq"] == (4, "step")
+    noise = sb3_kwargs(ddpg, 2)["action_noise"]
+    assert type(noise).__name__ == "OrnsteinUhlenbeckActionNoise"

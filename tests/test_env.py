@@ -217,3 +217,12 @@ def test_render_rgb_array(make_env):
     env.step(np.array([0.0, 0.5], np.float32))
     frame = env.render()
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.shape[1] == 512
+
+
+def test_infraction_weight_sets_the_terminal_reward(make_env):
+    env = make_env(observation="kinematics", reward={"weights": {"infraction": -20.0}})
+    lane = _straight_lane(env)
+    reward, terminated, info = _drive(env, [1.0, 1.0], 200, {"spawn": {"lane": lane.id,
+                                                                        "s": 10.0}})
+    assert terminated and info["reason"] == "off_road" and reward == -20.0
+    assert info["rewards"] == {"progress": 0.0, "live": 0.0, "infraction": 1.0}

@@ -74,6 +74,8 @@ DEFAULT_CONFIG: dict[str, Any] = {
         "weights": {  # named terms of _rewards(); reward = sum(weight * term)
             "progress": 1.0,  # term: metres driven along the lane this step at <= v_target
             "live": -0.1,  # term: 1 while crawling slower than stuck_speed
+            "infraction": 0.0,  # term: 1 on the step an infraction ends the episode; the
+            #                     paper's reward is 0 there (the other terms are dropped)
         },
     },
     "termination": {

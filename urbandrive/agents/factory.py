@@ -4,6 +4,8 @@ literal ``key=value`` overrides, and the vectorised envs they train on."""
 from __future__ import annotations
 
 import copy
+import multiprocessing
+import signal
 from pathlib import Path
 from typing import Any
 
@@ -98,8 +100,19 @@ def _env_factory(env_config: dict[str, Any]):
         import urbandrive  # noqa: F401  (registers the ids in a worker process)
         from urbandrive.envs.lane_follow import LaneFollowEnv
 
+        if multiprocessing.parent_process() is not None:
+            worker_process_setup()
         return Monitor(LaneFollowEnv(**env_config))
     return make
+
+
+def worker_process_setup() -> None:
+    """In a worker process: one torch thread (the cores are shared by the workers), and
+    Ctrl-C is left to the main process, which stops training and writes a checkpoint."""
+    import torch
+
+    torch.set_num_threads(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def make_vec_env(env_config: dict[str, Any], n_envs: int, seed: int) -> VecEnv:

@@ -22,6 +22,7 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from urbandrive.agents.evaluation import evaluate_run, evaluate_scripted, summary_row
+from urbandrive.agents.factory import worker_process_setup
 from urbandrive.agents.run import RunDir
 from urbandrive.cli import run_cli
 from urbandrive.config import load_yaml_config
@@ -106,7 +107,7 @@ def _run_jobs(jobs, args):
         return [_evaluate_job(job, args) for job in jobs]
     context = get_context("forkserver")
     with ProcessPoolExecutor(max_workers=min(args.jobs, len(jobs)), mp_context=context,
-                             max_tasks_per_child=1) as pool:
+                             max_tasks_per_child=1, initializer=worker_process_setup) as pool:
         return list(pool.map(_evaluate_job, jobs, [args] * len(jobs)))
 
 

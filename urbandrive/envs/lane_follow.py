@@ -99,10 +99,10 @@ class LaneFollowEnv(gym.Env):
             self._needs_start = True
         self.steps += 1
         self._last_action = (steer, throttle)
-        terms = self._rewards(previous)
         terminated = infraction is not None and (
             infraction in self.config["termination"]["terminate_on"] or infraction == "sim_error")
-        reward = 0.0 if terminated else self._weighted(terms)
+        terms = self._rewards(previous, terminated)
+        reward = self._weighted(terms)
         truncated = not terminated and self.steps >= self.config["termination"][
             "max_episode_steps"]
         self.episode_return += reward
@@ -228,8 +228,11 @@ class LaneFollowEnv(gym.Env):
                                   (-half_l, half_w))]
         return Polygon(corners)
 
-    def _rewards(self, previous: EgoState) -> dict[str, float]:
-        """Named reward terms; the config's ``reward.weights`` has a weight per name."""
+    def _rewards(self, previous: EgoState, terminated: bool) -> dict[str, float]:
+        """Named reward terms; the config's ``reward.weights`` has a weight per name.
+        On the step an infraction ends the episode only the ``infraction`` term counts."""
+        if terminated:
+            return {"progress": 0.0, "live": 0.0, "infraction": 1.0}
         along = 0.0
         if self.lane is not None:
             heading = self.lane.heading_at(self.lane_s)
@@ -237,7 +240,8 @@ class LaneFollowEnv(gym.Env):
                      + (self.ego.y - previous.y) * math.sin(heading))
         fast = abs(self.ego.speed) > self.config["reward"]["v_target"]
         crawling = abs(self.ego.speed) < self.config["termination"]["stuck_speed"]
-        return {"progress": 0.0 if fast else max(along, 0.0), "live": float(crawling)}
+        return {"progress": 0.0 if fast else max(along, 0.0), "live": float(crawling),
+                "infraction": 0.0}
 
     def _weighted(self, terms: dict[str, float]) -> float:
         weights = self.config["reward"]["weights"]
