@@ -24,7 +24,7 @@ def run(*args, cwd=ROOT):
 ])
 def test_bad_net_gives_one_line_and_exit_2(net, message):
     for script in (["train.py", "collect", "--frames", "5", "--out", "/tmp/x.npz"],
-                   ["evaluate.py", "--episodes", "1"]):
+                   ["evaluate.py", "--driver", "scripted", "--episodes", "1"]):
         result = run(*script, "--net", net)
         assert result.returncode == 2
         errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
@@ -35,8 +35,8 @@ def test_bad_net_gives_one_line_and_exit_2(net, message):
 def test_unknown_config_key_in_yaml(tmp_path):
     config = tmp_path / "env.yml"
     config.write_text("observation:\n  camra: {width: 32}\n")
-    result = run("evaluate.py", "--net", str(TINY_NET), "--episodes", "1", "--config",
-                 str(config))
+    result = run("evaluate.py", "--driver", "scripted", "--net", str(TINY_NET), "--episodes",
+                 "1", "--config", str(config))
     assert result.returncode == 2 and "unknown config key 'observation.camra'" in result.stderr
 
 
@@ -48,7 +48,8 @@ def test_missing_dataset_for_vae(tmp_path):
 
 def test_evaluate_scripted_writes_eval_json(tmp_path):
     out = tmp_path / "eval.json"
-    result = run("evaluate.py", "--net", str(TINY_NET), "--episodes", "2", "--out", str(out))
+    result = run("evaluate.py", "--driver", "scripted", "--net", str(TINY_NET), "--episodes",
+                 "2", "--out", str(out))
     assert result.returncode == 0, result.stderr
     assert "success rate" in result.stdout
     summary = json.loads(out.read_text())[str(TINY_NET)]["summary"]
