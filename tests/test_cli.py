@@ -52,6 +52,6 @@ def test_evaluate_scripted_writes_eval_json(tmp_path):
                  "2", "--out", str(out))
     assert result.returncode == 0, result.stderr
     assert "success rate" in result.stdout
-    summary = json.loads(out.read_text())[str(TINY_NET)]["summary"]
+    summary = json.loads(out.read_text())["scripted"][str(TINY_NET)]["summary"]
     assert summary["episodes"] == 2 and summary["total_km"] > 0
     assert set(summary["infractions_per_km"]) >= {"off_road", "wrong_way", "collision", "stuck"}
