@@ -108,11 +108,10 @@ def _draw_edge_markings(raster: TownRaster, lanes: list[Lane], has_opposite: boo
 
 
 def _draw_crossing(raster: TownRaster, crossing: Lane) -> None:
-    """Zebra stripes: short dashes along the crossing, as wide as the crossing."""
-    thickness = max(1, int(round(crossing.width * raster.px_per_m)))
+    """Zebra stripes: 0.5 m bars along the crossing, each as wide as the crossing."""
     for dash in _dashes(crossing.shape, 0.5, 0.5):
-        cv2.polylines(raster.image, [raster.to_pixels(dash)], False, WHITE, thickness,
-                      cv2.LINE_8, _SHIFT)
+        bar = LineString(dash).buffer(crossing.width / 2, cap_style="flat")
+        _fill_geometry(raster, bar, WHITE)
 
 
 def _draw_line(raster: TownRaster, points: np.ndarray, color) -> None:
