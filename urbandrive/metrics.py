@@ -89,6 +89,9 @@ def summarize(records: list[EpisodeRecord]) -> dict[str, Any]:
 
 def format_summary(summary: dict[str, Any]) -> str:
     """A small plain-text table of :func:`summarize`'s output."""
+    infractions = ", ".join(f"{name} {value:.2f}"
+                            for name, value in summary["infractions_per_km"].items()
+                            if summary["infraction_counts"][name]) or "none"
     lines = [
         f"episodes            {summary['episodes']}",
         f"return              {summary['return_mean']:.1f} +- {summary['return_std']:.1f}",
@@ -96,10 +99,6 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"distance / episode  {summary['distance_mean']:.0f} m  ({summary['total_km']:.2f} km)",
         f"lane-centre RMSE    {summary['lateral_rmse']:.2f} m",
         f"mean speed          {summary['mean_speed'] * 3.6:.1f} km/h",
-        "infractions / km    " + ", ".join(
-            f"{name} {value:.2f}" for name, value in summary["infractions_per_km"].items()
-            if summary["infraction_counts"][name]) or "infractions / km    none",
+        f"infractions / km    {infractions}",
     ]
-    if not any(summary["infraction_counts"].values()):
-        lines[-1] = "infractions / km    none"
     return "\n".join(lines)
