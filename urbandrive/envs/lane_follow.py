@@ -65,6 +65,7 @@ class LaneFollowEnv(gym.Env):
     ego: EgoState
     lane: Lane | None  # lane the ego is on (SUMO's, else our nearest)
     lane_s: float  # [m] arc length of the ego centre along ``lane``
+    lane_heading: float  # [rad] direction of ``lane`` at ``lane_s``
     lateral_offset: float  # [m] from the lane centre, left +
     heading_error: float  # [rad] ego yaw minus lane heading
 
@@ -168,6 +169,7 @@ class LaneFollowEnv(gym.Env):
         self._collision_with: tuple[str, ...] = ()
         self.ego = getattr(self, "ego", EgoState(0.0, 0.0, 0.0, 0.0))
         self.lane, self.lane_s, self.lateral_offset, self.heading_error = None, 0.0, 0.0, 0.0
+        self.lane_heading = 0.0
 
     def _checked_action(self, action) -> tuple[float, float]:
         values = np.asarray(action, dtype=np.float64).reshape(-1)
@@ -194,7 +196,8 @@ class LaneFollowEnv(gym.Env):
             lane, self.lane_s, self.lateral_offset = self.network.nearest_lane(self.ego.x,
                                                                                self.ego.y)
         self.lane = lane
-        self.heading_error = wrap_angle(self.ego.yaw - lane.heading_at(self.lane_s))
+        self.lane_heading = lane.heading_at(self.lane_s)
+        self.heading_error = wrap_angle(self.ego.yaw - self.lane_heading)
         self._collision_with = reading.colliders
 
     def _infraction(self, reading: EgoReading) -> str | None:
@@ -233,11 +236,8 @@ class LaneFollowEnv(gym.Env):
         On the step an infraction ends the episode only the ``infraction`` term counts."""
         if terminated:
             return {"progress": 0.0, "live": 0.0, "infraction": 1.0}
-        along = 0.0
-        if self.lane is not None:
-            heading = self.lane.heading_at(self.lane_s)
-            along = ((self.ego.x - previous.x) * math.cos(heading)
-                     + (self.ego.y - previous.y) * math.sin(heading))
+        along = ((self.ego.x - previous.x) * math.cos(self.lane_heading)
+                 + (self.ego.y - previous.y) * math.sin(self.lane_heading))
         fast = abs(self.ego.speed) > self.config["reward"]["v_target"]
         crawling = abs(self.ego.speed) < self.config["termination"]["stuck_speed"]
         return {"progress": 0.0 if fast else max(along, 0.0), "live": float(crawling),
