@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import signal
 from pathlib import Path
 from typing import Any
@@ -11,6 +10,7 @@ from urbandrive.agents.callbacks import TrainingMonitor
 from urbandrive.agents.factory import check_algo, load_hyperparams, make_vec_env
 from urbandrive.agents.run import RunDir
 from urbandrive.config import make_config
+from urbandrive.io import file_sha256
 
 
 def agent_config(algo: str, obs: str, net: str, vae: str | None, seed: int,
@@ -52,7 +52,7 @@ def _sha256(path: str) -> str:
     if not file.is_file():
         raise FileNotFoundError(f"VAE checkpoint not found: {path}. Train one with"
                                 " 'python train.py vae --data FRAMES.npz --out PATH'.")
-    return hashlib.sha256(file.read_bytes()).hexdigest()
+    return file_sha256(file)
 
 
 def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import functools
 import gzip
-import hashlib
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -19,6 +18,8 @@ import shapely
 import sumolib
 from shapely.geometry import LineString, Point, Polygon
 from shapely.prepared import PreparedGeometry, prep
+
+from urbandrive.io import file_sha256
 
 BUNDLED_NETS_DIR = Path(__file__).resolve().parents[2] / "sumo_nets"
 
@@ -166,7 +167,7 @@ def bundled_towns() -> list[str]:
 def load_network(net: str | Path, vclass: str = "passenger") -> Network:
     """Load (once per process, cached by content hash) a net for vehicles of ``vclass``."""
     path = resolve_net_path(net)
-    return _load_cached(path, _file_sha256(path), vclass)
+    return _load_cached(path, file_sha256(path), vclass)
 
 
 @functools.lru_cache(maxsize=8)
@@ -178,14 +179,6 @@ def _load_cached(path: Path, sha256: str, vclass: str) -> Network:
         raise NetworkError(f"could not read SUMO network {path}: {exc}. Is the file complete?"
                            " Rebuild it with netconvert.") from None
     return _build_network(net, path, sha256, vclass)
-
-
-def _file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def _check_is_net_file(path: Path) -> None:

@@ -170,11 +170,6 @@ class SumoSim:
                 others.append(collision.collider)
         return tuple(others)
 
-    @property
-    def time(self) -> float:
-        """Simulation time [s]."""
-        return libsumo.simulation.getTime()
-
 
 def _libsumo_is_loaded() -> bool:
     try:
