@@ -225,4 +225,4 @@ def test_infraction_weight_sets_the_terminal_reward(make_env):
     reward, terminated, info = _drive(env, [1.0, 1.0], 200, {"spawn": {"lane": lane.id,
                                                                         "s": 10.0}})
     assert terminated and info["reason"] == "off_road" and reward == -20.0
-    assert info["rewards"] == {"progress": 0.0, "live": 0.0, "infraction": 1.0}
+    assert info["rewards"] == {"progress": 0.0, "live": 0.0, "infraction": 1.0, "red_light": 0.0}

@@ -5,3 +5,8 @@ from gymnasium.envs.registration import register
 __version__ = "0.1.0"
 
 register(id="urbandrive/LaneFollow-v0", entry_point="urbandrive.envs.lane_follow:LaneFollowEnv")
+# The same task with SUMO background traffic at the town's default density
+# (traffic.density vehicles per km of drivable lane); pass traffic={...} to change it.
+register(id="urbandrive/LaneFollowTraffic-v0",
+         entry_point="urbandrive.envs.lane_follow:LaneFollowEnv",
+         kwargs={"traffic": {"vehicles": "auto"}})

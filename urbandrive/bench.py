@@ -54,9 +54,11 @@ def _instrument(env: LaneFollowEnv) -> dict[str, _Timer]:
     return timers
 
 
-def bench_one(net: str, observation: str, steps: int, vae: str | None = None) -> dict:
-    """Steps/s and per-part microseconds for one (town, observation) pair."""
-    env = LaneFollowEnv(net=net, observation={"type": observation, "vae": vae})
+def bench_one(net: str, observation: str, steps: int, vae: str | None = None,
+              traffic: int = 0) -> dict:
+    """Steps/s and per-part microseconds for one (town, observation, traffic) case."""
+    env = LaneFollowEnv(net=net, observation={"type": observation, "vae": vae},
+                        traffic={"vehicles": traffic})
     try:
         env.reset(seed=0)
         driver = ScriptedDriver(env, np.random.default_rng(0))
@@ -81,7 +83,7 @@ def bench_one(net: str, observation: str, steps: int, vae: str | None = None) ->
     per_step = {part: timers[part].seconds / steps * 1e6 for part in PARTS}  # [us]
     total_us = stepping / steps * 1e6
     observe_during_step = per_step["observe"] * steps / (steps + resets)
-    return {"net": net, "observation": observation, "steps": steps,
+    return {"net": net, "observation": observation, "traffic": traffic, "steps": steps,
             "steps_per_s": steps / stepping, "step_us": total_us,
             "sumo_us": per_step["sumo"], "checks_us": per_step["checks"],
             "observe_us": observe_during_step,

@@ -21,8 +21,14 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "net": "grid",
     "sim": {
         "step_length": 0.1,  # [s]
-        "collision_check": True,  # SUMO's own collision detection (junctions included)
-        "time_to_teleport": -1.0,  # [s] SUMO's jam teleport; -1 disables it
+        "collision_check": True,  # SUMO's own collision detection on lanes (the env also
+        #                           tests footprints, which covers junctions)
+        "time_to_teleport": 60.0,  # [s] SUMO teleports a vehicle stuck this long (it breaks
+        #                            gridlocks of background traffic); -1 disables it
+    },
+    "traffic": {
+        "vehicles": 0,  # background SUMO vehicles on random trips; "auto" = density x km
+        "density": 5.0,  # [vehicles / km of drivable lane], used when vehicles is "auto"
     },
     "ego": {
         "vtype": {  # written into a SUMO vType; the env reads the limits back from SUMO
@@ -76,6 +82,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
             "live": -0.1,  # term: 1 while crawling slower than stuck_speed
             "infraction": 0.0,  # term: 1 on the step an infraction ends the episode; the
             #                     paper's reward is 0 there (the other terms are dropped)
+            "red_light": 0.0,  # term: 1 on the step the ego enters a junction on red
         },
     },
     "termination": {
@@ -84,11 +91,13 @@ DEFAULT_CONFIG: dict[str, Any] = {
         "stuck_timeout": 5.0,  # [s] crawling for this long ends the episode
         "wrong_way_grace": 1.0,  # [s] tolerated driving against the lane
         "offroad_margin": 0.25,  # [m] footprint may overhang the drivable area by this much
-        "terminate_on": ["off_road", "wrong_way", "collision", "stuck"],
+        "terminate_on": ["off_road", "wrong_way", "collision", "stuck"],  # red_light too
     },
 }
 
-INFRACTIONS = ("off_road", "wrong_way", "collision", "stuck", "sim_error")
+INFRACTIONS = ("off_road", "wrong_way", "collision", "stuck", "red_light", "sim_error")
+# red_light is counted (info["red_lights"], eval metrics) and ends an episode only when
+# listed in termination.terminate_on; sim_error (SUMO lost the ego) always ends it.
 
 
 class ConfigError(ValueError):
@@ -171,6 +180,12 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _in_range(config, "render.px_per_m", 0.5, 50.0)
     _positive(config, "reward.v_target")
     _int_in_range(config, "termination.max_episode_steps", 1, 10**9)
+    vehicles = config["traffic"]["vehicles"]
+    if vehicles != "auto" and (isinstance(vehicles, bool) or not isinstance(vehicles, int)
+                               or not 0 <= vehicles <= 100_000):
+        raise ConfigError(f"config key 'traffic.vehicles' must be a whole number in"
+                          f" [0, 100000] or 'auto', got {vehicles!r}")
+    _in_range(config, "traffic.density", 0.0, 1000.0)
     extras = set(config["observation"]["latent_extras"]) - {"speed", "action"}
     if extras:
         raise ConfigError(f"observation.latent_extras has unknown entries {sorted(extras)};"

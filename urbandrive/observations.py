@@ -49,8 +49,9 @@ class CameraObservation(ObservationType):
         return spaces.Box(0, 255, (spec.height, spec.width, 3), np.uint8)
 
     def observe(self) -> np.ndarray:
-        ego = self.env.ego
-        return self.camera.render(ego.x, ego.y, ego.yaw)
+        env = self.env
+        ego = env.ego
+        return self.camera.render(ego.x, ego.y, ego.yaw, (env.nearby_ids, env.nearby))
 
 
 class BirdseyeObservation(ObservationType):
@@ -69,8 +70,9 @@ class BirdseyeObservation(ObservationType):
         return spaces.Box(0, 255, (height, width, 3), np.uint8)
 
     def observe(self) -> np.ndarray:
-        ego = self.env.ego
-        return self.view.render(ego.x, ego.y, ego.yaw)
+        env = self.env
+        ego = env.ego
+        return self.view.render(ego.x, ego.y, ego.yaw, (env.nearby_ids, env.nearby))
 
 
 class KinematicsObservation(ObservationType):

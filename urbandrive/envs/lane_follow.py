@@ -23,7 +23,8 @@ from urbandrive.render.birdseye import BirdseyeView, TownRaster, town_raster
 from urbandrive.render.camera import CameraSpec, FrontCamera
 from urbandrive.sim.ego import BicycleModel, EgoState, VehicleLimits, wrap_angle
 from urbandrive.sim.network import Lane, Network, load_network, signed_offset
-from urbandrive.sim.sumo import EgoReading, SimError, SumoSim
+from urbandrive.sim.sumo import NO_NEARBY, EgoReading, SimError, SumoSim
+from urbandrive.sim.traffic import SPAWN_CLEARANCE, BackgroundTraffic, overlapping, traffic_count
 
 ACTION_NAMES = ("steer", "throttle")  # steer > 0 turns right; throttle < 0 brakes
 
@@ -51,7 +52,10 @@ class LaneFollowEnv(gym.Env):
                                              self.config["ego"]["vtype"]["vclass"])
         self.dt: float = self.config["sim"]["step_length"]  # [s]
         self._sim = SumoSim(self.network.path, self.dt, self.config["sim"]["collision_check"],
-                            self.config["sim"]["time_to_teleport"])
+                            self.config["sim"]["time_to_teleport"], self._sense_range())
+        self.traffic = BackgroundTraffic(self._sim, self.network,
+                                         traffic_count(self.config, self.network))
+        self._check_red_lights = self.network.has_traffic_lights
         self.limits = self._limits_from_config()
         self._observation = make_observation(self, self.config["observation"])
         self.observation_space = self._observation.space()
@@ -68,6 +72,9 @@ class LaneFollowEnv(gym.Env):
     lane_heading: float  # [rad] direction of ``lane`` at ``lane_s``
     lateral_offset: float  # [m] from the lane centre, left +
     heading_error: float  # [rad] ego yaw minus lane heading
+    nearby_ids: tuple[str, ...]  # other vehicles within the sense range
+    nearby: np.ndarray  # (N, 7) their boxes, columns as sim.sumo.NEARBY_COLUMNS
+    red_lights: int  # red lights the ego drove through this episode
 
     @property
     def last_action(self) -> tuple[float, float]:
@@ -85,7 +92,12 @@ class LaneFollowEnv(gym.Env):
             self._start_sim()
         spawn = self._spawn_state((options or {}).get("spawn"))
         self._clear_episode()
-        self._apply_reading(self._sim.move_ego(spawn), moved_from=None)
+        spawn_edge = self.network.nearest_lane(spawn.x, spawn.y)[0].edge_id
+        self.traffic.top_up(self.np_random, avoid_edge=spawn_edge)
+        reading = self._sim.move_ego(spawn)
+        if self._clear_spawn(reading):
+            reading = self._sim.move_ego(spawn)
+        self._apply_reading(reading, moved_from=None)
         return self._observation.observe(), self._info({}, None)
 
     def step(self, action):
@@ -94,7 +106,9 @@ class LaneFollowEnv(gym.Env):
         try:
             reading = self._sim.move_ego(self._model.step(previous, steer, throttle, self.dt))
             self._apply_reading(reading, moved_from=previous)
-            infraction = self._infraction(reading)
+            infraction = self._infraction()
+            if self.traffic.count:
+                self.traffic.top_up(self.np_random, avoid_edge=self.lane.edge_id)
         except SimError:
             infraction = "sim_error"
             self._needs_start = True
@@ -129,9 +143,17 @@ class LaneFollowEnv(gym.Env):
         return VehicleLimits(vtype["length"], vtype["width"], vtype["height"], vtype["accel"],
                              vtype["decel"], vtype["max_speed"])
 
+    def _sense_range(self) -> float:
+        """[m] Other vehicles this close are reported: as far as any view reaches."""
+        observation = self.config["observation"]
+        birdseye = observation["birdseye"]
+        birdseye_reach = math.hypot(birdseye["width"], birdseye["height"]) * birdseye["m_per_px"]
+        return max(observation["camera"]["fade_end"], birdseye_reach) + 10.0
+
     def _start_sim(self) -> None:
         ego = self.config["ego"]
         self._sim.start(int(self.np_random.integers(0, 2**31 - 1)))
+        self.traffic.restart()
         first_lane = self.network.lanes[self.network.spawn_lanes[0]]
         self.limits = self._sim.add_ego(ego["vtype"], first_lane.edge_id)
         self._model = BicycleModel(self.limits, ego["wheelbase"],
@@ -158,8 +180,23 @@ class LaneFollowEnv(gym.Env):
         x, y = lane.point_at(s)
         return EgoState(float(x), float(y), wrap_angle(lane.heading_at(s) + offset), speed)
 
+    def _clear_spawn(self, reading: EgoReading) -> bool:
+        """Remove traffic parked on or next to the ego's spawn; True if any was."""
+        if not reading.nearby_ids:
+            return False
+        ego = reading.state
+        distance = np.hypot(reading.nearby[:, 0] - ego.x, reading.nearby[:, 1] - ego.y)
+        close = [reading.nearby_ids[i] for i in np.flatnonzero(distance < SPAWN_CLEARANCE)]
+        for vehicle_id in close:
+            self._sim.remove_vehicle(vehicle_id)
+            self.traffic.note_removed()
+        return bool(close)
+
     def _clear_episode(self) -> None:
         self.steps = 0
+        self.red_lights = 0
+        self._red_light_now = False
+        self.nearby_ids, self.nearby = (), NO_NEARBY
         self.distance = 0.0  # [m] driven this episode
         self.episode_return = 0.0
         self._stuck_steps = 0  # consecutive steps crawling
@@ -172,21 +209,22 @@ class LaneFollowEnv(gym.Env):
         self.lane_heading = 0.0
 
     def _checked_action(self, action) -> tuple[float, float]:
-        values = np.asarray(action, dtype=np.float64).reshape(-1)
-        if values.shape != (2,):
+        try:
+            steer, throttle = (float(value) for value in np.ravel(action))
+        except (TypeError, ValueError):
             raise ValueError(f"action must have 2 values [steer, throttle], got shape"
-                             f" {np.shape(action)}")
-        if not np.all(np.isfinite(values)):
-            raise ValueError(f"action contains NaN or inf: {values.tolist()}. The policy has"
+                             f" {np.shape(action)}") from None
+        if not (math.isfinite(steer) and math.isfinite(throttle)):
+            raise ValueError(f"action contains NaN or inf: {[steer, throttle]}. The policy has"
                              " diverged; check its inputs and learning rate.")
-        steer, throttle = np.clip(values, -1.0, 1.0)
-        return float(steer), float(throttle)
+        return min(max(steer, -1.0), 1.0), min(max(throttle, -1.0), 1.0)
 
     def _apply_reading(self, reading: EgoReading, moved_from: EgoState | None) -> None:
         """Adopt SUMO's view of the ego and locate it on a lane."""
         self.ego = reading.state
         if moved_from is not None:
             self.distance += math.hypot(self.ego.x - moved_from.x, self.ego.y - moved_from.y)
+        previous_lane = self.lane
         lane = self.network.lanes.get(reading.lane_id)
         if lane is not None:  # SUMO's lane and position are of the front bumper
             front_s = lane.geometric_pos(reading.lane_pos)
@@ -198,14 +236,39 @@ class LaneFollowEnv(gym.Env):
         self.lane = lane
         self.lane_heading = lane.heading_at(self.lane_s)
         self.heading_error = wrap_angle(self.ego.yaw - self.lane_heading)
-        self._collision_with = reading.colliders
+        self.nearby_ids, self.nearby = reading.nearby_ids, reading.nearby
+        self._collision_with = self._colliders(reading)
+        self._red_light_now = (self._check_red_lights and moved_from is not None
+                               and self._entered_on_red(previous_lane, lane))
+        self.red_lights += self._red_light_now
 
-    def _infraction(self, reading: EgoReading) -> str | None:
+    def _colliders(self, reading: EgoReading) -> tuple[str, ...]:
+        """Vehicles touching the ego: SUMO's collisions and our own footprint test (SUMO
+        can miss a vehicle that moveToXY places into another)."""
+        if not reading.nearby_ids:
+            return reading.colliders
+        ego = self.ego
+        touching = overlapping((ego.x, ego.y, ego.yaw, self.limits.length, self.limits.width),
+                               reading.nearby_ids, reading.nearby)
+        return tuple(dict.fromkeys(reading.colliders + touching))
+
+    def _entered_on_red(self, previous: Lane | None, lane: Lane) -> bool:
+        """True when the ego just left a normal lane into its junction on a red signal."""
+        if previous is None or previous.internal or lane is previous:
+            return False
+        moves = [move for move in self.network.outgoing.get(previous.id, ()) if move.tls]
+        if not moves:
+            return False
+        taken = [move for move in moves if lane.id == move.to_lane or lane.id in move.via_lanes]
+        return all(self._sim.signal_state(move.tls, move.tls_index) == "r"
+                   for move in taken or moves)
+
+    def _infraction(self) -> str | None:
         """The first infraction this step, or None."""
         term = self.config["termination"]
         if not self._area.contains(self._footprint()):
             return "off_road"
-        if reading.colliders:
+        if self._collision_with:
             return "collision"
         if self.lane is not None and not self.lane.internal:  # junction lanes overlap
             against = abs(self.heading_error) > math.pi / 2
@@ -216,32 +279,31 @@ class LaneFollowEnv(gym.Env):
         self._stuck_steps = self._stuck_steps + 1 if crawling else 0
         if self._stuck_steps >= self._steps_for(term["stuck_timeout"]):
             return "stuck"
-        return None
+        return "red_light" if self._red_light_now else None
 
     def _steps_for(self, seconds: float) -> int:
         """Whole steps in ``seconds`` [s] (rounded, so 5 s at 0.1 s is exactly 50)."""
         return round(seconds / self.dt)
 
     def _footprint(self) -> Polygon:
-        """The ego's rectangle in world coordinates."""
+        """The ego's rectangle in world coordinates (plain floats: this runs every step)."""
         ego, half_l, half_w = self.ego, self.limits.length / 2, self.limits.width / 2
         c, s = math.cos(ego.yaw), math.sin(ego.yaw)
-        corners = [(ego.x + dx * c - dy * s, ego.y + dx * s + dy * c)
-                   for dx, dy in ((half_l, half_w), (half_l, -half_w), (-half_l, -half_w),
-                                  (-half_l, half_w))]
-        return Polygon(corners)
+        return Polygon([(ego.x + dx * c - dy * s, ego.y + dx * s + dy * c)
+                        for dx, dy in ((half_l, half_w), (half_l, -half_w), (-half_l, -half_w),
+                                       (-half_l, half_w))])
 
     def _rewards(self, previous: EgoState, terminated: bool) -> dict[str, float]:
         """Named reward terms; the config's ``reward.weights`` has a weight per name.
         On the step an infraction ends the episode only the ``infraction`` term counts."""
         if terminated:
-            return {"progress": 0.0, "live": 0.0, "infraction": 1.0}
+            return {"progress": 0.0, "live": 0.0, "infraction": 1.0, "red_light": 0.0}
         along = ((self.ego.x - previous.x) * math.cos(self.lane_heading)
                  + (self.ego.y - previous.y) * math.sin(self.lane_heading))
         fast = abs(self.ego.speed) > self.config["reward"]["v_target"]
         crawling = abs(self.ego.speed) < self.config["termination"]["stuck_speed"]
         return {"progress": 0.0 if fast else max(along, 0.0), "live": float(crawling),
-                "infraction": 0.0}
+                "infraction": 0.0, "red_light": float(self._red_light_now)}
 
     def _weighted(self, terms: dict[str, float]) -> float:
         weights = self.config["reward"]["weights"]
@@ -252,6 +314,8 @@ class LaneFollowEnv(gym.Env):
             "rewards": terms,
             "infraction": infraction,
             "collision_with": self._collision_with[0] if self._collision_with else None,
+            "red_light": self._red_light_now,  # entered a junction on red this step
+            "red_lights": self.red_lights,  # this episode so far
             "distance": self.distance,  # [m]
             "speed": self.ego.speed,  # [m/s]
             "lateral_offset": self.lateral_offset,  # [m]
@@ -271,8 +335,9 @@ class LaneFollowEnv(gym.Env):
                                          self.limits.length, self.limits.width))
         camera, birdseye = self._viewer
         ego = self.ego
-        frame = np.concatenate([camera.render(ego.x, ego.y, ego.yaw),
-                                birdseye.render(ego.x, ego.y, ego.yaw)], axis=1)
+        vehicles = (self.nearby_ids, self.nearby)
+        frame = np.concatenate([camera.render(ego.x, ego.y, ego.yaw, vehicles),
+                                birdseye.render(ego.x, ego.y, ego.yaw, vehicles)], axis=1)
         hud = np.full((28, frame.shape[1], 3), 20, np.uint8)
         text = (f"v {ego.speed * 3.6:5.1f} km/h  steer {self._last_action[0]:+.2f}  "
                 f"thr {self._last_action[1]:+.2f}  r {self._last_reward:+.2f}  "

@@ -15,6 +15,7 @@ from shapely.geometry import LineString
 from shapely.ops import substring
 
 from urbandrive.sim.network import Lane, Network, NetworkError
+from urbandrive.render.vehicles import draw_footprints
 
 GRASS = (72, 118, 58)
 ROAD = (78, 78, 82)
@@ -166,20 +167,28 @@ class BirdseyeView:
 
     def view_to_raster(self, x: float, y: float, yaw: float) -> np.ndarray:
         """2x3 matrix mapping view pixels (col, row) to raster pixels, for the ego pose."""
+        return (self.raster.world_to_pixel_matrix() @ self.view_to_world(x, y, yaw))[:2]
+
+    def view_to_world(self, x: float, y: float, yaw: float) -> np.ndarray:
+        """3x3 matrix mapping view pixels (col, row) to world [m], for the ego pose."""
         fx, fy = math.cos(yaw), math.sin(yaw)  # forward (up in the view)
         rx, ry = fy, -fx  # right of the heading
         m = self.m_per_px
         # world = ego + (col - c0) * m * right + (r0 - row) * m * forward
-        world = np.array([[m * rx, -m * fx, x - m * (rx * self.ego_col - fx * self.ego_row)],
-                          [m * ry, -m * fy, y - m * (ry * self.ego_col - fy * self.ego_row)],
-                          [0.0, 0.0, 1.0]])
-        return (self.raster.world_to_pixel_matrix() @ world)[:2]
+        return np.array([[m * rx, -m * fx, x - m * (rx * self.ego_col - fx * self.ego_row)],
+                         [m * ry, -m * fy, y - m * (ry * self.ego_col - fy * self.ego_row)],
+                         [0.0, 0.0, 1.0]])
 
-    def render(self, x: float, y: float, yaw: float) -> np.ndarray:
-        """(H, W, 3) uint8 view of the town around the ego centre (x, y) [m], yaw [rad]."""
+    def render(self, x: float, y: float, yaw: float,
+               vehicles: tuple[tuple[str, ...], np.ndarray] | None = None) -> np.ndarray:
+        """(H, W, 3) uint8 view of the town around the ego centre (x, y) [m], yaw [rad],
+        with the footprints of other ``vehicles`` (ids, boxes as in the camera)."""
         view = cv2.warpAffine(self.raster.image, self.view_to_raster(x, y, yaw), self.size,
                               flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                               borderMode=cv2.BORDER_CONSTANT, borderValue=GRASS)
+        if vehicles is not None and len(vehicles[0]):
+            world_to_view = np.linalg.inv(self.view_to_world(x, y, yaw))[:2]
+            draw_footprints(view, world_to_view, *vehicles)
         cv2.fillPoly(view, [self._ego_box], EGO, cv2.LINE_AA, _SHIFT)
         return view
 

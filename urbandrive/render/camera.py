@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from urbandrive.render.birdseye import GRASS, TownRaster
+from urbandrive.render.vehicles import VehiclePainter
 
 SKY_TOP = np.array([92, 140, 205], np.float32)
 SKY_HORIZON = np.array([178, 198, 220], np.float32)
@@ -79,6 +80,9 @@ class FrontCamera:
                               [0.0, 1.0, self._first_ground_row * self.k],
                               [0.0, 0.0, 1.0]])  # the warp starts at the first ground row
         self._image_to_vehicle = np.linalg.inv(self._vehicle_to_image()) @ row_shift
+        self._rotation, self._lens = self._mount()
+        self._painter = VehiclePainter(spec.intrinsics(), (spec.width, spec.height), HAZE,
+                                       spec.fade_start, spec.fade_end)
 
     def _sky_and_haze(self) -> tuple[int, np.ndarray, np.ndarray]:
         """Per output row: ground gain and a constant (sky + haze) image, and the first row
@@ -112,16 +116,43 @@ class FrontCamera:
         last = self.spec.height - int(np.argmin(plain[::-1])) if not plain.all() else 0
         return slice(self._first_ground_row, max(last, self._first_ground_row))
 
-    def _vehicle_to_image(self) -> np.ndarray:
-        """3x3 homography: ground point in the vehicle frame (x forward, y left) [m] ->
-        supersampled image pixel. Constant for a camera rigidly mounted on the car."""
+    def _mount(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rotation from the vehicle frame (x forward, y left, z up) to camera axes (x right,
+        y down, z forward), and the lens position in the vehicle frame [m]."""
         spec = self.spec
         forward, left, up = np.eye(3)
         cp, sp = math.cos(self._pitch), math.sin(self._pitch)
         rotation = np.stack([-left, -sp * forward - cp * up, cp * forward - sp * up])
-        centre = np.array([spec.offset_x, spec.offset_y, spec.mount_height])
+        return rotation, np.array([spec.offset_x, spec.offset_y, spec.mount_height])
+
+    def _vehicle_to_image(self) -> np.ndarray:
+        """3x3 homography: ground point in the vehicle frame (x forward, y left) [m] ->
+        supersampled image pixel. Constant for a camera rigidly mounted on the car."""
+        rotation, centre = self._mount()
         translation = -rotation @ centre
         return self._intrinsics @ np.column_stack([rotation[:, 0], rotation[:, 1], translation])
+
+    def world_to_camera(self, x: float, y: float, yaw: float) -> tuple[np.ndarray, np.ndarray]:
+        """3x4 map from world points [m] to camera coordinates (x right, y down, z forward)
+        [m] for the vehicle centre (x, y) and yaw, and the lens position in the world."""
+        rotation, centre = self._rotation, self._lens
+        c, s = math.cos(yaw), math.sin(yaw)
+        world_to_vehicle = np.array([[c, s, 0.0, -c * x - s * y - centre[0]],
+                                     [-s, c, 0.0, s * x - c * y - centre[1]],
+                                     [0.0, 0.0, 1.0, -centre[2]]])  # lens at the origin
+        lens = np.array([x + centre[0] * c - centre[1] * s, y + centre[0] * s + centre[1] * c,
+                         centre[2]])
+        return rotation @ world_to_vehicle, lens
+
+    def project(self, x: float, y: float, yaw: float, points: np.ndarray) -> np.ndarray:
+        """(M, 2) output pixel coordinates (col, row) of world points (M, 3) [m]; points
+        behind the lens come out as nan."""
+        matrix, _ = self.world_to_camera(x, y, yaw)
+        camera = np.asarray(points, np.float64) @ matrix[:, :3].T + matrix[:, 3]
+        pixels = camera @ self.spec.intrinsics().T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = pixels[:, :2] / pixels[:, 2:3]
+        return np.where(camera[:, 2:3] > 0, uv, np.nan)
 
     def homography(self, x: float, y: float, yaw: float) -> np.ndarray:
         """3x3 homography: raster pixel -> (supersampled) image pixel, for the ego pose."""
@@ -137,8 +168,10 @@ class FrontCamera:
                                       [0.0, 0.0, 1.0]])
         return vehicle_to_raster @ self._image_to_vehicle
 
-    def render(self, x: float, y: float, yaw: float) -> np.ndarray:
-        """(H, W, 3) uint8 RGB front view for the vehicle centre (x, y) [m] and yaw [rad]."""
+    def render(self, x: float, y: float, yaw: float,
+               vehicles: tuple[tuple[str, ...], np.ndarray] | None = None) -> np.ndarray:
+        """(H, W, 3) uint8 RGB front view for the vehicle centre (x, y) [m] and yaw [rad],
+        with other ``vehicles`` (ids, boxes as rows of ``sim.sumo.NEARBY_COLUMNS``)."""
         spec = self.spec
         frame = np.empty((spec.height, spec.width, 3), np.uint8)
         frame[: self._first_ground_row] = self._sky
@@ -152,6 +185,9 @@ class FrontCamera:
                                     interpolation=cv2.INTER_AREA)
             frame[self._first_ground_row:] = ground
             self._apply_haze(frame)
+        if vehicles is not None and len(vehicles[0]):
+            matrix, lens = self.world_to_camera(x, y, yaw)
+            self._painter.draw(frame, matrix, lens, *vehicles)
         return frame
 
     def _apply_haze(self, frame: np.ndarray) -> None:

@@ -13,6 +13,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import networkx as nx
 import numpy as np
 import shapely
 import sumolib
@@ -80,6 +81,8 @@ class Connection:
     to_lane: str
     via_lanes: tuple[str, ...]  # junction-internal lanes in driving order (maybe none)
     direction: str  # SUMO's: s straight, l/r left/right, L/R sharp, t turnaround
+    tls: str = ""  # id of the traffic light controlling this move, "" if none
+    tls_index: int = -1  # the move's index in that light's state string
 
 
 @dataclass(eq=False)
@@ -98,10 +101,22 @@ class Network:
     crossings: list[Lane]  # pedestrian crossings over the road, for rendering
     edge_lanes: dict[str, list[str]]  # normal drivable edge -> lane ids by index
     opposite_edge: dict[str, str]  # edge -> edge between the same junctions, reversed
-    spawn_lanes: list[str] = field(default_factory=list)
+    lefthand: bool = False  # the net drives on the left
+    spawn_lanes: list[str] = field(default_factory=list)  # largest strongly connected part
+    component_sizes: list[int] = field(default_factory=list)  # lanes per strongly connected
+    #                                                           part, largest first
     _lane_ids: list[str] = field(default_factory=list, repr=False)
     _lane_tree: shapely.STRtree | None = field(default=None, repr=False)
     _area_cache: dict[float, PreparedGeometry] = field(default_factory=dict, repr=False)
+
+    @property
+    def has_traffic_lights(self) -> bool:
+        return any(move.tls for moves in self.outgoing.values() for move in moves)
+
+    @property
+    def spawn_edges(self) -> list[str]:
+        """Normal edges of the largest strongly connected part, where traffic departs."""
+        return sorted({self.lanes[lane_id].edge_id for lane_id in self.spawn_lanes})
 
     @property
     def drivable_km(self) -> float:
@@ -172,17 +187,18 @@ def load_network(net: str | Path, vclass: str = "passenger") -> Network:
 
 @functools.lru_cache(maxsize=8)
 def _load_cached(path: Path, sha256: str, vclass: str) -> Network:
-    _check_is_net_file(path)
+    root = _check_is_net_file(path)
     try:
         net = sumolib.net.readNet(str(path), withInternal=True)
     except Exception as exc:  # noqa: BLE001 - sumolib raises SAX, OS, value errors alike
         raise NetworkError(f"could not read SUMO network {path}: {exc}. Is the file complete?"
                            " Rebuild it with netconvert.") from None
-    return _build_network(net, path, sha256, vclass)
+    return _build_network(net, path, sha256, vclass,
+                          lefthand=root.get("lefthand", "false").lower() == "true")
 
 
-def _check_is_net_file(path: Path) -> None:
-    """Raise NetworkError unless the file's root XML element is ``<net>``."""
+def _check_is_net_file(path: Path) -> dict[str, str]:
+    """The root ``<net>`` element's attributes; NetworkError if the root is not ``<net>``."""
     opener = gzip.open if _is_gzip(path) else open
     try:
         with opener(path, "rb") as handle:
@@ -191,7 +207,7 @@ def _check_is_net_file(path: Path) -> None:
                     raise NetworkError(
                         f"{path} is not a SUMO network: its root element is <{element.tag}>,"
                         " not <net>. Pass a .net.xml built by netconvert or netgenerate.")
-                return
+                return dict(element.attrib)
     except (ET.ParseError, OSError, EOFError) as exc:
         raise NetworkError(f"{path} is not a readable SUMO network ({exc}). Pass a complete"
                            " .net.xml or .net.xml.gz built by netconvert.") from None
@@ -203,7 +219,8 @@ def _is_gzip(path: Path) -> bool:
         return handle.read(2) == b"\x1f\x8b"
 
 
-def _build_network(net: sumolib.net.Net, path: Path, sha256: str, vclass: str) -> Network:
+def _build_network(net: sumolib.net.Net, path: Path, sha256: str, vclass: str,
+                   lefthand: bool) -> Network:
     lanes = _drivable_lanes(net, vclass)
     if not any(not lane.internal for lane in lanes.values()):
         raise NetworkError(
@@ -221,9 +238,28 @@ def _build_network(net: sumolib.net.Net, path: Path, sha256: str, vclass: str) -
         crossings=_pedestrian_lanes(net, function="crossing"),
         edge_lanes=edge_lanes,
         opposite_edge=_opposite_edges(net, edge_lanes),
+        lefthand=lefthand,
     )
-    network.spawn_lanes = [i for i, lane in lanes.items() if not lane.internal]
+    components = strongly_connected_lanes(network)
+    network.component_sizes = [len(part) for part in components]
+    network.spawn_lanes = sorted(components[0])
     return network
+
+
+def strongly_connected_lanes(network: Network) -> list[set[str]]:
+    """Normal drivable lanes grouped into strongly connected parts, largest first. A car
+    can reach every lane of its part from every other: along connections through
+    junctions, and by changing lanes within an edge."""
+    graph = nx.DiGraph()
+    graph.add_nodes_from(network.outgoing)
+    for lane_id, moves in network.outgoing.items():
+        graph.add_edges_from((lane_id, move.to_lane) for move in moves)
+    for lane_ids in network.edge_lanes.values():
+        for right, left in zip(lane_ids, lane_ids[1:]):
+            graph.add_edges_from([(right, left), (left, right)])
+    parts = sorted(nx.strongly_connected_components(graph), key=lambda part: (-len(part),
+                                                                              min(part)))
+    return [set(part) for part in parts]
 
 
 def _make_lane(lane: sumolib.net.lane.Lane, drivable: bool) -> Lane | None:
@@ -284,7 +320,8 @@ def _connections(net: sumolib.net.Net, lanes: dict[str, Lane]) -> dict[str, list
             to_id = conn.getToLane().getID()
             via = _via_chain(net, conn.getViaLaneID(), to_id)
             if to_id in lanes and all(v in lanes for v in via):
-                moves.append(Connection(to_id, via, conn.getDirection()))
+                moves.append(Connection(to_id, via, conn.getDirection(), conn.getTLSID() or "",
+                                        int(conn.getTLLinkIndex())))
         outgoing[lane_id] = moves
     return outgoing
 

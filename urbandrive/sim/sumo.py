@@ -8,17 +8,24 @@ then refuses to step with a message that points to ``SubprocVecEnv``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import libsumo
+import numpy as np
+from libsumo import constants as tc
 
 from urbandrive.sim.ego import EgoState, VehicleLimits, sumo_angle_to_yaw, yaw_to_sumo_angle
 
 EGO_ID = "ego"
 EGO_TYPE = "urbandrive_ego"
 EGO_ROUTE = "urbandrive_ego_route"
+TRAFFIC_TYPE = "urbandrive_traffic"
+NEARBY_COLUMNS = ("x", "y", "yaw", "speed", "length", "width", "height")  # EgoReading.nearby
+_NEARBY_VARS = (tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_LENGTH, tc.VAR_WIDTH,
+                tc.VAR_HEIGHT)
+NO_NEARBY = np.zeros((0, len(NEARBY_COLUMNS)))
 INVALID = -(2**30) + 1  # values at or below this are SUMO's "no value" markers
 MATCH_RADIUS = 5.0  # [m] moveToXY maps the ego to lanes this close (SUMO's default 100 m
 #                     costs ~8x more); farther off the ego is off every lane
@@ -39,17 +46,22 @@ class EgoReading:
     lane_pos: float  # [m] SUMO lane position of the front bumper; nan without a lane
     lateral: float  # [m] SUMO lateral offset from the lane centre; nan without a lane
     colliders: tuple[str, ...]  # ids of vehicles SUMO saw colliding with the ego this step
+    nearby_ids: tuple[str, ...] = ()  # other vehicles within the sense range
+    nearby: np.ndarray = field(default_factory=lambda: NO_NEARBY)  # (N, 7) rows of NEARBY_COLUMNS: centre x, y [m],
+    #                                 yaw [rad], speed [m/s], length, width, height [m]
 
 
 class SumoSim:
     """A headless SUMO simulation of one net with one externally driven ego vehicle."""
 
     def __init__(self, net_path: Path, step_length: float, collision_check: bool = True,
-                 time_to_teleport: float = -1.0) -> None:
+                 time_to_teleport: float = -1.0, sense_range: float = 80.0) -> None:
         self.net_path = Path(net_path)
         self.step_length = step_length  # [s]
         self.collision_check = collision_check
         self.time_to_teleport = time_to_teleport  # [s]
+        self.sense_range = sense_range  # [m] other vehicles this close are reported
+        self._others = False  # any vehicle besides the ego was added (then sense them)
         self._running = False
         self._ego_length = 0.0  # [m]
 
@@ -87,7 +99,8 @@ class SumoSim:
                 "--xml-validation", "never", "--duration-log.disable", "true",
                 "--time-to-teleport", f"{self.time_to_teleport}"]
         if self.collision_check:
-            args += ["--collision.action", "warn", "--collision.check-junctions", "true"]
+            args += ["--collision.action", "warn"]  # on lanes; in junctions the env's own
+            #                                           footprint test covers the ego
         else:
             args += ["--collision.action", "none"]
         return args
@@ -116,6 +129,8 @@ class SumoSim:
         libsumo.vehicle.add(EGO_ID, EGO_ROUTE, typeID=EGO_TYPE, departSpeed="0")
         libsumo.vehicle.setSpeedMode(EGO_ID, 0)  # no SUMO safety checks on the ego's speed
         libsumo.vehicle.setLaneChangeMode(EGO_ID, 0)
+        self._others = False
+        libsumo.vehicletype.copy("DEFAULT_VEHTYPE", TRAFFIC_TYPE)
         self._ego_length = libsumo.vehicletype.getLength(EGO_TYPE)
         return VehicleLimits(
             length=self._ego_length,
@@ -154,12 +169,41 @@ class SumoSim:
         lateral = libsumo.vehicle.getLateralLanePosition(EGO_ID) if lane_id else math.nan
         if lateral <= INVALID:
             lane_id, lane_pos, lateral = "", math.nan, math.nan
+        ids, nearby = self._nearby()
         return EgoReading(
             state=EgoState(front_x - half * math.cos(yaw), front_y - half * math.sin(yaw),
                            yaw, speed),
             lane_id=lane_id, lane_pos=lane_pos, lateral=lateral,
             colliders=self._ego_colliders() if self.collision_check else (),
+            nearby_ids=ids, nearby=nearby,
         )
+
+    def _sense_others(self) -> None:
+        """Subscribe to the vehicles around the ego, once the first other one is added (an
+        empty town skips the subscription's cost)."""
+        if not self._others:
+            libsumo.vehicle.subscribeContext(EGO_ID, tc.CMD_GET_VEHICLE_VARIABLE,
+                                             self.sense_range, _NEARBY_VARS)
+            self._others = True
+
+    def _nearby(self) -> tuple[tuple[str, ...], np.ndarray]:
+        """Other vehicles within the sense range, from the ego's context subscription."""
+        if not self._others:
+            return (), NO_NEARBY
+        found = libsumo.vehicle.getContextSubscriptionResults(EGO_ID)
+        if len(found) <= 1:
+            return (), NO_NEARBY
+        ids, rows = [], []
+        for vehicle_id, values in found.items():
+            if vehicle_id == EGO_ID:
+                continue
+            (front_x, front_y), angle = values[tc.VAR_POSITION], values[tc.VAR_ANGLE]
+            yaw, length = sumo_angle_to_yaw(angle), values[tc.VAR_LENGTH]
+            ids.append(vehicle_id)
+            rows.append((front_x - 0.5 * length * math.cos(yaw),
+                         front_y - 0.5 * length * math.sin(yaw), yaw, values[tc.VAR_SPEED],
+                         length, values[tc.VAR_WIDTH], values[tc.VAR_HEIGHT]))
+        return tuple(ids), np.array(rows, dtype=np.float64)
 
     def _ego_colliders(self) -> tuple[str, ...]:
         others = []
@@ -169,6 +213,56 @@ class SumoSim:
             elif collision.victim == EGO_ID:
                 others.append(collision.collider)
         return tuple(others)
+
+
+    # -- other vehicles --------------------------------------------------------------
+    def add_traffic_vehicle(self, vehicle_id: str, from_edge: str, to_edge: str) -> bool:
+        """Add a background vehicle on SUMO's fastest route between two edges, inserted at
+        a random free spot of ``from_edge``. False when no route connects them."""
+        self._require_running()
+        route = libsumo.simulation.findRoute(from_edge, to_edge, vType=TRAFFIC_TYPE)
+        if len(route.edges) < 1:
+            return False
+        self._sense_others()
+        libsumo.route.add(f"{vehicle_id}_route", list(route.edges))
+        libsumo.vehicle.add(vehicle_id, f"{vehicle_id}_route", typeID=TRAFFIC_TYPE,
+                            departLane="best", departPos="random_free", departSpeed="max")
+        return True
+
+    def add_vehicle_at(self, vehicle_id: str, lane_id: str, pos: float, speed: float,
+                       hold_speed: bool = False) -> None:
+        """Add a vehicle at SUMO lane position ``pos`` [m] of ``lane_id``, driving at
+        ``speed`` [m/s] (and kept at it when ``hold_speed``), for scenarios and tests."""
+        self._require_running()
+        edge_id, _, index = lane_id.rpartition("_")
+        self._sense_others()
+        libsumo.route.add(f"{vehicle_id}_route", [edge_id])
+        libsumo.vehicle.add(vehicle_id, f"{vehicle_id}_route", typeID=TRAFFIC_TYPE,
+                            departLane=index, departPos=f"{pos}", departSpeed=f"{speed}")
+        if hold_speed:
+            libsumo.vehicle.setSpeed(vehicle_id, speed)
+
+    def remove_vehicle(self, vehicle_id: str) -> None:
+        """Take a vehicle out of the simulation (it counts as gone at once)."""
+        libsumo.vehicle.remove(vehicle_id)
+
+    def arrived_count(self) -> int:
+        """Vehicles that finished their route in the last step."""
+        return int(libsumo.simulation.getArrivedNumber())
+
+    def traffic_count(self) -> int:
+        """Other vehicles in the simulation, those waiting to be inserted included."""
+        self._require_running()
+        return (libsumo.vehicle.getIDCount() - 1 + len(libsumo.simulation.getPendingVehicles()))
+
+    def vehicle_speed(self, vehicle_id: str) -> float:
+        """Current speed of any vehicle [m/s]."""
+        return float(libsumo.vehicle.getSpeed(vehicle_id))
+
+    def signal_state(self, tls_id: str, link_index: int) -> str:
+        """The signal of one traffic-light link now: a character of SUMO's state string
+        ('r' red, 'y' yellow, 'g'/'G' green, ...)."""
+        return libsumo.trafficlight.getRedYellowGreenState(tls_id)[link_index]
 
 
 def _libsumo_is_loaded() -> bool:

@@ -1,0 +1,114 @@
+"""Background traffic: how many SUMO vehicles, where they depart and where they head.
+
+SUMO drives them (car following, right of way, lane changes, traffic lights). This
+module only decides the trips, from the env's ``np_random``, and keeps the count up:
+a vehicle that arrives, or that the env removes, is replaced at once by a new one on
+a fresh random trip. Trips start and end on the net's largest strongly connected part.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from urbandrive.sim.network import Network
+from urbandrive.sim.sumo import SumoSim
+
+TRIP_TRIES = 10  # random (from, to) pairs tried before a vehicle is skipped this step
+SPAWN_CLEARANCE = 12.0  # [m] at reset, traffic this close to the ego's centre is removed
+
+
+def traffic_count(config: dict, network: Network) -> int:
+    """The number of background vehicles ``config["traffic"]`` asks for on ``network``."""
+    vehicles = config["traffic"]["vehicles"]
+    if vehicles == "auto":
+        return int(round(config["traffic"]["density"] * network.drivable_km))
+    return int(vehicles)
+
+
+class BackgroundTraffic:
+    """Keeps ``count`` SUMO vehicles on random trips in the simulation."""
+
+    def __init__(self, sim: SumoSim, network: Network, count: int) -> None:
+        self.sim = sim
+        self.count = count
+        self._edges = network.spawn_edges
+        lengths = np.array([network.lanes[network.edge_lanes[e][0]].length for e in self._edges])
+        self._weights = lengths / lengths.sum()
+        self._serial = 0  # vehicle ids are "traffic.<serial>", never reused in one sim
+        self._full = False  # the last top-up reached ``count``
+
+    def restart(self) -> None:
+        """Forget the old simulation's vehicles (call after the simulation restarts)."""
+        self._serial = 0
+        self._full = False
+
+    def note_removed(self) -> None:
+        """The env took a vehicle out; the next top-up replaces it."""
+        self._full = False
+
+    def top_up(self, rng: np.random.Generator, avoid_edge: str) -> int:
+        """Add vehicles until ``count`` are in the simulation; return how many were added.
+        New vehicles never depart on ``avoid_edge`` (the ego's)."""
+        if self.count <= 0 or (self._full and self.sim.arrived_count() == 0):
+            return 0
+        missing = max(self.count - self.sim.traffic_count(), 0)
+        added = sum(self._add_one(rng, avoid_edge) for _ in range(missing))
+        self._full = added == missing
+        return added
+
+    def _add_one(self, rng: np.random.Generator, avoid_edge: str) -> bool:
+        if len(self._edges) < 2:
+            return False
+        for _ in range(TRIP_TRIES):
+            start, end = rng.choice(len(self._edges), size=2, replace=False, p=self._weights)
+            if self._edges[start] == avoid_edge:
+                continue
+            vehicle_id = f"traffic.{self._serial}"
+            self._serial += 1
+            if self.sim.add_traffic_vehicle(vehicle_id, self._edges[start], self._edges[end]):
+                return True
+        return False
+
+
+def box_corners(x: float, y: float, yaw: float, length: float, width: float) -> np.ndarray:
+    """(4, 2) corners [m] of a rectangle centred on (x, y), ``length`` along ``yaw``."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    half_l, half_w = length / 2, width / 2
+    local = np.array([[half_l, half_w], [half_l, -half_w], [-half_l, -half_w],
+                      [-half_l, half_w]])
+    return local @ np.array([[c, s], [-s, c]]) + (x, y)
+
+
+def _separated(a: np.ndarray, b: np.ndarray) -> bool:
+    """True when an edge normal of rectangle ``a`` separates it from ``b`` (SAT)."""
+    for i in (0, 1):
+        edge = a[i + 1] - a[i]
+        normal = np.array([-edge[1], edge[0]])
+        pa, pb = a @ normal, b @ normal
+        if pa.max() < pb.min() or pb.max() < pa.min():
+            return True
+    return False
+
+
+def overlapping(ego: tuple[float, float, float, float, float], ids: Sequence[str],
+                nearby: np.ndarray) -> tuple[str, ...]:
+    """Ids of the vehicles in ``nearby`` (rows as ``EgoReading.nearby``) whose footprint
+    overlaps the ego's, given as (x, y, yaw, length, width) [m, m, rad, m, m]."""
+    if len(ids) == 0:
+        return ()
+    ex, ey, _yaw, ego_length, ego_width = ego
+    ego_radius = 0.5 * math.hypot(ego_length, ego_width)
+    ego_corners = None
+    hits = []
+    for vehicle_id, (x, y, yaw, _speed, length, width, _height) in zip(ids, nearby.tolist()):
+        if math.hypot(x - ex, y - ey) >= ego_radius + 0.5 * math.hypot(length, width):
+            continue  # bounding circles apart: cheap rejection of almost every vehicle
+        if ego_corners is None:
+            ego_corners = box_corners(*ego)
+        other = box_corners(x, y, yaw, length, width)
+        if not (_separated(ego_corners, other) or _separated(other, ego_corners)):
+            hits.append(vehicle_id)
+    return tuple(hits)
