@@ -57,18 +57,12 @@ import stats  # noqa: E402  (sibling module: analysis helpers)
 
 def tool(name: str) -> str:
     """Locate a SUMO binary: PATH first, then the eclipse-sumo wheel's bin/."""
-    found = shutil.which(name)
-    if found:
-        return found
-    try:
-        import sumo  # eclipse-sumo wheel
+    from urbandrive.nets import sumo_tool
 
-        cand = Path(sumo.SUMO_HOME) / "bin" / name
-        if cand.exists():
-            return str(cand)
-    except ImportError:
-        pass
-    sys.exit(f"cannot find {name}: activate the venv (eclipse-sumo) or put SUMO's bin/ on PATH")
+    try:
+        return sumo_tool(name)
+    except FileNotFoundError as exc:
+        sys.exit(str(exc))
 
 
 NETGENERATE = tool("netgenerate")

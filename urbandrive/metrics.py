@@ -23,6 +23,7 @@ class EpisodeRecord:
     reason: str  # an infraction name, or "time_limit"
     lateral_rmse: float  # [m] lane-centre error
     wall_time: float  # [s]
+    red_lights: int = 0  # junctions entered on red (counted, ends the episode only if set)
 
     @property
     def success(self) -> bool:
@@ -60,7 +61,8 @@ class EpisodeTracker:
             mean_speed=self._speed_sum / self._steps,
             reason=info.get("reason") or ("time_limit" if truncated else "unknown"),
             lateral_rmse=math.sqrt(self._lateral_sq / self._steps),
-            wall_time=time.perf_counter() - self._start)
+            wall_time=time.perf_counter() - self._start,
+            red_lights=int(info.get("red_lights", 0)))
         self.reset()
         return record
 
@@ -72,6 +74,7 @@ def summarize(records: list[EpisodeRecord]) -> dict[str, Any]:
     returns = np.array([r.episode_return for r in records])
     km = sum(r.distance for r in records) / 1000.0
     counts = {name: sum(r.reason == name for r in records) for name in INFRACTIONS}
+    counts["red_light"] = sum(r.red_lights for r in records)  # every pass, ending or not
     return {
         "episodes": len(records),
         "return_mean": float(returns.mean()),

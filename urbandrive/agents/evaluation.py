@@ -32,11 +32,15 @@ def load_agent(run: RunDir):
 
 
 def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int,
-                 video: str | Path | None = None) -> list[EpisodeRecord]:
-    """Episodes of a trained agent with deterministic actions; episode i uses seed+i."""
+                 video: str | Path | None = None,
+                 traffic: int | str | None = None) -> list[EpisodeRecord]:
+    """Episodes of a trained agent with deterministic actions; episode i uses seed+i.
+    ``net`` and ``traffic`` (vehicles, or "auto") replace the run's own settings."""
     run = RunDir(run_path)
     model, config = load_agent(run)
     env_config = {**config["env"], **({"net": net} if net else {})}
+    if traffic is not None:
+        env_config["traffic"] = {**env_config.get("traffic", {}), "vehicles": traffic}
     env = LaneFollowEnv(**env_config, render_mode="rgb_array" if video else None)
     if env.observation_space.shape != model.observation_space.shape and \
             env.observation_space.shape[::-1] != model.observation_space.shape[::-1]:
@@ -49,9 +53,12 @@ def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int
 
 
 def evaluate_scripted(net: str, episodes: int, seed: int, overrides: dict | None = None,
-                      video: str | Path | None = None) -> list[EpisodeRecord]:
+                      video: str | Path | None = None,
+                      traffic: int | str | None = None) -> list[EpisodeRecord]:
     """Episodes of the noise-free scripted driver."""
     overrides = dict(overrides or {})
+    if traffic is not None:
+        overrides["traffic"] = {**overrides.get("traffic", {}), "vehicles": traffic}
     observation = {**overrides.get("observation", {}), "type": "kinematics"}
     env = LaneFollowEnv(**{**overrides, "net": net, "observation": observation},
                         render_mode="rgb_array" if video else None)

@@ -24,7 +24,7 @@ from pathlib import Path
 from urbandrive.agents.evaluation import evaluate_run, evaluate_scripted, summary_row
 from urbandrive.agents.factory import worker_process_setup
 from urbandrive.agents.run import RunDir
-from urbandrive.cli import run_cli
+from urbandrive.cli import run_cli, traffic_arg
 from urbandrive.config import load_yaml_config
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import format_summary, summarize
@@ -41,6 +41,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--config", help="YAML env overrides (scripted driver only)")
+    parser.add_argument("--traffic", type=traffic_arg, metavar="N",
+                        help="background SUMO vehicles (a number, or 'auto' for the town's"
+                             " default density); default: as the run was trained")
     parser.add_argument("--video", help="write an MP4 (or .gif) of the episodes (one job only)")
     parser.add_argument("--out", help="write eval.json here")
     parser.add_argument("--csv", help="write the run x net matrix as CSV here")
@@ -95,9 +98,10 @@ def _evaluate_job(job: tuple[str, str | None], args: argparse.Namespace):
     name, net = job
     if name == "scripted":
         overrides = load_yaml_config(args.config) if args.config else None
-        records = evaluate_scripted(net, args.episodes, args.seed, overrides, args.video)
+        records = evaluate_scripted(net, args.episodes, args.seed, overrides, args.video,
+                                    args.traffic)
     else:
-        records = evaluate_run(name, net, args.episodes, args.seed, args.video)
+        records = evaluate_run(name, net, args.episodes, args.seed, args.video, args.traffic)
         net = net or RunDir(name).load_config()["env"]["net"]
     return name, net, records
 

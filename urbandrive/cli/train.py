@@ -24,7 +24,7 @@ import numpy as np
 
 from urbandrive.agents.run import RunDir
 from urbandrive.agents.train import agent_config, train_agent
-from urbandrive.cli import run_cli
+from urbandrive.cli import run_cli, traffic_arg
 from urbandrive.config import load_yaml_config
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import format_summary, summarize
@@ -80,6 +80,9 @@ def build_parser() -> argparse.ArgumentParser:
     agent.add_argument("--latent-extras", nargs="*", choices=["speed", "action"], default=[],
                        help="append these to the latent (the paper uses none)")
     agent.add_argument("--config", help="YAML file of env overrides")
+    agent.add_argument("--traffic", type=traffic_arg, metavar="N",
+                       help="background SUMO vehicles (a number, or 'auto' for the town's"
+                            " default density); default 0")
     agent.add_argument("--checkpoint-every", type=int, default=10, help="[episodes]")
     agent.add_argument("--out", help="run directory (default runs/<algo>_<obs>_<net>_s<seed>)")
     agent.add_argument("--resume", metavar="RUN", help="continue a run from its last checkpoint")
@@ -108,6 +111,8 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
     else:
         episodes = args.episodes if args.episodes is not None or args.steps else 100
         overrides = load_yaml_config(args.config) if args.config else {}
+        if args.traffic is not None:
+            overrides["traffic"] = {**overrides.get("traffic", {}), "vehicles": args.traffic}
         if args.latent_extras:
             overrides["observation"] = {**overrides.get("observation", {}),
                                         "latent_extras": args.latent_extras}

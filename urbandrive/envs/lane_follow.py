@@ -189,7 +189,6 @@ class LaneFollowEnv(gym.Env):
         close = [reading.nearby_ids[i] for i in np.flatnonzero(distance < SPAWN_CLEARANCE)]
         for vehicle_id in close:
             self._sim.remove_vehicle(vehicle_id)
-            self.traffic.note_removed()
         return bool(close)
 
     def _clear_episode(self) -> None:

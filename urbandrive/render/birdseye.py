@@ -14,8 +14,8 @@ import shapely
 from shapely.geometry import LineString
 from shapely.ops import substring
 
-from urbandrive.sim.network import Lane, Network, NetworkError
 from urbandrive.render.vehicles import draw_footprints
+from urbandrive.sim.network import Lane, Network, NetworkError
 
 GRASS = (72, 118, 58)
 ROAD = (78, 78, 82)
@@ -76,7 +76,8 @@ def build_town_raster(network: Network, px_per_m: float) -> TownRaster:
         _draw_crossing(raster, crossing)
     for edge_id, lane_ids in network.edge_lanes.items():
         _draw_edge_markings(raster, [network.lanes[i] for i in lane_ids],
-                            has_opposite=edge_id in network.opposite_edge)
+                            has_opposite=edge_id in network.opposite_edge,
+                            lefthand=network.lefthand)
     return raster
 
 
@@ -94,18 +95,20 @@ def _fill_geometry(raster: TownRaster, geometry: shapely.Geometry, color) -> Non
         cv2.fillPoly(raster.image, rings, color, cv2.LINE_AA, _SHIFT)
 
 
-def _draw_edge_markings(raster: TownRaster, lanes: list[Lane], has_opposite: bool) -> None:
-    """Edge lines, dashed dividers between same-direction lanes, and the centre line."""
+def _draw_edge_markings(raster: TownRaster, lanes: list[Lane], has_opposite: bool,
+                        lefthand: bool = False) -> None:
+    """Edge lines, dashed dividers between same-direction lanes, and the centre line.
+    Lane 0 is the outermost lane: the rightmost, or the leftmost in left-hand nets."""
     inset = MARK_WIDTH
-    rightmost, leftmost = lanes[0], lanes[-1]
-    _draw_line(raster, _offset(rightmost, -rightmost.width / 2 + inset), WHITE)
+    inward = -1.0 if lefthand else 1.0  # the side of lane 0 that faces the road centre
+    outer, inner = lanes[0], lanes[-1]
+    _draw_line(raster, _offset(outer, inward * (inset - outer.width / 2)), WHITE)
     for lane in lanes[:-1]:
-        for dash in _dashes(_offset(lane, lane.width / 2), DASH_ON, DASH_OFF):
+        for dash in _dashes(_offset(lane, inward * lane.width / 2), DASH_ON, DASH_OFF):
             _draw_line(raster, dash, WHITE)
-    if has_opposite:  # each direction paints its half: together a double centre line
-        _draw_line(raster, _offset(leftmost, leftmost.width / 2 - inset), YELLOW)
-    else:
-        _draw_line(raster, _offset(leftmost, leftmost.width / 2 - inset), WHITE)
+    # with an opposite edge each direction paints its half: together a double centre line
+    centre_colour = YELLOW if has_opposite else WHITE
+    _draw_line(raster, _offset(inner, inward * (inner.width / 2 - inset)), centre_colour)
 
 
 def _draw_crossing(raster: TownRaster, crossing: Lane) -> None:

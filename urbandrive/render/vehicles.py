@@ -21,7 +21,7 @@ _ONE = 1 << _SHIFT
 PALETTE = np.array([[200, 200, 205], [40, 60, 130], [150, 30, 30], [48, 48, 54],
                     [230, 230, 225], [90, 110, 90], [190, 150, 40], [110, 110, 120]],
                    np.float64)  # car paints, RGB
-LIGHT = np.array([0.45, 0.3, 0.84])  # towards the sun (world x, y, z), unit length
+LIGHT = (0.45, 0.3, 0.84)  # towards the sun (world x, y, z), unit length
 # corner k of a box: bit 0 set = back, bit 1 = right, bit 2 = top
 _CORNER_SIGNS = np.array([[fx, fy, fz] for fz in (0, 1) for fy in (1, -1) for fx in (1, -1)],
                          np.float64)  # (8, 3): +1 front/left/top, -1 back/right, 0 bottom
@@ -107,36 +107,37 @@ class VehiclePainter:
         local = _CORNER_SIGNS * (length / 2, width / 2, height)  # (8, 3) in the box frame
         camera = local @ (world_to_camera[:, :3] @ to_world).T + (
             world_to_camera[:, :3] @ (x, y, 0.0) + world_to_camera[:, 3])
+        cut = bool((camera[:, 2] < NEAR).any())
+        if not cut:  # all eight corners in front of the lens: project them once
+            projected = camera @ self.k.T
+            pixels = projected[:, :2] / projected[:, 2:3] * _ONE
         # the lens in the box frame decides which faces look towards it
         lx, ly = camera_position[0] - x, camera_position[1] - y
-        lens = (lx * c + ly * s, -lx * s + ly * c, camera_position[2])
-        facing = (lens[2] > height, lens[0] > length / 2, lens[0] < -length / 2,
-                  lens[1] > width / 2, lens[1] < -width / 2)
+        lens_x, lens_y = lx * c + ly * s, -lx * s + ly * c
+        facing = (camera_position[2] > height, lens_x > length / 2, lens_x < -length / 2,
+                  lens_y > width / 2, lens_y < -width / 2)
         fade = min(max((distance - self.fade_start) / self.fade_span, 0.0), 1.0)
         paint = (1 - fade) * vehicle_colour(vehicle_id)
-        cut = bool((camera[:, 2] < NEAR).any())
-        for face, normal, visible in zip(_FACES, _NORMALS, facing):
+        haze = fade * self.haze
+        for face, (nx, ny, nz), visible in zip(_FACES, _NORMALS.tolist(), facing, strict=False):
             if not visible:
                 continue
-            polygon = self._face_pixels(camera[face], cut)
+            polygon = self._clipped_pixels(camera[face]) if cut else pixels[face]
             if polygon is None:
                 continue
-            world_normal = (normal[0] * c - normal[1] * s, normal[0] * s + normal[1] * c,
-                            normal[2])
-            shade = 0.45 + 0.55 * max(float(np.dot(world_normal, LIGHT)), 0.0)
-            colour = paint * shade + fade * self.haze
-            cv2.fillConvexPoly(frame, np.round(polygon * _ONE).astype(np.int32),
-                               colour.tolist(), cv2.LINE_AA, _SHIFT)
+            light = (nx * c - ny * s) * LIGHT[0] + (nx * s + ny * c) * LIGHT[1] + nz * LIGHT[2]
+            colour = paint * (0.45 + 0.55 * max(light, 0.0)) + haze
+            cv2.fillConvexPoly(frame, np.round(polygon).astype(np.int32), colour.tolist(),
+                               cv2.LINE_AA, _SHIFT)
 
-    def _face_pixels(self, polygon: np.ndarray, cut: bool) -> np.ndarray | None:
-        """Pixels of a face given in camera coordinates, cut at the near plane when
-        ``cut``; None when nothing of it is in front of the lens."""
-        if cut:
-            polygon = _clip_near(polygon)
-            if len(polygon) < 3:
-                return None
+    def _clipped_pixels(self, polygon: np.ndarray) -> np.ndarray | None:
+        """Sub-pixel coordinates of a face (camera coordinates) cut at the near plane;
+        None when nothing of it is in front of the lens."""
+        polygon = _clip_near(polygon)
+        if len(polygon) < 3:
+            return None
         pixels = polygon @ self.k.T
-        return pixels[:, :2] / pixels[:, 2:3]
+        return pixels[:, :2] / pixels[:, 2:3] * _ONE
 
 
 def draw_footprints(view: np.ndarray, world_to_view: np.ndarray, ids: tuple[str, ...],
@@ -146,7 +147,7 @@ def draw_footprints(view: np.ndarray, world_to_view: np.ndarray, ids: tuple[str,
     if len(ids) == 0:
         return
     footprints = box_corners_3d(boxes)[:, :4, :2]  # bottom corners, in ring order below
-    for vehicle_id, corners in zip(ids, footprints):
+    for vehicle_id, corners in zip(ids, footprints, strict=False):
         ring = corners[[0, 2, 3, 1]] @ world_to_view[:, :2].T + world_to_view[:, 2]
         cv2.fillConvexPoly(view, np.round(ring * _ONE).astype(np.int32),
                            tuple(float(v) for v in vehicle_colour(vehicle_id)), cv2.LINE_AA,

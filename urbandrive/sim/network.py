@@ -243,7 +243,21 @@ def _build_network(net: sumolib.net.Net, path: Path, sha256: str, vclass: str,
     components = strongly_connected_lanes(network)
     network.component_sizes = [len(part) for part in components]
     network.spawn_lanes = sorted(components[0])
+    _check_has_loop(network)
     return network
+
+
+def _check_has_loop(network: Network) -> None:
+    """Refuse a net where no drivable loop exists: every episode would end at a dead end."""
+    if len(network.spawn_lanes) != 1:
+        return
+    only = network.spawn_lanes[0]
+    if all(move.to_lane != only for move in network.outgoing.get(only, ())):
+        raise NetworkError(
+            f"{network.path} has no loop of drivable lanes (its largest strongly connected"
+            f" part is the single lane '{only}'), so every episode would end at a dead end."
+            " Use a net whose roads connect back (check it with: python -m urbandrive.nets"
+            " check PATH).")
 
 
 def strongly_connected_lanes(network: Network) -> list[set[str]]:
@@ -255,7 +269,7 @@ def strongly_connected_lanes(network: Network) -> list[set[str]]:
     for lane_id, moves in network.outgoing.items():
         graph.add_edges_from((lane_id, move.to_lane) for move in moves)
     for lane_ids in network.edge_lanes.values():
-        for right, left in zip(lane_ids, lane_ids[1:]):
+        for right, left in zip(lane_ids, lane_ids[1:], strict=False):
             graph.add_edges_from([(right, left), (left, right)])
     parts = sorted(nx.strongly_connected_components(graph), key=lambda part: (-len(part),
                                                                               min(part)))

@@ -47,8 +47,9 @@ class EgoReading:
     lateral: float  # [m] SUMO lateral offset from the lane centre; nan without a lane
     colliders: tuple[str, ...]  # ids of vehicles SUMO saw colliding with the ego this step
     nearby_ids: tuple[str, ...] = ()  # other vehicles within the sense range
-    nearby: np.ndarray = field(default_factory=lambda: NO_NEARBY)  # (N, 7) rows of NEARBY_COLUMNS: centre x, y [m],
-    #                                 yaw [rad], speed [m/s], length, width, height [m]
+    # (N, 7) rows of NEARBY_COLUMNS: centre x, y [m], yaw [rad], speed [m/s],
+    # length, width, height [m]
+    nearby: np.ndarray = field(default_factory=lambda: NO_NEARBY)
 
 
 class SumoSim:
@@ -246,14 +247,10 @@ class SumoSim:
         """Take a vehicle out of the simulation (it counts as gone at once)."""
         libsumo.vehicle.remove(vehicle_id)
 
-    def arrived_count(self) -> int:
-        """Vehicles that finished their route in the last step."""
-        return int(libsumo.simulation.getArrivedNumber())
-
     def traffic_count(self) -> int:
         """Other vehicles in the simulation, those waiting to be inserted included."""
         self._require_running()
-        return (libsumo.vehicle.getIDCount() - 1 + len(libsumo.simulation.getPendingVehicles()))
+        return libsumo.simulation.getMinExpectedNumber() - 1  # all but the ego
 
     def vehicle_speed(self, vehicle_id: str) -> float:
         """Current speed of any vehicle [m/s]."""

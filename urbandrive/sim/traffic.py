@@ -38,26 +38,18 @@ class BackgroundTraffic:
         lengths = np.array([network.lanes[network.edge_lanes[e][0]].length for e in self._edges])
         self._weights = lengths / lengths.sum()
         self._serial = 0  # vehicle ids are "traffic.<serial>", never reused in one sim
-        self._full = False  # the last top-up reached ``count``
 
     def restart(self) -> None:
         """Forget the old simulation's vehicles (call after the simulation restarts)."""
         self._serial = 0
-        self._full = False
-
-    def note_removed(self) -> None:
-        """The env took a vehicle out; the next top-up replaces it."""
-        self._full = False
 
     def top_up(self, rng: np.random.Generator, avoid_edge: str) -> int:
         """Add vehicles until ``count`` are in the simulation; return how many were added.
         New vehicles never depart on ``avoid_edge`` (the ego's)."""
-        if self.count <= 0 or (self._full and self.sim.arrived_count() == 0):
+        if self.count <= 0:
             return 0
-        missing = max(self.count - self.sim.traffic_count(), 0)
-        added = sum(self._add_one(rng, avoid_edge) for _ in range(missing))
-        self._full = added == missing
-        return added
+        missing = self.count - self.sim.traffic_count()  # arrived or removed since last time
+        return sum(self._add_one(rng, avoid_edge) for _ in range(missing))
 
     def _add_one(self, rng: np.random.Generator, avoid_edge: str) -> bool:
         if len(self._edges) < 2:
@@ -103,7 +95,8 @@ def overlapping(ego: tuple[float, float, float, float, float], ids: Sequence[str
     ego_radius = 0.5 * math.hypot(ego_length, ego_width)
     ego_corners = None
     hits = []
-    for vehicle_id, (x, y, yaw, _speed, length, width, _height) in zip(ids, nearby.tolist()):
+    rows = nearby.tolist()
+    for vehicle_id, (x, y, yaw, _speed, length, width, _height) in zip(ids, rows, strict=True):
         if math.hypot(x - ex, y - ey) >= ego_radius + 0.5 * math.hypot(length, width):
             continue  # bounding circles apart: cheap rejection of almost every vehicle
         if ego_corners is None:

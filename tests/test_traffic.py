@@ -1,0 +1,220 @@
+"""Background traffic on real SUMO: density, reactions to the ego, collisions, red lights."""
+
+import hashlib
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from tests.netgen import grid_net
+from urbandrive.config import ConfigError
+from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.sim.traffic import box_corners, overlapping, traffic_count
+
+NO_STUCK = {"terminate_on": ["off_road", "wrong_way", "collision"]}
+STRAIGHT = "A0A1_0"  # a 101 m straight lane of the grid town
+
+
+def _spawn(lane=STRAIGHT, s=60.0):
+    return {"spawn": {"lane": lane, "s": s}}
+
+
+def test_density_holds_over_2000_steps():
+    env = LaneFollowEnv(net="grid", observation="kinematics", traffic={"vehicles": 30})
+    try:
+        env.reset(seed=4)
+        counts, moved = [], 0
+        for step in range(2000):
+            _, _, terminated, truncated, _ = env.step([0.0, 0.3])
+            if step % 100 == 99:
+                counts.append(env._sim.traffic_count())
+            if terminated or truncated:
+                env.reset()
+        moved = env.traffic._serial  # vehicles ever added: arrivals were replaced
+    finally:
+        env.close()
+    assert counts == [30] * len(counts)
+    assert moved > 30
+
+
+def test_auto_density_scales_with_the_town():
+    from urbandrive.config import make_config
+    from urbandrive.sim.network import load_network
+
+    config = make_config({"traffic": {"vehicles": "auto", "density": 5.0}})
+    grid, arterial = load_network("grid"), load_network("arterial")
+    assert traffic_count(config, grid) == round(5.0 * grid.drivable_km)
+    assert traffic_count(config, arterial) > traffic_count(config, grid)
+
+
+def test_bad_traffic_config_is_refused():
+    with pytest.raises(ConfigError, match="traffic.vehicles"):
+        LaneFollowEnv(net="grid", traffic={"vehicles": -3})
+    with pytest.raises(ConfigError, match="traffic.vehicles"):
+        LaneFollowEnv(net="grid", traffic={"vehicles": "lots"})
+
+
+def test_follower_brakes_for_the_stopped_ego():
+    env = LaneFollowEnv(net="grid", observation="kinematics", termination=NO_STUCK)
+    try:
+        env.reset(seed=0, options=_spawn(s=70.0))
+        env._sim.add_vehicle_at("follower", STRAIGHT, 10.0, 10.0)
+        speeds, reasons = [], []
+        for _ in range(100):
+            _, _, terminated, _, info = env.step([0.0, -1.0])
+            reasons.append(info["infraction"])
+            if "follower" in env.nearby_ids:
+                speeds.append(env._sim.vehicle_speed("follower"))
+        assert not terminated
+    finally:
+        env.close()
+    assert max(speeds) > 8.0  # it came at speed ...
+    assert speeds[-1] < 0.1  # ... and stopped behind the ego
+    assert "collision" not in reasons  # without touching it
+
+
+@pytest.mark.parametrize("sumo_check", [True, False])
+def test_driving_into_a_stopped_vehicle_is_a_collision(sumo_check):
+    env = LaneFollowEnv(net="grid", observation="kinematics", termination=NO_STUCK,
+                        sim={"collision_check": sumo_check}, ego={"initial_speed": 8.0})
+    try:
+        env.reset(seed=0, options=_spawn(s=20.0))
+        env._sim.add_vehicle_at("parked", STRAIGHT, 45.0, 0.0, hold_speed=True)
+        for _ in range(60):
+            _, _, terminated, _, info = env.step([0.0, 0.5])
+            if terminated:
+                break
+    finally:
+        env.close()
+    assert info["reason"] == "collision"
+    assert info["collision_with"] == "parked"
+
+
+def test_footprint_overlap_geometry():
+    ego = (0.0, 0.0, 0.0, 4.5, 1.8)
+    boxes = np.array([[4.4, 0.0, 0.0, 0.0, 4.5, 1.8, 1.5],  # nose to tail, overlapping
+                      [4.6, 0.0, 0.0, 0.0, 4.5, 1.8, 1.5],  # 10 cm gap
+                      [0.0, 1.7, 0.0, 0.0, 4.5, 1.8, 1.5],  # side by side, overlapping
+                      [4.0, 2.6, np.pi / 4, 0.0, 4.5, 1.8, 1.5]])  # rotated, 20 cm apart
+    assert overlapping(ego, ["a", "b", "c", "d"], boxes) == ("a", "c")
+    corners = box_corners(1.0, 2.0, np.pi / 2, 4.0, 2.0)
+    assert np.allclose(sorted(map(tuple, corners.round(6))),
+                       [(0.0, 0.0), (0.0, 4.0), (2.0, 0.0), (2.0, 4.0)])
+
+
+def test_traffic_is_seen_in_camera_and_birdseye():
+    env = LaneFollowEnv(net="grid", observation="camera")
+    birdseye = LaneFollowEnv(net="grid", observation="birdseye")
+    try:
+        frames = {}
+        for name, e in (("camera", env), ("birdseye", birdseye)):
+            e.reset(seed=0, options=_spawn(s=20.0))
+            empty, *_ = e.step([0.0, -1.0])
+            e._sim.add_vehicle_at("parked", STRAIGHT, 40.0, 0.0, hold_speed=True)
+            with_car, *_ = e.step([0.0, -1.0])
+            frames[name] = (empty, with_car, e.nearby_ids)
+    finally:
+        env.close()
+        birdseye.close()
+    for empty, with_car, ids in frames.values():
+        assert ids == ("parked",)
+        changed = np.abs(empty.astype(int) - with_car.astype(int)).sum(axis=2) > 30
+        assert changed.sum() > 20
+
+
+def test_same_seed_same_traffic_trajectory():
+    def run() -> str:
+        env = LaneFollowEnv(net="grid", observation="kinematics", traffic={"vehicles": 20})
+        digest = hashlib.sha256()
+        try:
+            obs, _ = env.reset(seed=11)
+            for _ in range(300):
+                obs, reward, terminated, truncated, _ = env.step([0.05, 0.4])
+                digest.update(obs.tobytes() + np.float64(reward).tobytes())
+                digest.update(env.nearby.round(6).tobytes())
+                if terminated or truncated:
+                    env.reset()
+        finally:
+            env.close()
+        return digest.hexdigest()
+
+    assert run() == run()
+
+
+def test_traffic_env_id_has_traffic():
+    env = gym.make("urbandrive/LaneFollowTraffic-v0", net="grid", observation="kinematics")
+    try:
+        env.reset(seed=0)
+        for _ in range(20):
+            env.step([0.0, 0.2])
+        assert env.unwrapped.traffic.count == round(5.0 * env.unwrapped.network.drivable_km)
+        assert env.unwrapped._sim.traffic_count() == env.unwrapped.traffic.count
+    finally:
+        env.close()
+
+
+@pytest.fixture(scope="module")
+def tls_net(tmp_path_factory):
+    return grid_net(tmp_path_factory.mktemp("tls") / "tls.net.xml",
+                    "--default-junction-type", "traffic_light", length=150.0)
+
+
+def _drive_through_on(env, want_red: bool) -> dict:
+    """Wait at the stop line of A1B1_0 (heading east to B1) until the light is red (or
+    green), then drive through; return the info of the step that entered the junction."""
+    lane_id = "A1B1_0"
+    lane = env.network.lanes[lane_id]
+    env.reset(seed=0, options=_spawn(lane=lane_id, s=lane.length - 4.0))
+    move = next(m for m in env.network.outgoing[lane_id] if m.direction == "s")
+    for _ in range(1000):
+        state = env._sim.signal_state(move.tls, move.tls_index)
+        if (state == "r") == want_red and (want_red or state in "gG"):
+            break
+        env.step([0.0, -1.0])
+    for _ in range(40):
+        _, _, terminated, _, info = env.step([0.0, 1.0])
+        if info["red_light"] or env.lane.internal or terminated:
+            return info
+    raise AssertionError("the ego never entered the junction")
+
+
+def test_red_light_pass_is_counted_not_penalised(tls_net):
+    env = LaneFollowEnv(net=str(tls_net), observation="kinematics", termination=NO_STUCK)
+    try:
+        assert env.network.has_traffic_lights
+        info = _drive_through_on(env, want_red=True)
+        assert info["red_light"] and info["red_lights"] == 1
+        assert info["infraction"] == "red_light" and "reason" not in info
+        info = _drive_through_on(env, want_red=False)
+        assert not info["red_light"] and info["red_lights"] == 0
+    finally:
+        env.close()
+
+
+def test_red_light_can_end_the_episode(tls_net):
+    env = LaneFollowEnv(net=str(tls_net), observation="kinematics",
+                        termination={"terminate_on": ["off_road", "red_light"]},
+                        reward={"weights": {"red_light": -5.0}})
+    try:
+        info = _drive_through_on(env, want_red=True)
+    finally:
+        env.close()
+    assert info["reason"] == "red_light"
+
+
+def test_cli_traffic_flags(tmp_path, capsys):
+    from urbandrive.cli.evaluate import main as evaluate_main
+    from urbandrive.cli.train import build_parser
+
+    out = tmp_path / "eval.json"
+    assert evaluate_main(["--driver", "scripted", "--net", "grid", "--episodes", "1",
+                          "--traffic", "10", "--out", str(out)]) == 0
+    import json
+
+    summary = json.loads(out.read_text())["scripted"]["grid"]["summary"]
+    assert "red_light" in summary["infraction_counts"]
+    args = build_parser().parse_args(["agent", "--traffic", "auto"])
+    assert args.traffic == "auto"
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["agent", "--traffic", "-2"])
+    capsys.readouterr()
