@@ -21,13 +21,16 @@ class TrainingMonitor(BaseCallback):
     signal. Checkpoints every ``checkpoint_every`` episodes."""
 
     def __init__(self, run: RunDir, budget_episodes: int | None, checkpoint_every: int,
-                 start_episode: int = 0, start_wall: float = 0.0, progress: bool = True):
+                 start_episode: int = 0, start_wall: float = 0.0, start_train: float = 0.0,
+                 progress: bool = True):
         super().__init__()
         self.run = run
         self.budget = budget_episodes
         self.checkpoint_every = checkpoint_every
         self.episodes = start_episode
         self.wall_offset = start_wall  # [s] wall time of earlier sessions of this run
+        self.train_time = start_train  # [s] of it spent in gradient updates
+        self._rollout_end: float | None = None
         self.stop_signal: int | None = None
         self.progress = progress
         self._returns: deque[float] = deque(maxlen=10)
@@ -60,6 +63,14 @@ class TrainingMonitor(BaseCallback):
     def budget_reached(self) -> bool:
         return self.budget is not None and self.episodes >= self.budget
 
+    def _on_rollout_end(self) -> None:
+        self._rollout_end = time.perf_counter()
+
+    def _on_rollout_start(self) -> None:
+        if self._rollout_end is not None:  # SB3 trains between two rollouts
+            self.train_time += time.perf_counter() - self._rollout_end
+            self._rollout_end = None
+
     # -- per step --------------------------------------------------------------------
     def _on_step(self) -> bool:
         rewards, dones, infos = self.locals["rewards"], self.locals["dones"], self.locals["infos"]
@@ -79,7 +90,8 @@ class TrainingMonitor(BaseCallback):
         self.run.append_episode({**record.as_row(), "episode": self.episodes,
                                  "return": record.episode_return,
                                  "timesteps": self.model.num_timesteps,
-                                 "wall_time": round(self.wall_time, 3)})
+                                 "wall_time": round(self.wall_time, 3),
+                                 "train_time": round(self.train_time, 3)})
         rate = (self.model.num_timesteps - self._start_steps) / max(
             time.perf_counter() - self._start, 1e-9)
         self._bar.update(1)

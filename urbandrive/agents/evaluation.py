@@ -42,8 +42,9 @@ def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int
     if traffic is not None:
         env_config["traffic"] = {**env_config.get("traffic", {}), "vehicles": traffic}
     env = LaneFollowEnv(**env_config, render_mode="rgb_array" if video else None)
-    if env.observation_space.shape != model.observation_space.shape and \
-            env.observation_space.shape[::-1] != model.observation_space.shape[::-1]:
+    shape = env.observation_space.shape
+    channels_first = shape[-1:] + shape[:-1] if len(shape) == 3 else shape  # SB3's images
+    if model.observation_space.shape not in (shape, channels_first):
         env.close()
         raise ValueError(f"the agent in {run_path} expects observations of shape"
                          f" {model.observation_space.shape}, the env gives"

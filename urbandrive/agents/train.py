@@ -80,6 +80,7 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
         monitor = TrainingMonitor(run, config["budget"]["episodes"], config["checkpoint_every"],
                                   start_episode=done,
                                   start_wall=state["wall_time"] if state else 0.0,
+                                  start_train=_last_train_time(run),
                                   progress=progress)
         model.learn(total_timesteps=_remaining_steps(config, model), callback=monitor,
                     reset_num_timesteps=state is None, tb_log_name="tb")
@@ -111,3 +112,9 @@ def _remaining_steps(config: dict[str, Any], model) -> int:
     max_steps = make_config(config["env"])["termination"]["max_episode_steps"]
     return int(budget["episodes"]) * max_steps * config["n_envs"] + 1  # the callback stops
 
+
+
+def _last_train_time(run: RunDir) -> float:
+    """[s] gradient-update time recorded up to the last kept episode."""
+    rows = run.episodes()
+    return float(rows[-1]["train_time"]) if rows else 0.0

@@ -86,6 +86,13 @@ def build_parser() -> argparse.ArgumentParser:
     agent.add_argument("--checkpoint-every", type=int, default=10, help="[episodes]")
     agent.add_argument("--out", help="run directory (default runs/<algo>_<obs>_<net>_s<seed>)")
     agent.add_argument("--resume", metavar="RUN", help="continue a run from its last checkpoint")
+    study = commands.add_parser("study", help="run (or resume) a whole study, then report")
+    study.add_argument("--config", required=True, help="study YAML, e.g. studies/paper.yml")
+    study.add_argument("--jobs", type=int, help="runs at once (default: the study's 'jobs')")
+    study.add_argument("--agents", nargs="+", metavar="AGENT",
+                       help="run only these agents of the study (e.g. the fast ones first)")
+    study.add_argument("--report", action="store_true",
+                       help="only rewrite the report from the archived raw files")
     return parser
 
 
@@ -97,6 +104,15 @@ def main(argv: list[str] | None = None) -> int:
         return _pipeline(args)
     if args.command == "agent":
         return _agent(args, argv)
+    if args.command == "study":
+        from urbandrive.study import Study, load_study
+        from urbandrive.study_report import write_report
+
+        if args.report:
+            study = load_study(args.config)
+            print(write_report(Path(study["results"]), study))
+            return 0
+        return Study(args.config, args.jobs, args.agents).run()
     if args.command == "vae":
         config = VAETrainConfig(**{f.name: getattr(args, f.name) for f in fields(VAETrainConfig)})
         return _train_vae(args.data, Path(args.out), config)

@@ -1,0 +1,28 @@
+# The paper's comparison on SUMO towns (issue 7):
+#   python train.py study --config studies/paper.yml
+# Resumable: run the same command again after an interruption, in this session or a
+# later one. Finished runs are archived in docs/results/paper/raw/ (commit it); the
+# report there is rebuilt from those files alone (--report).
+out: runs/study_paper
+results: docs/results/paper
+frames: 10000          # 5,000 per training town, for one VAE shared by all latent agents
+vae_time_limit: 600    # [s]
+episodes: 100          # the paper's budget
+eval_episodes: 20
+eval_nets: [arterial, organic]   # towns no agent or VAE saw: the generalisation matrix
+jobs: 2                # two runs at once, one torch thread each
+# Latent agents also see their speed and last action (see README "Default run": with the
+# latent alone SAC reached 0 % success). The pixel baseline sees the camera frame only,
+# as in the paper.
+env:
+  observation:
+    latent_extras: [speed, action]
+baseline: ddpg_pixels
+agents:
+  ddpg_pixels: {algo: ddpg, obs: camera}
+  ddpg_vae: {algo: ddpg, obs: latent}
+  ppo_vae: {algo: ppo, obs: latent}
+  sac_vae: {algo: sac, obs: latent}
+runs:
+  - {towns: [grid], agents: [ddpg_pixels, ddpg_vae, ppo_vae, sac_vae], seeds: [0, 1, 2]}
+  - {towns: [curvy], agents: [ddpg_vae, ppo_vae, sac_vae], seeds: [0, 1, 2]}

@@ -1,0 +1,139 @@
+"""The study runner end to end on a toy config, and the report against hand-made CSVs."""
+
+import csv
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from tests.conftest import TINY_NET
+from urbandrive.agents.run import CSV_FIELDS
+from urbandrive.config import ConfigError
+from urbandrive.study import load_study, run_specs
+from urbandrive.study_report import gradient_steps, mean_ci, write_report
+
+FAST = ["gradient_steps=5", "learning_starts=10", "buffer_size=500"]
+
+
+def _toy_study(tmp_path, episodes=2):
+    config = {
+        "out": str(tmp_path / "runs"), "results": str(tmp_path / "results"),
+        "frames": 200, "vae_time_limit": 20, "vae_epochs": 1, "episodes": episodes,
+        "eval_episodes": 1, "jobs": 2,
+        "env": {"termination": {"max_episode_steps": 40},
+                "observation": {"latent_extras": ["speed"]}},
+        "baseline": "ddpg_pixels",
+        "agents": {"ddpg_pixels": {"algo": "ddpg", "obs": "camera", "hyperparams": FAST},
+                   "sac_vae": {"algo": "sac", "obs": "latent", "hyperparams": FAST}},
+        "runs": [{"towns": [str(TINY_NET)], "agents": ["ddpg_pixels", "sac_vae"],
+                  "seeds": [0]}],
+    }
+    path = tmp_path / "toy.yml"
+    path.write_text(yaml.safe_dump(config))
+    return path
+
+
+def _study_process(path):
+    return subprocess.Popen([sys.executable, "train.py", "study", "--config", str(path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def test_toy_study_runs_resumes_and_reports(tmp_path):
+    path = _toy_study(tmp_path, episodes=6)
+    study = load_study(path)
+    names = [spec.name for spec in run_specs(study)]
+    assert names[0].startswith("ddpg_pixels")  # the slow pixel run starts first
+    process = _study_process(path)
+    csvs = [tmp_path / "runs" / name / "episodes.csv" for name in names]
+    deadline = time.time() + 240
+    while not all(p.is_file() for p in csvs) and time.time() < deadline:
+        time.sleep(0.5)
+    process.send_signal(signal.SIGTERM)  # interrupt both runs mid-training
+    output, _ = process.communicate(timeout=120)
+    assert process.returncode == 130, output
+    assert not (tmp_path / "results" / "raw").exists() or not any(
+        (tmp_path / "results" / "raw").glob("*/eval.json"))
+    process = _study_process(path)  # the same command resumes and finishes
+    output, _ = process.communicate(timeout=400)
+    assert process.returncode == 0, output
+    for name in names:
+        raw = tmp_path / "results" / "raw" / name
+        rows = list(csv.DictReader((raw / "episodes.csv").open()))
+        assert [int(r["episode"]) for r in rows] == list(range(1, 7))
+        assert (raw / "eval.json").is_file()
+    summary = json.loads((tmp_path / "results" / "summary.json").read_text())
+    assert {row["agent"] for row in summary["agents"]} == {"ddpg_pixels", "sac_vae"}
+    assert (tmp_path / "results" / "table.md").read_text().count("\n") == 4
+    assert (tmp_path / "results" / "curves_tiny.png").stat().st_size > 1000
+    process = _study_process(path)  # nothing left to do: every run is archived
+    output, _ = process.communicate(timeout=120)
+    assert process.returncode == 0 and "2 runs archived, 0 to do" in output
+
+
+def _write_run(raw, name, algo, obs, returns, distances, wall, train):
+    folder = raw / name
+    folder.mkdir(parents=True)
+    hyper = {"gradient_steps": 10, "learning_starts": 0} if algo != "ppo" else \
+        {"n_steps": 100, "n_epochs": 2, "batch_size": 50}
+    (folder / "config.yml").write_text(yaml.safe_dump(
+        {"algo": algo, "obs": obs, "seed": 0, "n_envs": 1, "hyperparams": hyper,
+         "env": {"net": "grid"}}))
+    with (folder / "episodes.csv").open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, CSV_FIELDS)
+        writer.writeheader()
+        for i, (ret, dist) in enumerate(zip(returns, distances, strict=True)):
+            writer.writerow({"episode": i + 1, "timesteps": 100 * (i + 1), "return": ret,
+                             "length": 100, "distance": dist, "mean_speed": 5.0,
+                             "reason": "off_road", "lateral_rmse": 0.3, "success": False,
+                             "wall_time": wall * (i + 1), "train_time": train * (i + 1)})
+
+
+def test_report_recomputes_the_table_from_hand_made_csvs(tmp_path):
+    study = {"agents": {"pix": {"algo": "ddpg", "obs": "camera"},
+                        "sac": {"algo": "sac", "obs": "latent"}},
+             "runs": [{"towns": ["grid"], "agents": ["pix", "sac"], "seeds": [0, 1]}],
+             "baseline": "pix"}
+    raw = tmp_path / "raw"
+    _write_run(raw, "pix_grid_s0", "ddpg", "camera", [10, 20, 30], [50, 100, 150], 2.0, 1.0)
+    _write_run(raw, "pix_grid_s1", "ddpg", "camera", [30, 40, 50], [50, 310, 150], 2.0, 1.0)
+    _write_run(raw, "sac_grid_s0", "sac", "latent", [100, 100, 100], [300, 400, 500], 1.0, 0.5)
+    _write_run(raw, "sac_grid_s1", "sac", "latent", [60, 60, 60], [100, 100, 320], 1.0, 0.5)
+    table = write_report(tmp_path, study)
+    rows = {r["agent"]: r for r in json.loads((tmp_path / "summary.json").read_text())
+            ["agents"]}
+    assert rows["pix"]["mean_return"] == pytest.approx(30.0)  # mean of 20 and 40
+    assert rows["sac"]["mean_return"] == pytest.approx(80.0)
+    assert rows["sac"]["multiple_of_baseline"] == pytest.approx(80.0 / 30.0)
+    assert rows["sac"]["paper_multiple"] == 4.92
+    assert rows["pix"]["first_300m_episode"] == [None, 2]
+    assert rows["sac"]["first_300m_episode"] == [1, 3]
+    assert rows["pix"]["seconds_per_episode"] == pytest.approx(2.0)
+    # 2 trainings of 10 gradient steps (none after the last episode) in 3 s of training
+    assert rows["pix"]["seconds_per_gradient_step"] == pytest.approx(3.0 / 20)
+    assert rows["pix"]["mean_return_ci95"] == pytest.approx(12.71 * 10.0)  # t * s / sqrt(n)
+    assert "| sac | grid | 2 | 80 ± 254 | 2.67 | 4.92 | 1, 3 |" in table
+
+
+def test_gradient_steps_of_ppo():
+    rows = [{"timesteps": "512", "length": "100"}]
+    assert gradient_steps({"n_steps": 256, "n_epochs": 10, "batch_size": 64}, rows, 1) == 80
+
+
+def test_mean_ci_of_one_value_has_no_interval():
+    mean, half = mean_ci([3.0])
+    assert mean == 3.0 and half != half
+
+
+def test_study_config_errors(tmp_path):
+    bad = tmp_path / "bad.yml"
+    bad.write_text(yaml.safe_dump({"agents": {"a": {"algo": "sac"}}, "runs": [
+        {"towns": ["grid"], "agents": ["a"], "seeds": [0]}]}))
+    with pytest.raises(ConfigError, match="needs 'algo' and 'obs'"):
+        load_study(bad)
+    bad.write_text(yaml.safe_dump({"agnets": {}}))
+    with pytest.raises(ConfigError, match="Did you mean 'agents'"):
+        load_study(bad)

@@ -1,0 +1,260 @@
+"""The study: the paper's comparison as one resumable command.
+
+``python train.py study --config studies/paper.yml``
+
+1. Frames from every training town of the study, then one VAE on them (both reused
+   when their files exist).
+2. Every (agent, town, seed) run, each in its own process (libsumo runs one
+   simulation per process), ``jobs`` at a time with one torch thread each. The slow
+   pixel runs go first. A run that has a checkpoint resumes from it; a run whose
+   results are archived is skipped.
+3. Each finished run is evaluated on its training town and the study's unseen towns,
+   and its raw files (config.yml, episodes.csv, state.json, eval.json) are copied to
+   ``<results>/raw/<run>/``. Commit that folder: it is what the report reads, and what
+   lets a study span sessions on fresh machines.
+4. The report (:mod:`urbandrive.study_report`) is written from the archived CSVs.
+
+Ctrl-C or SIGTERM stops the running trainings at their next episode with a checkpoint.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from urbandrive.config import ConfigError, load_yaml_config, merge_config
+
+STUDY_DEFAULTS: dict[str, Any] = {
+    "out": "runs/study",  # run directories with checkpoints (git-ignored)
+    "results": "docs/results/study",  # archived raw files and the report (committed)
+    "frames": 10000,  # VAE training frames, split evenly over the training towns
+    "vae_time_limit": 600.0,  # [s]
+    "vae_epochs": 30,
+    "episodes": 100,  # training episodes per run
+    "eval_episodes": 20,
+    "eval_seed": 1000,
+    "eval_nets": [],  # towns no agent trains on, for the generalisation matrix
+    "jobs": 2,  # runs at once, one torch thread each
+    "env": {},  # env overrides for every run (e.g. latent extras)
+    "agents": {},  # name -> {algo, obs, hyperparams: [key=value, ...]}
+    "runs": [],  # [{towns: [...], agents: [...], seeds: [...]}, ...]
+    "baseline": None,  # the agent every other one is compared with
+}
+RAW_FILES = ("config.yml", "episodes.csv", "state.json", "eval.json", "versions.json")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    agent: str
+    algo: str
+    obs: str
+    town: str
+    seed: int
+    hyperparams: tuple[str, ...] = ()
+
+    @property
+    def town_name(self) -> str:
+        """The town's short name (a path's file stem)."""
+        return Path(self.town).name.split(".")[0]
+
+    @property
+    def name(self) -> str:
+        return f"{self.agent}_{self.town_name}_s{self.seed}"
+
+
+def load_study(path: str | Path) -> dict[str, Any]:
+    """The study config merged over :data:`STUDY_DEFAULTS`, checked."""
+    given = load_yaml_config(path)
+    merge_config({key: None for key in STUDY_DEFAULTS}, {key: None for key in given})  # keys
+    study = {**STUDY_DEFAULTS, **given}
+    if not study["agents"] or not study["runs"]:
+        raise ConfigError(f"{path}: a study needs 'agents' and 'runs'")
+    for name, agent in study["agents"].items():
+        unknown = set(agent) - {"algo", "obs", "hyperparams"}
+        if unknown or "algo" not in agent or "obs" not in agent:
+            raise ConfigError(f"{path}: agent '{name}' needs 'algo' and 'obs' (and may have"
+                              f" 'hyperparams'); got keys {sorted(agent)}")
+    for group in study["runs"]:
+        if set(group) != {"towns", "agents", "seeds"}:
+            raise ConfigError(f"{path}: each entry of 'runs' has towns, agents and seeds;"
+                              f" got {sorted(group)}")
+        missing = set(group["agents"]) - set(study["agents"])
+        if missing:
+            raise ConfigError(f"{path}: runs name undefined agents {sorted(missing)}")
+    return study
+
+
+def run_specs(study: dict[str, Any]) -> list[RunSpec]:
+    """All runs of the study, pixel (slowest) runs first."""
+    specs = []
+    for group in study["runs"]:
+        for town in group["towns"]:
+            for agent in group["agents"]:
+                for seed in group["seeds"]:
+                    a = study["agents"][agent]
+                    specs.append(RunSpec(agent, a["algo"], a["obs"], town, int(seed),
+                                         tuple(a.get("hyperparams", []))))
+    unique = list(dict.fromkeys(specs))
+    return sorted(unique, key=lambda s: (s.obs != "camera", s.town, s.agent, s.seed))
+
+
+def training_towns(study: dict[str, Any]) -> list[str]:
+    return list(dict.fromkeys(town for group in study["runs"] for town in group["towns"]))
+
+
+class Study:
+    """Runs a study config; see the module docstring."""
+
+    def __init__(self, config_path: str | Path, jobs: int | None = None,
+                 agents: list[str] | None = None) -> None:
+        self.config_path = Path(config_path)
+        self.study = load_study(config_path)
+        self.jobs = jobs or self.study["jobs"]
+        self.out = Path(self.study["out"])
+        self.results = Path(self.study["results"])
+        self._children: set[subprocess.Popen] = set()
+        self._lock = threading.Lock()
+        self._stopping = False
+        unknown = set(agents or []) - set(self.study["agents"])
+        if unknown:
+            raise ConfigError(f"--agents: {sorted(unknown)} are not agents of"
+                              f" {config_path}; it has {sorted(self.study['agents'])}")
+        self.agents = set(agents or self.study["agents"])
+
+    # -- the whole study ---------------------------------------------------------------
+    def run(self) -> int:
+        specs = [s for s in run_specs(self.study)
+                 if not self.archived(s) and s.agent in self.agents]
+        print(f"study {self.config_path}: {len(run_specs(self.study)) - len(specs)} runs"
+              f" archived, {len(specs)} to do, {self.jobs} at a time", flush=True)
+        old = {sig: signal.signal(sig, self._stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            vae = self.vae_path()
+            if any(s.obs == "latent" for s in specs) and not vae.is_file():
+                self._prepare_vae(vae)
+            with ThreadPoolExecutor(max_workers=self.jobs) as pool:
+                failures = [f for f in pool.map(self._run_one, specs) if f]
+        finally:
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
+        if self._stopping:
+            print("study stopped; run the same command again to resume", file=sys.stderr)
+            return 130
+        from urbandrive.study_report import write_report
+
+        write_report(self.results, self.study)
+        for failure in failures:
+            print(f"failed: {failure}", file=sys.stderr)
+        return 1 if failures else 0
+
+    def archived(self, spec: RunSpec) -> bool:
+        return (self.results / "raw" / spec.name / "eval.json").is_file()
+
+    def vae_path(self) -> Path:
+        return self.out / "vae.pt"
+
+    def _stop(self, signum, _frame) -> None:
+        self._stopping = True
+        print(f"study: {signal.Signals(signum).name}, stopping the runs after a checkpoint",
+              file=sys.stderr, flush=True)
+        with self._lock:
+            for child in self._children:
+                child.send_signal(signal.SIGTERM)
+
+    # -- the VAE -----------------------------------------------------------------------
+    def _prepare_vae(self, vae: Path) -> None:
+        frames = self.out / "frames.npz"
+        towns = training_towns(self.study)
+        if not frames.is_file():
+            nets = [arg for town in towns for arg in ("--net", town)]
+            self._call(["collect", *nets, "--frames", str(self.study["frames"]), "--out",
+                        str(frames)], self.out / "logs" / "collect.log", threads=0)
+        self._call(["vae", "--data", str(frames), "--out", str(vae), "--time-limit",
+                    str(self.study["vae_time_limit"]), "--epochs",
+                    str(self.study["vae_epochs"])], self.out / "logs" / "vae.log", threads=0)
+
+    # -- one run -----------------------------------------------------------------------
+    def _run_one(self, spec: RunSpec) -> str | None:
+        """Train (or resume), evaluate, archive; the failure text, or None."""
+        if self._stopping:
+            return None
+        run_dir = self.out / spec.name
+        log = self.out / "logs" / f"{spec.name}.log"
+        try:
+            print(f"start  {spec.name}", flush=True)
+            self._call(self._train_args(spec, run_dir), log)
+            eval_json = run_dir / "eval.json"
+            nets = [arg for net in dict.fromkeys([spec.town, *self.study["eval_nets"]])
+                    for arg in ("--net", net)]
+            self._call([str(run_dir), *nets, "--episodes", str(self.study["eval_episodes"]),
+                        "--seed", str(self.study["eval_seed"]), "--jobs", "1", "--out",
+                        str(eval_json)], log, module="urbandrive.cli.evaluate")
+            self._archive(spec, run_dir)
+            print(f"done   {spec.name}", flush=True)
+            return None
+        except RuntimeError as exc:
+            if self._stopping:
+                return None
+            print(f"FAILED {spec.name}: {exc}", flush=True)
+            return f"{spec.name}: {exc}"
+
+    def _train_args(self, spec: RunSpec, run_dir: Path) -> list[str]:
+        if (run_dir / "config.yml").is_file():
+            return ["agent", "--resume", str(run_dir)]
+        self.out.mkdir(parents=True, exist_ok=True)
+        env_file = self.out / "env.yml"
+        if not env_file.is_file():
+            import yaml
+
+            env_file.write_text(yaml.safe_dump(self.study["env"]))
+        args = ["agent", "--algo", spec.algo, "--obs", spec.obs, "--net", spec.town,
+                "--seed", str(spec.seed), "--episodes", str(self.study["episodes"]),
+                "--out", str(run_dir), "--config", str(env_file)]
+        if spec.obs == "latent":
+            args += ["--vae", str(self.vae_path())]
+        if spec.hyperparams:
+            args += ["--hyperparams", *spec.hyperparams]
+        return args
+
+    def _archive(self, spec: RunSpec, run_dir: Path) -> None:
+        target = self.results / "raw" / spec.name
+        partial = target.with_name(target.name + ".partial")
+        shutil.rmtree(partial, ignore_errors=True)
+        partial.mkdir(parents=True)
+        for name in RAW_FILES:
+            if (run_dir / name).is_file():
+                shutil.copy2(run_dir / name, partial / name)
+        shutil.rmtree(target, ignore_errors=True)
+        partial.rename(target)  # eval.json appears in raw/ only with the rest
+
+    def _call(self, args: list[str], log: Path, module: str = "urbandrive.cli.train",
+              threads: int = 1) -> None:
+        """Run a CLI in a child process, output appended to ``log``; RuntimeError if it
+        fails. ``threads`` caps torch's threads (0: as many as it likes)."""
+        if self._stopping:
+            raise RuntimeError("stopping")
+        log.parent.mkdir(parents=True, exist_ok=True)
+        env = dict(os.environ)
+        if threads and self.jobs > 1:
+            env.update(OMP_NUM_THREADS=str(threads), MKL_NUM_THREADS=str(threads))
+        with log.open("a") as handle:
+            handle.write(f"$ python -m {module} {' '.join(args)}\n")
+            handle.flush()
+            child = subprocess.Popen([sys.executable, "-m", module, *args], stdout=handle,
+                                     stderr=subprocess.STDOUT, env=env,
+                                     start_new_session=True)  # signals come from us only
+            with self._lock:
+                self._children.add(child)
+            code = child.wait()
+            with self._lock:
+                self._children.discard(child)
+        if code != 0:
+            raise RuntimeError(f"exit code {code}; see {log}")

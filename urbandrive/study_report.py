@@ -1,0 +1,176 @@
+"""The study's report, computed only from archived raw files.
+
+``python train.py study --config studies/paper.yml --report`` (also run at the end of
+every study) reads ``<results>/raw/<run>/{config.yml, episodes.csv, eval.json}`` and
+writes ``summary.json`` (every figure, per run and per agent), ``table.md`` and
+``curves_<town>.png`` beside them.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from urbandrive.agents.curves import T_95
+from urbandrive.io import atomic_write_text
+
+PAPER_MULTIPLES = {("ddpg", "latent"): 2.15, ("ppo", "latent"): 2.15, ("sac", "latent"): 4.92}
+FIRST_DRIVE = 300.0  # [m] "learning speed": first episode that drives this far
+
+
+def run_metrics(raw: Path) -> dict[str, Any]:
+    """Figures of one archived run."""
+    config = yaml.safe_load((raw / "config.yml").read_text())
+    with (raw / "episodes.csv").open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    returns = [float(r["return"]) for r in rows]
+    first = next((i for i, r in enumerate(rows) if float(r["distance"]) >= FIRST_DRIVE), None)
+    wall = float(rows[-1]["wall_time"]) if rows else math.nan
+    train = float(rows[-1].get("train_time") or math.nan) if rows else math.nan
+    grads = gradient_steps(config["hyperparams"], rows, config.get("n_envs", 1))
+    metrics = {
+        "episodes": len(rows),
+        "mean_return": float(np.mean(returns)) if returns else math.nan,
+        "first_300m_episode": first + 1 if first is not None else None,
+        "time_to_300m_s": float(rows[first]["wall_time"]) if first is not None else None,
+        "seconds_per_episode": wall / len(rows) if rows else math.nan,
+        "gradient_steps": grads,
+        "seconds_per_gradient_step": train / grads if grads else math.nan,
+        "eval": {},
+    }
+    if (raw / "eval.json").is_file():
+        for per_net in json.loads((raw / "eval.json").read_text()).values():
+            for net, result in per_net.items():
+                summary = result["summary"]
+                metrics["eval"][Path(str(net)).name.split(".")[0]] = {
+                    "success_rate": summary["success_rate"],
+                    "infractions_per_km": sum(v for v in summary["infractions_per_km"].values()
+                                              if v == v and v is not None)}
+    return metrics
+
+
+def gradient_steps(params: dict[str, Any], rows: list[dict[str, str]], n_envs: int) -> int:
+    """Gradient updates the run made, from its hyperparameters and episode log."""
+    if not rows:
+        return 0
+    timesteps = int(rows[-1]["timesteps"])
+    if "n_epochs" in params:  # PPO: n_epochs passes over each rollout in minibatches
+        n_steps = int(params.get("n_steps", 2048)) * n_envs
+        per_rollout = int(params.get("n_epochs", 10)) * math.ceil(
+            n_steps / int(params.get("batch_size", 64)))
+        return timesteps // n_steps * per_rollout
+    per_episode = int(params.get("gradient_steps", 1))
+    learning_starts = int(params.get("learning_starts", 100))
+    trained = [r for r in rows[:-1] if int(r["timesteps"]) > learning_starts]  # none after
+    #                                                                           the last one
+    if per_episode < 0:  # as many updates as env steps in the episode
+        return sum(int(r["length"]) for r in trained)
+    return per_episode * len(trained)
+
+
+def mean_ci(values: list[float]) -> tuple[float, float]:
+    """Mean and 95% CI half-width (Student t; nan for a single value)."""
+    data = np.array([v for v in values if v is not None and v == v], dtype=float)
+    if len(data) == 0:
+        return math.nan, math.nan
+    if len(data) == 1:
+        return float(data[0]), math.nan
+    half = T_95.get(len(data) - 1, 1.96) * data.std(ddof=1) / math.sqrt(len(data))
+    return float(data.mean()), float(half)
+
+
+def aggregate(per_run: dict[str, dict], specs: dict[str, Any], baseline: str | None
+              ) -> list[dict[str, Any]]:
+    """One row per (agent, town): means over seeds and the multiple of the baseline."""
+    groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
+    for name, metrics in per_run.items():
+        spec = specs[name]
+        groups[spec.agent, spec.town_name].append({**metrics, "spec": spec})
+    rows = []
+    for (agent, town), runs in sorted(groups.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        spec = runs[0]["spec"]
+        mean, half = mean_ci([r["mean_return"] for r in runs])
+        firsts = [r["first_300m_episode"] for r in runs]
+        evals = defaultdict(list)
+        for r in runs:
+            for net, result in r["eval"].items():
+                evals[net].append(result)
+        rows.append({
+            "agent": agent, "algo": spec.algo, "obs": spec.obs, "town": town,
+            "seeds": sorted(r["spec"].seed for r in runs),
+            "mean_return": mean, "mean_return_ci95": half,
+            "paper_multiple": PAPER_MULTIPLES.get((spec.algo, spec.obs)),
+            "first_300m_episode": [f for f in firsts],
+            "seconds_per_episode": mean_ci([r["seconds_per_episode"] for r in runs])[0],
+            "seconds_per_gradient_step": mean_ci([r["seconds_per_gradient_step"]
+                                                  for r in runs])[0],
+            "time_to_300m_s": mean_ci([r["time_to_300m_s"] for r in runs])[0],
+            "eval": {net: {"success_rate": float(np.mean([e["success_rate"] for e in got])),
+                           "infractions_per_km": float(np.mean([e["infractions_per_km"]
+                                                                for e in got]))}
+                     for net, got in sorted(evals.items())},
+        })
+    by_key = {(r["agent"], r["town"]): r for r in rows}
+    for row in rows:
+        base = by_key.get((baseline, row["town"])) if baseline else None
+        row["multiple_of_baseline"] = (row["mean_return"] / base["mean_return"]
+                                       if base and base["mean_return"] > 0 else None)
+    return rows
+
+
+def markdown_table(rows: list[dict[str, Any]]) -> str:
+    """The README table: return, multiples, learning speed, time and evaluation."""
+    nets = sorted({net for row in rows for net in row["eval"]})
+    head = ("| agent | town | seeds | mean return (95% CI) | x baseline | paper x |"
+            " first 300 m episode | s / episode | ms / grad step | "
+            + " | ".join(f"success {net}" for net in nets) + " |")
+    lines = [head, "|" + "---|" * (9 + len(nets))]
+    for r in rows:
+        ci = f" ± {r['mean_return_ci95']:.0f}" if r["mean_return_ci95"] == \
+            r["mean_return_ci95"] else ""
+        multiple = f"{r['multiple_of_baseline']:.2f}" if r["multiple_of_baseline"] else "-"
+        paper = f"{r['paper_multiple']:.2f}" if r["paper_multiple"] else "-"
+        firsts = ", ".join("never" if f is None else str(f) for f in r["first_300m_episode"])
+        success = " | ".join(f"{r['eval'][n]['success_rate'] * 100:.0f} %" if n in r["eval"]
+                             else "-" for n in nets)
+        lines.append(f"| {r['agent']} | {r['town']} | {len(r['seeds'])} |"
+                     f" {r['mean_return']:.0f}{ci} | {multiple} | {paper} | {firsts} |"
+                     f" {r['seconds_per_episode']:.1f} |"
+                     f" {r['seconds_per_gradient_step'] * 1000:.1f} | {success} |")
+    return "\n".join(lines)
+
+
+def write_report(results: Path, study: dict[str, Any]) -> str:
+    """Compute everything from ``results/raw`` and write the report files; returns the
+    markdown table."""
+    from urbandrive.study import run_specs
+
+    specs = {spec.name: spec for spec in run_specs(study)}
+    raw = Path(results) / "raw"
+    per_run = {path.name: run_metrics(path) for path in sorted(raw.glob("*"))
+               if path.name in specs and (path / "episodes.csv").is_file()}
+    if not per_run:
+        raise FileNotFoundError(f"no archived runs in {raw}; run the study first")
+    rows = aggregate(per_run, specs, study.get("baseline"))
+    table = markdown_table(rows)
+    atomic_write_text(Path(results) / "summary.json",
+                      json.dumps({"agents": rows, "runs": per_run}, indent=2, default=str))
+    atomic_write_text(Path(results) / "table.md", table + "\n")
+    _plot(raw, per_run, specs, Path(results))
+    return table
+
+
+def _plot(raw: Path, per_run: dict, specs: dict, results: Path) -> None:
+    from urbandrive.agents.curves import plot_curves
+
+    towns = sorted({specs[name].town_name for name in per_run})
+    for town in towns:
+        paths = [str(raw / name) for name in per_run if specs[name].town_name == town]
+        plot_curves(paths, results / f"curves_{town}.png", window=5)
