@@ -131,10 +131,10 @@ class Study:
 
     # -- the whole study ---------------------------------------------------------------
     def run(self) -> int:
-        specs = [s for s in run_specs(self.study)
-                 if not self.archived(s) and s.agent in self.agents]
-        print(f"study {self.config_path}: {len(run_specs(self.study)) - len(specs)} runs"
-              f" archived, {len(specs)} to do, {self.jobs} at a time", flush=True)
+        chosen = [s for s in run_specs(self.study) if s.agent in self.agents]
+        specs = [s for s in chosen if not self.archived(s)]
+        print(f"study {self.config_path}: {len(chosen) - len(specs)} runs archived,"
+              f" {len(specs)} to do, {self.jobs} at a time", flush=True)
         old = {sig: signal.signal(sig, self._stop) for sig in (signal.SIGINT, signal.SIGTERM)}
         try:
             vae = self.vae_path()
