@@ -93,10 +93,11 @@ def bench_one(net: str, observation: str, steps: int, vae: str | None = None,
 
 def markdown_table(rows: list[dict]) -> str:
     """The README's table: steps/s and the per-step cost breakdown [us]."""
-    lines = ["| town | observation | steps/s | step [us] | SUMO [us] | checks [us] |"
-             " observation [us] | other [us] |", "|---|---|---:|---:|---:|---:|---:|---:|"]
+    lines = ["| town | observation | vehicles | steps/s | step [us] | SUMO [us] | checks [us] |"
+             " observation [us] | other [us] |", "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
-        lines.append(f"| {r['net']} | {r['observation']} | {r['steps_per_s']:.0f} |"
+        lines.append(f"| {r['net']} | {r['observation']} | {r.get('traffic', 0)} |"
+                     f" {r['steps_per_s']:.0f} |"
                      f" {r['step_us']:.0f} | {r['sumo_us']:.0f} | {r['checks_us']:.0f} |"
                      f" {r['observe_us']:.0f} | {r['other_us']:.0f} |")
     return "\n".join(lines)
@@ -109,6 +110,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--net", action="append", help="towns (default: all bundled)")
     parser.add_argument("--obs", action="append", help="observation types (default: all)")
     parser.add_argument("--vae", help="a VAE checkpoint: adds the latent observation")
+    parser.add_argument("--traffic", type=int, action="append",
+                        help="background vehicles (repeatable; default: 0)")
     parser.add_argument("--out", help="write the results as JSON here")
     parser.add_argument("--table", metavar="JSON", help="print a results file as markdown")
     args = parser.parse_args(argv)
@@ -116,16 +119,17 @@ def main(argv: list[str] | None = None) -> int:
         print(markdown_table(json.loads(Path(args.table).read_text())["rows"]))
         return 0
     rows = []
-    print(f"{'town':10s} {'obs':11s} {'steps/s':>8s} {'step us':>8s} {'sumo':>6s} "
+    print(f"{'town':10s} {'obs':11s} {'veh':>4s} {'steps/s':>8s} {'step us':>8s} {'sumo':>6s} "
           f"{'checks':>6s} {'obs':>6s} {'other':>6s}")
     default_obs = ["camera", "birdseye", "kinematics"] + (["latent"] if args.vae else [])
-    for net in args.net or bundled_towns():
-        for observation in args.obs or default_obs:
-            row = bench_one(net, observation, args.steps, args.vae)
-            rows.append(row)
-            print(f"{net:10s} {observation:11s} {row['steps_per_s']:8.0f} {row['step_us']:8.1f}"
-                  f" {row['sumo_us']:6.1f} {row['checks_us']:6.1f} {row['observe_us']:6.1f}"
-                  f" {row['other_us']:6.1f}", flush=True)
+    cases = [(net, observation, traffic) for net in args.net or bundled_towns()
+             for observation in args.obs or default_obs for traffic in args.traffic or [0]]
+    for net, observation, traffic in cases:
+        row = bench_one(net, observation, args.steps, args.vae, traffic)
+        rows.append(row)
+        print(f"{net:10s} {observation:11s} {traffic:4d} {row['steps_per_s']:8.0f}"
+              f" {row['step_us']:8.1f} {row['sumo_us']:6.1f} {row['checks_us']:6.1f}"
+              f" {row['observe_us']:6.1f} {row['other_us']:6.1f}", flush=True)
     if args.out:
         machine = {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
                    "python": sys.version.split()[0]}
