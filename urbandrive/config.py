@@ -74,6 +74,8 @@ DEFAULT_CONFIG: dict[str, Any] = {
     },
     "render": {
         "px_per_m": 6.0,  # [px/m] resolution of the town raster
+        "cv2_threads": 1,  # OpenCV threads for this process (its thread pool costs more
+        #                    than it saves on 64x64 frames); 0 leaves OpenCV's setting
     },
     "reward": {
         "v_target": 8.33,  # [m/s] 30 km/h; no progress reward above it
@@ -178,6 +180,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _int_in_range(config, "observation.camera.supersample", 1, 8)
     _positive(config, "observation.birdseye.m_per_px")
     _in_range(config, "render.px_per_m", 0.5, 50.0)
+    _int_in_range(config, "render.cv2_threads", 0, 256)
     _positive(config, "reward.v_target")
     _int_in_range(config, "termination.max_episode_steps", 1, 10**9)
     vehicles = config["traffic"]["vehicles"]

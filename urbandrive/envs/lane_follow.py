@@ -48,6 +48,8 @@ class LaneFollowEnv(gym.Env):
             raise ValueError(f"unknown render_mode '{render_mode}'; use one of"
                              f" {self.metadata['render_modes']} or None")
         self.render_mode = render_mode
+        if self.config["render"]["cv2_threads"] > 0:
+            cv2.setNumThreads(self.config["render"]["cv2_threads"])
         self.network: Network = load_network(self.config["net"],
                                              self.config["ego"]["vtype"]["vclass"])
         self.dt: float = self.config["sim"]["step_length"]  # [s]

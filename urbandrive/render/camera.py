@@ -21,6 +21,11 @@ from urbandrive.render.vehicles import VehiclePainter
 SKY_TOP = np.array([92, 140, 205], np.float32)
 SKY_HORIZON = np.array([178, 198, 220], np.float32)
 HAZE = np.array([150, 170, 160], np.float32)
+# Ground bands, far to near: (ground beyond this distance [m], supersampling across and
+# in depth as multiples of observation.camera.supersample). Far pixels squeeze metres
+# of road into one row, so there a thin dash falls between samples and flickers unless
+# depth is sampled 3x finer; near pixels cover centimetres and need no extra samples.
+GROUND_BANDS = ((12.0, (1.0, 3.0)), (5.0, (1.0, 1.0)), (0.0, (0.5, 0.5)))
 
 
 @dataclass(frozen=True)
@@ -69,20 +74,37 @@ class FrontCamera:
         self.raster = raster
         self.spec = spec
         self.k = spec.supersample
-        self._intrinsics = spec.intrinsics(self.k)
         self._pitch = math.radians(spec.pitch_deg)
         self._first_ground_row, self._gain, self._bias = self._sky_and_haze()
         self._blend_rows = self._rows_to_blend()
         self._sky = self._bias[: self._first_ground_row].astype(np.uint8)
-        rows = spec.height - self._first_ground_row
-        self._warp_size = (spec.width * self.k, rows * self.k)  # (w, h) of the warped part
-        row_shift = np.array([[1.0, 0.0, 0.0],
-                              [0.0, 1.0, self._first_ground_row * self.k],
-                              [0.0, 0.0, 1.0]])  # the warp starts at the first ground row
-        self._image_to_vehicle = np.linalg.inv(self._vehicle_to_image()) @ row_shift
+        self._bands = self._ground_bands()
         self._rotation, self._lens = self._mount()
         self._painter = VehiclePainter(spec.intrinsics(), (spec.width, spec.height), HAZE,
                                        spec.fade_start, spec.fade_end)
+
+    def _ground_bands(self) -> list[tuple[slice, tuple[int, int], np.ndarray]]:
+        """The ground rows split in bands by distance, each sampled as finely as its
+        pixels need: (output rows, (width, height) of the warp, warp pixel -> vehicle
+        frame ground). See GROUND_BANDS."""
+        spec, first = self.spec, self._first_ground_row
+        distance = spec.ground_distance(np.arange(spec.height) + 0.5)  # lower pixel edge
+        output_to_vehicle = np.linalg.inv(self._vehicle_to_image())
+        bands, start = [], first
+        for beyond, (fx, fy) in GROUND_BANDS:
+            stop = int(np.clip(np.argmax(distance < beyond) if (distance < beyond).any()
+                               else spec.height, start, spec.height))
+            if beyond <= 0:
+                stop = spec.height
+            if stop > start:
+                kx, ky = max(round(self.k * fx), 1), max(round(self.k * fy), 1)
+                band_to_output = np.array([[1 / kx, 0.0, 0.5 / kx - 0.5],
+                                           [0.0, 1 / ky, start + 0.5 / ky - 0.5],
+                                           [0.0, 0.0, 1.0]])  # sample centres -> output
+                bands.append((slice(start, stop), (spec.width * kx, (stop - start) * ky),
+                              output_to_vehicle @ band_to_output))
+            start = stop
+        return bands
 
     def _sky_and_haze(self) -> tuple[int, np.ndarray, np.ndarray]:
         """Per output row: ground gain and a constant (sky + haze) image, and the first row
@@ -127,10 +149,11 @@ class FrontCamera:
 
     def _vehicle_to_image(self) -> np.ndarray:
         """3x3 homography: ground point in the vehicle frame (x forward, y left) [m] ->
-        supersampled image pixel. Constant for a camera rigidly mounted on the car."""
+        output image pixel. Constant for a camera rigidly mounted on the car."""
         rotation, centre = self._mount()
         translation = -rotation @ centre
-        return self._intrinsics @ np.column_stack([rotation[:, 0], rotation[:, 1], translation])
+        return self.spec.intrinsics() @ np.column_stack([rotation[:, 0], rotation[:, 1],
+                                                         translation])
 
     def world_to_camera(self, x: float, y: float, yaw: float) -> tuple[np.ndarray, np.ndarray]:
         """3x4 map from world points [m] to camera coordinates (x right, y down, z forward)
@@ -155,18 +178,19 @@ class FrontCamera:
         return np.where(camera[:, 2:3] > 0, uv, np.nan)
 
     def homography(self, x: float, y: float, yaw: float) -> np.ndarray:
-        """3x3 homography: raster pixel -> (supersampled) image pixel, for the ego pose."""
-        return np.linalg.inv(self._image_to_raster(x, y, yaw))
+        """3x3 homography: raster pixel -> output image pixel, for the ego pose."""
+        to_vehicle = np.linalg.inv(self._vehicle_to_image())
+        return np.linalg.inv(self._vehicle_to_raster(x, y, yaw) @ to_vehicle)
 
-    def _image_to_raster(self, x: float, y: float, yaw: float) -> np.ndarray:
-        """3x3 map from a pixel of the warped (ground) part of the frame to the raster."""
+    def _vehicle_to_raster(self, x: float, y: float, yaw: float) -> np.ndarray:
+        """3x3 map from the vehicle frame's ground [m] to raster pixels."""
         c, s, k = math.cos(yaw), math.sin(yaw), self.raster.px_per_m
         ox, oy = self.raster.origin_x, self.raster.origin_y
         # vehicle frame -> world -> raster pixel, as one affine matrix
         vehicle_to_raster = np.array([[k * c, -k * s, k * (x - ox)],
                                       [-k * s, -k * c, k * (oy - y)],
                                       [0.0, 0.0, 1.0]])
-        return vehicle_to_raster @ self._image_to_vehicle
+        return vehicle_to_raster
 
     def render(self, x: float, y: float, yaw: float,
                vehicles: tuple[tuple[str, ...], np.ndarray] | None = None) -> np.ndarray:
@@ -175,15 +199,17 @@ class FrontCamera:
         spec = self.spec
         frame = np.empty((spec.height, spec.width, 3), np.uint8)
         frame[: self._first_ground_row] = self._sky
-        if self._first_ground_row < spec.height:
-            ground = cv2.warpPerspective(
-                self.raster.image, self._image_to_raster(x, y, yaw), self._warp_size,
-                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                borderMode=cv2.BORDER_CONSTANT, borderValue=GRASS)
-            if self.k > 1:
-                ground = cv2.resize(ground, (spec.width, spec.height - self._first_ground_row),
-                                    interpolation=cv2.INTER_AREA)
-            frame[self._first_ground_row:] = ground
+        if self._bands:
+            to_raster = self._vehicle_to_raster(x, y, yaw)
+            for rows, size, band_to_vehicle in self._bands:
+                ground = cv2.warpPerspective(
+                    self.raster.image, to_raster @ band_to_vehicle, size,
+                    flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                    borderMode=cv2.BORDER_CONSTANT, borderValue=GRASS)
+                if size != (spec.width, rows.stop - rows.start):
+                    ground = cv2.resize(ground, (spec.width, rows.stop - rows.start),
+                                        interpolation=cv2.INTER_AREA)
+                frame[rows] = ground
             self._apply_haze(frame)
         if vehicles is not None and len(vehicles[0]):
             matrix, lens = self.world_to_camera(x, y, yaw)
