@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 import pytest
 
 import urbandrive  # noqa: F401  (registers the Gymnasium ids)
 from urbandrive.envs.lane_follow import LaneFollowEnv
+
+# Town rasters cached by the tests (and their child processes) go to a scratch folder.
+os.environ.setdefault("URBANDRIVE_CACHE_DIR", tempfile.mkdtemp(prefix="urbandrive-test-cache-"))
 
 FIXTURES = Path(__file__).parent / "fixtures"
 TINY_NET = FIXTURES / "tiny.net.xml"

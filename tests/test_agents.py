@@ -49,6 +49,31 @@ def test_smoke_every_algo_and_observation(tmp_path, checkpoint, algo, obs):
         assert run.state()["replay_buffer"] and (out / run.state()["replay_buffer"]).is_file()
     for row in run.episodes():
         assert set(row) == set(CSV_FIELDS)
+    from urbandrive.agents.evaluation import evaluate_run
+
+    records = evaluate_run(out, None, 1, 0)  # loads without unpickling any field
+    assert len(records) == 1
+
+
+def test_a_model_zip_with_an_unknown_pickle_is_refused_unless_trusted(tmp_path, checkpoint,
+                                                                      capsys):
+    import zipfile
+
+    out = _train(tmp_path, "ppo", "latent", checkpoint)
+    model = RunDir(out).model_path()
+    with zipfile.ZipFile(model) as archive:
+        files = {name: archive.read(name) for name in archive.namelist()}
+    data = json.loads(files["data"])
+    data["payload"] = {":type:": "<class 'object'>", ":serialized:": "gAROLg=="}  # pickle
+    files["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(model, "w") as archive:
+        for name, content in files.items():
+            archive.writestr(name, content)
+    assert run_cli(evaluate_main, [str(out), "--episodes", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "pickled fields urbandrive cannot rebuild (payload)" in err
+    assert "--trust-pickles" in err
+    assert run_cli(evaluate_main, [str(out), "--episodes", "1", "--trust-pickles"]) == 0
 
 
 def test_pixel_baseline_uses_the_paper_cnn(tmp_path, checkpoint):

@@ -133,3 +133,29 @@ def test_dashed_line_20m_ahead_is_visible_and_steady_while_driving_straight():
     assert min(at_20) > 3.0  # visible at 64 x 64 in every frame
     assert energy.min() > 0.2 * energy.max()
     assert np.max(np.abs(np.diff(energy)) / energy[:-1]) < 0.75  # no frame-to-frame flicker
+
+
+def test_domain_randomisation_is_seeded_per_episode_and_off_by_default(make_env):
+    plain = make_env()
+    first = plain.reset(seed=5)[0]
+    assert np.array_equal(plain.reset(seed=5)[0], first)  # off: the same bytes
+    on = {"enabled": True, "noise_std": 2.0}
+    env = make_env(observation={"type": "camera", "randomize": on})
+    a = env.reset(seed=5)[0]
+    a_next = env.step([0.0, 0.0])[0]
+    b = env.reset(seed=5)[0]
+    assert np.array_equal(a, b)  # same seed, same draw
+    assert not np.array_equal(a, first)  # randomised
+    c = env.reset(seed=6)[0]
+    assert np.abs(c.astype(int) - a.astype(int)).mean() > 1.0  # another episode, another look
+    assert env.observation_space.contains(a_next)
+
+
+def test_default_camera_shows_the_near_lane_below_and_the_next_junction_above():
+    spec = CameraSpec.from_config(DEFAULT_CONFIG["observation"]["camera"])
+    distance = spec.ground_distance(np.arange(spec.height, dtype=float))
+    assert distance[spec.height // 2] < 8.0 and distance[-1] < 1.5  # lower half: 1-7 m
+    lane_px_at_bottom = 3.2 * spec.focal() / distance[-1]
+    assert lane_px_at_bottom > spec.width  # a 3.2 m lane fills the bottom row
+    far_rows = np.flatnonzero((distance > 20.0) & (distance < 45.0))
+    assert len(far_rows) >= 2  # ground 25 m ahead (3 s at 30 km/h) is in view

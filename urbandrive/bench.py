@@ -16,11 +16,14 @@ import argparse
 import json
 import os
 import platform
+import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from urbandrive.drivers import ScriptedDriver
@@ -29,6 +32,7 @@ from urbandrive.io import atomic_write_text
 from urbandrive.sim.network import bundled_towns
 
 PARTS = ("sumo", "checks", "observe")
+CAMERA_SIZES = ((64, 64), (80, 160), (160, 320))  # (height, width) [px]
 
 
 class _Timer:
@@ -55,10 +59,12 @@ def _instrument(env: LaneFollowEnv) -> dict[str, _Timer]:
 
 
 def bench_one(net: str, observation: str, steps: int, vae: str | None = None,
-              traffic: int = 0) -> dict:
-    """Steps/s and per-part microseconds for one (town, observation, traffic) case."""
-    env = LaneFollowEnv(net=net, observation={"type": observation, "vae": vae},
-                        traffic={"vehicles": traffic})
+              traffic: int = 0, camera: tuple[int, int] = (64, 64)) -> dict:
+    """Steps/s and per-part microseconds for one (town, observation, traffic) case;
+    ``camera`` is (height, width) [px]."""
+    env = LaneFollowEnv(net=net, traffic={"vehicles": traffic},
+                        observation={"type": observation, "vae": vae,
+                                     "camera": {"height": camera[0], "width": camera[1]}})
     try:
         env.reset(seed=0)
         driver = ScriptedDriver(env, np.random.default_rng(0))
@@ -84,11 +90,74 @@ def bench_one(net: str, observation: str, steps: int, vae: str | None = None,
     total_us = stepping / steps * 1e6
     observe_during_step = per_step["observe"] * steps / (steps + resets)
     return {"net": net, "observation": observation, "traffic": traffic, "steps": steps,
+            "camera": f"{camera[0]}x{camera[1]}",
             "steps_per_s": steps / stepping, "step_us": total_us,
             "sumo_us": per_step["sumo"], "checks_us": per_step["checks"],
             "observe_us": observe_during_step,
             "other_us": total_us - per_step["sumo"] - per_step["checks"] - observe_during_step,
             "resets": resets}
+
+
+def bare_limit(net: str, steps: int, traffic: int, camera: tuple[int, int]) -> float:
+    """Steps/s of the least a camera step must do: one SUMO step with the ego moved
+    (moveToXY + simulationStep + read-back) and one warpPerspective of the frame's size
+    from the town raster."""
+    env = LaneFollowEnv(net=net, traffic={"vehicles": traffic},
+                        observation={"type": "camera",
+                                     "camera": {"height": camera[0], "width": camera[1]}})
+    try:
+        env.reset(seed=1)
+        raster = env.town_raster().image
+        homography = env._observation.camera.homography(env.ego.x, env.ego.y, env.ego.yaw)
+        ego = env.ego
+        start = time.perf_counter()
+        for _ in range(steps):
+            env._sim.move_ego(ego)
+            cv2.warpPerspective(raster, homography, (camera[1], camera[0]),
+                                flags=cv2.INTER_LINEAR)
+        return steps / (time.perf_counter() - start)
+    finally:
+        env.close()
+
+
+def large_net(folder: Path) -> Path:
+    """A 3 km x 3 km city grid (16 x 16 junctions, 960 edges), made with netgenerate."""
+    from urbandrive.nets import sumo_tool
+
+    out = folder / "city_3km.net.xml"
+    if not out.is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        subprocess.run([sumo_tool("netgenerate"), "--grid", "--grid.number", "16",
+                        "--grid.length", "200", "--default.lanenumber", "1",
+                        "--default.junctions.radius", "8", "--no-turnarounds", "true",
+                        "-o", str(out)], check=True, capture_output=True)
+    return out
+
+
+def camera_rows(nets: list[str], steps: int) -> list[dict]:
+    """The camera table: 3 frame sizes x towns x 0 / 50 vehicles, beside the bare limit."""
+    rows = []
+    for net in nets:
+        for camera in CAMERA_SIZES:
+            for traffic in (0, 50):
+                row = bench_one(net, "camera", steps, None, traffic, camera)
+                row["bare_steps_per_s"] = bare_limit(net, steps, traffic, camera)
+                row["share_of_bare"] = row["steps_per_s"] / row["bare_steps_per_s"]
+                rows.append(row)
+                print(f"{Path(net).name:18s} {row['camera']:8s} {traffic:3d}"
+                      f" {row['steps_per_s']:7.0f} steps/s, bare {row['bare_steps_per_s']:7.0f}"
+                      f" ({row['share_of_bare'] * 100:.0f} %)", flush=True)
+    return rows
+
+
+def camera_table(rows: list[dict]) -> str:
+    lines = ["| town | camera | vehicles | steps/s | bare limit [steps/s] | share of bare |",
+             "|---|---|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {Path(r['net']).name.split('.')[0]} | {r['camera']} | {r['traffic']} |"
+                     f" {r['steps_per_s']:.0f} | {r['bare_steps_per_s']:.0f} |"
+                     f" {r['share_of_bare'] * 100:.0f} % |")
+    return "\n".join(lines)
 
 
 def markdown_table(rows: list[dict]) -> str:
@@ -114,9 +183,22 @@ def main(argv: list[str] | None = None) -> int:
                         help="background vehicles (repeatable; default: 0)")
     parser.add_argument("--out", help="write the results as JSON here")
     parser.add_argument("--table", metavar="JSON", help="print a results file as markdown")
+    parser.add_argument("--cameras", action="store_true",
+                        help="the camera table instead: frame sizes x grid and a generated"
+                             " 3 km city x 0 / 50 vehicles, beside the bare limit")
     args = parser.parse_args(argv)
     if args.table:
-        print(markdown_table(json.loads(Path(args.table).read_text())["rows"]))
+        results = json.loads(Path(args.table).read_text())
+        table = camera_table if results.get("kind") == "cameras" else markdown_table
+        print(table(results["rows"]))
+        return 0
+    if args.cameras:
+        nets = args.net or ["grid", str(large_net(Path(tempfile.gettempdir()) / "urbandrive"))]
+        rows = camera_rows(nets, args.steps)
+        if args.out:
+            atomic_write_text(args.out, json.dumps({"kind": "cameras", "machine": _machine(),
+                                                    "rows": rows}, indent=2))
+        print(camera_table(rows))
         return 0
     rows = []
     print(f"{'town':10s} {'obs':11s} {'veh':>4s} {'steps/s':>8s} {'step us':>8s} {'sumo':>6s} "
@@ -131,10 +213,13 @@ def main(argv: list[str] | None = None) -> int:
               f" {row['step_us']:8.1f} {row['sumo_us']:6.1f} {row['checks_us']:6.1f}"
               f" {row['observe_us']:6.1f} {row['other_us']:6.1f}", flush=True)
     if args.out:
-        machine = {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
-                   "python": sys.version.split()[0]}
-        atomic_write_text(args.out, json.dumps({"machine": machine, "rows": rows}, indent=2))
+        atomic_write_text(args.out, json.dumps({"machine": _machine(), "rows": rows}, indent=2))
     return 0
+
+
+def _machine() -> dict[str, object]:
+    return {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
+            "python": sys.version.split()[0], "load_average_1min": os.getloadavg()[0]}
 
 
 if __name__ == "__main__":

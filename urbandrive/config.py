@@ -65,6 +65,15 @@ DEFAULT_CONFIG: dict[str, Any] = {
             "fade_start": 25.0,  # [m] ground starts fading into haze here
             "fade_end": 70.0,  # [m] ground is fully haze from here on
         },
+        "randomize": {  # camera domain randomisation, drawn per episode from np_random
+            "enabled": False,
+            "tint": 0.08,  # per-channel gain within 1 +- tint
+            "brightness": 0.08,  # offset within +- brightness x 255
+            "contrast": 0.15,  # contrast within 1 +- contrast
+            "noise_std": 3.0,  # [levels of 255] Gaussian sensor noise, every frame
+            "pitch_jitter_deg": 1.0,  # [deg]
+            "height_jitter": 0.05,  # [m]
+        },
         "birdseye": {
             "width": 64,  # [px]
             "height": 64,  # [px]

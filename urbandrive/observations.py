@@ -15,6 +15,7 @@ from gymnasium import spaces
 from urbandrive.config import ConfigError
 from urbandrive.render.birdseye import BirdseyeView
 from urbandrive.render.camera import CameraSpec, FrontCamera
+from urbandrive.render.randomize import CameraRandomizer
 
 if TYPE_CHECKING:
     from urbandrive.envs.lane_follow import LaneFollowEnv
@@ -36,13 +37,23 @@ class ObservationType:
     def observe(self) -> np.ndarray:
         raise NotImplementedError
 
+    def reset(self) -> None:
+        """Called at every env reset, before the first ``observe``."""
+
 
 class CameraObservation(ObservationType):
     """The ego's front view: RGB uint8, H x W x 3."""
 
     def __init__(self, env: LaneFollowEnv, config: dict[str, Any]) -> None:
         super().__init__(env, config)
-        self.camera = FrontCamera(env.town_raster(), CameraSpec.from_config(config["camera"]))
+        self.spec = CameraSpec.from_config(config["camera"])
+        self.camera = FrontCamera(env.town_raster(), self.spec)
+        self.randomizer = CameraRandomizer(config["randomize"])
+
+    def reset(self) -> None:
+        if self.randomizer.enabled:
+            spec = self.randomizer.new_episode(self.env.np_random, self.spec)
+            self.camera = FrontCamera(self.camera.raster, spec)
 
     def space(self) -> spaces.Box:
         spec = self.camera.spec
@@ -51,7 +62,10 @@ class CameraObservation(ObservationType):
     def observe(self) -> np.ndarray:
         env = self.env
         ego = env.ego
-        return self.camera.render(ego.x, ego.y, ego.yaw, (env.nearby_ids, env.nearby))
+        frame = self.camera.render(ego.x, ego.y, ego.yaw, (env.nearby_ids, env.nearby))
+        if self.randomizer.enabled:
+            return self.randomizer.apply(frame, env.np_random)
+        return frame
 
 
 class BirdseyeObservation(ObservationType):

@@ -46,9 +46,16 @@ class TrainingMonitor(BaseCallback):
                               for sig in (signal.SIGINT, signal.SIGTERM)}
 
     def _on_training_end(self) -> None:
-        for sig, handler in self._old_handlers.items():
+        self.close()
+
+    def close(self) -> None:
+        """Restore the signal handlers and end the progress bar's line (also when training
+        stopped with an error, so the error starts on its own line)."""
+        for sig, handler in getattr(self, "_old_handlers", {}).items():
             signal.signal(sig, handler)
-        self._bar.close()
+        self._old_handlers = {}
+        if hasattr(self, "_bar"):
+            self._bar.close()
 
     def _request_stop(self, signum, _frame) -> None:
         self.stop_signal = signum

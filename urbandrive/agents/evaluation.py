@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import tempfile
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import cv2
+import gymnasium as gym
 import numpy as np
 
-from urbandrive.agents.factory import check_algo
+from urbandrive.agents.factory import check_algo, sb3_kwargs
 from urbandrive.agents.run import RunDir
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
@@ -19,29 +22,79 @@ from urbandrive.io import default_file_mode
 from urbandrive.metrics import EpisodeRecord, EpisodeTracker
 
 
-def load_agent(run: RunDir):
-    """The run's model, its config, and the env config it was trained with."""
+def load_agent(run: RunDir, env: LaneFollowEnv | None = None, trust: bool = False):
+    """The run's model and its config.
+
+    SB3 model zips hold some fields as pickles. Unless ``trust``, every pickled field is
+    replaced by an object rebuilt from the run's config and ``env`` (SB3's
+    ``custom_objects``), so loading executes no code from the file; the weights are
+    read by torch with ``weights_only``."""
     config = run.load_config()
     cls = check_algo(config["algo"])
     path = run.model_path()
     try:
-        model = cls.load(path, device="cpu")
+        custom = None if trust or env is None else safe_objects(cls, config, env, path)
+        model = cls.load(path, device="cpu", custom_objects=custom)
+    except ValueError:
+        raise
     except Exception as exc:  # noqa: BLE001 - zip, pickle and shape errors alike
         raise ValueError(f"could not load the agent {path}: {exc}") from None
     return model, config
 
 
+def safe_objects(cls, config: dict[str, Any], env: LaneFollowEnv, path: Path
+                 ) -> dict[str, Any]:
+    """Replacements for every pickled field of the model zip at ``path``."""
+    from stable_baselines3.common.buffers import ReplayBuffer, RolloutBuffer
+    from stable_baselines3.common.preprocessing import is_image_space
+    from stable_baselines3.common.utils import ConstantSchedule
+
+    with zipfile.ZipFile(path) as archive:
+        data = json.loads(archive.read("data"))
+    pickled = {key for key, value in data.items()
+               if isinstance(value, dict) and ":serialized:" in value}
+    params = sb3_kwargs(config["hyperparams"], env.action_space.shape[0])
+    space = env.observation_space
+    if is_image_space(space) and space.shape[-1] in (1, 3):  # SB3 stores images CHW
+        space = gym.spaces.Box(0, 255, (space.shape[-1], *space.shape[:-1]), space.dtype)
+    policy_kwargs = dict(params.get("policy_kwargs", {}))
+    if config["algo"] == "ddpg":
+        policy_kwargs.setdefault("n_critics", 1)  # as SB3's DDPG sets it
+    known = {
+        "policy_class": cls.policy_aliases[params.get("policy", "MlpPolicy")],
+        "policy_kwargs": policy_kwargs,
+        "observation_space": space, "action_space": env.action_space,
+        "lr_schedule": ConstantSchedule(0.0), "clip_range": ConstantSchedule(0.2),
+        "clip_range_vf": None, "action_noise": None, "train_freq": params.get(
+            "train_freq", (1, "step")),
+        "replay_buffer_class": ReplayBuffer, "rollout_buffer_class": RolloutBuffer,
+        "_last_obs": None, "_last_episode_starts": None, "_last_original_obs": None,
+        "ep_info_buffer": None, "ep_success_buffer": None,
+    }
+    unknown = sorted(pickled - set(known))
+    if unknown:
+        raise ValueError(f"{path} holds pickled fields urbandrive cannot rebuild"
+                         f" ({', '.join(unknown)}); if you trust this run, evaluate it with"
+                         " --trust-pickles")
+    return {key: known[key] for key in pickled}
+
+
 def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int,
-                 video: str | Path | None = None,
-                 traffic: int | str | None = None) -> list[EpisodeRecord]:
+                 video: str | Path | None = None, traffic: int | str | None = None,
+                 trust: bool = False) -> list[EpisodeRecord]:
     """Episodes of a trained agent with deterministic actions; episode i uses seed+i.
     ``net`` and ``traffic`` (vehicles, or "auto") replace the run's own settings."""
     run = RunDir(run_path)
-    model, config = load_agent(run)
+    config = run.load_config()
     env_config = {**config["env"], **({"net": net} if net else {})}
     if traffic is not None:
         env_config["traffic"] = {**env_config.get("traffic", {}), "vehicles": traffic}
     env = LaneFollowEnv(**env_config, render_mode="rgb_array" if video else None)
+    try:
+        model, config = load_agent(run, env, trust)
+    except BaseException:
+        env.close()
+        raise
     shape = env.observation_space.shape
     channels_first = shape[-1:] + shape[:-1] if len(shape) == 3 else shape  # SB3's images
     if model.observation_space.shape not in (shape, channels_first):

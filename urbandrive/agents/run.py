@@ -24,6 +24,7 @@ import json
 import os
 import platform
 import shlex
+import shutil
 import sys
 from pathlib import Path
 from typing import Any
@@ -54,6 +55,7 @@ class RunDir:
             raise ValueError(f"{self.path} already holds a run; resume it with --resume"
                              f" {self.path}, or choose another --out")
         self.check_writable()
+        self.check_space(estimate_run_bytes(config))
         atomic_write_text(self.path / "config.yml", yaml.safe_dump(config, sort_keys=False))
         atomic_write_text(self.path / "command.txt", shlex.join(argv) + "\n")
         atomic_write_text(self.path / "versions.json", json.dumps(versions(), indent=2))
@@ -66,6 +68,14 @@ class RunDir:
             (self.path / ".write_test").unlink()
         except OSError as exc:
             raise ValueError(f"cannot write the run directory {self.path}: {exc}") from None
+
+    def check_space(self, needed: int) -> None:
+        """Fail before training if the disk cannot hold the run's checkpoints."""
+        free = shutil.disk_usage(self.path).free
+        if free < needed:
+            raise ValueError(f"the run directory {self.path} has {free / 1e9:.2f} GB free, but"
+                             f" this run's checkpoints need about {needed / 1e9:.2f} GB (replay"
+                             " buffer included); free some space or choose another --out")
 
     def load_config(self) -> dict[str, Any]:
         path = self.path / "config.yml"
@@ -159,6 +169,20 @@ class RunDir:
         for path in (self.path / "checkpoints").glob("*.replay.pkl"):
             if not path.name.startswith(keep):  # one replay buffer is enough (they are big)
                 path.unlink()
+
+
+def estimate_run_bytes(config: dict[str, Any]) -> int:
+    """Rough disk need of a run [bytes]: the kept replay buffer (observations stored twice,
+    as SB3 does), two model checkpoints and the final model, plus logs."""
+    observation = config.get("env", {}).get("observation", {})
+    if observation.get("type") == "camera":
+        camera = {"width": 64, "height": 64, **observation.get("camera", {})}
+        obs_bytes = camera["width"] * camera["height"] * 3
+    else:
+        obs_bytes = 4 * (64 + 4)  # float32 latent and extras
+    buffer = int(config.get("hyperparams", {}).get("buffer_size", 0)) * 2 * obs_bytes
+    model = 3 * 8_000_000 if observation.get("type") == "camera" else 3 * 1_000_000
+    return buffer + model + 20_000_000
 
 
 def _save_model(model: BaseAlgorithm, path: Path) -> None:

@@ -6,6 +6,7 @@ import signal
 from pathlib import Path
 from typing import Any
 
+from urbandrive.agents import WorkerDiedError
 from urbandrive.agents.callbacks import TrainingMonitor
 from urbandrive.agents.factory import check_algo, load_hyperparams, make_vec_env
 from urbandrive.agents.run import RunDir
@@ -82,8 +83,14 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
                                   start_wall=state["wall_time"] if state else 0.0,
                                   start_train=_last_train_time(run),
                                   progress=progress)
-        model.learn(total_timesteps=_remaining_steps(config, model), callback=monitor,
-                    reset_num_timesteps=state is None, tb_log_name="tb")
+        try:
+            model.learn(total_timesteps=_remaining_steps(config, model), callback=monitor,
+                        reset_num_timesteps=state is None, tb_log_name="tb")
+        except (EOFError, BrokenPipeError, ConnectionResetError):  # a worker's pipe closed
+            monitor.close()
+            run.save_checkpoint(model, monitor.episodes, monitor.wall_time, False)
+            message = _dead_worker_message(vec, run, config, monitor.episodes)
+            raise WorkerDiedError(message) from None
         finished = monitor.stop_signal is None
         state = run.save_checkpoint(model, monitor.episodes, monitor.wall_time, finished)
         if finished:
@@ -92,7 +99,28 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
             raise KeyboardInterrupt(signal.Signals(monitor.stop_signal).name)
         return state
     finally:
+        _close_quietly(vec)
+
+
+def _dead_worker_message(vec, run: RunDir, config: dict[str, Any], episodes: int) -> str:
+    processes = getattr(vec, "processes", [])
+    dead = [f"worker {i} (pid {p.pid}, exit code {p.exitcode})"
+            for i, p in enumerate(processes) if not p.is_alive()] or ["a worker"]
+    env = config["env"]
+    return (f"{', '.join(dead)} of the SubprocVecEnv died while training {run.path}"
+            f" (env: net {env['net']}, observation {env['observation']['type']}). A"
+            f" checkpoint at episode {episodes} was written; continue with: python train.py"
+            f" agent --resume {run.path}")
+
+
+def _close_quietly(vec) -> None:
+    """Close the envs; with a dead worker, take the others down without waiting on it."""
+    try:
         vec.close()
+    except (EOFError, BrokenPipeError, ConnectionResetError, OSError):
+        for process in getattr(vec, "processes", []):
+            if process.is_alive():
+                process.terminate()
 
 
 def _restore(cls, run: RunDir, state: dict[str, Any], vec, seed: int):

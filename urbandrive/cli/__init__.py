@@ -6,6 +6,7 @@ import argparse
 import sys
 from collections.abc import Callable
 
+from urbandrive.agents import WorkerDiedError
 from urbandrive.sim.sumo import SimError
 
 
@@ -27,7 +28,7 @@ def run_cli(main: Callable[[list[str] | None], int], argv: list[str] | None = No
     """Run ``main``; turn user-facing errors into one line on stderr and exit code 2."""
     try:
         return main(argv)
-    except (FileNotFoundError, ValueError, SimError, PermissionError) as exc:
+    except (FileNotFoundError, ValueError, SimError, PermissionError, WorkerDiedError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -44,6 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--traffic", type=traffic_arg, metavar="N",
                         help="background SUMO vehicles (a number, or 'auto' for the town's"
                              " default density); default: as the run was trained")
+    parser.add_argument("--trust-pickles", action="store_true",
+                        help="load the model zips' pickled fields as they are (only for"
+                             " runs you trust); by default they are rebuilt from config")
     parser.add_argument("--video", help="write an MP4 (or .gif) of the episodes (one job only)")
     parser.add_argument("--out", help="write eval.json here")
     parser.add_argument("--csv", help="write the run x net matrix as CSV here")
@@ -101,7 +104,8 @@ def _evaluate_job(job: tuple[str, str | None], args: argparse.Namespace):
         records = evaluate_scripted(net, args.episodes, args.seed, overrides, args.video,
                                     args.traffic)
     else:
-        records = evaluate_run(name, net, args.episodes, args.seed, args.video, args.traffic)
+        records = evaluate_run(name, net, args.episodes, args.seed, args.video, args.traffic,
+                               args.trust_pickles)
         net = net or RunDir(name).load_config()["env"]["net"]
     return name, net, records
 

@@ -10,6 +10,7 @@ renders what the agent sees.
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import cv2
@@ -19,7 +20,8 @@ from shapely.geometry import Polygon
 
 from urbandrive.config import make_config
 from urbandrive.observations import make_observation
-from urbandrive.render.birdseye import BirdseyeView, TownRaster, town_raster
+from urbandrive.render.birdseye import BirdseyeView, TownRaster
+from urbandrive.render.cache import town_raster
 from urbandrive.render.camera import CameraSpec, FrontCamera
 from urbandrive.sim.ego import BicycleModel, EgoState, VehicleLimits, wrap_angle
 from urbandrive.sim.network import Lane, Network, load_network, signed_offset
@@ -100,6 +102,7 @@ class LaneFollowEnv(gym.Env):
         if self._clear_spawn(reading):
             reading = self._sim.move_ego(spawn)
         self._apply_reading(reading, moved_from=None)
+        self._observation.reset()
         return self._observation.observe(), self._info({}, None)
 
     def step(self, action):
@@ -111,7 +114,8 @@ class LaneFollowEnv(gym.Env):
             infraction = self._infraction()
             if self.traffic.count:
                 self.traffic.top_up(self.np_random, avoid_edge=self.lane.edge_id)
-        except SimError:
+        except SimError as exc:  # the episode ends; the next reset restarts SUMO
+            warnings.warn(f"episode ended with sim_error: {exc}", RuntimeWarning, stacklevel=2)
             infraction = "sim_error"
             self._needs_start = True
         self.steps += 1

@@ -199,6 +199,8 @@ def _load_cached(path: Path, sha256: str, vclass: str) -> Network:
 
 def _check_is_net_file(path: Path) -> dict[str, str]:
     """The root ``<net>`` element's attributes; NetworkError if the root is not ``<net>``."""
+    if path.stat().st_size == 0:
+        raise NetworkError(f"{path} is empty; pass a .net.xml built by netconvert.")
     opener = gzip.open if _is_gzip(path) else open
     try:
         with opener(path, "rb") as handle:

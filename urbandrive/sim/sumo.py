@@ -221,13 +221,17 @@ class SumoSim:
         """Add a background vehicle on SUMO's fastest route between two edges, inserted at
         a random free spot of ``from_edge``. False when no route connects them."""
         self._require_running()
-        route = libsumo.simulation.findRoute(from_edge, to_edge, vType=TRAFFIC_TYPE)
-        if len(route.edges) < 1:
+        try:
+            route = libsumo.simulation.findRoute(from_edge, to_edge, vType=TRAFFIC_TYPE)
+            if len(route.edges) < 1:
+                return False
+            self._sense_others()
+            libsumo.route.add(f"{vehicle_id}_route", list(route.edges))
+            libsumo.vehicle.add(vehicle_id, f"{vehicle_id}_route", typeID=TRAFFIC_TYPE,
+                                departLane="best", departPos="random_free",
+                                departSpeed="max")
+        except libsumo.TraCIException:  # e.g. an edge SUMO will not route this type on
             return False
-        self._sense_others()
-        libsumo.route.add(f"{vehicle_id}_route", list(route.edges))
-        libsumo.vehicle.add(vehicle_id, f"{vehicle_id}_route", typeID=TRAFFIC_TYPE,
-                            departLane="best", departPos="random_free", departSpeed="max")
         return True
 
     def add_vehicle_at(self, vehicle_id: str, lane_id: str, pos: float, speed: float,

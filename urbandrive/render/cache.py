@@ -1,0 +1,89 @@
+"""Town rasters cached on disk and memory-mapped, so a city-sized town is built once.
+
+A raster is keyed by the net file's SHA-256, the ego's vClass, ``render.px_per_m``
+and :data:`RASTER_VERSION` (bumped whenever drawing changes). The first start builds
+it and writes ``<cache>/rasters/<key>.npy`` (atomically) with a JSON sidecar; every
+later start, and every SubprocVecEnv worker, maps that file read-only instead of
+rebuilding. Mapped pages are shared between processes and only the ones the views
+touch become resident, so memory stays small even for a 1 GB raster.
+
+The cache folder is ``$URBANDRIVE_CACHE_DIR``, else ``~/.cache/urbandrive``. When it
+cannot be written the raster is kept in memory only (with a warning).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from urbandrive.io import atomic_write_text
+from urbandrive.render.birdseye import TownRaster, build_town_raster
+from urbandrive.sim.network import Network
+
+RASTER_VERSION = 1
+_IN_PROCESS: dict[str, TownRaster] = {}
+
+
+def cache_dir() -> Path:
+    """The folder that holds cached rasters."""
+    return Path(os.environ.get("URBANDRIVE_CACHE_DIR") or Path.home() / ".cache" / "urbandrive")
+
+
+def raster_key(network: Network, px_per_m: float) -> str:
+    return f"{network.sha256[:24]}_{network.vclass}_{px_per_m:g}ppm_v{RASTER_VERSION}"
+
+
+def town_raster(network: Network, px_per_m: float) -> TownRaster:
+    """The town raster for ``network``: from this process, from the disk cache, or built
+    (and cached)."""
+    key = raster_key(network, px_per_m)
+    if key not in _IN_PROCESS:
+        if len(_IN_PROCESS) >= 2:  # bounded when cycling through towns
+            _IN_PROCESS.pop(next(iter(_IN_PROCESS)))
+        _IN_PROCESS[key] = _load(key) or _build_and_store(network, px_per_m, key)
+    return _IN_PROCESS[key]
+
+
+def _paths(key: str) -> tuple[Path, Path]:
+    folder = cache_dir() / "rasters"
+    return folder / f"{key}.npy", folder / f"{key}.json"
+
+
+def _load(key: str) -> TownRaster | None:
+    image_path, meta_path = _paths(key)
+    try:
+        meta = json.loads(meta_path.read_text())
+        image = np.load(image_path, mmap_mode="r", allow_pickle=False)
+    except (OSError, ValueError):
+        return None
+    if image.ndim != 3 or list(image.shape) != meta["shape"]:
+        return None
+    return TownRaster(image, meta["px_per_m"], meta["origin_x"], meta["origin_y"])
+
+
+def _build_and_store(network: Network, px_per_m: float, key: str) -> TownRaster:
+    raster = build_town_raster(network, px_per_m)
+    image_path, meta_path = _paths(key)
+    try:
+        image_path.parent.mkdir(parents=True, exist_ok=True)
+        handle, partial = tempfile.mkstemp(dir=image_path.parent, suffix=".npy.partial")
+        with os.fdopen(handle, "wb") as out:
+            np.save(out, raster.image, allow_pickle=False)
+            out.flush()
+            os.fsync(out.fileno())
+        os.replace(partial, image_path)
+        atomic_write_text(meta_path, json.dumps(
+            {"net": str(network.path), "shape": list(raster.image.shape),
+             "px_per_m": raster.px_per_m, "origin_x": raster.origin_x,
+             "origin_y": raster.origin_y}))
+    except OSError as exc:
+        warnings.warn(f"could not cache the town raster in {image_path.parent} ({exc});"
+                      " it is rebuilt in every process. Set URBANDRIVE_CACHE_DIR to a"
+                      " writable folder.", RuntimeWarning, stacklevel=3)
+        return raster
+    return _load(key) or raster  # mapped: the built copy's memory is given back

@@ -1,0 +1,86 @@
+"""A contact sheet of what the renderer draws: front view and bird's-eye view at several
+spots of a town, with traffic.
+
+``python -m urbandrive.render_demo --net grid --out docs/img/grid.png``
+
+Each tile is the env's own 64x64 camera frame (scaled up, pixels kept square), the
+same frame rendered at 256x256, and the bird's-eye view, after the scripted driver
+has driven a few seconds from a random spawn among SUMO traffic.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from urbandrive.drivers import ScriptedDriver
+from urbandrive.envs.lane_follow import LaneFollowEnv
+
+TILE = 256  # [px]
+
+
+def contact_sheet(net: str, spots: int, traffic: int | str, seed: int) -> np.ndarray:
+    """(rows * (TILE + 28), 3 * TILE, 3) RGB: one row per spot."""
+    env = LaneFollowEnv(net=net, observation="camera", traffic={"vehicles": traffic},
+                        render_mode="rgb_array")
+    rng = np.random.default_rng(seed)
+    rows = []
+    try:
+        env.reset(seed=seed)
+        driver = ScriptedDriver(env, rng)
+        for _ in range(spots):
+            obs, _ = env.reset()
+            driver.reset()
+            for _ in range(int(rng.integers(30, 80))):
+                obs, _, terminated, truncated, _ = env.step(driver.act())
+                if terminated or truncated:
+                    obs, _ = env.reset()
+                    driver.reset()
+            small = cv2.resize(obs, (TILE, TILE), interpolation=cv2.INTER_NEAREST)
+            full = env.render()  # 256 px camera | bird's-eye | HUD
+            rows.append(np.concatenate([small, full[:TILE]], axis=1))
+            label = np.full((28, rows[-1].shape[1], 3), 20, np.uint8)
+            text = (f"{Path(net).name}  64x64 camera (scaled)  |  256x256 camera  |  bird's"
+                    f" eye   vehicles in view range: {len(env.nearby_ids)}")
+            cv2.putText(label, text, (6, 19), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
+                        (235, 235, 235), 1, cv2.LINE_AA)
+            rows.append(label)
+    finally:
+        env.close()
+    return np.concatenate(rows, axis=0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from urbandrive.cli import run_cli, traffic_arg
+
+    def run(args_list: list[str] | None) -> int:
+        parser = argparse.ArgumentParser(prog="python -m urbandrive.render_demo",
+                                         description=__doc__,
+                                         formatter_class=argparse.RawDescriptionHelpFormatter)
+        parser.add_argument("--net", default="grid", help="bundled town name or net path")
+        parser.add_argument("--out", required=True, help="PNG to write")
+        parser.add_argument("--spots", type=int, default=4)
+        parser.add_argument("--traffic", type=traffic_arg, default="auto")
+        parser.add_argument("--seed", type=int, default=0)
+        args = parser.parse_args(args_list)
+        sheet = contact_sheet(args.net, args.spots, args.traffic, args.seed)
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        ok, png = cv2.imencode(".png", cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
+        if not ok:
+            raise ValueError(f"could not encode {args.out}")
+        from urbandrive.io import atomic_write
+
+        with atomic_write(args.out) as handle:
+            handle.write(png.tobytes())
+        print(f"wrote {args.out}")
+        return 0
+
+    return run_cli(run, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
