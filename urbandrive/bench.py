@@ -108,14 +108,19 @@ def bare_limit(net: str, steps: int, traffic: int, camera: tuple[int, int]) -> f
     try:
         env.reset(seed=1)
         raster = env.town_raster().image
-        homography = env._observation.camera.homography(env.ego.x, env.ego.y, env.ego.yaw)
-        ego = env.ego
-        start = time.perf_counter()
-        for _ in range(steps):
-            env._sim.move_ego(ego)
-            cv2.warpPerspective(raster, homography, (camera[1], camera[0]),
-                                flags=cv2.INTER_LINEAR)
-        return steps / (time.perf_counter() - start)
+        elapsed, done = 0.0, 0
+        while done < steps:  # a fresh spawn every 200 steps: a parked ego would be
+            env.reset()      # teleported by SUMO's jam rule
+            ego = env.ego
+            homography = env._observation.camera.homography(ego.x, ego.y, ego.yaw)
+            start = time.perf_counter()
+            for _ in range(min(200, steps - done)):
+                env._sim.move_ego(ego)
+                cv2.warpPerspective(raster, homography, (camera[1], camera[0]),
+                                    flags=cv2.INTER_LINEAR)
+            elapsed += time.perf_counter() - start
+            done += min(200, steps - done)
+        return steps / elapsed
     finally:
         env.close()
 
