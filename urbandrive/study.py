@@ -140,6 +140,7 @@ class Study:
             vae = self.vae_path()
             if any(s.obs == "latent" for s in specs) and not vae.is_file():
                 self._prepare_vae(vae)
+            self._archive_vae(vae)
             with ThreadPoolExecutor(max_workers=self.jobs) as pool:
                 failures = [f for f in pool.map(self._run_one, specs) if f]
         finally:
@@ -180,6 +181,21 @@ class Study:
         self._call(["vae", "--data", str(frames), "--out", str(vae), "--time-limit",
                     str(self.study["vae_time_limit"]), "--epochs",
                     str(self.study["vae_epochs"])], self.out / "logs" / "vae.log", threads=0)
+
+    def _archive_vae(self, vae: Path) -> None:
+        """Copy the VAE's training record (history CSV, loss and reconstruction PNGs)
+        and its SHA-256 to ``<results>/vae/``; the checkpoint itself stays in ``out``."""
+        if not vae.is_file():
+            return
+        from urbandrive.io import atomic_write_text, file_sha256
+
+        target = self.results / "vae"
+        target.mkdir(parents=True, exist_ok=True)
+        for suffix in (".history.csv", ".losses.png", ".recon.png"):
+            source = vae.with_name(vae.stem + suffix)
+            if source.is_file():
+                shutil.copy2(source, target / f"vae{suffix}")
+        atomic_write_text(target / "vae.sha256", file_sha256(vae) + "\n")
 
     # -- one run -----------------------------------------------------------------------
     def _run_one(self, spec: RunSpec) -> str | None:
