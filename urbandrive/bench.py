@@ -155,6 +155,44 @@ def camera_rows(nets: list[str], steps: int) -> list[dict]:
     return rows
 
 
+_SCALE_PROBE = """
+import json, sys, time
+from pathlib import Path
+t0 = time.perf_counter()
+from urbandrive.render import cache
+from urbandrive.sim.network import load_network
+network = load_network(sys.argv[1])
+t1 = time.perf_counter()
+raster = cache.town_raster(network, 6.0)
+t2 = time.perf_counter()
+from urbandrive.envs.lane_follow import LaneFollowEnv
+env = LaneFollowEnv(net=sys.argv[1], observation="camera", traffic={"vehicles": 50})
+env.reset(seed=0)
+for _ in range(1000):
+    env.step([0.0, 0.4])
+status = dict(line.split(":", 1) for line in Path("/proc/self/status").read_text().splitlines())
+print(json.dumps({"net_load_s": t1 - t0, "raster_s": t2 - t1,
+                  "raster_mb": raster.image.nbytes / 1e6, "edges": len(network.edge_lanes),
+                  "mapped": hasattr(raster.image, "filename"),
+                  "peak_rss_mb": int(status["VmHWM"].split()[0]) / 1024}))
+"""
+
+
+def scale_rows(net: Path) -> list[dict]:
+    """Two fresh processes on ``net`` with an empty raster cache: the first builds and
+    caches the raster, the second maps it; each then runs 1,000 camera steps with 50
+    vehicles. Times and peak memory of both."""
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="urbandrive-scale-") as folder:
+        env = {**os.environ, "URBANDRIVE_CACHE_DIR": folder}
+        for start in ("first (build)", "second (cached)"):
+            out = subprocess.run([sys.executable, "-c", _SCALE_PROBE, str(net)], env=env,
+                                 check=True, capture_output=True, text=True).stdout
+            rows.append({"start": start, **json.loads(out.strip().splitlines()[-1])})
+            print(rows[-1], flush=True)
+    return rows
+
+
 def camera_table(rows: list[dict]) -> str:
     lines = ["| town | camera | vehicles | steps/s | bare limit [steps/s] | share of bare |",
              "|---|---|---:|---:|---:|---:|"]
@@ -191,11 +229,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cameras", action="store_true",
                         help="the camera table instead: frame sizes x grid and a generated"
                              " 3 km city x 0 / 50 vehicles, beside the bare limit")
+    parser.add_argument("--scale", action="store_true",
+                        help="raster build / cached load time and peak memory on a"
+                             " generated 3 km city, in fresh processes")
     args = parser.parse_args(argv)
     if args.table:
         results = json.loads(Path(args.table).read_text())
         table = camera_table if results.get("kind") == "cameras" else markdown_table
         print(table(results["rows"]))
+        return 0
+    if args.scale:
+        rows = scale_rows(large_net(Path(tempfile.gettempdir()) / "urbandrive"))
+        if args.out:
+            atomic_write_text(args.out, json.dumps({"kind": "scale", "machine": _machine(),
+                                                    "rows": rows}, indent=2))
         return 0
     if args.cameras:
         nets = args.net or ["grid", str(large_net(Path(tempfile.gettempdir()) / "urbandrive"))]
