@@ -242,3 +242,26 @@ def test_hyperparams_are_the_papers_and_overrides_are_literal():
     assert kwargs["train_freq"] == (4, "step")
     noise = sb3_kwargs(ddpg, 2)["action_noise"]
     assert type(noise).__name__ == "OrnsteinUhlenbeckActionNoise"
+
+
+def test_online_vae_ablation_trains_the_runs_own_vae(tmp_path, checkpoint):
+    from urbandrive.agents.evaluation import evaluate_run
+    from urbandrive.io import file_sha256
+
+    out = tmp_path / "online"
+    args = ["agent", "--algo", "sac", "--obs", "latent", "--vae", str(checkpoint), "--net",
+            str(TINY_NET), "--episodes", "3", "--out", str(out), "--online-vae", "scratch",
+            "--online-vae-steps", "2", "--checkpoint-every", "1", "--hyperparams",
+            *TINY_BUDGET["sac"], "--config", str(_short_episodes(tmp_path))]
+    before = file_sha256(checkpoint)
+    assert train_main(args) == 0
+    vae = out / "online_vae.pt"
+    config = RunDir(out).load_config()
+    assert config["env"]["observation"]["vae"] == str(vae.resolve())
+    assert config["online_vae"]["init"] == "scratch" and config["vae_base_sha256"] == before
+    assert file_sha256(checkpoint) == before  # the base VAE is never touched
+    assert file_sha256(vae) != before  # trained between episodes, and written back
+    assert len(evaluate_run(out, None, 1, 0)) == 1  # evaluation uses the run's own VAE
+    code = run_cli(train_main, ["agent", "--obs", "camera", "--online-vae", "scratch",
+                                "--out", str(tmp_path / "x"), "--net", str(TINY_NET)])
+    assert code == 2

@@ -133,13 +133,21 @@ class LatentObservation(CameraObservation):
         check_camera(meta, config["camera"], config["vae"])
         self.encoder = FrozenEncoder(model)
         self.extras = list(config["latent_extras"])
+        self.last_frame: np.ndarray | None = None  # the frame behind the last latent
+
+    def set_encoder(self, encoder) -> None:
+        """Swap the encoder (the online-VAE ablation retrains it between episodes)."""
+        if encoder.latent_dim != self.encoder.latent_dim:
+            raise ValueError("a new encoder must keep the latent size")
+        self.encoder = encoder
 
     def space(self) -> spaces.Box:
         size = self.encoder.latent_dim + ("speed" in self.extras) + 2 * ("action" in self.extras)
         return spaces.Box(-LATENT_BOUND, LATENT_BOUND, (size,), np.float32)
 
     def observe(self) -> np.ndarray:
-        latent = np.clip(self.encoder(super().observe()), -LATENT_BOUND, LATENT_BOUND)
+        self.last_frame = super().observe()
+        latent = np.clip(self.encoder(self.last_frame), -LATENT_BOUND, LATENT_BOUND)
         if not self.extras:
             return latent
         parts = [latent]

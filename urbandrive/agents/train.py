@@ -66,8 +66,8 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
     if state is not None and state.get("finished"):
         return state
     cls = check_algo(config["algo"])
-    if config["obs"] == "latent" and _sha256(config["env"]["observation"]["vae"]) != \
-            config.get("vae_sha256"):
+    if config["obs"] == "latent" and not config.get("online_vae") and \
+            _sha256(config["env"]["observation"]["vae"]) != config.get("vae_sha256"):
         raise ValueError(f"the VAE {config['env']['observation']['vae']} changed since the run"
                          " started; restore it or start a new run")
     done = state["episodes"] if state else 0
@@ -83,8 +83,9 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
                                   start_wall=state["wall_time"] if state else 0.0,
                                   start_train=_last_train_time(run),
                                   progress=progress)
+        callbacks = [monitor] + _online_vae(run, config, done)
         try:
-            model.learn(total_timesteps=_remaining_steps(config, model), callback=monitor,
+            model.learn(total_timesteps=_remaining_steps(config, model), callback=callbacks,
                         reset_num_timesteps=state is None, tb_log_name="tb")
         except (EOFError, BrokenPipeError, ConnectionResetError):  # a worker's pipe closed
             monitor.close()
@@ -146,3 +147,13 @@ def _last_train_time(run: RunDir) -> float:
     """[s] gradient-update time recorded up to the last kept episode."""
     rows = run.episodes()
     return float(rows[-1]["train_time"]) if rows else 0.0
+
+
+def _online_vae(run: RunDir, config: dict[str, Any], done: int) -> list:
+    """The online-VAE ablation's callback, for runs configured with ``online_vae``."""
+    if not config.get("online_vae"):
+        return []
+    from urbandrive.vae.online import ONLINE_VAE_FILE, OnlineVAECallback, OnlineVAESettings
+
+    settings = OnlineVAESettings.from_config(config["online_vae"])
+    return [OnlineVAECallback(run.path / ONLINE_VAE_FILE, settings, config["seed"] + done)]

@@ -80,6 +80,12 @@ def build_parser() -> argparse.ArgumentParser:
     agent.add_argument("--latent-extras", nargs="*", choices=["speed", "action"], default=[],
                        help="append these to the latent (the paper uses none)")
     agent.add_argument("--config", help="YAML file of env overrides")
+    agent.add_argument("--online-vae", choices=["scratch", "pretrained"],
+                       help="the paper's ablation: train the run's own copy of --vae between"
+                            " episodes on the agent's frames, from new weights (scratch) or"
+                            " from --vae's (pretrained)")
+    agent.add_argument("--online-vae-steps", type=int, default=50,
+                       help="VAE Adam steps after each rollout (default 50)")
     agent.add_argument("--traffic", type=traffic_arg, metavar="N",
                        help="background SUMO vehicles (a number, or 'auto' for the town's"
                             " default density); default 0")
@@ -137,12 +143,35 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
                               args.checkpoint_every)
         name = Path(args.net).name.split(".")[0]
         run = RunDir(args.out or f"runs/{args.algo}_{args.obs}_{name}_s{args.seed}")
+        if args.online_vae:
+            config = _with_online_vae(config, run, args)
         run.create(config, ["python", "train.py", *(sys.argv[1:] if argv is None else argv)])
     start = time.perf_counter()
     state = train_agent(run)
     print(f"trained {state['episodes']} episodes, {state['timesteps']} steps in"
           f" {time.perf_counter() - start:.0f} s; run directory {run.path}")
     return 0
+
+
+def _with_online_vae(config: dict, run: RunDir, args: argparse.Namespace) -> dict:
+    """Point the run at its own VAE file (written now, from --vae) and record the
+    ablation's settings."""
+    from dataclasses import asdict
+
+    from urbandrive.vae.online import OnlineVAESettings, start_online_vae
+
+    if args.obs != "latent" or args.n_envs != 1:
+        raise ValueError("--online-vae needs --obs latent and --n-envs 1")
+    if (run.path / "config.yml").exists():
+        raise ValueError(f"{run.path} already holds a run; resume it with --resume")
+    settings = OnlineVAESettings(init=args.online_vae, steps=args.online_vae_steps)
+    run.check_writable()
+    path = start_online_vae(args.vae, run.path, settings, args.seed)
+    base_sha256 = config.pop("vae_sha256")
+    config = dict(config, online_vae=asdict(settings), vae_base=str(args.vae),
+                  vae_base_sha256=base_sha256)
+    config["env"]["observation"]["vae"] = str(path.resolve())
+    return config
 
 
 def _train_vae(data_paths: list[str], out: Path, config: VAETrainConfig) -> int:
