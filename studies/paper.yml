@@ -23,6 +23,10 @@ agents:
   ddpg_vae: {algo: ddpg, obs: latent}
   ppo_vae: {algo: ppo, obs: latent}
   sac_vae: {algo: sac, obs: latent}
+  # the paper's second claim: the same SAC, with a VAE trained from scratch between
+  # episodes on the agent's own frames instead of pre-trained and frozen
+  sac_vae_online: {algo: sac, obs: latent, online_vae: scratch}
 runs:
   - {towns: [grid], agents: [ddpg_pixels, ddpg_vae, ppo_vae, sac_vae], seeds: [0, 1, 2]}
   - {towns: [curvy], agents: [ddpg_vae, ppo_vae, sac_vae], seeds: [0, 1, 2]}
+  - {towns: [grid], agents: [sac_vae_online], seeds: [0, 1, 2]}

@@ -59,6 +59,7 @@ class RunSpec:
     town: str
     seed: int
     hyperparams: tuple[str, ...] = ()
+    online_vae: str | None = None  # scratch | pretrained: the online-VAE ablation
 
     @property
     def town_name(self) -> str:
@@ -78,10 +79,10 @@ def load_study(path: str | Path) -> dict[str, Any]:
     if not study["agents"] or not study["runs"]:
         raise ConfigError(f"{path}: a study needs 'agents' and 'runs'")
     for name, agent in study["agents"].items():
-        unknown = set(agent) - {"algo", "obs", "hyperparams"}
+        unknown = set(agent) - {"algo", "obs", "hyperparams", "online_vae"}
         if unknown or "algo" not in agent or "obs" not in agent:
             raise ConfigError(f"{path}: agent '{name}' needs 'algo' and 'obs' (and may have"
-                              f" 'hyperparams'); got keys {sorted(agent)}")
+                              f" 'hyperparams', 'online_vae'); got keys {sorted(agent)}")
     for group in study["runs"]:
         if set(group) != {"towns", "agents", "seeds"}:
             raise ConfigError(f"{path}: each entry of 'runs' has towns, agents and seeds;"
@@ -101,7 +102,8 @@ def run_specs(study: dict[str, Any]) -> list[RunSpec]:
                 for seed in group["seeds"]:
                     a = study["agents"][agent]
                     specs.append(RunSpec(agent, a["algo"], a["obs"], town, int(seed),
-                                         tuple(a.get("hyperparams", []))))
+                                         tuple(a.get("hyperparams", [])),
+                                         a.get("online_vae")))
     unique = list(dict.fromkeys(specs))
     return sorted(unique, key=lambda s: (s.obs != "camera", s.town, s.agent, s.seed))
 
@@ -238,6 +240,8 @@ class Study:
             args += ["--vae", str(self.vae_path())]
         if spec.hyperparams:
             args += ["--hyperparams", *spec.hyperparams]
+        if spec.online_vae:
+            args += ["--online-vae", spec.online_vae]
         return args
 
     def _archive(self, spec: RunSpec, run_dir: Path) -> None:
