@@ -9,8 +9,10 @@ episode is driven by the scripted driver or by random actions (alternating), and
 random episodes hold each action for a random number of steps, full lock included.
 Every ``--every`` steps it records steps/s, resident memory (RSS), open file
 descriptors and child processes. After warm-up (the first pass over all towns) the
-targets are: RSS grows by at most 10 %, descriptors and children stay flat, and no
-SUMO error escapes (episodes ending in ``sim_error`` are counted, not raised).
+targets are: the heap (anonymous RSS) grows by at most 10 %, descriptors and children
+stay flat, and no SUMO error escapes (episodes ending in ``sim_error`` are counted, not
+raised). Total RSS also holds the memory-mapped town rasters, which grow as more of a
+town is seen, up to the rasters' size.
 """
 
 from __future__ import annotations
@@ -34,10 +36,12 @@ RSS_GROWTH_LIMIT = 0.10  # after warm-up
 
 
 def process_stats() -> dict[str, float]:
-    """RSS and peak RSS [MB], open descriptors and live child processes of this process."""
+    """RSS, its anonymous part (heap: what a leak grows) and its file-backed part (the
+    memory-mapped town rasters, which grow as the ego sees more of a town, up to the
+    raster's size), peak RSS [MB], open descriptors and live child processes."""
     status = Path("/proc/self/status").read_text().splitlines()
     fields = {line.split(":")[0]: line.split(":")[1].split()[0] for line in status
-              if line.startswith(("VmRSS", "VmHWM"))}
+              if line.startswith(("VmRSS", "VmHWM", "RssAnon", "RssFile"))}
     me = str(os.getpid())
     children = 0
     for entry in Path("/proc").iterdir():
@@ -49,6 +53,8 @@ def process_stats() -> dict[str, float]:
             if stat.rsplit(")", 1)[1].split()[1] == me:  # the field after the state: ppid
                 children += 1
     return {"rss_mb": int(fields["VmRSS"]) / 1024, "peak_rss_mb": int(fields["VmHWM"]) / 1024,
+            "anon_rss_mb": int(fields["RssAnon"]) / 1024,
+            "file_rss_mb": int(fields["RssFile"]) / 1024,
             "fds": len(os.listdir("/proc/self/fd")), "children": children}
 
 
@@ -125,11 +131,12 @@ def verdict(samples: list[dict[str, Any]], warm_until: int) -> dict[str, Any]:
     after = [s for s in samples if s["step"] >= warm_until] or samples[-1:]
     if not after:
         return {"ok": False, "why": "no samples"}
-    rss = [s["rss_mb"] for s in after]
+    rss = [s["anon_rss_mb"] for s in after]  # heap; mapped rasters are bounded by size
     growth = (rss[-1] - rss[0]) / rss[0]
     fds = {s["fds"] for s in after}
     children = {s["children"] for s in after}
-    return {"rss_start_mb": rss[0], "rss_end_mb": rss[-1], "rss_growth": growth,
+    return {"anon_rss_start_mb": rss[0], "anon_rss_end_mb": rss[-1], "rss_growth": growth,
+            "rss_end_mb": after[-1]["rss_mb"],
             "peak_rss_mb": max(s["peak_rss_mb"] for s in samples),
             "fds": sorted(fds), "children": sorted(children),
             "ok": growth <= RSS_GROWTH_LIMIT and len(fds) == 1 and len(children) == 1}
