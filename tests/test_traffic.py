@@ -218,3 +218,23 @@ def test_cli_traffic_flags(tmp_path, capsys):
     with pytest.raises(SystemExit):
         build_parser().parse_args(["agent", "--traffic", "-2"])
     capsys.readouterr()
+
+
+def test_scripted_driver_stops_behind_a_parked_car():
+    from urbandrive.drivers import ScriptedDriver
+
+    env = LaneFollowEnv(net="grid", observation="kinematics", termination=NO_STUCK)
+    try:
+        env.reset(seed=0, options=_spawn(s=10.0))
+        env._sim.add_vehicle_at("parked", STRAIGHT, 70.0, 0.0, hold_speed=True)
+        driver = ScriptedDriver(env, np.random.default_rng(0))
+        driver.reset()
+        for _ in range(250):
+            _, _, terminated, _, info = env.step(driver.act())
+            assert not terminated, info["reason"]
+        parked = env.nearby[env.nearby_ids.index("parked")]
+        centres = float(np.hypot(parked[0] - env.ego.x, parked[1] - env.ego.y))
+        gap = centres - 0.5 * (parked[4] + env.limits.length)  # bumper to bumper [m]
+    finally:
+        env.close()
+    assert abs(env.ego.speed) < 0.3 and 1.0 < gap < 6.0

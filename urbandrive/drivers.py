@@ -1,4 +1,5 @@
-"""A scripted pure-pursuit driver: follows lane centrelines, takes random legal turns.
+"""A scripted pure-pursuit driver: follows lane centrelines, takes random legal turns,
+and slows down to stop behind a vehicle on its path.
 
 It stands in for the paper's human driver when collecting frames, serves as a
 baseline, and drives the tests. It reads the env's privileged state (pose, lane,
@@ -20,6 +21,10 @@ from urbandrive.sim.network import Connection, Lane
 PLAN_AHEAD = 60.0  # [m] keep at least this much path ahead of the ego
 LANE_CHANGE_LENGTH = 25.0  # [m] length of a blended lane change
 MAX_LATERAL_ACCEL = 2.0  # [m/s^2] slows down for curves
+FOLLOW_DECEL = 3.0  # [m/s^2] comfortable braking for a vehicle on the path ahead
+FOLLOW_GAP = 3.0  # [m] bumper gap kept to it when stopped
+FOLLOW_RANGE = 40.0  # [m] vehicles farther along the path are ignored
+PATH_HALF_WIDTH = 1.6  # [m] a vehicle this close to the path is on it
 
 
 @dataclass
@@ -153,7 +158,7 @@ class ScriptedDriver:
         alpha = math.atan2(math.sin(alpha), math.cos(alpha))
         wheel = math.atan2(2.0 * model.wheelbase * math.sin(alpha), lookahead)
         steer = -wheel / model.max_steer + self._noise
-        speed_goal = min(self._speed_target, self._curve_speed())
+        speed_goal = min(self._speed_target, self._curve_speed(), self._follow_speed())
         throttle = float(np.clip(1.0 * (speed_goal - ego.speed), -1.0, 1.0))
         return np.array([np.clip(steer, -1.0, 1.0), throttle], dtype=np.float32)
 
@@ -178,6 +183,32 @@ class ScriptedDriver:
                  for a, b in zip(headings, headings[1:], strict=False)]
         curvature = max(turns) / 5.0  # [1/m]
         return math.sqrt(MAX_LATERAL_ACCEL / curvature) if curvature > 1e-4 else math.inf
+
+    def _follow_speed(self) -> float:
+        """Highest speed [m/s] from which the ego can still stop FOLLOW_GAP behind the
+        nearest vehicle on its planned path (inf when the path is clear)."""
+        env = self.env
+        if not env.nearby_ids:
+            return math.inf
+        start = max(int(np.searchsorted(self._cum, self._s, side="right")) - 1, 0)
+        stop = int(np.searchsorted(self._cum, self._s + FOLLOW_RANGE, side="right")) + 1
+        a, b = self._points[start:stop - 1], self._points[start + 1:stop]
+        if len(a) == 0:
+            return math.inf
+        seg = b - a
+        seg_len2 = np.maximum((seg ** 2).sum(axis=1), 1e-9)
+        best = math.inf
+        for x, y, _yaw, _speed, length, _width, _height in env.nearby.tolist():
+            t = np.clip(((x - a[:, 0]) * seg[:, 0] + (y - a[:, 1]) * seg[:, 1]) / seg_len2,
+                        0.0, 1.0)
+            distance = np.hypot(a[:, 0] + t * seg[:, 0] - x, a[:, 1] + t * seg[:, 1] - y)
+            i = int(np.argmin(distance))
+            along = self._cum[start + i] + t[i] * math.sqrt(seg_len2[i]) - self._s
+            if distance[i] < PATH_HALF_WIDTH and along > 0:
+                best = min(best, along - 0.5 * (env.limits.length + length))
+        if best == math.inf:
+            return math.inf
+        return math.sqrt(2.0 * FOLLOW_DECEL * max(best - FOLLOW_GAP, 0.0))
 
     def _update_randomness(self, dt: float) -> None:
         opts, rng = self.options, self.rng

@@ -100,8 +100,9 @@ class SumoSim:
                 "--xml-validation", "never", "--duration-log.disable", "true",
                 "--time-to-teleport", f"{self.time_to_teleport}"]
         if self.collision_check:
-            args += ["--collision.action", "warn"]  # on lanes; in junctions the env's own
-            #                                           footprint test covers the ego
+            # on lanes (in junctions the env's own footprint test covers the ego); only real
+            # overlaps count, not gaps below a vehicle's minGap (SUMO's default factor 1)
+            args += ["--collision.action", "warn", "--collision.mingap-factor", "0"]
         else:
             args += ["--collision.action", "none"]
         return args
