@@ -244,3 +244,14 @@ def run_train(args, main):
     from urbandrive.cli import run_cli
 
     return run_cli(main, args)
+
+
+def test_episodes_csv_from_an_older_version_still_reads(tmp_path):
+    from urbandrive.agents.run import CSV_FIELDS, RunDir
+
+    run = RunDir(tmp_path)
+    old = [name for name in CSV_FIELDS if name != "train_time"]
+    lines = [",".join(old), ",".join(["1"] * len(old)), ",".join(["2"] * len(old))]
+    (tmp_path / "episodes.csv").write_text("\n".join(lines) + "\n")
+    rows = run.episodes()
+    assert [r["episode"] for r in rows] == ["1", "2"] and rows[0]["train_time"] == ""

@@ -77,7 +77,8 @@ def test_toy_study_runs_resumes_and_reports(tmp_path):
 def _write_run(raw, name, algo, obs, returns, distances, wall, train):
     folder = raw / name
     folder.mkdir(parents=True)
-    hyper = {"gradient_steps": 10, "learning_starts": 0} if algo != "ppo" else \
+    hyper = {"gradient_steps": 10, "learning_starts": 0, "train_freq": [1, "episode"]} \
+        if algo != "ppo" else \
         {"n_steps": 100, "n_epochs": 2, "batch_size": 50}
     (folder / "config.yml").write_text(yaml.safe_dump(
         {"algo": algo, "obs": obs, "seed": 0, "n_envs": 1, "hyperparams": hyper,
@@ -137,3 +138,11 @@ def test_study_config_errors(tmp_path):
     bad.write_text(yaml.safe_dump({"agnets": {}}))
     with pytest.raises(ConfigError, match="Did you mean 'agents'"):
         load_study(bad)
+
+
+def test_gradient_steps_follow_train_freq():
+    rows = [{"timesteps": str(100 * (i + 1)), "length": "100"} for i in range(10)]
+    per_step = {"gradient_steps": 1, "learning_starts": 100, "train_freq": [4, "step"]}
+    assert gradient_steps(per_step, rows, 1) == (1000 - 100) // 4
+    every_2 = {"gradient_steps": 50, "learning_starts": 0, "train_freq": [2, "episode"]}
+    assert gradient_steps(every_2, rows, 1) == 50 * (9 // 2)

@@ -191,7 +191,8 @@ class ScriptedDriver:
         if not env.nearby_ids:
             return math.inf
         start = max(int(np.searchsorted(self._cum, self._s, side="right")) - 1, 0)
-        stop = int(np.searchsorted(self._cum, self._s + FOLLOW_RANGE, side="right")) + 1
+        stop = min(int(np.searchsorted(self._cum, self._s + FOLLOW_RANGE, side="right")) + 1,
+                   len(self._points))
         a, b = self._points[start:stop - 1], self._points[start + 1:stop]
         if len(a) == 0:
             return math.inf
@@ -203,7 +204,8 @@ class ScriptedDriver:
                         0.0, 1.0)
             distance = np.hypot(a[:, 0] + t * seg[:, 0] - x, a[:, 1] + t * seg[:, 1] - y)
             i = int(np.argmin(distance))
-            along = self._cum[start + i] + t[i] * math.sqrt(seg_len2[i]) - self._s
+            along = (self._cum[start + i] + t[i] * math.sqrt(seg_len2[i]) - self._s
+                     - 0.5 * env._model.wheelbase)  # from the ego's centre, not rear axle
             if distance[i] < PATH_HALF_WIDTH and along > 0:
                 best = min(best, along - 0.5 * (env.limits.length + length))
         if best == math.inf:

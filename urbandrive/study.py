@@ -123,7 +123,7 @@ class Study:
         self.out = Path(self.study["out"])
         self.results = Path(self.study["results"])
         self._children: set[subprocess.Popen] = set()
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()  # also taken by the signal handler
         self._stopping = False
         unknown = set(agents or []) - set(self.study["agents"])
         if unknown:
@@ -138,13 +138,18 @@ class Study:
         print(f"study {self.config_path}: {len(chosen) - len(specs)} runs archived,"
               f" {len(specs)} to do, {self.jobs} at a time", flush=True)
         old = {sig: signal.signal(sig, self._stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+        failures: list[str] = []
         try:
+            self._write_env_overrides()
             vae = self.vae_path()
             if any(s.obs == "latent" for s in specs) and not vae.is_file():
                 self._prepare_vae(vae)
             self._archive_vae(vae)
             with ThreadPoolExecutor(max_workers=self.jobs) as pool:
                 failures = [f for f in pool.map(self._run_one, specs) if f]
+        except RuntimeError:
+            if not self._stopping:  # a failed frame collection or VAE training
+                raise
         finally:
             for sig, handler in old.items():
                 signal.signal(sig, handler)
@@ -183,6 +188,16 @@ class Study:
         self._call(["vae", "--data", str(frames), "--out", str(vae), "--time-limit",
                     str(self.study["vae_time_limit"]), "--epochs",
                     str(self.study["vae_epochs"])], self.out / "logs" / "vae.log", threads=0)
+
+    def _write_env_overrides(self) -> None:
+        """The study's env overrides as the file new runs are created with (rewritten at
+        every start, so edits to the study apply to runs not yet begun)."""
+        import yaml
+
+        from urbandrive.io import atomic_write_text
+
+        self.out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(self.out / "env.yml", yaml.safe_dump(self.study["env"]))
 
     def _archive_vae(self, vae: Path) -> None:
         """Copy the VAE's training record (history CSV, loss and reconstruction PNGs)
@@ -227,12 +242,7 @@ class Study:
     def _train_args(self, spec: RunSpec, run_dir: Path) -> list[str]:
         if (run_dir / "config.yml").is_file():
             return ["agent", "--resume", str(run_dir)]
-        self.out.mkdir(parents=True, exist_ok=True)
         env_file = self.out / "env.yml"
-        if not env_file.is_file():
-            import yaml
-
-            env_file.write_text(yaml.safe_dump(self.study["env"]))
         args = ["agent", "--algo", spec.algo, "--obs", spec.obs, "--net", spec.town,
                 "--seed", str(spec.seed), "--episodes", str(self.study["episodes"]),
                 "--out", str(run_dir), "--config", str(env_file)]
@@ -273,6 +283,8 @@ class Study:
                                      start_new_session=True)  # signals come from us only
             with self._lock:
                 self._children.add(child)
+                if self._stopping:  # the signal came before the child was registered
+                    child.send_signal(signal.SIGTERM)
             code = child.wait()
             with self._lock:
                 self._children.discard(child)

@@ -66,13 +66,20 @@ def gradient_steps(params: dict[str, Any], rows: list[dict[str, str]], n_envs: i
         per_rollout = int(params.get("n_epochs", 10)) * math.ceil(
             n_steps / int(params.get("batch_size", 64)))
         return timesteps // n_steps * per_rollout
-    per_episode = int(params.get("gradient_steps", 1))
+    per_burst = int(params.get("gradient_steps", 1))
     learning_starts = int(params.get("learning_starts", 100))
-    trained = [r for r in rows[:-1] if int(r["timesteps"]) > learning_starts]  # none after
-    #                                                                           the last one
-    if per_episode < 0:  # as many updates as env steps in the episode
-        return sum(int(r["length"]) for r in trained)
-    return per_episode * len(trained)
+    every, unit = params.get("train_freq", [1, "step"])
+    every = max(int(every), 1)
+    if unit == "episode":  # a burst after every ``every`` episodes; none after the last
+        trained = [r for r in rows[:-1] if int(r["timesteps"]) > learning_starts]
+        bursts = len(trained) // every
+        if per_burst < 0:  # as many updates as env steps collected
+            return sum(int(r["length"]) for r in trained)
+    else:  # a burst every ``every`` env steps (per env)
+        bursts = max(timesteps - learning_starts, 0) // (every * n_envs)
+        if per_burst < 0:
+            return bursts * every
+    return per_burst * bursts
 
 
 def mean_ci(values: list[float]) -> tuple[float, float]:

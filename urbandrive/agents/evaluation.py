@@ -71,6 +71,10 @@ def safe_objects(cls, config: dict[str, Any], env: LaneFollowEnv, path: Path
         "_last_obs": None, "_last_episode_starts": None, "_last_original_obs": None,
         "ep_info_buffer": None, "ep_success_buffer": None,
     }
+    saved_shape = data.get("observation_space", {}).get("_shape")
+    if saved_shape is not None and tuple(saved_shape) != space.shape:
+        raise ValueError(f"the agent in {path} was trained on observations of shape"
+                         f" {tuple(saved_shape)}, this env gives {space.shape}")
     unknown = sorted(pickled - set(known))
     if unknown:
         raise ValueError(f"{path} holds pickled fields urbandrive cannot rebuild"

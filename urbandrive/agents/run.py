@@ -26,6 +26,7 @@ import platform
 import shlex
 import shutil
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +48,9 @@ class RunDir:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
+        # called with (checkpoints folder, stem) after the model files are written and
+        # before state.json names them: other parts of a run save their state beside it
+        self.checkpoint_hooks: list[Callable[[Path, str], None]] = []
 
     # -- creation --------------------------------------------------------------------
     def create(self, config: dict[str, Any], argv: list[str]) -> None:
@@ -103,8 +107,11 @@ class RunDir:
         if not self.csv_path.exists():
             return []
         with self.csv_path.open(newline="") as handle:
-            return [row for row in csv.DictReader(handle)
-                    if None not in row.values() and len(row) == len(CSV_FIELDS)]
+            reader = csv.DictReader(handle)
+            header = reader.fieldnames or []
+            rows = [row for row in reader if None not in row.values() and len(row) == len(header)]
+        missing = [name for name in CSV_FIELDS if name not in header]  # older runs' files
+        return [{**{name: "" for name in missing}, **row} for row in rows]
 
     def keep_episodes(self, count: int) -> None:
         """Keep the first ``count`` rows; later ones (after the checkpoint being resumed)
@@ -127,6 +134,8 @@ class RunDir:
         folder = self.path / "checkpoints"
         stem = f"ep_{episodes:06d}"
         _save_model(model, folder / f"{stem}.zip")
+        for hook in self.checkpoint_hooks:
+            hook(folder, stem)
         state = {"episodes": episodes, "timesteps": int(model.num_timesteps),
                  "wall_time": wall_time, "checkpoint": f"checkpoints/{stem}.zip",
                  "replay_buffer": None, "finished": finished}

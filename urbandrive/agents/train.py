@@ -71,6 +71,8 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
         raise ValueError(f"the VAE {config['env']['observation']['vae']} changed since the run"
                          " started; restore it or start a new run")
     done = state["episodes"] if state else 0
+    if state is not None and config.get("online_vae"):
+        _restore_online_vae(run, state)
     vec = make_vec_env(config["env"], config["n_envs"], config["seed"] + 7919 * done)
     try:
         if state is None:
@@ -83,7 +85,9 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
                                   start_wall=state["wall_time"] if state else 0.0,
                                   start_train=_last_train_time(run),
                                   progress=progress)
-        callbacks = [monitor] + _online_vae(run, config, done)
+        # the VAE trains before the monitor stamps the rollout's end: its time is not
+        # counted as the agent's gradient time
+        callbacks = _online_vae(run, config, done) + [monitor]
         try:
             model.learn(total_timesteps=_remaining_steps(config, model), callback=callbacks,
                         reset_num_timesteps=state is None, tb_log_name="tb")
@@ -156,4 +160,17 @@ def _online_vae(run: RunDir, config: dict[str, Any], done: int) -> list:
     from urbandrive.vae.online import ONLINE_VAE_FILE, OnlineVAECallback, OnlineVAESettings
 
     settings = OnlineVAESettings.from_config(config["online_vae"])
-    return [OnlineVAECallback(run.path / ONLINE_VAE_FILE, settings, config["seed"] + done)]
+    return [OnlineVAECallback(run.path / ONLINE_VAE_FILE, settings, config["seed"] + done,
+                              run)]
+
+
+def _restore_online_vae(run: RunDir, state: dict[str, Any]) -> None:
+    """Put back the VAE saved with the checkpoint being resumed."""
+    import shutil
+
+    from urbandrive.vae.online import ONLINE_VAE_FILE
+
+    saved = run.path / state["checkpoint"].replace(".zip", ".vae.pt")
+    if saved.is_file():
+        shutil.copyfile(saved, run.path / (ONLINE_VAE_FILE + ".partial"))
+        (run.path / (ONLINE_VAE_FILE + ".partial")).replace(run.path / ONLINE_VAE_FILE)

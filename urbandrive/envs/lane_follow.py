@@ -26,9 +26,16 @@ from urbandrive.render.camera import CameraSpec, FrontCamera
 from urbandrive.sim.ego import BicycleModel, EgoState, VehicleLimits, wrap_angle
 from urbandrive.sim.network import Lane, Network, load_network, signed_offset
 from urbandrive.sim.sumo import NO_NEARBY, EgoReading, SimError, SumoSim
-from urbandrive.sim.traffic import SPAWN_CLEARANCE, BackgroundTraffic, overlapping, traffic_count
+from urbandrive.sim.traffic import (
+    SPAWN_BRAKING,
+    SPAWN_CLEARANCE,
+    BackgroundTraffic,
+    overlapping,
+    traffic_count,
+)
 
 ACTION_NAMES = ("steer", "throttle")  # steer > 0 turns right; throttle < 0 brakes
+RED = ("r", "u")  # SUMO signal states that mean stop: red, and red-yellow
 
 
 class LaneFollowEnv(gym.Env):
@@ -192,7 +199,9 @@ class LaneFollowEnv(gym.Env):
             return False
         ego = reading.state
         distance = np.hypot(reading.nearby[:, 0] - ego.x, reading.nearby[:, 1] - ego.y)
-        close = [reading.nearby_ids[i] for i in np.flatnonzero(distance < SPAWN_CLEARANCE)]
+        speed = np.abs(reading.nearby[:, 3])
+        reach = SPAWN_CLEARANCE + speed ** 2 / (2.0 * SPAWN_BRAKING)  # too close to stop
+        close = [reading.nearby_ids[i] for i in np.flatnonzero(distance < reach)]
         for vehicle_id in close:
             self._sim.remove_vehicle(vehicle_id)
         return bool(close)
@@ -265,7 +274,11 @@ class LaneFollowEnv(gym.Env):
         if not moves:
             return False
         taken = [move for move in moves if lane.id == move.to_lane or lane.id in move.via_lanes]
-        return all(self._sim.signal_state(move.tls, move.tls_index) == "r"
+        if not taken and not lane.internal:
+            return False  # a lane change, or a snap to an unrelated lane: no junction entered
+        # SUMO may map the ego onto a crossing junction lane: then only "every move from the
+        # stop line is red" is certain
+        return all(self._sim.signal_state(move.tls, move.tls_index) in RED
                    for move in taken or moves)
 
     def _infraction(self) -> str | None:

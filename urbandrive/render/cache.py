@@ -13,6 +13,8 @@ cannot be written the raster is kept in memory only (with a warning).
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import os
 import tempfile
@@ -21,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from urbandrive.io import atomic_write_text
+from urbandrive.io import atomic_write_text, default_file_mode
 from urbandrive.render.birdseye import TownRaster, build_town_raster
 from urbandrive.sim.network import Network
 
@@ -45,8 +47,31 @@ def town_raster(network: Network, px_per_m: float) -> TownRaster:
     if key not in _IN_PROCESS:
         if len(_IN_PROCESS) >= 2:  # bounded when cycling through towns
             _IN_PROCESS.pop(next(iter(_IN_PROCESS)))
-        _IN_PROCESS[key] = _load(key) or _build_and_store(network, px_per_m, key)
+        raster = _load(key)
+        if raster is None:
+            with _build_lock(key):  # one process builds; the others wait, then map it
+                raster = _load(key) or _build_and_store(network, px_per_m, key)
+        _IN_PROCESS[key] = raster
     return _IN_PROCESS[key]
+
+
+@contextlib.contextmanager
+def _build_lock(key: str):
+    """An exclusive lock on ``<key>.lock`` in the cache folder (no lock if it cannot be
+    created: then every process builds for itself)."""
+    lock_path = _paths(key)[0].with_suffix(".lock")
+    try:
+        lock_path.parent.mkdir(parents=True, exist_ok=True)
+        handle = open(lock_path, "a")  # noqa: SIM115 - held for the whole block
+    except OSError:
+        yield
+        return
+    with handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def _paths(key: str) -> tuple[Path, Path]:
@@ -69,6 +94,7 @@ def _load(key: str) -> TownRaster | None:
 def _build_and_store(network: Network, px_per_m: float, key: str) -> TownRaster:
     raster = build_town_raster(network, px_per_m)
     image_path, meta_path = _paths(key)
+    partial = None
     try:
         image_path.parent.mkdir(parents=True, exist_ok=True)
         handle, partial = tempfile.mkstemp(dir=image_path.parent, suffix=".npy.partial")
@@ -76,12 +102,16 @@ def _build_and_store(network: Network, px_per_m: float, key: str) -> TownRaster:
             np.save(out, raster.image, allow_pickle=False)
             out.flush()
             os.fsync(out.fileno())
+        os.chmod(partial, default_file_mode())  # mkstemp makes files 0600
         os.replace(partial, image_path)
+        partial = None
         atomic_write_text(meta_path, json.dumps(
             {"net": str(network.path), "shape": list(raster.image.shape),
              "px_per_m": raster.px_per_m, "origin_x": raster.origin_x,
              "origin_y": raster.origin_y}))
     except OSError as exc:
+        if partial is not None:
+            Path(partial).unlink(missing_ok=True)
         warnings.warn(f"could not cache the town raster in {image_path.parent} ({exc});"
                       " it is rebuilt in every process. Set URBANDRIVE_CACHE_DIR to a"
                       " writable folder.", RuntimeWarning, stacklevel=3)

@@ -17,7 +17,8 @@ from urbandrive.sim.network import Network
 from urbandrive.sim.sumo import SumoSim
 
 TRIP_TRIES = 10  # random (from, to) pairs tried before a vehicle is skipped this step
-SPAWN_CLEARANCE = 12.0  # [m] at reset, traffic this close to the ego's centre is removed
+SPAWN_CLEARANCE = 12.0  # [m] at reset, traffic this close to the ego's centre is removed,
+SPAWN_BRAKING = 4.0  # [m/s^2] and so is traffic that could not stop in time at this rate
 
 
 def traffic_count(config: dict, network: Network) -> int:

@@ -11,7 +11,8 @@ the VAE takes ``steps`` Adam steps on random batches of that buffer, the env's
 encoder is swapped for the new weights, and the file is rewritten atomically.
 Transitions already in the replay buffer keep the latents of the encoder that made
 them, which is the point of the comparison. On resume the VAE is reloaded from the
-file; the frame buffer starts empty.
+file saved with the agent checkpoint being resumed (``checkpoints/<stem>.vae.pt``), so
+policy and VAE stay in step; Adam's moments and the frame buffer start afresh.
 """
 
 from __future__ import annotations
@@ -62,9 +63,12 @@ def start_online_vae(base: str | Path, run_dir: Path, settings: OnlineVAESetting
 class OnlineVAECallback(BaseCallback):
     """Collects the agent's frames and trains the run's VAE between rollouts."""
 
-    def __init__(self, path: Path, settings: OnlineVAESettings, seed: int) -> None:
+    def __init__(self, path: Path, settings: OnlineVAESettings, seed: int,
+                 run=None) -> None:
         super().__init__()
         self.path = Path(path)
+        if run is not None:  # the VAE is saved with every agent checkpoint, to resume both
+            run.checkpoint_hooks.append(self.save_with_checkpoint)
         self.settings = settings
         self.rng = np.random.default_rng(seed)
         self.updates = 0
@@ -83,6 +87,19 @@ class OnlineVAECallback(BaseCallback):
         spec = self.observation.camera.spec
         self.frames = np.zeros((self.settings.buffer, spec.height, spec.width, 3), np.uint8)
         self.count = 0  # frames ever stored
+
+    def save_with_checkpoint(self, folder: Path, stem: str) -> None:
+        """Write the current VAE as ``<stem>.vae.pt`` beside an agent checkpoint."""
+        if hasattr(self, "vae"):
+            save_vae(folder / f"{stem}.vae.pt", self.vae, self.meta["camera"], self._extra())
+        elif self.path.is_file():  # before training started: the file as it is
+            folder.mkdir(parents=True, exist_ok=True)
+            model, meta = load_vae(self.path)
+            save_vae(folder / f"{stem}.vae.pt", model, meta["camera"])
+
+    def _extra(self) -> dict:
+        return {key: value for key, value in self.meta.items()
+                if key not in ("format", "kwargs", "camera")}
 
     def _on_step(self) -> bool:
         frame = self.observation.last_frame
@@ -104,9 +121,7 @@ class OnlineVAECallback(BaseCallback):
             self.optimizer.step()
         self.vae.eval()
         self.observation.set_encoder(FrozenEncoder(_copy(self.vae)))
-        save_vae(self.path, self.vae, self.meta["camera"],
-                 {key: value for key, value in self.meta.items()
-                  if key not in ("format", "kwargs", "camera")})
+        save_vae(self.path, self.vae, self.meta["camera"], self._extra())
         self.updates += 1
 
 
