@@ -7,6 +7,7 @@ observation. The env stays unaware of what the agent sees.
 from __future__ import annotations
 
 import math
+import weakref
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -28,7 +29,9 @@ class ObservationType:
     """Base class: a space and an ``observe()`` reading the env's state."""
 
     def __init__(self, env: LaneFollowEnv, config: dict[str, Any]) -> None:
-        self.env = env
+        # a weak reference: no env <-> observation cycle, so a closed env (and the town
+        # raster it maps) is freed at once instead of at the next cyclic collection
+        self.env = weakref.proxy(env)
         self.config = config
 
     def space(self) -> spaces.Space:
