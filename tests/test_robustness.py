@@ -14,7 +14,7 @@ from tests.conftest import TINY_NET
 from urbandrive.config import INFRACTIONS
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.sim.network import NetworkError, load_network
-from urbandrive.soak import soak
+from urbandrive.soak import child_pids, soak
 
 REASONS = set(INFRACTIONS) | {"time_limit"}
 
@@ -142,19 +142,6 @@ def test_same_seed_same_trajectory_in_two_processes():
     assert len(hashes) == 1 and len(hashes.pop()) == 64
 
 
-def _children(pid: int) -> list[int]:
-    found = []
-    for entry in __import__("pathlib").Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                stat = (entry / "stat").read_text()
-            except OSError:
-                continue
-            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
-                found.append(int(entry.name))
-    return found
-
-
 def test_a_killed_worker_gives_a_clear_error_and_the_run_resumes(tmp_path):
     import os
     import signal
@@ -174,7 +161,7 @@ def test_a_killed_worker_gives_a_clear_error_and_the_run_resumes(tmp_path):
     deadline = time.time() + 120
     while time.time() < deadline and not (run / "state.json").is_file():
         time.sleep(0.2)
-    workers = [w for child in _children(process.pid) for w in _children(child)]
+    workers = [w for child in child_pids(process.pid) for w in child_pids(child)]
     assert workers, "no SubprocVecEnv workers found"
     os.kill(workers[0], signal.SIGKILL)
     _, err = process.communicate(timeout=120)

@@ -35,6 +35,20 @@ from urbandrive.sim.network import bundled_towns
 RSS_GROWTH_LIMIT = 0.10  # after warm-up
 
 
+def child_pids(pid: int) -> list[int]:
+    """Live processes whose parent is ``pid`` (from /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:  # the field after the state
+                found.append(int(entry.name))
+    return found
+
+
 def process_stats() -> dict[str, float]:
     """RSS, its anonymous part (heap: what a leak grows) and its file-backed part (the
     memory-mapped town rasters, which grow as the ego sees more of a town, up to the
@@ -42,16 +56,7 @@ def process_stats() -> dict[str, float]:
     status = Path("/proc/self/status").read_text().splitlines()
     fields = {line.split(":")[0]: line.split(":")[1].split()[0] for line in status
               if line.startswith(("VmRSS", "VmHWM", "RssAnon", "RssFile"))}
-    me = str(os.getpid())
-    children = 0
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                stat = (entry / "stat").read_text()
-            except OSError:
-                continue
-            if stat.rsplit(")", 1)[1].split()[1] == me:  # the field after the state: ppid
-                children += 1
+    children = len(child_pids(os.getpid()))
     return {"rss_mb": int(fields["VmRSS"]) / 1024, "peak_rss_mb": int(fields["VmHWM"]) / 1024,
             "anon_rss_mb": int(fields["RssAnon"]) / 1024,
             "file_rss_mb": int(fields["RssFile"]) / 1024,
