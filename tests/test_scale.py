@@ -1,10 +1,14 @@
 """A city-sized net (3 km x 3 km, 960 edges) built at test time: the raster is cached on
 disk, mapped by later processes, and the env stays under 1 GB."""
 
+import numpy as np
 import pytest
 
 from tests.netgen import grid_net
 from urbandrive.bench import scale_rows
+from urbandrive.render import cache
+from urbandrive.render.birdseye import STRIP_ROWS, TownPlan, build_town_raster
+from urbandrive.sim.network import load_network
 
 
 @pytest.fixture(scope="module")
@@ -18,4 +22,34 @@ def test_city_sized_net_is_built_once_then_mapped(city):
     assert first["edges"] == 960 and first["raster_mb"] > 900  # 3 km at 6 px/m: ~1 GB
     assert first["mapped"] and second["mapped"]  # written, then memory-mapped
     assert second["raster_s"] < first["raster_s"] / 5  # reused, not rebuilt
-    assert second["peak_rss_mb"] < 1024  # the whole env process, 50 vehicles included
+    # the whole env process, 50 vehicles included; the build paints one strip at a time
+    assert first["peak_rss_mb"] < 1024 and second["peak_rss_mb"] < 1024
+
+
+def test_cached_raster_is_the_in_memory_one_byte_for_byte(tmp_path, monkeypatch):
+    monkeypatch.setenv("URBANDRIVE_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(cache, "_IN_PROCESS", {})
+    network = load_network("organic")  # 5,233 rows: three strips
+    cached = cache.town_raster(network, 6.0)
+    assert isinstance(cached.image, np.memmap) and not cached.image.flags.writeable
+    assert np.array_equal(np.asarray(cached.image), build_town_raster(network, 6.0).image)
+    assert not list(tmp_path.rglob("*.partial"))
+
+
+def test_an_interrupted_build_leaves_no_cache_file(tmp_path, monkeypatch):
+    monkeypatch.setenv("URBANDRIVE_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(cache, "_IN_PROCESS", {})
+    painted = []
+
+    def paint_then_interrupt(self, rows, first_row):
+        painted.append(first_row)
+        if len(painted) == 2:
+            raise KeyboardInterrupt  # Ctrl-C in the middle of the second strip
+        original_paint(self, rows, first_row)
+
+    original_paint = TownPlan.paint
+    monkeypatch.setattr(TownPlan, "paint", paint_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        cache.town_raster(load_network("organic"), 6.0)
+    assert painted == [0, STRIP_ROWS]
+    assert not [p for p in tmp_path.rglob("*") if p.is_file() and p.suffix != ".lock"]

@@ -174,7 +174,9 @@ status = dict(line.split(":", 1) for line in Path("/proc/self/status").read_text
 print(json.dumps({"net_load_s": t1 - t0, "raster_s": t2 - t1,
                   "raster_mb": raster.image.nbytes / 1e6, "edges": len(network.edge_lanes),
                   "mapped": hasattr(raster.image, "filename"),
-                  "peak_rss_mb": int(status["VmHWM"].split()[0]) / 1024}))
+                  "peak_rss_mb": int(status["VmHWM"].split()[0]) / 1024,
+                  "end_rss_anon_mb": int(status["RssAnon"].split()[0]) / 1024,
+                  "end_rss_file_mb": int(status["RssFile"].split()[0]) / 1024}))
 """
 
 

@@ -55,8 +55,48 @@ class TownRaster:
         return np.round(np.stack([cols, rows], axis=1) * _ONE).astype(np.int32)
 
 
-def build_town_raster(network: Network, px_per_m: float) -> TownRaster:
-    """Rasterise roads, junctions, sidewalks, crossings and lane markings."""
+@dataclass(frozen=True)
+class _Stroke:
+    """One cv2 drawing call in fixed-point raster pixels: a filled set of rings (even-odd,
+    so holes stay open) when ``thickness`` is 0, else an open polyline."""
+
+    rings: tuple[np.ndarray, ...]
+    color: tuple[int, int, int]
+    thickness: int = 0
+
+
+@dataclass(frozen=True)
+class TownPlan:
+    """Everything needed to paint a town raster, in drawing order, before any pixel is
+    touched: painting it strip by strip keeps a city's build memory to one strip."""
+
+    shape: tuple[int, int, int]
+    px_per_m: float
+    origin_x: float  # [m]
+    origin_y: float  # [m]
+    strokes: tuple[_Stroke, ...]
+
+    def paint(self, rows: np.ndarray, first_row: int) -> None:
+        """Paint raster rows ``first_row:first_row + len(rows)`` into ``rows``."""
+        grass_row = np.empty((self.shape[1], 3), np.uint8)
+        grass_row[:] = GRASS
+        rows[:] = grass_row  # row by row: 20x faster than broadcasting a colour tuple
+        shift = np.array([0, first_row * _ONE], np.int32)
+        for stroke in self.strokes:
+            rings = [ring - shift for ring in stroke.rings]
+            if stroke.thickness:
+                cv2.polylines(rows, rings, False, stroke.color, stroke.thickness,
+                              cv2.LINE_AA, _SHIFT)
+            else:
+                cv2.fillPoly(rows, rings, stroke.color, cv2.LINE_AA, _SHIFT)
+
+
+STRIP_ROWS = 2048  # raster rows painted at once [px]
+
+
+def plan_town_raster(network: Network, px_per_m: float) -> TownPlan:
+    """Roads, junctions, sidewalks, crossings and lane markings of ``network`` as strokes;
+    NetworkError when the raster would be too large."""
     xmin, ymin, xmax, ymax = network.bounds
     width = int(math.ceil((xmax - xmin + 2 * PAD) * px_per_m))
     height = int(math.ceil((ymax - ymin + 2 * PAD) * px_per_m))
@@ -64,68 +104,72 @@ def build_town_raster(network: Network, px_per_m: float) -> TownRaster:
         raise NetworkError(
             f"{network.path.name} spans {xmax - xmin:.0f} x {ymax - ymin:.0f} m, too large for"
             f" one raster at {px_per_m} px/m; lower render.px_per_m.")
-    raster = TownRaster(np.empty((height, width, 3), np.uint8), px_per_m, xmin - PAD, ymax + PAD)
-    grass_row = np.empty((width, 3), np.uint8)
-    grass_row[:] = GRASS
-    raster.image[:] = grass_row  # row by row: 20x faster than broadcasting a colour tuple
-    _fill_geometry(raster, shapely.union_all(
+    frame = TownRaster(np.empty((0, 0, 3), np.uint8), px_per_m, xmin - PAD, ymax + PAD)
+    strokes = [_fill(frame, shapely.union_all(
         [LineString(lane.shape).buffer(lane.width / 2, cap_style="flat")
-         for lane in network.sidewalks]), SIDEWALK)
-    for shape in network.junction_shapes:
-        cv2.fillPoly(raster.image, [raster.to_pixels(shape)], ROAD, cv2.LINE_AA, _SHIFT)
-    _fill_geometry(raster, network.drivable_area, ROAD)
+         for lane in network.sidewalks]), SIDEWALK)]
+    strokes += [_Stroke((frame.to_pixels(points),), ROAD) for points in network.junction_shapes]
+    strokes.append(_fill(frame, network.drivable_area, ROAD))
     for crossing in network.crossings:
-        _draw_crossing(raster, crossing)
+        strokes += _crossing(frame, crossing)
     for edge_id, lane_ids in network.edge_lanes.items():
-        _draw_edge_markings(raster, [network.lanes[i] for i in lane_ids],
-                            has_opposite=edge_id in network.opposite_edge,
-                            lefthand=network.lefthand)
-    return raster
+        strokes += _edge_markings(frame, [network.lanes[i] for i in lane_ids],
+                                  has_opposite=edge_id in network.opposite_edge,
+                                  lefthand=network.lefthand)
+    return TownPlan((height, width, 3), px_per_m, frame.origin_x, frame.origin_y,
+                    tuple(stroke for stroke in strokes if stroke.rings))
 
 
-def _fill_geometry(raster: TownRaster, geometry: shapely.Geometry, color) -> None:
-    """Fill a (multi)polygon, holes included, with ``color``."""
-    if geometry is None or geometry.is_empty:
-        return
+def build_town_raster(network: Network, px_per_m: float) -> TownRaster:
+    """The town raster in memory (see :mod:`urbandrive.render.cache` for the cached one,
+    painted the same way strip by strip, so both are identical)."""
+    plan = plan_town_raster(network, px_per_m)
+    image = np.empty(plan.shape, np.uint8)
+    for start in range(0, plan.shape[0], STRIP_ROWS):
+        plan.paint(image[start:start + STRIP_ROWS], start)
+    return TownRaster(image, px_per_m, plan.origin_x, plan.origin_y)
+
+
+def _fill(frame: TownRaster, geometry: shapely.Geometry, color) -> _Stroke:
+    """A (multi)polygon, holes included, filled with ``color``."""
     rings = []
-    for polygon in getattr(geometry, "geoms", [geometry]):
-        if polygon.geom_type != "Polygon":
-            continue
-        rings.append(raster.to_pixels(np.asarray(polygon.exterior.coords)))
-        rings.extend(raster.to_pixels(np.asarray(hole.coords)) for hole in polygon.interiors)
-    if rings:
-        cv2.fillPoly(raster.image, rings, color, cv2.LINE_AA, _SHIFT)
+    if geometry is not None and not geometry.is_empty:
+        for polygon in getattr(geometry, "geoms", [geometry]):
+            if polygon.geom_type != "Polygon":
+                continue
+            rings.append(frame.to_pixels(np.asarray(polygon.exterior.coords)))
+            rings.extend(frame.to_pixels(np.asarray(hole.coords)) for hole in polygon.interiors)
+    return _Stroke(tuple(rings), color)
 
 
-def _draw_edge_markings(raster: TownRaster, lanes: list[Lane], has_opposite: bool,
-                        lefthand: bool = False) -> None:
+def _edge_markings(frame: TownRaster, lanes: list[Lane], has_opposite: bool,
+                   lefthand: bool = False) -> list[_Stroke]:
     """Edge lines, dashed dividers between same-direction lanes, and the centre line.
     Lane 0 is the outermost lane: the rightmost, or the leftmost in left-hand nets."""
     inset = MARK_WIDTH
     inward = -1.0 if lefthand else 1.0  # the side of lane 0 that faces the road centre
     outer, inner = lanes[0], lanes[-1]
-    _draw_line(raster, _offset(outer, inward * (inset - outer.width / 2)), WHITE)
+    strokes = [_line(frame, _offset(outer, inward * (inset - outer.width / 2)), WHITE)]
     for lane in lanes[:-1]:
-        for dash in _dashes(_offset(lane, inward * lane.width / 2), DASH_ON, DASH_OFF):
-            _draw_line(raster, dash, WHITE)
+        strokes += [_line(frame, dash, WHITE)
+                    for dash in _dashes(_offset(lane, inward * lane.width / 2), DASH_ON, DASH_OFF)]
     # with an opposite edge each direction paints its half: together a double centre line
     centre_colour = YELLOW if has_opposite else WHITE
-    _draw_line(raster, _offset(inner, inward * (inner.width / 2 - inset)), centre_colour)
+    strokes.append(_line(frame, _offset(inner, inward * (inner.width / 2 - inset)), centre_colour))
+    return strokes
 
 
-def _draw_crossing(raster: TownRaster, crossing: Lane) -> None:
+def _crossing(frame: TownRaster, crossing: Lane) -> list[_Stroke]:
     """Zebra stripes: 0.5 m bars along the crossing, each as wide as the crossing."""
-    for dash in _dashes(crossing.shape, 0.5, 0.5):
-        bar = LineString(dash).buffer(crossing.width / 2, cap_style="flat")
-        _fill_geometry(raster, bar, WHITE)
+    return [_fill(frame, LineString(dash).buffer(crossing.width / 2, cap_style="flat"), WHITE)
+            for dash in _dashes(crossing.shape, 0.5, 0.5)]
 
 
-def _draw_line(raster: TownRaster, points: np.ndarray, color) -> None:
+def _line(frame: TownRaster, points: np.ndarray, color) -> _Stroke:
     if len(points) < 2:
-        return
-    thickness = max(1, int(round(MARK_WIDTH * raster.px_per_m)))
-    cv2.polylines(raster.image, [raster.to_pixels(points)], False, color, thickness,
-                  cv2.LINE_AA, _SHIFT)
+        return _Stroke((), color)
+    thickness = max(1, int(round(MARK_WIDTH * frame.px_per_m)))
+    return _Stroke((frame.to_pixels(points),), color, thickness)
 
 
 def _offset(lane: Lane, distance: float) -> np.ndarray:

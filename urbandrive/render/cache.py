@@ -24,7 +24,13 @@ from pathlib import Path
 import numpy as np
 
 from urbandrive.io import atomic_write_text, default_file_mode
-from urbandrive.render.birdseye import TownRaster, build_town_raster
+from urbandrive.render.birdseye import (
+    STRIP_ROWS,
+    TownPlan,
+    TownRaster,
+    build_town_raster,
+    plan_town_raster,
+)
 from urbandrive.sim.network import Network
 
 RASTER_VERSION = 1
@@ -92,28 +98,51 @@ def _load(key: str) -> TownRaster | None:
 
 
 def _build_and_store(network: Network, px_per_m: float, key: str) -> TownRaster:
-    raster = build_town_raster(network, px_per_m)
+    """Paint the raster strip by strip straight into a ``.npy`` file beside its final
+    name (no in-memory copy, no second write, one strip mapped at a time), make it
+    durable, rename it into place, then write the sidecar that makes it valid."""
+    plan = plan_town_raster(network, px_per_m)
     image_path, meta_path = _paths(key)
     partial = None
     try:
         image_path.parent.mkdir(parents=True, exist_ok=True)
         handle, partial = tempfile.mkstemp(dir=image_path.parent, suffix=".npy.partial")
-        with os.fdopen(handle, "wb") as out:
-            np.save(out, raster.image, allow_pickle=False)
-            out.flush()
-            os.fsync(out.fileno())
+        os.close(handle)
+        _paint_npy(Path(partial), plan)
         os.chmod(partial, default_file_mode())  # mkstemp makes files 0600
         os.replace(partial, image_path)
         partial = None
         atomic_write_text(meta_path, json.dumps(
-            {"net": str(network.path), "shape": list(raster.image.shape),
-             "px_per_m": raster.px_per_m, "origin_x": raster.origin_x,
-             "origin_y": raster.origin_y}))
+            {"net": str(network.path), "shape": list(plan.shape), "px_per_m": px_per_m,
+             "origin_x": plan.origin_x, "origin_y": plan.origin_y}))
     except OSError as exc:
-        if partial is not None:
-            Path(partial).unlink(missing_ok=True)
         warnings.warn(f"could not cache the town raster in {image_path.parent} ({exc});"
                       " it is rebuilt in every process. Set URBANDRIVE_CACHE_DIR to a"
                       " writable folder.", RuntimeWarning, stacklevel=3)
-        return raster
-    return _load(key) or raster  # mapped: the built copy's memory is given back
+        return build_town_raster(network, px_per_m)
+    finally:
+        if partial is not None:  # failed or interrupted: no half-written file is left
+            Path(partial).unlink(missing_ok=True)
+    return _load(key) or build_town_raster(network, px_per_m)
+
+
+def _paint_npy(path: Path, plan: TownPlan) -> None:
+    """Write ``plan`` as a ``.npy`` file at ``path``, on disk when this returns. Its disk
+    blocks are reserved first, so a full disk raises OSError rather than SIGBUS."""
+    header = np.lib.format.open_memmap(path, mode="w+", dtype=np.uint8, shape=plan.shape)
+    offset = header.offset
+    del header
+    descriptor = os.open(path, os.O_RDWR)
+    try:
+        os.posix_fallocate(descriptor, 0, os.fstat(descriptor).st_size)
+        row_bytes = plan.shape[1] * plan.shape[2]
+        for start in range(0, plan.shape[0], STRIP_ROWS):
+            rows = min(STRIP_ROWS, plan.shape[0] - start)
+            strip = np.memmap(path, np.uint8, "r+", offset + start * row_bytes,
+                              (rows, *plan.shape[1:]))
+            plan.paint(strip, start)
+            strip.flush()
+            del strip  # unmapped: its pages stay in the page cache, not in this process
+        os.fsync(descriptor)
+    finally:
+        os.close(descriptor)
