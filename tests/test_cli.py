@@ -40,6 +40,14 @@ def test_unknown_config_key_in_yaml(tmp_path):
     assert result.returncode == 2 and "unknown config key 'observation.camra'" in result.stderr
 
 
+def test_unknown_collection_driver_key(tmp_path):
+    result = run("train.py", "collect", "--net", str(TINY_NET), "--out", str(tmp_path / "f.npz"),
+                 "--driver", "steer_nois=0.1")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "'steer_nois=0.1'" in result.stderr and "steer_noise" in result.stderr
+    assert not list(tmp_path.iterdir())  # refused before anything was written
+
+
 def test_missing_dataset_for_vae(tmp_path):
     result = run("train.py", "vae", "--data", str(tmp_path / "none.npz"), "--out",
                  str(tmp_path / "v.pt"))

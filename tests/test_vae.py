@@ -71,6 +71,25 @@ def test_checkpoint_round_trip(checkpoint, dataset):
     assert np.allclose(encoder_a(frames[:4]), eager.numpy(), atol=1e-4)
 
 
+@pytest.mark.parametrize("size", [(64, 64), (80, 160), (40, 40)])
+def test_single_frame_fast_path_matches_the_batched_encoder(size):
+    torch.manual_seed(0)
+    encoder = FrozenEncoder(VAE(*size))
+    frames = np.random.default_rng(0).integers(0, 256, (3, *size, 3), dtype=np.uint8)
+    one_by_one = np.stack([encoder(frame) for frame in frames])  # the env's step path
+    assert one_by_one.shape == (3, 64) and one_by_one.dtype == np.float32
+    assert np.allclose(one_by_one, encoder(frames), atol=1e-5)
+    assert torch._C._get_mkldnn_enabled()  # the fast path restores oneDNN for the agent
+
+
+def test_collection_driver_overrides(tmp_path):
+    out = tmp_path / "frames.npz"
+    assert train_main(["collect", "--net", str(TINY_NET), "--frames", "60", "--out", str(out),
+                       "--driver", "steer_noise=0.1", "drift_offset=[0.2,0.4]"]) == 0
+    driver = load_frames(out)[1]["driver"]
+    assert driver["steer_noise"] == 0.1 and driver["drift_offset"] == [0.2, 0.4]
+
+
 def test_latent_observation_passes_checks(checkpoint):
     for extras in ([], ["speed", "action"]):
         env = LaneFollowEnv(net=str(TINY_NET), observation={

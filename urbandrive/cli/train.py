@@ -26,9 +26,16 @@ from urbandrive.agents.run import RunDir
 from urbandrive.agents.train import agent_config, train_agent
 from urbandrive.cli import run_cli, traffic_arg
 from urbandrive.config import load_yaml_config
+from urbandrive.drivers import DriverOptions
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import format_summary, summarize
-from urbandrive.vae.data import collect_frames, load_datasets, save_frames
+from urbandrive.vae.data import (
+    COLLECT_DRIVER,
+    collect_frames,
+    driver_options,
+    load_datasets,
+    save_frames,
+)
 from urbandrive.vae.train import VAETrainConfig, save_outputs, train_vae
 
 
@@ -55,6 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
     collect.add_argument("--seed", type=int, default=0)
     collect.add_argument("--out", required=True, help="output .npz path")
     collect.add_argument("--config", help="YAML file of env overrides (e.g. camera size)")
+    collect.add_argument("--driver", nargs="+", default=[], metavar="KEY=VALUE",
+                         help="collection driver overrides, e.g. steer_noise=0.06"
+                              " drift_rate=0.3 (see DriverOptions)")
     vae = commands.add_parser("vae", help="train the VAE on collected frames")
     vae.add_argument("--data", nargs="+", required=True, help="frame datasets (.npz)")
     vae.add_argument("--out", required=True, help="checkpoint path (.pt)")
@@ -123,7 +133,8 @@ def main(argv: list[str] | None = None) -> int:
         config = VAETrainConfig(**{f.name: getattr(args, f.name) for f in fields(VAETrainConfig)})
         return _train_vae(args.data, Path(args.out), config)
     return _collect(args.net, args.frames, args.seed, Path(args.out),
-                    load_yaml_config(args.config) if args.config else None)
+                    load_yaml_config(args.config) if args.config else None,
+                    driver_options(args.driver))
 
 
 def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
@@ -189,9 +200,9 @@ def _train_vae(data_paths: list[str], out: Path, config: VAETrainConfig) -> int:
 
 
 def _collect(nets: list[str], frames: int, seed: int, out: Path,
-             overrides: dict | None = None) -> int:
+             overrides: dict | None = None, driver: DriverOptions = COLLECT_DRIVER) -> int:
     start = time.perf_counter()
-    data, labels, meta = collect_frames(nets, frames, seed, overrides)
+    data, labels, meta = collect_frames(nets, frames, seed, overrides, driver=driver)
     path = save_frames(out, data, labels, meta)
     elapsed = time.perf_counter() - start
     preview = path.with_suffix(".preview.png")

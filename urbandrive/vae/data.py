@@ -11,12 +11,14 @@ junction-internal lane) that the linear probe uses; the VAE never sees them.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 from tqdm import tqdm
 
 import urbandrive
@@ -32,7 +34,8 @@ LABELS = ("lateral_offset", "heading_error", "speed", "on_junction")
 
 def collect_frames(nets: Sequence[str], frames: int, seed: int = 0,
                    env_overrides: dict[str, Any] | None = None,
-                   progress: bool = True) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+                   progress: bool = True, driver: DriverOptions = COLLECT_DRIVER
+                   ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """Drive each net in turn and record ``frames`` camera frames in total.
     Returns (frames, labels, meta)."""
     if frames < 1:
@@ -45,7 +48,7 @@ def collect_frames(nets: Sequence[str], frames: int, seed: int = 0,
     for index, (net, share) in enumerate(zip(nets, shares, strict=True)):
         env = envs[0] if index == 0 else LaneFollowEnv(**_collect_overrides(net, env_overrides))
         try:
-            frames_part, labels_part = _drive_and_record(env, int(share), rng, bar)
+            frames_part, labels_part = _drive_and_record(env, int(share), rng, bar, driver)
             chunks.append(frames_part)
             label_chunks.append(labels_part)
             net_meta.append({"path": str(env.network.path), "sha256": env.network.sha256})
@@ -54,7 +57,7 @@ def collect_frames(nets: Sequence[str], frames: int, seed: int = 0,
             env.close()
     bar.close()
     meta = {"nets": net_meta, "camera": camera, "seed": seed, "frames": frames,
-            "driver": COLLECT_DRIVER.__dict__, "labels": list(LABELS),
+            "driver": dataclasses.asdict(driver), "labels": list(LABELS),
             "urbandrive": urbandrive.__version__}
     return np.concatenate(chunks), np.concatenate(label_chunks), meta
 
@@ -70,11 +73,26 @@ def _collect_overrides(net: str, extra: dict[str, Any] | None) -> dict[str, Any]
     return overrides
 
 
+def driver_options(overrides: Sequence[str] = ()) -> DriverOptions:
+    """The collection driver with ``key=value`` overrides (values parsed literally by
+    ``yaml.safe_load``, e.g. ``steer_noise=0.06`` or ``drift_offset=[0.5,1.5]``)."""
+    known = {field.name for field in dataclasses.fields(DriverOptions)}
+    changes = {}
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        if not sep or key.strip() not in known:
+            raise ValueError(f"--driver takes key=value with a key among {sorted(known)};"
+                             f" got '{item}'")
+        value = yaml.safe_load(text)
+        changes[key.strip()] = tuple(value) if isinstance(value, list) else value
+    return dataclasses.replace(COLLECT_DRIVER, **changes)
+
+
 def _drive_and_record(env: LaneFollowEnv, count: int, rng: np.random.Generator,
-                      bar: tqdm) -> tuple[np.ndarray, np.ndarray]:
+                      bar: tqdm, options: DriverOptions) -> tuple[np.ndarray, np.ndarray]:
     frames = np.empty((count, *env.observation_space.shape), np.uint8)
     labels = np.empty((count, len(LABELS)), np.float32)
-    driver = ScriptedDriver(env, rng, COLLECT_DRIVER)
+    driver = ScriptedDriver(env, rng, options)
     obs, info = env.reset(seed=int(rng.integers(2**31 - 1)))  # later resets only re-place
     driver.reset()
     done = False

@@ -9,6 +9,7 @@ arguments, the camera config of the frames, training summary), loaded with
 
 from __future__ import annotations
 
+import contextlib
 import json
 import warnings
 from pathlib import Path
@@ -192,11 +193,26 @@ class _MeanEncoder(nn.Module):
         return self.model.encode(x)[0]
 
 
+@contextlib.contextmanager
+def _onednn_disabled():
+    """oneDNN off for the calls inside (``torch.backends.mkldnn.flags`` does the same but
+    warns about TF32 on every call)."""
+    previous = torch._C._get_mkldnn_enabled()
+    torch._C._set_mkldnn_enabled(False)
+    try:
+        yield
+    finally:
+        torch._C._set_mkldnn_enabled(previous)
+
+
 class FrozenEncoder:
     """The VAE's encoder, frozen: frames in, latent means out (no sampling, no grads).
 
-    For speed it is traced once and optimised for inference (fused oneDNN conv + ReLU,
-    ~1.4x faster per frame on CPU); if tracing is unavailable it runs eagerly.
+    One frame at a time (the env's step) runs PyTorch's native im2col convolutions with
+    oneDNN off, and the last convolution, which has few output positions and the largest
+    weights, as one matrix product: for a single frame this beats oneDNN on CPU (see the
+    latent row of ``python -m urbandrive.bench``). Batches run a traced module optimised
+    for inference (oneDNN), which wins there. Both give the same mu to float rounding.
     """
 
     def __init__(self, model: VAE) -> None:
@@ -204,11 +220,15 @@ class FrozenEncoder:
         for parameter in self.model.parameters():
             parameter.requires_grad_(False)
         self.latent_dim = model.latent_dim
-        self._forward = self._optimised(model)
+        self._batched = self._optimised(model)
+        convs = [layer for layer in model.encoder if isinstance(layer, nn.Conv2d)]
+        self._convs = [(conv.weight, conv.bias) for conv in convs[:-1]]
+        last = convs[-1]
+        self._last = (last.weight.reshape(last.out_channels, -1).t().contiguous(), last.bias)
 
     @staticmethod
     def _optimised(model: VAE):
-        example = torch.zeros(1, 3, model.height, model.width)
+        example = torch.zeros(2, 3, model.height, model.width)
         module = _MeanEncoder(model).eval()
         try:
             with warnings.catch_warnings(), torch.inference_mode():
@@ -217,11 +237,26 @@ class FrozenEncoder:
         except Exception:  # noqa: BLE001 - any tracing failure falls back to eager
             return module
 
+    def _single(self, x: torch.Tensor) -> torch.Tensor:
+        """(1, 3, H, W) -> (1, latent): the batch-1 fast path."""
+        with _onednn_disabled():
+            h = self.model._pad(x)
+            for weight, bias in self._convs:
+                h = F.conv2d(h, weight, bias, stride=STRIDE).relu_()
+            rows, cols = (h.shape[-2] - KERNEL) // STRIDE + 1, (h.shape[-1] - KERNEL) // STRIDE + 1
+            patches = F.unfold(h, KERNEL, stride=STRIDE)[0].t()  # (positions, C*k*k)
+            weight, bias = self._last
+            h = torch.addmm(bias, patches, weight).relu_()  # (positions, channels)
+            features = h.t().reshape(1, -1)  # channel-major, as nn.Flatten of (C, rows, cols)
+            assert features.shape[1] == weight.shape[1] * rows * cols
+            return self.model.fc_mu(features)
+
     @torch.inference_mode()
     def __call__(self, frames: np.ndarray) -> np.ndarray:
         """uint8 (N, H, W, 3) or (H, W, 3) -> float32 (N, latent) or (latent,)."""
         single = frames.ndim == 3
         batch = torch.from_numpy(np.ascontiguousarray(frames[None] if single else frames))
         x = batch.permute(0, 3, 1, 2).float().div_(255.0).contiguous()
-        out = self._forward(x).numpy().astype(np.float32, copy=True)
+        forward = self._single if x.shape[0] == 1 else self._batched
+        out = forward(x).numpy().astype(np.float32, copy=True)
         return out[0] if single else out
