@@ -195,6 +195,55 @@ def scale_rows(net: Path) -> list[dict]:
     return rows
 
 
+AGENTS = (("ddpg", "camera"), ("ddpg", "latent"), ("sac", "latent"), ("ppo", "latent"))
+
+
+def agent_rows(vae: str | None, repeats: int = 5, block: int = 10) -> list[dict]:
+    """Seconds per gradient step of each study agent with the paper's hyperparameters on
+    ``grid`` (latent agents see speed and last action, as in studies/paper.yml). The
+    replay buffer holds real transitions; off-policy rows time ``model.train`` on it,
+    PPO times one update of its 256-step rollout (10 epochs x 4 minibatches). The
+    median of ``repeats`` blocks, in wall and CPU seconds; one torch thread."""
+    import torch
+
+    from urbandrive.agents.factory import build_model, load_hyperparams, make_vec_env
+
+    torch.set_num_threads(1)
+    rows = []
+    for algo, obs in AGENTS:
+        if obs == "latent" and not vae:
+            continue
+        observation = {"type": obs} if obs == "camera" else \
+            {"type": obs, "vae": vae, "latent_extras": ["speed", "action"]}
+        vec = make_vec_env({"net": "grid", "observation": observation}, 1, seed=0)
+        params = load_hyperparams(algo, obs)
+        if algo != "ppo":
+            params = {**params, "learning_starts": 10**9, "train_freq": 1}  # collect only
+        model = build_model(algo, params, vec, seed=0)
+        model.learn(total_timesteps=params.get("n_steps", 1000))
+        if algo == "ppo":
+            updates = params["n_epochs"] * (params["n_steps"] // params["batch_size"])
+            update = model.train
+        else:
+            updates = block
+            update = lambda m=model, b=params["batch_size"]: m.train(block, b)  # noqa: E731
+        update()  # warm-up
+        wall, cpu = [], []
+        for _ in range(repeats):
+            w, c = time.perf_counter(), time.process_time()
+            update()
+            wall.append((time.perf_counter() - w) / updates)
+            cpu.append((time.process_time() - c) / updates)
+        rows.append({"algo": algo, "obs": obs, "batch_size": params["batch_size"],
+                     # a round: after each episode (DDPG, SAC), per 256-step rollout (PPO)
+                     "gradient_steps_per_round": params.get("gradient_steps", updates),
+                     "s_per_gradient_step": float(np.median(wall)),
+                     "cpu_s_per_gradient_step": float(np.median(cpu))})
+        print(rows[-1], flush=True)
+        vec.close()
+    return rows
+
+
 def camera_table(rows: list[dict]) -> str:
     lines = ["| town | camera | vehicles | steps/s | bare limit [steps/s] | share of bare |",
              "|---|---|---:|---:|---:|---:|"]
@@ -231,6 +280,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cameras", action="store_true",
                         help="the camera table instead: frame sizes x grid and a generated"
                              " 3 km city x 0 / 50 vehicles, beside the bare limit")
+    parser.add_argument("--agents", action="store_true",
+                        help="seconds per gradient step of the study agents (pixel DDPG,"
+                             " and with --vae the latent DDPG, SAC and PPO)")
     parser.add_argument("--scale", action="store_true",
                         help="raster build / cached load time and peak memory on a"
                              " generated 3 km city, in fresh processes")
@@ -239,6 +291,12 @@ def main(argv: list[str] | None = None) -> int:
         results = json.loads(Path(args.table).read_text())
         table = camera_table if results.get("kind") == "cameras" else markdown_table
         print(table(results["rows"]))
+        return 0
+    if args.agents:
+        rows = agent_rows(args.vae)
+        if args.out:
+            atomic_write_text(args.out, json.dumps({"kind": "agents", "machine": _machine(),
+                                                    "rows": rows}, indent=2))
         return 0
     if args.scale:
         rows = scale_rows(large_net(Path(tempfile.gettempdir()) / "urbandrive"))
