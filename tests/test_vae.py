@@ -162,6 +162,27 @@ def test_ridge_probe_recovers_a_linear_signal():
     assert scores[0] > 0.999 and 0.3 < scores[1] < 0.95  # linear part exact, sine partly
 
 
+def test_probe_split_keeps_whole_blocks_apart():
+    from urbandrive.vae.probe import BLOCK, _split
+
+    train, test = _split(10 * BLOCK + 17, seed=3)
+    assert len(np.intersect1d(train, test)) == 0 and len(train) + len(test) == 10 * BLOCK + 17
+    assert not set(train // BLOCK) & set(test // BLOCK)  # no block on both sides
+    assert len(set(test // BLOCK)) == 2  # 20 % of the 11 blocks
+
+
+def test_probe_ridge_strength_is_chosen_by_block_cross_validation():
+    from urbandrive.vae.probe import ALPHAS, choose_alpha
+
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=(2000, 64))
+    blocks = np.arange(2000) // 100
+    clean = (x[:, :3] @ [1.0, -2.0, 0.5])[:, None]
+    assert choose_alpha(x, clean, blocks) == ALPHAS[0]  # exact signal: no shrinkage
+    few, noisy = x[:150], rng.normal(size=(150, 1)) * 5 + 0.05 * x[:150, :1]
+    assert choose_alpha(few, noisy, np.arange(150) // 15) >= 10.0  # noise: shrink hard
+
+
 @pytest.mark.slow
 def test_latent_carries_the_road(tmp_path):
     """The README's probe claim on a fresh VAE: 10,000 frames, 5 minutes of training."""

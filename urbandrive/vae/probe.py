@@ -4,9 +4,12 @@ offset and heading error, scored by R^2 on held-out frames.
 ``python -m urbandrive.vae.probe --vae models/vae_grid.pt --data data/frames_grid.npz
 [--data data/frames_other.npz ...] --out docs/vae/probe.json``
 
-Each dataset is split 80/20 (shuffled by seed); the probe is fitted on the first
-dataset's training part and scored on every dataset's held-out part, so a second
-dataset from a town the VAE never saw measures transfer.
+Each dataset is split 80/20 by blocks of 400 consecutive frames (one collection
+episode), so held-out frames are never the neighbours of training frames. The probe is
+fitted on the first dataset's training part, with the ridge strength chosen by 5-fold
+cross-validation over training blocks, and scored on its held-out part. Every further
+dataset is scored on all its frames: one from a town the VAE never saw measures
+transfer.
 
 Frames on junction-internal lanes are left out: there several internal lanes overlap,
 and the label depends on which of them SUMO maps the car to, not on the image.
@@ -48,10 +51,32 @@ def r_squared(y: np.ndarray, prediction: np.ndarray) -> np.ndarray:
     return 1.0 - residual / np.maximum(total, 1e-12)
 
 
+BLOCK = 400  # [frames] one collection episode (vae.data.EPISODE_STEPS)
+ALPHAS = (1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0)  # ridge strengths tried
+
+
 def _split(count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    order = np.random.default_rng(seed).permutation(count)
-    cut = int(0.8 * count)
-    return order[:cut], order[cut:]
+    """(train, test) frame indices: 80/20 by whole blocks of consecutive frames."""
+    blocks = np.arange(count) // BLOCK
+    order = np.random.default_rng(seed).permutation(blocks[-1] + 1)
+    test = np.isin(blocks, order[: max(1, round(0.2 * len(order)))])
+    if test.all():  # a single block: fall back to its last fifth
+        test = np.arange(count) >= int(0.8 * count)
+    return np.nonzero(~test)[0], np.nonzero(test)[0]
+
+
+def choose_alpha(x: np.ndarray, y: np.ndarray, blocks: np.ndarray, folds: int = 5) -> float:
+    """The ridge strength with the best mean R^2 over ``folds`` block-wise folds."""
+    fold_of = np.unique(blocks, return_inverse=True)[1] % folds
+    if fold_of.max() == 0:
+        return 1.0
+    scores = []
+    for alpha in ALPHAS:
+        per_fold = [r_squared(y[fold_of == k], predict_ridge(
+            fit_ridge(x[fold_of != k], y[fold_of != k], alpha), x[fold_of == k])).mean()
+            for k in range(fold_of.max() + 1)]
+        scores.append(np.mean(per_fold))
+    return float(ALPHAS[int(np.argmax(scores))])
 
 
 def probe(vae_path: str, data_paths: list[str], seed: int = 0) -> dict:
@@ -59,7 +84,7 @@ def probe(vae_path: str, data_paths: list[str], seed: int = 0) -> dict:
     model, meta = load_vae(vae_path)
     encoder = FrozenEncoder(model)
     columns = [LABELS.index(name) for name in TARGETS]
-    results, ridge = {}, None
+    results, ridge, alpha = {}, None, None
     for path in data_paths:
         frames, data_meta = load_frames(path)
         check_camera(meta, data_meta["camera"], vae_path)
@@ -68,15 +93,19 @@ def probe(vae_path: str, data_paths: list[str], seed: int = 0) -> dict:
         targets = labels[:, columns].astype(np.float64)
         on_road = labels[:, LABELS.index("on_junction")] == 0
         train, test = _split(len(frames), seed)
+        if ridge is not None:  # not fitted on: every frame is held out
+            test = np.arange(len(frames))
         train, test = train[on_road[train]], test[on_road[test]]
         if ridge is None:
-            ridge = fit_ridge(latents[train], targets[train])
+            alpha = choose_alpha(latents[train], targets[train], train // BLOCK)
+            ridge = fit_ridge(latents[train], targets[train], alpha)
         scores = r_squared(targets[test], predict_ridge(ridge, latents[test]))
         nets = [Path(n["path"]).name for n in data_meta["nets"]]
         results[str(path)] = {"nets": nets, "test_frames": len(test),
                               **{f"r2_{name}": float(s) for name, s in zip(TARGETS, scores,
                                                                             strict=True)}}
-    return {"vae": str(vae_path), "fitted_on": str(data_paths[0]), "results": results}
+    return {"vae": str(vae_path), "fitted_on": str(data_paths[0]), "ridge_alpha": alpha,
+            "split": f"80/20 by blocks of {BLOCK} frames, seed {seed}", "results": results}
 
 
 def main(argv: list[str] | None = None) -> int:
