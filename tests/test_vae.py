@@ -195,4 +195,4 @@ def test_latent_carries_the_road(tmp_path):
                        "290"]) == 0
     scores = probe(str(vae), [str(data)])["results"][str(data)]
     assert scores["r2_lateral_offset"] >= 0.8
-    assert scores["r2_heading_error"] >= 0.5
+    assert scores["r2_heading_error"] >= 0.8
