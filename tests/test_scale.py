@@ -1,6 +1,8 @@
 """A city-sized net (3 km x 3 km, 960 edges) built at test time: the raster is cached on
 disk, mapped by later processes, and the env stays under 1 GB."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -26,7 +28,10 @@ def test_city_sized_net_is_built_once_then_mapped(city):
     assert first["peak_rss_mb"] < 1024 and second["peak_rss_mb"] < 1024
 
 
-def test_cached_raster_is_the_in_memory_one_byte_for_byte(tmp_path, monkeypatch):
+@pytest.mark.parametrize("fallocate", [True, False])  # False: macOS, zeros are written
+def test_cached_raster_is_the_in_memory_one_byte_for_byte(tmp_path, monkeypatch, fallocate):
+    if not fallocate:
+        monkeypatch.delattr(os, "posix_fallocate", raising=False)
     monkeypatch.setenv("URBANDRIVE_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(cache, "_IN_PROCESS", {})
     network = load_network("organic")  # 5,233 rows: three strips

@@ -134,7 +134,7 @@ def _paint_npy(path: Path, plan: TownPlan) -> None:
     del header
     descriptor = os.open(path, os.O_RDWR)
     try:
-        os.posix_fallocate(descriptor, 0, os.fstat(descriptor).st_size)
+        _reserve(descriptor, offset, os.fstat(descriptor).st_size)
         row_bytes = plan.shape[1] * plan.shape[2]
         for start in range(0, plan.shape[0], STRIP_ROWS):
             rows = min(STRIP_ROWS, plan.shape[0] - start)
@@ -146,3 +146,16 @@ def _paint_npy(path: Path, plan: TownPlan) -> None:
         os.fsync(descriptor)
     finally:
         os.close(descriptor)
+
+
+def _reserve(descriptor: int, start: int, size: int) -> None:
+    """Allocate disk blocks for bytes ``start:size`` of an open file (zeros written
+    where the OS has no posix_fallocate, e.g. macOS)."""
+    if hasattr(os, "posix_fallocate"):
+        os.posix_fallocate(descriptor, 0, size)
+        return
+    zeros = memoryview(bytes(1 << 24))
+    os.lseek(descriptor, start, os.SEEK_SET)
+    left = size - start
+    while left > 0:
+        left -= os.write(descriptor, zeros[: min(len(zeros), left)])
