@@ -13,7 +13,7 @@ import yaml
 from tests.conftest import TINY_NET
 from urbandrive.agents.run import CSV_FIELDS
 from urbandrive.config import ConfigError
-from urbandrive.study import load_study, run_specs
+from urbandrive.study import Study, load_study, run_specs
 from urbandrive.study_report import gradient_steps, mean_ci, write_report
 
 FAST = ["gradient_steps=5", "learning_starts=10", "buffer_size=500"]
@@ -57,6 +57,9 @@ def test_toy_study_runs_resumes_and_reports(tmp_path):
     assert process.returncode == 130, output
     assert not (tmp_path / "results" / "raw").exists() or not any(
         (tmp_path / "results" / "raw").glob("*/eval.json"))
+    interrupted = Study(path).status()
+    assert [row["status"] for row in interrupted] == ["started", "started"]
+    assert all(0 < row["episodes"] < 6 and row["budget"] == 6 for row in interrupted)
     process = _study_process(path)  # the same command resumes and finishes
     output, _ = process.communicate(timeout=400)
     assert process.returncode == 0, output
@@ -72,6 +75,10 @@ def test_toy_study_runs_resumes_and_reports(tmp_path):
     process = _study_process(path)  # nothing left to do: every run is archived
     output, _ = process.communicate(timeout=120)
     assert process.returncode == 0 and "2 runs archived, 0 to do" in output
+    status = subprocess.run([sys.executable, "train.py", "study", "--config", str(path),
+                             "--status"], capture_output=True, text=True, timeout=120)
+    assert status.returncode == 0 and status.stdout.count(" archived ") == 2
+    assert status.stdout.strip().endswith("2 archived, 0 trained, 0 started, 0 to do")
 
 
 def _write_run(raw, name, algo, obs, returns, distances, wall, train):

@@ -112,6 +112,19 @@ def training_towns(study: dict[str, Any]) -> list[str]:
     return list(dict.fromkeys(town for group in study["runs"] for town in group["towns"]))
 
 
+def format_status(rows: list[dict[str, Any]]) -> str:
+    """``train.py study --status``: one line per run, then the totals."""
+    lines = [f"{'run':28s} {'status':9s} {'episodes':>9s} {'checkpoint':>10s} {'wall':>8s}"]
+    for row in rows:
+        lines.append(f"{row['run']:28s} {row['status']:9s}"
+                     f" {row['episodes']:>4d}/{row['budget']:<4d} {row['checkpoint_episode']:>10d}"
+                     f" {row['wall_time_s'] / 60:>6.0f} m")
+    counts = {key: sum(row["status"] == key for row in rows)
+              for key in ("archived", "trained", "started", "to do")}
+    lines.append(", ".join(f"{count} {key}" for key, count in counts.items()))
+    return "\n".join(lines)
+
+
 class Study:
     """Runs a study config; see the module docstring."""
 
@@ -162,6 +175,31 @@ class Study:
         for failure in failures:
             print(f"failed: {failure}", file=sys.stderr)
         return 1 if failures else 0
+
+    def status(self) -> list[dict[str, Any]]:
+        """Where every run of the study stands, from its files only (safe while the study
+        runs): archived, trained (evaluation to do), started, or to do; episodes logged,
+        the latest checkpoint's episode, and the wall time so far."""
+        from urbandrive.agents.run import RunDir
+
+        rows = []
+        for spec in run_specs(self.study):
+            if spec.agent not in self.agents:
+                continue
+            run = RunDir(self.out / spec.name)
+            state = run.state() if run.path.is_dir() else None
+            logged = run.episodes() if (run.path / "episodes.csv").is_file() else []
+            if self.archived(spec):
+                where = "archived"
+            elif state and state.get("finished"):
+                where = "trained"
+            else:
+                where = "started" if state or logged else "to do"
+            rows.append({"run": spec.name, "status": where, "episodes": len(logged),
+                         "budget": self.study["episodes"],
+                         "checkpoint_episode": state["episodes"] if state else 0,
+                         "wall_time_s": float(logged[-1]["wall_time"]) if logged else 0.0})
+        return rows
 
     def archived(self, spec: RunSpec) -> bool:
         return (self.results / "raw" / spec.name / "eval.json").is_file()

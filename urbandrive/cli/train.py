@@ -107,6 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--jobs", type=int, help="runs at once (default: the study's 'jobs')")
     study.add_argument("--agents", nargs="+", metavar="AGENT",
                        help="run only these agents of the study (e.g. the fast ones first)")
+    study.add_argument("--status", action="store_true",
+                       help="print where every run stands and exit (safe while it runs)")
     study.add_argument("--report", action="store_true",
                        help="only rewrite the report from the archived raw files")
     return parser
@@ -121,12 +123,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "agent":
         return _agent(args, argv)
     if args.command == "study":
-        from urbandrive.study import Study, load_study
+        from urbandrive.study import Study, format_status, load_study
         from urbandrive.study_report import write_report
 
         if args.report:
             study = load_study(args.config)
             print(write_report(Path(study["results"]), study))
+            return 0
+        if args.status:
+            print(format_status(Study(args.config, args.jobs, args.agents).status()))
             return 0
         return Study(args.config, args.jobs, args.agents).run()
     if args.command == "vae":
