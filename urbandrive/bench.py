@@ -195,6 +195,36 @@ def scale_rows(net: Path) -> list[dict]:
     return rows
 
 
+def encoder_rows(vae: str, frames: int = 2000, rounds: int = 10) -> list[dict]:
+    """Microseconds per single-frame encode: the latent observation's path (native
+    convolutions, oneDNN off) against the traced oneDNN module, interleaved in rounds
+    so both see the same machine; one torch thread."""
+    import torch
+
+    from urbandrive.vae.model import FrozenEncoder, load_vae
+
+    torch.set_num_threads(1)
+    model, _ = load_vae(vae)
+    encoder = FrozenEncoder(model)
+    x = torch.rand(1, 3, model.height, model.width)
+    paths = {"single-frame path": encoder._single, "traced oneDNN module": encoder._batched}
+    seconds = dict.fromkeys(paths, 0.0)
+    with torch.inference_mode():
+        for forward in paths.values():
+            forward(x)  # warm-up
+        for _ in range(rounds):
+            for name, forward in paths.items():
+                start = time.perf_counter()
+                for _ in range(frames // rounds):
+                    forward(x)
+                seconds[name] += time.perf_counter() - start
+    rows = [{"encoder": name, "frame": f"{model.height}x{model.width}",
+             "us_per_frame": total / frames * 1e6} for name, total in seconds.items()]
+    for row in rows:
+        print(row, flush=True)
+    return rows
+
+
 AGENTS = (("ddpg", "camera"), ("ddpg", "latent"), ("sac", "latent"), ("ppo", "latent"))
 
 
@@ -282,7 +312,8 @@ def main(argv: list[str] | None = None) -> int:
                              " 3 km city x 0 / 50 vehicles, beside the bare limit")
     parser.add_argument("--agents", action="store_true",
                         help="seconds per gradient step of the study agents (pixel DDPG,"
-                             " and with --vae the latent DDPG, SAC and PPO)")
+                             " and with --vae the latent DDPG, SAC and PPO, and the"
+                             " encoder's cost per frame)")
     parser.add_argument("--scale", action="store_true",
                         help="raster build / cached load time and peak memory on a"
                              " generated 3 km city, in fresh processes")
@@ -294,9 +325,11 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.agents:
         rows = agent_rows(args.vae)
+        encoder = encoder_rows(args.vae) if args.vae else []
         if args.out:
             atomic_write_text(args.out, json.dumps({"kind": "agents", "machine": _machine(),
-                                                    "rows": rows}, indent=2))
+                                                    "rows": rows, "encoder": encoder},
+                                                   indent=2))
         return 0
     if args.scale:
         rows = scale_rows(large_net(Path(tempfile.gettempdir()) / "urbandrive"))
