@@ -33,7 +33,7 @@ from urbandrive.render.birdseye import (
 )
 from urbandrive.sim.network import Network
 
-RASTER_VERSION = 1
+RASTER_VERSION = 2  # 2: painted in strips (anti-aliased edges differ at strip seams)
 _IN_PROCESS: dict[str, TownRaster] = {}
 
 
