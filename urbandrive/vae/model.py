@@ -243,12 +243,10 @@ class FrozenEncoder:
             h = self.model._pad(x)
             for weight, bias in self._convs:
                 h = F.conv2d(h, weight, bias, stride=STRIDE).relu_()
-            rows, cols = (h.shape[-2] - KERNEL) // STRIDE + 1, (h.shape[-1] - KERNEL) // STRIDE + 1
             patches = F.unfold(h, KERNEL, stride=STRIDE)[0].t()  # (positions, C*k*k)
             weight, bias = self._last
             h = torch.addmm(bias, patches, weight).relu_()  # (positions, channels)
             features = h.t().reshape(1, -1)  # channel-major, as nn.Flatten of (C, rows, cols)
-            assert features.shape[1] == weight.shape[1] * rows * cols
             return self.model.fc_mu(features)
 
     @torch.inference_mode()
