@@ -162,6 +162,18 @@ def make_config(overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     return config
 
 
+def parse_key_values(items: list[str] | tuple[str, ...], option: str) -> dict[str, Any]:
+    """``["key=value", ...]`` -> dict, each value parsed literally by ``yaml.safe_load``
+    (never evaluated); ValueError naming ``option`` for an item without ``=``."""
+    parsed = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"{option} takes key=value, got '{item}'")
+        parsed[key.strip()] = yaml.safe_load(text)
+    return parsed
+
+
 def load_yaml_config(path: str | Path) -> dict[str, Any]:
     """Read overrides from a YAML file (``yaml.safe_load``; never arbitrary objects)."""
     path = Path(path)

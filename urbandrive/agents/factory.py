@@ -18,6 +18,7 @@ from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckA
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from urbandrive.agents.features import PaperCNN
+from urbandrive.config import parse_key_values
 
 ALGOS: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "ppo": PPO, "ddpg": DDPG}
 OBS_MODES = ("latent", "camera")
@@ -42,11 +43,7 @@ def load_hyperparams(algo: str, obs_mode: str, overrides: list[str] | None = Non
     path = directory / f"{algo}.yml"
     table = yaml.safe_load(path.read_text()) or {}
     params = copy.deepcopy(table.get(obs_mode, {}))
-    for item in overrides or []:
-        key, sep, text = item.partition("=")
-        if not sep or not key:
-            raise ValueError(f"--hyperparams takes key=value, got '{item}'")
-        params[key.strip()] = yaml.safe_load(text)
+    params.update(parse_key_values(overrides or [], "--hyperparams"))
     return params
 
 

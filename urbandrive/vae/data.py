@@ -18,10 +18,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from tqdm import tqdm
 
 import urbandrive
+from urbandrive.config import parse_key_values
 from urbandrive.drivers import DriverOptions, ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.io import atomic_write
@@ -77,15 +77,13 @@ def driver_options(overrides: Sequence[str] = ()) -> DriverOptions:
     """The collection driver with ``key=value`` overrides (values parsed literally by
     ``yaml.safe_load``, e.g. ``steer_noise=0.06`` or ``drift_offset=[0.5,1.5]``)."""
     known = {field.name for field in dataclasses.fields(DriverOptions)}
-    changes = {}
-    for item in overrides:
-        key, sep, text = item.partition("=")
-        if not sep or key.strip() not in known:
-            raise ValueError(f"--driver takes key=value with a key among {sorted(known)};"
-                             f" got '{item}'")
-        value = yaml.safe_load(text)
-        changes[key.strip()] = tuple(value) if isinstance(value, list) else value
-    return dataclasses.replace(COLLECT_DRIVER, **changes)
+    changes = parse_key_values(overrides, "--driver")
+    unknown = [item for item in overrides if item.partition("=")[0].strip() not in known]
+    if unknown:
+        raise ValueError(f"--driver takes key=value with a key among {sorted(known)};"
+                         f" got {', '.join(repr(item) for item in unknown)}")
+    return dataclasses.replace(COLLECT_DRIVER, **{
+        key: tuple(value) if isinstance(value, list) else value for key, value in changes.items()})
 
 
 def _drive_and_record(env: LaneFollowEnv, count: int, rng: np.random.Generator,
