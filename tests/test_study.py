@@ -153,3 +153,19 @@ def test_gradient_steps_follow_train_freq():
     assert gradient_steps(per_step, rows, 1) == (1000 - 100) // 4
     every_2 = {"gradient_steps": 50, "learning_starts": 0, "train_freq": [2, "episode"]}
     assert gradient_steps(every_2, rows, 1) == 50 * (9 // 2)
+
+
+def test_runs_with_most_work_left_go_first(tmp_path):
+    """Pixel runs weigh more than latent ones; a checkpointed run has less left."""
+    config = yaml.safe_load(_toy_study(tmp_path).read_text())
+    config["episodes"] = 100
+    config["runs"] = [{"towns": [str(TINY_NET)], "agents": ["sac_vae", "ddpg_pixels"],
+                       "seeds": [0, 1]}]
+    path = tmp_path / "order.yml"
+    path.write_text(yaml.safe_dump(config))
+    study = Study(path)
+    half_done = tmp_path / "runs" / "ddpg_pixels_tiny_s0"
+    half_done.mkdir(parents=True)
+    (half_done / "state.json").write_text(json.dumps({"episodes": 60}))
+    assert [s.name for s in study.pending()] == ["ddpg_pixels_tiny_s1", "ddpg_pixels_tiny_s0",
+                                       "sac_vae_tiny_s0", "sac_vae_tiny_s1"]

@@ -5,9 +5,11 @@
 1. Frames from every training town of the study, then one VAE on them (both reused
    when their files exist).
 2. Every (agent, town, seed) run, each in its own process (libsumo runs one
-   simulation per process), ``jobs`` at a time with one torch thread each. The slow
-   pixel runs go first. A run that has a checkpoint resumes from it; a run whose
-   results are archived is skipped.
+   simulation per process), ``jobs`` at a time with one torch thread each. The runs
+   with the most work left go first (pixel runs weigh ``PIXEL_COST`` latent ones, by
+   episodes left), so a long run never starts last and keeps one core busy alone. A
+   run that has a checkpoint resumes from it; a run whose results are archived is
+   skipped.
 3. Each finished run is evaluated on its training town and the study's unseen towns,
    and its raw files (config.yml, episodes.csv, state.json, eval.json) are copied to
    ``<results>/raw/<run>/``. Commit that folder: it is what the report reads, and what
@@ -31,6 +33,8 @@ from pathlib import Path
 from typing import Any
 
 from urbandrive.config import ConfigError, load_yaml_config, merge_config
+
+PIXEL_COST = 20.0  # a pixel episode's wall time over a latent one's (docs/bench/agents.json)
 
 STUDY_DEFAULTS: dict[str, Any] = {
     "out": "runs/study",  # run directories with checkpoints (git-ignored)
@@ -147,7 +151,7 @@ class Study:
     # -- the whole study ---------------------------------------------------------------
     def run(self) -> int:
         chosen = [s for s in run_specs(self.study) if s.agent in self.agents]
-        specs = [s for s in chosen if not self.archived(s)]
+        specs = self.pending()
         print(f"study {self.config_path}: {len(chosen) - len(specs)} runs archived,"
               f" {len(specs)} to do, {self.jobs} at a time", flush=True)
         old = {sig: signal.signal(sig, self._stop) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -200,6 +204,21 @@ class Study:
                          "checkpoint_episode": state["episodes"] if state else 0,
                          "wall_time_s": float(logged[-1]["wall_time"]) if logged else 0.0})
         return rows
+
+    def pending(self) -> list[RunSpec]:
+        """The chosen runs not archived yet, most work left first (config order on ties)."""
+        chosen = [s for s in run_specs(self.study) if s.agent in self.agents]
+        return sorted((s for s in chosen if not self.archived(s)), key=self._work_left,
+                      reverse=True)
+
+    def _work_left(self, spec: RunSpec) -> float:
+        """Episodes left to train, in latent-episode units (for the run order)."""
+        from urbandrive.agents.run import RunDir
+
+        run = RunDir(self.out / spec.name)
+        state = run.state() if run.path.is_dir() else None
+        left = self.study["episodes"] - (state["episodes"] if state else 0)
+        return left * (PIXEL_COST if spec.obs == "camera" else 1.0)
 
     def archived(self, spec: RunSpec) -> bool:
         return (self.results / "raw" / spec.name / "eval.json").is_file()
