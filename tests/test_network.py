@@ -1,9 +1,12 @@
 """Loading nets: bundled towns, any path, .gz, and each kind of bad input."""
 
 import gzip
+import math
 import shutil
 
+import numpy as np
 import pytest
+from shapely.geometry import Polygon
 
 from tests.conftest import FIXTURES, TINY_NET
 from urbandrive.envs.lane_follow import LaneFollowEnv
@@ -75,3 +78,34 @@ def test_truncated_gz(tmp_path):
 
 def test_errors_are_value_errors():
     assert issubclass(NetworkError, ValueError)
+
+
+@pytest.mark.parametrize("town, least_held", [("grid", 150), ("organic", 50)])
+def test_lane_fast_footprint_test_never_accepts_a_box_off_the_drivable_area(town, least_held):
+    """The step's shortcut (``Lane.surely_holds``) is conservative against the exact
+    polygon test, and still takes a fair share of these noisy boxes, even on organic's
+    curves (shapes of 1-3 m segments)."""
+    network = load_network(town)
+    area = network.drivable_area
+    rng = np.random.default_rng(0)
+    lanes = list(network.lanes.values())
+    held = 0
+    for _ in range(2000):
+        lane = lanes[rng.integers(len(lanes))]
+        s = rng.uniform(0.0, lane.length)
+        x, y, heading = lane.pose_at(s)
+        left = rng.normal(0.0, 0.8)  # [m]
+        x, y = x - left * math.sin(heading), y + left * math.cos(heading)
+        box = (x, y, heading + rng.normal(0.0, 0.3), 4.5, 1.8)
+        if lane.surely_holds(box, s):
+            held += 1
+            assert area.contains(_box_polygon(box)), (lane.id, box)
+    assert held >= least_held
+
+
+def _box_polygon(box):
+    x, y, yaw, length, width = box
+    c, s = math.cos(yaw), math.sin(yaw)
+    return Polygon([(x + dx * c - dy * s, y + dx * s + dy * c)
+                    for dx, dy in ((length / 2, width / 2), (length / 2, -width / 2),
+                                   (-length / 2, -width / 2), (-length / 2, width / 2))])

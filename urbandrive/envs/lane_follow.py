@@ -24,7 +24,7 @@ from urbandrive.render.birdseye import BirdseyeView, TownRaster
 from urbandrive.render.cache import town_raster
 from urbandrive.render.camera import CameraSpec, FrontCamera
 from urbandrive.sim.ego import BicycleModel, EgoState, VehicleLimits, wrap_angle
-from urbandrive.sim.network import Lane, Network, load_network, signed_offset
+from urbandrive.sim.network import Lane, Network, load_network, offset_and_heading
 from urbandrive.sim.sumo import NO_NEARBY, EgoReading, SimError, SumoSim
 from urbandrive.sim.traffic import (
     SPAWN_BRAKING,
@@ -243,12 +243,11 @@ class LaneFollowEnv(gym.Env):
         if lane is not None:  # SUMO's lane and position are of the front bumper
             front_s = lane.geometric_pos(reading.lane_pos)
             self.lane_s = max(front_s - 0.5 * self.limits.length, 0.0)
-            self.lateral_offset = signed_offset(lane, self.lane_s, self.ego.x, self.ego.y)
         else:  # off every lane: our own geometry
-            lane, self.lane_s, self.lateral_offset = self.network.nearest_lane(self.ego.x,
-                                                                               self.ego.y)
+            lane, self.lane_s, _ = self.network.nearest_lane(self.ego.x, self.ego.y)
         self.lane = lane
-        self.lane_heading = lane.heading_at(self.lane_s)
+        self.lateral_offset, self.lane_heading = offset_and_heading(lane, self.lane_s,
+                                                                    self.ego.x, self.ego.y)
         self.heading_error = wrap_angle(self.ego.yaw - self.lane_heading)
         self.nearby_ids, self.nearby = reading.nearby_ids, reading.nearby
         self._collision_with = self._colliders(reading)
@@ -284,7 +283,7 @@ class LaneFollowEnv(gym.Env):
     def _infraction(self) -> str | None:
         """The first infraction this step, or None."""
         term = self.config["termination"]
-        if not self._area.contains(self._footprint()):
+        if not self._on_road():
             return "off_road"
         if self._collision_with:
             return "collision"
@@ -298,6 +297,16 @@ class LaneFollowEnv(gym.Env):
         if self._stuck_steps >= self._steps_for(term["stuck_timeout"]):
             return "stuck"
         return "red_light" if self._red_light_now else None
+
+    def _on_road(self) -> bool:
+        """The ego's footprint is inside the drivable area (grown by the off-road margin).
+        Most steps it is plainly inside a straight piece of its lane, which needs no
+        polygon (the drivable area holds every lane's surface)."""
+        ego, limits = self.ego, self.limits
+        box = (ego.x, ego.y, ego.yaw, limits.length, limits.width)
+        if self.lane is not None and self.lane.surely_holds(box, self.lane_s):
+            return True
+        return self._area.contains(self._footprint())
 
     def _steps_for(self, seconds: float) -> int:
         """Whole steps in ``seconds`` [s] (rounded, so 5 s at 0.1 s is exactly 50)."""

@@ -79,6 +79,14 @@ class FrontCamera:
         self._blend_rows = self._rows_to_blend()
         self._sky = self._bias[: self._first_ground_row].astype(np.uint8)
         self._bands = self._ground_bands()
+        self._band_to_vehicle = np.array([band[2] for band in self._bands]).reshape(-1, 3, 3)
+        self._samples = [None if size == (spec.width, rows.stop - rows.start)
+                         else np.empty((size[1], size[0], 3), np.uint8)
+                         for rows, size, _ in self._bands]  # reused supersampled warps
+        rows = self._blend_rows
+        self._haze_gain = np.ascontiguousarray(np.broadcast_to(
+            self._gain[rows, None, None], (rows.stop - rows.start, spec.width, 3)))
+        self._haze_bias = self._bias[rows]
         self._rotation, self._lens = self._mount()
         self._painter = VehiclePainter(spec.intrinsics(), (spec.width, spec.height), HAZE,
                                        spec.fade_start, spec.fade_end)
@@ -120,7 +128,8 @@ class FrontCamera:
         sky_share = is_sky.mean(axis=1)
         sky_colour = self._sky_gradient()
         bias = haze_share[:, None, None] * HAZE + sky_share[:, None, None] * sky_colour
-        bias = np.broadcast_to(bias, (spec.height, spec.width, 3)).astype(np.float32)
+        bias = np.ascontiguousarray(np.broadcast_to(bias, (spec.height, spec.width, 3)),
+                                    np.float32)  # (a strided sky copies 20x slower)
         first_ground = int(np.argmax(sky_share < 1.0)) if (sky_share < 1.0).any() \
             else spec.height
         return first_ground, ground_share.astype(np.float32), bias
@@ -200,16 +209,17 @@ class FrontCamera:
         frame = np.empty((spec.height, spec.width, 3), np.uint8)
         frame[: self._first_ground_row] = self._sky
         if self._bands:
-            to_raster = self._vehicle_to_raster(x, y, yaw)
-            for rows, size, band_to_vehicle in self._bands:
-                ground = cv2.warpPerspective(
-                    self.raster.image, to_raster @ band_to_vehicle, size,
-                    flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                    borderMode=cv2.BORDER_CONSTANT, borderValue=GRASS)
-                if size != (spec.width, rows.stop - rows.start):
-                    ground = cv2.resize(ground, (spec.width, rows.stop - rows.start),
-                                        interpolation=cv2.INTER_AREA)
-                frame[rows] = ground
+            band_to_raster = self._vehicle_to_raster(x, y, yaw) @ self._band_to_vehicle
+            for (rows, size, _), to_raster, samples in zip(
+                    self._bands, band_to_raster, self._samples, strict=True):
+                out = frame[rows]  # a contiguous view: OpenCV writes straight into it
+                cv2.warpPerspective(self.raster.image, to_raster, size,
+                                    samples if samples is not None else out,
+                                    flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                    borderMode=cv2.BORDER_CONSTANT, borderValue=GRASS)
+                if samples is not None:
+                    cv2.resize(samples, (spec.width, rows.stop - rows.start), out,
+                               interpolation=cv2.INTER_AREA)
             self._apply_haze(frame)
         if vehicles is not None and len(vehicles[0]):
             matrix, lens = self.world_to_camera(x, y, yaw)
@@ -219,5 +229,6 @@ class FrontCamera:
     def _apply_haze(self, frame: np.ndarray) -> None:
         rows = self._blend_rows
         if rows.stop > rows.start:
-            part = frame[rows].astype(np.float32) * self._gain[rows, None, None] + self._bias[rows]
-            frame[rows] = np.clip(part, 0, 255).astype(np.uint8)
+            part = frame[rows]
+            cv2.add(cv2.multiply(part, self._haze_gain, dtype=cv2.CV_32F), self._haze_bias,
+                    part, dtype=cv2.CV_8U)  # rounds and saturates to 0..255

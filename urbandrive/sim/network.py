@@ -6,6 +6,7 @@ reader); it never talks to a running simulation. Only ``sim/sumo.py`` does that.
 
 from __future__ import annotations
 
+import bisect
 import functools
 import gzip
 import math
@@ -48,24 +49,55 @@ class Lane:
         """Geometric length of the centreline [m]."""
         return float(self.cum[-1])
 
+    @functools.cached_property
+    def _segments(self) -> tuple[list[float], list[tuple[float, float, float]]]:
+        """Plain floats for the step's hot path: arc length at each shape point, and each
+        segment's start (x, y) [m] and heading [rad]."""
+        starts = [(float(a[0]), float(a[1]), math.atan2(b[1] - a[1], b[0] - a[0]))
+                  for a, b in zip(self.shape[:-1], self.shape[1:], strict=True)]
+        return [float(c) for c in self.cum], starts
+
     def segment_at(self, s: float) -> int:
         """Index i of the shape segment [i, i+1] that holds arc length ``s``."""
-        i = int(np.searchsorted(self.cum, s, side="right")) - 1
-        return min(max(i, 0), len(self.cum) - 2)
+        cum = self._segments[0]
+        return min(max(bisect.bisect_right(cum, s) - 1, 0), len(cum) - 2)
 
     def heading_at(self, s: float) -> float:
         """Direction of travel at arc length ``s`` [rad, counter-clockwise from +x]."""
+        return self._segments[1][self.segment_at(s)][2]
+
+    def pose_at(self, s: float) -> tuple[float, float, float]:
+        """Centreline point (x, y) [m] at arc length ``s`` (clamped to the lane) and the
+        direction of travel there [rad]."""
+        cum, starts = self._segments
+        s = min(max(s, 0.0), cum[-1])
         i = self.segment_at(s)
-        dx, dy = self.shape[i + 1] - self.shape[i]
-        return math.atan2(dy, dx)
+        x0, y0, heading = starts[i]
+        along = s - cum[i]
+        return x0 + along * math.cos(heading), y0 + along * math.sin(heading), heading
+
+    def surely_holds(self, box: tuple[float, float, float, float, float], s: float) -> bool:
+        """True when ``box`` (centre x, y [m], yaw [rad], length, width [m]) lies inside
+        this lane's surface along the straight shape segment at arc length ``s``. A
+        cheap, conservative test: False says nothing (the box may straddle a bend or
+        leave the lane)."""
+        cum, starts = self._segments
+        i = self.segment_at(s)
+        x0, y0, heading = starts[i]
+        x, y, yaw, length, width = box
+        c, s_ = math.cos(heading), math.sin(heading)
+        along = (x - x0) * c + (y - y0) * s_  # [m] from the segment's start
+        left = -(x - x0) * s_ + (y - y0) * c  # [m] from the centreline
+        turn_c, turn_s = abs(math.cos(yaw - heading)), abs(math.sin(yaw - heading))
+        reach_along = 0.5 * (length * turn_c + width * turn_s)  # the box's half extents
+        reach_left = 0.5 * (length * turn_s + width * turn_c)  # in the segment's frame
+        return (along >= reach_along and along + reach_along <= cum[i + 1] - cum[i]
+                and abs(left) + reach_left <= 0.5 * self.width)
 
     def point_at(self, s: float) -> np.ndarray:
         """Centreline point at arc length ``s`` [m], clamped to the lane."""
-        s = min(max(s, 0.0), self.length)
-        i = self.segment_at(s)
-        seg = self.cum[i + 1] - self.cum[i]
-        t = (s - self.cum[i]) / seg if seg > 0 else 0.0
-        return self.shape[i] + t * (self.shape[i + 1] - self.shape[i])
+        x, y, _ = self.pose_at(s)
+        return np.array([x, y])
 
     def geometric_pos(self, sumo_pos: float) -> float:
         """Convert SUMO's lane position to an arc length along ``shape``."""
@@ -156,9 +188,14 @@ class Network:
 
 def signed_offset(lane: Lane, s: float, x: float, y: float) -> float:
     """Signed distance of (x, y) from the lane centreline at arc length s [m, left +]."""
-    px, py = lane.point_at(s)
-    heading = lane.heading_at(s)
-    return -(x - px) * math.sin(heading) + (y - py) * math.cos(heading)
+    return offset_and_heading(lane, s, x, y)[0]
+
+
+def offset_and_heading(lane: Lane, s: float, x: float, y: float) -> tuple[float, float]:
+    """Signed distance of (x, y) from the lane centreline at arc length s [m, left +], and
+    the lane's direction there [rad]."""
+    px, py, heading = lane.pose_at(s)
+    return -(x - px) * math.sin(heading) + (y - py) * math.cos(heading), heading
 
 
 def resolve_net_path(net: str | Path) -> Path:
