@@ -37,7 +37,10 @@ def test_cached_raster_is_the_in_memory_one_byte_for_byte(tmp_path, monkeypatch,
     network = load_network("organic")  # 5,233 rows: three strips
     cached = cache.town_raster(network, 6.0)
     assert isinstance(cached.image, np.memmap) and not cached.image.flags.writeable
-    assert np.array_equal(np.asarray(cached.image), build_town_raster(network, 6.0).image)
+    in_memory = build_town_raster(network, 6.0)
+    assert np.array_equal(np.asarray(cached.image), in_memory.image)
+    assert isinstance(cached.half, np.memmap)  # the far ground's level, halved strip-wise
+    assert np.array_equal(np.asarray(cached.half), in_memory.half_resolution())
     assert not list(tmp_path.rglob("*.partial"))
 
 
@@ -57,4 +60,24 @@ def test_an_interrupted_build_leaves_no_cache_file(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         cache.town_raster(load_network("organic"), 6.0)
     assert painted == [0, STRIP_ROWS]
+    assert not [p for p in tmp_path.rglob("*") if p.is_file() and p.suffix != ".lock"]
+
+
+def test_an_interrupted_halving_leaves_no_cache_file(tmp_path, monkeypatch):
+    """Ctrl-C while the half-resolution level is written: neither file is left."""
+    monkeypatch.setenv("URBANDRIVE_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(cache, "_IN_PROCESS", {})
+    halved = []
+
+    def halve_then_interrupt(image, out=None):
+        halved.append(len(image))
+        if len(halved) == 2:
+            raise KeyboardInterrupt
+        return original_halve(image, out)
+
+    original_halve = cache.half_resolution
+    monkeypatch.setattr(cache, "half_resolution", halve_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        cache.town_raster(load_network("organic"), 6.0)
+    assert len(halved) == 2
     assert not [p for p in tmp_path.rglob("*") if p.is_file() and p.suffix != ".lock"]

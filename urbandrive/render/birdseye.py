@@ -40,6 +40,15 @@ class TownRaster:
     px_per_m: float  # [px/m]
     origin_x: float  # [m] world x of pixel column 0
     origin_y: float  # [m] world y of pixel row 0 (the top edge)
+    half: np.ndarray | None = None  # (H // 2, W // 2, 3): see half_resolution()
+
+    def half_resolution(self) -> np.ndarray:
+        """The image averaged over 2 x 2 pixel blocks (a mip level for far ground, where
+        one camera pixel covers metres of road). Made on first use unless given; a
+        raster painted after this call must set ``half`` to None again."""
+        if self.half is None:
+            self.half = half_resolution(self.image)
+        return self.half
 
     def world_to_pixel_matrix(self) -> np.ndarray:
         """3x3 affine matrix taking world (x, y, 1) [m] to raster (col, row, 1) [px]."""
@@ -118,6 +127,18 @@ def plan_town_raster(network: Network, px_per_m: float) -> TownPlan:
                                   lefthand=network.lefthand)
     return TownPlan((height, width, 3), px_per_m, frame.origin_x, frame.origin_y,
                     tuple(stroke for stroke in strokes if stroke.rings))
+
+
+def half_resolution(image: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``image`` averaged over 2 x 2 blocks, (H // 2, W // 2, 3); an odd last row or
+    column is dropped. Pixel i of the result is centred on pixel 2 i + 0.5 of ``image``."""
+    rows, cols = image.shape[0] // 2, image.shape[1] // 2
+    if out is None:
+        out = np.empty((rows, cols, 3), np.uint8)
+    if rows and cols:
+        cv2.resize(np.asarray(image[: 2 * rows, : 2 * cols]), (cols, rows), out,
+                   interpolation=cv2.INTER_AREA)
+    return out
 
 
 def build_town_raster(network: Network, px_per_m: float) -> TownRaster:

@@ -22,10 +22,14 @@ SKY_TOP = np.array([92, 140, 205], np.float32)
 SKY_HORIZON = np.array([178, 198, 220], np.float32)
 HAZE = np.array([150, 170, 160], np.float32)
 # Ground bands, far to near: (ground beyond this distance [m], supersampling across and
-# in depth as multiples of observation.camera.supersample). Far pixels squeeze metres
-# of road into one row, so there a thin dash falls between samples and flickers unless
-# depth is sampled 3x finer; near pixels cover centimetres and need no extra samples.
-GROUND_BANDS = ((12.0, (1.0, 3.0)), (5.0, (1.0, 1.0)), (0.0, (0.5, 0.5)))
+# in depth as multiples of observation.camera.supersample, raster level: 0 full, 1 half
+# resolution). Far pixels squeeze metres of road into one row, so there a thin dash
+# falls between samples and flickers unless depth is sampled 3x finer, from the half-
+# resolution raster, whose samples touch a quarter of the memory (the step's raster
+# reads are cache misses) at the same flicker; near pixels cover centimetres and need
+# no extra samples.
+GROUND_BANDS = ((12.0, (1.0, 3.0), 1), (5.0, (1.0, 1.0), 0), (0.0, (0.5, 0.5), 0))
+_TO_HALF = np.array([[0.5, 0.0, -0.25], [0.0, 0.5, -0.25], [0.0, 0.0, 1.0]])  # level 0 -> 1
 
 
 @dataclass(frozen=True)
@@ -82,7 +86,9 @@ class FrontCamera:
         self._band_to_vehicle = np.array([band[2] for band in self._bands]).reshape(-1, 3, 3)
         self._samples = [None if size == (spec.width, rows.stop - rows.start)
                          else np.empty((size[1], size[0], 3), np.uint8)
-                         for rows, size, _ in self._bands]  # reused supersampled warps
+                         for rows, size, _, _ in self._bands]  # reused supersampled warps
+        self._sources = [raster.half_resolution() if level else raster.image
+                         for *_, level in self._bands]
         rows = self._blend_rows
         self._haze_gain = np.ascontiguousarray(np.broadcast_to(
             self._gain[rows, None, None], (rows.stop - rows.start, spec.width, 3)))
@@ -91,15 +97,15 @@ class FrontCamera:
         self._painter = VehiclePainter(spec.intrinsics(), (spec.width, spec.height), HAZE,
                                        spec.fade_start, spec.fade_end)
 
-    def _ground_bands(self) -> list[tuple[slice, tuple[int, int], np.ndarray]]:
+    def _ground_bands(self) -> list[tuple[slice, tuple[int, int], np.ndarray, int]]:
         """The ground rows split in bands by distance, each sampled as finely as its
         pixels need: (output rows, (width, height) of the warp, warp pixel -> vehicle
-        frame ground). See GROUND_BANDS."""
+        frame ground, raster level). See GROUND_BANDS."""
         spec, first = self.spec, self._first_ground_row
         distance = spec.ground_distance(np.arange(spec.height) + 0.5)  # lower pixel edge
         output_to_vehicle = np.linalg.inv(self._vehicle_to_image())
         bands, start = [], first
-        for beyond, (fx, fy) in GROUND_BANDS:
+        for beyond, (fx, fy), level in GROUND_BANDS:
             stop = int(np.clip(np.argmax(distance < beyond) if (distance < beyond).any()
                                else spec.height, start, spec.height))
             if beyond <= 0:
@@ -110,7 +116,7 @@ class FrontCamera:
                                            [0.0, 1 / ky, start + 0.5 / ky - 0.5],
                                            [0.0, 0.0, 1.0]])  # sample centres -> output
                 bands.append((slice(start, stop), (spec.width * kx, (stop - start) * ky),
-                              output_to_vehicle @ band_to_output))
+                              output_to_vehicle @ band_to_output, level))
             start = stop
         return bands
 
@@ -210,10 +216,10 @@ class FrontCamera:
         frame[: self._first_ground_row] = self._sky
         if self._bands:
             band_to_raster = self._vehicle_to_raster(x, y, yaw) @ self._band_to_vehicle
-            for (rows, size, _), to_raster, samples in zip(
-                    self._bands, band_to_raster, self._samples, strict=True):
+            for (rows, size, _, level), to_raster, samples, source in zip(
+                    self._bands, band_to_raster, self._samples, self._sources, strict=True):
                 out = frame[rows]  # a contiguous view: OpenCV writes straight into it
-                cv2.warpPerspective(self.raster.image, to_raster, size,
+                cv2.warpPerspective(source, _TO_HALF @ to_raster if level else to_raster, size,
                                     samples if samples is not None else out,
                                     flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                     borderMode=cv2.BORDER_CONSTANT, borderValue=GRASS)
