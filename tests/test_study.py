@@ -170,3 +170,8 @@ def test_runs_with_most_work_left_go_first(tmp_path):
     (half_done / "state.json").write_text(json.dumps({"episodes": 60}))
     assert [s.name for s in study.pending()] == ["ddpg_pixels_tiny_s1", "ddpg_pixels_tiny_s0",
                                        "sac_vae_tiny_s0", "sac_vae_tiny_s1"]
+    subset = Study(path, agents=["ddpg_pixels"], seeds=[0])  # a second process's share
+    assert [s.name for s in subset.pending()] == ["ddpg_pixels_tiny_s0"]
+    assert [row["run"] for row in subset.status()] == ["ddpg_pixels_tiny_s0"]
+    with pytest.raises(ConfigError, match="--seeds: \\[7\\] are not seeds"):
+        Study(path, seeds=[7])

@@ -133,7 +133,7 @@ class Study:
     """Runs a study config; see the module docstring."""
 
     def __init__(self, config_path: str | Path, jobs: int | None = None,
-                 agents: list[str] | None = None) -> None:
+                 agents: list[str] | None = None, seeds: list[int] | None = None) -> None:
         self.config_path = Path(config_path)
         self.study = load_study(config_path)
         self.jobs = jobs or self.study["jobs"]
@@ -147,10 +147,15 @@ class Study:
             raise ConfigError(f"--agents: {sorted(unknown)} are not agents of"
                               f" {config_path}; it has {sorted(self.study['agents'])}")
         self.agents = set(agents or self.study["agents"])
+        self.seeds = set(seeds) if seeds else None  # None: every seed
+        unknown_seeds = (self.seeds or set()) - {spec.seed for spec in run_specs(self.study)}
+        if unknown_seeds:
+            raise ConfigError(f"--seeds: {sorted(unknown_seeds)} are not seeds of"
+                              f" {config_path}")
 
     # -- the whole study ---------------------------------------------------------------
     def run(self) -> int:
-        chosen = [s for s in run_specs(self.study) if s.agent in self.agents]
+        chosen = self.chosen()
         specs = self.pending()
         print(f"study {self.config_path}: {len(chosen) - len(specs)} runs archived,"
               f" {len(specs)} to do, {self.jobs} at a time", flush=True)
@@ -187,9 +192,7 @@ class Study:
         from urbandrive.agents.run import RunDir
 
         rows = []
-        for spec in run_specs(self.study):
-            if spec.agent not in self.agents:
-                continue
+        for spec in self.chosen():
             run = RunDir(self.out / spec.name)
             state = run.state() if run.path.is_dir() else None
             logged = run.episodes() if (run.path / "episodes.csv").is_file() else []
@@ -205,10 +208,14 @@ class Study:
                          "wall_time_s": float(logged[-1]["wall_time"]) if logged else 0.0})
         return rows
 
+    def chosen(self) -> list[RunSpec]:
+        """The study's runs of the chosen agents and seeds, in config order."""
+        return [s for s in run_specs(self.study) if s.agent in self.agents
+                and (self.seeds is None or s.seed in self.seeds)]
+
     def pending(self) -> list[RunSpec]:
         """The chosen runs not archived yet, most work left first (config order on ties)."""
-        chosen = [s for s in run_specs(self.study) if s.agent in self.agents]
-        return sorted((s for s in chosen if not self.archived(s)), key=self._work_left,
+        return sorted((s for s in self.chosen() if not self.archived(s)), key=self._work_left,
                       reverse=True)
 
     def _work_left(self, spec: RunSpec) -> float:

@@ -107,6 +107,9 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--jobs", type=int, help="runs at once (default: the study's 'jobs')")
     study.add_argument("--agents", nargs="+", metavar="AGENT",
                        help="run only these agents of the study (e.g. the fast ones first)")
+    study.add_argument("--seeds", nargs="+", type=int, metavar="SEED",
+                       help="run only these seeds (two study processes may split the runs"
+                            " between them by agent and seed)")
     study.add_argument("--status", action="store_true",
                        help="print where every run stands and exit (safe while it runs)")
     study.add_argument("--report", action="store_true",
@@ -131,9 +134,10 @@ def main(argv: list[str] | None = None) -> int:
             print(write_report(Path(study["results"]), study))
             return 0
         if args.status:
-            print(format_status(Study(args.config, args.jobs, args.agents).status()))
+            print(format_status(Study(args.config, args.jobs, args.agents,
+                                      args.seeds).status()))
             return 0
-        return Study(args.config, args.jobs, args.agents).run()
+        return Study(args.config, args.jobs, args.agents, args.seeds).run()
     if args.command == "vae":
         config = VAETrainConfig(**{f.name: getattr(args, f.name) for f in fields(VAETrainConfig)})
         return _train_vae(args.data, Path(args.out), config)
