@@ -71,7 +71,9 @@ def test_toy_study_runs_resumes_and_reports(tmp_path):
         assert (raw / "eval.json").is_file()
     summary = json.loads((tmp_path / "results" / "summary.json").read_text())
     assert {row["agent"] for row in summary["agents"]} == {"ddpg_pixels", "sac_vae"}
-    assert (tmp_path / "results" / "table.md").read_text().count("\n") == 4
+    table = (tmp_path / "results" / "table.md").read_text()
+    assert table.count("| ddpg_pixels | tiny |") == 2  # the training and evaluation tables
+    assert "| agent | trained on | tiny |" in table
     assert (tmp_path / "results" / "curves_tiny.png").stat().st_size > 1000
     process = _study_process(path)  # nothing left to do: every run is archived
     output, _ = process.communicate(timeout=120)
@@ -120,6 +122,8 @@ def test_report_recomputes_the_table_from_hand_made_csvs(tmp_path):
     assert rows["sac"]["paper_multiple"] == 4.92
     assert rows["pix"]["first_300m_episode"] == [None, 2]
     assert rows["sac"]["first_300m_episode"] == [1, 3]
+    assert rows["pix"]["time_to_300m_s_per_seed"] == [None, 4.0]  # wall time at episode 2
+    assert rows["sac"]["time_to_300m_s_per_seed"] == [1.0, 3.0]
     assert rows["pix"]["seconds_per_episode"] == pytest.approx(2.0)
     # 2 trainings of 10 gradient steps (none after the last episode) in 3 s of training
     assert rows["pix"]["seconds_per_gradient_step"] == pytest.approx(3.0 / 20)

@@ -119,6 +119,7 @@ def aggregate(per_run: dict[str, dict], specs: dict[str, Any], baseline: str | N
             "seconds_per_gradient_step": mean_ci([r["seconds_per_gradient_step"]
                                                   for r in runs])[0],
             "time_to_300m_s": mean_ci([r["time_to_300m_s"] for r in runs])[0],
+            "time_to_300m_s_per_seed": [r["time_to_300m_s"] for r in runs],
             "eval": {net: {"success_rate": float(np.mean([e["success_rate"] for e in got])),
                            "infractions_per_km": float(np.mean([e["infractions_per_km"]
                                                                 for e in got]))}
@@ -132,25 +133,36 @@ def aggregate(per_run: dict[str, dict], specs: dict[str, Any], baseline: str | N
     return rows
 
 
-def markdown_table(rows: list[dict[str, Any]]) -> str:
-    """The README table: return, multiples, learning speed, time and evaluation."""
-    nets = sorted({net for row in rows for net in row["eval"]})
+def markdown_table(rows: list[dict[str, Any]], eval_episodes: int = 20) -> str:
+    """The README tables: training (return, multiples, learning speed, time), then the
+    evaluation after training (success rate and infractions per km on every town)."""
     head = ("| agent | town | seeds | mean return (95% CI) | x baseline | paper x |"
-            " first 300 m episode | s / episode | ms / grad step | "
-            + " | ".join(f"success {net}" for net in nets) + " |")
-    lines = [head, "|" + "---|" * (9 + len(nets))]
+            " first 300 m episode | wall time to 300 m [min] | s / episode |"
+            " ms / grad step |")
+    lines = [head, "|" + "---|" * 10]
     for r in rows:
         ci = f" ± {r['mean_return_ci95']:.0f}" if r["mean_return_ci95"] == \
             r["mean_return_ci95"] else ""
         multiple = f"{r['multiple_of_baseline']:.2f}" if r["multiple_of_baseline"] else "-"
         paper = f"{r['paper_multiple']:.2f}" if r["paper_multiple"] else "-"
         firsts = ", ".join("never" if f is None else str(f) for f in r["first_300m_episode"])
-        success = " | ".join(f"{r['eval'][n]['success_rate'] * 100:.0f} %" if n in r["eval"]
-                             else "-" for n in nets)
+        times = ", ".join("never" if t is None else f"{t / 60:.1f}"
+                          for t in r["time_to_300m_s_per_seed"])
         lines.append(f"| {r['agent']} | {r['town']} | {len(r['seeds'])} |"
                      f" {r['mean_return']:.0f}{ci} | {multiple} | {paper} | {firsts} |"
-                     f" {r['seconds_per_episode']:.1f} |"
-                     f" {r['seconds_per_gradient_step'] * 1000:.1f} | {success} |")
+                     f" {times} | {r['seconds_per_episode']:.1f} |"
+                     f" {r['seconds_per_gradient_step'] * 1000:.1f} |")
+    nets = sorted({net for row in rows for net in row["eval"]})
+    if nets:
+        lines += ["", f"After training: success rate and infractions per km from evaluate.py,"
+                      f" {eval_episodes} episodes per town and seed, averaged over seeds.", "",
+                  "| agent | trained on | " + " | ".join(nets) + " |",
+                  "|" + "---|" * (2 + len(nets))]
+        for r in rows:
+            cells = [f"{r['eval'][n]['success_rate'] * 100:.0f} %,"
+                     f" {r['eval'][n]['infractions_per_km']:.1f}/km" if n in r["eval"]
+                     else "-" for n in nets]
+            lines.append(f"| {r['agent']} | {r['town']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -166,7 +178,7 @@ def write_report(results: Path, study: dict[str, Any]) -> str:
     if not per_run:
         raise FileNotFoundError(f"no archived runs in {raw}; run the study first")
     rows = aggregate(per_run, specs, study.get("baseline"))
-    table = markdown_table(rows)
+    table = markdown_table(rows, study.get("eval_episodes", 20))
     atomic_write_text(Path(results) / "summary.json",
                       json.dumps({"agents": rows, "runs": per_run}, indent=2, default=str))
     atomic_write_text(Path(results) / "table.md", table + "\n")
