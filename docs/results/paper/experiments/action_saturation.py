@@ -1,0 +1,67 @@
+"""How saturated are the trained agents' steering actions?
+
+    python docs/results/paper/experiments/action_saturation.py [--out action_saturation.json]
+
+Loads every trained study run found in ``runs/study_paper/`` (its ``final.zip``; the
+run directories are not committed), drives 3 episodes of at most 60 steps on its
+training town with deterministic actions (seeds 1000-1002, as evaluate.py), and
+records the steering it commands: the mean, the mean magnitude, and the share of
+steps at full lock (|steer| > 0.95).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from urbandrive.agents.evaluation import load_agent
+from urbandrive.agents.run import RunDir
+from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.io import atomic_write_text
+
+RUNS = Path("runs/study_paper")
+
+
+def steering(run_path: Path, episodes: int = 3, steps: int = 60) -> dict:
+    run = RunDir(run_path)
+    config = run.load_config()
+    env = LaneFollowEnv(**config["env"])
+    try:
+        model, _ = load_agent(run, env)
+        actions, reasons = [], []
+        for episode in range(episodes):
+            obs, _ = env.reset(seed=1000 + episode)
+            for _ in range(steps):
+                action = model.predict(obs, deterministic=True)[0]
+                actions.append(action)
+                obs, _, terminated, truncated, info = env.step(action)
+                if terminated or truncated:
+                    break
+            reasons.append(info.get("reason") or "running")
+    finally:
+        env.close()
+    steer = np.array(actions)[:, 0]
+    return {"run": run_path.name, "steps": len(steer), "steer_mean": float(steer.mean()),
+            "steer_abs_mean": float(np.abs(steer).mean()),
+            "full_lock_share": float((np.abs(steer) > 0.95).mean()),
+            "throttle_mean": float(np.array(actions)[:, 1].mean()), "ends": reasons}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", default=str(Path(__file__).with_suffix(".json")))
+    args = parser.parse_args()
+    rows = [steering(path) for path in sorted(RUNS.glob("*"))
+            if (path / "final.zip").is_file()]
+    for row in rows:
+        print(f"{row['run']:26s} |steer| {row['steer_abs_mean']:.2f}"
+              f" full lock {row['full_lock_share'] * 100:3.0f} %  mean {row['steer_mean']:+.2f}"
+              f"  ends {row['ends']}")
+    atomic_write_text(args.out, json.dumps({"rows": rows}, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
