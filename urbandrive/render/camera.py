@@ -1,10 +1,10 @@
 """Front-view pinhole camera: the town raster projected through the ground homography.
 
-Every ground pixel of the frame is looked up in the town raster with one
-``cv2.warpPerspective``: the ground plane z = 0 maps to the image by a 3x3
-homography. Rows at or above the horizon show sky; they are never warped, so
-nothing behind the camera can leak into the frame. Far ground fades into haze.
-The frame is rendered at ``supersample`` times its size and averaged down.
+The ground plane z = 0 maps to the image by a 3x3 homography, so the ground rows are
+looked up in the town raster with ``cv2.warpPerspective``: one warp per distance band
+(see GROUND_BANDS), each supersampled as finely as its pixels need and averaged down.
+Rows at or above the horizon show sky; they are never warped, so nothing behind the
+camera can leak into the frame. Far ground fades into haze.
 """
 
 from __future__ import annotations
