@@ -6,7 +6,8 @@ Loads every trained study run found in ``runs/study_paper/`` (its ``final.zip``;
 run directories are not committed), drives 3 episodes of at most 60 steps on its
 training town with deterministic actions (seeds 1000-1002, as evaluate.py), and
 records the steering it commands: the mean, the mean magnitude, and the share of
-steps at full lock (|steer| > 0.95).
+steps at full lock (|steer| > 0.95). For latent runs it also records the scale of the
+inputs: the mean magnitude of the latent means, and of the speed input [m/s].
 """
 
 from __future__ import annotations
@@ -31,12 +32,13 @@ def steering(run_path: Path, episodes: int = 3, steps: int = 60) -> dict:
     env = LaneFollowEnv(**config["env"])
     try:
         model, _ = load_agent(run, env)
-        actions, reasons = [], []
+        actions, reasons, observations = [], [], []
         for episode in range(episodes):
             obs, _ = env.reset(seed=1000 + episode)
             for _ in range(steps):
                 action = model.predict(obs, deterministic=True)[0]
                 actions.append(action)
+                observations.append(np.asarray(obs, np.float64).ravel())
                 obs, _, terminated, truncated, info = env.step(action)
                 if terminated or truncated:
                     break
@@ -44,10 +46,19 @@ def steering(run_path: Path, episodes: int = 3, steps: int = 60) -> dict:
     finally:
         env.close()
     steer = np.array(actions)[:, 0]
-    return {"run": run_path.name, "steps": len(steer), "steer_mean": float(steer.mean()),
-            "steer_abs_mean": float(np.abs(steer).mean()),
-            "full_lock_share": float((np.abs(steer) > 0.95).mean()),
-            "throttle_mean": float(np.array(actions)[:, 1].mean()), "ends": reasons}
+    row = {"run": run_path.name, "steps": len(steer), "steer_mean": float(steer.mean()),
+           "steer_abs_mean": float(np.abs(steer).mean()),
+           "full_lock_share": float((np.abs(steer) > 0.95).mean()),
+           "throttle_mean": float(np.array(actions)[:, 1].mean()), "ends": reasons}
+    observation = config["env"].get("observation", {})
+    if observation.get("type") == "latent":
+        inputs = np.array(observations)
+        extras = list(observation.get("latent_extras", []))
+        latent_size = inputs.shape[1] - ("speed" in extras) - 2 * ("action" in extras)
+        row["latent_abs_mean"] = float(np.abs(inputs[:, :latent_size]).mean())
+        if "speed" in extras:
+            row["speed_input_mean"] = float(inputs[:, latent_size].mean())  # [m/s]
+    return row
 
 
 def main() -> None:
