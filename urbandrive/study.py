@@ -281,7 +281,7 @@ class Study:
     # -- one run -----------------------------------------------------------------------
     def _run_one(self, spec: RunSpec) -> str | None:
         """Train (or resume), evaluate, archive; the failure text, or None."""
-        if self._stopping:
+        if self._stopping or self.archived(spec):  # archived since: by another study process
             return None
         run_dir = self.out / spec.name
         log = self.out / "logs" / f"{spec.name}.log"
