@@ -1,0 +1,35 @@
+algo: sac
+obs: latent
+seed: 1
+budget:
+  episodes: 100
+  steps: null
+n_envs: 1
+checkpoint_every: 10
+hyperparams:
+  policy: MlpPolicy
+  learning_rate: 0.0003
+  buffer_size: 30000
+  batch_size: 64
+  gamma: 0.99
+  train_freq:
+  - 1
+  - episode
+  gradient_steps: 600
+  learning_starts: 100
+env:
+  observation:
+    latent_extras:
+    - speed
+    - action
+    type: latent
+    vae: /work/main/runs/study_paper/sac_vae_online_grid_s1/online_vae.pt
+  net: grid
+online_vae:
+  init: scratch
+  steps: 50
+  batch_size: 100
+  lr: 0.0001
+  buffer: 10000
+vae_base: runs/study_paper/vae.pt
+vae_base_sha256: bcaf90154d6d4ad660773e04510a3f9eabc17a8d9562c302a1b786640177d90f
