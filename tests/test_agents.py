@@ -265,3 +265,21 @@ def test_online_vae_ablation_trains_the_runs_own_vae(tmp_path, checkpoint):
     code = run_cli(train_main, ["agent", "--obs", "camera", "--online-vae", "scratch",
                                 "--out", str(tmp_path / "x"), "--net", str(TINY_NET)])
     assert code == 2
+
+
+def test_episode_log_begun_by_an_older_version_keeps_its_columns(tmp_path):
+    """A run resumed after an upgrade appends rows under the file's own header."""
+    run = RunDir(tmp_path / "old")
+    old_fields = [name for name in CSV_FIELDS if name != "progress"]
+    run.csv_path.parent.mkdir(parents=True)
+    run.csv_path.write_text(",".join(old_fields) + "\n")
+    row = {name: i for i, name in enumerate(CSV_FIELDS)}
+    run.append_episode(row)
+    lines = run.csv_path.read_text().splitlines()
+    assert lines[0] == ",".join(old_fields)
+    assert lines[1].split(",") == [str(row[name]) for name in old_fields]
+    assert run.episodes()[0]["progress"] == ""
+    fresh = RunDir(tmp_path / "new")
+    fresh.path.mkdir()
+    fresh.append_episode(row)
+    assert fresh.csv_path.read_text().splitlines()[0] == ",".join(CSV_FIELDS)

@@ -149,6 +149,22 @@ def test_progress_reward_is_metres_along_the_lane(make_env):
     assert info["distance"] == pytest.approx(0.5 * (0.5 * 2.6) * 3.0 ** 2, rel=0.05)  # at^2/2
 
 
+def test_success_needs_net_progress_along_the_lanes(make_env):
+    """Circling in place reaches the time limit with no ending infraction (none are set to
+    end it here) and runs up the odometer, but makes no progress: not a success."""
+    env = make_env(observation="kinematics", success={"min_progress": 10.0},
+                   termination={"terminate_on": [], "max_episode_steps": 200})
+    lane = _straight_lane(env)
+    _, _, info = _drive(env, [1.0, 0.1], 200, {"spawn": {"lane": lane.id, "s": 20.0}})
+    assert info["reason"] == "time_limit" and info["distance"] > 40.0
+    assert abs(info["progress"]) < 5.0 and info["success"] is False
+    env = make_env(observation="kinematics", success={"min_progress": 10.0},
+                   termination={"max_episode_steps": 40})
+    _, _, info = _drive(env, [0.0, 1.0], 40, {"spawn": {"lane": lane.id, "s": 5.0}})
+    assert info["reason"] == "time_limit" and info["success"] is True
+    assert info["progress"] == pytest.approx(info["distance"], rel=1e-3)
+
+
 def test_no_progress_reward_above_target_speed(make_env):
     env = make_env(observation="kinematics", reward={"v_target": 1.0})
     lane = _straight_lane(env)

@@ -13,6 +13,7 @@ import yaml
 from tests.conftest import TINY_NET
 from urbandrive.agents.run import CSV_FIELDS
 from urbandrive.config import ConfigError
+from urbandrive.metrics import METRICS_VERSION
 from urbandrive.study import Study, load_study, run_specs
 from urbandrive.study_report import gradient_steps, mean_ci, write_report
 
@@ -82,6 +83,21 @@ def test_toy_study_runs_resumes_and_reports(tmp_path):
                              "--status"], capture_output=True, text=True, timeout=120)
     assert status.returncode == 0 and status.stdout.count(" archived ") == 2
     assert status.stdout.strip().endswith("2 archived, 0 trained, 0 started, 0 to do")
+    # a metrics change: the latent run's archived evaluation is stale, so --reevaluate
+    # evaluates it again from its model, and only it
+    stale = tmp_path / "results" / "raw" / names[1] / "eval.json"
+    report = json.loads(stale.read_text())
+    for per_net in report.values():
+        for result in per_net.values():
+            result["summary"]["metrics_version"] = 1
+    stale.write_text(json.dumps(report))
+    again = subprocess.run([sys.executable, "train.py", "study", "--config", str(path),
+                            "--reevaluate"], capture_output=True, text=True, timeout=240)
+    assert again.returncode == 0, again.stdout + again.stderr
+    assert "1 runs to evaluate again" in again.stdout and f"eval   {names[1]}" in again.stdout
+    fresh = json.loads(stale.read_text())
+    assert [r["summary"]["metrics_version"] for p in fresh.values() for r in p.values()] \
+        == [METRICS_VERSION]
 
 
 def _write_run(raw, name, algo, obs, returns, distances, wall, train):
@@ -109,16 +125,17 @@ def test_report_recomputes_the_table_from_hand_made_csvs(tmp_path):
              "runs": [{"towns": ["grid"], "agents": ["pix", "sac"], "seeds": [0, 1]}],
              "baseline": "pix"}
     raw = tmp_path / "raw"
-    _write_run(raw, "pix_grid_s0", "ddpg", "camera", [10, 20, 30], [50, 100, 150], 2.0, 1.0)
-    _write_run(raw, "pix_grid_s1", "ddpg", "camera", [30, 40, 50], [50, 310, 150], 2.0, 1.0)
-    _write_run(raw, "sac_grid_s0", "sac", "latent", [100, 100, 100], [300, 400, 500], 1.0, 0.5)
-    _write_run(raw, "sac_grid_s1", "sac", "latent", [60, 60, 60], [100, 100, 320], 1.0, 0.5)
+    # pix s0 circles: 400 m on the odometer at a return of 30 is no 300 m drive
+    _write_run(raw, "pix_grid_s0", "ddpg", "camera", [10, 20, 30], [50, 100, 400], 2.0, 1.0)
+    _write_run(raw, "pix_grid_s1", "ddpg", "camera", [30, 310, 50], [50, 310, 150], 2.0, 1.0)
+    _write_run(raw, "sac_grid_s0", "sac", "latent", [300, 100, 110], [300, 400, 500], 1.0, 0.5)
+    _write_run(raw, "sac_grid_s1", "sac", "latent", [60, 60, 330], [100, 100, 320], 1.0, 0.5)
     table = write_report(tmp_path, study)
     rows = {r["agent"]: r for r in json.loads((tmp_path / "summary.json").read_text())
             ["agents"]}
-    assert rows["pix"]["mean_return"] == pytest.approx(30.0)  # mean of 20 and 40
-    assert rows["sac"]["mean_return"] == pytest.approx(80.0)
-    assert rows["sac"]["multiple_of_baseline"] == pytest.approx(80.0 / 30.0)
+    assert rows["pix"]["mean_return"] == pytest.approx(75.0)  # mean of 20 and 130
+    assert rows["sac"]["mean_return"] == pytest.approx(160.0)  # mean of 170 and 150
+    assert rows["sac"]["multiple_of_baseline"] == pytest.approx(160.0 / 75.0)
     assert rows["sac"]["paper_multiple"] == 4.92
     assert rows["pix"]["first_300m_episode"] == [None, 2]
     assert rows["sac"]["first_300m_episode"] == [1, 3]
@@ -127,8 +144,8 @@ def test_report_recomputes_the_table_from_hand_made_csvs(tmp_path):
     assert rows["pix"]["seconds_per_episode"] == pytest.approx(2.0)
     # 2 trainings of 10 gradient steps (none after the last episode) in 3 s of training
     assert rows["pix"]["seconds_per_gradient_step"] == pytest.approx(3.0 / 20)
-    assert rows["pix"]["mean_return_ci95"] == pytest.approx(12.71 * 10.0)  # t * s / sqrt(n)
-    assert "| sac | grid | 2 | 80 ± 254 | 2.67 | 4.92 | 1, 3 |" in table
+    assert rows["pix"]["mean_return_ci95"] == pytest.approx(12.71 * 55.0)  # t * s / sqrt(n)
+    assert "| sac | grid | 2 | 160 ± 127 | 2.13 | 4.92 | 1, 3 |" in table
 
 
 def test_gradient_steps_of_ppo():

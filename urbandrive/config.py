@@ -104,6 +104,11 @@ DEFAULT_CONFIG: dict[str, Any] = {
         "offroad_margin": 0.25,  # [m] footprint may overhang the drivable area by this much
         "terminate_on": ["off_road", "wrong_way", "collision", "stuck"],  # red_light too
     },
+    "success": {  # an episode succeeds when it reaches max_episode_steps with no ending
+        #           infraction and has made this much net progress along the lanes
+        "min_progress": 100.0,  # [m] 1 m/s over the default 100 s; circling in place on a
+        #                         wide road makes ~0 m however far it drives
+    },
 }
 
 INFRACTIONS = ("off_road", "wrong_way", "collision", "stuck", "red_light", "sim_error")
@@ -204,6 +209,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _int_in_range(config, "render.cv2_threads", 0, 256)
     _positive(config, "reward.v_target")
     _int_in_range(config, "termination.max_episode_steps", 1, 10**9)
+    _in_range(config, "success.min_progress", 0.0, 1e6)
     vehicles = config["traffic"]["vehicles"]
     if vehicles != "auto" and (isinstance(vehicles, bool) or not isinstance(vehicles, int)
                                or not 0 <= vehicles <= 100_000):

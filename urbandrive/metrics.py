@@ -11,6 +11,8 @@ import numpy as np
 
 from urbandrive.config import INFRACTIONS
 
+METRICS_VERSION = 2  # in every summary; 2: success needs progress along the lanes (1 did not)
+
 
 @dataclass
 class EpisodeRecord:
@@ -24,14 +26,11 @@ class EpisodeRecord:
     lateral_rmse: float  # [m] lane-centre error
     wall_time: float  # [s]
     red_lights: int = 0  # junctions entered on red (counted, ends the episode only if set)
-
-    @property
-    def success(self) -> bool:
-        """Reached the episode limit without an infraction."""
-        return self.reason == "time_limit"
+    progress: float = math.nan  # [m] net distance along the lanes (the env's info["progress"])
+    success: bool = False  # the env's verdict: time limit, no infraction, enough progress
 
     def as_row(self) -> dict[str, Any]:
-        return {**asdict(self), "success": self.success}
+        return asdict(self)
 
 
 @dataclass
@@ -62,7 +61,9 @@ class EpisodeTracker:
             reason=info.get("reason") or ("time_limit" if truncated else "unknown"),
             lateral_rmse=math.sqrt(self._lateral_sq / self._steps),
             wall_time=time.perf_counter() - self._start,
-            red_lights=int(info.get("red_lights", 0)))
+            red_lights=int(info.get("red_lights", 0)),
+            progress=float(info.get("progress", math.nan)),
+            success=bool(info.get("success", False)))
         self.reset()
         return record
 
@@ -76,11 +77,13 @@ def summarize(records: list[EpisodeRecord]) -> dict[str, Any]:
     counts = {name: sum(r.reason == name for r in records) for name in INFRACTIONS}
     counts["red_light"] = sum(r.red_lights for r in records)  # every pass, ending or not
     return {
+        "metrics_version": METRICS_VERSION,
         "episodes": len(records),
         "return_mean": float(returns.mean()),
         "return_std": float(returns.std()),
         "success_rate": float(np.mean([r.success for r in records])),
         "distance_mean": float(np.mean([r.distance for r in records])),  # [m]
+        "progress_mean": float(np.mean([r.progress for r in records])),  # [m] along the lanes
         "total_km": km,
         "infractions_per_km": {name: (n / km if km > 0 else math.nan)
                                for name, n in counts.items()},
@@ -100,6 +103,7 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"return              {summary['return_mean']:.1f} +- {summary['return_std']:.1f}",
         f"success rate        {summary['success_rate'] * 100:.0f} %",
         f"distance / episode  {summary['distance_mean']:.0f} m  ({summary['total_km']:.2f} km)",
+        f"progress / episode  {summary['progress_mean']:.0f} m along the lanes",
         f"lane-centre RMSE    {summary['lateral_rmse']:.2f} m",
         f"mean speed          {summary['mean_speed'] * 3.6:.1f} km/h",
         f"infractions / km    {infractions}",

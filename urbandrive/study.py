@@ -21,12 +21,14 @@ Ctrl-C or SIGTERM stops the running trainings at their next episode with a check
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import signal
 import subprocess
 import sys
 import threading
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -185,6 +187,57 @@ class Study:
             print(f"failed: {failure}", file=sys.stderr)
         return 1 if failures else 0
 
+    def reevaluate(self) -> int:
+        """Evaluate the chosen archived runs again from their trained models, for those
+        whose archived eval.json predates the current metrics (``METRICS_VERSION``), and
+        replace it; then rewrite the report. Resumable the same way: a run done is
+        current. A run whose model is not on this machine is named and left as it is."""
+        stale = [s for s in self.chosen() if self.archived(s) and not self._eval_current(s)]
+        here = [s for s in stale if (self.out / s.name / "final.zip").is_file()]
+        for spec in stale:
+            if spec not in here:
+                print(f"skip   {spec.name}: no {self.out / spec.name / 'final.zip'} here",
+                      file=sys.stderr)
+        print(f"study {self.config_path}: {len(here)} runs to evaluate again,"
+              f" {self.jobs} at a time", flush=True)
+        old = {sig: signal.signal(sig, self._stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            with ThreadPoolExecutor(max_workers=self.jobs) as pool:
+                failures = [f for f in pool.map(self._reevaluate_one, here) if f]
+        finally:
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
+        if self._stopping:
+            print("study stopped; run the same command again to resume", file=sys.stderr)
+            return 130
+        from urbandrive.study_report import write_report
+
+        write_report(self.results, self.study)
+        for failure in failures:
+            print(f"failed: {failure}", file=sys.stderr)
+        return 1 if failures or len(here) < len(stale) else 0
+
+    def _eval_current(self, spec: RunSpec) -> bool:
+        from urbandrive.metrics import METRICS_VERSION
+
+        report = json.loads((self.results / "raw" / spec.name / "eval.json").read_text())
+        return all(result["summary"].get("metrics_version") == METRICS_VERSION
+                   for per_net in report.values() for result in per_net.values())
+
+    def _reevaluate_one(self, spec: RunSpec) -> str | None:
+        if self._stopping:
+            return None
+
+        def work(run_dir: Path, log: Path) -> None:
+            print(f"eval   {spec.name}", flush=True)
+            self._evaluate(spec, run_dir, log)
+            target = self.results / "raw" / spec.name / "eval.json"
+            partial = target.with_name("eval.json.partial")
+            shutil.copy2(run_dir / "eval.json", partial)
+            os.replace(partial, target)
+
+        return self._attempt(spec, work)
+
     def status(self) -> list[dict[str, Any]]:
         """Where every run of the study stands, from its files only (safe while the study
         runs): archived, trained (evaluation to do), started, or to do; episodes logged,
@@ -283,18 +336,20 @@ class Study:
         """Train (or resume), evaluate, archive; the failure text, or None."""
         if self._stopping or self.archived(spec):  # archived since: by another study process
             return None
-        run_dir = self.out / spec.name
-        log = self.out / "logs" / f"{spec.name}.log"
-        try:
+
+        def work(run_dir: Path, log: Path) -> None:
             print(f"start  {spec.name}", flush=True)
             self._call(self._train_args(spec, run_dir), log)
-            eval_json = run_dir / "eval.json"
-            nets = [arg for net in dict.fromkeys([spec.town, *self.study["eval_nets"]])
-                    for arg in ("--net", net)]
-            self._call([str(run_dir), *nets, "--episodes", str(self.study["eval_episodes"]),
-                        "--seed", str(self.study["eval_seed"]), "--jobs", "1", "--out",
-                        str(eval_json)], log, module="urbandrive.cli.evaluate")
+            self._evaluate(spec, run_dir, log)
             self._archive(spec, run_dir)
+
+        return self._attempt(spec, work)
+
+    def _attempt(self, spec: RunSpec, work: Callable[[Path, Path], None]) -> str | None:
+        """``work(run_dir, log)``, then "done"; the failure text, or None (also when the
+        study is stopping)."""
+        try:
+            work(self.out / spec.name, self.out / "logs" / f"{spec.name}.log")
             print(f"done   {spec.name}", flush=True)
             return None
         except RuntimeError as exc:
@@ -302,6 +357,14 @@ class Study:
                 return None
             print(f"FAILED {spec.name}: {exc}", flush=True)
             return f"{spec.name}: {exc}"
+
+    def _evaluate(self, spec: RunSpec, run_dir: Path, log: Path) -> None:
+        """evaluate.py on the run's town and the unseen towns, into run_dir/eval.json."""
+        nets = [arg for net in dict.fromkeys([spec.town, *self.study["eval_nets"]])
+                for arg in ("--net", net)]
+        self._call([str(run_dir), *nets, "--episodes", str(self.study["eval_episodes"]),
+                    "--seed", str(self.study["eval_seed"]), "--jobs", "1", "--out",
+                    str(run_dir / "eval.json")], log, module="urbandrive.cli.evaluate")
 
     def _train_args(self, spec: RunSpec, run_dir: Path) -> list[str]:
         if (run_dir / "config.yml").is_file():

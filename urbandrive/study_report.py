@@ -22,7 +22,10 @@ from urbandrive.agents.curves import T_95
 from urbandrive.io import atomic_write_text
 
 PAPER_MULTIPLES = {("ddpg", "latent"): 2.15, ("ppo", "latent"): 2.15, ("sac", "latent"): 4.92}
-FIRST_DRIVE = 300.0  # [m] "learning speed": first episode that drives this far
+FIRST_DRIVE = 300.0  # [m] "learning speed": first episode that drives this far along the
+# lanes. Measured by the return: the progress term pays 1 per metre along the lane (at up to
+# v_target), an episode ends at its first infraction, and every archived log has it. The
+# odometer ("distance") is not used: an agent circling on a wide road runs it up too.
 
 
 def run_metrics(raw: Path) -> dict[str, Any]:
@@ -31,7 +34,7 @@ def run_metrics(raw: Path) -> dict[str, Any]:
     with (raw / "episodes.csv").open(newline="") as handle:
         rows = list(csv.DictReader(handle))
     returns = [float(r["return"]) for r in rows]
-    first = next((i for i, r in enumerate(rows) if float(r["distance"]) >= FIRST_DRIVE), None)
+    first = next((i for i, r in enumerate(rows) if float(r["return"]) >= FIRST_DRIVE), None)
     wall = float(rows[-1]["wall_time"]) if rows else math.nan
     train = float(rows[-1].get("train_time") or math.nan) if rows else math.nan
     grads = gradient_steps(config["hyperparams"], rows, config.get("n_envs", 1))

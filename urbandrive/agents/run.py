@@ -36,8 +36,8 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from urbandrive.io import atomic_write, atomic_write_text
 
-CSV_FIELDS = ["episode", "timesteps", "return", "length", "distance", "mean_speed", "reason",
-              "lateral_rmse", "success", "wall_time", "train_time"]
+CSV_FIELDS = ["episode", "timesteps", "return", "length", "distance", "progress", "mean_speed",
+              "reason", "lateral_rmse", "success", "wall_time", "train_time"]
 # wall_time [s]: the run's training wall clock at the episode's end; train_time [s]: the
 # part of it spent in gradient updates (between rollouts), both over all sessions
 KEEP_CHECKPOINTS = 2
@@ -93,14 +93,20 @@ class RunDir:
         return self.path / "episodes.csv"
 
     def append_episode(self, row: dict[str, Any]) -> None:
-        new = not self.csv_path.exists()
+        """Append one row; a file begun by an older version keeps its own columns."""
+        new = not self.csv_path.exists() or self.csv_path.stat().st_size == 0
+        fields = CSV_FIELDS if new else self._csv_header()
         with self.csv_path.open("a", newline="") as handle:
-            writer = csv.DictWriter(handle, CSV_FIELDS)
+            writer = csv.DictWriter(handle, fields)
             if new:
                 writer.writeheader()
-            writer.writerow({key: row[key] for key in CSV_FIELDS})
+            writer.writerow({key: row.get(key, "") for key in fields})
             handle.flush()
             os.fsync(handle.fileno())
+
+    def _csv_header(self) -> list[str]:
+        with self.csv_path.open(newline="") as handle:
+            return next(csv.reader(handle), None) or CSV_FIELDS
 
     def episodes(self) -> list[dict[str, str]]:
         """Complete rows of ``episodes.csv`` (a torn last line is skipped)."""

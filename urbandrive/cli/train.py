@@ -114,6 +114,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="print where every run stands and exit (safe while it runs)")
     study.add_argument("--report", action="store_true",
                        help="only rewrite the report from the archived raw files")
+    study.add_argument("--reevaluate", action="store_true",
+                       help="evaluate archived runs again from their models in the study's"
+                            " out folder where their eval.json predates the current"
+                            " metrics, then rewrite the report")
     return parser
 
 
@@ -137,7 +141,8 @@ def main(argv: list[str] | None = None) -> int:
             print(format_status(Study(args.config, args.jobs, args.agents,
                                       args.seeds).status()))
             return 0
-        return Study(args.config, args.jobs, args.agents, args.seeds).run()
+        study_runs = Study(args.config, args.jobs, args.agents, args.seeds)
+        return study_runs.reevaluate() if args.reevaluate else study_runs.run()
     if args.command == "vae":
         config = VAETrainConfig(**{f.name: getattr(args, f.name) for f in fields(VAETrainConfig)})
         return _train_vae(args.data, Path(args.out), config)

@@ -138,6 +138,8 @@ class LaneFollowEnv(gym.Env):
         info = self._info(terms, infraction)
         if terminated or truncated:
             info["reason"] = infraction if terminated else "time_limit"
+            info["success"] = truncated and (
+                self.progress >= self.config["success"]["min_progress"])
         return self._observation.observe(), reward, terminated, truncated, info
 
     def render(self):
@@ -212,6 +214,8 @@ class LaneFollowEnv(gym.Env):
         self._red_light_now = False
         self.nearby_ids, self.nearby = (), NO_NEARBY
         self.distance = 0.0  # [m] driven this episode
+        self.progress = 0.0  # [m] net metres along the lanes this episode (signed, any speed)
+        self._along = 0.0  # [m] this step's displacement along the lane
         self.episode_return = 0.0
         self._stuck_steps = 0  # consecutive steps crawling
         self._wrong_way_steps = 0  # consecutive steps against the lane
@@ -249,6 +253,10 @@ class LaneFollowEnv(gym.Env):
         self.lateral_offset, self.lane_heading = offset_and_heading(lane, self.lane_s,
                                                                     self.ego.x, self.ego.y)
         self.heading_error = wrap_angle(self.ego.yaw - self.lane_heading)
+        if moved_from is not None:
+            self._along = ((self.ego.x - moved_from.x) * math.cos(self.lane_heading)
+                           + (self.ego.y - moved_from.y) * math.sin(self.lane_heading))
+            self.progress += self._along
         self.nearby_ids, self.nearby = reading.nearby_ids, reading.nearby
         self._collision_with = self._colliders(reading)
         self._red_light_now = (self._check_red_lights and moved_from is not None
@@ -325,8 +333,7 @@ class LaneFollowEnv(gym.Env):
         On the step an infraction ends the episode only the ``infraction`` term counts."""
         if terminated:
             return {"progress": 0.0, "live": 0.0, "infraction": 1.0, "red_light": 0.0}
-        along = ((self.ego.x - previous.x) * math.cos(self.lane_heading)
-                 + (self.ego.y - previous.y) * math.sin(self.lane_heading))
+        along = self._along
         fast = abs(self.ego.speed) > self.config["reward"]["v_target"]
         crawling = abs(self.ego.speed) < self.config["termination"]["stuck_speed"]
         return {"progress": 0.0 if fast else max(along, 0.0), "live": float(crawling),
@@ -344,6 +351,7 @@ class LaneFollowEnv(gym.Env):
             "red_light": self._red_light_now,  # entered a junction on red this step
             "red_lights": self.red_lights,  # this episode so far
             "distance": self.distance,  # [m]
+            "progress": self.progress,  # [m] net along the lanes; circling makes none
             "speed": self.ego.speed,  # [m/s]
             "lateral_offset": self.lateral_offset,  # [m]
             "heading_error": self.heading_error,  # [rad]
