@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 import yaml
@@ -167,6 +168,30 @@ def test_study_config_errors(tmp_path):
     bad.write_text(yaml.safe_dump({"agnets": {}}))
     with pytest.raises(ConfigError, match="Did you mean 'agents'"):
         load_study(bad)
+    bad.write_text(yaml.safe_dump({"agents": {"a": {"algo": "sac", "obs": "latent", "env": {
+        "observation": {"latent_extra": []}}}}, "runs": [
+        {"towns": ["grid"], "agents": ["a"], "seeds": [0]}]}))
+    with pytest.raises(ConfigError, match="agent 'a': unknown config key"
+                                          " 'observation.latent_extra'"):
+        load_study(bad)
+
+
+def test_an_agents_own_env_goes_over_the_studys(tmp_path):
+    config = yaml.safe_load(_toy_study(tmp_path).read_text())
+    config["agents"]["sac_scaled"] = {"algo": "sac", "obs": "latent", "env": {
+        "observation": {"latent_extras": ["speed_fraction"]}}}
+    config["runs"][0]["agents"].append("sac_scaled")
+    path = tmp_path / "own_env.yml"
+    path.write_text(yaml.safe_dump(config))
+    study = Study(path)
+    study._write_env_overrides()
+    files = {}
+    for spec in study.chosen():
+        args = study._train_args(spec, tmp_path / "runs" / spec.name)
+        files[spec.agent] = yaml.safe_load(Path(args[args.index("--config") + 1]).read_text())
+    assert files["sac_vae"] == config["env"]
+    assert files["sac_scaled"] == {"termination": {"max_episode_steps": 40},
+                                   "observation": {"latent_extras": ["speed_fraction"]}}
 
 
 def test_gradient_steps_follow_train_freq():

@@ -91,7 +91,7 @@ def test_collection_driver_overrides(tmp_path):
 
 
 def test_latent_observation_passes_checks(checkpoint):
-    for extras in ([], ["speed", "action"]):
+    for extras in ([], ["speed", "action"], ["speed_fraction", "action"]):
         env = LaneFollowEnv(net=str(TINY_NET), observation={
             "type": "latent", "vae": str(checkpoint), "latent_extras": extras})
         try:
@@ -104,6 +104,10 @@ def test_latent_observation_passes_checks(checkpoint):
             obs2, *_ = env.step(np.array([0.1, 0.5], np.float32))
             if extras:
                 assert obs2[-2:] == pytest.approx([0.1, 0.5])
+                speed = env.unwrapped.ego.speed
+                expected = speed / env.unwrapped.limits.max_speed \
+                    if "speed_fraction" in extras else speed
+                assert speed > 0 and obs2[-3] == pytest.approx(expected, rel=1e-6)
         finally:
             env.close()
 

@@ -52,7 +52,8 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "observation": {
         "type": "camera",  # camera | birdseye | kinematics | latent
         "vae": None,  # latent only: path of a VAE checkpoint from 'train.py vae'
-        "latent_extras": [],  # latent only: append any of "speed", "action"
+        "latent_extras": [],  # latent only: append any of "speed" [m/s], "speed_fraction"
+        #                       (of the top speed), "action" (see LatentObservation)
         "camera": {
             "width": 64,  # [px]
             "height": 64,  # [px]
@@ -111,6 +112,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
     },
 }
 
+LATENT_EXTRAS = ("speed", "speed_fraction", "action")  # what a latent observation can append
 INFRACTIONS = ("off_road", "wrong_way", "collision", "stuck", "red_light", "sim_error")
 # red_light is counted (info["red_lights"], eval metrics) and ends an episode only when
 # listed in termination.terminate_on; sim_error (SUMO lost the ego) always ends it.
@@ -216,10 +218,10 @@ def validate_config(config: Mapping[str, Any]) -> None:
         raise ConfigError(f"config key 'traffic.vehicles' must be a whole number in"
                           f" [0, 100000] or 'auto', got {vehicles!r}")
     _in_range(config, "traffic.density", 0.0, 1000.0)
-    extras = set(config["observation"]["latent_extras"]) - {"speed", "action"}
+    extras = set(config["observation"]["latent_extras"]) - set(LATENT_EXTRAS)
     if extras:
         raise ConfigError(f"observation.latent_extras has unknown entries {sorted(extras)};"
-                          " valid: 'speed', 'action'")
+                          f" valid: {', '.join(map(repr, LATENT_EXTRAS))}")
     unknown = set(config["termination"]["terminate_on"]) - set(INFRACTIONS)
     if unknown:
         raise ConfigError(f"termination.terminate_on has unknown infractions {sorted(unknown)};"

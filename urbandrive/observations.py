@@ -123,7 +123,9 @@ class KinematicsObservation(ObservationType):
 
 class LatentObservation(CameraObservation):
     """The camera frame encoded by a frozen VAE encoder: the latent mean mu (float32),
-    optionally followed by the speed [m/s] and the last action (``latent_extras``)."""
+    optionally followed by ``latent_extras`` in this order: the speed [m/s], the speed as
+    a fraction of the vType's top speed ("speed_fraction", on the scale of the latent
+    and the action), and the last action."""
 
     def __init__(self, env: LaneFollowEnv, config: dict[str, Any]) -> None:
         super().__init__(env, config)
@@ -145,7 +147,8 @@ class LatentObservation(CameraObservation):
         self.encoder = encoder
 
     def space(self) -> spaces.Box:
-        size = self.encoder.latent_dim + ("speed" in self.extras) + 2 * ("action" in self.extras)
+        size = (self.encoder.latent_dim + ("speed" in self.extras)
+                + ("speed_fraction" in self.extras) + 2 * ("action" in self.extras))
         return spaces.Box(-LATENT_BOUND, LATENT_BOUND, (size,), np.float32)
 
     def observe(self) -> np.ndarray:
@@ -156,6 +159,8 @@ class LatentObservation(CameraObservation):
         parts = [latent]
         if "speed" in self.extras:
             parts.append(np.array([self.env.ego.speed], np.float32))
+        if "speed_fraction" in self.extras:
+            parts.append(np.array([self.env.ego.speed / self.env.limits.max_speed], np.float32))
         if "action" in self.extras:
             parts.append(np.asarray(self.env.last_action, np.float32))
         return np.concatenate(parts)

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from urbandrive.config import ConfigError, load_yaml_config, merge_config
+from urbandrive.config import ConfigError, load_yaml_config, make_config, merge_config
 
 PIXEL_COST = 20.0  # a pixel episode's wall time over a latent one's (docs/bench/agents.json)
 
@@ -50,7 +50,8 @@ STUDY_DEFAULTS: dict[str, Any] = {
     "eval_nets": [],  # towns no agent trains on, for the generalisation matrix
     "jobs": 2,  # runs at once, one torch thread each
     "env": {},  # env overrides for every run (e.g. latent extras)
-    "agents": {},  # name -> {algo, obs, hyperparams: [key=value, ...]}
+    "agents": {},  # name -> {algo, obs, hyperparams: [key=value, ...], env: {...}}; an
+    #                agent's env overrides go over the study's (lists are replaced)
     "runs": [],  # [{towns: [...], agents: [...], seeds: [...]}, ...]
     "baseline": None,  # the agent every other one is compared with
 }
@@ -84,11 +85,20 @@ def load_study(path: str | Path) -> dict[str, Any]:
     study = {**STUDY_DEFAULTS, **given}
     if not study["agents"] or not study["runs"]:
         raise ConfigError(f"{path}: a study needs 'agents' and 'runs'")
+    try:
+        make_config(study["env"])
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: env: {exc}") from None
     for name, agent in study["agents"].items():
-        unknown = set(agent) - {"algo", "obs", "hyperparams", "online_vae"}
+        unknown = set(agent) - {"algo", "obs", "hyperparams", "online_vae", "env"}
         if unknown or "algo" not in agent or "obs" not in agent:
             raise ConfigError(f"{path}: agent '{name}' needs 'algo' and 'obs' (and may have"
-                              f" 'hyperparams', 'online_vae'); got keys {sorted(agent)}")
+                              f" 'hyperparams', 'online_vae', 'env'); got keys"
+                              f" {sorted(agent)}")
+        try:
+            make_config(agent_env(study, name))
+        except ConfigError as exc:
+            raise ConfigError(f"{path}: agent '{name}': {exc}") from None
     for group in study["runs"]:
         if set(group) != {"towns", "agents", "seeds"}:
             raise ConfigError(f"{path}: each entry of 'runs' has towns, agents and seeds;"
@@ -97,6 +107,19 @@ def load_study(path: str | Path) -> dict[str, Any]:
         if missing:
             raise ConfigError(f"{path}: runs name undefined agents {sorted(missing)}")
     return study
+
+
+def agent_env(study: dict[str, Any], agent: str) -> dict[str, Any]:
+    """The env overrides of an agent's runs: its own ``env`` over the study's."""
+    return _overlay(study["env"], study["agents"][agent].get("env") or {})
+
+
+def _overlay(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    merged = dict(base)
+    for key, value in over.items():
+        both = isinstance(value, dict) and isinstance(merged.get(key), dict)
+        merged[key] = _overlay(merged[key], value) if both else value
+    return merged
 
 
 def run_specs(study: dict[str, Any]) -> list[RunSpec]:
@@ -315,6 +338,14 @@ class Study:
 
         self.out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(self.out / "env.yml", yaml.safe_dump(self.study["env"]))
+        for agent in self.study["agents"]:
+            if self.study["agents"][agent].get("env"):
+                atomic_write_text(self._env_file(agent),
+                                  yaml.safe_dump(agent_env(self.study, agent)))
+
+    def _env_file(self, agent: str) -> Path:
+        own = self.study["agents"][agent].get("env")
+        return self.out / (f"env_{agent}.yml" if own else "env.yml")
 
     def _archive_vae(self, vae: Path) -> None:
         """Copy the VAE's training record (history CSV, loss and reconstruction PNGs)
@@ -369,7 +400,7 @@ class Study:
     def _train_args(self, spec: RunSpec, run_dir: Path) -> list[str]:
         if (run_dir / "config.yml").is_file():
             return ["agent", "--resume", str(run_dir)]
-        env_file = self.out / "env.yml"
+        env_file = self._env_file(spec.agent)
         args = ["agent", "--algo", spec.algo, "--obs", spec.obs, "--net", spec.town,
                 "--seed", str(spec.seed), "--episodes", str(self.study["episodes"]),
                 "--out", str(run_dir), "--config", str(env_file)]

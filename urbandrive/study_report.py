@@ -99,6 +99,8 @@ def mean_ci(values: list[float]) -> tuple[float, float]:
 def aggregate(per_run: dict[str, dict], specs: dict[str, Any], baseline: str | None
               ) -> list[dict[str, Any]]:
     """One row per (agent, town): means over seeds and the multiple of the baseline."""
+    base_kind = next(((s.algo, s.obs) for s in specs.values() if s.agent == baseline), None)
+    paper_comparable = base_kind == ("ddpg", "camera")  # the paper's multiples are of it
     groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
     for name, metrics in per_run.items():
         spec = specs[name]
@@ -116,7 +118,8 @@ def aggregate(per_run: dict[str, dict], specs: dict[str, Any], baseline: str | N
             "agent": agent, "algo": spec.algo, "obs": spec.obs, "town": town,
             "seeds": sorted(r["spec"].seed for r in runs),
             "mean_return": mean, "mean_return_ci95": half,
-            "paper_multiple": PAPER_MULTIPLES.get((spec.algo, spec.obs)),
+            "paper_multiple": PAPER_MULTIPLES.get((spec.algo, spec.obs))
+            if paper_comparable else None,
             "first_300m_episode": [f for f in firsts],
             "seconds_per_episode": mean_ci([r["seconds_per_episode"] for r in runs])[0],
             "seconds_per_gradient_step": mean_ci([r["seconds_per_gradient_step"]

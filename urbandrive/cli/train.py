@@ -25,7 +25,7 @@ import numpy as np
 from urbandrive.agents.run import RunDir
 from urbandrive.agents.train import agent_config, train_agent
 from urbandrive.cli import run_cli, traffic_arg
-from urbandrive.config import load_yaml_config
+from urbandrive.config import LATENT_EXTRAS, load_yaml_config
 from urbandrive.drivers import DriverOptions
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import format_summary, summarize
@@ -87,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     agent.add_argument("--n-envs", type=int, default=1, help="SubprocVecEnv workers")
     agent.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
                        help="override hyperparams/<algo>.yml (values parsed as YAML)")
-    agent.add_argument("--latent-extras", nargs="*", choices=["speed", "action"], default=[],
+    agent.add_argument("--latent-extras", nargs="*", choices=LATENT_EXTRAS, default=[],
                        help="append these to the latent (the paper uses none)")
     agent.add_argument("--config", help="YAML file of env overrides")
     agent.add_argument("--online-vae", choices=["scratch", "pretrained"],

@@ -1,0 +1,32 @@
+# Why DDPG + VAE does not learn on grid in the paper study, and two remedies (issue 7):
+#   python train.py study --config studies/ddpg_remedies.yml
+# The paper study's DDPG actors steer at full lock on almost every step
+# (docs/results/paper/experiments/action_saturation.json). Two suspects, one change each:
+#   - the speed input is in m/s (0-14) beside latent means of about 0.5 and actions in
+#     [-1, 1]: ddpg_vae_speed_fraction sees it as a fraction of the top speed instead;
+#   - the paper's 300 gradient steps after every episode are ~15 updates per transition
+#     while early episodes last ~20 steps: ddpg_vae_utd1 makes one update per env step.
+# Everything else is the paper study's: same VAE and settings, so out is shared with it
+# (its ddpg_vae runs are reused, not trained again, when they are there).
+out: runs/study_paper
+results: docs/results/ddpg_remedies
+frames: 10000
+vae_time_limit: 600    # [s]
+episodes: 100
+eval_episodes: 20
+eval_nets: [arterial, organic]
+jobs: 2
+env:
+  observation:
+    latent_extras: [speed, action]
+baseline: ddpg_vae
+agents:
+  ddpg_vae: {algo: ddpg, obs: latent}
+  ddpg_vae_speed_fraction:
+    algo: ddpg
+    obs: latent
+    env: {observation: {latent_extras: [speed_fraction, action]}}
+  ddpg_vae_utd1: {algo: ddpg, obs: latent, hyperparams: [gradient_steps=-1]}
+runs:
+  - {towns: [grid], agents: [ddpg_vae, ddpg_vae_speed_fraction, ddpg_vae_utd1],
+     seeds: [0, 1, 2]}
