@@ -7,7 +7,10 @@
 #   - the paper's 300 gradient steps after every episode are ~15 updates per transition
 #     while early episodes last ~20 steps: ddpg_vae_utd1 makes one update per env step.
 # Everything else is the paper study's: same VAE and settings, so out is shared with it
-# (its ddpg_vae runs are reused, not trained again, when they are there).
+# (its ddpg_vae runs are reused, not trained again, when they are there). Those were
+# trained before session 4's renderer changes (far field from a half-resolution raster),
+# so ddpg_vae_control trains the unchanged agent again on today's code beside the
+# remedies: the comparison that isolates them.
 out: runs/study_paper
 results: docs/results/ddpg_remedies
 frames: 10000
@@ -22,11 +25,12 @@ env:
 baseline: ddpg_vae
 agents:
   ddpg_vae: {algo: ddpg, obs: latent}
+  ddpg_vae_control: {algo: ddpg, obs: latent}
   ddpg_vae_speed_fraction:
     algo: ddpg
     obs: latent
     env: {observation: {latent_extras: [speed_fraction, action]}}
   ddpg_vae_utd1: {algo: ddpg, obs: latent, hyperparams: [gradient_steps=-1]}
 runs:
-  - {towns: [grid], agents: [ddpg_vae, ddpg_vae_speed_fraction, ddpg_vae_utd1],
-     seeds: [0, 1, 2]}
+  - {towns: [grid], agents: [ddpg_vae, ddpg_vae_control, ddpg_vae_speed_fraction,
+                             ddpg_vae_utd1], seeds: [0, 1, 2]}

@@ -7,7 +7,8 @@ run directories are not committed), drives 3 episodes of at most 60 steps on its
 training town with deterministic actions (seeds 1000-1002, as evaluate.py), and
 records the steering it commands: the mean, the mean magnitude, and the share of
 steps at full lock (|steer| > 0.95). For latent runs it also records the scale of the
-inputs: the mean magnitude of the latent means, and of the speed input [m/s].
+inputs: the mean magnitude of the latent means, and of the speed input ([m/s], or as
+a fraction of the top speed for ``speed_fraction``).
 """
 
 from __future__ import annotations
@@ -54,10 +55,11 @@ def steering(run_path: Path, episodes: int = 3, steps: int = 60) -> dict:
     if observation.get("type") == "latent":
         inputs = np.array(observations)
         extras = list(observation.get("latent_extras", []))
-        latent_size = inputs.shape[1] - ("speed" in extras) - 2 * ("action" in extras)
+        speeds = [name for name in ("speed", "speed_fraction") if name in extras]
+        latent_size = inputs.shape[1] - len(speeds) - 2 * ("action" in extras)
         row["latent_abs_mean"] = float(np.abs(inputs[:, :latent_size]).mean())
-        if "speed" in extras:
-            row["speed_input_mean"] = float(inputs[:, latent_size].mean())  # [m/s]
+        for index, name in enumerate(speeds):  # [m/s], or a fraction of the top speed
+            row[f"{name}_input_mean"] = float(inputs[:, latent_size + index].mean())
     return row
 
 
