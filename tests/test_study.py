@@ -122,8 +122,10 @@ def _write_run(raw, name, algo, obs, returns, distances, wall, train):
 
 def test_report_recomputes_the_table_from_hand_made_csvs(tmp_path):
     study = {"agents": {"pix": {"algo": "ddpg", "obs": "camera"},
-                        "sac": {"algo": "sac", "obs": "latent"}},
-             "runs": [{"towns": ["grid"], "agents": ["pix", "sac"], "seeds": [0, 1]}],
+                        "sac": {"algo": "sac", "obs": "latent"},
+                        "sac_online": {"algo": "sac", "obs": "latent"}},  # its own line
+             "runs": [{"towns": ["grid"], "agents": ["pix", "sac"], "seeds": [0, 1]},
+                      {"towns": ["grid"], "agents": ["sac_online"], "seeds": [0]}],
              "baseline": "pix"}
     raw = tmp_path / "raw"
     # pix s0 circles: 400 m on the odometer at a return of 30 is no 300 m drive
@@ -131,6 +133,7 @@ def test_report_recomputes_the_table_from_hand_made_csvs(tmp_path):
     _write_run(raw, "pix_grid_s1", "ddpg", "camera", [30, 310, 50], [50, 310, 150], 2.0, 1.0)
     _write_run(raw, "sac_grid_s0", "sac", "latent", [300, 100, 110], [300, 400, 500], 1.0, 0.5)
     _write_run(raw, "sac_grid_s1", "sac", "latent", [60, 60, 330], [100, 100, 320], 1.0, 0.5)
+    _write_run(raw, "sac_online_grid_s0", "sac", "latent", [1, 2, 3], [5, 5, 5], 1.0, 0.5)
     table = write_report(tmp_path, study)
     rows = {r["agent"]: r for r in json.loads((tmp_path / "summary.json").read_text())
             ["agents"]}
@@ -147,6 +150,8 @@ def test_report_recomputes_the_table_from_hand_made_csvs(tmp_path):
     assert rows["pix"]["seconds_per_gradient_step"] == pytest.approx(3.0 / 20)
     assert rows["pix"]["mean_return_ci95"] == pytest.approx(12.71 * 55.0)  # t * s / sqrt(n)
     assert "| sac | grid | 2 | 160 ± 127 | 2.13 | 4.92 | 1, 3 |" in table
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["curves"] == {"grid": {"pix": 2, "sac": 2, "sac_online": 1}}  # by agent
 
 
 def test_gradient_steps_of_ppo():

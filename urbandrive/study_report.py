@@ -185,17 +185,22 @@ def write_report(results: Path, study: dict[str, Any]) -> str:
         raise FileNotFoundError(f"no archived runs in {raw}; run the study first")
     rows = aggregate(per_run, specs, study.get("baseline"))
     table = markdown_table(rows, study.get("eval_episodes", 20))
+    curves = _plot(raw, per_run, specs, Path(results))
     atomic_write_text(Path(results) / "summary.json",
-                      json.dumps({"agents": rows, "runs": per_run}, indent=2, default=str))
+                      json.dumps({"agents": rows, "runs": per_run, "curves": curves},
+                                 indent=2, default=str))
     atomic_write_text(Path(results) / "table.md", table + "\n")
-    _plot(raw, per_run, specs, Path(results))
     return table
 
 
-def _plot(raw: Path, per_run: dict, specs: dict, results: Path) -> None:
+def _plot(raw: Path, per_run: dict, specs: dict, results: Path) -> dict[str, dict[str, int]]:
+    """curves_<town>.png, one line per study agent; {town: {agent: runs}}."""
     from urbandrive.agents.curves import plot_curves
 
-    towns = sorted({specs[name].town_name for name in per_run})
-    for town in towns:
-        paths = [str(raw / name) for name in per_run if specs[name].town_name == town]
-        plot_curves(paths, results / f"curves_{town}.png", window=5)
+    drawn = {}
+    for town in sorted({specs[name].town_name for name in per_run}):
+        names = [name for name in per_run if specs[name].town_name == town]
+        drawn[town] = plot_curves([str(raw / name) for name in names],
+                                  results / f"curves_{town}.png", window=5,
+                                  labels={str(raw / name): specs[name].agent for name in names})
+    return drawn

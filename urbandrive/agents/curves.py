@@ -1,5 +1,5 @@
-"""Learning curves from runs' ``episodes.csv``: return against episode, the mean and a
-95% confidence band across seeds, one colour per agent (algo + observation + town)."""
+"""Learning curves from runs' ``episodes.csv``: return against episode, the mean (thick),
+each seed (thin) and a 95% confidence band across seeds, one colour per agent."""
 
 from __future__ import annotations
 
@@ -15,8 +15,11 @@ T_95 = {1: 12.71, 2: 4.30, 3: 3.18, 4: 2.78, 5: 2.57, 6: 2.45, 7: 2.36, 8: 2.31,
 
 
 def agent_label(run: RunDir) -> str:
+    """"SAC latent grid", with " online VAE" for the ablation's runs."""
     config = run.load_config()
-    return f"{config['algo'].upper()} {config['obs']} {Path(str(config['env']['net'])).stem}"
+    online = " online VAE" if config.get("online_vae") else ""
+    return (f"{config['algo'].upper()} {config['obs']}{online}"
+            f" {Path(str(config['env']['net'])).stem}")
 
 
 def returns(run: RunDir, window: int = 1) -> np.ndarray:
@@ -44,8 +47,10 @@ def mean_and_ci(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.nd
     return np.arange(1, length + 1), mean, half
 
 
-def plot_curves(run_paths: list[str], out: str | Path, window: int = 1) -> dict[str, int]:
-    """Write the PNG; returns the number of runs per agent label."""
+def plot_curves(run_paths: list[str], out: str | Path, window: int = 1,
+                labels: dict[str, str] | None = None) -> dict[str, int]:
+    """Write the PNG; returns the number of runs per agent label. Runs are grouped by
+    ``labels[path]`` where given (a study's agent names), else by :func:`agent_label`."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -57,12 +62,16 @@ def plot_curves(run_paths: list[str], out: str | Path, window: int = 1) -> dict[
         curve = returns(run, window)
         if len(curve) == 0:
             raise ValueError(f"{path} has no finished episodes in episodes.csv yet")
-        groups[agent_label(run)].append(curve)
+        label = (labels or {}).get(path) or agent_label(run)
+        groups[label].append(curve)
     fig, axis = plt.subplots(figsize=(7, 4))
     for colour, (label, curves) in enumerate(sorted(groups.items())):
         episodes, mean, half = mean_and_ci(curves)
         axis.plot(episodes, mean, color=f"C{colour}", label=f"{label} (n={len(curves)})")
-        axis.fill_between(episodes, mean - half, mean + half, color=f"C{colour}", alpha=0.2)
+        axis.fill_between(episodes, mean - half, mean + half, color=f"C{colour}", alpha=0.15)
+        for curve in curves if len(curves) > 1 else ():  # each seed, thin
+            axis.plot(np.arange(1, len(curve) + 1), curve, color=f"C{colour}", alpha=0.5,
+                      linewidth=0.6)
     axis.set_xlabel("training episode")
     axis.set_ylabel("episode return (m driven well)")
     axis.legend(fontsize=8)
