@@ -270,7 +270,7 @@ def test_online_vae_ablation_trains_the_runs_own_vae(tmp_path, checkpoint):
 def test_episode_log_begun_by_an_older_version_keeps_its_columns(tmp_path):
     """A run resumed after an upgrade appends rows under the file's own header."""
     run = RunDir(tmp_path / "old")
-    old_fields = [name for name in CSV_FIELDS if name != "progress"]
+    old_fields = [name for name in CSV_FIELDS if name != "road_covered"]
     run.csv_path.parent.mkdir(parents=True)
     run.csv_path.write_text(",".join(old_fields) + "\n")
     row = {name: i for i, name in enumerate(CSV_FIELDS)}
@@ -278,7 +278,7 @@ def test_episode_log_begun_by_an_older_version_keeps_its_columns(tmp_path):
     lines = run.csv_path.read_text().splitlines()
     assert lines[0] == ",".join(old_fields)
     assert lines[1].split(",") == [str(row[name]) for name in old_fields]
-    assert run.episodes()[0]["progress"] == ""
+    assert run.episodes()[0]["road_covered"] == ""
     fresh = RunDir(tmp_path / "new")
     fresh.path.mkdir()
     fresh.append_episode(row)

@@ -149,20 +149,29 @@ def test_progress_reward_is_metres_along_the_lane(make_env):
     assert info["distance"] == pytest.approx(0.5 * (0.5 * 2.6) * 3.0 ** 2, rel=0.05)  # at^2/2
 
 
-def test_success_needs_net_progress_along_the_lanes(make_env):
-    """Circling in place reaches the time limit with no ending infraction (none are set to
-    end it here) and runs up the odometer, but makes no progress: not a success."""
-    env = make_env(observation="kinematics", success={"min_progress": 10.0},
-                   termination={"terminate_on": [], "max_episode_steps": 200})
-    lane = _straight_lane(env)
-    _, _, info = _drive(env, [1.0, 0.1], 200, {"spawn": {"lane": lane.id, "s": 20.0}})
-    assert info["reason"] == "time_limit" and info["distance"] > 40.0
-    assert abs(info["progress"]) < 5.0 and info["success"] is False
-    env = make_env(observation="kinematics", success={"min_progress": 10.0},
+def test_circling_at_full_lock_is_not_a_success(make_env):
+    """The saturated DDPG agents' evaluation episodes on arterial, replayed: full lock at
+    full throttle circles across the centre line for the whole episode without an
+    infraction (SUMO maps the ego to whichever direction's lane fits its heading, so it
+    is never wrong-way) and runs up the odometer, but covers almost no road."""
+    env = make_env(net="arterial", observation="kinematics")
+    _, terminated, info = _drive(env, [-1.0, 1.0], 1000, seed=1000)
+    assert not terminated and info["reason"] == "time_limit"
+    assert info["distance"] > 1000.0 and info["road_covered"] <= 50.0
+    assert info["success"] is False
+
+
+def test_success_needs_distinct_road_covered(make_env):
+    env = make_env(observation="kinematics", success={"min_road_covered": 30.0},
                    termination={"max_episode_steps": 40})
+    lane = _straight_lane(env)
     _, _, info = _drive(env, [0.0, 1.0], 40, {"spawn": {"lane": lane.id, "s": 5.0}})
     assert info["reason"] == "time_limit" and info["success"] is True
-    assert info["progress"] == pytest.approx(info["distance"], rel=1e-3)
+    assert info["distance"] - 10.0 <= info["road_covered"] <= info["distance"] + 10.0
+    strict = make_env(observation="kinematics", success={"min_road_covered": 1000.0},
+                      termination={"max_episode_steps": 40})
+    _, _, info = _drive(strict, [0.0, 1.0], 40, {"spawn": {"lane": lane.id, "s": 5.0}})
+    assert info["reason"] == "time_limit" and info["success"] is False
 
 
 def test_no_progress_reward_above_target_speed(make_env):

@@ -106,9 +106,9 @@ DEFAULT_CONFIG: dict[str, Any] = {
         "terminate_on": ["off_road", "wrong_way", "collision", "stuck"],  # red_light too
     },
     "success": {  # an episode succeeds when it reaches max_episode_steps with no ending
-        #           infraction and has made this much net progress along the lanes
-        "min_progress": 100.0,  # [m] 1 m/s over the default 100 s; circling in place on a
-        #                         wide road makes ~0 m however far it drives
+        #           infraction and the ego has been on this much distinct road
+        "min_road_covered": 100.0,  # [m] info["road_covered"]; circling at full lock on a
+        #                             wide road covers ~30 m however far it drives
     },
 }
 
@@ -211,7 +211,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _int_in_range(config, "render.cv2_threads", 0, 256)
     _positive(config, "reward.v_target")
     _int_in_range(config, "termination.max_episode_steps", 1, 10**9)
-    _in_range(config, "success.min_progress", 0.0, 1e6)
+    _in_range(config, "success.min_road_covered", 0.0, 1e7)
     vehicles = config["traffic"]["vehicles"]
     if vehicles != "auto" and (isinstance(vehicles, bool) or not isinstance(vehicles, int)
                                or not 0 <= vehicles <= 100_000):

@@ -11,7 +11,9 @@ import numpy as np
 
 from urbandrive.config import INFRACTIONS
 
-METRICS_VERSION = 2  # in every summary; 2: success needs progress along the lanes (1 did not)
+METRICS_VERSION = 3  # in every summary. 1: success = time limit without infraction; 2: also
+# 100 m of progress along SUMO's lane (fooled: SUMO maps a circling ego onto whichever lane
+# fits its heading); 3: also 100 m of distinct road covered (info["road_covered"])
 
 
 @dataclass
@@ -26,8 +28,8 @@ class EpisodeRecord:
     lateral_rmse: float  # [m] lane-centre error
     wall_time: float  # [s]
     red_lights: int = 0  # junctions entered on red (counted, ends the episode only if set)
-    progress: float = math.nan  # [m] net distance along the lanes (the env's info["progress"])
-    success: bool = False  # the env's verdict: time limit, no infraction, enough progress
+    road_covered: float = math.nan  # [m] distinct road the ego was on (info["road_covered"])
+    success: bool = False  # the env's verdict: time limit, no infraction, enough road covered
 
     def as_row(self) -> dict[str, Any]:
         return asdict(self)
@@ -62,7 +64,7 @@ class EpisodeTracker:
             lateral_rmse=math.sqrt(self._lateral_sq / self._steps),
             wall_time=time.perf_counter() - self._start,
             red_lights=int(info.get("red_lights", 0)),
-            progress=float(info.get("progress", math.nan)),
+            road_covered=float(info.get("road_covered", math.nan)),
             success=bool(info.get("success", False)))
         self.reset()
         return record
@@ -83,7 +85,7 @@ def summarize(records: list[EpisodeRecord]) -> dict[str, Any]:
         "return_std": float(returns.std()),
         "success_rate": float(np.mean([r.success for r in records])),
         "distance_mean": float(np.mean([r.distance for r in records])),  # [m]
-        "progress_mean": float(np.mean([r.progress for r in records])),  # [m] along the lanes
+        "road_covered_mean": float(np.mean([r.road_covered for r in records])),  # [m]
         "total_km": km,
         "infractions_per_km": {name: (n / km if km > 0 else math.nan)
                                for name, n in counts.items()},
@@ -103,7 +105,7 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"return              {summary['return_mean']:.1f} +- {summary['return_std']:.1f}",
         f"success rate        {summary['success_rate'] * 100:.0f} %",
         f"distance / episode  {summary['distance_mean']:.0f} m  ({summary['total_km']:.2f} km)",
-        f"progress / episode  {summary['progress_mean']:.0f} m along the lanes",
+        f"road covered        {summary['road_covered_mean']:.0f} m / episode (distinct)",
         f"lane-centre RMSE    {summary['lateral_rmse']:.2f} m",
         f"mean speed          {summary['mean_speed'] * 3.6:.1f} km/h",
         f"infractions / km    {infractions}",

@@ -36,8 +36,8 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from urbandrive.io import atomic_write, atomic_write_text
 
-CSV_FIELDS = ["episode", "timesteps", "return", "length", "distance", "progress", "mean_speed",
-              "reason", "lateral_rmse", "success", "wall_time", "train_time"]
+CSV_FIELDS = ["episode", "timesteps", "return", "length", "distance", "road_covered",
+              "mean_speed", "reason", "lateral_rmse", "success", "wall_time", "train_time"]
 # wall_time [s]: the run's training wall clock at the episode's end; train_time [s]: the
 # part of it spent in gradient updates (between rollouts), both over all sessions
 KEEP_CHECKPOINTS = 2

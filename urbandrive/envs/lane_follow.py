@@ -36,6 +36,7 @@ from urbandrive.sim.traffic import (
 
 ACTION_NAMES = ("steer", "throttle")  # steer > 0 turns right; throttle < 0 brakes
 RED = ("r", "u")  # SUMO signal states that mean stop: red, and red-yellow
+COVER_PIECE = 10.0  # [m] road is counted as covered in pieces this long, per edge
 
 
 class LaneFollowEnv(gym.Env):
@@ -139,7 +140,7 @@ class LaneFollowEnv(gym.Env):
         if terminated or truncated:
             info["reason"] = infraction if terminated else "time_limit"
             info["success"] = truncated and (
-                self.progress >= self.config["success"]["min_progress"])
+                self.road_covered >= self.config["success"]["min_road_covered"])
         return self._observation.observe(), reward, terminated, truncated, info
 
     def render(self):
@@ -214,8 +215,7 @@ class LaneFollowEnv(gym.Env):
         self._red_light_now = False
         self.nearby_ids, self.nearby = (), NO_NEARBY
         self.distance = 0.0  # [m] driven this episode
-        self.progress = 0.0  # [m] net metres along the lanes this episode (signed, any speed)
-        self._along = 0.0  # [m] this step's displacement along the lane
+        self._covered: set[tuple[str, int]] = set()  # (edge, piece) the ego has been on
         self.episode_return = 0.0
         self._stuck_steps = 0  # consecutive steps crawling
         self._wrong_way_steps = 0  # consecutive steps against the lane
@@ -253,10 +253,8 @@ class LaneFollowEnv(gym.Env):
         self.lateral_offset, self.lane_heading = offset_and_heading(lane, self.lane_s,
                                                                     self.ego.x, self.ego.y)
         self.heading_error = wrap_angle(self.ego.yaw - self.lane_heading)
-        if moved_from is not None:
-            self._along = ((self.ego.x - moved_from.x) * math.cos(self.lane_heading)
-                           + (self.ego.y - moved_from.y) * math.sin(self.lane_heading))
-            self.progress += self._along
+        if not lane.internal:
+            self._covered.add((lane.edge_id, int(self.lane_s // COVER_PIECE)))
         self.nearby_ids, self.nearby = reading.nearby_ids, reading.nearby
         self._collision_with = self._colliders(reading)
         self._red_light_now = (self._check_red_lights and moved_from is not None
@@ -316,6 +314,14 @@ class LaneFollowEnv(gym.Env):
             return True
         return self._area.contains(self._footprint())
 
+    @property
+    def road_covered(self) -> float:
+        """[m] Distinct road the ego has been on this episode: the ``COVER_PIECE`` pieces
+        of normal edges (both directions and every lane of an edge count once per piece;
+        junction lanes not at all). Unlike the odometer it cannot grow by circling: a car
+        turning at full lock covers a few pieces however far it drives."""
+        return COVER_PIECE * len(self._covered)
+
     def _steps_for(self, seconds: float) -> int:
         """Whole steps in ``seconds`` [s] (rounded, so 5 s at 0.1 s is exactly 50)."""
         return round(seconds / self.dt)
@@ -333,7 +339,8 @@ class LaneFollowEnv(gym.Env):
         On the step an infraction ends the episode only the ``infraction`` term counts."""
         if terminated:
             return {"progress": 0.0, "live": 0.0, "infraction": 1.0, "red_light": 0.0}
-        along = self._along
+        along = ((self.ego.x - previous.x) * math.cos(self.lane_heading)
+                 + (self.ego.y - previous.y) * math.sin(self.lane_heading))
         fast = abs(self.ego.speed) > self.config["reward"]["v_target"]
         crawling = abs(self.ego.speed) < self.config["termination"]["stuck_speed"]
         return {"progress": 0.0 if fast else max(along, 0.0), "live": float(crawling),
@@ -351,7 +358,7 @@ class LaneFollowEnv(gym.Env):
             "red_light": self._red_light_now,  # entered a junction on red this step
             "red_lights": self.red_lights,  # this episode so far
             "distance": self.distance,  # [m]
-            "progress": self.progress,  # [m] net along the lanes; circling makes none
+            "road_covered": self.road_covered,  # [m] distinct road this episode
             "speed": self.ego.speed,  # [m/s]
             "lateral_offset": self.lateral_offset,  # [m]
             "heading_error": self.heading_error,  # [rad]
