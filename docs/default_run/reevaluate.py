@@ -25,7 +25,7 @@ def main() -> None:
         atomic_write_text(HERE / f"eval_s{seed}_episodes.json",
                           json.dumps([r.as_row() for r in records], indent=2))
         print(f"seed {seed}: success {summary['success_rate'] * 100:.0f} %,"
-              f" progress {summary['progress_mean']:.0f} m per episode")
+              f" road covered {summary['road_covered_mean']:.0f} m per episode")
 
 
 if __name__ == "__main__":

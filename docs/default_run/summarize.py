@@ -1,5 +1,6 @@
 """Collect the default run's results (python train.py, seeds 0-2) into summary.json and
-print the README table. Run from the repo root after the three pipelines finished:
+the README table (table.md, also printed). Run from the repo root after the three
+pipelines finished:
 
     python docs/default_run/summarize.py
 """
@@ -33,17 +34,17 @@ def main() -> None:
                      "agent_wall_time_s": state["wall_time"], "pipeline_total_s": total,
                      "reused_frames_and_vae": "reusing VAE" in log})
     (HERE / "summary.json").write_text(json.dumps(rows, indent=2))
-    print("| seed | success (20 episodes) | return | distance [m] | speed [km/h] |"
-          " SAC training [s] | whole command [s] |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    lines = ["| seed | success (20 episodes) | return | distance [m] | speed [km/h] |"
+             " SAC training [s] | whole command [s] |", "|---|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         note = " (frames and VAE reused)" if r["reused_frames_and_vae"] else ""
-        print(f"| {r['seed']} | {r['success_rate'] * 100:.0f} % | {r['return_mean']:.0f} |"
-              f" {r['distance_mean']:.0f} | {r['mean_speed_kmh']:.1f} |"
-              f" {r['agent_wall_time_s']:.0f} | {r['pipeline_total_s']:.0f}{note} |")
+        lines.append(f"| {r['seed']} | {r['success_rate'] * 100:.0f} % | {r['return_mean']:.0f} |"
+                     f" {r['distance_mean']:.0f} | {r['mean_speed_kmh']:.1f} |"
+                     f" {r['agent_wall_time_s']:.0f} | {r['pipeline_total_s']:.0f}{note} |")
     rates = np.array([r["success_rate"] for r in rows])
-    print(f"\nmean success {rates.mean() * 100:.0f} % (min {rates.min() * 100:.0f} %)")
-
+    lines += ["", f"mean success {rates.mean() * 100:.0f} % (min {rates.min() * 100:.0f} %)"]
+    (HERE / "table.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
 
 if __name__ == "__main__":
     main()
