@@ -268,17 +268,23 @@ def test_online_vae_ablation_trains_the_runs_own_vae(tmp_path, checkpoint):
 
 
 def test_episode_log_begun_by_an_older_version_keeps_its_columns(tmp_path):
-    """A run resumed after an upgrade appends rows under the file's own header."""
+    """A run resumed after an upgrade (a column gone, another new) appends rows under
+    the file's own header, and trimming it to the checkpoint keeps that header."""
     run = RunDir(tmp_path / "old")
-    old_fields = [name for name in CSV_FIELDS if name != "road_covered"]
+    old_fields = [name for name in CSV_FIELDS if name != "road_covered"] + ["retired"]
     run.csv_path.parent.mkdir(parents=True)
     run.csv_path.write_text(",".join(old_fields) + "\n")
     row = {name: i for i, name in enumerate(CSV_FIELDS)}
     run.append_episode(row)
     lines = run.csv_path.read_text().splitlines()
     assert lines[0] == ",".join(old_fields)
-    assert lines[1].split(",") == [str(row[name]) for name in old_fields]
+    assert lines[1].split(",") == [str(row.get(name, "")) for name in old_fields]
     assert run.episodes()[0]["road_covered"] == ""
+    run.append_episode(row)
+    run.keep_episodes(1)
+    lines = run.csv_path.read_text().splitlines()
+    assert lines[0] == ",".join(old_fields) and len(lines) == 2
+    assert (run.path / "episodes.discarded.csv").read_text().count("\n") == 1
     fresh = RunDir(tmp_path / "new")
     fresh.path.mkdir()
     fresh.append_episode(row)

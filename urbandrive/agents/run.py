@@ -121,14 +121,16 @@ class RunDir:
 
     def keep_episodes(self, count: int) -> None:
         """Keep the first ``count`` rows; later ones (after the checkpoint being resumed)
-        move to ``episodes.discarded.csv`` so nothing is silently lost."""
+        move to ``episodes.discarded.csv`` so nothing is silently lost. The file keeps
+        its own columns (an older version's, for a run begun by one)."""
         rows = self.episodes()
+        fields = self._csv_header() if self.csv_path.exists() else CSV_FIELDS
         kept, dropped = rows[:count], rows[count:]
         if dropped:
             with (self.path / "episodes.discarded.csv").open("a", newline="") as handle:
-                csv.DictWriter(handle, CSV_FIELDS).writerows(dropped)
+                csv.DictWriter(handle, fields, extrasaction="ignore").writerows(dropped)
         buffer = io.StringIO()
-        writer = csv.DictWriter(buffer, CSV_FIELDS)
+        writer = csv.DictWriter(buffer, fields, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(kept)
         atomic_write_text(self.csv_path, buffer.getvalue())
