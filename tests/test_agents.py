@@ -289,3 +289,24 @@ def test_episode_log_begun_by_an_older_version_keeps_its_columns(tmp_path):
     fresh.path.mkdir()
     fresh.append_episode(row)
     assert fresh.csv_path.read_text().splitlines()[0] == ",".join(CSV_FIELDS)
+
+
+def test_ddpg_actor_learning_rate_is_its_own(tmp_path, checkpoint):
+    """actor_learning_rate sets the actor's optimiser only, and survives save and load."""
+    from urbandrive.agents.factory import SplitRateDDPG, build_model, load_hyperparams, make_vec_env
+
+    env = make_vec_env({"net": str(TINY_NET), "observation": {
+        "type": "latent", "vae": str(checkpoint)}}, 1, 0)
+    try:
+        params = load_hyperparams("ddpg", "latent", ["actor_learning_rate=0.0001",
+                                                     "learning_starts=5", "gradient_steps=2"])
+        model = build_model("ddpg", params, env, seed=0)
+        assert isinstance(model, SplitRateDDPG)
+        model.learn(total_timesteps=30)
+        assert [g["lr"] for g in model.actor.optimizer.param_groups] == [1e-4]
+        assert [g["lr"] for g in model.critic.optimizer.param_groups] == [1e-3]
+        model.save(tmp_path / "m.zip")
+        loaded = SplitRateDDPG.load(tmp_path / "m.zip", env=env)
+        assert loaded.actor_learning_rate == 1e-4
+    finally:
+        env.close()

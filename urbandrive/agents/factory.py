@@ -20,7 +20,24 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 from urbandrive.agents.features import PaperCNN
 from urbandrive.config import parse_key_values
 
-ALGOS: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "ppo": PPO, "ddpg": DDPG}
+
+class SplitRateDDPG(DDPG):
+    """SB3's DDPG with an optional ``actor_learning_rate``. SB3 trains actor and critic
+    at one ``learning_rate`` (1e-3); the original Stable Baselines DDPG, which the paper
+    used, defaults to 1e-4 for the actor and 1e-3 for the critic."""
+
+    def __init__(self, *args, actor_learning_rate: float | None = None, **kwargs) -> None:
+        self.actor_learning_rate = actor_learning_rate
+        super().__init__(*args, **kwargs)
+
+    def _update_learning_rate(self, optimizers) -> None:
+        super()._update_learning_rate(optimizers)
+        if self.actor_learning_rate is not None:
+            for group in self.actor.optimizer.param_groups:
+                group["lr"] = self.actor_learning_rate
+
+
+ALGOS: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "ppo": PPO, "ddpg": SplitRateDDPG}
 OBS_MODES = ("latent", "camera")
 HYPERPARAMS_DIR = Path(__file__).resolve().parents[2] / "hyperparams"
 FEATURE_EXTRACTORS = {"paper_cnn": PaperCNN}
