@@ -6,9 +6,11 @@ Loads every trained study run found in ``runs/study_paper/`` (its ``final.zip``;
 run directories are not committed), drives 3 episodes of at most 60 steps on its
 training town with deterministic actions (seeds 1000-1002, as evaluate.py), and
 records the steering it commands: the mean, the mean magnitude, and the share of
-steps at full lock (|steer| > 0.95). For latent runs it also records the scale of the
-inputs: the mean magnitude of the latent means, and of the speed input ([m/s], or as
-a fraction of the top speed for ``speed_fraction``).
+steps at full lock (|steer| > 0.95), and whether the run is locked one way (|mean
+steer| > 0.95: full lock to the same side throughout, unlike bang-bang steering
+that alternates sides). Per agent it counts the runs locked one way. For latent runs
+it also records the scale of the inputs: the mean magnitude of the latent means, and
+of the speed input ([m/s], or as a fraction of the top speed for ``speed_fraction``).
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ def steering(run_path: Path, episodes: int = 3, steps: int = 60) -> dict:
     row = {"run": run_path.name, "steps": len(steer), "steer_mean": float(steer.mean()),
            "steer_abs_mean": float(np.abs(steer).mean()),
            "full_lock_share": float((np.abs(steer) > 0.95).mean()),
+           "locked_one_way": bool(abs(steer.mean()) > 0.95),
            "throttle_mean": float(np.array(actions)[:, 1].mean()), "ends": reasons}
     observation = config["env"].get("observation", {})
     if observation.get("type") == "latent":
@@ -73,7 +76,15 @@ def main() -> None:
         print(f"{row['run']:26s} |steer| {row['steer_abs_mean']:.2f}"
               f" full lock {row['full_lock_share'] * 100:3.0f} %  mean {row['steer_mean']:+.2f}"
               f"  ends {row['ends']}")
-    atomic_write_text(args.out, json.dumps({"rows": rows}, indent=2) + "\n")
+    agents: dict[str, dict[str, int]] = {}
+    for row in rows:
+        agent = row["run"].rsplit("_s", 1)[0]  # agent_town
+        counts = agents.setdefault(agent, {"runs": 0, "locked_one_way": 0})
+        counts["runs"] += 1
+        counts["locked_one_way"] += row["locked_one_way"]
+    for agent, counts in agents.items():
+        print(f"{agent:26s} locked one way in {counts['locked_one_way']} of {counts['runs']}")
+    atomic_write_text(args.out, json.dumps({"rows": rows, "agents": agents}, indent=2) + "\n")
 
 
 if __name__ == "__main__":
