@@ -38,3 +38,5 @@ agents:
 runs:
   - {towns: [grid], agents: [ddpg_vae, ddpg_vae_control, ddpg_vae_speed_fraction,
                              ddpg_vae_utd1, ddpg_vae_actor_lr], seeds: [0, 1, 2]}
+  # the one arm with a learning seed, and its control, get three more seeds
+  - {towns: [grid], agents: [ddpg_vae_control, ddpg_vae_actor_lr], seeds: [3, 4, 5]}
