@@ -21,6 +21,7 @@ Ctrl-C or SIGTERM stops the running trainings at their next episode with a check
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -184,31 +185,20 @@ class Study:
         specs = self.pending()
         print(f"study {self.config_path}: {len(chosen) - len(specs)} runs archived,"
               f" {len(specs)} to do, {self.jobs} at a time", flush=True)
-        old = {sig: signal.signal(sig, self._stop) for sig in (signal.SIGINT, signal.SIGTERM)}
         failures: list[str] = []
-        try:
-            self._write_env_overrides()
-            vae = self.vae_path()
-            if any(s.obs == "latent" for s in specs) and not vae.is_file():
-                self._prepare_vae(vae)
-            self._archive_vae(vae)
-            with ThreadPoolExecutor(max_workers=self.jobs) as pool:
-                failures = [f for f in pool.map(self._run_one, specs) if f]
-        except RuntimeError:
-            if not self._stopping:  # a failed frame collection or VAE training
-                raise
-        finally:
-            for sig, handler in old.items():
-                signal.signal(sig, handler)
-        if self._stopping:
-            print("study stopped; run the same command again to resume", file=sys.stderr)
-            return 130
-        from urbandrive.study_report import write_report
-
-        write_report(self.results, self.study)
-        for failure in failures:
-            print(f"failed: {failure}", file=sys.stderr)
-        return 1 if failures else 0
+        with self._stop_on_signals():
+            try:
+                self._write_env_overrides()
+                vae = self.vae_path()
+                if any(s.obs == "latent" for s in specs) and not vae.is_file():
+                    self._prepare_vae(vae)
+                self._archive_vae(vae)
+                with ThreadPoolExecutor(max_workers=self.jobs) as pool:
+                    failures = [f for f in pool.map(self._run_one, specs) if f]
+            except RuntimeError:
+                if not self._stopping:  # a failed frame collection or VAE training
+                    raise
+        return self._finish(failures)
 
     def reevaluate(self) -> int:
         """Evaluate the chosen archived runs again from their trained models, for those
@@ -223,13 +213,22 @@ class Study:
                       file=sys.stderr)
         print(f"study {self.config_path}: {len(here)} runs to evaluate again,"
               f" {self.jobs} at a time", flush=True)
+        with self._stop_on_signals(), ThreadPoolExecutor(max_workers=self.jobs) as pool:
+            failures = [f for f in pool.map(self._reevaluate_one, here) if f]
+        return self._finish(failures, skipped=len(stale) - len(here))
+
+    @contextlib.contextmanager
+    def _stop_on_signals(self):
+        """Ctrl-C and SIGTERM stop the children with a checkpoint (``_stop``) meanwhile."""
         old = {sig: signal.signal(sig, self._stop) for sig in (signal.SIGINT, signal.SIGTERM)}
         try:
-            with ThreadPoolExecutor(max_workers=self.jobs) as pool:
-                failures = [f for f in pool.map(self._reevaluate_one, here) if f]
+            yield
         finally:
             for sig, handler in old.items():
                 signal.signal(sig, handler)
+
+    def _finish(self, failures: list[str], skipped: int = 0) -> int:
+        """The exit code; the report is rewritten unless the study was stopped."""
         if self._stopping:
             print("study stopped; run the same command again to resume", file=sys.stderr)
             return 130
@@ -238,7 +237,7 @@ class Study:
         write_report(self.results, self.study)
         for failure in failures:
             print(f"failed: {failure}", file=sys.stderr)
-        return 1 if failures or len(here) < len(stale) else 0
+        return 1 if failures or skipped else 0
 
     def _eval_current(self, spec: RunSpec) -> bool:
         from urbandrive.metrics import METRICS_VERSION
