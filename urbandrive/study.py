@@ -96,10 +96,11 @@ def load_study(path: str | Path) -> dict[str, Any]:
             raise ConfigError(f"{path}: agent '{name}' needs 'algo' and 'obs' (and may have"
                               f" 'hyperparams', 'online_vae', 'env'); got keys"
                               f" {sorted(agent)}")
-        try:
-            make_config(agent_env(study, name))
-        except ConfigError as exc:
-            raise ConfigError(f"{path}: agent '{name}': {exc}") from None
+        if agent.get("env"):  # the study's own env was checked above
+            try:
+                make_config(agent_env(study, name))
+            except ConfigError as exc:
+                raise ConfigError(f"{path}: agent '{name}': {exc}") from None
     for group in study["runs"]:
         if set(group) != {"towns", "agents", "seeds"}:
             raise ConfigError(f"{path}: each entry of 'runs' has towns, agents and seeds;"
