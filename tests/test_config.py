@@ -1,6 +1,6 @@
 import pytest
 
-from urbandrive.config import ConfigError, make_config, merge_config
+from urbandrive.config import ConfigError, make_config, overlay
 
 
 def test_defaults_are_valid():
@@ -40,5 +40,5 @@ def test_bad_values_are_named(override, message):
 
 def test_merge_does_not_mutate_base():
     base = {"a": {"b": 1}}
-    merged = merge_config(base, {"a": {"b": 2}})
+    merged = overlay(base, {"a": {"b": 2}})
     assert base["a"]["b"] == 1 and merged["a"]["b"] == 2

@@ -2,7 +2,7 @@
 
 Every env setting lives in one nested dict, :data:`DEFAULT_CONFIG`. Users pass
 overrides as keyword arguments (``gymnasium.make(id, net=..., observation={...})``)
-or as a YAML file; :func:`merge_config` deep-merges them and rejects unknown keys
+or as a YAML file; :func:`overlay` deep-merges them and rejects unknown keys
 with a message that names the key and suggests the closest valid one.
 """
 
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -122,23 +123,38 @@ class ConfigError(ValueError):
     """A configuration key or value is not valid."""
 
 
-def merge_config(base: Mapping[str, Any], overrides: Mapping[str, Any] | None,
-                 path: str = "") -> dict[str, Any]:
-    """Return a deep copy of ``base`` with ``overrides`` merged in.
+FREE_MAPPINGS = ("weights",)  # mappings whose keys are checked against the defaults but
+#                               whose values are numbers (reward weights)
 
-    Raises :class:`ConfigError` for a key that ``base`` does not have.
+
+def overlay(*layers: Mapping[str, Any] | None, strict: bool = True) -> dict[str, Any]:
+    """Deep-merge ``layers`` left to right into a new dict (the inputs are not changed).
+
+    Mappings merge key by key; any other value, lists included, replaces the one below.
+    With ``strict`` every key of a later layer must exist in the first one (the schema),
+    or :class:`ConfigError` names it and suggests the closest valid key. This is the one
+    config merger of urbandrive: env config, study agents, hyperparameter profiles.
     """
-    merged = copy.deepcopy(dict(base))
-    for key, value in (overrides or {}).items():
+    merged = copy.deepcopy(dict(layers[0] or {})) if layers else {}
+    for layer in layers[1:]:
+        merged = _overlay_one(merged, layer or {}, strict, "")
+    return merged
+
+
+def _overlay_one(base: dict[str, Any], over: Mapping[str, Any], strict: bool,
+                 path: str) -> dict[str, Any]:
+    merged = dict(base)
+    for key, value in over.items():
         where = f"{path}{key}"
-        if key not in merged:
+        if strict and key not in merged:
             raise ConfigError(_unknown_key_message(where, key, merged))
-        if isinstance(merged[key], dict) and key != "weights":
-            if not isinstance(value, Mapping):
-                raise ConfigError(f"config key '{where}' must be a mapping, got {value!r}")
-            merged[key] = merge_config(merged[key], value, where + ".")
-        elif isinstance(merged[key], dict):
-            merged[key] = _merge_weights(merged[key], value, where)
+        below = merged.get(key)
+        if isinstance(below, dict) and isinstance(value, Mapping):
+            free = strict and key in FREE_MAPPINGS
+            merged[key] = (_merge_weights(below, value, where) if free
+                           else _overlay_one(below, value, strict, where + "."))
+        elif isinstance(below, dict) and strict:
+            raise ConfigError(f"config key '{where}' must be a mapping, got {value!r}")
         else:
             merged[key] = copy.deepcopy(value)
     return merged
@@ -164,20 +180,40 @@ def _unknown_key_message(where: str, key: str, valid: Mapping[str, Any]) -> str:
 
 def make_config(overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Defaults merged with ``overrides``, then value-checked."""
-    config = merge_config(DEFAULT_CONFIG, overrides)
+    config = overlay(DEFAULT_CONFIG, overrides)
     validate_config(config)
     return config
 
 
+class _Loader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that reads ``1e-3`` as a number, as YAML 1.2 and every user
+    do (PyYAML's YAML 1.1 resolver wants ``1.0e-3`` and reads ``1e-3`` as a string)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                  |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                  |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                  |[-+]?\.(?:inf|Inf|INF)
+                  |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def yaml_load(text: str) -> Any:
+    """Parse YAML literally (safe: never arbitrary objects), numbers as a user means them."""
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
+
+
 def parse_key_values(items: list[str] | tuple[str, ...], option: str) -> dict[str, Any]:
-    """``["key=value", ...]`` -> dict, each value parsed literally by ``yaml.safe_load``
+    """``["key=value", ...]`` -> dict, each value parsed literally by :func:`yaml_load`
     (never evaluated); ValueError naming ``option`` for an item without ``=``."""
     parsed = {}
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key.strip():
             raise ValueError(f"{option} takes key=value, got '{item}'")
-        parsed[key.strip()] = yaml.safe_load(text)
+        parsed[key.strip()] = yaml_load(text)
     return parsed
 
 
@@ -186,7 +222,7 @@ def load_yaml_config(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"config file not found: {path}")
-    data = yaml.safe_load(path.read_text()) or {}
+    data = yaml_load(path.read_text()) or {}
     if not isinstance(data, dict):
         raise ConfigError(f"config file {path} must hold a mapping at the top level")
     return data

@@ -35,7 +35,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from urbandrive.config import ConfigError, load_yaml_config, make_config, merge_config
+from urbandrive.config import ConfigError, load_yaml_config, make_config, overlay
+from urbandrive.hyperparams import check_profile
 
 PIXEL_COST = 20.0  # a pixel episode's wall time over a latent one's (docs/bench/agents.json)
 
@@ -51,7 +52,7 @@ STUDY_DEFAULTS: dict[str, Any] = {
     "eval_nets": [],  # towns no agent trains on, for the generalisation matrix
     "jobs": 2,  # runs at once, one torch thread each
     "env": {},  # env overrides for every run (e.g. latent extras)
-    "agents": {},  # name -> {algo, obs, hyperparams: [key=value, ...], env: {...}}; an
+    "agents": {},  # name -> {algo, obs, profile, hyperparams: [key=value, ...], env: {...}}; an
     #                agent's env overrides go over the study's (lists are replaced)
     "runs": [],  # [{towns: [...], agents: [...], seeds: [...]}, ...]
     "baseline": None,  # the agent every other one is compared with
@@ -67,6 +68,7 @@ class RunSpec:
     town: str
     seed: int
     hyperparams: tuple[str, ...] = ()
+    profile: str = "sb3"  # hyperparameter profile (urbandrive/hyperparams/profiles/)
     online_vae: str | None = None  # scratch | pretrained: the online-VAE ablation
 
     @property
@@ -82,7 +84,7 @@ class RunSpec:
 def load_study(path: str | Path) -> dict[str, Any]:
     """The study config merged over :data:`STUDY_DEFAULTS`, checked."""
     given = load_yaml_config(path)
-    merge_config({key: None for key in STUDY_DEFAULTS}, {key: None for key in given})  # keys
+    overlay({key: None for key in STUDY_DEFAULTS}, {key: None for key in given})  # keys
     study = {**STUDY_DEFAULTS, **given}
     if not study["agents"] or not study["runs"]:
         raise ConfigError(f"{path}: a study needs 'agents' and 'runs'")
@@ -91,11 +93,15 @@ def load_study(path: str | Path) -> dict[str, Any]:
     except ConfigError as exc:
         raise ConfigError(f"{path}: env: {exc}") from None
     for name, agent in study["agents"].items():
-        unknown = set(agent) - {"algo", "obs", "hyperparams", "online_vae", "env"}
+        unknown = set(agent) - {"algo", "obs", "profile", "hyperparams", "online_vae", "env"}
         if unknown or "algo" not in agent or "obs" not in agent:
             raise ConfigError(f"{path}: agent '{name}' needs 'algo' and 'obs' (and may have"
-                              f" 'hyperparams', 'online_vae', 'env'); got keys"
+                              f" 'profile', 'hyperparams', 'online_vae', 'env'); got keys"
                               f" {sorted(agent)}")
+        try:
+            check_profile(agent.get("profile", "sb3"))
+        except ValueError as exc:
+            raise ConfigError(f"{path}: agent '{name}': {exc}") from None
         if agent.get("env"):  # the study's own env was checked above
             try:
                 make_config(agent_env(study, name))
@@ -113,15 +119,7 @@ def load_study(path: str | Path) -> dict[str, Any]:
 
 def agent_env(study: dict[str, Any], agent: str) -> dict[str, Any]:
     """The env overrides of an agent's runs: its own ``env`` over the study's."""
-    return _overlay(study["env"], study["agents"][agent].get("env") or {})
-
-
-def _overlay(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
-    merged = dict(base)
-    for key, value in over.items():
-        both = isinstance(value, dict) and isinstance(merged.get(key), dict)
-        merged[key] = _overlay(merged[key], value) if both else value
-    return merged
+    return overlay(study["env"], study["agents"][agent].get("env") or {}, strict=False)
 
 
 def run_specs(study: dict[str, Any]) -> list[RunSpec]:
@@ -134,7 +132,7 @@ def run_specs(study: dict[str, Any]) -> list[RunSpec]:
                     a = study["agents"][agent]
                     specs.append(RunSpec(agent, a["algo"], a["obs"], town, int(seed),
                                          tuple(a.get("hyperparams", [])),
-                                         a.get("online_vae")))
+                                         a.get("profile", "sb3"), a.get("online_vae")))
     unique = list(dict.fromkeys(specs))
     return sorted(unique, key=lambda s: (s.obs != "camera", s.town, s.agent, s.seed))
 
@@ -408,6 +406,8 @@ class Study:
             args += ["--vae", str(self.vae_path())]
         if spec.hyperparams:
             args += ["--hyperparams", *spec.hyperparams]
+        if spec.profile != "sb3":
+            args += ["--profile", spec.profile]
         if spec.online_vae:
             args += ["--online-vae", spec.online_vae]
         return args

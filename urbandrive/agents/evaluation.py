@@ -60,8 +60,9 @@ def safe_objects(cls, config: dict[str, Any], env: LaneFollowEnv, path: Path
     policy_kwargs = dict(params.get("policy_kwargs", {}))
     if config["algo"] == "ddpg":
         policy_kwargs.setdefault("n_critics", 1)  # as SB3's DDPG sets it
+    policy = params.get("policy", "MlpPolicy")  # a class for urbandrive's own policies
     known = {
-        "policy_class": cls.policy_aliases[params.get("policy", "MlpPolicy")],
+        "policy_class": policy if isinstance(policy, type) else cls.policy_aliases[policy],
         "policy_kwargs": policy_kwargs,
         "observation_space": space, "action_space": env.action_space,
         "lr_schedule": ConstantSchedule(0.0), "clip_range": ConstantSchedule(0.2),

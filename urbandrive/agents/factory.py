@@ -1,16 +1,16 @@
-"""Build SB3 agents from ``hyperparams/<algo>.yml`` (keyed by observation mode) plus
+"""Build SB3 agents from the package's ``hyperparams/<algo>.yml`` (keyed by observation
+mode), an optional profile (``hyperparams/profiles/<name>.yml``, keyed by algorithm) and
 literal ``key=value`` overrides, and the vectorised envs they train on."""
 
 from __future__ import annotations
 
 import copy
+import inspect
 import multiprocessing
 import signal
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from stable_baselines3 import DDPG, PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.monitor import Monitor
@@ -18,7 +18,9 @@ from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckA
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from urbandrive.agents.features import PaperCNN
-from urbandrive.config import parse_key_values
+from urbandrive.agents.sb2 import SB2DDPGPolicy
+from urbandrive.config import ConfigError, overlay, parse_key_values
+from urbandrive.hyperparams import DEFAULT_PROFILE, algo_table, profile_table
 
 
 class SplitRateDDPG(DDPG):
@@ -36,11 +38,17 @@ class SplitRateDDPG(DDPG):
             for group in self.actor.optimizer.param_groups:
                 group["lr"] = self.actor_learning_rate
 
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        """As SB3's, but only once the buffer holds a batch (as the original Stable
+        Baselines DDPG did; matters with ``learning_starts`` below ``batch_size``)."""
+        if self.replay_buffer.size() >= batch_size:
+            super().train(gradient_steps, batch_size)
+
 
 ALGOS: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "ppo": PPO, "ddpg": SplitRateDDPG}
 OBS_MODES = ("latent", "camera")
-HYPERPARAMS_DIR = Path(__file__).resolve().parents[2] / "hyperparams"
 FEATURE_EXTRACTORS = {"paper_cnn": PaperCNN}
+POLICIES = {"sb2_ddpg": SB2DDPGPolicy}  # policy names beyond SB3's own (MlpPolicy, ...)
 
 
 def check_algo(algo: str) -> type[BaseAlgorithm]:
@@ -50,18 +58,45 @@ def check_algo(algo: str) -> type[BaseAlgorithm]:
 
 
 def load_hyperparams(algo: str, obs_mode: str, overrides: list[str] | None = None,
-                     directory: Path = HYPERPARAMS_DIR) -> dict[str, Any]:
-    """The paper's settings for ``algo`` on ``obs_mode``, with ``key=value`` overrides
-    (values parsed by ``yaml.safe_load``: literal, never evaluated)."""
+                     profile: str = DEFAULT_PROFILE) -> dict[str, Any]:
+    """The paper's settings for ``algo`` on ``obs_mode``, under ``profile``, with
+    ``key=value`` overrides (values parsed literally by :func:`yaml_load`, never
+    evaluated). A profile or override key that ``algo`` does not take is refused."""
     check_algo(algo)
     if obs_mode not in OBS_MODES:
         raise ValueError(f"unknown observation mode '{obs_mode}'; choose one of"
                          f" {', '.join(OBS_MODES)}")
-    path = directory / f"{algo}.yml"
-    table = yaml.safe_load(path.read_text()) or {}
-    params = copy.deepcopy(table.get(obs_mode, {}))
-    params.update(parse_key_values(overrides or [], "--hyperparams"))
+    params = overlay(algo_table(algo).get(obs_mode, {}), profile_layer(algo, profile),
+                     strict=False)
+    given = parse_key_values(overrides or [], "--hyperparams")
+    _check_keys(algo, given, "--hyperparams")
+    params.update(given)
     return params
+
+
+def profile_layer(algo: str, profile: str) -> dict[str, Any]:
+    """What ``profile`` sets for ``algo`` (empty for the default profile)."""
+    layer = profile_table(profile).get(algo) or {}
+    _check_keys(algo, layer, f"profile '{profile}'")
+    return layer
+
+
+def _check_keys(algo: str, params: dict[str, Any], source: str) -> None:
+    """Refuse, by name, a hyperparameter that ``algo``'s constructor does not take."""
+    cls = check_algo(algo)
+    taken: set[str] = set()
+    for klass in cls.__mro__:  # down to the first constructor without **kwargs
+        if "__init__" not in vars(klass):
+            continue
+        signature = inspect.signature(klass.__init__).parameters.values()
+        taken |= {p.name for p in signature if p.kind is p.KEYWORD_ONLY
+                  or p.kind is p.POSITIONAL_OR_KEYWORD}
+        if not any(p.kind is p.VAR_KEYWORD for p in signature):
+            break
+    unknown = sorted(set(params) - taken)
+    if unknown:
+        raise ConfigError(f"{source}: {', '.join(unknown)} is not a hyperparameter of {algo}"
+                          f" ({cls.__name__})")
 
 
 def build_model(algo: str, params: dict[str, Any], env: VecEnv, seed: int,
@@ -78,6 +113,8 @@ def build_model(algo: str, params: dict[str, Any], env: VecEnv, seed: int,
 def sb3_kwargs(params: dict[str, Any], action_dim: int) -> dict[str, Any]:
     """YAML-friendly hyperparameters -> SB3 constructor arguments."""
     kwargs = copy.deepcopy(params)
+    if kwargs.get("policy") in POLICIES:
+        kwargs["policy"] = POLICIES[kwargs["policy"]]
     if isinstance(kwargs.get("train_freq"), list):
         kwargs["train_freq"] = tuple(kwargs["train_freq"])
     if "action_noise" in kwargs:

@@ -8,7 +8,12 @@ from typing import Any
 
 from urbandrive.agents import WorkerDiedError
 from urbandrive.agents.callbacks import TrainingMonitor
-from urbandrive.agents.factory import check_algo, load_hyperparams, make_vec_env
+from urbandrive.agents.factory import (
+    DEFAULT_PROFILE,
+    check_algo,
+    load_hyperparams,
+    make_vec_env,
+)
 from urbandrive.agents.run import RunDir
 from urbandrive.config import make_config
 from urbandrive.io import file_sha256
@@ -17,7 +22,7 @@ from urbandrive.io import file_sha256
 def agent_config(algo: str, obs: str, net: str, vae: str | None, seed: int,
                  episodes: int | None, steps: int | None, n_envs: int,
                  hyperparams: list[str] | None, env_overrides: dict[str, Any] | None,
-                 checkpoint_every: int) -> dict[str, Any]:
+                 checkpoint_every: int, profile: str = DEFAULT_PROFILE) -> dict[str, Any]:
     """The full, self-contained description of a run (written as ``config.yml``)."""
     check_algo(algo)
     if (episodes is None) == (steps is None):
@@ -30,12 +35,12 @@ def agent_config(algo: str, obs: str, net: str, vae: str | None, seed: int,
         observation["vae"] = str(Path(vae).resolve()) if Path(vae).exists() else vae
     env.update({"net": net, "observation": observation})
     make_config(env)  # validate before anything is written
-    params = load_hyperparams(algo, obs, hyperparams)
+    params = load_hyperparams(algo, obs, hyperparams, profile)
     if n_envs > 1 and _episodic(params):
         raise ValueError(f"{algo} trains between episodes (train_freq in episodes), which SB3"
                          " supports with one env only; use --n-envs 1 or set"
                          " --hyperparams train_freq=[N,step]")
-    config = {"algo": algo, "obs": obs, "seed": seed,
+    config = {"algo": algo, "obs": obs, "seed": seed, "profile": profile,
               "budget": {"episodes": episodes, "steps": steps}, "n_envs": n_envs,
               "checkpoint_every": checkpoint_every, "hyperparams": params, "env": env}
     if obs == "latent":

@@ -85,8 +85,13 @@ def build_parser() -> argparse.ArgumentParser:
     budget.add_argument("--steps", type=int, help="training budget in env steps")
     agent.add_argument("--seed", type=int, default=0)
     agent.add_argument("--n-envs", type=int, default=1, help="SubprocVecEnv workers")
+    agent.add_argument("--profile", default="sb3",
+                       help="hyperparameter profile: sb3 (the paper's values over SB3's"
+                            " defaults) or sb2 (over the original Stable Baselines' defaults,"
+                            " as the paper ran)")
     agent.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
-                       help="override hyperparams/<algo>.yml (values parsed as YAML)")
+                       help="override urbandrive/hyperparams/<algo>.yml (values parsed as"
+                            " YAML, 1e-3 a number)")
     agent.add_argument("--latent-extras", nargs="*", choices=LATENT_EXTRAS, default=[],
                        help="append these to the latent (the paper uses none)")
     agent.add_argument("--config", help="YAML file of env overrides")
@@ -165,7 +170,7 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
                                         "latent_extras": args.latent_extras}
         config = agent_config(args.algo, args.obs, args.net, args.vae, args.seed, episodes,
                               args.steps, args.n_envs, args.hyperparams, overrides,
-                              args.checkpoint_every)
+                              args.checkpoint_every, args.profile)
         name = Path(args.net).name.split(".")[0]
         run = RunDir(args.out or f"runs/{args.algo}_{args.obs}_{name}_s{args.seed}")
         if args.online_vae:
