@@ -1,7 +1,8 @@
 # Why DDPG + VAE does not learn on grid in the paper study, and three remedies (issue 7):
 #   python train.py study --config studies/ddpg_remedies.yml
 # The paper study's DDPG actors steer at full lock on almost every step
-# (docs/results/paper/experiments/action_saturation.json). Three suspects, one change each:
+# (docs/results/paper/experiments/action_saturation.json, from
+# python -m urbandrive.tools.action_saturation). Three suspects, one change each:
 #   - the speed input is in m/s (0-14) beside latent means of about 0.5 and actions in
 #     [-1, 1]: ddpg_vae_speed_fraction sees it as a fraction of the top speed instead;
 #   - the paper's 300 gradient steps after every episode are ~15 updates per transition
@@ -11,7 +12,7 @@
 #     ddpg_vae_actor_lr sets that.
 # Everything else is the paper study's: same VAE and settings, so out is shared with it
 # (its ddpg_vae runs are reused, not trained again, when they are there). Those were
-# trained before session 4's renderer changes (far field from a half-resolution raster),
+# trained before the renderer changes of 2026-12-14 (far field from a half-resolution raster),
 # so ddpg_vae_control trains the unchanged agent again on today's code beside the
 # remedies: the comparison that isolates them.
 out: runs/study_paper

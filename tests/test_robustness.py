@@ -14,7 +14,7 @@ from tests.conftest import TINY_NET
 from urbandrive.config import INFRACTIONS
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.sim.network import NetworkError, load_network
-from urbandrive.soak import child_pids, soak
+from urbandrive.tools.soak import child_pids, soak
 
 REASONS = set(INFRACTIONS) | {"time_limit"}
 

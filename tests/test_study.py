@@ -15,8 +15,9 @@ from tests.conftest import TINY_NET
 from urbandrive.agents.run import CSV_FIELDS
 from urbandrive.config import ConfigError
 from urbandrive.metrics import METRICS_VERSION
-from urbandrive.study import Study, load_study, run_specs
-from urbandrive.study_report import gradient_steps, mean_ci, write_report
+from urbandrive.study.report import gradient_steps, mean_ci, write_report
+from urbandrive.study.runner import Study
+from urbandrive.study.spec import load_study, run_config, run_specs
 
 FAST = ["gradient_steps=5", "learning_starts=10", "buffer_size=500"]
 
@@ -181,22 +182,22 @@ def test_study_config_errors(tmp_path):
         load_study(bad)
 
 
-def test_an_agents_own_env_goes_over_the_studys(tmp_path):
+def test_an_agents_own_env_goes_over_the_studys(tmp_path, checkpoint):
+    """The runner writes each run's full config.yml; an agent's env goes over the study's."""
     config = yaml.safe_load(_toy_study(tmp_path).read_text())
     config["agents"]["sac_scaled"] = {"algo": "sac", "obs": "latent", "env": {
         "observation": {"latent_extras": ["speed_fraction"]}}}
     config["runs"][0]["agents"].append("sac_scaled")
     path = tmp_path / "own_env.yml"
     path.write_text(yaml.safe_dump(config))
-    study = Study(path)
-    study._write_env_overrides()
-    files = {}
-    for spec in study.chosen():
-        args = study._train_args(spec, tmp_path / "runs" / spec.name)
-        files[spec.agent] = yaml.safe_load(Path(args[args.index("--config") + 1]).read_text())
-    assert files["sac_vae"] == config["env"]
-    assert files["sac_scaled"] == {"termination": {"max_episode_steps": 40},
-                                   "observation": {"latent_extras": ["speed_fraction"]}}
+    study = load_study(path)
+    envs = {spec.agent: run_config(study, spec, checkpoint)["env"]
+            for spec in run_specs(study)}
+    assert envs["sac_vae"]["termination"] == config["env"]["termination"]
+    assert envs["sac_vae"]["observation"]["latent_extras"] == ["speed"]
+    assert envs["sac_scaled"]["termination"] == config["env"]["termination"]
+    assert envs["sac_scaled"]["observation"]["latent_extras"] == ["speed_fraction"]
+    assert envs["sac_scaled"]["observation"]["vae"] == str(Path(checkpoint).resolve())
 
 
 def test_gradient_steps_follow_train_freq():

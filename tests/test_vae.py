@@ -167,9 +167,9 @@ def test_ridge_probe_recovers_a_linear_signal():
 
 
 def test_probe_split_keeps_whole_blocks_apart():
-    from urbandrive.vae.probe import BLOCK, _split
+    from urbandrive.vae.probe import BLOCK, split_by_episode
 
-    train, test = _split(10 * BLOCK + 17, seed=3)
+    train, test = split_by_episode(10 * BLOCK + 17, seed=3)
     assert len(np.intersect1d(train, test)) == 0 and len(train) + len(test) == 10 * BLOCK + 17
     assert not set(train // BLOCK) & set(test // BLOCK)  # no block on both sides
     assert len(set(test // BLOCK)) == 2  # 20 % of the 11 blocks

@@ -48,6 +48,29 @@ def agent_config(algo: str, obs: str, net: str, vae: str | None, seed: int,
     return config
 
 
+def with_online_vae(config: dict[str, Any], run: RunDir, init: str, steps: int
+                    ) -> dict[str, Any]:
+    """The online-VAE ablation: point the run at its own VAE file (written now, from the
+    config's VAE) and record the ablation's settings. ``init``: scratch | pretrained."""
+    from dataclasses import asdict
+
+    from urbandrive.vae.online import OnlineVAESettings, start_online_vae
+
+    if config["obs"] != "latent" or config["n_envs"] != 1:
+        raise ValueError("--online-vae needs --obs latent and --n-envs 1")
+    if (run.path / "config.yml").exists():
+        raise ValueError(f"{run.path} already holds a run; resume it with --resume")
+    settings = OnlineVAESettings(init=init, steps=steps)
+    run.check_writable()
+    base = config["env"]["observation"]["vae"]
+    path = start_online_vae(base, run.path, settings, config["seed"])
+    config = dict(config, online_vae=asdict(settings), vae_base=str(base),
+                  vae_base_sha256=config["vae_sha256"])
+    del config["vae_sha256"]
+    config["env"]["observation"]["vae"] = str(path.resolve())
+    return config
+
+
 def _episodic(params: dict[str, Any]) -> bool:
     freq = params.get("train_freq")
     return isinstance(freq, (list, tuple)) and len(freq) == 2 and freq[1] == "episode"

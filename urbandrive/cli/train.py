@@ -23,7 +23,7 @@ import cv2
 import numpy as np
 
 from urbandrive.agents.run import RunDir
-from urbandrive.agents.train import agent_config, train_agent
+from urbandrive.agents.train import agent_config, train_agent, with_online_vae
 from urbandrive.cli import run_cli, traffic_arg
 from urbandrive.config import LATENT_EXTRAS, load_yaml_config
 from urbandrive.drivers import DriverOptions
@@ -135,8 +135,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "agent":
         return _agent(args, argv)
     if args.command == "study":
-        from urbandrive.study import Study, format_status, load_study
-        from urbandrive.study_report import write_report
+        from urbandrive.study.report import write_report
+        from urbandrive.study.runner import Study, format_status
+        from urbandrive.study.spec import load_study
 
         if args.report:
             study = load_study(args.config)
@@ -174,34 +175,13 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
         name = Path(args.net).name.split(".")[0]
         run = RunDir(args.out or f"runs/{args.algo}_{args.obs}_{name}_s{args.seed}")
         if args.online_vae:
-            config = _with_online_vae(config, run, args)
+            config = with_online_vae(config, run, args.online_vae, args.online_vae_steps)
         run.create(config, ["python", "train.py", *(sys.argv[1:] if argv is None else argv)])
     start = time.perf_counter()
     state = train_agent(run)
     print(f"trained {state['episodes']} episodes, {state['timesteps']} steps in"
           f" {time.perf_counter() - start:.0f} s; run directory {run.path}")
     return 0
-
-
-def _with_online_vae(config: dict, run: RunDir, args: argparse.Namespace) -> dict:
-    """Point the run at its own VAE file (written now, from --vae) and record the
-    ablation's settings."""
-    from dataclasses import asdict
-
-    from urbandrive.vae.online import OnlineVAESettings, start_online_vae
-
-    if args.obs != "latent" or args.n_envs != 1:
-        raise ValueError("--online-vae needs --obs latent and --n-envs 1")
-    if (run.path / "config.yml").exists():
-        raise ValueError(f"{run.path} already holds a run; resume it with --resume")
-    settings = OnlineVAESettings(init=args.online_vae, steps=args.online_vae_steps)
-    run.check_writable()
-    path = start_online_vae(args.vae, run.path, settings, args.seed)
-    base_sha256 = config.pop("vae_sha256")
-    config = dict(config, online_vae=asdict(settings), vae_base=str(args.vae),
-                  vae_base_sha256=base_sha256)
-    config["env"]["observation"]["vae"] = str(path.resolve())
-    return config
 
 
 def _train_vae(data_paths: list[str], out: Path, config: VAETrainConfig) -> int:

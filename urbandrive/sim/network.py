@@ -12,6 +12,7 @@ import gzip
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 
 import networkx as nx
@@ -23,7 +24,8 @@ from shapely.prepared import PreparedGeometry, prep
 
 from urbandrive.io import file_sha256
 
-BUNDLED_NETS_DIR = Path(__file__).resolve().parents[2] / "sumo_nets"
+# the bundled towns: package data, a real folder in a source checkout and in an installed wheel
+BUNDLED_NETS_DIR = Path(str(resources.files("urbandrive") / "sumo_nets"))
 
 
 class NetworkError(ValueError):
@@ -212,7 +214,7 @@ def resolve_net_path(net: str | Path) -> Path:
 
 
 def bundled_towns() -> list[str]:
-    """Names of the towns shipped in ``sumo_nets/``."""
+    """Names of the towns shipped in ``urbandrive/sumo_nets/``."""
     return sorted(p.name[: -len(".net.xml")] for p in BUNDLED_NETS_DIR.glob("*.net.xml"))
 
 

@@ -55,7 +55,7 @@ BLOCK = 400  # [frames] one collection episode (vae.data.EPISODE_STEPS)
 ALPHAS = (1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0)  # ridge strengths tried
 
 
-def _split(count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def split_by_episode(count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """(train, test) frame indices: 80/20 by whole blocks of consecutive frames."""
     blocks = np.arange(count) // BLOCK
     order = np.random.default_rng(seed).permutation(blocks[-1] + 1)
@@ -92,7 +92,7 @@ def probe(vae_path: str, data_paths: list[str], seed: int = 0) -> dict:
         labels = load_labels(path)
         targets = labels[:, columns].astype(np.float64)
         on_road = labels[:, LABELS.index("on_junction")] == 0
-        train, test = _split(len(frames), seed)
+        train, test = split_by_episode(len(frames), seed)
         if ridge is not None:  # not fitted on: every frame is held out
             test = np.arange(len(frames))
         train, test = train[on_road[train]], test[on_road[test]]

@@ -14,7 +14,11 @@
    and its raw files (config.yml, episodes.csv, state.json, eval.json) are copied to
    ``<results>/raw/<run>/``. Commit that folder: it is what the report reads, and what
    lets a study span sessions on fresh machines.
-4. The report (:mod:`urbandrive.study_report`) is written from the archived CSVs.
+4. The report (:mod:`urbandrive.study.report`) is written from the archived CSVs.
+
+The runner creates each run directory with its full ``config.yml``
+(:func:`urbandrive.study.spec.run_config`); the child process always runs
+``train.py agent --resume DIR``, so no config goes through the command line.
 
 Ctrl-C or SIGTERM stops the running trainings at their next episode with a checkpoint.
 """
@@ -22,124 +26,35 @@ Ctrl-C or SIGTERM stops the running trainings at their next episode with a check
 from __future__ import annotations
 
 import contextlib
-import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
 import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from urbandrive.config import ConfigError, load_yaml_config, make_config, overlay
-from urbandrive.hyperparams import check_profile
+from urbandrive.config import ConfigError
+from urbandrive.study.archive import (
+    archive_run,
+    archive_vae,
+    eval_is_current,
+    is_archived,
+    replace_eval,
+)
+from urbandrive.study.report import write_report
+from urbandrive.study.spec import (
+    PIXEL_COST,
+    RunSpec,
+    load_study,
+    run_config,
+    run_specs,
+    training_towns,
+)
 
-PIXEL_COST = 20.0  # a pixel episode's wall time over a latent one's (docs/bench/agents.json)
-
-STUDY_DEFAULTS: dict[str, Any] = {
-    "out": "runs/study",  # run directories with checkpoints (git-ignored)
-    "results": "docs/results/study",  # archived raw files and the report (committed)
-    "frames": 10000,  # VAE training frames, split evenly over the training towns
-    "vae_time_limit": 600.0,  # [s]
-    "vae_epochs": 30,
-    "episodes": 100,  # training episodes per run
-    "eval_episodes": 20,
-    "eval_seed": 1000,
-    "eval_nets": [],  # towns no agent trains on, for the generalisation matrix
-    "jobs": 2,  # runs at once, one torch thread each
-    "env": {},  # env overrides for every run (e.g. latent extras)
-    "agents": {},  # name -> {algo, obs, profile, hyperparams: [key=value, ...], env: {...}}; an
-    #                agent's env overrides go over the study's (lists are replaced)
-    "runs": [],  # [{towns: [...], agents: [...], seeds: [...]}, ...]
-    "baseline": None,  # the agent every other one is compared with
-}
-RAW_FILES = ("config.yml", "episodes.csv", "state.json", "eval.json", "versions.json")
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    agent: str
-    algo: str
-    obs: str
-    town: str
-    seed: int
-    hyperparams: tuple[str, ...] = ()
-    profile: str = "sb3"  # hyperparameter profile (urbandrive/hyperparams/profiles/)
-    online_vae: str | None = None  # scratch | pretrained: the online-VAE ablation
-
-    @property
-    def town_name(self) -> str:
-        """The town's short name (a path's file stem)."""
-        return Path(self.town).name.split(".")[0]
-
-    @property
-    def name(self) -> str:
-        return f"{self.agent}_{self.town_name}_s{self.seed}"
-
-
-def load_study(path: str | Path) -> dict[str, Any]:
-    """The study config merged over :data:`STUDY_DEFAULTS`, checked."""
-    given = load_yaml_config(path)
-    overlay({key: None for key in STUDY_DEFAULTS}, {key: None for key in given})  # keys
-    study = {**STUDY_DEFAULTS, **given}
-    if not study["agents"] or not study["runs"]:
-        raise ConfigError(f"{path}: a study needs 'agents' and 'runs'")
-    try:
-        make_config(study["env"])
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: env: {exc}") from None
-    for name, agent in study["agents"].items():
-        unknown = set(agent) - {"algo", "obs", "profile", "hyperparams", "online_vae", "env"}
-        if unknown or "algo" not in agent or "obs" not in agent:
-            raise ConfigError(f"{path}: agent '{name}' needs 'algo' and 'obs' (and may have"
-                              f" 'profile', 'hyperparams', 'online_vae', 'env'); got keys"
-                              f" {sorted(agent)}")
-        try:
-            check_profile(agent.get("profile", "sb3"))
-        except ValueError as exc:
-            raise ConfigError(f"{path}: agent '{name}': {exc}") from None
-        if agent.get("env"):  # the study's own env was checked above
-            try:
-                make_config(agent_env(study, name))
-            except ConfigError as exc:
-                raise ConfigError(f"{path}: agent '{name}': {exc}") from None
-    for group in study["runs"]:
-        if set(group) != {"towns", "agents", "seeds"}:
-            raise ConfigError(f"{path}: each entry of 'runs' has towns, agents and seeds;"
-                              f" got {sorted(group)}")
-        missing = set(group["agents"]) - set(study["agents"])
-        if missing:
-            raise ConfigError(f"{path}: runs name undefined agents {sorted(missing)}")
-    return study
-
-
-def agent_env(study: dict[str, Any], agent: str) -> dict[str, Any]:
-    """The env overrides of an agent's runs: its own ``env`` over the study's."""
-    return overlay(study["env"], study["agents"][agent].get("env") or {}, strict=False)
-
-
-def run_specs(study: dict[str, Any]) -> list[RunSpec]:
-    """All runs of the study, pixel (slowest) runs first."""
-    specs = []
-    for group in study["runs"]:
-        for town in group["towns"]:
-            for agent in group["agents"]:
-                for seed in group["seeds"]:
-                    a = study["agents"][agent]
-                    specs.append(RunSpec(agent, a["algo"], a["obs"], town, int(seed),
-                                         tuple(a.get("hyperparams", [])),
-                                         a.get("profile", "sb3"), a.get("online_vae")))
-    unique = list(dict.fromkeys(specs))
-    return sorted(unique, key=lambda s: (s.obs != "camera", s.town, s.agent, s.seed))
-
-
-def training_towns(study: dict[str, Any]) -> list[str]:
-    return list(dict.fromkeys(town for group in study["runs"] for town in group["towns"]))
-
+ONLINE_VAE_STEPS = 50  # VAE Adam steps after each rollout in the online-VAE ablation
 
 def format_status(rows: list[dict[str, Any]]) -> str:
     """``train.py study --status``: one line per run, then the totals."""
@@ -187,11 +102,10 @@ class Study:
         failures: list[str] = []
         with self._stop_on_signals():
             try:
-                self._write_env_overrides()
                 vae = self.vae_path()
                 if any(s.obs == "latent" for s in specs) and not vae.is_file():
                     self._prepare_vae(vae)
-                self._archive_vae(vae)
+                archive_vae(vae, self.results)
                 with ThreadPoolExecutor(max_workers=self.jobs) as pool:
                     failures = [f for f in pool.map(self._run_one, specs) if f]
             except RuntimeError:
@@ -231,19 +145,13 @@ class Study:
         if self._stopping:
             print("study stopped; run the same command again to resume", file=sys.stderr)
             return 130
-        from urbandrive.study_report import write_report
-
         write_report(self.results, self.study)
         for failure in failures:
             print(f"failed: {failure}", file=sys.stderr)
         return 1 if failures or skipped else 0
 
     def _eval_current(self, spec: RunSpec) -> bool:
-        from urbandrive.metrics import METRICS_VERSION
-
-        report = json.loads((self.results / "raw" / spec.name / "eval.json").read_text())
-        return all(result["summary"].get("metrics_version") == METRICS_VERSION
-                   for per_net in report.values() for result in per_net.values())
+        return eval_is_current(self.results / "raw" / spec.name)
 
     def _reevaluate_one(self, spec: RunSpec) -> str | None:
         if self._stopping:
@@ -252,10 +160,7 @@ class Study:
         def work(run_dir: Path, log: Path) -> None:
             print(f"eval   {spec.name}", flush=True)
             self._evaluate(spec, run_dir, log)
-            target = self.results / "raw" / spec.name / "eval.json"
-            partial = target.with_name("eval.json.partial")
-            shutil.copy2(run_dir / "eval.json", partial)
-            os.replace(partial, target)
+            replace_eval(run_dir, self.results / "raw" / spec.name)
 
         return self._attempt(spec, work)
 
@@ -302,7 +207,7 @@ class Study:
         return left * (PIXEL_COST if spec.obs == "camera" else 1.0)
 
     def archived(self, spec: RunSpec) -> bool:
-        return (self.results / "raw" / spec.name / "eval.json").is_file()
+        return is_archived(self.results / "raw" / spec.name)
 
     def vae_path(self) -> Path:
         return self.out / "vae.pt"
@@ -327,39 +232,6 @@ class Study:
                     str(self.study["vae_time_limit"]), "--epochs",
                     str(self.study["vae_epochs"])], self.out / "logs" / "vae.log", threads=0)
 
-    def _write_env_overrides(self) -> None:
-        """The study's env overrides as the file new runs are created with (rewritten at
-        every start, so edits to the study apply to runs not yet begun)."""
-        import yaml
-
-        from urbandrive.io import atomic_write_text
-
-        self.out.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(self.out / "env.yml", yaml.safe_dump(self.study["env"]))
-        for agent in self.study["agents"]:
-            if self.study["agents"][agent].get("env"):
-                atomic_write_text(self._env_file(agent),
-                                  yaml.safe_dump(agent_env(self.study, agent)))
-
-    def _env_file(self, agent: str) -> Path:
-        own = self.study["agents"][agent].get("env")
-        return self.out / (f"env_{agent}.yml" if own else "env.yml")
-
-    def _archive_vae(self, vae: Path) -> None:
-        """Copy the VAE's training record (history CSV, loss and reconstruction PNGs)
-        and its SHA-256 to ``<results>/vae/``; the checkpoint itself stays in ``out``."""
-        if not vae.is_file():
-            return
-        from urbandrive.io import atomic_write_text, file_sha256
-
-        target = self.results / "vae"
-        target.mkdir(parents=True, exist_ok=True)
-        for suffix in (".history.csv", ".losses.png", ".recon.png"):
-            source = vae.with_name(vae.stem + suffix)
-            if source.is_file():
-                shutil.copy2(source, target / f"vae{suffix}")
-        atomic_write_text(target / "vae.sha256", file_sha256(vae) + "\n")
-
     # -- one run -----------------------------------------------------------------------
     def _run_one(self, spec: RunSpec) -> str | None:
         """Train (or resume), evaluate, archive; the failure text, or None."""
@@ -368,9 +240,10 @@ class Study:
 
         def work(run_dir: Path, log: Path) -> None:
             print(f"start  {spec.name}", flush=True)
-            self._call(self._train_args(spec, run_dir), log)
+            self._create_run(spec, run_dir)
+            self._call(["agent", "--resume", str(run_dir)], log)
             self._evaluate(spec, run_dir, log)
-            self._archive(spec, run_dir)
+            archive_run(run_dir, self.results / "raw" / spec.name)
 
         return self._attempt(spec, work)
 
@@ -387,6 +260,23 @@ class Study:
             print(f"FAILED {spec.name}: {exc}", flush=True)
             return f"{spec.name}: {exc}"
 
+    def _create_run(self, spec: RunSpec, run_dir: Path) -> None:
+        """The run directory with its full config.yml, unless it holds one already (the
+        child process only ever resumes)."""
+        from urbandrive.agents.run import RunDir
+        from urbandrive.agents.train import with_online_vae
+
+        run = RunDir(run_dir)
+        if (run_dir / "config.yml").is_file():
+            return
+        try:
+            config = run_config(self.study, spec, self.vae_path())
+            if spec.online_vae:
+                config = with_online_vae(config, run, spec.online_vae, ONLINE_VAE_STEPS)
+        except (ValueError, FileNotFoundError) as exc:
+            raise RuntimeError(str(exc)) from None
+        run.create(config, ["python", "train.py", "study", "--config", str(self.config_path)])
+
     def _evaluate(self, spec: RunSpec, run_dir: Path, log: Path) -> None:
         """evaluate.py on the run's town and the unseen towns, into run_dir/eval.json."""
         nets = [arg for net in dict.fromkeys([spec.town, *self.study["eval_nets"]])
@@ -394,34 +284,6 @@ class Study:
         self._call([str(run_dir), *nets, "--episodes", str(self.study["eval_episodes"]),
                     "--seed", str(self.study["eval_seed"]), "--jobs", "1", "--out",
                     str(run_dir / "eval.json")], log, module="urbandrive.cli.evaluate")
-
-    def _train_args(self, spec: RunSpec, run_dir: Path) -> list[str]:
-        if (run_dir / "config.yml").is_file():
-            return ["agent", "--resume", str(run_dir)]
-        env_file = self._env_file(spec.agent)
-        args = ["agent", "--algo", spec.algo, "--obs", spec.obs, "--net", spec.town,
-                "--seed", str(spec.seed), "--episodes", str(self.study["episodes"]),
-                "--out", str(run_dir), "--config", str(env_file)]
-        if spec.obs == "latent":
-            args += ["--vae", str(self.vae_path())]
-        if spec.hyperparams:
-            args += ["--hyperparams", *spec.hyperparams]
-        if spec.profile != "sb3":
-            args += ["--profile", spec.profile]
-        if spec.online_vae:
-            args += ["--online-vae", spec.online_vae]
-        return args
-
-    def _archive(self, spec: RunSpec, run_dir: Path) -> None:
-        target = self.results / "raw" / spec.name
-        partial = target.with_name(target.name + ".partial")
-        shutil.rmtree(partial, ignore_errors=True)
-        partial.mkdir(parents=True)
-        for name in RAW_FILES:
-            if (run_dir / name).is_file():
-                shutil.copy2(run_dir / name, partial / name)
-        shutil.rmtree(target, ignore_errors=True)
-        partial.rename(target)  # eval.json appears in raw/ only with the rest
 
     def _call(self, args: list[str], log: Path, module: str = "urbandrive.cli.train",
               threads: int = 1) -> None:

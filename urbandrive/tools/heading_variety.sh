@@ -1,9 +1,9 @@
 #!/bin/bash
-# Does more heading variety in the frames lift the heading probe? (session 3)
+# Does more heading variety in the frames lift the heading probe? (run on 2026-12-14, version 0.1.0)
 # Frames with twice the collection driver's steering noise and drift rate, a VAE on
 # them, the probe. Ran with both pixel-baseline study runs sharing the CPU, so the VAE
 # got 15 epochs in its 1,500 s. Output: heading_variety.log, heading_variety_probe.json.
-# (The probe's third dataset there, data/frames_grid.npz, held frames of the session-2
+# (The probe's third dataset there, data/frames_grid.npz, held frames of an earlier
 # renderer at the time: that row is not comparable.)
 set -e
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1

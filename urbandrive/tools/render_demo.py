@@ -1,7 +1,7 @@
 """A contact sheet of what the renderer draws: front view and bird's-eye view at several
 spots of a town, with traffic.
 
-``python -m urbandrive.render_demo --net grid --out docs/img/grid.png``
+``python -m urbandrive.tools.render_demo --net grid --out docs/img/grid.png``
 
 Each tile is the env's own 64x64 camera frame (scaled up, pixels kept square), the
 same frame rendered at 256x256, and the bird's-eye view, after the scripted driver
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     from urbandrive.cli import run_cli, traffic_arg
 
     def run(args_list: list[str] | None) -> int:
-        parser = argparse.ArgumentParser(prog="python -m urbandrive.render_demo",
+        parser = argparse.ArgumentParser(prog="python -m urbandrive.tools.render_demo",
                                          description=__doc__,
                                          formatter_class=argparse.RawDescriptionHelpFormatter)
         parser.add_argument("--net", default="grid", help="bundled town name or net path")

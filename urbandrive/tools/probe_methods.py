@@ -1,8 +1,8 @@
-"""The probe's methodology, compared on one VAE and dataset: the session-2 probe (random
-80/20 frame split, ridge strength fixed at 1) against the current one (split by whole
+"""The probe's methodology, compared on one VAE and dataset: the first probe of 0.1.0
+(random 80/20 frame split, ridge strength fixed at 1) against the current one (split by whole
 400-frame episodes, strength by block cross-validation). Writes probe_methods.json:
 
-    python docs/vae/experiments/probe_methods.py models/vae_grid.pt data/frames_grid.npz
+    python -m urbandrive.tools.probe_methods models/vae_grid.pt data/frames_grid.npz
 """
 
 import json
@@ -16,11 +16,11 @@ from urbandrive.vae.model import FrozenEncoder, load_vae
 from urbandrive.vae.probe import (
     BLOCK,
     TARGETS,
-    _split,
     choose_alpha,
     fit_ridge,
     predict_ridge,
     r_squared,
+    split_by_episode,
 )
 
 
@@ -37,7 +37,8 @@ def main(vae: str, data: str) -> dict:
     targets = labels[:, [LABELS.index(t) for t in TARGETS]].astype(np.float64)
     on_road = labels[:, LABELS.index("on_junction")] == 0
     rows = []
-    for split_name, split in (("random frames", random_split), ("whole episodes", _split)):
+    splits = (("random frames", random_split), ("whole episodes", split_by_episode))
+    for split_name, split in splits:
         train, test = split(len(frames), 0)
         train, test = train[on_road[train]], test[on_road[test]]
         for strength in ("1 (fixed)", "cross-validated"):
@@ -53,5 +54,5 @@ def main(vae: str, data: str) -> dict:
 
 if __name__ == "__main__":
     result = main(sys.argv[1], sys.argv[2])
-    out = Path(__file__).with_name("probe_methods.json")
+    out = Path("docs/vae/experiments/probe_methods.json")
     out.write_text(json.dumps(result, indent=2))

@@ -1,7 +1,7 @@
 """Soak test: many steps and resets over every bundled town, with traffic, watching for
 drift and leaks.
 
-``python -m urbandrive.soak --steps 1000000 --out docs/soak/soak.json``
+``python -m urbandrive.tools.soak --steps 1000000 --out docs/soak/soak.json``
 
 The env cycles through the towns (a new env per town, the old one closed), with
 background traffic at the town's default density and the camera observation. Each
@@ -148,7 +148,7 @@ def verdict(samples: list[dict[str, Any]], warm_until: int) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m urbandrive.soak", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m urbandrive.tools.soak", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=1_000_000)
     parser.add_argument("--every", type=int, default=10_000, help="steps between samples")

@@ -20,6 +20,7 @@ import yaml
 
 from urbandrive.agents.curves import T_95
 from urbandrive.io import atomic_write_text
+from urbandrive.study.spec import run_specs
 
 PAPER_MULTIPLES = {("ddpg", "latent"): 2.15, ("ppo", "latent"): 2.15, ("sac", "latent"): 4.92}
 FIRST_DRIVE = 300.0  # [m] "learning speed": first episode that drives this far along the
@@ -175,8 +176,6 @@ def markdown_table(rows: list[dict[str, Any]], eval_episodes: int = 20) -> str:
 def write_report(results: Path, study: dict[str, Any]) -> str:
     """Compute everything from ``results/raw`` and write the report files; returns the
     markdown table."""
-    from urbandrive.study import run_specs
-
     specs = {spec.name: spec for spec in run_specs(study)}
     raw = Path(results) / "raw"
     per_run = {path.name: run_metrics(path) for path in sorted(raw.glob("*"))

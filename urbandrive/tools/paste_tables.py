@@ -1,11 +1,12 @@
-"""Paste the study reports' tables into the README, between markers that name them:
+"""Paste the study reports' tables into README.md and docs/*.md, between markers that
+name them:
 
     <!-- study-table: docs/results/paper/table.md -->
     ...replaced by that file's content...
     <!-- /study-table -->
 
 Run from the repo root after ``train.py study --report``:
-``python docs/results/paste_tables.py``.
+``python -m urbandrive.tools.paste_tables``.
 """
 
 import re
@@ -23,12 +24,17 @@ def paste(text: str) -> str:
 
 
 def main() -> None:
-    readme = Path("README.md")
-    text = readme.read_text()
-    if not MARKED.search(text):
-        raise SystemExit("README.md has no <!-- study-table: PATH --> markers")
-    readme.write_text(paste(text))
-    print(f"pasted {len(MARKED.findall(text))} tables")
+    pages = [Path("README.md"), *sorted(Path("docs").glob("*.md"))]
+    pasted = 0
+    for page in pages:
+        text = page.read_text()
+        found = MARKED.findall(text)
+        if found:
+            page.write_text(paste(text))
+            pasted += len(found)
+    if not pasted:
+        raise SystemExit("no <!-- study-table: PATH --> markers in README.md or docs/*.md")
+    print(f"pasted {pasted} tables")
 
 
 if __name__ == "__main__":

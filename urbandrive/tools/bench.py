@@ -1,6 +1,6 @@
 """Benchmark: env steps/s per observation type and town, with a cost breakdown.
 
-``python -m urbandrive.bench [--steps 5000] [--out docs/bench/bench.json]``
+``python -m urbandrive.tools.bench [--steps 5000] [--out docs/bench/bench.json]``
 
 Single process (torch may use both cores for the latent encoder). Actions come from
 the noise-free scripted driver, whose own cost is excluded; only ``env.step`` is
@@ -297,7 +297,7 @@ def markdown_table(rows: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m urbandrive.bench", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m urbandrive.tools.bench", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--net", action="append", help="towns (default: all bundled)")

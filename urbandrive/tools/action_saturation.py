@@ -1,6 +1,6 @@
 """How saturated are the trained agents' steering actions?
 
-    python docs/results/paper/experiments/action_saturation.py [--out action_saturation.json]
+    python -m urbandrive.tools.action_saturation [--out FILE.json]
 
 Loads every trained study run found in ``runs/study_paper/`` (its ``final.zip``; the
 run directories are not committed), drives 3 episodes of at most 60 steps on its
@@ -68,7 +68,7 @@ def steering(run_path: Path, episodes: int = 3, steps: int = 60) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", default=str(Path(__file__).with_suffix(".json")))
+    parser.add_argument("--out", default="docs/results/paper/experiments/action_saturation.json")
     args = parser.parse_args()
     rows = [steering(path) for path in sorted(RUNS.glob("*"))
             if (path / "final.zip").is_file()]
