@@ -251,3 +251,31 @@ def test_infraction_weight_sets_the_terminal_reward(make_env):
                                                                         "s": 10.0}})
     assert terminated and info["reason"] == "off_road" and reward == -20.0
     assert info["rewards"] == {"progress": 0.0, "live": 0.0, "infraction": 1.0, "red_light": 0.0}
+
+
+def test_config_and_keywords_merge_deeply(make_env):
+    env = make_env(config={"observation": {"camera": {"width": 96}}}, observation="camera",
+                   reward={"v_target": 6.0})
+    assert env.config["observation"]["camera"]["width"] == 96
+    assert env.observation_space.shape == (64, 96, 3)
+    assert env.config["reward"]["v_target"] == 6.0
+
+
+def test_public_api_for_drivers_and_tools(make_env):
+    camera = make_env()
+    camera.reset(seed=0)
+    assert camera.vehicle_model.wheelbase == camera.config["ego"]["wheelbase"]
+    obs, *_ = camera.step(np.array([0.0, 0.5], np.float32))
+    assert camera.observation_type.last_frame is obs
+    assert camera.observation_type.sense_range() == camera.config["observation"]["camera"][
+        "fade_end"] + 10.0
+    seconds = camera.time_parts()
+    assert set(seconds) == {"sumo", "checks", "observe"} and not any(seconds.values())
+    for _ in range(5):
+        camera.step(np.array([0.0, 0.5], np.float32))
+    assert all(value > 0 for value in seconds.values())
+    kinematics = make_env(observation="kinematics")
+    kinematics.reset(seed=0)
+    kinematics.step(np.array([0.0, 0.5], np.float32))
+    assert kinematics.observation_type.last_frame is None
+    assert kinematics.observation_type.sense_range() == 0.0

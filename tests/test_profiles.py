@@ -117,3 +117,19 @@ def test_learning_rates_written_as_everyone_writes_them_reach_sb3_as_floats():
     params = load_hyperparams("sac", "latent", ["learning_rate=1e-3", "tau=3e-4"])
     assert params["learning_rate"] == 1e-3 and isinstance(params["learning_rate"], float)
     assert sb3_kwargs(params, 2)["tau"] == pytest.approx(3e-4)
+
+
+def test_a_study_agent_takes_a_profile(tmp_path):
+    import yaml
+
+    from urbandrive.study.spec import load_study, run_specs
+
+    config = {"agents": {"a": {"algo": "ddpg", "obs": "latent", "profile": "sb2"}},
+              "runs": [{"towns": ["grid"], "agents": ["a"], "seeds": [0]}]}
+    path = tmp_path / "s.yml"
+    path.write_text(yaml.safe_dump(config))
+    assert [s.profile for s in run_specs(load_study(path))] == ["sb2"]
+    config["agents"]["a"]["profile"] = "sb1"
+    path.write_text(yaml.safe_dump(config))
+    with pytest.raises(ConfigError, match="agent 'a': unknown hyperparameter profile 'sb1'"):
+        load_study(path)

@@ -204,7 +204,7 @@ def test_red_light_can_end_the_episode(tls_net):
 
 def test_cli_traffic_flags(tmp_path, capsys):
     from urbandrive.cli.evaluate import main as evaluate_main
-    from urbandrive.cli.train import build_parser
+    from urbandrive.cli.train import agent_parser
 
     out = tmp_path / "eval.json"
     assert evaluate_main(["--driver", "scripted", "--net", "grid", "--episodes", "1",
@@ -213,10 +213,10 @@ def test_cli_traffic_flags(tmp_path, capsys):
 
     summary = json.loads(out.read_text())["scripted"]["grid"]["summary"]
     assert "red_light" in summary["infraction_counts"]
-    args = build_parser().parse_args(["agent", "--traffic", "auto"])
+    args = agent_parser().parse_args(["--traffic", "auto"])
     assert args.traffic == "auto"
     with pytest.raises(SystemExit):
-        build_parser().parse_args(["agent", "--traffic", "-2"])
+        agent_parser().parse_args(["--traffic", "-2"])
     capsys.readouterr()
 
 

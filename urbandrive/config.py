@@ -1,6 +1,8 @@
 """Configuration: defaults plus validated nested overrides.
 
-Every env setting lives in one nested dict, :data:`DEFAULT_CONFIG`. Users pass
+Every env setting is declared once in :data:`SCHEMA`: its default, its unit (in the
+comment) and its check, on one line; :data:`DEFAULT_CONFIG` is the nested dict of the
+defaults. Adding a key is one edit. Users pass
 overrides as keyword arguments (``gymnasium.make(id, net=..., observation={...})``)
 or as a YAML file; :func:`overlay` deep-merges them and rejects unknown keys
 with a message that names the key and suggests the closest valid one.
@@ -11,112 +13,191 @@ from __future__ import annotations
 import copy
 import difflib
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-DEFAULT_CONFIG: dict[str, Any] = {
-    # A bundled town name (see sumo_nets/README.md) or a path to any .net.xml[.gz].
-    "net": "grid",
-    "sim": {
-        "step_length": 0.1,  # [s]
-        "collision_check": True,  # SUMO's own collision detection on lanes (the env also
-        #                           tests footprints, which covers junctions)
-        "time_to_teleport": 60.0,  # [s] SUMO teleports a vehicle stuck this long (it breaks
-        #                            gridlocks of background traffic); -1 disables it
-    },
-    "traffic": {
-        "vehicles": 0,  # background SUMO vehicles on random trips; "auto" = density x km
-        "density": 5.0,  # [vehicles / km of drivable lane], used when vehicles is "auto"
-    },
-    "ego": {
-        "vtype": {  # written into a SUMO vType; the env reads the limits back from SUMO
-            "vclass": "passenger",
-            "length": 4.5,  # [m]
-            "width": 1.8,  # [m]
-            "height": 1.5,  # [m]
-            "accel": 2.6,  # [m/s^2]
-            "decel": 4.5,  # [m/s^2]
-            "max_speed": 13.89,  # [m/s] 50 km/h
-        },
-        "wheelbase": 2.7,  # [m]
-        "max_steer_deg": 35.0,  # [deg] front wheel angle at |steer| = 1
-        "allow_reverse": False,
-        "max_reverse_speed": 2.0,  # [m/s], used only with allow_reverse
-        "initial_speed": 0.0,  # [m/s] speed at spawn
-    },
-    "spawn": {
-        "junction_margin": 8.0,  # [m] keep spawns this far from both lane ends
-    },
-    "observation": {
-        "type": "camera",  # camera | birdseye | kinematics | latent
-        "vae": None,  # latent only: path of a VAE checkpoint from 'train.py vae'
-        "latent_extras": [],  # latent only: append any of "speed" [m/s], "speed_fraction"
-        #                       (of the top speed), "action" (see LatentObservation)
-        "camera": {
-            "width": 64,  # [px]
-            "height": 64,  # [px]
-            "hfov_deg": 90.0,  # [deg] horizontal field of view
-            "mount_height": 1.6,  # [m] above the ground
-            "pitch_deg": 12.0,  # [deg] downwards
-            "offset_x": 0.5,  # [m] forward of the vehicle centre
-            "offset_y": 0.0,  # [m] left of the vehicle centre
-            "supersample": 2,  # render at this multiple of the size, then average down
-            "fade_start": 25.0,  # [m] ground starts fading into haze here
-            "fade_end": 70.0,  # [m] ground is fully haze from here on
-        },
-        "randomize": {  # camera domain randomisation, drawn per episode from np_random
-            "enabled": False,
-            "tint": 0.08,  # per-channel gain within 1 +- tint
-            "brightness": 0.08,  # offset within +- brightness x 255
-            "contrast": 0.15,  # contrast within 1 +- contrast
-            "noise_std": 3.0,  # [levels of 255] Gaussian sensor noise, every frame
-            "pitch_jitter_deg": 1.0,  # [deg]
-            "height_jitter": 0.05,  # [m]
-        },
-        "birdseye": {
-            "width": 64,  # [px]
-            "height": 64,  # [px]
-            "m_per_px": 0.5,  # [m/px]
-            "ego_row_frac": 0.75,  # ego centre row as a fraction of the height (heading up)
-        },
-    },
-    "render": {
-        "px_per_m": 6.0,  # [px/m] resolution of the town raster
-        "cv2_threads": 1,  # OpenCV threads for this process (its thread pool costs more
-        #                    than it saves on 64x64 frames); 0 leaves OpenCV's setting
-    },
-    "reward": {
-        "v_target": 8.33,  # [m/s] 30 km/h; no progress reward above it
-        "weights": {  # named terms of _rewards(); reward = sum(weight * term)
-            "progress": 1.0,  # term: metres driven along the lane this step at <= v_target
-            "live": -0.1,  # term: 1 while crawling slower than stuck_speed
-            "infraction": 0.0,  # term: 1 on the step an infraction ends the episode; the
-            #                     paper's reward is 0 there (the other terms are dropped)
-            "red_light": 0.0,  # term: 1 on the step the ego enters a junction on red
-        },
-    },
-    "termination": {
-        "max_episode_steps": 1000,  # truncation; 1000 steps = 100 s at 0.1 s
-        "stuck_speed": 0.28,  # [m/s] 1 km/h
-        "stuck_timeout": 5.0,  # [s] crawling for this long ends the episode
-        "wrong_way_grace": 1.0,  # [s] tolerated driving against the lane
-        "offroad_margin": 0.25,  # [m] footprint may overhang the drivable area by this much
-        "terminate_on": ["off_road", "wrong_way", "collision", "stuck"],  # red_light too
-    },
-    "success": {  # an episode succeeds when it reaches max_episode_steps with no ending
-        #           infraction and the ego has been on this much distinct road
-        "min_road_covered": 100.0,  # [m] info["road_covered"]; circling at full lock on a
-        #                             wide road covers ~30 m however far it drives
-    },
-}
+
+class Setting:
+    """One config key: its default and the check its value must pass (None: any value).
+    The unit goes in the comment on the key's line."""
+
+    __slots__ = ("default", "check")
+
+    def __init__(self, default: Any, check: Callable[[str, Any], None] | None = None) -> None:
+        self.default, self.check = default, check
+
+
+def _number(where: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"config key '{where}' must be a number, got {value!r}")
+    if value != value or value in (float("inf"), float("-inf")):
+        raise ConfigError(f"config key '{where}' must be finite, got {value!r}")
+    return float(value)
+
+
+def positive(where: str, value: Any) -> None:
+    if _number(where, value) <= 0:
+        raise ConfigError(f"config key '{where}' must be > 0, got {value!r}")
+
+
+def in_range(low: float, high: float) -> Callable[[str, Any], None]:
+    def check(where: str, value: Any) -> None:
+        if not low <= _number(where, value) <= high:
+            raise ConfigError(f"config key '{where}' must be in [{low}, {high}], got {value!r}")
+    return check
+
+
+def whole(low: int, high: int) -> Callable[[str, Any], None]:
+    def check(where: str, value: Any) -> None:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"config key '{where}' must be an integer, got {value!r}")
+        in_range(low, high)(where, value)
+    return check
+
+
+def subset_of(valid: tuple[str, ...], what: str) -> Callable[[str, Any], None]:
+    def check(where: str, value: Any) -> None:
+        unknown = set(value) - set(valid)
+        if unknown:
+            raise ConfigError(f"{where} has unknown {what} {sorted(unknown)}; valid:"
+                              f" {', '.join(map(repr, valid))}")
+    return check
+
+
+def vehicle_count(where: str, value: Any) -> None:
+    if value != "auto" and (isinstance(value, bool) or not isinstance(value, int)
+                            or not 0 <= value <= 100_000):
+        raise ConfigError(f"config key '{where}' must be a whole number in [0, 100000] or"
+                          f" 'auto', got {value!r}")
+
 
 LATENT_EXTRAS = ("speed", "speed_fraction", "action")  # what a latent observation can append
 INFRACTIONS = ("off_road", "wrong_way", "collision", "stuck", "red_light", "sim_error")
 # red_light is counted (info["red_lights"], eval metrics) and ends an episode only when
 # listed in termination.terminate_on; sim_error (SUMO lost the ego) always ends it.
+PIXELS = whole(8, 2048)  # [px] a view's width or height
+
+SCHEMA: dict[str, Any] = {
+    # A bundled town name (see urbandrive/sumo_nets/README.md) or a path to any .net.xml[.gz].
+    "net": Setting("grid"),
+    "sim": {
+        "step_length": Setting(0.1, positive),  # [s]
+        "collision_check": Setting(True),  # SUMO's own collision detection on lanes (the env
+        #                                    also tests footprints, which covers junctions)
+        "time_to_teleport": Setting(60.0),  # [s] SUMO teleports a vehicle stuck this long (it
+        #                                     breaks gridlocks of background traffic); -1: never
+    },
+    "traffic": {
+        "vehicles": Setting(0, vehicle_count),  # background SUMO vehicles on random trips;
+        #                                         "auto" = density x km
+        "density": Setting(5.0, in_range(0.0, 1000.0)),  # [vehicles / km of drivable lane],
+        #                                                  used when vehicles is "auto"
+    },
+    "ego": {
+        "vtype": {  # written into a SUMO vType; the env reads the limits back from SUMO
+            "vclass": Setting("passenger"),
+            "length": Setting(4.5, positive),  # [m]
+            "width": Setting(1.8, positive),  # [m]
+            "height": Setting(1.5, positive),  # [m]
+            "accel": Setting(2.6, positive),  # [m/s^2]
+            "decel": Setting(4.5, positive),  # [m/s^2]
+            "max_speed": Setting(13.89, positive),  # [m/s] 50 km/h
+        },
+        "wheelbase": Setting(2.7, positive),  # [m]
+        "max_steer_deg": Setting(35.0, in_range(1.0, 80.0)),  # [deg] front wheel at |steer| 1
+        "allow_reverse": Setting(False),
+        "max_reverse_speed": Setting(2.0),  # [m/s], used only with allow_reverse
+        "initial_speed": Setting(0.0),  # [m/s] speed at spawn
+    },
+    "spawn": {
+        "junction_margin": Setting(8.0),  # [m] keep spawns this far from both lane ends
+    },
+    "observation": {
+        "type": Setting("camera"),  # camera | birdseye | kinematics | latent
+        "vae": Setting(None),  # latent only: path of a VAE checkpoint from 'train.py vae'
+        "latent_extras": Setting([], subset_of(LATENT_EXTRAS, "entries")),  # latent only:
+        #   append any of "speed" [m/s], "speed_fraction" (of the top speed), "action"
+        "camera": {
+            "width": Setting(64, PIXELS),  # [px]
+            "height": Setting(64, PIXELS),  # [px]
+            "hfov_deg": Setting(90.0, in_range(10.0, 170.0)),  # [deg] horizontal field of view
+            "mount_height": Setting(1.6, positive),  # [m] above the ground
+            "pitch_deg": Setting(12.0, in_range(-30.0, 80.0)),  # [deg] downwards
+            "offset_x": Setting(0.5),  # [m] forward of the vehicle centre
+            "offset_y": Setting(0.0),  # [m] left of the vehicle centre
+            "supersample": Setting(2, whole(1, 8)),  # render at this multiple, average down
+            "fade_start": Setting(25.0),  # [m] ground starts fading into haze here
+            "fade_end": Setting(70.0),  # [m] ground is fully haze from here on
+        },
+        "randomize": {  # camera domain randomisation, drawn per episode from np_random
+            "enabled": Setting(False),
+            "tint": Setting(0.08),  # per-channel gain within 1 +- tint
+            "brightness": Setting(0.08),  # offset within +- brightness x 255
+            "contrast": Setting(0.15),  # contrast within 1 +- contrast
+            "noise_std": Setting(3.0),  # [levels of 255] Gaussian sensor noise, every frame
+            "pitch_jitter_deg": Setting(1.0),  # [deg]
+            "height_jitter": Setting(0.05),  # [m]
+        },
+        "birdseye": {
+            "width": Setting(64, PIXELS),  # [px]
+            "height": Setting(64, PIXELS),  # [px]
+            "m_per_px": Setting(0.5, positive),  # [m/px]
+            "ego_row_frac": Setting(0.75),  # ego centre row as a fraction of the height
+        },
+    },
+    "render": {
+        "px_per_m": Setting(6.0, in_range(0.5, 50.0)),  # [px/m] resolution of the town raster
+        "cv2_threads": Setting(1, whole(0, 256)),  # OpenCV threads for this process (its
+        #   thread pool costs more than it saves on 64x64 frames); 0 leaves OpenCV's setting
+    },
+    "reward": {
+        "v_target": Setting(8.33, positive),  # [m/s] 30 km/h; no progress reward above it
+        "weights": {  # named terms of _rewards(); reward = sum(weight * term)
+            "progress": Setting(1.0),  # term: metres along the lane this step at <= v_target
+            "live": Setting(-0.1),  # term: 1 while crawling slower than stuck_speed
+            "infraction": Setting(0.0),  # term: 1 on the step an infraction ends the
+            #                              episode; the paper's reward is 0 there
+            "red_light": Setting(0.0),  # term: 1 on the step the ego enters a junction on red
+        },
+    },
+    "termination": {
+        "max_episode_steps": Setting(1000, whole(1, 10**9)),  # 1000 steps = 100 s at 0.1 s
+        "stuck_speed": Setting(0.28),  # [m/s] 1 km/h
+        "stuck_timeout": Setting(5.0),  # [s] crawling for this long ends the episode
+        "wrong_way_grace": Setting(1.0),  # [s] tolerated driving against the lane
+        "offroad_margin": Setting(0.25),  # [m] footprint may overhang the drivable area
+        "terminate_on": Setting(["off_road", "wrong_way", "collision", "stuck"],
+                                subset_of(INFRACTIONS, "infractions")),  # red_light too
+    },
+    "success": {  # an episode succeeds when it reaches max_episode_steps with no ending
+        #           infraction and the ego has been on this much distinct road
+        "min_road_covered": Setting(100.0, in_range(0.0, 1e7)),  # [m] info["road_covered"];
+        #   circling at full lock on a wide road covers ~30 m however far it drives
+    },
+}
+
+
+def _defaults(schema: dict[str, Any]) -> dict[str, Any]:
+    return {key: _defaults(value) if isinstance(value, dict) else value.default
+            for key, value in schema.items()}
+
+
+def _checks(schema: dict[str, Any], path: str = "") -> list[tuple[str, Callable]]:
+    found = []
+    for key, value in schema.items():
+        if isinstance(value, dict):
+            found += _checks(value, f"{path}{key}.")
+        elif value.check is not None:
+            found.append((f"{path}{key}", value.check))
+    return found
+
+
+DEFAULT_CONFIG: dict[str, Any] = _defaults(SCHEMA)  # every env setting, with its default
+CHECKS = _checks(SCHEMA)  # (dotted key, check) for validate_config
+
 
 
 class ConfigError(ValueError):
@@ -229,39 +310,10 @@ def load_yaml_config(path: str | Path) -> dict[str, Any]:
 
 
 def validate_config(config: Mapping[str, Any]) -> None:
-    """Check the values that would otherwise fail deep inside SUMO or the renderer."""
-    _positive(config, "sim.step_length")
-    for key in ("length", "width", "height", "accel", "decel", "max_speed"):
-        _positive(config, f"ego.vtype.{key}")
-    _positive(config, "ego.wheelbase")
-    _in_range(config, "ego.max_steer_deg", 1.0, 80.0)
-    for name in ("camera", "birdseye"):
-        _int_in_range(config, f"observation.{name}.width", 8, 2048)
-        _int_in_range(config, f"observation.{name}.height", 8, 2048)
-    _in_range(config, "observation.camera.hfov_deg", 10.0, 170.0)
-    _in_range(config, "observation.camera.pitch_deg", -30.0, 80.0)
-    _positive(config, "observation.camera.mount_height")
-    _int_in_range(config, "observation.camera.supersample", 1, 8)
-    _positive(config, "observation.birdseye.m_per_px")
-    _in_range(config, "render.px_per_m", 0.5, 50.0)
-    _int_in_range(config, "render.cv2_threads", 0, 256)
-    _positive(config, "reward.v_target")
-    _int_in_range(config, "termination.max_episode_steps", 1, 10**9)
-    _in_range(config, "success.min_road_covered", 0.0, 1e7)
-    vehicles = config["traffic"]["vehicles"]
-    if vehicles != "auto" and (isinstance(vehicles, bool) or not isinstance(vehicles, int)
-                               or not 0 <= vehicles <= 100_000):
-        raise ConfigError(f"config key 'traffic.vehicles' must be a whole number in"
-                          f" [0, 100000] or 'auto', got {vehicles!r}")
-    _in_range(config, "traffic.density", 0.0, 1000.0)
-    extras = set(config["observation"]["latent_extras"]) - set(LATENT_EXTRAS)
-    if extras:
-        raise ConfigError(f"observation.latent_extras has unknown entries {sorted(extras)};"
-                          f" valid: {', '.join(map(repr, LATENT_EXTRAS))}")
-    unknown = set(config["termination"]["terminate_on"]) - set(INFRACTIONS)
-    if unknown:
-        raise ConfigError(f"termination.terminate_on has unknown infractions {sorted(unknown)};"
-                          f" valid: {list(INFRACTIONS)}")
+    """Check every value that has a check in :data:`SCHEMA` (those that would otherwise
+    fail deep inside SUMO or the renderer)."""
+    for dotted, check in CHECKS:
+        check(dotted, get_path(config, dotted))
 
 
 def get_path(config: Mapping[str, Any], dotted: str) -> Any:
@@ -270,30 +322,3 @@ def get_path(config: Mapping[str, Any], dotted: str) -> Any:
     for part in dotted.split("."):
         value = value[part]
     return value
-
-
-def _number(config: Mapping[str, Any], dotted: str) -> float:
-    value = get_path(config, dotted)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"config key '{dotted}' must be a number, got {value!r}")
-    if value != value or value in (float("inf"), float("-inf")):
-        raise ConfigError(f"config key '{dotted}' must be finite, got {value!r}")
-    return float(value)
-
-
-def _positive(config: Mapping[str, Any], dotted: str) -> None:
-    if _number(config, dotted) <= 0:
-        raise ConfigError(f"config key '{dotted}' must be > 0, got {get_path(config, dotted)!r}")
-
-
-def _in_range(config: Mapping[str, Any], dotted: str, low: float, high: float) -> None:
-    value = _number(config, dotted)
-    if not low <= value <= high:
-        raise ConfigError(f"config key '{dotted}' must be in [{low}, {high}], got {value!r}")
-
-
-def _int_in_range(config: Mapping[str, Any], dotted: str, low: int, high: int) -> None:
-    value = get_path(config, dotted)
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ConfigError(f"config key '{dotted}' must be an integer, got {value!r}")
-    _in_range(config, dotted, low, high)

@@ -145,7 +145,7 @@ class ScriptedDriver:
     def act(self) -> np.ndarray:
         """The action [steer, throttle] for the env's current state."""
         env = self.env
-        ego, model = env.ego, env._model
+        ego, model = env.ego, env.vehicle_model
         half_base = 0.5 * model.wheelbase  # pure pursuit steers about the rear axle
         position = np.array([ego.x - half_base * math.cos(ego.yaw),
                              ego.y - half_base * math.sin(ego.yaw)])
@@ -205,7 +205,7 @@ class ScriptedDriver:
             distance = np.hypot(a[:, 0] + t * seg[:, 0] - x, a[:, 1] + t * seg[:, 1] - y)
             i = int(np.argmin(distance))
             along = (self._cum[start + i] + t[i] * math.sqrt(seg_len2[i]) - self._s
-                     - 0.5 * env._model.wheelbase)  # from the ego's centre, not rear axle
+                     - 0.5 * env.vehicle_model.wheelbase)  # from the ego's centre, not rear axle
             if distance[i] < PATH_HALF_WIDTH and along > 0:
                 best = min(best, along - 0.5 * (env.limits.length + length))
         if best == math.inf:

@@ -12,7 +12,6 @@ the result.
 
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
 import subprocess
@@ -150,27 +149,48 @@ def main(argv: list[str] | None = None) -> int:
     return run_cli(_main, argv)
 
 
+PROG = "python -m urbandrive.nets"
+
+
 def _main(argv: list[str] | None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m urbandrive.nets", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    commands = parser.add_subparsers(dest="command", required=True)
-    check = commands.add_parser("check", help="report on a .net.xml[.gz] (exit 2: unusable)")
-    check.add_argument("net", help="a .net.xml / .net.xml.gz path or a bundled town name")
-    check.add_argument("--vclass", default="passenger", help="the ego's SUMO vClass")
-    check.add_argument("--json", action="store_true", help="print the report as JSON")
-    osm = commands.add_parser("import-osm", help="convert an OSM file with netconvert")
-    osm.add_argument("osm", type=Path, help="an .osm file (e.g. exported from openstreetmap.org)")
-    osm.add_argument("--out", type=Path, required=True, help="the .net.xml to write")
-    osm.add_argument("netconvert_options", nargs="*",
-                     help="extra netconvert options after '--'")
+    from urbandrive.cli import Subcommand, dispatch
+
+    commands = {
+        "check": Subcommand("report on a .net.xml[.gz] (exit 2: unusable)", check_main),
+        "import-osm": Subcommand("convert an OSM file with netconvert, then check it",
+                                 import_osm_main),
+    }
+    return dispatch(PROG, commands, argv, description=__doc__)
+
+
+def check_main(argv: list[str]) -> int:
+    from urbandrive.cli import Parser
+
+    parser = Parser(prog=f"{PROG} check", description="report on a .net.xml[.gz]")
+    parser.add_argument("net", help="a .net.xml / .net.xml.gz path or a bundled town name")
+    parser.add_argument("--vclass", default="passenger", help="the ego's SUMO vClass")
+    parser.add_argument("--json", action="store_true", help="print the report as JSON")
     args = parser.parse_args(argv)
-    if args.command == "import-osm":
-        import_osm(args.osm, args.out, args.netconvert_options)
-        print(f"wrote {args.out}")
-        net = args.out
-        vclass, as_json = "passenger", False
-    else:
-        net, vclass, as_json = args.net, args.vclass, args.json
+    return _print_report(args.net, args.vclass, args.json)
+
+
+def import_osm_main(argv: list[str]) -> int:
+    from urbandrive.cli import Parser
+
+    parser = Parser(prog=f"{PROG} import-osm", description="convert an OSM file with"
+                    " netconvert")
+    parser.add_argument("osm", type=Path,
+                        help="an .osm file (e.g. exported from openstreetmap.org)")
+    parser.add_argument("--out", type=Path, required=True, help="the .net.xml to write")
+    parser.add_argument("netconvert_options", nargs="*",
+                        help="extra netconvert options after '--'")
+    args = parser.parse_args(argv)
+    import_osm(args.osm, args.out, args.netconvert_options)
+    print(f"wrote {args.out}")
+    return _print_report(args.out, "passenger", False)
+
+
+def _print_report(net: str | Path, vclass: str, as_json: bool) -> int:
     report = net_report(load_network(net, vclass))
     print(json.dumps(report, indent=2) if as_json else format_report(report))
     return 0

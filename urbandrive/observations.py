@@ -22,6 +22,7 @@ if TYPE_CHECKING:
     from urbandrive.envs.lane_follow import LaneFollowEnv
 
 CURVATURE_LOOKAHEAD = 10.0  # [m] window for the kinematics curvature estimate
+SENSE_MARGIN = 10.0  # [m] vehicles this far beyond a view's reach are reported too
 LATENT_BOUND = 1000.0  # latent means are O(1); the box is finite so checkers accept it
 
 
@@ -40,8 +41,15 @@ class ObservationType:
     def observe(self) -> np.ndarray:
         raise NotImplementedError
 
+    last_frame: np.ndarray | None = None  # the camera frame behind the last observation
+
     def reset(self) -> None:
         """Called at every env reset, before the first ``observe``."""
+
+    def sense_range(self) -> float:
+        """[m] How far away other vehicles must be reported for this observation to show
+        them (0: it shows none)."""
+        return 0.0
 
 
 class CameraObservation(ObservationType):
@@ -62,12 +70,16 @@ class CameraObservation(ObservationType):
         spec = self.camera.spec
         return spaces.Box(0, 255, (spec.height, spec.width, 3), np.uint8)
 
+    def sense_range(self) -> float:
+        return self.spec.fade_end + SENSE_MARGIN  # nothing is drawn beyond the haze
+
     def observe(self) -> np.ndarray:
         env = self.env
         ego = env.ego
         frame = self.camera.render(ego.x, ego.y, ego.yaw, (env.nearby_ids, env.nearby))
         if self.randomizer.enabled:
-            return self.randomizer.apply(frame, env.np_random)
+            frame = self.randomizer.apply(frame, env.np_random)
+        self.last_frame = frame
         return frame
 
 
@@ -85,6 +97,10 @@ class BirdseyeObservation(ObservationType):
     def space(self) -> spaces.Box:
         width, height = self.view.size
         return spaces.Box(0, 255, (height, width, 3), np.uint8)
+
+    def sense_range(self) -> float:
+        view = self.config["birdseye"]
+        return math.hypot(view["width"], view["height"]) * view["m_per_px"] + SENSE_MARGIN
 
     def observe(self) -> np.ndarray:
         env = self.env
@@ -138,7 +154,6 @@ class LatentObservation(CameraObservation):
         check_camera(meta, config["camera"], config["vae"])
         self.encoder = FrozenEncoder(model)
         self.extras = list(config["latent_extras"])
-        self.last_frame: np.ndarray | None = None  # the frame behind the last latent
 
     def set_encoder(self, encoder) -> None:
         """Swap the encoder (the online-VAE ablation retrains it between episodes)."""
@@ -152,8 +167,7 @@ class LatentObservation(CameraObservation):
         return spaces.Box(-LATENT_BOUND, LATENT_BOUND, (size,), np.float32)
 
     def observe(self) -> np.ndarray:
-        self.last_frame = super().observe()
-        latent = np.clip(self.encoder(self.last_frame), -LATENT_BOUND, LATENT_BOUND)
+        latent = np.clip(self.encoder(super().observe()), -LATENT_BOUND, LATENT_BOUND)
         if not self.extras:
             return latent
         parts = [latent]

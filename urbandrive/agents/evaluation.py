@@ -16,6 +16,7 @@ import numpy as np
 
 from urbandrive.agents.factory import check_algo, sb3_kwargs
 from urbandrive.agents.run import RunDir
+from urbandrive.config import overlay
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.io import default_file_mode
@@ -91,10 +92,10 @@ def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int
     ``net`` and ``traffic`` (vehicles, or "auto") replace the run's own settings."""
     run = RunDir(run_path)
     config = run.load_config()
-    env_config = {**config["env"], **({"net": net} if net else {})}
-    if traffic is not None:
-        env_config["traffic"] = {**env_config.get("traffic", {}), "vehicles": traffic}
-    env = LaneFollowEnv(**env_config, render_mode="rgb_array" if video else None)
+    env_config = overlay(config["env"], {"net": net} if net else {},
+                         {"traffic": {"vehicles": traffic}} if traffic is not None else {},
+                         strict=False)
+    env = LaneFollowEnv(env_config, render_mode="rgb_array" if video else None)
     try:
         model, config = load_agent(run, env, trust)
     except BaseException:
@@ -115,12 +116,10 @@ def evaluate_scripted(net: str, episodes: int, seed: int, overrides: dict | None
                       video: str | Path | None = None,
                       traffic: int | str | None = None) -> list[EpisodeRecord]:
     """Episodes of the noise-free scripted driver."""
-    overrides = dict(overrides or {})
-    if traffic is not None:
-        overrides["traffic"] = {**overrides.get("traffic", {}), "vehicles": traffic}
-    observation = {**overrides.get("observation", {}), "type": "kinematics"}
-    env = LaneFollowEnv(**{**overrides, "net": net, "observation": observation},
-                        render_mode="rgb_array" if video else None)
+    config = overlay(overrides or {}, {"net": net, "observation": {"type": "kinematics"}},
+                     {"traffic": {"vehicles": traffic}} if traffic is not None else {},
+                     strict=False)
+    env = LaneFollowEnv(config, render_mode="rgb_array" if video else None)
     driver = ScriptedDriver(env)
 
     def policy(_obs):

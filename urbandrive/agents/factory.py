@@ -70,6 +70,7 @@ def load_hyperparams(algo: str, obs_mode: str, overrides: list[str] | None = Non
                      strict=False)
     given = parse_key_values(overrides or [], "--hyperparams")
     _check_keys(algo, given, "--hyperparams")
+    _check_numbers(given, "--hyperparams")
     params.update(given)
     return params
 
@@ -79,6 +80,19 @@ def profile_layer(algo: str, profile: str) -> dict[str, Any]:
     layer = profile_table(profile).get(algo) or {}
     _check_keys(algo, layer, f"profile '{profile}'")
     return layer
+
+
+NUMBERS = ("learning_rate", "actor_learning_rate", "gamma", "tau", "buffer_size", "batch_size",
+           "learning_starts", "gradient_steps", "n_steps", "n_epochs", "gae_lambda",
+           "clip_range", "vf_coef", "max_grad_norm", "target_update_interval")
+
+
+def _check_numbers(params: dict[str, Any], source: str) -> None:
+    """Refuse, by name, a value that must be a number and is not (``lr=abc``)."""
+    for key in NUMBERS:
+        value = params.get(key)
+        if key in params and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise ConfigError(f"{source}: {key} must be a number, got {value!r}")
 
 
 def _check_keys(algo: str, params: dict[str, Any], source: str) -> None:
@@ -106,8 +120,9 @@ def build_model(algo: str, params: dict[str, Any], env: VecEnv, seed: int,
     kwargs = sb3_kwargs(params, env.action_space.shape[0])
     try:
         return cls(env=env, seed=seed, tensorboard_log=tensorboard_log, verbose=0, **kwargs)
-    except TypeError as exc:
-        raise ValueError(f"bad hyperparameter for {algo}: {exc}") from None
+    except (TypeError, AssertionError, ValueError) as exc:  # SB3 asserts on some values
+        raise ValueError(f"bad hyperparameter for {algo}: {exc or type(exc).__name__}; check"
+                         " --hyperparams and the profile") from None
 
 
 def sb3_kwargs(params: dict[str, Any], action_dim: int) -> dict[str, Any]:
@@ -133,14 +148,19 @@ def sb3_kwargs(params: dict[str, Any], action_dim: int) -> dict[str, Any]:
 
 
 def make_action_noise(spec: dict[str, Any] | None, action_dim: int):
-    """``{type: ornstein_uhlenbeck | normal, sigma, theta}`` -> an SB3 action noise."""
+    """``{type: ornstein_uhlenbeck | normal, sigma, theta, dt}`` -> an SB3 action noise.
+
+    SB3's Ornstein-Uhlenbeck process decays by ``theta * dt`` per env step (defaults 0.15
+    and 1e-2: a correlation time of about 667 steps, nearly a random walk over an
+    episode); ``theta: 10`` with ``dt: 0.01`` makes it 10 steps (1 s at 0.1 s steps)."""
     if not spec:
         return None
     zeros, ones = np.zeros(action_dim), np.ones(action_dim)
     kind = spec.get("type")
     if kind == "ornstein_uhlenbeck":
         return OrnsteinUhlenbeckActionNoise(zeros, spec["sigma"] * ones,
-                                            theta=spec.get("theta", 0.15))
+                                            theta=spec.get("theta", 0.15),
+                                            dt=spec.get("dt", 1e-2))
     if kind == "normal":
         return NormalActionNoise(zeros, spec["sigma"] * ones)
     raise ValueError(f"unknown action_noise type '{kind}'; use ornstein_uhlenbeck or normal")

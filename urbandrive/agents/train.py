@@ -15,8 +15,9 @@ from urbandrive.agents.factory import (
     make_vec_env,
 )
 from urbandrive.agents.run import RunDir
-from urbandrive.config import make_config
+from urbandrive.config import make_config, overlay
 from urbandrive.io import file_sha256
+from urbandrive.sim.network import load_network
 
 
 def agent_config(algo: str, obs: str, net: str, vae: str | None, seed: int,
@@ -29,12 +30,13 @@ def agent_config(algo: str, obs: str, net: str, vae: str | None, seed: int,
         raise ValueError("give the budget as --episodes N or as --steps N (one of them)")
     if obs == "latent" and not vae:
         raise ValueError("--obs latent needs --vae PATH (a checkpoint from 'train.py vae')")
-    env = dict(env_overrides or {})
-    observation = {**env.get("observation", {}), "type": obs}
+    observation: dict[str, Any] = {"type": obs}
     if obs == "latent":
         observation["vae"] = str(Path(vae).resolve()) if Path(vae).exists() else vae
-    env.update({"net": net, "observation": observation})
+    env = overlay(env_overrides or {}, {"net": net, "observation": observation}, strict=False)
+    observation = env["observation"]
     make_config(env)  # validate before anything is written
+    load_network(net)  # a clear error now for a path that is no usable SUMO net
     params = load_hyperparams(algo, obs, hyperparams, profile)
     if n_envs > 1 and _episodic(params):
         raise ValueError(f"{algo} trains between episodes (train_freq in episodes), which SB3"
@@ -45,6 +47,9 @@ def agent_config(algo: str, obs: str, net: str, vae: str | None, seed: int,
               "checkpoint_every": checkpoint_every, "hyperparams": params, "env": env}
     if obs == "latent":
         config["vae_sha256"] = _sha256(observation["vae"])
+        from urbandrive.vae.model import load_vae
+
+        load_vae(observation["vae"])  # a clear error now for a file that is no VAE
     return config
 
 

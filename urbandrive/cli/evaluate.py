@@ -5,6 +5,8 @@
   python evaluate.py --driver scripted --net grid          the scripted reference driver
   python evaluate.py curves runs/A* runs/B* --out curves.png   learning curves
 
+(also ``urbandrive evaluate ...``)
+
 Several runs x several nets are evaluated in parallel processes (one SUMO each) and
 reported as one matrix. Model zips are pickles: evaluate only runs you trust.
 """
@@ -24,22 +26,30 @@ from pathlib import Path
 from urbandrive.agents.evaluation import evaluate_run, evaluate_scripted, summary_row
 from urbandrive.agents.factory import worker_process_setup
 from urbandrive.agents.run import RunDir
-from urbandrive.cli import run_cli, traffic_arg
+from urbandrive.cli import (
+    Parser,
+    Subcommand,
+    any_int,
+    dispatch,
+    positive_int,
+    run_cli,
+    traffic_arg,
+)
 from urbandrive.config import load_yaml_config
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import format_summary, summarize
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="evaluate.py", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = Parser(prog="evaluate.py", description=__doc__,
+                    formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("runs", nargs="*", help="run directories made by 'train.py agent'")
     parser.add_argument("--driver", choices=["scripted"],
                         help="evaluate the scripted driver instead of runs")
     parser.add_argument("--net", action="append",
                         help="town name or net path; repeatable (default: each run's own)")
-    parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--seed", type=int, default=1000)
+    parser.add_argument("--episodes", type=positive_int, default=20)
+    parser.add_argument("--seed", type=any_int, default=1000)
     parser.add_argument("--config", help="YAML env overrides (scripted driver only)")
     parser.add_argument("--traffic", type=traffic_arg, metavar="N",
                         help="background SUMO vehicles (a number, or 'auto' for the town's"
@@ -50,38 +60,47 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--video", help="write an MP4 (or .gif) of the episodes (one job only)")
     parser.add_argument("--out", help="write eval.json here")
     parser.add_argument("--csv", help="write the run x net matrix as CSV here")
-    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+    parser.add_argument("--jobs", type=positive_int, default=os.cpu_count() or 1,
                         help="parallel processes for several runs/nets")
     return parser
 
 
 def curves_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="evaluate.py curves",
-                                     description="learning curves from episodes.csv: return"
-                                     " against episode, mean and 95%% CI across seeds")
+    parser = Parser(prog="evaluate.py curves", description=COMMANDS["curves"].help)
     parser.add_argument("runs", nargs="+")
     parser.add_argument("--out", required=True, help="PNG path")
-    parser.add_argument("--window", type=int, default=1, help="moving-average window")
+    parser.add_argument("--window", type=positive_int, default=1, help="moving-average window")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["curves"]:
-        from urbandrive.agents.curves import plot_curves
+    return dispatch("evaluate.py", COMMANDS, argv, default="episodes", description=__doc__,
+                    default_takes_words=True)
 
-        args = curves_parser().parse_args(argv[1:])
-        groups = plot_curves(args.runs, args.out, args.window)
-        print(f"wrote {args.out}: " + ", ".join(f"{k} ({n} runs)" for k, n in groups.items()))
-        return 0
+
+def curves_main(argv: list[str]) -> int:
+    from urbandrive.agents.curves import plot_curves
+
+    args = curves_parser().parse_args(argv)
+    groups = plot_curves(args.runs, args.out, args.window)
+    print(f"wrote {args.out}: " + ", ".join(f"{k} ({n} runs)" for k, n in groups.items()))
+    return 0
+
+
+def episodes_main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
-    if args.episodes < 1:
-        raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
     jobs = _jobs(args)
     if args.video and len(jobs) > 1:
         raise ValueError("--video records one run on one net; give a single run and net")
     results = _run_jobs(jobs, args)
     return _report(results, args)
+
+
+COMMANDS = {
+    "episodes": Subcommand("evaluate run folders, or --driver scripted, on nets", episodes_main),
+    "curves": Subcommand("learning curves from episodes.csv: return against episode, mean and"
+                         " 95 % CI across seeds", curves_main),
+}
 
 
 def _jobs(args: argparse.Namespace) -> list[tuple[str, str | None]]:

@@ -1,13 +1,5 @@
-"""``python train.py [COMMAND]``: the urbandrive pipeline.
-
-Commands:
-  pipeline (default)  the main job on one town: collect frames, train the VAE, train
-                      SAC on the latent for 100 episodes, evaluate it (each step reuses
-                      its output if it is already there; --fresh redoes everything)
-  collect             record front-camera frames with the noisy scripted driver
-  vae                 train the VAE offline on collected frames
-  agent               train SAC / PPO / DDPG on the latent or on pixels (resumable)
-"""
+"""``python train.py [COMMAND] [options]`` (also ``urbandrive train``): train urbandrive
+models. With no command, the pipeline: the main job on one town."""
 
 from __future__ import annotations
 
@@ -24,8 +16,17 @@ import numpy as np
 
 from urbandrive.agents.run import RunDir
 from urbandrive.agents.train import agent_config, train_agent, with_online_vae
-from urbandrive.cli import run_cli, traffic_arg
-from urbandrive.config import LATENT_EXTRAS, load_yaml_config
+from urbandrive.cli import (
+    Parser,
+    Subcommand,
+    any_int,
+    dispatch,
+    positive_float,
+    positive_int,
+    run_cli,
+    traffic_arg,
+)
+from urbandrive.config import LATENT_EXTRAS, load_yaml_config, overlay
 from urbandrive.drivers import DriverOptions
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import format_summary, summarize
@@ -39,122 +40,174 @@ from urbandrive.vae.data import (
 from urbandrive.vae.train import VAETrainConfig, save_outputs, train_vae
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="train.py", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    commands = parser.add_subparsers(dest="command")
-    pipeline = commands.add_parser("pipeline", help="the main job on one town (default)")
-    pipeline.add_argument("--net", default="grid", help="bundled town name or net path")
-    pipeline.add_argument("--frames", type=int, default=10000)
-    pipeline.add_argument("--seed", type=int, default=0)
-    pipeline.add_argument("--data-dir", default="data", help="where frames go")
-    pipeline.add_argument("--model-dir", default="models", help="where the VAE goes")
-    pipeline.add_argument("--vae-time-limit", type=float, default=300.0,
-                          help="[s] stop VAE training after the epoch that passes this")
-    pipeline.add_argument("--run-dir", default="runs", help="where the agent's run goes")
-    pipeline.add_argument("--episodes", type=int, default=100, help="SAC training episodes")
-    pipeline.add_argument("--eval-episodes", type=int, default=20)
-    pipeline.add_argument("--fresh", action="store_true", help="redo every step")
-    collect = commands.add_parser("collect", help="record camera frames")
-    collect.add_argument("--net", action="append", required=True,
-                         help="bundled town name or net path; repeat for several")
-    collect.add_argument("--frames", type=int, default=10000)
-    collect.add_argument("--seed", type=int, default=0)
-    collect.add_argument("--out", required=True, help="output .npz path")
-    collect.add_argument("--config", help="YAML file of env overrides (e.g. camera size)")
-    collect.add_argument("--driver", nargs="+", default=[], metavar="KEY=VALUE",
-                         help="collection driver overrides, e.g. steer_noise=0.06"
-                              " drift_rate=0.3 (see DriverOptions)")
-    vae = commands.add_parser("vae", help="train the VAE on collected frames")
-    vae.add_argument("--data", nargs="+", required=True, help="frame datasets (.npz)")
-    vae.add_argument("--out", required=True, help="checkpoint path (.pt)")
+def _parser(command: str, help_text: str) -> argparse.ArgumentParser:
+    return Parser(prog=f"train.py {command}", description=help_text)
+
+
+def pipeline_parser() -> argparse.ArgumentParser:
+    parser = _parser("pipeline", COMMANDS["pipeline"].help)
+    parser.add_argument("--net", default="grid", help="bundled town name or net path")
+    parser.add_argument("--frames", type=positive_int, default=10000)
+    parser.add_argument("--seed", type=any_int, default=0)
+    parser.add_argument("--data-dir", default="data", help="where frames go")
+    parser.add_argument("--model-dir", default="models", help="where the VAE goes")
+    parser.add_argument("--vae-time-limit", type=positive_float, default=300.0,
+                        help="[s] stop VAE training after the epoch that passes this")
+    parser.add_argument("--run-dir", default="runs", help="where the agent's run goes")
+    parser.add_argument("--episodes", type=positive_int, default=100,
+                        help="SAC training episodes")
+    parser.add_argument("--eval-episodes", type=positive_int, default=20)
+    parser.add_argument("--fresh", action="store_true", help="redo every step")
+    return parser
+
+
+def collect_parser() -> argparse.ArgumentParser:
+    parser = _parser("collect", COMMANDS["collect"].help)
+    parser.add_argument("--net", action="append", required=True,
+                        help="bundled town name or net path; repeat for several")
+    parser.add_argument("--frames", type=positive_int, default=10000)
+    parser.add_argument("--seed", type=any_int, default=0)
+    parser.add_argument("--out", required=True, help="output .npz path")
+    parser.add_argument("--config", help="YAML file of env overrides (e.g. camera size)")
+    parser.add_argument("--driver", nargs="+", default=[], metavar="KEY=VALUE",
+                        help="collection driver overrides, e.g. steer_noise=0.06"
+                             " drift_rate=0.3 (see DriverOptions)")
+    return parser
+
+
+VAE_OPTION_TYPES = {int: positive_int, float: positive_float}
+
+
+def vae_parser() -> argparse.ArgumentParser:
+    parser = _parser("vae", COMMANDS["vae"].help)
+    parser.add_argument("--data", nargs="+", required=True, help="frame datasets (.npz)")
+    parser.add_argument("--out", required=True, help="checkpoint path (.pt)")
     defaults = VAETrainConfig()
     for field in fields(VAETrainConfig):
         flag = "--" + field.name.replace("_", "-")
-        kind = float if field.name == "time_limit" else type(getattr(defaults, field.name))
-        vae.add_argument(flag, type=kind, default=getattr(defaults, field.name),
-                         help=f"(default {getattr(defaults, field.name)})")
-    agent = commands.add_parser("agent", help="train an RL agent into a run directory")
-    agent.add_argument("--algo", choices=["sac", "ppo", "ddpg"], default="sac")
-    agent.add_argument("--obs", choices=["latent", "camera"], default="latent",
-                       help="latent: frozen VAE; camera: the raw-pixel baseline")
-    agent.add_argument("--net", default="grid", help="bundled town name or net path")
-    agent.add_argument("--vae", help="VAE checkpoint (for --obs latent)")
-    budget = agent.add_mutually_exclusive_group()
-    budget.add_argument("--episodes", type=int, help="training budget in episodes (default 100)")
-    budget.add_argument("--steps", type=int, help="training budget in env steps")
-    agent.add_argument("--seed", type=int, default=0)
-    agent.add_argument("--n-envs", type=int, default=1, help="SubprocVecEnv workers")
-    agent.add_argument("--profile", default="sb3",
-                       help="hyperparameter profile: sb3 (the paper's values over SB3's"
-                            " defaults) or sb2 (over the original Stable Baselines' defaults,"
-                            " as the paper ran)")
-    agent.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
-                       help="override urbandrive/hyperparams/<algo>.yml (values parsed as"
-                            " YAML, 1e-3 a number)")
-    agent.add_argument("--latent-extras", nargs="*", choices=LATENT_EXTRAS, default=[],
-                       help="append these to the latent (the paper uses none)")
-    agent.add_argument("--config", help="YAML file of env overrides")
-    agent.add_argument("--online-vae", choices=["scratch", "pretrained"],
-                       help="the paper's ablation: train the run's own copy of --vae between"
-                            " episodes on the agent's frames, from new weights (scratch) or"
-                            " from --vae's (pretrained)")
-    agent.add_argument("--online-vae-steps", type=int, default=50,
-                       help="VAE Adam steps after each rollout (default 50)")
-    agent.add_argument("--traffic", type=traffic_arg, metavar="N",
-                       help="background SUMO vehicles (a number, or 'auto' for the town's"
-                            " default density); default 0")
-    agent.add_argument("--checkpoint-every", type=int, default=10, help="[episodes]")
-    agent.add_argument("--out", help="run directory (default runs/<algo>_<obs>_<net>_s<seed>)")
-    agent.add_argument("--resume", metavar="RUN", help="continue a run from its last checkpoint")
-    study = commands.add_parser("study", help="run (or resume) a whole study, then report")
-    study.add_argument("--config", required=True, help="study YAML, e.g. studies/paper.yml")
-    study.add_argument("--jobs", type=int, help="runs at once (default: the study's 'jobs')")
-    study.add_argument("--agents", nargs="+", metavar="AGENT",
-                       help="run only these agents of the study (e.g. the fast ones first)")
-    study.add_argument("--seeds", nargs="+", type=int, metavar="SEED",
-                       help="run only these seeds (two study processes may split the runs"
-                            " between them by agent and seed)")
-    study.add_argument("--status", action="store_true",
-                       help="print where every run stands and exit (safe while it runs)")
-    study.add_argument("--report", action="store_true",
-                       help="only rewrite the report from the archived raw files")
-    study.add_argument("--reevaluate", action="store_true",
-                       help="evaluate archived runs again from their models in the study's"
-                            " out folder where their eval.json predates the current"
-                            " metrics, then rewrite the report")
+        value = getattr(defaults, field.name)
+        kind = positive_float if field.name == "time_limit" else type(value)
+        if field.name == "seed":
+            kind = any_int
+        parser.add_argument(flag, type=VAE_OPTION_TYPES.get(kind, kind), default=value,
+                            help=f"(default {value})")
+    return parser
+
+
+def agent_parser() -> argparse.ArgumentParser:
+    parser = _parser("agent", COMMANDS["agent"].help)
+    parser.add_argument("--algo", choices=["sac", "ppo", "ddpg"], default="sac")
+    parser.add_argument("--obs", choices=["latent", "camera"], default="latent",
+                        help="latent: frozen VAE; camera: the raw-pixel baseline")
+    parser.add_argument("--net", default="grid", help="bundled town name or net path")
+    parser.add_argument("--vae", help="VAE checkpoint (for --obs latent)")
+    budget = parser.add_mutually_exclusive_group()
+    budget.add_argument("--episodes", type=positive_int,
+                        help="training budget in episodes (default 100)")
+    budget.add_argument("--steps", type=positive_int, help="training budget in env steps")
+    parser.add_argument("--seed", type=any_int, default=0)
+    parser.add_argument("--n-envs", type=positive_int, default=1, help="SubprocVecEnv workers")
+    parser.add_argument("--profile", default="sb3",
+                        help="hyperparameter profile: sb3 (the paper's values over SB3's"
+                             " defaults) or sb2 (over the original Stable Baselines' defaults,"
+                             " as the paper ran)")
+    parser.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="override urbandrive/hyperparams/<algo>.yml (values parsed as"
+                             " YAML, 1e-3 a number)")
+    parser.add_argument("--latent-extras", nargs="*", choices=LATENT_EXTRAS, default=[],
+                        help="append these to the latent (the paper uses none)")
+    parser.add_argument("--config", help="YAML file of env overrides")
+    parser.add_argument("--online-vae", choices=["scratch", "pretrained"],
+                        help="the paper's ablation: train the run's own copy of --vae between"
+                             " episodes on the agent's frames, from new weights (scratch) or"
+                             " from --vae's (pretrained)")
+    parser.add_argument("--online-vae-steps", type=positive_int, default=50,
+                        help="VAE Adam steps after each rollout (default 50)")
+    parser.add_argument("--traffic", type=traffic_arg, metavar="N",
+                        help="background SUMO vehicles (a number, or 'auto' for the town's"
+                             " default density); default 0")
+    parser.add_argument("--checkpoint-every", type=positive_int, default=10,
+                        help="[episodes]")
+    parser.add_argument("--out", help="run directory (default runs/<algo>_<obs>_<net>_s<seed>)")
+    parser.add_argument("--resume", metavar="RUN",
+                        help="continue a run from its last checkpoint")
+    return parser
+
+
+def study_parser() -> argparse.ArgumentParser:
+    parser = _parser("study", COMMANDS["study"].help)
+    parser.add_argument("--config", required=True, help="study YAML, e.g. studies/paper.yml")
+    parser.add_argument("--jobs", type=positive_int,
+                        help="runs at once (default: the study's 'jobs')")
+    parser.add_argument("--agents", nargs="+", metavar="AGENT",
+                        help="run only these agents of the study (e.g. the fast ones first)")
+    parser.add_argument("--seeds", nargs="+", type=any_int, metavar="SEED",
+                        help="run only these seeds (two study processes may split the runs"
+                             " between them by agent and seed)")
+    parser.add_argument("--status", action="store_true",
+                        help="print where every run stands and exit (safe while it runs)")
+    parser.add_argument("--report", action="store_true",
+                        help="only rewrite the report from the archived raw files")
+    parser.add_argument("--reevaluate", action="store_true",
+                        help="evaluate archived runs again from their models in the study's"
+                             " out folder where their eval.json predates the current"
+                             " metrics, then rewrite the report")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    if args.command in (None, "pipeline"):
-        if args.command is None:
-            args = build_parser().parse_args(["pipeline", *(argv or [])])
-        return _pipeline(args)
-    if args.command == "agent":
-        return _agent(args, argv)
-    if args.command == "study":
-        from urbandrive.study.report import write_report
-        from urbandrive.study.runner import Study, format_status
-        from urbandrive.study.spec import load_study
+    return dispatch("train.py", COMMANDS, argv, default="pipeline", description=__doc__)
 
-        if args.report:
-            study = load_study(args.config)
-            print(write_report(Path(study["results"]), study))
-            return 0
-        if args.status:
-            print(format_status(Study(args.config, args.jobs, args.agents,
-                                      args.seeds).status()))
-            return 0
-        study_runs = Study(args.config, args.jobs, args.agents, args.seeds)
-        return study_runs.reevaluate() if args.reevaluate else study_runs.run()
-    if args.command == "vae":
-        config = VAETrainConfig(**{f.name: getattr(args, f.name) for f in fields(VAETrainConfig)})
-        return _train_vae(args.data, Path(args.out), config)
+
+def pipeline_main(argv: list[str]) -> int:
+    return _pipeline(pipeline_parser().parse_args(argv))
+
+
+def collect_main(argv: list[str]) -> int:
+    args = collect_parser().parse_args(argv)
     return _collect(args.net, args.frames, args.seed, Path(args.out),
                     load_yaml_config(args.config) if args.config else None,
                     driver_options(args.driver))
+
+
+def vae_main(argv: list[str]) -> int:
+    args = vae_parser().parse_args(argv)
+    config = VAETrainConfig(**{f.name: getattr(args, f.name) for f in fields(VAETrainConfig)})
+    return _train_vae(args.data, Path(args.out), config)
+
+
+def agent_main(argv: list[str]) -> int:
+    return _agent(agent_parser().parse_args(argv), argv)
+
+
+def study_main(argv: list[str]) -> int:
+    from urbandrive.study.report import write_report
+    from urbandrive.study.runner import Study, format_status
+    from urbandrive.study.spec import load_study
+
+    args = study_parser().parse_args(argv)
+    if args.report:
+        study = load_study(args.config)
+        print(write_report(Path(study["results"]), study))
+        return 0
+    runner = Study(args.config, args.jobs, args.agents, args.seeds)
+    if args.status:
+        print(format_status(runner.status()))
+        return 0
+    return runner.reevaluate() if args.reevaluate else runner.run()
+
+
+COMMANDS = {
+    "pipeline": Subcommand("the main job on one town: frames, VAE, SAC on the latent,"
+                           " evaluation (reuses finished steps; --fresh redoes them)",
+                           pipeline_main),
+    "collect": Subcommand("record front-camera frames with the noisy scripted driver",
+                          collect_main),
+    "vae": Subcommand("train the VAE offline on collected frames", vae_main),
+    "agent": Subcommand("train SAC / PPO / DDPG on the latent or on pixels (resumable)",
+                        agent_main),
+    "study": Subcommand("run (or resume) a whole study of runs, then report", study_main),
+}
 
 
 def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
@@ -163,12 +216,13 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
         run.load_config()  # a clear error if it is not a run
     else:
         episodes = args.episodes if args.episodes is not None or args.steps else 100
-        overrides = load_yaml_config(args.config) if args.config else {}
+        flags: dict = {}
         if args.traffic is not None:
-            overrides["traffic"] = {**overrides.get("traffic", {}), "vehicles": args.traffic}
+            flags["traffic"] = {"vehicles": args.traffic}
         if args.latent_extras:
-            overrides["observation"] = {**overrides.get("observation", {}),
-                                        "latent_extras": args.latent_extras}
+            flags["observation"] = {"latent_extras": args.latent_extras}
+        overrides = overlay(load_yaml_config(args.config) if args.config else {}, flags,
+                            strict=False)
         config = agent_config(args.algo, args.obs, args.net, args.vae, args.seed, episodes,
                               args.steps, args.n_envs, args.hyperparams, overrides,
                               args.checkpoint_every, args.profile)

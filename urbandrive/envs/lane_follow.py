@@ -10,6 +10,7 @@ renders what the agent sees.
 from __future__ import annotations
 
 import math
+import time
 import warnings
 from typing import Any
 
@@ -18,8 +19,8 @@ import gymnasium as gym
 import numpy as np
 from shapely.geometry import Polygon
 
-from urbandrive.config import make_config
-from urbandrive.observations import make_observation
+from urbandrive.config import make_config, overlay
+from urbandrive.observations import ObservationType, make_observation
 from urbandrive.render.birdseye import BirdseyeView, TownRaster
 from urbandrive.render.cache import town_raster
 from urbandrive.render.camera import CameraSpec, FrontCamera
@@ -36,6 +37,11 @@ from urbandrive.sim.traffic import (
 
 ACTION_NAMES = ("steer", "throttle")  # steer > 0 turns right; throttle < 0 brakes
 RED = ("r", "u")  # SUMO signal states that mean stop: red, and red-yellow
+MIN_SENSE_RANGE = 60.0  # [m] the env's own use of nearby vehicles: spawn clearance (up to
+#                          ~36 m at top speed), collisions, the scripted driver's 40 m
+VIEWER_M_PER_PX = 0.2  # [m/px] the render viewer's 256 x 256 bird's-eye view
+VIEWER_REACH = math.hypot(256, 256) * VIEWER_M_PER_PX  # [m] its corner
+STEP_PARTS = ("sumo", "checks", "observe")  # what time_parts() measures
 COVER_PIECE = 10.0  # [m] road is counted as covered in pieces this long, per edge
 
 
@@ -45,6 +51,10 @@ class LaneFollowEnv(gym.Env):
     Keyword arguments override :data:`urbandrive.config.DEFAULT_CONFIG`, e.g.
     ``LaneFollowEnv(net="curvy", observation={"type": "birdseye"})``;
     ``observation="kinematics"`` is short for ``observation={"type": "kinematics"}``.
+    ``config`` and the keyword arguments merge deeply, keywords last.
+
+    :param config: a nested dict of overrides (see :data:`~urbandrive.config.DEFAULT_CONFIG`)
+    :param render_mode: ``"rgb_array"`` for :meth:`render`, or None
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -53,7 +63,7 @@ class LaneFollowEnv(gym.Env):
                  **overrides: Any) -> None:
         if isinstance(overrides.get("observation"), str):
             overrides["observation"] = {"type": overrides["observation"]}
-        self.config = make_config({**(config or {}), **overrides})
+        self.config = make_config(overlay(config or {}, overrides, strict=False))
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode '{render_mode}'; use one of"
                              f" {self.metadata['render_modes']} or None")
@@ -63,14 +73,14 @@ class LaneFollowEnv(gym.Env):
         self.network: Network = load_network(self.config["net"],
                                              self.config["ego"]["vtype"]["vclass"])
         self.dt: float = self.config["sim"]["step_length"]  # [s]
+        self.limits = self._limits_from_config()
+        self._observation = make_observation(self, self.config["observation"])
+        self.observation_space = self._observation.space()
         self._sim = SumoSim(self.network.path, self.dt, self.config["sim"]["collision_check"],
                             self.config["sim"]["time_to_teleport"], self._sense_range())
         self.traffic = BackgroundTraffic(self._sim, self.network,
                                          traffic_count(self.config, self.network))
         self._check_red_lights = self.network.has_traffic_lights
-        self.limits = self._limits_from_config()
-        self._observation = make_observation(self, self.config["observation"])
-        self.observation_space = self._observation.space()
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         self._area = self.network.prepared_area(self.config["termination"]["offroad_margin"])
         self._needs_start = True
@@ -92,6 +102,32 @@ class LaneFollowEnv(gym.Env):
     def last_action(self) -> tuple[float, float]:
         """The last clipped action applied, (steer, throttle)."""
         return self._last_action
+
+    @property
+    def vehicle_model(self) -> BicycleModel:
+        """The ego's kinematic model, with the vType limits SUMO reported (after a reset)."""
+        return self._model
+
+    @property
+    def observation_type(self) -> ObservationType:
+        """What the agent sees: its space, ``observe()``, ``last_frame`` (the camera frame
+        behind the last observation, None for views without one) and ``sense_range()``."""
+        return self._observation
+
+    @property
+    def sim(self) -> SumoSim:
+        """The SUMO backend (for tools that time its parts; agents never need it)."""
+        return self._sim
+
+    def time_parts(self) -> dict[str, float]:
+        """Start timing the parts of every later step; returns the dict of accumulated
+        seconds it fills: "sumo" (move the ego, step SUMO, read back), "checks"
+        (infractions) and "observe". Without this call the step times nothing."""
+        seconds = {part: 0.0 for part in STEP_PARTS}
+        self._sim.move_ego = _timed(self._sim.move_ego, seconds, "sumo")
+        self._infraction = _timed(self._infraction, seconds, "checks")
+        self._observation.observe = _timed(self._observation.observe, seconds, "observe")
+        return seconds
 
     def town_raster(self) -> TownRaster:
         """The rasterised town (built on first use, shared within the process)."""
@@ -160,11 +196,14 @@ class LaneFollowEnv(gym.Env):
                              vtype["decel"], vtype["max_speed"])
 
     def _sense_range(self) -> float:
-        """[m] Other vehicles this close are reported: as far as any view reaches."""
-        observation = self.config["observation"]
-        birdseye = observation["birdseye"]
-        birdseye_reach = math.hypot(birdseye["width"], birdseye["height"]) * birdseye["m_per_px"]
-        return max(observation["camera"]["fade_end"], birdseye_reach) + 10.0
+        """[m] Other vehicles this close are reported: what the env itself needs (spawn
+        clearance, collisions, the scripted driver's following), what the observation
+        type asks for, and what the render viewer shows when rendering is on."""
+        needed = max(MIN_SENSE_RANGE, self._observation.sense_range())
+        if self.render_mode is not None:
+            camera_fade = self.config["observation"]["camera"]["fade_end"]
+            needed = max(needed, camera_fade + 10.0, VIEWER_REACH + 10.0)
+        return needed
 
     def _start_sim(self) -> None:
         ego = self.config["ego"]
@@ -373,7 +412,7 @@ class LaneFollowEnv(gym.Env):
             spec = CameraSpec.from_config({**self.config["observation"]["camera"],
                                            "width": 256, "height": 256})
             self._viewer = (FrontCamera(self.town_raster(), spec),
-                            BirdseyeView(self.town_raster(), 256, 256, 0.2, 0.7,
+                            BirdseyeView(self.town_raster(), 256, 256, VIEWER_M_PER_PX, 0.7,
                                          self.limits.length, self.limits.width))
         camera, birdseye = self._viewer
         ego = self.ego
@@ -387,3 +426,14 @@ class LaneFollowEnv(gym.Env):
         cv2.putText(hud, text, (6, 19), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (235, 235, 235), 1,
                     cv2.LINE_AA)
         return np.concatenate([frame, hud], axis=0)
+
+
+def _timed(method, seconds: dict[str, float], part: str):
+    """``method``, adding the wall time of each call to ``seconds[part]``."""
+    def timed(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return method(*args, **kwargs)
+        finally:
+            seconds[part] += time.perf_counter() - start
+    return timed

@@ -15,7 +15,6 @@ of the speed input ([m/s], or as a fraction of the top speed for ``speed_fractio
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 
@@ -23,6 +22,7 @@ import numpy as np
 
 from urbandrive.agents.evaluation import load_agent
 from urbandrive.agents.run import RunDir
+from urbandrive.cli import Parser
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.io import atomic_write_text
 
@@ -67,7 +67,7 @@ def steering(run_path: Path, episodes: int = 3, steps: int = 60) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = Parser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="docs/results/paper/experiments/action_saturation.json")
     args = parser.parse_args()
     rows = [steering(path) for path in sorted(RUNS.glob("*"))

@@ -20,42 +20,19 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from urbandrive.cli import Parser, non_negative_int, positive_int
 from urbandrive.drivers import ScriptedDriver
-from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.envs.lane_follow import STEP_PARTS, LaneFollowEnv
 from urbandrive.io import atomic_write_text
 from urbandrive.sim.network import bundled_towns
 
-PARTS = ("sumo", "checks", "observe")
+PARTS = STEP_PARTS  # what env.time_parts() measures
 CAMERA_SIZES = ((64, 64), (80, 160), (160, 320))  # (height, width) [px]
-
-
-class _Timer:
-    """Accumulates the wall time of calls to one bound method."""
-
-    def __init__(self, method: Callable) -> None:
-        self.method, self.seconds = method, 0.0
-
-    def __call__(self, *args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return self.method(*args, **kwargs)
-        finally:
-            self.seconds += time.perf_counter() - start
-
-
-def _instrument(env: LaneFollowEnv) -> dict[str, _Timer]:
-    timers = {"sumo": _Timer(env._sim.move_ego), "checks": _Timer(env._infraction),
-              "observe": _Timer(env._observation.observe)}
-    env._sim.move_ego = timers["sumo"]
-    env._infraction = timers["checks"]
-    env._observation.observe = timers["observe"]
-    return timers
 
 
 def bench_one(net: str, observation: str, steps: int, vae: str | None = None,
@@ -73,7 +50,7 @@ def bench_one(net: str, observation: str, steps: int, vae: str | None = None,
             env.step(driver.act())
         env.reset(seed=1)
         driver.reset()
-        timers = _instrument(env)
+        seconds = env.time_parts()
         stepping, resets = 0.0, 0
         for _ in range(steps):
             action = driver.act()
@@ -86,7 +63,7 @@ def bench_one(net: str, observation: str, steps: int, vae: str | None = None,
                 resets += 1
     finally:
         env.close()
-    per_step = {part: timers[part].seconds / steps * 1e6 for part in PARTS}  # [us]
+    per_step = {part: seconds[part] / steps * 1e6 for part in PARTS}  # [us]
     total_us = stepping / steps * 1e6
     observe_during_step = per_step["observe"] * steps / (steps + resets)
     return {"net": net, "observation": observation, "traffic": traffic, "steps": steps,
@@ -112,10 +89,10 @@ def bare_limit(net: str, steps: int, traffic: int, camera: tuple[int, int]) -> f
         while done < steps:  # a fresh spawn every 200 steps: a parked ego would be
             env.reset()      # teleported by SUMO's jam rule
             ego = env.ego
-            homography = env._observation.camera.homography(ego.x, ego.y, ego.yaw)
+            homography = env.observation_type.camera.homography(ego.x, ego.y, ego.yaw)
             start = time.perf_counter()
             for _ in range(min(200, steps - done)):
-                env._sim.move_ego(ego)
+                env.sim.move_ego(ego)
                 cv2.warpPerspective(raster, homography, (camera[1], camera[0]),
                                     flags=cv2.INTER_LINEAR)
             elapsed += time.perf_counter() - start
@@ -165,7 +142,7 @@ network = load_network(sys.argv[1])
 t1 = time.perf_counter()
 raster = cache.town_raster(network, 6.0)
 t2 = time.perf_counter()
-from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.envs.lane_follow import STEP_PARTS, LaneFollowEnv
 env = LaneFollowEnv(net=sys.argv[1], observation="camera", traffic={"vehicles": 50})
 env.reset(seed=0)
 for _ in range(1000):
@@ -207,7 +184,8 @@ def encoder_rows(vae: str, frames: int = 2000, rounds: int = 10) -> list[dict]:
     model, _ = load_vae(vae)
     encoder = FrozenEncoder(model)
     x = torch.rand(1, 3, model.height, model.width)
-    paths = {"single-frame path": encoder._single, "traced oneDNN module": encoder._batched}
+    paths = {"single-frame path": encoder.forward_single,
+             "traced oneDNN module": encoder.forward_batch}
     seconds = dict.fromkeys(paths, 0.0)
     with torch.inference_mode():
         for forward in paths.values():
@@ -297,13 +275,13 @@ def markdown_table(rows: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m urbandrive.tools.bench", description=__doc__,
+    parser = Parser(prog="python -m urbandrive.tools.bench", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--steps", type=int, default=5000)
+    parser.add_argument("--steps", type=positive_int, default=5000)
     parser.add_argument("--net", action="append", help="towns (default: all bundled)")
     parser.add_argument("--obs", action="append", help="observation types (default: all)")
     parser.add_argument("--vae", help="a VAE checkpoint: adds the latent observation")
-    parser.add_argument("--traffic", type=int, action="append",
+    parser.add_argument("--traffic", type=non_negative_int, action="append",
                         help="background vehicles (repeatable; default: 0)")
     parser.add_argument("--out", help="write the results as JSON here")
     parser.add_argument("--table", metavar="JSON", help="print a results file as markdown")

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from urbandrive.agents.evaluation import evaluate_run
+from urbandrive.cli import Parser
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import summarize
 
@@ -73,7 +74,7 @@ def summarize_runs() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m urbandrive.tools.default_run",
+    parser = Parser(prog="python -m urbandrive.tools.default_run",
                                      description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("step", choices=["reevaluate", "summarize"])

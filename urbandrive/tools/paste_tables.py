@@ -17,7 +17,10 @@ MARKED = re.compile(r"<!-- study-table: (\S+) -->\n.*?<!-- /study-table -->", re
 
 def paste(text: str) -> str:
     def block(match: re.Match) -> str:
-        table = Path(match.group(1)).read_text().strip()
+        source = Path(match.group(1))
+        if not source.is_file():  # a study still running: leave its placeholder
+            return match.group(0)
+        table = source.read_text().strip()
         return f"<!-- study-table: {match.group(1)} -->\n{table}\n<!-- /study-table -->"
 
     return MARKED.sub(block, text)

@@ -55,17 +55,17 @@ def contact_sheet(net: str, spots: int, traffic: int | str, seed: int) -> np.nda
 
 
 def main(argv: list[str] | None = None) -> int:
-    from urbandrive.cli import run_cli, traffic_arg
+    from urbandrive.cli import Parser, any_int, positive_int, run_cli, traffic_arg
 
     def run(args_list: list[str] | None) -> int:
-        parser = argparse.ArgumentParser(prog="python -m urbandrive.tools.render_demo",
+        parser = Parser(prog="python -m urbandrive.tools.render_demo",
                                          description=__doc__,
                                          formatter_class=argparse.RawDescriptionHelpFormatter)
         parser.add_argument("--net", default="grid", help="bundled town name or net path")
         parser.add_argument("--out", required=True, help="PNG to write")
-        parser.add_argument("--spots", type=int, default=4)
+        parser.add_argument("--spots", type=positive_int, default=4)
         parser.add_argument("--traffic", type=traffic_arg, default="auto")
-        parser.add_argument("--seed", type=int, default=0)
+        parser.add_argument("--seed", type=any_int, default=0)
         args = parser.parse_args(args_list)
         sheet = contact_sheet(args.net, args.spots, args.traffic, args.seed)
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)

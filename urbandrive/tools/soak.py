@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from urbandrive.cli import Parser, any_int, positive_int
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.io import atomic_write_text
@@ -148,13 +149,13 @@ def verdict(samples: list[dict[str, Any]], warm_until: int) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m urbandrive.tools.soak", description=__doc__,
+    parser = Parser(prog="python -m urbandrive.tools.soak", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--steps", type=int, default=1_000_000)
-    parser.add_argument("--every", type=int, default=10_000, help="steps between samples")
-    parser.add_argument("--steps-per-town", type=int, default=50_000)
+    parser.add_argument("--steps", type=positive_int, default=1_000_000)
+    parser.add_argument("--every", type=positive_int, default=10_000, help="steps between samples")
+    parser.add_argument("--steps-per-town", type=positive_int, default=50_000)
     parser.add_argument("--net", action="append", help="towns (default: all bundled)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=any_int, default=0)
     parser.add_argument("--out", help="write the result as JSON here")
     args = parser.parse_args(argv)
     result = soak(args.steps, args.every, args.net or bundled_towns(), args.steps_per_town,

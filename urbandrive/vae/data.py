@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -21,7 +22,7 @@ import numpy as np
 from tqdm import tqdm
 
 import urbandrive
-from urbandrive.config import parse_key_values
+from urbandrive.config import overlay, parse_key_values
 from urbandrive.drivers import DriverOptions, ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.io import atomic_write
@@ -63,14 +64,8 @@ def collect_frames(nets: Sequence[str], frames: int, seed: int = 0,
 
 
 def _collect_overrides(net: str, extra: dict[str, Any] | None) -> dict[str, Any]:
-    overrides = {"net": net, "observation": {"type": "camera"},
-                 "termination": {"max_episode_steps": EPISODE_STEPS}}
-    for key, value in (extra or {}).items():
-        if isinstance(value, dict) and isinstance(overrides.get(key), dict):
-            overrides[key] = {**overrides[key], **value}
-        else:
-            overrides[key] = value
-    return overrides
+    return overlay({"net": net, "observation": {"type": "camera"},
+                    "termination": {"max_episode_steps": EPISODE_STEPS}}, extra, strict=False)
 
 
 def driver_options(overrides: Sequence[str] = ()) -> DriverOptions:
@@ -135,9 +130,10 @@ def load_frames(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
     try:
         with np.load(path, allow_pickle=False) as data:
             return data["frames"], json.loads(str(data["meta"]))
-    except (KeyError, ValueError, OSError) as exc:
-        raise ValueError(f"{path} is not a frame dataset made by 'train.py collect': {exc}")\
-            from None
+    except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(f"{path} is not a complete frame dataset made by 'train.py collect'"
+                         f" ({reason}); collect it again") from None
 
 
 def load_datasets(paths: Sequence[str | Path]) -> tuple[np.ndarray, dict, list[dict]]:

@@ -147,8 +147,9 @@ def load_vae(path: str | Path) -> tuple[VAE, dict[str, Any]]:
         meta = json.loads(blob["meta"])
         state = blob["state_dict"]
     except Exception as exc:  # noqa: BLE001 - pickle, zip and key errors alike
-        raise ValueError(f"{path} is not a urbandrive VAE checkpoint ({type(exc).__name__}:"
-                         f" {exc}). Train one with 'python train.py vae'.") from None
+        raise ValueError(f"{path} is not a urbandrive VAE checkpoint (torch could not read it"
+                         f" as one: {type(exc).__name__}). Train one with 'python train.py"
+                         " vae'.") from None
     if not isinstance(meta, dict) or meta.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{path} is not a urbandrive VAE checkpoint (format"
                          f" {meta.get('format') if isinstance(meta, dict) else None!r},"
@@ -220,7 +221,7 @@ class FrozenEncoder:
         for parameter in self.model.parameters():
             parameter.requires_grad_(False)
         self.latent_dim = model.latent_dim
-        self._batched = self._optimised(model)
+        self.forward_batch = self._optimised(model)
         convs = [layer for layer in model.encoder if isinstance(layer, nn.Conv2d)]
         self._convs = [(conv.weight, conv.bias) for conv in convs[:-1]]
         last = convs[-1]
@@ -237,7 +238,7 @@ class FrozenEncoder:
         except Exception:  # noqa: BLE001 - any tracing failure falls back to eager
             return module
 
-    def _single(self, x: torch.Tensor) -> torch.Tensor:
+    def forward_single(self, x: torch.Tensor) -> torch.Tensor:
         """(1, 3, H, W) -> (1, latent): the batch-1 fast path."""
         with _onednn_disabled():
             h = self.model._pad(x)
@@ -255,6 +256,6 @@ class FrozenEncoder:
         single = frames.ndim == 3
         batch = torch.from_numpy(np.ascontiguousarray(frames[None] if single else frames))
         x = batch.permute(0, 3, 1, 2).float().div_(255.0).contiguous()
-        forward = self._single if x.shape[0] == 1 else self._batched
+        forward = self.forward_single if x.shape[0] == 1 else self.forward_batch
         out = forward(x).numpy().astype(np.float32, copy=True)
         return out[0] if single else out

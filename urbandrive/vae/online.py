@@ -78,7 +78,7 @@ class OnlineVAECallback(BaseCallback):
         if not envs or len(envs) != 1:
             raise ValueError("--online-vae trains the VAE in the training process: use"
                              " --n-envs 1")
-        self.observation = envs[0].unwrapped._observation
+        self.observation = envs[0].unwrapped.observation_type
         if not hasattr(self.observation, "set_encoder"):
             raise ValueError("--online-vae needs --obs latent")
         self.vae, self.meta = load_vae(self.path)

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from urbandrive.cli import Parser, any_int
 from urbandrive.io import atomic_write_text
 from urbandrive.vae.data import LABELS, load_frames, load_labels
 from urbandrive.vae.model import FrozenEncoder, check_camera, load_vae
@@ -109,11 +110,11 @@ def probe(vae_path: str, data_paths: list[str], seed: int = 0) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m urbandrive.vae.probe", description=__doc__,
+    parser = Parser(prog="python -m urbandrive.vae.probe", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--vae", required=True)
     parser.add_argument("--data", action="append", required=True)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=any_int, default=0)
     parser.add_argument("--out")
     args = parser.parse_args(argv)
     report = probe(args.vae, args.data, args.seed)

@@ -1,15 +1,14 @@
-#!/usr/bin/env python3
-"""Measure every town in sumo_nets/ and write sumo_nets/stats.json.
+"""Measure the towns in urbandrive/sumo_nets/ and write its stats.json.
 
-    python sumo_nets/stats.py                      # all sumo_nets/*.net.xml -> stats.json
-    python sumo_nets/stats.py my.net.xml[.gz] ...  # just print the stats of other nets
+    python -m urbandrive.tools.towns stats                     # sumo_nets/*.net.xml -> stats.json
+    python -m urbandrive.tools.towns stats my.net.xml[.gz] ... # only print other nets' stats
 
 Per town: km of passenger-drivable lanes, edge / junction counts, bounding
 box, roundabouts, max drivable lanes per edge, sidewalks, crossings, traffic
 lights, whether the passenger network is strongly connected, and the
 tightest turning radius a car has to drive through any junction.  The helpers
 (`analyse`, `passenger_graph`, `strongly_connected`, `junction_radii`) are
-also used by build.py to verify freshly built nets.
+also used by the build and verify modules to verify freshly built nets.
 """
 
 from __future__ import annotations
@@ -25,12 +24,14 @@ from pathlib import Path
 import numpy as np
 import sumolib
 
-HERE = Path(__file__).resolve().parent
+from urbandrive.tools.towns.paths import NETS, require, shown
+
 VCLASS = "passenger"
 RADIUS_WINDOW = 2.0  # [m] arc length over which a turning radius is measured
 
 
 def load(path: Path | str) -> sumolib.net.Net:
+    """The net at ``path`` (.net.xml or .net.xml.gz), internal edges included."""
     return sumolib.net.readNet(str(path), withInternal=True)
 
 
@@ -40,6 +41,7 @@ def normal_edges(net) -> list:
 
 
 def drivable_lanes(edge) -> list:
+    """The lanes of ``edge`` that allow passenger cars."""
     return [lane for lane in edge.getLanes() if lane.allows(VCLASS)]
 
 
@@ -63,6 +65,7 @@ def passenger_graph(net, allow_uturns: bool = True) -> dict[str, set[str]]:
 
 
 def _reach(graph: dict[str, set[str]], start: str) -> set[str]:
+    """Every node of ``graph`` reachable from ``start`` (BFS)."""
     seen = {start}
     todo = deque([start])
     while todo:
@@ -166,6 +169,7 @@ def min_turn_radius(
 
 
 def _shape(text: str) -> np.ndarray:
+    """A SUMO ``shape`` attribute ("x,y x,y ...") as an (n, 2) array [m]."""
     return np.array([[float(v) for v in p.split(",")[:2]] for p in text.split()])
 
 
@@ -261,6 +265,7 @@ def min_lane_radius(path: Path | str) -> tuple[float, str]:
 
 
 def analyse(path: Path | str) -> dict:
+    """The statistics of the net at ``path`` (one entry of stats.json)."""
     net = load(path)
     edges = normal_edges(net)
     drive_edges = [e for e in edges if drivable_lanes(e)]
@@ -332,13 +337,22 @@ def analyse(path: Path | str) -> dict:
     }
 
 
-def main(argv: list[str]) -> int:
-    if argv:  # ad-hoc check of other nets: print, do not touch stats.json
-        print(json.dumps({p: analyse(p) for p in argv}, indent=2, sort_keys=True))
-        return 0
-    towns = sorted(HERE.glob("*.net.xml"))
+def print_stats(nets: list[str]) -> int:
+    """Ad-hoc check of other nets: print their stats as JSON, do not touch stats.json."""
+    print(json.dumps({p: analyse(p) for p in nets}, indent=2, sort_keys=True))
+    return 0
+
+
+def write_stats() -> int:
+    """Measure every urbandrive/sumo_nets/*.net.xml, print a line per town and
+    write urbandrive/sumo_nets/stats.json.  Returns the exit code."""
+    require(NETS)
+    towns = sorted(NETS.glob("*.net.xml"))
     if not towns:
-        print("no sumo_nets/*.net.xml found - run python sumo_nets/build.py", file=sys.stderr)
+        print(
+            f"no {shown(NETS)}/*.net.xml found - run python -m urbandrive.tools.towns",
+            file=sys.stderr,
+        )
         return 1
     stats = {}
     for path in towns:
@@ -354,11 +368,7 @@ def main(argv: list[str]) -> int:
             f"tls={s['traffic_lights']}  strongly_connected={s['strongly_connected']}  "
             f"junction_turn_radius>={s['min_junction_turn_radius_m']} m"
         )
-    out = HERE / "stats.json"
+    out = NETS / "stats.json"
     out.write_text(json.dumps(stats, indent=2, sort_keys=True) + "\n")
-    print(f"wrote {out.relative_to(HERE.parent)}")
+    print(f"wrote {shown(out)}")
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))

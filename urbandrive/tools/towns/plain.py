@@ -1,22 +1,23 @@
-#!/usr/bin/env python3
 """Design tool: writes the plain-XML sources of the hand-designed towns.
 
-    python sumo_nets/make_plain.py
+    python -m urbandrive.tools.towns plain
 
 Writes ``curvy.nod.xml`` / ``curvy.edg.xml`` and ``arterial.nod.xml`` /
-``arterial.edg.xml`` / ``arterial.typ.xml`` next to this file.  The output is
-fully deterministic (no randomness).  The plain XML files are committed and are
-the sources that ``build.py`` feeds to netconvert; you only need to run this
-script when you change a design here.  (``tiny`` and ``sidewalk_only`` are
-small enough to be edited by hand and are not produced here.)
+``arterial.edg.xml`` / ``arterial.typ.xml`` into ``urbandrive/sumo_nets/``.
+The output is fully deterministic (no randomness).  The plain XML files are
+committed and are the sources that the build feeds to netconvert; you only
+need to run this when you change a design here.  (``tiny`` and
+``sidewalk_only`` are small enough to be edited by hand and are not produced
+here.)
 """
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
+from urbandrive.tools.towns.paths import NETS, require
+
+WRITTEN_BY = "urbandrive/tools/towns/plain.py"  # named in the header of every file written
 
 Point = tuple[float, float]
 
@@ -25,10 +26,12 @@ Point = tuple[float, float]
 # small geometry helpers
 # --------------------------------------------------------------------------
 def fmt(pts: list[Point]) -> str:
+    """Points as a SUMO ``shape`` attribute, to the centimetre."""
     return " ".join(f"{x:.2f},{y:.2f}" for x, y in pts)
 
 
 def lerp(a: Point, b: Point, t: float) -> Point:
+    """The point a share ``t`` of the way from ``a`` to ``b``."""
     return (a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t)
 
 
@@ -88,6 +91,8 @@ def polar_arc(
 
 
 class Plain:
+    """The nodes, edges and roundabouts of one town, written as plain XML."""
+
     def __init__(self, name: str, comment: str):
         self.name = name
         self.comment = comment
@@ -96,10 +101,12 @@ class Plain:
         self.roundabouts: list[str] = []
 
     def node(self, nid: str, p: Point) -> str:
+        """Add node ``nid`` at ``p`` [m]; returns its id."""
         self.nodes[nid] = p
         return nid
 
     def edge(self, eid: str, a: str, b: str, shape: list[Point] | None, **attrs) -> None:
+        """Add edge ``eid`` from node ``a`` to ``b`` (its shape's ends snapped to them)."""
         s = f'    <edge id="{eid}" from="{a}" to="{b}"'
         for k, v in attrs.items():
             s += f' {k}="{v}"'
@@ -114,10 +121,11 @@ class Plain:
         self.edge(f"-{eid}", b, a, list(reversed(shape)) if shape else None, **attrs)
 
     def write(self) -> None:
+        """Write <name>.nod.xml and <name>.edg.xml into urbandrive/sumo_nets/."""
         head = (
             '<?xml version="1.0" encoding="UTF-8"?>\n'
             + f"<!-- {self.name}: {self.comment}\n"
-            + "     Written by sumo_nets/make_plain.py - edit that script, not this file. -->\n"
+            + f"     Written by {WRITTEN_BY} - edit that module, not this file. -->\n"
         )
         nod = [
             head,
@@ -134,8 +142,8 @@ class Plain:
         ]
         edg += self.edges + self.roundabouts
         edg.append("</edges>\n")
-        (HERE / f"{self.name}.nod.xml").write_text("\n".join(nod))
-        (HERE / f"{self.name}.edg.xml").write_text("\n".join(edg))
+        (NETS / f"{self.name}.nod.xml").write_text("\n".join(nod))
+        (NETS / f"{self.name}.edg.xml").write_text("\n".join(edg))
 
 
 # --------------------------------------------------------------------------
@@ -169,6 +177,7 @@ def roundabout(
 
 
 def make_curvy() -> None:
+    """Write curvy.nod.xml / curvy.edg.xml."""
     p = Plain("curvy", "winding one-lane roads, two roundabouts, ~900 x 780 m")
     road = dict(numLanes=1, speed=11.11, priority=2)
     lane = dict(numLanes=1, speed=11.11, priority=1)
@@ -246,9 +255,10 @@ def make_curvy() -> None:
 # --------------------------------------------------------------------------
 # arterial: 3+3 lane east-west avenue, 2+2 lane north-south avenue, one-lane
 # side streets on an irregular grid; sidewalks/crossings are guessed by
-# netconvert (see build.py)
+# netconvert (see recipes.ARTERIAL)
 # --------------------------------------------------------------------------
 def make_arterial() -> None:
+    """Write arterial.nod.xml / .edg.xml / .typ.xml."""
     p = Plain(
         "arterial", "two multi-lane arterials crossing a one-lane side-street grid, ~900 x 700 m"
     )
@@ -311,9 +321,9 @@ def make_arterial() -> None:
                 for a, b in zip(seq, seq[1:], strict=False):
                     p.two_way(f"ns_{a}_{b}", a, b, None, type=typ)
     p.write()
-    (HERE / "arterial.typ.xml").write_text(
+    (NETS / "arterial.typ.xml").write_text(
         '<?xml version="1.0" encoding="UTF-8"?>\n'
-        "<!-- arterial: edge types. Written by sumo_nets/make_plain.py -->\n"
+        f"<!-- arterial: edge types. Written by {WRITTEN_BY} -->\n"
         '<types xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
         'xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/types_file.xsd">\n'
         '    <type id="avenue3" numLanes="3" speed="13.89" priority="3"/>\n'
@@ -323,7 +333,9 @@ def make_arterial() -> None:
     )
 
 
-if __name__ == "__main__":
+def write_plain() -> None:
+    """Write the plain XML of curvy and arterial."""
+    require(NETS)
     make_curvy()
     make_arterial()
     print("wrote curvy.{nod,edg}.xml and arterial.{nod,edg,typ}.xml")

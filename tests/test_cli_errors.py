@@ -1,0 +1,99 @@
+"""Bad input to every CLI: one line on stderr naming the problem, exit code 2, no
+traceback, nothing written. Table-driven, through the real entry points."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import TINY_NET
+from urbandrive.cli import run_cli
+from urbandrive.cli.evaluate import main as evaluate_main
+from urbandrive.cli.main import main as urbandrive_main
+from urbandrive.cli.train import main as train_main
+from urbandrive.nets import main as nets_main
+from urbandrive.vae.probe import main as probe_main
+
+ROOT = Path(__file__).resolve().parents[1]
+MAINS = {"train": train_main, "evaluate": evaluate_main, "urbandrive": urbandrive_main,
+         "nets": nets_main, "probe": probe_main}
+
+
+@pytest.fixture(scope="module")
+def bad_files(tmp_path_factory, dataset):
+    folder = tmp_path_factory.mktemp("bad")
+    truncated = folder / "truncated.npz"
+    truncated.write_bytes(Path(dataset).read_bytes()[:5000])
+    not_torch = folder / "not_a_vae.pt"
+    not_torch.write_text("hello")
+    not_net = folder / "not_a_net.net.xml"
+    not_net.write_text("<html></html>")
+    return {"truncated": str(truncated), "not_torch": str(not_torch), "not_net": str(not_net),
+            "out": str(folder / "out")}
+
+
+# (CLI, arguments, a word the one line must hold); {name} is a file from bad_files
+CASES = [
+    ("train", ["agent", "--episodes", "-3"], "--episodes"),
+    ("train", ["agent", "--steps", "0"], "--steps"),
+    ("train", ["vae", "--data", "{truncated}", "--out", "{out}/v.pt"], "truncated.npz"),
+    ("probe", ["--vae", "{not_torch}", "--data", "{truncated}"], "not_a_vae.pt"),
+    ("train", ["agent", "--obs", "camera", "--net", str(TINY_NET), "--steps", "10",
+               "--out", "{out}/lr", "--hyperparams", "learning_rate=abc"], "learning_rate"),
+    ("train", ["agent", "--net", str(TINY_NET), "--vae", "{not_torch}", "--steps", "10",
+               "--out", "{out}/vae"], "not a urbandrive VAE checkpoint"),
+    ("train", ["agent", "--algo", "ddpg", "--obs", "camera", "--steps", "10", "--out",
+               "{out}/pd", "--hyperparams", "policy_delay=2"], "policy_delay"),
+    ("train", ["agent", "--obs", "camera", "--steps", "10", "--profile", "sb1",
+               "--out", "{out}/p"], "sb2"),
+    ("train", ["agent", "--obs", "camera", "--net", "{not_net}", "--steps", "10",
+               "--out", "{out}/n"], "not_a_net"),
+    ("train", ["study", "--config", "{out}/missing.yml"], "missing.yml"),
+    ("train", ["study", "--config", "x.yml", "--jobs", "0"], "--jobs"),
+    ("train", ["bogus"], "bogus"),
+    ("train", ["collect", "--net", "grid", "--frames", "-1", "--out", "{out}/f.npz"],
+     "--frames"),
+    ("evaluate", ["--driver", "scripted", "--jobs", "0"], "--jobs"),
+    ("evaluate", ["--driver", "scripted", "--episodes", "0"], "--episodes"),
+    ("evaluate", ["{out}/no_such_run"], "no_such_run"),
+    ("evaluate", ["curves", "--out", "c.png"], "runs"),
+    ("urbandrive", ["bogus"], "bogus"),
+    ("urbandrive", [], "choose one of"),
+    ("nets", ["check", "{not_net}"], "not_a_net"),
+    ("nets", ["check", "{out}/missing.net.xml"], "missing.net.xml"),
+]
+
+
+@pytest.mark.parametrize(("cli", "args", "named"), CASES,
+                         ids=[f"{c}-{' '.join(a)[:40]}" for c, a, _ in CASES])
+def test_bad_input_is_one_line_and_exit_2(cli, args, named, bad_files, capsys):
+    args = [a.format(**bad_files) for a in args]
+    try:
+        code = run_cli(MAINS[cli], args)
+    except SystemExit as exc:  # argparse's own exit, one line through cli.Parser
+        code = exc.code
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2, err
+    assert len(lines) == 1, err
+    assert "Traceback" not in err and named in lines[0], err
+    assert not Path(bad_files["out"]).exists() or not any(Path(bad_files["out"]).iterdir())
+
+
+def test_the_scripts_exit_2_without_a_traceback(tmp_path):
+    for script, args in (("train.py", ["agent", "--episodes", "-3"]),
+                         ("evaluate.py", ["--driver", "scripted", "--jobs", "0"])):
+        done = subprocess.run([sys.executable, str(ROOT / script), *args], cwd=tmp_path,
+                              capture_output=True, text=True)
+        assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+        assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+
+
+def test_numbers_in_hyperparams_are_parsed_as_a_user_means_them(tmp_path):
+    from urbandrive.agents.train import agent_config
+
+    config = agent_config("sac", "camera", str(TINY_NET), None, 0, None, 10, 1,
+                          ["learning_rate=1e-3", "tau=3e-4"], None, 10)
+    assert config["hyperparams"]["learning_rate"] == 0.001
+    assert isinstance(config["hyperparams"]["tau"], float)
