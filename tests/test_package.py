@@ -143,3 +143,9 @@ def test_the_wheel_runs_from_another_folder(wheel_env):
     done = subprocess.run([str(cli), "nets", "check", "curvy"], cwd=elsewhere, env=env,
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+def test_the_version_is_the_projects():
+    text = (ROOT / "pyproject.toml").read_text()
+    assert f'version = "{urbandrive.__version__}"' in text
+    assert f"## {urbandrive.__version__} " in (ROOT / "CHANGELOG.md").read_text()

@@ -2,7 +2,7 @@
 
 from gymnasium.envs.registration import register
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"  # as in pyproject.toml (tests/test_package.py checks)
 
 register(id="urbandrive/LaneFollow-v0", entry_point="urbandrive.envs.lane_follow:LaneFollowEnv")
 # The same task with SUMO background traffic at the town's default density
