@@ -227,3 +227,27 @@ def test_runs_with_most_work_left_go_first(tmp_path):
     assert [row["run"] for row in subset.status()] == ["ddpg_pixels_tiny_s0"]
     with pytest.raises(ConfigError, match="--seeds: \\[7\\] are not seeds"):
         Study(path, seeds=[7])
+
+
+def test_a_run_held_by_another_study_process_is_skipped(tmp_path):
+    """Two study processes never train one run at once: the run's lock is per process."""
+    from urbandrive.study.runner import run_lock
+
+    lock = tmp_path / "locks" / "a.lock"
+    holder = subprocess.Popen([sys.executable, "-c",
+                               "import sys, time\n"
+                               "from pathlib import Path\n"
+                               "from urbandrive.study.runner import run_lock\n"
+                               f"with run_lock(Path({str(lock)!r})) as held:\n"
+                               "    print(held, flush=True)\n"
+                               "    time.sleep(30)\n"],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "True"
+        with run_lock(lock) as held:
+            assert not held
+    finally:
+        holder.kill()
+        holder.wait()
+    with run_lock(lock) as held:  # released when the holder died
+        assert held

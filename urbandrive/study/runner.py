@@ -56,6 +56,25 @@ from urbandrive.study.spec import (
 
 ONLINE_VAE_STEPS = 50  # VAE Adam steps after each rollout in the online-VAE ablation
 
+@contextlib.contextmanager
+def run_lock(path: Path):
+    """An exclusive, non-blocking lock on ``path`` (``fcntl.flock``, released when the
+    process ends, however it ends); yields whether this process got it."""
+    import fcntl
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
 def format_status(rows: list[dict[str, Any]]) -> str:
     """``train.py study --status``: one line per run, then the totals."""
     lines = [f"{'run':28s} {'status':9s} {'episodes':>9s} {'checkpoint':>10s} {'wall':>8s}"]
@@ -238,20 +257,27 @@ class Study:
         if self._stopping or self.archived(spec):  # archived since: by another study process
             return None
 
-        def work(run_dir: Path, log: Path) -> None:
+        def train_and_archive(run_dir: Path, log: Path) -> None:
+            if self.archived(spec):  # by another study process, while we waited for it
+                return
             print(f"start  {spec.name}", flush=True)
             self._create_run(spec, run_dir)
             self._call(["agent", "--resume", str(run_dir)], log)
             self._evaluate(spec, run_dir, log)
             archive_run(run_dir, self.results / "raw" / spec.name)
 
-        return self._attempt(spec, work)
+        return self._attempt(spec, train_and_archive)
 
     def _attempt(self, spec: RunSpec, work: Callable[[Path, Path], None]) -> str | None:
-        """``work(run_dir, log)``, then "done"; the failure text, or None (also when the
-        study is stopping)."""
+        """``work(run_dir, log)`` under the run's lock, then "done"; the failure text, or
+        None (also when the study is stopping, and when another study process holds the
+        run: two processes never train or evaluate one run at once)."""
         try:
-            work(self.out / spec.name, self.out / "logs" / f"{spec.name}.log")
+            with run_lock(self.out / "locks" / f"{spec.name}.lock") as held:
+                if not held:
+                    print(f"skip   {spec.name}: another study process has it", flush=True)
+                    return None
+                work(self.out / spec.name, self.out / "logs" / f"{spec.name}.log")
             print(f"done   {spec.name}", flush=True)
             return None
         except RuntimeError as exc:
