@@ -8,6 +8,10 @@
 #   ou_1s: Ornstein-Uhlenbeck with a correlation time of 10 steps (1 s): theta 10 at SB3's
 #          dt 0.01 (SB3's theta 0.15 is ~667 steps, close to a random walk), sigma 0.87 for
 #          a stationary standard deviation of 0.2.
+#   steer_limit: the steering command moves at most 0.15 per step (ego.max_steer_change,
+#          learning-to-drive-in-5-minutes' MAX_STEERING_DIFF);
+#   steer_penalty: a reward term of -0.1 x steer^2 per step (reward.weights.steer);
+#   step_005: 0.05 s control steps (sim.step_length), 2,000 steps per episode (100 s).
 # Not run: gSDE, which SB3 offers for SAC, PPO and A2C only, not for DDPG.
 out: runs/study_sb2_ddpg
 results: docs/results/ddpg_sb2_arms
@@ -33,5 +37,21 @@ agents:
     obs: latent
     profile: sb2
     hyperparams: ["action_noise={type: ornstein_uhlenbeck, theta: 10.0, sigma: 0.87, dt: 0.01}"]
+  ddpg_vae_sb2_steer_limit:
+    algo: ddpg
+    obs: latent
+    profile: sb2
+    env: {ego: {max_steer_change: 0.15}}
+  ddpg_vae_sb2_steer_penalty:
+    algo: ddpg
+    obs: latent
+    profile: sb2
+    env: {reward: {weights: {steer: -0.1}}}
+  ddpg_vae_sb2_step_005:
+    algo: ddpg
+    obs: latent
+    profile: sb2
+    env: {sim: {step_length: 0.05}, termination: {max_episode_steps: 2000}}
 runs:
-  - {towns: [grid], agents: [ddpg_vae_sb2_gauss, ddpg_vae_sb2_ou_1s], seeds: [0, 1, 2, 3, 4, 5]}
+  - {towns: [grid], seeds: [0, 1, 2, 3, 4, 5], agents: [ddpg_vae_sb2_gauss, ddpg_vae_sb2_ou_1s,
+     ddpg_vae_sb2_steer_limit, ddpg_vae_sb2_steer_penalty, ddpg_vae_sb2_step_005]}

@@ -250,7 +250,8 @@ def test_infraction_weight_sets_the_terminal_reward(make_env):
     reward, terminated, info = _drive(env, [1.0, 1.0], 200, {"spawn": {"lane": lane.id,
                                                                         "s": 10.0}})
     assert terminated and info["reason"] == "off_road" and reward == -20.0
-    assert info["rewards"] == {"progress": 0.0, "live": 0.0, "infraction": 1.0, "red_light": 0.0}
+    assert info["rewards"] == {"progress": 0.0, "live": 0.0, "infraction": 1.0, "red_light": 0.0,
+                               "steer": 0.0}
 
 
 def test_config_and_keywords_merge_deeply(make_env):
@@ -279,3 +280,19 @@ def test_public_api_for_drivers_and_tools(make_env):
     kinematics.step(np.array([0.0, 0.5], np.float32))
     assert kinematics.observation_type.last_frame is None
     assert kinematics.observation_type.sense_range() == 0.0
+
+
+def test_steering_change_limit_and_steering_term(make_env):
+    env = make_env(observation="kinematics", ego={"max_steer_change": 0.15},
+                   reward={"weights": {"steer": -0.1}})
+    env.reset(seed=0)
+    applied = []
+    for command in (1.0, 1.0, -1.0, 0.0):
+        _, _, _, _, info = env.step(np.array([command, 0.3], np.float32))
+        applied.append(env.last_action[0])
+        assert info["rewards"]["steer"] == pytest.approx(applied[-1] ** 2)
+    assert applied == pytest.approx([0.15, 0.30, 0.15, 0.0])
+    free = make_env(observation="kinematics")
+    free.reset(seed=0)
+    free.step(np.array([1.0, 0.3], np.float32))
+    assert free.last_action[0] == 1.0

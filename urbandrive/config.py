@@ -58,6 +58,14 @@ def whole(low: int, high: int) -> Callable[[str, Any], None]:
     return check
 
 
+def optional(check: Callable[[str, Any], None]) -> Callable[[str, Any], None]:
+    """``check``, or None."""
+    def check_optional(where: str, value: Any) -> None:
+        if value is not None:
+            check(where, value)
+    return check_optional
+
+
 def subset_of(valid: tuple[str, ...], what: str) -> Callable[[str, Any], None]:
     def check(where: str, value: Any) -> None:
         unknown = set(value) - set(valid)
@@ -108,6 +116,9 @@ SCHEMA: dict[str, Any] = {
         },
         "wheelbase": Setting(2.7, positive),  # [m]
         "max_steer_deg": Setting(35.0, in_range(1.0, 80.0)),  # [deg] front wheel at |steer| 1
+        "max_steer_change": Setting(None, optional(in_range(0.01, 2.0))),  # [per step] the
+        #   steering command moves at most this far from the last one (learning-to-drive-
+        #   in-5-minutes' MAX_STEERING_DIFF 0.15); None: no limit
         "allow_reverse": Setting(False),
         "max_reverse_speed": Setting(2.0),  # [m/s], used only with allow_reverse
         "initial_speed": Setting(0.0),  # [m/s] speed at spawn
@@ -161,6 +172,7 @@ SCHEMA: dict[str, Any] = {
             "infraction": Setting(0.0),  # term: 1 on the step an infraction ends the
             #                              episode; the paper's reward is 0 there
             "red_light": Setting(0.0),  # term: 1 on the step the ego enters a junction on red
+            "steer": Setting(0.0),  # term: the squared steering command applied this step
         },
     },
     "termination": {

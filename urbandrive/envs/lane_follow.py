@@ -274,7 +274,12 @@ class LaneFollowEnv(gym.Env):
         if not (math.isfinite(steer) and math.isfinite(throttle)):
             raise ValueError(f"action contains NaN or inf: {[steer, throttle]}. The policy has"
                              " diverged; check its inputs and learning rate.")
-        return min(max(steer, -1.0), 1.0), min(max(throttle, -1.0), 1.0)
+        steer = min(max(steer, -1.0), 1.0)
+        limit = self.config["ego"]["max_steer_change"]
+        if limit is not None:
+            last = self._last_action[0]
+            steer = min(max(steer, last - limit), last + limit)
+        return steer, min(max(throttle, -1.0), 1.0)
 
     def _apply_reading(self, reading: EgoReading, moved_from: EgoState | None) -> None:
         """Adopt SUMO's view of the ego and locate it on a lane."""
@@ -377,13 +382,15 @@ class LaneFollowEnv(gym.Env):
         """Named reward terms; the config's ``reward.weights`` has a weight per name.
         On the step an infraction ends the episode only the ``infraction`` term counts."""
         if terminated:
-            return {"progress": 0.0, "live": 0.0, "infraction": 1.0, "red_light": 0.0}
+            return {"progress": 0.0, "live": 0.0, "infraction": 1.0, "red_light": 0.0,
+                    "steer": 0.0}
         along = ((self.ego.x - previous.x) * math.cos(self.lane_heading)
                  + (self.ego.y - previous.y) * math.sin(self.lane_heading))
         fast = abs(self.ego.speed) > self.config["reward"]["v_target"]
         crawling = abs(self.ego.speed) < self.config["termination"]["stuck_speed"]
         return {"progress": 0.0 if fast else max(along, 0.0), "live": float(crawling),
-                "infraction": 0.0, "red_light": float(self._red_light_now)}
+                "infraction": 0.0, "red_light": float(self._red_light_now),
+                "steer": self._last_action[0] ** 2}
 
     def _weighted(self, terms: dict[str, float]) -> float:
         weights = self.config["reward"]["weights"]
