@@ -23,6 +23,7 @@ from urbandrive.io import atomic_write_text
 from urbandrive.study.spec import run_specs
 
 PAPER_MULTIPLES = {("ddpg", "latent"): 2.15, ("ppo", "latent"): 2.15, ("sac", "latent"): 4.92}
+GOOD_SUCCESS = 0.8  # a seed "learns" when it succeeds this often on its training town
 FIRST_DRIVE = 300.0  # [m] "learning speed": first episode that drives this far along the
 # lanes. Measured by the return: the progress term pays 1 per metre along the lane (at up to
 # v_target), an episode ends at its first infraction, and every archived log has it. The
@@ -127,6 +128,8 @@ def aggregate(per_run: dict[str, dict], specs: dict[str, Any], baseline: str | N
                                                   for r in runs])[0],
             "time_to_300m_s": mean_ci([r["time_to_300m_s"] for r in runs])[0],
             "time_to_300m_s_per_seed": [r["time_to_300m_s"] for r in runs],
+            "own_town_success_per_seed": [r["eval"].get(spec.town, {}).get("success_rate")
+                                          for r in runs],
             "eval": {net: {"success_rate": float(np.mean([e["success_rate"] for e in got])),
                            "infractions_per_km": float(np.mean([e["infractions_per_km"]
                                                                 for e in got]))}
@@ -170,6 +173,15 @@ def markdown_table(rows: list[dict[str, Any]], eval_episodes: int = 20) -> str:
                      f" {r['eval'][n]['infractions_per_km']:.1f}/km" if n in r["eval"]
                      else "-" for n in nets]
             lines.append(f"| {r['agent']} | {r['town']} | " + " | ".join(cells) + " |")
+        lines += ["", f"Success on the training town per seed (seeds in the order of the"
+                      f" first table), and the seeds at {GOOD_SUCCESS * 100:.0f} % or more.", "",
+                  "| agent | town | success per seed | seeds at 80 % or more |",
+                  "|---|---|---|---|"]
+        for r in rows:
+            rates = [x for x in r["own_town_success_per_seed"] if x is not None]
+            listed = ", ".join(f"{x * 100:.0f}" for x in rates) + " %" if rates else "-"
+            good = sum(x >= GOOD_SUCCESS for x in rates)
+            lines.append(f"| {r['agent']} | {r['town']} | {listed} | {good} of {len(rates)} |")
     return "\n".join(lines)
 
 
