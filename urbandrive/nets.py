@@ -1,13 +1,16 @@
-"""Bring your own network: check a SUMO net, or import one from OpenStreetMap.
+"""Bring your own network: check a SUMO net, import one from OpenStreetMap, or
+generate one.
 
 ``python -m urbandrive.nets check PATH`` reports what the env will see in a net:
 drivable km, counts, bounding box, the largest strongly connected drivable part
 (where episodes start) and warnings. It exits 2 when the env would refuse the net,
 with the same message the env gives.
 
-``python -m urbandrive.nets import-osm map.osm --out sumo_nets/mycity.net.xml``
-runs netconvert with options for this task (see :data:`OSM_OPTIONS`), then checks
-the result.
+``python -m urbandrive.nets import-osm map.osm --out mycity.net.xml`` runs netconvert with
+options for this task (see :data:`OSM_OPTIONS`), then checks the result.
+
+``python -m urbandrive.nets generate --seed N --out DIR [--ranges FILE.yml]`` builds the
+procedural town of seed N (:mod:`urbandrive.netgen`), then checks it.
 """
 
 from __future__ import annotations
@@ -159,6 +162,8 @@ def _main(argv: list[str] | None) -> int:
         "check": Subcommand("report on a .net.xml[.gz] (exit 2: unusable)", check_main),
         "import-osm": Subcommand("convert an OSM file with netconvert, then check it",
                                  import_osm_main),
+        "generate": Subcommand("build a procedural town from a seed (cached), then check it",
+                               generate_main),
     }
     return dispatch(PROG, commands, argv, description=__doc__)
 
@@ -188,6 +193,25 @@ def import_osm_main(argv: list[str]) -> int:
     import_osm(args.osm, args.out, args.netconvert_options)
     print(f"wrote {args.out}")
     return _print_report(args.out, "passenger", False)
+
+
+def generate_main(argv: list[str]) -> int:
+    from urbandrive.cli import Parser, any_int
+    from urbandrive.config import load_yaml_config
+    from urbandrive.netgen import generate_town
+
+    parser = Parser(prog=f"{PROG} generate", description="a procedural town from a seed,"
+                    " built with netgenerate and netconvert (see urbandrive.netgen)")
+    parser.add_argument("--seed", type=any_int, required=True)
+    parser.add_argument("--out", type=Path, required=True,
+                        help="folder for town_s<seed>.net.xml and its spec")
+    parser.add_argument("--ranges", type=Path,
+                        help="YAML of generator ranges over urbandrive.netgen.GENERATOR_RANGES")
+    args = parser.parse_args(argv)
+    ranges = load_yaml_config(args.ranges) if args.ranges else None
+    net = generate_town(args.seed, ranges, args.out)
+    print(f"wrote {net}")
+    return _print_report(net, "passenger", False)
 
 
 def _print_report(net: str | Path, vclass: str, as_json: bool) -> int:

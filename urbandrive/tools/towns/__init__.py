@@ -18,13 +18,13 @@ Sources
             graph, computed with sumolib) are dropped
   tests/fixtures/tiny, tests/fixtures/sidewalk_only: .nod.xml + .edg.xml
 
-Every drivable town (not sidewalk_only) is then built by build.build_town():
-its plain XML goes through junctions.shape_junctions() (bends rounded into
-arcs, a radius per junction, see the junctions module) into .build/,
-netconvert runs (recipes.GRID / CURVY / ARTERIAL / ORGANIC / TINY), junctions
-whose tightest internal lane is below TARGET_RADIUS are grown and the net
-rebuilt, and a last run with a connection file (contPos 0) builds every turn
-as one internal lane.
+Every drivable town (not sidewalk_only) is then built by
+urbandrive.netbuild.town.build_town(): its plain XML goes through
+shape_junctions() (bends rounded into arcs, a radius per junction, see
+urbandrive.netbuild.junctions) into .build/, netconvert runs (recipes.GRID /
+CURVY / ARTERIAL / ORGANIC / TINY), junctions whose tightest internal lane is
+below TARGET_RADIUS are grown and the net rebuilt, and a last run with a
+connection file (contPos 0) builds every turn as one internal lane.
 
 The curvy / arterial plain XML is itself written by the plain module (``plain``,
 only needed when a design changes).  Everything is deterministic (fixed seed,
@@ -34,12 +34,15 @@ header comment is removed so that a rebuild produces byte-identical files.
 Verification (also run with --verify): no traffic lights, every drivable lane
 allows passenger, the passenger network is strongly connected without using
 U-turns, every path through a junction that a car may take turns with a
-radius of at least MIN_RADIUS (stats.junction_radii: arc length / heading
-change over 2 m windows), `sumo -n NET --end 1` runs cleanly, and libsumo can
-insert a passenger car on random edges and route it to other random edges.
+radius of at least MIN_RADIUS (urbandrive.netbuild.analysis.junction_radii:
+arc length / heading change over 2 m windows), `sumo -n NET --end 1` runs
+cleanly, and libsumo can insert a passenger car on random edges and route it
+to other random edges.
 
-Modules: paths (where the nets and fixtures live), binaries (the SUMO
-binaries, looked up when first used, and run()), recipes (the netgenerate /
-netconvert command lines), junctions (junction geometry), build, verify,
-plain (the hand-designed towns) and stats (measurements, stats.json).
+Modules: paths (where the nets and fixtures live), recipes (the netgenerate /
+netconvert command lines), build (the bundled towns in order), verify, plain
+(the hand-designed towns) and stats (stats.json).  The net-building machinery
+they use is the library package urbandrive.netbuild: binaries (the SUMO
+binaries, looked up when first used, and run()), junctions (junction
+geometry), analysis (measurements) and town (build_town, dead_end_edges).
 """

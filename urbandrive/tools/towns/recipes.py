@@ -1,11 +1,12 @@
 """The netgenerate / netconvert command lines of every town.
 
-Each command starts with the name of the SUMO binary it runs (binaries.run()
-looks it up) and runs with cwd = the output directory, relative paths only,
-so the configuration echoed into the net header is machine independent.
-The final netconvert runs read .build/<town>.nod.xml / .edg.xml, which
-junctions.shape_junctions() writes from the sources, and (last run only) the
-.build/<town>.con.xml that junctions.no_internal_junctions() writes.
+Each command starts with the name of the SUMO binary it runs
+(urbandrive.netbuild.binaries.run() looks it up) and runs with cwd = the
+output directory, relative paths only, so the configuration echoed into the
+net header is machine independent.  The final netconvert runs read
+.build/<town>.nod.xml / .edg.xml, which shape_junctions() (in
+urbandrive.netbuild.junctions) writes from the sources, and (last run only)
+the .build/<town>.con.xml that no_internal_junctions() writes.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from __future__ import annotations
 # road really ends (none of our towns has a dead end, so: no U-turn links).
 # Internal junction links are kept (netconvert default).
 NO_TLS = ["--tls.guess", "false", "--no-turnarounds.except-deadend"]
-# Junction geometry (see the junctions module): smoother internal lanes
+# Junction geometry (see urbandrive.netbuild.junctions): smoother internal lanes
 # (points per internal lane, default 5) and rounder junction corners (default 5).
 GEOMETRY = ["--junctions.internal-link-detail", "16", "--junctions.corner-detail", "10"]
 

@@ -12,9 +12,10 @@ import random
 import subprocess
 from pathlib import Path
 
-from urbandrive.tools.towns import stats
-from urbandrive.tools.towns.binaries import sumo
+from urbandrive.netbuild.analysis import junction_radii, load, min_junction_radius, passenger_graph
+from urbandrive.netbuild.binaries import sumo
 from urbandrive.tools.towns.paths import FIXTURES, NETS, SIDEWALK_ONLY_NET, TOWNS, require
+from urbandrive.tools.towns.stats import analyse
 
 MIN_RADIUS = 5.0  # [m] verification fails below this
 
@@ -42,7 +43,7 @@ def check_libsumo(net: Path, n_cars: int = 8, seed: int = 0) -> list[str]:
     import libsumo
 
     problems = []
-    edges = sorted(stats.passenger_graph(stats.load(net)))
+    edges = sorted(passenger_graph(load(net)))
     rng = random.Random(seed)
     starts = rng.sample(edges, min(n_cars, len(edges)))
     libsumo.start([sumo(), "-n", str(net), "--no-step-log", "--end", "200"])
@@ -89,7 +90,7 @@ def verify() -> bool:
     ok = True
     print("verification")
     for name, path in TOWNS.items():
-        s = stats.analyse(path)
+        s = analyse(path)
         problems = []
         if s["traffic_lights"] or "traffic_light" in path.read_text():
             problems.append("has traffic lights")
@@ -103,9 +104,9 @@ def verify() -> bool:
             problems.append("not strongly connected without U-turns")
         if s["edges_needing_uturn"]:
             problems.append(f"edges that can only be left by a U-turn: {s['edges_needing_uturn']}")
-        radius, lane = stats.min_junction_radius(path)
+        radius, lane = min_junction_radius(path)
         if radius < MIN_RADIUS:
-            tight = sorted(v for v in stats.junction_radii(path).values() if v[0] < MIN_RADIUS)
+            tight = sorted(v for v in junction_radii(path).values() if v[0] < MIN_RADIUS)
             problems.append(
                 f"{len(tight)} junctions have internal lanes tighter than {MIN_RADIUS} m: "
                 + ", ".join(f"{lane_id} ({r:.1f} m)" for r, lane_id in tight)
@@ -123,7 +124,7 @@ def verify() -> bool:
         for p in problems:
             print(f"       - {p}")
         ok &= not problems
-    s = stats.analyse(SIDEWALK_ONLY_NET)
+    s = analyse(SIDEWALK_ONLY_NET)
     sw_ok = s["passenger_edges"] == 0 and s["sidewalk_lanes"] > 0
     sw_ok &= not check_sumo_loads(SIDEWALK_ONLY_NET)
     print(

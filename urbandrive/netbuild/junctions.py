@@ -1,5 +1,5 @@
-"""Junction geometry: every town's plain XML goes through shape_junctions()
-before its final netconvert runs.
+"""Junction geometry: a town's plain XML goes through shape_junctions()
+before its final netconvert runs (see town.build_town()).
 
 netconvert draws each junction-internal lane as a quadratic Bezier from the
 cut-back end of the incoming lane to the cut-back start of the outgoing one.
@@ -18,7 +18,7 @@ things no netconvert option does:
    gives each node a radius from its sharpest corner (junction_radius()),
    grow_junctions() then enlarges every junction whose tightest internal lane
    is still below TARGET_RADIUS, and the net is rebuilt (a few rounds, see
-   build.build_town()).
+   town.build_town()).
 
 Finally no_internal_junctions() asks for no internal junction (contPos 0)
 on every connection that has one, so each turn is one internal lane (cars
@@ -31,7 +31,7 @@ import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from urbandrive.tools.towns import stats
+from urbandrive.netbuild.analysis import junction_radii
 
 BASE_RADIUS = 10.0  # [m] junction radius for right-angle corners (netconvert default: 4)
 BEND_RADIUS = 15.0  # [m] arc radius that replaces the corner of a bend (a 2-way node)
@@ -95,12 +95,15 @@ def _write_plain(tree: ET.ElementTree, path: Path) -> None:
 
 
 def shape_junctions(
-    src: tuple[Path, Path], dst: tuple[Path, Path], drop_edges: frozenset[str] = frozenset()
+    src: tuple[Path, Path],
+    dst: tuple[Path, Path],
+    drop_edges: frozenset[str] = frozenset(),
+    show: bool = False,
 ) -> dict[str, float]:
     """Read the plain nodes / edges ``src`` (less ``drop_edges`` and the nodes
     left without an edge), round the bends, give every junction of three or
-    more roads a radius, write ``dst``.  Prints a summary; returns node ->
-    largest radius grow_junctions() may give it."""
+    more roads a radius, write ``dst``.  Prints a summary if ``show``; returns
+    node -> largest radius grow_junctions() may give it."""
     nod_tree, edg_tree = ET.parse(src[0]), ET.parse(src[1])
     nod_root, edg_root = nod_tree.getroot(), edg_tree.getroot()
     for e in list(edg_root.iter("edge")):
@@ -200,17 +203,20 @@ def shape_junctions(
         nodes[node].set("radius", f"{min(junction_radius(BASE_RADIUS, corner), caps[node]):.2f}")
     _write_plain(nod_tree, dst[0])
     _write_plain(edg_tree, dst[1])
-    sharp = sorted((math.degrees(b), n, r) for n, _, _, r, b in plans if math.degrees(b) >= 20)
-    print(
-        f"      rounded {len(plans)} bends ({len(plans) - len(sharp)} under 20 deg"
-        + (
-            f", {len(sharp)} of {sharp[0][0]:.0f}..{sharp[-1][0]:.0f} deg with r = "
-            f"{min(r for *_, r in sharp):.1f}..{max(r for *_, r in sharp):.1f} m"
-            if sharp
-            else ""
+    if show:
+        sharp = sorted(
+            (math.degrees(b), n, r) for n, _, _, r, b in plans if math.degrees(b) >= 20
         )
-        + f"), {len(caps)} junctions of 3+ roads"
-    )
+        print(
+            f"      rounded {len(plans)} bends ({len(plans) - len(sharp)} under 20 deg"
+            + (
+                f", {len(sharp)} of {sharp[0][0]:.0f}..{sharp[-1][0]:.0f} deg with r = "
+                f"{min(r for *_, r in sharp):.1f}..{max(r for *_, r in sharp):.1f} m"
+                if sharp
+                else ""
+            )
+            + f"), {len(caps)} junctions of 3+ roads"
+        )
     return caps
 
 
@@ -218,7 +224,7 @@ def grow_junctions(net: Path, nod: Path, caps: dict[str, float]) -> list[str]:
     """Enlarge (in the plain nodes ``nod``) the radius of every junction of
     ``net`` whose tightest internal lane is below TARGET_RADIUS, in proportion
     (within 1.1 to 1.5 times), up to its cap.  Returns the grown nodes."""
-    radii = stats.junction_radii(net)
+    radii = junction_radii(net)
     tree = ET.parse(nod)
     grown = []
     for n in tree.getroot().iter("node"):

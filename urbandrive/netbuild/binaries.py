@@ -9,25 +9,25 @@ from __future__ import annotations
 import functools
 import re
 import subprocess
-import sys
+from collections.abc import Callable
 from pathlib import Path
-
-from urbandrive.tools.towns.paths import shown
 
 # the header comment netconvert / netgenerate write, with its timestamp
 STAMP = re.compile(r"<!-- generated on \S+ by (Eclipse SUMO \w+ [^\n]*)")
+ERROR_LINES = 20  # a failed command's last output lines kept in the NetBuildError
+
+
+class NetBuildError(RuntimeError):
+    """A SUMO command failed, or a built net is not what the build expects."""
 
 
 @functools.cache
 def tool(name: str) -> str:
     """Path of a SUMO binary: PATH first, then the eclipse-sumo wheel's bin/.
-    Exits with a one-line message if it is not found."""
+    Raises FileNotFoundError (with a one-line message) if it is not found."""
     from urbandrive.nets import sumo_tool
 
-    try:
-        return sumo_tool(name)
-    except FileNotFoundError as exc:
-        sys.exit(str(exc))
+    return sumo_tool(name)
 
 
 def netgenerate() -> str:
@@ -45,20 +45,35 @@ def sumo() -> str:
     return tool("sumo")
 
 
-def run(cmd: list[str], cwd: Path, show: bool = True) -> None:
+def run(
+    cmd: list[str], cwd: Path, show: bool = False, shown: Callable[[Path], str] = str
+) -> None:
     """Run ``cmd`` (its first item a SUMO binary's name, e.g. "netconvert") in
-    ``cwd``, printing the command line (if ``show``) and its output (if
-    ``show`` or it failed; exits if it failed), then drop the timestamp from
-    the header of its ``-o`` output, so that a rebuild is byte-identical."""
-    shown_cmd = " ".join([Path(cmd[0]).name] + cmd[1:])
+    ``cwd``, printing (if ``show``) the command line, with ``shown(cwd)``, and
+    its output; raises NetBuildError with the last output lines if it fails.
+    Then drop the timestamp from the header of its ``-o`` output, so that a
+    rebuild is byte-identical."""
+    name = Path(cmd[0]).name
     if show:
-        print(f"  [{shown(cwd)}] $ {shown_cmd}")
+        print(f"  [{shown(cwd)}] $ {' '.join([name, *cmd[1:]])}")
     res = subprocess.run([tool(cmd[0]), *cmd[1:]], cwd=cwd, capture_output=True, text=True)
-    for line in (res.stdout + res.stderr).splitlines():
-        if (show or res.returncode) and line.strip() and line.strip() != "Success.":
+    lines = [
+        line
+        for line in (res.stdout + res.stderr).splitlines()
+        if line.strip() and line.strip() != "Success."
+    ]
+    if show:
+        for line in lines:
             print(f"      {line}")
     if res.returncode != 0:
-        sys.exit(f"command failed with exit code {res.returncode}")
+        raise NetBuildError(
+            "\n".join(
+                [f"{name} failed with exit code {res.returncode} (in {cwd})"]
+                + [f"      {line}" for line in lines[-ERROR_LINES:]]
+            )
+        )
+    if "-o" not in cmd:
+        return
     out = Path(cwd, cmd[cmd.index("-o") + 1])
     if out.suffix == ".xml":  # drop the timestamp -> reproducible output
         text = out.read_text()

@@ -1,0 +1,265 @@
+"""Procedural towns: a random, drivable SUMO town from a seed, built with SUMO's tools.
+
+``python -m urbandrive.nets generate --seed N --out DIR`` or :func:`generate_town`.
+
+A seed draws a :class:`TownSpec` from the ranges of :data:`GENERATOR_RANGES` (each
+overridable): the layout (``netgenerate --grid``, ``--spider`` or ``--rand``), lanes per
+direction and their width, block lengths, curved streets (a bulge written into the plain
+XML's edge shapes, the same centre line for both directions), sidewalks and crossings,
+left-hand traffic, traffic lights. The plain XML then goes through the bundled towns'
+junction shaping (:mod:`urbandrive.netbuild`: bends become arcs, junctions grow until
+their tightest turn is car-sized), and random layouts lose their dead-end branches, so
+that every town is strongly connected without U-turns.
+
+Generation is deterministic per (seed, ranges, :data:`GENERATOR_VERSION`, SUMO
+version): the draws come from ``numpy.random.default_rng(seed)`` and netgenerate gets
+the seed too. Towns are cached like rasters, in ``<cache_dir>/towns/<key>/``
+(``URBANDRIVE_CACHE_DIR``), the net written atomically and its ``spec.json`` last.
+Not built yet: roundabouts, and a per-town junction radius (the shaping sets it from
+each junction's sharpest corner).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import shutil
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from urbandrive.config import ConfigError, overlay
+
+GENERATOR_VERSION = 1  # bump when the same seed and ranges give another town
+LAYOUTS = ("grid", "spider", "random")
+GENERATOR_RANGES: dict[str, Any] = {
+    "layouts": list(LAYOUTS),  # drawn uniformly from these
+    "lanes": [1, 3],  # lanes per direction, inclusive
+    "lane_width": [2.8, 3.75],  # [m]
+    "block_length": [70.0, 150.0],  # [m] grid blocks, spider ring spacing, random edges
+    "grid_junctions": [3, 6],  # per side
+    "spider_arms": [4, 7],
+    "spider_circles": [2, 4],
+    "random_iterations": [40, 120],  # netgenerate --rand.iterations
+    "curved_share": [0.0, 0.5],  # share of streets given a bulge
+    "curve_offset": [0.05, 0.15],  # bulge at the street's middle, as a share of its length
+    "sidewalks": 0.5,  # probability of sidewalks (and then, with this too, crossings)
+    "lefthand": 0.1,  # probability of left-hand traffic
+    "traffic_lights": 0.0,  # probability of netconvert's guessed traffic lights
+}
+SPEED = 13.89  # [m/s] 50 km/h on every street
+MIN_CURVE_LENGTH = 60.0  # [m] shorter streets stay straight
+
+
+@dataclass(frozen=True)
+class TownSpec:
+    """Everything one seed decided about a town."""
+
+    seed: int
+    layout: str
+    lanes: int
+    lane_width: float  # [m]
+    block_length: float  # [m]
+    size: int  # grid junctions per side, spider circles, or random iterations
+    arms: int  # spider only (0 otherwise)
+    curved_share: float
+    curve_offset: float
+    sidewalks: bool
+    crossings: bool
+    lefthand: bool
+    traffic_lights: bool
+
+
+def check_ranges(ranges: dict[str, Any] | None) -> dict[str, Any]:
+    """:data:`GENERATOR_RANGES` with ``ranges`` over it, each checked; ConfigError names a
+    range that is unknown, empty or out of bounds."""
+    merged = overlay(GENERATOR_RANGES, ranges or {})
+    bad = set(merged["layouts"]) - set(LAYOUTS)
+    if not merged["layouts"] or bad:
+        raise ConfigError(f"generator option 'layouts' must name some of {list(LAYOUTS)},"
+                          f" got {merged['layouts']!r}")
+    bounds = {"lanes": (1, 4), "lane_width": (2.5, 4.5), "block_length": (30.0, 500.0),
+              "grid_junctions": (2, 12), "spider_arms": (3, 12), "spider_circles": (1, 8),
+              "random_iterations": (10, 500), "curved_share": (0.0, 1.0),
+              "curve_offset": (0.0, 0.25)}
+    for key, (low, high) in bounds.items():
+        value = merged[key]
+        if (not isinstance(value, list) or len(value) != 2 or isinstance(value[0], bool)
+                or not all(isinstance(v, (int, float)) for v in value)
+                or not low <= value[0] <= value[1] <= high):
+            raise ConfigError(f"generator option '{key}' must be [low, high] with"
+                              f" {low} <= low <= high <= {high}, got {value!r}")
+    for key in ("sidewalks", "lefthand", "traffic_lights"):
+        value = merged[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                not 0.0 <= value <= 1.0:
+            raise ConfigError(f"generator option '{key}' is a probability in [0, 1], got"
+                              f" {value!r}")
+    return merged
+
+
+def draw_spec(seed: int, ranges: dict[str, Any] | None = None) -> TownSpec:
+    """The town of ``seed``: every choice drawn, in a fixed order, from
+    ``numpy.random.default_rng(seed)``."""
+    r = check_ranges(ranges)
+    rng = np.random.default_rng(seed)
+
+    def uniform(key: str) -> float:
+        return round(float(rng.uniform(*r[key])), 2)
+
+    def integer(key: str) -> int:
+        return int(rng.integers(r[key][0], r[key][1] + 1))
+
+    layout = str(r["layouts"][int(rng.integers(len(r["layouts"])))])
+    lanes, lane_width, block = integer("lanes"), uniform("lane_width"), uniform("block_length")
+    size = {"grid": integer("grid_junctions"), "spider": integer("spider_circles"),
+            "random": integer("random_iterations")}[layout]
+    arms = integer("spider_arms") if layout == "spider" else 0
+    curved, offset = uniform("curved_share"), uniform("curve_offset")
+    sidewalks = bool(rng.random() < r["sidewalks"])
+    crossings = sidewalks and bool(rng.random() < r["sidewalks"])
+    lefthand = bool(rng.random() < r["lefthand"])
+    lights = bool(rng.random() < r["traffic_lights"])
+    return TownSpec(seed, layout, lanes, lane_width, block, size, arms, curved, offset,
+                    sidewalks, crossings, lefthand, lights)
+
+
+def town_key(spec: TownSpec) -> str:
+    """The cache key: the spec, the generator version and the SUMO version."""
+    from importlib.metadata import version
+
+    text = json.dumps({"spec": asdict(spec), "generator": GENERATOR_VERSION,
+                       "sumo": version("eclipse-sumo")}, sort_keys=True)
+    return f"s{spec.seed}_{hashlib.sha256(text.encode()).hexdigest()[:12]}"
+
+
+def generate_town(seed: int, ranges: dict[str, Any] | None = None,
+                  out: str | Path | None = None) -> Path:
+    """The net file of ``seed``'s town, built on first use and cached. With ``out`` (a
+    folder) the net and its spec are copied there as ``town_s<seed>.net.xml``."""
+    from urbandrive.render.cache import cache_dir
+
+    spec = draw_spec(seed, ranges)
+    folder = cache_dir() / "towns" / town_key(spec)
+    net = folder / "town.net.xml"
+    if not (folder / "spec.json").is_file():
+        _build(spec, folder)
+    if out is None:
+        return net
+    target = Path(out)
+    target.mkdir(parents=True, exist_ok=True)
+    copy = target / f"town_s{seed}.net.xml"
+    shutil.copyfile(net, copy)
+    shutil.copyfile(folder / "spec.json", target / f"town_s{seed}.json")
+    return copy
+
+
+def _build(spec: TownSpec, folder: Path) -> None:
+    """Build into a scratch folder, then move the net and (last) its spec into place."""
+    from urbandrive.io import atomic_write_text
+
+    folder.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="build-", dir=folder) as scratch:
+        work = Path(scratch)
+        built = build_in(spec, work)
+        shutil.move(str(built), folder / "town.net.xml")
+    atomic_write_text(folder / "spec.json", json.dumps(asdict(spec), indent=2) + "\n")
+
+
+def build_in(spec: TownSpec, work: Path) -> Path:
+    """netgenerate, curves, dead-end pruning and the junction shaping, in ``work``."""
+    from urbandrive.netbuild.binaries import run
+    from urbandrive.netbuild.town import build_town, dead_end_edges
+
+    run(netgenerate_command(spec), work)
+    drop = frozenset(dead_end_edges(work / "raw.net.xml")) if spec.layout == "random" \
+        else frozenset()
+    bend_streets(work / "raw.edg.xml", work / "raw.nod.xml", spec, drop)
+    build_town(netconvert_command(spec), work, (work / "raw.nod.xml", work / "raw.edg.xml"),
+               drop)
+    return work / "town.net.xml"
+
+
+def netgenerate_command(spec: TownSpec) -> list[str]:
+    """The netgenerate command line of ``spec`` (plain output for the next steps)."""
+    block = f"{spec.block_length}"
+    layout = {
+        "grid": ["--grid", "--grid.number", str(spec.size), "--grid.length", block],
+        "spider": ["--spider", "--spider.arm-number", str(spec.arms), "--spider.circle-number",
+                   str(spec.size), "--spider.space-radius", block, "--spider.omit-center"],
+        "random": ["--rand", "--rand.iterations", str(spec.size), "--rand.min-distance",
+                   str(round(spec.block_length * 0.6, 2)), "--rand.max-distance", block,
+                   "--rand.min-angle", "60", "--rand.neighbor-dist1", "0",
+                   "--rand.neighbor-dist2", "0", "--rand.neighbor-dist3", "3",
+                   "--rand.neighbor-dist4", "6", "--rand.neighbor-dist5", "0",
+                   "--rand.neighbor-dist6", "0"],
+    }[spec.layout]
+    return ["netgenerate", *layout, "--seed", str(spec.seed),
+            "--default.lanenumber", str(spec.lanes), "--default.lanewidth",
+            str(spec.lane_width), "--default.speed", str(SPEED),
+            "--default.junctions.type", "priority", "--tls.guess", "false",
+            "--no-turnarounds.except-deadend", "--plain-output-prefix", "raw",
+            "-o", "raw.net.xml"]
+
+
+def netconvert_command(spec: TownSpec) -> list[str]:
+    """The final netconvert command line (build_town reads its -n / -e / -o)."""
+    options = ["--tls.guess", "true" if spec.traffic_lights else "false",
+               "--no-turnarounds.except-deadend", "--remove-edges.isolated",
+               "--junctions.internal-link-detail", "16", "--junctions.corner-detail", "10"]
+    if spec.sidewalks:
+        options += ["--sidewalks.guess"] + (["--crossings.guess"] if spec.crossings else [])
+    if spec.lefthand:
+        options += ["--lefthand"]
+    return ["netconvert", "-n", "shaped.nod.xml", "-e", "shaped.edg.xml", *options,
+            "-o", "town.net.xml"]
+
+
+def bend_streets(edg: Path, nod: Path, spec: TownSpec, skip: frozenset[str]) -> int:
+    """Give a share of the streets (both directions of a node pair alike) a bulge: a
+    smooth arc whose middle is ``curve_offset`` x length off the straight line. Returns
+    the number of streets bent."""
+    rng = np.random.default_rng([spec.seed, 1])
+    nodes = {n.get("id"): (float(n.get("x")), float(n.get("y")))
+             for n in ET.parse(nod).getroot().iter("node")}
+    tree = ET.parse(edg)
+    streets: dict[tuple[str, str], list[ET.Element]] = {}
+    for edge in tree.getroot().iter("edge"):
+        if edge.get("id") in skip or edge.get("shape"):
+            continue
+        pair = tuple(sorted((edge.get("from"), edge.get("to"))))
+        streets.setdefault(pair, []).append(edge)
+    bent = 0
+    for (a, b), edges in sorted(streets.items()):
+        length = math.dist(nodes[a], nodes[b])
+        if rng.random() >= spec.curved_share or length < MIN_CURVE_LENGTH:
+            continue
+        side = 1.0 if rng.random() < 0.5 else -1.0
+        points = bulge(nodes[a], nodes[b], side * spec.curve_offset * length)
+        for edge in edges:
+            forward = edge.get("from") == a
+            shape = points if forward else points[::-1]
+            edge.set("shape", " ".join(f"{x:.2f},{y:.2f}" for x, y in shape))
+        bent += 1
+    tree.write(edg, encoding="UTF-8", xml_declaration=True)
+    return bent
+
+
+def bulge(a: tuple[float, float], b: tuple[float, float], offset: float,
+          points: int = 12) -> list[tuple[float, float]]:
+    """A sine-shaped curve from ``a`` to ``b`` whose middle is ``offset`` metres to the
+    left of the straight line (right for a negative offset)."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    length = math.hypot(dx, dy)
+    nx, ny = -dy / length, dx / length  # unit normal, to the left of a -> b
+    curve = []
+    for i in range(points + 1):
+        t = i / points
+        lateral = offset * math.sin(math.pi * t)
+        curve.append((a[0] + dx * t + nx * lateral, a[1] + dy * t + ny * lateral))
+    return curve
