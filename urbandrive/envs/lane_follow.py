@@ -61,9 +61,8 @@ class LaneFollowEnv(gym.Env):
 
     def __init__(self, config: dict[str, Any] | None = None, render_mode: str | None = None,
                  **overrides: Any) -> None:
-        if isinstance(overrides.get("observation"), str):
-            overrides["observation"] = {"type": overrides["observation"]}
-        self.config = make_config(overlay(config or {}, overrides, strict=False))
+        self.config = make_config(overlay(expand_shorthands(config), expand_shorthands(overrides),
+                                          strict=False))
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode '{render_mode}'; use one of"
                              f" {self.metadata['render_modes']} or None")
@@ -433,6 +432,15 @@ class LaneFollowEnv(gym.Env):
         cv2.putText(hud, text, (6, 19), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (235, 235, 235), 1,
                     cv2.LINE_AA)
         return np.concatenate([frame, hud], axis=0)
+
+
+def expand_shorthands(layer: dict[str, Any] | None) -> dict[str, Any]:
+    """A config layer with ``observation="kinematics"`` written out as
+    ``observation={"type": "kinematics"}``."""
+    layer = dict(layer or {})
+    if isinstance(layer.get("observation"), str):
+        layer["observation"] = {"type": layer["observation"]}
+    return layer
 
 
 def _timed(method, seconds: dict[str, float], part: str):

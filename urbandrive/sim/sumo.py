@@ -1,8 +1,9 @@
 """The only module that talks to SUMO (through libsumo, in-process).
 
 libsumo runs one simulation per process. A :class:`SumoSim` that starts while
-another one in the same process is live takes the simulation over; the old one
-then refuses to step with a message that points to ``SubprocVecEnv``.
+another one in the same process is live takes the simulation over (``libsumo.load``
+with its own net: how a town pool switches towns); the old one then refuses to step
+with a message that points to ``SubprocVecEnv``.
 """
 
 from __future__ import annotations
@@ -71,11 +72,11 @@ class SumoSim:
         """(Re)start the simulation with SUMO's RNG seeded by ``seed``."""
         global _live_owner
         args = self._sumo_args(seed)
-        if _live_owner is not None and _live_owner is not self:
+        taking_over = _live_owner is not None and _live_owner is not self
+        if taking_over:
             _live_owner._running = False  # taken over; see module docstring
-            libsumo.close()
         try:
-            if self._running:
+            if self._running or taking_over:  # load: one call, the other net's too
                 libsumo.load(args[1:])
             else:
                 if _live_owner is None and _libsumo_is_loaded():
