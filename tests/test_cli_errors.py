@@ -97,3 +97,17 @@ def test_numbers_in_hyperparams_are_parsed_as_a_user_means_them(tmp_path):
                           ["learning_rate=1e-3", "tau=3e-4"], None, 10)
     assert config["hyperparams"]["learning_rate"] == 0.001
     assert isinstance(config["hyperparams"]["tau"], float)
+
+
+def test_a_multi_net_evaluation_keeps_the_nets_that_worked(tmp_path, bad_files, capsys):
+    import json
+
+    out = tmp_path / "eval.json"
+    code = run_cli(evaluate_main, ["--driver", "scripted", "--net", str(TINY_NET), "--net",
+                                   bad_files["not_net"], "--episodes", "1", "--jobs", "1",
+                                   "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "failed: scripted on" in err and "not_a_net" in err
+    report = json.loads(out.read_text())["scripted"]
+    assert list(report) == [str(TINY_NET)]

@@ -210,3 +210,29 @@ def test_import_osm_bad_input(tmp_path, capsys):
 
 def test_tiny_fixture_has_one_part():
     assert load_network(TINY_NET).component_sizes == [24]
+
+
+def test_the_end_of_a_dead_end_lane_is_an_arrival(island_net):
+    network = load_network(island_net)
+    assert network.dead_end_lanes == {"be_0"}
+    env = LaneFollowEnv(net=str(island_net), observation="kinematics")
+    try:
+        env.reset(seed=0, options={"spawn": {"lane": "be_0", "s": 20.0}})
+        for _ in range(400):
+            _, _, terminated, truncated, info = env.step(np.array([0.0, 0.4], np.float32))
+            if terminated or truncated:
+                break
+        assert truncated and not terminated and info["reason"] == "arrived", info["reason"]
+        assert info["success"] is False  # under 100 m of road covered
+    finally:
+        env.close()
+
+
+def test_the_scripted_driver_arrives_at_a_dead_end_instead_of_raising(island_net):
+    from urbandrive.agents.evaluation import evaluate_scripted
+    from urbandrive.metrics import summarize
+
+    records = evaluate_scripted(str(island_net), 12, 0)  # netconvert's tight junctions
+    summary = summarize(records)  # end other episodes too; none may raise
+    assert len(records) == 12 and summary["metrics_version"] == 4
+    assert summary["arrivals"] >= 1

@@ -57,6 +57,7 @@ class ScriptedDriver:
         lane = env.lane if env.lane is not None and not env.lane.internal else \
             env.network.lanes[env.network.spawn_lanes[0]]
         self._chunks: list[np.ndarray] = [lane.shape.copy()]
+        self._path_ends = False  # the planned path reached a lane where the net ends
         self._tail_lane = lane
         self._rebuild()
         self._index, self._s = 0, 0.0  # segment index and arc length [m] of the ego
@@ -76,7 +77,7 @@ class ScriptedDriver:
     def _extend(self) -> None:
         """Append random legal moves until the path reaches PLAN_AHEAD past the ego."""
         for _ in range(100):
-            if self._cum[-1] - self._s >= PLAN_AHEAD:
+            if self._cum[-1] - self._s >= PLAN_AHEAD or self._path_ends:
                 return
             self._append_next_lane()
             self._drop_driven_chunks()
@@ -87,8 +88,9 @@ class ScriptedDriver:
         moves = network.outgoing.get(lane.id, [])
         if not moves:
             lane, moves = self._change_to_lane_with_moves(lane)
-        if not moves:
-            raise RuntimeError(f"scripted driver stranded: lane {lane.id} has no way on")
+        if not moves:  # the net ends here: drive to the end and arrive (the env ends the
+            self._path_ends = True  # episode as "arrived")
+            return
         move = self._pick(moves)
         self._chunks.extend(network.lanes[via].shape for via in move.via_lanes)
         self._tail_lane = network.lanes[move.to_lane]

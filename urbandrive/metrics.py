@@ -11,9 +11,11 @@ import numpy as np
 
 from urbandrive.config import INFRACTIONS
 
-METRICS_VERSION = 3  # in every summary. 1: success = time limit without infraction; 2: also
+METRICS_VERSION = 4  # in every summary. 1: success = time limit without infraction; 2: also
 # 100 m of progress along SUMO's lane (fooled: SUMO maps a circling ego onto whichever lane
-# fits its heading); 3: also 100 m of distinct road covered (info["road_covered"])
+# fits its heading); 3: also 100 m of distinct road covered (info["road_covered"]);
+# 4: an episode may also end truncated by arriving at the end of a dead-end lane ("arrived",
+# counted in "arrivals"), a success with the road covered (the bundled towns have none)
 
 
 @dataclass
@@ -24,7 +26,7 @@ class EpisodeRecord:
     length: int  # [steps]
     distance: float  # [m]
     mean_speed: float  # [m/s]
-    reason: str  # an infraction name, or "time_limit"
+    reason: str  # an infraction name, "time_limit" or "arrived"
     lateral_rmse: float  # [m] lane-centre error
     wall_time: float  # [s]
     red_lights: int = 0  # junctions entered on red (counted, ends the episode only if set)
@@ -90,6 +92,7 @@ def summarize(records: list[EpisodeRecord]) -> dict[str, Any]:
         "infractions_per_km": {name: (n / km if km > 0 else math.nan)
                                for name, n in counts.items()},
         "infraction_counts": counts,
+        "arrivals": sum(r.reason == "arrived" for r in records),
         "lateral_rmse": float(np.sqrt(np.mean([r.lateral_rmse ** 2 for r in records]))),
         "mean_speed": float(np.mean([r.mean_speed for r in records])),  # [m/s]
     }

@@ -35,7 +35,7 @@ import numpy as np
 
 from urbandrive.config import ConfigError, overlay
 
-GENERATOR_VERSION = 1  # bump when the same seed and ranges give another town
+GENERATOR_VERSION = 2  # bump when the same seed and ranges give another town
 LAYOUTS = ("grid", "spider", "random")
 GENERATOR_RANGES: dict[str, Any] = {
     "layouts": list(LAYOUTS),  # drawn uniformly from these
@@ -47,13 +47,15 @@ GENERATOR_RANGES: dict[str, Any] = {
     "spider_circles": [2, 4],
     "random_iterations": [40, 120],  # netgenerate --rand.iterations
     "curved_share": [0.0, 0.5],  # share of streets given a bulge
-    "curve_offset": [0.05, 0.15],  # bulge at the street's middle, as a share of its length
+    "curve_offset": [0.05, 0.15],  # bump at the street's middle, as a share of its length
     "sidewalks": 0.5,  # probability of sidewalks (and then, with this too, crossings)
     "lefthand": 0.1,  # probability of left-hand traffic
     "traffic_lights": 0.0,  # probability of netconvert's guessed traffic lights
 }
 SPEED = 13.89  # [m/s] 50 km/h on every street
 MIN_CURVE_LENGTH = 60.0  # [m] shorter streets stay straight
+STRAIGHT_END = 0.25  # share of a curved street kept straight at each end
+MIN_CURVE_RADIUS = 20.0  # [m] a bump is made no tighter than this
 
 
 @dataclass(frozen=True)
@@ -240,7 +242,9 @@ def bend_streets(edg: Path, nod: Path, spec: TownSpec, skip: frozenset[str]) -> 
         if rng.random() >= spec.curved_share or length < MIN_CURVE_LENGTH:
             continue
         side = 1.0 if rng.random() < 0.5 else -1.0
-        points = bulge(nodes[a], nodes[b], side * spec.curve_offset * length)
+        # the bump's tightest radius is (L/2)^2 / (2 pi^2 offset): keep it car-sized
+        offset = min(spec.curve_offset * length, length**2 / (8 * math.pi**2 * MIN_CURVE_RADIUS))
+        points = bulge(nodes[a], nodes[b], side * offset)
         for edge in edges:
             forward = edge.get("from") == a
             shape = points if forward else points[::-1]
@@ -251,15 +255,17 @@ def bend_streets(edg: Path, nod: Path, spec: TownSpec, skip: frozenset[str]) -> 
 
 
 def bulge(a: tuple[float, float], b: tuple[float, float], offset: float,
-          points: int = 12) -> list[tuple[float, float]]:
-    """A sine-shaped curve from ``a`` to ``b`` whose middle is ``offset`` metres to the
-    left of the straight line (right for a negative offset)."""
+          points: int = 10) -> list[tuple[float, float]]:
+    """A curve from ``a`` to ``b``: straight for the first and last quarter (so that the
+    junction shaping sees the street's real direction and length at both ends), between
+    them a smooth bump whose middle is ``offset`` metres to the left of the straight line
+    (right for a negative offset), with no kink where it starts and ends."""
     dx, dy = b[0] - a[0], b[1] - a[1]
     length = math.hypot(dx, dy)
     nx, ny = -dy / length, dx / length  # unit normal, to the left of a -> b
-    curve = []
+    curve = [a]
     for i in range(points + 1):
-        t = i / points
-        lateral = offset * math.sin(math.pi * t)
+        t = STRAIGHT_END + (1.0 - 2 * STRAIGHT_END) * i / points
+        lateral = offset * math.sin(math.pi * i / points) ** 2
         curve.append((a[0] + dx * t + nx * lateral, a[1] + dy * t + ny * lateral))
-    return curve
+    return [*curve, b]

@@ -117,6 +117,15 @@ def _jobs(args: argparse.Namespace) -> list[tuple[str, str | None]]:
 
 
 def _evaluate_job(job: tuple[str, str | None], args: argparse.Namespace):
+    """(run or driver, net, records, None), or (..., None, the error's line) when this
+    one pair fails: the other pairs of a batch are still evaluated and reported."""
+    try:
+        return (*_evaluate_pair(job, args), None)
+    except (ValueError, FileNotFoundError, RuntimeError) as exc:  # SimError is one too
+        return job[0], job[1], None, f"{type(exc).__name__}: {exc}"
+
+
+def _evaluate_pair(job: tuple[str, str | None], args: argparse.Namespace):
     name, net = job
     if name == "scripted":
         overrides = load_yaml_config(args.config) if args.config else None
@@ -139,6 +148,9 @@ def _run_jobs(jobs, args):
 
 
 def _report(results, args: argparse.Namespace) -> int:
+    """Print and write every pair that worked; name each that failed (exit code 1)."""
+    failed = [(name, net, error) for name, net, records, error in results if error]
+    results = [(name, net, records) for name, net, records, error in results if not error]
     report, rows = {}, []
     for name, net, records in results:
         summary = summarize(records)
@@ -151,14 +163,18 @@ def _report(results, args: argparse.Namespace) -> int:
     if args.out:
         atomic_write_text(Path(args.out), json.dumps(report, indent=2))
         print(f"wrote {args.out}")
-    if args.csv:
+    if args.csv and rows:
         buffer = io.StringIO()
         writer = csv.DictWriter(buffer, list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
         atomic_write_text(Path(args.csv), buffer.getvalue())
         print(f"wrote {args.csv}")
-    return 0
+    for name, net, error in failed:
+        print(f"failed: {name} on {net}: {error}", file=sys.stderr)
+    if failed and not results:
+        raise ValueError(f"every evaluation failed; the first: {failed[0][2]}")
+    return 1 if failed else 0
 
 
 def _matrix(rows: list[dict]) -> str:

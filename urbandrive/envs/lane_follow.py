@@ -42,6 +42,7 @@ MIN_SENSE_RANGE = 60.0  # [m] the env's own use of nearby vehicles: spawn cleara
 VIEWER_M_PER_PX = 0.2  # [m/px] the render viewer's 256 x 256 bird's-eye view
 VIEWER_REACH = math.hypot(256, 256) * VIEWER_M_PER_PX  # [m] its corner
 STEP_PARTS = ("sumo", "checks", "observe")  # what time_parts() measures
+ARRIVAL_MARGIN = 3.0  # [m] the ego arrives this close to the end of a dead-end lane
 COVER_PIECE = 10.0  # [m] road is counted as covered in pieces this long, per edge
 
 
@@ -155,11 +156,14 @@ class LaneFollowEnv(gym.Env):
             reading = self._sim.move_ego(self._model.step(previous, steer, throttle, self.dt))
             self._apply_reading(reading, moved_from=previous)
             infraction = self._infraction()
+            arrived = self._arrived()
+            if arrived and infraction == "off_road":
+                infraction = None  # it drove off the end of the net: arrived, as SUMO's own
             if self.traffic.count:
                 self.traffic.top_up(self.np_random, avoid_edge=self.lane.edge_id)
         except SimError as exc:  # the episode ends; the next reset restarts SUMO
             warnings.warn(f"episode ended with sim_error: {exc}", RuntimeWarning, stacklevel=2)
-            infraction = "sim_error"
+            infraction, arrived = "sim_error", False
             self._needs_start = True
         self.steps += 1
         self._last_action = (steer, throttle)
@@ -167,13 +171,14 @@ class LaneFollowEnv(gym.Env):
             infraction in self.config["termination"]["terminate_on"] or infraction == "sim_error")
         terms = self._rewards(previous, terminated)
         reward = self._weighted(terms)
-        truncated = not terminated and self.steps >= self.config["termination"][
-            "max_episode_steps"]
+        timed_out = self.steps >= self.config["termination"]["max_episode_steps"]
+        truncated = not terminated and (timed_out or arrived)
         self.episode_return += reward
         self._last_reward = reward
         info = self._info(terms, infraction)
         if terminated or truncated:
-            info["reason"] = infraction if terminated else "time_limit"
+            info["reason"] = infraction if terminated else (
+                "time_limit" if timed_out else "arrived")
             info["success"] = truncated and (
                 self.road_covered >= self.config["success"]["min_road_covered"])
         return self._observation.observe(), reward, terminated, truncated, info
@@ -346,6 +351,15 @@ class LaneFollowEnv(gym.Env):
         if self._stuck_steps >= self._steps_for(term["stuck_timeout"]):
             return "stuck"
         return "red_light" if self._red_light_now else None
+
+    def _arrived(self) -> bool:
+        """The ego's front is within ``ARRIVAL_MARGIN`` of the end of a lane where the net
+        ends (no lane of its edge has a way on, as at the fringe of a city cut out of a
+        bigger map): it arrives there, as SUMO's own vehicles do."""
+        lane = self.lane
+        if lane is None or lane.id not in self.network.dead_end_lanes:
+            return False
+        return self.lane_s + 0.5 * self.limits.length >= lane.length - ARRIVAL_MARGIN
 
     def _on_road(self) -> bool:
         """The ego's footprint is inside the drivable area (grown by the off-road margin).

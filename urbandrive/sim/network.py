@@ -147,6 +147,13 @@ class Network:
     def has_traffic_lights(self) -> bool:
         return any(move.tls for moves in self.outgoing.values() for move in moves)
 
+    @functools.cached_property
+    def dead_end_lanes(self) -> frozenset[str]:
+        """Normal lanes of edges where no lane has a way on (no connection, not even a
+        U-turn): the net ends there, and a vehicle arrives at their end."""
+        return frozenset(lane_id for ids in self.edge_lanes.values()
+                         if not any(self.outgoing.get(i) for i in ids) for lane_id in ids)
+
     @property
     def spawn_edges(self) -> list[str]:
         """Normal edges of the largest strongly connected part, where traffic departs."""

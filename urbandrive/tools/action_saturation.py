@@ -1,8 +1,9 @@
 """How saturated are the trained agents' steering actions?
 
-    python -m urbandrive.tools.action_saturation [--out FILE.json]
+    python -m urbandrive.tools.action_saturation [--runs runs/study_paper] [--match TEXT]
+        [--out FILE.json]
 
-Loads every trained study run found in ``runs/study_paper/`` (its ``final.zip``; the
+Loads every trained study run found in ``--runs`` (its ``final.zip``; the
 run directories are not committed), drives 3 episodes of at most 60 steps on its
 training town with deterministic actions (seeds 1000-1002, as evaluate.py), and
 records the steering it commands: the mean, the mean magnitude, and the share of
@@ -32,7 +33,7 @@ RUNS = Path("runs/study_paper")
 def steering(run_path: Path, episodes: int = 3, steps: int = 60) -> dict:
     run = RunDir(run_path)
     config = run.load_config()
-    env = LaneFollowEnv(**config["env"])
+    env = LaneFollowEnv(config["env"])
     try:
         model, _ = load_agent(run, env)
         actions, reasons, observations = [], [], []
@@ -68,10 +69,12 @@ def steering(run_path: Path, episodes: int = 3, steps: int = 60) -> dict:
 
 def main() -> None:
     parser = Parser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", type=Path, default=RUNS, help="a study's out folder")
+    parser.add_argument("--match", default="", help="only runs whose name holds this")
     parser.add_argument("--out", default="docs/results/paper/experiments/action_saturation.json")
     args = parser.parse_args()
-    rows = [steering(path) for path in sorted(RUNS.glob("*"))
-            if (path / "final.zip").is_file()]
+    rows = [steering(path) for path in sorted(args.runs.glob("*"))
+            if (path / "final.zip").is_file() and args.match in path.name]
     for row in rows:
         print(f"{row['run']:26s} |steer| {row['steer_abs_mean']:.2f}"
               f" full lock {row['full_lock_share'] * 100:3.0f} %  mean {row['steer_mean']:+.2f}"
