@@ -19,5 +19,8 @@ env:
 baseline: ppo_vae_500
 agents:
   ppo_vae_500: {algo: ppo, obs: latent}
+  # added after the paper's settings collapsed to standing still (see docs/study.md): the
+  # same with SB3's default learning rate, 3e-4 instead of the paper's 3e-3
+  ppo_vae_500_lr3e4: {algo: ppo, obs: latent, hyperparams: [learning_rate=3e-4]}
 runs:
-  - {towns: [grid], agents: [ppo_vae_500], seeds: [0, 1, 2]}
+  - {towns: [grid], agents: [ppo_vae_500, ppo_vae_500_lr3e4], seeds: [0, 1, 2]}

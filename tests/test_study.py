@@ -75,7 +75,8 @@ def test_toy_study_runs_resumes_and_reports(tmp_path):
     summary = json.loads((tmp_path / "results" / "summary.json").read_text())
     assert {row["agent"] for row in summary["agents"]} == {"ddpg_pixels", "sac_vae"}
     table = (tmp_path / "results" / "table.md").read_text()
-    assert table.count("| ddpg_pixels | tiny |") == 2  # the training and evaluation tables
+    assert table.count("| ddpg_pixels | tiny |") == 3  # training, evaluation, per seed
+    assert "| sac_vae | tiny | " in table.split("seeds at 80 % or more |")[1]
     assert "| agent | trained on | tiny |" in table
     assert (tmp_path / "results" / "curves_tiny.png").stat().st_size > 1000
     process = _study_process(path)  # nothing left to do: every run is archived

@@ -128,7 +128,7 @@ def aggregate(per_run: dict[str, dict], specs: dict[str, Any], baseline: str | N
                                                   for r in runs])[0],
             "time_to_300m_s": mean_ci([r["time_to_300m_s"] for r in runs])[0],
             "time_to_300m_s_per_seed": [r["time_to_300m_s"] for r in runs],
-            "own_town_success_per_seed": [r["eval"].get(spec.town, {}).get("success_rate")
+            "own_town_success_per_seed": [r["eval"].get(town, {}).get("success_rate")
                                           for r in runs],
             "eval": {net: {"success_rate": float(np.mean([e["success_rate"] for e in got])),
                            "infractions_per_km": float(np.mean([e["infractions_per_km"]
