@@ -95,3 +95,24 @@ def test_a_missing_net_in_a_pool_is_named():
         env = TownPoolEnv(net=["grid", "nowhere.net.xml"], observation="kinematics")
         for seed in range(10):
             env.reset(seed=seed)
+
+
+def test_collect_and_train_on_a_procedural_pool_from_the_cli(tmp_path):
+    import json
+
+    from urbandrive.agents.run import RunDir
+    from urbandrive.cli.train import main as train_main
+
+    frames = tmp_path / "frames.npz"
+    assert train_main(["collect", "--procedural", "0", "1", "--frames", "120", "--out",
+                       str(frames)]) == 0
+    meta = json.loads(str(__import__("numpy").load(frames)["meta"]))
+    assert len(meta["nets"]) == 2 and all("town.net.xml" in n["path"] for n in meta["nets"])
+    out = tmp_path / "run"
+    assert train_main(["agent", "--algo", "sac", "--obs", "camera", "--procedural", "0", "2",
+                       "--steps", "40", "--out", str(out), "--hyperparams",
+                       "gradient_steps=2", "learning_starts=10", "buffer_size=200",
+                       "batch_size=8"]) == 0
+    config = RunDir(out).load_config()
+    assert config["env"]["net"] == {"procedural": {"seeds": [0, 2]}}
+    assert RunDir(out).state()["finished"]

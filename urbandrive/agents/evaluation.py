@@ -19,6 +19,7 @@ from urbandrive.agents.run import RunDir
 from urbandrive.config import overlay
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.envs.town_pool import make_lane_follow
 from urbandrive.io import default_file_mode
 from urbandrive.metrics import EpisodeRecord, EpisodeTracker
 
@@ -95,7 +96,7 @@ def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int
     env_config = overlay(config["env"], {"net": net} if net else {},
                          {"traffic": {"vehicles": traffic}} if traffic is not None else {},
                          strict=False)
-    env = LaneFollowEnv(env_config, render_mode="rgb_array" if video else None)
+    env = make_lane_follow(env_config, render_mode="rgb_array" if video else None)
     try:
         model, config = load_agent(run, env, trust)
     except BaseException:

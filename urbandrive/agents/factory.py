@@ -169,11 +169,11 @@ def make_action_noise(spec: dict[str, Any] | None, action_dim: int):
 def _env_factory(env_config: dict[str, Any]):
     def make():
         import urbandrive  # noqa: F401  (registers the ids in a worker process)
-        from urbandrive.envs.lane_follow import LaneFollowEnv
+        from urbandrive.envs.town_pool import make_lane_follow
 
         if multiprocessing.parent_process() is not None:
             worker_process_setup()
-        return Monitor(LaneFollowEnv(**env_config))
+        return Monitor(make_lane_follow(env_config))  # one town, or a pool of them
     return make
 
 

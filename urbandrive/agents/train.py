@@ -16,11 +16,12 @@ from urbandrive.agents.factory import (
 )
 from urbandrive.agents.run import RunDir
 from urbandrive.config import make_config, overlay
+from urbandrive.envs.town_pool import is_pool, pool_towns
 from urbandrive.io import file_sha256
 from urbandrive.sim.network import load_network
 
 
-def agent_config(algo: str, obs: str, net: str, vae: str | None, seed: int,
+def agent_config(algo: str, obs: str, net: str | dict, vae: str | None, seed: int,
                  episodes: int | None, steps: int | None, n_envs: int,
                  hyperparams: list[str] | None, env_overrides: dict[str, Any] | None,
                  checkpoint_every: int, profile: str = DEFAULT_PROFILE) -> dict[str, Any]:
@@ -36,7 +37,10 @@ def agent_config(algo: str, obs: str, net: str, vae: str | None, seed: int,
     env = overlay(env_overrides or {}, {"net": net, "observation": observation}, strict=False)
     observation = env["observation"]
     make_config(env)  # validate before anything is written
-    load_network(net)  # a clear error now for a path that is no usable SUMO net
+    if is_pool(net):  # an empty pool or a bad range now; each town when it is drawn
+        pool_towns(net)
+    else:
+        load_network(net)  # a clear error now for a path that is no usable SUMO net
     params = load_hyperparams(algo, obs, hyperparams, profile)
     if n_envs > 1 and _episodic(params):
         raise ValueError(f"{algo} trains between episodes (train_freq in episodes), which SB3"

@@ -63,8 +63,10 @@ def pipeline_parser() -> argparse.ArgumentParser:
 
 def collect_parser() -> argparse.ArgumentParser:
     parser = _parser("collect", COMMANDS["collect"].help)
-    parser.add_argument("--net", action="append", required=True,
+    parser.add_argument("--net", action="append", default=[],
                         help="bundled town name or net path; repeat for several")
+    parser.add_argument("--procedural", nargs=2, type=any_int, metavar=("FIRST", "LAST"),
+                        help="also the procedural towns of these seeds (built and cached)")
     parser.add_argument("--frames", type=positive_int, default=10000)
     parser.add_argument("--seed", type=any_int, default=0)
     parser.add_argument("--out", required=True, help="output .npz path")
@@ -100,6 +102,9 @@ def agent_parser() -> argparse.ArgumentParser:
     parser.add_argument("--obs", choices=["latent", "camera"], default="latent",
                         help="latent: frozen VAE; camera: the raw-pixel baseline")
     parser.add_argument("--net", default="grid", help="bundled town name or net path")
+    parser.add_argument("--procedural", nargs=2, type=any_int, metavar=("FIRST", "LAST"),
+                        help="train on the pool of procedural towns of these seeds instead"
+                             " of --net (a town drawn at every reset)")
     parser.add_argument("--vae", help="VAE checkpoint (for --obs latent)")
     budget = parser.add_mutually_exclusive_group()
     budget.add_argument("--episodes", type=positive_int,
@@ -155,6 +160,17 @@ def study_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def procedural_nets(seeds: list[int] | None) -> list[str]:
+    """The net paths of the procedural towns of seeds ``[first, last]`` (built, cached)."""
+    if not seeds:
+        return []
+    from urbandrive.envs.town_pool import pool_towns
+    from urbandrive.netgen import generate_town
+
+    pool_towns({"procedural": {"seeds": list(seeds)}})  # an empty range is named
+    return [str(generate_town(seed)) for seed in range(seeds[0], seeds[1] + 1)]
+
+
 def main(argv: list[str] | None = None) -> int:
     return dispatch("train.py", COMMANDS, argv, default="pipeline", description=__doc__)
 
@@ -165,7 +181,10 @@ def pipeline_main(argv: list[str]) -> int:
 
 def collect_main(argv: list[str]) -> int:
     args = collect_parser().parse_args(argv)
-    return _collect(args.net, args.frames, args.seed, Path(args.out),
+    nets = args.net + procedural_nets(args.procedural)
+    if not nets:
+        raise ValueError("collect needs --net NET (repeatable) or --procedural FIRST LAST")
+    return _collect(nets, args.frames, args.seed, Path(args.out),
                     load_yaml_config(args.config) if args.config else None,
                     driver_options(args.driver))
 
@@ -223,10 +242,16 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
             flags["observation"] = {"latent_extras": args.latent_extras}
         overrides = overlay(load_yaml_config(args.config) if args.config else {}, flags,
                             strict=False)
-        config = agent_config(args.algo, args.obs, args.net, args.vae, args.seed, episodes,
+        net = args.net
+        if args.procedural:
+            if args.net != "grid":
+                raise ValueError("give --net NET or --procedural FIRST LAST, not both")
+            net = {"procedural": {"seeds": list(args.procedural)}}
+        config = agent_config(args.algo, args.obs, net, args.vae, args.seed, episodes,
                               args.steps, args.n_envs, args.hyperparams, overrides,
                               args.checkpoint_every, args.profile)
-        name = Path(args.net).name.split(".")[0]
+        name = Path(args.net).name.split(".")[0] if not args.procedural else \
+            "procedural_{}-{}".format(*args.procedural)
         run = RunDir(args.out or f"runs/{args.algo}_{args.obs}_{name}_s{args.seed}")
         if args.online_vae:
             config = with_online_vae(config, run, args.online_vae, args.online_vae_steps)
