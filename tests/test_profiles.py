@@ -133,3 +133,15 @@ def test_a_study_agent_takes_a_profile(tmp_path):
     path.write_text(yaml.safe_dump(config))
     with pytest.raises(ConfigError, match="agent 'a': unknown hyperparameter profile 'sb1'"):
         load_study(path)
+
+
+def test_a_learning_rate_written_1e_3_reaches_the_sb3_model_as_a_float(checkpoint):
+    env = make_vec_env({"net": str(TINY_NET), "observation": {
+        "type": "latent", "vae": str(checkpoint)}}, 1, 0)
+    try:
+        params = load_hyperparams("sac", "latent", ["learning_rate=1e-3", "tau=3e-4"])
+        model = build_model("sac", params, env, seed=0)
+        assert model.learning_rate == 0.001 and model.tau == pytest.approx(3e-4)
+        assert [g["lr"] for g in model.actor.optimizer.param_groups] == [0.001]
+    finally:
+        env.close()
