@@ -90,11 +90,9 @@ def test_bad_pools_are_named(net, message):
         TownPoolEnv(net=net)
 
 
-def test_a_missing_net_in_a_pool_is_named():
+def test_a_missing_net_in_a_pool_is_named_before_anything_runs():
     with pytest.raises(FileNotFoundError, match="nowhere.net.xml"):
-        env = TownPoolEnv(net=["grid", "nowhere.net.xml"], observation="kinematics")
-        for seed in range(10):
-            env.reset(seed=seed)
+        TownPoolEnv(net=["grid", "nowhere.net.xml"], observation="kinematics")
 
 
 def test_collect_and_train_on_a_procedural_pool_from_the_cli(tmp_path):

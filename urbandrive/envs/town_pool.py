@@ -54,6 +54,10 @@ def pool_towns(net: Any) -> list[Any]:
     towns = list(net)
     if not towns:
         raise ConfigError("net is an empty list of towns; give at least one name or path")
+    from urbandrive.sim.network import resolve_net_path
+
+    for town in towns:  # a missing file now, by name; each net is parsed when first drawn
+        resolve_net_path(str(town))
     return towns
 
 
