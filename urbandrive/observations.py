@@ -76,7 +76,8 @@ class CameraObservation(ObservationType):
     def observe(self) -> np.ndarray:
         env = self.env
         ego = env.ego
-        frame = self.camera.render(ego.x, ego.y, ego.yaw, (env.nearby_ids, env.nearby))
+        frame = self.camera.render(ego.x, ego.y, ego.yaw, (env.nearby_ids, env.nearby),
+                                   env.signals_near(self.spec.fade_end))
         if self.randomizer.enabled:
             frame = self.randomizer.apply(frame, env.np_random)
         self.last_frame = frame
@@ -105,7 +106,8 @@ class BirdseyeObservation(ObservationType):
     def observe(self) -> np.ndarray:
         env = self.env
         ego = env.ego
-        return self.view.render(ego.x, ego.y, ego.yaw, (env.nearby_ids, env.nearby))
+        return self.view.render(ego.x, ego.y, ego.yaw, (env.nearby_ids, env.nearby),
+                                env.signals_near(self.sense_range()))
 
 
 class KinematicsObservation(ObservationType):

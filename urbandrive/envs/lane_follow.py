@@ -24,6 +24,14 @@ from urbandrive.observations import ObservationType, make_observation
 from urbandrive.render.birdseye import BirdseyeView, TownRaster
 from urbandrive.render.cache import town_raster
 from urbandrive.render.camera import CameraSpec, FrontCamera
+from urbandrive.render.signals import (
+    NO_SIGNALS,
+    SIGNAL_GREEN,
+    SIGNAL_OFF,
+    SIGNAL_RED,
+    SIGNAL_YELLOW,
+    Signals,
+)
 from urbandrive.sim.ego import BicycleModel, EgoState, VehicleLimits, wrap_angle
 from urbandrive.sim.network import Lane, Network, load_network, offset_and_heading
 from urbandrive.sim.sumo import NO_NEARBY, EgoReading, SimError, SumoSim
@@ -85,6 +93,7 @@ class LaneFollowEnv(gym.Env):
         self._area = self.network.prepared_area(self.config["termination"]["offroad_margin"])
         self._needs_start = True
         self._viewer: tuple[FrontCamera, BirdseyeView] | None = None
+        self._signal_cache: dict[str, str] | None = None  # light -> state, this step
         self._clear_episode()
 
     # -- public state, read by observations, drivers and metrics ---------------------
@@ -118,6 +127,34 @@ class LaneFollowEnv(gym.Env):
     def sim(self) -> SumoSim:
         """The SUMO backend (for tools that time its parts; agents never need it)."""
         return self._sim
+
+    def signals_near(self, reach: float) -> Signals:
+        """The signal-controlled stop lines within ``reach`` [m] of the ego, with their
+        state from SUMO this step: red (``SIGNAL_RED``), yellow, green or off per lane (a
+        lane shows its most permissive move). Costs nothing on a net without lights."""
+        stops = self.network.signal_stops
+        if not stops.lanes:
+            return NO_SIGNALS
+        near = np.flatnonzero(np.hypot(stops.poles[:, 0] - self.ego.x,
+                                       stops.poles[:, 1] - self.ego.y) < reach)
+        if not len(near):
+            return NO_SIGNALS
+        if self._signal_step != self.steps or self._signal_cache is None:
+            self._signal_cache, self._signal_step = {}, self.steps
+        states = np.array([self._lane_signal(i) for i in near], np.int8)
+        return Signals(stops.poles[near], stops.lines[near], states)
+
+    def _lane_signal(self, index: int) -> int:
+        stops = self.network.signal_stops
+        tls = stops.tls[index]
+        if tls not in self._signal_cache:
+            self._signal_cache[tls] = self._sim.signal_states(tls)
+        chars = {self._signal_cache[tls][link] for link in stops.links[index]}
+        if chars & {"g", "G"}:
+            return SIGNAL_GREEN
+        if chars & {"y", "Y"}:
+            return SIGNAL_YELLOW
+        return SIGNAL_RED if chars & {"r", "u", "s"} else SIGNAL_OFF
 
     def time_parts(self) -> dict[str, float]:
         """Start timing the parts of every later step; returns the dict of accumulated
@@ -254,6 +291,7 @@ class LaneFollowEnv(gym.Env):
 
     def _clear_episode(self) -> None:
         self.steps = 0
+        self._signal_step = -1  # the signal states are read again
         self.red_lights = 0
         self._red_light_now = False
         self.nearby_ids, self.nearby = (), NO_NEARBY
@@ -437,8 +475,10 @@ class LaneFollowEnv(gym.Env):
         camera, birdseye = self._viewer
         ego = self.ego
         vehicles = (self.nearby_ids, self.nearby)
-        frame = np.concatenate([camera.render(ego.x, ego.y, ego.yaw, vehicles),
-                                birdseye.render(ego.x, ego.y, ego.yaw, vehicles)], axis=1)
+        signals = self.signals_near(VIEWER_REACH + 10.0)
+        frame = np.concatenate([camera.render(ego.x, ego.y, ego.yaw, vehicles, signals),
+                                birdseye.render(ego.x, ego.y, ego.yaw, vehicles, signals)],
+                               axis=1)
         hud = np.full((28, frame.shape[1], 3), 20, np.uint8)
         text = (f"v {ego.speed * 3.6:5.1f} km/h  steer {self._last_action[0]:+.2f}  "
                 f"thr {self._last_action[1]:+.2f}  r {self._last_reward:+.2f}  "

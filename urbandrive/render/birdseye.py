@@ -14,6 +14,7 @@ import shapely
 from shapely.geometry import LineString
 from shapely.ops import substring
 
+from urbandrive.render.signals import Signals, draw_stop_lines
 from urbandrive.render.vehicles import draw_footprints
 from urbandrive.sim.network import Lane, Network, NetworkError
 
@@ -250,14 +251,20 @@ class BirdseyeView:
                          [0.0, 0.0, 1.0]])
 
     def render(self, x: float, y: float, yaw: float,
-               vehicles: tuple[tuple[str, ...], np.ndarray] | None = None) -> np.ndarray:
+               vehicles: tuple[tuple[str, ...], np.ndarray] | None = None,
+               signals: Signals | None = None) -> np.ndarray:
         """(H, W, 3) uint8 view of the town around the ego centre (x, y) [m], yaw [rad],
-        with the footprints of other ``vehicles`` (ids, boxes as in the camera)."""
+        with the footprints of other ``vehicles`` (ids, boxes as in the camera) and the
+        stop lines of traffic ``signals`` in their state's colour."""
         view = cv2.warpAffine(self.raster.image, self.view_to_raster(x, y, yaw), self.size,
                               flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                               borderMode=cv2.BORDER_CONSTANT, borderValue=GRASS)
-        if vehicles is not None and len(vehicles[0]):
+        has_vehicles = vehicles is not None and len(vehicles[0])
+        if has_vehicles or (signals is not None and len(signals)):
             world_to_view = np.linalg.inv(self.view_to_world(x, y, yaw))[:2]
-            draw_footprints(view, world_to_view, *vehicles)
+            if signals is not None and len(signals):
+                draw_stop_lines(view, world_to_view, signals, 1.0 / self.m_per_px)
+            if has_vehicles:
+                draw_footprints(view, world_to_view, *vehicles)
         cv2.fillPoly(view, [self._ego_box], EGO, cv2.LINE_AA, _SHIFT)
         return view

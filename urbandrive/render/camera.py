@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from urbandrive.render.birdseye import GRASS, TownRaster
+from urbandrive.render.signals import Signals, signal_boxes
 from urbandrive.render.vehicles import VehiclePainter
 
 SKY_TOP = np.array([92, 140, 205], np.float32)
@@ -208,9 +209,11 @@ class FrontCamera:
         return vehicle_to_raster
 
     def render(self, x: float, y: float, yaw: float,
-               vehicles: tuple[tuple[str, ...], np.ndarray] | None = None) -> np.ndarray:
+               vehicles: tuple[tuple[str, ...], np.ndarray] | None = None,
+               signals: Signals | None = None) -> np.ndarray:
         """(H, W, 3) uint8 RGB front view for the vehicle centre (x, y) [m] and yaw [rad],
-        with other ``vehicles`` (ids, boxes as rows of ``sim.sumo.NEARBY_COLUMNS``)."""
+        with other ``vehicles`` (ids, boxes as rows of ``sim.sumo.NEARBY_COLUMNS``) and the
+        traffic ``signals`` near the ego (posts and lamps, drawn before the vehicles)."""
         spec = self.spec
         frame = np.empty((spec.height, spec.width, 3), np.uint8)
         frame[: self._first_ground_row] = self._sky
@@ -227,6 +230,11 @@ class FrontCamera:
                     cv2.resize(samples, (spec.width, rows.stop - rows.start), out,
                                interpolation=cv2.INTER_AREA)
             self._apply_haze(frame)
+        if signals is not None and len(signals):
+            matrix, lens = self.world_to_camera(x, y, yaw)
+            boxes, bases, colours = signal_boxes(signals)
+            self._painter.draw_solids(frame, matrix, lens, boxes, bases, colours,
+                                      [False, True] * len(signals))
         if vehicles is not None and len(vehicles[0]):
             matrix, lens = self.world_to_camera(x, y, yaw)
             self._painter.draw(frame, matrix, lens, *vehicles)

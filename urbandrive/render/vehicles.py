@@ -102,9 +102,33 @@ class VehiclePainter:
                   camera_position: np.ndarray, vehicle_id: str, box: np.ndarray,
                   distance: float) -> None:
         x, y, yaw, _speed, length, width, height = box.tolist()
+        self.draw_solid(frame, world_to_camera, camera_position, (x, y, yaw, length, width,
+                        height), 0.0, vehicle_colour(vehicle_id), distance)
+
+    def draw_solids(self, frame: np.ndarray, world_to_camera: np.ndarray,
+                    camera_position: np.ndarray, boxes: np.ndarray, bases: np.ndarray,
+                    colours: list, lit: list[bool]) -> None:
+        """Boxes (rows x, y, yaw, length, width, height) standing ``bases`` [m] above the
+        ground, each in one colour (``lit``: not shaded by the sun, as a lamp), farthest
+        first; for the roadside furniture of ``render.signals``."""
+        lens_x, lens_y = float(camera_position[0]), float(camera_position[1])
+        distances = np.hypot(boxes[:, 0] - lens_x, boxes[:, 1] - lens_y)
+        for n in np.argsort(-distances, kind="stable"):
+            if distances[n] < self.fade_start + self.fade_span:
+                self.draw_solid(frame, world_to_camera, camera_position, boxes[n].tolist(),
+                                float(bases[n]), np.asarray(colours[n], np.float64),
+                                float(distances[n]), lit[n])
+
+    def draw_solid(self, frame: np.ndarray, world_to_camera: np.ndarray,
+                   camera_position: np.ndarray, box, base: float, colour: np.ndarray,
+                   distance: float, lit: bool = False) -> None:
+        """One box (x, y, yaw, length, width, height) from ``base`` [m] up, its visible
+        faces filled in ``colour`` (RGB), shaded by the sun unless ``lit``, hazed with
+        distance."""
+        x, y, yaw, length, width, height = box
         c, s = math.cos(yaw), math.sin(yaw)
         to_world = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        local = _CORNER_SIGNS * (length / 2, width / 2, height)  # (8, 3) in the box frame
+        local = _CORNER_SIGNS * (length / 2, width / 2, height) + (0.0, 0.0, base)
         camera = local @ (world_to_camera[:, :3] @ to_world).T + (
             world_to_camera[:, :3] @ (x, y, 0.0) + world_to_camera[:, 3])
         cut = bool((camera[:, 2] < NEAR).any())
@@ -114,10 +138,10 @@ class VehiclePainter:
         # the lens in the box frame decides which faces look towards it
         lx, ly = camera_position[0] - x, camera_position[1] - y
         lens_x, lens_y = lx * c + ly * s, -lx * s + ly * c
-        facing = (camera_position[2] > height, lens_x > length / 2, lens_x < -length / 2,
-                  lens_y > width / 2, lens_y < -width / 2)
+        facing = (camera_position[2] > base + height, lens_x > length / 2,
+                  lens_x < -length / 2, lens_y > width / 2, lens_y < -width / 2)
         fade = min(max((distance - self.fade_start) / self.fade_span, 0.0), 1.0)
-        paint = (1 - fade) * vehicle_colour(vehicle_id)
+        paint = (1 - fade) * colour
         haze = fade * self.haze
         for face, (nx, ny, nz), visible in zip(_FACES, _NORMALS.tolist(), facing, strict=False):
             if not visible:
@@ -126,9 +150,9 @@ class VehiclePainter:
             if polygon is None:
                 continue
             light = (nx * c - ny * s) * LIGHT[0] + (nx * s + ny * c) * LIGHT[1] + nz * LIGHT[2]
-            colour = paint * (0.45 + 0.55 * max(light, 0.0)) + haze
-            cv2.fillConvexPoly(frame, np.round(polygon).astype(np.int32), colour.tolist(),
-                               cv2.LINE_AA, _SHIFT)
+            shade = 1.0 if lit else 0.45 + 0.55 * max(light, 0.0)
+            cv2.fillConvexPoly(frame, np.round(polygon).astype(np.int32),
+                               (paint * shade + haze).tolist(), cv2.LINE_AA, _SHIFT)
 
     def _clipped_pixels(self, polygon: np.ndarray) -> np.ndarray | None:
         """Sub-pixel coordinates of a face (camera coordinates) cut at the near plane;

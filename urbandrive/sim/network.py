@@ -148,6 +148,11 @@ class Network:
         return any(move.tls for moves in self.outgoing.values() for move in moves)
 
     @functools.cached_property
+    def signal_stops(self) -> SignalStops:
+        """The stop lines of the lanes that traffic lights control, one per lane."""
+        return signal_stops(self)
+
+    @functools.cached_property
     def dead_end_lanes(self) -> frozenset[str]:
         """Normal lanes of edges where no lane has a way on (no connection, not even a
         U-turn): the net ends there, and a vehicle arrives at their end."""
@@ -223,6 +228,46 @@ def resolve_net_path(net: str | Path) -> Path:
 def bundled_towns() -> list[str]:
     """Names of the towns shipped in ``urbandrive/sumo_nets/``."""
     return sorted(p.name[: -len(".net.xml")] for p in BUNDLED_NETS_DIR.glob("*.net.xml"))
+
+
+@dataclass(frozen=True)
+class SignalStops:
+    """Signal-controlled stop lines: row i is the end of ``lanes[i]``, whose moves the
+    traffic light ``tls[i]`` controls at the state-string positions ``links[i]``."""
+
+    lanes: tuple[str, ...]
+    tls: tuple[str, ...]
+    links: tuple[tuple[int, ...], ...]
+    lines: np.ndarray  # (N, 4) x1, y1, x2, y2 [m]: the stop line across the lane's end
+    poles: np.ndarray  # (N, 3) x, y [m], yaw [rad]: the signal post at the roadside,
+    #                    facing oncoming traffic (yaw: the lane's heading at its end)
+
+
+POLE_OFFSET = 0.8  # [m] from the lane's outer edge to the signal post
+
+
+def signal_stops(network: Network) -> SignalStops:
+    """Every normal lane with a traffic-light move, with its stop line and its post (on
+    the right of the lane, or the left in a left-hand net)."""
+    rows = []
+    for lane_id, moves in sorted(network.outgoing.items()):
+        links = tuple(sorted({m.tls_index for m in moves if m.tls}))
+        if not links:
+            continue
+        lane = network.lanes[lane_id]
+        end = lane.shape[-1]
+        yaw = lane.heading_at(lane.length)
+        left = np.array([-math.sin(yaw), math.cos(yaw)])
+        half = lane.width / 2
+        side = -1.0 if not network.lefthand else 1.0  # the kerb side
+        pole = end + left * side * (half + POLE_OFFSET)
+        tls = next(m.tls for m in moves if m.tls)
+        rows.append((lane_id, tls, links, (*(end + left * half), *(end - left * half)),
+                     (pole[0], pole[1], yaw)))
+    if not rows:
+        return SignalStops((), (), (), np.zeros((0, 4)), np.zeros((0, 3)))
+    lanes, tls, links, lines, poles = zip(*rows, strict=True)
+    return SignalStops(lanes, tls, links, np.array(lines, float), np.array(poles, float))
 
 
 def load_network(net: str | Path, vclass: str = "passenger") -> Network:

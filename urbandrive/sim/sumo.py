@@ -262,6 +262,15 @@ class SumoSim:
         """Current speed of any vehicle [m/s]."""
         return float(libsumo.vehicle.getSpeed(vehicle_id))
 
+    def signal_states(self, tls_id: str) -> str:
+        """SUMO's whole state string of one traffic light now ('r' red, 'y' yellow,
+        'g'/'G' green, ... per controlled link)."""
+        return libsumo.trafficlight.getRedYellowGreenState(tls_id)
+
+    def set_signal_states(self, tls_id: str, states: str) -> None:
+        """Hold a traffic light at ``states`` (a state string) until it is set again."""
+        libsumo.trafficlight.setRedYellowGreenState(tls_id, states)
+
     def signal_state(self, tls_id: str, link_index: int) -> str:
         """The signal of one traffic-light link now: a character of SUMO's state string
         ('r' red, 'y' yellow, 'g'/'G' green, ...)."""

@@ -1,0 +1,95 @@
+"""Traffic lights you can see: each signal-controlled stop line has a post whose lamp
+shows the lane's state from SUMO, where the camera model projects it, and the bird's-eye
+view colours the stop line by that state."""
+
+import numpy as np
+import pytest
+
+from tests.netgen import grid_net
+from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.render.signals import HEAD_BASE, HEAD_SIZE, LAMP, SIGNAL_GREEN, SIGNAL_RED
+
+CAMERA = {"width": 256, "height": 256, "fade_start": 60.0, "fade_end": 90.0}
+
+
+@pytest.fixture(scope="module")
+def lights_net(tmp_path_factory):
+    """A 3 x 3 grid whose junctions netgenerate gives traffic lights."""
+    return grid_net(tmp_path_factory.mktemp("tls") / "lights.net.xml",
+                    "--default.junctions.type", "traffic_light",
+                    length=120.0)
+
+
+def _facing_a_stop_line(env: LaneFollowEnv, before: float = 18.0) -> int:
+    """Reset the ego onto a signal-controlled lane, ``before`` metres ahead of its stop
+    line; returns the stop's index."""
+    stops = env.network.signal_stops
+    assert stops.lanes, "the test net has no traffic lights"
+    index = next(i for i, lane in enumerate(stops.lanes)
+                 if env.network.lanes[lane].length > before + 10.0)
+    lane = env.network.lanes[stops.lanes[index]]
+    env.reset(seed=0, options={"spawn": {"lane": lane.id, "s": lane.length - before}})
+    return index
+
+
+def _hold(env: LaneFollowEnv, index: int, state: str) -> None:
+    """Hold the stop's light at ``state`` on every link, then step once (standing)."""
+    tls = env.network.signal_stops.tls[index]
+    links = len(env.sim.signal_states(tls))
+    env.sim.set_signal_states(tls, state * links)
+    env.step(np.array([0.0, -1.0], np.float32))
+
+
+def _lamp_pixel(env: LaneFollowEnv, index: int) -> tuple[int, int]:
+    x, y, _ = env.network.signal_stops.poles[index]
+    centre = np.array([[x, y, HEAD_BASE + HEAD_SIZE[2] / 2]])
+    camera = env.observation_type.camera
+    ego = env.ego
+    col, row = camera.project(ego.x, ego.y, ego.yaw, centre)[0]
+    assert 0 <= col < CAMERA["width"] and 0 <= row < CAMERA["height"]
+    return int(round(row)), int(round(col))
+
+
+def test_the_lamp_shows_the_phase_where_the_camera_projects_it(lights_net):
+    env = LaneFollowEnv(net=str(lights_net), observation={"type": "camera", "camera": CAMERA})
+    try:
+        index = _facing_a_stop_line(env)
+        colours = {}
+        for state, name in (("r", "red"), ("G", "green"), ("y", "yellow")):
+            _hold(env, index, state)
+            row, col = _lamp_pixel(env, index)
+            frame = env.observation_type.last_frame
+            colours[name] = frame[row - 1:row + 2, col - 1:col + 2].reshape(-1, 3).mean(axis=0)
+    finally:
+        env.close()
+    red, green, yellow = colours["red"], colours["green"], colours["yellow"]
+    assert red[0] > 150 and red[1] < 90, red
+    assert green[1] > 150 and green[0] < 120, green
+    assert yellow[0] > 150 and yellow[1] > 120 and yellow[2] < 100, yellow
+
+
+def test_the_birdseye_stop_line_takes_the_state_colour(lights_net):
+    env = LaneFollowEnv(net=str(lights_net), observation={
+        "type": "birdseye", "birdseye": {"width": 128, "height": 128, "m_per_px": 0.25}})
+    try:
+        index = _facing_a_stop_line(env, before=8.0)
+        x1, y1, x2, y2 = env.network.signal_stops.lines[index]
+        ego = env.ego
+        view = env.observation_type.view
+        to_view = np.linalg.inv(view.view_to_world(ego.x, ego.y, ego.yaw))
+        col, row, _ = to_view @ ((x1 + x2) / 2, (y1 + y2) / 2, 1.0)
+        seen = {}
+        for state, code in (("r", SIGNAL_RED), ("G", SIGNAL_GREEN)):
+            _hold(env, index, state)
+            image = env.observation_type.observe()
+            seen[code] = image[int(round(row)), int(round(col))].astype(int)
+    finally:
+        env.close()
+    for code, pixel in seen.items():
+        assert np.abs(pixel - np.array(LAMP[code])).max() < 40, (code, pixel)
+
+
+def test_a_net_without_lights_has_no_signals(make_env):
+    env = make_env()
+    env.reset(seed=0)
+    assert not env.network.signal_stops.lanes and not len(env.signals_near(100.0))
