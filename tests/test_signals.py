@@ -7,7 +7,14 @@ import pytest
 
 from tests.netgen import grid_net
 from urbandrive.envs.lane_follow import LaneFollowEnv
-from urbandrive.render.signals import HEAD_BASE, HEAD_SIZE, LAMP, SIGNAL_GREEN, SIGNAL_RED
+from urbandrive.render.signals import (
+    HEAD_BASE,
+    HEAD_SIZE,
+    HEAD_STEP,
+    LAMP,
+    SIGNAL_GREEN,
+    SIGNAL_RED,
+)
 
 CAMERA = {"width": 256, "height": 256, "fade_start": 60.0, "fade_end": 90.0}
 
@@ -41,8 +48,8 @@ def _hold(env: LaneFollowEnv, index: int, state: str) -> None:
 
 
 def _lamp_pixel(env: LaneFollowEnv, index: int) -> tuple[int, int]:
-    x, y, _ = env.network.signal_stops.poles[index]
-    centre = np.array([[x, y, HEAD_BASE + HEAD_SIZE[2] / 2]])
+    x, y, _, level, _ = env.network.signal_stops.poles[index]
+    centre = np.array([[x, y, HEAD_BASE + level * HEAD_STEP + HEAD_SIZE[2] / 2]])
     camera = env.observation_type.camera
     ego = env.ego
     col, row = camera.project(ego.x, ego.y, ego.yaw, centre)[0]

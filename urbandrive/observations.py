@@ -77,7 +77,7 @@ class CameraObservation(ObservationType):
         env = self.env
         ego = env.ego
         frame = self.camera.render(ego.x, ego.y, ego.yaw, (env.nearby_ids, env.nearby),
-                                   env.signals_near(self.spec.fade_end))
+                                   env.signals_near(self.spec.fade_end, behind=2.0))
         if self.randomizer.enabled:
             frame = self.randomizer.apply(frame, env.np_random)
         self.last_frame = frame

@@ -128,15 +128,17 @@ class LaneFollowEnv(gym.Env):
         """The SUMO backend (for tools that time its parts; agents never need it)."""
         return self._sim
 
-    def signals_near(self, reach: float) -> Signals:
-        """The signal-controlled stop lines within ``reach`` [m] of the ego, with their
-        state from SUMO this step: red (``SIGNAL_RED``), yellow, green or off per lane (a
-        lane shows its most permissive move). Costs nothing on a net without lights."""
+    def signals_near(self, reach: float, behind: float = math.inf) -> Signals:
+        """The signal-controlled stop lines within ``reach`` [m] of the ego and at most
+        ``behind`` [m] behind it, with their state from SUMO this step: red
+        (``SIGNAL_RED``), yellow, green or off per lane (a lane shows its most permissive
+        move). Costs nothing on a net without lights."""
         stops = self.network.signal_stops
         if not stops.lanes:
             return NO_SIGNALS
-        near = np.flatnonzero(np.hypot(stops.poles[:, 0] - self.ego.x,
-                                       stops.poles[:, 1] - self.ego.y) < reach)
+        dx, dy = stops.poles[:, 0] - self.ego.x, stops.poles[:, 1] - self.ego.y
+        along = dx * math.cos(self.ego.yaw) + dy * math.sin(self.ego.yaw)
+        near = np.flatnonzero((dx * dx + dy * dy < reach * reach) & (along > -behind))
         if not len(near):
             return NO_SIGNALS
         if self._signal_step != self.steps or self._signal_cache is None:

@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from urbandrive.render.birdseye import GRASS, TownRaster
-from urbandrive.render.signals import Signals, signal_boxes
+from urbandrive.render.signals import Signals, draw_signals
 from urbandrive.render.vehicles import VehiclePainter
 
 SKY_TOP = np.array([92, 140, 205], np.float32)
@@ -232,9 +232,7 @@ class FrontCamera:
             self._apply_haze(frame)
         if signals is not None and len(signals):
             matrix, lens = self.world_to_camera(x, y, yaw)
-            boxes, bases, colours = signal_boxes(signals)
-            self._painter.draw_solids(frame, matrix, lens, boxes, bases, colours,
-                                      [False, True] * len(signals))
+            draw_signals(frame, self._painter, matrix, lens, signals)
         if vehicles is not None and len(vehicles[0]):
             matrix, lens = self.world_to_camera(x, y, yaw)
             self._painter.draw(frame, matrix, lens, *vehicles)

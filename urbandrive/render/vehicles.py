@@ -105,20 +105,6 @@ class VehiclePainter:
         self.draw_solid(frame, world_to_camera, camera_position, (x, y, yaw, length, width,
                         height), 0.0, vehicle_colour(vehicle_id), distance)
 
-    def draw_solids(self, frame: np.ndarray, world_to_camera: np.ndarray,
-                    camera_position: np.ndarray, boxes: np.ndarray, bases: np.ndarray,
-                    colours: list, lit: list[bool]) -> None:
-        """Boxes (rows x, y, yaw, length, width, height) standing ``bases`` [m] above the
-        ground, each in one colour (``lit``: not shaded by the sun, as a lamp), farthest
-        first; for the roadside furniture of ``render.signals``."""
-        lens_x, lens_y = float(camera_position[0]), float(camera_position[1])
-        distances = np.hypot(boxes[:, 0] - lens_x, boxes[:, 1] - lens_y)
-        for n in np.argsort(-distances, kind="stable"):
-            if distances[n] < self.fade_start + self.fade_span:
-                self.draw_solid(frame, world_to_camera, camera_position, boxes[n].tolist(),
-                                float(bases[n]), np.asarray(colours[n], np.float64),
-                                float(distances[n]), lit[n])
-
     def draw_solid(self, frame: np.ndarray, world_to_camera: np.ndarray,
                    camera_position: np.ndarray, box, base: float, colour: np.ndarray,
                    distance: float, lit: bool = False) -> None:

@@ -239,33 +239,39 @@ class SignalStops:
     tls: tuple[str, ...]
     links: tuple[tuple[int, ...], ...]
     lines: np.ndarray  # (N, 4) x1, y1, x2, y2 [m]: the stop line across the lane's end
-    poles: np.ndarray  # (N, 3) x, y [m], yaw [rad]: the signal post at the roadside,
-    #                    facing oncoming traffic (yaw: the lane's heading at its end)
+    poles: np.ndarray  # (N, 5) x, y [m], yaw [rad], level, heads: the post at the kerb of
+    #   the lane's edge (yaw: the lane's heading at its end), one per edge; the lane's lamp
+    #   head is number ``level`` on it counting from the bottom (the kerb lane first), of
+    #   ``heads``
 
 
 POLE_OFFSET = 0.8  # [m] from the lane's outer edge to the signal post
 
 
 def signal_stops(network: Network) -> SignalStops:
-    """Every normal lane with a traffic-light move, with its stop line and its post (on
-    the right of the lane, or the left in a left-hand net)."""
+    """Every normal lane with a traffic-light move, with its stop line and its lamp on
+    its edge's post (at the kerb: the right in a right-hand net, the left otherwise)."""
     rows = []
-    for lane_id, moves in sorted(network.outgoing.items()):
-        links = tuple(sorted({m.tls_index for m in moves if m.tls}))
-        if not links:
+    side = -1.0 if not network.lefthand else 1.0  # the kerb: lane 0's outer edge
+    for lane_ids in network.edge_lanes.values():
+        signalled = [i for i in lane_ids if any(m.tls for m in network.outgoing.get(i, ()))]
+        if not signalled:
             continue
-        lane = network.lanes[lane_id]
-        end = lane.shape[-1]
-        yaw = lane.heading_at(lane.length)
-        left = np.array([-math.sin(yaw), math.cos(yaw)])
-        half = lane.width / 2
-        side = -1.0 if not network.lefthand else 1.0  # the kerb side
-        pole = end + left * side * (half + POLE_OFFSET)
-        tls = next(m.tls for m in moves if m.tls)
-        rows.append((lane_id, tls, links, (*(end + left * half), *(end - left * half)),
-                     (pole[0], pole[1], yaw)))
+        kerb = network.lanes[lane_ids[0]]
+        kerb_yaw = kerb.heading_at(kerb.length)
+        kerb_left = np.array([-math.sin(kerb_yaw), math.cos(kerb_yaw)])
+        pole = kerb.shape[-1] + kerb_left * side * (kerb.width / 2 + POLE_OFFSET)
+        for level, lane_id in enumerate(signalled):
+            moves = network.outgoing[lane_id]
+            lane = network.lanes[lane_id]
+            end, yaw = lane.shape[-1], lane.heading_at(lane.length)
+            left = np.array([-math.sin(yaw), math.cos(yaw)]) * lane.width / 2
+            rows.append((lane_id, next(m.tls for m in moves if m.tls),
+                         tuple(sorted({m.tls_index for m in moves if m.tls})),
+                         (*(end + left), *(end - left)),
+                         (pole[0], pole[1], kerb_yaw, level, len(signalled))))
     if not rows:
-        return SignalStops((), (), (), np.zeros((0, 4)), np.zeros((0, 3)))
+        return SignalStops((), (), (), np.zeros((0, 4)), np.zeros((0, 5)))
     lanes, tls, links, lines, poles = zip(*rows, strict=True)
     return SignalStops(lanes, tls, links, np.array(lines, float), np.array(poles, float))
 

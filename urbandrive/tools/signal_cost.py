@@ -23,7 +23,7 @@ def step_us(net: str, traffic: int, steps: int, draw: bool) -> float:
     """[us] mean env.step of the scripted driver, camera observation."""
     env = LaneFollowEnv(net=net, traffic={"vehicles": traffic})
     if not draw:
-        env.signals_near = lambda reach: NO_SIGNALS  # this measurement's switch
+        env.signals_near = lambda reach, behind=0.0: NO_SIGNALS  # this measurement's switch
     try:
         env.reset(seed=0)
         driver = ScriptedDriver(env, np.random.default_rng(0))
