@@ -100,3 +100,33 @@ def test_a_net_without_lights_has_no_signals(make_env):
     env = make_env()
     env.reset(seed=0)
     assert not env.network.signal_stops.lanes and not len(env.signals_near(100.0))
+
+
+def test_the_scripted_driver_stops_at_red_waits_and_goes_on_green(lights_net):
+    from urbandrive.drivers import ScriptedDriver
+
+    env = LaneFollowEnv(net=str(lights_net), observation="kinematics")
+    try:
+        index = _facing_a_stop_line(env, before=45.0)
+        lane = env.network.lanes[env.network.signal_stops.lanes[index]]
+        tls = env.network.signal_stops.tls[index]
+        links = len(env.sim.signal_states(tls))
+        env.sim.set_signal_states(tls, "r" * links)
+        driver = ScriptedDriver(env)
+        driver.reset()
+        for _ in range(200):  # 20 s at red: longer than the 5 s stuck timeout
+            _, _, terminated, truncated, info = env.step(driver.act())
+            assert not (terminated or truncated), info.get("reason")
+        assert env.lane.id == lane.id and env.ego.speed < 0.3
+        front = env.lane_s + env.limits.length / 2
+        assert lane.length - 4.0 < front <= lane.length, (front, lane.length)
+        assert env.red_lights == 0
+        env.sim.set_signal_states(tls, "G" * links)
+        for _ in range(80):
+            _, _, terminated, truncated, info = env.step(driver.act())
+            if env.lane is None or env.lane.id != lane.id:
+                break
+        assert env.lane is None or env.lane.id != lane.id  # it drove on
+        assert env.red_lights == 0
+    finally:
+        env.close()

@@ -24,6 +24,7 @@ MAX_LATERAL_ACCEL = 2.0  # [m/s^2] slows down for curves
 FOLLOW_DECEL = 3.0  # [m/s^2] comfortable braking for a vehicle on the path ahead
 FOLLOW_GAP = 3.0  # [m] bumper gap kept to it when stopped
 FOLLOW_RANGE = 40.0  # [m] vehicles farther along the path are ignored
+STOP_LINE_GAP = 1.0  # [m] the front bumper stops this far before a red stop line
 PATH_HALF_WIDTH = 1.6  # [m] a vehicle this close to the path is on it
 
 
@@ -58,6 +59,7 @@ class ScriptedDriver:
             env.network.lanes[env.network.spawn_lanes[0]]
         self._chunks: list[np.ndarray] = [lane.shape.copy()]
         self._path_ends = False  # the planned path reached a lane where the net ends
+        self._planned: dict[str, Connection] = {}  # lane -> the move planned at its end
         self._tail_lane = lane
         self._rebuild()
         self._index, self._s = 0, 0.0  # segment index and arc length [m] of the ego
@@ -92,6 +94,7 @@ class ScriptedDriver:
             self._path_ends = True  # episode as "arrived")
             return
         move = self._pick(moves)
+        self._planned[lane.id] = move  # the light of this move decides at the stop line
         self._chunks.extend(network.lanes[via].shape for via in move.via_lanes)
         self._tail_lane = network.lanes[move.to_lane]
         self._chunks.append(self._tail_lane.shape)
@@ -160,7 +163,8 @@ class ScriptedDriver:
         alpha = math.atan2(math.sin(alpha), math.cos(alpha))
         wheel = math.atan2(2.0 * model.wheelbase * math.sin(alpha), lookahead)
         steer = -wheel / model.max_steer + self._noise
-        speed_goal = min(self._speed_target, self._curve_speed(), self._follow_speed())
+        speed_goal = min(self._speed_target, self._curve_speed(), self._follow_speed(),
+                         self._signal_speed())
         throttle = float(np.clip(1.0 * (speed_goal - ego.speed), -1.0, 1.0))
         return np.array([np.clip(steer, -1.0, 1.0), throttle], dtype=np.float32)
 
@@ -185,6 +189,22 @@ class ScriptedDriver:
                  for a, b in zip(headings, headings[1:], strict=False)]
         curvature = max(turns) / 5.0  # [1/m]
         return math.sqrt(MAX_LATERAL_ACCEL / curvature) if curvature > 1e-4 else math.inf
+
+    def _signal_speed(self) -> float:
+        """Highest speed [m/s] from which the ego still stops STOP_LINE_GAP before its
+        lane's stop line when the light of its planned move says stop: red, red-yellow,
+        or yellow while it can still stop at FOLLOW_DECEL (inf otherwise)."""
+        env = self.env
+        lane = env.lane
+        move = self._planned.get(lane.id) if lane is not None and not lane.internal else None
+        if move is None or not move.tls:
+            return math.inf
+        state = env.move_signal(move)
+        gap = lane.length - env.lane_s - 0.5 * env.limits.length - STOP_LINE_GAP
+        if state in ("r", "u") or (state in ("y", "Y") and
+                                   gap > env.ego.speed ** 2 / (2.0 * FOLLOW_DECEL)):
+            return math.sqrt(2.0 * FOLLOW_DECEL * max(gap, 0.0))
+        return math.inf
 
     def _follow_speed(self) -> float:
         """Highest speed [m/s] from which the ego can still stop FOLLOW_GAP behind the

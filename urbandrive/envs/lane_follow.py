@@ -33,7 +33,7 @@ from urbandrive.render.signals import (
     Signals,
 )
 from urbandrive.sim.ego import BicycleModel, EgoState, VehicleLimits, wrap_angle
-from urbandrive.sim.network import Lane, Network, load_network, offset_and_heading
+from urbandrive.sim.network import Connection, Lane, Network, load_network, offset_and_heading
 from urbandrive.sim.sumo import NO_NEARBY, EgoReading, SimError, SumoSim
 from urbandrive.sim.traffic import (
     SPAWN_BRAKING,
@@ -50,6 +50,7 @@ MIN_SENSE_RANGE = 60.0  # [m] the env's own use of nearby vehicles: spawn cleara
 VIEWER_M_PER_PX = 0.2  # [m/px] the render viewer's 256 x 256 bird's-eye view
 VIEWER_REACH = math.hypot(256, 256) * VIEWER_M_PER_PX  # [m] its corner
 STEP_PARTS = ("sumo", "checks", "observe")  # what time_parts() measures
+RED_WAIT_RANGE = 40.0  # [m] crawling this close before a red stop line is waiting
 ARRIVAL_MARGIN = 3.0  # [m] the ego arrives this close to the end of a dead-end lane
 COVER_PIECE = 10.0  # [m] road is counted as covered in pieces this long, per edge
 
@@ -141,17 +142,36 @@ class LaneFollowEnv(gym.Env):
         near = np.flatnonzero((dx * dx + dy * dy < reach * reach) & (along > -behind))
         if not len(near):
             return NO_SIGNALS
-        if self._signal_step != self.steps or self._signal_cache is None:
-            self._signal_cache, self._signal_step = {}, self.steps
         states = np.array([self._lane_signal(i) for i in near], np.int8)
         return Signals(stops.poles[near], stops.lines[near], states)
 
-    def _lane_signal(self, index: int) -> int:
-        stops = self.network.signal_stops
-        tls = stops.tls[index]
+    def move_signal(self, move: Connection) -> str:
+        """SUMO's signal for ``move`` this step ('r' red, 'y' yellow, 'g'/'G' green, ...;
+        "" for a move no traffic light controls)."""
+        if not move.tls:
+            return ""
+        return self._light_states(move.tls)[move.tls_index]
+
+    def waiting_at_red(self) -> bool:
+        """The ego is before the stop line of its lane, within ``RED_WAIT_RANGE``, and the
+        lane's light says stop: crawling there is waiting, not being stuck."""
+        lane = self.lane
+        index = self.network.signal_stops.by_lane.get(lane.id) if lane is not None else None
+        if index is None or lane.length - self.lane_s > RED_WAIT_RANGE:
+            return False
+        return self._lane_signal(index) in (SIGNAL_RED, SIGNAL_YELLOW)
+
+    def _light_states(self, tls: str) -> str:
+        if self._signal_step != self.steps or self._signal_cache is None:
+            self._signal_cache, self._signal_step = {}, self.steps
         if tls not in self._signal_cache:
             self._signal_cache[tls] = self._sim.signal_states(tls)
-        chars = {self._signal_cache[tls][link] for link in stops.links[index]}
+        return self._signal_cache[tls]
+
+    def _lane_signal(self, index: int) -> int:
+        stops = self.network.signal_stops
+        states = self._light_states(stops.tls[index])
+        chars = {states[link] for link in stops.links[index]}
         if chars & {"g", "G"}:
             return SIGNAL_GREEN
         if chars & {"y", "Y"}:
@@ -387,7 +407,8 @@ class LaneFollowEnv(gym.Env):
         if self._wrong_way_steps > self._steps_for(term["wrong_way_grace"]):
             return "wrong_way"
         crawling = abs(self.ego.speed) < term["stuck_speed"]
-        self._stuck_steps = self._stuck_steps + 1 if crawling else 0
+        waiting = crawling and self._check_red_lights and self.waiting_at_red()
+        self._stuck_steps = self._stuck_steps + 1 if crawling and not waiting else 0
         if self._stuck_steps >= self._steps_for(term["stuck_timeout"]):
             return "stuck"
         return "red_light" if self._red_light_now else None

@@ -239,6 +239,7 @@ class SignalStops:
     tls: tuple[str, ...]
     links: tuple[tuple[int, ...], ...]
     lines: np.ndarray  # (N, 4) x1, y1, x2, y2 [m]: the stop line across the lane's end
+    by_lane: dict[str, int]  # lane id -> its row
     poles: np.ndarray  # (N, 5) x, y [m], yaw [rad], level, heads: the post at the kerb of
     #   the lane's edge (yaw: the lane's heading at its end), one per edge; the lane's lamp
     #   head is number ``level`` on it counting from the bottom (the kerb lane first), of
@@ -271,9 +272,10 @@ def signal_stops(network: Network) -> SignalStops:
                          (*(end + left), *(end - left)),
                          (pole[0], pole[1], kerb_yaw, level, len(signalled))))
     if not rows:
-        return SignalStops((), (), (), np.zeros((0, 4)), np.zeros((0, 5)))
+        return SignalStops((), (), (), np.zeros((0, 4)), {}, np.zeros((0, 5)))
     lanes, tls, links, lines, poles = zip(*rows, strict=True)
-    return SignalStops(lanes, tls, links, np.array(lines, float), np.array(poles, float))
+    return SignalStops(lanes, tls, links, np.array(lines, float),
+                       {lane: i for i, lane in enumerate(lanes)}, np.array(poles, float))
 
 
 def load_network(net: str | Path, vclass: str = "passenger") -> Network:
