@@ -35,6 +35,22 @@ PARTS = STEP_PARTS  # what env.time_parts() measures
 CAMERA_SIZES = ((64, 64), (80, 160), (160, 320))  # (height, width) [px]
 
 
+def timed_steps(env: LaneFollowEnv, driver: ScriptedDriver, steps: int) -> tuple[float, int]:
+    """Drive ``steps`` steps with ``driver`` (resetting at each episode's end); returns the
+    seconds spent in ``env.step`` and the number of resets."""
+    stepping, resets = 0.0, 0
+    for _ in range(steps):
+        action = driver.act()
+        start = time.perf_counter()
+        _, _, terminated, truncated, _ = env.step(action)
+        stepping += time.perf_counter() - start
+        if terminated or truncated:
+            env.reset()
+            driver.reset()
+            resets += 1
+    return stepping, resets
+
+
 def bench_one(net: str, observation: str, steps: int, vae: str | None = None,
               traffic: int = 0, camera: tuple[int, int] = (64, 64)) -> dict:
     """Steps/s and per-part microseconds for one (town, observation, traffic) case;
@@ -51,16 +67,7 @@ def bench_one(net: str, observation: str, steps: int, vae: str | None = None,
         env.reset(seed=1)
         driver.reset()
         seconds = env.time_parts()
-        stepping, resets = 0.0, 0
-        for _ in range(steps):
-            action = driver.act()
-            start = time.perf_counter()
-            _, _, terminated, truncated, _ = env.step(action)
-            stepping += time.perf_counter() - start
-            if terminated or truncated:
-                env.reset()
-                driver.reset()
-                resets += 1
+        stepping, resets = timed_steps(env, driver, steps)
     finally:
         env.close()
     per_step = {part: seconds[part] / steps * 1e6 for part in PARTS}  # [us]

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import sys
-import time
 
 import numpy as np
 
@@ -17,6 +16,7 @@ from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.io import atomic_write_text
 from urbandrive.render.signals import NO_SIGNALS
+from urbandrive.tools.bench import timed_steps
 
 
 def step_us(net: str, traffic: int, steps: int, draw: bool) -> float:
@@ -28,15 +28,7 @@ def step_us(net: str, traffic: int, steps: int, draw: bool) -> float:
         env.reset(seed=0)
         driver = ScriptedDriver(env, np.random.default_rng(0))
         driver.reset()
-        elapsed = 0.0
-        for _ in range(steps):
-            action = driver.act()
-            start = time.perf_counter()
-            _, _, terminated, truncated, _ = env.step(action)
-            elapsed += time.perf_counter() - start
-            if terminated or truncated:
-                env.reset()
-                driver.reset()
+        elapsed, _ = timed_steps(env, driver, steps)
     finally:
         env.close()
     return elapsed / steps * 1e6
