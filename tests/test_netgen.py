@@ -99,3 +99,14 @@ def test_left_hand_towns_drive_on_the_left():
     distance, endings = _drive(str(net), 500.0)
     assert distance >= 500.0 and not endings, (distance, endings)
     assert np.isfinite(distance)
+
+
+def test_a_town_with_lights_signals_every_junction_of_three_streets():
+    from urbandrive.sim.network import load_network
+
+    ranges = {"layouts": ["grid"], "grid_junctions": [3, 3], "traffic_lights": 1.0,
+              "curved_share": [0.0, 0.0]}
+    network = load_network(generate_town(2, ranges))
+    assert network.has_traffic_lights and len(network.signal_stops.lanes) >= 12
+    assert not load_network(generate_town(2, {**ranges, "traffic_lights": 0.0})
+                            ).has_traffic_lights

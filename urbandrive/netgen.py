@@ -35,7 +35,8 @@ import numpy as np
 
 from urbandrive.config import ConfigError, overlay
 
-GENERATOR_VERSION = 2  # bump when the same seed and ranges give another town
+GENERATOR_VERSION = 3  # bump when the same seed and ranges give another town (3: lights
+#                         at every junction of 3+ streets when traffic_lights is drawn)
 LAYOUTS = ("grid", "spider", "random")
 GENERATOR_RANGES: dict[str, Any] = {
     "layouts": list(LAYOUTS),  # drawn uniformly from these
@@ -50,7 +51,7 @@ GENERATOR_RANGES: dict[str, Any] = {
     "curve_offset": [0.05, 0.15],  # bump at the street's middle, as a share of its length
     "sidewalks": 0.5,  # probability of sidewalks (and then, with this too, crossings)
     "lefthand": 0.1,  # probability of left-hand traffic
-    "traffic_lights": 0.0,  # probability of netconvert's guessed traffic lights
+    "traffic_lights": 0.0,  # probability of lights at every junction of 3+ streets
 }
 SPEED = 13.89  # [m/s] 50 km/h on every street
 MIN_CURVE_LENGTH = 60.0  # [m] shorter streets stay straight
@@ -182,6 +183,8 @@ def build_in(spec: TownSpec, work: Path) -> Path:
     drop = frozenset(dead_end_edges(work / "raw.net.xml")) if spec.layout == "random" \
         else frozenset()
     bend_streets(work / "raw.edg.xml", work / "raw.nod.xml", spec, drop)
+    if spec.traffic_lights:
+        signal_junctions(work / "raw.nod.xml", work / "raw.edg.xml", drop)
     build_town(netconvert_command(spec), work, (work / "raw.nod.xml", work / "raw.edg.xml"),
                drop)
     return work / "town.net.xml"
@@ -211,7 +214,7 @@ def netgenerate_command(spec: TownSpec) -> list[str]:
 
 def netconvert_command(spec: TownSpec) -> list[str]:
     """The final netconvert command line (build_town reads its -n / -e / -o)."""
-    options = ["--tls.guess", "true" if spec.traffic_lights else "false",
+    options = ["--tls.guess", "false",
                "--no-turnarounds.except-deadend", "--remove-edges.isolated",
                "--junctions.internal-link-detail", "16", "--junctions.corner-detail", "10"]
     if spec.sidewalks:
@@ -220,6 +223,26 @@ def netconvert_command(spec: TownSpec) -> list[str]:
         options += ["--lefthand"]
     return ["netconvert", "-n", "shaped.nod.xml", "-e", "shaped.edg.xml", *options,
             "-o", "town.net.xml"]
+
+
+def signal_junctions(nod: Path, edg: Path, skip: frozenset[str]) -> int:
+    """Make every junction of three or more streets a traffic light (netconvert builds its
+    program); returns their number."""
+    neighbours: dict[str, set[str]] = {}
+    for edge in ET.parse(edg).getroot().iter("edge"):
+        if edge.get("id") in skip:
+            continue
+        a, b = edge.get("from"), edge.get("to")
+        neighbours.setdefault(a, set()).add(b)
+        neighbours.setdefault(b, set()).add(a)
+    tree = ET.parse(nod)
+    count = 0
+    for node in tree.getroot().iter("node"):
+        if len(neighbours.get(node.get("id"), ())) >= 3:
+            node.set("type", "traffic_light")
+            count += 1
+    tree.write(nod, encoding="UTF-8", xml_declaration=True)
+    return count
 
 
 def bend_streets(edg: Path, nod: Path, spec: TownSpec, skip: frozenset[str]) -> int:
