@@ -130,3 +130,31 @@ def test_the_scripted_driver_stops_at_red_waits_and_goes_on_green(lights_net):
         assert env.red_lights == 0
     finally:
         env.close()
+
+
+def test_the_benchmark_runs_every_cell_resumes_and_names_bad_levels(tmp_path, capsys):
+    import json
+
+    from tests.conftest import TINY_NET
+    from urbandrive.cli import run_cli
+    from urbandrive.cli.evaluate import main as evaluate_main
+
+    out = tmp_path / "bench"
+    args = ["benchmark", "scripted", "--net", str(TINY_NET), "--traffic", "empty",
+            "--traffic", "dense", "--episodes", "2", "--out", str(out)]
+    assert run_cli(evaluate_main, args) == 0
+    report = json.loads((out / "benchmark.json").read_text())
+    assert {c["level"] for c in report["cells"]} == {"empty", "dense"}
+    assert all(0.0 <= c["driving_score"] <= 1.0 for c in report["cells"])
+    assert "(no lights)" in (out / "table.md").read_text()
+    cell = out / "cells" / "tiny_empty.json"
+    before = cell.stat().st_mtime_ns
+    assert run_cli(evaluate_main, args) == 0  # resumes: finished cells are kept
+    assert cell.stat().st_mtime_ns == before
+    capsys.readouterr()
+    try:
+        code = run_cli(evaluate_main, ["benchmark", "scripted", "--traffic", "rush",
+                                       "--out", str(out)])
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2 and "empty" in capsys.readouterr().err

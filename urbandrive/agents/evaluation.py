@@ -87,15 +87,14 @@ def safe_objects(cls, config: dict[str, Any], env: LaneFollowEnv, path: Path
 
 
 def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int,
-                 video: str | Path | None = None, traffic: int | str | None = None,
+                 video: str | Path | None = None, traffic: int | str | dict | None = None,
                  trust: bool = False) -> list[EpisodeRecord]:
     """Episodes of a trained agent with deterministic actions; episode i uses seed+i.
     ``net`` and ``traffic`` (vehicles, or "auto") replace the run's own settings."""
     run = RunDir(run_path)
     config = run.load_config()
     env_config = overlay(config["env"], {"net": net} if net else {},
-                         {"traffic": {"vehicles": traffic}} if traffic is not None else {},
-                         strict=False)
+                         traffic_layer(traffic), strict=False)
     env = make_lane_follow(env_config, render_mode="rgb_array" if video else None)
     try:
         model, config = load_agent(run, env, trust)
@@ -113,13 +112,20 @@ def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int
     return _episodes(env, policy, episodes, seed, video)
 
 
+def traffic_layer(traffic: int | str | dict | None) -> dict:
+    """A config layer for ``traffic``: a number of vehicles, "auto", or a whole ``traffic``
+    section (e.g. a benchmark level's density); none for None."""
+    if traffic is None:
+        return {}
+    return {"traffic": traffic if isinstance(traffic, dict) else {"vehicles": traffic}}
+
+
 def evaluate_scripted(net: str, episodes: int, seed: int, overrides: dict | None = None,
                       video: str | Path | None = None,
-                      traffic: int | str | None = None) -> list[EpisodeRecord]:
+                      traffic: int | str | dict | None = None) -> list[EpisodeRecord]:
     """Episodes of the noise-free scripted driver."""
     config = overlay(overrides or {}, {"net": net, "observation": {"type": "kinematics"}},
-                     {"traffic": {"vehicles": traffic}} if traffic is not None else {},
-                     strict=False)
+                     traffic_layer(traffic), strict=False)
     env = LaneFollowEnv(config, render_mode="rgb_array" if video else None)
     driver = ScriptedDriver(env)
 

@@ -96,8 +96,40 @@ def episodes_main(argv: list[str]) -> int:
     return _report(results, args)
 
 
+def benchmark_main(argv: list[str]) -> int:
+    from urbandrive.agents.benchmark import (
+        TRAFFIC_LEVELS,
+        run_benchmark,
+        traffic_level,
+        training_town,
+    )
+
+    parser = Parser(prog="evaluate.py benchmark", description=COMMANDS["benchmark"].help)
+    parser.add_argument("subject", help="a run folder, or 'scripted' for the scripted driver")
+    parser.add_argument("--out", required=True, help="folder for the cells and the table")
+    parser.add_argument("--net", action="append",
+                        help="towns (default: the training town and a new one)")
+    parser.add_argument("--traffic", action="append", choices=list(TRAFFIC_LEVELS),
+                        help="levels (default: all)")
+    parser.add_argument("--episodes", type=positive_int, default=25, help="per cell")
+    parser.add_argument("--seed", type=any_int, default=1000)
+    args = parser.parse_args(argv)
+    if args.subject != "scripted":
+        RunDir(args.subject).load_config()  # a clear error for a folder that is no run
+    levels = args.traffic or list(TRAFFIC_LEVELS)
+    for level in levels:
+        traffic_level(level)
+    own = training_town(args.subject)
+    towns = args.net or list(dict.fromkeys([own, "organic" if own != "organic" else "grid"]))
+    run_benchmark(args.subject, towns, levels, args.episodes, args.seed, Path(args.out))
+    return 0
+
+
 COMMANDS = {
     "episodes": Subcommand("evaluate run folders, or --driver scripted, on nets", episodes_main),
+    "benchmark": Subcommand("a NoCrash-style benchmark: success per town and traffic level"
+                            " (empty, regular, dense), resumable cell by cell",
+                            benchmark_main),
     "curves": Subcommand("learning curves from episodes.csv: return against episode, mean and"
                          " 95 % CI across seeds", curves_main),
 }
