@@ -50,6 +50,7 @@ MIN_SENSE_RANGE = 60.0  # [m] the env's own use of nearby vehicles: spawn cleara
 VIEWER_M_PER_PX = 0.2  # [m/px] the render viewer's 256 x 256 bird's-eye view
 VIEWER_REACH = math.hypot(256, 256) * VIEWER_M_PER_PX  # [m] its corner
 STEP_PARTS = ("sumo", "checks", "observe")  # what time_parts() measures
+STOP_STATES = ("r", "u", "y", "Y")  # SUMO signal states a driver stops for
 RED_WAIT_RANGE = 40.0  # [m] crawling this close before a red stop line is waiting
 ARRIVAL_MARGIN = 3.0  # [m] the ego arrives this close to the end of a dead-end lane
 COVER_PIECE = 10.0  # [m] road is counted as covered in pieces this long, per edge
@@ -154,12 +155,15 @@ class LaneFollowEnv(gym.Env):
 
     def waiting_at_red(self) -> bool:
         """The ego is before the stop line of its lane, within ``RED_WAIT_RANGE``, and the
-        lane's light says stop: crawling there is waiting, not being stuck."""
+        light says stop for any of the lane's moves (the env does not know which one the
+        driver means): crawling there is waiting, not being stuck."""
         lane = self.lane
-        index = self.network.signal_stops.by_lane.get(lane.id) if lane is not None else None
+        stops = self.network.signal_stops
+        index = stops.by_lane.get(lane.id) if lane is not None else None
         if index is None or lane.length - self.lane_s > RED_WAIT_RANGE:
             return False
-        return self._lane_signal(index) in (SIGNAL_RED, SIGNAL_YELLOW)
+        states = self._light_states(stops.tls[index])
+        return any(states[link] in STOP_STATES for link in stops.links[index])
 
     def _light_states(self, tls: str) -> str:
         if self._signal_step != self.steps or self._signal_cache is None:
