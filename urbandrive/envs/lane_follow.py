@@ -96,6 +96,7 @@ class LaneFollowEnv(gym.Env):
         self._needs_start = True
         self._viewer: tuple[FrontCamera, BirdseyeView] | None = None
         self._signal_cache: dict[str, str] | None = None  # light -> state, this step
+        self._max_steer_change = self.config["ego"]["max_steer_change"]  # [per step]
         self._clear_episode()
 
     # -- public state, read by observations, drivers and metrics ---------------------
@@ -343,7 +344,7 @@ class LaneFollowEnv(gym.Env):
             raise ValueError(f"action contains NaN or inf: {[steer, throttle]}. The policy has"
                              " diverged; check its inputs and learning rate.")
         steer = min(max(steer, -1.0), 1.0)
-        limit = self.config["ego"]["max_steer_change"]
+        limit = self._max_steer_change
         if limit is not None:
             last = self._last_action[0]
             steer = min(max(steer, last - limit), last + limit)
