@@ -112,11 +112,6 @@ class TownPoolEnv(gym.Env):
             oldest.close()
         return env
 
-    @property
-    def town_env(self) -> LaneFollowEnv:
-        """The env of the current episode's town."""
-        return self._active
-
     def __getattr__(self, name: str) -> Any:
         """The current town's public state (``ego``, ``lane``, ``network``,
         ``observation_type``, ...), so that drivers and tools take a pool like one env."""
