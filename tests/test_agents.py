@@ -211,7 +211,7 @@ def test_run_without_model(tmp_path, capsys, checkpoint):
 
 
 def test_pipeline_end_to_end_on_a_tiny_budget(tmp_path, capsys):
-    args = ["pipeline", "--net", str(TINY_NET), "--frames", "200", "--vae-time-limit", "1",
+    args = ["pipeline", "--net", str(TINY_NET), "--frames", "400", "--vae-epochs", "1",
             "--episodes", "2", "--eval-episodes", "1", "--data-dir", str(tmp_path / "d"),
             "--model-dir", str(tmp_path / "m"), "--run-dir", str(tmp_path / "r")]
     assert train_main(args) == 0
@@ -310,3 +310,37 @@ def test_ddpg_actor_learning_rate_is_its_own(tmp_path, checkpoint):
         assert loaded.actor_learning_rate == 1e-4
     finally:
         env.close()
+
+
+def test_training_stops_at_the_first_competent_snapshot_and_keeps_it(tmp_path, checkpoint):
+    """The periodic evaluation runs in its own process; the snapshot that passed is
+    final.zip, whatever training did after it. One-second episodes with no distance to
+    cover succeed unless they end in an infraction."""
+    config = tmp_path / "easy.yml"
+    config.write_text("termination: {max_episode_steps: 10}\nsuccess: {min_road_covered: 0}\n")
+    out = tmp_path / "competent"
+    assert train_main(["agent", "--net", str(TINY_NET), "--vae", str(checkpoint), "--config",
+                       str(config), "--stop-at-success", "0.5", "--competence-episodes", "2",
+                       "--out", str(out), "--hyperparams", *TINY_BUDGET["sac"]]) == 0
+    run = RunDir(out)
+    report = json.loads((out / "competence.json").read_text())
+    assert report["settings"]["threshold"] == 0.5 and report["evaluations"]
+    first = report["evaluations"][0]
+    assert first["episodes"] == 2 and first["episode"] == report["settings"]["start_after"]
+    passed = [e for e in report["evaluations"] if e["successes"] >= 1]
+    assert report["competent_at"] == passed[0]["episode"] == run.state()["competent_at"]
+    assert run.state()["finished"] and (out / "final.zip").is_file()
+    from stable_baselines3 import SAC
+
+    kept = SAC.load(out / "final.zip", device="cpu")
+    assert kept.num_timesteps < run.state()["timesteps"] or \
+        run.state()["episodes"] == report["competent_at"]
+
+
+def test_a_fixed_budget_wins_over_the_stop_on_competence(tmp_path, checkpoint, capsys):
+    out = tmp_path / "fixed"
+    assert train_main(["agent", "--net", str(TINY_NET), "--vae", str(checkpoint),
+                       "--episodes", "1", "--stop-at-success", "0.9", "--out", str(out),
+                       "--hyperparams", *TINY_BUDGET["sac"]]) == 0
+    assert "a fixed budget, no stop on competence" in capsys.readouterr().out
+    assert "competence" not in RunDir(out).load_config()

@@ -37,6 +37,9 @@ def bad_files(tmp_path_factory, dataset):
 CASES = [
     ("train", ["agent", "--episodes", "-3"], "--episodes"),
     ("train", ["agent", "--steps", "0"], "--steps"),
+    ("train", ["pipeline", "--stop-at-success", "1.5"], "--stop-at-success"),
+    ("train", ["agent", "--stop-at-success", "0"], "--stop-at-success"),
+    ("train", ["pipeline", "--vae-stop-r2", "-1"], "--vae-stop-r2"),
     ("train", ["vae", "--data", "{truncated}", "--out", "{out}/v.pt"], "truncated.npz"),
     ("probe", ["--vae", "{not_torch}", "--data", "{truncated}"], "not_a_vae.pt"),
     ("train", ["agent", "--obs", "camera", "--net", str(TINY_NET), "--steps", "10",

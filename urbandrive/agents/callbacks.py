@@ -34,6 +34,7 @@ class TrainingMonitor(BaseCallback):
         self.stop_signal: int | None = None
         self.progress = progress
         self._returns: deque[float] = deque(maxlen=10)
+        self._evaluation = ""  # the latest periodic evaluation, e.g. "8/10@35"
 
     # -- lifecycle -------------------------------------------------------------------
     def _on_training_start(self) -> None:
@@ -91,6 +92,19 @@ class TrainingMonitor(BaseCallback):
                 self._finish_episode(record)
         return self.stop_signal is None and not self.budget_reached
 
+    def note_evaluation(self, text: str) -> None:
+        """Show the latest periodic evaluation ("successes/episodes@episode") on the bar."""
+        self._evaluation = text
+        self._show()
+
+    def _show(self, **extra: str) -> None:
+        postfix = {"ret10": f"{np.mean(self._returns):.1f}" if self._returns else "-"}
+        postfix.update(getattr(self, "_postfix", {}), **extra)
+        self._postfix = {k: v for k, v in postfix.items() if k != "ret10"}
+        if self._evaluation:
+            postfix["eval"] = self._evaluation
+        self._bar.set_postfix(postfix)
+
     def _finish_episode(self, record) -> None:
         self.episodes += 1
         self._returns.append(record.episode_return)
@@ -102,7 +116,6 @@ class TrainingMonitor(BaseCallback):
         rate = (self.model.num_timesteps - self._start_steps) / max(
             time.perf_counter() - self._start, 1e-9)
         self._bar.update(1)
-        self._bar.set_postfix(ret10=f"{np.mean(self._returns):.1f}", sps=f"{rate:.0f}",
-                              last=record.reason)
+        self._show(sps=f"{rate:.0f}", last=record.reason)
         if self.checkpoint_every and self.episodes % self.checkpoint_every == 0:
             self.run.save_checkpoint(self.model, self.episodes, self.wall_time)

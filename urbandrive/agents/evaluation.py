@@ -32,8 +32,13 @@ def load_agent(run: RunDir, env: LaneFollowEnv | None = None, trust: bool = Fals
     ``custom_objects``), so loading executes no code from the file; the weights are
     read by torch with ``weights_only``."""
     config = run.load_config()
-    cls = check_algo(config["algo"])
+    backend = config.get("backend", "sb3")
+    cls = check_algo(config["algo"], backend)
     path = run.model_path()
+    if backend != "sb3" and not trust:
+        raise ValueError(f"{run.path} was trained with the {backend} backend, whose model"
+                         " files hold the policy as a pickle, which urbandrive cannot rebuild"
+                         " safely; if you trust this run, evaluate it with --trust-pickles")
     try:
         custom = None if trust or env is None else safe_objects(cls, config, env, path)
         model = cls.load(path, device="cpu", custom_objects=custom)
@@ -109,7 +114,7 @@ def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int
                          f" {model.observation_space.shape}, the env gives"
                          f" {env.observation_space.shape}")
     policy = lambda obs: model.predict(obs, deterministic=True)[0]  # noqa: E731
-    return _episodes(env, policy, episodes, seed, video)
+    return episodes_with_policy(env, policy, episodes, seed, video)
 
 
 def traffic_layer(traffic: int | str | dict | None) -> dict:
@@ -132,12 +137,15 @@ def evaluate_scripted(net: str, episodes: int, seed: int, overrides: dict | None
     def policy(_obs):
         return driver.act()
 
-    return _episodes(env, policy, episodes, seed, video, driver=driver)
+    return episodes_with_policy(env, policy, episodes, seed, video, driver=driver)
 
 
-def _episodes(env: LaneFollowEnv, policy, episodes: int, seed: int,
-              video: str | Path | None, driver: ScriptedDriver | None = None
-              ) -> list[EpisodeRecord]:
+def episodes_with_policy(env: LaneFollowEnv, policy, episodes: int, seed: int,
+                         video: str | Path | None = None,
+                         driver: ScriptedDriver | None = None, close: bool = True
+                         ) -> list[EpisodeRecord]:
+    """``episodes`` episodes of ``policy`` (observation -> action); episode i is reset with
+    seed ``seed + i``. The env is closed afterwards unless ``close`` is False."""
     records, tracker = [], EpisodeTracker()
     writer = _VideoWriter(video, env.metadata["render_fps"]) if video else None
     try:
@@ -159,7 +167,8 @@ def _episodes(env: LaneFollowEnv, policy, episodes: int, seed: int,
     finally:
         if writer is not None:
             writer.abort()
-        env.close()
+        if close:
+            env.close()
     return records
 
 

@@ -51,10 +51,23 @@ FEATURE_EXTRACTORS = {"paper_cnn": PaperCNN}
 POLICIES = {"sb2_ddpg": SB2DDPGPolicy}  # policy names beyond SB3's own (MlpPolicy, ...)
 
 
-def check_algo(algo: str) -> type[BaseAlgorithm]:
+BACKENDS = ("sb3", "sbx")  # sbx: the SB3 authors' JAX port (pip install 'urbandrive[sbx]')
+
+
+def check_algo(algo: str, backend: str = "sb3") -> type[BaseAlgorithm]:
+    """The algorithm class of ``algo`` in ``backend``."""
     if algo not in ALGOS:
         raise ValueError(f"unknown algo '{algo}'; choose one of {', '.join(ALGOS)}")
-    return ALGOS[algo]
+    if backend == "sb3":
+        return ALGOS[algo]
+    if backend != "sbx":
+        raise ValueError(f"unknown backend '{backend}'; choose one of {', '.join(BACKENDS)}")
+    try:
+        import sbx
+    except ImportError:
+        raise ValueError("the sbx backend needs the optional JAX packages: pip install"
+                         " 'urbandrive[sbx]' (or pip install sbx-rl)") from None
+    return {"sac": sbx.SAC, "ddpg": sbx.DDPG, "ppo": sbx.PPO}[algo]
 
 
 def load_hyperparams(algo: str, obs_mode: str, overrides: list[str] | None = None,
@@ -114,10 +127,13 @@ def _check_keys(algo: str, params: dict[str, Any], source: str) -> None:
 
 
 def build_model(algo: str, params: dict[str, Any], env: VecEnv, seed: int,
-                tensorboard_log: str | None = None) -> BaseAlgorithm:
+                tensorboard_log: str | None = None, backend: str = "sb3") -> BaseAlgorithm:
     """Construct the agent; unknown hyperparameter names are reported by name."""
-    cls = check_algo(algo)
+    cls = check_algo(algo, backend)
     kwargs = sb3_kwargs(params, env.action_space.shape[0])
+    if backend != "sb3" and not isinstance(kwargs.get("policy", "MlpPolicy"), str):
+        raise ValueError(f"the {backend} backend takes SB3's policy names only, not"
+                         f" urbandrive's {kwargs['policy'].__name__} (the sb2 profile's DDPG)")
     try:
         return cls(env=env, seed=seed, tensorboard_log=tensorboard_log, verbose=0, **kwargs)
     except (TypeError, AssertionError, ValueError) as exc:  # SB3 asserts on some values

@@ -24,9 +24,10 @@ from urbandrive.sim.network import load_network
 def agent_config(algo: str, obs: str, net: str | dict, vae: str | None, seed: int,
                  episodes: int | None, steps: int | None, n_envs: int,
                  hyperparams: list[str] | None, env_overrides: dict[str, Any] | None,
-                 checkpoint_every: int, profile: str = DEFAULT_PROFILE) -> dict[str, Any]:
+                 checkpoint_every: int, profile: str = DEFAULT_PROFILE,
+                 backend: str = "sb3") -> dict[str, Any]:
     """The full, self-contained description of a run (written as ``config.yml``)."""
-    check_algo(algo)
+    check_algo(algo, backend)
     if (episodes is None) == (steps is None):
         raise ValueError("give the budget as --episodes N or as --steps N (one of them)")
     if obs == "latent" and not vae:
@@ -46,7 +47,8 @@ def agent_config(algo: str, obs: str, net: str | dict, vae: str | None, seed: in
         raise ValueError(f"{algo} trains between episodes (train_freq in episodes), which SB3"
                          " supports with one env only; use --n-envs 1 or set"
                          " --hyperparams train_freq=[N,step]")
-    config = {"algo": algo, "obs": obs, "seed": seed, "profile": profile,
+    config = {"algo": algo, **({"backend": backend} if backend != "sb3" else {}),
+              "obs": obs, "seed": seed, "profile": profile,
               "budget": {"episodes": episodes, "steps": steps}, "n_envs": n_envs,
               "checkpoint_every": checkpoint_every, "hyperparams": params, "env": env}
     if obs == "latent":
@@ -102,7 +104,7 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
     state = run.state()
     if state is not None and state.get("finished"):
         return state
-    cls = check_algo(config["algo"])
+    cls = check_algo(config["algo"], config.get("backend", "sb3"))
     if config["obs"] == "latent" and not config.get("online_vae") and \
             _sha256(config["env"]["observation"]["vae"]) != config.get("vae_sha256"):
         raise ValueError(f"the VAE {config['env']['observation']['vae']} changed since the run"
@@ -114,7 +116,7 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
     try:
         if state is None:
             model = build_model(config["algo"], config["hyperparams"], vec, config["seed"],
-                                str(run.path / "tb"))
+                                str(run.path / "tb"), config.get("backend", "sb3"))
         else:
             model = _restore(cls, run, state, vec, config["seed"] + done)
         monitor = TrainingMonitor(run, config["budget"]["episodes"], config["checkpoint_every"],
@@ -124,24 +126,59 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
                                   progress=progress)
         # the VAE trains before the monitor stamps the rollout's end: its time is not
         # counted as the agent's gradient time
-        callbacks = _online_vae(run, config, done) + [monitor]
+        competence = _competence(config, monitor)
+        callbacks = _online_vae(run, config, done) + [monitor] + competence
         try:
             model.learn(total_timesteps=_remaining_steps(config, model), callback=callbacks,
                         reset_num_timesteps=state is None, tb_log_name="tb")
         except (EOFError, BrokenPipeError, ConnectionResetError):  # a worker's pipe closed
             monitor.close()
+            for callback in competence:
+                callback.close()
             run.save_checkpoint(model, monitor.episodes, monitor.wall_time, False)
             message = _dead_worker_message(vec, run, config, monitor.episodes)
             raise WorkerDiedError(message) from None
         finished = monitor.stop_signal is None
         state = run.save_checkpoint(model, monitor.episodes, monitor.wall_time, finished)
-        if finished:
+        if competence:
+            state = _record_competence(run, state, competence[0])
+        if finished and not state.get("competent_at"):
             run.save_final(model)
-        else:
+        elif not finished:
             raise KeyboardInterrupt(signal.Signals(monitor.stop_signal).name)
         return state
     finally:
         _close_quietly(vec)
+
+
+def _competence(config: dict[str, Any], monitor: TrainingMonitor) -> list:
+    """The competence stop's callback, for runs configured with ``competence``."""
+    if not config.get("competence"):
+        return []
+    from urbandrive.agents.competence import CompetenceSettings, CompetenceStop
+
+    return [CompetenceStop(monitor, config, CompetenceSettings.from_config(
+        config["competence"]))]
+
+
+def _record_competence(run: RunDir, state: dict[str, Any], stop) -> dict[str, Any]:
+    """Write the periodic evaluations to ``competence.json``; when a snapshot passed, it
+    becomes ``final.zip`` and ``state.json`` names its episode as ``competent_at``."""
+    import json
+
+    from urbandrive.io import atomic_write, atomic_write_text
+
+    passed = stop.passed
+    atomic_write_text(run.path / "competence.json", json.dumps(
+        {"settings": stop.settings.as_config(), "evaluations": stop.results,
+         "competent_at": passed[0] if passed else None}, indent=2))
+    if passed is None:
+        return state
+    with atomic_write(run.path / "final.zip") as handle:
+        handle.write(passed[1])
+    state = {**state, "competent_at": passed[0], "finished": True}
+    atomic_write_text(run.path / "state.json", json.dumps(state, indent=2))
+    return state
 
 
 def _dead_worker_message(vec, run: RunDir, config: dict[str, Any], episodes: int) -> str:

@@ -5,15 +5,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import sys
 import time
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from urbandrive.agents.factory import BACKENDS, worker_process_setup
 from urbandrive.agents.run import RunDir
 from urbandrive.agents.train import agent_config, train_agent, with_online_vae
 from urbandrive.cli import (
@@ -25,6 +27,7 @@ from urbandrive.cli import (
     positive_int,
     run_cli,
     traffic_arg,
+    unit_fraction,
 )
 from urbandrive.config import LATENT_EXTRAS, load_yaml_config, overlay
 from urbandrive.drivers import DriverOptions
@@ -35,6 +38,7 @@ from urbandrive.vae.data import (
     collect_frames,
     driver_options,
     load_datasets,
+    load_labels,
     save_frames,
 )
 from urbandrive.vae.train import VAETrainConfig, save_outputs, train_vae
@@ -51,14 +55,51 @@ def pipeline_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=any_int, default=0)
     parser.add_argument("--data-dir", default="data", help="where frames go")
     parser.add_argument("--model-dir", default="models", help="where the VAE goes")
-    parser.add_argument("--vae-time-limit", type=positive_float, default=300.0,
-                        help="[s] stop VAE training after the epoch that passes this")
+    parser.add_argument("--vae-stop-r2", type=unit_fraction, default=PIPELINE_VAE.stop_r2,
+                        help="stop VAE training after the first epoch whose latent gives a"
+                             " held-out linear-probe R^2 of at least this for the lateral"
+                             f" offset and the heading error (default {PIPELINE_VAE.stop_r2})")
+    parser.add_argument("--vae-lr", type=positive_float, default=PIPELINE_VAE.lr,
+                        help=f"VAE learning rate (default {PIPELINE_VAE.lr}; the paper's"
+                             " is 1e-4)")
+    parser.add_argument("--vae-epochs", type=positive_int, default=PIPELINE_VAE.epochs,
+                        help=f"most VAE epochs (default {PIPELINE_VAE.epochs})")
+    parser.add_argument("--vae-time-limit", type=positive_float,
+                        help="[s] also stop VAE training after the epoch that passes this"
+                             " (off by default: a time limit makes the VAE depend on the"
+                             " machine's speed)")
     parser.add_argument("--run-dir", default="runs", help="where the agent's run goes")
-    parser.add_argument("--episodes", type=positive_int, default=100,
-                        help="SAC training episodes")
+    parser.add_argument("--episodes", type=positive_int,
+                        help="a fixed SAC training budget in episodes (no stop on"
+                             " competence)")
+    parser.add_argument("--max-episodes", type=positive_int, default=100,
+                        help="the SAC budget when it stops on competence (default 100)")
+    _competence_options(parser, default=1.0)
+    parser.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="override the SAC settings (urbandrive/hyperparams/sac.yml)")
+    _backend_option(parser)
     parser.add_argument("--eval-episodes", type=positive_int, default=20)
     parser.add_argument("--fresh", action="store_true", help="redo every step")
     return parser
+
+
+def _backend_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--backend", choices=BACKENDS, default="sb3",
+                        help="sb3: Stable-Baselines3 (PyTorch, the default); sbx: its JAX"
+                             " port, optional (pip install 'urbandrive[sbx]'), see"
+                             " docs/bench/grad_step.md")
+
+
+def _competence_options(parser: argparse.ArgumentParser, default: float | None) -> None:
+    """The stop on competence (agents/competence.py)."""
+    on = f"default {default}" if default else "off by default"
+    parser.add_argument("--stop-at-success", type=unit_fraction, default=default,
+                        metavar="RATE", help="stop training at the first snapshot (every 5"
+                        " episodes, from episode 10) whose periodic evaluation, run in a second"
+                        f" process, succeeds at least this often (0-1, {on}; 1.0: every"
+                        " episode); the snapshot that passed is the agent kept")
+    parser.add_argument("--competence-episodes", type=positive_int, default=10,
+                        help="deterministic episodes per periodic evaluation (default 10)")
 
 
 def collect_parser() -> argparse.ArgumentParser:
@@ -88,7 +129,7 @@ def vae_parser() -> argparse.ArgumentParser:
     for field in fields(VAETrainConfig):
         flag = "--" + field.name.replace("_", "-")
         value = getattr(defaults, field.name)
-        kind = positive_float if field.name == "time_limit" else type(value)
+        kind = positive_float if field.name in ("time_limit", "stop_r2") else type(value)
         if field.name == "seed":
             kind = any_int
         parser.add_argument(flag, type=VAE_OPTION_TYPES.get(kind, kind), default=value,
@@ -112,6 +153,8 @@ def agent_parser() -> argparse.ArgumentParser:
     budget.add_argument("--steps", type=positive_int, help="training budget in env steps")
     parser.add_argument("--seed", type=any_int, default=0)
     parser.add_argument("--n-envs", type=positive_int, default=1, help="SubprocVecEnv workers")
+    _competence_options(parser, default=None)
+    _backend_option(parser)
     parser.add_argument("--profile", default="sb3",
                         help="hyperparameter profile: sb3 (the paper's values over SB3's"
                              " defaults) or sb2 (over the original Stable Baselines' defaults,"
@@ -249,10 +292,13 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
             net = {"procedural": {"seeds": list(args.procedural)}}
         config = agent_config(args.algo, args.obs, net, args.vae, args.seed, episodes,
                               args.steps, args.n_envs, args.hyperparams, overrides,
-                              args.checkpoint_every, args.profile)
+                              args.checkpoint_every, args.profile, args.backend)
         name = Path(args.net).name.split(".")[0] if not args.procedural else \
             "procedural_{}-{}".format(*args.procedural)
         run = RunDir(args.out or f"runs/{args.algo}_{args.obs}_{name}_s{args.seed}")
+        competence = _competence_settings(args)
+        if competence is not None:
+            config["competence"] = competence.as_config()
         if args.online_vae:
             config = with_online_vae(config, run, args.online_vae, args.online_vae_steps)
         run.create(config, ["python", "train.py", *(sys.argv[1:] if argv is None else argv)])
@@ -265,8 +311,10 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
 
 def _train_vae(data_paths: list[str], out: Path, config: VAETrainConfig) -> int:
     frames, camera, datasets = load_datasets(data_paths)
+    labels = np.concatenate([load_labels(path) for path in data_paths]) \
+        if config.stop_r2 is not None else None
     start = time.perf_counter()
-    model, history = train_vae(frames, config)
+    model, history = train_vae(frames, config, labels=labels)
     elapsed = time.perf_counter() - start
     paths = save_outputs(out, model, camera, frames, history, config, datasets)
     best = min(history, key=lambda h: h.val_loss)
@@ -296,39 +344,102 @@ def _collect(nets: list[str], frames: int, seed: int, out: Path,
 PIPELINE_ENV = {"observation": {"latent_extras": ["speed", "action"]}}
 
 
+# The pipeline's SAC: the paper's settings with PyTorch's fused Adam (the same update in
+# fewer ops; a gradient step 1.44x cheaper, docs/bench/grad_step.md)
+PIPELINE_SAC = ["policy_kwargs={optimizer_kwargs: {fused: true}}"]
+
+# The pipeline's VAE: ten times the paper's learning rate, stopped by the probe (not by
+# wall time, so a seed gives the same VAE on any machine); see README "Default run".
+PIPELINE_VAE = VAETrainConfig(lr=1e-3, epochs=10, stop_r2=0.8)
+
+
 def _pipeline(args: argparse.Namespace) -> int:
     """Frames -> VAE -> SAC on the latent -> evaluation, reusing finished steps."""
-    start = time.perf_counter()
+    start, times = time.perf_counter(), {}
     name = Path(args.net).name.split(".")[0]
     frames = Path(args.data_dir) / f"frames_{name}.npz"
     vae = Path(args.model_dir) / f"vae_{name}.pt"
     run = RunDir(Path(args.run_dir) / f"sac_latent_{name}_s{args.seed}")
+    competence = _competence_settings(args)
     if args.fresh or not frames.is_file():
         _collect([args.net], args.frames, args.seed, frames)
     else:
         print(f"reusing frames {frames}")
+    times["collect"] = _lap(start)
     if args.fresh or not vae.is_file():
-        config = VAETrainConfig(seed=args.seed, time_limit=args.vae_time_limit)
+        config = replace(PIPELINE_VAE, seed=args.seed, lr=args.vae_lr, epochs=args.vae_epochs,
+                         stop_r2=args.vae_stop_r2, time_limit=args.vae_time_limit)
         _train_vae([str(frames)], vae, config)
     else:
         print(f"reusing VAE {vae}")
+    times["vae"] = _lap(start, times)
     if args.fresh and run.path.exists():
         shutil.rmtree(run.path)
     if not (run.path / "config.yml").exists():
-        run.create(agent_config("sac", "latent", args.net, str(vae), args.seed, args.episodes,
-                                None, 1, [], PIPELINE_ENV, 10),
-                   ["python", "train.py", *sys.argv[1:]])
+        config = agent_config("sac", "latent", args.net, str(vae), args.seed,
+                              args.episodes or args.max_episodes, None, 1,
+                              (PIPELINE_SAC if args.backend == "sb3" else []) + args.hyperparams,
+                              PIPELINE_ENV, 10,
+                              backend=args.backend)
+        if competence is not None:
+            config["competence"] = competence.as_config()
+        run.create(config, ["python", "train.py", *sys.argv[1:]])
     state = train_agent(run)
-    print(f"agent: {state['episodes']} episodes, {state['timesteps']} steps; run {run.path}")
-    from urbandrive.agents.evaluation import evaluate_run
-
-    summary = summarize(evaluate_run(run.path, None, args.eval_episodes, 1000))
+    stopped = f", competent at episode {state['competent_at']} (the agent kept)" \
+        if state.get("competent_at") else ""
+    print(f"agent: {state['episodes']} episodes, {state['timesteps']} steps{stopped};"
+          f" run {run.path}")
+    times["agent"] = _lap(start, times)
+    summary = summarize(_evaluate_in_parallel(run.path, args.eval_episodes))
     atomic_write_text(run.path / "eval.json", json.dumps(summary, indent=2))
+    times["evaluate"] = _lap(start, times)
     print(f"== SAC + VAE on {args.net}, {args.eval_episodes} evaluation episodes\n"
           f"{format_summary(summary)}")
+    steps = ", ".join(f"{step} {seconds:.0f} s" for step, seconds in times.items())
     print(f"\nframes {frames}\nVAE {vae}\nrun {run.path} (eval.json, episodes.csv, final.zip)"
-          f"\ntotal {time.perf_counter() - start:.0f} s")
+          f"\ntotal {time.perf_counter() - start:.0f} s ({steps})")
     return 0
+
+
+def _competence_settings(args: argparse.Namespace):
+    """The stop on competence from the options, or None: off, or a fixed ``--episodes``
+    budget (which wins, and says so)."""
+    from urbandrive.agents.competence import CompetenceSettings
+
+    if args.stop_at_success is None:
+        return None
+    if args.episodes is not None:
+        print(f"--episodes {args.episodes}: a fixed budget, no stop on competence")
+        return None
+    settings = CompetenceSettings(threshold=args.stop_at_success,
+                                  episodes=args.competence_episodes)
+    settings.check()
+    return settings
+
+
+def _lap(start: float, times: dict[str, float] | None = None) -> float:
+    """[s] since ``start`` less the steps already timed."""
+    return time.perf_counter() - start - sum((times or {}).values())
+
+
+def _evaluate_in_parallel(run: Path, episodes: int, seed: int = 1000) -> list:
+    """Evaluation episodes seed..seed+episodes-1, split over two processes (one
+    simulation each) when the machine has two cores; the records in episode order."""
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    from urbandrive.agents.evaluation import evaluate_run
+
+    jobs = min(2, os.cpu_count() or 1, episodes)
+    if jobs == 1:  # the pipeline's own run, just written: its files are trusted
+        return evaluate_run(run, None, episodes, seed, trust=True)
+    first = (episodes + 1) // 2
+    with ProcessPoolExecutor(jobs, mp_context=get_context("forkserver"),
+                             initializer=worker_process_setup) as pool:
+        halves = pool.map(evaluate_run, [run, run], [None, None],
+                          [first, episodes - first], [seed, seed + first], [None, None],
+                          [None, None], [True, True])
+        return [record for half in halves for record in half]
 
 
 def _contact_sheet(frames: np.ndarray, columns: int = 8, rows: int = 4) -> np.ndarray:

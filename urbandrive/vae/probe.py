@@ -80,31 +80,48 @@ def choose_alpha(x: np.ndarray, y: np.ndarray, blocks: np.ndarray, folds: int = 
     return float(ALPHAS[int(np.argmax(scores))])
 
 
+def probe_scores(latents: np.ndarray, labels: np.ndarray, seed: int = 0,
+                 ridge: tuple[np.ndarray, ...] | None = None
+                 ) -> tuple[dict[str, float], tuple[np.ndarray, ...], float | None, int]:
+    """R^2 per target of a ridge probe from ``latents`` to ``labels`` (a dataset's label
+    columns) on held-out frames. Without ``ridge``, one is fitted on the 80 % training
+    blocks (its strength by block-wise cross-validation) and scored on the other 20 %;
+    with one, it is scored on every frame. Returns (scores, ridge, alpha, frames scored)."""
+    columns = [LABELS.index(name) for name in TARGETS]
+    targets = labels[:, columns].astype(np.float64)
+    on_road = labels[:, LABELS.index("on_junction")] == 0
+    train, test = split_by_episode(len(latents), seed)
+    alpha = None
+    if ridge is not None:  # not fitted on: every frame is held out
+        test = np.arange(len(latents))
+    train, test = train[on_road[train]], test[on_road[test]]
+    if ridge is None:
+        alpha = choose_alpha(latents[train], targets[train], train // BLOCK)
+        ridge = fit_ridge(latents[train], targets[train], alpha)
+    scores = r_squared(targets[test], predict_ridge(ridge, latents[test]))
+    return ({f"r2_{name}": float(s) for name, s in zip(TARGETS, scores, strict=True)},
+            ridge, alpha, len(test))
+
+
+def encode_all(encoder: FrozenEncoder, frames: np.ndarray, batch: int = 500) -> np.ndarray:
+    """Latent means of uint8 frames, in batches."""
+    return np.concatenate([encoder(frames[i:i + batch]) for i in range(0, len(frames), batch)])
+
+
 def probe(vae_path: str, data_paths: list[str], seed: int = 0) -> dict:
     """Fit on the first dataset, score on each one's held-out frames."""
     model, meta = load_vae(vae_path)
     encoder = FrozenEncoder(model)
-    columns = [LABELS.index(name) for name in TARGETS]
     results, ridge, alpha = {}, None, None
     for path in data_paths:
         frames, data_meta = load_frames(path)
         check_camera(meta, data_meta["camera"], vae_path)
-        latents = np.concatenate([encoder(frames[i:i + 500]) for i in range(0, len(frames), 500)])
-        labels = load_labels(path)
-        targets = labels[:, columns].astype(np.float64)
-        on_road = labels[:, LABELS.index("on_junction")] == 0
-        train, test = split_by_episode(len(frames), seed)
-        if ridge is not None:  # not fitted on: every frame is held out
-            test = np.arange(len(frames))
-        train, test = train[on_road[train]], test[on_road[test]]
+        scores, fitted, chosen, count = probe_scores(encode_all(encoder, frames),
+                                                     load_labels(path), seed, ridge)
         if ridge is None:
-            alpha = choose_alpha(latents[train], targets[train], train // BLOCK)
-            ridge = fit_ridge(latents[train], targets[train], alpha)
-        scores = r_squared(targets[test], predict_ridge(ridge, latents[test]))
+            ridge, alpha = fitted, chosen
         nets = [Path(n["path"]).name for n in data_meta["nets"]]
-        results[str(path)] = {"nets": nets, "test_frames": len(test),
-                              **{f"r2_{name}": float(s) for name, s in zip(TARGETS, scores,
-                                                                            strict=True)}}
+        results[str(path)] = {"nets": nets, "test_frames": count, **scores}
     return {"vae": str(vae_path), "fitted_on": str(data_paths[0]), "ridge_alpha": alpha,
             "split": f"80/20 by blocks of {BLOCK} frames, seed {seed}", "results": results}
 

@@ -34,6 +34,8 @@ class VAETrainConfig:
     val_fraction: float = 0.1
     patience: int = 5  # epochs without validation improvement before stopping
     time_limit: float | None = None  # [s] stop after the epoch that passes it
+    stop_r2: float | None = None  # stop after the epoch whose latent passes the probe:
+    # R^2 >= stop_r2 for every probe target on held-out episodes (vae.probe.probe_scores)
     seed: int = 0
 
     def check(self) -> None:
@@ -41,6 +43,8 @@ class VAETrainConfig:
             raise ValueError("epochs, batch_size and lr must be positive")
         if not 0.0 < self.val_fraction < 0.5:
             raise ValueError(f"val_fraction must be in (0, 0.5), got {self.val_fraction}")
+        if self.stop_r2 is not None and not 0.0 < self.stop_r2 < 1.0:
+            raise ValueError(f"stop_r2 must be in (0, 1), got {self.stop_r2}")
 
 
 @dataclass
@@ -52,6 +56,8 @@ class EpochStats:
     val_loss: float
     val_mse: float  # per-pixel, per-channel mean squared error of the mean decoding
     seconds: float  # [s] since training started
+    r2_lateral_offset: float = float("nan")  # held-out probe R^2 (with stop_r2 only)
+    r2_heading_error: float = float("nan")
 
 
 def split_indices(count: int, val_fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -63,10 +69,15 @@ def split_indices(count: int, val_fraction: float, seed: int) -> tuple[np.ndarra
     return order[n_val:], order[:n_val]
 
 
-def train_vae(frames: np.ndarray, config: VAETrainConfig,
-              progress: bool = True) -> tuple[VAE, list[EpochStats]]:
-    """Train on uint8 frames (N, H, W, 3); return the best model (by validation loss)."""
+def train_vae(frames: np.ndarray, config: VAETrainConfig, progress: bool = True,
+              labels: np.ndarray | None = None) -> tuple[VAE, list[EpochStats]]:
+    """Train on uint8 frames (N, H, W, 3); return the best model by validation loss, or,
+    with ``config.stop_r2``, the first whose latent passes the probe on ``labels`` (the
+    frames' label columns, ``vae.data.load_labels``), else the best."""
     config.check()
+    if config.stop_r2 is not None and (labels is None or len(labels) != len(frames)):
+        raise ValueError("stop_r2 needs the frames' labels (a dataset from 'train.py"
+                         " collect')")
     torch.manual_seed(config.seed)
     torch.set_num_threads(os.cpu_count() or 1)
     data = torch.from_numpy(np.ascontiguousarray(frames))
@@ -82,14 +93,19 @@ def train_vae(frames: np.ndarray, config: VAETrainConfig,
         sums = _train_epoch(model, optimiser, data, rng.permutation(train_idx),
                             config.batch_size, epoch, progress)
         val_loss, val_mse = evaluate_vae(model, data[val_idx], config.batch_size)
+        scores = latent_probe(model, data, labels, config.seed) if config.stop_r2 else {}
         history.append(EpochStats(epoch, *sums, val_loss, val_mse,
-                                  time.perf_counter() - start))
+                                  time.perf_counter() - start, **scores))
         if val_loss < best_loss - 1e-6:
             best_loss, best_state, stale = val_loss, copy.deepcopy(model.state_dict()), 0
         else:
             stale += 1
         if progress:
-            tqdm.write(f"epoch {epoch}: val loss {val_loss:.1f}  val MSE {val_mse:.5f}")
+            probed = "".join(f"  {k} {v:.3f}" for k, v in scores.items())
+            tqdm.write(f"epoch {epoch}: val loss {val_loss:.1f}  val MSE {val_mse:.5f}{probed}")
+        if scores and min(scores.values()) >= config.stop_r2:
+            best_state = copy.deepcopy(model.state_dict())
+            break
         if stale >= config.patience or (config.time_limit is not None
                                         and time.perf_counter() - start > config.time_limit):
             break
@@ -115,6 +131,18 @@ def _train_epoch(model: VAE, optimiser: torch.optim.Optimizer, data: torch.Tenso
         bar.set_postfix(loss=f"{totals[0] / count:.1f}", recon=f"{totals[1] / count:.1f}",
                         kl=f"{totals[2] / count:.1f}")
     return tuple(totals / max(len(batches), 1))
+
+
+@torch.inference_mode()
+def latent_probe(model: VAE, data: torch.Tensor, labels: np.ndarray, seed: int,
+                 batch_size: int = 500) -> dict[str, float]:
+    """The held-out probe R^2 per target of the model's latent means (vae.probe)."""
+    from urbandrive.vae.probe import probe_scores
+
+    model.eval()
+    latents = np.concatenate([model.encode(frames_to_tensor(data[i:i + batch_size]))[0].numpy()
+                              for i in range(0, len(data), batch_size)])
+    return probe_scores(latents, labels, seed)[0]
 
 
 @torch.inference_mode()

@@ -1,0 +1,170 @@
+"""Stop training when the agent is competent: periodic deterministic evaluation in a
+second process, on the other core, while training goes on.
+
+Every ``every`` episodes (from episode ``start_after``) the trainer takes a snapshot of
+the model (``model.save`` to memory) and sends its policy weights to an evaluation
+worker. The worker holds its own env (libsumo runs one simulation per process) and a
+copy of the policy, drives ``episodes`` deterministic episodes on the validation seeds
+``seed .. seed + episodes - 1`` (apart from the test seeds 1000-1019 of the pipeline's
+evaluation) and answers with the successes. The first snapshot, in episode order,
+whose success rate reaches ``threshold`` is the run's result: its saved bytes become
+``final.zip``, so the agent that passed is the agent that is kept, even though training
+went on while it was being evaluated. The choice does not depend on how fast either
+process ran: every snapshot is evaluated in turn until one passes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import multiprocessing
+import os
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from stable_baselines3.common.callbacks import BaseCallback
+
+VALIDATION_SEED = 2000  # episode seeds of the periodic evaluation (the test uses 1000+)
+
+
+@dataclass
+class CompetenceSettings:
+    """When to evaluate and what counts as competent."""
+
+    threshold: float = 1.0  # success rate over the evaluation episodes to stop at
+    episodes: int = 10  # deterministic evaluation episodes per snapshot
+    every: int = 5  # [training episodes] between snapshots
+    start_after: int = 10  # [training episodes] before the first snapshot
+    seed: int = VALIDATION_SEED
+
+    def check(self) -> None:
+        if not 0.0 < self.threshold <= 1.0:
+            raise ValueError(f"the success threshold must be in (0, 1], got {self.threshold}")
+        if min(self.episodes, self.every) < 1 or self.start_after < 0:
+            raise ValueError("competence episodes and every must be positive, start_after"
+                             " not negative")
+
+    @classmethod
+    def from_config(cls, config: dict[str, Any]) -> CompetenceSettings:
+        settings = cls(**config)
+        settings.check()
+        return settings
+
+    def as_config(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _worker(conn, run_config: dict[str, Any], settings: dict[str, Any]) -> None:
+    """The evaluation process: builds its env once, then evaluates every saved model it
+    receives (the trainer's own bytes, so loading them is safe) until it receives None."""
+    from urbandrive.agents.evaluation import episodes_with_policy
+    from urbandrive.agents.factory import check_algo, make_vec_env, worker_process_setup
+
+    worker_process_setup()  # one torch thread; Ctrl-C is the trainer's
+    cls = check_algo(run_config["algo"], run_config.get("backend", "sb3"))
+    holder = make_vec_env(run_config["env"], 1, run_config["seed"])
+    env = holder.envs[0].unwrapped
+    try:
+        while (message := conn.recv()) is not None:
+            episode, saved = message
+            model = cls.load(io.BytesIO(saved), device="cpu")
+            records = episodes_with_policy(env, _deterministic(model), settings["episodes"],
+                                           settings["seed"], close=False)
+            conn.send((episode, [record.as_row() for record in records]))
+    except (EOFError, KeyboardInterrupt):
+        pass
+    finally:
+        holder.close()
+
+
+def _deterministic(model):
+    """The model's deterministic policy, observation -> action."""
+    return lambda obs: model.predict(obs, deterministic=True)[0]
+
+
+class CompetenceStop(BaseCallback):
+    """Snapshots the model every few episodes, has them evaluated in a worker process,
+    and stops training at the first that passes. Reads the episode count from the run's
+    ``TrainingMonitor`` (it must come before this callback)."""
+
+    def __init__(self, monitor, run_config: dict[str, Any], settings: CompetenceSettings,
+                 progress=None) -> None:
+        super().__init__()
+        self.monitor = monitor
+        self.settings = settings
+        self.run_config = run_config
+        self.pending: dict[int, bytes] = {}  # episode -> saved model of the snapshot
+        self.results: list[dict[str, Any]] = []  # one per evaluated snapshot, in order
+        self.passed: tuple[int, bytes] | None = None
+        self._next = max(settings.start_after, monitor.episodes + 1)
+        self._process = None
+        self._conn = None
+
+    # -- worker ----------------------------------------------------------------------
+    def _on_training_start(self) -> None:
+        import torch
+
+        # the worker takes a core: a trainer on more threads than it has cores left
+        # loses more to contention than it gains (docs/bench/grad_step.md)
+        torch.set_num_threads(max(1, (os.cpu_count() or 1) - 1))
+        context = multiprocessing.get_context("forkserver")
+        self._conn, child = context.Pipe()
+        self._process = context.Process(target=_worker, daemon=True, args=(
+            child, self.run_config, self.settings.as_config()))
+        self._process.start()
+        child.close()
+
+    def _on_training_end(self) -> None:
+        """Wait for the snapshots still being evaluated (one of them may pass), unless
+        training was interrupted."""
+        while self.pending and self.passed is None and self._process.is_alive() and \
+                self.monitor.stop_signal is None:
+            self._receive(block=True)
+        self.close()
+
+    def close(self) -> None:
+        if self._conn is not None:
+            with contextlib.suppress(BrokenPipeError, OSError):
+                self._conn.send(None)
+            self._process.join(timeout=10)
+            if self._process.is_alive():
+                self._process.terminate()
+            self._conn = None
+
+    # -- per step ----------------------------------------------------------------------
+    def _on_step(self) -> bool:
+        if self.monitor.episodes >= self._next:
+            self._submit(self.monitor.episodes)
+            self._next = self.monitor.episodes + self.settings.every
+        if self.pending and self._conn.poll():
+            self._receive(block=False)
+        return self.passed is None
+
+    def _submit(self, episode: int) -> None:
+        buffer = io.BytesIO()
+        self.model.save(buffer)
+        self.pending[episode] = buffer.getvalue()
+        self._conn.send((episode, self.pending[episode]))
+
+    def _receive(self, block: bool) -> None:
+        if not block and not self._conn.poll():
+            return
+        try:
+            episode, rows = self._conn.recv()
+        except EOFError:
+            raise RuntimeError("the evaluation worker of the competence stop died") from None
+        saved = self.pending.pop(episode)
+        successes = sum(bool(row["success"]) for row in rows)
+        result = {"episode": episode, "successes": successes, "episodes": len(rows),
+                  "reasons": _count([row["reason"] for row in rows])}
+        self.results.append(result)
+        self.monitor.note_evaluation(f"{successes}/{len(rows)}@{episode}")
+        if successes >= self.settings.threshold * len(rows) - 1e-9 and self.passed is None:
+            self.passed = (episode, saved)
+
+
+def _count(values: list[str]) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    for value in values:
+        counts[value] = counts.get(value, 0) + 1
+    return counts

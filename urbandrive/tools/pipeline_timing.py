@@ -1,0 +1,136 @@
+"""Time the main job as a new user runs it: ``python train.py`` in a fresh clone.
+
+    python -m urbandrive.tools.pipeline_timing --seeds 0 1 2 --repeat 2 \\
+        --out docs/bench/pipeline.json
+
+For each seed, clones the repository's committed HEAD into a temporary folder and runs
+``python train.py pipeline --seed N`` there with this interpreter (the install is not
+timed), ``--repeat`` times, each in a fresh clone. Records the wall time of the whole
+command and of each step (from the pipeline's last line), the evaluation's success rate,
+and fingerprints of the VAE's and the agent's weights (sha256 over the tensors, so that
+file timestamps do not count), to show whether a seed gives the same VAE and agent run
+to run. Run it with nothing else running. The command's output goes to
+``<out folder>/pipeline_logs/seed<N>_<k>.log``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import io
+import json
+import re
+import subprocess
+import sys
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+import torch
+
+from urbandrive.cli import Parser, any_int, positive_int
+from urbandrive.io import atomic_write_text
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def tensor_fingerprint(tensors: dict[str, torch.Tensor]) -> str:
+    """sha256 over the names, shapes and bytes of the tensors, in name order."""
+    digest = hashlib.sha256()
+    for name in sorted(tensors):
+        value = tensors[name]
+        if not isinstance(value, torch.Tensor):
+            continue
+        digest.update(name.encode())
+        digest.update(str(tuple(value.shape)).encode())
+        digest.update(value.detach().cpu().contiguous().numpy().tobytes())
+    return digest.hexdigest()
+
+
+def vae_fingerprint(path: Path) -> str:
+    """The VAE checkpoint's weights (its metadata holds training times, which vary)."""
+    return tensor_fingerprint(torch.load(path, map_location="cpu",
+                                         weights_only=True)["state_dict"])
+
+
+def agent_fingerprint(path: Path) -> str:
+    """The policy's weights in an SB3 model zip (``policy.pth``)."""
+    with zipfile.ZipFile(path) as archive:
+        state = torch.load(io.BytesIO(archive.read("policy.pth")), map_location="cpu",
+                           weights_only=True)
+    return tensor_fingerprint(state)
+
+
+def step_times(log: str) -> dict[str, float]:
+    """The pipeline's own step times, from its line 'total N s (collect N s, ...)'."""
+    match = re.search(r"total (\d+) s \((.*)\)", log)
+    if not match:
+        return {}
+    steps = {name: float(seconds) for name, seconds in
+             re.findall(r"(\w+) (\d+) s", match.group(2))}
+    return {"total": float(match.group(1)), **steps}
+
+
+def run_once(seed: int, index: int, logs: Path, extra: list[str]) -> dict:
+    """One fresh clone, one pipeline run."""
+    with tempfile.TemporaryDirectory(prefix="urbandrive_clone_") as folder:
+        clone = Path(folder) / "urbandrive"
+        subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
+        command = [sys.executable, "train.py", "pipeline", "--seed", str(seed), *extra]
+        start = time.perf_counter()
+        result = subprocess.run(command, cwd=clone, capture_output=True, text=True)
+        wall = time.perf_counter() - start
+        log = result.stdout + result.stderr
+        atomic_write_text(logs / f"seed{seed}_{index}.log", log)
+        row = {"seed": seed, "repeat": index, "exit_code": result.returncode,
+               "wall_s": round(wall, 1), "steps_s": step_times(log),
+               "commit": _git(clone, "rev-parse", "HEAD")}
+        if result.returncode != 0:
+            return row
+        run = clone / "runs" / f"sac_latent_grid_s{seed}"
+        summary = json.loads((run / "eval.json").read_text())
+        state = json.loads((run / "state.json").read_text())
+        row.update(success_rate=summary["success_rate"], episodes=state["episodes"],
+                   competent_at=state.get("competent_at"),
+                   vae_sha256=vae_fingerprint(clone / "models" / "vae_grid.pt"),
+                   agent_sha256=agent_fingerprint(run / "final.zip"),
+                   vae_epochs=len(_vae_history(clone / "models" / "vae_grid.history.csv")))
+        return row
+
+
+def _vae_history(path: Path) -> list[str]:
+    return path.read_text().splitlines()[1:] if path.is_file() else []
+
+
+def _git(folder: Path, *args: str) -> str:
+    return subprocess.run(["git", *args], cwd=folder, capture_output=True, text=True,
+                          check=True).stdout.strip()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = Parser(prog="python -m urbandrive.tools.pipeline_timing", description=__doc__,
+                    formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seeds", nargs="+", type=any_int, default=[0, 1, 2])
+    parser.add_argument("--repeat", type=positive_int, default=1)
+    parser.add_argument("--out", default="docs/bench/pipeline.json")
+    parser.add_argument("--extra", nargs=argparse.REMAINDER, default=[],
+                        help="further pipeline options, e.g. --extra --stop-at-success 0.9")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    logs = out.parent / "pipeline_logs"
+    rows = []
+    for seed in args.seeds:
+        for index in range(args.repeat):
+            row = run_once(seed, index, logs, args.extra)
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+            atomic_write_text(out, json.dumps({"extra_options": args.extra, "runs": rows},
+                                              indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    from urbandrive.cli import run_cli
+
+    sys.exit(run_cli(main))
