@@ -200,3 +200,21 @@ def test_latent_carries_the_road(tmp_path):
     scores = probe(str(vae), [str(data)])["results"][str(data)]
     assert scores["r2_lateral_offset"] >= 0.8
     assert scores["r2_heading_error"] >= 0.8
+
+
+def test_probe_stop_is_reproducible_and_records_the_probe(dataset):
+    """The pipeline's VAE stops on the latent probe, not on wall time: the same seed gives
+    the same weights, and each epoch's held-out R^2 is in the history."""
+    frames, _ = load_frames(dataset)
+    labels = load_labels(dataset)
+    config = VAETrainConfig(epochs=2, batch_size=50, lr=1e-3, warmup=4, stop_recon_r2=0.99,
+                            stop_probe_r2=0.99)
+    first, history = train_vae(frames, config, progress=False, labels=labels)
+    second, _ = train_vae(frames, config, progress=False, labels=labels)
+    for a, b in zip(first.state_dict().values(), second.state_dict().values(), strict=True):
+        assert torch.equal(a, b)
+    assert len(history) == 2  # R^2 0.99 is out of reach of two tiny epochs
+    assert all(np.isfinite([h.recon_r2, h.r2_lateral_offset, h.r2_heading_error]).all()
+               for h in history)
+    with pytest.raises(ValueError, match="labels"):
+        train_vae(frames, config, progress=False)

@@ -93,9 +93,10 @@ def safe_objects(cls, config: dict[str, Any], env: LaneFollowEnv, path: Path
 
 def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int,
                  video: str | Path | None = None, traffic: int | str | dict | None = None,
-                 trust: bool = False) -> list[EpisodeRecord]:
+                 trust: bool = False, on_episode=None) -> list[EpisodeRecord]:
     """Episodes of a trained agent with deterministic actions; episode i uses seed+i.
-    ``net`` and ``traffic`` (vehicles, or "auto") replace the run's own settings."""
+    ``net`` and ``traffic`` (vehicles, or "auto") replace the run's own settings.
+    ``on_episode(record)`` is called after each episode."""
     run = RunDir(run_path)
     config = run.load_config()
     env_config = overlay(config["env"], {"net": net} if net else {},
@@ -114,7 +115,7 @@ def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int
                          f" {model.observation_space.shape}, the env gives"
                          f" {env.observation_space.shape}")
     policy = lambda obs: model.predict(obs, deterministic=True)[0]  # noqa: E731
-    return episodes_with_policy(env, policy, episodes, seed, video)
+    return episodes_with_policy(env, policy, episodes, seed, video, on_episode=on_episode)
 
 
 def traffic_layer(traffic: int | str | dict | None) -> dict:
@@ -142,10 +143,11 @@ def evaluate_scripted(net: str, episodes: int, seed: int, overrides: dict | None
 
 def episodes_with_policy(env: LaneFollowEnv, policy, episodes: int, seed: int,
                          video: str | Path | None = None,
-                         driver: ScriptedDriver | None = None, close: bool = True
-                         ) -> list[EpisodeRecord]:
+                         driver: ScriptedDriver | None = None, close: bool = True,
+                         on_episode=None) -> list[EpisodeRecord]:
     """``episodes`` episodes of ``policy`` (observation -> action); episode i is reset with
-    seed ``seed + i``. The env is closed afterwards unless ``close`` is False."""
+    seed ``seed + i``. The env is closed afterwards unless ``close`` is False;
+    ``on_episode(record)`` is called after each episode."""
     records, tracker = [], EpisodeTracker()
     writer = _VideoWriter(video, env.metadata["render_fps"]) if video else None
     try:
@@ -162,6 +164,8 @@ def episodes_with_policy(env: LaneFollowEnv, policy, episodes: int, seed: int,
                     writer.add(env.render())
                 record = tracker.update(reward, terminated, truncated, info)
             records.append(record)
+            if on_episode is not None:
+                on_episode(record)
         if writer is not None:
             writer.finish()
     finally:

@@ -100,6 +100,7 @@ any_int = _number(int, None, None, "a whole number")
 positive_float = _number(float, 1e-12, float("inf"), "a number > 0")
 fraction = _number(float, 0.0, 1.0, "a number in [0, 1]")
 unit_fraction = _number(float, 1e-12, 1.0, "a number in (0, 1]")
+open_fraction = _number(float, 1e-12, 1.0 - 1e-12, "a number in (0, 1)")
 
 
 def traffic_arg(text: str) -> int | str:

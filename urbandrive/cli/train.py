@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import queue
 import shutil
 import sys
 import time
@@ -23,6 +24,8 @@ from urbandrive.cli import (
     Subcommand,
     any_int,
     dispatch,
+    non_negative_int,
+    open_fraction,
     positive_float,
     positive_int,
     run_cli,
@@ -55,10 +58,16 @@ def pipeline_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=any_int, default=0)
     parser.add_argument("--data-dir", default="data", help="where frames go")
     parser.add_argument("--model-dir", default="models", help="where the VAE goes")
-    parser.add_argument("--vae-stop-r2", type=unit_fraction, default=PIPELINE_VAE.stop_r2,
-                        help="stop VAE training after the first epoch whose latent gives a"
-                             " held-out linear-probe R^2 of at least this for the lateral"
-                             f" offset and the heading error (default {PIPELINE_VAE.stop_r2})")
+    parser.add_argument("--vae-stop-recon-r2", type=open_fraction,
+                        default=PIPELINE_VAE.stop_recon_r2,
+                        help="stop VAE training after the first epoch whose reconstructions"
+                             " explain this share of the validation frames' pixel variance"
+                             f" (default {PIPELINE_VAE.stop_recon_r2}) ...")
+    parser.add_argument("--vae-stop-probe-r2", type=open_fraction,
+                        default=PIPELINE_VAE.stop_probe_r2,
+                        help="... and whose latent predicts the lateral offset of held-out"
+                             " episodes with a linear probe at this R^2 (default"
+                             f" {PIPELINE_VAE.stop_probe_r2})")
     parser.add_argument("--vae-lr", type=positive_float, default=PIPELINE_VAE.lr,
                         help=f"VAE learning rate (default {PIPELINE_VAE.lr}; the paper's"
                              " is 1e-4)")
@@ -129,9 +138,13 @@ def vae_parser() -> argparse.ArgumentParser:
     for field in fields(VAETrainConfig):
         flag = "--" + field.name.replace("_", "-")
         value = getattr(defaults, field.name)
-        kind = positive_float if field.name in ("time_limit", "stop_r2") else type(value)
+        kind = positive_float if field.name == "time_limit" else type(value)
+        if field.name.startswith("stop_"):
+            kind = open_fraction
         if field.name == "seed":
             kind = any_int
+        elif field.name == "warmup":
+            kind = non_negative_int
         parser.add_argument(flag, type=VAE_OPTION_TYPES.get(kind, kind), default=value,
                             help=f"(default {value})")
     return parser
@@ -312,7 +325,7 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
 def _train_vae(data_paths: list[str], out: Path, config: VAETrainConfig) -> int:
     frames, camera, datasets = load_datasets(data_paths)
     labels = np.concatenate([load_labels(path) for path in data_paths]) \
-        if config.stop_r2 is not None else None
+        if config.stop_probe_r2 is not None else None
     start = time.perf_counter()
     model, history = train_vae(frames, config, labels=labels)
     elapsed = time.perf_counter() - start
@@ -350,7 +363,8 @@ PIPELINE_SAC = ["policy_kwargs={optimizer_kwargs: {fused: true}}"]
 
 # The pipeline's VAE: ten times the paper's learning rate, stopped by the probe (not by
 # wall time, so a seed gives the same VAE on any machine); see README "Default run".
-PIPELINE_VAE = VAETrainConfig(lr=1e-3, epochs=10, stop_r2=0.8)
+PIPELINE_VAE = VAETrainConfig(lr=1e-3, warmup=100, epochs=10, stop_recon_r2=0.7,
+                              stop_probe_r2=0.8)
 
 
 def _pipeline(args: argparse.Namespace) -> int:
@@ -368,7 +382,8 @@ def _pipeline(args: argparse.Namespace) -> int:
     times["collect"] = _lap(start)
     if args.fresh or not vae.is_file():
         config = replace(PIPELINE_VAE, seed=args.seed, lr=args.vae_lr, epochs=args.vae_epochs,
-                         stop_r2=args.vae_stop_r2, time_limit=args.vae_time_limit)
+                         stop_recon_r2=args.vae_stop_recon_r2,
+                         stop_probe_r2=args.vae_stop_probe_r2, time_limit=args.vae_time_limit)
         _train_vae([str(frames)], vae, config)
     else:
         print(f"reusing VAE {vae}")
@@ -424,22 +439,44 @@ def _lap(start: float, times: dict[str, float] | None = None) -> float:
 
 def _evaluate_in_parallel(run: Path, episodes: int, seed: int = 1000) -> list:
     """Evaluation episodes seed..seed+episodes-1, split over two processes (one
-    simulation each) when the machine has two cores; the records in episode order."""
+    simulation each) when the machine has two cores; the records in episode order. The
+    pipeline's own run, just written: its files are trusted."""
     from concurrent.futures import ProcessPoolExecutor
-    from multiprocessing import get_context
+    from multiprocessing import Manager, get_context
+
+    from tqdm import tqdm
 
     from urbandrive.agents.evaluation import evaluate_run
 
     jobs = min(2, os.cpu_count() or 1, episodes)
-    if jobs == 1:  # the pipeline's own run, just written: its files are trusted
-        return evaluate_run(run, None, episodes, seed, trust=True)
-    first = (episodes + 1) // 2
-    with ProcessPoolExecutor(jobs, mp_context=get_context("forkserver"),
-                             initializer=worker_process_setup) as pool:
-        halves = pool.map(evaluate_run, [run, run], [None, None],
-                          [first, episodes - first], [seed, seed + first], [None, None],
-                          [None, None], [True, True])
-        return [record for half in halves for record in half]
+    with tqdm(total=episodes, desc="evaluate", unit="ep", dynamic_ncols=True) as bar:
+        if jobs == 1:
+            return evaluate_run(run, None, episodes, seed, trust=True,
+                                on_episode=lambda _record: bar.update(1))
+        first = (episodes + 1) // 2
+        context = get_context("forkserver")
+        with Manager() as manager, ProcessPoolExecutor(jobs, mp_context=context) as pool:
+            done = manager.Queue()
+            halves = [pool.submit(_evaluate_part, run, count, start, done) for count, start
+                      in ((first, seed), (episodes - first, seed + first))]
+            received = 0
+            while received < episodes:
+                try:
+                    received += done.get(timeout=0.5)
+                    bar.update(1)
+                except queue.Empty:
+                    if all(half.done() for half in halves):
+                        break  # a part failed: its error is raised below
+            return [record for half in halves for record in half.result()]
+
+
+def _evaluate_part(run: Path, episodes: int, seed: int, done) -> list:
+    """One process's share of the evaluation; puts 1 on ``done`` per episode."""
+    from urbandrive.agents.evaluation import evaluate_run
+
+    worker_process_setup()
+    return evaluate_run(run, None, episodes, seed, trust=True,
+                        on_episode=lambda _record: done.put(1))
 
 
 def _contact_sheet(frames: np.ndarray, columns: int = 8, rows: int = 4) -> np.ndarray:

@@ -33,18 +33,29 @@ class VAETrainConfig:
     kl_tolerance: float = 0.5  # free nats per latent dimension
     val_fraction: float = 0.1
     patience: int = 5  # epochs without validation improvement before stopping
+    warmup: int = 0  # [batches] the learning rate rises linearly to lr over these
     time_limit: float | None = None  # [s] stop after the epoch that passes it
-    stop_r2: float | None = None  # stop after the epoch whose latent passes the probe:
-    # R^2 >= stop_r2 for every probe target on held-out episodes (vae.probe.probe_scores)
+    # Stop after the first epoch that passes both (each off when None): the reconstruction
+    # explains this share of the validation frames' pixel variance, and a linear probe
+    # from the latent predicts the lateral offset on held-out episodes with this R^2
+    # (vae.probe.probe_scores). Both are independent of wall time, unlike time_limit.
+    stop_recon_r2: float | None = None
+    stop_probe_r2: float | None = None
     seed: int = 0
 
     def check(self) -> None:
-        if self.epochs < 1 or self.batch_size < 1 or self.lr <= 0:
+        if self.epochs < 1 or self.batch_size < 1 or self.lr <= 0 or self.warmup < 0:
             raise ValueError("epochs, batch_size and lr must be positive")
         if not 0.0 < self.val_fraction < 0.5:
             raise ValueError(f"val_fraction must be in (0, 0.5), got {self.val_fraction}")
-        if self.stop_r2 is not None and not 0.0 < self.stop_r2 < 1.0:
-            raise ValueError(f"stop_r2 must be in (0, 1), got {self.stop_r2}")
+        for name in ("stop_recon_r2", "stop_probe_r2"):
+            value = getattr(self, name)
+            if value is not None and not 0.0 < value < 1.0:
+                raise ValueError(f"{name} must be in (0, 1), got {value}")
+
+    @property
+    def stops_on_quality(self) -> bool:
+        return self.stop_recon_r2 is not None or self.stop_probe_r2 is not None
 
 
 @dataclass
@@ -56,7 +67,8 @@ class EpochStats:
     val_loss: float
     val_mse: float  # per-pixel, per-channel mean squared error of the mean decoding
     seconds: float  # [s] since training started
-    r2_lateral_offset: float = float("nan")  # held-out probe R^2 (with stop_r2 only)
+    recon_r2: float = float("nan")  # 1 - val_mse / the validation pixel variance
+    r2_lateral_offset: float = float("nan")  # held-out probe R^2 (with stop_probe_r2)
     r2_heading_error: float = float("nan")
 
 
@@ -72,11 +84,12 @@ def split_indices(count: int, val_fraction: float, seed: int) -> tuple[np.ndarra
 def train_vae(frames: np.ndarray, config: VAETrainConfig, progress: bool = True,
               labels: np.ndarray | None = None) -> tuple[VAE, list[EpochStats]]:
     """Train on uint8 frames (N, H, W, 3); return the best model by validation loss, or,
-    with ``config.stop_r2``, the first whose latent passes the probe on ``labels`` (the
-    frames' label columns, ``vae.data.load_labels``), else the best."""
+    with ``config.stop_recon_r2`` / ``stop_probe_r2``, the first epoch's model that passes
+    (the probe uses ``labels``, the frames' label columns, ``vae.data.load_labels``), else
+    the best."""
     config.check()
-    if config.stop_r2 is not None and (labels is None or len(labels) != len(frames)):
-        raise ValueError("stop_r2 needs the frames' labels (a dataset from 'train.py"
+    if config.stop_probe_r2 is not None and (labels is None or len(labels) != len(frames)):
+        raise ValueError("stop_probe_r2 needs the frames' labels (a dataset from 'train.py"
                          " collect')")
     torch.manual_seed(config.seed)
     torch.set_num_threads(os.cpu_count() or 1)
@@ -86,14 +99,19 @@ def train_vae(frames: np.ndarray, config: VAETrainConfig, progress: bool = True,
     model.init_output_bias(frames_to_tensor(data[train_idx[:2000]]).mean(dim=0))
     model = model.to(memory_format=torch.channels_last)
     optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
+    schedule = torch.optim.lr_scheduler.LambdaLR(
+        optimiser, lambda step: min(1.0, (step + 1) / config.warmup) if config.warmup else 1.0)
     rng = np.random.default_rng(config.seed + 1)
     history: list[EpochStats] = []
+    variance = pixel_variance(data[val_idx])
     best_loss, best_state, stale, start = math.inf, None, 0, time.perf_counter()
     for epoch in range(1, config.epochs + 1):
-        sums = _train_epoch(model, optimiser, data, rng.permutation(train_idx),
+        sums = _train_epoch(model, optimiser, schedule, data, rng.permutation(train_idx),
                             config.batch_size, epoch, progress)
         val_loss, val_mse = evaluate_vae(model, data[val_idx], config.batch_size)
-        scores = latent_probe(model, data, labels, config.seed) if config.stop_r2 else {}
+        scores = {"recon_r2": 1.0 - val_mse / variance}
+        if config.stop_probe_r2 is not None:
+            scores.update(latent_probe(model, data, labels, config.seed))
         history.append(EpochStats(epoch, *sums, val_loss, val_mse,
                                   time.perf_counter() - start, **scores))
         if val_loss < best_loss - 1e-6:
@@ -103,7 +121,7 @@ def train_vae(frames: np.ndarray, config: VAETrainConfig, progress: bool = True,
         if progress:
             probed = "".join(f"  {k} {v:.3f}" for k, v in scores.items())
             tqdm.write(f"epoch {epoch}: val loss {val_loss:.1f}  val MSE {val_mse:.5f}{probed}")
-        if scores and min(scores.values()) >= config.stop_r2:
+        if config.stops_on_quality and _passes(config, scores):
             best_state = copy.deepcopy(model.state_dict())
             break
         if stale >= config.patience or (config.time_limit is not None
@@ -113,7 +131,7 @@ def train_vae(frames: np.ndarray, config: VAETrainConfig, progress: bool = True,
     return model.eval(), history
 
 
-def _train_epoch(model: VAE, optimiser: torch.optim.Optimizer, data: torch.Tensor,
+def _train_epoch(model: VAE, optimiser: torch.optim.Optimizer, schedule, data: torch.Tensor,
                  order: np.ndarray, batch_size: int, epoch: int,
                  progress: bool) -> tuple[float, float, float]:
     model.train()
@@ -127,10 +145,29 @@ def _train_epoch(model: VAE, optimiser: torch.optim.Optimizer, data: torch.Tenso
         optimiser.zero_grad(set_to_none=True)
         loss.backward()
         optimiser.step()
+        schedule.step()
         totals += [loss.item(), recon.item(), kl.item()]
         bar.set_postfix(loss=f"{totals[0] / count:.1f}", recon=f"{totals[1] / count:.1f}",
                         kl=f"{totals[2] / count:.1f}")
     return tuple(totals / max(len(batches), 1))
+
+
+def _passes(config: VAETrainConfig, scores: dict[str, float]) -> bool:
+    recon = config.stop_recon_r2 is None or scores["recon_r2"] >= config.stop_recon_r2
+    probe = config.stop_probe_r2 is None or scores["r2_lateral_offset"] >= config.stop_probe_r2
+    return recon and probe
+
+
+def pixel_variance(frames: torch.Tensor, batch_size: int = 500) -> float:
+    """Per-pixel, per-channel variance of uint8 frames in [0, 1] units: the MSE of the
+    best constant image (their mean), the scale of ``recon_r2``."""
+    total, squares, count = 0.0, 0.0, len(frames)
+    for begin in range(0, count, batch_size):
+        x = frames[begin:begin + batch_size].double() / 255.0
+        total = total + x.sum(dim=0)
+        squares = squares + (x * x).sum(dim=0)
+    mean = total / count
+    return float((squares / count - mean * mean).mean().clamp_min(1e-12))
 
 
 @torch.inference_mode()
