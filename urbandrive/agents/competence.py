@@ -11,6 +11,12 @@ whose success rate reaches ``threshold`` is the run's result: its saved bytes be
 ``final.zip``, so the agent that passed is the agent that is kept, even though training
 went on while it was being evaluated. The choice does not depend on how fast either
 process ran: every snapshot is evaluated in turn until one passes.
+
+Why not SB3's ``EvalCallback`` with ``StopTrainingOnRewardThreshold``: it evaluates in
+the training process, between training steps, so training waits for it on the same
+core; it needs a second env in that process, which libsumo cannot give (one simulation
+per process); and it stops on a mean reward, where the task's definition of done is the
+success rate.
 """
 
 from __future__ import annotations

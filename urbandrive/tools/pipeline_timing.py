@@ -10,7 +10,7 @@ command and of each step (from the pipeline's last line), the evaluation's succe
 and fingerprints of the VAE's and the agent's weights (sha256 over the tensors, so that
 file timestamps do not count), to show whether a seed gives the same VAE and agent run
 to run. Run it with nothing else running. The command's output goes to
-``<out folder>/pipeline_logs/seed<N>_<k>.log``.
+``<out folder>/pipeline_logs/seed<N>_<k>.log``, a table of the runs to ``<out>.md``.
 """
 
 from __future__ import annotations
@@ -108,6 +108,30 @@ def _git(folder: Path, *args: str) -> str:
                           check=True).stdout.strip()
 
 
+def table(rows: list[dict]) -> str:
+    """Markdown: one line per run, and whether each repeat matched its seed's first run."""
+    lines = ["| seed | run | whole command [s] | collect [s] | VAE [s] (epochs) | SAC [s]"
+             " (competent at episode) | evaluation [s] | success (20 episodes) | same VAE"
+             " / agent as run 1 |", "|---" * 9 + "|"]
+    first: dict[int, dict] = {}
+    for row in rows:
+        if row["exit_code"] != 0:
+            lines.append(f"| {row['seed']} | {row['repeat'] + 1} | failed (exit"
+                         f" {row['exit_code']}) | | | | | | |")
+            continue
+        base = first.setdefault(row["seed"], row)
+        same = "-" if base is row else "{} / {}".format(
+            *("yes" if base[key] == row[key] else "no" for key in ("vae_sha256",
+                                                                    "agent_sha256")))
+        steps = row["steps_s"]
+        lines.append(
+            f"| {row['seed']} | {row['repeat'] + 1} | {row['wall_s']:.0f} |"
+            f" {steps.get('collect', 0):.0f} | {steps.get('vae', 0):.0f} ({row['vae_epochs']})"
+            f" | {steps.get('agent', 0):.0f} ({row['competent_at'] or 'not'}) |"
+            f" {steps.get('evaluate', 0):.0f} | {row['success_rate'] * 100:.0f} % | {same} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = Parser(prog="python -m urbandrive.tools.pipeline_timing", description=__doc__,
                     formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -120,13 +144,15 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     logs = out.parent / "pipeline_logs"
     rows = []
-    for seed in args.seeds:
-        for index in range(args.repeat):
+    for seed in args.seeds:  # a seed given twice runs twice, like --repeat
+        for _ in range(args.repeat):
+            index = sum(row["seed"] == seed for row in rows)
             row = run_once(seed, index, logs, args.extra)
             rows.append(row)
             print(json.dumps(row), flush=True)
             atomic_write_text(out, json.dumps({"extra_options": args.extra, "runs": rows},
                                               indent=2))
+            atomic_write_text(out.with_suffix(".md"), table(rows))
     return 0
 
 
