@@ -25,6 +25,8 @@ import contextlib
 import io
 import multiprocessing
 import os
+import signal
+import sys
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -67,6 +69,7 @@ def _worker(conn, run_config: dict[str, Any], settings: dict[str, Any]) -> None:
     from urbandrive.agents.factory import check_algo, make_vec_env, worker_process_setup
 
     worker_process_setup()  # one torch thread; Ctrl-C is the trainer's
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # so is SIGTERM: the trainer closes it
     cls = check_algo(run_config["algo"], run_config.get("backend", "sb3"))
     holder = make_vec_env(run_config["env"], 1, run_config["seed"])
     env = holder.envs[0].unwrapped
@@ -130,7 +133,7 @@ class CompetenceStop(BaseCallback):
 
     def close(self) -> None:
         if self._conn is not None:
-            with contextlib.suppress(BrokenPipeError, OSError):
+            with contextlib.suppress(BrokenPipeError, ConnectionResetError, OSError):
                 self._conn.send(None)
             self._process.join(timeout=10)
             if self._process.is_alive():
@@ -139,6 +142,8 @@ class CompetenceStop(BaseCallback):
 
     # -- per step ----------------------------------------------------------------------
     def _on_step(self) -> bool:
+        if self._conn is None:  # the worker died: training goes on to the budget
+            return True
         if self.monitor.episodes >= self._next:
             self._submit(self.monitor.episodes)
             self._next = self.monitor.episodes + self.settings.every
@@ -150,15 +155,19 @@ class CompetenceStop(BaseCallback):
         buffer = io.BytesIO()
         self.model.save(buffer)
         self.pending[episode] = buffer.getvalue()
-        self._conn.send((episode, self.pending[episode]))
+        try:
+            self._conn.send((episode, self.pending[episode]))
+        except (BrokenPipeError, ConnectionResetError, OSError):
+            self._worker_died()
 
     def _receive(self, block: bool) -> None:
         if not block and not self._conn.poll():
             return
         try:
             episode, rows = self._conn.recv()
-        except EOFError:
-            raise RuntimeError("the evaluation worker of the competence stop died") from None
+        except (EOFError, ConnectionResetError):
+            self._worker_died()
+            return
         saved = self.pending.pop(episode)
         successes = sum(bool(row["success"]) for row in rows)
         result = {"episode": episode, "successes": successes, "episodes": len(rows),
@@ -167,6 +176,19 @@ class CompetenceStop(BaseCallback):
         self.monitor.note_evaluation(f"{successes}/{len(rows)}@{episode}")
         if successes >= self.settings.threshold * len(rows) - 1e-9 and self.passed is None:
             self.passed = (episode, saved)
+
+
+    def _worker_died(self) -> None:
+        """Go on without the stop: the run still trains to its budget and loses nothing."""
+        from tqdm import tqdm
+
+        self._process.join(timeout=5)
+        if self.monitor.stop_signal is None:
+            tqdm.write(f"the competence evaluation worker ended (exit code"
+                       f" {self._process.exitcode}); training goes on to the budget without"
+                       " the stop on competence", file=sys.stderr)
+        self.pending.clear()
+        self._conn = None
 
 
 def _count(values: list[str]) -> dict[str, int]:
