@@ -19,6 +19,7 @@ import argparse
 import hashlib
 import io
 import json
+import os
 import re
 import subprocess
 import sys
@@ -78,6 +79,7 @@ def run_once(seed: int, index: int, logs: Path, extra: list[str]) -> dict:
         clone = Path(folder) / "urbandrive"
         subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
         command = [sys.executable, "train.py", "pipeline", "--seed", str(seed), *extra]
+        load = os.getloadavg()  # before: anything else running shows here
         start = time.perf_counter()
         result = subprocess.run(command, cwd=clone, capture_output=True, text=True)
         wall = time.perf_counter() - start
@@ -85,6 +87,8 @@ def run_once(seed: int, index: int, logs: Path, extra: list[str]) -> dict:
         atomic_write_text(logs / f"seed{seed}_{index}.log", log)
         row = {"seed": seed, "repeat": index, "exit_code": result.returncode,
                "wall_s": round(wall, 1), "steps_s": step_times(log),
+               "loadavg_before": [round(x, 2) for x in load],
+               "loadavg_after": [round(x, 2) for x in os.getloadavg()],
                "commit": _git(clone, "rev-parse", "HEAD")}
         if result.returncode != 0:
             return row
