@@ -202,11 +202,24 @@ def worker_process_setup() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def make_vec_env(env_config: dict[str, Any], n_envs: int, seed: int) -> VecEnv:
-    """``n_envs`` envs: in this process for 1, one SubprocVecEnv worker each otherwise
-    (libsumo runs one simulation per process)."""
+VECTORIZERS = ("shm", "subproc")  # for n_envs > 1; see agents/vector.py
+
+
+def make_vec_env(env_config: dict[str, Any], n_envs: int, seed: int,
+                 vectorizer: str = "shm") -> VecEnv:
+    """``n_envs`` envs: in this process for 1; otherwise one worker process each
+    (libsumo runs one simulation per process), stepping on shared memory with a latent
+    observation encoded here in batches (``shm``, :mod:`urbandrive.agents.vector`), or
+    SB3's ``SubprocVecEnv`` (``subproc``)."""
     if n_envs < 1:
         raise ValueError(f"--n-envs must be at least 1, got {n_envs}")
+    if vectorizer not in VECTORIZERS:
+        raise ValueError(f"unknown vectorizer '{vectorizer}'; choose one of"
+                         f" {', '.join(VECTORIZERS)}")
+    if n_envs > 1 and vectorizer == "shm":
+        from urbandrive.agents.vector import make_shared_memory_vec_env
+
+        return make_shared_memory_vec_env(env_config, n_envs, seed)
     factories = [_env_factory(env_config) for _ in range(n_envs)]
     vec = DummyVecEnv(factories) if n_envs == 1 else SubprocVecEnv(factories,
                                                                   start_method="forkserver")

@@ -10,6 +10,7 @@ from urbandrive.agents import WorkerDiedError
 from urbandrive.agents.callbacks import TrainingMonitor
 from urbandrive.agents.factory import (
     DEFAULT_PROFILE,
+    VECTORIZERS,
     check_algo,
     load_hyperparams,
     make_vec_env,
@@ -25,7 +26,7 @@ def agent_config(algo: str, obs: str, net: str | dict, vae: str | None, seed: in
                  episodes: int | None, steps: int | None, n_envs: int,
                  hyperparams: list[str] | None, env_overrides: dict[str, Any] | None,
                  checkpoint_every: int, profile: str = DEFAULT_PROFILE,
-                 backend: str = "sb3") -> dict[str, Any]:
+                 backend: str = "sb3", vectorizer: str = "shm") -> dict[str, Any]:
     """The full, self-contained description of a run (written as ``config.yml``)."""
     check_algo(algo, backend)
     if (episodes is None) == (steps is None):
@@ -47,9 +48,13 @@ def agent_config(algo: str, obs: str, net: str | dict, vae: str | None, seed: in
         raise ValueError(f"{algo} trains between episodes (train_freq in episodes), which SB3"
                          " supports with one env only; use --n-envs 1 or set"
                          " --hyperparams train_freq=[N,step]")
+    if vectorizer not in VECTORIZERS:
+        raise ValueError(f"unknown vectorizer '{vectorizer}'; choose one of"
+                         f" {', '.join(VECTORIZERS)}")
     config = {"algo": algo, **({"backend": backend} if backend != "sb3" else {}),
               "obs": obs, "seed": seed, "profile": profile,
               "budget": {"episodes": episodes, "steps": steps}, "n_envs": n_envs,
+              **({"vectorizer": vectorizer} if n_envs > 1 else {}),
               "checkpoint_every": checkpoint_every, "hyperparams": params, "env": env}
     if obs == "latent":
         config["vae_sha256"] = _sha256(observation["vae"])
@@ -112,7 +117,8 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
     done = state["episodes"] if state else 0
     if state is not None and config.get("online_vae"):
         _restore_online_vae(run, state)
-    vec = make_vec_env(config["env"], config["n_envs"], config["seed"] + 7919 * done)
+    vec = make_vec_env(config["env"], config["n_envs"], config["seed"] + 7919 * done,
+                       config.get("vectorizer", "subproc"))
     try:
         if state is None:
             model = build_model(config["algo"], config["hyperparams"], vec, config["seed"],

@@ -16,7 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from urbandrive.agents.factory import BACKENDS, worker_process_setup
+from urbandrive.agents.factory import BACKENDS, VECTORIZERS, worker_process_setup
 from urbandrive.agents.run import RunDir
 from urbandrive.agents.train import agent_config, train_agent, with_online_vae
 from urbandrive.cli import (
@@ -165,7 +165,12 @@ def agent_parser() -> argparse.ArgumentParser:
                         help="training budget in episodes (default 100)")
     budget.add_argument("--steps", type=positive_int, help="training budget in env steps")
     parser.add_argument("--seed", type=any_int, default=0)
-    parser.add_argument("--n-envs", type=positive_int, default=1, help="SubprocVecEnv workers")
+    parser.add_argument("--n-envs", type=positive_int, default=1,
+                        help="envs, one worker process each when more than 1")
+    parser.add_argument("--vectorizer", choices=VECTORIZERS, default="shm",
+                        help="for --n-envs above 1: shm (workers on shared memory, a latent"
+                             " encoded in batches; the default) or subproc (SB3's"
+                             " SubprocVecEnv)")
     _competence_options(parser, default=None)
     _backend_option(parser)
     parser.add_argument("--profile", default="sb3",
@@ -305,7 +310,8 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
             net = {"procedural": {"seeds": list(args.procedural)}}
         config = agent_config(args.algo, args.obs, net, args.vae, args.seed, episodes,
                               args.steps, args.n_envs, args.hyperparams, overrides,
-                              args.checkpoint_every, args.profile, args.backend)
+                              args.checkpoint_every, args.profile, args.backend,
+                              args.vectorizer)
         name = Path(args.net).name.split(".")[0] if not args.procedural else \
             "procedural_{}-{}".format(*args.procedural)
         run = RunDir(args.out or f"runs/{args.algo}_{args.obs}_{name}_s{args.seed}")
