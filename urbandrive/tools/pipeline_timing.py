@@ -103,6 +103,11 @@ def run_once(seed: int, index: int, logs: Path, extra: list[str]) -> dict:
         return row
 
 
+def _load(row: dict) -> str:
+    before, after = row.get("loadavg_before"), row.get("loadavg_after")
+    return f"{before[0]:.1f}, {after[0]:.1f}" if before and after else "-"
+
+
 def _vae_history(path: Path) -> list[str]:
     return path.read_text().splitlines()[1:] if path.is_file() else []
 
@@ -116,12 +121,12 @@ def table(rows: list[dict]) -> str:
     """Markdown: one line per run, and whether each repeat matched its seed's first run."""
     lines = ["| seed | run | whole command [s] | collect [s] | VAE [s] (epochs) | SAC [s]"
              " (competent at episode) | evaluation [s] | success (20 episodes) | same VAE"
-             " / agent as run 1 |", "|---" * 9 + "|"]
+             " / agent as run 1 | 1-min load before, after |", "|---" * 10 + "|"]
     first: dict[int, dict] = {}
     for row in rows:
         if row["exit_code"] != 0:
             lines.append(f"| {row['seed']} | {row['repeat'] + 1} | failed (exit"
-                         f" {row['exit_code']}) | | | | | | |")
+                         f" {row['exit_code']}) | | | | | | | |")
             continue
         base = first.setdefault(row["seed"], row)
         same = "-" if base is row else "{} / {}".format(
@@ -132,7 +137,8 @@ def table(rows: list[dict]) -> str:
             f"| {row['seed']} | {row['repeat'] + 1} | {row['wall_s']:.0f} |"
             f" {steps.get('collect', 0):.0f} | {steps.get('vae', 0):.0f} ({row['vae_epochs']})"
             f" | {steps.get('agent', 0):.0f} ({row['competent_at'] or 'not'}) |"
-            f" {steps.get('evaluate', 0):.0f} | {row['success_rate'] * 100:.0f} % | {same} |")
+            f" {steps.get('evaluate', 0):.0f} | {row['success_rate'] * 100:.0f} % | {same} |"
+            f" {_load(row)} |")
     return "\n".join(lines) + "\n"
 
 
@@ -142,10 +148,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", nargs="+", type=any_int, default=[0, 1, 2])
     parser.add_argument("--repeat", type=positive_int, default=1)
     parser.add_argument("--out", default="docs/bench/pipeline.json")
+    parser.add_argument("--table", action="store_true",
+                        help="only rewrite <out>.md from <out> (the JSON)")
     parser.add_argument("--extra", nargs=argparse.REMAINDER, default=[],
                         help="further pipeline options, e.g. --extra --stop-at-success 0.9")
     args = parser.parse_args(argv)
     out = Path(args.out)
+    if args.table:
+        atomic_write_text(out.with_suffix(".md"), table(json.loads(out.read_text())["runs"]))
+        return 0
     logs = out.parent / "pipeline_logs"
     rows = []
     for seed in args.seeds:  # a seed given twice runs twice, like --repeat
