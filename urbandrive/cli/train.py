@@ -369,7 +369,7 @@ PIPELINE_SAC = ["policy_kwargs={optimizer_kwargs: {fused: true}}"]
 
 # The pipeline's VAE: ten times the paper's learning rate, stopped by the probe (not by
 # wall time, so a seed gives the same VAE on any machine); see README "Default run".
-PIPELINE_VAE = VAETrainConfig(lr=1e-3, warmup=100, epochs=10, stop_recon_r2=0.7,
+PIPELINE_VAE = VAETrainConfig(lr=1e-3, warmup=100, epochs=15, stop_recon_r2=0.8,
                               stop_probe_r2=0.8)
 
 
