@@ -193,7 +193,11 @@ class _Worker:
     def _write_info(self, info: dict[str, Any]) -> None:
         for key, start, stop in self.slices:
             value = info.get(key)
-            self.info[start:stop] = math.nan if value is None else value
+            try:
+                self.info[start:stop] = math.nan if value is None else value
+            except (TypeError, ValueError):
+                raise TypeError(f"info[{key!r}] is {value!r}: SharedMemoryVecEnv's info_keys"
+                                f" must name numbers (or arrays of {stop - start})") from None
 
     def serve(self, message: tuple[str, Any]) -> bool:
         """Answer one pickled command; False after ``close``."""
@@ -378,6 +382,7 @@ class SharedMemoryVecEnv(VecEnv):
         return info
 
     def reset(self) -> VecEnvObs:
+        self._finish_step()
         for i in range(self.num_envs):
             self._send(i, "reset", (self._seeds[i], self._options[i]))
         self.reset_infos = [self._reply(i) for i in range(self.num_envs)]
@@ -397,8 +402,9 @@ class SharedMemoryVecEnv(VecEnv):
         if not process.is_alive():
             process.join(1.0)
             self.waiting = False
-            raise VecWorkerDiedError(f"SharedMemoryVecEnv worker {i} (pid {process.pid}) died, exit"
-                             f" code {process.exitcode}{_signal_name(process.exitcode)}")
+            raise VecWorkerDiedError(
+                f"SharedMemoryVecEnv worker {i} (pid {process.pid}) died, exit code"
+                f" {process.exitcode}{_signal_name(process.exitcode)}")
         if self.timeout is not None and waited >= self.timeout:
             raise TimeoutError(f"SharedMemoryVecEnv worker {i} (pid {process.pid}) did not"
                                f" answer within {self.timeout} s")
@@ -441,7 +447,14 @@ class SharedMemoryVecEnv(VecEnv):
         if self.closed:
             raise RuntimeError("this SharedMemoryVecEnv is closed")
 
+    def _finish_step(self) -> None:
+        """Collect a step still running (its results are dropped), so that no stale
+        answer is left for the next command."""
+        if self.waiting:
+            self.step_wait()
+
     def _call(self, command: str, data: Any, indices: VecEnvIndices) -> list[Any]:
+        self._finish_step()
         targets = list(self._get_indices(indices))
         for i in targets:
             self._send(i, command, data)
@@ -620,6 +633,10 @@ def _make_env(config: dict[str, Any], extras: list[str] | None, monitor: bool) -
     import urbandrive  # noqa: F401  (registers the ids in a worker process)
     from urbandrive.envs.town_pool import make_lane_follow
 
+    if mp.parent_process() is not None:  # in any worker (SubprocVecEnv's too)
+        from urbandrive.agents.factory import worker_process_setup
+
+        worker_process_setup()
     env = make_lane_follow(config)
     if extras is not None:
         env = LatentExtrasInfo(env, extras)
@@ -633,7 +650,8 @@ def _make_env(config: dict[str, Any], extras: list[str] | None, monitor: bool) -
 def env_fn(config: dict[str, Any], extras: Sequence[str] | None = None,
            monitor: bool = True) -> Callable[[], gym.Env]:
     """A picklable builder of one env from ``config`` (a pool of towns or one), wrapped
-    in :class:`LatentExtrasInfo` when ``extras`` is given and in SB3's Monitor."""
+    in :class:`LatentExtrasInfo` when ``extras`` is given and in SB3's Monitor. In a
+    worker process it first calls ``worker_process_setup`` (one torch thread, no SIGINT)."""
     return functools.partial(_make_env, config, None if extras is None else list(extras),
                              monitor)
 
