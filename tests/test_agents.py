@@ -344,3 +344,12 @@ def test_a_fixed_budget_wins_over_the_stop_on_competence(tmp_path, checkpoint, c
                        "--hyperparams", *TINY_BUDGET["sac"]]) == 0
     assert "a fixed budget, no stop on competence" in capsys.readouterr().out
     assert "competence" not in RunDir(out).load_config()
+
+
+def test_the_optional_sbx_backend_trains_and_needs_trust_to_evaluate(tmp_path, checkpoint,
+                                                                     capsys):
+    pytest.importorskip("sbx")
+    out = _train(tmp_path, "sac", "latent", checkpoint, "--backend", "sbx")
+    assert RunDir(out).load_config()["backend"] == "sbx"
+    assert "--trust-pickles" in _error(capsys, evaluate_main, [str(out), "--episodes", "1"])
+    assert evaluate_main([str(out), "--episodes", "1", "--trust-pickles"]) == 0
