@@ -110,7 +110,24 @@ def _shm_batched(config: dict[str, Any], workers: int):
     return make_batched_latent_vec_env(config, workers)
 
 
-class _GymAsync:
+class _ForeignVec:
+    """A vec env of another library behind the calls :func:`time_row` makes: its
+    ``reset(seed=...)`` returns (obs, infos); ``step`` is the subclass's."""
+
+    env: Any
+    num_envs: int
+
+    def seed(self, seed: int) -> None:
+        self.seed_value = seed
+
+    def reset(self):
+        return self.env.reset(seed=self.seed_value)[0]
+
+    def close(self) -> None:
+        self.env.close()
+
+
+class _GymAsync(_ForeignVec):
     """Gymnasium's AsyncVectorEnv(shared_memory=True), driven through its own API (reset
     returns (obs, infos), step five arrays; next-step autoreset, Gymnasium's default)."""
 
@@ -123,17 +140,8 @@ class _GymAsync:
                                   shared_memory=True, context="forkserver")
         self.num_envs = workers
 
-    def seed(self, seed: int) -> None:
-        self.seed_value = seed
-
-    def reset(self):
-        return self.env.reset(seed=self.seed_value)[0]
-
     def step(self, actions: np.ndarray):
         return self.env.step(actions)
-
-    def close(self) -> None:
-        self.env.close()
 
 
 BUILDERS: dict[str, tuple[Callable[[dict[str, Any], int], Any], bool, str]] = {
@@ -377,7 +385,7 @@ def _puffer_creator(observation: str, buf=None, seed: int = 0):
     return pufferlib.emulation.GymnasiumPufferEnv(env=env, buf=buf, seed=seed)
 
 
-class _Puffer:
+class _Puffer(_ForeignVec):
     """PufferLib's vec env with the calls :func:`time_row` makes."""
 
     def __init__(self, observation: str, workers: int) -> None:
@@ -388,17 +396,8 @@ class _Puffer:
                                          num_envs=workers, num_workers=workers, overwork=True)
         self.num_envs = workers
 
-    def seed(self, seed: int) -> None:
-        self.seed_value = seed
-
-    def reset(self):
-        return self.env.reset(seed=self.seed_value)[0]
-
     def step(self, actions: np.ndarray):
         return self.env.step(actions)[:4]
-
-    def close(self) -> None:
-        self.env.close()
 
 
 def puffer_run(args) -> list[dict[str, Any]]:
