@@ -27,6 +27,7 @@ import multiprocessing
 import os
 import signal
 import sys
+from collections import Counter
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -96,8 +97,8 @@ class CompetenceStop(BaseCallback):
     and stops training at the first that passes. Reads the episode count from the run's
     ``TrainingMonitor`` (it must come before this callback)."""
 
-    def __init__(self, monitor, run_config: dict[str, Any], settings: CompetenceSettings,
-                 progress=None) -> None:
+    def __init__(self, monitor, run_config: dict[str, Any],
+                 settings: CompetenceSettings) -> None:
         super().__init__()
         self.monitor = monitor
         self.settings = settings
@@ -171,7 +172,7 @@ class CompetenceStop(BaseCallback):
         saved = self.pending.pop(episode)
         successes = sum(bool(row["success"]) for row in rows)
         result = {"episode": episode, "successes": successes, "episodes": len(rows),
-                  "reasons": _count([row["reason"] for row in rows])}
+                  "reasons": dict(Counter(row["reason"] for row in rows))}
         self.results.append(result)
         self.monitor.note_evaluation(f"{successes}/{len(rows)}@{episode}")
         if successes >= self.settings.threshold * len(rows) - 1e-9 and self.passed is None:
@@ -189,10 +190,3 @@ class CompetenceStop(BaseCallback):
                        " the stop on competence", file=sys.stderr)
         self.pending.clear()
         self._conn = None
-
-
-def _count(values: list[str]) -> dict[str, int]:
-    counts: dict[str, int] = {}
-    for value in values:
-        counts[value] = counts.get(value, 0) + 1
-    return counts
