@@ -214,6 +214,11 @@ def study_parser() -> argparse.ArgumentParser:
                         help="print where every run stands and exit (safe while it runs)")
     parser.add_argument("--report", action="store_true",
                         help="only rewrite the report from the archived raw files")
+    parser.add_argument("--ray", nargs="?", const="", metavar="ADDRESS",
+                        help="run the study's runs as tasks on a Ray cluster: 'auto', an"
+                             " address (host:port), or nothing for a Ray on this machine"
+                             " (pip install 'urbandrive[cluster]'; see urbandrive/study/"
+                             "cluster.py); --jobs then caps the runs in flight")
     parser.add_argument("--reevaluate", action="store_true",
                         help="evaluate archived runs again from their models in the study's"
                              " out folder where their eval.json predates the current"
@@ -270,6 +275,12 @@ def study_main(argv: list[str]) -> int:
         study = load_study(args.config)
         print(write_report(Path(study["results"]), study))
         return 0
+    if args.ray is not None and not (args.status or args.reevaluate):
+        from urbandrive.study.cluster import RayStudy, import_ray
+
+        import_ray()  # one line on how to install it, before anything is written
+        return RayStudy(args.config, args.ray or None, args.jobs, args.agents,
+                        args.seeds).run()
     runner = Study(args.config, args.jobs, args.agents, args.seeds)
     if args.status:
         print(format_status(runner.status()))

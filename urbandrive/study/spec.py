@@ -24,6 +24,7 @@ STUDY_DEFAULTS: dict[str, Any] = {
     "vae_time_limit": 600.0,  # [s]
     "vae_epochs": 30,
     "episodes": 100,  # training episodes per run
+    "checkpoint_every": 10,  # [episodes]
     "eval_episodes": 20,
     "eval_seed": 1000,
     "eval_nets": [],  # towns no agent trains on, for the generalisation matrix
@@ -123,4 +124,5 @@ def run_config(study: dict[str, Any], spec: RunSpec, vae: Path) -> dict[str, Any
 
     return agent_config(spec.algo, spec.obs, spec.town, str(vae) if spec.obs == "latent"
                         else None, spec.seed, study["episodes"], None, 1,
-                        list(spec.hyperparams), agent_env(study, spec.agent), 10, spec.profile)
+                        list(spec.hyperparams), agent_env(study, spec.agent),
+                        study["checkpoint_every"], spec.profile)
