@@ -29,8 +29,21 @@ def bad_files(tmp_path_factory, dataset):
     not_torch.write_text("hello")
     not_net = folder / "not_a_net.net.xml"
     not_net.write_text("<html></html>")
+    sweeps = {"sweep_key": "agent: {algo: sac, obs: camera}\nspace: {hyperparams.tau:"
+                           " {type: uniform, low: 0.001, high: 0.1}}\nbogus: 1\n",
+              "sweep_type": "agent: {algo: sac, obs: camera}\nspace: {hyperparams.tau:"
+                            " {type: gaussian, low: 0.001, high: 0.1}}\n",
+              "sweep_range": "agent: {algo: sac, obs: camera}\nspace: {hyperparams.tau:"
+                             " {type: loguniform, low: 0.0, high: 0.1}}\n",
+              "sweep_place": "agent: {algo: sac, obs: camera}\nspace: {tau:"
+                             " {type: uniform, low: 0.001, high: 0.1}}\n",
+              "sweep_vae": "agent: {algo: sac, obs: latent}\nspace: {hyperparams.tau:"
+                           " {type: uniform, low: 0.001, high: 0.1}}\n"}
+    for name, text in sweeps.items():
+        (folder / f"{name}.yml").write_text(text)
     return {"truncated": str(truncated), "not_torch": str(not_torch), "not_net": str(not_net),
-            "out": str(folder / "out")}
+            "out": str(folder / "out"),
+            **{name: str(folder / f"{name}.yml") for name in sweeps}}
 
 
 # (CLI, arguments, a word the one line must hold); {name} is a file from bad_files
@@ -57,6 +70,12 @@ CASES = [
     ("train", ["study", "--config", "{out}/missing.yml"], "missing.yml"),
     ("train", ["study", "--config", "x.yml", "--jobs", "0"], "--jobs"),
     ("train", ["bogus"], "bogus"),
+    ("train", ["tune", "--config", "{sweep_key}"], "bogus"),
+    ("train", ["tune", "--config", "{sweep_type}"], "uniform, loguniform, int, choice"),
+    ("train", ["tune", "--config", "{sweep_range}"], "low > 0"),
+    ("train", ["tune", "--config", "{sweep_place}"], "hyperparams."),
+    ("train", ["tune", "--config", "{sweep_vae}"], "vae: PATH"),
+    ("train", ["tune", "--config", "{out}/missing.yml"], "missing.yml"),
     ("train", ["collect", "--net", "grid", "--frames", "-1", "--out", "{out}/f.npz"],
      "--frames"),
     ("evaluate", ["--driver", "scripted", "--jobs", "0"], "--jobs"),

@@ -175,8 +175,8 @@ def agent_parser() -> argparse.ArgumentParser:
     _backend_option(parser)
     parser.add_argument("--profile", default="sb3",
                         help="hyperparameter profile: sb3 (the paper's values over SB3's"
-                             " defaults) or sb2 (over the original Stable Baselines' defaults,"
-                             " as the paper ran)")
+                             " defaults), sb2 (over the original Stable Baselines' defaults,"
+                             " as the paper ran), or a profile file such as a sweep's best.yml")
     parser.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
                         help="override urbandrive/hyperparams/<algo>.yml (values parsed as"
                              " YAML, 1e-3 a number)")
@@ -223,6 +223,17 @@ def study_parser() -> argparse.ArgumentParser:
                         help="evaluate archived runs again from their models in the study's"
                              " out folder where their eval.json predates the current"
                              " metrics, then rewrite the report")
+    return parser
+
+
+def tune_parser() -> argparse.ArgumentParser:
+    parser = _parser("tune", COMMANDS["tune"].help)
+    parser.add_argument("--config", required=True,
+                        help="sweep YAML, e.g. sweeps/ddpg_vae_grid.yml (see"
+                             " urbandrive/study/sweep.py)")
+    parser.add_argument("--ray", metavar="ADDRESS",
+                        help="a Ray cluster whose nodes share the sweep's 'out' path (default:"
+                             " a Ray on this machine)")
     return parser
 
 
@@ -288,6 +299,13 @@ def study_main(argv: list[str]) -> int:
     return runner.reevaluate() if args.reevaluate else runner.run()
 
 
+def tune_main(argv: list[str]) -> int:
+    from urbandrive.study.sweep import run_sweep
+
+    args = tune_parser().parse_args(argv)
+    return run_sweep(args.config, args.ray)
+
+
 COMMANDS = {
     "pipeline": Subcommand("the main job on one town: frames, VAE, SAC on the latent,"
                            " evaluation (reuses finished steps; --fresh redoes them)",
@@ -298,6 +316,8 @@ COMMANDS = {
     "agent": Subcommand("train SAC / PPO / DDPG on the latent or on pixels (resumable)",
                         agent_main),
     "study": Subcommand("run (or resume) a whole study of runs, then report", study_main),
+    "tune": Subcommand("a hyperparameter sweep with Ray Tune (Optuna, ASHA), resumable",
+                       tune_main),
 }
 
 
