@@ -252,3 +252,49 @@ def test_a_run_held_by_another_study_process_is_skipped(tmp_path):
         holder.wait()
     with run_lock(lock) as held:  # released when the holder died
         assert held
+
+
+def test_a_study_trains_on_a_procedural_pool_and_reports_held_out_groups(tmp_path,
+                                                                       checkpoint):
+    """procedural_A-B is a pool to train on and a set of towns to evaluate on; the group
+    report gives success per group against the number of training towns."""
+    config = yaml.safe_load(_toy_study(tmp_path).read_text())
+    config.update(agents={"sac_vae": config["agents"]["sac_vae"]}, baseline=None, jobs=1,
+                  eval_groups={"procedural": ["procedural_2-3"], "tiny": [str(TINY_NET)]},
+                  vae_options={"epochs": 1, "lr": 1e-3},
+                  runs=[{"towns": ["procedural_0-1", str(TINY_NET)], "agents": ["sac_vae"],
+                         "seeds": [0]}])
+    path = tmp_path / "pool.yml"
+    path.write_text(yaml.safe_dump(config))
+    study = load_study(path)
+    assert study["eval_nets"] == ["procedural_2-3", str(TINY_NET)]
+    pool = next(s for s in run_specs(study) if s.town == "procedural_0-1")
+    assert run_config(study, pool, checkpoint)["env"]["net"] == \
+        {"procedural": {"seeds": [0, 1]}}
+    assert Study(path).run() == 0
+    log = (tmp_path / "runs" / "logs" / "vae.log").read_text()
+    assert "--epochs 1 --lr 0.001" in log and "--time-limit" not in log
+    results = tmp_path / "results"
+    matrix = list(csv.DictReader((results / "matrix.csv").open()))
+    towns = {(row["run"].split("_")[2], row["town"]) for row in matrix}
+    assert towns == {("procedural", "procedural_2"), ("procedural", "procedural_3"),
+                     ("procedural", "tiny"), ("tiny", "procedural_2"),
+                     ("tiny", "procedural_3"), ("tiny", "tiny")}  # a pool: not its own towns
+    groups = json.loads((results / "groups.json").read_text())
+    assert [(g["towns"], g["training"]) for g in groups] == [(1, str(TINY_NET)),
+                                                             (2, "procedural_0-1")]
+    for group in groups:
+        assert group["groups"]["procedural"]["towns_evaluated"] == 2
+        assert 0.0 <= group["groups"]["all held-out"]["success"] <= 1.0
+    assert "| sac_vae | 2 (procedural_0-1) | 1 |" in (results / "groups.md").read_text()
+    assert (results / "generalisation.png").stat().st_size > 1000
+    assert "matrix.csv" in (results / "table.md").read_text()
+
+
+def test_a_bad_procedural_range_in_a_study_is_named(tmp_path):
+    config = yaml.safe_load(_toy_study(tmp_path).read_text())
+    config["eval_nets"] = ["procedural_5-2"]
+    path = tmp_path / "bad_range.yml"
+    path.write_text(yaml.safe_dump(config))
+    with pytest.raises(ConfigError, match="procedural_5-2"):
+        load_study(path)

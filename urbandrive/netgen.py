@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 import shutil
 import tempfile
 import xml.etree.ElementTree as ET
@@ -160,6 +161,16 @@ def generate_town(seed: int, ranges: dict[str, Any] | None = None,
     shutil.copyfile(net, copy)
     shutil.copyfile(folder / "spec.json", target / f"town_s{seed}.json")
     return copy
+
+
+def town_label(net: str | Path) -> str:
+    """A short name for a net in tables: ``procedural_<seed>`` for a cached procedural
+    town (``.../s<seed>_<key>/town.net.xml``), else the file's stem (``grid``)."""
+    path = Path(str(net))
+    match = re.fullmatch(r"s(\d+)_[0-9a-f]+", path.parent.name)
+    if path.name == "town.net.xml" and match:
+        return f"procedural_{match[1]}"
+    return path.name.split(".")[0]
 
 
 def _build(spec: TownSpec, folder: Path) -> None:

@@ -116,7 +116,9 @@ def collect_parser() -> argparse.ArgumentParser:
     parser.add_argument("--net", action="append", default=[],
                         help="bundled town name or net path; repeat for several")
     parser.add_argument("--procedural", nargs=2, type=any_int, metavar=("FIRST", "LAST"),
-                        help="also the procedural towns of these seeds (built and cached)")
+                        action="append", default=[],
+                        help="also the procedural towns of these seeds (built and cached);"
+                             " repeat for several ranges")
     parser.add_argument("--frames", type=positive_int, default=10000)
     parser.add_argument("--seed", type=any_int, default=0)
     parser.add_argument("--out", required=True, help="output .npz path")
@@ -258,7 +260,8 @@ def pipeline_main(argv: list[str]) -> int:
 
 def collect_main(argv: list[str]) -> int:
     args = collect_parser().parse_args(argv)
-    nets = args.net + procedural_nets(args.procedural)
+    nets = list(dict.fromkeys(args.net + [net for seeds in args.procedural
+                                          for net in procedural_nets(seeds)]))
     if not nets:
         raise ValueError("collect needs --net NET (repeatable) or --procedural FIRST LAST")
     return _collect(nets, args.frames, args.seed, Path(args.out),

@@ -26,6 +26,7 @@ from urbandrive.io import file_sha256
 
 # the bundled towns: package data, a real folder in a source checkout and in an installed wheel
 BUNDLED_NETS_DIR = Path(str(resources.files("urbandrive") / "sumo_nets"))
+REAL_NETS_DIR = BUNDLED_NETS_DIR / "real"  # published real-city nets (EPL-2.0)
 
 
 class NetworkError(ValueError):
@@ -213,21 +214,31 @@ def offset_and_heading(lane: Lane, s: float, x: float, y: float) -> tuple[float,
 
 
 def resolve_net_path(net: str | Path) -> Path:
-    """A bundled town name (``"grid"``) or a file path -> an existing file path."""
+    """A bundled town name (``"grid"``), a shipped real city's name (``"wildau"``) or a
+    file path -> an existing file path."""
     text = str(net)
     candidate = Path(text).expanduser()
     if not candidate.suffix and "/" not in text and "\\" not in text:
         candidate = BUNDLED_NETS_DIR / f"{text}.net.xml"
+        for real in (REAL_NETS_DIR / f"{text}.net.xml", REAL_NETS_DIR / f"{text}.net.xml.gz"):
+            if not candidate.is_file() and real.is_file():
+                candidate = real
     if not candidate.is_file():
         raise FileNotFoundError(
             f"SUMO network not found: '{text}'. Give a path to a .net.xml or .net.xml.gz file,"
-            f" or a bundled town name: {', '.join(bundled_towns()) or '(none found)'}.")
+            f" a bundled town name ({', '.join(bundled_towns()) or 'none found'}) or a real"
+            f" city's ({', '.join(real_cities()) or 'none found'}).")
     return candidate.resolve()
 
 
 def bundled_towns() -> list[str]:
     """Names of the towns shipped in ``urbandrive/sumo_nets/``."""
     return sorted(p.name[: -len(".net.xml")] for p in BUNDLED_NETS_DIR.glob("*.net.xml"))
+
+
+def real_cities() -> list[str]:
+    """Names of the published real-city nets shipped in ``urbandrive/sumo_nets/real/``."""
+    return sorted(p.name.split(".net.xml")[0] for p in REAL_NETS_DIR.glob("*.net.xml*"))
 
 
 @dataclass(frozen=True)

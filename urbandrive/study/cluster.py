@@ -415,9 +415,8 @@ class RayStudy(Study):
         import ray
 
         paths = [str(self.vae_path())] if any(s.obs == "latent" for s in specs) else []
-        paths += [net for net in dict.fromkeys([*(s.town for s in specs),
-                                                *self.study["eval_nets"]])
-                  if Path(net).is_file()]
+        nets = [s.town for s in specs] + [n for s in specs for n in self.eval_nets(s)]
+        paths += [net for net in dict.fromkeys(nets) if Path(net).is_file()]
         sent = {}
         for path in paths:
             ref = ray.put(Path(path).read_bytes())
@@ -426,7 +425,7 @@ class RayStudy(Study):
 
     def _job(self, spec: RunSpec, sent: dict[str, Any]) -> dict[str, Any]:
 
-        nets = list(dict.fromkeys([spec.town, *self.study["eval_nets"]]))
+        nets = self.eval_nets(spec)
         return {"run": spec.name, "driver_run": str((self.out / spec.name).resolve()),
                 "files": sent, "eval_nets": nets,
                 "eval_args": ["--episodes", str(self.study["eval_episodes"]), "--seed",

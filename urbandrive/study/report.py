@@ -20,6 +20,7 @@ import yaml
 
 from urbandrive.agents.curves import T_95
 from urbandrive.io import atomic_write_text
+from urbandrive.netgen import town_label
 from urbandrive.study.spec import run_specs
 
 PAPER_MULTIPLES = {("ddpg", "latent"): 2.15, ("ppo", "latent"): 2.15, ("sac", "latent"): 4.92}
@@ -54,7 +55,7 @@ def run_metrics(raw: Path) -> dict[str, Any]:
         for per_net in json.loads((raw / "eval.json").read_text()).values():
             for net, result in per_net.items():
                 summary = result["summary"]
-                metrics["eval"][Path(str(net)).name.split(".")[0]] = {
+                metrics["eval"][town_label(net)] = {
                     "success_rate": summary["success_rate"],
                     "infractions_per_km": sum(v for v in summary["infractions_per_km"].values()
                                               if v == v and v is not None)}
@@ -143,7 +144,8 @@ def aggregate(per_run: dict[str, dict], specs: dict[str, Any], baseline: str | N
     return rows
 
 
-def markdown_table(rows: list[dict[str, Any]], eval_episodes: int = 20) -> str:
+def markdown_table(rows: list[dict[str, Any]], eval_episodes: int = 20,
+                   matrix: bool = True) -> str:
     """The README tables: training (return, multiples, learning speed, time), then the
     evaluation after training (success rate and infractions per km on every town)."""
     head = ("| agent | town | seeds | mean return (95% CI) | x baseline | paper x |"
@@ -163,7 +165,11 @@ def markdown_table(rows: list[dict[str, Any]], eval_episodes: int = 20) -> str:
                      f" {times} | {r['seconds_per_episode']:.1f} |"
                      f" {r['seconds_per_gradient_step'] * 1000:.1f} |")
     nets = sorted({net for row in rows for net in row["eval"]})
-    if nets:
+    if nets and not matrix:
+        lines += ["", f"After training: {eval_episodes} episodes on each of {len(nets)} towns"
+                      " per seed; success by group of towns in groups.md, per town in"
+                      " matrix.csv."]
+    elif nets:
         lines += ["", f"After training: success rate and infractions per km from evaluate.py,"
                       f" {eval_episodes} episodes per town and seed, averaged over seeds.", "",
                   "| agent | trained on | " + " | ".join(nets) + " |",
@@ -195,7 +201,12 @@ def write_report(results: Path, study: dict[str, Any]) -> str:
     if not per_run:
         raise FileNotFoundError(f"no archived runs in {raw}; run the study first")
     rows = aggregate(per_run, specs, study.get("baseline"))
-    table = markdown_table(rows, study.get("eval_episodes", 20))
+    grouped = bool(study.get("eval_groups"))
+    table = markdown_table(rows, study.get("eval_episodes", 20), matrix=not grouped)
+    if grouped:  # too many towns for one table: groups.md, generalisation.png, matrix.csv
+        from urbandrive.study.groups import write_group_report
+
+        write_group_report(Path(results), study)
     curves = _plot(raw, per_run, specs, Path(results))
     atomic_write_text(Path(results) / "summary.json",
                       json.dumps({"agents": rows, "runs": per_run, "curves": curves},

@@ -48,7 +48,9 @@ from urbandrive.study.report import write_report
 from urbandrive.study.spec import (
     PIXEL_COST,
     RunSpec,
+    expand_towns,
     load_study,
+    procedural_range,
     run_config,
     run_specs,
     training_towns,
@@ -244,12 +246,17 @@ class Study:
         frames = self.out / "frames.npz"
         towns = training_towns(self.study)
         if not frames.is_file():
-            nets = [arg for town in towns for arg in ("--net", town)]
+            nets = [arg for town in towns for arg in (
+                ("--procedural", *map(str, procedural_range(town))) if procedural_range(town)
+                else ("--net", town))]
             self._call(["collect", *nets, "--frames", str(self.study["frames"]), "--out",
                         str(frames)], self.out / "logs" / "collect.log", threads=0)
-        self._call(["vae", "--data", str(frames), "--out", str(vae), "--time-limit",
-                    str(self.study["vae_time_limit"]), "--epochs",
-                    str(self.study["vae_epochs"])], self.out / "logs" / "vae.log", threads=0)
+        options = self.study["vae_options"] or {"time_limit": self.study["vae_time_limit"],
+                                                "epochs": self.study["vae_epochs"]}
+        flags = [arg for key, value in options.items()
+                 for arg in (f"--{key.replace('_', '-')}", str(value))]
+        self._call(["vae", "--data", str(frames), "--out", str(vae), *flags],
+                   self.out / "logs" / "vae.log", threads=0)
 
     # -- one run -----------------------------------------------------------------------
     def _run_one(self, spec: RunSpec) -> str | None:
@@ -303,10 +310,15 @@ class Study:
             raise RuntimeError(str(exc)) from None
         run.create(config, ["python", "train.py", "study", "--config", str(self.config_path)])
 
+    def eval_nets(self, spec: RunSpec) -> list[str]:
+        """The nets a finished run is evaluated on: its training town (unless it trained on
+        a procedural pool) and the study's unseen towns, procedural ranges expanded."""
+        own = [] if procedural_range(spec.town) else [spec.town]
+        return expand_towns([*own, *self.study["eval_nets"]])
+
     def _evaluate(self, spec: RunSpec, run_dir: Path, log: Path) -> None:
-        """evaluate.py on the run's town and the unseen towns, into run_dir/eval.json."""
-        nets = [arg for net in dict.fromkeys([spec.town, *self.study["eval_nets"]])
-                for arg in ("--net", net)]
+        """evaluate.py on :meth:`eval_nets`, into run_dir/eval.json."""
+        nets = [arg for net in self.eval_nets(spec) for arg in ("--net", net)]
         self._call([str(run_dir), *nets, "--episodes", str(self.study["eval_episodes"]),
                     "--seed", str(self.study["eval_seed"]), "--jobs", "1", "--out",
                     str(run_dir / "eval.json")], log, module="urbandrive.cli.evaluate")

@@ -8,6 +8,7 @@ writes into the run directory before the child process trains it.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,11 +24,18 @@ STUDY_DEFAULTS: dict[str, Any] = {
     "frames": 10000,  # VAE training frames, split evenly over the training towns
     "vae_time_limit": 600.0,  # [s]
     "vae_epochs": 30,
+    "vae_options": {},  # train.py vae options (e.g. {lr: 1e-3, warmup: 100, epochs: 15,
+    #                     stop_recon_r2: 0.8}); when given, they replace vae_time_limit and
+    #                     vae_epochs, so the VAE does not depend on wall time
     "episodes": 100,  # training episodes per run
     "checkpoint_every": 10,  # [episodes]
     "eval_episodes": 20,
     "eval_seed": 1000,
-    "eval_nets": [],  # towns no agent trains on, for the generalisation matrix
+    "eval_nets": [],  # towns no agent trains on, for the generalisation matrix; a town
+    #                   (here and in runs) may be procedural_A-B, the procedural towns of
+    #                   seeds A to B: a pool to train on, each of its towns to evaluate on
+    "eval_groups": {},  # name -> towns: held-out groups, reported by urbandrive/study/
+    #                     groups.py; their towns are added to eval_nets
     "jobs": 2,  # runs at once, one torch thread each
     "env": {},  # env overrides for every run (e.g. latent extras)
     "agents": {},  # name -> {algo, obs, profile, hyperparams: [key=value, ...], env: {...}}; an
@@ -63,6 +71,11 @@ def load_study(path: str | Path) -> dict[str, Any]:
     given = load_yaml_config(path)
     overlay({key: None for key in STUDY_DEFAULTS}, {key: None for key in given})  # keys
     study = {**STUDY_DEFAULTS, **given}
+    if not isinstance(study["eval_groups"], dict) or not all(
+            isinstance(v, list) for v in study["eval_groups"].values()):
+        raise ConfigError(f"{path}: eval_groups maps a group's name to a list of towns")
+    study["eval_nets"] = list(dict.fromkeys([*study["eval_nets"], *(
+        town for towns in study["eval_groups"].values() for town in towns)]))
     if not study["agents"] or not study["runs"]:
         raise ConfigError(f"{path}: a study needs 'agents' and 'runs'")
     try:
@@ -91,7 +104,47 @@ def load_study(path: str | Path) -> dict[str, Any]:
         missing = set(group["agents"]) - set(study["agents"])
         if missing:
             raise ConfigError(f"{path}: runs name undefined agents {sorted(missing)}")
+    from urbandrive.vae.train import VAETrainConfig
+
+    unknown = set(study["vae_options"]) - set(VAETrainConfig.__dataclass_fields__)
+    if unknown:
+        raise ConfigError(f"{path}: vae_options {sorted(unknown)} are no train.py vae options;"
+                          f" they are {', '.join(VAETrainConfig.__dataclass_fields__)}")
+    for town in [t for g in study["runs"] for t in g["towns"]] + list(study["eval_nets"]):
+        seeds = procedural_range(town)
+        if str(town).startswith("procedural_") and (seeds is None or seeds[0] > seeds[1]):
+            raise ConfigError(f"{path}: '{town}' is no procedural range; write"
+                              " procedural_FIRST-LAST with FIRST <= LAST, e.g. procedural_0-15")
     return study
+
+
+PROCEDURAL = re.compile(r"^procedural_(\d+)-(\d+)$")
+
+
+def procedural_range(town: str) -> tuple[int, int] | None:
+    """``"procedural_0-15"`` (the procedural towns of seeds 0 to 15) -> (0, 15); None for
+    a town name or path."""
+    match = PROCEDURAL.match(str(town))
+    return (int(match[1]), int(match[2])) if match else None
+
+
+def town_net(town: str) -> str | dict[str, Any]:
+    """A study town as the env's ``net``: a name or path, or a procedural pool."""
+    seeds = procedural_range(town)
+    return {"procedural": {"seeds": list(seeds)}} if seeds else town
+
+
+def expand_towns(towns: list[str]) -> list[str]:
+    """Towns to evaluate on, each ``procedural_A-B`` replaced by its towns' net files
+    (built and cached on first use), in order, without repeats."""
+    from urbandrive.netgen import generate_town
+
+    nets: list[str] = []
+    for town in towns:
+        seeds = procedural_range(town)
+        nets += [str(generate_town(s)) for s in range(seeds[0], seeds[1] + 1)] if seeds \
+            else [town]
+    return list(dict.fromkeys(nets))
 
 
 def agent_env(study: dict[str, Any], agent: str) -> dict[str, Any]:
@@ -122,7 +175,7 @@ def run_config(study: dict[str, Any], spec: RunSpec, vae: Path) -> dict[str, Any
     """The full ``config.yml`` of ``spec``'s run, as ``train.py agent`` would write it."""
     from urbandrive.agents.train import agent_config
 
-    return agent_config(spec.algo, spec.obs, spec.town, str(vae) if spec.obs == "latent"
+    return agent_config(spec.algo, spec.obs, town_net(spec.town), str(vae) if spec.obs == "latent"
                         else None, spec.seed, study["episodes"], None, 1,
                         list(spec.hyperparams), agent_env(study, spec.agent),
                         study["checkpoint_every"], spec.profile)

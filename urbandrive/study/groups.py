@@ -1,0 +1,186 @@
+"""The generalisation report: success on groups of held-out towns against the number of
+training towns.
+
+A study with ``eval_groups`` (name -> towns, ``procedural_A-B`` ranges allowed) evaluates
+every run on all of those towns (they are its ``eval_nets``). :func:`write_group_report`
+then writes, beside the usual report:
+
+- ``matrix.csv``: one row per run and town, its success rate and infractions per km;
+- ``groups.md`` / ``groups.json``: per agent and training pool, the success on each group
+  (each town weighs the same), its 95 % CI over seeds, the per-seed values, and
+  infractions per km by type;
+- ``generalisation.png``: held-out success against the number of training towns, one line
+  per group and one for all held-out towns, with 95 % CIs over seeds.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from urbandrive.io import atomic_write_text
+from urbandrive.netgen import town_label
+from urbandrive.study.report import mean_ci
+from urbandrive.study.spec import RunSpec, procedural_range, run_specs
+
+ALL = "all held-out"
+
+
+def group_labels(groups: dict[str, list[str]]) -> dict[str, list[str]]:
+    """Each group's towns as the labels the evaluation files use (``procedural_<seed>``,
+    ``grid``, a real city's name)."""
+    labels = {}
+    for name, towns in groups.items():
+        found: list[str] = []
+        for town in towns:
+            seeds = procedural_range(town)
+            found += [f"procedural_{s}" for s in range(seeds[0], seeds[1] + 1)] if seeds \
+                else [town_label(town)]
+        labels[name] = list(dict.fromkeys(found))
+    return labels
+
+
+def pool_size(spec: RunSpec) -> int:
+    """Towns in a run's training pool (1 for a single named town)."""
+    seeds = procedural_range(spec.town)
+    return seeds[1] - seeds[0] + 1 if seeds else 1
+
+
+def run_towns(raw: Path) -> dict[str, dict[str, Any]]:
+    """One archived run's evaluation, per town label: success rate, infractions per km."""
+    towns = {}
+    for per_net in json.loads((raw / "eval.json").read_text()).values():
+        for net, result in per_net.items():
+            summary = result["summary"]
+            per_km = {k: v for k, v in summary["infractions_per_km"].items()
+                      if v is not None and v == v}
+            towns[town_label(net)] = {"success_rate": summary["success_rate"],
+                                      "episodes": summary.get("episodes"),
+                                      "infractions_per_km": per_km}
+    return towns
+
+
+def write_group_report(results: Path, study: dict[str, Any]) -> str:
+    """The files of the module docstring; returns ``groups.md``'s text."""
+    specs = {spec.name: spec for spec in run_specs(study)}
+    raw = Path(results) / "raw"
+    evaluated = {path.name: run_towns(path) for path in sorted(raw.glob("*"))
+                 if path.name in specs and (path / "eval.json").is_file()}
+    groups = group_labels(study["eval_groups"])
+    groups[ALL] = list(dict.fromkeys(label for towns in groups.values() for label in towns))
+    _write_matrix(Path(results) / "matrix.csv", evaluated)
+    rows = _aggregate(evaluated, specs, groups)
+    text = _markdown(rows, groups, study)
+    atomic_write_text(Path(results) / "groups.md", text)
+    atomic_write_text(Path(results) / "groups.json", json.dumps(rows, indent=2))
+    _plot(rows, groups, Path(results) / "generalisation.png")
+    return text
+
+
+def _write_matrix(path: Path, evaluated: dict[str, dict[str, dict]]) -> None:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(["run", "town", "episodes", "success_rate", "infractions_per_km"])
+    for run, towns in evaluated.items():
+        for town, result in towns.items():
+            writer.writerow([run, town, result["episodes"], f"{result['success_rate']:.3f}",
+                             f"{sum(result['infractions_per_km'].values()):.3f}"])
+    atomic_write_text(path, buffer.getvalue())
+
+
+def _aggregate(evaluated: dict[str, dict[str, dict]], specs: dict[str, RunSpec],
+               groups: dict[str, list[str]]) -> list[dict[str, Any]]:
+    """One row per (agent, training pool): per group, the seeds' success and its CI."""
+    by_arm: dict[tuple[str, str], list[str]] = defaultdict(list)
+    for run in evaluated:
+        by_arm[specs[run].agent, specs[run].town].append(run)
+    rows = []
+    for (agent, town), runs in sorted(by_arm.items(), key=lambda kv: (
+            kv[0][0], pool_size(specs[kv[1][0]]))):
+        row = {"agent": agent, "training": town, "towns": pool_size(specs[runs[0]]),
+               "seeds": [specs[r].seed for r in runs], "groups": {}}
+        for name, labels in groups.items():
+            per_seed, per_km = [], defaultdict(list)
+            for run in runs:
+                got = [evaluated[run][label] for label in labels if label in evaluated[run]]
+                per_seed.append(float(np.mean([g["success_rate"] for g in got])) if got
+                                else None)
+                for kind in {k for g in got for k in g["infractions_per_km"]}:
+                    per_km[kind].append(float(np.mean([g["infractions_per_km"].get(kind, 0.0)
+                                                       for g in got])))
+            mean, half = mean_ci(per_seed)
+            row["groups"][name] = {
+                "success": mean, "ci95": half, "per_seed": per_seed,
+                "towns_evaluated": min(sum(label in evaluated[r] for label in labels)
+                                       for r in runs),
+                "infractions_per_km": {k: float(np.mean(v)) for k, v in sorted(per_km.items())}}
+        rows.append(row)
+    return rows
+
+
+def _percent(mean: float, half: float) -> str:
+    if mean != mean:
+        return "-"
+    return f"{mean * 100:.0f} %" + (f" ± {half * 100:.0f}" if half == half else "")
+
+
+def _markdown(rows: list[dict[str, Any]], groups: dict[str, list[str]],
+              study: dict[str, Any]) -> str:
+    names = list(groups)
+    lines = [f"Success on held-out towns ({study['eval_episodes']} episodes per town and"
+             " seed; each town weighs the same; mean over seeds ± 95 % CI), by number of"
+             " training towns.", "",
+             "| agent | training towns | seeds | " + " | ".join(
+                 f"{n} ({len(groups[n])} towns)" for n in names) + " |",
+             "|---|---|---|" + "---|" * len(names)]
+    for row in rows:
+        cells = [_percent(row["groups"][n]["success"], row["groups"][n]["ci95"])
+                 for n in names]
+        lines.append(f"| {row['agent']} | {row['towns']} ({row['training']}) |"
+                     f" {len(row['seeds'])} | " + " | ".join(cells) + " |")
+    lines += ["", "Per seed (seeds in order), all held-out towns, and the infractions per km"
+              " that end episodes there:", "",
+              "| agent | training towns | success per seed | infractions per km |",
+              "|---|---|---|---|"]
+    for row in rows:
+        every = row["groups"][ALL]
+        seeds = ", ".join("-" if v is None else f"{v * 100:.0f}" for v in every["per_seed"])
+        kinds = ", ".join(f"{k} {v:.2f}" for k, v in every["infractions_per_km"].items()
+                          if v > 0) or "none"
+        lines.append(f"| {row['agent']} | {row['towns']} | {seeds} % | {kinds} |")
+    return "\n".join(lines) + "\n"
+
+
+def _plot(rows: list[dict[str, Any]], groups: dict[str, list[str]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(7, 4))
+    for agent in sorted({row["agent"] for row in rows}):
+        mine = sorted((r for r in rows if r["agent"] == agent), key=lambda r: r["towns"])
+        for name in groups:
+            xs = [r["towns"] for r in mine]
+            ys = [r["groups"][name]["success"] * 100 for r in mine]
+            errors = [np.nan_to_num(r["groups"][name]["ci95"]) * 100 for r in mine]
+            axes.errorbar(xs, ys, yerr=errors, marker="o", capsize=3,
+                          linewidth=2.5 if name == ALL else 1.0,
+                          label=f"{agent}: {name}" if len(rows) > 1 else name)
+    axes.set_xscale("log", base=2)
+    axes.set_xlabel("training towns")
+    axes.set_ylabel("held-out success [%]")
+    axes.set_ylim(-5, 105)
+    axes.legend(fontsize=8)
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    figure.savefig(tmp, dpi=100)
+    plt.close(figure)
+    tmp.replace(path)
