@@ -123,6 +123,8 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
         if state is None:
             model = build_model(config["algo"], config["hyperparams"], vec, config["seed"],
                                 str(run.path / "tb"), config.get("backend", "sb3"))
+            if config.get("init_from"):
+                load_initial_weights(model, config["init_from"])
         else:
             model = _restore(cls, run, state, vec, config["seed"] + done)
         monitor = TrainingMonitor(run, config["budget"]["episodes"], config["checkpoint_every"],
@@ -155,6 +157,54 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
         return state
     finally:
         _close_quietly(vec)
+
+
+OBSERVATION_KEYS = ("type", "latent_extras", "camera", "birdseye")  # what shapes the input
+
+
+def observation_mismatch(source: dict[str, Any], config: dict[str, Any]) -> str | None:
+    """What in ``config``'s observation differs from the one ``source``'s agent was trained
+    on (camera, extras, VAE, raster resolution), in words; None if nothing does."""
+    have, want = config["env"]["observation"], source["env"]["observation"]
+    for key in OBSERVATION_KEYS:
+        if have.get(key) != want.get(key):
+            return f"the agent takes observation.{key} {want.get(key)}, this run gives" \
+                   f" {have.get(key)}"
+    if want.get("vae") and _sha256(have["vae"]) != _sha256(want["vae"]):
+        return f"the agent's VAE is {want['vae']}, this run's {have['vae']} differs"
+    ours = config["env"].get("render", {}).get("px_per_m")
+    theirs = source["env"].get("render", {}).get("px_per_m")
+    if ours != theirs:
+        return f"the agent's camera saw the town at {theirs} px/m, this run at {ours}"
+    return None
+
+
+def init_from(source: str, model: Path) -> dict[str, Any]:
+    """``config["init_from"]``: where the starting weights come from, and their hash."""
+    return {"source": source, "model": str(Path(model).resolve()),
+            "sha256": file_sha256(model)}
+
+
+def load_initial_weights(model, spec: dict[str, Any]) -> None:
+    """Put the weights of ``spec["model"]`` (a model zip) into a new ``model``: policy and
+    optimiser states with torch's weights_only (nothing unpickled), and SAC's entropy
+    coefficient. ValueError if the file changed or does not fit."""
+    import torch
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    path = Path(spec["model"])
+    if not path.is_file() or file_sha256(path) != spec["sha256"]:
+        raise ValueError(f"the starting weights {path} are missing or changed since the run"
+                         " was created; start a new run")
+    try:
+        _, params, variables = load_from_zip_file(path, device="cpu", load_data=False)
+        model.set_parameters(params, exact_match=True, device="cpu")
+    except (RuntimeError, KeyError, ValueError) as exc:
+        raise ValueError(f"the weights in {path} do not fit this agent: {exc}") from None
+    if variables and "log_ent_coef" in variables and getattr(model, "log_ent_coef", None) \
+            is not None:
+        with torch.no_grad():
+            model.log_ent_coef.copy_(variables["log_ent_coef"])
 
 
 def _competence(config: dict[str, Any], monitor: TrainingMonitor) -> list:

@@ -2,6 +2,7 @@
 
   python evaluate.py runs/NAME [runs/OTHER ...] [--net PATH ...] --episodes 20 --seed 1000
                      [--video out.mp4] [--out eval.json] [--csv matrix.csv] [--jobs N]
+  python evaluate.py --pretrained generalist --net ANY.net.xml   a shipped agent, any town
   python evaluate.py --driver scripted --net grid          the scripted reference driver
   python evaluate.py curves runs/A* runs/B* --out curves.png   learning curves
 
@@ -44,6 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="evaluate.py", description=__doc__,
                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("runs", nargs="*", help="run directories made by 'train.py agent'")
+    parser.add_argument("--pretrained", action="append", default=[], metavar="NAME",
+                        help="a trained agent shipped with urbandrive (e.g. generalist);"
+                             " repeatable, beside or instead of run directories")
     parser.add_argument("--driver", choices=["scripted"],
                         help="evaluate the scripted driver instead of runs")
     parser.add_argument("--net", action="append",
@@ -136,9 +140,14 @@ COMMANDS = {
 
 
 def _jobs(args: argparse.Namespace) -> list[tuple[str, str | None]]:
+    if args.pretrained:
+        from urbandrive.pretrained import pretrained_run
+
+        args.runs = [*args.runs, *(str(pretrained_run(name)) for name in args.pretrained)]
     if args.driver:
         if args.runs:
-            raise ValueError("give either run directories or --driver scripted, not both")
+            raise ValueError("give either run directories (or --pretrained) or --driver"
+                             " scripted, not both")
         return [("scripted", net) for net in args.net or ["grid"]]
     if not args.runs:
         raise ValueError("nothing to evaluate: give run directories or --driver scripted")

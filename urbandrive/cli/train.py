@@ -32,7 +32,7 @@ from urbandrive.cli import (
     traffic_arg,
     unit_fraction,
 )
-from urbandrive.config import LATENT_EXTRAS, load_yaml_config, overlay
+from urbandrive.config import LATENT_EXTRAS, load_yaml_config, overlay, parse_key_values
 from urbandrive.drivers import DriverOptions
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import format_summary, summarize
@@ -199,6 +199,11 @@ def agent_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", help="run directory (default runs/<algo>_<obs>_<net>_s<seed>)")
     parser.add_argument("--resume", metavar="RUN",
                         help="continue a run from its last checkpoint")
+    parser.add_argument("--init-from", metavar="AGENT",
+                        help="start from a trained agent's weights: a pretrained agent's name"
+                             " (e.g. generalist) or a run directory; its algorithm,"
+                             " observation, VAE and hyperparameters are taken over (fine-tune"
+                             " it on --net)")
     return parser
 
 
@@ -342,13 +347,17 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
             if args.net != "grid":
                 raise ValueError("give --net NET or --procedural FIRST LAST, not both")
             net = {"procedural": {"seeds": list(args.procedural)}}
-        config = agent_config(args.algo, args.obs, net, args.vae, args.seed, episodes,
-                              args.steps, args.n_envs, args.hyperparams, overrides,
-                              args.checkpoint_every, args.profile, args.backend,
-                              args.vectorizer)
+        if args.init_from:
+            config = fine_tune_config(args, argv if argv is not None else sys.argv[1:], net,
+                                      episodes, overrides)
+        else:
+            config = agent_config(args.algo, args.obs, net, args.vae, args.seed, episodes,
+                                  args.steps, args.n_envs, args.hyperparams, overrides,
+                                  args.checkpoint_every, args.profile, args.backend,
+                                  args.vectorizer)
         name = Path(args.net).name.split(".")[0] if not args.procedural else \
             "procedural_{}-{}".format(*args.procedural)
-        run = RunDir(args.out or f"runs/{args.algo}_{args.obs}_{name}_s{args.seed}")
+        run = RunDir(args.out or f"runs/{config['algo']}_{config['obs']}_{name}_s{args.seed}")
         competence = _competence_settings(args)
         if competence is not None:
             config["competence"] = competence.as_config()
@@ -360,6 +369,41 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
     print(f"trained {state['episodes']} episodes, {state['timesteps']} steps in"
           f" {time.perf_counter() - start:.0f} s; run directory {run.path}")
     return 0
+
+
+def fine_tune_config(args: argparse.Namespace, argv: list[str], net, episodes: int | None,
+                     overrides: dict) -> dict:
+    """A new run's config that starts from ``--init-from``'s agent: its algorithm,
+    observation (VAE, extras, camera) and hyperparameters (``--hyperparams`` over them), on
+    this run's net and budget. A flag that contradicts the agent is refused by name."""
+    from urbandrive.agents.factory import load_hyperparams
+    from urbandrive.agents.train import init_from, observation_mismatch
+    from urbandrive.pretrained import resolve_source
+
+    source = resolve_source(args.init_from)
+    start = RunDir(source)
+    src = start.load_config()
+    given = {a.split("=")[0] for a in argv}
+    for flag, key in (("--algo", "algo"), ("--obs", "obs")):
+        if flag in given and getattr(args, key) != src[key]:
+            raise ValueError(f"--init-from {args.init_from}: the agent is {key}"
+                             f" {src[key]}, not {getattr(args, key)}; drop {flag}")
+    observation = src["env"]["observation"]
+    extras = overlay({"observation": {"latent_extras": observation.get("latent_extras", [])}},
+                     overrides, strict=False)
+    config = agent_config(src["algo"], src["obs"], net, args.vae or observation.get("vae"),
+                          args.seed, episodes, args.steps, args.n_envs, [], extras,
+                          args.checkpoint_every, src.get("profile", "sb3"),
+                          src.get("backend", "sb3"), args.vectorizer)
+    mismatch = observation_mismatch(src, config)
+    if mismatch:
+        raise ValueError(f"--init-from {args.init_from}: {mismatch}; the agent cannot take"
+                         " this observation (drop the override, or train from scratch)")
+    load_hyperparams(src["algo"], src["obs"], args.hyperparams)  # bad keys, numbers: named
+    config["hyperparams"] = {**src["hyperparams"],
+                             **parse_key_values(args.hyperparams, "--hyperparams")}
+    config["init_from"] = init_from(args.init_from, start.model_path())
+    return config
 
 
 def _train_vae(data_paths: list[str], out: Path, config: VAETrainConfig) -> int:

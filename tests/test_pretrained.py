@@ -1,0 +1,73 @@
+"""Starting from a trained agent: train.py agent --init-from (a run directory or a shipped
+agent) and evaluate.py --pretrained."""
+
+import pytest
+import torch
+from stable_baselines3.common.save_util import load_from_zip_file
+
+from tests.conftest import TINY_NET
+from urbandrive.agents.run import RunDir
+from urbandrive.cli import run_cli
+from urbandrive.cli.evaluate import main as evaluate_main
+from urbandrive.cli.train import main as train_main
+from urbandrive.pretrained import pretrained_names
+
+FAST = ["gradient_steps=4", "learning_starts=16", "buffer_size=500", "batch_size=16"]
+
+
+@pytest.fixture(scope="module")
+def source_run(tmp_path_factory, checkpoint):
+    """A SAC + VAE run on the tiny town, trained with a few gradient steps."""
+    out = tmp_path_factory.mktemp("source") / "sac"
+    assert train_main(["agent", "--net", str(TINY_NET), "--vae", str(checkpoint), "--steps",
+                       "64", "--latent-extras", "speed", "--out", str(out),
+                       "--hyperparams", *FAST]) == 0
+    return out
+
+
+def _policy(zip_path):
+    return load_from_zip_file(zip_path, device="cpu", load_data=False)[1]["policy"]
+
+
+def test_fine_tuning_starts_from_the_agents_weights(tmp_path, source_run):
+    short = tmp_path / "short.yml"
+    short.write_text("termination: {max_episode_steps: 8}\n")
+    out = tmp_path / "tuned"
+    # fewer steps than learning_starts: no update, so the saved weights are the start's
+    assert train_main(["agent", "--init-from", str(source_run), "--net", str(TINY_NET),
+                       "--episodes", "1", "--config", str(short), "--out", str(out),
+                       "--hyperparams", "learning_starts=1000"]) == 0
+    config = RunDir(out).load_config()
+    assert config["algo"] == "sac" and config["env"]["observation"]["latent_extras"] == ["speed"]
+    assert config["hyperparams"]["gradient_steps"] == 4  # the source's hyperparameters
+    assert config["hyperparams"]["learning_starts"] == 1000  # with --hyperparams over them
+    assert config["init_from"]["model"] == str((source_run / "final.zip").resolve())
+    start, tuned = _policy(source_run / "final.zip"), _policy(out / "final.zip")
+    name = "actor.latent_pi.0.weight"
+    assert torch.equal(start[name], tuned[name])
+    assert not torch.equal(start[name], torch.zeros_like(start[name]))
+
+
+@pytest.mark.parametrize(("flags", "named"), [
+    (["--latent-extras", "speed", "action"], "observation.latent_extras"),
+    (["--algo", "ddpg"], "the agent is algo sac"),
+    (["--obs", "camera"], "the agent is obs latent"),
+])
+def test_an_observation_the_agent_cannot_take_is_refused(tmp_path, source_run, capsys, flags,
+                                                          named):
+    code = run_cli(train_main, ["agent", "--init-from", str(source_run), "--net",
+                                str(TINY_NET), "--episodes", "1", "--out",
+                                str(tmp_path / "x"), *flags])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and named in err, err
+    assert not (tmp_path / "x").exists()
+
+
+def test_an_unknown_pretrained_name_lists_the_names(capsys):
+    assert run_cli(evaluate_main, ["--pretrained", "nobody", "--episodes", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "unknown pretrained agent 'nobody'" in err and len(err.splitlines()) == 1
+    for name in pretrained_names():
+        assert name in err
+    assert run_cli(train_main, ["agent", "--init-from", "nobody", "--episodes", "1"]) == 2
+    assert "neither a pretrained agent" in capsys.readouterr().err
