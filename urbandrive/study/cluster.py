@@ -339,6 +339,9 @@ class RayStudy(Study):
     def _run_on_ray(self, ray, specs: list[RunSpec]) -> list[str]:
         from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
+        # Ray starts its workers at nice 15, below any other process; the runs are the
+        # work itself, so a Ray started here runs them at normal priority
+        os.environ.setdefault("RAY_worker_niceness", "0")
         ray.init(address=self.address, include_dashboard=False, log_to_driver=False,
                  configure_logging=False)
         for sig in (signal.SIGINT, signal.SIGTERM):  # ours again, whatever Ray installed

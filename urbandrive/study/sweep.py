@@ -251,6 +251,7 @@ def run_sweep(config_path: str | Path, address: str | None = None) -> int:
                                 " with train.py collect and train.py vae")
     trial_settings(sweep, {})  # a clear error now for a bad agent or profile
     os.environ.setdefault("RAY_CHDIR_TO_TRIAL_DIR", "0")
+    os.environ.setdefault("RAY_worker_niceness", "0")  # trials at the priority of other work
     ray.init(address=address, include_dashboard=False, configure_logging=False,
              log_to_driver=False)
     try:
