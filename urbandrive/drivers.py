@@ -20,7 +20,10 @@ from urbandrive.sim.network import Connection, Lane
 
 PLAN_AHEAD = 60.0  # [m] keep at least this much path ahead of the ego
 LANE_CHANGE_LENGTH = 25.0  # [m] length of a blended lane change
-MAX_LATERAL_ACCEL = 2.0  # [m/s^2] slows down for curves
+MAX_LATERAL_ACCEL = 1.25  # [m/s^2] slows down for curves
+LOOK_AHEAD_MOVES = 2  # a move is avoided when it leads only to moves the car cannot steer
+TURN_MARGIN = 1.25  # a move is drivable when its mean radius is this many times the car's
+#                     smallest turning radius
 FOLLOW_DECEL = 3.0  # [m/s^2] comfortable braking for a vehicle on the path ahead
 FOLLOW_GAP = 3.0  # [m] bumper gap kept to it when stopped
 FOLLOW_RANGE = 40.0  # [m] vehicles farther along the path are ignored
@@ -116,9 +119,46 @@ class ScriptedDriver:
                               len(self._cum) - 2)
 
     def _pick(self, moves: list[Connection]) -> Connection:
+        """A random move, never a U-turn or a turn tighter than the car can steer where
+        another move exists."""
         forward = [m for m in moves if m.direction != "t"]  # U-turns are tighter than a car
         moves = forward or moves
+        drivable = [m for m in moves if self._drivable(m, LOOK_AHEAD_MOVES)]
+        moves = drivable or moves
         return moves[int(self.rng.integers(len(moves)))]
+
+    def _drivable(self, move: Connection, depth: int) -> bool:
+        """Whether the car can steer ``move`` and, ``depth - 1`` moves on, some move from
+        the lane it leads to (or a sibling lane of it); the end of the net counts."""
+        model = self.env.vehicle_model
+        smallest = model.wheelbase / math.tan(model.max_steer)  # [m] turning radius
+        if self._mean_radius(move) < TURN_MARGIN * smallest:
+            return False
+        if depth <= 1:
+            return True
+        network = self.env.network
+        lane = network.lanes[move.to_lane]
+        siblings = network.edge_lanes.get(lane.edge_id, [lane.id])
+        onward = [m for sibling in siblings for m in network.outgoing.get(sibling, [])
+                  if m.direction != "t"]
+        return not onward or any(self._drivable(m, depth - 1) for m in onward)
+
+    def _mean_radius(self, move: Connection) -> float:
+        """The mean turning radius [m] of a move's path through the junction: its length
+        over its heading change (inf when straight, or with no junction lane). Published
+        nets have right turns of 1-3 m radius that no car steers."""
+        lanes = [self.env.network.lanes[via] for via in move.via_lanes]
+        if not lanes:
+            return math.inf
+        points = np.concatenate([lane.shape for lane in lanes])
+        steps = np.diff(points, axis=0)
+        steps = steps[np.hypot(*steps.T) > 1e-6]
+        if len(steps) < 2:
+            return math.inf
+        start, end = (math.atan2(v[1], v[0]) for v in (steps[0], steps[-1]))
+        turn = abs((end - start + math.pi) % (2 * math.pi) - math.pi)  # [rad]
+        length = sum(lane.length for lane in lanes)
+        return length / turn if turn > 1e-3 else math.inf
 
     def _change_to_lane_with_moves(self, lane: Lane) -> tuple[Lane, list[Connection]]:
         """Blend the tail of the path from ``lane`` onto the nearest sibling lane that has
@@ -157,7 +197,7 @@ class ScriptedDriver:
         self._index, self._s = self._project(position)
         self._extend()
         self._update_randomness(env.dt)
-        lookahead = float(np.clip(1.5 + 0.5 * abs(ego.speed), 3.5, 10.0))  # [m]
+        lookahead = float(np.clip(1.0 + 0.4 * abs(ego.speed), 2.0, 10.0))  # [m]
         target = self._point_at(self._s + lookahead, self._drift)
         alpha = math.atan2(target[1] - position[1], target[0] - position[0]) - ego.yaw
         alpha = math.atan2(math.sin(alpha), math.cos(alpha))
