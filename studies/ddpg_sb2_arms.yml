@@ -52,6 +52,13 @@ agents:
     obs: latent
     profile: sb2
     env: {sim: {step_length: 0.05}, termination: {max_episode_steps: 2000}}
+  # the best trial of sweeps/ddpg_vae_grid.yml (30 trials on seed 100), judged on the
+  # study's six seeds: OU theta 5.9 sigma 0.82, critic 1.3e-3, actor 6.2e-4, tau 0.0016
+  ddpg_vae_swept:
+    algo: ddpg
+    obs: latent
+    profile: docs/results/sweep_ddpg_vae_grid/best.yml
 runs:
   - {towns: [grid], seeds: [0, 1, 2, 3, 4, 5], agents: [ddpg_vae_sb2_gauss, ddpg_vae_sb2_ou_1s,
-     ddpg_vae_sb2_steer_limit, ddpg_vae_sb2_steer_penalty, ddpg_vae_sb2_step_005]}
+     ddpg_vae_sb2_steer_limit, ddpg_vae_sb2_steer_penalty, ddpg_vae_sb2_step_005,
+     ddpg_vae_swept]}
