@@ -154,7 +154,7 @@ class RunStore:
 
 
 # -- the task: one run on some node -----------------------------------------------------
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     """In a child: be killed when the worker that started it dies (with its node)."""
     import ctypes
 
@@ -240,12 +240,12 @@ def _child(args: list[str], log: Path) -> None:
     tail if it fails."""
     with log.open("a") as handle:
         code = subprocess.call([sys.executable, *args], stdout=handle, stderr=subprocess.STDOUT,
-                               env=_child_env(), preexec_fn=_die_with_parent)
+                               env=child_env(), preexec_fn=die_with_parent)
     if code != 0:
         raise RuntimeError(f"exit code {code}: {_tail(log)}")
 
 
-def _child_env() -> dict[str, str]:
+def child_env() -> dict[str, str]:
     return {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
@@ -271,8 +271,8 @@ def _train(run_dir: Path, log: Path, store, run: str, token: int) -> bool:
     with log.open("a") as handle:
         child = subprocess.Popen([sys.executable, "-m", "urbandrive.cli.train", "agent",
                                   "--resume", str(run_dir)], stdout=handle,
-                                 stderr=subprocess.STDOUT, env=_child_env(),
-                                 preexec_fn=_die_with_parent)
+                                 stderr=subprocess.STDOUT, env=child_env(),
+                                 preexec_fn=die_with_parent)
         stop_sent = False
         while child.poll() is None:
             time.sleep(POLL)

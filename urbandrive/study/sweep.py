@@ -191,14 +191,14 @@ def run_trial(sampled: dict[str, Any], sweep: dict[str, Any]) -> None:
                               [*agent.get("hyperparams", []), *overrides], settings["env"],
                               int(sweep["checkpoint_every"]), agent.get("profile", "sb3"))
         run.create(config, ["python", "train.py", "tune", "--config", sweep["path"]])
-    from urbandrive.study.cluster import _child_env, _die_with_parent
+    from urbandrive.study.cluster import child_env, die_with_parent
 
     log = run.path / "train.log"
     with log.open("a") as handle:
         child = subprocess.Popen([sys.executable, "-m", "urbandrive.cli.train", "agent",
                                   "--resume", str(run.path)], stdout=handle,
-                                 stderr=subprocess.STDOUT, env=_child_env(),
-                                 preexec_fn=_die_with_parent)
+                                 stderr=subprocess.STDOUT, env=child_env(),
+                                 preexec_fn=die_with_parent)
         reported = 0
         while True:
             ended = child.poll() is not None
