@@ -379,7 +379,12 @@ class RayStudy(Study):
             while waiting and not self._stopping and \
                     (self.max_in_flight is None or len(running) < self.max_in_flight):
                 spec = waiting.pop(0)
-                self._create_run(spec, self.out / spec.name)
+                try:
+                    self._create_run(spec, self.out / spec.name)
+                except RuntimeError as exc:  # a config the run cannot take: named, skipped
+                    print(f"FAILED {spec.name}: {exc}", flush=True)
+                    failures.append(f"{spec.name}: {exc}")
+                    continue
                 print(f"start  {spec.name}", flush=True)
                 running[task.remote(self._job(spec, sent), self._store)] = spec
             if self._stopping:
