@@ -38,7 +38,14 @@ def bad_files(tmp_path_factory, dataset):
               "sweep_place": "agent: {algo: sac, obs: camera}\nspace: {tau:"
                              " {type: uniform, low: 0.001, high: 0.1}}\n",
               "sweep_vae": "agent: {algo: sac, obs: latent}\nspace: {hyperparams.tau:"
-                           " {type: uniform, low: 0.001, high: 0.1}}\n"}
+                           " {type: uniform, low: 0.001, high: 0.1}}\n",
+              "sweep_param": "agent: {algo: sac, obs: camera}\nspace: {hyperparams.bogus_rate:"
+                             " {type: uniform, low: 0.001, high: 0.1}}\n",
+              "sweep_env": "agent: {algo: sac, obs: camera}\nspace: {env.ego.bogus_limit:"
+                           " {type: uniform, low: 0.1, high: 1.0}}\n"}
+    sweeps["study"] = (f"out: {folder / 'out' / 'runs'}\nresults: {folder / 'out' / 'results'}\n"
+                       "agents: {a: {algo: sac, obs: camera}}\n"
+                       "runs: [{towns: [grid], agents: [a], seeds: [0]}]\n")
     for name, text in sweeps.items():
         (folder / f"{name}.yml").write_text(text)
     return {"truncated": str(truncated), "not_torch": str(not_torch), "not_net": str(not_net),
@@ -75,6 +82,9 @@ CASES = [
     ("train", ["tune", "--config", "{sweep_range}"], "low > 0"),
     ("train", ["tune", "--config", "{sweep_place}"], "hyperparams."),
     ("train", ["tune", "--config", "{sweep_vae}"], "vae: PATH"),
+    ("train", ["tune", "--config", "{sweep_param}"], "bogus_rate"),
+    ("train", ["tune", "--config", "{sweep_env}"], "bogus_limit"),
+    ("train", ["study", "--config", "{study}", "--ray", "127.0.0.1:9"], "127.0.0.1:9"),
     ("train", ["tune", "--config", "{out}/missing.yml"], "missing.yml"),
     ("train", ["collect", "--net", "grid", "--frames", "-1", "--out", "{out}/f.npz"],
      "--frames"),

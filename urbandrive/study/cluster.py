@@ -67,6 +67,58 @@ def import_ray():
     return ray
 
 
+def connect_ray(ray, address: str | None) -> None:
+    """``ray.init`` for urbandrive: the cluster at ``address`` (``auto``, host:port), or a
+    Ray of its own on this machine for None. Ray's own start-up chatter is kept off the
+    terminal; an address nobody answers at is one ConfigError naming it."""
+    # Ray starts its workers at nice 15, below any other process; the runs are the work
+    # itself, so a Ray started here runs them at normal priority
+    os.environ.setdefault("RAY_worker_niceness", "0")
+    if address and address != "auto" and not _answers(address):
+        raise ConfigError(f"--ray {address}: no Ray cluster answers at that address; start"
+                          " one there with 'ray start --head', or give the address it"
+                          " printed")
+    with tempfile.TemporaryFile() as chatter, _stderr_to(chatter):
+        try:
+            ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                     configure_logging=False)
+        except ConnectionError:
+            pass
+        else:
+            return
+    raise ConfigError(f"--ray {address}: no Ray cluster answers at that address; start one"
+                      " there with 'ray start --head', or give the address it printed")
+
+
+def _answers(address: str, timeout: float = 5.0) -> bool:
+    """Whether anything accepts a TCP connection at ``host:port`` (Ray itself would retry
+    a refused address for minutes)."""
+    import socket
+
+    host, _, port = address.rpartition(":")
+    if not host or not port.isdigit():
+        return True  # not host:port (e.g. ray://...): Ray's own check decides
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout):
+            return True
+    except OSError:
+        return False
+
+
+@contextlib.contextmanager
+def _stderr_to(handle):
+    """File descriptor 2 (C++ logs included) into ``handle`` for the block."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    os.dup2(handle.fileno(), 2)
+    try:
+        yield
+    finally:
+        sys.stderr.flush()
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
 # -- snapshots: a run's latest checkpoint as {relative path: bytes} ---------------------
 def read_snapshot(run_dir: Path) -> dict[str, bytes] | None:
     """The run's latest complete checkpoint: ``state.json``, every file of the checkpoint it
@@ -339,11 +391,7 @@ class RayStudy(Study):
     def _run_on_ray(self, ray, specs: list[RunSpec]) -> list[str]:
         from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
-        # Ray starts its workers at nice 15, below any other process; the runs are the
-        # work itself, so a Ray started here runs them at normal priority
-        os.environ.setdefault("RAY_worker_niceness", "0")
-        ray.init(address=self.address, include_dashboard=False, log_to_driver=False,
-                 configure_logging=False)
+        connect_ray(ray, self.address)
         for sig in (signal.SIGINT, signal.SIGTERM):  # ours again, whatever Ray installed
             signal.signal(sig, self._stop)
         try:

@@ -108,7 +108,27 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
         make_config(sweep["env"])
     except ConfigError as exc:
         raise ConfigError(f"{path}: env: {exc}") from None
+    _check_space_keys(path, sweep)
     return sweep
+
+
+def _check_space_keys(path, sweep: dict[str, Any]) -> None:
+    """Every space key names a hyperparameter the algorithm takes, or an env setting:
+    one trial's settings (each dimension at its low end) go through the same checks as
+    ``--hyperparams`` and env overrides, before anything starts."""
+    from urbandrive.agents.factory import load_hyperparams
+
+    agent = sweep["agent"]
+    low = {key: 0 if spec["type"] == "choice" else spec["low"]
+           for key, spec in sweep["space"].items()}
+    try:
+        settings = trial_settings(sweep, low)
+        load_hyperparams(agent["algo"], agent["obs"],
+                         [f"{k}={json.dumps(v)}" for k, v in settings["hyperparams"].items()],
+                         agent.get("profile", "sb3"))
+        make_config(settings["env"])
+    except (ValueError, TypeError) as exc:  # ConfigError is a ValueError
+        raise ConfigError(f"{path}: space: {exc}") from None
 
 
 def _check_dimension(path, key: str, spec: Any) -> None:
@@ -240,7 +260,7 @@ def _number(text: str) -> float:
 # -- the sweep --------------------------------------------------------------------------
 def run_sweep(config_path: str | Path, address: str | None = None) -> int:
     """Run (or resume) the sweep, then write its outputs; the exit code."""
-    from urbandrive.study.cluster import import_ray
+    from urbandrive.study.cluster import connect_ray, import_ray
 
     ray = import_ray()
     sweep = load_sweep(config_path)
@@ -251,9 +271,7 @@ def run_sweep(config_path: str | Path, address: str | None = None) -> int:
                                 " with train.py collect and train.py vae")
     trial_settings(sweep, {})  # a clear error now for a bad agent or profile
     os.environ.setdefault("RAY_CHDIR_TO_TRIAL_DIR", "0")
-    os.environ.setdefault("RAY_worker_niceness", "0")  # trials at the priority of other work
-    ray.init(address=address, include_dashboard=False, configure_logging=False,
-             log_to_driver=False)
+    connect_ray(ray, address)
     try:
         results = _fit(sweep)
     finally:
