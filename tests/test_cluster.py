@@ -17,7 +17,7 @@ from tests.conftest import TINY_NET
 ray = pytest.importorskip("ray")
 from ray.cluster_utils import Cluster  # noqa: E402
 
-from urbandrive.study.cluster import read_snapshot, write_snapshot  # noqa: E402
+from urbandrive.study.remote import read_snapshot, write_snapshot  # noqa: E402
 
 # about half a second of gradient steps per 40-step episode: time to remove a node mid-run
 FAST = ["gradient_steps=100", "learning_starts=10", "buffer_size=500"]
@@ -131,3 +131,14 @@ def test_a_snapshot_names_only_complete_checkpoints(tmp_path):
     (source / "state.json").write_text(json.dumps({"episodes": 3,
                                                    "checkpoint": "checkpoints/ep_000003.zip"}))
     assert read_snapshot(source) is None  # names a file not written: not a checkpoint yet
+
+
+def test_the_same_toy_study_gives_the_same_results_locally_and_on_ray(tmp_path):
+    """2 agents x 2 seeds, the same frames and VAE: every archived episode row (but the
+    clock columns) and every evaluation summary are the same under both runners."""
+    from urbandrive.tools.ray_overhead import compare
+
+    result = compare(tmp_path, episodes=2, steps=60, net=str(TINY_NET))
+    assert len(result["runs"]) == 4
+    assert result["identical"], result
+    assert result["ray_start_s"] < 10.0

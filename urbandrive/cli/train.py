@@ -224,7 +224,7 @@ def study_parser() -> argparse.ArgumentParser:
     parser.add_argument("--ray", nargs="?", const="", metavar="ADDRESS",
                         help="run the study's runs as tasks on a Ray cluster: 'auto', an"
                              " address (host:port), or nothing for a Ray on this machine"
-                             " (pip install 'urbandrive[cluster]'; see urbandrive/study/"
+                             " (pip install 'urbandrive[ray]'; see urbandrive/study/"
                              "cluster.py); --jobs then caps the runs in flight")
     parser.add_argument("--reevaluate", action="store_true",
                         help="evaluate archived runs again from their models in the study's"

@@ -12,8 +12,7 @@ import shutil
 from pathlib import Path
 
 from urbandrive.io import atomic_write_text, file_sha256
-
-RAW_FILES = ("config.yml", "episodes.csv", "state.json", "eval.json", "versions.json")
+from urbandrive.study.remote import RAW_FILES  # one list for the driver and the nodes
 
 
 def is_archived(raw: Path) -> bool:

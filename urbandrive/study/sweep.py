@@ -211,7 +211,7 @@ def run_trial(sampled: dict[str, Any], sweep: dict[str, Any]) -> None:
                               [*agent.get("hyperparams", []), *overrides], settings["env"],
                               int(sweep["checkpoint_every"]), agent.get("profile", "sb3"))
         run.create(config, ["python", "train.py", "tune", "--config", sweep["path"]])
-    from urbandrive.study.cluster import child_env, die_with_parent
+    from urbandrive.study.remote import child_env, die_with_parent
 
     log = run.path / "train.log"
     with log.open("a") as handle:
@@ -278,7 +278,11 @@ def run_sweep(config_path: str | Path, address: str | None = None) -> int:
         ray.shutdown()
     table = write_sweep_outputs(sweep, results)
     print(table)
-    return 0
+    failed = [result for result in results if result.error]
+    for result in failed[:3]:  # the first lines of the first few: usually one cause
+        lines = [line for line in str(result.error).splitlines() if line.strip()]
+        print(f"failed trial: {lines[-1] if lines else result.error}", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def _fit(sweep: dict[str, Any]):
@@ -290,7 +294,7 @@ def _fit(sweep: dict[str, Any]):
     try:
         from optuna.samplers import TPESampler
     except ImportError:
-        raise ConfigError("train.py tune needs Optuna: pip install 'urbandrive[cluster]'") \
+        raise ConfigError("train.py tune needs Optuna: pip install 'urbandrive[ray]'") \
             from None
     storage = Path(sweep["out"]) / "tune"
     name = Path(sweep["path"]).stem
