@@ -89,7 +89,7 @@ def test_same_steps_as_subproc_vec_env():
 
 
 def test_dead_worker_raises_instead_of_hanging():
-    vec = SharedMemoryVecEnv([env_fn(_config(type="kinematics"))])
+    vec = SharedMemoryVecEnv([env_fn(_config(type="kinematics"))], restart_workers=False)
     try:
         vec.reset()
         with pytest.raises(ValueError, match="NaN"):  # an env error comes back as itself
@@ -104,6 +104,30 @@ def test_dead_worker_raises_instead_of_hanging():
     finally:
         vec.close()
     assert vec.closed and not vec.processes[0].is_alive()
+
+
+def test_a_worker_killed_mid_episode_is_restarted_and_its_episode_lost():
+    vec = SharedMemoryVecEnv([env_fn(_config()) for _ in range(2)])
+    try:
+        vec.seed(5)
+        vec.reset()
+        forward = np.array([[0.0, 0.5], [0.0, 0.5]], np.float32)
+        vec.step(forward)
+        dead = vec.processes[1].pid
+        os.kill(dead, signal.SIGKILL)
+        with pytest.warns(RuntimeWarning, match="worker 1 .* restarted with seed"):
+            obs, rewards, dones, infos = vec.step(forward)
+        assert dones.tolist() == [False, True] and rewards[1] == 0.0
+        assert infos[1]["lost_episode"] and "lost_episode" not in infos[0]
+        np.testing.assert_array_equal(infos[1]["terminal_observation"], obs[1])
+        assert vec.lost_episodes == 1 and vec.processes[1].pid != dead and _gone(dead)
+        for _ in range(30):  # both workers go on, autoreset included
+            obs, rewards, dones, infos = vec.step(forward)
+        assert obs.shape == (2, 64, 64, 3) and obs[1].any()
+        assert vec.processes[1].is_alive() and vec.lost_episodes == 1
+    finally:
+        vec.close()
+    assert all(not p.is_alive() for p in vec.processes)
 
 
 LATENT_EXTRAS = ["speed", "speed_fraction", "action"]
@@ -171,3 +195,35 @@ def test_sac_trains_on_batched_latent(batched):
                 gradient_steps=2, seed=0, verbose=0)
     model.learn(64)
     assert model.num_timesteps >= 64 and model.replay_buffer.size() > 16
+
+
+def test_training_goes_on_after_a_worker_dies_and_counts_the_lost_episode(tmp_path):
+    """The training monitor, the run folder and the vec env together: a worker killed
+    mid-episode costs that episode only; the run reaches its budget, every episode row
+    once, and state.json counts the lost one."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from urbandrive.agents.callbacks import TrainingMonitor
+    from urbandrive.agents.run import RunDir
+
+    vec = SharedMemoryVecEnv([env_fn(_config(type="kinematics")) for _ in range(2)])
+
+    class KillWorker(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps == 30:
+                os.kill(vec.processes[1].pid, signal.SIGKILL)
+            return True
+
+    run = RunDir(tmp_path / "run")
+    run.path.mkdir()
+    monitor = TrainingMonitor(run, budget_episodes=6, checkpoint_every=3, progress=False)
+    try:
+        model = PPO("MlpPolicy", vec, n_steps=16, batch_size=16, n_epochs=1, seed=0)
+        with pytest.warns(RuntimeWarning, match="restarted"):
+            model.learn(10_000, callback=[KillWorker(), monitor])
+    finally:
+        vec.close()
+    assert monitor.episodes == 6 and monitor.lost_episodes == 1
+    assert [int(r["episode"]) for r in run.episodes()] == list(range(1, 7))
+    assert run.state()["lost_episodes"] == 1 and run.state()["episodes"] == 6

@@ -35,6 +35,8 @@ class TrainingMonitor(BaseCallback):
         self.progress = progress
         self._returns: deque[float] = deque(maxlen=10)
         self._evaluation = ""  # the latest periodic evaluation, e.g. "8/10@35"
+        self.lost_episodes = 0  # this session's episodes lost to a restarted env worker
+        self.lost_before = 0  # ... and earlier sessions' (from state.json)
 
     # -- lifecycle -------------------------------------------------------------------
     def _on_training_start(self) -> None:
@@ -84,6 +86,12 @@ class TrainingMonitor(BaseCallback):
         rewards, dones, infos = self.locals["rewards"], self.locals["dones"], self.locals["infos"]
         for index, tracker in enumerate(self._trackers):
             info = infos[index]
+            if info.get("lost_episode"):  # its worker died and was restarted: no record
+                tracker.reset()
+                self.lost_episodes += 1
+                tqdm.write(f"env {index}'s worker died: its episode is lost and the worker"
+                           f" restarted ({self.lost_episodes} lost)", file=sys.stderr)
+                continue
             truncated = bool(info.get("TimeLimit.truncated", False)) or \
                 info.get("reason") == "time_limit"
             record = tracker.update(float(rewards[index]), bool(dones[index]) and not truncated,
@@ -118,4 +126,10 @@ class TrainingMonitor(BaseCallback):
         self._bar.update(1)
         self._show(sps=f"{rate:.0f}", last=record.reason)
         if self.checkpoint_every and self.episodes % self.checkpoint_every == 0:
-            self.run.save_checkpoint(self.model, self.episodes, self.wall_time)
+            self.run.save_checkpoint(self.model, self.episodes, self.wall_time,
+                                     lost_episodes=self.total_lost)
+
+    @property
+    def total_lost(self) -> int:
+        """Episodes lost to restarted env workers over the whole run."""
+        return self.lost_before + self.lost_episodes

@@ -137,7 +137,7 @@ class RunDir:
 
     # -- checkpoints -----------------------------------------------------------------
     def save_checkpoint(self, model: BaseAlgorithm, episodes: int, wall_time: float,
-                        finished: bool = False) -> dict[str, Any]:
+                        finished: bool = False, lost_episodes: int = 0) -> dict[str, Any]:
         """Write model (and replay buffer) files, then point ``state.json`` at them."""
         folder = self.path / "checkpoints"
         stem = f"ep_{episodes:06d}"
@@ -146,7 +146,8 @@ class RunDir:
             hook(folder, stem)
         state = {"episodes": episodes, "timesteps": int(model.num_timesteps),
                  "wall_time": wall_time, "checkpoint": f"checkpoints/{stem}.zip",
-                 "replay_buffer": None, "finished": finished}
+                 "replay_buffer": None, "finished": finished,
+                 "lost_episodes": lost_episodes}  # cut short by an env worker that died
         if isinstance(model, OffPolicyAlgorithm):
             buffer = io.BytesIO()
             model.save_replay_buffer(buffer)

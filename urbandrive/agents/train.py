@@ -132,6 +132,7 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
                                   start_wall=state["wall_time"] if state else 0.0,
                                   start_train=_last_train_time(run),
                                   progress=progress)
+        monitor.lost_before = int(state.get("lost_episodes", 0)) if state else 0
         # the VAE trains before the monitor stamps the rollout's end: its time is not
         # counted as the agent's gradient time
         competence = _competence(config, monitor)
@@ -143,11 +144,13 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
             monitor.close()
             for callback in competence:
                 callback.close()
-            run.save_checkpoint(model, monitor.episodes, monitor.wall_time, False)
+            run.save_checkpoint(model, monitor.episodes, monitor.wall_time, False,
+                                monitor.total_lost)
             message = _dead_worker_message(vec, run, config, monitor.episodes)
             raise WorkerDiedError(message) from None
         finished = monitor.stop_signal is None
-        state = run.save_checkpoint(model, monitor.episodes, monitor.wall_time, finished)
+        state = run.save_checkpoint(model, monitor.episodes, monitor.wall_time, finished,
+                                    monitor.total_lost)
         if competence:
             state = _record_competence(run, state, competence[0])
         if finished and not state.get("competent_at"):

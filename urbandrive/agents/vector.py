@@ -35,6 +35,7 @@ import os
 import pickle
 import tempfile
 import traceback
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -57,6 +58,7 @@ EXTRAS_KEY = "latent_extras"  # the info key the camera workers put the latent e
 EXTRA_SIZES = {"speed": 1, "speed_fraction": 1, "action": 2}  # in this order
 START_METHODS = ("forkserver", "spawn")  # never fork a parent that has loaded libsumo
 POLL = 0.25  # [s] how often a waiting process checks that the other side still lives
+RESTART_SEED = 900_001  # base of the seeds a restarted worker's env is reset with
 ALIGN = 64  # [bytes] each shared array starts on a cache line
 
 # worker status after a step, in shared memory
@@ -275,12 +277,17 @@ class SharedMemoryVecEnv(VecEnv):
         mapping gives each key's size (for an array-valued key)
     :param timeout: [s] the longest a step or command may take before TimeoutError
         (None: wait as long as the worker lives)
+    :param restart_workers: a worker that dies during a step is replaced in place by a
+        new one, reset with a new seed, and its episode reported as lost (``info
+        ["lost_episode"]``, a warning, :attr:`lost_episodes`); False raises
+        :class:`VecWorkerDiedError` instead
     """
 
     def __init__(self, env_fns: Sequence[Callable[[], gym.Env]],
                  start_method: str = "forkserver",
                  info_keys: Sequence[str] | Mapping[str, int] = STEP_INFO_KEYS,
-                 timeout: float | None = None) -> None:
+                 timeout: float | None = None, restart_workers: bool = True) -> None:
+        self.restart_workers = restart_workers
         if start_method not in START_METHODS:
             raise ValueError(f"start_method must be one of {', '.join(START_METHODS)}, got"
                              f" {start_method!r} (libsumo must not be forked)")
@@ -291,8 +298,11 @@ class SharedMemoryVecEnv(VecEnv):
         self._scalars = [(key, start) for key, start, stop in self._slices if stop - start == 1]
         self._arrays = [entry for entry in self._slices if entry[2] - entry[1] > 1]
         self._block: mmap.mmap | None = None
+        self._block_path: str | None = None  # kept until close, for restarted workers
         self._views: dict[str, np.ndarray] = {}
-        self._start(list(env_fns), mp.get_context(start_method))
+        self._env_fns, self._ctx = list(env_fns), mp.get_context(start_method)
+        self.lost_episodes = 0  # episodes cut short by a worker that died (restarted)
+        self._start(self._env_fns, self._ctx)
         try:
             observation_space, action_space = self._handshake()
             super().__init__(len(env_fns), observation_space, action_space)
@@ -303,17 +313,22 @@ class SharedMemoryVecEnv(VecEnv):
     def _start(self, env_fns: list[Callable[[], gym.Env]], ctx) -> None:
         self.processes, self._conns, self._wake, self._done = [], [], [], []
         for index, env_fn in enumerate(env_fns):
-            conn, child = ctx.Pipe()
-            wake, done = ctx.Semaphore(0), ctx.Semaphore(0)
-            process = ctx.Process(target=_worker_main, daemon=True, name=f"shm-vec-{index}",
-                                  args=(index, child, wake, done, CloudpickleWrapper(env_fn),
-                                        self._slices))
-            process.start()
-            child.close()
+            process, conn, wake, done = self._spawn(index, env_fn, ctx)
             self.processes.append(process)
             self._conns.append(conn)
             self._wake.append(wake)
             self._done.append(done)
+
+    def _spawn(self, index: int, env_fn: Callable[[], gym.Env], ctx):
+        """Start worker ``index``: its process, pipe and semaphores."""
+        conn, child = ctx.Pipe()
+        wake, done = ctx.Semaphore(0), ctx.Semaphore(0)
+        process = ctx.Process(target=_worker_main, daemon=True, name=f"shm-vec-{index}",
+                              args=(index, child, wake, done, CloudpickleWrapper(env_fn),
+                                    self._slices))
+        process.start()
+        child.close()
+        return process, conn, wake, done
 
     def _handshake(self) -> tuple[spaces.Space, spaces.Space]:
         """Each worker's spaces, then the shared block, mapped by every worker."""
@@ -327,15 +342,48 @@ class SharedMemoryVecEnv(VecEnv):
         layout = _layout(len(found), observation_space, action_space, width)
         size = _offsets(layout)[1]
         self._block, path = _create_block(size)
+        self._block_path, self._block_spec = path, (size, layout)
         try:
             for conn in self._conns:
                 conn.send_bytes(pickle.dumps((path, size, layout)))
             for i in range(len(self._conns)):
                 self._reply(i)
-        finally:
-            os.unlink(path)  # mapped by all: the memory lives until the last unmap
+        except BaseException:
+            self._unlink_block()
+            raise
         self._views = _views(self._block, layout)
         return observation_space, action_space
+
+    def _unlink_block(self) -> None:
+        """Remove the shared block's file (the memory lives until the last unmap)."""
+        if self._block_path is not None:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(self._block_path)
+            self._block_path = None
+
+    def _restart(self, i: int, cause: BaseException) -> dict[str, Any]:
+        """Replace worker ``i``, which died, with a new one on the same shared row, reset
+        with a new seed; the step's info for the lost episode (ended, no record)."""
+        old = self.processes[i]
+        with contextlib.suppress(Exception):
+            self._conns[i].close()
+        self.lost_episodes += 1
+        process, conn, wake, done = self._spawn(i, self._env_fns[i], self._ctx)
+        self.processes[i], self._conns[i], self._wake[i], self._done[i] = \
+            process, conn, wake, done
+        self._reply(i)  # its spaces (the same env config, so the same spaces)
+        conn.send_bytes(pickle.dumps((self._block_path, *self._block_spec)))
+        self._reply(i)
+        seed = RESTART_SEED + 7919 * self.lost_episodes + i
+        self._send(i, "reset", (seed, None))
+        self.reset_infos[i] = self._reply(i)
+        warnings.warn(f"SharedMemoryVecEnv worker {i} (pid {old.pid}) died ({cause}); it was"
+                      f" restarted with seed {seed} and its episode is lost"
+                      f" ({self.lost_episodes} lost so far)", RuntimeWarning, stacklevel=3)
+        obs = self._views["obs"][i].copy()
+        self._views["rewards"][i], self._views["dones"][i] = 0.0, True
+        return {"lost_episode": True, "terminal_observation": obs,
+                "TimeLimit.truncated": True}
 
     # -- stepping ---------------------------------------------------------------------
     def step_async(self, actions: np.ndarray) -> None:
@@ -348,11 +396,21 @@ class SharedMemoryVecEnv(VecEnv):
         self.waiting = True
 
     def step_wait(self) -> VecEnvStepReturn:
+        lost: dict[int, dict[str, Any]] = {}
         for i in range(self.num_envs):
-            self._await_step(i)
+            try:
+                self._await_step(i)
+            except VecWorkerDiedError as exc:
+                if not self.restart_workers:
+                    raise
+                lost[i] = exc  # restarted once every other worker has answered
         self.waiting = False
         views = self._views
-        infos = self._step_infos(views["status"].copy())
+        status = views["status"].copy()
+        status[list(lost)] = OK  # nothing on their pipes
+        infos = self._step_infos(status)
+        for i, cause in lost.items():
+            infos[i] = self._restart(i, cause)
         return views["obs"].copy(), views["rewards"].copy(), views["dones"].copy(), infos
 
     def _step_infos(self, status: np.ndarray) -> list[dict[str, Any]]:
@@ -484,6 +542,7 @@ class SharedMemoryVecEnv(VecEnv):
                 process.terminate()
                 process.join(1.0)
         self._views = {}
+        self._unlink_block()
         if self._block is not None:
             with contextlib.suppress(BufferError):  # an array still points into it
                 self._block.close()
