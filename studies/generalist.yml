@@ -8,7 +8,7 @@
 #   with the pipeline's VAE settings (lr 1e-3, 100-batch warm-up, at most 15 epochs, stop
 #   at reconstruction and probe R^2 0.8), so the arms differ in the policy's towns only;
 # - budget: 300 episodes per run, from an exploratory run on 16 towns whose training
-#   success stopped rising after about 100 episodes (docs/networks.md);
+#   return rose until about episode 75, then levelled off (docs/generalist.md);
 # - held out: the four bundled towns, procedural seeds 1000-1049, and three published
 #   real-city nets (bologna_pasubio, berlin_doerpfeldstr, hamburg_tavf). wildau needs a
 #   raster larger than one image and is left out until rasters are tiled;
