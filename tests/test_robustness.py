@@ -142,7 +142,9 @@ def test_same_seed_same_trajectory_in_two_processes():
     assert len(hashes) == 1 and len(hashes.pop()) == 64
 
 
-def test_a_killed_worker_gives_a_clear_error_and_the_run_resumes(tmp_path):
+def _kill_a_worker_mid_run(tmp_path, vectorizer):
+    """Train PPO on 2 envs with ``vectorizer``, kill one env worker after the first
+    checkpoint; the finished process, its stderr and the run folder."""
     import os
     import signal
     import time
@@ -154,17 +156,35 @@ def test_a_killed_worker_gives_a_clear_error_and_the_run_resumes(tmp_path):
     run = tmp_path / "run"
     command = [sys.executable, "train.py", "agent", "--algo", "ppo", "--obs", "camera",
                "--net", str(TINY_NET), "--n-envs", "2", "--episodes", "16", "--out", str(run),
-               "--config", str(overrides), "--checkpoint-every", "5",
-               "--hyperparams", "n_steps=64", "n_epochs=1"]
+               "--config", str(overrides), "--checkpoint-every", "5", "--vectorizer",
+               vectorizer, "--hyperparams", "n_steps=64", "n_epochs=1"]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True)
     deadline = time.time() + 120
     while time.time() < deadline and not (run / "state.json").is_file():
         time.sleep(0.2)
     workers = [w for child in child_pids(process.pid) for w in child_pids(child)]
-    assert workers, "no SubprocVecEnv workers found"
+    assert workers, "no env workers found"
     os.kill(workers[0], signal.SIGKILL)
     _, err = process.communicate(timeout=120)
+    return process, err, run
+
+
+def test_a_killed_shared_memory_worker_is_restarted_and_the_run_finishes(tmp_path):
+    """The default vectorizer replaces a worker that dies; only its episode is lost."""
+    import json
+
+    process, err, run = _kill_a_worker_mid_run(tmp_path, "shm")
+    assert process.returncode == 0, err[-3000:]
+    assert "restarted" in err and "episode is lost" in err
+    state = json.loads((run / "state.json").read_text())
+    assert state["finished"] and state["lost_episodes"] == 1
+    rows = (run / "episodes.csv").read_text().strip().splitlines()[1:]
+    assert [int(r.split(",")[0]) for r in rows] == list(range(1, 17))
+
+
+def test_a_killed_subproc_worker_gives_a_clear_error_and_the_run_resumes(tmp_path):
+    process, err, run = _kill_a_worker_mid_run(tmp_path, "subproc")
     assert process.returncode == 2
     lines = [line for line in err.strip().splitlines() if line.startswith("error:")]
     assert len(lines) == 1, err[-3000:]
