@@ -13,6 +13,7 @@ import pytest
 import yaml
 
 from tests.conftest import TINY_NET
+from tests.test_study import _toy_study as study_toy
 
 ray = pytest.importorskip("ray")
 from ray.cluster_utils import Cluster  # noqa: E402
@@ -25,16 +26,12 @@ EPISODES = 20
 
 
 def _toy_study(tmp_path: Path) -> Path:
-    config = {
-        "out": str(tmp_path / "runs"), "results": str(tmp_path / "results"),
-        "frames": 200, "vae_time_limit": 20, "vae_epochs": 1, "episodes": EPISODES,
-        "checkpoint_every": 1, "eval_episodes": 1,
-        "env": {"termination": {"max_episode_steps": 40},
-                "observation": {"latent_extras": ["speed"]}},
-        "agents": {"sac_vae": {"algo": "sac", "obs": "latent", "hyperparams": FAST}},
-        "runs": [{"towns": [str(TINY_NET)], "agents": ["sac_vae"], "seeds": [0]}],
-    }
-    path = tmp_path / "toy.yml"
+    """The study tests' toy study, with its latent agent only, checkpointed every episode."""
+    config = yaml.safe_load(study_toy(tmp_path, episodes=EPISODES).read_text())
+    config.update(checkpoint_every=1, baseline=None,
+                  agents={"sac_vae": {"algo": "sac", "obs": "latent", "hyperparams": FAST}},
+                  runs=[{"towns": [str(TINY_NET)], "agents": ["sac_vae"], "seeds": [0]}])
+    path = tmp_path / "cluster_toy.yml"
     path.write_text(yaml.safe_dump(config))
     return path
 
