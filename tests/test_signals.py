@@ -158,3 +158,39 @@ def test_the_benchmark_runs_every_cell_resumes_and_names_bad_levels(tmp_path, ca
     except SystemExit as exc:
         code = exc.code
     assert code == 2 and "empty" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("turn_light", ["G", "r"])
+def test_a_turn_is_judged_by_its_own_light_not_the_junction_lane_sumo_maps_first(
+        lights_net, turn_light):
+    """SUMO maps an ego entering a junction onto whichever overlapping junction lane fits
+    first; a right turn taken on its own green is no red light even when the straight
+    move beside it is red, and one taken on its own red is."""
+    from urbandrive.drivers import ScriptedDriver
+
+    env = LaneFollowEnv(net=str(lights_net), observation="kinematics",
+                        termination={"terminate_on": ["off_road", "wrong_way", "collision"]})
+    try:
+        stops = env.network.signal_stops
+        index = next(i for i, lane in enumerate(stops.lanes)
+                     if {m.direction for m in env.network.outgoing[lane]} >= {"r", "s"})
+        lane = env.network.lanes[stops.lanes[index]]
+        env.reset(seed=0, options={"spawn": {"lane": lane.id, "s": lane.length - 15.0}})
+        turn = next(m for m in env.network.outgoing[lane.id] if m.direction == "r")
+        tls = turn.tls
+        states = ["r"] * len(env.sim.signal_states(tls))
+        states[turn.tls_index] = turn_light
+        env.sim.set_signal_states(tls, "".join(states))
+        driver = ScriptedDriver(env)
+        driver.reset()
+        driver._planned[lane.id] = turn
+        for _ in range(120):
+            action = driver.act()
+            action[1] = max(action[1], 0.3)  # through, whatever the light
+            env.step(action)
+            if env.lane is not None and env.lane.id == turn.to_lane:
+                break
+        assert env.lane.id == turn.to_lane
+        assert env.red_lights == (turn_light == "r")
+    finally:
+        env.close()

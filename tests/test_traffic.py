@@ -238,3 +238,99 @@ def test_scripted_driver_stops_behind_a_parked_car():
     finally:
         env.close()
     assert abs(env.ego.speed) < 0.3 and 1.0 < gap < 6.0
+
+
+def _yield_scene(network):
+    """A straight move that gives way, with a straight link it gives way to: (the ego's
+    lane, the other's link)."""
+    for lane_id, moves in sorted(network.outgoing.items()):
+        if network.lanes[lane_id].length < 60.0:
+            continue
+        for move in moves:
+            links = network.junction_links[move.junction]
+            for index in move.yields_to:
+                link = links.get(index)
+                if move.direction == "s" and link is not None and link.via_lanes and \
+                        network.lanes[link.from_lane].length > 60.0:
+                    other = next(m for m in network.outgoing[link.from_lane]
+                                 if m.link_index == index)
+                    if other.direction == "s":
+                        return lane_id, link, other
+    raise AssertionError("no junction where a straight move gives way to another")
+
+
+def test_right_of_way_is_sumos():
+    """Each move gives way exactly when SUMO's own link says it has no priority."""
+    import libsumo
+
+    from urbandrive.sim.network import load_network, resolve_net_path
+
+    network = load_network("grid")
+    libsumo.start(["sumo", "-n", str(resolve_net_path("grid")), "--no-step-log"])
+    try:
+        for lane_id, moves in network.outgoing.items():
+            priority = {link[0]: link[1] for link in libsumo.lane.getLinks(lane_id)}
+            for move in moves:
+                assert priority[move.to_lane] == (not move.yields_to), (lane_id, move)
+                assert set(move.yields_to) <= set(move.foes)
+    finally:
+        libsumo.close()
+    assert any(move.yields_to for moves in network.outgoing.values() for move in moves)
+
+
+def test_scripted_driver_gives_way_at_a_junction():
+    """A car on the link the ego's move gives way to crosses first: the ego waits before
+    its stop line (which is not being stuck) and enters only once the car has left."""
+    from urbandrive.drivers import ScriptedDriver
+
+    env = LaneFollowEnv(net="grid", observation="kinematics")
+    try:
+        lane_id, link, other = _yield_scene(env.network)
+        lane = env.network.lanes[lane_id]
+        env.reset(seed=0, options=_spawn(lane_id, lane.length - 22.0))
+        driver = ScriptedDriver(env, np.random.default_rng(0))
+        driver.reset()
+        move = next(m for m in env.network.outgoing[lane_id] if m.direction == "s")
+        driver._planned[lane_id] = move  # the straight move (the path beyond is unused)
+        crossing = env.network.lanes[link.from_lane]
+        onward = env.network.lanes[other.to_lane].edge_id
+        env._sim.add_vehicle_at("crossing", link.from_lane, crossing.sumo_length - 45.0,
+                                10.0, onward=(onward,))
+        seen_inside, left_at, entered_at, waited = False, None, None, 0
+        for step in range(300):
+            _, _, terminated, truncated, info = env.step(driver.act())
+            assert not (terminated or truncated), info["reason"]
+            lanes = dict(zip(env.nearby_ids, env.nearby_lanes, strict=True))
+            inside = "crossing" in lanes and lanes["crossing"][0] in link.via_lanes
+            seen_inside |= inside
+            if seen_inside and not inside and left_at is None:
+                left_at = step
+            waited += abs(env.ego.speed) < 0.28
+            if env.lane is not None and env.lane.internal and entered_at is None:
+                entered_at = step
+                break
+    finally:
+        env.close()
+    assert seen_inside and left_at is not None and entered_at is not None
+    assert entered_at >= left_at and waited > 0
+
+
+def test_waiting_in_a_queue_is_not_stuck_until_the_wait_timeout():
+    from urbandrive.drivers import ScriptedDriver
+
+    env = LaneFollowEnv(net="grid", observation="kinematics",
+                        termination={"wait_timeout": 12.0})
+    try:
+        env.reset(seed=0, options=_spawn(s=10.0))
+        env._sim.add_vehicle_at("parked", STRAIGHT, 60.0, 0.0, hold_speed=True)
+        driver = ScriptedDriver(env, np.random.default_rng(0))
+        driver.reset()
+        steps = 0
+        for steps in range(1, 401):  # noqa: B007 - the count is the result
+            _, _, terminated, _, info = env.step(driver.act())
+            if terminated:
+                break
+    finally:
+        env.close()
+    assert info["reason"] == "stuck"
+    assert 150 < steps < 260, steps  # about 8 s to reach the queue, then 12 s of waiting

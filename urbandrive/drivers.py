@@ -29,6 +29,11 @@ FOLLOW_GAP = 3.0  # [m] bumper gap kept to it when stopped
 FOLLOW_RANGE = 40.0  # [m] vehicles farther along the path are ignored
 STOP_LINE_GAP = 1.0  # [m] the front bumper stops this far before a red stop line
 PATH_HALF_WIDTH = 1.6  # [m] a vehicle this close to the path is on it
+YIELD_RANGE = 30.0  # [m] this far before its stop line the ego looks at the junction
+YIELD_TIME = 4.0  # [s] it waits for a vehicle that would reach a link it gives way to
+#                   sooner than this,
+YIELD_CLOSE = 5.0  # [m] or that moves this close before that link's stop line
+MOVING = 0.5  # [m/s] a vehicle slower than this inside the junction is waiting itself
 
 
 @dataclass
@@ -204,7 +209,7 @@ class ScriptedDriver:
         wheel = math.atan2(2.0 * model.wheelbase * math.sin(alpha), lookahead)
         steer = -wheel / model.max_steer + self._noise
         speed_goal = min(self._speed_target, self._curve_speed(), self._follow_speed(),
-                         self._signal_speed())
+                         self._signal_speed(), self._yield_speed())
         throttle = float(np.clip(1.0 * (speed_goal - ego.speed), -1.0, 1.0))
         return np.array([np.clip(steer, -1.0, 1.0), throttle], dtype=np.float32)
 
@@ -245,6 +250,43 @@ class ScriptedDriver:
                                    gap > env.ego.speed ** 2 / (2.0 * FOLLOW_DECEL)):
             return math.sqrt(2.0 * FOLLOW_DECEL * max(gap, 0.0))
         return math.inf
+
+    def _yield_speed(self) -> float:
+        """Highest speed [m/s] from which the ego still stops before its stop line while
+        the junction ahead is not clear for its planned move (inf when it is): SUMO's
+        right of way says which links the move gives way to, and its foes which links
+        cross it. Not clear: a vehicle moving on a crossing link inside the junction
+        (or waiting there on one the move gives way to), or one about to enter a link
+        the move gives way to. At a light, a protected green ("G") gives way to none."""
+        env = self.env
+        lane = env.lane
+        if not env.nearby_lanes or lane is None or lane.internal:
+            return math.inf
+        move = self._planned.get(lane.id)
+        gap = lane.length - env.lane_s - 0.5 * env.limits.length - STOP_LINE_GAP  # [m]
+        if move is None or not move.foes or gap > YIELD_RANGE:
+            return math.inf
+        if self._junction_clear(move, protected=bool(move.tls) and
+                                env.move_signal(move) == "G"):
+            return math.inf
+        return math.sqrt(2.0 * FOLLOW_DECEL * max(gap, 0.0))
+
+    def _junction_clear(self, move: Connection, protected: bool) -> bool:
+        network, env = self.env.network, self.env
+        links = network.junction_links.get(move.junction, {})
+        gives_way = set() if protected else set(move.yields_to)
+        inside = {via: i for i in move.foes if i in links for via in links[i].via_lanes}
+        approach = {links[i].from_lane for i in gives_way if i in links}
+        for (lane_id, pos), row in zip(env.nearby_lanes, env.nearby.tolist(), strict=True):
+            speed = abs(row[3])  # [m/s]
+            if lane_id in inside:
+                if speed > MOVING or inside[lane_id] in gives_way:
+                    return False
+            elif lane_id in approach and speed > MOVING:
+                remaining = network.lanes[lane_id].sumo_length - pos  # [m] to its stop line
+                if remaining < YIELD_CLOSE or remaining < speed * YIELD_TIME:
+                    return False
+        return True
 
     def _follow_speed(self) -> float:
         """Highest speed [m/s] from which the ego can still stop FOLLOW_GAP behind the

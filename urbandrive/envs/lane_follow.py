@@ -52,6 +52,10 @@ VIEWER_REACH = math.hypot(256, 256) * VIEWER_M_PER_PX  # [m] its corner
 STEP_PARTS = ("sumo", "checks", "observe")  # what time_parts() measures
 STOP_STATES = ("r", "u", "y", "Y")  # SUMO signal states a driver stops for
 RED_WAIT_RANGE = 40.0  # [m] crawling this close before a red stop line is waiting
+QUEUE_GAP = 6.0  # [m] crawling with a vehicle this close ahead (bumper to bumper) is queueing
+QUEUE_HALF_WIDTH = 2.0  # [m] ... and within this of the ego's centre line
+JUNCTION_WAIT_RANGE = 20.0  # [m] crawling this close before a junction that traffic is
+#                             entering or crossing is waiting for it
 ARRIVAL_MARGIN = 3.0  # [m] the ego arrives this close to the end of a dead-end lane
 COVER_PIECE = 10.0  # [m] road is counted as covered in pieces this long, per edge
 
@@ -108,6 +112,7 @@ class LaneFollowEnv(gym.Env):
     heading_error: float  # [rad] ego yaw minus lane heading
     nearby_ids: tuple[str, ...]  # other vehicles within the sense range
     nearby: np.ndarray  # (N, 7) their boxes, columns as sim.sumo.NEARBY_COLUMNS
+    nearby_lanes: tuple[tuple[str, float], ...]  # their SUMO lane and lane position [m]
     red_lights: int  # red lights the ego drove through this episode
 
     @property
@@ -165,6 +170,26 @@ class LaneFollowEnv(gym.Env):
             return False
         states = self._light_states(stops.tls[index])
         return any(states[link] in STOP_STATES for link in stops.links[index])
+
+    def waiting_for_traffic(self) -> bool:
+        """A vehicle is stopped close ahead of the ego (a queue), or the ego is before
+        the end of its lane, within ``JUNCTION_WAIT_RANGE``, and another vehicle is on a
+        lane entering or crossing the junction there: crawling then is waiting, not being
+        stuck (bounded by ``termination.wait_timeout``)."""
+        if not self.nearby_ids:
+            return False
+        ego, half = self.ego, 0.5 * self.limits.length
+        c, s = math.cos(ego.yaw), math.sin(ego.yaw)
+        for x, y, _yaw, _speed, length, _width, _height in self.nearby.tolist():
+            forward = (x - ego.x) * c + (y - ego.y) * s  # [m] centre to centre
+            if 0.0 < forward < QUEUE_GAP + half + 0.5 * length and \
+                    abs((y - ego.y) * c - (x - ego.x) * s) < QUEUE_HALF_WIDTH:
+                return True
+        lane = self.lane
+        if lane is None or lane.internal or lane.length - self.lane_s > JUNCTION_WAIT_RANGE:
+            return False
+        busy = self.network.junction_lanes(lane.id)
+        return any(other != lane.id and other in busy for other, _pos in self.nearby_lanes)
 
     def _light_states(self, tls: str) -> str:
         if self._signal_step != self.steps or self._signal_cache is None:
@@ -321,11 +346,13 @@ class LaneFollowEnv(gym.Env):
         self._signal_step = -1  # the signal states are read again
         self.red_lights = 0
         self._red_light_now = False
-        self.nearby_ids, self.nearby = (), NO_NEARBY
+        self._entry_red: dict[str, bool] | None = None  # to lane -> red, while undecided
+        self.nearby_ids, self.nearby, self.nearby_lanes = (), NO_NEARBY, ()
         self.distance = 0.0  # [m] driven this episode
         self._covered: set[tuple[str, int]] = set()  # (edge, piece) the ego has been on
         self.episode_return = 0.0
         self._stuck_steps = 0  # consecutive steps crawling
+        self._waiting_steps = 0  # consecutive steps crawling while waiting
         self._wrong_way_steps = 0  # consecutive steps against the lane
         self._last_action = (0.0, 0.0)
         self._last_reward = 0.0
@@ -369,6 +396,7 @@ class LaneFollowEnv(gym.Env):
         if not lane.internal:
             self._covered.add((lane.edge_id, int(self.lane_s // COVER_PIECE)))
         self.nearby_ids, self.nearby = reading.nearby_ids, reading.nearby
+        self.nearby_lanes = reading.nearby_lanes
         self._collision_with = self._colliders(reading)
         self._red_light_now = (self._check_red_lights and moved_from is not None
                                and self._entered_on_red(previous_lane, lane))
@@ -385,19 +413,31 @@ class LaneFollowEnv(gym.Env):
         return tuple(dict.fromkeys(reading.colliders + touching))
 
     def _entered_on_red(self, previous: Lane | None, lane: Lane) -> bool:
-        """True when the ego just left a normal lane into its junction on a red signal."""
-        if previous is None or previous.internal or lane is previous:
+        """True on the step it becomes clear that the ego entered a junction from a stop
+        line on red: at once when every move from that stop line was red, else when it
+        leaves the junction onto the lane of a move that was red as it entered. (SUMO maps
+        a turning ego onto whichever of the overlapping junction lanes fits first, so the
+        lane it enters on does not tell the move.)"""
+        if previous is not None and not previous.internal and lane is not previous:
+            self._entry_red = None
+            moves = [m for m in self.network.outgoing.get(previous.id, ()) if m.tls]
+            taken = [m for m in moves if lane.id == m.to_lane or lane.id in m.via_lanes]
+            if moves and (taken or lane.internal):  # not a lane change: a junction entered
+                red = {m.to_lane: self._sim.signal_state(m.tls, m.tls_index) in RED
+                       for m in moves}
+                if all(red.values()):
+                    return True
+                if any(red.values()):
+                    self._entry_red = red  # decided by the lane it leaves the junction on
+                    return self._exit_on_red(lane)
             return False
-        moves = [move for move in self.network.outgoing.get(previous.id, ()) if move.tls]
-        if not moves:
+        return self._exit_on_red(lane)
+
+    def _exit_on_red(self, lane: Lane) -> bool:
+        if self._entry_red is None or lane.internal:
             return False
-        taken = [move for move in moves if lane.id == move.to_lane or lane.id in move.via_lanes]
-        if not taken and not lane.internal:
-            return False  # a lane change, or a snap to an unrelated lane: no junction entered
-        # SUMO may map the ego onto a crossing junction lane: then only "every move from the
-        # stop line is red" is certain
-        return all(self._sim.signal_state(move.tls, move.tls_index) in RED
-                   for move in taken or moves)
+        red, self._entry_red = self._entry_red.get(lane.id, False), None
+        return red
 
     def _infraction(self) -> str | None:
         """The first infraction this step, or None."""
@@ -412,9 +452,12 @@ class LaneFollowEnv(gym.Env):
         if self._wrong_way_steps > self._steps_for(term["wrong_way_grace"]):
             return "wrong_way"
         crawling = abs(self.ego.speed) < term["stuck_speed"]
-        waiting = crawling and self._check_red_lights and self.waiting_at_red()
+        waiting = crawling and ((self._check_red_lights and self.waiting_at_red())
+                                or self.waiting_for_traffic())
         self._stuck_steps = self._stuck_steps + 1 if crawling and not waiting else 0
-        if self._stuck_steps >= self._steps_for(term["stuck_timeout"]):
+        self._waiting_steps = self._waiting_steps + 1 if crawling and waiting else 0
+        if (self._stuck_steps >= self._steps_for(term["stuck_timeout"])
+                or self._waiting_steps >= self._steps_for(term["wait_timeout"])):
             return "stuck"
         return "red_light" if self._red_light_now else None
 

@@ -118,6 +118,18 @@ class Connection:
     direction: str  # SUMO's: s straight, l/r left/right, L/R sharp, t turnaround
     tls: str = ""  # id of the traffic light controlling this move, "" if none
     tls_index: int = -1  # the move's index in that light's state string
+    junction: str = ""  # the junction it crosses
+    link_index: int = -1  # its index among that junction's links (SUMO's request index)
+    yields_to: tuple[int, ...] = ()  # links of the junction it must give way to
+    foes: tuple[int, ...] = ()  # links of the junction whose paths cross or merge with it
+
+
+@dataclass(frozen=True)
+class JunctionLink:
+    """One drivable link of a junction, as the right-of-way rules see it."""
+
+    from_lane: str
+    via_lanes: tuple[str, ...]
 
 
 @dataclass(eq=False)
@@ -137,12 +149,15 @@ class Network:
     edge_lanes: dict[str, list[str]]  # normal drivable edge -> lane ids by index
     opposite_edge: dict[str, str]  # edge -> edge between the same junctions, reversed
     lefthand: bool = False  # the net drives on the left
+    # junction -> {link index: its drivable link}, from the net's right-of-way requests
+    junction_links: dict[str, dict[int, JunctionLink]] = field(default_factory=dict)
     spawn_lanes: list[str] = field(default_factory=list)  # largest strongly connected part
     component_sizes: list[int] = field(default_factory=list)  # lanes per strongly connected
     #                                                           part, largest first
     _lane_ids: list[str] = field(default_factory=list, repr=False)
     _lane_tree: shapely.STRtree | None = field(default=None, repr=False)
     _area_cache: dict[float, PreparedGeometry] = field(default_factory=dict, repr=False)
+    _junction_lanes: dict[str, frozenset[str]] = field(default_factory=dict, repr=False)
 
     @property
     def has_traffic_lights(self) -> bool:
@@ -159,6 +174,17 @@ class Network:
         U-turn): the net ends there, and a vehicle arrives at their end."""
         return frozenset(lane_id for ids in self.edge_lanes.values()
                          if not any(self.outgoing.get(i) for i in ids) for lane_id in ids)
+
+    def junction_lanes(self, lane_id: str) -> frozenset[str]:
+        """The lanes of the junctions at the end of ``lane_id``: every drivable link's
+        incoming lane and junction lanes (empty at the end of the net)."""
+        if lane_id not in self._junction_lanes:
+            junctions = {move.junction for move in self.outgoing.get(lane_id, [])}
+            self._junction_lanes[lane_id] = frozenset(
+                lane for junction in junctions if junction
+                for link in self.junction_links.get(junction, {}).values()
+                for lane in (link.from_lane, *link.via_lanes))
+        return self._junction_lanes[lane_id]
 
     @property
     def spawn_edges(self) -> list[str]:
@@ -340,9 +366,10 @@ def _build_network(net: sumolib.net.Net, path: Path, sha256: str, vclass: str,
             " Use a net with road lanes (e.g. netconvert --keep-edges.by-vclass passenger).")
     edge_lanes = _edge_lanes(lanes)
     xmin, ymin, xmax, ymax = net.getBoundary()
+    outgoing, junction_links = _connections(net, lanes)
     network = Network(
         path=path, sha256=sha256, vclass=vclass, lanes=lanes,
-        outgoing=_connections(net, lanes),
+        outgoing=outgoing, junction_links=junction_links,
         bounds=(float(xmin), float(ymin), float(xmax), float(ymax)),
         drivable_area=_drivable_area(lanes.values(), _junction_shapes(net)),
         junction_shapes=_junction_shapes(net),
@@ -436,8 +463,13 @@ def _pedestrian_lanes(net: sumolib.net.Net, function: str) -> list[Lane]:
     return found
 
 
-def _connections(net: sumolib.net.Net, lanes: dict[str, Lane]) -> dict[str, list[Connection]]:
+def _connections(net: sumolib.net.Net, lanes: dict[str, Lane]
+                 ) -> tuple[dict[str, list[Connection]], dict[str, dict[int, JunctionLink]]]:
+    """Every normal drivable lane's moves, with their right of way, and each junction's
+    drivable links by link index."""
+    rights = _right_of_way(net)
     outgoing: dict[str, list[Connection]] = {}
+    links: dict[str, dict[int, JunctionLink]] = {}
     for lane_id, lane in lanes.items():
         if lane.internal:
             continue
@@ -446,10 +478,50 @@ def _connections(net: sumolib.net.Net, lanes: dict[str, Lane]) -> dict[str, list
             to_id = conn.getToLane().getID()
             via = _via_chain(net, conn.getViaLaneID(), to_id)
             if to_id in lanes and all(v in lanes for v in via):
+                junction, index, yields_to, foes = rights.get(id(conn), ("", -1, (), ()))
                 moves.append(Connection(to_id, via, conn.getDirection(), conn.getTLSID() or "",
-                                        int(conn.getTLLinkIndex())))
+                                        int(conn.getTLLinkIndex()), junction, index,
+                                        yields_to, foes))
+                if junction:
+                    links.setdefault(junction, {})[index] = JunctionLink(lane_id, via)
         outgoing[lane_id] = moves
-    return outgoing
+    return outgoing, links
+
+
+def _right_of_way(net: sumolib.net.Net) -> dict[int, tuple[str, int, tuple[int, ...],
+                                                          tuple[int, ...]]]:
+    """For each connection (by ``id``): its junction, link index, and the link indices
+    it yields to and conflicts with, read from the junction's ``<request>`` rows. A
+    junction's links are its incoming lanes' connections in order, pedestrian ones
+    left out (as SUMO and sumolib number them)."""
+    found = {}
+    for node in net.getNodes():
+        responses, foes = getattr(node, "_prohibits", {}), getattr(node, "_foes", {})
+        if not responses:
+            continue
+        for index, conn in enumerate(_junction_link_order(net, node)):
+            response, foe = responses.get(index, ""), foes.get(index, "")
+            found[id(conn)] = (node.getID(), index, _set_bits(response), _set_bits(foe))
+    return found
+
+
+def _junction_link_order(net: sumolib.net.Net, node: sumolib.net.node.Node) -> list:
+    order = []
+    for lane_id in getattr(node, "_incLanes", []):
+        if not net.hasEdge(lane_id.rsplit("_", 1)[0]):
+            continue  # a crossing or walking area: no connections of its own here
+        for conn in net.getLane(lane_id).getOutgoing():
+            source = conn.getFromLane().getEdge().getFunction()
+            target = conn.getToLane().getEdge().getFunction()
+            if target == "walkingarea" or (source == "walkingarea" and target != "crossing"):
+                continue
+            order.append(conn)
+    return order
+
+
+def _set_bits(bits: str) -> tuple[int, ...]:
+    """Link indices set in a SUMO request bit string (its last character is link 0)."""
+    return tuple(i for i, bit in enumerate(reversed(bits)) if bit == "1")
 
 
 def _via_chain(net: sumolib.net.Net, first: str, to_lane: str) -> tuple[str, ...]:

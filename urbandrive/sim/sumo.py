@@ -25,7 +25,7 @@ EGO_ROUTE = "urbandrive_ego_route"
 TRAFFIC_TYPE = "urbandrive_traffic"
 NEARBY_COLUMNS = ("x", "y", "yaw", "speed", "length", "width", "height")  # EgoReading.nearby
 _NEARBY_VARS = (tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_LENGTH, tc.VAR_WIDTH,
-                tc.VAR_HEIGHT)
+                tc.VAR_HEIGHT, tc.VAR_LANE_ID, tc.VAR_LANEPOSITION)
 NO_NEARBY = np.zeros((0, len(NEARBY_COLUMNS)))
 INVALID = -(2**30) + 1  # values at or below this are SUMO's "no value" markers
 MATCH_RADIUS = 5.0  # [m] moveToXY maps the ego to lanes this close (SUMO's default 100 m
@@ -51,6 +51,8 @@ class EgoReading:
     # (N, 7) rows of NEARBY_COLUMNS: centre x, y [m], yaw [rad], speed [m/s],
     # length, width, height [m]
     nearby: np.ndarray = field(default_factory=lambda: NO_NEARBY)
+    # per nearby vehicle: its SUMO lane and lane position [m] of its front bumper
+    nearby_lanes: tuple[tuple[str, float], ...] = ()
 
 
 class SumoSim:
@@ -172,13 +174,13 @@ class SumoSim:
         lateral = libsumo.vehicle.getLateralLanePosition(EGO_ID) if lane_id else math.nan
         if lateral <= INVALID:
             lane_id, lane_pos, lateral = "", math.nan, math.nan
-        ids, nearby = self._nearby()
+        ids, nearby, lanes = self._nearby()
         return EgoReading(
             state=EgoState(front_x - half * math.cos(yaw), front_y - half * math.sin(yaw),
                            yaw, speed),
             lane_id=lane_id, lane_pos=lane_pos, lateral=lateral,
             colliders=self._ego_colliders() if self.collision_check else (),
-            nearby_ids=ids, nearby=nearby,
+            nearby_ids=ids, nearby=nearby, nearby_lanes=lanes,
         )
 
     def _sense_others(self) -> None:
@@ -189,24 +191,26 @@ class SumoSim:
                                              self.sense_range, _NEARBY_VARS)
             self._others = True
 
-    def _nearby(self) -> tuple[tuple[str, ...], np.ndarray]:
-        """Other vehicles within the sense range, from the ego's context subscription."""
+    def _nearby(self) -> tuple[tuple[str, ...], np.ndarray, tuple[tuple[str, float], ...]]:
+        """Other vehicles within the sense range, from the ego's context subscription:
+        ids, boxes, and (lane, lane position) of each."""
         if not self._others:
-            return (), NO_NEARBY
+            return (), NO_NEARBY, ()
         found = libsumo.vehicle.getContextSubscriptionResults(EGO_ID)
         if len(found) <= 1:
-            return (), NO_NEARBY
-        ids, rows = [], []
+            return (), NO_NEARBY, ()
+        ids, rows, lanes = [], [], []
         for vehicle_id, values in found.items():
             if vehicle_id == EGO_ID:
                 continue
             (front_x, front_y), angle = values[tc.VAR_POSITION], values[tc.VAR_ANGLE]
             yaw, length = sumo_angle_to_yaw(angle), values[tc.VAR_LENGTH]
             ids.append(vehicle_id)
+            lanes.append((values[tc.VAR_LANE_ID], values[tc.VAR_LANEPOSITION]))
             rows.append((front_x - 0.5 * length * math.cos(yaw),
                          front_y - 0.5 * length * math.sin(yaw), yaw, values[tc.VAR_SPEED],
                          length, values[tc.VAR_WIDTH], values[tc.VAR_HEIGHT]))
-        return tuple(ids), np.array(rows, dtype=np.float64)
+        return tuple(ids), np.array(rows, dtype=np.float64), tuple(lanes)
 
     def _ego_colliders(self) -> tuple[str, ...]:
         others = []
@@ -237,13 +241,14 @@ class SumoSim:
         return True
 
     def add_vehicle_at(self, vehicle_id: str, lane_id: str, pos: float, speed: float,
-                       hold_speed: bool = False) -> None:
+                       hold_speed: bool = False, onward: tuple[str, ...] = ()) -> None:
         """Add a vehicle at SUMO lane position ``pos`` [m] of ``lane_id``, driving at
-        ``speed`` [m/s] (and kept at it when ``hold_speed``), for scenarios and tests."""
+        ``speed`` [m/s] (and kept at it when ``hold_speed``), then on along the edges
+        ``onward`` (else it arrives at the lane's end); for scenarios and tests."""
         self._require_running()
         edge_id, _, index = lane_id.rpartition("_")
         self._sense_others()
-        libsumo.route.add(f"{vehicle_id}_route", [edge_id])
+        libsumo.route.add(f"{vehicle_id}_route", [edge_id, *onward])
         libsumo.vehicle.add(vehicle_id, f"{vehicle_id}_route", typeID=TRAFFIC_TYPE,
                             departLane=index, departPos=f"{pos}", departSpeed=f"{speed}")
         if hold_speed:
