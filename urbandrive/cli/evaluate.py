@@ -39,6 +39,7 @@ from urbandrive.cli import (
 from urbandrive.config import load_yaml_config
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import format_summary, summarize
+from urbandrive.netgen import town_label
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -223,9 +224,9 @@ def _matrix(rows: list[dict]) -> str:
     runs = list(dict.fromkeys(r["run"] for r in rows))
     nets = list(dict.fromkeys(r["net"] for r in rows))
     cell = {(r["run"], r["net"]): r["success_rate"] for r in rows}
-    width = max(len(str(n)) for n in nets) + 2
-    lines = ["success rate [%]".ljust(40) + "".join(Path(str(n)).name[:width - 2].rjust(width)
-                                                   for n in nets)]
+    labels = [town_label(n) for n in nets]  # procedural_<seed> for a generated town
+    width = max(len(label) for label in labels) + 2
+    lines = ["success rate [%]".ljust(40) + "".join(label.rjust(width) for label in labels)]
     for run in runs:
         values = "".join((f"{cell[(run, n)] * 100:.0f}" if (run, n) in cell else "-")
                          .rjust(width) for n in nets)
