@@ -221,6 +221,14 @@ def test_pipeline_end_to_end_on_a_tiny_budget(tmp_path, capsys):
     assert (run.path / "eval.json").is_file() and run.state()["episodes"] == 2
     assert train_main(args) == 0  # a second call reuses frames, VAE and the finished run
     assert "reusing frames" in capsys.readouterr().out
+    traffic = tmp_path / "traffic.yml"
+    traffic.write_text("traffic: {mix: [0, 20]}\nreward: {weights: {collision: -50}}\n")
+    assert train_main([*args, "--config", str(traffic)]) == 0  # its own frames, VAE and run
+    assert "reusing" not in capsys.readouterr().out
+    config = RunDir(tmp_path / "r" / "sac_latent_tiny_traffic_s0").load_config()
+    assert config["env"]["traffic"]["mix"] == [0, 20]
+    assert config["env"]["observation"]["latent_extras"] == ["speed", "action"]
+    assert (tmp_path / "d" / "frames_tiny_traffic.npz").is_file()
 
 
 def test_hyperparams_are_the_papers_and_overrides_are_literal():

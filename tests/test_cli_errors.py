@@ -42,7 +42,8 @@ def bad_files(tmp_path_factory, dataset):
               "sweep_param": "agent: {algo: sac, obs: camera}\nspace: {hyperparams.bogus_rate:"
                              " {type: uniform, low: 0.001, high: 0.1}}\n",
               "sweep_env": "agent: {algo: sac, obs: camera}\nspace: {env.ego.bogus_limit:"
-                           " {type: uniform, low: 0.1, high: 1.0}}\n"}
+                           " {type: uniform, low: 0.1, high: 1.0}}\n",
+              "bad_mix": "traffic: {mix: [5, dense]}\n"}
     sweeps["study"] = (f"out: {folder / 'out' / 'runs'}\nresults: {folder / 'out' / 'results'}\n"
                        "agents: {a: {algo: sac, obs: camera}}\n"
                        "runs: [{towns: [grid], agents: [a], seeds: [0]}]\n")
@@ -60,6 +61,8 @@ CASES = [
     ("train", ["pipeline", "--stop-at-success", "1.5"], "--stop-at-success"),
     ("train", ["agent", "--stop-at-success", "0"], "--stop-at-success"),
     ("train", ["pipeline", "--vae-stop-probe-r2", "-1"], "--vae-stop-probe-r2"),
+    ("train", ["pipeline", "--config", "{bad_mix}", "--data-dir", "{out}/d", "--model-dir",
+               "{out}/m", "--run-dir", "{out}/r"], "traffic.mix"),
     ("train", ["vae", "--data", "x.npz", "--out", "v.pt", "--stop-recon-r2", "1"],
      "--stop-recon-r2"),
     ("train", ["vae", "--data", "{truncated}", "--out", "{out}/v.pt"], "truncated.npz"),

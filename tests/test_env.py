@@ -251,7 +251,7 @@ def test_infraction_weight_sets_the_terminal_reward(make_env):
                                                                         "s": 10.0}})
     assert terminated and info["reason"] == "off_road" and reward == -20.0
     assert info["rewards"] == {"progress": 0.0, "live": 0.0, "infraction": 1.0, "red_light": 0.0,
-                               "steer": 0.0}
+                               "steer": 0.0, "collision": 0.0}
 
 
 def test_config_and_keywords_merge_deeply(make_env):

@@ -334,3 +334,46 @@ def test_waiting_in_a_queue_is_not_stuck_until_the_wait_timeout():
         env.close()
     assert info["reason"] == "stuck"
     assert 150 < steps < 260, steps  # about 8 s to reach the queue, then 12 s of waiting
+
+
+def test_a_traffic_mix_draws_a_density_per_episode_and_trims_to_it():
+    env = LaneFollowEnv(net="grid", observation="kinematics",
+                        traffic={"mix": [0.0, 5.0, 15.0]})
+    try:
+        km = env.network.drivable_km
+        env.reset(seed=3)
+        counts = []
+        for _ in range(12):
+            counts.append((env.traffic.count, env._sim.traffic_count()))
+            env.reset()
+        env.reset(seed=3)
+        again = env.traffic.count
+    finally:
+        env.close()
+    assert {c for c, _ in counts} == {0, round(5.0 * km), round(15.0 * km)}
+    # trimmed down, or topped up (less the few removed from the ego's spawn)
+    assert all(want - 5 <= live <= want for want, live in counts), counts
+    assert any(want == 0 and previous > 0 for (want, _), (previous, _)
+               in zip(counts[1:], counts, strict=False))  # a dense episode was trimmed
+    assert again == counts[0][0]  # the same seed draws the same density
+
+
+def test_a_bad_traffic_mix_is_refused():
+    with pytest.raises(ConfigError, match="traffic.mix"):
+        LaneFollowEnv(net="grid", traffic={"mix": [5, "dense"]})
+
+
+def test_the_collision_term_rewards_the_crash_step():
+    env = LaneFollowEnv(net="grid", observation="kinematics",
+                        reward={"weights": {"collision": -50.0}})
+    try:
+        env.reset(seed=0, options=_spawn(s=10.0))
+        env._sim.add_vehicle_at("parked", STRAIGHT, 30.0, 0.0, hold_speed=True)
+        for _ in range(200):
+            _, reward, terminated, _, info = env.step([0.0, 1.0])
+            if terminated:
+                break
+    finally:
+        env.close()
+    assert info["reason"] == "collision" and info["rewards"]["collision"] == 1.0
+    assert reward == -50.0

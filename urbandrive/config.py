@@ -82,6 +82,14 @@ def vehicle_count(where: str, value: Any) -> None:
                           f" 'auto', got {value!r}")
 
 
+def densities(where: str, value: Any) -> None:
+    if not isinstance(value, list | tuple) or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and 0 <= v <= 1000
+            for v in value):
+        raise ConfigError(f"config key '{where}' must be a list of densities in [0, 1000]"
+                          f" vehicles per km, e.g. [0, 5, 15], got {value!r}")
+
+
 LATENT_EXTRAS = ("speed", "speed_fraction", "action")  # what a latent observation can append
 INFRACTIONS = ("off_road", "wrong_way", "collision", "stuck", "red_light", "sim_error")
 # red_light is counted (info["red_lights"], eval metrics) and ends an episode only when
@@ -103,6 +111,8 @@ SCHEMA: dict[str, Any] = {
         #                                         "auto" = density x km
         "density": Setting(5.0, in_range(0.0, 1000.0)),  # [vehicles / km of drivable lane],
         #                                                  used when vehicles is "auto"
+        "mix": Setting([], densities),  # [vehicles / km] a traffic mix: each reset draws
+        #   one of these densities from np_random (e.g. [0, 5, 15]); overrides vehicles
     },
     "ego": {
         "vtype": {  # written into a SUMO vType; the env reads the limits back from SUMO
@@ -172,6 +182,8 @@ SCHEMA: dict[str, Any] = {
             "infraction": Setting(0.0),  # term: 1 on the step an infraction ends the
             #                              episode; the paper's reward is 0 there
             "red_light": Setting(0.0),  # term: 1 on the step the ego enters a junction on red
+            "collision": Setting(0.0),  # term: 1 on the step the ego collides (whether or
+            #                             not the collision ends the episode)
             "steer": Setting(0.0),  # term: the squared steering command applied this step
         },
     },

@@ -32,7 +32,13 @@ from urbandrive.cli import (
     traffic_arg,
     unit_fraction,
 )
-from urbandrive.config import LATENT_EXTRAS, load_yaml_config, overlay, parse_key_values
+from urbandrive.config import (
+    LATENT_EXTRAS,
+    load_yaml_config,
+    make_config,
+    overlay,
+    parse_key_values,
+)
 from urbandrive.drivers import DriverOptions
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import format_summary, summarize
@@ -88,6 +94,9 @@ def pipeline_parser() -> argparse.ArgumentParser:
                         help="override the SAC settings (urbandrive/hyperparams/sac.yml)")
     _backend_option(parser)
     parser.add_argument("--eval-episodes", type=positive_int, default=20)
+    parser.add_argument("--config", help="YAML file of env overrides for every step (frames,"
+                        " training, evaluation), e.g. traffic; its name joins the frames', VAE's"
+                        " and run's names")
     parser.add_argument("--fresh", action="store_true", help="redo every step")
     return parser
 
@@ -455,12 +464,16 @@ def _pipeline(args: argparse.Namespace) -> int:
     """Frames -> VAE -> SAC on the latent -> evaluation, reusing finished steps."""
     start, times = time.perf_counter(), {}
     name = Path(args.net).name.split(".")[0]
+    overrides = load_yaml_config(args.config) if args.config else {}
+    make_config(overrides)  # a bad key or value now, before anything is written
+    if args.config:  # frames, VAE and run of another env are other files
+        name = f"{name}_{Path(args.config).name.split('.')[0]}"
     frames = Path(args.data_dir) / f"frames_{name}.npz"
     vae = Path(args.model_dir) / f"vae_{name}.pt"
     run = RunDir(Path(args.run_dir) / f"sac_latent_{name}_s{args.seed}")
     competence = _competence_settings(args)
     if args.fresh or not frames.is_file():
-        _collect([args.net], args.frames, args.seed, frames)
+        _collect([args.net], args.frames, args.seed, frames, overrides or None)
     else:
         print(f"reusing frames {frames}")
     times["collect"] = _lap(start)
@@ -478,7 +491,7 @@ def _pipeline(args: argparse.Namespace) -> int:
         config = agent_config("sac", "latent", args.net, str(vae), args.seed,
                               args.episodes or args.max_episodes, None, 1,
                               (PIPELINE_SAC if args.backend == "sb3" else []) + args.hyperparams,
-                              PIPELINE_ENV, 10,
+                              overlay(overrides, PIPELINE_ENV, strict=False), 10,
                               backend=args.backend)
         if competence is not None:
             config["competence"] = competence.as_config()

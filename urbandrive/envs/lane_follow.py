@@ -230,6 +230,9 @@ class LaneFollowEnv(gym.Env):
         spawn = self._spawn_state((options or {}).get("spawn"))
         self._clear_episode()
         spawn_edge = self.network.nearest_lane(spawn.x, spawn.y)[0].edge_id
+        if self.config["traffic"]["mix"]:  # this episode's density
+            self.traffic.count = traffic_count(self.config, self.network, self.np_random)
+            self.traffic.trim()
         self.traffic.top_up(self.np_random, avoid_edge=spawn_edge)
         reading = self._sim.move_ego(spawn)
         if self._clear_spawn(reading):
@@ -503,16 +506,17 @@ class LaneFollowEnv(gym.Env):
     def _rewards(self, previous: EgoState, terminated: bool) -> dict[str, float]:
         """Named reward terms; the config's ``reward.weights`` has a weight per name.
         On the step an infraction ends the episode only the ``infraction`` term counts."""
+        collided = float(bool(self._collision_with))
         if terminated:
             return {"progress": 0.0, "live": 0.0, "infraction": 1.0, "red_light": 0.0,
-                    "steer": 0.0}
+                    "steer": 0.0, "collision": collided}
         along = ((self.ego.x - previous.x) * math.cos(self.lane_heading)
                  + (self.ego.y - previous.y) * math.sin(self.lane_heading))
         fast = abs(self.ego.speed) > self.config["reward"]["v_target"]
         crawling = abs(self.ego.speed) < self.config["termination"]["stuck_speed"]
         return {"progress": 0.0 if fast else max(along, 0.0), "live": float(crawling),
                 "infraction": 0.0, "red_light": float(self._red_light_now),
-                "steer": self._last_action[0] ** 2}
+                "steer": self._last_action[0] ** 2, "collision": collided}
 
     def _weighted(self, terms: dict[str, float]) -> float:
         weights = self.config["reward"]["weights"]

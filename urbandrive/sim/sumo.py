@@ -258,6 +258,14 @@ class SumoSim:
         """Take a vehicle out of the simulation (it counts as gone at once)."""
         libsumo.vehicle.remove(vehicle_id)
 
+    def traffic_ids(self) -> list[str]:
+        """Ids of the other vehicles in the simulation, oldest first (the ego left out)."""
+        self._require_running()
+        ids = [v for v in (*libsumo.vehicle.getIDList(), *libsumo.simulation.getPendingVehicles())
+               if v != EGO_ID]
+        return sorted(ids, key=lambda v: int(v.rsplit(".", 1)[1]) if v.startswith(
+            "traffic.") and v.rsplit(".", 1)[1].isdigit() else -1)
+
     def traffic_count(self) -> int:
         """Other vehicles in the simulation, those waiting to be inserted included."""
         self._require_running()

@@ -21,8 +21,14 @@ SPAWN_CLEARANCE = 12.0  # [m] at reset, traffic this close to the ego's centre i
 SPAWN_BRAKING = 4.0  # [m/s^2] and so is traffic that could not stop in time at this rate
 
 
-def traffic_count(config: dict, network: Network) -> int:
-    """The number of background vehicles ``config["traffic"]`` asks for on ``network``."""
+def traffic_count(config: dict, network: Network, rng: np.random.Generator | None = None
+                  ) -> int:
+    """The number of background vehicles ``config["traffic"]`` asks for on ``network``:
+    with a ``mix``, for a density drawn from ``rng`` (the largest without one)."""
+    mix = config["traffic"]["mix"]
+    if mix:
+        density = max(mix) if rng is None else mix[int(rng.integers(len(mix)))]
+        return int(round(density * network.drivable_km))
     vehicles = config["traffic"]["vehicles"]
     if vehicles == "auto":
         return int(round(config["traffic"]["density"] * network.drivable_km))
@@ -51,6 +57,13 @@ class BackgroundTraffic:
             return 0
         missing = self.count - self.sim.traffic_count()  # arrived or removed since last time
         return sum(self._add_one(rng, avoid_edge) for _ in range(missing))
+
+    def trim(self) -> int:
+        """Remove the vehicles over ``count`` (the latest added first); return how many."""
+        extra = self.sim.traffic_ids()[self.count:] if self.count >= 0 else []
+        for vehicle_id in extra:
+            self.sim.remove_vehicle(vehicle_id)
+        return len(extra)
 
     def _add_one(self, rng: np.random.Generator, avoid_edge: str) -> bool:
         if len(self._edges) < 2:
