@@ -51,3 +51,43 @@ def test_driver_is_reproducible(make_env):
         return [env.step(driver.act())[4]["pose"] for _ in range(200)]
 
     assert run(4) == run(4)
+
+
+def _window_turn_limit_ok(path, radius):
+    from urbandrive.drivers import SMOOTH_SPACING, SMOOTH_WINDOW, _window_turns
+
+    return _window_turns(path).max() <= SMOOTH_WINDOW * SMOOTH_SPACING / radius + 1e-6
+
+
+def test_a_bend_tighter_than_the_car_steers_is_smoothed_and_others_are_left_alone():
+    from urbandrive.drivers import steerable
+
+    corner = np.array([[0.0, 0.0], [20.0, 0.0], [20.5, 0.2], [21.0, 1.0], [21.2, 2.0],
+                       [21.2, 20.0]])  # a left turn of 90 degrees within about 2.5 m
+    smooth = steerable(corner, 4.9)
+    assert smooth is not corner and _window_turn_limit_ok(smooth, 4.9)
+    assert np.allclose(smooth[0], corner[0]) and np.allclose(smooth[-1], corner[-1])
+    from shapely.geometry import LineString, Point
+    line = LineString(corner)
+    assert max(line.distance(Point(p)) for p in smooth) < 2.0  # cuts the corner, no more
+    gentle = np.array([[0.0, 0.0], [10.0, 0.0], [20.0, 1.0], [30.0, 3.0]])
+    assert steerable(gentle, 4.9) is gentle
+
+
+@pytest.mark.parametrize("net", bundled_towns())
+def test_no_move_of_a_bundled_town_needs_smoothing(net):
+    """Their junctions were shaped for a car, so their trajectories do not change."""
+    from urbandrive.drivers import TURN_MARGIN, steerable
+    from urbandrive.sim.network import load_network
+
+    network = load_network(net)
+    radius = TURN_MARGIN * 2.7 / np.tan(np.radians(35.0))  # the default car's
+    for lane_id, moves in network.outgoing.items():
+        for move in moves:
+            pieces = [network.lanes[lane_id].shape, *(network.lanes[v].shape
+                                                       for v in move.via_lanes),
+                      network.lanes[move.to_lane].shape]
+            path = np.concatenate(pieces)
+            keep = np.concatenate([[True], np.hypot(*np.diff(path, axis=0).T) > 1e-6])
+            assert steerable(path[keep], radius) is path[keep] or \
+                np.array_equal(steerable(path[keep], radius), path[keep]), (net, move)

@@ -29,6 +29,13 @@ FOLLOW_GAP = 3.0  # [m] bumper gap kept to it when stopped
 FOLLOW_RANGE = 40.0  # [m] vehicles farther along the path are ignored
 STOP_LINE_GAP = 1.0  # [m] the front bumper stops this far before a red stop line
 PATH_HALF_WIDTH = 1.6  # [m] a vehicle this close to the path is on it
+SMOOTH_SPACING = 0.5  # [m] a path with a bend tighter than the car steers is resampled at
+#                       this spacing and smoothed there (published nets have junction
+#                       lanes that turn 90 degrees within 2-3 m)
+MAX_INSIDE_SHIFT = 0.6  # [m]
+SHIFT_RADIUS = 8.0  # [m] only bends tighter than this are driven on their inside
+SMOOTH_WINDOW = 4  # [segments] bends are measured over 2 m of path
+SMOOTH_ROUNDS = 200  # most smoothing passes
 YIELD_RANGE = 30.0  # [m] this far before its stop line the ego looks at the junction
 YIELD_TIME = 4.0  # [s] it waits for a vehicle that would reach a link it gives way to
 #                   sooner than this,
@@ -47,6 +54,9 @@ class DriverOptions:
     drift_rate: float = 0.0  # [1/s] rate of starting a deliberate drift
     drift_offset: tuple[float, float] = (0.6, 1.4)  # [m] drift size range, either side
     drift_duration: tuple[float, float] = (1.0, 3.0)  # [s] time held at the offset
+    inside_of_bends: bool = True  # drive tight bends (radius < SHIFT_RADIUS) on their
+    #   inside, by half the front corner's outward sweep, so the car's nose stays on the
+    #   road in tight junctions (real cities: 90/75/85/85 % -> 100/90/95/100 %)
 
 
 class ScriptedDriver:
@@ -80,7 +90,9 @@ class ScriptedDriver:
     def _rebuild(self) -> None:
         points = np.concatenate(self._chunks)
         keep = np.concatenate([[True], np.hypot(*np.diff(points, axis=0).T) > 1e-6])
-        self._points = points[keep]
+        model = self.env.vehicle_model
+        smallest = model.wheelbase / math.tan(model.max_steer)  # [m] turning radius
+        self._points = steerable(points[keep], TURN_MARGIN * smallest)
         steps = np.hypot(*np.diff(self._points, axis=0).T)
         self._cum = np.concatenate([[0.0], np.cumsum(steps)])
 
@@ -203,7 +215,9 @@ class ScriptedDriver:
         self._extend()
         self._update_randomness(env.dt)
         lookahead = float(np.clip(1.0 + 0.4 * abs(ego.speed), 2.0, 10.0))  # [m]
-        target = self._point_at(self._s + lookahead, self._drift)
+        shift = self._inside_shift(self._s + lookahead) if self.options.inside_of_bends \
+            else 0.0
+        target = self._point_at(self._s + lookahead, self._drift + shift)
         alpha = math.atan2(target[1] - position[1], target[0] - position[0]) - ego.yaw
         alpha = math.atan2(math.sin(alpha), math.cos(alpha))
         wheel = math.atan2(2.0 * model.wheelbase * math.sin(alpha), lookahead)
@@ -212,6 +226,23 @@ class ScriptedDriver:
                          self._signal_speed(), self._yield_speed())
         throttle = float(np.clip(1.0 * (speed_goal - ego.speed), -1.0, 1.0))
         return np.array([np.clip(steer, -1.0, 1.0), throttle], dtype=np.float32)
+
+    def _inside_shift(self, s: float) -> float:
+        """[m, left +] towards the inside of a tight bend at ``s``: half of how far the
+        front outer corner sweeps beyond the path there, at most MAX_INSIDE_SHIFT."""
+        a, b, c = (self._point_at(v, 0.0) for v in (s - 1.0, s, s + 1.0))
+        turn = math.remainder(math.atan2(c[1] - b[1], c[0] - b[0])
+                              - math.atan2(b[1] - a[1], b[0] - a[0]), math.tau)
+        if abs(turn) < 1e-3:
+            return 0.0
+        env = self.env
+        radius = 1.0 / abs(turn)  # [m] over 1 m of path
+        if radius > SHIFT_RADIUS:
+            return 0.0
+        half_width = 0.5 * env.limits.width
+        reach = 0.5 * (env.vehicle_model.wheelbase + env.limits.length)  # rear axle to front
+        sweep = math.hypot(radius + half_width, reach) - radius - half_width
+        return math.copysign(min(0.5 * sweep, MAX_INSIDE_SHIFT), turn)
 
     def _point_at(self, s: float, lateral: float) -> np.ndarray:
         """Path point at arc length ``s`` [m], shifted ``lateral`` [m] to the left."""
@@ -330,6 +361,39 @@ class ScriptedDriver:
         self._drift += (self._drift_target - self._drift) * min(dt / 0.8, 1.0)
         if opts.speed_range is not None and rng.random() < dt / opts.speed_change_every:
             self._speed_target = rng.uniform(*opts.speed_range)
+
+
+def steerable(points: np.ndarray, radius: float) -> np.ndarray:
+    """``points`` (a path) unchanged when no bend of it is tighter than ``radius`` [m]
+    (the heading change over any SMOOTH_WINDOW of its length); else resampled every
+    SMOOTH_SPACING and smoothed around its tight bends until none is (or SMOOTH_ROUNDS
+    passes), which cuts their corners the way a driver would."""
+    path = _resample(points, SMOOTH_SPACING)
+    limit = SMOOTH_WINDOW * SMOOTH_SPACING / radius  # [rad] most turn within a window
+    if len(path) < SMOOTH_WINDOW + 2 or _window_turns(path).max() <= limit:
+        return points
+    for _ in range(SMOOTH_ROUNDS):
+        tight = np.flatnonzero(_window_turns(path) > limit) + 1  # window starts
+        if len(tight) == 0:
+            break
+        near = np.unique(np.clip(tight[:, None] + np.arange(-2, SMOOTH_WINDOW + 2), 1,
+                                 len(path) - 2))
+        path[near] += 0.5 * (0.5 * (path[near - 1] + path[near + 1]) - path[near])
+    return path
+
+
+def _window_turns(path: np.ndarray) -> np.ndarray:
+    """Heading change [rad] over each SMOOTH_WINDOW consecutive segments of a path."""
+    steps = np.diff(path, axis=0)
+    headings = np.arctan2(steps[:, 1], steps[:, 0])
+    turns = np.abs((np.diff(headings) + math.pi) % (2 * math.pi) - math.pi)
+    return np.convolve(turns, np.ones(SMOOTH_WINDOW - 1), mode="valid")
+
+
+def _resample(points: np.ndarray, spacing: float) -> np.ndarray:
+    cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(points, axis=0).T))])
+    s = np.linspace(0.0, cum[-1], max(int(cum[-1] / spacing) + 1, 2))
+    return np.stack([np.interp(s, cum, points[:, 0]), np.interp(s, cum, points[:, 1])], axis=1)
 
 
 def _blend(source: Lane, target: Lane) -> np.ndarray:

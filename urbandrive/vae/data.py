@@ -27,8 +27,12 @@ from urbandrive.drivers import DriverOptions, ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.io import atomic_write
 
+# The collection driver keeps to the centre line through tight bends (inside_of_bends
+# off): its frames, and so the main job's VAE and agent, stay those the timings in
+# docs/bench/pipeline.md measured.
 COLLECT_DRIVER = DriverOptions(target_speed=6.0, speed_range=(2.0, 8.3), steer_noise=0.03,
-                               drift_rate=0.15, drift_offset=(0.5, 1.3))
+                               drift_rate=0.15, drift_offset=(0.5, 1.3),
+                               inside_of_bends=False)
 EPISODE_STEPS = 400  # [steps] short episodes spread the spawns over the town
 LABELS = ("lateral_offset", "heading_error", "speed", "on_junction")
 
