@@ -19,6 +19,7 @@ def test_the_draw_is_deterministic_and_varies_with_the_seed():
     assert all(2.8 <= s.lane_width <= 3.75 for s in specs)
     assert any(s.sidewalks for s in specs) and not all(s.sidewalks for s in specs)
     assert any(s.curved_share > 0.2 for s in specs)
+    assert all(0.0 <= s.roundabout_share <= 0.4 for s in specs)
     assert draw_spec(3, {"layouts": ["spider"]}).layout == "spider"
 
 
@@ -35,9 +36,11 @@ def test_bad_ranges_are_named(ranges, named):
         draw_spec(0, ranges)
 
 
-def _drive(net: str, metres: float = 1000.0) -> tuple[float, list[str]]:
+def _drive(net: str, metres: float = 1000.0,
+           lanes: set[str] | None = None) -> tuple[float, list[str]]:
     """The scripted driver over episodes of this town until it has driven ``metres``;
-    returns the distance and the reasons of episodes that ended early."""
+    returns the distance and the reasons of episodes that ended early (``lanes``
+    collects the lanes it drove on)."""
     from urbandrive.drivers import ScriptedDriver
     from urbandrive.envs.lane_follow import LaneFollowEnv
 
@@ -52,6 +55,8 @@ def _drive(net: str, metres: float = 1000.0) -> tuple[float, list[str]]:
             while not done:
                 _, _, terminated, truncated, info = env.step(driver.act())
                 done = terminated or truncated
+                if lanes is not None:
+                    lanes.add(info["lane_id"])
             distance += info["distance"]
             if terminated:
                 endings.append(info["reason"])
@@ -110,3 +115,18 @@ def test_a_town_with_lights_signals_every_junction_of_three_streets():
     assert network.has_traffic_lights and len(network.signal_stops.lanes) >= 12
     assert not load_network(generate_town(2, {**ranges, "traffic_lights": 0.0})
                             ).has_traffic_lights
+
+
+@pytest.mark.parametrize("lefthand", [0.0, 1.0])
+def test_roundabouts_are_built_checked_and_driven(lefthand, capsys):
+    ranges = {"layouts": ["grid"], "grid_junctions": [3, 3], "block_length": [150, 150],
+              "roundabout_share": [1.0, 1.0], "lefthand": lefthand,
+              "curved_share": [0.0, 0.0]}
+    net = generate_town(3, ranges)
+    assert net.read_text().count("<roundabout ") >= 1
+    assert nets_main(["check", str(net)]) == 0
+    capsys.readouterr()
+    lanes: set[str] = set()
+    distance, endings = _drive(str(net), lanes=lanes)
+    assert distance >= 1000.0 and not endings, (distance, endings)
+    assert any(lane.startswith("rb") for lane in lanes)  # it drove round a ring

@@ -79,7 +79,7 @@ class ScriptedDriver:
         self._path_ends = False  # the planned path reached a lane where the net ends
         self._planned: dict[str, Connection] = {}  # lane -> the move planned at its end
         self._tail_lane = lane
-        self._rebuild()
+        self._rebuild(keep_place=False)
         self._index, self._s = 0, 0.0  # segment index and arc length [m] of the ego
         self._index, self._s = self._project(np.array([env.ego.x, env.ego.y]))
         self._drift, self._drift_target, self._drift_left = 0.0, 0.0, 0.0
@@ -87,7 +87,9 @@ class ScriptedDriver:
         self._speed_target = self.options.target_speed
         self._extend()
 
-    def _rebuild(self) -> None:
+    def _rebuild(self, keep_place: bool = True) -> None:
+        """The path from its chunks (smoothed where needed); ``keep_place``: find the
+        ego's segment on it again (a smoothed path is resampled)."""
         points = np.concatenate(self._chunks)
         keep = np.concatenate([[True], np.hypot(*np.diff(points, axis=0).T) > 1e-6])
         model = self.env.vehicle_model
@@ -95,6 +97,9 @@ class ScriptedDriver:
         self._points = steerable(points[keep], TURN_MARGIN * smallest)
         steps = np.hypot(*np.diff(self._points, axis=0).T)
         self._cum = np.concatenate([[0.0], np.cumsum(steps)])
+        if keep_place:
+            self._index = min(max(int(np.searchsorted(self._cum, self._s, side="right")) - 1,
+                                  0), len(self._cum) - 2)
 
     def _extend(self) -> None:
         """Append random legal moves until the path reaches PLAN_AHEAD past the ego."""

@@ -15,8 +15,9 @@ Generation is deterministic per (seed, ranges, :data:`GENERATOR_VERSION`, SUMO
 version): the draws come from ``numpy.random.default_rng(seed)`` and netgenerate gets
 the seed too. Towns are cached like rasters, in ``<cache_dir>/towns/<key>/``
 (``URBANDRIVE_CACHE_DIR``), the net written atomically and its ``spec.json`` last.
-Not built yet: roundabouts, and a per-town junction radius (the shaping sets it from
-each junction's sharpest corner).
+Roundabouts replace a drawn share of the junctions of three or more long enough streets
+(:func:`make_roundabouts`). Not built: a per-town junction radius (the shaping sets it
+from each junction's sharpest corner).
 """
 
 from __future__ import annotations
@@ -36,8 +37,9 @@ import numpy as np
 
 from urbandrive.config import ConfigError, overlay
 
-GENERATOR_VERSION = 3  # bump when the same seed and ranges give another town (3: lights
-#                         at every junction of 3+ streets when traffic_lights is drawn)
+GENERATOR_VERSION = 4  # bump when the same seed and ranges give another town (3: lights
+#                         at every junction of 3+ streets when traffic_lights is drawn;
+#                         4: roundabouts)
 LAYOUTS = ("grid", "spider", "random")
 GENERATOR_RANGES: dict[str, Any] = {
     "layouts": list(LAYOUTS),  # drawn uniformly from these
@@ -53,11 +55,17 @@ GENERATOR_RANGES: dict[str, Any] = {
     "sidewalks": 0.5,  # probability of sidewalks (and then, with this too, crossings)
     "lefthand": 0.1,  # probability of left-hand traffic
     "traffic_lights": 0.0,  # probability of lights at every junction of 3+ streets
+    "roundabout_share": [0.0, 0.4],  # share of the eligible junctions made roundabouts
 }
 SPEED = 13.89  # [m/s] 50 km/h on every street
 MIN_CURVE_LENGTH = 60.0  # [m] shorter streets stay straight
 STRAIGHT_END = 0.25  # share of a curved street kept straight at each end
 MIN_CURVE_RADIUS = 20.0  # [m] a bump is made no tighter than this
+ROUNDABOUT_RADIUS = (12.0, 25.0)  # [m] of the ring's centre line, at least and at most:
+ROUNDABOUT_GAP = 12.0  # [m] of ring left between two streets' roadsides
+ROUNDABOUT_CLEARANCE = 30.0  # [m] a street into a roundabout keeps at least this length
+ROUNDABOUT_SPEED = 8.33  # [m/s] 30 km/h on the ring
+RING_POINTS_PER_RAD = 8  # shape points of a ring edge
 
 
 @dataclass(frozen=True)
@@ -77,6 +85,7 @@ class TownSpec:
     crossings: bool
     lefthand: bool
     traffic_lights: bool
+    roundabout_share: float = 0.0
 
 
 def check_ranges(ranges: dict[str, Any] | None) -> dict[str, Any]:
@@ -90,7 +99,7 @@ def check_ranges(ranges: dict[str, Any] | None) -> dict[str, Any]:
     bounds = {"lanes": (1, 4), "lane_width": (2.5, 4.5), "block_length": (30.0, 500.0),
               "grid_junctions": (2, 12), "spider_arms": (3, 12), "spider_circles": (1, 8),
               "random_iterations": (10, 500), "curved_share": (0.0, 1.0),
-              "curve_offset": (0.0, 0.25)}
+              "curve_offset": (0.0, 0.25), "roundabout_share": (0.0, 1.0)}
     for key, (low, high) in bounds.items():
         value = merged[key]
         if (not isinstance(value, list) or len(value) != 2 or isinstance(value[0], bool)
@@ -129,8 +138,9 @@ def draw_spec(seed: int, ranges: dict[str, Any] | None = None) -> TownSpec:
     crossings = sidewalks and bool(rng.random() < r["sidewalks"])
     lefthand = bool(rng.random() < r["lefthand"])
     lights = bool(rng.random() < r["traffic_lights"])
+    roundabouts = uniform("roundabout_share")  # drawn last: the draws before stay as they were
     return TownSpec(seed, layout, lanes, lane_width, block, size, arms, curved, offset,
-                    sidewalks, crossings, lefthand, lights)
+                    sidewalks, crossings, lefthand, lights, roundabouts)
 
 
 def town_key(spec: TownSpec) -> str:
@@ -194,6 +204,7 @@ def build_in(spec: TownSpec, work: Path) -> Path:
     drop = frozenset(dead_end_edges(work / "raw.net.xml")) if spec.layout == "random" \
         else frozenset()
     bend_streets(work / "raw.edg.xml", work / "raw.nod.xml", spec, drop)
+    make_roundabouts(work / "raw.nod.xml", work / "raw.edg.xml", spec, drop)
     if spec.traffic_lights:
         signal_junctions(work / "raw.nod.xml", work / "raw.edg.xml", drop)
     build_town(netconvert_command(spec), work, (work / "raw.nod.xml", work / "raw.edg.xml"),
@@ -254,6 +265,101 @@ def signal_junctions(nod: Path, edg: Path, skip: frozenset[str]) -> int:
             count += 1
     tree.write(nod, encoding="UTF-8", xml_declaration=True)
     return count
+
+
+def make_roundabouts(nod: Path, edg: Path, spec: TownSpec, skip: frozenset[str]) -> int:
+    """Turn ``spec.roundabout_share`` of the eligible junctions into one-lane roundabouts:
+    the junction's node becomes a ring (:func:`_ring_radius`), one node where each street
+    meets it, joined by arc edges (anticlockwise, clockwise in a left-hand town) and
+    declared as a ``<roundabout>`` for netconvert. Eligible: three or more streets, each
+    long enough to keep ROUNDABOUT_CLEARANCE, and no street shared with another
+    roundabout. Returns the number built."""
+    if spec.roundabout_share <= 0.0:
+        return 0
+    rng = np.random.default_rng([spec.seed, 2])
+    nod_tree, edg_tree = ET.parse(nod), ET.parse(edg)
+    nodes = {n.get("id"): n for n in nod_tree.getroot().iter("node")}
+    pos = {k: (float(n.get("x")), float(n.get("y"))) for k, n in nodes.items()}
+    edges = [e for e in edg_tree.getroot().iter("edge") if e.get("id") not in skip]
+    streets: dict[str, set[str]] = {}
+    for edge in edges:
+        a, b = edge.get("from"), edge.get("to")
+        streets.setdefault(a, set()).add(b)
+        streets.setdefault(b, set()).add(a)
+    chosen: dict[str, float] = {}  # node -> ring radius [m]
+    for node in sorted(streets):
+        others = streets[node]
+        radius = _ring_radius(pos[node], [pos[o] for o in others], spec)
+        long_enough = all(math.dist(pos[node], pos[o]) >= 2 * radius + ROUNDABOUT_CLEARANCE
+                          for o in others)
+        if (rng.random() < spec.roundabout_share and len(others) >= 3 and long_enough
+                and radius <= ROUNDABOUT_RADIUS[1] and not others & set(chosen)):
+            chosen[node] = radius
+    for number, node in enumerate(sorted(chosen)):
+        _ring(node, number, chosen[node], pos, nodes, edges, nod_tree.getroot(),
+              edg_tree.getroot(), spec)
+    nod_tree.write(nod, encoding="UTF-8", xml_declaration=True)
+    edg_tree.write(edg, encoding="UTF-8", xml_declaration=True)
+    return len(chosen)
+
+
+def _ring_radius(centre: tuple[float, float], others: list[tuple[float, float]],
+                 spec: TownSpec) -> float:
+    """[m] a ring that leaves ROUNDABOUT_GAP between the roadsides of its two closest
+    streets (inf when it would exceed the largest radius)."""
+    angles = sorted(math.atan2(o[1] - centre[1], o[0] - centre[0]) for o in others)
+    gaps = [(b - a) % math.tau for a, b in zip(angles, angles[1:] + angles[:1], strict=True)]
+    width = 2 * spec.lanes * spec.lane_width  # [m] both directions of a street
+    radius = max((width + ROUNDABOUT_GAP) / max(min(gaps), 1e-6), ROUNDABOUT_RADIUS[0])
+    return radius if radius <= ROUNDABOUT_RADIUS[1] else math.inf
+
+
+def _ring(node: str, number: int, radius: float, pos: dict, nodes: dict, edges: list,
+          nod_root: ET.Element, edg_root: ET.Element, spec: TownSpec) -> None:
+    """Replace ``node`` by a ring: move each street's end to where it meets the ring."""
+    centre, ring_nodes = pos[node], {}
+    for edge in edges:
+        for end, other in (("from", "to"), ("to", "from")):
+            if edge.get(end) != node:
+                continue
+            shape = [tuple(map(float, p.split(","))) for p in edge.get("shape", "").split()]
+            toward = (shape[1] if end == "from" else shape[-2]) if shape else \
+                pos[edge.get(other)]
+            angle = math.atan2(toward[1] - centre[1], toward[0] - centre[0])
+            key = round(angle, 3)
+            if key not in ring_nodes:
+                ring_id = f"rb{number}_{len(ring_nodes)}"
+                point = (centre[0] + radius * math.cos(angle),
+                         centre[1] + radius * math.sin(angle))
+                ring_nodes[key] = (ring_id, angle, point)
+                ET.SubElement(nod_root, "node", id=ring_id, x=f"{point[0]:.2f}",
+                              y=f"{point[1]:.2f}", type="priority")
+            ring_id, _angle, point = ring_nodes[key]
+            edge.set(end, ring_id)
+            if shape:
+                kept = [p for p in shape if math.dist(p, centre) > radius + 1.0]
+                ends = [point, *kept] if end == "from" else [*kept, point]
+                edge.set("shape", " ".join(f"{x:.2f},{y:.2f}" for x, y in ends))
+    nod_root.remove(nodes[node])
+    around = sorted(ring_nodes.values(), key=lambda r: r[1])
+    if spec.lefthand:
+        around = around[::-1]
+    ring_edges = []
+    for i, (ring_id, angle, _point) in enumerate(around):
+        next_id, next_angle, _ = around[(i + 1) % len(around)]
+        sweep = (next_angle - angle) % math.tau if not spec.lefthand else \
+            -((angle - next_angle) % math.tau)
+        steps = max(int(abs(sweep) * RING_POINTS_PER_RAD), 2)
+        arc = [(centre[0] + radius * math.cos(angle + sweep * k / steps),
+                centre[1] + radius * math.sin(angle + sweep * k / steps))
+               for k in range(steps + 1)]
+        edge_id = f"{ring_id}_{next_id}"
+        ET.SubElement(edg_root, "edge", id=edge_id, attrib={"from": ring_id, "to": next_id},
+                      numLanes="1", speed=f"{ROUNDABOUT_SPEED}", priority="3",
+                      shape=" ".join(f"{x:.2f},{y:.2f}" for x, y in arc))
+        ring_edges.append(edge_id)
+    ET.SubElement(edg_root, "roundabout", nodes=" ".join(r[0] for r in around),
+                  edges=" ".join(ring_edges))
 
 
 def bend_streets(edg: Path, nod: Path, spec: TownSpec, skip: frozenset[str]) -> int:

@@ -13,9 +13,12 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
+import numpy as np
+
 from urbandrive.cli import Parser, any_int, positive_float, run_cli
 from urbandrive.io import atomic_write_text
 
+RING_PREFIX = "rb"  # the generator's roundabout edges (urbandrive.netgen._ring)
 EPISODE_LIMIT = 20  # episodes per town at most, to reach the distance
 
 
@@ -27,6 +30,7 @@ def drive(net: str, metres: float) -> dict:
     env = LaneFollowEnv(net=net, observation="kinematics")
     driver = ScriptedDriver(env)
     distance, endings, episodes = 0.0, [], 0
+    ring_lanes: set[str] = set()  # lanes of generated roundabouts driven on
     try:
         while distance < metres and episodes < EPISODE_LIMIT:
             env.reset(seed=episodes)
@@ -35,13 +39,16 @@ def drive(net: str, metres: float) -> dict:
             while not done:
                 _, _, terminated, truncated, info = env.step(driver.act())
                 done = terminated or truncated
+                if info["lane_id"].startswith(RING_PREFIX):
+                    ring_lanes.add(info["lane_id"])
             distance += info["distance"]
             episodes += 1
             if terminated:
                 endings.append(info["reason"])
     finally:
         env.close()
-    return {"distance_m": round(distance, 1), "episodes": episodes, "endings": endings}
+    return {"distance_m": round(distance, 1), "episodes": episodes, "endings": endings,
+            "ring_lanes_driven": len(ring_lanes)}
 
 
 def check_seed(seed: int, metres: float) -> dict:
@@ -54,7 +61,9 @@ def check_seed(seed: int, metres: float) -> dict:
     built = time.perf_counter() - start
     report = net_report(load_network(net))
     row = {"seed": seed, **asdict(draw_spec(seed)), "build_s": round(built, 2),
-           "drivable_km": report.get("drivable_km"), "warnings": report.get("warnings", [])}
+           "drivable_km": report.get("drivable_km"),
+           "roundabouts": net.read_text().count("<roundabout "),
+           "warnings": report.get("warnings", [])}
     row.update(drive(str(net), metres))
     row["ok"] = row["distance_m"] >= metres and not row["endings"]
     return row
@@ -72,10 +81,15 @@ def main(argv: list[str] | None = None) -> int:
         row = check_seed(seed, args.metres)
         rows.append(row)
         print(f"seed {seed:3d} {row['layout']:7s} lanes {row['lanes']} built"
-              f" {row['build_s']:5.1f} s  drove {row['distance_m']:6.0f} m"
+              f" {row['build_s']:5.1f} s  roundabouts {row['roundabouts']}"
+              f"  drove {row['distance_m']:6.0f} m"
               f" {'ok' if row['ok'] else 'ENDED ' + ','.join(row['endings'])}", flush=True)
     summary = {"towns": len(rows), "ok": sum(r["ok"] for r in rows),
-               "metres": args.metres, "rows": rows}
+               "metres": args.metres,
+               "build_s_median": float(np.median([r["build_s"] for r in rows])),
+               "with_roundabouts": sum(r["roundabouts"] > 0 for r in rows),
+               "driven_round_a_ring": sum(r["ring_lanes_driven"] > 0 for r in rows),
+               "rows": rows}
     print(f"{summary['ok']} of {summary['towns']} towns driven {args.metres:.0f} m without"
           " an infraction")
     if args.out:
