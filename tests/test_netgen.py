@@ -130,3 +130,16 @@ def test_roundabouts_are_built_checked_and_driven(lefthand, capsys):
     distance, endings = _drive(str(net), lanes=lanes)
     assert distance >= 1000.0 and not endings, (distance, endings)
     assert any(lane.startswith("rb") for lane in lanes)  # it drove round a ring
+
+
+def test_a_roundabout_gives_way_rather_than_signals():
+    from urbandrive.sim.network import load_network
+
+    ranges = {"layouts": ["grid"], "grid_junctions": [3, 3], "block_length": [150, 150],
+              "roundabout_share": [1.0, 1.0], "traffic_lights": 1.0,
+              "curved_share": [0.0, 0.0]}
+    net = generate_town(3, ranges)
+    network = load_network(net)
+    assert net.read_text().count("<roundabout ") >= 1
+    assert network.has_traffic_lights  # the junctions that are not rings
+    assert not any(tls.startswith("rb") for tls in network.signal_stops.tls)

@@ -66,6 +66,7 @@ ROUNDABOUT_GAP = 12.0  # [m] of ring left between two streets' roadsides
 ROUNDABOUT_CLEARANCE = 30.0  # [m] a street into a roundabout keeps at least this length
 ROUNDABOUT_SPEED = 8.33  # [m/s] 30 km/h on the ring
 RING_POINTS_PER_RAD = 8  # shape points of a ring edge
+RING_PREFIX = "rb"  # of a roundabout's node and edge ids
 
 
 @dataclass(frozen=True)
@@ -249,7 +250,7 @@ def netconvert_command(spec: TownSpec) -> list[str]:
 
 def signal_junctions(nod: Path, edg: Path, skip: frozenset[str]) -> int:
     """Make every junction of three or more streets a traffic light (netconvert builds its
-    program); returns their number."""
+    program), but a roundabout's, where traffic entering gives way; returns their number."""
     neighbours: dict[str, set[str]] = {}
     for edge in ET.parse(edg).getroot().iter("edge"):
         if edge.get("id") in skip:
@@ -260,7 +261,8 @@ def signal_junctions(nod: Path, edg: Path, skip: frozenset[str]) -> int:
     tree = ET.parse(nod)
     count = 0
     for node in tree.getroot().iter("node"):
-        if len(neighbours.get(node.get("id"), ())) >= 3:
+        node_id = node.get("id")
+        if len(neighbours.get(node_id, ())) >= 3 and not node_id.startswith(RING_PREFIX):
             node.set("type", "traffic_light")
             count += 1
     tree.write(nod, encoding="UTF-8", xml_declaration=True)
@@ -328,7 +330,7 @@ def _ring(node: str, number: int, radius: float, pos: dict, nodes: dict, edges: 
             angle = math.atan2(toward[1] - centre[1], toward[0] - centre[0])
             key = round(angle, 3)
             if key not in ring_nodes:
-                ring_id = f"rb{number}_{len(ring_nodes)}"
+                ring_id = f"{RING_PREFIX}{number}_{len(ring_nodes)}"
                 point = (centre[0] + radius * math.cos(angle),
                          centre[1] + radius * math.sin(angle))
                 ring_nodes[key] = (ring_id, angle, point)

@@ -57,6 +57,7 @@ QUEUE_HALF_WIDTH = 2.0  # [m] ... and within this of the ego's centre line
 JUNCTION_WAIT_RANGE = 20.0  # [m] crawling this close before a junction that traffic is
 #                             entering or crossing is waiting for it
 ARRIVAL_MARGIN = 3.0  # [m] the ego arrives this close to the end of a dead-end lane
+SIGNAL_MARGIN = 20.0  # [m] signals_near's candidates are remade when the ego moves this far
 COVER_PIECE = 10.0  # [m] road is counted as covered in pieces this long, per edge
 
 
@@ -100,6 +101,8 @@ class LaneFollowEnv(gym.Env):
         self._needs_start = True
         self._viewer: tuple[FrontCamera, BirdseyeView] | None = None
         self._signal_cache: dict[str, str] | None = None  # light -> state, this step
+        self._lane_codes: dict[tuple[int, str], int] = {}  # (stop, light's state) -> SIGNAL_*
+        self._candidates: dict[float, tuple[float, float, list]] = {}  # signals_near's reach
         self._max_steer_change = self.config["ego"]["max_steer_change"]  # [per step]
         self._clear_episode()
 
@@ -144,13 +147,39 @@ class LaneFollowEnv(gym.Env):
         stops = self.network.signal_stops
         if not stops.lanes:
             return NO_SIGNALS
-        dx, dy = stops.poles[:, 0] - self.ego.x, stops.poles[:, 1] - self.ego.y
-        along = dx * math.cos(self.ego.yaw) + dy * math.sin(self.ego.yaw)
-        near = np.flatnonzero((dx * dx + dy * dy < reach * reach) & (along > -behind))
-        if not len(near):
+        ego = self.ego
+        cos, sin, reach2 = math.cos(ego.yaw), math.sin(ego.yaw), reach * reach
+        near = []
+        for index, x, y in self._signal_candidates(reach):
+            dx, dy = x - ego.x, y - ego.y
+            if dx * dx + dy * dy < reach2 and dx * cos + dy * sin > -behind:
+                near.append(index)
+        if not near:
             return NO_SIGNALS
-        states = np.array([self._lane_signal(i) for i in near], np.int8)
-        return Signals(stops.poles[near], stops.lines[near], states)
+        codes, light = self._lane_codes, self._light_states
+        states = []
+        for index in near:
+            key = (index, light(stops.tls[index]))
+            code = codes.get(key)
+            if code is None:
+                code = codes[key] = self._lane_signal(index, key[1])
+            states.append(code)
+        return Signals(stops.poles[near], stops.lines[near], np.array(states, np.int8))
+
+    def _signal_candidates(self, reach: float) -> list[tuple[int, float, float]]:
+        """(stop index, post x, y [m]) of the stop lines within ``reach`` + SIGNAL_MARGIN
+        of where the ego was when this list was made: every one within ``reach`` of the
+        ego while it stays within SIGNAL_MARGIN of there. Remade when it leaves."""
+        ego = self.ego
+        made = self._candidates.get(reach)
+        if made is not None and math.hypot(ego.x - made[0], ego.y - made[1]) < SIGNAL_MARGIN:
+            return made[2]
+        poles = self.network.signal_stops.poles
+        dx, dy = poles[:, 0] - ego.x, poles[:, 1] - ego.y
+        inside = np.flatnonzero(np.hypot(dx, dy) < reach + SIGNAL_MARGIN)
+        rows = [(int(i), float(poles[i, 0]), float(poles[i, 1])) for i in inside]
+        self._candidates[reach] = (ego.x, ego.y, rows)
+        return rows
 
     def move_signal(self, move: Connection) -> str:
         """SUMO's signal for ``move`` this step ('r' red, 'y' yellow, 'g'/'G' green, ...;
@@ -198,10 +227,9 @@ class LaneFollowEnv(gym.Env):
             self._signal_cache[tls] = self._sim.signal_states(tls)
         return self._signal_cache[tls]
 
-    def _lane_signal(self, index: int) -> int:
-        stops = self.network.signal_stops
-        states = self._light_states(stops.tls[index])
-        chars = {states[link] for link in stops.links[index]}
+    def _lane_signal(self, index: int, states: str) -> int:
+        """SIGNAL_* of stop line ``index`` when its light shows ``states``."""
+        chars = {states[link] for link in self.network.signal_stops.links[index]}
         if chars & {"g", "G"}:
             return SIGNAL_GREEN
         if chars & {"y", "Y"}:

@@ -230,12 +230,14 @@ class FrontCamera:
                     cv2.resize(samples, (spec.width, rows.stop - rows.start), out,
                                interpolation=cv2.INTER_AREA)
             self._apply_haze(frame)
-        if signals is not None and len(signals):
+        draw_lights = signals is not None and len(signals)
+        draw_vehicles = vehicles is not None and len(vehicles[0])
+        if draw_lights or draw_vehicles:
             matrix, lens = self.world_to_camera(x, y, yaw)
-            draw_signals(frame, self._painter, matrix, lens, signals)
-        if vehicles is not None and len(vehicles[0]):
-            matrix, lens = self.world_to_camera(x, y, yaw)
-            self._painter.draw(frame, matrix, lens, *vehicles)
+            if draw_lights:
+                draw_signals(frame, self._painter, matrix, lens, signals)
+            if draw_vehicles:
+                self._painter.draw(frame, matrix, lens, *vehicles)
         return frame
 
     def _apply_haze(self, frame: np.ndarray) -> None:

@@ -10,7 +10,9 @@ the state's colour. States come from the env each step (``LaneFollowEnv.signals_
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from operator import itemgetter
 
 import cv2
 import numpy as np
@@ -22,7 +24,6 @@ SIGNAL_RED, SIGNAL_YELLOW, SIGNAL_GREEN, SIGNAL_OFF = 0, 1, 2, 3
 LAMP = {SIGNAL_RED: (235, 30, 25), SIGNAL_YELLOW: (245, 190, 20),
         SIGNAL_GREEN: (40, 220, 70), SIGNAL_OFF: (45, 45, 45)}  # RGB
 POST = (70, 70, 74)  # RGB
-LAMP_TABLE = np.array([LAMP[code] for code in range(4)], np.float64)  # by SIGNAL_* code
 POST_SIZE = (0.15, 0.15, 2.6)  # [m] depth, width, height
 HEAD_SIZE = (0.3, 0.4, 0.9)  # [m] depth, width, height of the lamp head
 HEAD_BASE = 2.4  # [m] above the ground, the lowest head
@@ -52,52 +53,62 @@ def draw_signals(frame: np.ndarray, painter: VehiclePainter, world_to_camera: np
     """Posts and lamp heads into a camera ``frame`` (in place), as flat uprights facing the
     lens (at a roadside post's size the box's sides are a pixel or two), farthest first.
     A head is drawn lit only from the side its lane comes from, dark from behind; an
-    upright under half a pixel high is left out."""
-    forward = np.array([-world_to_camera[0, 1], world_to_camera[0, 0]])
-    poles = signals.poles
-    dx, dy = poles[:, 0] - lens[0], poles[:, 1] - lens[1]
-    ahead = dx * forward[0] + dy * forward[1]
-    side = np.abs(dx * forward[1] - dy * forward[0])
-    distance = np.hypot(dx, dy)
-    shown = ((ahead > NEAR) & (side < ahead * painter.half_fov_tan + 1.0)
-             & (distance < painter.fade_start + painter.fade_span))
-    if not shown.any():
+    upright under half a pixel high is left out. The few signals near the ego are
+    projected one by one in plain floats: numpy's per-call cost exceeds their arithmetic."""
+    uprights = _uprights(signals, painter, (-float(world_to_camera[0, 1]),
+                                            float(world_to_camera[0, 0])),
+                         (float(lens[0]), float(lens[1])))
+    if not uprights:
         return
-    poles, ahead, distance = poles[shown], ahead[shown], distance[shown]
-    states = signals.states[shown].astype(int)
-    facing = np.cos(poles[:, 2]) * dx[shown] + np.sin(poles[:, 2]) * dy[shown] > 0
-    level, heads = poles[:, 3], poles[:, 4]
-    focal = painter.k[0, 0]
-    post_height = HEAD_BASE + (heads - 1) * HEAD_STEP
-    posts = (level == 0) & (focal * post_height / ahead >= 1.0)
-    lamps = focal * HEAD_SIZE[2] / ahead >= 0.5
-    colours = np.where(facing[:, None], LAMP_TABLE[states], POST)
-    centres = np.concatenate([
-        np.column_stack([poles[posts, :2], post_height[posts] / 2]),
-        np.column_stack([poles[lamps, :2], HEAD_BASE + level[lamps] * HEAD_STEP
-                         + HEAD_SIZE[2] / 2])])
-    half = np.concatenate([
-        np.column_stack([np.full(posts.sum(), POST_SIZE[1] / 2), post_height[posts] / 2]),
-        np.tile((HEAD_SIZE[1] / 2, HEAD_SIZE[2] / 2), (lamps.sum(), 1))])
-    paint = np.concatenate([np.tile(POST, (posts.sum(), 1)), colours[lamps]])
-    dist = np.concatenate([distance[posts] + 0.01, distance[lamps]])  # posts behind heads
-    if not len(dist):
-        return
-    right = np.array([forward[1], -forward[0], 0.0])
-    up = np.array([0.0, 0.0, 1.0])
-    w, h = half[:, :1] * right, half[:, 1:] * up
-    corners = np.stack([centres - w - h, centres + w - h, centres + w + h, centres - w + h],
-                       axis=1)  # (P, 4, 3) world [m]
-    camera = corners @ world_to_camera[:, :3].T + world_to_camera[:, 3]
-    pixels = camera @ painter.k.T
-    uv = np.round(pixels[..., :2] / np.maximum(pixels[..., 2:3], 1e-6) * (1 << SHIFT))
-    fade = np.clip((dist - painter.fade_start) / painter.fade_span, 0.0, 1.0)[:, None]
-    shades = (1 - fade) * paint + fade * painter.haze
-    valid = (camera[..., 2] >= NEAR).all(axis=1)
-    for n in np.argsort(-dist, kind="stable"):
-        if valid[n]:
-            cv2.fillConvexPoly(frame, uv[n].astype(np.int32), shades[n].tolist(),
-                               cv2.LINE_AA, SHIFT)
+    projection = painter.k @ world_to_camera  # (3, 4) world [m] -> homogeneous pixels
+    forward = (-world_to_camera[0, 1], world_to_camera[0, 0])  # the lens' heading
+    r0, r1, r2 = (projection[:, 0] * forward[1] - projection[:, 1] * forward[0]).tolist()
+    (a0, b0, c0, d0), (a1, b1, c1, d1), (a2, b2, c2, d2) = projection.tolist()
+    scale = float(1 << SHIFT)
+    haze, fade_start, fade_span = painter.haze.tolist(), painter.fade_start, painter.fade_span
+    for dist, (x, y, z), half_w, half_h, paint in sorted(uprights, key=itemgetter(0),
+                                                          reverse=True):  # farthest first
+        u0, v0, w0 = a0 * x + b0 * y + d0, a1 * x + b1 * y + d1, a2 * x + b2 * y + d2
+        low, high = z - half_h, z + half_h  # [m] the upright's bottom and top
+        w_low, w_high = w0 + low * c2, w0 + high * c2  # its width adds r2 ~ 0 (level)
+        if min(w_low, w_high) - abs(half_w * r2) < NEAR:
+            continue
+        corners = [(round((u0 + sw * r0 + h * c0) / w * scale),
+                    round((v0 + sw * r1 + h * c1) / w * scale))
+                   for sw, h, w in ((-half_w, low, w_low - half_w * r2),
+                                    (half_w, low, w_low + half_w * r2),
+                                    (half_w, high, w_high + half_w * r2),
+                                    (-half_w, high, w_high - half_w * r2))]
+        fade = min(max((dist - fade_start) / fade_span, 0.0), 1.0)
+        shade = [(1 - fade) * lit + fade * far for lit, far in zip(paint, haze, strict=True)]
+        cv2.fillConvexPoly(frame, np.array(corners, np.int32), shade, cv2.LINE_AA, SHIFT)
+
+
+def _uprights(signals: Signals, painter: VehiclePainter, forward: tuple[float, float],
+              lens: tuple[float, float]) -> list:
+    """(distance [m], centre (x, y, z) [m], half width and half height [m], RGB) of each
+    post and lamp head in view; posts first, each a centimetre behind its heads."""
+    focal, half_fov_tan = float(painter.k[0, 0]), painter.half_fov_tan
+    reach = painter.fade_start + painter.fade_span
+    posts, lamps = [], []
+    for (x, y, yaw, level, heads), state in zip(signals.poles.tolist(),
+                                                signals.states.tolist(), strict=True):
+        dx, dy = x - lens[0], y - lens[1]
+        along = dx * forward[0] + dy * forward[1]
+        dist = math.hypot(dx, dy)
+        if (along <= NEAR or abs(dx * forward[1] - dy * forward[0])
+                >= along * half_fov_tan + 1.0 or dist >= reach):
+            continue
+        post_height = HEAD_BASE + (heads - 1) * HEAD_STEP
+        if level == 0 and focal * post_height / along >= 1.0:
+            posts.append((dist + 0.01, (x, y, post_height / 2), POST_SIZE[1] / 2,
+                          post_height / 2, POST))
+        if focal * HEAD_SIZE[2] / along >= 0.5:
+            facing = math.cos(yaw) * dx + math.sin(yaw) * dy > 0
+            lamps.append((dist, (x, y, HEAD_BASE + level * HEAD_STEP + HEAD_SIZE[2] / 2),
+                          HEAD_SIZE[1] / 2, HEAD_SIZE[2] / 2,
+                          LAMP[state] if facing else POST))
+    return posts + lamps
 
 
 def draw_stop_lines(view: np.ndarray, world_to_view: np.ndarray, signals: Signals,

@@ -17,8 +17,8 @@ import numpy as np
 
 from urbandrive.cli import Parser, any_int, positive_float, run_cli
 from urbandrive.io import atomic_write_text
+from urbandrive.netgen import RING_PREFIX
 
-RING_PREFIX = "rb"  # the generator's roundabout edges (urbandrive.netgen._ring)
 EPISODE_LIMIT = 20  # episodes per town at most, to reach the distance
 
 
