@@ -75,6 +75,14 @@ def subset_of(valid: tuple[str, ...], what: str) -> Callable[[str, Any], None]:
     return check
 
 
+def one_of(valid: tuple[str, ...]) -> Callable[[str, Any], None]:
+    def check(where: str, value: Any) -> None:
+        if value not in valid:
+            raise ConfigError(f"{where} must be one of {', '.join(map(repr, valid))}, got"
+                              f" {value!r}")
+    return check
+
+
 def vehicle_count(where: str, value: Any) -> None:
     if value != "auto" and (isinstance(value, bool) or not isinstance(value, int)
                             or not 0 <= value <= 100_000):
@@ -171,6 +179,8 @@ SCHEMA: dict[str, Any] = {
     },
     "render": {
         "px_per_m": Setting(6.0, in_range(0.5, 50.0)),  # [px/m] resolution of the town raster
+        "tiles": Setting("auto", one_of(("auto", "always", "never"))),  # paint the town in
+        #   tiles around the ego (render/tiles.py): auto = when one raster would pass 1.5 GB
         "cv2_threads": Setting(1, whole(0, 256)),  # OpenCV threads for this process (its
         #   thread pool costs more than it saves on 64x64 frames); 0 leaves OpenCV's setting
     },

@@ -248,7 +248,8 @@ class LaneFollowEnv(gym.Env):
 
     def town_raster(self) -> TownRaster:
         """The rasterised town (built on first use, shared within the process)."""
-        return town_raster(self.network, self.config["render"]["px_per_m"])
+        render = self.config["render"]
+        return town_raster(self.network, render["px_per_m"], render["tiles"])
 
     # -- gymnasium API ---------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):

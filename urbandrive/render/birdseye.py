@@ -43,6 +43,10 @@ class TownRaster:
     origin_y: float  # [m] world y of pixel row 0 (the top edge)
     half: np.ndarray | None = None  # (H // 2, W // 2, 3): see half_resolution()
 
+    def follow(self, x: float, y: float) -> None:
+        """Nothing: the whole town is in the image (a tiled town moves its window here,
+        :class:`urbandrive.render.tiles.TiledRaster`)."""
+
     def half_resolution(self) -> np.ndarray:
         """The image averaged over 2 x 2 pixel blocks (a mip level for far ground, where
         one camera pixel covers metres of road). Made on first use unless given; a
@@ -104,16 +108,28 @@ class TownPlan:
 STRIP_ROWS = 2048  # raster rows painted at once [px]
 
 
-def plan_town_raster(network: Network, px_per_m: float) -> TownPlan:
-    """Roads, junctions, sidewalks, crossings and lane markings of ``network`` as strokes;
-    NetworkError when the raster would be too large."""
+def raster_shape(network: Network, px_per_m: float) -> tuple[int, int, int]:
+    """(rows, cols, 3) of the whole town raster at ``px_per_m``."""
     xmin, ymin, xmax, ymax = network.bounds
-    width = int(math.ceil((xmax - xmin + 2 * PAD) * px_per_m))
-    height = int(math.ceil((ymax - ymin + 2 * PAD) * px_per_m))
-    if width * height * 3 > MAX_RASTER_BYTES:
+    return (int(math.ceil((ymax - ymin + 2 * PAD) * px_per_m)),
+            int(math.ceil((xmax - xmin + 2 * PAD) * px_per_m)), 3)
+
+
+def fits_one_raster(network: Network, px_per_m: float) -> bool:
+    """Whether the town's raster stays within MAX_RASTER_BYTES (else it is tiled)."""
+    return math.prod(raster_shape(network, px_per_m)) <= MAX_RASTER_BYTES
+
+
+def plan_town_raster(network: Network, px_per_m: float, whole: bool = True) -> TownPlan:
+    """Roads, junctions, sidewalks, crossings and lane markings of ``network`` as strokes;
+    NetworkError when the raster is to be ``whole`` (one image) and would be too large."""
+    xmin, ymin, xmax, ymax = network.bounds
+    height, width, _ = raster_shape(network, px_per_m)
+    if whole and not fits_one_raster(network, px_per_m):
         raise NetworkError(
             f"{network.path.name} spans {xmax - xmin:.0f} x {ymax - ymin:.0f} m, too large for"
-            f" one raster at {px_per_m} px/m; lower render.px_per_m.")
+            f" one raster at {px_per_m} px/m; set render.tiles to auto (tiles painted"
+            " around the ego) or lower render.px_per_m.")
     frame = TownRaster(np.empty((0, 0, 3), np.uint8), px_per_m, xmin - PAD, ymax + PAD)
     strokes = [_fill(frame, shapely.union_all(
         [LineString(lane.shape).buffer(lane.width / 2, cap_style="flat")
@@ -256,6 +272,7 @@ class BirdseyeView:
         """(H, W, 3) uint8 view of the town around the ego centre (x, y) [m], yaw [rad],
         with the footprints of other ``vehicles`` (ids, boxes as in the camera) and the
         stop lines of traffic ``signals`` in their state's colour."""
+        self.raster.follow(x, y)
         view = cv2.warpAffine(self.raster.image, self.view_to_raster(x, y, yaw), self.size,
                               flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                               borderMode=cv2.BORDER_CONSTANT, borderValue=GRASS)

@@ -31,9 +31,11 @@ from urbandrive.render.birdseye import (
     TownPlan,
     TownRaster,
     build_town_raster,
+    fits_one_raster,
     half_resolution,
     plan_town_raster,
 )
+from urbandrive.render.tiles import TiledRaster
 from urbandrive.sim.network import Network
 
 RASTER_VERSION = 3  # 2: painted in strips (anti-aliased edges differ at strip seams);
@@ -50,19 +52,27 @@ def raster_key(network: Network, px_per_m: float) -> str:
     return f"{network.sha256[:24]}_{network.vclass}_{px_per_m:g}ppm_v{RASTER_VERSION}"
 
 
-def town_raster(network: Network, px_per_m: float) -> TownRaster:
+def town_raster(network: Network, px_per_m: float, tiles: str = "auto") -> TownRaster:
     """The town raster for ``network``: from this process, from the disk cache, or built
-    (and cached)."""
+    (and cached). ``tiles``: "auto" tiles a town too large for one raster
+    (:mod:`urbandrive.render.tiles`), "always" tiles any town, "never" none (a town too
+    large is then refused)."""
     key = raster_key(network, px_per_m)
-    if key not in _IN_PROCESS:
+    tiled = tiles == "always" or (tiles == "auto" and not fits_one_raster(network, px_per_m))
+    memory_key = f"{key}_tiled" if tiled else key
+    if memory_key not in _IN_PROCESS:
         if len(_IN_PROCESS) >= 2:  # bounded when cycling through towns
             _IN_PROCESS.pop(next(iter(_IN_PROCESS)))
-        raster = _load(key)
-        if raster is None:
-            with _build_lock(key):  # one process builds; the others wait, then map it
-                raster = _load(key) or _build_and_store(network, px_per_m, key)
-        _IN_PROCESS[key] = raster
-    return _IN_PROCESS[key]
+        if tiled:
+            raster = TiledRaster(plan_town_raster(network, px_per_m, whole=False),
+                                 cache_dir() / "tiles" / key)
+        else:
+            raster = _load(key)
+            if raster is None:
+                with _build_lock(key):  # one process builds; the others wait, then map it
+                    raster = _load(key) or _build_and_store(network, px_per_m, key)
+        _IN_PROCESS[memory_key] = raster
+    return _IN_PROCESS[memory_key]
 
 
 @contextlib.contextmanager

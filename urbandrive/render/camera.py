@@ -215,6 +215,7 @@ class FrontCamera:
         with other ``vehicles`` (ids, boxes as rows of ``sim.sumo.NEARBY_COLUMNS``) and the
         traffic ``signals`` near the ego (posts and lamps, drawn before the vehicles)."""
         spec = self.spec
+        self.raster.follow(x, y)  # a tiled town's window (a no-op for a whole raster)
         frame = np.empty((spec.height, spec.width, 3), np.uint8)
         frame[: self._first_ground_row] = self._sky
         if self._bands:

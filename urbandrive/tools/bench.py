@@ -109,14 +109,16 @@ def bare_limit(net: str, steps: int, traffic: int, camera: tuple[int, int]) -> f
         env.close()
 
 
-def large_net(folder: Path) -> Path:
-    """A 3 km x 3 km city grid (16 x 16 junctions, 960 edges), made with netgenerate."""
+def large_net(folder: Path, km: int = 3) -> Path:
+    """A ``km`` x ``km`` city grid of 200 m blocks (3 km: 16 x 16 junctions, 960 edges),
+    made with netgenerate."""
     from urbandrive.nets import sumo_tool
 
-    out = folder / "city_3km.net.xml"
+    out = folder / f"city_{km}km.net.xml"
     if not out.is_file():
         folder.mkdir(parents=True, exist_ok=True)
-        subprocess.run([sumo_tool("netgenerate"), "--grid", "--grid.number", "16",
+        junctions = int(round(km * 1000 / 200)) + 1
+        subprocess.run([sumo_tool("netgenerate"), "--grid", "--grid.number", str(junctions),
                         "--grid.length", "200", "--default.lanenumber", "1",
                         "--default.junctions.radius", "8", "--no-turnarounds", "true",
                         "-o", str(out)], check=True, capture_output=True)
@@ -152,11 +154,17 @@ t2 = time.perf_counter()
 from urbandrive.envs.lane_follow import STEP_PARTS, LaneFollowEnv
 env = LaneFollowEnv(net=sys.argv[1], observation="camera", traffic={"vehicles": 50})
 env.reset(seed=0)
+t3 = time.perf_counter()
 for _ in range(1000):
     env.step([0.0, 0.4])
+t4 = time.perf_counter()
 status = dict(line.split(":", 1) for line in Path("/proc/self/status").read_text().splitlines())
-print(json.dumps({"net_load_s": t1 - t0, "raster_s": t2 - t1,
+print(json.dumps({"net_load_s": t1 - t0, "raster_s": t2 - t1, "env_start_s": t3 - t2,
+                  "first_step_s": t3 - t0, "steps_per_s": 1000 / (t4 - t3),
                   "raster_mb": raster.image.nbytes / 1e6, "edges": len(network.edge_lanes),
+                  "tiled": type(raster).__name__ == "TiledRaster",
+                  "tiles_painted": getattr(raster, "tiles_painted", 0),
+                  "window_moves": getattr(raster, "moves", 0),
                   "mapped": hasattr(raster.image, "filename"),
                   "peak_rss_mb": int(status["VmHWM"].split()[0]) / 1024,
                   "end_rss_anon_mb": int(status["RssAnon"].split()[0]) / 1024,
@@ -164,10 +172,11 @@ print(json.dumps({"net_load_s": t1 - t0, "raster_s": t2 - t1,
 """
 
 
-def scale_rows(net: Path) -> list[dict]:
+def scale_rows(net: Path | str) -> list[dict]:
     """Two fresh processes on ``net`` with an empty raster cache: the first builds and
-    caches the raster, the second maps it; each then runs 1,000 camera steps with 50
-    vehicles. Times and peak memory of both."""
+    caches the raster (or, for a tiled town, the tiles it needs), the second maps it;
+    each then runs 1,000 camera steps with 50 vehicles; then the same on ``grid`` for
+    reference. Times and peak memory of each."""
     rows = []
     with tempfile.TemporaryDirectory(prefix="urbandrive-scale-") as folder:
         env = {**os.environ, "URBANDRIVE_CACHE_DIR": folder}
@@ -176,6 +185,10 @@ def scale_rows(net: Path) -> list[dict]:
                                  check=True, capture_output=True, text=True).stdout
             rows.append({"start": start, **json.loads(out.strip().splitlines()[-1])})
             print(rows[-1], flush=True)
+        out = subprocess.run([sys.executable, "-c", _SCALE_PROBE, "grid"], env=env,
+                             check=True, capture_output=True, text=True).stdout
+        rows.append({"start": "grid, for reference", **json.loads(out.strip().splitlines()[-1])})
+        print(rows[-1], flush=True)
     return rows
 
 
@@ -301,7 +314,10 @@ def main(argv: list[str] | None = None) -> int:
                              " encoder's cost per frame)")
     parser.add_argument("--scale", action="store_true",
                         help="raster build / cached load time and peak memory on a"
-                             " generated 3 km city, in fresh processes")
+                             " generated city (--km), in fresh processes")
+    parser.add_argument("--km", type=positive_int, default=3,
+                        help="--scale's city side [km] (a town over 1.5 GB of raster is"
+                             " tiled)")
     args = parser.parse_args(argv)
     if args.table:
         results = json.loads(Path(args.table).read_text())
@@ -317,10 +333,14 @@ def main(argv: list[str] | None = None) -> int:
                                                    indent=2))
         return 0
     if args.scale:
-        rows = scale_rows(large_net(Path(tempfile.gettempdir()) / "urbandrive"))
+        net = args.net[0] if args.net else \
+            str(large_net(Path(tempfile.gettempdir()) / "urbandrive", args.km))
+        rows = scale_rows(net)
         if args.out:
-            atomic_write_text(args.out, json.dumps({"kind": "scale", "machine": _machine(),
-                                                    "rows": rows}, indent=2))
+            atomic_write_text(args.out, json.dumps({"kind": "scale", "net": Path(net).name,
+                                                    "km": None if args.net else args.km,
+                                                    "machine": _machine(), "rows": rows},
+                                                   indent=2))
         return 0
     if args.cameras:
         nets = args.net or ["grid", str(large_net(Path(tempfile.gettempdir()) / "urbandrive"))]

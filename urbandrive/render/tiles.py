@@ -1,0 +1,205 @@
+"""Town rasters in tiles, for towns too large for one image (a city 10-20 km across).
+
+The town's :class:`~urbandrive.render.birdseye.TownPlan` (its strokes, made once per
+start) is painted tile by tile, each tile on first use, and each painted tile is cached
+on disk like a whole raster (``<cache>/tiles/<raster key>/<row>_<col>.npy``, written
+atomically), so a later start or another worker maps it instead of painting it again.
+The views read a *window* of WINDOW_TILES x WINDOW_TILES tiles around the ego
+(:class:`TiledRaster`, a :class:`TownRaster` whose image, half-resolution level and
+origin move with the ego): ``follow(x, y)`` recomposes it when the ego leaves the middle
+tile by more than SLACK of a tile, so the views see at least three quarters of a tile
+(a tile is TILE_METRES, 170 m, or 1,024 px if that is more) of town around the ego.
+
+A town that fits one raster is not tiled (``render.tiles: auto``), so its pixels are
+those of the whole raster. A tiled town's pixels differ from a whole raster's only
+where OpenCV's anti-aliased filling depends on the image's offset: a level or two at
+a few stroke edges (measured in ``tests/test_tiles.py``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from collections import OrderedDict
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from urbandrive.io import default_file_mode
+from urbandrive.render.birdseye import _ONE, _SHIFT, GRASS, TownPlan, TownRaster, half_resolution
+
+TILE_PX = 1024  # [px] side of a tile at least; even, so tiles halve like the whole raster
+TILE_METRES = 170.0  # [m] side of a tile at least (so more pixels at a finer px_per_m)
+WINDOW_TILES = 3  # the views' window is this many tiles square, the ego's in the middle
+SLACK = 0.25  # [tiles] the ego may leave the middle tile by this before the window moves
+TILES_IN_MEMORY = 18  # tiles kept in this process (4 MB each with their half level)
+PAINT_MARGIN = 8  # [px] painted around a tile and cut off: OpenCV's anti-aliased fill
+#                   differs at an image's edge, so no tile edge is an image edge
+AA_MARGIN = (PAINT_MARGIN + 2) * _ONE  # [fixed-point px] a stroke this close may touch it
+
+
+class TilePainter:
+    """Paints any tile of a :class:`TownPlan`, each with only the rings that can touch
+    it. A ring that misses the tile adds an even number of crossings to every pixel of
+    it, so leaving it out does not change an even-odd fill there."""
+
+    def __init__(self, plan: TownPlan, tile_px: int = TILE_PX) -> None:
+        self.plan = plan
+        self.tile_px = tile_px
+        boxes, owners = [], []
+        for number, stroke in enumerate(plan.strokes):
+            reach = stroke.thickness * _ONE
+            for ring in stroke.rings:
+                low, high = ring.min(axis=0), ring.max(axis=0)
+                boxes.append((low[0] - reach, low[1] - reach, high[0] + reach,
+                              high[1] + reach))
+                owners.append(number)
+        self._boxes = np.array(boxes, np.int64).reshape(-1, 4)  # x0, y0, x1, y1
+        self._owners = np.array(owners, np.int64)
+        self._rings = [ring for stroke in plan.strokes for ring in stroke.rings]
+
+    def paint(self, row: int, col: int) -> np.ndarray:
+        """The (tile_px, tile_px, 3) tile at tile ``row``, ``col`` (pixels from
+        ``row * tile_px``, ``col * tile_px`` of the whole raster)."""
+        size = self.tile_px
+        side = size + 2 * PAINT_MARGIN
+        canvas = np.empty((side, side, 3), np.uint8)
+        canvas[:] = GRASS
+        x0 = (col * size - PAINT_MARGIN) * _ONE  # [fixed-point px] the canvas' corner
+        y0 = (row * size - PAINT_MARGIN) * _ONE
+        x1, y1 = x0 + side * _ONE, y0 + side * _ONE
+        boxes = self._boxes
+        hit = np.flatnonzero((boxes[:, 0] < x1 + AA_MARGIN) & (boxes[:, 2] >= x0 - AA_MARGIN)
+                             & (boxes[:, 1] < y1 + AA_MARGIN) & (boxes[:, 3] >= y0 - AA_MARGIN))
+        shift = np.array([x0, y0], np.int32)
+        strokes = self.plan.strokes
+        start = 0
+        while start < len(hit):  # the hit rings stroke by stroke, in drawing order
+            owner = self._owners[hit[start]]
+            stop = start
+            while stop < len(hit) and self._owners[hit[stop]] == owner:
+                stop += 1
+            stroke = strokes[owner]
+            rings = [self._rings[i] - shift for i in hit[start:stop]]
+            if stroke.thickness:
+                cv2.polylines(canvas, rings, False, stroke.color, stroke.thickness,
+                              cv2.LINE_AA, _SHIFT)
+            else:
+                cv2.fillPoly(canvas, rings, stroke.color, cv2.LINE_AA, _SHIFT)
+            start = stop
+        return np.ascontiguousarray(canvas[PAINT_MARGIN:-PAINT_MARGIN,
+                                           PAINT_MARGIN:-PAINT_MARGIN])
+
+
+class TiledRaster(TownRaster):
+    """A window of the town's tiles around the ego, in the shape of a
+    :class:`TownRaster`: ``image`` and ``half`` are arrays rewritten in place and
+    ``origin_x``/``origin_y`` move with the window, so the views' matrices stay right."""
+
+    def __init__(self, plan: TownPlan, folder: Path | None) -> None:
+        self.tile_px = max(TILE_PX, 2 * math.ceil(TILE_METRES * plan.px_per_m / 2))
+        side = WINDOW_TILES * self.tile_px
+        super().__init__(np.empty((side, side, 3), np.uint8), plan.px_per_m,
+                         plan.origin_x, plan.origin_y,
+                         np.empty((side // 2, side // 2, 3), np.uint8))
+        self.plan = plan
+        self.folder = folder  # the disk cache of painted tiles; None: memory only
+        self.tile_rows = -(-plan.shape[0] // self.tile_px)
+        self.tile_cols = -(-plan.shape[1] // self.tile_px)
+        self._painter: TilePainter | None = None
+        self._tiles: OrderedDict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = \
+            OrderedDict()
+        self._centre: tuple[int, int] | None = None
+        self.tiles_painted = 0  # in this process (the rest came from disk or memory)
+        self.moves = 0  # times the window was recomposed
+        # the window is filled by the first follow(), which every view calls first
+
+    def follow(self, x: float, y: float) -> None:
+        """Keep world point (x, y) [m] in the window's middle tile, give or take SLACK of
+        a tile (so a car on a tile's edge does not move the window back and forth)."""
+        plan, size = self.plan, self.tile_px
+        col = (x - plan.origin_x) * plan.px_per_m / size  # [tiles]
+        row = (plan.origin_y - y) * plan.px_per_m / size
+        if self._centre is not None:
+            centre_row, centre_col = self._centre
+            if (centre_row - SLACK <= row < centre_row + 1 + SLACK
+                    and centre_col - SLACK <= col < centre_col + 1 + SLACK):
+                return
+        self._recompose(int(math.floor(row)), int(math.floor(col)))
+
+    def _recompose(self, row: int, col: int) -> None:
+        """Fill the window with the tiles around tile ``row``, ``col``."""
+        self._centre, self.moves = (row, col), self.moves + 1
+        plan, size = self.plan, self.tile_px
+        first_row, first_col = row - WINDOW_TILES // 2, col - WINDOW_TILES // 2
+        half_px = size // 2
+        for i in range(WINDOW_TILES):
+            for j in range(WINDOW_TILES):
+                tile, half = self._tile(first_row + i, first_col + j)
+                self.image[i * size:(i + 1) * size, j * size:(j + 1) * size] = tile
+                self.half[i * half_px:(i + 1) * half_px, j * half_px:(j + 1) * half_px] = half
+        self.origin_x = plan.origin_x + first_col * size / plan.px_per_m
+        self.origin_y = plan.origin_y - first_row * size / plan.px_per_m
+
+    def half_resolution(self) -> np.ndarray:
+        return self.half
+
+    def _tile(self, row: int, col: int) -> tuple[np.ndarray, np.ndarray]:
+        """A tile and its half-resolution level: from memory, disk, or painted."""
+        key = (row, col)
+        if key in self._tiles:
+            self._tiles.move_to_end(key)
+            return self._tiles[key]
+        if not (0 <= row < self.tile_rows and 0 <= col < self.tile_cols):
+            tile = np.empty((self.tile_px, self.tile_px, 3), np.uint8)
+            tile[:] = GRASS  # beyond the town
+        else:
+            tile = self._load(row, col)
+            if tile is None:
+                if self._painter is None:
+                    self._painter = TilePainter(self.plan, self.tile_px)
+                tile = self._painter.paint(row, col)
+                self.tiles_painted += 1
+                self._store(row, col, tile)
+        entry = (tile, half_resolution(tile))
+        self._tiles[key] = entry
+        if len(self._tiles) > TILES_IN_MEMORY:
+            self._tiles.popitem(last=False)
+        return entry
+
+    def _path(self, row: int, col: int) -> Path | None:
+        return None if self.folder is None else self.folder / f"{row}_{col}.npy"
+
+    def _load(self, row: int, col: int) -> np.ndarray | None:
+        path = self._path(row, col)
+        if path is None:
+            return None
+        try:
+            tile = np.load(path, allow_pickle=False)
+        except (OSError, ValueError):
+            return None
+        return tile if tile.shape == (self.tile_px, self.tile_px, 3) \
+            and tile.dtype == np.uint8 else None
+
+    def _store(self, row: int, col: int, tile: np.ndarray) -> None:
+        """Write the tile atomically (a temporary file renamed into place); a cache that
+        cannot be written is left alone (the tile stays in memory)."""
+        path = self._path(row, col)
+        if path is None:
+            return
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            handle, name = tempfile.mkstemp(dir=path.parent, suffix=".npy.partial")
+        except OSError:
+            return
+        try:
+            with os.fdopen(handle, "wb") as out:
+                np.save(out, tile, allow_pickle=False)
+            os.chmod(name, default_file_mode())  # mkstemp makes files 0600
+            os.replace(name, path)
+        except BaseException as exc:  # interrupted or failed: no partial file is left
+            Path(name).unlink(missing_ok=True)
+            if not isinstance(exc, OSError):
+                raise
