@@ -577,8 +577,13 @@ def _drivable_area(lanes, junction_shapes: list[np.ndarray]) -> shapely.Geometry
     polygons = shapely.buffer(lines, widths, cap_style="flat", join_style="round")
     polygons = [p for p in polygons if isinstance(p, (Polygon, shapely.MultiPolygon))
                 and not p.is_empty]
-    junctions = [Polygon(shape).buffer(0) for shape in junction_shapes]
+    junctions = np.array([Polygon(shape).buffer(0) for shape in junction_shapes], dtype=object)
     road = shapely.union_all(polygons)
-    paved = [j for j in junctions if j.is_valid and not j.is_empty and j.intersects(road)]
-    return shapely.union_all([road, *paved])
+    if len(junctions):
+        shapely.prepare(road)  # one big polygon against thousands of junctions
+        keep = shapely.is_valid(junctions) & ~shapely.is_empty(junctions) \
+            & shapely.intersects(road, junctions)
+        shapely.destroy_prepared(road)
+        junctions = junctions[keep]
+    return shapely.union_all([road, *junctions])
 
