@@ -160,6 +160,27 @@ def test_the_benchmark_runs_every_cell_resumes_and_names_bad_levels(tmp_path, ca
     assert code == 2 and "empty" in capsys.readouterr().err
 
 
+def test_a_benchmark_level_replaces_a_run_trained_on_a_traffic_mix():
+    from urbandrive.agents.benchmark import traffic_level
+    from urbandrive.agents.evaluation import traffic_layer
+    from urbandrive.config import overlay
+
+    trained = {"net": "grid", "observation": {"type": "kinematics"},
+               "traffic": {"mix": [15.0]}}  # a run trained on a (dense-only) mix
+    counts = {}
+    for level in ("empty", "dense"):
+        env = LaneFollowEnv(overlay(trained, traffic_layer(traffic_level(level)),
+                                    strict=False))
+        try:
+            env.reset(seed=1000)
+            counts[level] = env.sim.traffic_count()
+        finally:
+            env.close()
+    assert counts["empty"] == 0 and counts["dense"] > 10, counts
+    section = overlay(trained, traffic_layer(40), strict=False)["traffic"]
+    assert section["vehicles"] == 40 and section["mix"] == []  # evaluate.py --traffic 40
+
+
 @pytest.mark.parametrize("turn_light", ["G", "r"])
 def test_a_turn_is_judged_by_its_own_light_not_the_junction_lane_sumo_maps_first(
         lights_net, turn_light):

@@ -120,10 +120,14 @@ def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int
 
 def traffic_layer(traffic: int | str | dict | None) -> dict:
     """A config layer for ``traffic``: a number of vehicles, "auto", or a whole ``traffic``
-    section (e.g. a benchmark level's density); none for None."""
+    section (e.g. a benchmark level's density); none for None. It replaces a run's own
+    traffic mix (``traffic.mix``, which would otherwise draw the density per reset)
+    unless it gives a mix itself."""
     if traffic is None:
         return {}
-    return {"traffic": traffic if isinstance(traffic, dict) else {"vehicles": traffic}}
+    section = dict(traffic) if isinstance(traffic, dict) else {"vehicles": traffic}
+    section.setdefault("mix", [])
+    return {"traffic": section}
 
 
 def evaluate_scripted(net: str, episodes: int, seed: int, overrides: dict | None = None,
