@@ -1,6 +1,6 @@
 """The NoCrash-style benchmark side by side: the scripted driver, SAC + VAE trained in
 empty towns and SAC + VAE trained in the traffic mix (studies/traffic_agent.sh), on the
-training town (grid) and the new one (organic), from the committed benchmark.json files.
+training town (grid) and the new one (organic), from the committed cells of each benchmark.
 
     python studies/traffic_table.py --out docs/results/benchmark_traffic/side_by_side.md
 """
@@ -16,20 +16,21 @@ TOWNS = (("grid", "grid (training town)"), ("organic", "organic (new town)"))
 LEVELS = ("empty", "regular", "dense")
 
 
-def cells(path: Path) -> dict[tuple[str, str], dict]:
-    report = json.loads(path.read_text())
-    return {(cell["town"], cell["level"]): cell for cell in report["cells"]}
+def cells(folder: Path) -> dict[tuple[str, str], dict]:
+    """The benchmark's finished cells (``cells/*.json``, written as each finishes)."""
+    found = [json.loads(path.read_text()) for path in sorted((folder / "cells").glob("*.json"))]
+    return {(cell["town"], cell["level"]): cell for cell in found}
 
 
 def rows() -> list[tuple[str, dict]]:
     """(label, cells) for the scripted driver and every benchmarked seed of each agent."""
-    found = [("scripted driver", cells(RESULTS / "benchmark_scripted" / "benchmark.json"))]
+    found = [("scripted driver", cells(RESULTS / "benchmark_scripted"))]
     for stem, label in (("sac_latent_grid_s", "SAC + VAE, empty towns"),
                         ("sac_latent_grid_traffic_s", "SAC + VAE, traffic mix")):
-        for path in sorted((RESULTS / "benchmark_traffic").glob(f"{stem}*/benchmark.json")):
-            seed = path.parent.name.removeprefix(stem)
+        for folder in sorted((RESULTS / "benchmark_traffic").glob(f"{stem}*")):
+            seed = folder.name.removeprefix(stem)
             if seed.isdigit():
-                found.append((f"{label}, seed {seed}", cells(path)))
+                found.append((f"{label}, seed {seed}", cells(folder)))
     return found
 
 
@@ -46,7 +47,7 @@ def table() -> str:
                              f" ({cell['collisions_per_km']:.2f} coll/km)")
         lines.append("| " + " | ".join(parts) + " |")
     return ("Success per cell (25 episodes, seeds 1000-1024) and collisions per km, from"
-            " each row's benchmark.json.\n\n" + "\n".join(lines) + "\n")
+            " each row's cells/*.json; - is a cell not run.\n\n" + "\n".join(lines) + "\n")
 
 
 def short_table() -> str:

@@ -20,7 +20,9 @@ def city(tmp_path_factory):
 
 
 def test_city_sized_net_is_built_once_then_mapped(city):
-    first, second = scale_rows(city)  # two fresh processes sharing an empty cache
+    first, second, grid = scale_rows(city)  # two fresh processes sharing an empty cache,
+    assert grid["start"].startswith("grid")  # then grid's, for reference
+    assert not first["tiled"] and not second["tiled"]  # 1 GB: one raster, not tiled
     assert first["edges"] == 960 and first["raster_mb"] > 900  # 3 km at 6 px/m: ~1 GB
     assert first["mapped"] and second["mapped"]  # written, then memory-mapped
     assert second["raster_s"] < first["raster_s"] / 5  # reused, not rebuilt

@@ -29,8 +29,9 @@ MARK_WIDTH = 0.12  # [m] painted line width
 DASH_ON, DASH_OFF = 3.0, 6.0  # [m] lane-divider dash pattern
 PAD = 20.0  # [m] grass border around the net
 MAX_RASTER_BYTES = 1_500_000_000  # one raster above this needs a lower px_per_m
-_SHIFT = 4  # cv2 fixed-point bits for sub-pixel drawing
-_ONE = 1 << _SHIFT
+SUBPIXEL_BITS = 4  # cv2 fixed-point bits for sub-pixel drawing (render/tiles.py too)
+SUBPIXEL_ONE = 1 << SUBPIXEL_BITS  # one raster pixel in fixed point
+_SHIFT, _ONE = SUBPIXEL_BITS, SUBPIXEL_ONE
 
 
 @dataclass(eq=False)

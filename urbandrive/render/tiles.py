@@ -28,7 +28,14 @@ import cv2
 import numpy as np
 
 from urbandrive.io import default_file_mode
-from urbandrive.render.birdseye import _ONE, _SHIFT, GRASS, TownPlan, TownRaster, half_resolution
+from urbandrive.render.birdseye import (
+    GRASS,
+    SUBPIXEL_BITS,
+    SUBPIXEL_ONE,
+    TownPlan,
+    TownRaster,
+    half_resolution,
+)
 
 TILE_PX = 1024  # [px] side of a tile at least; even, so tiles halve like the whole raster
 TILE_METRES = 170.0  # [m] side of a tile at least (so more pixels at a finer px_per_m)
@@ -37,7 +44,7 @@ SLACK = 0.25  # [tiles] the ego may leave the middle tile by this before the win
 TILES_IN_MEMORY = 18  # tiles kept in this process (4 MB each with their half level)
 PAINT_MARGIN = 8  # [px] painted around a tile and cut off: OpenCV's anti-aliased fill
 #                   differs at an image's edge, so no tile edge is an image edge
-AA_MARGIN = (PAINT_MARGIN + 2) * _ONE  # [fixed-point px] a stroke this close may touch it
+AA_MARGIN = (PAINT_MARGIN + 2) * SUBPIXEL_ONE  # [fixed-point px] a stroke this near may reach
 
 
 class TilePainter:
@@ -50,7 +57,7 @@ class TilePainter:
         self.tile_px = tile_px
         boxes, owners = [], []
         for number, stroke in enumerate(plan.strokes):
-            reach = stroke.thickness * _ONE
+            reach = stroke.thickness * SUBPIXEL_ONE
             for ring in stroke.rings:
                 low, high = ring.min(axis=0), ring.max(axis=0)
                 boxes.append((low[0] - reach, low[1] - reach, high[0] + reach,
@@ -67,9 +74,9 @@ class TilePainter:
         side = size + 2 * PAINT_MARGIN
         canvas = np.empty((side, side, 3), np.uint8)
         canvas[:] = GRASS
-        x0 = (col * size - PAINT_MARGIN) * _ONE  # [fixed-point px] the canvas' corner
-        y0 = (row * size - PAINT_MARGIN) * _ONE
-        x1, y1 = x0 + side * _ONE, y0 + side * _ONE
+        x0 = (col * size - PAINT_MARGIN) * SUBPIXEL_ONE  # [fixed-point px] the canvas' corner
+        y0 = (row * size - PAINT_MARGIN) * SUBPIXEL_ONE
+        x1, y1 = x0 + side * SUBPIXEL_ONE, y0 + side * SUBPIXEL_ONE
         boxes = self._boxes
         hit = np.flatnonzero((boxes[:, 0] < x1 + AA_MARGIN) & (boxes[:, 2] >= x0 - AA_MARGIN)
                              & (boxes[:, 1] < y1 + AA_MARGIN) & (boxes[:, 3] >= y0 - AA_MARGIN))
@@ -85,9 +92,9 @@ class TilePainter:
             rings = [self._rings[i] - shift for i in hit[start:stop]]
             if stroke.thickness:
                 cv2.polylines(canvas, rings, False, stroke.color, stroke.thickness,
-                              cv2.LINE_AA, _SHIFT)
+                              cv2.LINE_AA, SUBPIXEL_BITS)
             else:
-                cv2.fillPoly(canvas, rings, stroke.color, cv2.LINE_AA, _SHIFT)
+                cv2.fillPoly(canvas, rings, stroke.color, cv2.LINE_AA, SUBPIXEL_BITS)
             start = stop
         return np.ascontiguousarray(canvas[PAINT_MARGIN:-PAINT_MARGIN,
                                            PAINT_MARGIN:-PAINT_MARGIN])
