@@ -129,7 +129,7 @@ def test_roundabouts_are_built_checked_and_driven(lefthand, capsys):
     lanes: set[str] = set()
     distance, endings = _drive(str(net), lanes=lanes)
     assert distance >= 1000.0 and not endings, (distance, endings)
-    assert any(lane.startswith("rb") for lane in lanes)  # it drove round a ring
+    assert any(lane.startswith("rb") for lane in lanes)  # it drove on a ring
 
 
 def test_a_roundabout_gives_way_rather_than_signals():
