@@ -73,19 +73,28 @@ def test_follower_brakes_for_the_stopped_ego():
     assert "collision" not in reasons  # without touching it
 
 
-@pytest.mark.parametrize("sumo_check", [True, False])
-def test_driving_into_a_stopped_vehicle_is_a_collision(sumo_check):
-    env = LaneFollowEnv(net="grid", observation="kinematics", termination=NO_STUCK,
-                        sim={"collision_check": sumo_check}, ego={"initial_speed": 8.0})
+def _drive_into_parked(env: LaneFollowEnv, spawn_s: float, parked_s: float, throttle: float,
+                       steps: int) -> tuple[float, dict]:
+    """Spawn the ego ``spawn_s`` [m] along STRAIGHT, park a car at ``parked_s`` [m] ahead
+    on it, drive straight at ``throttle`` until the episode ends or ``steps`` pass, close
+    the env; returns the last reward and info."""
     try:
-        env.reset(seed=0, options=_spawn(s=20.0))
-        env._sim.add_vehicle_at("parked", STRAIGHT, 45.0, 0.0, hold_speed=True)
-        for _ in range(60):
-            _, _, terminated, _, info = env.step([0.0, 0.5])
+        env.reset(seed=0, options=_spawn(s=spawn_s))
+        env._sim.add_vehicle_at("parked", STRAIGHT, parked_s, 0.0, hold_speed=True)
+        for _ in range(steps):
+            _, reward, terminated, _, info = env.step([0.0, throttle])
             if terminated:
                 break
     finally:
         env.close()
+    return reward, info
+
+
+@pytest.mark.parametrize("sumo_check", [True, False])
+def test_driving_into_a_stopped_vehicle_is_a_collision(sumo_check):
+    env = LaneFollowEnv(net="grid", observation="kinematics", termination=NO_STUCK,
+                        sim={"collision_check": sumo_check}, ego={"initial_speed": 8.0})
+    _, info = _drive_into_parked(env, spawn_s=20.0, parked_s=45.0, throttle=0.5, steps=60)
     assert info["reason"] == "collision"
     assert info["collision_with"] == "parked"
 
@@ -366,14 +375,7 @@ def test_a_bad_traffic_mix_is_refused():
 def test_the_collision_term_rewards_the_crash_step():
     env = LaneFollowEnv(net="grid", observation="kinematics",
                         reward={"weights": {"collision": -50.0}})
-    try:
-        env.reset(seed=0, options=_spawn(s=10.0))
-        env._sim.add_vehicle_at("parked", STRAIGHT, 30.0, 0.0, hold_speed=True)
-        for _ in range(200):
-            _, reward, terminated, _, info = env.step([0.0, 1.0])
-            if terminated:
-                break
-    finally:
-        env.close()
+    reward, info = _drive_into_parked(env, spawn_s=10.0, parked_s=30.0, throttle=1.0,
+                                      steps=200)
     assert info["reason"] == "collision" and info["rewards"]["collision"] == 1.0
     assert reward == -50.0

@@ -55,13 +55,11 @@ def draw_signals(frame: np.ndarray, painter: VehiclePainter, world_to_camera: np
     A head is drawn lit only from the side its lane comes from, dark from behind; an
     upright under half a pixel high is left out. The few signals near the ego are
     projected one by one in plain floats: numpy's per-call cost exceeds their arithmetic."""
-    uprights = _uprights(signals, painter, (-float(world_to_camera[0, 1]),
-                                            float(world_to_camera[0, 0])),
-                         (float(lens[0]), float(lens[1])))
+    forward = (-float(world_to_camera[0, 1]), float(world_to_camera[0, 0]))  # lens heading
+    uprights = _uprights(signals, painter, forward, (float(lens[0]), float(lens[1])))
     if not uprights:
         return
     projection = painter.k @ world_to_camera  # (3, 4) world [m] -> homogeneous pixels
-    forward = (-world_to_camera[0, 1], world_to_camera[0, 0])  # the lens' heading
     r0, r1, r2 = (projection[:, 0] * forward[1] - projection[:, 1] * forward[0]).tolist()
     (a0, b0, c0, d0), (a1, b1, c1, d1), (a2, b2, c2, d2) = projection.tolist()
     scale = float(1 << SHIFT)
