@@ -131,6 +131,25 @@ def test_traffic_is_seen_in_camera_and_birdseye():
         assert changed.sum() > 20
 
 
+def test_traffic_mask_marks_the_pixels_a_vehicle_drew():
+    """The mask a dataset records for a VAE loss is the car's pixels: none without one,
+    and exactly the pixels where the frame differs from the road-only view with one."""
+    env = LaneFollowEnv(net="grid", observation="camera")
+    try:
+        env.reset(seed=0, options=_spawn(s=20.0))
+        empty, *_ = env.step([0.0, -1.0])
+        assert not env.observation_type.traffic_mask().any()
+        env._sim.add_vehicle_at("parked", STRAIGHT, 40.0, 0.0, hold_speed=True)
+        with_car, *_ = env.step([0.0, -1.0])
+        mask = env.observation_type.traffic_mask()
+    finally:
+        env.close()
+    changed = (empty != with_car).any(axis=2)
+    assert mask.shape == with_car.shape[:2] and mask.sum() > 20
+    assert mask.sum() <= changed.sum() + 4  # the car's pixels, not the road moving by
+    assert changed[mask].mean() > 0.9
+
+
 def test_same_seed_same_traffic_trajectory():
     def run() -> str:
         env = LaneFollowEnv(net="grid", observation="kinematics", traffic={"vehicles": 20})

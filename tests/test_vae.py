@@ -12,7 +12,13 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from tests.conftest import TINY_NET
 from urbandrive.cli.train import main as train_main
 from urbandrive.envs.lane_follow import LaneFollowEnv
-from urbandrive.vae.data import collect_frames, load_frames, load_labels, save_frames
+from urbandrive.vae.data import (
+    collect_frames,
+    load_frames,
+    load_labels,
+    load_traffic_masks,
+    save_frames,
+)
 from urbandrive.vae.model import VAE, FrozenEncoder, load_vae, save_vae
 from urbandrive.vae.probe import fit_ridge, predict_ridge, r_squared
 from urbandrive.vae.train import VAETrainConfig, evaluate_vae, train_vae
@@ -46,7 +52,7 @@ def test_vae_any_camera_size(size):
 
 
 def test_training_reduces_validation_loss():
-    frames, _, _ = collect_frames([str(TINY_NET)], 200, seed=1, progress=False)
+    frames, _, _, _ = collect_frames([str(TINY_NET)], 200, seed=1, progress=False)
     config = VAETrainConfig(epochs=3, batch_size=50, lr=1e-3, patience=5)
     torch.manual_seed(config.seed)
     untrained = VAE()
@@ -145,7 +151,7 @@ def test_latent_without_vae_path():
 
 
 def test_datasets_with_different_cameras_refused(dataset, tmp_path, capsys):
-    frames, labels, meta = collect_frames([str(TINY_NET)], 20, seed=0, progress=False,
+    frames, labels, _, meta = collect_frames([str(TINY_NET)], 20, seed=0, progress=False,
                                           env_overrides={"observation": {"camera": {
                                               "width": 48, "height": 48}}})
     other = save_frames(tmp_path / "small.npz", frames, labels, meta)
@@ -218,3 +224,32 @@ def test_probe_stop_is_reproducible_and_records_the_probe(dataset):
                for h in history)
     with pytest.raises(ValueError, match="labels"):
         train_vae(frames, config, progress=False)
+
+
+def test_traffic_weight_scales_the_masked_pixels_loss(dataset):
+    """The traffic-weighted loss counts a masked pixel 1 + weight times, and training with
+    it needs the dataset's masks; a dataset always records them (none drawn here)."""
+    masks = load_traffic_masks(dataset)
+    frames, _ = load_frames(dataset)
+    assert masks.shape == frames.shape[:3] and not masks.any()  # the tiny town is empty
+    torch.manual_seed(0)
+    model = VAE()
+    x = torch.rand(2, 3, 64, 64)
+    weights = torch.ones(2, 1, 64, 64)
+    weights[:, :, :8] = 11.0  # the top 8 rows as if a car were there, weight 10
+    torch.manual_seed(1)
+    _, plain, _ = model.loss(x)
+    torch.manual_seed(1)
+    _, weighted, _ = model.loss(x, weights)
+    torch.manual_seed(1)
+    reconstruction, _, _ = model(x)
+    top = ((reconstruction - x) ** 2)[:, :, :8].sum(dim=(1, 2, 3)).mean()
+    assert torch.isclose(weighted, plain + 10 * top, rtol=1e-4)
+    config = VAETrainConfig(epochs=1, batch_size=50, traffic_weight=10.0)
+    with pytest.raises(ValueError, match="traffic masks"):
+        train_vae(frames, config, progress=False)
+    with pytest.raises(ValueError, match="traffic_weight"):
+        VAETrainConfig(traffic_weight=-1.0).check()
+    masks[:, :8] = True
+    _, history = train_vae(frames, config, progress=False, traffic_masks=masks)
+    assert len(history) == 1 and np.isfinite(history[0].train_loss)

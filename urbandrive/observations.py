@@ -76,12 +76,25 @@ class CameraObservation(ObservationType):
     def observe(self) -> np.ndarray:
         env = self.env
         ego = env.ego
-        frame = self.camera.render(ego.x, ego.y, ego.yaw, (env.nearby_ids, env.nearby),
-                                   env.signals_near(self.spec.fade_end, behind=2.0))
+        signals = env.signals_near(self.spec.fade_end, behind=2.0)
+        frame = self.camera.render(ego.x, ego.y, ego.yaw, (env.nearby_ids, env.nearby), signals)
+        self._drawn_traffic = bool(len(env.nearby_ids) or (signals is not None and len(signals)))
+        self._plain_frame = frame
         if self.randomizer.enabled:
             frame = self.randomizer.apply(frame, env.np_random)
         self.last_frame = frame
         return frame
+
+    def traffic_mask(self) -> np.ndarray:
+        """(H, W) bool: the pixels of the last frame that other vehicles and traffic signals
+        drew (the frame against the same view rendered without them). Costs one more
+        render when anything was drawn; for datasets, never called on the step path."""
+        height, width = self._plain_frame.shape[:2]
+        if not self._drawn_traffic:
+            return np.zeros((height, width), bool)
+        ego = self.env.ego
+        road_only = self.camera.render(ego.x, ego.y, ego.yaw)
+        return (road_only != self._plain_frame).any(axis=2)
 
 
 class BirdseyeObservation(ObservationType):

@@ -24,6 +24,7 @@ from urbandrive.cli import (
     Subcommand,
     any_int,
     dispatch,
+    non_negative_float,
     non_negative_int,
     open_fraction,
     positive_float,
@@ -48,6 +49,7 @@ from urbandrive.vae.data import (
     driver_options,
     load_datasets,
     load_labels,
+    load_traffic_masks,
     save_frames,
 )
 from urbandrive.vae.train import VAETrainConfig, save_outputs, train_vae
@@ -83,6 +85,9 @@ def pipeline_parser() -> argparse.ArgumentParser:
                         help="[s] also stop VAE training after the epoch that passes this"
                              " (off by default: a time limit makes the VAE depend on the"
                              " machine's speed)")
+    parser.add_argument("--vae-traffic-weight", type=non_negative_float, default=0.0,
+                        help="extra loss weight of the pixels other vehicles and signals drew"
+                             " (default 0, the paper's plain loss)")
     parser.add_argument("--run-dir", default="runs", help="where the agent's run goes")
     parser.add_argument("--episodes", type=positive_int,
                         help="a fixed SAC training budget in episodes (no stop on"
@@ -156,6 +161,8 @@ def vae_parser() -> argparse.ArgumentParser:
             kind = any_int
         elif field.name == "warmup":
             kind = non_negative_int
+        elif field.name == "traffic_weight":
+            kind = non_negative_float
         parser.add_argument(flag, type=VAE_OPTION_TYPES.get(kind, kind), default=value,
                             help=f"(default {value})")
     return parser
@@ -420,7 +427,9 @@ def _train_vae(data_paths: list[str], out: Path, config: VAETrainConfig) -> int:
     labels = np.concatenate([load_labels(path) for path in data_paths]) \
         if config.stop_probe_r2 is not None else None
     start = time.perf_counter()
-    model, history = train_vae(frames, config, labels=labels)
+    masks = np.concatenate([load_traffic_masks(path) for path in data_paths]) \
+        if config.traffic_weight else None
+    model, history = train_vae(frames, config, labels=labels, traffic_masks=masks)
     elapsed = time.perf_counter() - start
     paths = save_outputs(out, model, camera, frames, history, config, datasets)
     best = min(history, key=lambda h: h.val_loss)
@@ -434,8 +443,8 @@ def _train_vae(data_paths: list[str], out: Path, config: VAETrainConfig) -> int:
 def _collect(nets: list[str], frames: int, seed: int, out: Path,
              overrides: dict | None = None, driver: DriverOptions = COLLECT_DRIVER) -> int:
     start = time.perf_counter()
-    data, labels, meta = collect_frames(nets, frames, seed, overrides, driver=driver)
-    path = save_frames(out, data, labels, meta)
+    data, labels, masks, meta = collect_frames(nets, frames, seed, overrides, driver=driver)
+    path = save_frames(out, data, labels, meta, masks)
     elapsed = time.perf_counter() - start
     preview = path.with_suffix(".preview.png")
     cv2.imwrite(str(preview), cv2.cvtColor(_contact_sheet(data), cv2.COLOR_RGB2BGR))
@@ -480,7 +489,8 @@ def _pipeline(args: argparse.Namespace) -> int:
     if args.fresh or not vae.is_file():
         config = replace(PIPELINE_VAE, seed=args.seed, lr=args.vae_lr, epochs=args.vae_epochs,
                          stop_recon_r2=args.vae_stop_recon_r2,
-                         stop_probe_r2=args.vae_stop_probe_r2, time_limit=args.vae_time_limit)
+                         stop_probe_r2=args.vae_stop_probe_r2, time_limit=args.vae_time_limit,
+                         traffic_weight=args.vae_traffic_weight)
         _train_vae([str(frames)], vae, config)
     else:
         print(f"reusing VAE {vae}")

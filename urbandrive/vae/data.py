@@ -6,7 +6,10 @@ edge with recoveries, and varied speeds. Frames are stored exactly as the camera
 observation produces them (uint8, H x W x 3) in an ``.npz`` with a JSON ``meta``
 entry (nets and their hashes, camera config, seed and frame count) and per-frame
 ``labels`` (LABELS: lateral offset [m], heading error [rad], speed [m/s], and 1 on a
-junction-internal lane) that the linear probe uses; the VAE never sees them.
+junction-internal lane) that the linear probe uses; the VAE never sees them. A
+``traffic_masks`` entry (bit-packed along the width) marks each frame's pixels that
+other vehicles and traffic signals drew, for a reconstruction loss that weighs them
+(``VAETrainConfig.traffic_weight``).
 """
 
 from __future__ import annotations
@@ -40,22 +43,24 @@ LABELS = ("lateral_offset", "heading_error", "speed", "on_junction")
 def collect_frames(nets: Sequence[str], frames: int, seed: int = 0,
                    env_overrides: dict[str, Any] | None = None,
                    progress: bool = True, driver: DriverOptions = COLLECT_DRIVER
-                   ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
     """Drive each net in turn and record ``frames`` camera frames in total.
-    Returns (frames, labels, meta)."""
+    Returns (frames, labels, traffic masks (N, H, W) bool, meta)."""
     if frames < 1:
         raise ValueError(f"--frames must be at least 1, got {frames}")
     rng = np.random.default_rng(seed)
     shares = np.diff(np.linspace(0, frames, len(nets) + 1).round().astype(int))
-    chunks, label_chunks, net_meta, camera = [], [], [], None
+    chunks, label_chunks, mask_chunks, net_meta, camera = [], [], [], [], None
     envs = [LaneFollowEnv(**_collect_overrides(net, env_overrides)) for net in nets[:1]]
     bar = tqdm(total=frames, desc="collect", unit="frame", disable=not progress)
     for index, (net, share) in enumerate(zip(nets, shares, strict=True)):
         env = envs[0] if index == 0 else LaneFollowEnv(**_collect_overrides(net, env_overrides))
         try:
-            frames_part, labels_part = _drive_and_record(env, int(share), rng, bar, driver)
+            frames_part, labels_part, masks_part = _drive_and_record(env, int(share), rng, bar,
+                                                                     driver)
             chunks.append(frames_part)
             label_chunks.append(labels_part)
+            mask_chunks.append(masks_part)
             net_meta.append({"path": str(env.network.path), "sha256": env.network.sha256})
             camera = env.config["observation"]["camera"]
         finally:
@@ -64,7 +69,8 @@ def collect_frames(nets: Sequence[str], frames: int, seed: int = 0,
     meta = {"nets": net_meta, "camera": camera, "seed": seed, "frames": frames,
             "driver": dataclasses.asdict(driver), "labels": list(LABELS),
             "urbandrive": urbandrive.__version__}
-    return np.concatenate(chunks), np.concatenate(label_chunks), meta
+    return (np.concatenate(chunks), np.concatenate(label_chunks), np.concatenate(mask_chunks),
+            meta)
 
 
 def _collect_overrides(net: str, extra: dict[str, Any] | None) -> dict[str, Any]:
@@ -86,9 +92,12 @@ def driver_options(overrides: Sequence[str] = ()) -> DriverOptions:
 
 
 def _drive_and_record(env: LaneFollowEnv, count: int, rng: np.random.Generator,
-                      bar: tqdm, options: DriverOptions) -> tuple[np.ndarray, np.ndarray]:
+                      bar: tqdm, options: DriverOptions
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     frames = np.empty((count, *env.observation_space.shape), np.uint8)
     labels = np.empty((count, len(LABELS)), np.float32)
+    masks = np.empty(frames.shape[:3], bool)
+    camera = env.observation_type
     driver = ScriptedDriver(env, rng, options)
     obs, info = env.reset(seed=int(rng.integers(2**31 - 1)))  # later resets only re-place
     driver.reset()
@@ -99,10 +108,11 @@ def _drive_and_record(env: LaneFollowEnv, count: int, rng: np.random.Generator,
             driver.reset()
         frames[i] = obs
         labels[i] = _labels(info)
+        masks[i] = camera.traffic_mask()
         obs, _, terminated, truncated, info = env.step(driver.act())
         done = terminated or truncated
         bar.update(1)
-    return frames, labels
+    return frames, labels, masks
 
 
 def _labels(info: dict[str, Any]) -> list[float]:
@@ -111,11 +121,15 @@ def _labels(info: dict[str, Any]) -> list[float]:
 
 
 def save_frames(path: str | Path, frames: np.ndarray, labels: np.ndarray,
-                meta: dict[str, Any]) -> Path:
-    """Write frames, labels and metadata to ``path`` (.npz) atomically."""
+                meta: dict[str, Any], traffic_masks: np.ndarray | None = None) -> Path:
+    """Write frames, labels, traffic masks ((N, H, W) bool, optional) and metadata to
+    ``path`` (.npz) atomically."""
     path = Path(path)
+    extra = {} if traffic_masks is None else {
+        "traffic_masks": np.packbits(traffic_masks, axis=2)}
     with atomic_write(path) as handle:
-        np.savez(handle, frames=frames, labels=labels, meta=np.array(json.dumps(meta)))
+        np.savez(handle, frames=frames, labels=labels, meta=np.array(json.dumps(meta)),
+                 **extra)
     return path
 
 
@@ -123,6 +137,16 @@ def load_labels(path: str | Path) -> np.ndarray:
     """The per-frame labels of a dataset (columns named by ``meta["labels"]``)."""
     with np.load(path, allow_pickle=False) as data:
         return data["labels"]
+
+
+def load_traffic_masks(path: str | Path) -> np.ndarray:
+    """(N, H, W) bool: each frame's pixels drawn by other vehicles and signals."""
+    with np.load(path, allow_pickle=False) as data:
+        if "traffic_masks" not in data:
+            raise ValueError(f"{path} has no traffic masks (it was collected before they were"
+                             " recorded); collect it again with 'train.py collect'")
+        packed, width = data["traffic_masks"], data["frames"].shape[2]
+    return np.unpackbits(packed, axis=2, count=width).astype(bool)
 
 
 def load_frames(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:

@@ -106,11 +106,16 @@ class VAE(nn.Module):
         z = mu + torch.randn_like(mu) * torch.exp(0.5 * logvar)  # reparameterisation
         return self.decode(z), mu, logvar
 
-    def loss(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def loss(self, x: torch.Tensor, pixel_weights: torch.Tensor | None = None
+             ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(total, reconstruction, KL), each a batch mean of per-image sums. The KL term
-        counts only above ``kl_tolerance * latent_dim`` (World-Models style)."""
+        counts only above ``kl_tolerance * latent_dim`` (World-Models style).
+        ``pixel_weights`` (N, 1, H, W) scale each pixel's squared error (1 = the paper's)."""
         reconstruction, mu, logvar = self(x)
-        recon = F.mse_loss(reconstruction, x, reduction="none").sum(dim=(1, 2, 3)).mean()
+        squared = F.mse_loss(reconstruction, x, reduction="none")
+        if pixel_weights is not None:
+            squared = squared * pixel_weights
+        recon = squared.sum(dim=(1, 2, 3)).mean()
         kl = (-0.5 * (1 + logvar - mu.pow(2) - logvar.exp()).sum(dim=1)).mean()
         floor = torch.tensor(self.kl_tolerance * self.latent_dim, device=x.device)
         return recon + torch.maximum(kl, floor), recon, kl

@@ -41,11 +41,17 @@ class VAETrainConfig:
     # (vae.probe.probe_scores). Both are independent of wall time, unlike time_limit.
     stop_recon_r2: float | None = None
     stop_probe_r2: float | None = None
+    # Each pixel that other vehicles or traffic signals drew counts 1 + traffic_weight
+    # times in the reconstruction loss (0: the paper's plain loss). Needs datasets with
+    # traffic masks (vae.data.load_traffic_masks).
+    traffic_weight: float = 0.0
     seed: int = 0
 
     def check(self) -> None:
         if self.epochs < 1 or self.batch_size < 1 or self.lr <= 0 or self.warmup < 0:
             raise ValueError("epochs, batch_size and lr must be positive")
+        if self.traffic_weight < 0:
+            raise ValueError(f"traffic_weight must be at least 0, got {self.traffic_weight}")
         if not 0.0 < self.val_fraction < 0.5:
             raise ValueError(f"val_fraction must be in (0, 0.5), got {self.val_fraction}")
         for name in ("stop_recon_r2", "stop_probe_r2"):
@@ -82,12 +88,18 @@ def split_indices(count: int, val_fraction: float, seed: int) -> tuple[np.ndarra
 
 
 def train_vae(frames: np.ndarray, config: VAETrainConfig, progress: bool = True,
-              labels: np.ndarray | None = None) -> tuple[VAE, list[EpochStats]]:
+              labels: np.ndarray | None = None, traffic_masks: np.ndarray | None = None
+              ) -> tuple[VAE, list[EpochStats]]:
     """Train on uint8 frames (N, H, W, 3); return the best model by validation loss, or,
     with ``config.stop_recon_r2`` / ``stop_probe_r2``, the first epoch's model that passes
     (the probe uses ``labels``, the frames' label columns, ``vae.data.load_labels``), else
-    the best."""
+    the best. ``config.traffic_weight`` needs ``traffic_masks`` (N, H, W) bool."""
     config.check()
+    if config.traffic_weight and (traffic_masks is None
+                                  or traffic_masks.shape != frames.shape[:3]):
+        raise ValueError("traffic_weight needs the frames' traffic masks (a dataset from"
+                         " 'train.py collect')")
+    masks = torch.from_numpy(traffic_masks) if config.traffic_weight else None
     if config.stop_probe_r2 is not None and (labels is None or len(labels) != len(frames)):
         raise ValueError("stop_probe_r2 needs the frames' labels (a dataset from 'train.py"
                          " collect')")
@@ -107,7 +119,8 @@ def train_vae(frames: np.ndarray, config: VAETrainConfig, progress: bool = True,
     best_loss, best_state, stale, start = math.inf, None, 0, time.perf_counter()
     for epoch in range(1, config.epochs + 1):
         sums = _train_epoch(model, optimiser, schedule, data, rng.permutation(train_idx),
-                            config.batch_size, epoch, progress)
+                            config.batch_size, epoch, progress,
+                            _PixelWeights(masks, config.traffic_weight))
         val_loss, val_mse = evaluate_vae(model, data[val_idx], config.batch_size)
         scores = {"recon_r2": 1.0 - val_mse / variance}
         if config.stop_probe_r2 is not None:
@@ -131,17 +144,29 @@ def train_vae(frames: np.ndarray, config: VAETrainConfig, progress: bool = True,
     return model.eval(), history
 
 
+class _PixelWeights:
+    """Per-pixel loss weights of a batch: 1 + weight on the masked pixels, or None."""
+
+    def __init__(self, masks: torch.Tensor | None, weight: float) -> None:
+        self.masks, self.weight = masks, weight
+
+    def __call__(self, index: np.ndarray) -> torch.Tensor | None:
+        if self.masks is None:
+            return None
+        return 1.0 + self.weight * self.masks[index].unsqueeze(1).float()
+
+
 def _train_epoch(model: VAE, optimiser: torch.optim.Optimizer, schedule, data: torch.Tensor,
                  order: np.ndarray, batch_size: int, epoch: int,
-                 progress: bool) -> tuple[float, float, float]:
+                 progress: bool, weights: _PixelWeights) -> tuple[float, float, float]:
     model.train()
     totals = np.zeros(3)
     batches = range(0, len(order), batch_size)
     bar = tqdm(batches, desc=f"vae epoch {epoch}", unit="batch", disable=not progress,
                leave=False)
     for count, begin in enumerate(bar, start=1):
-        x = frames_to_tensor(data[order[begin:begin + batch_size]])
-        loss, recon, kl = model.loss(x)
+        index = order[begin:begin + batch_size]
+        loss, recon, kl = model.loss(frames_to_tensor(data[index]), weights(index))
         optimiser.zero_grad(set_to_none=True)
         loss.backward()
         optimiser.step()
