@@ -1,6 +1,6 @@
 #!/bin/bash
 # The scripted reference driver's row of the NoCrash-style benchmark (issue 18): every
-# bundled town and a procedural grid with lights at every junction, traffic empty,
+# bundled town (lights among them) and a procedural grid with lights at every junction, traffic empty,
 # regular and dense, 25 seeded episodes per cell. Resumes cell by cell.
 #   bash studies/benchmark_scripted.sh
 set -e
@@ -11,5 +11,5 @@ if [ ! -f $OUT/town_s0.net.xml ]; then
     > $OUT/town_s0.ranges.yml
   python -m urbandrive.nets generate --seed 0 --out $OUT --ranges $OUT/town_s0.ranges.yml
 fi
-python evaluate.py benchmark scripted --out $OUT --net grid --net curvy --net arterial \
-  --net organic --net $OUT/town_s0.net.xml
+python evaluate.py benchmark scripted --out $OUT --net grid --net lights --net curvy \
+  --net arterial --net organic --net $OUT/town_s0.net.xml

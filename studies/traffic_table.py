@@ -1,5 +1,6 @@
 """The NoCrash-style benchmark side by side: the scripted driver, SAC + VAE trained in
-empty towns and SAC + VAE trained in the traffic mix (studies/traffic_agent.sh), on the
+empty towns and SAC + VAE trained in the traffic mix (studies/traffic_agent.sh; with a
+traffic-weighted VAE loss, studies/traffic_agent_weighted.sh), on the
 training town (grid) and the new one (organic), from the committed cells of each benchmark.
 
     python studies/traffic_table.py --out docs/results/benchmark_traffic/side_by_side.md
@@ -26,7 +27,9 @@ def rows() -> list[tuple[str, dict]]:
     """(label, cells) for the scripted driver and every benchmarked seed of each agent."""
     found = [("scripted driver", cells(RESULTS / "benchmark_scripted"))]
     for stem, label in (("sac_latent_grid_s", "SAC + VAE, empty towns"),
-                        ("sac_latent_grid_traffic_s", "SAC + VAE, traffic mix")):
+                        ("sac_latent_grid_traffic_s", "SAC + VAE, traffic mix"),
+                        ("sac_latent_grid_traffic_weighted_s",
+                         "SAC + traffic-weighted VAE, traffic mix")):
         for folder in sorted((RESULTS / "benchmark_traffic").glob(f"{stem}*")):
             seed = folder.name.removeprefix(stem)
             if seed.isdigit():

@@ -17,6 +17,15 @@ def test_at_least_four_bundled_towns():
     assert {"grid", "curvy", "arterial", "organic"} <= set(bundled_towns())
 
 
+def test_the_lights_town_has_lights_at_its_four_way_junctions():
+    lights, grid = load_network("lights"), load_network("grid")
+    signalised = {move.junction for moves in lights.outgoing.values() for move in moves
+                  if move.tls}
+    assert signalised == {f"{c}{r}" for c in "BCD" for r in "123"}
+    assert len(lights.signal_stops.lanes) == 9 * 4  # one lane in from each of four sides
+    assert not grid.has_traffic_lights and lights.drivable_km == grid.drivable_km
+
+
 @pytest.mark.parametrize("town", bundled_towns())
 def test_bundled_town_has_drivable_lanes_and_connections(town):
     network = load_network(town)

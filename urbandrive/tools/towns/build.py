@@ -1,6 +1,6 @@
 """Rebuild every town network from its sources (see the package docstring).
 
-build() runs the command lines of the recipes module in order: grid, curvy,
+build() runs the command lines of the recipes module in order: grid, lights, curvy,
 arterial, organic, then the test fixtures tiny and sidewalk_only.  Every
 drivable town goes through urbandrive.netbuild.town.build_town():
 shape_junctions(), netconvert, grow_junctions() until every junction reaches
@@ -44,6 +44,10 @@ def build() -> None:
         _run(recipes.GRID_RAW, NETS)
         _build_town(
             recipes.GRID, NETS, (BUILD_TMP / "grid_raw.nod.xml", BUILD_TMP / "grid_raw.edg.xml")
+        )
+        print("lights")
+        _build_town(
+            recipes.LIGHTS, NETS, (BUILD_TMP / "grid_raw.nod.xml", BUILD_TMP / "grid_raw.edg.xml")
         )
         print("curvy")
         _build_town(recipes.CURVY, NETS, (NETS / "curvy.nod.xml", NETS / "curvy.edg.xml"))

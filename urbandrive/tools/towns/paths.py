@@ -13,12 +13,14 @@ FIXTURES_TMP = FIXTURES / ".build"  # scratch dir, removed after the build
 
 TOWNS = {  # name -> net path (drivable nets that must pass every check)
     "grid": NETS / "grid.net.xml",
+    "lights": NETS / "lights.net.xml",
     "curvy": NETS / "curvy.net.xml",
     "arterial": NETS / "arterial.net.xml",
     "organic": NETS / "organic.net.xml",
     "tiny": FIXTURES / "tiny.net.xml",
 }
 SIDEWALK_ONLY_NET = FIXTURES / "sidewalk_only.net.xml"
+WITH_LIGHTS = {"lights": 9}  # the towns with traffic lights, and how many junctions have them
 
 
 def require(*dirs: Path) -> None:

@@ -11,7 +11,7 @@ the .build/<town>.con.xml that no_internal_junctions() writes.
 
 from __future__ import annotations
 
-# Options shared by every town: no traffic lights, turnarounds only where a
+# Options shared by every town: no guessed traffic lights, turnarounds only where a
 # road really ends (none of our towns has a dead end, so: no U-turn links).
 # Internal junction links are kept (netconvert default).
 NO_TLS = ["--tls.guess", "false", "--no-turnarounds.except-deadend"]
@@ -33,6 +33,14 @@ GRID = [
     "netconvert", "-n", ".build/grid.nod.xml", "-e", ".build/grid.edg.xml",
     *NO_TLS, *GEOMETRY,
     "-o", "grid.net.xml",
+]
+# lights: the grid with fixed-time traffic lights (netconvert's static programs, 90 s
+# cycles) at its nine four-way junctions; its T-junctions and corners stay priority
+LIGHTS_JUNCTIONS = [f"{column}{row}" for column in "BCD" for row in "123"]
+LIGHTS = [
+    "netconvert", "-n", ".build/lights.nod.xml", "-e", ".build/lights.edg.xml",
+    *NO_TLS, "--tls.set", ",".join(LIGHTS_JUNCTIONS), *GEOMETRY,
+    "-o", "lights.net.xml",
 ]
 
 CURVY = [

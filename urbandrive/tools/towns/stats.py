@@ -95,7 +95,8 @@ def analyse(path: Path | str) -> dict:
         "sidewalk_lanes": len(sidewalk_lanes),
         "other_non_passenger_lanes": len(other_lanes),
         "crossings": len(crossings),
-        "traffic_lights": len(tls_junctions) + len(net.getTrafficLights()),
+        "traffic_lights": len({n.getID() for n in tls_junctions}
+                              | {tls.getID() for tls in net.getTrafficLights()}),
         "strongly_connected": strongly_connected(g),
         "strongly_connected_without_uturns": strongly_connected(g_no_u),
         "edges_needing_uturn": dead_ends,

@@ -14,7 +14,14 @@ from pathlib import Path
 
 from urbandrive.netbuild.analysis import junction_radii, load, min_junction_radius, passenger_graph
 from urbandrive.netbuild.binaries import sumo
-from urbandrive.tools.towns.paths import FIXTURES, NETS, SIDEWALK_ONLY_NET, TOWNS, require
+from urbandrive.tools.towns.paths import (
+    FIXTURES,
+    NETS,
+    SIDEWALK_ONLY_NET,
+    TOWNS,
+    WITH_LIGHTS,
+    require,
+)
 from urbandrive.tools.towns.stats import analyse
 
 MIN_RADIUS = 5.0  # [m] verification fails below this
@@ -92,8 +99,11 @@ def verify() -> bool:
     for name, path in TOWNS.items():
         s = analyse(path)
         problems = []
-        if s["traffic_lights"] or "traffic_light" in path.read_text():
+        lights = WITH_LIGHTS.get(name, 0)
+        if not lights and (s["traffic_lights"] or "traffic_light" in path.read_text()):
             problems.append("has traffic lights")
+        if lights and s["traffic_lights"] != lights:
+            problems.append(f"has {s['traffic_lights']} traffic lights, not {lights}")
         if s["other_non_passenger_lanes"]:
             problems.append(
                 f"{s['other_non_passenger_lanes']} lanes allow neither cars nor pedestrians"
