@@ -298,3 +298,23 @@ def test_a_bad_procedural_range_in_a_study_is_named(tmp_path):
     path.write_text(yaml.safe_dump(config))
     with pytest.raises(ConfigError, match="procedural_5-2"):
         load_study(path)
+
+
+def test_agents_that_differ_in_profile_stand_side_by_side(tmp_path):
+    study = {"agents": {"sac": {"algo": "sac", "obs": "latent"},
+                        "sac_sb2": {"algo": "sac", "obs": "latent", "profile": "sb2"}},
+             "runs": [{"towns": ["grid"], "agents": ["sac", "sac_sb2"], "seeds": [0]}]}
+    raw = tmp_path / "raw"
+    _write_run(raw, "sac_grid_s0", "sac", "latent", [300, 100, 110], [300, 400, 500], 1.0, 0.5)
+    _write_run(raw, "sac_sb2_grid_s0", "sac", "latent", [1, 2, 3], [5, 5, 5], 1.0, 0.5)
+    write_report(tmp_path, study)
+    lines = (tmp_path / "profiles.md").read_text().splitlines()
+    assert lines[0].startswith("| algorithm | observation | town | sb3: mean return |")
+    assert "sb2: mean return" in lines[0]
+    assert lines[2].startswith("| sac | latent | grid | 170 | - | 2 | - |")  # no evaluations
+    assert len(lines) == 3
+    one_profile = {**study, "agents": {"sac": study["agents"]["sac"]},
+                   "runs": [{"towns": ["grid"], "agents": ["sac"], "seeds": [0]}]}
+    (tmp_path / "profiles.md").unlink()
+    write_report(tmp_path, one_profile)
+    assert not (tmp_path / "profiles.md").exists()

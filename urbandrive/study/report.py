@@ -19,6 +19,7 @@ import numpy as np
 import yaml
 
 from urbandrive.agents.curves import T_95
+from urbandrive.hyperparams import DEFAULT_PROFILE
 from urbandrive.io import atomic_write_text
 from urbandrive.netgen import town_label
 from urbandrive.study.spec import run_specs
@@ -119,6 +120,7 @@ def aggregate(per_run: dict[str, dict], specs: dict[str, Any], baseline: str | N
                 evals[net].append(result)
         rows.append({
             "agent": agent, "algo": spec.algo, "obs": spec.obs, "town": town,
+            "profile": spec.profile,
             "seeds": sorted(r["spec"].seed for r in runs),
             "mean_return": mean, "mean_return_ci95": half,
             "paper_multiple": PAPER_MULTIPLES.get((spec.algo, spec.obs))
@@ -191,6 +193,34 @@ def markdown_table(rows: list[dict[str, Any]], eval_episodes: int = 20,
     return "\n".join(lines)
 
 
+def profile_table(rows: list[dict[str, Any]]) -> str | None:
+    """Agents that differ only in their hyperparameter profile, side by side: one line per
+    (algorithm, observation, town), a column group per profile (None with one profile)."""
+    profiles = sorted({r["profile"] for r in rows}, key=lambda p: (p != DEFAULT_PROFILE, p))
+    if len(profiles) < 2:
+        return None
+    pairs: dict[tuple[str, str, str], dict[str, dict]] = defaultdict(dict)
+    for r in rows:
+        pairs[r["algo"], r["obs"], r["town"]][r["profile"]] = r
+    head = "| algorithm | observation | town | " + " | ".join(
+        f"{p}: mean return | {p}: success on its town per seed" for p in profiles) + " |"
+    lines = [head, "|" + "---|" * (3 + 2 * len(profiles))]
+    for (algo, obs, town), by_profile in sorted(pairs.items()):
+        cells = []
+        for profile in profiles:
+            r = by_profile.get(profile)
+            rates = [x for x in (r or {}).get("own_town_success_per_seed", []) if x is not None]
+            cells += ["-", "-"] if r is None else [
+                f"{r['mean_return']:.0f}" + (f" ± {r['mean_return_ci95']:.0f}"
+                                             if r["mean_return_ci95"] == r["mean_return_ci95"]
+                                             else ""),
+                (", ".join(f"{x * 100:.0f}" for x in rates) + " %"
+                 f" ({sum(x >= GOOD_SUCCESS for x in rates)} of {len(rates)} at"
+                 f" {GOOD_SUCCESS * 100:.0f} %)") if rates else "-"]
+        lines.append(f"| {algo} | {obs} | {town} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def write_report(results: Path, study: dict[str, Any]) -> str:
     """Compute everything from ``results/raw`` and write the report files; returns the
     markdown table."""
@@ -212,6 +242,9 @@ def write_report(results: Path, study: dict[str, Any]) -> str:
                       json.dumps({"agents": rows, "runs": per_run, "curves": curves},
                                  indent=2, default=str))
     atomic_write_text(Path(results) / "table.md", table + "\n")
+    profiles = profile_table(rows)
+    if profiles:
+        atomic_write_text(Path(results) / "profiles.md", profiles + "\n")
     return table
 
 

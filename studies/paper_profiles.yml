@@ -1,0 +1,38 @@
+# The paper study again, two columns side by side (issue 17, item 4): every agent of
+# studies/paper.yml with SB3's defaults (profile sb3) and with the original Stable
+# Baselines' defaults rebuilt on SB3 (profile sb2, docs/agents.md#profiles), on one VAE.
+#   python train.py study --config studies/paper_profiles.yml        (resumable)
+# Fixed before any of its runs trained: everything is studies/paper.yml's (frames, the
+# paper's VAE learning rate, 100 episodes, 20 evaluation episodes, held-out arterial and
+# organic, seeds 0-2), except the VAE's stop: 26 epochs, the number the paper study's VAE
+# reached in its 600 s limit, so that this VAE does not depend on the machine's load.
+# The latent runs come first; the pixel baseline (about 2.7 core-hours per run on this
+# machine) last. The online-VAE ablation is not repeated (it does not depend on the
+# profile question).
+out: runs/study_paper_profiles
+results: docs/results/paper_profiles
+frames: 10000
+vae_options: {epochs: 26}
+episodes: 100
+eval_episodes: 20
+eval_nets: [arterial, organic]
+jobs: 2
+env:
+  observation:
+    latent_extras: [speed, action]
+baseline: ddpg_pixels
+agents:
+  ddpg_pixels: {algo: ddpg, obs: camera}
+  ddpg_vae: {algo: ddpg, obs: latent}
+  ppo_vae: {algo: ppo, obs: latent}
+  sac_vae: {algo: sac, obs: latent}
+  ddpg_pixels_sb2: {algo: ddpg, obs: camera, profile: sb2}
+  ddpg_vae_sb2: {algo: ddpg, obs: latent, profile: sb2}
+  ppo_vae_sb2: {algo: ppo, obs: latent, profile: sb2}
+  sac_vae_sb2: {algo: sac, obs: latent, profile: sb2}
+runs:
+  - {towns: [grid], agents: [ddpg_vae, ddpg_vae_sb2, ppo_vae, ppo_vae_sb2, sac_vae, sac_vae_sb2],
+     seeds: [0, 1, 2]}
+  - {towns: [curvy], agents: [ddpg_vae, ddpg_vae_sb2, ppo_vae, ppo_vae_sb2, sac_vae, sac_vae_sb2],
+     seeds: [0, 1, 2]}
+  - {towns: [grid], agents: [ddpg_pixels, ddpg_pixels_sb2], seeds: [0, 1, 2]}
