@@ -361,3 +361,33 @@ def test_the_optional_sbx_backend_trains_and_needs_trust_to_evaluate(tmp_path, c
     assert RunDir(out).load_config()["backend"] == "sbx"
     assert "--trust-pickles" in _error(capsys, evaluate_main, [str(out), "--episodes", "1"])
     assert evaluate_main([str(out), "--episodes", "1", "--trust-pickles"]) == 0
+
+
+def test_demonstrations_fill_the_replay_buffer_before_learning(tmp_path, checkpoint, capsys):
+    """The scripted driver's steps are in the buffer, stored as SB3 stores its own (scaled
+    actions, rewards, ends), and are not training episodes; a bad combination is refused."""
+    from urbandrive.agents.demos import fill_with_demonstrations
+    from urbandrive.agents.factory import build_model, load_hyperparams, make_vec_env
+
+    env = make_vec_env({"net": str(TINY_NET), "observation": {
+        "type": "latent", "vae": str(checkpoint), "latent_extras": ["speed", "action"]}}, 1, 0)
+    try:
+        model = build_model("sac", load_hyperparams("sac", "latent", TINY_BUDGET["sac"]),
+                            env, seed=0)
+        report = fill_with_demonstrations(model, env.envs[0].unwrapped, 120, seed=0)
+        buffer = model.replay_buffer
+        assert buffer.size() == 120 and report["steps"] == 120
+        actions = buffer.actions[:120, 0]
+        assert (abs(actions) <= 1).all() and actions[:, 1].mean() > 0  # it drives forward
+        assert buffer.rewards[:120].sum() > 0  # progress along the lane pays
+        # the extras are the driver's own: the last action rides in the next observation
+        assert abs(buffer.next_observations[5, 0, -2:] - actions[5]).max() < 1e-5
+    finally:
+        env.close()
+    out = _train(tmp_path, "sac", "latent", checkpoint, "--demonstrations", "50")
+    assert json.loads((out / "demonstrations.json").read_text())["steps"] == 50
+    assert RunDir(out).load_config()["demonstrations"] == {"steps": 50}
+    code = run_cli(train_main, ["agent", "--algo", "ppo", "--net", str(TINY_NET), "--steps",
+                                "64", "--vae", str(checkpoint), "--demonstrations", "50",
+                                "--out", str(tmp_path / "ppo")])
+    assert code == 2 and "off-policy" in capsys.readouterr().err

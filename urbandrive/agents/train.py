@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import signal
 from pathlib import Path
 from typing import Any
@@ -18,7 +19,7 @@ from urbandrive.agents.factory import (
 from urbandrive.agents.run import RunDir
 from urbandrive.config import make_config, overlay
 from urbandrive.envs.town_pool import is_pool, pool_towns
-from urbandrive.io import file_sha256
+from urbandrive.io import atomic_write_text, file_sha256
 from urbandrive.sim.network import load_network
 
 
@@ -26,9 +27,15 @@ def agent_config(algo: str, obs: str, net: str | dict, vae: str | None, seed: in
                  episodes: int | None, steps: int | None, n_envs: int,
                  hyperparams: list[str] | None, env_overrides: dict[str, Any] | None,
                  checkpoint_every: int, profile: str = DEFAULT_PROFILE,
-                 backend: str = "sb3", vectorizer: str = "shm") -> dict[str, Any]:
-    """The full, self-contained description of a run (written as ``config.yml``)."""
+                 backend: str = "sb3", vectorizer: str = "shm",
+                 demonstrations: int = 0) -> dict[str, Any]:
+    """The full, self-contained description of a run (written as ``config.yml``).
+    ``demonstrations``: steps of the scripted driver put in the replay buffer before
+    learning (agents.demos; off-policy algorithms, one env, one town)."""
     check_algo(algo, backend)
+    if demonstrations and (algo not in ("sac", "ddpg") or n_envs != 1 or is_pool(net)):
+        raise ValueError("--demonstrations needs an off-policy algorithm (sac, ddpg), one env"
+                         " (--n-envs 1) and one town")
     if (episodes is None) == (steps is None):
         raise ValueError("give the budget as --episodes N or as --steps N (one of them)")
     if obs == "latent" and not vae:
@@ -55,7 +62,8 @@ def agent_config(algo: str, obs: str, net: str | dict, vae: str | None, seed: in
               "obs": obs, "seed": seed, "profile": profile,
               "budget": {"episodes": episodes, "steps": steps}, "n_envs": n_envs,
               **({"vectorizer": vectorizer} if n_envs > 1 else {}),
-              "checkpoint_every": checkpoint_every, "hyperparams": params, "env": env}
+              "checkpoint_every": checkpoint_every, "hyperparams": params, "env": env,
+              **({"demonstrations": {"steps": demonstrations}} if demonstrations else {})}
     if obs == "latent":
         config["vae_sha256"] = _sha256(observation["vae"])
         from urbandrive.vae.model import load_vae
@@ -85,6 +93,16 @@ def with_online_vae(config: dict[str, Any], run: RunDir, init: str, steps: int
     del config["vae_sha256"]
     config["env"]["observation"]["vae"] = str(path.resolve())
     return config
+
+
+def _demonstrate(run: RunDir, model, vec, config: dict[str, Any]) -> None:
+    """Fill the replay buffer with the scripted driver's steps; ``demonstrations.json``
+    says what they were."""
+    from urbandrive.agents.demos import fill_with_demonstrations
+
+    report = fill_with_demonstrations(model, vec.envs[0].unwrapped,
+                                      int(config["demonstrations"]["steps"]), config["seed"])
+    atomic_write_text(run.path / "demonstrations.json", json.dumps(report, indent=2) + "\n")
 
 
 def _episodic(params: dict[str, Any]) -> bool:
@@ -125,6 +143,8 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
                                 str(run.path / "tb"), config.get("backend", "sb3"))
             if config.get("init_from"):
                 load_initial_weights(model, config["init_from"])
+            if config.get("demonstrations"):
+                _demonstrate(run, model, vec, config)
         else:
             model = _restore(cls, run, state, vec, config["seed"] + done)
         monitor = TrainingMonitor(run, config["budget"]["episodes"], config["checkpoint_every"],

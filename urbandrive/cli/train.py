@@ -99,11 +99,19 @@ def pipeline_parser() -> argparse.ArgumentParser:
                         help="override the SAC settings (urbandrive/hyperparams/sac.yml)")
     _backend_option(parser)
     parser.add_argument("--eval-episodes", type=positive_int, default=20)
+    _demonstrations_option(parser, PIPELINE_DEMONSTRATIONS)
     parser.add_argument("--config", help="YAML file of env overrides for every step (frames,"
                         " training, evaluation), e.g. traffic; its name joins the frames', VAE's"
                         " and run's names")
     parser.add_argument("--fresh", action="store_true", help="redo every step")
     return parser
+
+
+def _demonstrations_option(parser: argparse.ArgumentParser, default: int) -> None:
+    parser.add_argument("--demonstrations", type=non_negative_int, default=default,
+                        metavar="STEPS",
+                        help="steps of the noisy scripted driver put in the replay buffer"
+                             f" before learning (SAC, DDPG; default {default}, 0 for none)")
 
 
 def _backend_option(parser: argparse.ArgumentParser) -> None:
@@ -210,6 +218,7 @@ def agent_parser() -> argparse.ArgumentParser:
     parser.add_argument("--traffic", type=traffic_arg, metavar="N",
                         help="background SUMO vehicles (a number, or 'auto' for the town's"
                              " default density); default 0")
+    _demonstrations_option(parser, 0)
     parser.add_argument("--checkpoint-every", type=positive_int, default=10,
                         help="[episodes]")
     parser.add_argument("--out", help="run directory (default runs/<algo>_<obs>_<net>_s<seed>)")
@@ -370,7 +379,7 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
             config = agent_config(args.algo, args.obs, net, args.vae, args.seed, episodes,
                                   args.steps, args.n_envs, args.hyperparams, overrides,
                                   args.checkpoint_every, args.profile, args.backend,
-                                  args.vectorizer)
+                                  args.vectorizer, args.demonstrations)
         name = Path(args.net).name.split(".")[0] if not args.procedural else \
             "procedural_{}-{}".format(*args.procedural)
         run = RunDir(args.out or f"runs/{config['algo']}_{config['obs']}_{name}_s{args.seed}")
@@ -463,6 +472,9 @@ PIPELINE_ENV = {"observation": {"latent_extras": ["speed", "action"]}}
 # fewer ops; a gradient step 1.44x cheaper, docs/bench/grad_step.md)
 PIPELINE_SAC = ["policy_kwargs={optimizer_kwargs: {fused: true}}"]
 
+# The pipeline's demonstrations: none yet (agents.demos; measured in docs/bench/)
+PIPELINE_DEMONSTRATIONS = 0
+
 # The pipeline's VAE: ten times the paper's learning rate, stopped by the probe (not by
 # wall time, so a seed gives the same VAE on any machine); see README "Default run".
 PIPELINE_VAE = VAETrainConfig(lr=1e-3, warmup=100, epochs=15, stop_recon_r2=0.8,
@@ -502,7 +514,7 @@ def _pipeline(args: argparse.Namespace) -> int:
                               args.episodes or args.max_episodes, None, 1,
                               (PIPELINE_SAC if args.backend == "sb3" else []) + args.hyperparams,
                               overlay(overrides, PIPELINE_ENV, strict=False), 10,
-                              backend=args.backend)
+                              backend=args.backend, demonstrations=args.demonstrations)
         if competence is not None:
             config["competence"] = competence.as_config()
         run.create(config, ["python", "train.py", *sys.argv[1:]])
