@@ -60,6 +60,8 @@ class CameraObservation(ObservationType):
         self.spec = CameraSpec.from_config(config["camera"])
         self.camera = FrontCamera(env.town_raster(), self.spec)
         self.randomizer = CameraRandomizer(config["randomize"])
+        self._plain_frame: np.ndarray | None = None  # the last frame, before randomisation
+        self._drawn_traffic = False  # whether vehicles or signals were drawn into it
 
     def reset(self) -> None:
         if self.randomizer.enabled:
