@@ -132,7 +132,7 @@ def test_the_wheel_runs_from_another_folder(wheel_env):
     assert done.returncode == 0, done.stderr
     report = json.loads(done.stdout.strip().splitlines()[-1])
     assert str(ROOT) not in report["file"]  # the installed copy, not this checkout
-    assert report["towns"] == ["arterial", "curvy", "grid", "organic"]
+    assert report["towns"] == ["arterial", "curvy", "grid", "lights", "organic"]
     assert report["sb2"] == "sb2_ddpg"
     cli = target / "bin" / "urbandrive"
     done = subprocess.run([str(cli), "evaluate", "--driver", "scripted", "--net", "grid",
