@@ -6,9 +6,11 @@
 # paper's VAE learning rate, 100 episodes, 20 evaluation episodes, held-out arterial and
 # organic, seeds 0-2), except the VAE's stop: 26 epochs, the number the paper study's VAE
 # reached in its 600 s limit, so that this VAE does not depend on the machine's load.
-# The latent runs come first; the pixel baseline (about 2.7 core-hours per run on this
-# machine) last. The online-VAE ablation is not repeated (it does not depend on the
-# profile question).
+# The runner starts the longest runs first, the pixel baseline (about 2.7 core-hours per
+# run on this machine); to get the latent agents' columns first, name them:
+#   python train.py study --config studies/paper_profiles.yml \
+#       --agents ddpg_vae ddpg_vae_sb2 ppo_vae ppo_vae_sb2 sac_vae sac_vae_sb2
+# The online-VAE ablation is not repeated (it does not depend on the profile question).
 out: runs/study_paper_profiles
 results: docs/results/paper_profiles
 frames: 10000
