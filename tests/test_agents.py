@@ -219,6 +219,9 @@ def test_pipeline_end_to_end_on_a_tiny_budget(tmp_path, capsys):
     assert "SAC + VAE" in out and "success rate" in out
     run = RunDir(tmp_path / "r" / "sac_latent_tiny_s0")
     assert (run.path / "eval.json").is_file() and run.state()["episodes"] == 2
+    hyper = run.load_config()["hyperparams"]  # the pipeline's SAC (README "Default run")
+    assert hyper["gradient_steps"] == 300 and hyper["policy_kwargs"]["optimizer_kwargs"] == {
+        "fused": True}
     assert train_main(args) == 0  # a second call reuses frames, VAE and the finished run
     assert "reusing frames" in capsys.readouterr().out
     traffic = tmp_path / "traffic.yml"

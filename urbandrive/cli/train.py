@@ -468,9 +468,12 @@ def _collect(nets: list[str], frames: int, seed: int, out: Path,
 PIPELINE_ENV = {"observation": {"latent_extras": ["speed", "action"]}}
 
 
-# The pipeline's SAC: the paper's settings with PyTorch's fused Adam (the same update in
+# The pipeline's SAC: the paper's settings with 300 gradient steps after every episode
+# instead of 600 (the slow seed 0 became competent at episode 20 instead of 100;
+# docs/bench/pipeline_utd300.md), and, on SB3, PyTorch's fused Adam (the same update in
 # fewer ops; a gradient step 1.44x cheaper, docs/bench/grad_step.md)
-PIPELINE_SAC = ["policy_kwargs={optimizer_kwargs: {fused: true}}"]
+PIPELINE_SAC = ["gradient_steps=300"]
+PIPELINE_SB3 = ["policy_kwargs={optimizer_kwargs: {fused: true}}"]
 
 # The pipeline's demonstrations: none yet (agents.demos; measured in docs/bench/)
 PIPELINE_DEMONSTRATIONS = 0
@@ -512,7 +515,8 @@ def _pipeline(args: argparse.Namespace) -> int:
     if not (run.path / "config.yml").exists():
         config = agent_config("sac", "latent", args.net, str(vae), args.seed,
                               args.episodes or args.max_episodes, None, 1,
-                              (PIPELINE_SAC if args.backend == "sb3" else []) + args.hyperparams,
+                              (PIPELINE_SB3 if args.backend == "sb3" else []) + PIPELINE_SAC
+                              + args.hyperparams,
                               overlay(overrides, PIPELINE_ENV, strict=False), 10,
                               backend=args.backend, demonstrations=args.demonstrations)
         if competence is not None:
