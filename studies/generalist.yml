@@ -9,7 +9,8 @@
 #   at reconstruction and probe R^2 0.8), so the arms differ in the policy's towns only;
 # - budget: 300 episodes per run, from an exploratory run on 16 towns whose training
 #   return rose until about episode 75, then levelled off (docs/generalist.md);
-# - held out: the four bundled towns, procedural seeds 1000-1049, and three published
+# - held out: the five bundled towns (lights added before any run of the study on
+#   version-4 towns), procedural seeds 1000-1049, and three published
 #   real-city nets (bologna_pasubio, berlin_doerpfeldstr, hamburg_tavf). wildau needs a
 #   raster larger than one image and is left out until rasters are tiled;
 # - validation, for any choice of configuration: procedural seeds 900-919 and
@@ -25,7 +26,7 @@ env:
   observation:
     latent_extras: [speed, action]
 eval_groups:
-  bundled: [grid, curvy, arterial, organic]
+  bundled: [grid, lights, curvy, arterial, organic]
   procedural: [procedural_1000-1049]
   real cities: [bologna_pasubio, berlin_doerpfeldstr, hamburg_tavf]
 agents:
