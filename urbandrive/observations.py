@@ -61,7 +61,6 @@ class CameraObservation(ObservationType):
         self.camera = FrontCamera(env.town_raster(), self.spec)
         self.randomizer = CameraRandomizer(config["randomize"])
         self._plain_frame: np.ndarray | None = None  # the last frame, before randomisation
-        self._drawn_traffic = False  # whether vehicles or signals were drawn into it
 
     def reset(self) -> None:
         if self.randomizer.enabled:
@@ -80,7 +79,6 @@ class CameraObservation(ObservationType):
         ego = env.ego
         signals = env.signals_near(self.spec.fade_end, behind=2.0)
         frame = self.camera.render(ego.x, ego.y, ego.yaw, (env.nearby_ids, env.nearby), signals)
-        self._drawn_traffic = bool(len(env.nearby_ids) or (signals is not None and len(signals)))
         self._plain_frame = frame
         if self.randomizer.enabled:
             frame = self.randomizer.apply(frame, env.np_random)
@@ -91,10 +89,12 @@ class CameraObservation(ObservationType):
         """(H, W) bool: the pixels of the last frame that other vehicles and traffic signals
         drew (the frame against the same view rendered without them). Costs one more
         render when anything was drawn; for datasets, never called on the step path."""
+        env = self.env
         height, width = self._plain_frame.shape[:2]
-        if not self._drawn_traffic:
+        signals = env.signals_near(self.spec.fade_end, behind=2.0)  # as observe() drew them
+        if not len(env.nearby_ids) and not len(signals):
             return np.zeros((height, width), bool)
-        ego = self.env.ego
+        ego = env.ego
         road_only = self.camera.render(ego.x, ego.y, ego.yaw)
         return (road_only != self._plain_frame).any(axis=2)
 

@@ -99,7 +99,7 @@ def pipeline_parser() -> argparse.ArgumentParser:
                         help="override the SAC settings (urbandrive/hyperparams/sac.yml)")
     _backend_option(parser)
     parser.add_argument("--eval-episodes", type=positive_int, default=20)
-    _demonstrations_option(parser, PIPELINE_DEMONSTRATIONS)
+    _demonstrations_option(parser)
     parser.add_argument("--config", help="YAML file of env overrides for every step (frames,"
                         " training, evaluation), e.g. traffic; its name joins the frames', VAE's"
                         " and run's names")
@@ -107,11 +107,11 @@ def pipeline_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _demonstrations_option(parser: argparse.ArgumentParser, default: int) -> None:
-    parser.add_argument("--demonstrations", type=non_negative_int, default=default,
+def _demonstrations_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--demonstrations", type=non_negative_int, default=0,
                         metavar="STEPS",
                         help="steps of the noisy scripted driver put in the replay buffer"
-                             f" before learning (SAC, DDPG; default {default}, 0 for none)")
+                             " before learning (SAC, DDPG; default 0, none)")
 
 
 def _backend_option(parser: argparse.ArgumentParser) -> None:
@@ -218,7 +218,7 @@ def agent_parser() -> argparse.ArgumentParser:
     parser.add_argument("--traffic", type=traffic_arg, metavar="N",
                         help="background SUMO vehicles (a number, or 'auto' for the town's"
                              " default density); default 0")
-    _demonstrations_option(parser, 0)
+    _demonstrations_option(parser)
     parser.add_argument("--checkpoint-every", type=positive_int, default=10,
                         help="[episodes]")
     parser.add_argument("--out", help="run directory (default runs/<algo>_<obs>_<net>_s<seed>)")
@@ -474,9 +474,6 @@ PIPELINE_ENV = {"observation": {"latent_extras": ["speed", "action"]}}
 # fewer ops; a gradient step 1.44x cheaper, docs/bench/grad_step.md)
 PIPELINE_SAC = ["gradient_steps=300"]
 PIPELINE_SB3 = ["policy_kwargs={optimizer_kwargs: {fused: true}}"]
-
-# The pipeline's demonstrations: none yet (agents.demos; measured in docs/bench/)
-PIPELINE_DEMONSTRATIONS = 0
 
 # The pipeline's VAE: ten times the paper's learning rate, stopped by the probe (not by
 # wall time, so a seed gives the same VAE on any machine); see README "Default run".
