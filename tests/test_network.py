@@ -118,3 +118,24 @@ def _box_polygon(box):
     return Polygon([(x + dx * c - dy * s, y + dx * s + dy * c)
                     for dx, dy in ((length / 2, width / 2), (length / 2, -width / 2),
                                    (-length / 2, -width / 2), (-length / 2, width / 2))])
+
+
+@pytest.mark.parametrize("town", ["organic", "bologna_pasubio"])
+def test_the_local_drivable_area_answers_as_the_whole_union(town):
+    """A city-sized town never unions its whole drivable area: ``LocalArea`` unions the
+    pieces near each tested footprint. On noisy footprints around the lanes (about a
+    third of them off the road) it agrees with the whole union every time."""
+    network = load_network(town)
+    whole, local = (network.prepared_area(0.25, local=flag) for flag in (False, True))
+    rng = np.random.default_rng(1)
+    lanes = list(network.lanes.values())
+    inside = 0
+    for _ in range(1500):
+        lane = lanes[rng.integers(len(lanes))]
+        x, y, heading = lane.pose_at(rng.uniform(0.0, lane.length))
+        box = (x + rng.normal(0.0, 2.0), y + rng.normal(0.0, 2.0),
+               heading + rng.normal(0.0, 0.5), 4.5, 1.8)
+        footprint = _box_polygon(box)
+        assert local.contains(footprint) == whole.contains(footprint), box
+        inside += whole.contains(footprint)
+    assert 500 < inside < 1400  # both answers were tested often

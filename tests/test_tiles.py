@@ -8,10 +8,15 @@ import pytest
 from urbandrive.config import ConfigError, make_config
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
-from urbandrive.render.birdseye import STRIP_ROWS, TownRaster, build_town_raster
+from urbandrive.render.birdseye import (
+    STRIP_ROWS,
+    TownRaster,
+    build_town_raster,
+    plan_town_raster,
+)
 from urbandrive.render.camera import CameraSpec, FrontCamera
-from urbandrive.render.tiles import TiledRaster
-from urbandrive.sim.network import NetworkError
+from urbandrive.render.tiles import TILE_PX, TiledRaster, TilePainter
+from urbandrive.sim.network import NetworkError, load_network
 
 
 def _drive(net: str, tiles: str, steps: int, seed: int = 3) -> tuple[np.ndarray, LaneFollowEnv]:
@@ -75,6 +80,27 @@ def test_tiles_match_the_whole_raster_but_for_antialiasing():
             total += diff.size
             assert half.shape == (size // 2, size // 2, 3)
     assert differing / total < 1e-4
+
+
+def test_tiles_filled_from_local_unions_match_the_whole_union():
+    """A city-sized town fills its road per tile from the drivable area's pieces near
+    the tile (never unioning the whole town): the tiles are the union-filled ones but
+    for anti-aliasing levels where GEOS places a union's vertices slightly otherwise."""
+    network = load_network("organic")
+    painters = [TilePainter(plan_town_raster(network, 6.0, whole=False, local=local))
+                for local in (False, True)]
+    assert any(stroke.area is not None for stroke in painters[1].plan.strokes)
+    assert all(stroke.area is None for stroke in painters[0].plan.strokes)
+    differing = total = 0
+    rows, cols = (-(-n // TILE_PX) for n in painters[0].plan.shape[:2])
+    for row in range(rows):
+        for col in range(cols):
+            union, local = (painter.paint(row, col).astype(int) for painter in painters)
+            diff = np.abs(union - local).max(axis=2)
+            assert diff.max() <= 32, (row, col, diff.max())
+            differing += int((diff > 0).sum())
+            total += diff.size
+    assert differing / total < 5e-4
 
 
 def test_tiled_camera_frames_match_the_whole_raster():

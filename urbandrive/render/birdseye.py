@@ -16,7 +16,7 @@ from shapely.ops import substring
 
 from urbandrive.render.signals import Signals, draw_stop_lines
 from urbandrive.render.vehicles import draw_footprints
-from urbandrive.sim.network import Lane, Network, NetworkError
+from urbandrive.sim.network import Lane, Network, NetworkError, RoadPieces
 
 GRASS = (72, 118, 58)
 ROAD = (78, 78, 82)
@@ -73,11 +73,14 @@ class TownRaster:
 @dataclass(frozen=True)
 class _Stroke:
     """One cv2 drawing call in fixed-point raster pixels: a filled set of rings (even-odd,
-    so holes stay open) when ``thickness`` is 0, else an open polyline."""
+    so holes stay open) when ``thickness`` is 0, else an open polyline. A stroke with
+    ``area`` fills the drivable area's pieces unioned around the painted region only,
+    its rings made when that region is painted (a town too large to union whole)."""
 
     rings: tuple[np.ndarray, ...]
     color: tuple[int, int, int]
     thickness: int = 0
+    area: RoadPieces | None = None
 
 
 @dataclass(frozen=True)
@@ -98,12 +101,30 @@ class TownPlan:
         rows[:] = grass_row  # row by row: 20x faster than broadcasting a colour tuple
         shift = np.array([0, first_row * _ONE], np.int32)
         for stroke in self.strokes:
-            rings = [ring - shift for ring in stroke.rings]
+            source = stroke.rings if stroke.area is None else self.area_rings(
+                stroke.area, 0, first_row * _ONE, self.shape[1] * _ONE,
+                (first_row + len(rows)) * _ONE)
+            rings = [ring - shift for ring in source]
             if stroke.thickness:
                 cv2.polylines(rows, rings, False, stroke.color, stroke.thickness,
                               cv2.LINE_AA, _SHIFT)
             else:
                 cv2.fillPoly(rows, rings, stroke.color, cv2.LINE_AA, _SHIFT)
+
+
+    def area_rings(self, pieces: RoadPieces, x0: int, y0: int, x1: int, y1: int
+                   ) -> tuple[np.ndarray, ...]:
+        """Fixed-point rings of the drivable area over the raster region from (x0, y0) to
+        (x1, y1) [fixed-point px], and some way beyond: the union of its pieces there."""
+        frame = TownRaster(np.empty((0, 0, 3), np.uint8), self.px_per_m, self.origin_x,
+                           self.origin_y)
+        scale = 1.0 / (self.px_per_m * _ONE)  # [m per fixed-point px]
+        reach = 4.0 / self.px_per_m  # [m] 4 px more, for anti-aliased edges
+        area = pieces.union_near(self.origin_x + x0 * scale - reach,
+                                 self.origin_y - y1 * scale - reach,
+                                 self.origin_x + x1 * scale + reach,
+                                 self.origin_y - y0 * scale + reach)
+        return _fill(frame, area, ROAD).rings
 
 
 STRIP_ROWS = 2048  # raster rows painted at once [px]
@@ -121,9 +142,14 @@ def fits_one_raster(network: Network, px_per_m: float) -> bool:
     return math.prod(raster_shape(network, px_per_m)) <= MAX_RASTER_BYTES
 
 
-def plan_town_raster(network: Network, px_per_m: float, whole: bool = True) -> TownPlan:
+def plan_town_raster(network: Network, px_per_m: float, whole: bool = True,
+                     local: bool | None = None) -> TownPlan:
     """Roads, junctions, sidewalks, crossings and lane markings of ``network`` as strokes;
-    NetworkError when the raster is to be ``whole`` (one image) and would be too large."""
+    NetworkError when the raster is to be ``whole`` (one image) and would be too large.
+    ``local`` (default: the network's :attr:`~Network.uses_local_area` for a raster in
+    tiles, never for a whole one) fills the road from its pieces unioned per painted
+    region instead of from the whole town's union, which a city-sized town cannot afford."""
+    local = (not whole and network.uses_local_area) if local is None else local
     xmin, ymin, xmax, ymax = network.bounds
     height, width, _ = raster_shape(network, px_per_m)
     if whole and not fits_one_raster(network, px_per_m):
@@ -136,7 +162,8 @@ def plan_town_raster(network: Network, px_per_m: float, whole: bool = True) -> T
         [LineString(lane.shape).buffer(lane.width / 2, cap_style="flat")
          for lane in network.sidewalks]), SIDEWALK)]
     strokes += [_Stroke((frame.to_pixels(points),), ROAD) for points in network.junction_shapes]
-    strokes.append(_fill(frame, network.drivable_area, ROAD))
+    strokes.append(_Stroke((), ROAD, area=network.road_pieces) if local
+                   else _fill(frame, network.drivable_area, ROAD))
     for crossing in network.crossings:
         strokes += _crossing(frame, crossing)
     for edge_id, lane_ids in network.edge_lanes.items():
@@ -144,7 +171,7 @@ def plan_town_raster(network: Network, px_per_m: float, whole: bool = True) -> T
                                   has_opposite=edge_id in network.opposite_edge,
                                   lefthand=network.lefthand)
     return TownPlan((height, width, 3), px_per_m, frame.origin_x, frame.origin_y,
-                    tuple(stroke for stroke in strokes if stroke.rings))
+                    tuple(stroke for stroke in strokes if stroke.rings or stroke.area))
 
 
 def half_resolution(image: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:

@@ -64,8 +64,9 @@ def town_raster(network: Network, px_per_m: float, tiles: str = "auto") -> TownR
         if len(_IN_PROCESS) >= 2:  # bounded when cycling through towns
             _IN_PROCESS.pop(next(iter(_IN_PROCESS)))
         if tiled:
+            folder = key + ("_local" if network.uses_local_area else "")  # other rings
             raster = TiledRaster(plan_town_raster(network, px_per_m, whole=False),
-                                 cache_dir() / "tiles" / key)
+                                 cache_dir() / "tiles" / folder)
         else:
             raster = _load(key)
             if raster is None:

@@ -67,6 +67,23 @@ class TilePainter:
         self._owners = np.array(owners, np.int64)
         self._rings = [ring for stroke in plan.strokes for ring in stroke.rings]
 
+    def _tile_rings(self, hit: np.ndarray, box: tuple[int, int, int, int]):
+        """(stroke number, its rings that reach ``box`` [fixed-point px]) in drawing
+        order: the hit rings grouped by stroke, and each area stroke's rings there."""
+        groups = []
+        start = 0
+        while start < len(hit):
+            owner = int(self._owners[hit[start]])
+            stop = start
+            while stop < len(hit) and self._owners[hit[stop]] == owner:
+                stop += 1
+            groups.append((owner, [self._rings[i] for i in hit[start:stop]]))
+            start = stop
+        for owner, stroke in enumerate(self.plan.strokes):
+            if stroke.area is not None:
+                groups.append((owner, list(self.plan.area_rings(stroke.area, *box))))
+        return sorted(groups, key=lambda group: group[0])
+
     def paint(self, row: int, col: int) -> np.ndarray:
         """The (tile_px, tile_px, 3) tile at tile ``row``, ``col`` (pixels from
         ``row * tile_px``, ``col * tile_px`` of the whole raster)."""
@@ -82,20 +99,15 @@ class TilePainter:
                              & (boxes[:, 1] < y1 + AA_MARGIN) & (boxes[:, 3] >= y0 - AA_MARGIN))
         shift = np.array([x0, y0], np.int32)
         strokes = self.plan.strokes
-        start = 0
-        while start < len(hit):  # the hit rings stroke by stroke, in drawing order
-            owner = self._owners[hit[start]]
-            stop = start
-            while stop < len(hit) and self._owners[hit[stop]] == owner:
-                stop += 1
+        for owner, rings in self._tile_rings(hit, (x0 - AA_MARGIN, y0 - AA_MARGIN,
+                                                   x1 + AA_MARGIN, y1 + AA_MARGIN)):
             stroke = strokes[owner]
-            rings = [self._rings[i] - shift for i in hit[start:stop]]
+            rings = [ring - shift for ring in rings]
             if stroke.thickness:
                 cv2.polylines(canvas, rings, False, stroke.color, stroke.thickness,
                               cv2.LINE_AA, SUBPIXEL_BITS)
             else:
                 cv2.fillPoly(canvas, rings, stroke.color, cv2.LINE_AA, SUBPIXEL_BITS)
-            start = stop
         return np.ascontiguousarray(canvas[PAINT_MARGIN:-PAINT_MARGIN,
                                            PAINT_MARGIN:-PAINT_MARGIN])
 

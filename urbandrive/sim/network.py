@@ -1,7 +1,8 @@
 """Load a SUMO network once: lanes, drivable area, spatial index, spawn points.
 
-This module reads ``.net.xml`` / ``.net.xml.gz`` files with sumolib (a pure XML
-reader); it never talks to a running simulation. Only ``sim/sumo.py`` does that.
+This module reads ``.net.xml`` / ``.net.xml.gz`` files with :mod:`urbandrive.sim.netfile`
+(a streaming XML reader that keeps what sumolib's ``readNet`` would give us); it never
+talks to a running simulation. Only ``sim/sumo.py`` does that.
 """
 
 from __future__ import annotations
@@ -14,15 +15,23 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from xml.parsers import expat
 
 import networkx as nx
 import numpy as np
 import shapely
-import sumolib
 from shapely.geometry import LineString, Point, Polygon
 from shapely.prepared import PreparedGeometry, prep
 
 from urbandrive.io import file_sha256
+from urbandrive.sim.netfile import (
+    ConnectionRecord,
+    EdgeRecord,
+    JunctionRecord,
+    LaneRecord,
+    NetFile,
+    read_net_file,
+)
 
 # the bundled towns: package data, a real folder in a source checkout and in an installed wheel
 BUNDLED_NETS_DIR = Path(str(resources.files("urbandrive") / "sumo_nets"))
@@ -109,7 +118,7 @@ class Lane:
         return sumo_pos * self.length / self.sumo_length
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Connection:
     """A legal move from the end of one lane onto the next, maybe via a junction lane."""
 
@@ -124,7 +133,7 @@ class Connection:
     foes: tuple[int, ...] = ()  # links of the junction whose paths cross or merge with it
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class JunctionLink:
     """One drivable link of a junction, as the right-of-way rules see it."""
 
@@ -142,7 +151,6 @@ class Network:
     lanes: dict[str, Lane]  # drivable lanes, junction-internal ones included
     outgoing: dict[str, list[Connection]]  # normal drivable lane -> its connections
     bounds: tuple[float, float, float, float]  # xmin, ymin, xmax, ymax [m]
-    drivable_area: shapely.Geometry
     junction_shapes: list[np.ndarray]
     sidewalks: list[Lane]  # pedestrian-only lanes, for rendering
     crossings: list[Lane]  # pedestrian crossings over the road, for rendering
@@ -156,7 +164,8 @@ class Network:
     #                                                           part, largest first
     _lane_ids: list[str] = field(default_factory=list, repr=False)
     _lane_tree: shapely.STRtree | None = field(default=None, repr=False)
-    _area_cache: dict[float, PreparedGeometry] = field(default_factory=dict, repr=False)
+    _area_cache: dict[float, PreparedGeometry | LocalArea] = field(default_factory=dict,
+                                                                   repr=False)
     _junction_lanes: dict[str, frozenset[str]] = field(default_factory=dict, repr=False)
 
     @property
@@ -196,12 +205,40 @@ class Network:
         """Length of all normal drivable lanes [km]."""
         return sum(lane.length for lane in self.lanes.values() if not lane.internal) / 1000.0
 
-    def prepared_area(self, margin: float) -> PreparedGeometry:
-        """The drivable area grown by ``margin`` [m], prepared for fast ``contains``."""
-        if margin not in self._area_cache:
-            area = self.drivable_area.buffer(margin) if margin > 0 else self.drivable_area
-            self._area_cache[margin] = prep(area)
-        return self._area_cache[margin]
+    @functools.cached_property
+    def drivable_area(self) -> shapely.Geometry:
+        """Union of every drivable lane's surface and the junction areas they cross: one
+        polygon for the whole town (made on first use; on a city of 100,000 lanes that
+        takes most of a minute, so such a town uses :attr:`road_pieces` instead)."""
+        return _drivable_area(self.lanes.values(), self.junction_shapes)
+
+    @functools.cached_property
+    def road_pieces(self) -> RoadPieces:
+        """The drivable area's pieces, not unioned: every lane's surface and the junction
+        areas they cross, with a spatial index."""
+        return RoadPieces.of(self.lanes.values(), self.junction_shapes)
+
+    @property
+    def uses_local_area(self) -> bool:
+        """A town so large (over :data:`LOCAL_AREA_LANES` lanes) that its drivable area is
+        only ever unioned locally, around the ego or a raster tile."""
+        return len(self.lanes) > LOCAL_AREA_LANES
+
+    def prepared_area(self, margin: float, local: bool | None = None
+                      ) -> PreparedGeometry | LocalArea:
+        """The drivable area grown by ``margin`` [m], ready for fast ``contains``: the
+        prepared union, or for a town that :attr:`uses_local_area` (or ``local=True``) a
+        :class:`LocalArea` that unions only the pieces near the shape it tests (the same
+        answer)."""
+        local = self.uses_local_area if local is None else local
+        key = (margin, local)
+        if key not in self._area_cache:
+            if local:
+                self._area_cache[key] = LocalArea(self.road_pieces, margin)
+            else:
+                area = self.drivable_area.buffer(margin) if margin > 0 else self.drivable_area
+                self._area_cache[key] = prep(area)
+        return self._area_cache[key]
 
     def nearest_lane(self, x: float, y: float) -> tuple[Lane, float, float]:
         """Nearest drivable lane to (x, y): the lane, arc length [m], signed offset [m, left +]."""
@@ -225,6 +262,70 @@ class Network:
             return lane, lane.length / 2
         lane = lanes[int(rng.choice(len(lanes), p=usable / usable.sum()))]
         return lane, float(margin + rng.uniform(0.0, max(lane.length - 2 * margin, 0.0)))
+
+
+LOCAL_AREA_LANES = 20_000  # a town with more lanes never unions its whole drivable area
+
+
+@dataclass(frozen=True, eq=False)
+class RoadPieces:
+    """The drivable area as separate polygons (lane surfaces, then junction areas) and
+    an STRtree over them; the union of any region's pieces is the drivable area there."""
+
+    polygons: np.ndarray  # (N,) shapely polygons
+    tree: shapely.STRtree
+
+    @classmethod
+    def of(cls, lanes, junction_shapes: list[np.ndarray]) -> RoadPieces:
+        """The same pieces :func:`_drivable_area` unions: lane surfaces 5 cm wider than
+        the lane, and the valid junction shapes that touch one of them."""
+        surfaces = _lane_surfaces(list(lanes))
+        tree = shapely.STRtree(surfaces)
+        junctions = np.array([Polygon(shape).buffer(0) for shape in junction_shapes],
+                             dtype=object)
+        if len(junctions):
+            junctions = junctions[shapely.is_valid(junctions) & ~shapely.is_empty(junctions)]
+            touching = np.unique(tree.query(junctions, predicate="intersects")[0])
+            junctions = junctions[touching]
+        polygons = np.concatenate([surfaces, junctions]) if len(junctions) else surfaces
+        return cls(polygons, shapely.STRtree(polygons))
+
+    def near(self, xmin: float, ymin: float, xmax: float, ymax: float) -> np.ndarray:
+        """Indices of the pieces whose bounding boxes meet the box [m], ascending."""
+        return np.sort(self.tree.query(shapely.box(xmin, ymin, xmax, ymax)))
+
+    def union_near(self, xmin: float, ymin: float, xmax: float, ymax: float
+                   ) -> shapely.Geometry:
+        """The drivable area inside the box [m] and some way beyond it."""
+        return shapely.union_all(self.polygons[self.near(xmin, ymin, xmax, ymax)])
+
+
+class LocalArea:
+    """``contains`` against the drivable area grown by ``margin`` [m], from the union of
+    only the pieces within ``margin`` of the tested shape's bounding box: a piece
+    farther away cannot cover any of it, so the answer is the whole union's. Recent
+    unions are kept, since a car stays among the same pieces for many steps."""
+
+    KEPT = 64  # unions kept
+
+    def __init__(self, pieces: RoadPieces, margin: float) -> None:
+        self.pieces, self.margin = pieces, margin
+        self._kept: dict[tuple[int, ...], PreparedGeometry] = {}
+
+    def contains(self, shape: shapely.Geometry) -> bool:
+        xmin, ymin, xmax, ymax = shape.bounds
+        m = self.margin + 1e-6
+        near = tuple(self.pieces.near(xmin - m, ymin - m, xmax + m, ymax + m).tolist())
+        if not near:
+            return False
+        area = self._kept.pop(near, None)
+        if area is None:
+            union = shapely.union_all(self.pieces.polygons[list(near)])
+            area = prep(union.buffer(self.margin) if self.margin > 0 else union)
+            if len(self._kept) >= self.KEPT:
+                self._kept.pop(next(iter(self._kept)))
+        self._kept[near] = area  # most recently used last
+        return area.contains(shape)
 
 
 def signed_offset(lane: Lane, s: float, x: float, y: float) -> float:
@@ -325,10 +426,10 @@ def load_network(net: str | Path, vclass: str = "passenger") -> Network:
 def _load_cached(path: Path, sha256: str, vclass: str) -> Network:
     root = _check_is_net_file(path)
     try:
-        net = sumolib.net.readNet(str(path), withInternal=True)
-    except Exception as exc:  # noqa: BLE001 - sumolib raises SAX, OS, value errors alike
-        raise NetworkError(f"could not read SUMO network {path}: {exc}. Is the file complete?"
-                           " Rebuild it with netconvert.") from None
+        net = read_net_file(path)
+    except (expat.ExpatError, OSError, EOFError, KeyError, ValueError, IndexError) as exc:
+        raise NetworkError(f"could not read SUMO network {path}: {type(exc).__name__} {exc}."
+                           " Is the file complete? Rebuild it with netconvert.") from None
     return _build_network(net, path, sha256, vclass,
                           lefthand=root.get("lefthand", "false").lower() == "true")
 
@@ -357,7 +458,7 @@ def _is_gzip(path: Path) -> bool:
         return handle.read(2) == b"\x1f\x8b"
 
 
-def _build_network(net: sumolib.net.Net, path: Path, sha256: str, vclass: str,
+def _build_network(net: NetFile, path: Path, sha256: str, vclass: str,
                    lefthand: bool) -> Network:
     lanes = _drivable_lanes(net, vclass)
     if not any(not lane.internal for lane in lanes.values()):
@@ -365,13 +466,12 @@ def _build_network(net: sumolib.net.Net, path: Path, sha256: str, vclass: str,
             f"{path} has no lane that vClass '{vclass}' may use, so the ego cannot drive there."
             " Use a net with road lanes (e.g. netconvert --keep-edges.by-vclass passenger).")
     edge_lanes = _edge_lanes(lanes)
-    xmin, ymin, xmax, ymax = net.getBoundary()
+    xmin, ymin, xmax, ymax = net.boundary
     outgoing, junction_links = _connections(net, lanes)
     network = Network(
         path=path, sha256=sha256, vclass=vclass, lanes=lanes,
         outgoing=outgoing, junction_links=junction_links,
         bounds=(float(xmin), float(ymin), float(xmax), float(ymax)),
-        drivable_area=_drivable_area(lanes.values(), _junction_shapes(net)),
         junction_shapes=_junction_shapes(net),
         sidewalks=_pedestrian_lanes(net, function="normal"),
         crossings=_pedestrian_lanes(net, function="crossing"),
@@ -415,55 +515,61 @@ def strongly_connected_lanes(network: Network) -> list[set[str]]:
     return [set(part) for part in parts]
 
 
-def _make_lane(lane: sumolib.net.lane.Lane, drivable: bool) -> Lane | None:
-    shape = _dedupe(np.asarray(lane.getShape(), dtype=np.float64)[:, :2])
-    if len(shape) < 2:
-        return None
-    steps = np.hypot(*np.diff(shape, axis=0).T)
-    edge = lane.getEdge()
-    return Lane(
-        id=lane.getID(), edge_id=edge.getID(), index=lane.getIndex(),
-        width=float(lane.getWidth()), sumo_length=float(lane.getLength()), shape=shape,
-        cum=np.concatenate([[0.0], np.cumsum(steps)]),
-        internal=edge.getFunction() == "internal", drivable=drivable)
-
-
-def _dedupe(points: np.ndarray) -> np.ndarray:
-    """Drop consecutive duplicate points, which make zero-length segments."""
-    if len(points) < 2:
-        return points
-    keep = np.concatenate([[True], np.hypot(*np.diff(points, axis=0).T) > 1e-6])
-    return points[keep]
-
-
-def _drivable_lanes(net: sumolib.net.Net, vclass: str) -> dict[str, Lane]:
-    lanes: dict[str, Lane] = {}
-    for edge in net.getEdges(withInternal=True):
-        if edge.getFunction() not in ("", "normal", "internal"):
+def _make_lanes(records: list[tuple[LaneRecord, EdgeRecord]], drivable: bool) -> list[Lane]:
+    """Lanes from their records, consecutive duplicate shape points dropped (they make
+    zero-length segments) and lanes of fewer than two points left out. Vectorised over
+    all lanes at once: a city has hundreds of thousands."""
+    if not records:
+        return []
+    shapes = [record.shape for record, _ in records]
+    counts = np.array([len(shape) for shape in shapes], np.int64)
+    points = np.array([p for shape in shapes for p in shape], np.float64).reshape(-1, 2)
+    del shapes
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+    keep = np.ones(len(points), bool)
+    if len(points) > 1:
+        keep[1:] = np.hypot(*np.diff(points, axis=0).T) > 1e-6
+    keep[starts[counts > 0]] = True  # each lane's first point
+    lane_of_point = np.repeat(np.arange(len(records)), counts)
+    kept = points[keep]
+    kept_counts = np.bincount(lane_of_point[keep], minlength=len(records))
+    kept_starts = np.concatenate([[0], np.cumsum(kept_counts)[:-1]]).astype(np.int64)
+    steps = np.hypot(*np.diff(kept, axis=0).T) if len(kept) > 1 else np.zeros(0)
+    lanes = []
+    for (record, edge), first, count in zip(records, kept_starts.tolist(),
+                                            kept_counts.tolist(), strict=True):
+        if count < 2:
             continue
-        for sumo_lane in edge.getLanes():
-            if sumo_lane.allows(vclass):
-                lane = _make_lane(sumo_lane, drivable=True)
-                if lane is not None:
-                    lanes[lane.id] = lane
+        cum = np.empty(count)
+        cum[0] = 0.0
+        np.cumsum(steps[first:first + count - 1], out=cum[1:])
+        lanes.append(Lane(
+            id=record.id, edge_id=edge.id, index=record.index, width=record.width,
+            sumo_length=record.length, shape=kept[first:first + count], cum=cum,
+            internal=edge.function == "internal", drivable=drivable))
     return lanes
 
 
-def _pedestrian_lanes(net: sumolib.net.Net, function: str) -> list[Lane]:
+def _allows(lane: LaneRecord, vclass: str) -> bool:
+    return vclass in ("", "ignoring") or vclass in lane.allowed
+
+
+def _drivable_lanes(net: NetFile, vclass: str) -> dict[str, Lane]:
+    records = [(record, edge) for edge in net.edges.values()
+               if edge.function in ("", "normal", "internal")
+               for record in edge.lanes if _allows(record, vclass)]
+    return {lane.id: lane for lane in _make_lanes(records, drivable=True)}
+
+
+def _pedestrian_lanes(net: NetFile, function: str) -> list[Lane]:
     """Sidewalks (``function="normal"``) or crossings that no car may use."""
-    found = []
-    for edge in net.getEdges(withInternal=True):
-        if (edge.getFunction() or "normal") != function:
-            continue
-        for sumo_lane in edge.getLanes():
-            if sumo_lane.allows("pedestrian") and not sumo_lane.allows("passenger"):
-                lane = _make_lane(sumo_lane, drivable=False)
-                if lane is not None:
-                    found.append(lane)
-    return found
+    records = [(record, edge) for edge in net.edges.values()
+               if (edge.function or "normal") == function for record in edge.lanes
+               if _allows(record, "pedestrian") and not _allows(record, "passenger")]
+    return _make_lanes(records, drivable=False)
 
 
-def _connections(net: sumolib.net.Net, lanes: dict[str, Lane]
+def _connections(net: NetFile, lanes: dict[str, Lane]
                  ) -> tuple[dict[str, list[Connection]], dict[str, dict[int, JunctionLink]]]:
     """Every normal drivable lane's moves, with their right of way, and each junction's
     drivable links by link index."""
@@ -474,45 +580,42 @@ def _connections(net: sumolib.net.Net, lanes: dict[str, Lane]
         if lane.internal:
             continue
         moves = []
-        for conn in net.getLane(lane_id).getOutgoing():
-            to_id = conn.getToLane().getID()
-            via = _via_chain(net, conn.getViaLaneID(), to_id)
-            if to_id in lanes and all(v in lanes for v in via):
+        for conn in net.outgoing.get(lane_id, ()):
+            via = _via_chain(net, conn.via, conn.to_lane)
+            if conn.to_lane in lanes and all(v in lanes for v in via):
                 junction, index, yields_to, foes = rights.get(id(conn), ("", -1, (), ()))
-                moves.append(Connection(to_id, via, conn.getDirection(), conn.getTLSID() or "",
-                                        int(conn.getTLLinkIndex()), junction, index,
-                                        yields_to, foes))
+                moves.append(Connection(conn.to_lane, via, conn.direction, conn.tls,
+                                        conn.tls_index, junction, index, yields_to, foes))
                 if junction:
                     links.setdefault(junction, {})[index] = JunctionLink(lane_id, via)
         outgoing[lane_id] = moves
     return outgoing, links
 
 
-def _right_of_way(net: sumolib.net.Net) -> dict[int, tuple[str, int, tuple[int, ...],
-                                                          tuple[int, ...]]]:
+def _right_of_way(net: NetFile) -> dict[int, tuple[str, int, tuple[int, ...], tuple[int, ...]]]:
     """For each connection (by ``id``): its junction, link index, and the link indices
     it yields to and conflicts with, read from the junction's ``<request>`` rows. A
     junction's links are its incoming lanes' connections in order, pedestrian ones
     left out (as SUMO and sumolib number them)."""
     found = {}
-    for node in net.getNodes():
-        responses, foes = getattr(node, "_prohibits", {}), getattr(node, "_foes", {})
-        if not responses:
+    for junction in net.junctions:
+        if not junction.responses:
             continue
-        for index, conn in enumerate(_junction_link_order(net, node)):
-            response, foe = responses.get(index, ""), foes.get(index, "")
-            found[id(conn)] = (node.getID(), index, _set_bits(response), _set_bits(foe))
+        for index, conn in enumerate(_junction_link_order(net, junction)):
+            response = junction.responses.get(index, "")
+            foe = junction.foes.get(index, "")
+            found[id(conn)] = (junction.id, index, _set_bits(response), _set_bits(foe))
     return found
 
 
-def _junction_link_order(net: sumolib.net.Net, node: sumolib.net.node.Node) -> list:
+def _junction_link_order(net: NetFile, junction: JunctionRecord) -> list[ConnectionRecord]:
     order = []
-    for lane_id in getattr(node, "_incLanes", []):
-        if not net.hasEdge(lane_id.rsplit("_", 1)[0]):
-            continue  # a crossing or walking area: no connections of its own here
-        for conn in net.getLane(lane_id).getOutgoing():
-            source = conn.getFromLane().getEdge().getFunction()
-            target = conn.getToLane().getEdge().getFunction()
+    for lane_id in junction.inc_lanes:
+        if lane_id.rsplit("_", 1)[0] not in net.edges:
+            continue  # a lane of an edge the reader leaves out
+        for conn in net.outgoing.get(lane_id, ()):
+            source = net.lane_edge[conn.from_lane].function
+            target = net.lane_edge[conn.to_lane].function
             if target == "walkingarea" or (source == "walkingarea" and target != "crossing"):
                 continue
             order.append(conn)
@@ -524,15 +627,14 @@ def _set_bits(bits: str) -> tuple[int, ...]:
     return tuple(i for i, bit in enumerate(reversed(bits)) if bit == "1")
 
 
-def _via_chain(net: sumolib.net.Net, first: str, to_lane: str) -> tuple[str, ...]:
+def _via_chain(net: NetFile, first: str, to_lane: str) -> tuple[str, ...]:
     """Internal lanes from ``first`` to ``to_lane``: a turn that waits inside the junction
     (an internal junction) is split into several internal lanes."""
     chain = []
     current = first
     while current and len(chain) < 8:
         chain.append(current)
-        onward = [c.getViaLaneID() for c in net.getLane(current).getOutgoing()
-                  if c.getToLane().getID() == to_lane]
+        onward = [c.via for c in net.outgoing.get(current, ()) if c.to_lane == to_lane]
         current = onward[0] if onward else ""
     return tuple(chain)
 
@@ -546,12 +648,12 @@ def _edge_lanes(lanes: dict[str, Lane]) -> dict[str, list[str]]:
             for edge, group in by_edge.items()}
 
 
-def _opposite_edges(net: sumolib.net.Net, edge_lanes: dict[str, list[str]]) -> dict[str, str]:
+def _opposite_edges(net: NetFile, edge_lanes: dict[str, list[str]]) -> dict[str, str]:
     """Map each drivable edge to the drivable edge running the other way, if any."""
     by_nodes: dict[tuple[str, str], str] = {}
     for edge_id in edge_lanes:
-        edge = net.getEdge(edge_id)
-        by_nodes[(edge.getFromNode().getID(), edge.getToNode().getID())] = edge_id
+        edge = net.edges[edge_id]
+        by_nodes[(edge.from_node, edge.to_node)] = edge_id
     opposite = {}
     for (start, end), edge_id in by_nodes.items():
         if (end, start) in by_nodes:
@@ -559,24 +661,30 @@ def _opposite_edges(net: sumolib.net.Net, edge_lanes: dict[str, list[str]]) -> d
     return opposite
 
 
-def _junction_shapes(net: sumolib.net.Net) -> list[np.ndarray]:
+def _junction_shapes(net: NetFile) -> list[np.ndarray]:
     shapes = []
-    for node in net.getNodes():
-        shape = np.asarray(node.getShape() or [], dtype=np.float64)
+    for junction in net.junctions:
+        shape = np.asarray(junction.shape, dtype=np.float64).reshape(-1, 2)
         if len(shape) >= 3:
-            shapes.append(shape[:, :2])
+            shapes.append(shape)
     return shapes
+
+
+def _lane_surfaces(lanes: list[Lane]) -> np.ndarray:
+    """Each lane's surface, 5 cm wider on each side (which closes seams between lanes)."""
+    lines = [LineString(lane.shape) for lane in lanes]
+    widths = np.array([lane.width / 2 + 0.05 for lane in lanes])
+    polygons = shapely.buffer(lines, widths, cap_style="flat", join_style="round")
+    keep = [isinstance(p, (Polygon, shapely.MultiPolygon)) and not p.is_empty
+            for p in polygons]
+    return np.asarray(polygons, dtype=object)[np.array(keep, bool)] if len(polygons) \
+        else np.zeros(0, dtype=object)
 
 
 def _drivable_area(lanes, junction_shapes: list[np.ndarray]) -> shapely.Geometry:
     """Union of every drivable lane's surface (a 5 cm overlap closes seams between lanes)
     and the paved junction areas they cross."""
-    lanes = list(lanes)
-    lines = [LineString(lane.shape) for lane in lanes]
-    widths = np.array([lane.width / 2 + 0.05 for lane in lanes])
-    polygons = shapely.buffer(lines, widths, cap_style="flat", join_style="round")
-    polygons = [p for p in polygons if isinstance(p, (Polygon, shapely.MultiPolygon))
-                and not p.is_empty]
+    polygons = list(_lane_surfaces(list(lanes)))
     junctions = np.array([Polygon(shape).buffer(0) for shape in junction_shapes], dtype=object)
     road = shapely.union_all(polygons)
     if len(junctions):

@@ -172,6 +172,28 @@ print(json.dumps({"net_load_s": t1 - t0, "raster_s": t2 - t1, "env_start_s": t3 
 """
 
 
+_SUMO_PROBE = """
+import json, sys, time
+from pathlib import Path
+from urbandrive.sim.network import resolve_net_path
+from urbandrive.sim.sumo import SumoSim
+t0 = time.perf_counter()
+sim = SumoSim(resolve_net_path(sys.argv[1]), 0.1)
+sim.start(0)
+t1 = time.perf_counter()
+status = dict(line.split(":", 1) for line in Path("/proc/self/status").read_text().splitlines())
+print(json.dumps({"start": "SUMO alone (its own start of the net)", "sumo_start_s": t1 - t0,
+                  "peak_rss_mb": int(status["VmHWM"].split()[0]) / 1024}))
+"""
+
+
+def sumo_alone(net: Path | str) -> dict:
+    """SUMO's own share: a fresh process that only starts SUMO on ``net``."""
+    out = subprocess.run([sys.executable, "-c", _SUMO_PROBE, str(net)], check=True,
+                         capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
 def scale_rows(net: Path | str) -> list[dict]:
     """Two fresh processes on ``net`` with an empty raster cache: the first builds and
     caches the raster (or, for a tiled town, the tiles it needs), the second maps it;
@@ -282,6 +304,23 @@ def camera_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def scale_table(rows: list[dict]) -> str:
+    """The scale table of docs/camera.md: one line per start, ``grid``'s last."""
+    lines = ["| start | net load [s] | raster plan [s] | env start [s] | first step after [s]"
+             " | peak RSS [MB] | camera steps/s | x grid's | tiles painted | window moves |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    grid = rows[-1]["steps_per_s"]
+    for r in rows:
+        if "net_load_s" not in r:
+            continue
+        lines.append(f"| {r['start']} | {r['net_load_s']:.1f} | {r['raster_s']:.1f} |"
+                     f" {r['env_start_s']:.1f} | {r['first_step_s']:.1f} |"
+                     f" {r['peak_rss_mb']:,.0f} | {r['steps_per_s']:.0f} |"
+                     f" {r['steps_per_s'] / grid:.2f} | {r['tiles_painted']} |"
+                     f" {r['window_moves']} |")
+    return "\n".join(lines)
+
+
 def markdown_table(rows: list[dict]) -> str:
     """The README's table: steps/s and the per-step cost breakdown [us]."""
     lines = ["| town | observation | vehicles | steps/s | step [us] | SUMO [us] | checks [us] |"
@@ -321,7 +360,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.table:
         results = json.loads(Path(args.table).read_text())
-        table = camera_table if results.get("kind") == "cameras" else markdown_table
+        table = {"cameras": camera_table, "scale": scale_table}.get(results.get("kind"),
+                                                                    markdown_table)
         print(table(results["rows"]))
         return 0
     if args.agents:
@@ -336,11 +376,13 @@ def main(argv: list[str] | None = None) -> int:
         net = args.net[0] if args.net else \
             str(large_net(Path(tempfile.gettempdir()) / "urbandrive", args.km))
         rows = scale_rows(net)
+        sumo = sumo_alone(net)
+        print(sumo, flush=True)
         if args.out:
             atomic_write_text(args.out, json.dumps({"kind": "scale", "net": Path(net).name,
                                                     "km": None if args.net else args.km,
-                                                    "machine": _machine(), "rows": rows},
-                                                   indent=2))
+                                                    "machine": _machine(), "rows": rows,
+                                                    "sumo_alone": sumo}, indent=2))
         return 0
     if args.cameras:
         nets = args.net or ["grid", str(large_net(Path(tempfile.gettempdir()) / "urbandrive"))]
