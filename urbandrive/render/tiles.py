@@ -66,6 +66,8 @@ class TilePainter:
         self._boxes = np.array(boxes, np.int64).reshape(-1, 4)  # x0, y0, x1, y1
         self._owners = np.array(owners, np.int64)
         self._rings = [ring for stroke in plan.strokes for ring in stroke.rings]
+        self._area_strokes = [(number, stroke.area) for number, stroke in
+                              enumerate(plan.strokes) if stroke.area is not None]
 
     def _tile_rings(self, hit: np.ndarray, box: tuple[int, int, int, int]):
         """(stroke number, its rings that reach ``box`` [fixed-point px]) in drawing
@@ -79,9 +81,8 @@ class TilePainter:
                 stop += 1
             groups.append((owner, [self._rings[i] for i in hit[start:stop]]))
             start = stop
-        for owner, stroke in enumerate(self.plan.strokes):
-            if stroke.area is not None:
-                groups.append((owner, list(self.plan.area_rings(stroke.area, *box))))
+        groups += [(owner, list(self.plan.area_rings(area, *box)))
+                   for owner, area in self._area_strokes]
         return sorted(groups, key=lambda group: group[0])
 
     def paint(self, row: int, col: int) -> np.ndarray:
