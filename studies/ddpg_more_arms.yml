@@ -18,6 +18,12 @@
 #   ou_1s_no_action: + the paper's state without the last action as an input (latent
 #                    and speed only): an actor that sees its own last steering can hold
 #                    a full lock it once took, and half the failed runs end locked.
+#   ou_1s_twin_q:    + two critics and the smaller of their targets (TD3's clipped double
+#                    Q; SB3's DDPG is TD3 with one critic): against the critic's
+#                    overestimation that can drive the actor to a full lock. Added after
+#                    the first two control runs were archived (5 % and 100 % on grid),
+#                    before any run of it; policy_kwargs are the sb2 profile's plus
+#                    n_critics, as an override replaces the profile's whole dict.
 out: runs/study_paper_profiles
 results: docs/results/ddpg_more_arms
 frames: 10000
@@ -48,6 +54,13 @@ agents:
     profile: sb2
     hyperparams: ["action_noise={type: ornstein_uhlenbeck, theta: 10.0, sigma: 0.87, dt: 0.01}"]
     env: {observation: {latent_extras: [speed]}}
+  ddpg_vae_sb2_ou_1s_twin_q:
+    algo: ddpg
+    obs: latent
+    profile: sb2
+    hyperparams: ["action_noise={type: ornstein_uhlenbeck, theta: 10.0, sigma: 0.87, dt: 0.01}",
+                  "policy_kwargs={net_arch: [64, 64], output_init: 3.0e-3, critic_action_layer: 1, n_critics: 2}"]
 runs:
   - {towns: [grid], agents: [ddpg_vae_sb2_ou_1s, ddpg_vae_sb2_ou_1s_warmup,
-                             ddpg_vae_sb2_ou_1s_no_action], seeds: [0, 1, 2, 3, 4, 5]}
+                             ddpg_vae_sb2_ou_1s_no_action, ddpg_vae_sb2_ou_1s_twin_q],
+     seeds: [0, 1, 2, 3, 4, 5]}
