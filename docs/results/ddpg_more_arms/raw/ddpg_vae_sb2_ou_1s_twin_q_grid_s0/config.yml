@@ -1,0 +1,43 @@
+algo: ddpg
+obs: latent
+seed: 0
+profile: sb2
+budget:
+  episodes: 100
+  steps: null
+n_envs: 1
+checkpoint_every: 10
+hyperparams:
+  policy: sb2_ddpg
+  buffer_size: 10000
+  batch_size: 64
+  gamma: 0.99
+  tau: 0.005
+  train_freq:
+  - 1
+  - episode
+  gradient_steps: 300
+  learning_starts: 0
+  action_noise:
+    type: ornstein_uhlenbeck
+    theta: 10.0
+    sigma: 0.87
+    dt: 0.01
+  policy_kwargs:
+    net_arch:
+    - 64
+    - 64
+    output_init: 0.003
+    critic_action_layer: 1
+    n_critics: 2
+  learning_rate: 0.001
+  actor_learning_rate: 0.0001
+env:
+  observation:
+    latent_extras:
+    - speed
+    - action
+    type: latent
+    vae: /work/main/runs/study_paper_profiles/vae.pt
+  net: grid
+vae_sha256: f573dd0a363dbcc37fa4f75377379392ab3ae94040f9c68904e11f338aa83a29
