@@ -111,7 +111,6 @@ class TownPlan:
             else:
                 cv2.fillPoly(rows, rings, stroke.color, cv2.LINE_AA, _SHIFT)
 
-
     def area_rings(self, pieces: RoadPieces, x0: int, y0: int, x1: int, y1: int
                    ) -> tuple[np.ndarray, ...]:
         """Fixed-point rings of the drivable area over the raster region from (x0, y0) to
