@@ -4,21 +4,27 @@
 #   python train.py study --config studies/generalist.yml      (resumable; --ray for a cluster)
 # Fixed before any result of it was seen:
 # - training pools: procedural seeds 0, 0-3, 0-15, 0-63 (nested, so a larger pool holds
-#   the smaller ones); one VAE for all arms, on 20,000 frames from the 64 towns, trained
-#   with the pipeline's VAE settings (lr 1e-3, 100-batch warm-up, at most 15 epochs, stop
-#   at reconstruction and probe R^2 0.8), so the arms differ in the policy's towns only;
+#   the smaller ones); one VAE for all arms, on 20,000 frames from the 64 towns (at most
+#   15 epochs, stop at reconstruction and probe R^2 0.8, refused under reconstruction
+#   R^2 0.5), so the arms differ in the policy's towns only. Its learning rate, 3e-4
+#   with a 100-batch warm-up, was chosen on these frames' own validation split by
+#   studies/generalist_vae_choice.sh, before any agent trained on it: the pipeline's
+#   1e-3 stayed on the mean-image plateau (R^2 0.00), 1e-4 reached 0.730 and 3e-4 0.794
+#   (docs/results/generalist/vae_choice/). That script's 3e-4 VAE, trained with exactly
+#   these options, was copied into the out folder rather than trained a second time;
 # - budget: 300 episodes per run, from an exploratory run on 16 towns whose training
 #   return rose until about episode 75, then levelled off (docs/generalist.md);
 # - held out: the five bundled towns (lights added before any run of the study on
 #   version-4 towns), procedural seeds 1000-1049, and three published
-#   real-city nets (bologna_pasubio, berlin_doerpfeldstr, hamburg_tavf). wildau needs a
-#   raster larger than one image and is left out until rasters are tiled;
+#   real-city nets (bologna_pasubio, berlin_doerpfeldstr, hamburg_tavf). wildau needed a
+#   raster larger than one image when this set was fixed, so it is not in it;
 # - validation, for any choice of configuration: procedural seeds 900-919 and
 #   bologna_acosta (never in this file's evaluation).
 out: runs/study_generalist
 results: docs/results/generalist
 frames: 20000
-vae_options: {lr: 1.0e-3, warmup: 100, epochs: 15, stop_recon_r2: 0.8, stop_probe_r2: 0.8}
+vae_options: {lr: 3.0e-4, warmup: 100, epochs: 15, stop_recon_r2: 0.8, stop_probe_r2: 0.8,
+              min_recon_r2: 0.5}
 episodes: 300
 eval_episodes: 20
 jobs: 2

@@ -145,6 +145,39 @@ def test_tiles_are_cached_on_disk_and_reused(tmp_path):
         env.close()
 
 
+def test_cached_tiles_are_read_ahead_and_moves_keep_the_pixels(tmp_path):
+    env = LaneFollowEnv(net="arterial", render={"tiles": "always"})  # 5 x 6 tiles
+    try:
+        env.reset(seed=1)
+        plan = env.town_raster().plan
+    finally:
+        env.close()
+    folder = tmp_path / "tiles"
+    painter = TiledRaster(plan, folder)
+    for row in range(painter.tile_rows):
+        for col in range(painter.tile_cols):
+            painter._tile(row, col)  # paints and caches every tile
+    metres = painter.tile_px / painter.px_per_m  # [m] a tile's side
+
+    def point(row: float, col: float) -> tuple[float, float]:  # [m] of a tile position
+        return plan.origin_x + col * metres, plan.origin_y - row * metres
+
+    reader = TiledRaster(plan, folder)
+    reader.follow(*point(2.5, 1.8))  # middle tile (2, 1), near its east and south sides
+    wanted = {(4, 0), (4, 1), (4, 2), (1, 3), (2, 3), (3, 3), (4, 3)}
+    assert set(reader._pending) | (set(reader._tiles) - {(r, c) for r in (1, 2, 3)
+                                                         for c in (0, 1, 2)}) == wanted
+    for future in list(reader._pending.values()):
+        future.result()
+    reader.follow(*point(2.5, 2.3))  # out of the middle tile: the window moves east
+    assert reader.moves == 2 and reader.tiles_painted == 0 and not reader._pending
+    fresh = TiledRaster(plan, None)  # paints its own, reads nothing ahead
+    fresh.follow(*point(2.5, 2.3))
+    assert np.array_equal(reader.image, fresh.image)
+    assert np.array_equal(reader.half, fresh.half)
+    assert (reader.origin_x, reader.origin_y) == (fresh.origin_x, fresh.origin_y)
+
+
 def test_a_city_too_large_for_one_raster_is_tiled_and_driven():
     frames, env = _drive("wildau", "auto", 300, seed=0)
     raster = env.town_raster()

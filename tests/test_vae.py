@@ -21,7 +21,13 @@ from urbandrive.vae.data import (
 )
 from urbandrive.vae.model import VAE, FrozenEncoder, load_vae, save_vae
 from urbandrive.vae.probe import fit_ridge, predict_ridge, r_squared
-from urbandrive.vae.train import VAETrainConfig, evaluate_vae, train_vae
+from urbandrive.vae.train import (
+    PLATEAU_R2,
+    VAEQualityError,
+    VAETrainConfig,
+    evaluate_vae,
+    train_vae,
+)
 
 
 def test_collected_dataset_format(dataset):
@@ -60,6 +66,17 @@ def test_training_reduces_validation_loss():
     model, history = train_vae(frames, config, progress=False)
     assert len(history) == 3
     assert history[-1].val_loss < before
+
+
+def test_a_vae_on_the_mean_image_plateau_is_reported_or_refused(tmp_path, capsys):
+    frames, _, _, _ = collect_frames([str(TINY_NET)], 200, seed=1, progress=False)
+    config = VAETrainConfig(epochs=2, batch_size=50, lr=1e-3)  # too short to leave it
+    model, history = train_vae(frames, config, progress=False)
+    assert history[-1].recon_r2 < PLATEAU_R2
+    assert "mean-image plateau" in capsys.readouterr().err
+    with pytest.raises(VAEQualityError, match="min_recon_r2 0.5.*plateau.*--epochs"):
+        train_vae(frames, VAETrainConfig(epochs=2, batch_size=50, lr=1e-3,
+                                         min_recon_r2=0.5), progress=False)
 
 
 def test_checkpoint_round_trip(checkpoint, dataset):

@@ -163,7 +163,7 @@ def vae_parser() -> argparse.ArgumentParser:
         flag = "--" + field.name.replace("_", "-")
         value = getattr(defaults, field.name)
         kind = positive_float if field.name == "time_limit" else type(value)
-        if field.name.startswith("stop_"):
+        if field.name.startswith("stop_") or field.name == "min_recon_r2":
             kind = open_fraction
         if field.name == "seed":
             kind = any_int

@@ -10,6 +10,13 @@ origin move with the ego): ``follow(x, y)`` recomposes it when the ego leaves th
 tile by more than SLACK of a tile, so the views see at least three quarters of a tile
 (a tile is TILE_METRES, 170 m, or 1,024 px if that is more) of town around the ego.
 
+Tiles are read from disk (or painted) by one background thread. While the ego is in
+the middle tile, the cached tiles beyond the window's sides nearest to it are read
+ahead, so a move usually finds them in memory and costs only the copy into the window
+(on a cold disk cache a read costs about 18 ms a tile, a warm one under 1 ms). The
+thread does the reading, painting and caching of every tile, so the painter is never
+used by two threads; the pixels do not depend on when a tile was read.
+
 A town that fits one raster is not tiled (``render.tiles: auto``), so its pixels are
 those of the whole raster. A tiled town's pixels differ from a whole raster's only
 where OpenCV's anti-aliased filling depends on the image's offset: a level or two at
@@ -22,6 +29,7 @@ import math
 import os
 import tempfile
 from collections import OrderedDict
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import cv2
@@ -41,7 +49,8 @@ TILE_PX = 1024  # [px] side of a tile at least; even, so tiles halve like the wh
 TILE_METRES = 170.0  # [m] side of a tile at least (so more pixels at a finer px_per_m)
 WINDOW_TILES = 3  # the views' window is this many tiles square, the ego's in the middle
 SLACK = 0.25  # [tiles] the ego may leave the middle tile by this before the window moves
-TILES_IN_MEMORY = 18  # tiles kept in this process (4 MB each with their half level)
+TILES_IN_MEMORY = 25  # tiles kept in this process (4 MB each with their half level):
+#                     the window's 9, the 7 read ahead and some behind
 PAINT_MARGIN = 8  # [px] painted around a tile and cut off: OpenCV's anti-aliased fill
 #                   differs at an image's edge, so no tile edge is an image edge
 AA_MARGIN = (PAINT_MARGIN + 2) * SUBPIXEL_ONE  # [fixed-point px] a stroke this near may reach
@@ -131,6 +140,10 @@ class TiledRaster(TownRaster):
         self._painter: TilePainter | None = None
         self._tiles: OrderedDict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = \
             OrderedDict()
+        self._pending: dict[tuple[int, int], Future] = {}  # tiles being read ahead
+        self._worker: ThreadPoolExecutor | None = None
+        self._worker_pid = 0  # the process the worker thread belongs to
+        self._read_ahead_for: tuple[int, int, int, int] | None = None
         self._centre: tuple[int, int] | None = None
         self.tiles_painted = 0  # in this process (the rest came from disk or memory)
         self.moves = 0  # times the window was recomposed
@@ -142,12 +155,34 @@ class TiledRaster(TownRaster):
         plan, size = self.plan, self.tile_px
         col = (x - plan.origin_x) * plan.px_per_m / size  # [tiles]
         row = (plan.origin_y - y) * plan.px_per_m / size
-        if self._centre is not None:
-            centre_row, centre_col = self._centre
-            if (centre_row - SLACK <= row < centre_row + 1 + SLACK
-                    and centre_col - SLACK <= col < centre_col + 1 + SLACK):
-                return
-        self._recompose(int(math.floor(row)), int(math.floor(col)))
+        centre = self._centre
+        if centre is None or not (centre[0] - SLACK <= row < centre[0] + 1 + SLACK
+                                  and centre[1] - SLACK <= col < centre[1] + 1 + SLACK):
+            self._recompose(int(math.floor(row)), int(math.floor(col)))
+        self._read_ahead(row, col)
+
+    def _read_ahead(self, row: float, col: float) -> None:
+        """Start reading the tiles just beyond the window's row and column sides nearest
+        to tile position (row, col): those a move that way needs (7 tiles at most)."""
+        centre_row, centre_col = self._centre
+        step_row = 1 if row - centre_row >= 0.5 else -1
+        step_col = 1 if col - centre_col >= 0.5 else -1
+        key = (centre_row, centre_col, step_row, step_col)
+        if key == self._read_ahead_for:
+            return
+        self._read_ahead_for = key
+        self._collect_read_ahead()
+        far_row, far_col = centre_row + 2 * step_row, centre_col + 2 * step_col
+        wanted = [(far_row, centre_col + k) for k in (-1, 0, 1)]
+        wanted += [(centre_row + k, far_col) for k in (-1, 0, 1)] + [(far_row, far_col)]
+        for tile in wanted:
+            if tile not in self._tiles and tile not in self._pending and self._on_disk(*tile):
+                self._pending[tile] = self._executor().submit(self._read_or_paint, *tile)
+
+    def _collect_read_ahead(self) -> None:
+        """Move the tiles read ahead that are ready into memory (oldest first out)."""
+        for key in [key for key, future in self._pending.items() if future.done()]:
+            self._remember(key, self._pending.pop(key).result())
 
     def _recompose(self, row: int, col: int) -> None:
         """Fill the window with the tiles around tile ``row``, ``col``."""
@@ -167,27 +202,63 @@ class TiledRaster(TownRaster):
         return self.half
 
     def _tile(self, row: int, col: int) -> tuple[np.ndarray, np.ndarray]:
-        """A tile and its half-resolution level: from memory, disk, or painted."""
+        """A tile and its half-resolution level: from memory, read ahead, disk, or
+        painted."""
         key = (row, col)
         if key in self._tiles:
             self._tiles.move_to_end(key)
             return self._tiles[key]
-        if not (0 <= row < self.tile_rows and 0 <= col < self.tile_cols):
+        if not self._in_town(row, col):
             tile = np.empty((self.tile_px, self.tile_px, 3), np.uint8)
             tile[:] = GRASS  # beyond the town
+            entry = (tile, half_resolution(tile))
         else:
-            tile = self._load(row, col)
-            if tile is None:
-                if self._painter is None:
-                    self._painter = TilePainter(self.plan, self.tile_px)
-                tile = self._painter.paint(row, col)
-                self.tiles_painted += 1
-                self._store(row, col, tile)
-        entry = (tile, half_resolution(tile))
-        self._tiles[key] = entry
-        if len(self._tiles) > TILES_IN_MEMORY:
-            self._tiles.popitem(last=False)
+            future = self._pending.pop(key, None) or \
+                self._executor().submit(self._read_or_paint, row, col)
+            entry = future.result()
+        self._remember(key, entry)
         return entry
+
+    def _remember(self, key: tuple[int, int], entry: tuple[np.ndarray, np.ndarray]) -> None:
+        self._tiles[key] = entry
+        self._tiles.move_to_end(key)
+        while len(self._tiles) > TILES_IN_MEMORY:
+            self._tiles.popitem(last=False)
+
+    def _in_town(self, row: int, col: int) -> bool:
+        return 0 <= row < self.tile_rows and 0 <= col < self.tile_cols
+
+    def _on_disk(self, row: int, col: int) -> bool:
+        """Whether the tile is cached on disk (only those are read ahead: painting one
+        that may never be seen would keep the thread from the tiles that are)."""
+        path = self._path(row, col)
+        return path is not None and self._in_town(row, col) and path.exists()
+
+    def _executor(self) -> ThreadPoolExecutor:
+        """The one thread that reads and paints tiles (a new one after a fork, whose
+        child has no threads and whose parent's pending reads never finish there)."""
+        if self._worker is None or self._worker_pid != os.getpid():
+            self._worker = ThreadPoolExecutor(1, thread_name_prefix="urbandrive-tiles")
+            self._worker_pid = os.getpid()
+            self._pending.clear()
+        return self._worker
+
+    def _read_or_paint(self, row: int, col: int) -> tuple[np.ndarray, np.ndarray]:
+        """In the worker thread: the tile from disk, or painted and cached."""
+        tile = self._load(row, col)
+        if tile is None:
+            if self._painter is None:
+                self._painter = TilePainter(self.plan, self.tile_px)
+            tile = self._painter.paint(row, col)
+            self.tiles_painted += 1  # only this thread counts
+            self._store(row, col, tile)
+        return tile, half_resolution(tile)
+
+    def __getstate__(self) -> dict:
+        """Pickled without its thread and pending reads (the copy starts its own)."""
+        state = self.__dict__.copy()
+        state.update(_worker=None, _worker_pid=0, _pending={}, _read_ahead_for=None)
+        return state
 
     def _path(self, row: int, col: int) -> Path | None:
         return None if self.folder is None else self.folder / f"{row}_{col}.npy"

@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -20,6 +21,17 @@ import torch
 from tqdm import tqdm
 
 from urbandrive.vae.model import VAE, frames_to_tensor, save_vae
+
+# A VAE whose reconstructions explain less of the pixel variance than this decodes every
+# frame to about the mean image: the plateau VAEs with a KL tolerance start on, and that
+# a too-high learning rate can throw them back onto. Patience starts counting only after
+# a VAE has left it, and a VAE still on it after training is reported (and refused
+# with ``min_recon_r2``).
+PLATEAU_R2 = 0.05
+
+
+class VAEQualityError(ValueError):
+    """The trained VAE reconstructs less than ``min_recon_r2`` asks."""
 
 
 @dataclass
@@ -41,6 +53,10 @@ class VAETrainConfig:
     # (vae.probe.probe_scores). Both are independent of wall time, unlike time_limit.
     stop_recon_r2: float | None = None
     stop_probe_r2: float | None = None
+    # Refuse (raise VAEQualityError, write nothing) a VAE whose reconstructions explain
+    # less than this share after training: a study should not train agents on a VAE
+    # left on the mean-image plateau. None: accept any, with a warning on the plateau.
+    min_recon_r2: float | None = None
     # Each pixel that other vehicles or traffic signals drew counts 1 + traffic_weight
     # times in the reconstruction loss (0: the paper's plain loss). Needs datasets with
     # traffic masks (vae.data.load_traffic_masks).
@@ -54,7 +70,7 @@ class VAETrainConfig:
             raise ValueError(f"traffic_weight must be at least 0, got {self.traffic_weight}")
         if not 0.0 < self.val_fraction < 0.5:
             raise ValueError(f"val_fraction must be in (0, 0.5), got {self.val_fraction}")
-        for name in ("stop_recon_r2", "stop_probe_r2"):
+        for name in ("stop_recon_r2", "stop_probe_r2", "min_recon_r2"):
             value = getattr(self, name)
             if value is not None and not 0.0 < value < 1.0:
                 raise ValueError(f"{name} must be in (0, 1), got {value}")
@@ -117,6 +133,7 @@ def train_vae(frames: np.ndarray, config: VAETrainConfig, progress: bool = True,
     history: list[EpochStats] = []
     variance = pixel_variance(data[val_idx])
     best_loss, best_state, stale, start = math.inf, None, 0, time.perf_counter()
+    left_plateau, best_r2 = False, math.nan
     for epoch in range(1, config.epochs + 1):
         sums = _train_epoch(model, optimiser, schedule, data, rng.permutation(train_idx),
                             config.batch_size, epoch, progress,
@@ -127,21 +144,39 @@ def train_vae(frames: np.ndarray, config: VAETrainConfig, progress: bool = True,
             scores.update(latent_probe(model, data, labels, config.seed))
         history.append(EpochStats(epoch, *sums, val_loss, val_mse,
                                   time.perf_counter() - start, **scores))
+        left_plateau = left_plateau or scores["recon_r2"] >= PLATEAU_R2
         if val_loss < best_loss - 1e-6:
             best_loss, best_state, stale = val_loss, copy.deepcopy(model.state_dict()), 0
-        else:
+            best_r2 = scores["recon_r2"]
+        elif left_plateau:
             stale += 1
         if progress:
             probed = "".join(f"  {k} {v:.3f}" for k, v in scores.items())
             tqdm.write(f"epoch {epoch}: val loss {val_loss:.1f}  val MSE {val_mse:.5f}{probed}")
         if config.stops_on_quality and _passes(config, scores):
-            best_state = copy.deepcopy(model.state_dict())
+            best_state, best_r2 = copy.deepcopy(model.state_dict()), scores["recon_r2"]
             break
         if stale >= config.patience or (config.time_limit is not None
                                         and time.perf_counter() - start > config.time_limit):
             break
+    _check_quality(best_r2, len(history), config.min_recon_r2)
     model.load_state_dict(best_state)
     return model.eval(), history
+
+
+def _check_quality(recon_r2: float, epochs: int, least: float | None) -> None:
+    """Refuse a VAE below ``least`` (NaN: no finite validation loss), warn of one on the
+    mean-image plateau."""
+    plateau = not recon_r2 >= PLATEAU_R2
+    what = (f"its reconstructions explain {recon_r2:.0%} of the validation frames' pixel"
+            f" variance after {epochs} epochs")
+    if plateau:
+        what += ": it is on the mean-image plateau, and gives every frame about the same latent"
+    if least is not None and not recon_r2 >= least:
+        raise VAEQualityError(f"the VAE is below min_recon_r2 {least} ({what}); train"
+                              f" longer (--epochs), or with a lower --lr or a longer --warmup")
+    if plateau:
+        print(f"warning: {what}", file=sys.stderr, flush=True)
 
 
 class _PixelWeights:
