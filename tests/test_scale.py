@@ -20,12 +20,13 @@ def city(tmp_path_factory):
 
 
 def test_city_sized_net_is_built_once_then_mapped(city):
-    first, second, grid = scale_rows(city)  # two fresh processes sharing an empty cache,
-    assert grid["start"].startswith("grid")  # then grid's, for reference
+    # three fresh processes sharing an empty cache (the third after the cache's pages
+    first, second, cold, grid = scale_rows(city)  # are dropped), then grid's, for reference
+    assert grid["start"].startswith("grid") and cold["start"].startswith("third")
     assert not first["tiled"] and not second["tiled"]  # 1 GB: one raster, not tiled
     assert first["edges"] == 960 and first["raster_mb"] > 900  # 3 km at 6 px/m: ~1 GB
-    assert first["mapped"] and second["mapped"]  # written, then memory-mapped
-    assert second["raster_s"] < first["raster_s"] / 5  # reused, not rebuilt
+    assert first["mapped"] and second["mapped"] and cold["mapped"]  # written, then mapped
+    assert max(second["raster_s"], cold["raster_s"]) < first["raster_s"] / 5  # not rebuilt
     # the whole env process, 50 vehicles included; the build paints one strip at a time
     assert first["peak_rss_mb"] < 1024 and second["peak_rss_mb"] < 1024
 

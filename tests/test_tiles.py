@@ -124,13 +124,17 @@ def test_tiles_are_cached_on_disk_and_reused(tmp_path):
         first.follow(env.ego.x, env.ego.y)
         assert first.tiles_painted > 0
         saved = sorted(p.name for p in folder.iterdir())
-        assert saved and all(name.endswith(".npy") for name in saved)  # no partial file
+        assert saved and all(name.endswith(".zlib") for name in saved)  # no partial file
         second = TiledRaster(plan_raster.plan, folder)
         second.follow(env.ego.x, env.ego.y)
         assert second.tiles_painted == 0
         assert np.array_equal(first.image, second.image)
         assert np.array_equal(first.half, second.half)
         assert (first.origin_x, first.origin_y) == (second.origin_x, second.origin_y)
+        (folder / saved[0]).write_bytes(b"not a tile")  # a damaged cache file is repainted
+        third = TiledRaster(plan_raster.plan, folder)
+        third.follow(env.ego.x, env.ego.y)
+        assert third.tiles_painted == 1 and np.array_equal(first.image, third.image)
         # the window moves only when the ego is well out of its middle tile
         metres = first.tile_px / first.px_per_m  # [m] a tile's side
         centre_row, centre_col = first._centre
@@ -163,16 +167,16 @@ def test_cached_tiles_are_read_ahead_and_moves_keep_the_pixels(tmp_path):
         return plan.origin_x + col * metres, plan.origin_y - row * metres
 
     reader = TiledRaster(plan, folder)
-    reader.follow(*point(2.5, 1.8))  # middle tile (2, 1), near its east and south sides
-    wanted = {(4, 0), (4, 1), (4, 2), (1, 3), (2, 3), (3, 3), (4, 3)}
-    assert set(reader._pending) | (set(reader._tiles) - {(r, c) for r in (1, 2, 3)
-                                                         for c in (0, 1, 2)}) == wanted
+    reader.follow(*point(2.6, 1.8))  # middle tile (2, 1), nearest its east side
+    ahead = {(1, 3), (2, 3), (3, 3), (4, 3)}  # beyond the east side, and the south-east corner
+    assert set(reader._pending) == ahead
     for future in list(reader._pending.values()):
         future.result()
-    reader.follow(*point(2.5, 2.3))  # out of the middle tile: the window moves east
-    assert reader.moves == 2 and reader.tiles_painted == 0 and not reader._pending
+    reader.follow(*point(2.6, 2.3))  # out of the middle tile: the window moves east
+    assert reader.moves == 2 and reader.tiles_painted == 0
+    assert ahead <= set(reader._tiles)  # the move used the tiles read ahead
     fresh = TiledRaster(plan, None)  # paints its own, reads nothing ahead
-    fresh.follow(*point(2.5, 2.3))
+    fresh.follow(*point(2.6, 2.3))
     assert np.array_equal(reader.image, fresh.image)
     assert np.array_equal(reader.half, fresh.half)
     assert (reader.origin_x, reader.origin_y) == (fresh.origin_x, fresh.origin_y)

@@ -2,8 +2,12 @@
 
 The town's :class:`~urbandrive.render.birdseye.TownPlan` (its strokes, made once per
 start) is painted tile by tile, each tile on first use, and each painted tile is cached
-on disk like a whole raster (``<cache>/tiles/<raster key>/<row>_<col>.npy``, written
-atomically), so a later start or another worker maps it instead of painting it again.
+on disk (``<cache>/tiles/<raster key>/<row>_<col>.zlib``: the (side, side, 3) uint8
+pixels row by row, deflated at level 1, written atomically),
+so a later start or another worker reads it instead of painting it again. A tile is
+mostly flat colour: deflated it is about 50 times smaller than its 3 MB of pixels (a
+city 20 km across, every tile painted, would hold about 1 GB instead of 42 GB), and
+inflating it takes a few milliseconds, in the reading thread.
 The views read a *window* of WINDOW_TILES x WINDOW_TILES tiles around the ego
 (:class:`TiledRaster`, a :class:`TownRaster` whose image, half-resolution level and
 origin move with the ego): ``follow(x, y)`` recomposes it when the ego leaves the middle
@@ -11,9 +15,9 @@ tile by more than SLACK of a tile, so the views see at least three quarters of a
 (a tile is TILE_METRES, 170 m, or 1,024 px if that is more) of town around the ego.
 
 Tiles are read from disk (or painted) by one background thread. While the ego is in
-the middle tile, the cached tiles beyond the window's sides nearest to it are read
+the middle tile, the cached tiles beyond the window's side nearest to it are read
 ahead, so a move usually finds them in memory and costs only the copy into the window
-(on a cold disk cache a read costs about 18 ms a tile, a warm one under 1 ms). The
+(``python -m urbandrive.tools.tiles_ab`` measures it). The
 thread does the reading, painting and caching of every tile, so the painter is never
 used by two threads; the pixels do not depend on when a tile was read.
 
@@ -28,6 +32,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+import zlib
 from collections import OrderedDict
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
@@ -49,8 +54,8 @@ TILE_PX = 1024  # [px] side of a tile at least; even, so tiles halve like the wh
 TILE_METRES = 170.0  # [m] side of a tile at least (so more pixels at a finer px_per_m)
 WINDOW_TILES = 3  # the views' window is this many tiles square, the ego's in the middle
 SLACK = 0.25  # [tiles] the ego may leave the middle tile by this before the window moves
-TILES_IN_MEMORY = 25  # tiles kept in this process (4 MB each with their half level):
-#                     the window's 9, the 7 read ahead and some behind
+TILES_IN_MEMORY = 18  # tiles kept in this process (4 MB each with their half level):
+#                     the window's 9, the 4 read ahead and some behind
 PAINT_MARGIN = 8  # [px] painted around a tile and cut off: OpenCV's anti-aliased fill
 #                   differs at an image's edge, so no tile edge is an image edge
 AA_MARGIN = (PAINT_MARGIN + 2) * SUBPIXEL_ONE  # [fixed-point px] a stroke this near may reach
@@ -143,7 +148,7 @@ class TiledRaster(TownRaster):
         self._pending: dict[tuple[int, int], Future] = {}  # tiles being read ahead
         self._worker: ThreadPoolExecutor | None = None
         self._worker_pid = 0  # the process the worker thread belongs to
-        self._read_ahead_for: tuple[int, int, int, int] | None = None
+        self._read_ahead_for: tuple[int, int, int, int, bool] | None = None
         self._centre: tuple[int, int] | None = None
         self.tiles_painted = 0  # in this process (the rest came from disk or memory)
         self.moves = 0  # times the window was recomposed
@@ -162,20 +167,27 @@ class TiledRaster(TownRaster):
         self._read_ahead(row, col)
 
     def _read_ahead(self, row: float, col: float) -> None:
-        """Start reading the tiles just beyond the window's row and column sides nearest
-        to tile position (row, col): those a move that way needs (7 tiles at most)."""
+        """Start reading the tiles just beyond the window's side nearest to tile position
+        (row, col), and the corner tile towards the other axis's nearer side: those a
+        move that way needs (4 tiles at most; on a cold disk cache a read can cost tens
+        of milliseconds, so the reads go where the ego is heading first)."""
         centre_row, centre_col = self._centre
-        step_row = 1 if row - centre_row >= 0.5 else -1
-        step_col = 1 if col - centre_col >= 0.5 else -1
-        key = (centre_row, centre_col, step_row, step_col)
+        along_row, along_col = row - centre_row, col - centre_col  # [tiles] in [-SLACK, 1+SLACK)
+        step_row, step_col = (1 if along_row >= 0.5 else -1), (1 if along_col >= 0.5 else -1)
+        to_row_side = 1 - along_row if step_row > 0 else along_row  # [tiles] to that edge
+        to_col_side = 1 - along_col if step_col > 0 else along_col
+        by_rows = to_row_side <= to_col_side
+        key = (centre_row, centre_col, step_row, step_col, by_rows)
         if key == self._read_ahead_for:
             return
         self._read_ahead_for = key
         self._collect_read_ahead()
         far_row, far_col = centre_row + 2 * step_row, centre_col + 2 * step_col
-        wanted = [(far_row, centre_col + k) for k in (-1, 0, 1)]
-        wanted += [(centre_row + k, far_col) for k in (-1, 0, 1)] + [(far_row, far_col)]
-        for tile in wanted:
+        if by_rows:
+            wanted = [(far_row, centre_col + k) for k in (-1, 0, 1)]
+        else:
+            wanted = [(centre_row + k, far_col) for k in (-1, 0, 1)]
+        for tile in [*wanted, (far_row, far_col)]:
             if tile not in self._tiles and tile not in self._pending and self._on_disk(*tile):
                 self._pending[tile] = self._executor().submit(self._read_or_paint, *tile)
 
@@ -261,18 +273,22 @@ class TiledRaster(TownRaster):
         return state
 
     def _path(self, row: int, col: int) -> Path | None:
-        return None if self.folder is None else self.folder / f"{row}_{col}.npy"
+        return None if self.folder is None else self.folder / f"{row}_{col}.zlib"
 
     def _load(self, row: int, col: int) -> np.ndarray | None:
+        """The cached tile, or None where it is missing or damaged. One read and one
+        inflate, both outside Python's lock, so the main thread runs on meanwhile."""
         path = self._path(row, col)
         if path is None:
             return None
         try:
-            tile = np.load(path, allow_pickle=False)
-        except (OSError, ValueError):
+            pixels = zlib.decompress(path.read_bytes())
+        except (OSError, zlib.error):
             return None
-        return tile if tile.shape == (self.tile_px, self.tile_px, 3) \
-            and tile.dtype == np.uint8 else None
+        shape = (self.tile_px, self.tile_px, 3)
+        if len(pixels) != math.prod(shape):
+            return None
+        return np.frombuffer(pixels, np.uint8).reshape(shape)
 
     def _store(self, row: int, col: int, tile: np.ndarray) -> None:
         """Write the tile atomically (a temporary file renamed into place); a cache that
@@ -282,12 +298,12 @@ class TiledRaster(TownRaster):
             return
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            handle, name = tempfile.mkstemp(dir=path.parent, suffix=".npy.partial")
+            handle, name = tempfile.mkstemp(dir=path.parent, suffix=".zlib.partial")
         except OSError:
             return
         try:
             with os.fdopen(handle, "wb") as out:
-                np.save(out, tile, allow_pickle=False)
+                out.write(zlib.compress(np.ascontiguousarray(tile).tobytes(), 1))
             os.chmod(name, default_file_mode())  # mkstemp makes files 0600
             os.replace(name, path)
         except BaseException as exc:  # interrupted or failed: no partial file is left

@@ -195,14 +195,17 @@ def sumo_alone(net: Path | str) -> dict:
 
 
 def scale_rows(net: Path | str) -> list[dict]:
-    """Two fresh processes on ``net`` with an empty raster cache: the first builds and
-    caches the raster (or, for a tiled town, the tiles it needs), the second maps it;
-    each then runs 1,000 camera steps with 50 vehicles; then the same on ``grid`` for
-    reference. Times and peak memory of each."""
+    """Fresh processes on ``net`` with an empty raster cache: the first builds and
+    caches the raster (or, for a tiled town, the tiles it needs), the second maps it,
+    the third too after the cache's files are dropped from the OS's page cache (a cold
+    disk, as in a later session); each then runs 1,000 camera steps with 50 vehicles;
+    then the same on ``grid`` for reference. Times and peak memory of each."""
     rows = []
     with tempfile.TemporaryDirectory(prefix="urbandrive-scale-") as folder:
         env = {**os.environ, "URBANDRIVE_CACHE_DIR": folder}
-        for start in ("first (build)", "second (cached)"):
+        for start in ("first (build)", "second (cached)", "third (cached, cold disk)"):
+            if start.startswith("third"):
+                _drop_from_page_cache(Path(folder))
             out = subprocess.run([sys.executable, "-c", _SCALE_PROBE, str(net)], env=env,
                                  check=True, capture_output=True, text=True).stdout
             rows.append({"start": start, **json.loads(out.strip().splitlines()[-1])})
@@ -212,6 +215,19 @@ def scale_rows(net: Path | str) -> list[dict]:
         rows.append({"start": "grid, for reference", **json.loads(out.strip().splitlines()[-1])})
         print(rows[-1], flush=True)
     return rows
+
+
+def _drop_from_page_cache(folder: Path) -> None:
+    """Ask the OS to forget the cached pages of every file under ``folder`` (written
+    back first), so the next reads come from the disk."""
+    os.sync()
+    for path in folder.rglob("*"):
+        if path.is_file():
+            handle = os.open(path, os.O_RDONLY)
+            try:
+                os.posix_fadvise(handle, 0, 0, os.POSIX_FADV_DONTNEED)
+            finally:
+                os.close(handle)
 
 
 def encoder_rows(vae: str, frames: int = 2000, rounds: int = 10) -> list[dict]:
