@@ -148,3 +148,26 @@ def test_a_multi_net_evaluation_keeps_the_nets_that_worked(tmp_path, bad_files, 
     assert "failed: scripted on" in err and "not_a_net" in err
     report = json.loads(out.read_text())["scripted"]
     assert list(report) == [str(TINY_NET)]
+
+
+def test_an_interrupted_evaluation_resumes_from_its_finished_pairs(tmp_path, bad_files,
+                                                                   capsys):
+    import json
+
+    out = tmp_path / "eval.json"
+    common = ["--driver", "scripted", "--episodes", "1", "--jobs", "1", "--out", str(out)]
+    assert run_cli(evaluate_main, [*common, "--net", str(TINY_NET), "--net",
+                                   bad_files["not_net"]]) == 1
+    parts = list((tmp_path / "eval.json.parts").glob("*.json"))
+    assert len(parts) == 1  # the pair that worked waits for a complete report
+    kept = json.loads(parts[0].read_text())
+    kept["records"][0]["episode_return"] = 12345.0  # marks the kept pair
+    parts[0].write_text(json.dumps(kept))
+    capsys.readouterr()
+    assert run_cli(evaluate_main, [*common, "--net", str(TINY_NET)]) == 0
+    report = json.loads(out.read_text())["scripted"][str(TINY_NET)]
+    assert report["episodes"][0]["episode_return"] == 12345.0  # reused, not driven again
+    assert not (tmp_path / "eval.json.parts").exists()  # gone once the report is whole
+    assert run_cli(evaluate_main, [*common, "--net", str(TINY_NET), "--seed", "7"]) == 0
+    again = json.loads(out.read_text())["scripted"][str(TINY_NET)]
+    assert again["episodes"][0]["episode_return"] != 12345.0  # other settings: driven anew

@@ -9,16 +9,22 @@
 (also ``urbandrive evaluate ...``)
 
 Several runs x several nets are evaluated in parallel processes (one SUMO each) and
-reported as one matrix. Model zips are pickles: evaluate only runs you trust.
+reported as one matrix. With ``--out``, each finished run x net pair is kept in
+``<out>.parts/`` until the whole report is written, so an interrupted evaluation (Ctrl-C,
+a study stopped at the end of a session) resumes where it stopped: a pair is reused only
+for the same model file, episodes, seed, traffic and metrics version. Model zips are
+pickles: evaluate only runs you trust.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import io
 import json
 import os
+import shutil
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -38,7 +44,7 @@ from urbandrive.cli import (
 )
 from urbandrive.config import load_yaml_config
 from urbandrive.io import atomic_write_text
-from urbandrive.metrics import format_summary, summarize
+from urbandrive.metrics import METRICS_VERSION, EpisodeRecord, format_summary, summarize
 from urbandrive.netgen import town_label
 
 
@@ -160,11 +166,59 @@ def _jobs(args: argparse.Namespace) -> list[tuple[str, str | None]]:
 
 def _evaluate_job(job: tuple[str, str | None], args: argparse.Namespace):
     """(run or driver, net, records, None), or (..., None, the error's line) when this
-    one pair fails: the other pairs of a batch are still evaluated and reported."""
+    one pair fails: the other pairs of a batch are still evaluated and reported. A pair
+    kept from an interrupted evaluation of the same model and settings is reused."""
     try:
-        return (*_evaluate_pair(job, args), None)
+        part = _part_path(job, args)
+        result = _load_part(part) if part else None
+        if result is None:
+            result = _evaluate_pair(job, args)
+            if part:
+                _save_part(part, result)
+        return (*result, None)
     except (ValueError, FileNotFoundError, RuntimeError) as exc:  # SimError is one too
         return job[0], job[1], None, f"{type(exc).__name__}: {exc}"
+
+
+def _parts_folder(args: argparse.Namespace) -> Path | None:
+    """Where finished pairs wait for the report (None without --out, or with --video)."""
+    if not args.out or args.video:
+        return None
+    out = Path(args.out)
+    return out.with_name(out.name + ".parts")
+
+
+def _part_path(job: tuple[str, str | None], args: argparse.Namespace) -> Path | None:
+    """The pair's file, named by everything its records depend on."""
+    folder = _parts_folder(args)
+    if folder is None:
+        return None
+    name, net = job
+    what = {"name": name, "net": net, "episodes": args.episodes, "seed": args.seed,
+            "traffic": args.traffic, "metrics_version": METRICS_VERSION}
+    if name == "scripted":
+        what["config"] = Path(args.config).read_text() if args.config else None
+    else:
+        model = RunDir(name).model_path()
+        stat = model.stat()
+        what["model"] = [str(model.resolve()), stat.st_size, stat.st_mtime_ns]
+    key = hashlib.sha256(json.dumps(what, sort_keys=True, default=str).encode()).hexdigest()
+    return folder / f"{key[:32]}.json"
+
+
+def _load_part(path: Path) -> tuple[str, str, list[EpisodeRecord]] | None:
+    try:
+        data = json.loads(path.read_text())
+        return data["name"], data["net"], [EpisodeRecord(**row) for row in data["records"]]
+    except (OSError, ValueError, KeyError, TypeError):  # missing or damaged: evaluate again
+        return None
+
+
+def _save_part(path: Path, result: tuple[str, str, list[EpisodeRecord]]) -> None:
+    name, net, records = result
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, json.dumps({"name": name, "net": net,
+                                        "records": [r.as_row() for r in records]}))
 
 
 def _evaluate_pair(job: tuple[str, str | None], args: argparse.Namespace):
@@ -205,6 +259,8 @@ def _report(results, args: argparse.Namespace) -> int:
     if args.out:
         atomic_write_text(Path(args.out), json.dumps(report, indent=2))
         print(f"wrote {args.out}")
+        if not failed and _parts_folder(args):  # kept while a pair still has to be redone
+            shutil.rmtree(_parts_folder(args), ignore_errors=True)
     if args.csv and rows:
         buffer = io.StringIO()
         writer = csv.DictWriter(buffer, list(rows[0]))
