@@ -53,6 +53,29 @@ def test_smoke_every_algo_and_observation(tmp_path, checkpoint, algo, obs):
 
     records = evaluate_run(out, None, 1, 0)  # loads without unpickling any field
     assert len(records) == 1
+    _assert_fast_policy_is_predict(run)
+
+
+def _assert_fast_policy_is_predict(run: RunDir) -> None:
+    """The evaluation's policy gives model.predict's deterministic actions exactly."""
+    import numpy as np
+
+    from urbandrive.agents.evaluation import deterministic_policy, load_agent
+    from urbandrive.envs.town_pool import make_lane_follow
+
+    env = make_lane_follow(run.load_config()["env"])
+    try:
+        model, _ = load_agent(run, env)
+        act = deterministic_policy(model)
+        obs, _ = env.reset(seed=0)
+        for _ in range(10):
+            action = act(obs)
+            assert np.array_equal(action, model.predict(obs, deterministic=True)[0])
+            obs, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                obs, _ = env.reset()
+    finally:
+        env.close()
 
 
 def test_a_model_zip_with_an_unknown_pickle_is_refused_unless_trusted(tmp_path, checkpoint,

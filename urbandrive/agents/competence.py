@@ -66,7 +66,7 @@ class CompetenceSettings:
 def _worker(conn, run_config: dict[str, Any], settings: dict[str, Any]) -> None:
     """The evaluation process: builds its env once, then evaluates every saved model it
     receives (the trainer's own bytes, so loading them is safe) until it receives None."""
-    from urbandrive.agents.evaluation import episodes_with_policy
+    from urbandrive.agents.evaluation import deterministic_policy, episodes_with_policy
     from urbandrive.agents.factory import check_algo, make_vec_env, worker_process_setup
 
     worker_process_setup()  # one torch thread; Ctrl-C is the trainer's
@@ -78,18 +78,13 @@ def _worker(conn, run_config: dict[str, Any], settings: dict[str, Any]) -> None:
         while (message := conn.recv()) is not None:
             episode, saved = message
             model = cls.load(io.BytesIO(saved), device="cpu")
-            records = episodes_with_policy(env, _deterministic(model), settings["episodes"],
+            records = episodes_with_policy(env, deterministic_policy(model), settings["episodes"],
                                            settings["seed"], close=False)
             conn.send((episode, [record.as_row() for record in records]))
     except (EOFError, KeyboardInterrupt):
         pass
     finally:
         holder.close()
-
-
-def _deterministic(model):
-    """The model's deterministic policy, observation -> action."""
-    return lambda obs: model.predict(obs, deterministic=True)[0]
 
 
 class CompetenceStop(BaseCallback):

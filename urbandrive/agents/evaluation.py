@@ -23,9 +23,13 @@ from urbandrive.envs.town_pool import make_lane_follow
 from urbandrive.io import default_file_mode
 from urbandrive.metrics import EpisodeRecord, EpisodeTracker
 
+_LAST_LOADED: dict[tuple, tuple] = {}  # the last agent this process loaded, by its file
+
 
 def load_agent(run: RunDir, env: LaneFollowEnv | None = None, trust: bool = False):
-    """The run's model and its config.
+    """The run's model and its config. The last one loaded is kept, so evaluating one run
+    on many nets in a process loads it once (the same file, size and time, and the same
+    observation space).
 
     SB3 model zips hold some fields as pickles. Unless ``trust``, every pickled field is
     replaced by an object rebuilt from the run's config and ``env`` (SB3's
@@ -39,6 +43,11 @@ def load_agent(run: RunDir, env: LaneFollowEnv | None = None, trust: bool = Fals
         raise ValueError(f"{run.path} was trained with the {backend} backend, whose model"
                          " files hold the policy as a pickle, which urbandrive cannot rebuild"
                          " safely; if you trust this run, evaluate it with --trust-pickles")
+    stat = path.stat()
+    key = (str(path.resolve()), stat.st_size, stat.st_mtime_ns, trust,
+           None if env is None else str(env.observation_space))
+    if key in _LAST_LOADED:
+        return _LAST_LOADED[key]
     try:
         custom = None if trust or env is None else safe_objects(cls, config, env, path)
         model = cls.load(path, device="cpu", custom_objects=custom)
@@ -46,6 +55,8 @@ def load_agent(run: RunDir, env: LaneFollowEnv | None = None, trust: bool = Fals
         raise
     except Exception as exc:  # noqa: BLE001 - zip, pickle and shape errors alike
         raise ValueError(f"could not load the agent {path}: {exc}") from None
+    _LAST_LOADED.clear()
+    _LAST_LOADED[key] = (model, config)
     return model, config
 
 
@@ -114,8 +125,31 @@ def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int
         raise ValueError(f"the agent in {run_path} expects observations of shape"
                          f" {model.observation_space.shape}, the env gives"
                          f" {env.observation_space.shape}")
-    policy = lambda obs: model.predict(obs, deterministic=True)[0]  # noqa: E731
-    return episodes_with_policy(env, policy, episodes, seed, video, on_episode=on_episode)
+    return episodes_with_policy(env, deterministic_policy(model), episodes, seed, video,
+                                on_episode=on_episode)
+
+
+def deterministic_policy(model):
+    """observation -> action, as ``model.predict(obs, deterministic=True)[0]`` gives it,
+    without setting every module's training mode again on each call (SB3's ``predict``
+    does; that was about 0.6 ms of a 4 ms evaluation step). The mode is set once here."""
+    import torch
+
+    policy = model.policy
+    policy.set_training_mode(False)
+    box = isinstance(policy.action_space, gym.spaces.Box)
+
+    def act(observation):
+        obs_tensor, vectorised = policy.obs_to_tensor(observation)
+        with torch.no_grad():
+            actions = policy._predict(obs_tensor, deterministic=True)
+        actions = actions.cpu().numpy().reshape((-1, *policy.action_space.shape))
+        if box:
+            actions = (policy.unscale_action(actions) if policy.squash_output else
+                       np.clip(actions, policy.action_space.low, policy.action_space.high))
+        return actions if vectorised else actions.squeeze(axis=0)
+
+    return act
 
 
 def traffic_layer(traffic: int | str | dict | None) -> dict:

@@ -226,11 +226,19 @@ class FrozenEncoder:
         for parameter in self.model.parameters():
             parameter.requires_grad_(False)
         self.latent_dim = model.latent_dim
-        self.forward_batch = self._optimised(model)
+        self._batch_module = None
         convs = [layer for layer in model.encoder if isinstance(layer, nn.Conv2d)]
         self._convs = [(conv.weight, conv.bias) for conv in convs[:-1]]
         last = convs[-1]
         self._last = (last.weight.reshape(last.out_channels, -1).t().contiguous(), last.bias)
+
+    @property
+    def forward_batch(self):
+        """The batch module, traced on first use: tracing takes seconds, and an env that
+        encodes one frame per step never needs it."""
+        if self._batch_module is None:
+            self._batch_module = self._optimised(self.model)
+        return self._batch_module
 
     @staticmethod
     def _optimised(model: VAE):
@@ -239,7 +247,10 @@ class FrozenEncoder:
         try:
             with warnings.catch_warnings(), torch.inference_mode():
                 warnings.simplefilter("ignore")  # TorchScript is deprecated, still shipped
-                return torch.jit.optimize_for_inference(torch.jit.trace(module, example))
+                # check_trace would run the module twice more to compare outputs, and
+                # only warn (the warnings are ignored here): about 2 s for nothing
+                traced = torch.jit.trace(module, example, check_trace=False)
+                return torch.jit.optimize_for_inference(traced)
         except Exception:  # noqa: BLE001 - any tracing failure falls back to eager
             return module
 
