@@ -150,6 +150,7 @@ class TiledRaster(TownRaster):
         self._worker_pid = 0  # the process the worker thread belongs to
         self._read_ahead_for: tuple[int, int, int, int, bool] | None = None
         self._centre: tuple[int, int] | None = None
+        self.read_ahead = True  # read the cached tiles ahead (off: each on demand)
         self.tiles_painted = 0  # in this process (the rest came from disk or memory)
         self.moves = 0  # times the window was recomposed
         # the window is filled by the first follow(), which every view calls first
@@ -164,7 +165,16 @@ class TiledRaster(TownRaster):
         if centre is None or not (centre[0] - SLACK <= row < centre[0] + 1 + SLACK
                                   and centre[1] - SLACK <= col < centre[1] + 1 + SLACK):
             self._recompose(int(math.floor(row)), int(math.floor(col)))
-        self._read_ahead(row, col)
+        if self.read_ahead:
+            self._read_ahead(row, col)
+
+    def forget(self) -> None:
+        """Drop the tiles held in memory and those being read ahead (the disk cache stays):
+        the next window reads them again."""
+        self._tiles.clear()
+        self._pending.clear()
+        self._read_ahead_for = None
+        self._centre = None
 
     def _read_ahead(self, row: float, col: float) -> None:
         """Start reading the tiles just beyond the window's side nearest to tile position

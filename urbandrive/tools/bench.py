@@ -205,7 +205,7 @@ def scale_rows(net: Path | str) -> list[dict]:
         env = {**os.environ, "URBANDRIVE_CACHE_DIR": folder}
         for start in ("first (build)", "second (cached)", "third (cached, cold disk)"):
             if start.startswith("third"):
-                _drop_from_page_cache(Path(folder))
+                drop_from_page_cache(Path(folder))
             out = subprocess.run([sys.executable, "-c", _SCALE_PROBE, str(net)], env=env,
                                  check=True, capture_output=True, text=True).stdout
             rows.append({"start": start, **json.loads(out.strip().splitlines()[-1])})
@@ -217,7 +217,7 @@ def scale_rows(net: Path | str) -> list[dict]:
     return rows
 
 
-def _drop_from_page_cache(folder: Path) -> None:
+def drop_from_page_cache(folder: Path) -> None:
     """Ask the OS to forget the cached pages of every file under ``folder`` (written
     back first), so the next reads come from the disk."""
     os.sync()
@@ -384,7 +384,7 @@ def main(argv: list[str] | None = None) -> int:
         rows = agent_rows(args.vae)
         encoder = encoder_rows(args.vae) if args.vae else []
         if args.out:
-            atomic_write_text(args.out, json.dumps({"kind": "agents", "machine": _machine(),
+            atomic_write_text(args.out, json.dumps({"kind": "agents", "machine": machine_summary(),
                                                     "rows": rows, "encoder": encoder},
                                                    indent=2))
         return 0
@@ -397,14 +397,14 @@ def main(argv: list[str] | None = None) -> int:
         if args.out:
             atomic_write_text(args.out, json.dumps({"kind": "scale", "net": Path(net).name,
                                                     "km": None if args.net else args.km,
-                                                    "machine": _machine(), "rows": rows,
+                                                    "machine": machine_summary(), "rows": rows,
                                                     "sumo_alone": sumo}, indent=2))
         return 0
     if args.cameras:
         nets = args.net or ["grid", str(large_net(Path(tempfile.gettempdir()) / "urbandrive"))]
         rows = camera_rows(nets, args.steps)
         if args.out:
-            atomic_write_text(args.out, json.dumps({"kind": "cameras", "machine": _machine(),
+            atomic_write_text(args.out, json.dumps({"kind": "cameras", "machine": machine_summary(),
                                                     "rows": rows}, indent=2))
         print(camera_table(rows))
         return 0
@@ -421,11 +421,12 @@ def main(argv: list[str] | None = None) -> int:
               f" {row['step_us']:8.1f} {row['sumo_us']:6.1f} {row['checks_us']:6.1f}"
               f" {row['observe_us']:6.1f} {row['other_us']:6.1f}", flush=True)
     if args.out:
-        atomic_write_text(args.out, json.dumps({"machine": _machine(), "rows": rows}, indent=2))
+        atomic_write_text(args.out, json.dumps({"machine": machine_summary(), "rows": rows},
+                                               indent=2))
     return 0
 
 
-def _machine() -> dict[str, object]:
+def machine_summary() -> dict[str, object]:
     return {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
             "python": sys.version.split()[0], "load_average_1min": os.getloadavg()[0]}
 

@@ -27,16 +27,14 @@ from urbandrive.cli import Parser, positive_int
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.io import atomic_write_text
 from urbandrive.render.tiles import TiledRaster
-from urbandrive.tools.bench import _drop_from_page_cache, _machine, large_net
+from urbandrive.tools.bench import drop_from_page_cache, large_net, machine_summary
 
 ACTION = [0.0, 0.4]  # [steer, throttle] as bench --scale drives
 
 
 def timed_block(env: LaneFollowEnv, raster: TiledRaster, steps: int) -> float:
     """Steps per second of one block from a fresh reset, the tiles out of memory."""
-    raster._tiles.clear()
-    raster._pending.clear()
-    raster._read_ahead_for = None
+    raster.forget()
     env.reset(seed=0)
     start = time.perf_counter()
     for _ in range(steps):
@@ -52,16 +50,14 @@ def ab_rows(net: str, rounds: int, steps: int, cache_dir: Path) -> list[dict]:
         raster = env.town_raster()
         if not isinstance(raster, TiledRaster):
             raise ValueError(f"{net} is not tiled")
-        read_ahead = TiledRaster._read_ahead
         timed_block(env, raster, steps)  # paints and caches the route's tiles
         rows = []
         for round_number in range(rounds):
             for disk in ("cold", "warm"):
                 for mode in ("read ahead", "on demand"):
-                    raster._read_ahead = (read_ahead.__get__(raster) if mode == "read ahead"
-                                          else lambda row, col: None)
+                    raster.read_ahead = mode == "read ahead"
                     if disk == "cold":
-                        _drop_from_page_cache(cache_dir)
+                        drop_from_page_cache(cache_dir)
                     moves = raster.moves
                     rows.append({"round": round_number, "disk": disk, "mode": mode,
                                  "steps_per_s": timed_block(env, raster, steps),
@@ -95,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     print(json.dumps(medians, indent=2))
     if args.out:
         atomic_write_text(args.out, json.dumps({"kind": "tiles_read_ahead", "km": args.km,
-                                                "machine": _machine(), "rows": rows,
+                                                "machine": machine_summary(), "rows": rows,
                                                 "median_steps_per_s": medians}, indent=2))
     return 0
 
