@@ -3,11 +3,11 @@
 The town's :class:`~urbandrive.render.birdseye.TownPlan` (its strokes, made once per
 start) is painted tile by tile, each tile on first use, and each painted tile is cached
 on disk (``<cache>/tiles/<raster key>/<row>_<col>.zlib``: the (side, side, 3) uint8
-pixels row by row, deflated at level 1, written atomically),
-so a later start or another worker reads it instead of painting it again. A tile is
-mostly flat colour: deflated it is about 50 times smaller than its 3 MB of pixels (a
-city 20 km across, every tile painted, would hold about 1 GB instead of 42 GB), and
-inflating it takes a few milliseconds, in the reading thread.
+pixels row by row, deflated at level 1, written atomically), so a later start or
+another worker reads it instead of painting it again. A tile is mostly flat colour:
+deflated it is about 50 times smaller than its 3 MB of pixels (a city 20 km across,
+every tile painted, would hold about 1 GB instead of 42 GB), and inflating it takes a
+few milliseconds, in the reading thread.
 The views read a *window* of WINDOW_TILES x WINDOW_TILES tiles around the ego
 (:class:`TiledRaster`, a :class:`TownRaster` whose image, half-resolution level and
 origin move with the ego): ``follow(x, y)`` recomposes it when the ego leaves the middle
@@ -17,9 +17,9 @@ tile by more than SLACK of a tile, so the views see at least three quarters of a
 Tiles are read from disk (or painted) by one background thread. While the ego is in
 the middle tile, the cached tiles beyond the window's side nearest to it are read
 ahead, so a move usually finds them in memory and costs only the copy into the window
-(``python -m urbandrive.tools.tiles_ab`` measures it). The
-thread does the reading, painting and caching of every tile, so the painter is never
-used by two threads; the pixels do not depend on when a tile was read.
+(``python -m urbandrive.tools.tiles_ab`` measures it). The thread does the reading,
+painting and caching of every tile, so the painter is never used by two threads; the
+pixels do not depend on when a tile was read.
 
 A town that fits one raster is not tiled (``render.tiles: auto``), so its pixels are
 those of the whole raster. A tiled town's pixels differ from a whole raster's only
