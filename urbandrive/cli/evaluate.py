@@ -259,8 +259,9 @@ def _report(results, args: argparse.Namespace) -> int:
     if args.out:
         atomic_write_text(Path(args.out), json.dumps(report, indent=2))
         print(f"wrote {args.out}")
-        if not failed and _parts_folder(args):  # kept while a pair still has to be redone
-            shutil.rmtree(_parts_folder(args), ignore_errors=True)
+        parts = _parts_folder(args)
+        if parts and not failed:  # kept while a pair still has to be redone
+            shutil.rmtree(parts, ignore_errors=True)
     if args.csv and rows:
         buffer = io.StringIO()
         writer = csv.DictWriter(buffer, list(rows[0]))
