@@ -17,7 +17,7 @@ from urbandrive.config import ConfigError
 from urbandrive.metrics import METRICS_VERSION
 from urbandrive.study.report import gradient_steps, mean_ci, write_report
 from urbandrive.study.runner import Study
-from urbandrive.study.spec import load_study, run_config, run_specs
+from urbandrive.study.spec import expand_towns, load_study, run_config, run_specs
 
 FAST = ["gradient_steps=5", "learning_starts=10", "buffer_size=500"]
 
@@ -289,6 +289,25 @@ def test_a_study_trains_on_a_procedural_pool_and_reports_held_out_groups(tmp_pat
     assert "| sac_vae | 2 (procedural_0-1) | 1 |" in (results / "groups.md").read_text()
     assert (results / "generalisation.png").stat().st_size > 1000
     assert "matrix.csv" in (results / "table.md").read_text()
+
+    # the scripted driver on the same towns is a reference row (studies/generalist_scripted.sh)
+    from urbandrive.cli.evaluate import main as evaluate
+    from urbandrive.study.groups import write_group_report
+
+    reference = results / "references" / "scripted" / "eval.json"
+    nets = [arg for net in expand_towns(study["eval_nets"]) for arg in ("--net", net)]
+    assert evaluate(["--driver", "scripted", *nets, "--episodes", "1", "--out",
+                     str(reference)]) == 0
+    text = write_group_report(results, study)
+    scripted = json.loads((results / "groups.json").read_text())[-1]
+    assert scripted["training"] == "reference" and scripted["towns"] is None
+    assert scripted["groups"]["procedural"]["towns_evaluated"] == 2
+    worst = scripted["groups"]["all held-out"]["worst_town"]
+    assert worst["town"] in {"procedural_2", "procedural_3", "tiny"}
+    assert worst["success"] <= scripted["groups"]["all held-out"]["success"]
+    assert "| scripted | reference | - |" in text and "The worst town of each group" in text
+    assert {row["run"] for row in csv.DictReader((results / "matrix.csv").open())} >= \
+        {"scripted"}
 
 
 def test_a_bad_procedural_range_in_a_study_is_named(tmp_path):

@@ -7,10 +7,15 @@ then writes, beside the usual report:
 
 - ``matrix.csv``: one row per run and town, its success rate and infractions per km;
 - ``groups.md`` / ``groups.json``: per agent and training pool, the success on each group
-  (each town weighs the same), its 95 % CI over seeds, the per-seed values, and
-  infractions per km by type;
+  (each town weighs the same), its 95 % CI over seeds, the per-seed values, the worst
+  town (lowest success of any seed) and infractions per km by type;
 - ``generalisation.png``: held-out success against the number of training towns, one line
   per group and one for all held-out towns, with 95 % CIs over seeds.
+
+A reference driver evaluated on the same towns, episodes and seed (an ``evaluate.py
+--out`` file at ``<results>/references/NAME/eval.json``, e.g. the scripted driver by
+``studies/generalist_scripted.sh``) is a row of its own, training towns "reference", and
+a dashed level line in the figure.
 """
 
 from __future__ import annotations
@@ -74,8 +79,10 @@ def write_group_report(results: Path, study: dict[str, Any]) -> str:
                  if path.name in specs and (path / "eval.json").is_file()}
     groups = group_labels(study["eval_groups"])
     groups[ALL] = list(dict.fromkeys(label for towns in groups.values() for label in towns))
-    _write_matrix(Path(results) / "matrix.csv", evaluated)
-    rows = _aggregate(evaluated, specs, groups)
+    references = {path.parent.name: run_towns(path.parent)
+                  for path in sorted((Path(results) / "references").glob("*/eval.json"))}
+    _write_matrix(Path(results) / "matrix.csv", {**evaluated, **references})
+    rows = _aggregate(evaluated, specs, groups) + _reference_rows(references, groups)
     text = _markdown(rows, groups, study)
     atomic_write_text(Path(results) / "groups.md", text)
     atomic_write_text(Path(results) / "groups.json", json.dumps(rows, indent=2))
@@ -103,25 +110,42 @@ def _aggregate(evaluated: dict[str, dict[str, dict]], specs: dict[str, RunSpec],
     rows = []
     for (agent, town), runs in sorted(by_arm.items(), key=lambda kv: (
             kv[0][0], pool_size(specs[kv[1][0]]))):
-        row = {"agent": agent, "training": town, "towns": pool_size(specs[runs[0]]),
-               "seeds": [specs[r].seed for r in runs], "groups": {}}
-        for name, labels in groups.items():
-            per_seed, per_km = [], defaultdict(list)
-            for run in runs:
-                got = [evaluated[run][label] for label in labels if label in evaluated[run]]
-                per_seed.append(float(np.mean([g["success_rate"] for g in got])) if got
-                                else None)
-                for kind in {k for g in got for k in g["infractions_per_km"]}:
-                    per_km[kind].append(float(np.mean([g["infractions_per_km"].get(kind, 0.0)
-                                                       for g in got])))
-            mean, half = mean_ci(per_seed)
-            row["groups"][name] = {
-                "success": mean, "ci95": half, "per_seed": per_seed,
-                "towns_evaluated": min(sum(label in evaluated[r] for label in labels)
-                                       for r in runs),
-                "infractions_per_km": {k: float(np.mean(v)) for k, v in sorted(per_km.items())}}
-        rows.append(row)
+        rows.append({"agent": agent, "training": town, "towns": pool_size(specs[runs[0]]),
+                     "seeds": [specs[r].seed for r in runs],
+                     "groups": {name: _group([evaluated[r] for r in runs], labels)
+                                for name, labels in groups.items()}})
     return rows
+
+
+def _reference_rows(references: dict[str, dict[str, dict]],
+                    groups: dict[str, list[str]]) -> list[dict[str, Any]]:
+    """One row per reference driver (``references/NAME/eval.json``), no training pool."""
+    return [{"agent": name, "training": "reference", "towns": None, "seeds": [],
+             "groups": {group: _group([towns], labels) for group, labels in groups.items()}}
+            for name, towns in references.items()]
+
+
+def _group(seeds: list[dict[str, dict]], labels: list[str]) -> dict[str, Any]:
+    """One group of towns over one arm's seeds (each an evaluation per town label): the
+    mean success and its 95 % CI over seeds, the per-seed values, the worst town (the
+    lowest success of any seed) and the infractions per km by type."""
+    per_seed, per_km = [], defaultdict(list)
+    worst: tuple[float, str] | None = None
+    for towns in seeds:
+        got = {label: towns[label] for label in labels if label in towns}
+        per_seed.append(float(np.mean([g["success_rate"] for g in got.values()])) if got
+                        else None)
+        for label, result in got.items():
+            worst = min(worst or (result["success_rate"], label),
+                        (result["success_rate"], label))
+        for kind in {k for g in got.values() for k in g["infractions_per_km"]}:
+            per_km[kind].append(float(np.mean([g["infractions_per_km"].get(kind, 0.0)
+                                               for g in got.values()])))
+    mean, half = mean_ci(per_seed)
+    return {"success": mean, "ci95": half, "per_seed": per_seed,
+            "towns_evaluated": min(sum(label in towns for label in labels) for towns in seeds),
+            "worst_town": None if worst is None else {"town": worst[1], "success": worst[0]},
+            "infractions_per_km": {k: float(np.mean(v)) for k, v in sorted(per_km.items())}}
 
 
 def _percent(mean: float, half: float) -> str:
@@ -142,8 +166,8 @@ def _markdown(rows: list[dict[str, Any]], groups: dict[str, list[str]],
     for row in rows:
         cells = [_percent(row["groups"][n]["success"], row["groups"][n]["ci95"])
                  for n in names]
-        lines.append(f"| {row['agent']} | {row['towns']} ({row['training']}) |"
-                     f" {len(row['seeds'])} | " + " | ".join(cells) + " |")
+        lines.append(f"| {row['agent']} | {_training(row)} | {len(row['seeds']) or '-'} | "
+                     + " | ".join(cells) + " |")
     lines += ["", "Per seed (seeds in order), all held-out towns, and the infractions per km"
               " that end episodes there:", "",
               "| agent | training towns | success per seed | infractions per km |",
@@ -153,8 +177,22 @@ def _markdown(rows: list[dict[str, Any]], groups: dict[str, list[str]],
         seeds = ", ".join("-" if v is None else f"{v * 100:.0f}" for v in every["per_seed"])
         kinds = ", ".join(f"{k} {v:.2f}" for k, v in every["infractions_per_km"].items()
                           if v > 0) or "none"
-        lines.append(f"| {row['agent']} | {row['towns']} | {seeds} % | {kinds} |")
+        lines.append(f"| {row['agent']} | {_training(row)} | {seeds or '-'} % | {kinds} |")
+    lines += ["", "The worst town of each group (the lowest success of any seed there):", "",
+              "| agent | training towns | " + " | ".join(names) + " |",
+              "|---|---|" + "---|" * len(names)]
+    for row in rows:
+        cells = [_worst(row["groups"][n]["worst_town"]) for n in names]
+        lines.append(f"| {row['agent']} | {_training(row)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _training(row: dict[str, Any]) -> str:
+    return "reference" if row["towns"] is None else f"{row['towns']} ({row['training']})"
+
+
+def _worst(worst: dict[str, Any] | None) -> str:
+    return "-" if worst is None else f"{worst['success'] * 100:.0f} % ({worst['town']})"
 
 
 def _plot(rows: list[dict[str, Any]], groups: dict[str, list[str]], path: Path) -> None:
@@ -164,15 +202,21 @@ def _plot(rows: list[dict[str, Any]], groups: dict[str, list[str]], path: Path) 
     import matplotlib.pyplot as plt
 
     figure, axes = plt.subplots(figsize=(7, 4))
-    for agent in sorted({row["agent"] for row in rows}):
-        mine = sorted((r for r in rows if r["agent"] == agent), key=lambda r: r["towns"])
+    trained = [row for row in rows if row["towns"] is not None]
+    for row in rows:
+        if row["towns"] is None:  # a reference driver: a level line, all held-out towns
+            axes.axhline(row["groups"][ALL]["success"] * 100, color="grey", linestyle="--",
+                         linewidth=1.0, label=f"{row['agent']} (reference): {ALL}")
+    agents = sorted({row["agent"] for row in trained})
+    for agent in agents:
+        mine = sorted((r for r in trained if r["agent"] == agent), key=lambda r: r["towns"])
         for name in groups:
             xs = [r["towns"] for r in mine]
             ys = [r["groups"][name]["success"] * 100 for r in mine]
             errors = [np.nan_to_num(r["groups"][name]["ci95"]) * 100 for r in mine]
             axes.errorbar(xs, ys, yerr=errors, marker="o", capsize=3,
                           linewidth=2.5 if name == ALL else 1.0,
-                          label=f"{agent}: {name}" if len(rows) > 1 else name)
+                          label=f"{agent}: {name}" if len(agents) > 1 else name)
     axes.set_xscale("log", base=2)
     axes.set_xlabel("training towns")
     axes.set_ylabel("held-out success [%]")
