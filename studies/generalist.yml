@@ -19,7 +19,10 @@
 #   real-city nets (bologna_pasubio, berlin_doerpfeldstr, hamburg_tavf). wildau needed a
 #   raster larger than one image when this set was fixed, so it is not in it;
 # - validation, for any choice of configuration: procedural seeds 900-919 and
-#   bologna_acosta (never in this file's evaluation).
+#   bologna_acosta (never in this file's evaluation). The arm and the run to ship are
+#   chosen on them by train.py study --validate, 10 episodes per town, with the rule of
+#   urbandrive/study/validation.py (the arm of highest mean validation success, then its
+#   best seed); the rule and these keys were written before any run's validation result.
 out: runs/study_generalist
 results: docs/results/generalist
 frames: 20000
@@ -27,6 +30,8 @@ vae_options: {lr: 3.0e-4, warmup: 100, epochs: 15, stop_recon_r2: 0.8, stop_prob
               min_recon_r2: 0.5}
 episodes: 300
 eval_episodes: 20
+validation_nets: [procedural_900-919, bologna_acosta]
+validation_episodes: 10
 jobs: 2
 env:
   observation:

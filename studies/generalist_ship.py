@@ -1,19 +1,23 @@
 """A generalist candidate on the generalisation study's held-out towns, and shipping it as
 ``urbandrive/pretrained/generalist/`` (issue 16, items 7 and 8).
 
-    python studies/generalist_ship.py --run RUN [--jobs 2] [--package]
+    python studies/generalist_ship.py [--run RUN] [--jobs 2] [--package]
 
-Each step is skipped when its output exists, so the script resumes:
+The candidate is ``--run``, or by default the run that ``train.py study --config
+studies/generalist.yml --validate`` chose on the validation towns
+(``docs/results/generalist/validation.json``; the held-out towns play no part in the
+choice). Each step is skipped when its output exists, so the script resumes:
 
-1. evaluation on the held-out towns of ``studies/generalist.yml`` (``eval_groups``): the
-   four bundled towns and the three real cities 20 episodes each, the 50 held-out
-   procedural towns 4 each (seeds from 1000) -> ``docs/results/generalist/<run>_heldout/``
-   (``named.json``, ``procedural.json``, ``summary.json``, ``table.md``);
+1. its figures on the held-out towns of ``studies/generalist.yml`` (``eval_groups``) ->
+   ``docs/results/generalist/<run>_heldout/`` (``summary.json``, ``table.md``): for a run
+   of the study, from the study's own evaluation (``raw/<run>/eval.json``, 20 episodes
+   per town); for any other run, evaluated here (``named.json``: the bundled towns and the
+   real cities, 20 episodes each; ``procedural.json``: the 50 held-out procedural towns, 4
+   each; seeds from 1000);
 2. with ``--package`` only: the package folder, ``agent.zip`` (the run's ``final.zip``),
    ``vae.pt``, ``config.yml`` (its VAE written as ``vae.pt``) and ``card.md`` with the
-   measured table; an MP4 of the agent on a held-out real city (``runs/``) and a small GIF
-   of its start in ``docs/img/``. A candidate is packaged only once its held-out table
-   says it drives (the issue's bar: 90 % on every held-out town).
+   measured table, whatever it says (the card is the honest account); an MP4 of the agent
+   on a held-out real city (``runs/``) and a small GIF of its start in ``docs/img/``.
 """
 
 from __future__ import annotations
@@ -59,18 +63,33 @@ def procedural_paths(labels: list[str]) -> list[str]:
     return [str(generate_town(int(label.split("_")[1]))) for label in labels]
 
 
-def summarise(run: Path, results: Path) -> dict:
-    """Per group: success (episode-weighted), worst town, and infractions per km."""
+def held_out_reports(run: Path, results: Path, jobs: int) -> dict[str, dict]:
+    """Per held-out town label, its evaluation: the study's own if ``run`` is a study run,
+    else one made here (module docstring)."""
     from urbandrive.netgen import town_label
 
+    study_eval = RESULTS / "raw" / run.name / "eval.json"
+    if study_eval.is_file():
+        files = [study_eval]
+    else:
+        groups = held_out()
+        evaluate(run, groups["bundled"] + groups["real cities"], NAMED_EPISODES,
+                 results / "named.json", jobs)
+        evaluate(run, procedural_paths(groups["procedural"]), PROCEDURAL_EPISODES,
+                 results / "procedural.json", jobs)
+        files = [results / "named.json", results / "procedural.json"]
     reports = {}
-    for name in ("named", "procedural"):
-        report = json.loads((results / f"{name}.json").read_text())
-        reports.update({town_label(net): r for net, r in next(iter(report.values())).items()})
+    for path in files:
+        for per_net in json.loads(path.read_text()).values():
+            reports.update({town_label(net): r for net, r in per_net.items()})
+    return reports
+
+
+def summarise(run: Path, reports: dict[str, dict], source: str) -> dict:
+    """Per group: success (episode-weighted), worst town, and infractions per km."""
     groups, out = held_out(), {}
     for group, towns in groups.items():
-        found = [reports[t] for t in towns]
-        summaries = [r["summary"] for r in found]
+        summaries = [reports[t]["summary"] for t in towns if t in reports]  # as evaluated
         episodes = sum(s["episodes"] for s in summaries)
         km = sum(s["total_km"] for s in summaries)
         counts = {k: sum(s["infraction_counts"][k] for s in summaries)
@@ -82,7 +101,17 @@ def summarise(run: Path, results: Path) -> dict:
             "km": km, "per_km": {k: v / km for k, v in counts.items() if v},
         }
     per_town = {town: r["summary"]["success_rate"] for town, r in reports.items()}
-    return {"run": str(run), "groups": out, "per_town_success": per_town}
+    return {"run": str(run), "source": source, "groups": out, "per_town_success": per_town}
+
+
+def chosen_run() -> Path:
+    """The run the study's validation chose (``train.py study --validate``)."""
+    choice = RESULTS / "validation.json"
+    if not choice.is_file():
+        sys.exit(f"no {choice.relative_to(ROOT)}: run python train.py study --config"
+                 " studies/generalist.yml --validate first, or pass --run RUN")
+    out = yaml.safe_load(STUDY.read_text())["out"]
+    return ROOT / out / json.loads(choice.read_text())["chosen_run"]
 
 
 def table(summary: dict) -> str:
@@ -106,8 +135,10 @@ def package(run: Path, summary_table: str) -> None:
     shutil.copyfile(vae, PACKAGE / "vae.pt")
     (PACKAGE / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
     state = json.loads((run / "state.json").read_text())
+    seeds = config["env"]["net"]["procedural"]["seeds"]
     card = (ROOT / "studies/generalist_card.md").read_text().format(
-        episodes=state["episodes"], steps=state["timesteps"],
+        towns=seeds[1] - seeds[0] + 1, first=seeds[0], last=seeds[1], seed=config["seed"],
+        run=run.name, episodes=state["episodes"], steps=state["timesteps"],
         hours=state["wall_time"] / 3600.0, table=summary_table)
     (PACKAGE / "card.md").write_text(card)
 
@@ -137,20 +168,18 @@ def video(run: Path) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--run", type=Path, required=True)
+    parser.add_argument("--run", type=Path,
+                        help="a run directory (default: the study's validated choice)")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--package", action="store_true",
                         help="also write the package folder, the MP4 and the GIF")
     args = parser.parse_args()
-    run = args.run.resolve()
+    run = (args.run or chosen_run()).resolve()
     results = RESULTS / f"{run.name}_heldout"
     results.mkdir(parents=True, exist_ok=True)
-    groups = held_out()
-    evaluate(run, groups["bundled"] + groups["real cities"], NAMED_EPISODES,
-             results / "named.json", args.jobs)
-    evaluate(run, procedural_paths(groups["procedural"]), PROCEDURAL_EPISODES,
-             results / "procedural.json", args.jobs)
-    summary = summarise(run, results)
+    reports = held_out_reports(run, results, args.jobs)
+    source = "the study's evaluation" if (RESULTS / "raw" / run.name).is_dir() else "here"
+    summary = summarise(run, reports, source)
     (results / "summary.json").write_text(json.dumps(summary, indent=1))
     (results / "table.md").write_text(table(summary))
     print(table(summary))

@@ -262,6 +262,7 @@ def test_a_study_trains_on_a_procedural_pool_and_reports_held_out_groups(tmp_pat
     config.update(agents={"sac_vae": config["agents"]["sac_vae"]}, baseline=None, jobs=1,
                   eval_groups={"procedural": ["procedural_2-3"], "tiny": [str(TINY_NET)]},
                   vae_options={"epochs": 1, "lr": 1e-3},
+                  validation_nets=["procedural_4-4"], validation_episodes=1,
                   runs=[{"towns": ["procedural_0-1", str(TINY_NET)], "agents": ["sac_vae"],
                          "seeds": [0]}])
     path = tmp_path / "pool.yml"
@@ -308,6 +309,28 @@ def test_a_study_trains_on_a_procedural_pool_and_reports_held_out_groups(tmp_pat
     assert "| scripted | reference | - |" in text and "The worst town of each group" in text
     assert {row["run"] for row in csv.DictReader((results / "matrix.csv").open())} >= \
         {"scripted"}
+
+    # choices are made on the validation towns, which the study never evaluates on
+    assert "procedural_4" not in {row["town"] for row in matrix}
+    assert Study(path).validate() == 0
+    validation = json.loads((results / "validation.json").read_text())
+    assert validation["chosen_run"] in {s.name for s in run_specs(study)}
+    assert {arm["towns"] for arm in validation["arms"]} == {1, 2}
+    assert "Chosen arm" in (results / "validation.md").read_text()
+    assert Study(path).validate() == 0  # resumed: nothing left to evaluate
+
+
+def test_a_validation_town_that_is_also_held_out_is_refused(tmp_path):
+    from urbandrive.study.validation import check_validation_nets
+
+    config = yaml.safe_load(_toy_study(tmp_path).read_text())
+    config.update(eval_nets=[str(TINY_NET)], validation_nets=[str(TINY_NET)])
+    path = tmp_path / "overlap.yml"
+    path.write_text(yaml.safe_dump(config))
+    with pytest.raises(ValueError, match="also held out"):
+        check_validation_nets(load_study(path))
+    with pytest.raises(ConfigError, match="also held out"):
+        Study(path).validate()
 
 
 def test_a_bad_procedural_range_in_a_study_is_named(tmp_path):

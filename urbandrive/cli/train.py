@@ -255,6 +255,10 @@ def study_parser() -> argparse.ArgumentParser:
                         help="evaluate archived runs again from their models in the study's"
                              " out folder where their eval.json predates the current"
                              " metrics, then rewrite the report")
+    parser.add_argument("--validate", action="store_true",
+                        help="evaluate the trained runs on the study's validation_nets and"
+                             " choose the arm and run to ship (validation.md; see"
+                             " urbandrive/study/validation.py)")
     return parser
 
 
@@ -319,7 +323,7 @@ def study_main(argv: list[str]) -> int:
         study = load_study(args.config)
         print(write_report(Path(study["results"]), study))
         return 0
-    if args.ray is not None and not (args.status or args.reevaluate):
+    if args.ray is not None and not (args.status or args.reevaluate or args.validate):
         from urbandrive.study.cluster import RayStudy, import_ray
 
         import_ray()  # one line on how to install it, before anything is written
@@ -329,6 +333,8 @@ def study_main(argv: list[str]) -> int:
     if args.status:
         print(format_status(runner.status()))
         return 0
+    if args.validate:
+        return runner.validate()
     return runner.reevaluate() if args.reevaluate else runner.run()
 
 

@@ -57,10 +57,11 @@ def pool_size(spec: RunSpec) -> int:
     return seeds[1] - seeds[0] + 1 if seeds else 1
 
 
-def run_towns(raw: Path) -> dict[str, dict[str, Any]]:
-    """One archived run's evaluation, per town label: success rate, infractions per km."""
+def run_towns(raw: Path, file: str = "eval.json") -> dict[str, dict[str, Any]]:
+    """One archived run's evaluation (``raw/file``, an ``evaluate.py --out`` file), per
+    town label: success rate, infractions per km."""
     towns = {}
-    for per_net in json.loads((raw / "eval.json").read_text()).values():
+    for per_net in json.loads((raw / file).read_text()).values():
         for net, result in per_net.items():
             summary = result["summary"]
             per_km = {k: v for k, v in summary["infractions_per_km"].items()

@@ -151,6 +151,54 @@ class Study:
             failures = [f for f in pool.map(self._reevaluate_one, here) if f]
         return self._finish(failures, skipped=len(stale) - len(here))
 
+    def validate(self) -> int:
+        """Evaluate every trained run of the chosen ones on the study's validation towns,
+        resumably, then write the validation report and its choice
+        (:mod:`urbandrive.study.validation`). Runs not trained yet are named and left."""
+        from urbandrive.study.validation import (
+            check_validation_nets,
+            validation_file,
+            write_validation_report,
+        )
+
+        if not self.study["validation_nets"]:
+            raise ConfigError(f"{self.config_path}: no validation_nets to validate on")
+        try:
+            nets = check_validation_nets(self.study)
+        except ValueError as exc:
+            raise ConfigError(f"{self.config_path}: {exc}") from None
+        trained = [s for s in self.chosen() if (self.out / s.name / "final.zip").is_file()]
+        for spec in self.chosen():
+            if spec not in trained:
+                print(f"skip   {spec.name}: not trained yet", file=sys.stderr)
+        todo = [s for s in trained if not validation_file(self.results, s).is_file()]
+        print(f"study {self.config_path}: {len(todo)} runs to validate on {len(nets)} towns,"
+              f" {self.jobs} at a time", flush=True)
+
+        def one(spec: RunSpec) -> str | None:
+            def work(run_dir: Path, log: Path) -> None:
+                out = validation_file(self.results, spec)
+                out.parent.mkdir(parents=True, exist_ok=True)
+                self._call([str(run_dir), *(a for n in nets for a in ("--net", n)),
+                            "--episodes", str(self.study["validation_episodes"]), "--seed",
+                            str(self.study["eval_seed"]), "--jobs", "1", "--out", str(out)],
+                           log, module="urbandrive.cli.evaluate")
+
+            return None if self._stopping else self._attempt(spec, work)
+
+        with self._stop_on_signals(), ThreadPoolExecutor(max_workers=self.jobs) as pool:
+            failures = [f for f in pool.map(one, todo) if f]
+        if self._stopping:
+            print("study stopped; run the same command again to resume", file=sys.stderr)
+            return 130
+        for failure in failures:
+            print(f"failed: {failure}", file=sys.stderr)
+        if any(validation_file(self.results, s).is_file() for s in trained):
+            report = write_validation_report(self.results, self.study)
+            print(f"chosen run: {report['chosen_run']}"
+                  f" (see {self.results / 'validation.md'})")
+        return 1 if failures else 0
+
     @contextlib.contextmanager
     def _stop_on_signals(self):
         """Ctrl-C and SIGTERM stop the children with a checkpoint (``_stop``) meanwhile."""

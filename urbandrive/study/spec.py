@@ -36,6 +36,10 @@ STUDY_DEFAULTS: dict[str, Any] = {
     #                   seeds A to B: a pool to train on, each of its towns to evaluate on
     "eval_groups": {},  # name -> towns: held-out groups, reported by urbandrive/study/
     #                     groups.py; their towns are added to eval_nets
+    "validation_nets": [],  # towns for choosing the final arm and the run to ship, never
+    #                         held out or trained on: train.py study --validate
+    #                         (urbandrive/study/validation.py)
+    "validation_episodes": 10,  # per validation town and run
     "jobs": 2,  # runs at once, one torch thread each
     "env": {},  # env overrides for every run (e.g. latent extras)
     "agents": {},  # name -> {algo, obs, profile, hyperparams: [key=value, ...], env: {...}}; an
@@ -110,7 +114,8 @@ def load_study(path: str | Path) -> dict[str, Any]:
     if unknown:
         raise ConfigError(f"{path}: vae_options {sorted(unknown)} are no train.py vae options;"
                           f" they are {', '.join(VAETrainConfig.__dataclass_fields__)}")
-    for town in [t for g in study["runs"] for t in g["towns"]] + list(study["eval_nets"]):
+    for town in [t for g in study["runs"] for t in g["towns"]] + list(study["eval_nets"]) + \
+            list(study["validation_nets"]):
         seeds = procedural_range(town)
         if str(town).startswith("procedural_") and (seeds is None or seeds[0] > seeds[1]):
             raise ConfigError(f"{path}: '{town}' is no procedural range; write"

@@ -1,0 +1,98 @@
+"""Choosing among a study's trained runs on validation towns, never on held-out ones.
+
+A study's ``validation_nets`` (towns, ``procedural_A-B`` ranges allowed) are for choices:
+which arm is the final configuration, and which of its runs is shipped. They must share
+no town with the held-out ``eval_nets`` (:func:`check_validation_nets`), and the study
+never evaluates on them itself. ``train.py study --config X --validate`` evaluates every
+trained run on them, ``validation_episodes`` per town from ``eval_seed``, into
+``<results>/validation/<run>.json`` (resumable like any ``evaluate.py --out``), then
+:func:`write_validation_report` writes ``validation.md`` and ``validation.json``:
+
+- per agent and training pool, the validation success (each town weighs the same), mean
+  over seeds with its 95 % CI, and the per-seed values;
+- the choice, by a rule fixed before any validation result is seen: the arm with the
+  highest mean validation success (ties: the larger pool, then config order), and within
+  it the run with the highest validation success (ties: the lower seed).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from urbandrive.io import atomic_write_text
+from urbandrive.study.groups import pool_size, run_towns
+from urbandrive.study.report import mean_ci
+from urbandrive.study.spec import RunSpec, expand_towns, run_specs
+
+
+def check_validation_nets(study: dict[str, Any]) -> list[str]:
+    """The validation towns' nets; ValueError naming any town also held out or trained on."""
+    nets = expand_towns(study["validation_nets"])
+    held_out = set(expand_towns(study["eval_nets"]))
+    trained = set(expand_towns([t for group in study["runs"] for t in group["towns"]]))
+    for name, towns in (("held out (eval_nets)", held_out), ("trained on (runs)", trained)):
+        both = sorted(set(nets) & towns)
+        if both:
+            raise ValueError(f"validation_nets: {', '.join(both[:3])} also "
+                             f"{name}; a validation town must be neither")
+    return nets
+
+
+def validation_file(results: Path, spec: RunSpec) -> Path:
+    return Path(results) / "validation" / f"{spec.name}.json"
+
+
+def write_validation_report(results: Path, study: dict[str, Any]) -> dict[str, Any]:
+    """``validation.md`` and ``validation.json`` (module docstring); returns the latter."""
+    specs = [s for s in run_specs(study) if validation_file(results, s).is_file()]
+    if not specs:
+        raise ValueError(f"no validation evaluations in {Path(results) / 'validation'}; run"
+                         " train.py study --config ... --validate first")
+    per_run = {s.name: _success(validation_file(results, s)) for s in specs}
+    order = {s.name: i for i, s in enumerate(specs)}
+    arms: dict[tuple[str, str], list[RunSpec]] = {}
+    for spec in specs:
+        arms.setdefault((spec.agent, spec.town), []).append(spec)
+    rows = []
+    for (agent, town), runs in arms.items():
+        mean, half = mean_ci([per_run[r.name] for r in runs])
+        rows.append({"agent": agent, "training": town, "towns": pool_size(runs[0]),
+                     "seeds": [r.seed for r in runs], "success": mean, "ci95": half,
+                     "per_seed": [per_run[r.name] for r in runs], "first": order[runs[0].name]})
+    best = max(rows, key=lambda r: (r["success"], r["towns"], -r["first"]))
+    chosen = max(arms[best["agent"], best["training"]],
+                 key=lambda r: (per_run[r.name], -r.seed))
+    report = {"validation_nets": study["validation_nets"],
+              "episodes_per_town": study["validation_episodes"],
+              "arms": [{k: v for k, v in r.items() if k != "first"} for r in rows],
+              "chosen_arm": {"agent": best["agent"], "training": best["training"]},
+              "chosen_run": chosen.name}
+    atomic_write_text(Path(results) / "validation.json", json.dumps(report, indent=2))
+    atomic_write_text(Path(results) / "validation.md", _markdown(report))
+    return report
+
+
+def _success(path: Path) -> float:
+    """A run's validation success: the mean over towns of each town's success rate."""
+    return float(np.mean([t["success_rate"] for t in run_towns(path.parent, path.name).values()]))
+
+
+def _markdown(report: dict[str, Any]) -> str:
+    lines = [f"Validation success ({', '.join(report['validation_nets'])};"
+             f" {report['episodes_per_town']} episodes per town and seed; each town weighs"
+             " the same; mean over seeds ± 95 % CI). These towns are for choices only; none"
+             " is held out.", "",
+             "| agent | training towns | seeds | success | per seed |", "|---|---|---|---|---|"]
+    for arm in report["arms"]:
+        half = "" if arm["ci95"] != arm["ci95"] else f" ± {arm['ci95'] * 100:.0f}"
+        seeds = ", ".join(f"{v * 100:.0f}" for v in arm["per_seed"])
+        lines.append(f"| {arm['agent']} | {arm['towns']} ({arm['training']}) |"
+                     f" {len(arm['seeds'])} | {arm['success'] * 100:.0f} %{half} | {seeds} % |")
+    chosen = report["chosen_arm"]
+    lines += ["", f"Chosen arm: {chosen['agent']} on {chosen['training']}; chosen run:"
+              f" {report['chosen_run']} (the rule in urbandrive/study/validation.py)."]
+    return "\n".join(lines) + "\n"
