@@ -3,7 +3,8 @@
 # target: >= 95 % on every held-out town, no traceback): the same towns, episodes and
 # evaluation seed as the study's runs, so train.py study --report puts it beside them
 # (any references/NAME/eval.json of a study's results is a reference row of groups.md).
-#   bash studies/generalist_scripted.sh       (resumes from its .parts folder if stopped)
+#   bash studies/generalist_scripted.sh       (resumes from its .parts folder if stopped;
+#                                             delete eval.json to measure again)
 set -e
 OUT=docs/results/generalist/references/scripted
 mkdir -p $OUT
@@ -14,5 +15,25 @@ print(' '.join(f'--net {net}' for net in expand_towns(study['eval_nets'])))
 print(study['eval_episodes'], study['eval_seed'])" )
 read -r -a ARGS <<< "$(echo "$NETS" | head -1)"
 read -r EPISODES SEED <<< "$(echo "$NETS" | tail -1)"
-python evaluate.py --driver scripted "${ARGS[@]}" --episodes "$EPISODES" --seed "$SEED" \
+[ -f $OUT/eval.json ] || python evaluate.py --driver scripted "${ARGS[@]}" --episodes "$EPISODES" --seed "$SEED" \
   --jobs 1 --out $OUT/eval.json
+python - <<'PY' > $OUT/table.md
+from pathlib import Path
+
+from urbandrive.study.groups import ALL, group_labels, reference_rows, run_towns
+from urbandrive.study.spec import load_study
+
+study = load_study("studies/generalist.yml")
+groups = group_labels(study["eval_groups"])
+groups[ALL] = [label for towns in groups.values() for label in towns]
+row = reference_rows({"scripted": run_towns(Path("docs/results/generalist/references/scripted"))},
+                     groups)[0]
+print("| held-out group | towns | success | worst town | infractions per km |")
+print("|---|---|---|---|---|")
+for name, group in row["groups"].items():
+    per_km = ", ".join(f"{k} {v:.3f}" for k, v in group["infractions_per_km"].items() if v > 0)
+    worst = group["worst_town"]
+    print(f"| {name} | {group['towns_evaluated']} | {group['success'] * 100:.1f} % |"
+          f" {worst['success'] * 100:.0f} % ({worst['town']}) | {per_km or 'none'} |")
+PY
+cat $OUT/table.md

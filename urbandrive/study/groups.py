@@ -83,7 +83,7 @@ def write_group_report(results: Path, study: dict[str, Any]) -> str:
     references = {path.parent.name: run_towns(path.parent)
                   for path in sorted((Path(results) / "references").glob("*/eval.json"))}
     _write_matrix(Path(results) / "matrix.csv", {**evaluated, **references})
-    rows = _aggregate(evaluated, specs, groups) + _reference_rows(references, groups)
+    rows = _aggregate(evaluated, specs, groups) + reference_rows(references, groups)
     text = _markdown(rows, groups, study)
     atomic_write_text(Path(results) / "groups.md", text)
     atomic_write_text(Path(results) / "groups.json", json.dumps(rows, indent=2))
@@ -118,7 +118,7 @@ def _aggregate(evaluated: dict[str, dict[str, dict]], specs: dict[str, RunSpec],
     return rows
 
 
-def _reference_rows(references: dict[str, dict[str, dict]],
+def reference_rows(references: dict[str, dict[str, dict]],
                     groups: dict[str, list[str]]) -> list[dict[str, Any]]:
     """One row per reference driver (``references/NAME/eval.json``), no training pool."""
     return [{"agent": name, "training": "reference", "towns": None, "seeds": [],
