@@ -113,7 +113,7 @@ def _aggregate(evaluated: dict[str, dict[str, dict]], specs: dict[str, RunSpec],
             kv[0][0], pool_size(specs[kv[1][0]]))):
         rows.append({"agent": agent, "training": town, "towns": pool_size(specs[runs[0]]),
                      "seeds": [specs[r].seed for r in runs],
-                     "groups": {name: _group([evaluated[r] for r in runs], labels)
+                     "groups": {name: group_summary([evaluated[r] for r in runs], labels)
                                 for name, labels in groups.items()}})
     return rows
 
@@ -122,11 +122,12 @@ def reference_rows(references: dict[str, dict[str, dict]],
                     groups: dict[str, list[str]]) -> list[dict[str, Any]]:
     """One row per reference driver (``references/NAME/eval.json``), no training pool."""
     return [{"agent": name, "training": "reference", "towns": None, "seeds": [],
-             "groups": {group: _group([towns], labels) for group, labels in groups.items()}}
+             "groups": {group: group_summary([towns], labels)
+                        for group, labels in groups.items()}}
             for name, towns in references.items()]
 
 
-def _group(seeds: list[dict[str, dict]], labels: list[str]) -> dict[str, Any]:
+def group_summary(seeds: list[dict[str, dict]], labels: list[str]) -> dict[str, Any]:
     """One group of towns over one arm's seeds (each an evaluation per town label): the
     mean success and its 95 % CI over seeds, the per-seed values, the worst town (the
     lowest success of any seed) and the infractions per km by type."""

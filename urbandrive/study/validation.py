@@ -9,7 +9,8 @@ trained run on them, ``validation_episodes`` per town from ``eval_seed``, into
 :func:`write_validation_report` writes ``validation.md`` and ``validation.json``:
 
 - per agent and training pool, the validation success (each town weighs the same), mean
-  over seeds with its 95 % CI, and the per-seed values;
+  over seeds with its 95 % CI, the per-seed values, the worst town and the infractions
+  per km (:func:`urbandrive.study.groups.group_summary`);
 - the choice, by a rule fixed before any validation result is seen: the arm with the
   highest mean validation success (ties: the larger pool, then config order), and within
   it the run with the highest validation success (ties: the lower seed).
@@ -21,11 +22,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from urbandrive.io import atomic_write_text
-from urbandrive.study.groups import pool_size, run_towns
-from urbandrive.study.report import mean_ci
+from urbandrive.study.groups import group_summary, pool_size, run_towns
 from urbandrive.study.spec import RunSpec, expand_towns, run_specs
 
 
@@ -52,18 +50,20 @@ def write_validation_report(results: Path, study: dict[str, Any]) -> dict[str, A
     if not specs:
         raise ValueError(f"no validation evaluations in {Path(results) / 'validation'}; run"
                          " train.py study --config ... --validate first")
-    per_run = {s.name: _success(validation_file(results, s)) for s in specs}
+    towns = {s.name: run_towns(validation_file(results, s).parent,
+                               validation_file(results, s).name) for s in specs}
+    labels = list(dict.fromkeys(label for run in towns.values() for label in run))
     order = {s.name: i for i, s in enumerate(specs)}
     arms: dict[tuple[str, str], list[RunSpec]] = {}
     for spec in specs:
         arms.setdefault((spec.agent, spec.town), []).append(spec)
     rows = []
     for (agent, town), runs in arms.items():
-        mean, half = mean_ci([per_run[r.name] for r in runs])
         rows.append({"agent": agent, "training": town, "towns": pool_size(runs[0]),
-                     "seeds": [r.seed for r in runs], "success": mean, "ci95": half,
-                     "per_seed": [per_run[r.name] for r in runs], "first": order[runs[0].name]})
+                     "seeds": [r.seed for r in runs], "first": order[runs[0].name],
+                     **group_summary([towns[r.name] for r in runs], labels)})
     best = max(rows, key=lambda r: (r["success"], r["towns"], -r["first"]))
+    per_run = {s.name: group_summary([towns[s.name]], labels)["success"] for s in specs}
     chosen = max(arms[best["agent"], best["training"]],
                  key=lambda r: (per_run[r.name], -r.seed))
     report = {"validation_nets": study["validation_nets"],
@@ -76,22 +76,22 @@ def write_validation_report(results: Path, study: dict[str, Any]) -> dict[str, A
     return report
 
 
-def _success(path: Path) -> float:
-    """A run's validation success: the mean over towns of each town's success rate."""
-    return float(np.mean([t["success_rate"] for t in run_towns(path.parent, path.name).values()]))
-
-
 def _markdown(report: dict[str, Any]) -> str:
     lines = [f"Validation success ({', '.join(report['validation_nets'])};"
              f" {report['episodes_per_town']} episodes per town and seed; each town weighs"
              " the same; mean over seeds ± 95 % CI). These towns are for choices only; none"
              " is held out.", "",
-             "| agent | training towns | seeds | success | per seed |", "|---|---|---|---|---|"]
+             "| agent | training towns | seeds | success | per seed | worst town |"
+             " infractions per km |", "|---|---|---|---|---|---|---|"]
     for arm in report["arms"]:
         half = "" if arm["ci95"] != arm["ci95"] else f" ± {arm['ci95'] * 100:.0f}"
         seeds = ", ".join(f"{v * 100:.0f}" for v in arm["per_seed"])
+        worst = arm["worst_town"]
+        per_km = ", ".join(f"{k} {v:.2f}" for k, v in arm["infractions_per_km"].items()
+                           if v > 0) or "none"
         lines.append(f"| {arm['agent']} | {arm['towns']} ({arm['training']}) |"
-                     f" {len(arm['seeds'])} | {arm['success'] * 100:.0f} %{half} | {seeds} % |")
+                     f" {len(arm['seeds'])} | {arm['success'] * 100:.0f} %{half} | {seeds} % |"
+                     f" {worst['success'] * 100:.0f} % ({worst['town']}) | {per_km} |")
     chosen = report["chosen_arm"]
     lines += ["", f"Chosen arm: {chosen['agent']} on {chosen['training']}; chosen run:"
               f" {report['chosen_run']} (the rule in urbandrive/study/validation.py)."]
