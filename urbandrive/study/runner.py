@@ -162,7 +162,9 @@ class Study:
         )
 
         if not self.study["validation_nets"]:
-            raise ConfigError(f"{self.config_path}: no validation_nets to validate on")
+            raise ConfigError(f"{self.config_path}: no validation_nets to validate on; add"
+                              " e.g. 'validation_nets: [procedural_900-919]' (towns neither"
+                              " trained on nor held out)")
         try:
             nets = check_validation_nets(self.study)
         except ValueError as exc:
