@@ -186,7 +186,8 @@ class Study:
                             str(self.study["eval_seed"]), "--jobs", "1", "--out", str(out)],
                            log, module="urbandrive.cli.evaluate")
 
-            return None if self._stopping else self._attempt(spec, work)
+            # a trained run's final.zip is complete: validate it beside its evaluation
+            return None if self._stopping else self._attempt(spec, work, ".validation")
 
         with self._stop_on_signals(), ThreadPoolExecutor(max_workers=self.jobs) as pool:
             failures = [f for f in pool.map(one, todo) if f]
@@ -325,12 +326,14 @@ class Study:
 
         return self._attempt(spec, train_and_archive)
 
-    def _attempt(self, spec: RunSpec, work: Callable[[Path, Path], None]) -> str | None:
+    def _attempt(self, spec: RunSpec, work: Callable[[Path, Path], None],
+                 lock: str = "") -> str | None:
         """``work(run_dir, log)`` under the run's lock, then "done"; the failure text, or
         None (also when the study is stopping, and when another study process holds the
-        run: two processes never train or evaluate one run at once)."""
+        run: two processes never train or evaluate one run at once). ``lock`` names
+        another lock of the run, for work that may go on beside those (validation)."""
         try:
-            with run_lock(self.out / "locks" / f"{spec.name}.lock") as held:
+            with run_lock(self.out / "locks" / f"{spec.name}{lock}.lock") as held:
                 if not held:
                     print(f"skip   {spec.name}: another study process has it", flush=True)
                     return None
