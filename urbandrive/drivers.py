@@ -232,6 +232,14 @@ class ScriptedDriver:
         throttle = float(np.clip(1.0 * (speed_goal - ego.speed), -1.0, 1.0))
         return np.array([np.clip(steer, -1.0, 1.0), throttle], dtype=np.float32)
 
+    def distance_from_path(self) -> float:
+        """[m] from the ego's rear axle to the planned path, as of the last :meth:`act` (a
+        learner this driver labels may leave the path, e.g. by another turn)."""
+        ego, half_base = self.env.ego, 0.5 * self.env.vehicle_model.wheelbase
+        position = np.array([ego.x - half_base * math.cos(ego.yaw),
+                             ego.y - half_base * math.sin(ego.yaw)])
+        return float(np.hypot(*(self._point_at(self._s, 0.0) - position)))
+
     def _inside_shift(self, s: float) -> float:
         """[m, left +] towards the inside of a tight bend at ``s``: half of how far the
         front outer corner sweeps beyond the path there, at most MAX_INSIDE_SHIFT."""

@@ -28,16 +28,28 @@ def agent_config(algo: str, obs: str, net: str | dict, vae: str | None, seed: in
                  hyperparams: list[str] | None, env_overrides: dict[str, Any] | None,
                  checkpoint_every: int, profile: str = DEFAULT_PROFILE,
                  backend: str = "sb3", vectorizer: str = "shm",
-                 demonstrations: int = 0) -> dict[str, Any]:
+                 demonstrations: int = 0, imitation: dict[str, Any] | None = None
+                 ) -> dict[str, Any]:
     """The full, self-contained description of a run (written as ``config.yml``).
     ``demonstrations``: steps of the scripted driver put in the replay buffer before
-    learning (agents.demos; off-policy algorithms, one env, one town)."""
+    learning (agents.demos; off-policy algorithms, one env, one town). ``imitation``:
+    DAgger from the scripted driver before learning (agents.imitation; SAC, one env; a
+    budget of 0 episodes keeps the imitated agent as it is)."""
     check_algo(algo, backend)
     if demonstrations and (algo not in ("sac", "ddpg") or n_envs != 1 or is_pool(net)):
         raise ValueError("--demonstrations needs an off-policy algorithm (sac, ddpg), one env"
                          " (--n-envs 1) and one town")
+    if imitation is not None:
+        from urbandrive.agents.imitation import ImitationSettings
+
+        ImitationSettings.from_config(imitation)  # a bad setting now, by name
+        if algo != "sac" or n_envs != 1 or backend != "sb3":
+            raise ValueError("--imitate needs --algo sac, --n-envs 1 and the sb3 backend")
     if (episodes is None) == (steps is None):
         raise ValueError("give the budget as --episodes N or as --steps N (one of them)")
+    if (episodes == 0 or steps == 0) and imitation is None:
+        raise ValueError("a budget of 0 episodes or steps trains nothing; it is for"
+                         " --imitate runs (the imitated agent alone)")
     if obs == "latent" and not vae:
         raise ValueError("--obs latent needs --vae PATH (a checkpoint from 'train.py vae')")
     observation: dict[str, Any] = {"type": obs}
@@ -63,7 +75,8 @@ def agent_config(algo: str, obs: str, net: str | dict, vae: str | None, seed: in
               "budget": {"episodes": episodes, "steps": steps}, "n_envs": n_envs,
               **({"vectorizer": vectorizer} if n_envs > 1 else {}),
               "checkpoint_every": checkpoint_every, "hyperparams": params, "env": env,
-              **({"demonstrations": {"steps": demonstrations}} if demonstrations else {})}
+              **({"demonstrations": {"steps": demonstrations}} if demonstrations else {}),
+              **({"imitation": imitation} if imitation is not None else {})}
     if obs == "latent":
         config["vae_sha256"] = _sha256(observation["vae"])
         from urbandrive.vae.model import load_vae
@@ -103,6 +116,23 @@ def _demonstrate(run: RunDir, model, vec, config: dict[str, Any]) -> None:
     report = fill_with_demonstrations(model, vec.envs[0].unwrapped,
                                       int(config["demonstrations"]["steps"]), config["seed"])
     atomic_write_text(run.path / "demonstrations.json", json.dumps(report, indent=2) + "\n")
+
+
+def _imitate(run: RunDir, model, vec, config: dict[str, Any]) -> None:
+    """DAgger from the scripted driver (agents.imitation), resumed from ``imitation/``."""
+    from urbandrive.agents.imitation import ImitationSettings, imitate
+
+    imitate(model, vec.envs[0], ImitationSettings.from_config(config["imitation"]),
+            config["seed"], run.path / "imitation")
+
+
+def _imitation_wall(run: RunDir) -> float:
+    """[s] the imitation's wall time, from its log."""
+    import csv
+
+    with (run.path / "imitation.csv").open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    return float(rows[-1]["wall_time"]) if rows else 0.0
 
 
 def _episodic(params: dict[str, Any]) -> bool:
@@ -145,6 +175,12 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
                 load_initial_weights(model, config["init_from"])
             if config.get("demonstrations"):
                 _demonstrate(run, model, vec, config)
+            if config.get("imitation") is not None:
+                _imitate(run, model, vec, config)
+                if not _remaining_steps(config, model):  # the imitated agent alone
+                    state = run.save_checkpoint(model, 0, _imitation_wall(run), True)
+                    run.save_final(model)
+                    return state
         else:
             model = _restore(cls, run, state, vec, config["seed"] + done)
         monitor = TrainingMonitor(run, config["budget"]["episodes"], config["checkpoint_every"],
@@ -295,6 +331,8 @@ def _remaining_steps(config: dict[str, Any], model) -> int:
     budget = config["budget"]
     if budget["steps"] is not None:
         return max(int(budget["steps"]) - int(model.num_timesteps), 0)
+    if not budget["episodes"]:
+        return 0
     max_steps = make_config(config["env"])["termination"]["max_episode_steps"]
     return int(budget["episodes"]) * max_steps * config["n_envs"] + 1  # the callback stops
 

@@ -187,8 +187,9 @@ def agent_parser() -> argparse.ArgumentParser:
                              " of --net (a town drawn at every reset)")
     parser.add_argument("--vae", help="VAE checkpoint (for --obs latent)")
     budget = parser.add_mutually_exclusive_group()
-    budget.add_argument("--episodes", type=positive_int,
-                        help="training budget in episodes (default 100)")
+    budget.add_argument("--episodes", type=non_negative_int,
+                        help="training budget in episodes (default 100; 0 with --imitate:"
+                             " the imitated agent alone)")
     budget.add_argument("--steps", type=positive_int, help="training budget in env steps")
     parser.add_argument("--seed", type=any_int, default=0)
     parser.add_argument("--n-envs", type=positive_int, default=1,
@@ -219,6 +220,11 @@ def agent_parser() -> argparse.ArgumentParser:
                         help="background SUMO vehicles (a number, or 'auto' for the town's"
                              " default density); default 0")
     _demonstrations_option(parser)
+    parser.add_argument("--imitate", type=positive_int, metavar="ITERATIONS",
+                        help="first learn from the scripted driver by DAgger, this many"
+                             " iterations (SAC; urbandrive/agents/imitation.py)")
+    parser.add_argument("--imitate-steps", type=positive_int, default=10_000, metavar="STEPS",
+                        help="env steps per DAgger iteration (default 10,000)")
     parser.add_argument("--checkpoint-every", type=positive_int, default=10,
                         help="[episodes]")
     parser.add_argument("--out", help="run directory (default runs/<algo>_<obs>_<net>_s<seed>)")
@@ -385,7 +391,9 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
             config = agent_config(args.algo, args.obs, net, args.vae, args.seed, episodes,
                                   args.steps, args.n_envs, args.hyperparams, overrides,
                                   args.checkpoint_every, args.profile, args.backend,
-                                  args.vectorizer, args.demonstrations)
+                                  args.vectorizer, args.demonstrations,
+                                  {"iterations": args.imitate, "steps": args.imitate_steps}
+                                  if args.imitate else None)
         name = Path(args.net).name.split(".")[0] if not args.procedural else \
             "procedural_{}-{}".format(*args.procedural)
         run = RunDir(args.out or f"runs/{config['algo']}_{config['obs']}_{name}_s{args.seed}")

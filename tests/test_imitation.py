@@ -1,0 +1,101 @@
+"""DAgger from the scripted driver (urbandrive/agents/imitation.py), on real SUMO, the
+real renderer and VAE, and real torch updates at a tiny budget."""
+
+import csv
+
+import numpy as np
+import pytest
+import torch
+
+from tests.conftest import TINY_NET
+from urbandrive.agents.imitation import ImitationSettings, imitate
+from urbandrive.agents.run import RunDir
+from urbandrive.cli.main import run_cli
+from urbandrive.cli.train import main as train_main
+
+TINY = ImitationSettings(iterations=2, steps=150, epochs=2, batch_size=64)
+
+
+def _model_and_env(checkpoint, net=str(TINY_NET)):
+    from urbandrive.agents.factory import build_model, load_hyperparams, make_vec_env
+
+    env = make_vec_env({"net": net, "observation": {
+        "type": "latent", "vae": str(checkpoint), "latent_extras": ["speed", "action"]}}, 1, 0)
+    return build_model("sac", load_hyperparams("sac", "latent", []), env, seed=0), env
+
+
+def _actor(model) -> dict[str, torch.Tensor]:
+    return {k: v.clone() for k, v in model.actor.state_dict().items()}
+
+
+def test_dagger_teaches_the_actor_the_experts_actions_and_resumes_exactly(tmp_path,
+                                                                         checkpoint):
+    """The labels are the expert's actions, the actor moves towards them, and a run
+    stopped after its first iteration resumes to the same weights as one that was not."""
+    model, env = _model_and_env(checkpoint)
+    try:
+        before = _actor(model)
+        row = imitate(model, env.envs[0], TINY, seed=0, folder=tmp_path / "full" / "imitation")
+        full = _actor(model)
+        saved = torch.load(next((tmp_path / "full" / "imitation").glob("*.pt")),
+                           weights_only=True)
+    finally:
+        env.close()
+    assert row["iteration"] == 1 and row["samples"] == 300
+    assert any(not torch.equal(before[k], full[k]) for k in before)
+    labels = saved["labels"].numpy()
+    assert labels.shape == (300, 2) and (np.abs(labels) <= 1).all()
+    assert labels[:150, 1].mean() > 0  # the expert drives forward
+    with torch.no_grad():  # the fit brings the actor closer to the labels than it started
+        model.actor.load_state_dict(before)
+        start = torch.nn.functional.mse_loss(model.actor(saved["observations"], True),
+                                             saved["labels"])
+        model.actor.load_state_dict(full)
+        end = torch.nn.functional.mse_loss(model.actor(saved["observations"], True),
+                                           saved["labels"])
+    assert end < start
+    rows = list(csv.DictReader((tmp_path / "full" / "imitation.csv").open()))
+    assert [r["expert_share"] for r in rows] == ["1.0", "0.5"]
+
+    folder = tmp_path / "resumed" / "imitation"
+    first, env = _model_and_env(checkpoint)
+    try:
+        imitate(first, env.envs[0], ImitationSettings(**{**TINY.__dict__, "iterations": 1}),
+                seed=0, folder=folder)
+    finally:
+        env.close()
+    second, env = _model_and_env(checkpoint)
+    try:
+        imitate(second, env.envs[0], TINY, seed=0, folder=folder)  # from iteration 1
+    finally:
+        env.close()
+    resumed = _actor(second)
+    assert all(torch.equal(resumed[k], full[k]) for k in full)
+
+
+def test_an_imitate_run_of_zero_episodes_is_the_imitated_agent(tmp_path, checkpoint,
+                                                              capsys):
+    out = tmp_path / "dagger"
+    assert train_main(["agent", "--algo", "sac", "--obs", "latent", "--net", str(TINY_NET),
+                       "--vae", str(checkpoint), "--latent-extras", "speed", "action",
+                       "--imitate", "1", "--imitate-steps", "100", "--episodes", "0",
+                       "--out", str(out)]) == 0
+    run = RunDir(out)
+    assert run.state()["finished"] and (out / "final.zip").is_file()
+    assert run.load_config()["imitation"] == {"iterations": 1, "steps": 100}
+    for argv, words in [
+            (["--algo", "ddpg", "--imitate", "1", "--episodes", "0"], "--imitate needs"),
+            (["--algo", "sac", "--episodes", "0"], "for --imitate runs")]:
+        code = run_cli(train_main, ["agent", "--obs", "latent", "--net", str(TINY_NET),
+                                    "--vae", str(checkpoint), *argv,
+                                    "--out", str(tmp_path / "bad")])
+        error = capsys.readouterr().err
+        assert code == 2 and words in error and "Traceback" not in error
+        assert not (tmp_path / "bad" / "config.yml").exists()
+
+
+def test_bad_imitation_settings_are_named():
+    with pytest.raises(ValueError, match="expert_decay"):
+        ImitationSettings(expert_decay=1.5)
+    with pytest.raises(ValueError, match="unknown keys"):
+        ImitationSettings.from_config({"iterations": 2, "beta": 0.5})

@@ -1,0 +1,204 @@
+"""DAgger from the scripted driver: a privileged expert teaches the camera agent.
+
+The scripted driver (:mod:`urbandrive.drivers`) sees the lane geometry; the agent sees
+only what its observation gives (the frozen VAE's latent and its extras). As in
+"learning by cheating" (Chen et al., 2019), the privileged driver is the teacher, and
+DAgger (Ross et al., 2011) keeps the student's data on the student's own mistakes:
+
+1. iteration ``i`` drives ``steps`` env steps; each step, the expert drives with
+   probability ``expert_decay ** i`` (all of iteration 0) and the student's
+   deterministic action otherwise; every observation is labelled with the expert's
+   action there;
+2. the labels of all iterations so far train the policy's deterministic action
+   (SAC's actor: ``tanh`` of its mean) by mean squared error, ``epochs`` passes.
+
+Where the student has taken another turn than the expert planned (the ego more than
+``replan_distance`` from the expert's path, off a junction), the expert plans again from
+the ego's lane, so its labels always lead along the road the ego is on.
+
+Each iteration is saved (``imitation/iteration_NNN.pt``: the actor's weights and the
+data so far, torch ``weights_only``), so a stopped run resumes at the next iteration
+with the same result; ``imitation.csv`` logs each iteration. The steps do not count
+towards the RL budget: a run with ``--episodes 0`` is the imitated agent alone.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from urbandrive.drivers import DriverOptions, ScriptedDriver
+from urbandrive.io import atomic_write, atomic_write_text
+
+IMITATION_SEED_OFFSET = 15_485_863  # imitation episodes draw other spawns than training's
+EXPERT = DriverOptions(target_speed=7.5)  # [m/s] clean: no noise, no drift
+LOG_FIELDS = ["iteration", "expert_share", "steps", "samples", "episodes", "successes",
+              "student_episodes", "loss", "wall_time"]
+
+
+@dataclass(frozen=True)
+class ImitationSettings:
+    """``config["imitation"]`` of a run."""
+
+    iterations: int = 10
+    steps: int = 10_000  # env steps per iteration
+    expert_decay: float = 0.5  # the expert drives a step with probability decay**iteration
+    epochs: int = 10  # passes over all labels after each iteration
+    batch_size: int = 256
+    lr: float = 1e-3
+    replan_distance: float = 2.0  # [m] the expert plans again when the ego is this far off
+
+    def __post_init__(self) -> None:
+        if self.iterations < 1 or self.steps < 1 or self.epochs < 1 or self.batch_size < 1:
+            raise ValueError("imitation: iterations, steps, epochs and batch_size must be at"
+                             " least 1")
+        if not 0.0 <= self.expert_decay <= 1.0 or self.lr <= 0 or self.replan_distance <= 0:
+            raise ValueError("imitation: expert_decay is in [0, 1], lr and replan_distance"
+                             " are positive")
+
+    @classmethod
+    def from_config(cls, config: dict[str, Any]) -> ImitationSettings:
+        unknown = set(config) - {f.name for f in dataclasses.fields(cls)}
+        if unknown:
+            raise ValueError(f"imitation: unknown keys {sorted(unknown)}; they are"
+                             f" {', '.join(f.name for f in dataclasses.fields(cls))}")
+        return cls(**config)
+
+
+def imitate(model, env, settings: ImitationSettings, seed: int, folder: Path
+            ) -> dict[str, Any]:
+    """Train ``model``'s actor by DAgger in ``env`` (a single env, or a town pool),
+    resuming from ``folder``'s last saved iteration. Returns the last log row."""
+    folder.mkdir(parents=True, exist_ok=True)
+    start, observations, labels, wall = _resume(folder, model)
+    row: dict[str, Any] = {}
+    for iteration in range(start, settings.iterations):
+        began = time.perf_counter()
+        rng = np.random.default_rng([seed + IMITATION_SEED_OFFSET, iteration])
+        share = settings.expert_decay ** iteration
+        new_obs, new_labels, stats = _drive(model, env, settings, share, rng,
+                                            seed + IMITATION_SEED_OFFSET + iteration)
+        observations = np.concatenate([observations, new_obs]) if len(observations) \
+            else new_obs
+        labels = np.concatenate([labels, new_labels]) if len(labels) else new_labels
+        loss = _fit(model, observations, labels, settings, rng)
+        wall += time.perf_counter() - began
+        row = {"iteration": iteration, "expert_share": round(share, 6),
+               "steps": settings.steps, "samples": len(labels), **stats,
+               "loss": round(loss, 6), "wall_time": round(wall, 3)}
+        _save(folder, iteration, model, observations, labels, wall, row)
+    return row
+
+
+def _drive(model, env, settings: ImitationSettings, share: float,
+           rng: np.random.Generator, reset_seed: int
+           ) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+    """One iteration's steps: observations and the expert's (scaled) actions there."""
+    import torch
+
+    expert_env = env.unwrapped  # a pool forwards ego, lane and network of its town
+    driver = ScriptedDriver(expert_env, rng, EXPERT)
+    obs, _ = env.reset(seed=reset_seed)
+    driver.reset()
+    observations, labels = [], []
+    episodes = successes = student_episodes = 0
+    student_drove = False
+    for _ in range(settings.steps):
+        expert = driver.act()
+        lane = expert_env.lane
+        if driver.distance_from_path() > settings.replan_distance and lane is not None \
+                and not lane.internal:
+            driver.reset()  # the student took another way: lead along the ego's road
+            expert = driver.act()
+        observations.append(np.asarray(obs, np.float32))
+        labels.append(model.policy.scale_action(expert))
+        if rng.random() < share:
+            action = expert
+        else:
+            student_drove = True
+            with torch.no_grad():
+                scaled = model.actor(torch.as_tensor(obs[None], dtype=torch.float32),
+                                     deterministic=True).numpy()[0]
+            action = model.policy.unscale_action(scaled)
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            episodes += 1
+            successes += bool(info.get("success"))
+            student_episodes += student_drove
+            student_drove = False
+            obs, _ = env.reset()
+            driver.reset()
+    stats = {"episodes": episodes, "successes": successes,
+             "student_episodes": student_episodes}
+    return np.stack(observations), np.stack(labels).astype(np.float32), stats
+
+
+def _fit(model, observations: np.ndarray, labels: np.ndarray,
+         settings: ImitationSettings, rng: np.random.Generator) -> float:
+    """``epochs`` passes of mean squared error on the actor's deterministic action; the
+    last pass's mean loss."""
+    import torch
+
+    actor = model.actor
+    optimiser = torch.optim.Adam(actor.parameters(), lr=settings.lr)
+    inputs = torch.as_tensor(observations)
+    targets = torch.as_tensor(labels).clamp(-0.99, 0.99)  # tanh reaches +-1 only at infinity
+    losses: list[float] = []
+    for _ in range(settings.epochs):
+        losses = []
+        for batch in torch.as_tensor(rng.permutation(len(inputs))).split(settings.batch_size):
+            loss = torch.nn.functional.mse_loss(actor(inputs[batch], deterministic=True),
+                                                targets[batch])
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+            losses.append(loss.item())
+    return float(np.mean(losses))
+
+
+def _save(folder: Path, iteration: int, model, observations: np.ndarray,
+          labels: np.ndarray, wall: float, row: dict[str, Any]) -> None:
+    import torch
+
+    buffer = io.BytesIO()
+    torch.save({"iteration": iteration, "actor": model.actor.state_dict(),
+                "observations": torch.as_tensor(observations),
+                "labels": torch.as_tensor(labels), "wall_time": wall}, buffer)
+    with atomic_write(folder / f"iteration_{iteration:03d}.pt") as handle:
+        handle.write(buffer.getvalue())
+    for old in sorted(folder.glob("iteration_*.pt"))[:-1]:
+        old.unlink()
+    log = folder.parent / "imitation.csv"
+    rows = _log_rows(log)[:iteration] + [row]
+    text = io.StringIO()
+    writer = csv.DictWriter(text, LOG_FIELDS)
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(log, text.getvalue())
+
+
+def _log_rows(log: Path) -> list[dict[str, str]]:
+    if not log.is_file():
+        return []
+    with log.open(newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def _resume(folder: Path, model) -> tuple[int, np.ndarray, np.ndarray, float]:
+    """The next iteration, the data so far and the wall time, from the last saved one."""
+    import torch
+
+    saved = sorted(folder.glob("iteration_*.pt"))
+    if not saved:
+        return 0, np.empty((0,)), np.empty((0,)), 0.0
+    state = torch.load(saved[-1], weights_only=True)
+    model.actor.load_state_dict(state["actor"])
+    return (int(state["iteration"]) + 1, state["observations"].numpy(),
+            state["labels"].numpy(), float(state["wall_time"]))
