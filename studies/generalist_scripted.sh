@@ -2,7 +2,7 @@
 # The scripted reference driver on the generalisation study's held-out towns (issue 16's
 # target: >= 95 % on every held-out town, no traceback): the same towns, episodes and
 # evaluation seed as the study's runs, so train.py study --report puts it beside them
-# (any references/NAME/eval.json of a study's results is a reference row of groups.md).
+# (the JSON files of a study's results/references/NAME/ are a row of groups.md).
 #   bash studies/generalist_scripted.sh       (resumes from its .parts folder if stopped;
 #                                             delete eval.json to measure again)
 set -e
@@ -20,14 +20,14 @@ read -r EPISODES SEED <<< "$(echo "$NETS" | tail -1)"
 python - <<'PY' > $OUT/table.md
 from pathlib import Path
 
-from urbandrive.study.groups import ALL, group_labels, reference_rows, run_towns
+from urbandrive.study.groups import ALL, group_labels, reference_evaluations, reference_rows
 from urbandrive.study.spec import load_study
 
 study = load_study("studies/generalist.yml")
 groups = group_labels(study["eval_groups"])
 groups[ALL] = [label for towns in groups.values() for label in towns]
-row = reference_rows({"scripted": run_towns(Path("docs/results/generalist/references/scripted"))},
-                     groups)[0]
+found = reference_evaluations(Path("docs/results/generalist/references"))
+row = reference_rows({"scripted": found["scripted"]}, groups)[0]
 print("| held-out group | towns | success | worst town | infractions per km |")
 print("|---|---|---|---|---|")
 for name, group in row["groups"].items():

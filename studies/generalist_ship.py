@@ -68,9 +68,9 @@ def held_out_reports(run: Path, results: Path, jobs: int) -> dict[str, dict]:
     else one made here (module docstring)."""
     from urbandrive.netgen import town_label
 
-    study_eval = RESULTS / "raw" / run.name / "eval.json"
-    if study_eval.is_file():
-        files = [study_eval]
+    found = own_evaluation(run)
+    if found is not None:
+        files = [found]
     else:
         groups = held_out()
         evaluate(run, groups["bundled"] + groups["real cities"], NAMED_EPISODES,
@@ -83,6 +83,18 @@ def held_out_reports(run: Path, results: Path, jobs: int) -> dict[str, dict]:
         for per_net in json.loads(path.read_text()).values():
             reports.update({town_label(net): r for net, r in per_net.items()})
     return reports
+
+
+def own_evaluation(run: Path) -> Path | None:
+    """The run's held-out evaluation made beside the study's: the study's own
+    (``raw/<run>/eval.json``), or one of ``references/*/`` whose run is this one."""
+    if (RESULTS / "raw" / run.name / "eval.json").is_file():
+        return RESULTS / "raw" / run.name / "eval.json"
+    for file in sorted((RESULTS / "references").glob("*/*.json")):
+        key = next(iter(json.loads(file.read_text())))
+        if (ROOT / key).resolve() == run:
+            return file
+    return None
 
 
 def summarise(run: Path, reports: dict[str, dict], source: str) -> dict:
@@ -110,8 +122,7 @@ def chosen_run() -> Path:
     if not choice.is_file():
         sys.exit(f"no {choice.relative_to(ROOT)}: run python train.py study --config"
                  " studies/generalist.yml --validate first, or pass --run RUN")
-    out = yaml.safe_load(STUDY.read_text())["out"]
-    return ROOT / out / json.loads(choice.read_text())["chosen_run"]
+    return ROOT / json.loads(choice.read_text())["chosen_run_dir"]
 
 
 def table(summary: dict) -> str:
@@ -136,8 +147,12 @@ def package(run: Path, summary_table: str) -> None:
     (PACKAGE / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
     state = json.loads((run / "state.json").read_text())
     seeds = config["env"]["net"]["procedural"]["seeds"]
+    method = ("DAgger from the scripted driver (`imitation` in `config.yml`,"
+              " urbandrive/agents/imitation.py), no RL after it") if config.get("imitation") \
+        else "SB3's SAC settings of the pipeline (`config.yml`)"
     card = (ROOT / "studies/generalist_card.md").read_text().format(
-        towns=seeds[1] - seeds[0] + 1, first=seeds[0], last=seeds[1], seed=config["seed"],
+        method=method, towns=seeds[1] - seeds[0] + 1, first=seeds[0], last=seeds[1],
+        seed=config["seed"],
         run=run.name, episodes=state["episodes"], steps=state["timesteps"],
         hours=state["wall_time"] / 3600.0, table=summary_table)
     (PACKAGE / "card.md").write_text(card)
@@ -178,7 +193,8 @@ def main() -> None:
     results = RESULTS / f"{run.name}_heldout"
     results.mkdir(parents=True, exist_ok=True)
     reports = held_out_reports(run, results, args.jobs)
-    source = "the study's evaluation" if (RESULTS / "raw" / run.name).is_dir() else "here"
+    found = own_evaluation(run)
+    source = str(found.relative_to(ROOT)) if found else "here"
     summary = summarise(run, reports, source)
     (results / "summary.json").write_text(json.dumps(summary, indent=1))
     (results / "table.md").write_text(table(summary))

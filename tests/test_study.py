@@ -301,12 +301,12 @@ def test_a_study_trains_on_a_procedural_pool_and_reports_held_out_groups(tmp_pat
                      str(reference)]) == 0
     text = write_group_report(results, study)
     scripted = json.loads((results / "groups.json").read_text())[-1]
-    assert scripted["training"] == "reference" and scripted["towns"] is None
+    assert scripted["training"] == "outside the study" and scripted["towns"] is None
     assert scripted["groups"]["procedural"]["towns_evaluated"] == 2
     worst = scripted["groups"]["all held-out"]["worst_town"]
     assert worst["town"] in {"procedural_2", "procedural_3", "tiny"}
     assert worst["success"] <= scripted["groups"]["all held-out"]["success"]
-    assert "| scripted | reference | - |" in text and "The worst town of each group" in text
+    assert "| scripted | outside the study | 1 |" in text and "The worst town of each group" in text
     assert {row["run"] for row in csv.DictReader((results / "matrix.csv").open())} >= \
         {"scripted"}
 
@@ -316,6 +316,16 @@ def test_a_study_trains_on_a_procedural_pool_and_reports_held_out_groups(tmp_pat
     validation = json.loads((results / "validation.json").read_text())
     assert validation["chosen_run"] in {s.name for s in run_specs(study)}
     assert {arm["towns"] for arm in validation["arms"]} == {1, 2}
+    outside = results / "validation" / "outside" / "scripted" / "s0.json"  # an outside arm
+    assert evaluate(["--driver", "scripted", "--net", str(expand_towns(["procedural_4-4"])[0]),
+                     "--episodes", "1", "--out", str(outside)]) == 0
+    from urbandrive.study.validation import write_validation_report
+
+    validation = write_validation_report(results, study)
+    assert [(a["agent"], a["training"], a["runs"]) for a in validation["arms"]][-1] == \
+        ("scripted", "outside the study", ["s0"])
+    assert validation["chosen_run_dir"] in {"scripted"} | {
+        f"{study['out']}/{s.name}" for s in run_specs(study)}
     assert "Chosen arm" in (results / "validation.md").read_text()
     assert Study(path).validate() == 0  # resumed: nothing left to evaluate
 

@@ -12,10 +12,11 @@ then writes, beside the usual report:
 - ``generalisation.png``: held-out success against the number of training towns, one line
   per group and one for all held-out towns, with 95 % CIs over seeds.
 
-A reference driver evaluated on the same towns, episodes and seed (an ``evaluate.py
---out`` file at ``<results>/references/NAME/eval.json``, e.g. the scripted driver by
-``studies/generalist_scripted.sh``) is a row of its own, training towns "reference", and
-a dashed level line in the figure.
+An agent or driver from outside the study, evaluated on the same towns, episodes and
+seed (``evaluate.py --out`` files at ``<results>/references/NAME/*.json``, one per seed:
+the scripted driver by ``studies/generalist_scripted.sh``, DAgger by
+``studies/generalist_dagger.sh``), is a row of its own, training towns "outside the
+study", and a dashed level line in the figure.
 """
 
 from __future__ import annotations
@@ -80,9 +81,10 @@ def write_group_report(results: Path, study: dict[str, Any]) -> str:
                  if path.name in specs and (path / "eval.json").is_file()}
     groups = group_labels(study["eval_groups"])
     groups[ALL] = list(dict.fromkeys(label for towns in groups.values() for label in towns))
-    references = {path.parent.name: run_towns(path.parent)
-                  for path in sorted((Path(results) / "references").glob("*/eval.json"))}
-    _write_matrix(Path(results) / "matrix.csv", {**evaluated, **references})
+    references = reference_evaluations(Path(results) / "references")
+    _write_matrix(Path(results) / "matrix.csv", {**evaluated, **{
+        f"{name}_{i}" if len(seeds) > 1 else name: towns
+        for name, seeds in references.items() for i, towns in enumerate(seeds)}})
     rows = _aggregate(evaluated, specs, groups) + reference_rows(references, groups)
     text = _markdown(rows, groups, study)
     atomic_write_text(Path(results) / "groups.md", text)
@@ -118,13 +120,24 @@ def _aggregate(evaluated: dict[str, dict[str, dict]], specs: dict[str, RunSpec],
     return rows
 
 
-def reference_rows(references: dict[str, dict[str, dict]],
-                    groups: dict[str, list[str]]) -> list[dict[str, Any]]:
-    """One row per reference driver (``references/NAME/eval.json``), no training pool."""
-    return [{"agent": name, "training": "reference", "towns": None, "seeds": [],
-             "groups": {group: group_summary([towns], labels)
-                        for group, labels in groups.items()}}
-            for name, towns in references.items()]
+def reference_evaluations(folder: Path) -> dict[str, list[dict[str, dict]]]:
+    """Agents and drivers outside the study: ``folder/NAME/*.json``, each file one seed's
+    ``evaluate.py --out`` on the study's towns (:func:`run_towns` of each)."""
+    if not folder.is_dir():
+        return {}
+    return {path.name: [run_towns(path, file.name) for file in sorted(path.glob("*.json"))]
+            for path in sorted(folder.iterdir())
+            if path.is_dir() and any(path.glob("*.json"))}
+
+
+def reference_rows(references: dict[str, list[dict[str, dict]]],
+                   groups: dict[str, list[str]]) -> list[dict[str, Any]]:
+    """One row per agent or driver outside the study (:func:`reference_evaluations`),
+    no training pool of the study's."""
+    return [{"agent": name, "training": "outside the study", "towns": None,
+             "seeds": list(range(len(seeds))),
+             "groups": {group: group_summary(seeds, labels) for group, labels in groups.items()}}
+            for name, seeds in references.items()]
 
 
 def group_summary(seeds: list[dict[str, dict]], labels: list[str]) -> dict[str, Any]:
@@ -168,7 +181,7 @@ def _markdown(rows: list[dict[str, Any]], groups: dict[str, list[str]],
     for row in rows:
         cells = [_percent(row["groups"][n]["success"], row["groups"][n]["ci95"])
                  for n in names]
-        lines.append(f"| {row['agent']} | {_training(row)} | {len(row['seeds']) or '-'} | "
+        lines.append(f"| {row['agent']} | {_training(row)} | {len(row['seeds'])} | "
                      + " | ".join(cells) + " |")
     lines += ["", "Per seed (seeds in order), all held-out towns, and the infractions per km"
               " that end episodes there:", "",
@@ -190,7 +203,7 @@ def _markdown(rows: list[dict[str, Any]], groups: dict[str, list[str]],
 
 
 def _training(row: dict[str, Any]) -> str:
-    return "reference" if row["towns"] is None else f"{row['towns']} ({row['training']})"
+    return row["training"] if row["towns"] is None else f"{row['towns']} ({row['training']})"
 
 
 def _worst(worst: dict[str, Any] | None) -> str:
@@ -206,9 +219,9 @@ def _plot(rows: list[dict[str, Any]], groups: dict[str, list[str]], path: Path) 
     figure, axes = plt.subplots(figsize=(7, 4))
     trained = [row for row in rows if row["towns"] is not None]
     for row in rows:
-        if row["towns"] is None:  # a reference driver: a level line, all held-out towns
+        if row["towns"] is None:  # from outside the study: a level line, all held-out towns
             axes.axhline(row["groups"][ALL]["success"] * 100, color="grey", linestyle="--",
-                         linewidth=1.0, label=f"{row['agent']} (reference): {ALL}")
+                         linewidth=1.0, label=f"{row['agent']}: {ALL}")
     agents = sorted({row["agent"] for row in trained})
     for agent in agents:
         mine = sorted((r for r in trained if r["agent"] == agent), key=lambda r: r["towns"])

@@ -13,7 +13,9 @@ trained run on them, ``validation_episodes`` per town from ``eval_seed``, into
   per km (:func:`urbandrive.study.groups.group_summary`);
 - the choice, by a rule fixed before any validation result is seen: the arm with the
   highest mean validation success (ties: the larger pool, then config order), and within
-  it the run with the highest validation success (ties: the lower seed).
+  it the run with the highest validation success (ties: the lower seed). Agents trained
+  outside the study (``validation/outside/NAME/*.json``, e.g. DAgger by
+  ``studies/generalist_dagger.sh``) compete as arms of their own.
 """
 
 from __future__ import annotations
@@ -45,32 +47,42 @@ def validation_file(results: Path, spec: RunSpec) -> Path:
 
 
 def write_validation_report(results: Path, study: dict[str, Any]) -> dict[str, Any]:
-    """``validation.md`` and ``validation.json`` (module docstring); returns the latter."""
-    specs = [s for s in run_specs(study) if validation_file(results, s).is_file()]
-    if not specs:
-        raise ValueError(f"no validation evaluations in {Path(results) / 'validation'}; run"
+    """``validation.md`` and ``validation.json`` (module docstring); returns the latter.
+    Agents from outside the study (``validation/outside/NAME/*.json``, one
+    ``evaluate.py --out`` file per run, on the same towns) are arms of their own."""
+    folder = Path(results) / "validation"
+    runs = [{"arm": (s.agent, s.town), "towns": pool_size(s), "name": s.name, "seed": s.seed,
+             "dir": str(Path(study["out"]) / s.name),
+             "evaluation": run_towns(folder, f"{s.name}.json")}
+            for s in run_specs(study) if validation_file(results, s).is_file()]
+    outside = sorted(p for p in (folder / "outside").glob("*") if p.is_dir()) \
+        if (folder / "outside").is_dir() else []
+    for arm in outside:
+        for seed, file in enumerate(sorted(arm.glob("*.json"))):
+            runs.append({"arm": (arm.name, "outside the study"), "towns": None,
+                         "name": file.stem, "seed": seed,
+                         "dir": next(iter(json.loads(file.read_text()))),
+                         "evaluation": run_towns(arm, file.name)})
+    if not runs:
+        raise ValueError(f"no validation evaluations in {folder}; run"
                          " train.py study --config ... --validate first")
-    towns = {s.name: run_towns(validation_file(results, s).parent,
-                               validation_file(results, s).name) for s in specs}
-    labels = list(dict.fromkeys(label for run in towns.values() for label in run))
-    order = {s.name: i for i, s in enumerate(specs)}
-    arms: dict[tuple[str, str], list[RunSpec]] = {}
-    for spec in specs:
-        arms.setdefault((spec.agent, spec.town), []).append(spec)
-    rows = []
-    for (agent, town), runs in arms.items():
-        rows.append({"agent": agent, "training": town, "towns": pool_size(runs[0]),
-                     "seeds": [r.seed for r in runs], "first": order[runs[0].name],
-                     **group_summary([towns[r.name] for r in runs], labels)})
-    best = max(rows, key=lambda r: (r["success"], r["towns"], -r["first"]))
-    per_run = {s.name: group_summary([towns[s.name]], labels)["success"] for s in specs}
+    labels = list(dict.fromkeys(label for run in runs for label in run["evaluation"]))
+    arms: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for run in runs:
+        arms.setdefault(run["arm"], []).append(run)
+        run["success"] = group_summary([run["evaluation"]], labels)["success"]
+    rows = [{"agent": agent, "training": town, "towns": members[0]["towns"],
+             "runs": [m["name"] for m in members], "first": i,
+             **group_summary([m["evaluation"] for m in members], labels)}
+            for i, ((agent, town), members) in enumerate(arms.items())]
+    best = max(rows, key=lambda r: (r["success"], r["towns"] or 0, -r["first"]))
     chosen = max(arms[best["agent"], best["training"]],
-                 key=lambda r: (per_run[r.name], -r.seed))
+                 key=lambda r: (r["success"], -r["seed"]))
     report = {"validation_nets": study["validation_nets"],
               "episodes_per_town": study["validation_episodes"],
               "arms": [{k: v for k, v in r.items() if k != "first"} for r in rows],
               "chosen_arm": {"agent": best["agent"], "training": best["training"]},
-              "chosen_run": chosen.name}
+              "chosen_run": chosen["name"], "chosen_run_dir": chosen["dir"]}
     atomic_write_text(Path(results) / "validation.json", json.dumps(report, indent=2))
     atomic_write_text(Path(results) / "validation.md", _markdown(report))
     return report
@@ -89,10 +101,12 @@ def _markdown(report: dict[str, Any]) -> str:
         worst = arm["worst_town"]
         per_km = ", ".join(f"{k} {v:.2f}" for k, v in arm["infractions_per_km"].items()
                            if v > 0) or "none"
-        lines.append(f"| {arm['agent']} | {arm['towns']} ({arm['training']}) |"
-                     f" {len(arm['seeds'])} | {arm['success'] * 100:.0f} %{half} | {seeds} % |"
+        training = arm["training"] if arm["towns"] is None else \
+            f"{arm['towns']} ({arm['training']})"
+        lines.append(f"| {arm['agent']} | {training} |"
+                     f" {len(arm['runs'])} | {arm['success'] * 100:.0f} %{half} | {seeds} % |"
                      f" {worst['success'] * 100:.0f} % ({worst['town']}) | {per_km} |")
     chosen = report["chosen_arm"]
-    lines += ["", f"Chosen arm: {chosen['agent']} on {chosen['training']}; chosen run:"
+    lines += ["", f"Chosen arm: {chosen['agent']} ({chosen['training']}); chosen run:"
               f" {report['chosen_run']} (the rule in urbandrive/study/validation.py)."]
     return "\n".join(lines) + "\n"
