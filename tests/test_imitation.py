@@ -99,3 +99,33 @@ def test_bad_imitation_settings_are_named():
         ImitationSettings(expert_decay=1.5)
     with pytest.raises(ValueError, match="unknown keys"):
         ImitationSettings.from_config({"iterations": 2, "beta": 0.5})
+
+
+def _trajectory(make_env, turns: str, rng_seed: int, steps: int = 400) -> np.ndarray:
+    from urbandrive.drivers import DriverOptions, ScriptedDriver
+
+    env = make_env(net="grid")
+    try:
+        env.reset(seed=3)
+        driver = ScriptedDriver(env, np.random.default_rng(rng_seed), DriverOptions(turns=turns))
+        driver.reset()
+        points = []
+        for _ in range(steps):
+            _, _, terminated, truncated, _ = env.step(driver.act())
+            points.append((env.ego.x, env.ego.y))
+            if terminated or truncated:
+                break
+        return np.array(points)
+    finally:
+        env.close()
+
+
+def test_an_expert_preferring_straight_turns_the_same_way_whatever_its_random_state(make_env):
+    """prefer_straight makes the expert's junction moves a function of the road, not of
+    its generator, so a student can learn them; random moves differ between generators."""
+    first, second = (_trajectory(make_env, "prefer_straight", s) for s in (0, 1))
+    assert first.shape == second.shape and np.allclose(first, second)
+    assert any(not np.array_equal(_trajectory(make_env, "random", 0), _trajectory(make_env,
+               "random", s)) for s in (1, 2, 3))
+    with pytest.raises(ValueError, match="expert_turns"):
+        ImitationSettings(expert_turns="sideways")

@@ -22,6 +22,7 @@ PLAN_AHEAD = 60.0  # [m] keep at least this much path ahead of the ego
 LANE_CHANGE_LENGTH = 25.0  # [m] length of a blended lane change
 MAX_LATERAL_ACCEL = 1.25  # [m/s^2] slows down for curves
 LOOK_AHEAD_MOVES = 2  # a move is avoided when it leads only to moves the car cannot steer
+TURN_PREFERENCE = {"s": 0, "r": 1, "R": 2, "l": 3, "L": 4}  # SUMO's link directions
 TURN_MARGIN = 1.25  # a move is drivable when its mean radius is this many times the car's
 #                     smallest turning radius
 FOLLOW_DECEL = 3.0  # [m/s^2] comfortable braking for a vehicle on the path ahead
@@ -54,6 +55,8 @@ class DriverOptions:
     drift_rate: float = 0.0  # [1/s] rate of starting a deliberate drift
     drift_offset: tuple[float, float] = (0.6, 1.4)  # [m] drift size range, either side
     drift_duration: tuple[float, float] = (1.0, 3.0)  # [s] time held at the offset
+    turns: str = "random"  # which legal move at a junction: random, or prefer_straight
+    #   (straight, else right, else left: one a learner can tell from the road ahead)
     inside_of_bends: bool = True  # drive tight bends (radius < SHIFT_RADIUS) on their
     #   inside, by half the front corner's outward sweep, so the car's nose stays on the
     #   road in tight junctions (real cities: 90/75/85/85 % -> 100/90/95/100 %)
@@ -147,6 +150,8 @@ class ScriptedDriver:
         moves = forward or moves
         drivable = [m for m in moves if self._drivable(m, LOOK_AHEAD_MOVES)]
         moves = drivable or moves
+        if self.options.turns == "prefer_straight":
+            return min(moves, key=lambda m: TURN_PREFERENCE.get(m.direction, 9))
         return moves[int(self.rng.integers(len(moves)))]
 
     def _drivable(self, move: Connection, depth: int) -> bool:

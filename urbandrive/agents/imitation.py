@@ -12,7 +12,11 @@ DAgger (Ross et al., 2011) keeps the student's data on the student's own mistake
 2. the labels of all iterations so far train the policy's deterministic action
    (SAC's actor: ``tanh`` of its mean) by mean squared error, ``epochs`` passes.
 
-Where the student has taken another turn than the expert planned (the ego more than
+The expert's junction moves are random, as the env's, or with ``expert_turns:
+prefer_straight`` straight, else right, else left: a choice the student can tell from
+the road ahead, where a random one it cannot (its mean squared error would average a
+left and a right into the kerb). Where the student has taken another turn than the
+expert planned (the ego more than
 ``replan_distance`` from the expert's path, off a junction), the expert plans again from
 the ego's lane, so its labels always lead along the road the ego is on.
 
@@ -39,6 +43,7 @@ from urbandrive.io import atomic_write, atomic_write_text
 
 IMITATION_SEED_OFFSET = 15_485_863  # imitation episodes draw other spawns than training's
 EXPERT = DriverOptions(target_speed=7.5)  # [m/s] clean: no noise, no drift
+EXPERT_TURNS = ("random", "prefer_straight")
 LOG_FIELDS = ["iteration", "expert_share", "steps", "samples", "episodes", "successes",
               "student_episodes", "loss", "wall_time"]
 
@@ -54,11 +59,16 @@ class ImitationSettings:
     batch_size: int = 256
     lr: float = 1e-3
     replan_distance: float = 2.0  # [m] the expert plans again when the ego is this far off
+    expert_turns: str = "random"  # the expert's junction moves (DriverOptions.turns):
+    #   random, or prefer_straight (a choice the student can tell from the road ahead)
 
     def __post_init__(self) -> None:
         if self.iterations < 1 or self.steps < 1 or self.epochs < 1 or self.batch_size < 1:
             raise ValueError("imitation: iterations, steps, epochs and batch_size must be at"
                              " least 1")
+        if self.expert_turns not in EXPERT_TURNS:
+            raise ValueError(f"imitation: expert_turns is one of {', '.join(EXPERT_TURNS)},"
+                             f" got {self.expert_turns!r}")
         if not 0.0 <= self.expert_decay <= 1.0 or self.lr <= 0 or self.replan_distance <= 0:
             raise ValueError("imitation: expert_decay is in [0, 1], lr and replan_distance"
                              " are positive")
@@ -104,7 +114,8 @@ def _drive(model, env, settings: ImitationSettings, share: float,
     import torch
 
     expert_env = env.unwrapped  # a pool forwards ego, lane and network of its town
-    driver = ScriptedDriver(expert_env, rng, EXPERT)
+    driver = ScriptedDriver(expert_env, rng,
+                            dataclasses.replace(EXPERT, turns=settings.expert_turns))
     obs, _ = env.reset(seed=reset_seed)
     driver.reset()
     observations, labels = [], []

@@ -225,6 +225,10 @@ def agent_parser() -> argparse.ArgumentParser:
                              " iterations (SAC; urbandrive/agents/imitation.py)")
     parser.add_argument("--imitate-steps", type=positive_int, default=10_000, metavar="STEPS",
                         help="env steps per DAgger iteration (default 10,000)")
+    parser.add_argument("--imitate-turns", choices=["random", "prefer_straight"],
+                        default="random",
+                        help="the expert's junction moves: random (as the env's), or"
+                             " straight, else right, else left")
     parser.add_argument("--checkpoint-every", type=positive_int, default=10,
                         help="[episodes]")
     parser.add_argument("--out", help="run directory (default runs/<algo>_<obs>_<net>_s<seed>)")
@@ -392,7 +396,9 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
                                   args.steps, args.n_envs, args.hyperparams, overrides,
                                   args.checkpoint_every, args.profile, args.backend,
                                   args.vectorizer, args.demonstrations,
-                                  {"iterations": args.imitate, "steps": args.imitate_steps}
+                                  {"iterations": args.imitate, "steps": args.imitate_steps,
+                                   **({"expert_turns": args.imitate_turns}
+                                      if args.imitate_turns != "random" else {})}
                                   if args.imitate else None)
         name = Path(args.net).name.split(".")[0] if not args.procedural else \
             "procedural_{}-{}".format(*args.procedural)
