@@ -78,7 +78,9 @@ def write_validation_report(results: Path, study: dict[str, Any]) -> dict[str, A
     best = max(rows, key=lambda r: (r["success"], r["towns"] or 0, -r["first"]))
     chosen = max(arms[best["agent"], best["training"]],
                  key=lambda r: (r["success"], -r["seed"]))
+    validated = sum(run["towns"] is not None for run in runs)
     report = {"validation_nets": study["validation_nets"],
+              "study_runs_validated": [validated, len(run_specs(study))],
               "episodes_per_town": study["validation_episodes"],
               "arms": [{k: v for k, v in r.items() if k != "first"} for r in rows],
               "chosen_arm": {"agent": best["agent"], "training": best["training"]},
@@ -107,6 +109,10 @@ def _markdown(report: dict[str, Any]) -> str:
                      f" {len(arm['runs'])} | {arm['success'] * 100:.0f} %{half} | {seeds} % |"
                      f" {worst['success'] * 100:.0f} % ({worst['town']}) | {per_km} |")
     chosen = report["chosen_arm"]
-    lines += ["", f"Chosen arm: {chosen['agent']} ({chosen['training']}); chosen run:"
+    done, total = report["study_runs_validated"]
+    lines += ["", f"Study runs validated: {done} of {total}"
+              + (" (the others are not trained yet, so the choice is not final)."
+                 if done < total else "."), "",
+              f"Chosen arm: {chosen['agent']} ({chosen['training']}); chosen run:"
               f" {report['chosen_run']} (the rule in urbandrive/study/validation.py)."]
     return "\n".join(lines) + "\n"
