@@ -85,10 +85,11 @@ class ImitationSettings:
 def imitate(model, env, settings: ImitationSettings, seed: int, folder: Path
             ) -> dict[str, Any]:
     """Train ``model``'s actor by DAgger in ``env`` (a single env, or a town pool),
-    resuming from ``folder``'s last saved iteration. Returns the last log row."""
+    resuming from ``folder``'s last saved iteration. Returns the last log row (only
+    ``wall_time`` when every iteration was done before)."""
     folder.mkdir(parents=True, exist_ok=True)
     start, observations, labels, wall = _resume(folder, model)
-    row: dict[str, Any] = {}
+    row: dict[str, Any] = {"wall_time": wall}  # all iterations done already
     for iteration in range(start, settings.iterations):
         began = time.perf_counter()
         rng = np.random.default_rng([seed + IMITATION_SEED_OFFSET, iteration])

@@ -118,21 +118,14 @@ def _demonstrate(run: RunDir, model, vec, config: dict[str, Any]) -> None:
     atomic_write_text(run.path / "demonstrations.json", json.dumps(report, indent=2) + "\n")
 
 
-def _imitate(run: RunDir, model, vec, config: dict[str, Any]) -> None:
-    """DAgger from the scripted driver (agents.imitation), resumed from ``imitation/``."""
+def _imitate(run: RunDir, model, vec, config: dict[str, Any]) -> float:
+    """DAgger from the scripted driver (agents.imitation), resumed from ``imitation/``;
+    its wall time [s]."""
     from urbandrive.agents.imitation import ImitationSettings, imitate
 
-    imitate(model, vec.envs[0], ImitationSettings.from_config(config["imitation"]),
-            config["seed"], run.path / "imitation")
-
-
-def _imitation_wall(run: RunDir) -> float:
-    """[s] the imitation's wall time, from its log."""
-    import csv
-
-    with (run.path / "imitation.csv").open(newline="") as handle:
-        rows = list(csv.DictReader(handle))
-    return float(rows[-1]["wall_time"]) if rows else 0.0
+    row = imitate(model, vec.envs[0], ImitationSettings.from_config(config["imitation"]),
+                  config["seed"], run.path / "imitation")
+    return float(row["wall_time"])
 
 
 def _episodic(params: dict[str, Any]) -> bool:
@@ -176,9 +169,9 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
             if config.get("demonstrations"):
                 _demonstrate(run, model, vec, config)
             if config.get("imitation") is not None:
-                _imitate(run, model, vec, config)
+                wall = _imitate(run, model, vec, config)
                 if not _remaining_steps(config, model):  # the imitated agent alone
-                    state = run.save_checkpoint(model, 0, _imitation_wall(run), True)
+                    state = run.save_checkpoint(model, 0, wall, True)
                     run.save_final(model)
                     return state
         else:
