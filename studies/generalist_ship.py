@@ -38,6 +38,7 @@ STUDY = ROOT / "studies/generalist.yml"
 NAMED_EPISODES, PROCEDURAL_EPISODES, SEED = 20, 4, 1000
 VIDEO_CITY = "hamburg_tavf"
 GIF_FRAMES, GIF_STRIDE = 450, 3  # the first 45 s, every third frame
+GIF_COLOURS, GIF_STILL = 48, 12  # palette size; a change under 12 of 255 is noise
 
 
 def held_out() -> dict[str, list[str]]:
@@ -166,19 +167,34 @@ def video(run: Path) -> None:
                         "--episodes", "1", "--seed", str(SEED), "--video", str(mp4)],
                        cwd=ROOT, check=True)
     if not gif.is_file():
-        import cv2
-        from PIL import Image
+        write_gif(mp4, gif)
 
-        capture, frames = cv2.VideoCapture(str(mp4)), []
-        while len(frames) < GIF_FRAMES:
-            ok, frame = capture.read()
-            if not ok:
-                break
-            frames.append(frame)
-        images = [Image.fromarray(cv2.cvtColor(f[::2, ::2], cv2.COLOR_BGR2RGB))
-                  for f in frames[::GIF_STRIDE]]
-        images[0].save(gif, save_all=True, append_images=images[1:], loop=0,
-                       duration=int(100 * GIF_STRIDE), optimize=True)
+
+def write_gif(mp4: Path, gif: Path) -> None:
+    """A small GIF of the MP4: half size, every ``GIF_STRIDE``-th frame, one shared
+    palette, and changes under ``GIF_STILL`` kept from the frame before (the MP4's noise),
+    so that consecutive frames compress."""
+    import cv2
+    import numpy as np
+    from PIL import Image
+
+    capture, frames = cv2.VideoCapture(str(mp4)), []
+    while len(frames) < GIF_FRAMES:
+        ok, frame = capture.read()
+        if not ok:
+            break
+        frames.append(cv2.cvtColor(frame[::2, ::2], cv2.COLOR_BGR2RGB).astype(np.int16))
+    frames = frames[::GIF_STRIDE]
+    palette = Image.fromarray(frames[len(frames) // 2].astype(np.uint8)).quantize(GIF_COLOURS)
+    images, before = [], frames[0]
+    for frame in frames:
+        still = np.abs(frame - before).max(axis=2) < GIF_STILL
+        frame[still] = before[still]
+        before = frame
+        images.append(Image.fromarray(frame.astype(np.uint8)).quantize(
+            palette=palette, dither=Image.Dither.NONE))
+    images[0].save(gif, save_all=True, append_images=images[1:], loop=0,
+                   duration=int(100 * GIF_STRIDE), optimize=True)
 
 
 def main() -> None:

@@ -1,6 +1,8 @@
 """Starting from a trained agent: train.py agent --init-from (a run directory or a shipped
 agent) and evaluate.py --pretrained."""
 
+import json
+
 import pytest
 import torch
 from stable_baselines3.common.save_util import load_from_zip_file
@@ -10,7 +12,7 @@ from urbandrive.agents.run import RunDir
 from urbandrive.cli import run_cli
 from urbandrive.cli.evaluate import main as evaluate_main
 from urbandrive.cli.train import main as train_main
-from urbandrive.pretrained import pretrained_names
+from urbandrive.pretrained import pretrained_folder, pretrained_names
 
 FAST = ["gradient_steps=4", "learning_starts=16", "buffer_size=500", "batch_size=16"]
 
@@ -71,3 +73,34 @@ def test_an_unknown_pretrained_name_lists_the_names(capsys):
         assert name in err
     assert run_cli(train_main, ["agent", "--init-from", "nobody", "--episodes", "1"]) == 2
     assert "neither a pretrained agent" in capsys.readouterr().err
+
+
+def test_the_shipped_generalist_drives_a_bundled_town(tmp_path):
+    assert "generalist" in pretrained_names()
+    out = tmp_path / "eval.json"
+    assert evaluate_main(["--pretrained", "generalist", "--net", "grid", "--episodes", "1",
+                          "--seed", "1000", "--out", str(out)]) == 0
+    (per_net,) = json.loads(out.read_text()).values()
+    (summary,) = (r["summary"] for r in per_net.values())
+    assert summary["episodes"] == 1 and summary["total_km"] > 0
+
+
+def test_fine_tuning_starts_from_the_shipped_weights(tmp_path):
+    short = tmp_path / "short.yml"
+    short.write_text("termination: {max_episode_steps: 8}\n")
+    out = tmp_path / "tuned"
+    assert train_main(["agent", "--init-from", "generalist", "--net", "grid", "--episodes",
+                       "1", "--config", str(short), "--out", str(out), "--hyperparams",
+                       "learning_starts=1000"]) == 0
+    shipped = _policy(pretrained_folder("generalist") / "agent.zip")
+    name = "actor.latent_pi.0.weight"
+    assert torch.equal(shipped[name], _policy(out / "final.zip")[name])
+
+
+def test_the_generalist_refuses_an_observation_it_cannot_take(tmp_path, capsys):
+    code = run_cli(train_main, ["agent", "--init-from", "generalist", "--net", "grid",
+                                "--episodes", "1", "--latent-extras", "speed", "--out",
+                                str(tmp_path / "x")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "latent_extras" in err, err
+    assert not (tmp_path / "x").exists()
