@@ -10,6 +10,7 @@ and writes ``docs/results/generalist/failures.json`` and ``failures.md``:
 - the procedural held-out towns grouped by each generator choice (layout, lanes per
   direction, lane width, roundabout and curved-street shares, sidewalks, left-hand traffic;
   from :func:`urbandrive.netgen.draw_spec`), with success pooled over the arm's seeds;
+- how many of the arm's training towns have each choice;
 - how the episodes end, per held-out group (``time_limit`` and ``arrived`` are the
   endings that can succeed).
 
@@ -72,6 +73,22 @@ def by_feature(towns: dict[str, list[dict]]) -> dict[str, dict[str, dict]]:
     return table
 
 
+def training_towns(runs: list[str]) -> range:
+    """The procedural seeds the arm trained on, from a run name like
+    ``sac_vae_procedural_0-63_s2``."""
+    first, last = runs[0].split("procedural_")[1].rsplit("_s", 1)[0].split("-")
+    return range(int(first), int(last) + 1)
+
+
+def training_counts(seeds: range) -> dict[str, Counter]:
+    """Per feature, how many training towns have each value."""
+    counts: dict[str, Counter] = defaultdict(Counter)
+    for seed in seeds:
+        for feature, value in features(seed).items():
+            counts[feature][value] += 1
+    return counts
+
+
 def endings(towns: dict[str, list[dict]]) -> dict:
     episodes = [e for group in towns.values() for e in group]
     return {"episodes": len(episodes), "success_rate": sum(bool(e["success"]) for e in episodes)
@@ -91,8 +108,10 @@ def analyse() -> dict:
         per_group[group] = endings({t: pooled[t] for t in groups[group]})
     per_named = {t: endings({t: pooled[t]}) for g in ("bundled", "real cities")
                  for t in groups[g]}
+    trained = training_counts(training_towns(runs))
     return {"runs": runs, "groups": per_group, "named_towns": per_named,
-            "procedural_by_feature": {f: {v: {**c, "endings": dict(c["endings"])}
+            "procedural_by_feature": {f: {v: {**c, "endings": dict(c["endings"]),
+                                              "training_towns": trained[f][v]}
                                           for v, c in sorted(values.items())}
                                       for f, values in by_feature(procedural).items()}}
 
@@ -111,11 +130,12 @@ def markdown(report: dict) -> str:
         lines.append(f"| {name} | {r['episodes']} | {100 * r['success_rate']:.0f} % |"
                      f" {_endings(r['endings'], r['episodes'])} |")
     lines += ["", "Procedural held-out towns by generator choice:", "",
-              "| choice | value | towns | episodes | success | failed endings |",
-              "|---|---|---|---|---|---|"]
+              "| choice | value | training towns | held-out towns | episodes | success |"
+              " failed endings |", "|---|---|---|---|---|---|---|"]
     for feature, values in report["procedural_by_feature"].items():
         for value, c in values.items():
-            lines.append(f"| {feature} | {value} | {c['towns']} | {c['episodes']} |"
+            lines.append(f"| {feature} | {value} | {c['training_towns']} | {c['towns']} |"
+                         f" {c['episodes']} |"
                          f" {100 * c['successes'] / c['episodes']:.0f} % |"
                          f" {_endings(c['endings'], c['episodes'])} |")
     return "\n".join(lines) + "\n"
