@@ -63,6 +63,7 @@ def _archived_episodes(tmp_path: Path) -> list[int]:
     return [int(row["episode"]) for row in csv.DictReader((raw / "episodes.csv").open())]
 
 
+@pytest.mark.slow  # a Ray cluster: about 2 min
 def test_a_run_survives_the_loss_of_its_node(tmp_path):
     path = _toy_study(tmp_path)
     cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 0,
@@ -86,6 +87,7 @@ def test_a_run_survives_the_loss_of_its_node(tmp_path):
         cluster.shutdown()
 
 
+@pytest.mark.slow  # a Ray cluster: about 2 min
 def test_ctrl_c_of_the_driver_checkpoints_and_the_same_command_resumes(tmp_path):
     path = _toy_study(tmp_path)
     run = tmp_path / "runs" / f"sac_vae_{TINY_NET.name.split('.')[0]}_s0"
@@ -130,6 +132,7 @@ def test_a_snapshot_names_only_complete_checkpoints(tmp_path):
     assert read_snapshot(source) is None  # names a file not written: not a checkpoint yet
 
 
+@pytest.mark.slow  # a Ray cluster: about 2 min
 def test_the_same_toy_study_gives_the_same_results_locally_and_on_ray(tmp_path):
     """2 agents x 2 seeds, the same frames and VAE: every archived episode row (but the
     clock columns) and every evaluation summary are the same under both runners."""

@@ -254,6 +254,7 @@ def test_a_run_held_by_another_study_process_is_skipped(tmp_path):
         assert held
 
 
+@pytest.mark.slow  # a whole study on procedural towns: about 2 min
 def test_a_study_trains_on_a_procedural_pool_and_reports_held_out_groups(tmp_path,
                                                                        checkpoint):
     """procedural_A-B is a pool to train on and a set of towns to evaluate on; the group

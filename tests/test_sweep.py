@@ -51,6 +51,7 @@ def test_sampled_values_go_to_their_dotted_paths(tmp_path, checkpoint):
     assert settings["env"]["termination"] == {"max_episode_steps": 40}
 
 
+@pytest.mark.slow  # Ray Tune: about 1 min
 def test_a_tiny_sweep_writes_its_table_and_a_profile_agent_reads(tmp_path, checkpoint):
     path = _sweep(tmp_path, checkpoint)
     assert train_main(["tune", "--config", str(path)]) == 0
