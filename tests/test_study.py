@@ -255,7 +255,7 @@ def test_a_run_held_by_another_study_process_is_skipped(tmp_path):
 
 
 @pytest.mark.slow  # a whole study on procedural towns: about 2 min
-def test_a_study_trains_on_a_procedural_pool_and_reports_held_out_groups(tmp_path,
+def test_a_study_trains_on_a_procedural_pool_and_reports_held_out_groups(tmp_path, capsys,
                                                                        checkpoint):
     """procedural_A-B is a pool to train on and a set of towns to evaluate on; the group
     report gives success per group against the number of training towns."""
@@ -329,6 +329,14 @@ def test_a_study_trains_on_a_procedural_pool_and_reports_held_out_groups(tmp_pat
         f"{study['out']}/{s.name}" for s in run_specs(study)}
     assert "Chosen arm" in (results / "validation.md").read_text()
     assert Study(path).validate() == 0  # resumed: nothing left to evaluate
+
+    # an archived run whose model left the out folder is named, not called untrained
+    spec = run_specs(study)[0]
+    (Path(study["out"]) / spec.name / "final.zip").unlink()
+    (results / "validation" / f"{spec.name}.json").unlink()
+    capsys.readouterr()
+    assert Study(path).validate() == 0
+    assert f"skip   {spec.name}: archived, but its model is not in" in capsys.readouterr().err
 
 
 def test_a_validation_town_that_is_also_held_out_is_refused(tmp_path):

@@ -171,8 +171,11 @@ class Study:
             raise ConfigError(f"{self.config_path}: {exc}") from None
         trained = [s for s in self.chosen() if (self.out / s.name / "final.zip").is_file()]
         for spec in self.chosen():
-            if spec not in trained:
-                print(f"skip   {spec.name}: not trained yet", file=sys.stderr)
+            if spec in trained or validation_file(self.results, spec).is_file():
+                continue  # to validate, or validated before
+            why = (f"archived, but its model is not in {self.out}" if self.archived(spec)
+                   else "not trained yet")
+            print(f"skip   {spec.name}: {why}", file=sys.stderr)
         todo = [s for s in trained if not validation_file(self.results, s).is_file()]
         print(f"study {self.config_path}: {len(todo)} runs to validate on {len(nets)} towns,"
               f" {self.jobs} at a time", flush=True)
