@@ -6,8 +6,15 @@
 # paper's VAE learning rate, 100 episodes, 20 evaluation episodes, held-out arterial and
 # organic, seeds 0-2), except the VAE's stop: 26 epochs, the number the paper study's VAE
 # reached in its 600 s limit, so that this VAE does not depend on the machine's load.
-# The runner starts the longest runs first, the pixel baseline (about 2.7 core-hours per
-# run on this machine); to get the latent agents' columns first, name them:
+# The sb3 pixel baseline is not trained again: its three runs are studies/paper.yml's, whose
+# config.yml and evaluation are this study's (the pixel agent does not see the VAE, the one
+# input that differs), copied by the runner after it checks that (reuse, below;
+# urbandrive/study/reuse.py). They were trained with urbandrive 0.1.0 and evaluated with
+# metrics version 3, accepted here: version 4 only adds arrivals at dead-end lanes, and the
+# bundled towns have none (tests/test_nets.py). That saves about
+# 15 core-hours: a pixel run costs about 5 on this machine (docs/bench/cnn_layouts.json).
+# The runner starts the longest runs first, the sb2 pixel baseline; to get the latent
+# agents' columns first, name them:
 #   python train.py study --config studies/paper_profiles.yml \
 #       --agents ddpg_vae ddpg_vae_sb2 ppo_vae ppo_vae_sb2 sac_vae sac_vae_sb2
 # The online-VAE ablation is not repeated (it does not depend on the profile question).
@@ -23,6 +30,8 @@ env:
   observation:
     latent_extras: [speed, action]
 baseline: ddpg_pixels
+reuse:
+  ddpg_pixels: {study: studies/paper.yml, accept_metrics_versions: [3]}
 agents:
   ddpg_pixels: {algo: ddpg, obs: camera}
   ddpg_vae: {algo: ddpg, obs: latent}

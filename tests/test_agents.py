@@ -109,6 +109,26 @@ def test_pixel_baseline_uses_the_paper_cnn(tmp_path, checkpoint):
     convs = [m for m in extractor.cnn if m.__class__.__name__ == "Conv2d"]
     assert [c.out_channels for c in convs] == [32, 64, 128, 256]
     assert extractor.features_dim == 64
+    import torch
+
+    assert all(c.weight.is_contiguous(memory_format=torch.channels_last) for c in convs)
+
+
+def test_paper_cnn_channels_last_matches_the_default_layout():
+    """The channels-last convolutions compute what the same weights do in NCHW."""
+    import torch
+    from gymnasium import spaces
+
+    from urbandrive.agents.features import PaperCNN
+
+    torch.manual_seed(0)
+    space = spaces.Box(0.0, 1.0, (3, 64, 64))
+    extractor = PaperCNN(space)
+    reference = PaperCNN(space, channels_last=False)
+    reference.load_state_dict(extractor.state_dict())
+    assert reference.cnn[0].weight.is_contiguous()
+    frames = torch.rand(5, 3, 64, 64)
+    assert torch.allclose(extractor(frames), reference(frames), atol=1e-5)
 
 
 def _start(args):

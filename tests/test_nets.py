@@ -236,3 +236,12 @@ def test_the_scripted_driver_arrives_at_a_dead_end_instead_of_raising(island_net
     summary = summarize(records)  # end other episodes too; none may raise
     assert len(records) == 12 and summary["metrics_version"] == 4
     assert summary["arrivals"] >= 1
+
+
+def test_the_bundled_towns_have_no_dead_end_lanes():
+    """So metrics versions 3 and 4 (arrivals at dead ends) agree on them, which lets
+    studies/paper_profiles.yml reuse the paper study's version-3 pixel evaluations."""
+    from urbandrive.sim.network import bundled_towns
+
+    for town in bundled_towns():
+        assert load_network(town).dead_end_lanes == set(), town

@@ -379,3 +379,96 @@ def test_agents_that_differ_in_profile_stand_side_by_side(tmp_path):
     (tmp_path / "profiles.md").unlink()
     write_report(tmp_path, one_profile)
     assert not (tmp_path / "profiles.md").exists()
+
+
+def _pixel_study(tmp_path, name, **changes):
+    config = yaml.safe_load(_toy_study(tmp_path).read_text())
+    config.update(out=str(tmp_path / name / "runs"), results=str(tmp_path / name / "results"),
+                  agents={"ddpg_pixels": config["agents"]["ddpg_pixels"]},
+                  runs=[{"towns": [str(TINY_NET)], "agents": ["ddpg_pixels"], "seeds": [0]}])
+    config.update(changes)
+    path = tmp_path / f"{name}.yml"
+    path.write_text(yaml.safe_dump(config))
+    return path
+
+
+def _archive_by_hand(study_path, run):
+    """An archived run of ``study_path`` as the runner leaves one, written by hand (the
+    reuse checks read files only): its config.yml without a profile, as archives from
+    before profiles have, and an evaluation on its town."""
+    study = load_study(study_path)
+    spec = next(s for s in run_specs(study) if s.name == run)
+    raw = Path(study["results"]) / "raw" / run
+    _write_run(raw.parent, run, "ddpg", "camera", [1.0, 2.0], [1.0, 2.0], 1.0, 0.5)
+    config = run_config(study, spec, Path(study["out"]) / "vae.pt")
+    del config["profile"]
+    (raw / "config.yml").write_text(yaml.safe_dump(config))
+    summary = {"metrics_version": METRICS_VERSION, "episodes": study["eval_episodes"],
+               "success_rate": 0.0, "infractions_per_km": {"off_road": 500.0}}
+    (raw / "eval.json").write_text(json.dumps(
+        {str(raw): {str(TINY_NET): {"summary": summary, "episodes": []}}}))
+    (raw / "versions.json").write_text(json.dumps({"urbandrive": "0.1.0"}))
+    return raw
+
+
+def test_a_study_reuses_the_same_run_from_another_studys_archive(tmp_path, capsys):
+    from urbandrive.cli import run_cli
+    from urbandrive.cli.train import main as train_main
+
+    source = _pixel_study(tmp_path, "source")
+    run = "ddpg_pixels_tiny_s0"
+    source_raw = _archive_by_hand(source, run)
+    reuser = _pixel_study(tmp_path, "reuser", reuse={"ddpg_pixels": str(source)})
+    assert run_cli(train_main, ["study", "--config", str(reuser)]) == 0
+    assert f"reused {run} from {source}" in capsys.readouterr().out
+    raw = tmp_path / "reuser" / "results" / "raw" / run
+    assert (raw / "episodes.csv").read_text() == (source_raw / "episodes.csv").read_text()
+    assert json.loads((raw / "reused.json").read_text()) == {
+        "study": str(source), "raw": str(source_raw), "urbandrive": "0.1.0",
+        "metrics_versions": [METRICS_VERSION]}
+    assert not (tmp_path / "reuser" / "runs" / run).exists()  # nothing trained here
+    (status,) = Study(reuser).status()  # read from the archive
+    assert status["status"] == "archived" and status["episodes"] == 2
+    table = (tmp_path / "reuser" / "results" / "table.md").read_text()
+    assert "Reused, not trained here" in table
+    assert f"{run} from {source} (trained with urbandrive 0.1.0)" in table
+    summary = json.loads((tmp_path / "reuser" / "results" / "summary.json").read_text())
+    assert list(summary["reused"]) == [run]
+    # a run that would not be the same is refused by name, and nothing is copied
+    agent = yaml.safe_load(reuser.read_text())["agents"]["ddpg_pixels"]
+    for name, changes, named in [
+            ("other_hyperparams", {"agents": {"ddpg_pixels": {
+                **agent, "hyperparams": [*FAST[:-1], "buffer_size=400"]}}},
+             "hyperparams.buffer_size"),
+            ("other_profile", {"agents": {"ddpg_pixels": {**agent, "profile": "sb2"}}},
+             "profile"),
+            ("other_episodes", {"episodes": 3}, "budget.episodes"),
+            ("other_eval", {"eval_episodes": 2}, "eval_episodes"),
+            ("more_towns", {"eval_nets": ["grid"]}, "lacks 1 episodes on grid")]:
+        path = _pixel_study(tmp_path, name, reuse={"ddpg_pixels": str(source)}, **changes)
+        assert run_cli(train_main, ["study", "--config", str(path)]) == 2, name
+        err = capsys.readouterr().err
+        assert f"reuse: {run} from {source}" in err and named in err, err
+        assert not (tmp_path / name / "results" / "raw" / run).exists()
+    # an evaluation with older metrics: refused, unless the entry accepts that version
+    evaluation = source_raw / "eval.json"
+    evaluation.write_text(evaluation.read_text().replace(
+        f'"metrics_version": {METRICS_VERSION}', f'"metrics_version": {METRICS_VERSION - 1}'))
+    stale = _pixel_study(tmp_path, "stale", reuse={"ddpg_pixels": str(source)})
+    assert run_cli(train_main, ["study", "--config", str(stale)]) == 2
+    assert f"metrics version {METRICS_VERSION - 1}, not the current" in capsys.readouterr().err
+    accepting = _pixel_study(tmp_path, "accepting", reuse={"ddpg_pixels": {
+        "study": str(source), "accept_metrics_versions": [METRICS_VERSION - 1]}})
+    assert run_cli(train_main, ["study", "--config", str(accepting)]) == 0
+    table = (tmp_path / "accepting" / "results" / "table.md").read_text()
+    assert f"evaluated with metrics version {METRICS_VERSION - 1})" in table
+    evaluation.unlink()  # the source run is not archived (yet)
+    assert run_cli(train_main, ["study", "--config", str(_pixel_study(
+        tmp_path, "unarchived", reuse={"ddpg_pixels": str(source)}))]) == 2
+    assert "holds no archived run" in capsys.readouterr().err
+    with pytest.raises(ConfigError, match="does not define"):
+        load_study(_pixel_study(tmp_path, "bad", reuse={"sac_vae": str(source)}))
+    with pytest.raises(ConfigError, match="no study file"):
+        load_study(_pixel_study(tmp_path, "bad", reuse={"ddpg_pixels": "nowhere.yml"}))
+    with pytest.raises(ConfigError, match="accept_metrics_versions"):
+        load_study(_pixel_study(tmp_path, "bad", reuse={"ddpg_pixels": {"from": "x.yml"}}))

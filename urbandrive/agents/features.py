@@ -1,5 +1,9 @@
 """The pixel baseline's feature extractor: the VAE encoder's four conv layers and a
-64-unit dense layer (like the VAE's latent layer), trained end to end by the agent."""
+64-unit dense layer (like the VAE's latent layer), trained end to end by the agent.
+
+The convolutions run in channels-last memory (weights and input): a pixel DDPG gradient
+step takes 6-14 % less time that way on this machine's CPU than in PyTorch's default
+layout (docs/bench/cnn_layouts.json); the outputs are the same to float rounding."""
 
 from __future__ import annotations
 
@@ -12,16 +16,21 @@ from urbandrive.vae.model import CHANNELS, KERNEL, STRIDE, conv_sizes
 
 
 class PaperCNN(BaseFeaturesExtractor):
-    """Channel-first image (SB3 transposes and scales it) -> 64 features."""
+    """Channel-first image (SB3 transposes and scales it) -> 64 features.
 
-    def __init__(self, observation_space: spaces.Box, features_dim: int = 64) -> None:
+    :param channels_last: run the convolutions in channels-last memory (False: NCHW)
+    """
+
+    def __init__(self, observation_space: spaces.Box, features_dim: int = 64,
+                 channels_last: bool = True) -> None:
         super().__init__(observation_space, features_dim)
+        self.memory_format = torch.channels_last if channels_last else torch.contiguous_format
         channels, height, width = observation_space.shape
         layers, previous = [], channels
         for out in CHANNELS:
             layers += [nn.Conv2d(previous, out, KERNEL, stride=STRIDE), nn.ReLU()]
             previous = out
-        self.cnn = nn.Sequential(*layers, nn.Flatten())
+        self.cnn = nn.Sequential(*layers, nn.Flatten()).to(memory_format=self.memory_format)
         self.pad = (conv_sizes(height)[0] - height, conv_sizes(width)[0] - width)
         flat = CHANNELS[-1] * conv_sizes(height)[-1] * conv_sizes(width)[-1]
         self.linear = nn.Sequential(nn.Linear(flat, features_dim), nn.ReLU())
@@ -30,4 +39,5 @@ class PaperCNN(BaseFeaturesExtractor):
         if any(self.pad):
             observations = nn.functional.pad(observations, (0, self.pad[1], 0, self.pad[0]),
                                              mode="replicate")
+        observations = observations.contiguous(memory_format=self.memory_format)
         return self.linear(self.cnn(observations))

@@ -19,15 +19,17 @@ def is_archived(raw: Path) -> bool:
     return (raw / "eval.json").is_file()
 
 
-def archive_run(run_dir: Path, raw: Path) -> None:
-    """Copy the run's :data:`RAW_FILES` to ``raw``, all at once (``eval.json`` appears
-    there only with the rest)."""
+def archive_run(run_dir: Path, raw: Path, extra: dict[str, str] | None = None) -> None:
+    """Copy the run's :data:`RAW_FILES` (and write ``extra``: {file name: text}) to
+    ``raw``, all at once (``eval.json`` appears there only with the rest)."""
     partial = raw.with_name(raw.name + ".partial")
     shutil.rmtree(partial, ignore_errors=True)
     partial.mkdir(parents=True)
     for name in RAW_FILES:
         if (run_dir / name).is_file():
             shutil.copy2(run_dir / name, partial / name)
+    for name, text in (extra or {}).items():
+        (partial / name).write_text(text)  # the folder appears only once complete
     shutil.rmtree(raw, ignore_errors=True)
     partial.rename(raw)
 

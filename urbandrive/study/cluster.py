@@ -125,6 +125,7 @@ class RayStudy(Study):
 
     def run(self) -> int:
         ray = import_ray()
+        self._import_reused()
         chosen, specs = self.chosen(), self.pending()
         where = self.address or "a local Ray"
         print(f"study {self.config_path} on {where}: {len(chosen) - len(specs)} runs"

@@ -22,6 +22,7 @@ from urbandrive.agents.curves import T_95
 from urbandrive.hyperparams import DEFAULT_PROFILE
 from urbandrive.io import atomic_write_text
 from urbandrive.netgen import town_label
+from urbandrive.study.reuse import reused_runs
 from urbandrive.study.spec import run_specs
 
 PAPER_MULTIPLES = {("ddpg", "latent"): 2.15, ("ppo", "latent"): 2.15, ("sac", "latent"): 4.92}
@@ -221,6 +222,24 @@ def profile_table(rows: list[dict[str, Any]]) -> str | None:
     return "\n".join(lines)
 
 
+def reused_note(reused: dict[str, dict[str, Any]]) -> str:
+    """A paragraph naming the runs copied from another study's archive, by source."""
+    if not reused:
+        return ""
+    from urbandrive.metrics import METRICS_VERSION
+
+    by_source: dict[tuple, list[str]] = defaultdict(list)
+    for run, source in reused.items():
+        older = tuple(v for v in source.get("metrics_versions", []) if v != METRICS_VERSION)
+        by_source[source["study"], source.get("urbandrive"), older].append(run)
+    parts = [f"{', '.join(runs)} from {study} (trained with urbandrive {version}"
+             + (f"; evaluated with metrics version {', '.join(map(str, older))}" if older
+                else "") + ")"
+             for (study, version, older), runs in sorted(by_source.items(), key=str)]
+    return ("\n\nReused, not trained here (same config.yml and evaluation, checked by"
+            " urbandrive/study/reuse.py): " + "; ".join(parts) + ".")
+
+
 def write_report(results: Path, study: dict[str, Any]) -> str:
     """Compute everything from ``results/raw`` and write the report files; returns the
     markdown table."""
@@ -238,9 +257,11 @@ def write_report(results: Path, study: dict[str, Any]) -> str:
 
         write_group_report(Path(results), study)
     curves = _plot(raw, per_run, specs, Path(results))
+    reused = {run: source for run, source in reused_runs(raw).items() if run in per_run}
     atomic_write_text(Path(results) / "summary.json",
-                      json.dumps({"agents": rows, "runs": per_run, "curves": curves},
-                                 indent=2, default=str))
+                      json.dumps({"agents": rows, "runs": per_run, "curves": curves,
+                                  "reused": reused}, indent=2, default=str))
+    table += reused_note(reused)
     atomic_write_text(Path(results) / "table.md", table + "\n")
     profiles = profile_table(rows)
     if profiles:

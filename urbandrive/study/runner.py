@@ -117,6 +117,7 @@ class Study:
     # -- the whole study ---------------------------------------------------------------
     def run(self) -> int:
         chosen = self.chosen()
+        self._import_reused()
         specs = self.pending()
         print(f"study {self.config_path}: {len(chosen) - len(specs)} runs archived,"
               f" {len(specs)} to do, {self.jobs} at a time", flush=True)
@@ -133,6 +134,19 @@ class Study:
                 if not self._stopping:  # a failed frame collection or VAE training
                     raise
         return self._finish(failures)
+
+    def _import_reused(self) -> None:
+        """Archive the chosen runs that the study takes from another study's archive
+        (``reuse``; :mod:`urbandrive.study.reuse`) instead of training them."""
+        from urbandrive.study.reuse import import_reused_run
+
+        for spec in self.chosen():
+            if spec.agent in self.study["reuse"] and not self.archived(spec):
+                config = run_config(self.study, spec, self.vae_path())
+                import_reused_run(self.study, spec, config, self.eval_nets(spec),
+                                  self.results / "raw" / spec.name)
+                print(f"reused {spec.name} from {self.study['reuse'][spec.agent]['study']}",
+                      flush=True)
 
     def reevaluate(self) -> int:
         """Evaluate the chosen archived runs again from their trained models, for those
@@ -248,6 +262,8 @@ class Study:
         rows = []
         for spec in self.chosen():
             run = RunDir(self.out / spec.name)
+            if self.archived(spec) and not run.path.is_dir():  # e.g. reused, or trained
+                run = RunDir(self.results / "raw" / spec.name)  # on another machine
             state = run.state() if run.path.is_dir() else None
             logged = run.episodes() if (run.path / "episodes.csv").is_file() else []
             if self.archived(spec):

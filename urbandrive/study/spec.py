@@ -46,6 +46,8 @@ STUDY_DEFAULTS: dict[str, Any] = {
     #                agent's env overrides go over the study's (lists are replaced)
     "runs": [],  # [{towns: [...], agents: [...], seeds: [...]}, ...]
     "baseline": None,  # the agent every other one is compared with
+    "reuse": {},  # agent -> another study YAML whose archive holds the same runs: copied
+    #               instead of trained, when the configs match (urbandrive/study/reuse.py)
 }
 
 
@@ -108,7 +110,10 @@ def load_study(path: str | Path) -> dict[str, Any]:
         missing = set(group["agents"]) - set(study["agents"])
         if missing:
             raise ConfigError(f"{path}: runs name undefined agents {sorted(missing)}")
+    from urbandrive.study.reuse import check_reuse
     from urbandrive.vae.train import VAETrainConfig
+
+    check_reuse(study, path)
 
     unknown = set(study["vae_options"]) - set(VAETrainConfig.__dataclass_fields__)
     if unknown:

@@ -310,6 +310,46 @@ def agent_rows(vae: str | None, repeats: int = 5, block: int = 10) -> list[dict]
     return rows
 
 
+def cnn_layout_rows(rounds: int = 5, block: int = 10) -> list[dict]:
+    """Seconds per gradient step of the pixel DDPG (profiles sb3 and sb2) with the CNN in
+    channels-last memory and in PyTorch's default NCHW layout, on the same 1,000 real
+    ``grid`` transitions; the four models take turns, ``rounds`` blocks of ``block``
+    steps each, and each row is the median block; one torch thread."""
+    import torch
+
+    from urbandrive.agents.factory import build_model, load_hyperparams, make_vec_env
+
+    torch.set_num_threads(1)
+    models, vecs = {}, []
+    for profile in ("sb3", "sb2"):
+        for channels_last in (True, False):
+            vec = make_vec_env({"net": "grid", "observation": {"type": "camera"}}, 1, seed=0)
+            params = load_hyperparams("ddpg", "camera", profile=profile)
+            params = {**params, "learning_starts": 10**9, "train_freq": 1}  # collect only
+            extractor = {"features_dim": 64, "channels_last": channels_last}
+            params["policy_kwargs"] = {**params["policy_kwargs"],
+                                       "features_extractor_kwargs": extractor}
+            model = build_model("ddpg", params, vec, seed=0)
+            model.learn(total_timesteps=1000)
+            model.train(2, params["batch_size"])  # warm-up
+            models[(profile, channels_last)] = (model, params["batch_size"])
+            vecs.append(vec)
+    seconds: dict[tuple, list[float]] = {key: [] for key in models}
+    for _ in range(rounds):
+        for key, (model, batch) in models.items():
+            start = time.perf_counter()
+            model.train(block, batch)
+            seconds[key].append((time.perf_counter() - start) / block)
+    rows = [{"profile": profile, "layout": "channels-last" if last else "NCHW",
+             "s_per_gradient_step": float(np.median(seconds[(profile, last)])),
+             "blocks": seconds[(profile, last)]} for profile, last in models]
+    for row in rows:
+        print(row, flush=True)
+    for vec in vecs:
+        vec.close()
+    return rows
+
+
 def camera_table(rows: list[dict]) -> str:
     lines = ["| town | camera | vehicles | steps/s | bare limit [steps/s] | share of bare |",
              "|---|---|---:|---:|---:|---:|"]
@@ -367,6 +407,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="seconds per gradient step of the study agents (pixel DDPG,"
                              " and with --vae the latent DDPG, SAC and PPO, and the"
                              " encoder's cost per frame)")
+    parser.add_argument("--cnn-layouts", action="store_true",
+                        help="seconds per pixel-DDPG gradient step with the CNN in"
+                             " channels-last memory against NCHW (profiles sb3 and sb2)")
     parser.add_argument("--scale", action="store_true",
                         help="raster build / cached load time and peak memory on a"
                              " generated city (--km), in fresh processes")
@@ -387,6 +430,13 @@ def main(argv: list[str] | None = None) -> int:
             atomic_write_text(args.out, json.dumps({"kind": "agents", "machine": machine_summary(),
                                                     "rows": rows, "encoder": encoder},
                                                    indent=2))
+        return 0
+    if args.cnn_layouts:
+        rows = cnn_layout_rows()
+        if args.out:
+            atomic_write_text(args.out, json.dumps({"kind": "cnn_layouts",
+                                                    "machine": machine_summary(),
+                                                    "rows": rows}, indent=2))
         return 0
     if args.scale:
         net = args.net[0] if args.net else \

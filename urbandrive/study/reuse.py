@@ -1,0 +1,137 @@
+"""Runs taken from another study's archive instead of trained again.
+
+A study may name, per agent, another study whose archive holds the same runs::
+
+    reuse:
+      ddpg_pixels: studies/paper.yml   # its pixel runs, about 5 core-hours each
+      sac_vae: {study: studies/other.yml, accept_metrics_versions: [3]}
+
+Before a run of such an agent would train, the runner checks the other study's archived
+run of the same name, and copies its raw files into this study's archive only when
+
+- its ``config.yml`` is the config this study would write for the run (an archive from
+  before profiles existed counts as profile ``sb3``, the one it trained with);
+- both studies evaluate with the same seed and number of episodes, and its
+  ``eval.json`` has every town this study evaluates on, with the current metrics
+  (``METRICS_VERSION``) or a version the entry accepts by name: only where the versions
+  between agree on these towns (see ``urbandrive/metrics.py`` for what each changed).
+
+Anything else is refused by name (:class:`~urbandrive.config.ConfigError`), and nothing is
+copied. The copy carries ``reused.json`` (where it came from and the urbandrive version that
+trained it); the report names the reused runs. A reused run saves its training time, not
+its meaning: the same config and seed give the same run only up to float rounding, and
+only on the version that trained it, so the report says which version that was.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from urbandrive.config import ConfigError
+from urbandrive.hyperparams import DEFAULT_PROFILE
+from urbandrive.metrics import METRICS_VERSION
+from urbandrive.netgen import town_label
+from urbandrive.study.archive import archive_run, is_archived
+from urbandrive.study.spec import RunSpec
+
+REUSED_FILE = "reused.json"
+
+
+ENTRY_KEYS = {"study", "accept_metrics_versions"}
+
+
+def check_reuse(study: dict[str, Any], path: str | Path) -> None:
+    """``reuse`` maps agents of this study to existing study YAMLs; each entry becomes
+    {study, accept_metrics_versions}."""
+    reuse = study["reuse"]
+    if not isinstance(reuse, dict):
+        raise ConfigError(f"{path}: reuse maps an agent to the study YAML whose archive"
+                          " holds its runs, e.g. 'reuse: {ddpg_pixels: studies/paper.yml}'")
+    unknown = set(reuse) - set(study["agents"])
+    if unknown:
+        raise ConfigError(f"{path}: reuse names agents {sorted(unknown)} that the study does"
+                          f" not define; it has {sorted(study['agents'])}")
+    for agent, entry in list(reuse.items()):
+        entry = {"study": entry} if isinstance(entry, str) else entry
+        versions = entry.get("accept_metrics_versions", []) if isinstance(entry, dict) else 0
+        if not isinstance(entry, dict) or set(entry) - ENTRY_KEYS or "study" not in entry \
+                or not isinstance(versions, list) or not all(isinstance(v, int) for v in versions):
+            raise ConfigError(f"{path}: reuse: {agent}: give a study YAML, or {{study: PATH,"
+                              " accept_metrics_versions: [N, ...]}")
+        if not Path(entry["study"]).is_file():
+            raise ConfigError(f"{path}: reuse: {agent}: no study file {entry['study']}")
+        if Path(entry["study"]).resolve() == Path(path).resolve():
+            raise ConfigError(f"{path}: reuse: {agent} names this study itself")
+        reuse[agent] = {"study": entry["study"], "accept_metrics_versions": versions}
+
+
+def import_reused_run(study: dict[str, Any], spec: RunSpec, config: dict[str, Any],
+                      eval_nets: list[str], raw: Path) -> None:
+    """Copy ``spec``'s run from the study its agent reuses into ``raw`` (this study's
+    archive folder of the run), after the checks of the module docstring. ``config`` is
+    this study's ``config.yml`` for the run, ``eval_nets`` the towns it evaluates it on."""
+    from urbandrive.study.spec import load_study
+
+    entry = study["reuse"][spec.agent]
+    source_path = entry["study"]
+    source = load_study(source_path)
+    where = f"reuse: {spec.name} from {source_path}"
+    source_raw = Path(source["results"]) / "raw" / spec.name
+    if not is_archived(source_raw):
+        raise ConfigError(f"{where}: {source_raw} holds no archived run; run that study"
+                          f" first, or drop '{spec.agent}' from reuse to train it here")
+    archived = yaml.safe_load((source_raw / "config.yml").read_text())
+    archived.setdefault("profile", DEFAULT_PROFILE)  # archives from before profiles
+    differences = differing_keys(config, archived)
+    if differences:
+        raise ConfigError(f"{where}: its config differs from this study's in"
+                          f" {', '.join(differences)}; drop '{spec.agent}' from reuse to"
+                          " train it here")
+    for key in ("eval_seed", "eval_episodes"):
+        if study[key] != source[key]:
+            raise ConfigError(f"{where}: that study evaluates with {key} {source[key]}, this"
+                              f" one with {study[key]}")
+    summaries = {town_label(net): result["summary"]
+                 for per_net in json.loads((source_raw / "eval.json").read_text()).values()
+                 for net, result in per_net.items()}
+    versions = sorted({summary.get("metrics_version", 0) for summary in summaries.values()})
+    stale = [v for v in versions if v != METRICS_VERSION
+             and v not in entry["accept_metrics_versions"]]
+    if stale:
+        raise ConfigError(f"{where}: its eval.json has metrics version {stale[0]}, not the"
+                          f" current {METRICS_VERSION}; run 'train.py study --config"
+                          f" {source_path} --reevaluate' first, or accept that version in"
+                          f" the entry (accept_metrics_versions: [{stale[0]}]) where the"
+                          " versions agree on its towns")
+    evaluated = {town: summary["episodes"] for town, summary in summaries.items()}
+    missing = [town_label(net) for net in eval_nets
+               if evaluated.get(town_label(net)) != study["eval_episodes"]]
+    if missing:
+        raise ConfigError(f"{where}: its eval.json lacks {study['eval_episodes']} episodes on"
+                          f" {', '.join(missing)}")
+    provenance = {"study": str(source_path), "raw": str(source_raw),
+                  "urbandrive": trained_version(source_raw), "metrics_versions": versions}
+    archive_run(source_raw, raw, {REUSED_FILE: json.dumps(provenance, indent=2) + "\n"})
+
+
+def differing_keys(ours: Any, theirs: Any, prefix: str = "") -> list[str]:
+    """Dotted paths where two configs differ."""
+    if isinstance(ours, dict) and isinstance(theirs, dict):
+        return [path for key in sorted(set(ours) | set(theirs), key=str)
+                for path in differing_keys(ours.get(key), theirs.get(key), f"{prefix}{key}.")]
+    return [] if ours == theirs else [prefix.rstrip(".")]
+
+
+def trained_version(raw: Path) -> str | None:
+    versions = raw / "versions.json"
+    return json.loads(versions.read_text()).get("urbandrive") if versions.is_file() else None
+
+
+def reused_runs(raw: Path) -> dict[str, dict[str, Any]]:
+    """{run: provenance} of the archive's reused runs."""
+    return {path.parent.name: json.loads(path.read_text())
+            for path in sorted(Path(raw).glob(f"*/{REUSED_FILE}"))}
