@@ -100,6 +100,7 @@ def test_a_model_zip_with_an_unknown_pickle_is_refused_unless_trusted(tmp_path, 
 
 
 def test_pixel_baseline_uses_the_paper_cnn(tmp_path, checkpoint):
+    import torch
     from stable_baselines3 import DDPG
 
     out = _train(tmp_path, "ddpg", "camera", checkpoint)
@@ -109,13 +110,12 @@ def test_pixel_baseline_uses_the_paper_cnn(tmp_path, checkpoint):
     convs = [m for m in extractor.cnn if m.__class__.__name__ == "Conv2d"]
     assert [c.out_channels for c in convs] == [32, 64, 128, 256]
     assert extractor.features_dim == 64
-    import torch
-
-    assert all(c.weight.is_contiguous(memory_format=torch.channels_last) for c in convs)
+    assert extractor.memory_format is torch.channels_last
 
 
 def test_paper_cnn_channels_last_matches_the_default_layout():
-    """The channels-last convolutions compute what the same weights do in NCHW."""
+    """Channels-last frames give what NCHW frames do through the same weights, and the
+    convolutions run in that layout."""
     import torch
     from gymnasium import spaces
 
@@ -126,9 +126,11 @@ def test_paper_cnn_channels_last_matches_the_default_layout():
     extractor = PaperCNN(space)
     reference = PaperCNN(space, channels_last=False)
     reference.load_state_dict(extractor.state_dict())
-    assert reference.cnn[0].weight.is_contiguous()
     frames = torch.rand(5, 3, 64, 64)
     assert torch.allclose(extractor(frames), reference(frames), atol=1e-5)
+    with torch.no_grad():
+        first = extractor.cnn[0](frames.contiguous(memory_format=torch.channels_last))
+    assert first.is_contiguous(memory_format=torch.channels_last)
 
 
 def _start(args):
@@ -198,18 +200,20 @@ def test_batch_matrix_of_runs_and_nets(tmp_path, checkpoint):
     assert lines[0].startswith("run,net,episodes,success_rate") and len(lines) == 3
 
 
-@pytest.mark.parametrize("command", [[], ["pipeline"], ["collect"], ["vae"], ["agent"]])
-def test_help_of_every_subcommand(command):
-    result = subprocess.run([sys.executable, "train.py", *command, "--help"], cwd=ROOT,
-                            capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0 and "usage:" in result.stdout
-
-
-def test_evaluate_help():
-    for args in (["--help"], ["curves", "--help"]):
-        result = subprocess.run([sys.executable, "evaluate.py", *args], cwd=ROOT,
+def test_help_of_every_subcommand(capsys):
+    """``--help`` of both scripts as a user runs them, then of every subcommand in this
+    process (the same parsers, without a fresh interpreter's start-up for each)."""
+    for script in ("train.py", "evaluate.py"):
+        result = subprocess.run([sys.executable, script, "--help"], cwd=ROOT,
                                 capture_output=True, text=True, timeout=120)
         assert result.returncode == 0 and "usage:" in result.stdout
+    for main, commands in ((train_main, [["pipeline"], ["collect"], ["vae"], ["agent"],
+                                         ["study"], ["tune"]]),
+                           (evaluate_main, [["curves"]])):
+        for command in commands:
+            with pytest.raises(SystemExit) as exit_:
+                main([*command, "--help"])
+            assert exit_.value.code == 0 and "usage:" in capsys.readouterr().out, command
 
 
 def _error(capsys, main, args):

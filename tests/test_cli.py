@@ -22,14 +22,22 @@ def run(*args, cwd=ROOT):
     (str(FIXTURES / "not_a_net.xml"), "is not a SUMO network"),
     (str(FIXTURES / "sidewalk_only.net.xml"), "no lane that vClass 'passenger' may use"),
 ])
-def test_bad_net_gives_one_line_and_exit_2(net, message):
-    for script in (["train.py", "collect", "--frames", "5", "--out", "/tmp/x.npz"],
-                   ["evaluate.py", "--driver", "scripted", "--episodes", "1"]):
-        result = run(*script, "--net", net)
-        assert result.returncode == 2
-        errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
-        assert len(errors) == 1 and message in errors[0]
-        assert "Traceback" not in result.stderr
+def test_bad_net_gives_one_line_and_exit_2(net, message, capsys, tmp_path):
+    """What train.py and evaluate.py do, in this process (run_cli is their whole
+    ``__main__``; tests/test_cli_errors.py runs the scripts themselves)."""
+    from urbandrive.cli import run_cli
+    from urbandrive.cli.evaluate import main as evaluate_main
+    from urbandrive.cli.train import main as train_main
+
+    for main, args in ((train_main, ["collect", "--frames", "5", "--out",
+                                     str(tmp_path / "x.npz")]),
+                       (evaluate_main, ["--driver", "scripted", "--episodes", "1"])):
+        assert run_cli(main, [*args, "--net", net]) == 2
+        err = capsys.readouterr().err
+        errors = [line for line in err.splitlines() if line.startswith("error:")]
+        assert len(errors) == 1 and message in errors[0], err
+        assert "Traceback" not in err
+        assert not (tmp_path / "x.npz").exists()
 
 
 def test_unknown_config_key_in_yaml(tmp_path):

@@ -1,9 +1,10 @@
 """The pixel baseline's feature extractor: the VAE encoder's four conv layers and a
 64-unit dense layer (like the VAE's latent layer), trained end to end by the agent.
 
-The convolutions run in channels-last memory (weights and input): a pixel DDPG gradient
-step takes 6-14 % less time that way on this machine's CPU than in PyTorch's default
-layout (docs/bench/cnn_layouts.json); the outputs are the same to float rounding."""
+The frames go into the convolutions in channels-last memory, so oneDNN's CPU kernels run
+in that layout (the weights stay in PyTorch's default one, which SB3's orthogonal
+initialisation needs): a pixel DDPG gradient step takes less time that way than in
+NCHW (docs/bench/cnn_layouts.json); the outputs are the same to float rounding."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from urbandrive.vae.model import CHANNELS, KERNEL, STRIDE, conv_sizes
 class PaperCNN(BaseFeaturesExtractor):
     """Channel-first image (SB3 transposes and scales it) -> 64 features.
 
-    :param channels_last: run the convolutions in channels-last memory (False: NCHW)
+    :param channels_last: feed the convolutions channels-last frames (False: NCHW)
     """
 
     def __init__(self, observation_space: spaces.Box, features_dim: int = 64,
@@ -30,7 +31,7 @@ class PaperCNN(BaseFeaturesExtractor):
         for out in CHANNELS:
             layers += [nn.Conv2d(previous, out, KERNEL, stride=STRIDE), nn.ReLU()]
             previous = out
-        self.cnn = nn.Sequential(*layers, nn.Flatten()).to(memory_format=self.memory_format)
+        self.cnn = nn.Sequential(*layers, nn.Flatten())
         self.pad = (conv_sizes(height)[0] - height, conv_sizes(width)[0] - width)
         flat = CHANNELS[-1] * conv_sizes(height)[-1] * conv_sizes(width)[-1]
         self.linear = nn.Sequential(nn.Linear(flat, features_dim), nn.ReLU())

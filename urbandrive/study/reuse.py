@@ -3,7 +3,7 @@
 A study may name, per agent, another study whose archive holds the same runs::
 
     reuse:
-      ddpg_pixels: studies/paper.yml   # its pixel runs, about 5 core-hours each
+      ddpg_pixels: studies/paper.yml   # its pixel runs, about 6 core-hours each
       sac_vae: {study: studies/other.yml, accept_metrics_versions: [3]}
 
 Before a run of such an agent would train, the runner checks the other study's archived
@@ -13,8 +13,9 @@ run of the same name, and copies its raw files into this study's archive only wh
   before profiles existed counts as profile ``sb3``, the one it trained with);
 - both studies evaluate with the same seed and number of episodes, and its
   ``eval.json`` has every town this study evaluates on, with the current metrics
-  (``METRICS_VERSION``) or a version the entry accepts by name: only where the versions
-  between agree on these towns (see ``urbandrive/metrics.py`` for what each changed).
+  (``METRICS_VERSION``), or an older version the entry accepts by name, for when the
+  changes since then do not touch these towns (``urbandrive/metrics.py`` says what each
+  version changed).
 
 Anything else is refused by name (:class:`~urbandrive.config.ConfigError`), and nothing is
 copied. The copy carries ``reused.json`` (where it came from and the urbandrive version that
@@ -39,8 +40,6 @@ from urbandrive.study.archive import archive_run, is_archived
 from urbandrive.study.spec import RunSpec
 
 REUSED_FILE = "reused.json"
-
-
 ENTRY_KEYS = {"study", "accept_metrics_versions"}
 
 
