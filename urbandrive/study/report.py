@@ -21,6 +21,7 @@ import yaml
 from urbandrive.agents.curves import T_95
 from urbandrive.hyperparams import DEFAULT_PROFILE
 from urbandrive.io import atomic_write_text
+from urbandrive.metrics import METRICS_VERSION
 from urbandrive.netgen import town_label
 from urbandrive.study.reuse import reused_runs
 from urbandrive.study.spec import run_specs
@@ -226,8 +227,6 @@ def reused_note(reused: dict[str, dict[str, Any]]) -> str:
     """A paragraph naming the runs copied from another study's archive, by source."""
     if not reused:
         return ""
-    from urbandrive.metrics import METRICS_VERSION
-
     by_source: dict[tuple, list[str]] = defaultdict(list)
     for run, source in reused.items():
         older = tuple(v for v in source.get("metrics_versions", []) if v != METRICS_VERSION)

@@ -37,7 +37,7 @@ from urbandrive.hyperparams import DEFAULT_PROFILE
 from urbandrive.metrics import METRICS_VERSION
 from urbandrive.netgen import town_label
 from urbandrive.study.archive import archive_run, is_archived
-from urbandrive.study.spec import RunSpec
+from urbandrive.study.spec import RunSpec, load_study
 
 REUSED_FILE = "reused.json"
 ENTRY_KEYS = {"study", "accept_metrics_versions"}
@@ -73,8 +73,6 @@ def import_reused_run(study: dict[str, Any], spec: RunSpec, config: dict[str, An
     """Copy ``spec``'s run from the study its agent reuses into ``raw`` (this study's
     archive folder of the run), after the checks of the module docstring. ``config`` is
     this study's ``config.yml`` for the run, ``eval_nets`` the towns it evaluates it on."""
-    from urbandrive.study.spec import load_study
-
     entry = study["reuse"][spec.agent]
     source_path = entry["study"]
     source = load_study(source_path)
