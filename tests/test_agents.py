@@ -393,6 +393,26 @@ def test_training_stops_at_the_first_competent_snapshot_and_keeps_it(tmp_path, c
     kept = SAC.load(out / "final.zip", device="cpu")
     assert kept.num_timesteps < run.state()["timesteps"] or \
         run.state()["episodes"] == report["competent_at"]
+    _a_worker_whose_trainer_has_gone_ends_cleanly(run.load_config(), out / "final.zip")
+
+
+def _a_worker_whose_trainer_has_gone_ends_cleanly(run_config, saved):
+    """A snapshot still being evaluated when training stopped: the worker's answer
+    finds the pipe closed, and it exits without a traceback (exit code 0)."""
+    import multiprocessing
+
+    from urbandrive.agents.competence import _worker
+
+    context = multiprocessing.get_context("forkserver")
+    conn, child = context.Pipe()
+    worker = context.Process(target=_worker, daemon=True, args=(
+        child, run_config, {"episodes": 1, "seed": 2000}))
+    worker.start()
+    child.close()
+    conn.send((1, saved.read_bytes()))
+    conn.close()
+    worker.join(timeout=120)
+    assert worker.exitcode == 0
 
 
 def test_a_fixed_budget_wins_over_the_stop_on_competence(tmp_path, checkpoint, capsys):

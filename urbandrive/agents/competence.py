@@ -81,8 +81,8 @@ def _worker(conn, run_config: dict[str, Any], settings: dict[str, Any]) -> None:
             records = episodes_with_policy(env, deterministic_policy(model), settings["episodes"],
                                            settings["seed"], close=False)
             conn.send((episode, [record.as_row() for record in records]))
-    except (EOFError, KeyboardInterrupt):
-        pass
+    except (EOFError, BrokenPipeError, ConnectionResetError, KeyboardInterrupt):
+        pass  # the trainer has gone: nobody waits for this result
     finally:
         holder.close()
 
@@ -128,13 +128,21 @@ class CompetenceStop(BaseCallback):
         self.close()
 
     def close(self) -> None:
-        if self._conn is not None:
-            with contextlib.suppress(BrokenPipeError, ConnectionResetError, OSError):
-                self._conn.send(None)
-            self._process.join(timeout=10)
-            if self._process.is_alive():
-                self._process.terminate()
-            self._conn = None
+        """Ends the worker. One still evaluating a snapshot nobody waits for any more
+        (training stopped or was interrupted) is killed at once: it ignores SIGTERM, and
+        finishing its episodes would only delay the run."""
+        if self._conn is None:
+            return
+        with contextlib.suppress(BrokenPipeError, ConnectionResetError, OSError):
+            self._conn.send(None)
+        if self.pending:
+            self._process.kill()
+        self._process.join(timeout=10)
+        if self._process.is_alive():
+            self._process.kill()
+            self._process.join(timeout=5)
+        self._conn.close()
+        self._conn = None
 
     # -- per step ----------------------------------------------------------------------
     def _on_step(self) -> bool:

@@ -1,0 +1,40 @@
+algo: ddpg
+obs: camera
+seed: 1
+profile: sb2
+budget:
+  episodes: 100
+  steps: null
+n_envs: 1
+checkpoint_every: 10
+hyperparams:
+  policy: sb2_ddpg
+  buffer_size: 10000
+  batch_size: 64
+  gamma: 0.99
+  tau: 0.005
+  train_freq:
+  - 1
+  - episode
+  gradient_steps: 300
+  learning_starts: 0
+  action_noise:
+    type: ornstein_uhlenbeck
+    theta: 0.15
+    sigma: 0.2
+  policy_kwargs:
+    features_extractor: paper_cnn
+    net_arch:
+    - 64
+    - 64
+    output_init: 0.003
+    critic_action_layer: 1
+  learning_rate: 0.001
+  actor_learning_rate: 0.0001
+env:
+  observation:
+    latent_extras:
+    - speed
+    - action
+    type: camera
+  net: grid
