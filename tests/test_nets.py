@@ -9,6 +9,7 @@ from tests.conftest import FIXTURES, TINY_NET
 from tests.netgen import lefthand_copy, plain_net
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.metrics import METRICS_VERSION
 from urbandrive.nets import main as nets_main
 from urbandrive.sim.network import NetworkError, load_network
 
@@ -214,7 +215,8 @@ def test_tiny_fixture_has_one_part():
 
 def test_the_end_of_a_dead_end_lane_is_an_arrival(island_net):
     network = load_network(island_net)
-    assert network.dead_end_lanes == {"be_0"}
+    # the spur ends with no way on; the lone street fg only turns back at either end
+    assert network.dead_end_lanes == {"be_0", "fg_0", "gf_0"}
     env = LaneFollowEnv(net=str(island_net), observation="kinematics")
     try:
         env.reset(seed=0, options={"spawn": {"lane": "be_0", "s": 20.0}})
@@ -223,7 +225,7 @@ def test_the_end_of_a_dead_end_lane_is_an_arrival(island_net):
             if terminated or truncated:
                 break
         assert truncated and not terminated and info["reason"] == "arrived", info["reason"]
-        assert info["success"] is False  # under 100 m of road covered
+        assert info["success"] is True  # the road ended, not the driver (under 100 m covered)
     finally:
         env.close()
 
@@ -234,7 +236,7 @@ def test_the_scripted_driver_arrives_at_a_dead_end_instead_of_raising(island_net
 
     records = evaluate_scripted(str(island_net), 12, 0)  # netconvert's tight junctions
     summary = summarize(records)  # end other episodes too; none may raise
-    assert len(records) == 12 and summary["metrics_version"] == 4
+    assert len(records) == 12 and summary["metrics_version"] == METRICS_VERSION
     assert summary["arrivals"] >= 1
 
 

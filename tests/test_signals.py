@@ -204,7 +204,7 @@ def test_a_turn_is_judged_by_its_own_light_not_the_junction_lane_sumo_maps_first
         env.sim.set_signal_states(tls, "".join(states))
         driver = ScriptedDriver(env)
         driver.reset()
-        driver._planned[lane.id] = turn
+        driver._moves[0] = (lane.edge_id, turn)
         for _ in range(120):
             action = driver.act()
             action[1] = max(action[1], 0.3)  # through, whatever the light

@@ -14,7 +14,7 @@ import yaml
 from tests.conftest import TINY_NET
 from urbandrive.agents.run import CSV_FIELDS
 from urbandrive.config import ConfigError
-from urbandrive.metrics import METRICS_VERSION
+from urbandrive.metrics import METRICS_VERSION, SAME_WITHOUT_DEAD_ENDS
 from urbandrive.study.report import gradient_steps, mean_ci, write_report
 from urbandrive.study.runner import Study
 from urbandrive.study.spec import expand_towns, load_study, run_config, run_specs
@@ -452,17 +452,19 @@ def test_a_study_reuses_the_same_run_from_another_studys_archive(tmp_path, capsy
         assert f"reuse: {run} from {source}" in err and named in err, err
         assert not (tmp_path / name / "results" / "raw" / run).exists()
     # an evaluation with older metrics: refused, unless the entry accepts that version
+    # (one that agrees with today's on every town without dead ends would be current)
+    old = min(SAME_WITHOUT_DEAD_ENDS) - 1
     evaluation = source_raw / "eval.json"
     evaluation.write_text(evaluation.read_text().replace(
-        f'"metrics_version": {METRICS_VERSION}', f'"metrics_version": {METRICS_VERSION - 1}'))
+        f'"metrics_version": {METRICS_VERSION}', f'"metrics_version": {old}'))
     stale = _pixel_study(tmp_path, "stale", reuse={"ddpg_pixels": str(source)})
     assert run_cli(train_main, ["study", "--config", str(stale)]) == 2
-    assert f"metrics version {METRICS_VERSION - 1}, not the current" in capsys.readouterr().err
+    assert f"metrics version {old}, not the current" in capsys.readouterr().err
     accepting = _pixel_study(tmp_path, "accepting", reuse={"ddpg_pixels": {
-        "study": str(source), "accept_metrics_versions": [METRICS_VERSION - 1]}})
+        "study": str(source), "accept_metrics_versions": [old]}})
     assert run_cli(train_main, ["study", "--config", str(accepting)]) == 0
     table = (tmp_path / "accepting" / "results" / "table.md").read_text()
-    assert f"evaluated with metrics version {METRICS_VERSION - 1})" in table
+    assert f"evaluated with metrics version {old})" in table
     evaluation.unlink()  # the source run is not archived (yet)
     assert run_cli(train_main, ["study", "--config", str(_pixel_study(
         tmp_path, "unarchived", reuse={"ddpg_pixels": str(source)}))]) == 2

@@ -319,7 +319,7 @@ def test_scripted_driver_gives_way_at_a_junction():
         driver = ScriptedDriver(env, np.random.default_rng(0))
         driver.reset()
         move = next(m for m in env.network.outgoing[lane_id] if m.direction == "s")
-        driver._planned[lane_id] = move  # the straight move (the path beyond is unused)
+        driver._moves[0] = (lane.edge_id, move)  # the straight move (the path beyond is unused)
         crossing = env.network.lanes[link.from_lane]
         onward = env.network.lanes[other.to_lane].edge_id
         env._sim.add_vehicle_at("crossing", link.from_lane, crossing.sumo_length - 45.0,

@@ -37,6 +37,8 @@ MAX_INSIDE_SHIFT = 0.6  # [m]
 SHIFT_RADIUS = 8.0  # [m] only bends tighter than this are driven on their inside
 SMOOTH_WINDOW = 4  # [segments] bends are measured over 2 m of path
 SMOOTH_ROUNDS = 200  # most smoothing passes
+SIGNAL_RANGE = 60.0  # [m] stop lines this far ahead are watched (a stop from 14 m/s at
+#                      FOLLOW_DECEL takes 33 m)
 YIELD_RANGE = 30.0  # [m] this far before its stop line the ego looks at the junction
 YIELD_TIME = 4.0  # [s] it waits for a vehicle that would reach a link it gives way to
 #                   sooner than this,
@@ -80,7 +82,9 @@ class ScriptedDriver:
             env.network.lanes[env.network.spawn_lanes[0]]
         self._chunks: list[np.ndarray] = [lane.shape.copy()]
         self._path_ends = False  # the planned path reached a lane where the net ends
-        self._planned: dict[str, Connection] = {}  # lane -> the move planned at its end
+        # the planned moves in driving order, each with the edge it leaves (by edge: the
+        # ego may still be on a sibling lane while it changes lanes)
+        self._moves: list[tuple[str, Connection]] = []
         self._tail_lane = lane
         self._rebuild(keep_place=False)
         self._index, self._s = 0, 0.0  # segment index and arc length [m] of the ego
@@ -115,18 +119,24 @@ class ScriptedDriver:
     def _append_next_lane(self) -> None:
         network = self.env.network
         lane = self._tail_lane
-        moves = network.outgoing.get(lane.id, [])
+        moves = self._moves_from(lane)
         if not moves:
             lane, moves = self._change_to_lane_with_moves(lane)
-        if not moves:  # the net ends here: drive to the end and arrive (the env ends the
-            self._path_ends = True  # episode as "arrived")
+        if not moves:  # the net ends here (or only turns back): drive to the end and
+            self._path_ends = True  # arrive (the env ends the episode as "arrived")
             return
         move = self._pick(moves)
-        self._planned[lane.id] = move  # the light of this move decides at the stop line
+        self._moves.append((lane.edge_id, move))  # its light decides at the stop line
         self._chunks.extend(network.lanes[via].shape for via in move.via_lanes)
         self._tail_lane = network.lanes[move.to_lane]
         self._chunks.append(self._tail_lane.shape)
         self._rebuild()
+
+    def _moves_from(self, lane: Lane) -> list[Connection]:
+        """The moves this driver considers at the end of ``lane``: never a turnaround
+        (a car does not fit one in a street; where only turnarounds lead on, the net
+        ends for it)."""
+        return self.env.network.onward(lane.id)
 
     def _drop_driven_chunks(self) -> None:
         """Forget path pieces that lie more than 20 m behind the ego."""
@@ -144,10 +154,8 @@ class ScriptedDriver:
                               len(self._cum) - 2)
 
     def _pick(self, moves: list[Connection]) -> Connection:
-        """A random move, never a U-turn or a turn tighter than the car can steer where
-        another move exists."""
-        forward = [m for m in moves if m.direction != "t"]  # U-turns are tighter than a car
-        moves = forward or moves
+        """A random move (never a turnaround: ``moves`` has none), never a turn tighter than
+        the car can steer where another move exists."""
         drivable = [m for m in moves if self._drivable(m, LOOK_AHEAD_MOVES)]
         moves = drivable or moves
         if self.options.turns == "prefer_straight":
@@ -166,8 +174,7 @@ class ScriptedDriver:
         network = self.env.network
         lane = network.lanes[move.to_lane]
         siblings = network.edge_lanes.get(lane.edge_id, [lane.id])
-        onward = [m for sibling in siblings for m in network.outgoing.get(sibling, [])
-                  if m.direction != "t"]
+        onward = [m for sibling in siblings for m in network.onward(sibling)]
         return not onward or any(self._drivable(m, depth - 1) for m in onward)
 
     def _mean_radius(self, move: Connection) -> float:
@@ -192,12 +199,12 @@ class ScriptedDriver:
         a way on (a lane change), and return that lane and its moves."""
         network = self.env.network
         siblings = [network.lanes[i] for i in network.edge_lanes.get(lane.edge_id, [])]
-        siblings = [s for s in siblings if network.outgoing.get(s.id)]
+        siblings = [s for s in siblings if self._moves_from(s)]
         if not siblings:
             return lane, []
         target = min(siblings, key=lambda s: abs(s.index - lane.index))
         self._chunks[-1] = _blend(lane, target)
-        return target, network.outgoing[target.id]
+        return target, self._moves_from(target)
 
     def _project(self, point: np.ndarray) -> tuple[int, float]:
         """Segment index and arc length [m] of ``point``'s projection on the path, searched
@@ -284,41 +291,81 @@ class ScriptedDriver:
         curvature = max(turns) / 5.0  # [1/m]
         return math.sqrt(MAX_LATERAL_ACCEL / curvature) if curvature > 1e-4 else math.inf
 
-    def _signal_speed(self) -> float:
-        """Highest speed [m/s] from which the ego still stops STOP_LINE_GAP before its
-        lane's stop line when the light of its planned move says stop: red, red-yellow,
-        or yellow while it can still stop at FOLLOW_DECEL (inf otherwise)."""
+    def moves_ahead(self, horizon: float) -> list[tuple[float, Connection]]:
+        """The planned moves whose stop line (the end of the lane they leave) lies within
+        ``horizon`` [m] ahead of the ego's front bumper, nearest first, each with that
+        gap [m]. Empty when the ego is off its plan (a learner this driver labels may
+        be). Published nets have edges of 1-3 m before a light, so the stop line that
+        matters is often not the one of the lane the ego is on."""
         env = self.env
         lane = env.lane
-        move = self._planned.get(lane.id) if lane is not None and not lane.internal else None
-        if move is None or not move.tls:
-            return math.inf
-        state = env.move_signal(move)
-        gap = lane.length - env.lane_s - 0.5 * env.limits.length - STOP_LINE_GAP
-        if state in ("r", "u") or (state in ("y", "Y") and
-                                   gap > env.ego.speed ** 2 / (2.0 * FOLLOW_DECEL)):
-            return math.sqrt(2.0 * FOLLOW_DECEL * max(gap, 0.0))
-        return math.inf
+        if lane is None:
+            return []
+        start = self._plan_index(lane)
+        if start is None:
+            return []
+        lanes = env.network.lanes
+        _edge, move = self._moves[start]
+        if lane.internal:  # inside the junction of moves[start]: its stop line is behind
+            vias = move.via_lanes
+            rest = sum(lanes[v].length for v in vias[vias.index(lane.id) + 1:])
+            gap = lane.length - env.lane_s + rest + lanes[move.to_lane].length
+            start += 1
+        else:
+            gap = lane.length - env.lane_s
+        gap -= 0.5 * env.limits.length
+        found = []
+        for _edge, move in self._moves[start:]:
+            if gap > horizon:
+                break
+            found.append((gap, move))
+            gap += sum(lanes[v].length for v in move.via_lanes) + lanes[move.to_lane].length
+        return found
+
+    def _plan_index(self, lane: Lane) -> int | None:
+        """Index in the plan of the move the ego on ``lane`` is before or inside; the moves
+        already driven are forgotten."""
+        for i, (edge, move) in enumerate(self._moves):
+            if (lane.internal and lane.id in move.via_lanes) or \
+                    (not lane.internal and edge == lane.edge_id):
+                del self._moves[:i]
+                return 0
+        return None
+
+    def _signal_speed(self) -> float:
+        """Highest speed [m/s] from which the ego still stops STOP_LINE_GAP before the
+        stop line of a planned move whose light says stop: red, red-yellow, or yellow
+        while it can still stop at FOLLOW_DECEL (inf when none does)."""
+        env = self.env
+        best = math.inf
+        for gap, move in self.moves_ahead(SIGNAL_RANGE):
+            if not move.tls:
+                continue
+            state = env.move_signal(move)
+            gap -= STOP_LINE_GAP
+            if state in ("r", "u") or (state in ("y", "Y") and
+                                       gap > env.ego.speed ** 2 / (2.0 * FOLLOW_DECEL)):
+                best = min(best, math.sqrt(2.0 * FOLLOW_DECEL * max(gap, 0.0)))
+        return best
 
     def _yield_speed(self) -> float:
-        """Highest speed [m/s] from which the ego still stops before its stop line while
-        the junction ahead is not clear for its planned move (inf when it is): SUMO's
-        right of way says which links the move gives way to, and its foes which links
-        cross it. Not clear: a vehicle moving on a crossing link inside the junction
-        (or waiting there on one the move gives way to), or one about to enter a link
-        the move gives way to. At a light, a protected green ("G") gives way to none."""
+        """Highest speed [m/s] from which the ego still stops before the stop line of a
+        planned move while its junction is not clear (inf when every one within
+        YIELD_RANGE is): SUMO's right of way says which links the move gives way to,
+        and its foes which links cross it. Not clear: a vehicle moving on a crossing
+        link inside the junction (or waiting there on one the move gives way to), or
+        one about to enter a link the move gives way to. At a light, a protected green
+        ("G") gives way to none."""
         env = self.env
-        lane = env.lane
-        if not env.nearby_lanes or lane is None or lane.internal:
+        if not env.nearby_lanes or env.lane is None or env.lane.internal:
             return math.inf
-        move = self._planned.get(lane.id)
-        gap = lane.length - env.lane_s - 0.5 * env.limits.length - STOP_LINE_GAP  # [m]
-        if move is None or not move.foes or gap > YIELD_RANGE:
-            return math.inf
-        if self._junction_clear(move, protected=bool(move.tls) and
-                                env.move_signal(move) == "G"):
-            return math.inf
-        return math.sqrt(2.0 * FOLLOW_DECEL * max(gap, 0.0))
+        best = math.inf
+        for gap, move in self.moves_ahead(YIELD_RANGE):
+            if not move.foes or self._junction_clear(
+                    move, protected=bool(move.tls) and env.move_signal(move) == "G"):
+                continue
+            best = min(best, math.sqrt(2.0 * FOLLOW_DECEL * max(gap - STOP_LINE_GAP, 0.0)))
+        return best
 
     def _junction_clear(self, move: Connection, protected: bool) -> bool:
         network, env = self.env.network, self.env

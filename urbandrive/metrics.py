@@ -11,11 +11,19 @@ import numpy as np
 
 from urbandrive.config import INFRACTIONS
 
-METRICS_VERSION = 4  # in every summary. 1: success = time limit without infraction; 2: also
+METRICS_VERSION = 5  # in every summary. 1: success = time limit without infraction; 2: also
 # 100 m of progress along SUMO's lane (fooled: SUMO maps a circling ego onto whichever lane
 # fits its heading); 3: also 100 m of distinct road covered (info["road_covered"]);
 # 4: an episode may also end truncated by arriving at the end of a dead-end lane ("arrived",
-# counted in "arrivals"), a success with the road covered (the bundled towns have none)
+# counted in "arrivals"), a success with the road covered (the bundled towns have none);
+# 5: a lane whose edge's only ways on are turnarounds is a dead end too, an arrival is a
+# success whatever road it covered, and episodes start only where the net is strongly
+# connected without turnarounds
+
+# Earlier versions that differ from today's only at dead ends (arrivals, spawns beside
+# them): on a net with no dead-end lane their episodes are the same, so their summaries
+# there are current (see urbandrive.study.archive.summary_is_current).
+SAME_WITHOUT_DEAD_ENDS = frozenset({3, 4})
 
 
 @dataclass

@@ -95,9 +95,10 @@ def _warnings(network: Network, main_km: float) -> list[str]:
         found.append(f"the largest connected part holds only {main_km:.2f} of"
                      f" {network.drivable_km:.2f} drivable km; check the net for missing"
                      " connections (netconvert --junctions.join, --ramps.guess)")
-    dead_ends = [i for i in network.spawn_lanes if not network.outgoing.get(i)]
+    dead_ends = sorted(network.dead_end_lanes)
     if dead_ends:
-        found.append(f"{len(dead_ends)} lanes end with no way on (e.g. {dead_ends[0]})")
+        found.append(f"{len(dead_ends)} lanes end with no way on but a turnaround (e.g."
+                     f" {dead_ends[0]}); an episode that reaches their end is 'arrived'")
     if max(abs(v) for v in network.bounds) > 1e6:
         found.append("coordinates exceed 1000 km from the origin; float32 observations of"
                      " positions lose precision (netconvert --offset.disable-normalization"

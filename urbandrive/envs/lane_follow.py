@@ -300,8 +300,8 @@ class LaneFollowEnv(gym.Env):
         if terminated or truncated:
             info["reason"] = infraction if terminated else (
                 "time_limit" if timed_out else "arrived")
-            info["success"] = truncated and (
-                self.road_covered >= self.config["success"]["min_road_covered"])
+            info["success"] = truncated and (arrived or (
+                self.road_covered >= self.config["success"]["min_road_covered"]))
         return self._observation.observe(), reward, terminated, truncated, info
 
     def render(self):
@@ -495,8 +495,10 @@ class LaneFollowEnv(gym.Env):
 
     def _arrived(self) -> bool:
         """The ego's front is within ``ARRIVAL_MARGIN`` of the end of a lane where the net
-        ends (no lane of its edge has a way on, as at the fringe of a city cut out of a
-        bigger map): it arrives there, as SUMO's own vehicles do."""
+        ends for a car (no lane of its edge has a way on but a turnaround, as at the fringe
+        of a city cut out of a bigger map): it arrives there, as SUMO's own vehicles do.
+        An arrival is a success whatever road it covered (the road ended, not the
+        driver)."""
         lane = self.lane
         if lane is None or lane.id not in self.network.dead_end_lanes:
             return False

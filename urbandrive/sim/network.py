@@ -131,6 +131,8 @@ class Connection:
     link_index: int = -1  # its index among that junction's links (SUMO's request index)
     yields_to: tuple[int, ...] = ()  # links of the junction it must give way to
     foes: tuple[int, ...] = ()  # links of the junction whose paths cross or merge with it
+    turns_back: bool = False  # a turnaround: SUMO's "t", or onto an edge that ends where
+    #                           this one starts (the way back)
 
 
 @dataclass(frozen=True, slots=True)
@@ -179,10 +181,17 @@ class Network:
 
     @functools.cached_property
     def dead_end_lanes(self) -> frozenset[str]:
-        """Normal lanes of edges where no lane has a way on (no connection, not even a
-        U-turn): the net ends there, and a vehicle arrives at their end."""
+        """Normal lanes of edges where no lane has a way on but back: no connection, or
+        only turnarounds (netconvert's ``--no-turnarounds.except-deadend``, common in OSM
+        imports, leaves exactly these at the fringe of a city cut out of a map). The net
+        ends there for a car (it cannot turn within a street), and a vehicle arrives at
+        their end."""
         return frozenset(lane_id for ids in self.edge_lanes.values()
-                         if not any(self.outgoing.get(i) for i in ids) for lane_id in ids)
+                         if not any(self.onward(i) for i in ids) for lane_id in ids)
+
+    def onward(self, lane_id: str) -> list[Connection]:
+        """The moves from the end of ``lane_id`` that do not turn back."""
+        return [move for move in self.outgoing.get(lane_id, ()) if not move.turns_back]
 
     def junction_lanes(self, lane_id: str) -> frozenset[str]:
         """The lanes of the junctions at the end of ``lane_id``: every drivable link's
@@ -481,22 +490,32 @@ def _build_network(net: NetFile, path: Path, sha256: str, vclass: str,
     )
     components = strongly_connected_lanes(network)
     network.component_sizes = [len(part) for part in components]
-    network.spawn_lanes = sorted(components[0])
-    _check_has_loop(network)
+    network.spawn_lanes = sorted(components[0] - network.dead_end_lanes)
+    _check_has_loop(network, components[0])
     return network
 
 
-def _check_has_loop(network: Network) -> None:
-    """Refuse a net where no drivable loop exists: every episode would end at a dead end."""
-    if len(network.spawn_lanes) != 1:
+def _check_has_loop(network: Network, part: set[str]) -> None:
+    """Refuse a net where no drivable loop exists, turnarounds left out (a car does not
+    fit one): every episode would end at a dead end."""
+    graph = nx.DiGraph()
+    for lane_id in part:
+        graph.add_edges_from((lane_id, move.to_lane) for move in network.onward(lane_id))
+    for lane_ids in network.edge_lanes.values():
+        for right, left in zip(lane_ids, lane_ids[1:], strict=False):
+            if right in part:
+                graph.add_edges_from([(right, left), (left, right)])
+    loops = nx.strongly_connected_components(graph)
+    has_cycle = any(len({network.lanes[i].edge_id for i in loop}) > 1
+                    or any(graph.has_edge(i, i) for i in loop) for loop in loops)
+    if network.spawn_lanes and has_cycle:
         return
-    only = network.spawn_lanes[0]
-    if all(move.to_lane != only for move in network.outgoing.get(only, ())):
-        raise NetworkError(
-            f"{network.path} has no loop of drivable lanes (its largest strongly connected"
-            f" part is the single lane '{only}'), so every episode would end at a dead end."
-            " Use a net whose roads connect back (check it with: python -m urbandrive.nets"
-            " check PATH).")
+    raise NetworkError(
+        f"{network.path} has no loop of drivable lanes without a turnaround (its largest"
+        f" strongly connected part has {len(part)} lanes), so every episode would end at a"
+        " dead end. Use a net whose roads connect back (check it with: python -m"
+        " urbandrive.nets check PATH).")
+
 
 
 def strongly_connected_lanes(network: Network) -> list[set[str]]:
@@ -585,11 +604,22 @@ def _connections(net: NetFile, lanes: dict[str, Lane]
             if conn.to_lane in lanes and all(v in lanes for v in via):
                 junction, index, yields_to, foes = rights.get(id(conn), ("", -1, (), ()))
                 moves.append(Connection(conn.to_lane, via, conn.direction, conn.tls,
-                                        conn.tls_index, junction, index, yields_to, foes))
+                                        conn.tls_index, junction, index, yields_to, foes,
+                                        _turns_back(net, lane, lanes[conn.to_lane],
+                                                    conn.direction)))
                 if junction:
                     links.setdefault(junction, {})[index] = JunctionLink(lane_id, via)
         outgoing[lane_id] = moves
     return outgoing, links
+
+
+def _turns_back(net: NetFile, source: Lane, target: Lane, direction: str) -> bool:
+    """A turnaround: SUMO's direction "t", or a move onto an edge that ends at the node
+    this lane's edge starts from (what sumolib counts as the way back)."""
+    if direction == "t":
+        return True
+    start, end = net.edges[source.edge_id], net.edges[target.edge_id]
+    return end.to_node == start.from_node
 
 
 def _right_of_way(net: NetFile) -> dict[int, tuple[str, int, tuple[int, ...], tuple[int, ...]]]:

@@ -6,6 +6,7 @@ sessions and machines: a run whose ``eval.json`` is archived is done.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import shutil
@@ -42,12 +43,32 @@ def replace_eval(run_dir: Path, raw: Path) -> None:
 
 
 def eval_is_current(raw: Path) -> bool:
-    """Whether the archived evaluation was made with today's metrics."""
-    from urbandrive.metrics import METRICS_VERSION
-
+    """Whether the archived evaluation reads as it would with today's metrics."""
     report = json.loads((raw / "eval.json").read_text())
-    return all(result["summary"].get("metrics_version") == METRICS_VERSION
-               for per_net in report.values() for result in per_net.values())
+    return all(summary_is_current(result["summary"].get("metrics_version", 0), net)
+               for per_net in report.values() for net, result in per_net.items())
+
+
+def summary_is_current(version: int, net: str) -> bool:
+    """Whether a summary made with metrics ``version`` on ``net`` (a town name or path)
+    reads as today's: the current version, or one of
+    :data:`~urbandrive.metrics.SAME_WITHOUT_DEAD_ENDS` on a net without dead-end lanes."""
+    from urbandrive.metrics import METRICS_VERSION, SAME_WITHOUT_DEAD_ENDS
+
+    if version == METRICS_VERSION:
+        return True
+    return version in SAME_WITHOUT_DEAD_ENDS and not _has_dead_ends(net)
+
+
+@functools.cache
+def _has_dead_ends(net: str) -> bool:
+    """True for a net with dead-end lanes, or one not on this machine (unknown)."""
+    from urbandrive.sim.network import NetworkError, load_network
+
+    try:
+        return bool(load_network(net).dead_end_lanes)
+    except (FileNotFoundError, NetworkError):
+        return True
 
 
 def archive_vae(vae: Path, results: Path) -> None:

@@ -36,7 +36,7 @@ from urbandrive.config import ConfigError
 from urbandrive.hyperparams import DEFAULT_PROFILE
 from urbandrive.metrics import METRICS_VERSION
 from urbandrive.netgen import town_label
-from urbandrive.study.archive import archive_run, is_archived
+from urbandrive.study.archive import archive_run, is_archived, summary_is_current
 from urbandrive.study.spec import RunSpec, load_study
 
 REUSED_FILE = "reused.json"
@@ -92,12 +92,15 @@ def import_reused_run(study: dict[str, Any], spec: RunSpec, config: dict[str, An
         if study[key] != source[key]:
             raise ConfigError(f"{where}: that study evaluates with {key} {source[key]}, this"
                               f" one with {study[key]}")
-    summaries = {town_label(net): result["summary"]
-                 for per_net in json.loads((source_raw / "eval.json").read_text()).values()
-                 for net, result in per_net.items()}
+    by_net = {net: result["summary"]
+              for per_net in json.loads((source_raw / "eval.json").read_text()).values()
+              for net, result in per_net.items()}
+    summaries = {town_label(net): summary for net, summary in by_net.items()}
     versions = sorted({summary.get("metrics_version", 0) for summary in summaries.values()})
-    stale = [v for v in versions if v != METRICS_VERSION
-             and v not in entry["accept_metrics_versions"]]
+    stale = sorted({summary.get("metrics_version", 0) for net, summary in by_net.items()
+                    if not summary_is_current(summary.get("metrics_version", 0), net)
+                    and summary.get("metrics_version", 0)
+                    not in entry["accept_metrics_versions"]})
     if stale:
         raise ConfigError(f"{where}: its eval.json has metrics version {stale[0]}, not the"
                           f" current {METRICS_VERSION}; run 'train.py study --config"
