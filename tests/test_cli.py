@@ -71,3 +71,20 @@ def test_evaluate_scripted_writes_eval_json(tmp_path):
     summary = json.loads(out.read_text())["scripted"][str(TINY_NET)]["summary"]
     assert summary["episodes"] == 2 and summary["total_km"] > 0
     assert set(summary["infractions_per_km"]) >= {"off_road", "wrong_way", "collision", "stuck"}
+
+
+@pytest.mark.parametrize("level", ["empty", "regular", "dense"])
+def test_every_traffic_option_takes_the_levels_by_name(level, tmp_path):
+    """`--traffic dense` means the benchmark's dense level, on evaluate.py and train.py."""
+    from urbandrive.cli import traffic_arg
+    from urbandrive.cli.evaluate import build_parser
+    from urbandrive.cli.evaluate import main as evaluate_main
+    from urbandrive.config import TRAFFIC_LEVELS, traffic_level
+
+    assert traffic_arg(level) == traffic_level(level)
+    assert build_parser().parse_args(["--traffic", level]).traffic["density"] == \
+        TRAFFIC_LEVELS[level]
+    out = tmp_path / "eval.json"
+    assert evaluate_main(["--driver", "scripted", "--net", "grid", "--traffic", level,
+                          "--episodes", "1", "--out", str(out)]) == 0
+    assert json.loads(out.read_text())["scripted"]["grid"]["summary"]["episodes"] == 1

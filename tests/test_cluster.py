@@ -142,3 +142,60 @@ def test_the_same_toy_study_gives_the_same_results_locally_and_on_ray(tmp_path):
     assert len(result["runs"]) == 4
     assert result["identical"], result
     assert result["ray_start_s"] < 10.0
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def _ray(args: list[str], home: Path, **env: str) -> subprocess.CompletedProcess:
+    """The ``ray`` command as on another machine: its own HOME (so its own ~/.ray)."""
+    import os
+
+    ray_cli = Path(sys.executable).with_name("ray")
+    return subprocess.run([str(ray_cli), *args], env={**os.environ, "HOME": str(home), **env},
+                          capture_output=True, text=True, timeout=180)
+
+
+@pytest.mark.slow  # ray start of a head and a worker, and a study on them: about 1.5 min
+def test_the_token_steps_of_docs_cluster_start_a_cluster_with_ray_start(tmp_path):
+    """docs/cluster.md: the head generates the token, the worker and the driver get a
+    copy; a driver without it gets one line naming the fix."""
+    head_home, worker_home, driver_home = (tmp_path / n for n in ("head", "worker", "driver"))
+    for home in (head_home, worker_home, driver_home):
+        home.mkdir()
+    port = _free_port()
+    address = f"127.0.0.1:{port}"
+    refused = _ray(["start", "--head", "--num-cpus", "0", "--port", str(port),
+                    "--disable-usage-stats"], head_home)
+    assert "no authentication token was found" in refused.stdout + refused.stderr
+    assert _ray(["get-auth-token", "--generate"], head_home).returncode == 0
+    token = head_home / ".ray" / "auth_token"
+    try:
+        head = _ray(["start", "--head", "--num-cpus", "0", "--port", str(port),
+                     "--disable-usage-stats"], head_home)
+        assert head.returncode == 0, head.stdout + head.stderr
+        worker = _ray(["start", "--address", address, "--num-cpus", "1",
+                       "--disable-usage-stats"], worker_home, RAY_AUTH_TOKEN=token.read_text())
+        assert worker.returncode == 0, worker.stdout + worker.stderr
+        import os
+
+        study = _toy_study(tmp_path)
+        base = {**os.environ, "HOME": str(driver_home)}
+        without = subprocess.run([sys.executable, "train.py", "study", "--config", str(study),
+                                  "--ray", address], env=base, capture_output=True, text=True,
+                                 timeout=180)
+        assert without.returncode == 2 and "RAY_AUTH_TOKEN_PATH" in without.stderr
+        assert without.stderr.count("\n") == 1, without.stderr
+        with_token = subprocess.run([sys.executable, "train.py", "study", "--config",
+                                     str(study), "--ray", address],
+                                    env={**base, "RAY_AUTH_TOKEN_PATH": str(token)},
+                                    capture_output=True, text=True, timeout=600)
+        assert with_token.returncode == 0, with_token.stdout + with_token.stderr
+        assert _archived_episodes(tmp_path) == list(range(1, EPISODES + 1))
+    finally:
+        _ray(["stop", "--force"], head_home)

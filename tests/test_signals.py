@@ -161,9 +161,8 @@ def test_the_benchmark_runs_every_cell_resumes_and_names_bad_levels(tmp_path, ca
 
 
 def test_a_benchmark_level_replaces_a_run_trained_on_a_traffic_mix():
-    from urbandrive.agents.benchmark import traffic_level
     from urbandrive.agents.evaluation import traffic_layer
-    from urbandrive.config import overlay
+    from urbandrive.config import overlay, traffic_level
 
     trained = {"net": "grid", "observation": {"type": "kinematics"},
                "traffic": {"mix": [15.0]}}  # a run trained on a (dense-only) mix

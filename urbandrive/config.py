@@ -215,6 +215,29 @@ SCHEMA: dict[str, Any] = {
     },
 }
 
+# The NoCrash-style traffic levels, by name, wherever a traffic density is asked for
+# (``--traffic regular``, the benchmark's cells)
+TRAFFIC_LEVELS = {"empty": 0.0, "regular": 5.0, "dense": 15.0}  # [vehicles / km of lane]
+
+
+def traffic_level(name: str) -> dict[str, Any]:
+    """The ``traffic`` config section of a level; ValueError listing the levels."""
+    if name not in TRAFFIC_LEVELS:
+        raise ValueError(f"unknown traffic level '{name}'; the levels are"
+                         f" {', '.join(TRAFFIC_LEVELS)}")
+    density = TRAFFIC_LEVELS[name]
+    return {"vehicles": "auto" if density else 0, "density": density}
+
+
+def traffic_section(traffic: int | str | Mapping[str, Any]) -> dict[str, Any]:
+    """A ``traffic`` config section from what ``--traffic`` takes: a number of vehicles,
+    "auto" (the town's default density), a level's name, or a section already."""
+    if isinstance(traffic, Mapping):
+        return dict(traffic)
+    if isinstance(traffic, str) and traffic in TRAFFIC_LEVELS:
+        return traffic_level(traffic)
+    return {"vehicles": traffic}
+
 
 def _defaults(schema: dict[str, Any]) -> dict[str, Any]:
     return {key: _defaults(value) if isinstance(value, dict) else value.default

@@ -26,22 +26,12 @@ import numpy as np
 
 from urbandrive.agents.evaluation import evaluate_run, evaluate_scripted
 from urbandrive.agents.run import RunDir
-from urbandrive.config import DEFAULT_CONFIG
+from urbandrive.config import DEFAULT_CONFIG, TRAFFIC_LEVELS, traffic_level
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import EpisodeRecord
 
-TRAFFIC_LEVELS = {"empty": 0.0, "regular": 5.0, "dense": 15.0}  # [vehicles / km of lane]
 PENALTIES = {"collision": 0.60, "red_light": 0.70, "off_road": 0.65, "wrong_way": 0.65,
              "stuck": 0.80, "sim_error": 0.80}  # CARLA leaderboard factors where it has one
-
-
-def traffic_level(name: str) -> dict[str, Any]:
-    """The ``traffic`` config section of a level; ValueError listing the levels."""
-    if name not in TRAFFIC_LEVELS:
-        raise ValueError(f"unknown traffic level '{name}'; the levels are"
-                         f" {', '.join(TRAFFIC_LEVELS)}")
-    density = TRAFFIC_LEVELS[name]
-    return {"vehicles": "auto" if density else 0, "density": density}
 
 
 def episode_score(record: EpisodeRecord, possible: float) -> float:

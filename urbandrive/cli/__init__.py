@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import yaml
 
 from urbandrive.agents import WorkerDiedError
+from urbandrive.config import TRAFFIC_LEVELS, traffic_level
 from urbandrive.sim.sumo import SimError
 
 Main = Callable[[list[str]], int]
@@ -104,17 +105,22 @@ unit_fraction = _number(float, 1e-12, 1.0, "a number in (0, 1]")
 open_fraction = _number(float, 1e-12, 1.0 - 1e-12, "a number in (0, 1)")
 
 
-def traffic_arg(text: str) -> int | str:
-    """argparse type of ``--traffic``: a whole number of vehicles, or "auto"."""
+def traffic_arg(text: str) -> int | str | dict:
+    """argparse type of ``--traffic``: a whole number of vehicles, "auto" (the town's
+    default density), or a NoCrash-style level (empty, regular, dense) as its config
+    section."""
     if text == "auto":
         return text
+    if text in TRAFFIC_LEVELS:
+        return traffic_level(text)
     try:
         value = int(text)
     except ValueError:
         value = -1
     if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a number of vehicles >= 0 or 'auto',"
-                                         f" got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"expected a number of vehicles >= 0, 'auto' or a traffic level"
+            f" ({', '.join(TRAFFIC_LEVELS)}), got {text!r}")
     return value
 
 

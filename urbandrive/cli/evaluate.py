@@ -63,8 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=any_int, default=1000)
     parser.add_argument("--config", help="YAML env overrides (scripted driver only)")
     parser.add_argument("--traffic", type=traffic_arg, metavar="N",
-                        help="background SUMO vehicles (a number, or 'auto' for the town's"
-                             " default density); default: as the run was trained")
+                        help="background SUMO vehicles: a number, 'auto' for the town's"
+                             " default density, or a level (empty, regular, dense);"
+                             " default: as the run was trained")
     parser.add_argument("--trust-pickles", action="store_true",
                         help="load the model zips' pickled fields as they are (only for"
                              " runs you trust); by default they are rebuilt from config")
@@ -108,12 +109,8 @@ def episodes_main(argv: list[str]) -> int:
 
 
 def benchmark_main(argv: list[str]) -> int:
-    from urbandrive.agents.benchmark import (
-        TRAFFIC_LEVELS,
-        run_benchmark,
-        traffic_level,
-        training_town,
-    )
+    from urbandrive.agents.benchmark import run_benchmark, training_town
+    from urbandrive.config import TRAFFIC_LEVELS, traffic_level
 
     parser = Parser(prog="evaluate.py benchmark", description=COMMANDS["benchmark"].help)
     parser.add_argument("subject", help="a run folder, or 'scripted' for the scripted driver")

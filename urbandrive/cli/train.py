@@ -39,6 +39,7 @@ from urbandrive.config import (
     make_config,
     overlay,
     parse_key_values,
+    traffic_section,
 )
 from urbandrive.drivers import DriverOptions
 from urbandrive.io import atomic_write_text
@@ -217,8 +218,8 @@ def agent_parser() -> argparse.ArgumentParser:
     parser.add_argument("--online-vae-steps", type=positive_int, default=50,
                         help="VAE Adam steps after each rollout (default 50)")
     parser.add_argument("--traffic", type=traffic_arg, metavar="N",
-                        help="background SUMO vehicles (a number, or 'auto' for the town's"
-                             " default density); default 0")
+                        help="background SUMO vehicles: a number, 'auto' for the town's"
+                             " default density, or a level (empty, regular, dense); default 0")
     _demonstrations_option(parser)
     parser.add_argument("--imitate", type=positive_int, metavar="ITERATIONS",
                         help="first learn from the scripted driver by DAgger, this many"
@@ -378,7 +379,7 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
         episodes = args.episodes if args.episodes is not None or args.steps else 100
         flags: dict = {}
         if args.traffic is not None:
-            flags["traffic"] = {"vehicles": args.traffic}
+            flags["traffic"] = traffic_section(args.traffic)
         if args.latent_extras:
             flags["observation"] = {"latent_extras": args.latent_extras}
         overrides = overlay(load_yaml_config(args.config) if args.config else {}, flags,

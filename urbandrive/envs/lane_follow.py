@@ -478,7 +478,9 @@ class LaneFollowEnv(gym.Env):
             return "off_road"
         if self._collision_with:
             return "collision"
-        if self.lane is not None and not self.lane.internal:  # junction lanes overlap
+        lane = self.lane  # junction lanes overlap, and so do the lanes around a junction
+        if lane is not None and not lane.internal and not lane.beyond_ends(self.ego.x,
+                                                                            self.ego.y):
             against = abs(self.heading_error) > math.pi / 2
             self._wrong_way_steps = self._wrong_way_steps + 1 if against else 0
         if self._wrong_way_steps > self._steps_for(term["wrong_way_grace"]):

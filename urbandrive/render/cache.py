@@ -38,8 +38,10 @@ from urbandrive.render.birdseye import (
 from urbandrive.render.tiles import TiledRaster
 from urbandrive.sim.network import Network
 
-RASTER_VERSION = 3  # 2: painted in strips (anti-aliased edges differ at strip seams);
-#                    3: with a half-resolution level beside it (<key>.half.npy)
+RASTER_VERSION = 4  # 2: painted in strips (anti-aliased edges differ at strip seams);
+#                    3: with a half-resolution level beside it (<key>.half.npy);
+#                    4: a net without internal links gets bridging junction lanes
+#                    (other nets are painted as in 3)
 _IN_PROCESS: dict[str, TownRaster] = {}
 
 

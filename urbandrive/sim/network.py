@@ -88,6 +88,18 @@ class Lane:
         along = s - cum[i]
         return x0 + along * math.cos(heading), y0 + along * math.sin(heading), heading
 
+    def beyond_ends(self, x: float, y: float) -> bool:
+        """Whether (x, y) [m] lies before the lane's start or past its end, along its
+        first or last segment: in the junction there (of a net without internal lanes,
+        where SUMO maps a vehicle in a junction onto one of the lanes around it)."""
+        _cum, starts = self._segments
+        x0, y0, first = starts[0]
+        if (x - x0) * math.cos(first) + (y - y0) * math.sin(first) < 0.0:
+            return True
+        xe, ye = (float(v) for v in self.shape[-1])
+        last = starts[-1][2]
+        return (x - xe) * math.cos(last) + (y - ye) * math.sin(last) > 0.0
+
     def surely_holds(self, box: tuple[float, float, float, float, float], s: float) -> bool:
         """True when ``box`` (centre x, y [m], yaw [rad], length, width [m]) lies inside
         this lane's surface along the straight shape segment at arc length ``s``. A
@@ -595,13 +607,18 @@ def _connections(net: NetFile, lanes: dict[str, Lane]
     rights = _right_of_way(net)
     outgoing: dict[str, list[Connection]] = {}
     links: dict[str, dict[int, JunctionLink]] = {}
-    for lane_id, lane in lanes.items():
+    bridges: dict[str, Lane] = {}
+    for lane_id, lane in list(lanes.items()):
         if lane.internal:
             continue
         moves = []
         for conn in net.outgoing.get(lane_id, ()):
             via = _via_chain(net, conn.via, conn.to_lane)
-            if conn.to_lane in lanes and all(v in lanes for v in via):
+            if not via and conn.to_lane in lanes:
+                bridge = _bridge_lane(lane, lanes[conn.to_lane])
+                if bridge is not None:
+                    bridges[bridge.id], via = bridge, (bridge.id,)
+            if conn.to_lane in lanes and all(v in lanes or v in bridges for v in via):
                 junction, index, yields_to, foes = rights.get(id(conn), ("", -1, (), ()))
                 moves.append(Connection(conn.to_lane, via, conn.direction, conn.tls,
                                         conn.tls_index, junction, index, yields_to, foes,
@@ -610,7 +627,51 @@ def _connections(net: NetFile, lanes: dict[str, Lane]
                 if junction:
                     links.setdefault(junction, {})[index] = JunctionLink(lane_id, via)
         outgoing[lane_id] = moves
+    lanes.update(bridges)
     return outgoing, links
+
+
+def _bridge_lane(source: Lane, target: Lane) -> Lane | None:
+    """For a move with no junction lane (a net built with ``--no-internal-links``), a
+    junction lane of our own along :func:`junction_curve`, where SUMO's vehicles jump:
+    so that the drivable area, the raster and the drivers hold the path a car takes
+    through the junction, as in a net with internal links. None where the lanes meet."""
+    curve = junction_curve(source.shape, target.shape)
+    if not len(curve):
+        return None
+    shape = np.vstack([source.shape[-1], curve, target.shape[0]])
+    cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(shape, axis=0).T))])
+    name = f":bridge:{source.id}:{target.id}"
+    return Lane(id=name, edge_id=name, index=0, width=min(source.width, target.width),
+                sumo_length=float(cum[-1]), shape=shape, cum=cum, internal=True, drivable=True)
+
+
+def junction_curve(before: np.ndarray, after: np.ndarray, count: int = 12) -> np.ndarray:
+    """A smooth path from the last point of ``before`` to the first of ``after``,
+    leaving and arriving along their directions there, without its end points (empty
+    where they meet): a cubic Bezier curve whose control points make it a circular arc
+    when the geometry allows one (control length 4/3 tan(turn/4) times the radius)."""
+    start, end = before[-1], after[0]
+    chord = float(np.hypot(*(end - start)))
+    if chord < 0.5:  # [m] the lanes meet: nothing to add
+        return np.zeros((0, 2))
+    out_dir = _unit(before[-1] - before[-2]) if len(before) > 1 else _unit(end - start)
+    in_dir = _unit(after[1] - after[0]) if len(after) > 1 else _unit(end - start)
+    turn = abs(math.atan2(out_dir[0] * in_dir[1] - out_dir[1] * in_dir[0],
+                          float(out_dir @ in_dir)))  # [rad]
+    if turn < 1e-3:
+        reach = chord / 3.0
+    else:
+        radius = chord / (2.0 * math.sin(turn / 2.0))  # [m] of the arc through both ends
+        reach = 4.0 / 3.0 * math.tan(turn / 4.0) * radius
+    controls = (start, start + reach * out_dir, end - reach * in_dir, end)
+    t = np.linspace(0.0, 1.0, count + 2)[1:-1, None]
+    weights = ((1 - t) ** 3, 3 * (1 - t) ** 2 * t, 3 * (1 - t) * t ** 2, t ** 3)
+    return sum(w * p for w, p in zip(weights, controls, strict=True))
+
+
+def _unit(vector: np.ndarray) -> np.ndarray:
+    return vector / max(float(np.hypot(*vector)), 1e-9)
 
 
 def _turns_back(net: NetFile, source: Lane, target: Lane, direction: str) -> bool:

@@ -71,10 +71,16 @@ def connect_ray(ray, address: str | None) -> None:
         raise ConfigError(f"--ray {address}: no Ray cluster answers at that address; start"
                           " one there with 'ray start --head', or give the address it"
                           " printed")
+    refused = getattr(ray.exceptions, "AuthenticationError", ())
     with tempfile.TemporaryFile() as chatter, _stderr_to(chatter):
         try:
             ray.init(address=address, include_dashboard=False, log_to_driver=False,
                      configure_logging=False)
+        except refused:
+            raise ConfigError(
+                f"--ray {address}: the cluster asks for Ray's authentication token, and this"
+                " machine has none (or another); copy the head's ~/.ray/auth_token here, or"
+                " point RAY_AUTH_TOKEN_PATH at a copy (docs/cluster.md)") from None
         except ConnectionError:
             pass
         else:

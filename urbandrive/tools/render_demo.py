@@ -17,6 +17,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from urbandrive.config import traffic_section
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 
@@ -25,7 +26,7 @@ TILE = 256  # [px]
 
 def contact_sheet(net: str, spots: int, traffic: int | str, seed: int) -> np.ndarray:
     """(rows * (TILE + 28), 3 * TILE, 3) RGB: one row per spot."""
-    env = LaneFollowEnv(net=net, observation="camera", traffic={"vehicles": traffic},
+    env = LaneFollowEnv(net=net, observation="camera", traffic=traffic_section(traffic),
                         render_mode="rgb_array")
     rng = np.random.default_rng(seed)
     rows = []
