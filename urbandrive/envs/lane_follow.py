@@ -17,7 +17,7 @@ from typing import Any
 import cv2
 import gymnasium as gym
 import numpy as np
-from shapely.geometry import Polygon
+from shapely.geometry import Point, Polygon
 
 from urbandrive.config import make_config, overlay
 from urbandrive.observations import ObservationType, make_observation
@@ -33,7 +33,14 @@ from urbandrive.render.signals import (
     Signals,
 )
 from urbandrive.sim.ego import BicycleModel, EgoState, VehicleLimits, wrap_angle
-from urbandrive.sim.network import Connection, Lane, Network, load_network, offset_and_heading
+from urbandrive.sim.network import (
+    Connection,
+    Lane,
+    Network,
+    load_network,
+    offset_and_heading,
+    overhang,
+)
 from urbandrive.sim.sumo import NO_NEARBY, EgoReading, SimError, SumoSim
 from urbandrive.sim.traffic import (
     SPAWN_BRAKING,
@@ -51,6 +58,7 @@ VIEWER_M_PER_PX = 0.2  # [m/px] the render viewer's 256 x 256 bird's-eye view
 VIEWER_REACH = math.hypot(256, 256) * VIEWER_M_PER_PX  # [m] its corner
 STEP_PARTS = ("sumo", "checks", "observe")  # what time_parts() measures
 STOP_STATES = ("r", "u", "y", "Y")  # SUMO signal states a driver stops for
+SEAM_AREA = 0.02  # [m^2] of a footprint off the road that is a seam of the drivable area
 RED_WAIT_RANGE = 40.0  # [m] crawling this close before a red stop line is waiting
 QUEUE_GAP = 6.0  # [m] crawling with a vehicle this close ahead (bumper to bumper) is queueing
 QUEUE_HALF_WIDTH = 2.0  # [m] ... and within this of the ego's centre line
@@ -191,11 +199,21 @@ class LaneFollowEnv(gym.Env):
     def waiting_at_red(self) -> bool:
         """The ego is before the stop line of its lane, within ``RED_WAIT_RANGE``, and the
         light says stop for any of the lane's moves (the env does not know which one the
-        driver means): crawling there is waiting, not being stuck."""
+        driver means): crawling there is waiting, not being stuck. Inside a junction the
+        stop line is that of the lane the junction lane leads to (published nets have
+        lights just past a junction)."""
         lane = self.lane
+        if lane is None:
+            return False
+        gap = lane.length - self.lane_s  # [m] to the end of the ego's lane
+        if lane.internal:
+            lane = self.network.lanes.get(self.network.junction_exits.get(lane.id, ""))
+            if lane is None:
+                return False
+            gap += lane.length
         stops = self.network.signal_stops
-        index = stops.by_lane.get(lane.id) if lane is not None else None
-        if index is None or lane.length - self.lane_s > RED_WAIT_RANGE:
+        index = stops.by_lane.get(lane.id)
+        if index is None or gap > RED_WAIT_RANGE:
             return False
         states = self._light_states(stops.tls[index])
         return any(states[link] in STOP_STATES for link in stops.links[index])
@@ -514,7 +532,18 @@ class LaneFollowEnv(gym.Env):
         box = (ego.x, ego.y, ego.yaw, limits.length, limits.width)
         if self.lane is not None and self.lane.surely_holds(box, self.lane_s):
             return True
-        return self._area.contains(self._footprint())
+        footprint = self._footprint()
+        return self._area.contains(footprint) or self._on_a_seam(footprint)
+
+    def _on_a_seam(self, footprint: Polygon) -> bool:
+        """The footprint's four corners are on the road and under ``SEAM_AREA`` of it is
+        off: a seam where a junction's polygon and a lane's surface do not quite meet
+        (published and rebuilt nets have them), not the car leaving the road. Rare: only
+        a footprint the drivable area does not contain gets here."""
+        area = self._area
+        if not all(area.contains(Point(corner)) for corner in footprint.exterior.coords[:4]):
+            return False
+        return overhang(area, footprint) < SEAM_AREA
 
     @property
     def road_covered(self) -> float:

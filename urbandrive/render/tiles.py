@@ -150,6 +150,7 @@ class TiledRaster(TownRaster):
         self._worker_pid = 0  # the process the worker thread belongs to
         self._read_ahead_for: tuple[int, int, int, int, bool] | None = None
         self._centre: tuple[int, int] | None = None
+        self._known_on_disk: set[tuple[int, int]] = set()
         self.read_ahead = True  # read the cached tiles ahead (off: each on demand)
         self.tiles_painted = 0  # in this process (the rest came from disk or memory)
         self.moves = 0  # times the window was recomposed
@@ -253,8 +254,13 @@ class TiledRaster(TownRaster):
     def _on_disk(self, row: int, col: int) -> bool:
         """Whether the tile is cached on disk (only those are read ahead: painting one
         that may never be seen would keep the thread from the tiles that are)."""
+        if (row, col) in self._known_on_disk:
+            return True
         path = self._path(row, col)
-        return path is not None and self._in_town(row, col) and path.exists()
+        found = path is not None and self._in_town(row, col) and path.exists()
+        if found:  # a cached tile stays cached: no stat for it again
+            self._known_on_disk.add((row, col))
+        return found
 
     def _executor(self) -> ThreadPoolExecutor:
         """The one thread that reads and paints tiles (a new one after a fork, whose

@@ -205,6 +205,12 @@ class Network:
         """The moves from the end of ``lane_id`` that do not turn back."""
         return [move for move in self.outgoing.get(lane_id, ()) if not move.turns_back]
 
+    @functools.cached_property
+    def junction_exits(self) -> dict[str, str]:
+        """Junction lane -> the normal lane its move leads to."""
+        return {via: move.to_lane for moves in self.outgoing.values() for move in moves
+                for via in move.via_lanes}
+
     def junction_lanes(self, lane_id: str) -> frozenset[str]:
         """The lanes of the junctions at the end of ``lane_id``: every drivable link's
         incoming lane and junction lanes (empty at the end of the net)."""
@@ -334,11 +340,20 @@ class LocalArea:
         self._kept: dict[tuple[int, ...], PreparedGeometry] = {}
 
     def contains(self, shape: shapely.Geometry) -> bool:
+        area = self._near(shape)
+        return area is not None and area.contains(shape)
+
+    def overhang(self, shape: shapely.Geometry) -> float:
+        """[m²] of ``shape`` outside the grown drivable area."""
+        area = self._near(shape)
+        return float(shape.area if area is None else shape.difference(area.context).area)
+
+    def _near(self, shape: shapely.Geometry) -> PreparedGeometry | None:
         xmin, ymin, xmax, ymax = shape.bounds
         m = self.margin + 1e-6
         near = tuple(self.pieces.near(xmin - m, ymin - m, xmax + m, ymax + m).tolist())
         if not near:
-            return False
+            return None
         area = self._kept.pop(near, None)
         if area is None:
             union = shapely.union_all(self.pieces.polygons[list(near)])
@@ -346,7 +361,14 @@ class LocalArea:
             if len(self._kept) >= self.KEPT:
                 self._kept.pop(next(iter(self._kept)))
         self._kept[near] = area  # most recently used last
-        return area.contains(shape)
+        return area
+
+
+def overhang(area: PreparedGeometry | LocalArea, shape: shapely.Geometry) -> float:
+    """[m²] of ``shape`` outside ``area`` (a :meth:`Network.prepared_area`)."""
+    if isinstance(area, LocalArea):
+        return area.overhang(shape)
+    return float(shape.difference(area.context).area)
 
 
 def signed_offset(lane: Lane, s: float, x: float, y: float) -> float:
@@ -502,9 +524,17 @@ def _build_network(net: NetFile, path: Path, sha256: str, vclass: str,
     )
     components = strongly_connected_lanes(network)
     network.component_sizes = [len(part) for part in components]
-    network.spawn_lanes = sorted(components[0] - network.dead_end_lanes)
+    network.spawn_lanes = sorted(components[0] - network.dead_end_lanes
+                                 - _turnaround_only_lanes(network))
     _check_has_loop(network, components[0])
     return network
+
+
+def _turnaround_only_lanes(network: Network) -> set[str]:
+    """Lanes whose only moves are turnarounds (a U-turn lane beside lanes that go on): an
+    episode does not start there, where a car must change lanes before the junction."""
+    return {lane_id for lane_id, moves in network.outgoing.items()
+            if moves and all(move.turns_back for move in moves)}
 
 
 def _check_has_loop(network: Network, part: set[str]) -> None:
