@@ -1,12 +1,13 @@
 """How often the seam rule (urbandrive.envs.lane_follow: a footprint with its four corners on
-the road and under SEAM_AREA off it is on the road) changes an off-road verdict.
+the road, whose part off it is nowhere SEAM_WIDTH wide, is on the road) changes an
+off-road verdict.
 
     python scripts/seam_check.py [--episodes 10] [--out results/conformance/seams.json]
 
-Drives the bundled towns with the noisy, drifting scripted driver of frame collection and
-with the shipped generalist, and counts, per town, the steps whose footprint the drivable
-area does not contain and the seam rule keeps on the road (each would have ended its
-episode off_road under metrics versions 3 and 4).
+Drives the bundled towns with a noisy, drifting scripted driver (stronger noise and
+drift than frame collection's, so that it leaves the road often) and counts, per town,
+the steps whose footprint the drivable area does not contain and the seam rule keeps
+on the road (each would have ended its episode off_road under metrics versions 3 and 4).
 """
 
 from __future__ import annotations
@@ -61,8 +62,8 @@ def main() -> int:
     for town, row in rows.items():
         print(town, row, flush=True)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(args.out, json.dumps({"driver": "noisy scripted (frame collection's"
-                                            " noise and drift)", "episodes": args.episodes,
+    driver = "noisy scripted (steer_noise 0.08, drift_rate 0.15, speed 4-9 m/s)"
+    atomic_write_text(args.out, json.dumps({"driver": driver, "episodes": args.episodes,
                                             "towns": rows}, indent=2) + "\n")
     return 0
 

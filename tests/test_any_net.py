@@ -54,8 +54,12 @@ def test_the_scripted_driver_drives_the_corpus_cleanly(corpus, tmp_path):
 
 def test_a_sliver_off_the_road_is_a_seam_and_a_corner_off_it_is_not():
     """The off-road test forgives a footprint whose four corners are on the road and
-    whose overhang is under SEAM_AREA (a seam of the drivable area), nothing more."""
-    from urbandrive.envs.lane_follow import SEAM_AREA
+    whose overhang is nowhere SEAM_WIDTH wide (a seam of the drivable area), nothing
+    more: a kerb's corner poking into the car's side is off the road."""
+    from shapely.geometry import box as rectangle
+
+    from urbandrive.envs.lane_follow import SEAM_WIDTH
+    from urbandrive.sim.network import overhang
 
     env = LaneFollowEnv(net="grid", observation="kinematics")
     try:
@@ -74,7 +78,10 @@ def test_a_sliver_off_the_road_is_a_seam_and_a_corner_off_it_is_not():
         assert env._on_a_seam(box(0.0))  # all on the road
         far = box(-(lane.width / 2 + 2.0))  # off the right edge of the road
         assert not env._area.contains(far) and not env._on_a_seam(far)
-        assert SEAM_AREA < 0.05
+        assert SEAM_WIDTH <= 0.1
+        wedge = overhang(env._area, box(0.0).union(rectangle(x - 0.5, y - 0.5, x + 0.5,
+                                                             y + 0.5)))
+        assert wedge.is_empty  # a shape on the road has no overhang at all
     finally:
         env.close()
 

@@ -201,8 +201,9 @@ SCHEMA: dict[str, Any] = {
         "max_episode_steps": Setting(1000, whole(1, 10**9)),  # 1000 steps = 100 s at 0.1 s
         "stuck_speed": Setting(0.28),  # [m/s] 1 km/h
         "stuck_timeout": Setting(5.0),  # [s] crawling for this long ends the episode
-        "wait_timeout": Setting(60.0, positive),  # [s] crawling while waiting (at a red
-        #   light, in a queue, for traffic at the junction ahead) ends it after this long
+        "wait_timeout": Setting(60.0, positive),  # [s] crawling while waiting (in a
+        #   queue, for traffic at the junction ahead) ends it after this long; waiting at
+        #   a red light never does
         "wrong_way_grace": Setting(1.0),  # [s] tolerated driving against the lane
         "offroad_margin": Setting(0.25),  # [m] footprint may overhang the drivable area
         "terminate_on": Setting(["off_road", "wrong_way", "collision", "stuck"],

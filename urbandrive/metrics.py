@@ -17,8 +17,9 @@ METRICS_VERSION = 5  # in every summary. 1: success = time limit without infract
 # 4: an episode may also end truncated by arriving at the end of a dead-end lane ("arrived",
 # counted in "arrivals"), a success with the road covered (the bundled towns have none);
 # 5: a lane whose edge's only ways on are turnarounds is a dead end too, an arrival is a
-# success whatever road it covered, and episodes start only where the net is strongly
-# connected without turnarounds
+# success whatever road it covered, episodes do not start on dead-end or turnaround-only
+# lanes, a footprint off the road only by a seam of the drivable area (its corners on
+# the road, the rest under 10 cm wide) is on the road, and waiting at red is never stuck
 
 # Earlier versions that differ from today's only at dead ends (arrivals, spawns beside
 # them): on a net with no dead-end lane their episodes are the same, so their summaries

@@ -58,7 +58,7 @@ VIEWER_M_PER_PX = 0.2  # [m/px] the render viewer's 256 x 256 bird's-eye view
 VIEWER_REACH = math.hypot(256, 256) * VIEWER_M_PER_PX  # [m] its corner
 STEP_PARTS = ("sumo", "checks", "observe")  # what time_parts() measures
 STOP_STATES = ("r", "u", "y", "Y")  # SUMO signal states a driver stops for
-SEAM_AREA = 0.02  # [m^2] of a footprint off the road that is a seam of the drivable area
+SEAM_WIDTH = 0.1  # [m] what of a footprint is off the road, narrower than this, is a seam
 RED_WAIT_RANGE = 40.0  # [m] crawling this close before a red stop line is waiting
 QUEUE_GAP = 6.0  # [m] crawling with a vehicle this close ahead (bumper to bumper) is queueing
 QUEUE_HALF_WIDTH = 2.0  # [m] ... and within this of the ego's centre line
@@ -504,10 +504,13 @@ class LaneFollowEnv(gym.Env):
         if self._wrong_way_steps > self._steps_for(term["wrong_way_grace"]):
             return "wrong_way"
         crawling = abs(self.ego.speed) < term["stuck_speed"]
-        waiting = crawling and ((self._check_red_lights and self.waiting_at_red())
-                                or self.waiting_for_traffic())
-        self._stuck_steps = self._stuck_steps + 1 if crawling and not waiting else 0
-        self._waiting_steps = self._waiting_steps + 1 if crawling and waiting else 0
+        # waiting at a red light is never stuck: the light turns green (netconvert's
+        # programs for a rebuilt net can hold a move red for over a minute)
+        at_red = crawling and self._check_red_lights and self.waiting_at_red()
+        waiting = crawling and not at_red and self.waiting_for_traffic()
+        self._stuck_steps = self._stuck_steps + 1 if crawling and not (at_red or waiting) \
+            else 0
+        self._waiting_steps = self._waiting_steps + 1 if waiting else 0
         if (self._stuck_steps >= self._steps_for(term["stuck_timeout"])
                 or self._waiting_steps >= self._steps_for(term["wait_timeout"])):
             return "stuck"
@@ -536,14 +539,15 @@ class LaneFollowEnv(gym.Env):
         return self._area.contains(footprint) or self._on_a_seam(footprint)
 
     def _on_a_seam(self, footprint: Polygon) -> bool:
-        """The footprint's four corners are on the road and under ``SEAM_AREA`` of it is
-        off: a seam where a junction's polygon and a lane's surface do not quite meet
-        (published and rebuilt nets have them), not the car leaving the road. Rare: only
-        a footprint the drivable area does not contain gets here."""
+        """The footprint's four corners are on the road and what of it is off is nowhere
+        ``SEAM_WIDTH`` wide: a seam where a junction's polygon and a lane's surface do
+        not quite meet (published and rebuilt nets have them), not the car leaving the
+        road (a kerb's corner inside the footprint is a wedge, wider than that). Rare:
+        only a footprint the drivable area does not contain gets here."""
         area = self._area
         if not all(area.contains(Point(corner)) for corner in footprint.exterior.coords[:4]):
             return False
-        return overhang(area, footprint) < SEAM_AREA
+        return overhang(area, footprint).buffer(-0.5 * SEAM_WIDTH).is_empty
 
     @property
     def road_covered(self) -> float:

@@ -343,10 +343,10 @@ class LocalArea:
         area = self._near(shape)
         return area is not None and area.contains(shape)
 
-    def overhang(self, shape: shapely.Geometry) -> float:
-        """[m²] of ``shape`` outside the grown drivable area."""
+    def overhang(self, shape: shapely.Geometry) -> shapely.Geometry:
+        """The part of ``shape`` outside the grown drivable area."""
         area = self._near(shape)
-        return float(shape.area if area is None else shape.difference(area.context).area)
+        return shape if area is None else shape.difference(area.context)
 
     def _near(self, shape: shapely.Geometry) -> PreparedGeometry | None:
         xmin, ymin, xmax, ymax = shape.bounds
@@ -364,11 +364,11 @@ class LocalArea:
         return area
 
 
-def overhang(area: PreparedGeometry | LocalArea, shape: shapely.Geometry) -> float:
-    """[m²] of ``shape`` outside ``area`` (a :meth:`Network.prepared_area`)."""
+def overhang(area: PreparedGeometry | LocalArea, shape: shapely.Geometry) -> shapely.Geometry:
+    """The part of ``shape`` outside ``area`` (a :meth:`Network.prepared_area`)."""
     if isinstance(area, LocalArea):
         return area.overhang(shape)
-    return float(shape.difference(area.context).area)
+    return shape.difference(area.context)
 
 
 def signed_offset(lane: Lane, s: float, x: float, y: float) -> float:
