@@ -210,7 +210,8 @@ class ScriptedDriver:
         if not siblings:
             return lane, []
         target = min(siblings, key=lambda s: abs(s.index - lane.index))
-        self._chunks[-1] = _blend(lane, target)
+        ego_s = self._s if len(self._chunks) == 1 else 0.0  # the ego is on this chunk
+        self._chunks[-1] = _blend(lane, target, ego_s)
         return target, self._moves_from(target)
 
     def _project(self, point: np.ndarray) -> tuple[int, float]:
@@ -468,11 +469,13 @@ def _resample(points: np.ndarray, spacing: float) -> np.ndarray:
     return np.stack([np.interp(s, cum, points[:, 0]), np.interp(s, cum, points[:, 1])], axis=1)
 
 
-def _blend(source: Lane, target: Lane) -> np.ndarray:
-    """``source``'s centreline easing onto ``target``'s over its last stretch."""
+def _blend(source: Lane, target: Lane, ego_s: float = 0.0) -> np.ndarray:
+    """``source``'s centreline easing onto ``target``'s over its last stretch, which
+    starts no earlier than ``ego_s`` [m] (an ego placed late on a lane with no way on
+    changes lanes from where it stands, not from behind it)."""
     count = max(len(source.shape) * 4, 20)
     s = np.linspace(0.0, source.length, count)
-    start = max(source.length - LANE_CHANGE_LENGTH, 0.0)
+    start = min(max(source.length - LANE_CHANGE_LENGTH, ego_s, 0.0), source.length)
     t = np.clip((s - start) / max(source.length - start, 1e-6), 0.0, 1.0)
     w = t * t * (3 - 2 * t)  # smoothstep
     scale = target.length / max(source.length, 1e-6)
