@@ -36,6 +36,10 @@ import numpy as np
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 net, steps, vehicles = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+profile = len(sys.argv) > 4
+if profile:
+    import cProfile, pstats
+    profiler = cProfile.Profile()
 t_import = time.perf_counter()
 env = LaneFollowEnv(net=net, observation="camera", traffic={"vehicles": vehicles})
 env.reset(seed=0)
@@ -46,7 +50,11 @@ stepping, resets, seed = 0.0, 0, 0
 for _ in range(steps):
     action = driver.act()
     t = time.perf_counter()
+    if profile:
+        profiler.enable()
     _, _, terminated, truncated, _ = env.step(action)
+    if profile:
+        profiler.disable()
     stepping += time.perf_counter() - t
     if terminated or truncated:
         seed += 1
@@ -55,7 +63,17 @@ for _ in range(steps):
         resets += 1
 raster = env.town_raster()
 status = dict(line.split(":", 1) for line in Path("/proc/self/status").read_text().splitlines())
-print(json.dumps({"start_s": started - t_import, "steps_per_s": steps / stepping,
+parts = {}
+if profile:  # own time per step [us] of where a step's time goes
+    groups = {"SUMO step": ("simulation_step",), "SUMO moveToXY and reads": ("_libsumo.",),
+              "camera warps": ("warpPerspective",), "tiles (window, reads, paints)": ("tiles.py",),
+              "drivable area (shapely)": ("shapely",),
+              "waiting for the tile thread": ("acquire",)}
+    for (path, _line, name), row in pstats.Stats(profiler).stats.items():
+        where = f"{path}:{name}"
+        group = next((g for g, keys in groups.items() if any(k in where for k in keys)), "rest")
+        parts[group] = parts.get(group, 0.0) + row[2] / steps * 1e6
+print(json.dumps({"start_s": started - t_import, "steps_per_s": steps / stepping, "parts_us": parts,
                   "resets": resets, "peak_rss_mb": int(status["VmHWM"].split()[0]) / 1024,
                   "tiled": type(raster).__name__ == "TiledRaster",
                   "tiles_painted": getattr(raster, "tiles_painted", 0),
@@ -76,9 +94,10 @@ def big_grid(folder: Path) -> Path:
     return out
 
 
-def probe(net: str, steps: int, vehicles: int, cache: Path) -> dict:
+def probe(net: str, steps: int, vehicles: int, cache: Path, profile: bool = False) -> dict:
     env = {**os.environ, "URBANDRIVE_CACHE_DIR": str(cache)}
-    out = subprocess.run([sys.executable, "-c", PROBE, net, str(steps), str(vehicles)],
+    out = subprocess.run([sys.executable, "-c", PROBE, net, str(steps), str(vehicles),
+                          *(["profile"] if profile else [])],
                          env=env, check=True, capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
@@ -100,7 +119,12 @@ def main() -> int:
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--vehicles", type=int, default=0)
     parser.add_argument("--out", default="results/big_nets/bench.json")
+    parser.add_argument("--profile", action="store_true",
+                        help="instead: where a step's time goes (cProfile's own time per"
+                             " part), first and cached start, grid beside")
     args = parser.parse_args()
+    if args.profile:
+        return profile_main(args)
     from urbandrive.sim.network import resolve_net_path
 
     nets = {"grid_20km": str(big_grid(cache_dir() / "big_nets")),
@@ -121,6 +145,32 @@ def main() -> int:
                                             "rows": rows}, indent=2) + "\n")
     atomic_write_text(Path(args.out).with_suffix(".md"), table(rows))
     print(table(rows))
+    return 0
+
+
+def profile_main(args: argparse.Namespace) -> int:
+    from urbandrive.sim.network import resolve_net_path
+
+    nets = {"grid": "grid", "grid_20km": str(big_grid(cache_dir() / "big_nets")),
+            "bad_hersfeld": str(resolve_net_path("bad_hersfeld"))}
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="urbandrive-big-") as folder:
+        for name, net in nets.items():
+            for start in ("first (empty cache)", "second (cached)"):
+                row = {"net": name, "start": start,
+                       **probe(net, args.steps, args.vehicles, Path(folder), profile=True)}
+                rows.append(row)
+                print(row, flush=True)
+    out = Path(args.out).with_name("profile.json")
+    atomic_write_text(out, json.dumps({"steps": args.steps, "vehicles": args.vehicles,
+                                       "rows": rows}, indent=2) + "\n")
+    parts = sorted({p for r in rows for p in r["parts_us"]})
+    lines = ["| net | start | " + " | ".join(parts) + " |", "|---|---|" + "---:|" * len(parts)]
+    lines += [f"| {r['net']} | {r['start']} | "
+              + " | ".join(f"{r['parts_us'].get(p, 0.0):.0f}" for p in parts) + " |"
+              for r in rows]
+    atomic_write_text(out.with_suffix(".md"), "\n".join(lines) + "\n")
+    print("\n".join(lines))
     return 0
 
 
