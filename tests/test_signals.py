@@ -214,3 +214,25 @@ def test_a_turn_is_judged_by_its_own_light_not_the_junction_lane_sumo_maps_first
         assert env.red_lights == (turn_light == "r")
     finally:
         env.close()
+
+
+def test_lights_holds_no_move_red_for_a_whole_wait_timeout():
+    """Waiting at red is never `stuck` (metrics version 5); version 4 ended such a wait
+    after `termination.wait_timeout`. On `lights` no move stays red that long, so the two
+    versions judge its episodes alike."""
+    import xml.etree.ElementTree as ET
+
+    from urbandrive.config import DEFAULT_CONFIG
+    from urbandrive.sim.network import resolve_net_path
+
+    longest = 0.0
+    for logic in ET.parse(resolve_net_path("lights")).getroot().iter("tlLogic"):
+        phases = [(float(p.get("duration")), p.get("state")) for p in logic.iter("phase")]
+        cycle = sum(duration for duration, _ in phases)
+        for link in range(len(phases[0][1])):
+            run = best = 0.0
+            for duration, state in phases + phases:  # twice: a red run may wrap around
+                run = run + duration if state[link] in "rs" else 0.0
+                best = max(best, run)
+            longest = max(longest, min(best, cycle))
+    assert 0 < longest < DEFAULT_CONFIG["termination"]["wait_timeout"]
