@@ -97,8 +97,9 @@ def _warnings(network: Network, main_km: float) -> list[str]:
                      " connections (netconvert --junctions.join, --ramps.guess)")
     dead_ends = sorted(network.dead_end_lanes)
     if dead_ends:
-        found.append(f"{len(dead_ends)} lanes end with no way on but a turnaround (e.g."
-                     f" {dead_ends[0]}); an episode that reaches their end is 'arrived'")
+        found.append(f"{len(dead_ends)} lanes end where the net ends for a car, with no way"
+                     f" on or only a turnaround (e.g. {dead_ends[0]}); an episode that"
+                     " reaches their end is 'arrived'")
     if max(abs(v) for v in network.bounds) > 1e6:
         found.append("coordinates exceed 1000 km from the origin; float32 observations of"
                      " positions lose precision (netconvert --offset.disable-normalization"
