@@ -127,7 +127,7 @@ class ScriptedDriver:
             return
         move = self._pick(moves)
         self._moves.append((lane.edge_id, move))  # its light decides at the stop line
-        self._chunks.extend(self._junction_path(lane, move))
+        self._chunks.extend(network.lanes[via].shape for via in move.via_lanes)
         self._tail_lane = network.lanes[move.to_lane]
         self._chunks.append(self._tail_lane.shape)
         self._rebuild()
@@ -156,36 +156,35 @@ class ScriptedDriver:
     def _pick(self, moves: list[Connection]) -> Connection:
         """A random move (never a turnaround: ``moves`` has none), never a turn tighter than
         the car can steer where another move exists."""
-        drivable = [m for m in moves if self._drivable(self._tail_lane, m, LOOK_AHEAD_MOVES)]
+        drivable = [m for m in moves if self._drivable(m, LOOK_AHEAD_MOVES)]
         moves = drivable or moves
         if self.options.turns == "prefer_straight":
             return min(moves, key=lambda m: TURN_PREFERENCE.get(m.direction, 9))
         return moves[int(self.rng.integers(len(moves)))]
 
-    def _drivable(self, lane: Lane, move: Connection, depth: int) -> bool:
-        """Whether the car can steer ``move`` from ``lane`` and, ``depth - 1`` moves on,
-        some move from the lane it leads to (or a sibling lane of it); the end of the
-        net counts."""
+    def _drivable(self, move: Connection, depth: int) -> bool:
+        """Whether the car can steer ``move`` and, ``depth - 1`` moves on, some move from
+        the lane it leads to (or a sibling lane of it); the end of the net counts."""
         model = self.env.vehicle_model
         smallest = model.wheelbase / math.tan(model.max_steer)  # [m] turning radius
-        if self._mean_radius(lane, move) < TURN_MARGIN * smallest:
+        if self._mean_radius(move) < TURN_MARGIN * smallest:
             return False
         if depth <= 1:
             return True
         network = self.env.network
-        onto = network.lanes[move.to_lane]
-        siblings = [network.lanes[i] for i in network.edge_lanes.get(onto.edge_id, [onto.id])]
-        return not any(network.onward(s.id) for s in siblings) or any(
-            self._drivable(s, m, depth - 1) for s in siblings for m in network.onward(s.id))
+        lane = network.lanes[move.to_lane]
+        siblings = network.edge_lanes.get(lane.edge_id, [lane.id])
+        onward = [m for sibling in siblings for m in network.onward(sibling)]
+        return not onward or any(self._drivable(m, depth - 1) for m in onward)
 
-    def _mean_radius(self, lane: Lane, move: Connection) -> float:
-        """The mean turning radius [m] of a move's path through the junction from
-        ``lane``: its length over its heading change (inf when straight). Published nets
-        have right turns of 1-3 m radius that no car steers."""
-        chunks = self._junction_path(lane, move)
-        if not chunks:
+    def _mean_radius(self, move: Connection) -> float:
+        """The mean turning radius [m] of a move's path through its junction lanes (a net
+        without internal links has the network's bridging lanes): its length over its
+        heading change (inf when straight). Published nets have right turns of 1-3 m
+        radius that no car steers."""
+        if not move.via_lanes:
             return math.inf
-        points = np.concatenate(chunks)
+        points = np.concatenate([self.env.network.lanes[via].shape for via in move.via_lanes])
         steps = np.diff(points, axis=0)
         steps = steps[np.hypot(*steps.T) > 1e-6]
         if len(steps) < 2:
@@ -194,12 +193,6 @@ class ScriptedDriver:
         turn = abs((end - start + math.pi) % (2 * math.pi) - math.pi)  # [rad]
         length = float(np.hypot(*steps.T).sum())
         return length / turn if turn > 1e-3 else math.inf
-
-    def _junction_path(self, lane: Lane, move: Connection) -> list[np.ndarray]:
-        """The path through the junction of ``move`` from ``lane``: its junction lanes
-        (in a net without internal links, the network's bridging lanes)."""
-        network = self.env.network
-        return [network.lanes[via].shape for via in move.via_lanes]
 
     def _change_to_lane_with_moves(self, lane: Lane) -> tuple[Lane, list[Connection]]:
         """Blend the tail of the path from ``lane`` onto the nearest sibling lane that has

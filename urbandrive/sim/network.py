@@ -540,13 +540,7 @@ def _turnaround_only_lanes(network: Network) -> set[str]:
 def _check_has_loop(network: Network, part: set[str]) -> None:
     """Refuse a net where no drivable loop exists, turnarounds left out (a car does not
     fit one): every episode would end at a dead end."""
-    graph = nx.DiGraph()
-    for lane_id in part:
-        graph.add_edges_from((lane_id, move.to_lane) for move in network.onward(lane_id))
-    for lane_ids in network.edge_lanes.values():
-        for right, left in zip(lane_ids, lane_ids[1:], strict=False):
-            if right in part:
-                graph.add_edges_from([(right, left), (left, right)])
+    graph = _lane_graph(network, network.onward).subgraph(part)
     loops = nx.strongly_connected_components(graph)
     has_cycle = any(len({network.lanes[i].edge_id for i in loop}) > 1
                     or any(graph.has_edge(i, i) for i in loop) for loop in loops)
@@ -564,16 +558,23 @@ def strongly_connected_lanes(network: Network) -> list[set[str]]:
     """Normal drivable lanes grouped into strongly connected parts, largest first. A car
     can reach every lane of its part from every other: along connections through
     junctions, and by changing lanes within an edge."""
-    graph = nx.DiGraph()
-    graph.add_nodes_from(network.outgoing)
-    for lane_id, moves in network.outgoing.items():
-        graph.add_edges_from((lane_id, move.to_lane) for move in moves)
-    for lane_ids in network.edge_lanes.values():
-        for right, left in zip(lane_ids, lane_ids[1:], strict=False):
-            graph.add_edges_from([(right, left), (left, right)])
+    graph = _lane_graph(network, lambda lane_id: network.outgoing[lane_id])
     parts = sorted(nx.strongly_connected_components(graph), key=lambda part: (-len(part),
                                                                               min(part)))
     return [set(part) for part in parts]
+
+
+def _lane_graph(network: Network, moves_of) -> nx.DiGraph:
+    """Normal drivable lanes, linked by the moves ``moves_of(lane_id)`` gives and by lane
+    changes within an edge."""
+    graph = nx.DiGraph()
+    graph.add_nodes_from(network.outgoing)
+    for lane_id in network.outgoing:
+        graph.add_edges_from((lane_id, move.to_lane) for move in moves_of(lane_id))
+    for lane_ids in network.edge_lanes.values():
+        for right, left in zip(lane_ids, lane_ids[1:], strict=False):
+            graph.add_edges_from([(right, left), (left, right)])
+    return graph
 
 
 def _make_lanes(records: list[tuple[LaneRecord, EdgeRecord]], drivable: bool) -> list[Lane]:
