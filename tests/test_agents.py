@@ -171,6 +171,17 @@ def test_interrupted_run_resumes_to_its_budget(tmp_path, checkpoint, stop):
     assert timesteps == sorted(timesteps)
 
 
+def test_a_run_stopped_before_its_final_zip_gets_it_on_resume(tmp_path, checkpoint):
+    """A signal between the finishing checkpoint and final.zip: resuming writes final.zip
+    from that checkpoint, so a study archives a run with its model."""
+    out = _train(tmp_path, "sac", "latent", checkpoint, "--checkpoint-every", "1")
+    run = RunDir(out)
+    expected = (out / run.state()["checkpoint"]).read_bytes()
+    (out / "final.zip").unlink()
+    assert train_main(["agent", "--resume", str(out)]) == 0
+    assert (out / "final.zip").read_bytes() == expected
+
+
 def _short_episodes(tmp_path):
     path = tmp_path / "short.yml"
     path.write_text("termination: {max_episode_steps: 40}\n")

@@ -149,6 +149,7 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
     config = run.load_config()
     state = run.state()
     if state is not None and state.get("finished"):
+        _complete_final(run, state)
         return state
     cls = check_algo(config["algo"], config.get("backend", "sb3"))
     if config["obs"] == "latent" and not config.get("online_vae") and \
@@ -267,6 +268,17 @@ def _competence(config: dict[str, Any], monitor: TrainingMonitor) -> list:
 
     return [CompetenceStop(monitor, config, CompetenceSettings.from_config(
         config["competence"]))]
+
+
+def _complete_final(run: RunDir, state: dict[str, Any]) -> None:
+    """A run stopped between its finishing checkpoint and ``final.zip`` (a signal in that
+    moment) gets ``final.zip`` from that checkpoint: the same model."""
+    from urbandrive.io import atomic_write
+
+    final = run.path / "final.zip"
+    if not final.is_file():
+        with atomic_write(final) as handle:
+            handle.write((run.path / state["checkpoint"]).read_bytes())
 
 
 def _record_competence(run: RunDir, state: dict[str, Any], stop) -> dict[str, Any]:
