@@ -2,7 +2,7 @@
 #   python train.py study --config studies/ddpg_remedies.yml
 # The paper study's DDPG actors steer at full lock on almost every step
 # (docs/results/paper/experiments/action_saturation.json, from
-# python -m urbandrive.tools.action_saturation). Three suspects, one change each:
+# python scripts/action_saturation.py). Three suspects, one change each:
 #   - the speed input is in m/s (0-14) beside latent means of about 0.5 and actions in
 #     [-1, 1]: ddpg_vae_speed_fraction sees it as a fraction of the top speed instead;
 #   - the paper's 300 gradient steps after every episode are ~15 updates per transition

@@ -136,7 +136,7 @@ def test_a_snapshot_names_only_complete_checkpoints(tmp_path):
 def test_the_same_toy_study_gives_the_same_results_locally_and_on_ray(tmp_path):
     """2 agents x 2 seeds, the same frames and VAE: every archived episode row (but the
     clock columns) and every evaluation summary are the same under both runners."""
-    from urbandrive.tools.ray_overhead import compare
+    from benchmarks.ray_overhead import compare  # outside the package, from the repo root
 
     result = compare(tmp_path, episodes=2, steps=60, net=str(TINY_NET))
     assert len(result["runs"]) == 4

@@ -12,9 +12,9 @@ from hypothesis import strategies as st
 
 from tests.conftest import TINY_NET
 from urbandrive.config import INFRACTIONS
+from urbandrive.diagnostics.soak import child_pids, soak
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.sim.network import NetworkError, load_network
-from urbandrive.tools.soak import child_pids, soak
 
 REASONS = set(INFRACTIONS) | {"time_limit"}
 

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from tests.netgen import grid_net
+from urbandrive.diagnostics.throughput import scale_rows
 from urbandrive.render import cache
 from urbandrive.render.birdseye import STRIP_ROWS, TownPlan, build_town_raster
 from urbandrive.sim.network import load_network
-from urbandrive.tools.bench import scale_rows
 
 
 @pytest.fixture(scope="module")

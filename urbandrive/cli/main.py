@@ -18,11 +18,11 @@ COMMANDS = {
                            "urbandrive.cli.evaluate:main"),
     "nets": Subcommand("check a SUMO net, import an OSM file", "urbandrive.nets:main"),
     "probe": Subcommand("linear probe of a VAE's latent", "urbandrive.vae.probe:main"),
-    "bench": Subcommand("env, camera and agent throughput", "urbandrive.tools.bench:main"),
+    "bench": Subcommand("env, camera and agent throughput", "urbandrive.cli.bench:main"),
     "soak": Subcommand("a long run that watches memory and processes",
-                       "urbandrive.tools.soak:main"),
+                       "urbandrive.cli.soak:main"),
     "render-demo": Subcommand("a contact sheet of a town's camera and bird's-eye frames",
-                              "urbandrive.tools.render_demo:main"),
+                              "urbandrive.cli.render_demo:main"),
 }
 
 

@@ -14,8 +14,8 @@ plain XML first and rebuilds until every turn is car-sized:
                connectivity, the turning radius of every path through a junction
     town       build_town(): shape, netconvert, grow, rebuild; dead_end_edges()
 
-Used by ``urbandrive.netgen`` (procedural towns) and by the laboratory's
-towns tool (``tools/towns``, which rebuilds the bundled towns in
-``urbandrive/sumo_nets/``); it imports nothing from the laboratory.
+Used by ``urbandrive.netgen`` (procedural towns) and by the towns script outside
+the package (``scripts/towns``, which rebuilds the bundled towns in
+``urbandrive/sumo_nets/``); it imports nothing from outside the package.
 Nothing prints unless asked (``show=True``); failures raise NetBuildError.
 """

@@ -17,7 +17,7 @@ tile by more than SLACK of a tile, so the views see at least three quarters of a
 Tiles are read from disk (or painted) by one background thread. While the ego is in
 the middle tile, the cached tiles beyond the window's side nearest to it are read
 ahead, so a move usually finds them in memory and costs only the copy into the window
-(``python -m urbandrive.tools.tiles_ab`` measures it). The thread does the reading,
+(``python benchmarks/tiles_ab.py`` measures it). The thread does the reading,
 painting and caching of every tile, so the painter is never used by two threads; the
 pixels do not depend on when a tile was read.
 

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- arterial: two multi-lane arterials crossing a one-lane side-street grid, ~900 x 700 m
-     Written by urbandrive/tools/towns/plain.py - edit that module, not this file. -->
+     Written by scripts/towns/plain.py - edit that module, not this file. -->
 
 <edges xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/edges_file.xsd">
     <edge id="ew_n0_0_n1_0" from="n0_0" to="n1_0" type="local"/>

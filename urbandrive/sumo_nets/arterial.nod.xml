@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- arterial: two multi-lane arterials crossing a one-lane side-street grid, ~900 x 700 m
-     Written by urbandrive/tools/towns/plain.py - edit that module, not this file. -->
+     Written by scripts/towns/plain.py - edit that module, not this file. -->
 
 <nodes xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/nodes_file.xsd">
     <node id="n0_0" x="0.00" y="0.00" type="priority"/>

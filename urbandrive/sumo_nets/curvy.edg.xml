@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- curvy: winding one-lane roads, two roundabouts, ~900 x 780 m
-     Written by urbandrive/tools/towns/plain.py - edit that module, not this file. -->
+     Written by scripts/towns/plain.py - edit that module, not this file. -->
 
 <edges xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/edges_file.xsd">
     <edge id="rb_n_w" from="rb_n" to="rb_w" numLanes="1" speed="8.33" priority="3" shape="453.90,407.73 451.47,407.96 449.02,407.98 446.59,407.79 444.18,407.39 441.81,406.78 439.51,405.96 437.29,404.95 435.16,403.75 433.15,402.36 431.26,400.81 429.52,399.10 427.94,397.24 426.52,395.25 425.28,393.15 424.23,390.94 423.37,388.65 422.72,386.30 422.27,383.90"/>

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- curvy: winding one-lane roads, two roundabouts, ~900 x 780 m
-     Written by urbandrive/tools/towns/plain.py - edit that module, not this file. -->
+     Written by scripts/towns/plain.py - edit that module, not this file. -->
 
 <nodes xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/nodes_file.xsd">
     <node id="rb_e" x="477.73" y="376.10" type="priority"/>

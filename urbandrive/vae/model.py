@@ -217,7 +217,7 @@ class FrozenEncoder:
     One frame at a time (the env's step) runs PyTorch's native im2col convolutions with
     oneDNN off, and the last convolution, which has few output positions and the largest
     weights, as one matrix product: for a single frame this beats oneDNN on CPU (see the
-    latent row of ``python -m urbandrive.tools.bench``). Batches run a traced module optimised
+    latent row of ``urbandrive bench``). Batches run a traced module optimised
     for inference (oneDNN), which wins there. Both give the same mu to float rounding.
     """
 

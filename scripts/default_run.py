@@ -1,7 +1,7 @@
 """The default run's results (``python train.py``, seeds 0-2), from the repo root:
 
-    python -m urbandrive.tools.default_run reevaluate   # evaluate the three agents again
-    python -m urbandrive.tools.default_run summarize    # summary.json + table.md
+    python scripts/default_run.py reevaluate   # evaluate the three agents again
+    python scripts/default_run.py summarize    # summary.json + table.md
 
 ``reevaluate`` evaluates the runs as the pipeline does (20 episodes, seeds 1000-1019),
 after a change of the metrics, and rewrites each run's eval.json, keeping the
@@ -74,7 +74,7 @@ def summarize_runs() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = Parser(prog="python -m urbandrive.tools.default_run",
+    parser = Parser(prog="python scripts/default_run.py",
                                      description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("step", choices=["reevaluate", "summarize"])

@@ -2,7 +2,7 @@
 the signals drawn on every other step and left out (``signals_near`` answering none) on
 the others, so that both halves see the same machine load and the same places.
 
-    python -m urbandrive.tools.signal_cost [NET.net.xml] --traffic 50 --out FILE.json
+    python benchmarks/signal_cost.py [NET.net.xml] --traffic 50 --out FILE.json
 
 Without a net it measures the procedural grid of seed 1 with lights at every junction of
 three or more streets (:data:`LIGHTS_TOWN`).
@@ -51,7 +51,7 @@ def paired_step_us(net: str, traffic: int, steps: int) -> tuple[np.ndarray, np.n
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = Parser(prog="python -m urbandrive.tools.signal_cost", description=__doc__)
+    parser = Parser(prog="python benchmarks/signal_cost.py", description=__doc__)
     parser.add_argument("net", nargs="?", help="a .net.xml (default: LIGHTS_TOWN)")
     parser.add_argument("--traffic", type=non_negative_int, default=50)
     parser.add_argument("--steps", type=positive_int, default=6000)

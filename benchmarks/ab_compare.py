@@ -1,7 +1,7 @@
 """Compare paired benchmark runs (``<prefix>A<round>.json`` against ``<prefix>B<round>``,
-from ``tools/ab_bench.sh``): steps/s per case, median over rounds, and B/A.
+from ``benchmarks/ab_bench.sh``): steps/s per case, median over rounds, and B/A.
 
-    python -m urbandrive.tools.ab_compare docs/bench/ab_0.1.0_0.2.0 --prefix focused_
+    python benchmarks/ab_compare.py docs/bench/ab_0.1.0_0.2.0 --prefix focused_
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ def compare(folder: Path, prefix: str) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = Parser(prog="python -m urbandrive.tools.ab_compare", description=__doc__)
+    parser = Parser(prog="python benchmarks/ab_compare.py", description=__doc__)
     parser.add_argument("folder", type=Path)
     parser.add_argument("--prefix", default="")
     args = parser.parse_args(argv)

@@ -2,7 +2,7 @@
 it, on a cold and a warm disk cache, alternated in one process so that both see the
 same machine.
 
-    python -m urbandrive.tools.tiles_ab --km 20 --rounds 3 --out docs/bench/tiles_read_ahead.json
+    python benchmarks/tiles_ab.py --km 20 --rounds 3 --out docs/bench/tiles_read_ahead.json
 
 Every block resets the env with the same seed and drives the same 1,000 steps (50
 vehicles, a constant action), so it crosses the same tiles; all of them are painted and
@@ -24,10 +24,10 @@ import time
 from pathlib import Path
 
 from urbandrive.cli import Parser, positive_int
+from urbandrive.diagnostics.throughput import drop_from_page_cache, large_net, machine_summary
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.io import atomic_write_text
 from urbandrive.render.tiles import TiledRaster
-from urbandrive.tools.bench import drop_from_page_cache, large_net, machine_summary
 
 ACTION = [0.0, 0.4]  # [steer, throttle] as bench --scale drives
 

@@ -1,6 +1,6 @@
 """What one SAC gradient step costs on the latent task, and what the alternatives cost.
 
-    python -m urbandrive.tools.grad_step_bench --out docs/bench/grad_step.json \\
+    python benchmarks/grad_step_bench.py --out docs/bench/grad_step.json \\
         --sbx-python /tmp/sbxenv/bin/python
 
 The models are built on a stub env with the latent task's spaces (a 64-d VAE latent +
@@ -45,7 +45,7 @@ LATENT_DIM = 64  # VAETrainConfig.latent_dim, the studies' VAE
 EXTRAS = ("speed", "action")  # studies/paper.yml latent_extras: 1 + 2 values
 OBS_DIM = LATENT_DIM + 1 + 2  # LatentObservation.space()
 ACT_DIM = 2  # LaneFollowEnv.action_space: steer, throttle in [-1, 1]
-HYPERPARAMS = Path(__file__).resolve().parents[1] / "hyperparams" / "sac.yml"
+HYPERPARAMS = Path(__file__).resolve().parents[1] / "urbandrive" / "hyperparams" / "sac.yml"
 SINGLE_THREAD_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 SECTIONS = ("sample", "actor_forward", "ent_coef_update", "td_target", "critic_forward_loss",
             "critic_backward", "critic_optimizer", "actor_loss_forward", "actor_backward",
@@ -408,7 +408,7 @@ def measure(spec: Spec, sbx_python: str | None) -> dict[str, Any]:
     base = next(r["ms_per_step"] for r in rows if r["name"] == "sb3_256x2_t1")
     for row in rows:
         row["speedup_vs_sb3_256x2_t1"] = round(base / row["ms_per_step"], 2)
-    return {"command": "python -m urbandrive.tools.grad_step_bench " + " ".join(sys.argv[1:]),
+    return {"command": "python benchmarks/grad_step_bench.py " + " ".join(sys.argv[1:]),
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "machine": machine(),
             "versions": versions(("stable_baselines3", "torch", "gymnasium", "numpy")),
             "settings": {**spec, "obs_dim": OBS_DIM, "act_dim": ACT_DIM,
@@ -432,7 +432,7 @@ def main(argv: list[str] | None = None) -> int:
     from urbandrive.cli import Parser, positive_int
     from urbandrive.io import atomic_write_text
 
-    parser = Parser(prog="python -m urbandrive.tools.grad_step_bench", description=__doc__,
+    parser = Parser(prog="python benchmarks/grad_step_bench.py", description=__doc__,
                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", help="write the JSON here")
     parser.add_argument("--sbx-python", help="a Python with sbx-rl, for the SBX rows")

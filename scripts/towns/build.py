@@ -14,10 +14,10 @@ import shutil
 import sys
 from pathlib import Path
 
+from scripts.towns import recipes
+from scripts.towns.paths import BUILD_TMP, FIXTURES, FIXTURES_TMP, NETS, require, shown
 from urbandrive.netbuild.binaries import NetBuildError, netconvert, netgenerate, run
 from urbandrive.netbuild.town import build_town, dead_end_edges
-from urbandrive.tools.towns import recipes
-from urbandrive.tools.towns.paths import BUILD_TMP, FIXTURES, FIXTURES_TMP, NETS, require, shown
 
 
 def _run(cmd: list[str], cwd: Path) -> None:

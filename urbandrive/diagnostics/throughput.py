@@ -1,6 +1,5 @@
-"""Benchmark: env steps/s per observation type and town, with a cost breakdown.
-
-``python -m urbandrive.tools.bench [--steps 5000] [--out docs/bench/bench.json]``
+"""Throughput: env steps/s per observation type and town, with a cost breakdown, and the
+camera, scale, encoder and agent tables (``urbandrive bench``, :mod:`urbandrive.cli.bench`).
 
 Single process (torch may use both cores for the latent encoder). Actions come from
 the noise-free scripted driver, whose own cost is excluded; only ``env.step`` is
@@ -12,7 +11,6 @@ a benchmark, not a test: nothing asserts.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform
@@ -25,11 +23,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from urbandrive.cli import Parser, non_negative_int, positive_int
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import STEP_PARTS, LaneFollowEnv
-from urbandrive.io import atomic_write_text
-from urbandrive.sim.network import bundled_towns
 
 PARTS = STEP_PARTS  # what env.time_parts() measures
 CAMERA_SIZES = ((64, 64), (80, 160), (160, 320))  # (height, width) [px]
@@ -389,97 +384,15 @@ def markdown_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = Parser(prog="python -m urbandrive.tools.bench", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--steps", type=positive_int, default=5000)
-    parser.add_argument("--net", action="append", help="towns (default: all bundled)")
-    parser.add_argument("--obs", action="append", help="observation types (default: all)")
-    parser.add_argument("--vae", help="a VAE checkpoint: adds the latent observation")
-    parser.add_argument("--traffic", type=non_negative_int, action="append",
-                        help="background vehicles (repeatable; default: 0)")
-    parser.add_argument("--out", help="write the results as JSON here")
-    parser.add_argument("--table", metavar="JSON", help="print a results file as markdown")
-    parser.add_argument("--cameras", action="store_true",
-                        help="the camera table instead: frame sizes x grid and a generated"
-                             " 3 km city x 0 / 50 vehicles, beside the bare limit")
-    parser.add_argument("--agents", action="store_true",
-                        help="seconds per gradient step of the study agents (pixel DDPG,"
-                             " and with --vae the latent DDPG, SAC and PPO, and the"
-                             " encoder's cost per frame)")
-    parser.add_argument("--cnn-layouts", action="store_true",
-                        help="seconds per pixel-DDPG gradient step with the CNN in"
-                             " channels-last memory against NCHW (profiles sb3 and sb2)")
-    parser.add_argument("--scale", action="store_true",
-                        help="raster build / cached load time and peak memory on a"
-                             " generated city (--km), in fresh processes")
-    parser.add_argument("--km", type=positive_int, default=3,
-                        help="--scale's city side [km] (a town over 1.5 GB of raster is"
-                             " tiled)")
-    args = parser.parse_args(argv)
-    if args.table:
-        results = json.loads(Path(args.table).read_text())
-        table = {"cameras": camera_table, "scale": scale_table}.get(results.get("kind"),
-                                                                    markdown_table)
-        print(table(results["rows"]))
-        return 0
-    if args.agents:
-        rows = agent_rows(args.vae)
-        encoder = encoder_rows(args.vae) if args.vae else []
-        if args.out:
-            atomic_write_text(args.out, json.dumps({"kind": "agents", "machine": machine_summary(),
-                                                    "rows": rows, "encoder": encoder},
-                                                   indent=2))
-        return 0
-    if args.cnn_layouts:
-        rows = cnn_layout_rows()
-        if args.out:
-            atomic_write_text(args.out, json.dumps({"kind": "cnn_layouts",
-                                                    "machine": machine_summary(),
-                                                    "rows": rows}, indent=2))
-        return 0
-    if args.scale:
-        net = args.net[0] if args.net else \
-            str(large_net(Path(tempfile.gettempdir()) / "urbandrive", args.km))
-        rows = scale_rows(net)
-        sumo = sumo_alone(net)
-        print(sumo, flush=True)
-        if args.out:
-            atomic_write_text(args.out, json.dumps({"kind": "scale", "net": Path(net).name,
-                                                    "km": None if args.net else args.km,
-                                                    "machine": machine_summary(), "rows": rows,
-                                                    "sumo_alone": sumo}, indent=2))
-        return 0
-    if args.cameras:
-        nets = args.net or ["grid", str(large_net(Path(tempfile.gettempdir()) / "urbandrive"))]
-        rows = camera_rows(nets, args.steps)
-        if args.out:
-            atomic_write_text(args.out, json.dumps({"kind": "cameras", "machine": machine_summary(),
-                                                    "rows": rows}, indent=2))
-        print(camera_table(rows))
-        return 0
-    rows = []
-    print(f"{'town':10s} {'obs':11s} {'veh':>4s} {'steps/s':>8s} {'step us':>8s} {'sumo':>6s} "
-          f"{'checks':>6s} {'obs':>6s} {'other':>6s}")
-    default_obs = ["camera", "birdseye", "kinematics"] + (["latent"] if args.vae else [])
-    cases = [(net, observation, traffic) for net in args.net or bundled_towns()
-             for observation in args.obs or default_obs for traffic in args.traffic or [0]]
-    for net, observation, traffic in cases:
-        row = bench_one(net, observation, args.steps, args.vae, traffic)
-        rows.append(row)
-        print(f"{net:10s} {observation:11s} {traffic:4d} {row['steps_per_s']:8.0f}"
-              f" {row['step_us']:8.1f} {row['sumo_us']:6.1f} {row['checks_us']:6.1f}"
-              f" {row['observe_us']:6.1f} {row['other_us']:6.1f}", flush=True)
-    if args.out:
-        atomic_write_text(args.out, json.dumps({"machine": machine_summary(), "rows": rows},
-                                               indent=2))
-    return 0
-
-
 def machine_summary() -> dict[str, object]:
+    """The machine a result was measured on, and its load when it started."""
     return {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
             "python": sys.version.split()[0], "load_average_1min": os.getloadavg()[0]}
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+TABLES = {"cameras": camera_table, "scale": scale_table}  # a results file's kind -> its table
+
+
+def results_table(results: dict) -> str:
+    """A results file (``urbandrive bench --out``) as markdown, by its ``kind``."""
+    return TABLES.get(results.get("kind"), markdown_table)(results["rows"])

@@ -1,7 +1,7 @@
 """Measure the towns in urbandrive/sumo_nets/ and write its stats.json.
 
-    python -m urbandrive.tools.towns stats                     # sumo_nets/*.net.xml -> stats.json
-    python -m urbandrive.tools.towns stats my.net.xml[.gz] ... # only print other nets' stats
+    python scripts/towns stats                     # sumo_nets/*.net.xml -> stats.json
+    python scripts/towns stats my.net.xml[.gz] ... # only print other nets' stats
 
 Per town: km of passenger-drivable lanes, edge / junction counts, bounding
 box, roundabouts, max drivable lanes per edge, sidewalks, crossings, traffic
@@ -19,6 +19,7 @@ import math
 import sys
 from pathlib import Path
 
+from scripts.towns.paths import NETS, require, shown
 from urbandrive.netbuild.analysis import (
     VCLASS,
     drivable_lanes,
@@ -28,7 +29,6 @@ from urbandrive.netbuild.analysis import (
     passenger_graph,
     strongly_connected,
 )
-from urbandrive.tools.towns.paths import NETS, require, shown
 
 
 def analyse(path: Path | str) -> dict:
@@ -118,7 +118,7 @@ def write_stats() -> int:
     towns = sorted(NETS.glob("*.net.xml"))
     if not towns:
         print(
-            f"no {shown(NETS)}/*.net.xml found - run python -m urbandrive.tools.towns",
+            f"no {shown(NETS)}/*.net.xml found - run python scripts/towns",
             file=sys.stderr,
         )
         return 1

@@ -5,8 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-NETS = Path(__file__).resolve().parents[2] / "sumo_nets"  # urbandrive/sumo_nets/ (package data)
-ROOT = NETS.parents[1]  # the repository root in a source checkout
+ROOT = Path(__file__).resolve().parents[2]  # the repository root (a source checkout)
+NETS = ROOT / "urbandrive" / "sumo_nets"  # the package data
 FIXTURES = ROOT / "tests" / "fixtures"  # only present in a source checkout
 BUILD_TMP = NETS / ".build"  # scratch dir, removed after the build
 FIXTURES_TMP = FIXTURES / ".build"  # scratch dir, removed after the build

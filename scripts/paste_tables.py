@@ -6,7 +6,7 @@ name them:
     <!-- /study-table -->
 
 Run from the repo root after ``train.py study --report``:
-``python -m urbandrive.tools.paste_tables``.
+``python scripts/paste_tables.py``.
 """
 
 import re

@@ -1,6 +1,6 @@
 """Training success and return per window of episodes, from archived runs' episodes.csv.
 
-    python -m urbandrive.tools.success_curve docs/results/ppo_budget/raw/* --window 50 \
+    python scripts/success_curve.py docs/results/ppo_budget/raw/* --window 50 \
         --out docs/results/ppo_budget/success_curve.json
 
 Training episodes act stochastically (SAC, PPO) or with exploration noise (DDPG), so
@@ -35,7 +35,7 @@ def windows(rows: list[dict[str, str]], size: int) -> list[dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = Parser(prog="python -m urbandrive.tools.success_curve", description=__doc__)
+    parser = Parser(prog="python scripts/success_curve.py", description=__doc__)
     parser.add_argument("runs", nargs="+", type=Path, help="archived run folders")
     parser.add_argument("--window", type=positive_int, default=50, help="[episodes]")
     parser.add_argument("--threshold", type=fraction, default=0.8)

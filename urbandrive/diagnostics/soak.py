@@ -1,7 +1,5 @@
 """Soak test: many steps and resets over every bundled town, with traffic, watching for
-drift and leaks.
-
-``python -m urbandrive.tools.soak --steps 1000000 --out docs/soak/soak.json``
+drift and leaks (``urbandrive soak``, :mod:`urbandrive.cli.soak`).
 
 The env cycles through the towns (a new env per town, the old one closed), with
 background traffic at the town's default density and the camera observation. Each
@@ -17,21 +15,16 @@ town is seen, up to the rasters' size.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from urbandrive.cli import Parser, any_int, positive_int
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
-from urbandrive.io import atomic_write_text
-from urbandrive.sim.network import bundled_towns
 
 RSS_GROWTH_LIMIT = 0.10  # after warm-up
 
@@ -146,25 +139,3 @@ def verdict(samples: list[dict[str, Any]], warm_until: int) -> dict[str, Any]:
             "peak_rss_mb": max(s["peak_rss_mb"] for s in samples),
             "fds": sorted(fds), "children": sorted(children),
             "ok": growth <= RSS_GROWTH_LIMIT and len(fds) == 1 and len(children) == 1}
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = Parser(prog="python -m urbandrive.tools.soak", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--steps", type=positive_int, default=1_000_000)
-    parser.add_argument("--every", type=positive_int, default=10_000, help="steps between samples")
-    parser.add_argument("--steps-per-town", type=positive_int, default=50_000)
-    parser.add_argument("--net", action="append", help="towns (default: all bundled)")
-    parser.add_argument("--seed", type=any_int, default=0)
-    parser.add_argument("--out", help="write the result as JSON here")
-    args = parser.parse_args(argv)
-    result = soak(args.steps, args.every, args.net or bundled_towns(), args.steps_per_town,
-                  args.seed)
-    if args.out:
-        atomic_write_text(args.out, json.dumps(result, indent=2))
-    print(json.dumps(result["verdict"]))
-    return 0 if result["verdict"]["ok"] else 1
-
-
-if __name__ == "__main__":
-    sys.exit(main())

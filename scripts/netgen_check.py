@@ -2,7 +2,7 @@
 does, and driven by the scripted driver until it has covered 1 km; every episode that
 ends early is an infraction of the town or of the driver.
 
-    python -m urbandrive.tools.netgen_check --seeds 0 29 --out docs/results/netgen/check.json
+    python scripts/netgen_check.py --seeds 0 29 --out docs/results/netgen/check.json
 """
 
 from __future__ import annotations
@@ -70,7 +70,7 @@ def check_seed(seed: int, metres: float) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = Parser(prog="python -m urbandrive.tools.netgen_check", description=__doc__)
+    parser = Parser(prog="python scripts/netgen_check.py", description=__doc__)
     parser.add_argument("--seeds", nargs=2, type=any_int, default=[0, 29], metavar=("FIRST",
                         "LAST"))
     parser.add_argument("--metres", type=positive_float, default=1000.0)

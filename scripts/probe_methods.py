@@ -2,7 +2,7 @@
 (random 80/20 frame split, ridge strength fixed at 1) against the current one (split by whole
 400-frame episodes, strength by block cross-validation). Writes probe_methods.json:
 
-    python -m urbandrive.tools.probe_methods models/vae_grid.pt data/frames_grid.npz
+    python scripts/probe_methods.py models/vae_grid.pt data/frames_grid.npz
 """
 
 import json

@@ -1,4 +1,4 @@
-"""Verification of the built nets (``python -m urbandrive.tools.towns --verify``).
+"""Verification of the built nets (``python scripts/towns --verify``).
 
 No traffic lights, every drivable lane allows passenger, the passenger
 network is strongly connected without U-turns, every junction path a car may
@@ -12,9 +12,7 @@ import random
 import subprocess
 from pathlib import Path
 
-from urbandrive.netbuild.analysis import junction_radii, load, min_junction_radius, passenger_graph
-from urbandrive.netbuild.binaries import sumo
-from urbandrive.tools.towns.paths import (
+from scripts.towns.paths import (
     FIXTURES,
     NETS,
     SIDEWALK_ONLY_NET,
@@ -22,7 +20,9 @@ from urbandrive.tools.towns.paths import (
     WITH_LIGHTS,
     require,
 )
-from urbandrive.tools.towns.stats import analyse
+from scripts.towns.stats import analyse
+from urbandrive.netbuild.analysis import junction_radii, load, min_junction_radius, passenger_graph
+from urbandrive.netbuild.binaries import sumo
 
 MIN_RADIUS = 5.0  # [m] verification fails below this
 

@@ -1,7 +1,7 @@
 """The same toy study under the local runner and under Ray: are the results the same, and
 what does Ray cost?
 
-    python -m urbandrive.tools.ray_overhead --out docs/bench/ray_overhead.json
+    python benchmarks/ray_overhead.py --out docs/bench/ray_overhead.json
 
 A toy study (SAC + VAE and DDPG + VAE, 2 seeds each, a few short episodes on ``grid``)
 runs first with ``train.py study`` (2 runs at once), then with ``train.py study --ray``
@@ -142,7 +142,7 @@ def markdown(result: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m urbandrive.tools.ray_overhead",
+    parser = argparse.ArgumentParser(prog="python benchmarks/ray_overhead.py",
                                      description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--episodes", type=positive_int, default=6)

@@ -1,6 +1,6 @@
 """How saturated are the trained agents' steering actions?
 
-    python -m urbandrive.tools.action_saturation [--runs runs/study_paper] [--match TEXT]
+    python scripts/action_saturation.py [--runs runs/study_paper] [--match TEXT]
         [--out FILE.json]
 
 Loads every trained study run found in ``--runs`` (its ``final.zip``; the

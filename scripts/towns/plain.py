@@ -1,6 +1,6 @@
 """Design tool: writes the plain-XML sources of the hand-designed towns.
 
-    python -m urbandrive.tools.towns plain
+    python scripts/towns plain
 
 Writes ``curvy.nod.xml`` / ``curvy.edg.xml`` and ``arterial.nod.xml`` /
 ``arterial.edg.xml`` / ``arterial.typ.xml`` into ``urbandrive/sumo_nets/``.
@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import math
 
-from urbandrive.tools.towns.paths import NETS, require
+from scripts.towns.paths import NETS, require
 
-WRITTEN_BY = "urbandrive/tools/towns/plain.py"  # named in the header of every file written
+WRITTEN_BY = "scripts/towns/plain.py"  # named in the header of every file written
 
 Point = tuple[float, float]
 

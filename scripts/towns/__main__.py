@@ -1,18 +1,22 @@
-"""``python -m urbandrive.tools.towns [build] [--verify] | plain | stats [NET ...]``."""
+"""``python scripts/towns [build] [--verify] | plain | stats [NET ...]``, from the
+repository root (``python -m scripts.towns`` too)."""
 
 from __future__ import annotations
 
 import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # so that scripts.towns imports
 
 from urbandrive.cli import Parser, Subcommand, dispatch, run_cli
 
-PROG = "python -m urbandrive.tools.towns"
+PROG = "python scripts/towns"
 
 
 def build_main(argv: list[str]) -> int:
     """Rebuild every net, then verify (``--verify``: only verify)."""
-    from urbandrive.tools.towns.build import build
-    from urbandrive.tools.towns.verify import verify
+    from scripts.towns.build import build
+    from scripts.towns.verify import verify
 
     parser = Parser(prog=f"{PROG} build", description=COMMANDS["build"].help)
     parser.add_argument("--verify", action="store_true", help="only verify the existing nets")
@@ -25,7 +29,7 @@ def build_main(argv: list[str]) -> int:
 
 
 def plain_main(argv: list[str]) -> int:
-    from urbandrive.tools.towns.plain import write_plain
+    from scripts.towns.plain import write_plain
 
     Parser(prog=f"{PROG} plain", description=COMMANDS["plain"].help).parse_args(argv)
     write_plain()
@@ -33,7 +37,7 @@ def plain_main(argv: list[str]) -> int:
 
 
 def stats_main(argv: list[str]) -> int:
-    from urbandrive.tools.towns.stats import print_stats, write_stats
+    from scripts.towns.stats import print_stats, write_stats
 
     parser = Parser(prog=f"{PROG} stats", description=COMMANDS["stats"].help)
     parser.add_argument("nets", nargs="*", metavar="NET",
@@ -51,7 +55,7 @@ COMMANDS = {
 
 
 def main(argv: list[str] | None = None) -> int:
-    import urbandrive.tools.towns as towns
+    import scripts.towns as towns
 
     return dispatch(PROG, COMMANDS, argv, default="build", description=towns.__doc__ or "")
 

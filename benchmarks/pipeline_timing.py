@@ -1,6 +1,6 @@
 """Time the main job as a new user runs it: ``python train.py`` in a fresh clone.
 
-    python -m urbandrive.tools.pipeline_timing --seeds 0 1 2 --repeat 2 \\
+    python benchmarks/pipeline_timing.py --seeds 0 1 2 --repeat 2 \\
         --out docs/bench/pipeline.json
 
 For each seed, clones the repository's committed HEAD into a temporary folder and runs
@@ -33,7 +33,7 @@ import torch
 from urbandrive.cli import Parser, any_int, positive_int
 from urbandrive.io import atomic_write_text
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]  # the repository root
 
 
 def tensor_fingerprint(tensors: dict[str, torch.Tensor]) -> str:
@@ -143,7 +143,7 @@ def table(rows: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = Parser(prog="python -m urbandrive.tools.pipeline_timing", description=__doc__,
+    parser = Parser(prog="python benchmarks/pipeline_timing.py", description=__doc__,
                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", nargs="+", type=any_int, default=[0, 1, 2])
     parser.add_argument("--repeat", type=positive_int, default=1)

@@ -1,7 +1,5 @@
 """A contact sheet of what the renderer draws: front view and bird's-eye view at several
-spots of a town, with traffic.
-
-``python -m urbandrive.tools.render_demo --net grid --out docs/img/grid.png``
+spots of a town, with traffic (``urbandrive render-demo``, :mod:`urbandrive.cli.render_demo`).
 
 Each tile is the env's own 64x64 camera frame (scaled up, pixels kept square), the
 same frame rendered at 256x256, and the bird's-eye view, after the scripted driver
@@ -10,8 +8,6 @@ has driven a few seconds from a random spawn among SUMO traffic.
 
 from __future__ import annotations
 
-import argparse
-import sys
 from pathlib import Path
 
 import cv2
@@ -53,35 +49,3 @@ def contact_sheet(net: str, spots: int, traffic: int | str, seed: int) -> np.nda
     finally:
         env.close()
     return np.concatenate(rows, axis=0)
-
-
-def main(argv: list[str] | None = None) -> int:
-    from urbandrive.cli import Parser, any_int, positive_int, run_cli, traffic_arg
-
-    def run(args_list: list[str] | None) -> int:
-        parser = Parser(prog="python -m urbandrive.tools.render_demo",
-                                         description=__doc__,
-                                         formatter_class=argparse.RawDescriptionHelpFormatter)
-        parser.add_argument("--net", default="grid", help="bundled town name or net path")
-        parser.add_argument("--out", required=True, help="PNG to write")
-        parser.add_argument("--spots", type=positive_int, default=4)
-        parser.add_argument("--traffic", type=traffic_arg, default="auto")
-        parser.add_argument("--seed", type=any_int, default=0)
-        args = parser.parse_args(args_list)
-        sheet = contact_sheet(args.net, args.spots, args.traffic, args.seed)
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        ok, png = cv2.imencode(".png", cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
-        if not ok:
-            raise ValueError(f"could not encode {args.out}")
-        from urbandrive.io import atomic_write
-
-        with atomic_write(args.out) as handle:
-            handle.write(png.tobytes())
-        print(f"wrote {args.out}")
-        return 0
-
-    return run_cli(run, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,7 +1,7 @@
 """What a town pool costs: a town switch at reset, first and cached, and the process's
 memory while it cycles through many procedural towns.
 
-    python -m urbandrive.tools.pool_bench --towns 200 --out docs/bench/town_pool.json
+    python benchmarks/pool_bench.py --towns 200 --out docs/bench/town_pool.json
 
 Phase 1 builds (or takes from the cache) ``--towns`` procedural towns. Phase 2 resets a
 pool env over them, camera observation, a town drawn each reset, and records per reset
@@ -68,7 +68,7 @@ def measure(towns: int, resets: int, pool_size: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = Parser(prog="python -m urbandrive.tools.pool_bench", description=__doc__)
+    parser = Parser(prog="python benchmarks/pool_bench.py", description=__doc__)
     parser.add_argument("--towns", type=positive_int, default=200)
     parser.add_argument("--resets", type=positive_int, default=600)
     parser.add_argument("--pool-size", type=positive_int, default=8)

@@ -1,10 +1,10 @@
 """Build, verify and measure the bundled SUMO towns in ``urbandrive/sumo_nets/``.
 
-    python -m urbandrive.tools.towns                  # rebuild all nets + verify
-    python -m urbandrive.tools.towns --verify         # only verify the committed nets
-    python -m urbandrive.tools.towns plain            # rewrite the curvy / arterial plain XML
-    python -m urbandrive.tools.towns stats            # measure sumo_nets/*.net.xml -> stats.json
-    python -m urbandrive.tools.towns stats NET ...    # just print the stats of other nets
+    python scripts/towns                  # rebuild all nets + verify
+    python scripts/towns --verify         # only verify the committed nets
+    python scripts/towns plain            # rewrite the curvy / arterial plain XML
+    python scripts/towns stats            # measure sumo_nets/*.net.xml -> stats.json
+    python scripts/towns stats NET ...    # just print the stats of other nets
 
 (``build [--verify]`` is the same as no subcommand.)  Building needs a source
 checkout: it also rebuilds the test fixtures in ``tests/fixtures``.

@@ -3,7 +3,7 @@ DummyVecEnv, the baseline), SB3's SubprocVecEnv, Gymnasium's AsyncVectorEnv with
 memory, and urbandrive's SharedMemoryVecEnv, for the camera, kinematics and latent
 observations on town ``grid``; and where SubprocVecEnv's step time goes.
 
-    python -m urbandrive.tools.vec_bench --steps 10000 --out docs/bench/vector.json \\
+    python benchmarks/vec_bench.py --steps 10000 --out docs/bench/vector.json \\
         --vae /tmp/vb/vae.pt
 
 Every row drives the fixed action [steer 0.0, throttle 0.3] for ``--steps`` env steps in
@@ -159,7 +159,7 @@ BUILDERS: dict[str, tuple[Callable[[dict[str, Any], int], Any], bool, str]] = {
                                                 " call per step in this process"),
 }
 ALL = 0  # torch threads: all cores
-# per observation: (vec env, torch threads of the learner process; 1 as tools/bench.py)
+# per observation: (vec env, torch threads of the learner process; 1 as urbandrive bench)
 ROWS = {"camera": [("dummy", 1), ("subproc", 1), ("gym_async_shm", 1), ("shm", 1)],
         "kinematics": [("dummy", 1), ("subproc", 1), ("gym_async_shm", 1), ("shm", 1)],
         "latent": [("dummy", 1), ("dummy", ALL), ("subproc", 1), ("shm", 1),
@@ -421,9 +421,9 @@ def puffer_rows(python: str | None, args) -> dict[str, Any]:
     import sysconfig
     from pathlib import Path
 
-    root = str(Path(__file__).resolve().parents[2])
+    root = str(Path(__file__).resolve().parents[1])  # the repository root
     path = os.pathsep.join([root, sysconfig.get_paths()["purelib"]])
-    command = [python, "-m", "urbandrive.tools.vec_bench", "--puffer-run", "--steps",
+    command = [python, str(Path(__file__).resolve()), "--puffer-run", "--steps",
                str(args.steps), "--warmup", str(args.warmup), "--workers", str(args.workers),
                "--rounds", str(args.rounds), "--max-load", str(args.max_load), "--max-wait",
                str(args.max_wait)]
@@ -481,7 +481,7 @@ def run_bench(args) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = Parser(prog="python -m urbandrive.tools.vec_bench", description=__doc__)
+    parser = Parser(prog="python benchmarks/vec_bench.py", description=__doc__)
     parser.add_argument("--steps", type=positive_int, default=10000,
                         help="env steps per row, all workers together")
     parser.add_argument("--warmup", type=positive_int, default=50, help="vec steps untimed")
