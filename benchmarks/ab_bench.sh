@@ -3,7 +3,7 @@
 # commit (python -m urbandrive.bench there, as it was), NEW this checkout; the runs
 # alternate so that both see the same load. Writes OUT/{A,B}<round>.json.
 #   git worktree add /tmp/old 33e931e
-#   bash benchmarks/ab_bench.sh /tmp/old . VAE.pt docs/bench/ab_0.1.0_0.2.0 3
+#   bash benchmarks/ab_bench.sh /tmp/old . VAE.pt results/bench/ab_0.1.0_0.2.0 3
 set -euo pipefail
 OLD=$1 NEW=$2 VAE=$3 OUT=$(realpath -m "$4") ROUNDS=${5:-2}
 mkdir -p "$OUT"

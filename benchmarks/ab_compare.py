@@ -1,7 +1,7 @@
 """Compare paired benchmark runs (``<prefix>A<round>.json`` against ``<prefix>B<round>``,
 from ``benchmarks/ab_bench.sh``): steps/s per case, median over rounds, and B/A.
 
-    python benchmarks/ab_compare.py docs/bench/ab_0.1.0_0.2.0 --prefix focused_
+    python benchmarks/ab_compare.py results/bench/ab_0.1.0_0.2.0 --prefix focused_
 """
 
 from __future__ import annotations

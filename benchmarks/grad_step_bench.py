@@ -1,6 +1,6 @@
 """What one SAC gradient step costs on the latent task, and what the alternatives cost.
 
-    python benchmarks/grad_step_bench.py --out docs/bench/grad_step.json \\
+    python benchmarks/grad_step_bench.py --out results/bench/grad_step.json \\
         --sbx-python /tmp/sbxenv/bin/python
 
 The models are built on a stub env with the latent task's spaces (a 64-d VAE latent +

@@ -1,7 +1,7 @@
 """Time the main job as a new user runs it: ``python train.py`` in a fresh clone.
 
     python benchmarks/pipeline_timing.py --seeds 0 1 2 --repeat 2 \\
-        --out docs/bench/pipeline.json
+        --out results/bench/pipeline.json
 
 For each seed, clones the repository's committed HEAD into a temporary folder and runs
 ``python train.py pipeline --seed N`` there with this interpreter (the install is not
@@ -147,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", nargs="+", type=any_int, default=[0, 1, 2])
     parser.add_argument("--repeat", type=positive_int, default=1)
-    parser.add_argument("--out", default="docs/bench/pipeline.json")
+    parser.add_argument("--out", default="results/bench/pipeline.json")
     parser.add_argument("--table", action="store_true",
                         help="only rewrite <out>.md from <out> (the JSON)")
     parser.add_argument("--extra", nargs=argparse.REMAINDER, default=[],

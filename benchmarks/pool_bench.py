@@ -1,7 +1,7 @@
 """What a town pool costs: a town switch at reset, first and cached, and the process's
 memory while it cycles through many procedural towns.
 
-    python benchmarks/pool_bench.py --towns 200 --out docs/bench/town_pool.json
+    python benchmarks/pool_bench.py --towns 200 --out results/bench/town_pool.json
 
 Phase 1 builds (or takes from the cache) ``--towns`` procedural towns. Phase 2 resets a
 pool env over them, camera observation, a town drawn each reset, and records per reset

@@ -1,7 +1,7 @@
 """The same toy study under the local runner and under Ray: are the results the same, and
 what does Ray cost?
 
-    python benchmarks/ray_overhead.py --out docs/bench/ray_overhead.json
+    python benchmarks/ray_overhead.py --out results/bench/ray_overhead.json
 
 A toy study (SAC + VAE and DDPG + VAE, 2 seeds each, a few short episodes on ``grid``)
 runs first with ``train.py study`` (2 runs at once), then with ``train.py study --ray``
@@ -147,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--episodes", type=positive_int, default=6)
     parser.add_argument("--steps", type=positive_int, default=200)
-    parser.add_argument("--out", default="docs/bench/ray_overhead.json")
+    parser.add_argument("--out", default="results/bench/ray_overhead.json")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="ray-overhead-") as scratch:
         result = compare(Path(scratch), args.episodes, args.steps)

@@ -2,7 +2,7 @@
 it, on a cold and a warm disk cache, alternated in one process so that both see the
 same machine.
 
-    python benchmarks/tiles_ab.py --km 20 --rounds 3 --out docs/bench/tiles_read_ahead.json
+    python benchmarks/tiles_ab.py --km 20 --rounds 3 --out results/bench/tiles_read_ahead.json
 
 Every block resets the env with the same seed and drives the same 1,000 steps (50
 vehicles, a constant action), so it crosses the same tiles; all of them are painted and

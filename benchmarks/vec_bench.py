@@ -3,7 +3,7 @@ DummyVecEnv, the baseline), SB3's SubprocVecEnv, Gymnasium's AsyncVectorEnv with
 memory, and urbandrive's SharedMemoryVecEnv, for the camera, kinematics and latent
 observations on town ``grid``; and where SubprocVecEnv's step time goes.
 
-    python benchmarks/vec_bench.py --steps 10000 --out docs/bench/vector.json \\
+    python benchmarks/vec_bench.py --steps 10000 --out results/bench/vector.json \\
         --vae /tmp/vb/vae.pt
 
 Every row drives the fixed action [steer 0.0, throttle 0.3] for ``--steps`` env steps in

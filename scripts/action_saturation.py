@@ -71,7 +71,7 @@ def main() -> None:
     parser = Parser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=Path, default=RUNS, help="a study's out folder")
     parser.add_argument("--match", default="", help="only runs whose name holds this")
-    parser.add_argument("--out", default="docs/results/paper/experiments/action_saturation.json")
+    parser.add_argument("--out", default="results/paper/experiments/action_saturation.json")
     args = parser.parse_args()
     rows = [steering(path) for path in sorted(args.runs.glob("*"))
             if (path / "final.zip").is_file() and args.match in path.name]

@@ -5,9 +5,9 @@
 
 ``reevaluate`` evaluates the runs as the pipeline does (20 episodes, seeds 1000-1019),
 after a change of the metrics, and rewrites each run's eval.json, keeping the
-per-episode records in docs/default_run/. ``summarize`` collects the runs' results
-(``runs/sac_latent_grid_s{0,1,2}``, with the pipelines' logs ``docs/default_run/seed{N}.log``)
-into docs/default_run/summary.json and the table table.md.
+per-episode records in results/default_run/. ``summarize`` collects the runs' results
+(``runs/sac_latent_grid_s{0,1,2}``, with the pipelines' logs ``results/default_run/seed{N}.log``)
+into results/default_run/summary.json and the table table.md.
 """
 
 import argparse
@@ -23,7 +23,7 @@ from urbandrive.cli import Parser
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import summarize
 
-HERE = Path("docs/default_run")
+HERE = Path("results/default_run")
 SEEDS = (0, 1, 2)
 
 

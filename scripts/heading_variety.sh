@@ -12,4 +12,4 @@ python train.py collect --net grid --frames 10000 --seed 0 --out data/exp_frames
 python train.py collect --net curvy --frames 4000 --seed 1 --out data/exp_frames_curvy_varied.npz --driver $DRIVER
 python train.py vae --data data/exp_frames_grid_varied.npz --out models/exp_vae_grid_varied.pt --time-limit 1500
 python -m urbandrive.vae.probe --vae models/exp_vae_grid_varied.pt --data data/exp_frames_grid_varied.npz \
-    --data data/exp_frames_curvy_varied.npz --out docs/vae/experiments/heading_variety_probe.json
+    --data data/exp_frames_curvy_varied.npz --out results/vae/experiments/heading_variety_probe.json

@@ -2,7 +2,7 @@
 does, and driven by the scripted driver until it has covered 1 km; every episode that
 ends early is an infraction of the town or of the driver.
 
-    python scripts/netgen_check.py --seeds 0 29 --out docs/results/netgen/check.json
+    python scripts/netgen_check.py --seeds 0 29 --out results/netgen/check.json
 """
 
 from __future__ import annotations

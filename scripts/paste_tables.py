@@ -1,7 +1,7 @@
 """Paste the study reports' tables into README.md and docs/*.md, between markers that
 name them:
 
-    <!-- study-table: docs/results/paper/table.md -->
+    <!-- study-table: results/paper/table.md -->
     ...replaced by that file's content...
     <!-- /study-table -->
 

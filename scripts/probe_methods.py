@@ -54,5 +54,5 @@ def main(vae: str, data: str) -> dict:
 
 if __name__ == "__main__":
     result = main(sys.argv[1], sys.argv[2])
-    out = Path("docs/vae/experiments/probe_methods.json")
+    out = Path("results/vae/experiments/probe_methods.json")
     out.write_text(json.dumps(result, indent=2))

@@ -1,7 +1,7 @@
 """Training success and return per window of episodes, from archived runs' episodes.csv.
 
-    python scripts/success_curve.py docs/results/ppo_budget/raw/* --window 50 \
-        --out docs/results/ppo_budget/success_curve.json
+    python scripts/success_curve.py results/ppo_budget/raw/* --window 50 \
+        --out results/ppo_budget/success_curve.json
 
 Training episodes act stochastically (SAC, PPO) or with exploration noise (DDPG), so
 their success is a lower bound of what the deterministic policy does; the first window

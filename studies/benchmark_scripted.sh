@@ -4,7 +4,7 @@
 # regular and dense, 25 seeded episodes per cell. Resumes cell by cell.
 #   bash studies/benchmark_scripted.sh
 set -e
-OUT=docs/results/benchmark_scripted
+OUT=results/benchmark_scripted
 mkdir -p $OUT
 if [ ! -f $OUT/town_s0.net.xml ]; then
   printf 'layouts: [grid]\nlanes: [1, 1]\nlane_width: [3.2, 3.2]\nblock_length: [110.0, 110.0]\ngrid_junctions: [4, 4]\ncurved_share: [0.0, 0.0]\nsidewalks: 0.0\nlefthand: 0.0\ntraffic_lights: 1.0\nroundabout_share: [0.0, 0.0]\n' \

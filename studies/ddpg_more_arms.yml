@@ -1,6 +1,6 @@
 # DDPG + VAE past issue 17's list: each arm is one change over its best arm so far,
 # sb2 + Ornstein-Uhlenbeck noise with a 1 s correlation time (3 of 6 seeds at 80 %
-# in docs/results/ddpg_sb2_arms). The list itself is done: gauss, ou_1s, steer_limit,
+# in results/ddpg_sb2_arms). The list itself is done: gauss, ou_1s, steer_limit,
 # steer_penalty and step_005 were run there; gSDE does not exist for DDPG in SB3.
 #   python train.py study --config studies/ddpg_more_arms.yml        (resumable)
 # Fixed before any of its runs trained:
@@ -25,7 +25,7 @@
 #                    before any run of it; policy_kwargs are the sb2 profile's plus
 #                    n_critics, as an override replaces the profile's whole dict.
 out: runs/study_paper_profiles
-results: docs/results/ddpg_more_arms
+results: results/ddpg_more_arms
 frames: 10000
 vae_options: {epochs: 26}
 episodes: 100

@@ -1,7 +1,7 @@
 # Why DDPG + VAE does not learn on grid in the paper study, and three remedies (issue 7):
 #   python train.py study --config studies/ddpg_remedies.yml
 # The paper study's DDPG actors steer at full lock on almost every step
-# (docs/results/paper/experiments/action_saturation.json, from
+# (results/paper/experiments/action_saturation.json, from
 # python scripts/action_saturation.py). Three suspects, one change each:
 #   - the speed input is in m/s (0-14) beside latent means of about 0.5 and actions in
 #     [-1, 1]: ddpg_vae_speed_fraction sees it as a fraction of the top speed instead;
@@ -16,7 +16,7 @@
 # so ddpg_vae_control trains the unchanged agent again on today's code beside the
 # remedies: the comparison that isolates them.
 out: runs/study_paper
-results: docs/results/ddpg_remedies
+results: results/ddpg_remedies
 frames: 10000
 vae_time_limit: 600    # [s]
 episodes: 100

@@ -14,7 +14,7 @@
 #   step_005: 0.05 s control steps (sim.step_length), 2,000 steps per episode (100 s).
 # Not run: gSDE, which SB3 offers for SAC, PPO and A2C only, not for DDPG.
 out: runs/study_sb2_ddpg
-results: docs/results/ddpg_sb2_arms
+results: results/ddpg_sb2_arms
 frames: 10000
 vae_time_limit: 600    # [s]
 episodes: 100
@@ -57,7 +57,7 @@ agents:
   ddpg_vae_swept:
     algo: ddpg
     obs: latent
-    profile: docs/results/sweep_ddpg_vae_grid/best.yml
+    profile: results/sweep_ddpg_vae_grid/best.yml
 runs:
   - {towns: [grid], seeds: [0, 1, 2, 3, 4, 5], agents: [ddpg_vae_sb2_gauss, ddpg_vae_sb2_ou_1s,
      ddpg_vae_sb2_steer_limit, ddpg_vae_sb2_steer_penalty, ddpg_vae_sb2_step_005,

@@ -10,7 +10,7 @@
 #   with a 100-batch warm-up, was chosen on these frames' own validation split by
 #   studies/generalist_vae_choice.sh, before any agent trained on it: the pipeline's
 #   1e-3 stayed on the mean-image plateau (R^2 0.00), 1e-4 reached 0.730 and 3e-4 0.794
-#   (docs/results/generalist/vae_choice/). That script's 3e-4 VAE, trained with exactly
+#   (results/generalist/vae_choice/). That script's 3e-4 VAE, trained with exactly
 #   these options, was copied into the out folder rather than trained a second time;
 # - budget: 300 episodes per run, from an exploratory run on 16 towns whose training
 #   return rose until about episode 75, then levelled off (docs/generalist.md);
@@ -24,7 +24,7 @@
 #   urbandrive/study/validation.py (the arm of highest mean validation success, then its
 #   best seed); the rule and these keys were written before any run's validation result.
 out: runs/study_generalist
-results: docs/results/generalist
+results: results/generalist
 frames: 20000
 vae_options: {lr: 3.0e-4, warmup: 100, epochs: 15, stop_recon_r2: 0.8, stop_probe_r2: 0.8,
               min_recon_r2: 0.5}

@@ -17,7 +17,7 @@
 #     validation result of either)
 set -e
 OUT=runs/dagger
-RESULTS=docs/results/generalist  # dagger/ (training logs), validation/outside/ARM/,
+RESULTS=results/generalist  # dagger/ (training logs), validation/outside/ARM/,
 mkdir -p $OUT                     # references/ARM/ (held-out, a row of groups.md)
 VAE=runs/study_generalist/vae.pt  # train.py study --config studies/generalist.yml makes it
 towns() {  # the nets of a study key (eval_nets or validation_nets), as --net flags

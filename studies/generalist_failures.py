@@ -4,8 +4,8 @@ feature and by how its episodes end (issue 16, item 8).
     python studies/generalist_failures.py
 
 Reads the held-out evaluations of the arm that ``train.py study --validate`` chose
-(``docs/results/generalist/validation.json``; all its seeds, from ``raw/<run>/eval.json``)
-and writes ``docs/results/generalist/failures.json`` and ``failures.md``:
+(``results/generalist/validation.json``; all its seeds, from ``raw/<run>/eval.json``)
+and writes ``results/generalist/failures.json`` and ``failures.md``:
 
 - the procedural held-out towns grouped by each generator choice (layout, lanes per
   direction, lane width, roundabout and curved-street shares, sidewalks, left-hand traffic;
@@ -28,7 +28,7 @@ import yaml
 from urbandrive.netgen import draw_spec, town_label
 
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "docs/results/generalist"
+RESULTS = ROOT / "results/generalist"
 STUDY = ROOT / "studies/generalist.yml"
 
 

@@ -6,7 +6,7 @@
 #   bash studies/generalist_scripted.sh       (resumes from its .parts folder if stopped;
 #                                             delete eval.json to measure again)
 set -e
-OUT=docs/results/generalist/references/scripted
+OUT=results/generalist/references/scripted
 mkdir -p $OUT
 NETS=$(python -c "
 from urbandrive.study.spec import expand_towns, load_study
@@ -26,7 +26,7 @@ from urbandrive.study.spec import load_study
 study = load_study("studies/generalist.yml")
 groups = group_labels(study["eval_groups"])
 groups[ALL] = [label for towns in groups.values() for label in towns]
-found = reference_evaluations(Path("docs/results/generalist/references"))
+found = reference_evaluations(Path("results/generalist/references"))
 row = reference_rows({"scripted": found["scripted"]}, groups)[0]
 print("| held-out group | towns | success | worst town | infractions per km |")
 print("|---|---|---|---|---|")

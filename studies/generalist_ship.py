@@ -5,11 +5,11 @@
 
 The candidate is ``--run``, or by default the run that ``train.py study --config
 studies/generalist.yml --validate`` chose on the validation towns
-(``docs/results/generalist/validation.json``; the held-out towns play no part in the
+(``results/generalist/validation.json``; the held-out towns play no part in the
 choice). Each step is skipped when its output exists, so the script resumes:
 
 1. its figures on the held-out towns of ``studies/generalist.yml`` (``eval_groups``) ->
-   ``docs/results/generalist/<run>_heldout/`` (``summary.json``, ``table.md``): for a run
+   ``results/generalist/<run>_heldout/`` (``summary.json``, ``table.md``): for a run
    of the study, from the study's own evaluation (``raw/<run>/eval.json``, 20 episodes
    per town); for any other run, evaluated here (``named.json``: the bundled towns and the
    real cities, 20 episodes each; ``procedural.json``: the 50 held-out procedural towns, 4
@@ -32,7 +32,7 @@ from pathlib import Path
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "docs/results/generalist"  # / <run name>_heldout
+RESULTS = ROOT / "results/generalist"  # / <run name>_heldout
 PACKAGE = ROOT / "urbandrive/pretrained/generalist"
 STUDY = ROOT / "studies/generalist.yml"
 NAMED_EPISODES, PROCEDURAL_EPISODES, SEED = 20, 4, 1000

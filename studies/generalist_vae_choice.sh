@@ -10,7 +10,7 @@
 #   bash studies/generalist_vae_choice.sh   (after the study's frames exist; ~20 min)
 set -e
 OUT=runs/generalist_vae_choice
-RES=docs/results/generalist/vae_choice
+RES=results/generalist/vae_choice
 mkdir -p $OUT $RES
 for arm in "lr1e-4 --lr 0.0001 --warmup 0" "lr3e-4 --lr 0.0003 --warmup 100"; do
   set -- $arm

@@ -1,10 +1,10 @@
 # The paper's comparison on SUMO towns (issue 7):
 #   python train.py study --config studies/paper.yml
 # Resumable: run the same command again after an interruption, in this session or a
-# later one. Finished runs are archived in docs/results/paper/raw/ (commit it); the
+# later one. Finished runs are archived in results/paper/raw/ (commit it); the
 # report there is rebuilt from those files alone (--report).
 out: runs/study_paper
-results: docs/results/paper
+results: results/paper
 frames: 10000          # 5,000 per training town, for one VAE shared by all latent agents
 vae_time_limit: 600    # [s]
 episodes: 100          # the paper's budget

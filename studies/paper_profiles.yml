@@ -12,14 +12,14 @@
 # urbandrive/study/reuse.py). They were trained with urbandrive 0.1.0 and evaluated with
 # metrics version 3, accepted here: version 4 only adds arrivals at dead-end lanes, and the
 # bundled towns have none (tests/test_nets.py). That saves about
-# 18 core-hours: a pixel run costs about 6 on this machine (docs/bench/cnn_layouts.json).
+# 18 core-hours: a pixel run costs about 6 on this machine (results/bench/cnn_layouts.json).
 # The runner starts the longest runs first, the sb2 pixel baseline; to get the latent
 # agents' columns first, name them:
 #   python train.py study --config studies/paper_profiles.yml \
 #       --agents ddpg_vae ddpg_vae_sb2 ppo_vae ppo_vae_sb2 sac_vae sac_vae_sb2
 # The online-VAE ablation is not repeated (it does not depend on the profile question).
 out: runs/study_paper_profiles
-results: docs/results/paper_profiles
+results: results/paper_profiles
 frames: 10000
 vae_options: {epochs: 26}
 episodes: 100

@@ -6,7 +6,7 @@
 # The sb2 profile changes nothing for PPO (urbandrive/hyperparams/profiles/sb2.yml), so
 # these runs stand for both profiles. Shares studies/sb2_ddpg.yml's VAE.
 out: runs/study_sb2_ddpg
-results: docs/results/ppo_budget
+results: results/ppo_budget
 frames: 10000
 vae_time_limit: 600    # [s]
 episodes: 500

@@ -9,7 +9,7 @@
 # same VAE beside it: the comparison that isolates the profile.
 # Resumable: run the same command again after an interruption.
 out: runs/study_sb2_ddpg
-results: docs/results/sb2_ddpg
+results: results/sb2_ddpg
 frames: 10000
 vae_time_limit: 600    # [s]
 episodes: 100

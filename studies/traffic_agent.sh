@@ -13,6 +13,6 @@ for SEED in "$@"; do
     --model-dir runs/traffic/models --run-dir runs/traffic
   for RUN in sac_latent_grid_traffic_s$SEED sac_latent_grid_s$SEED; do
     python evaluate.py benchmark runs/traffic/$RUN --net grid --net organic \
-      --out docs/results/benchmark_traffic/$RUN
+      --out results/benchmark_traffic/$RUN
   done
 done

@@ -14,5 +14,5 @@ for SEED in "$@"; do
     --vae-traffic-weight 30 --data-dir runs/traffic_w/data --model-dir runs/traffic_w/models \
     --run-dir runs/traffic_w
   python evaluate.py benchmark runs/traffic_w/sac_latent_grid_traffic_s$SEED --net grid \
-    --net organic --out docs/results/benchmark_traffic/sac_latent_grid_traffic_weighted_s$SEED
+    --net organic --out results/benchmark_traffic/sac_latent_grid_traffic_weighted_s$SEED
 done

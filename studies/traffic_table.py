@@ -3,7 +3,7 @@ empty towns and SAC + VAE trained in the traffic mix (studies/traffic_agent.sh; 
 traffic-weighted VAE loss, studies/traffic_agent_weighted.sh), on the
 training town (grid) and the new one (organic), from the committed cells of each benchmark.
 
-    python studies/traffic_table.py --out docs/results/benchmark_traffic/side_by_side.md
+    python studies/traffic_table.py --out results/benchmark_traffic/side_by_side.md
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import argparse
 import json
 from pathlib import Path
 
-RESULTS = Path("docs/results")
+RESULTS = Path("results")
 TOWNS = (("grid", "grid (training town)"), ("organic", "organic (new town)"))
 LEVELS = ("empty", "regular", "dense")
 

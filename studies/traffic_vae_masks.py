@@ -2,7 +2,7 @@
 that vehicles and signals drew (the traffic mask) and on the rest, on the validation
 frames of the weighted VAE's dataset (the same frames as the first approach's).
 
-    python studies/traffic_vae_masks.py --out docs/results/benchmark_traffic/vae_masks.json
+    python studies/traffic_vae_masks.py --out results/benchmark_traffic/vae_masks.json
 """
 
 from __future__ import annotations

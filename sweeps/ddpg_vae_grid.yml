@@ -6,10 +6,10 @@
 # 60 episodes, Optuna TPE seeded 0. Every trial trains with seed 100, a seed that none of
 # the study's runs (seeds 0-5) use, so the best settings are then judged on the study's
 # six seeds, not on the seed they were picked on. Only grid, the training town, is used.
-# The VAE is the one of studies/sb2_ddpg.yml (sha256 in docs/results/sb2_ddpg/vae/):
+# The VAE is the one of studies/sb2_ddpg.yml (sha256 in results/sb2_ddpg/vae/):
 # python train.py study --config studies/sb2_ddpg.yml makes it.
 out: runs/sweep_ddpg_vae_grid
-results: docs/results/sweep_ddpg_vae_grid
+results: results/sweep_ddpg_vae_grid
 agent: {algo: ddpg, obs: latent, profile: sb2}
 net: grid
 vae: runs/study_sb2_ddpg/vae.pt

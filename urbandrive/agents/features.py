@@ -4,7 +4,7 @@
 The frames go into the convolutions in channels-last memory, so oneDNN's CPU kernels run
 in that layout (the weights stay in PyTorch's default one, which SB3's orthogonal
 initialisation needs): a pixel DDPG gradient step takes less time that way than in
-NCHW (docs/bench/cnn_layouts.json); the outputs are the same to float rounding."""
+NCHW (results/bench/cnn_layouts.json); the outputs are the same to float rounding."""
 
 from __future__ import annotations
 

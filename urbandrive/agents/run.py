@@ -35,6 +35,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from urbandrive.io import atomic_write, atomic_write_text
+from urbandrive.results import results_path
 
 CSV_FIELDS = ["episode", "timesteps", "return", "length", "distance", "road_covered",
               "mean_speed", "reason", "lateral_rmse", "success", "wall_time", "train_time"]
@@ -47,7 +48,7 @@ class RunDir:
     """Files of one run; see the module docstring for the layout."""
 
     def __init__(self, path: str | Path) -> None:
-        self.path = Path(path)
+        self.path = results_path(path)  # an archive's path under docs/ maps to results/
         # called with (checkpoints folder, stem) after the model files are written and
         # before state.json names them: other parts of a run save their state beside it
         self.checkpoint_hooks: list[Callable[[Path, str], None]] = []

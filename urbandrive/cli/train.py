@@ -491,7 +491,7 @@ PIPELINE_ENV = {"observation": {"latent_extras": ["speed", "action"]}}
 
 # The pipeline's SAC: the paper's settings with 300 gradient steps after every episode
 # instead of 600 (the slow seed 0 became competent at episode 20 instead of 100;
-# docs/bench/pipeline_utd300.md), and, on SB3, PyTorch's fused Adam (the same update in
+# results/bench/pipeline_utd300.md), and, on SB3, PyTorch's fused Adam (the same update in
 # fewer ops; a gradient step 1.44x cheaper, docs/bench/grad_step.md)
 PIPELINE_SAC = ["gradient_steps=300"]
 PIPELINE_SB3 = ["policy_kwargs={optimizer_kwargs: {fused: true}}"]

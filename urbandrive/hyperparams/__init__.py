@@ -10,10 +10,10 @@ as the ``best.yml`` a sweep writes (``train.py tune``).
 from __future__ import annotations
 
 from importlib import resources
-from pathlib import Path
 from typing import Any
 
 from urbandrive.config import yaml_load
+from urbandrive.results import results_path
 
 DEFAULT_PROFILE = "sb3"
 _FILES = resources.files(__name__)
@@ -34,7 +34,7 @@ def check_profile(profile: str) -> str:
     """``profile`` if it is a profile name or an existing profile file; ValueError naming
     the profiles that exist otherwise."""
     if is_profile_file(profile):
-        if not Path(profile).is_file():
+        if not results_path(profile).is_file():
             raise ValueError(f"the hyperparameter profile file {profile} does not exist")
         return profile
     if profile not in profiles():
@@ -53,7 +53,7 @@ def profile_table(profile: str) -> dict[str, Any]:
     if check_profile(profile) == DEFAULT_PROFILE:
         return {}
     if is_profile_file(profile):
-        table = yaml_load(Path(profile).read_text()) or {}
+        table = yaml_load(results_path(profile).read_text()) or {}
         if not isinstance(table, dict) or not all(isinstance(v, dict) for v in table.values()):
             raise ValueError(f"the profile file {profile} must map algorithms (sac, ppo,"
                              " ddpg) to hyperparameters")

@@ -12,6 +12,7 @@ import csv
 import json
 import math
 from collections import defaultdict
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +27,19 @@ from urbandrive.netgen import town_label
 from urbandrive.study.reuse import reused_runs
 from urbandrive.study.spec import run_specs
 
-PAPER_MULTIPLES = {("ddpg", "latent"): 2.15, ("ppo", "latent"): 2.15, ("sac", "latent"): 4.92}
+PAPER_REFERENCE = "paper_reference.yml"  # the paper's figures, package data beside this module
+
+
+def paper_multiples() -> dict[tuple[str, str], float]:
+    """(algo, obs) -> the paper's mean return over its pixel DDPG's, from the package's
+    ``study/paper_reference.yml``."""
+    text = resources.files("urbandrive.study").joinpath(PAPER_REFERENCE).read_text()
+    table = yaml.safe_load(text)
+    return {(algo, obs): float(multiple) for algo, by_obs in table["multiples"].items()
+            for obs, multiple in by_obs.items()}
+
+
+PAPER_MULTIPLES = paper_multiples()
 GOOD_SUCCESS = 0.8  # a seed "learns" when it succeeds this often on its training town
 FIRST_DRIVE = 300.0  # [m] "learning speed": first episode that drives this far along the
 # lanes. Measured by the return: the progress term pays 1 per metre along the lane (at up to

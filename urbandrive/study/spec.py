@@ -15,12 +15,13 @@ from typing import Any
 
 from urbandrive.config import ConfigError, load_yaml_config, make_config, overlay
 from urbandrive.hyperparams import DEFAULT_PROFILE, check_profile
+from urbandrive.results import results_path
 
-PIXEL_COST = 20.0  # a pixel episode's wall time over a latent one's (docs/bench/agents.json)
+PIXEL_COST = 20.0  # a pixel episode's wall time over a latent one's (results/bench/agents.json)
 
 STUDY_DEFAULTS: dict[str, Any] = {
     "out": "runs/study",  # run directories with checkpoints (git-ignored)
-    "results": "docs/results/study",  # archived raw files and the report (committed)
+    "results": "results/study",  # archived raw files and the report (committed)
     "frames": 10000,  # VAE training frames, split evenly over the training towns
     "vae_time_limit": 600.0,  # [s]
     "vae_epochs": 30,
@@ -77,6 +78,7 @@ def load_study(path: str | Path) -> dict[str, Any]:
     given = load_yaml_config(path)
     overlay({key: None for key in STUDY_DEFAULTS}, {key: None for key in given})  # keys
     study = {**STUDY_DEFAULTS, **given}
+    study["results"] = str(results_path(study["results"]))  # an old docs/results/ path
     if not isinstance(study["eval_groups"], dict) or not all(
             isinstance(v, list) for v in study["eval_groups"].values()):
         raise ConfigError(f"{path}: eval_groups maps a group's name to a list of towns")

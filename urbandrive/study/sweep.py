@@ -59,10 +59,11 @@ import yaml
 
 from urbandrive.config import ConfigError, load_yaml_config, make_config, overlay
 from urbandrive.io import atomic_write_text
+from urbandrive.results import results_path
 
 SWEEP_DEFAULTS: dict[str, Any] = {
     "out": "runs/sweep",  # trial run folders and Tune's state (git-ignored)
-    "results": "docs/results/sweep",  # the table, curves and best settings (committed)
+    "results": "results/sweep",  # the table, curves and best settings (committed)
     "agent": {},  # {algo, obs, profile, hyperparams: [key=value, ...]}
     "net": "grid",
     "vae": None,  # the VAE checkpoint, for obs latent
@@ -90,6 +91,7 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
     given = load_yaml_config(path)
     overlay({key: None for key in SWEEP_DEFAULTS}, {key: None for key in given})  # keys
     sweep = {**SWEEP_DEFAULTS, **given}
+    sweep["results"] = str(results_path(sweep["results"]))  # an old docs/results/ path
     agent = sweep["agent"]
     unknown = set(agent) - {"algo", "obs", "profile", "hyperparams"}
     if unknown or "algo" not in agent or "obs" not in agent:

@@ -2,7 +2,7 @@
 offset and heading error, scored by R^2 on held-out frames.
 
 ``python -m urbandrive.vae.probe --vae models/vae_grid.pt --data data/frames_grid.npz
-[--data data/frames_other.npz ...] --out docs/vae/probe.json``
+[--data data/frames_other.npz ...] --out results/vae/probe.json``
 
 Each dataset is split 80/20 by blocks of 400 consecutive frames (one collection
 episode), so held-out frames are never the neighbours of training frames. The probe is
