@@ -362,7 +362,8 @@ def test_episode_log_begun_by_an_older_version_keeps_its_columns(tmp_path):
 
 def test_ddpg_actor_learning_rate_is_its_own(tmp_path, checkpoint):
     """actor_learning_rate sets the actor's optimiser only, and survives save and load."""
-    from urbandrive.agents.factory import SplitRateDDPG, build_model, load_hyperparams, make_vec_env
+    from urbandrive.agents.factory import SplitRateDDPG, build_model, load_hyperparams
+    from urbandrive.agents.vec import make_vec_env
 
     env = make_vec_env({"net": str(TINY_NET), "observation": {
         "type": "latent", "vae": str(checkpoint)}}, 1, 0)
@@ -448,7 +449,8 @@ def test_demonstrations_fill_the_replay_buffer_before_learning(tmp_path, checkpo
     """The scripted driver's steps are in the buffer, stored as SB3 stores its own (scaled
     actions, rewards, ends), and are not training episodes; a bad combination is refused."""
     from urbandrive.agents.demos import fill_with_demonstrations
-    from urbandrive.agents.factory import build_model, load_hyperparams, make_vec_env
+    from urbandrive.agents.factory import build_model, load_hyperparams
+    from urbandrive.agents.vec import make_vec_env
 
     env = make_vec_env({"net": str(TINY_NET), "observation": {
         "type": "latent", "vae": str(checkpoint), "latent_extras": ["speed", "action"]}}, 1, 0)

@@ -17,7 +17,8 @@ TINY = ImitationSettings(iterations=2, steps=150, epochs=2, batch_size=64)
 
 
 def _model_and_env(checkpoint, net=str(TINY_NET)):
-    from urbandrive.agents.factory import build_model, load_hyperparams, make_vec_env
+    from urbandrive.agents.factory import build_model, load_hyperparams
+    from urbandrive.agents.vec import make_vec_env
 
     env = make_vec_env({"net": net, "observation": {
         "type": "latent", "vae": str(checkpoint), "latent_extras": ["speed", "action"]}}, 1, 0)

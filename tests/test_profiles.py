@@ -8,8 +8,9 @@ from gymnasium import spaces
 from stable_baselines3.common.utils import ConstantSchedule
 
 from tests.conftest import TINY_NET
-from urbandrive.agents.factory import build_model, load_hyperparams, make_vec_env, sb3_kwargs
+from urbandrive.agents.factory import build_model, load_hyperparams, sb3_kwargs
 from urbandrive.agents.sb2 import LateActionCritic, SB2DDPGPolicy
+from urbandrive.agents.vec import make_vec_env
 from urbandrive.config import ConfigError
 from urbandrive.hyperparams import profiles
 

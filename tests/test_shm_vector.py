@@ -11,13 +11,14 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
 from tests.conftest import TINY_NET
-from urbandrive.agents.vector import (
+from urbandrive.agents.vec import (
     BatchedLatentVecEnv,
     SharedMemoryVecEnv,
     VecWorkerDiedError,
     env_fn,
     make_batched_latent_vec_env,
 )
+from urbandrive.observations import latent_extras_size
 
 SHORT = {"max_episode_steps": 20}  # episodes end within the test: autoreset happens
 
@@ -168,10 +169,13 @@ def _reference_latent(checkpoint, actions, seed):
 
 
 def test_batched_latent_matches_latent_observation(checkpoint, batched):
+    """The latent to float rounding (batched encoding), the extras bit for bit (one
+    implementation, urbandrive.observations.latent_extras, behind both paths)."""
     actions = _actions(30, seed=1)
     expected = _reference_latent(checkpoint, actions, seed=5)
     assert isinstance(batched, BatchedLatentVecEnv)
     assert batched.observation_space.shape == expected[0][0][0].shape
+    extras = -latent_extras_size(LATENT_EXTRAS)
     got = _roll(batched, actions, seed=5)
     ends = 0
     for t, (obs, _, dones, infos) in enumerate(got):
@@ -179,6 +183,7 @@ def test_batched_latent_matches_latent_observation(checkpoint, batched):
         for i, steps in enumerate(expected):
             reference, done, last = steps[t]
             np.testing.assert_allclose(obs[i], reference, rtol=0, atol=1e-4)
+            np.testing.assert_array_equal(obs[i][extras:], reference[extras:])
             if dones is None:
                 continue
             assert dones[i] == done

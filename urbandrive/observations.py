@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import math
 import weakref
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from gymnasium import spaces
 
-from urbandrive.config import ConfigError
+from urbandrive.config import LATENT_EXTRAS, ConfigError
 from urbandrive.render.birdseye import BirdseyeView
 from urbandrive.render.camera import CameraSpec, FrontCamera
 from urbandrive.render.randomize import CameraRandomizer
@@ -24,6 +25,8 @@ if TYPE_CHECKING:
 CURVATURE_LOOKAHEAD = 10.0  # [m] window for the kinematics curvature estimate
 SENSE_MARGIN = 10.0  # [m] vehicles this far beyond a view's reach are reported too
 LATENT_BOUND = 1000.0  # latent means are O(1); the box is finite so checkers accept it
+# values each latent extra appends, in the order they are appended
+LATENT_EXTRA_SIZES = dict(zip(LATENT_EXTRAS, (1, 1, 2), strict=True))
 
 
 class ObservationType:
@@ -179,23 +182,38 @@ class LatentObservation(CameraObservation):
         self.encoder = encoder
 
     def space(self) -> spaces.Box:
-        size = (self.encoder.latent_dim + ("speed" in self.extras)
-                + ("speed_fraction" in self.extras) + 2 * ("action" in self.extras))
+        size = self.encoder.latent_dim + latent_extras_size(self.extras)
         return spaces.Box(-LATENT_BOUND, LATENT_BOUND, (size,), np.float32)
 
     def observe(self) -> np.ndarray:
         latent = np.clip(self.encoder(super().observe()), -LATENT_BOUND, LATENT_BOUND)
         if not self.extras:
             return latent
-        parts = [latent]
-        if "speed" in self.extras:
-            parts.append(np.array([self.env.ego.speed], np.float32))
-        if "speed_fraction" in self.extras:
-            parts.append(np.array([self.env.ego.speed / self.env.limits.max_speed], np.float32))
-        if "action" in self.extras:
-            parts.append(np.asarray(self.env.last_action, np.float32))
-        return np.concatenate(parts)
+        return np.concatenate([latent, latent_extras(self.env, self.extras)])
 
+
+def latent_extras_size(extras: Sequence[str]) -> int:
+    """How many values the ``latent_extras`` named append to the latent."""
+    unknown = sorted(set(extras) - set(LATENT_EXTRA_SIZES))
+    if unknown:
+        raise ValueError(f"unknown latent_extras {unknown}; choose from"
+                         f" {list(LATENT_EXTRA_SIZES)}")
+    return sum(size for name, size in LATENT_EXTRA_SIZES.items() if name in extras)
+
+
+def latent_extras(env: LaneFollowEnv, extras: Sequence[str]) -> np.ndarray:
+    """What the latent observation appends to the latent, from the env's state, float32:
+    the speed [m/s], the speed as a fraction of the vType's top speed, the last action
+    (in that order, those named). The env's observation and the batched latent vec env
+    (:mod:`urbandrive.agents.vec.batched_latent`) both take it from here."""
+    parts: list[float] = []
+    if "speed" in extras:
+        parts.append(env.ego.speed)
+    if "speed_fraction" in extras:
+        parts.append(env.ego.speed / env.limits.max_speed)
+    if "action" in extras:
+        parts.extend(env.last_action)
+    return np.array(parts, np.float32)
 
 OBSERVATION_TYPES: dict[str, type[ObservationType]] = {
     "camera": CameraObservation,

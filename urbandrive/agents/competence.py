@@ -67,7 +67,8 @@ def _worker(conn, run_config: dict[str, Any], settings: dict[str, Any]) -> None:
     """The evaluation process: builds its env once, then evaluates every saved model it
     receives (the trainer's own bytes, so loading them is safe) until it receives None."""
     from urbandrive.agents.evaluation import deterministic_policy, episodes_with_policy
-    from urbandrive.agents.factory import check_algo, make_vec_env, worker_process_setup
+    from urbandrive.agents.factory import check_algo
+    from urbandrive.agents.vec import make_vec_env, worker_process_setup
 
     worker_process_setup()  # one torch thread; Ctrl-C is the trainer's
     signal.signal(signal.SIGTERM, signal.SIG_IGN)  # so is SIGTERM: the trainer closes it

@@ -1,21 +1,19 @@
 """Build SB3 agents from the package's ``hyperparams/<algo>.yml`` (keyed by observation
 mode), an optional profile (``hyperparams/profiles/<name>.yml``, keyed by algorithm) and
-literal ``key=value`` overrides, and the vectorised envs they train on."""
+literal ``key=value`` overrides. The vec envs they train on come from
+:mod:`urbandrive.agents.vec`."""
 
 from __future__ import annotations
 
 import copy
 import inspect
-import multiprocessing
-import signal
 from typing import Any
 
 import numpy as np
 from stable_baselines3 import DDPG, PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+from stable_baselines3.common.vec_env import VecEnv
 
 from urbandrive.agents.features import PaperCNN
 from urbandrive.agents.sb2 import SB2DDPGPolicy
@@ -180,48 +178,3 @@ def make_action_noise(spec: dict[str, Any] | None, action_dim: int):
     if kind == "normal":
         return NormalActionNoise(zeros, spec["sigma"] * ones)
     raise ValueError(f"unknown action_noise type '{kind}'; use ornstein_uhlenbeck or normal")
-
-
-def _env_factory(env_config: dict[str, Any]):
-    def make():
-        import urbandrive  # noqa: F401  (registers the ids in a worker process)
-        from urbandrive.envs.town_pool import make_lane_follow
-
-        if multiprocessing.parent_process() is not None:
-            worker_process_setup()
-        return Monitor(make_lane_follow(env_config))  # one town, or a pool of them
-    return make
-
-
-def worker_process_setup() -> None:
-    """In a worker process: one torch thread (the cores are shared by the workers), and
-    Ctrl-C is left to the main process, which stops training and writes a checkpoint."""
-    import torch
-
-    torch.set_num_threads(1)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-VECTORIZERS = ("shm", "subproc")  # for n_envs > 1; see agents/vector.py
-
-
-def make_vec_env(env_config: dict[str, Any], n_envs: int, seed: int,
-                 vectorizer: str = "shm") -> VecEnv:
-    """``n_envs`` envs: in this process for 1; otherwise one worker process each
-    (libsumo runs one simulation per process), stepping on shared memory with a latent
-    observation encoded here in batches (``shm``, :mod:`urbandrive.agents.vector`), or
-    SB3's ``SubprocVecEnv`` (``subproc``)."""
-    if n_envs < 1:
-        raise ValueError(f"--n-envs must be at least 1, got {n_envs}")
-    if vectorizer not in VECTORIZERS:
-        raise ValueError(f"unknown vectorizer '{vectorizer}'; choose one of"
-                         f" {', '.join(VECTORIZERS)}")
-    if n_envs > 1 and vectorizer == "shm":
-        from urbandrive.agents.vector import make_shared_memory_vec_env
-
-        return make_shared_memory_vec_env(env_config, n_envs, seed)
-    factories = [_env_factory(env_config) for _ in range(n_envs)]
-    vec = DummyVecEnv(factories) if n_envs == 1 else SubprocVecEnv(factories,
-                                                                  start_method="forkserver")
-    vec.seed(seed)
-    return vec

@@ -9,14 +9,9 @@ from typing import Any
 
 from urbandrive.agents import WorkerDiedError
 from urbandrive.agents.callbacks import TrainingMonitor
-from urbandrive.agents.factory import (
-    DEFAULT_PROFILE,
-    VECTORIZERS,
-    check_algo,
-    load_hyperparams,
-    make_vec_env,
-)
+from urbandrive.agents.factory import DEFAULT_PROFILE, check_algo, load_hyperparams
 from urbandrive.agents.run import RunDir
+from urbandrive.agents.vec import VECTORIZERS, make_vec_env
 from urbandrive.config import make_config, overlay
 from urbandrive.envs.town_pool import is_pool, pool_towns
 from urbandrive.io import atomic_write_text, file_sha256

@@ -31,8 +31,8 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from urbandrive.agents.evaluation import evaluate_run, evaluate_scripted, summary_row
-from urbandrive.agents.factory import worker_process_setup
 from urbandrive.agents.run import RunDir
+from urbandrive.agents.vec import worker_process_setup
 from urbandrive.cli import (
     Parser,
     Subcommand,

@@ -16,9 +16,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from urbandrive.agents.factory import BACKENDS, VECTORIZERS, worker_process_setup
+from urbandrive.agents.factory import BACKENDS
 from urbandrive.agents.run import RunDir
 from urbandrive.agents.train import agent_config, train_agent, with_online_vae
+from urbandrive.agents.vec import VECTORIZERS, worker_process_setup
 from urbandrive.cli import (
     Parser,
     Subcommand,

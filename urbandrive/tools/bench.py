@@ -272,7 +272,8 @@ def agent_rows(vae: str | None, repeats: int = 5, block: int = 10) -> list[dict]
     median of ``repeats`` blocks, in wall and CPU seconds; one torch thread."""
     import torch
 
-    from urbandrive.agents.factory import build_model, load_hyperparams, make_vec_env
+    from urbandrive.agents.factory import build_model, load_hyperparams
+    from urbandrive.agents.vec import make_vec_env
 
     torch.set_num_threads(1)
     rows = []
@@ -317,7 +318,8 @@ def cnn_layout_rows(rounds: int = 5, block: int = 10) -> list[dict]:
     steps each, and each row is the median block; one torch thread."""
     import torch
 
-    from urbandrive.agents.factory import build_model, load_hyperparams, make_vec_env
+    from urbandrive.agents.factory import build_model, load_hyperparams
+    from urbandrive.agents.vec import make_vec_env
 
     torch.set_num_threads(1)
     models, vecs = {}, []

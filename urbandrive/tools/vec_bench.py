@@ -85,7 +85,7 @@ def env_config(observation: str, vae: str | None) -> dict[str, Any]:
 def _dummy(config: dict[str, Any], workers: int):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from urbandrive.agents.vector import env_fn
+    from urbandrive.agents.vec import env_fn
 
     return DummyVecEnv([env_fn(config)])
 
@@ -93,19 +93,19 @@ def _dummy(config: dict[str, Any], workers: int):
 def _subproc(config: dict[str, Any], workers: int):
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    from urbandrive.agents.vector import env_fn
+    from urbandrive.agents.vec import env_fn
 
     return SubprocVecEnv([env_fn(config) for _ in range(workers)], start_method="forkserver")
 
 
 def _shm(config: dict[str, Any], workers: int):
-    from urbandrive.agents.vector import make_shared_memory_vec_env
+    from urbandrive.agents.vec import make_shared_memory_vec_env
 
     return make_shared_memory_vec_env(config, workers, batched_latent=False)
 
 
 def _shm_batched(config: dict[str, Any], workers: int):
-    from urbandrive.agents.vector import make_batched_latent_vec_env
+    from urbandrive.agents.vec import make_batched_latent_vec_env
 
     return make_batched_latent_vec_env(config, workers)
 
@@ -134,7 +134,7 @@ class _GymAsync(_ForeignVec):
     def __init__(self, config: dict[str, Any], workers: int) -> None:
         from gymnasium.vector import AsyncVectorEnv
 
-        from urbandrive.agents.vector import env_fn
+        from urbandrive.agents.vec import env_fn
 
         self.env = AsyncVectorEnv([env_fn(config, monitor=False) for _ in range(workers)],
                                   shared_memory=True, context="forkserver")
@@ -306,7 +306,7 @@ def pipe_round_trip_us(repeats: int) -> dict[str, float]:
 
 def breakdown(workers: int, repeats: int) -> dict[str, Any]:
     """Approximate parts of one SubprocVecEnv step for the camera observation."""
-    from urbandrive.agents.vector import env_fn
+    from urbandrive.agents.vec import env_fn
 
     env = env_fn(env_config("camera", None))()
     action = np.array(ACTION, np.float32)
@@ -379,7 +379,7 @@ PUFFER_HOW = ("pufferlib-core's pufferlib.vector.Multiprocessing (RawArray buffe
 def _puffer_creator(observation: str, buf=None, seed: int = 0):
     import pufferlib.emulation
 
-    from urbandrive.agents.vector import env_fn
+    from urbandrive.agents.vec import env_fn
 
     env = env_fn(env_config(observation, None), monitor=False)()
     return pufferlib.emulation.GymnasiumPufferEnv(env=env, buf=buf, seed=seed)
