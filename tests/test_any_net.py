@@ -58,7 +58,7 @@ def test_a_sliver_off_the_road_is_a_seam_and_a_corner_off_it_is_not():
     more: a kerb's corner poking into the car's side is off the road."""
     from shapely.geometry import box as rectangle
 
-    from urbandrive.envs.lane_follow import SEAM_WIDTH
+    from urbandrive.envs.infractions import SEAM_WIDTH, on_a_seam
     from urbandrive.sim.network import overhang
 
     env = LaneFollowEnv(net="grid", observation="kinematics")
@@ -75,11 +75,12 @@ def test_a_sliver_off_the_road_is_a_seam_and_a_corner_off_it_is_not():
                             for dx, dy in ((half_l, half_w), (half_l, -half_w),
                                            (-half_l, -half_w), (-half_l, half_w))])
 
-        assert env._on_a_seam(box(0.0))  # all on the road
+        area = env.network.prepared_area(env.config["termination"]["offroad_margin"])
+        assert on_a_seam(area, box(0.0))  # all on the road
         far = box(-(lane.width / 2 + 2.0))  # off the right edge of the road
-        assert not env._area.contains(far) and not env._on_a_seam(far)
+        assert not area.contains(far) and not on_a_seam(area, far)
         assert SEAM_WIDTH <= 0.1
-        wedge = overhang(env._area, box(0.0).union(rectangle(x - 0.5, y - 0.5, x + 0.5,
+        wedge = overhang(area, box(0.0).union(rectangle(x - 0.5, y - 0.5, x + 0.5,
                                                              y + 0.5)))
         assert wedge.is_empty  # a shape on the road has no overhang at all
     finally:

@@ -27,7 +27,8 @@ import numpy as np
 
 from urbandrive.cli import Parser, non_negative_int, positive_int
 from urbandrive.drivers import ScriptedDriver
-from urbandrive.envs.lane_follow import STEP_PARTS, LaneFollowEnv
+from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.envs.timing import STEP_PARTS
 from urbandrive.io import atomic_write_text
 from urbandrive.sim.network import bundled_towns
 
@@ -151,7 +152,8 @@ network = load_network(sys.argv[1])
 t1 = time.perf_counter()
 raster = cache.town_raster(network, 6.0)
 t2 = time.perf_counter()
-from urbandrive.envs.lane_follow import STEP_PARTS, LaneFollowEnv
+from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.envs.timing import STEP_PARTS
 env = LaneFollowEnv(net=sys.argv[1], observation="camera", traffic={"vehicles": 50})
 env.reset(seed=0)
 t3 = time.perf_counter()
