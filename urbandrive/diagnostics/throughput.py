@@ -24,7 +24,8 @@ import cv2
 import numpy as np
 
 from urbandrive.drivers import ScriptedDriver
-from urbandrive.envs.lane_follow import STEP_PARTS, LaneFollowEnv
+from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.envs.timing import STEP_PARTS
 
 PARTS = STEP_PARTS  # what env.time_parts() measures
 CAMERA_SIZES = ((64, 64), (80, 160), (160, 320))  # (height, width) [px]
@@ -146,7 +147,8 @@ network = load_network(sys.argv[1])
 t1 = time.perf_counter()
 raster = cache.town_raster(network, 6.0)
 t2 = time.perf_counter()
-from urbandrive.envs.lane_follow import STEP_PARTS, LaneFollowEnv
+from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.envs.timing import STEP_PARTS
 env = LaneFollowEnv(net=sys.argv[1], observation="camera", traffic={"vehicles": 50})
 env.reset(seed=0)
 t3 = time.perf_counter()
@@ -267,7 +269,8 @@ def agent_rows(vae: str | None, repeats: int = 5, block: int = 10) -> list[dict]
     median of ``repeats`` blocks, in wall and CPU seconds; one torch thread."""
     import torch
 
-    from urbandrive.agents.factory import build_model, load_hyperparams, make_vec_env
+    from urbandrive.agents.factory import build_model, load_hyperparams
+    from urbandrive.agents.vec import make_vec_env
 
     torch.set_num_threads(1)
     rows = []
@@ -312,7 +315,8 @@ def cnn_layout_rows(rounds: int = 5, block: int = 10) -> list[dict]:
     steps each, and each row is the median block; one torch thread."""
     import torch
 
-    from urbandrive.agents.factory import build_model, load_hyperparams, make_vec_env
+    from urbandrive.agents.factory import build_model, load_hyperparams
+    from urbandrive.agents.vec import make_vec_env
 
     torch.set_num_threads(1)
     models, vecs = {}, []
