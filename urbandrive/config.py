@@ -19,6 +19,8 @@ from typing import Any
 
 import yaml
 
+from urbandrive.errors import ConfigError
+
 
 class Setting:
     """One config key: its default and the check its value must pass (None: any value).
@@ -258,10 +260,6 @@ def _checks(schema: dict[str, Any], path: str = "") -> list[tuple[str, Callable]
 DEFAULT_CONFIG: dict[str, Any] = _defaults(SCHEMA)  # every env setting, with its default
 CHECKS = _checks(SCHEMA)  # (dotted key, check) for validate_config
 
-
-
-class ConfigError(ValueError):
-    """A configuration key or value is not valid."""
 
 
 FREE_MAPPINGS = ("weights",)  # mappings whose keys are checked against the defaults but

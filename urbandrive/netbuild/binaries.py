@@ -12,13 +12,11 @@ import subprocess
 from collections.abc import Callable
 from pathlib import Path
 
+from urbandrive.errors import NetBuildError
+
 # the header comment netconvert / netgenerate write, with its timestamp
 STAMP = re.compile(r"<!-- generated on \S+ by (Eclipse SUMO \w+ [^\n]*)")
 ERROR_LINES = 20  # a failed command's last output lines kept in the NetBuildError
-
-
-class NetBuildError(RuntimeError):
-    """A SUMO command failed, or a built net is not what the build expects."""
 
 
 @functools.cache

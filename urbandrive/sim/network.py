@@ -23,6 +23,7 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 from shapely.prepared import PreparedGeometry, prep
 
+from urbandrive.errors import NetworkError
 from urbandrive.io import file_sha256
 from urbandrive.sim.netfile import (
     ConnectionRecord,
@@ -36,10 +37,6 @@ from urbandrive.sim.netfile import (
 # the bundled towns: package data, a real folder in a source checkout and in an installed wheel
 BUNDLED_NETS_DIR = Path(str(resources.files("urbandrive") / "sumo_nets"))
 REAL_NETS_DIR = BUNDLED_NETS_DIR / "real"  # published real-city nets (EPL-2.0)
-
-
-class NetworkError(ValueError):
-    """The network file cannot be used for driving."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -17,6 +17,7 @@ import libsumo
 import numpy as np
 from libsumo import constants as tc
 
+from urbandrive.errors import SimError
 from urbandrive.sim.ego import EgoState, VehicleLimits, sumo_angle_to_yaw, yaw_to_sumo_angle
 
 EGO_ID = "ego"
@@ -32,10 +33,6 @@ MATCH_RADIUS = 5.0  # [m] moveToXY maps the ego to lanes this close (SUMO's defa
 #                     costs ~8x more); farther off the ego is off every lane
 
 _live_owner: SumoSim | None = None  # the SumoSim that holds this process's simulation
-
-
-class SimError(RuntimeError):
-    """SUMO lost or refused the ego; the episode cannot go on."""
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from urbandrive.errors import VAEQualityError
 from urbandrive.vae.model import VAE, frames_to_tensor, save_vae
 
 # A VAE whose reconstructions explain less of the pixel variance than this decodes every
@@ -28,10 +29,6 @@ from urbandrive.vae.model import VAE, frames_to_tensor, save_vae
 # a VAE has left it, and a VAE still on it after training is reported (and refused
 # with ``min_recon_r2``).
 PLATEAU_R2 = 0.05
-
-
-class VAEQualityError(ValueError):
-    """The trained VAE reconstructs less than ``min_recon_r2`` asks."""
 
 
 @dataclass
