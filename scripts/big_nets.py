@@ -25,7 +25,7 @@ import tempfile
 from pathlib import Path
 
 from urbandrive.io import atomic_write_text
-from urbandrive.nets import sumo_tool
+from urbandrive.netbuild.binaries import sumo_tool
 from urbandrive.render.cache import cache_dir
 
 PROBE = r"""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
-from urbandrive.nets import sumo_tool
+from urbandrive.netbuild.binaries import sumo_tool
 
 
 def netgenerate(out: Path, *options: str) -> Path:

@@ -11,9 +11,10 @@ from tests.conftest import TINY_NET
 from urbandrive.cli import run_cli
 from urbandrive.cli.evaluate import main as evaluate_main
 from urbandrive.cli.main import main as urbandrive_main
+from urbandrive.cli.nets import main as nets_main
+from urbandrive.cli.probe import main as probe_main
 from urbandrive.cli.train import main as train_main
-from urbandrive.nets import main as nets_main
-from urbandrive.vae.probe import main as probe_main
+from urbandrive.errors import UrbandriveError
 
 ROOT = Path(__file__).resolve().parents[1]
 MAINS = {"train": train_main, "evaluate": evaluate_main, "urbandrive": urbandrive_main,
@@ -171,3 +172,51 @@ def test_an_interrupted_evaluation_resumes_from_its_finished_pairs(tmp_path, bad
     assert run_cli(evaluate_main, [*common, "--net", str(TINY_NET), "--seed", "7"]) == 0
     again = json.loads(out.read_text())["scripted"][str(TINY_NET)]
     assert again["episodes"][0]["episode_return"] != 12345.0  # other settings: driven anew
+
+
+def test_an_internal_bug_keeps_its_traceback(capsys):
+    """A plain ValueError from inside the library is a bug, not bad input: run_cli lets it
+    through (Python prints its traceback), it does not become one line."""
+    from urbandrive.metrics import summarize
+
+    def main(argv):
+        summarize([])  # a library function called wrongly: ValueError("no episodes ...")
+        return 0
+
+    with pytest.raises(ValueError, match="no episodes") as raised:
+        run_cli(main, [])
+    assert not isinstance(raised.value, UrbandriveError)
+    assert capsys.readouterr().err == ""
+
+
+def test_every_error_class_is_under_the_base_and_keeps_its_builtin_base():
+    import urbandrive.errors as errors
+    from urbandrive.agents import WorkerDiedError
+    from urbandrive.agents.vector import VecWorkerDiedError
+    from urbandrive.config import ConfigError
+    from urbandrive.netbuild.binaries import NetBuildError
+    from urbandrive.sim.network import NetworkError
+    from urbandrive.sim.sumo import SimError
+    from urbandrive.vae.train import VAEQualityError
+
+    builtin = {ConfigError: ValueError, NetworkError: ValueError, SimError: RuntimeError,
+               VAEQualityError: ValueError, NetBuildError: RuntimeError,
+               WorkerDiedError: RuntimeError, VecWorkerDiedError: EOFError}
+    for cls, base in builtin.items():
+        assert issubclass(cls, UrbandriveError) and issubclass(cls, base), cls
+    classes = [v for v in vars(errors).values() if isinstance(v, type)
+               and issubclass(v, Exception) and v.__module__ == errors.__name__]
+    assert set(builtin) - {VecWorkerDiedError} <= set(classes)
+    assert all(issubclass(cls, UrbandriveError) for cls in classes)
+
+
+def test_the_cli_logs_the_librarys_progress_as_plain_lines(capsys):
+    import logging
+
+    def main(argv):
+        logging.getLogger("urbandrive.study.runner").info("start  a_run")
+        logging.getLogger("urbandrive.study.runner").debug("not shown")
+        return 0
+
+    assert run_cli(main, []) == 0
+    assert capsys.readouterr().err == "start  a_run\n"

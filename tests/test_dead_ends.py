@@ -21,7 +21,7 @@ from urbandrive.agents.evaluation import evaluate_scripted
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.metrics import summarize
-from urbandrive.nets import sumo_tool
+from urbandrive.netbuild.binaries import sumo_tool
 from urbandrive.sim.network import Lane, load_network
 
 SQUARE = ('<node id="a" x="0" y="0"/><node id="b" x="150" y="0"/>'

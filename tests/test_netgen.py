@@ -6,9 +6,9 @@ without an infraction."""
 import numpy as np
 import pytest
 
+from urbandrive.cli.nets import main as nets_main
 from urbandrive.config import ConfigError
 from urbandrive.netgen import LAYOUTS, draw_spec, generate_town
-from urbandrive.nets import main as nets_main
 
 
 def test_the_draw_is_deterministic_and_varies_with_the_seed():

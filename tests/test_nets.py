@@ -7,10 +7,10 @@ import pytest
 
 from tests.conftest import FIXTURES, TINY_NET
 from tests.netgen import lefthand_copy, plain_net
+from urbandrive.cli.nets import main as nets_main
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.metrics import METRICS_VERSION
-from urbandrive.nets import main as nets_main
 from urbandrive.sim.network import NetworkError, load_network
 
 

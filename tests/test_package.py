@@ -1,5 +1,6 @@
-"""The package as a package: every module imports alone (no cycles), no module reads
-another's underscore names, the docs date nothing by a numbered period of work, and a
+"""The package as a package: every module imports alone, the import graph (function-local
+imports too) has no cycle and no upward import of the CLIs, no module reads another's
+underscore names, the docs date nothing by a numbered period of work, and a
 wheel built by ``pip wheel .`` runs from another folder with its towns and
 hyperparameters inside."""
 
@@ -10,6 +11,7 @@ import re
 import subprocess
 import sys
 import venv
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -47,6 +49,159 @@ def test_every_module_imports_alone():
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                           cwd=ROOT)
     assert done.returncode == 0, done.stdout + done.stderr
+
+
+# Third-party modules a library function may import lazily (inside the function), because
+# importing them costs seconds or pulls in a GPU runtime; every other import is at the top.
+HEAVY = {"torch", "stable_baselines3", "sbx", "jax", "ray", "optuna", "cv2", "matplotlib",
+         "PIL", "sumo", "libsumo", "pufferlib"}
+# modules outside the library's layers; moved out of the package in house-layers
+OUTSIDE = ("urbandrive.tools",)
+# a cycle still here, between the named pair only:
+KNOWN_CYCLES = [{"urbandrive.agents.factory", "urbandrive.agents.vector"}]  # cut in house-split
+
+
+def _module_paths() -> dict[str, Path]:
+    return {name: PACKAGE.parent / (name.replace(".", "/") + ".py")
+            if (PACKAGE.parent / (name.replace(".", "/") + ".py")).exists()
+            else PACKAGE.parent / name.replace(".", "/") / "__init__.py"
+            for name in _modules() if not name.startswith(OUTSIDE)}
+
+
+def _is_guard(node: ast.AST, name: str) -> bool:
+    """``if TYPE_CHECKING:`` (name "TYPE_CHECKING") or ``if __name__ == "__main__":``."""
+    if not isinstance(node, ast.If):
+        return False
+    test = node.test
+    if name == "TYPE_CHECKING":
+        return (isinstance(test, ast.Name) and test.id == name) or \
+            (isinstance(test, ast.Attribute) and test.attr == name)
+    return isinstance(test, ast.Compare) and isinstance(test.left, ast.Name) and \
+        test.left.id == "__name__"
+
+
+def _imports(tree: ast.AST, local: bool = False) -> Iterator[tuple[ast.stmt, bool]]:
+    """Every import statement and whether it is function-local; the bodies of ``if
+    TYPE_CHECKING:`` (never run) and ``if __name__ == "__main__":`` (the module run as a
+    command, an entry point like cli/) are left out."""
+    for node in ast.iter_child_nodes(tree):
+        if _is_guard(node, "TYPE_CHECKING") or _is_guard(node, "__main__"):
+            for child in node.orelse:
+                yield from _imports(ast.Module(body=[child]), local)
+            continue
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            yield node, local
+        yield from _imports(node, local or isinstance(node, (ast.FunctionDef,
+                                                             ast.AsyncFunctionDef)))
+
+
+def _targets(node: ast.stmt, name: str, path: Path, known: set[str]) -> list[str]:
+    """The modules an import statement in module ``name`` loads (``from . import x``
+    resolved; ``from a import b`` is module ``a.b`` when that is one, else ``a``)."""
+    if isinstance(node, ast.Import):
+        return [alias.name for alias in node.names]
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    base = node.module or ""
+    if node.level:
+        parts = package.split(".")[:len(package.split(".")) - node.level + 1]
+        base = ".".join([*parts, base] if base else parts)
+    return [f"{base}.{alias.name}" if f"{base}.{alias.name}" in known else base
+            for alias in node.names]
+
+
+def import_graph() -> tuple[dict[str, set[str]], list[str]]:
+    """urbandrive module -> the urbandrive modules it imports, at import time or in a
+    function; and the lazy third-party imports that are not in HEAVY."""
+    paths = _module_paths()
+    known = set(_modules())
+    graph, light = {}, []
+    for name, path in paths.items():
+        graph[name] = set()
+        for node, local in _imports(ast.parse(path.read_text())):
+            for target in _targets(node, name, path, known):
+                top = target.split(".")[0]
+                if top == "urbandrive":
+                    graph[name].add(target)
+                elif local and top not in HEAVY and top not in sys.stdlib_module_names:
+                    light.append(f"{name}:{node.lineno} imports {target} in a function")
+    return graph, light
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """One cycle through each strongly connected group of modules (Tarjan's algorithm,
+    then a path back to the group's first module)."""
+    index, low, stack, groups = {}, {}, [], []
+
+    def visit(node: str) -> None:
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        for target in graph.get(node, ()):
+            if target not in index:
+                visit(target)
+                low[node] = min(low[node], low[target])
+            elif target in stack:
+                low[node] = min(low[node], index[target])
+        if low[node] == index[node]:
+            group = {stack.pop()}
+            while node not in group:
+                group.add(stack.pop())
+            if len(group) > 1:
+                groups.append(group)
+
+    for node in sorted(graph):
+        if node not in index:
+            visit(node)
+    return [_cycle_in(graph, group) for group in groups]
+
+
+def _cycle_in(graph: dict[str, set[str]], group: set[str]) -> list[str]:
+    start = min(group)
+    paths, seen = [[start]], {start}
+    while paths:
+        path = paths.pop(0)
+        for target in sorted(graph[path[-1]] & group):
+            if target == start:
+                return [*path, start]
+            if target not in seen:
+                seen.add(target)
+                paths.append([*path, target])
+    return sorted(group)
+
+
+def test_the_import_graph_has_no_cycle():
+    """Function-local imports count: a cycle hidden in a function is still a cycle."""
+    graph, _ = import_graph()
+    for pair in KNOWN_CYCLES:
+        for module in pair:
+            graph[module] -= pair
+    cycles = [" -> ".join(cycle) for cycle in _cycles(graph)]
+    assert not cycles, "import cycles: " + "; ".join(cycles)
+
+
+def test_the_library_never_imports_the_clis():
+    graph, _ = import_graph()
+    upward = [f"{name} imports {target}" for name, targets in sorted(graph.items())
+              if not name.startswith("urbandrive.cli") for target in sorted(targets)
+              if target == "urbandrive.cli" or target.startswith("urbandrive.cli.")]
+    assert not upward, upward
+
+
+def test_lazy_imports_are_only_of_heavy_modules():
+    _, light = import_graph()
+    assert not light, f"import these at the top, or add them to HEAVY: {light}"
+
+
+def test_the_import_graph_sees_a_cycle_in_a_function(tmp_path):
+    """The check itself: two modules that import each other, one of them in a function."""
+    graph = {"urbandrive.a": {"urbandrive.b"}, "urbandrive.b": {"urbandrive.a"},
+             "urbandrive.c": {"urbandrive.a"}}
+    assert _cycles(graph) == [["urbandrive.a", "urbandrive.b", "urbandrive.a"]]
+    source = "def f():\n    from . import b\n"
+    (node, local), = _imports(ast.parse(source))
+    assert local and _targets(node, "urbandrive.a", tmp_path / "a.py",
+                              {"urbandrive.b"}) == ["urbandrive.b"]
+    guarded = "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import urbandrive.b\n"
+    assert [n.lineno for n, _ in _imports(ast.parse(guarded))] == [1]
 
 
 def _underscore_uses(path: Path) -> list[str]:

@@ -15,9 +15,10 @@ from tests.conftest import TINY_NET
 from urbandrive.agents.run import CSV_FIELDS
 from urbandrive.config import ConfigError
 from urbandrive.metrics import METRICS_VERSION, SAME_WITHOUT_DEAD_ENDS
-from urbandrive.study.report import gradient_steps, mean_ci, write_report
+from urbandrive.study.report import gradient_steps, write_report
 from urbandrive.study.runner import Study
 from urbandrive.study.spec import expand_towns, load_study, run_config, run_specs
+from urbandrive.study.stats import mean_ci
 
 FAST = ["gradient_steps=5", "learning_starts=10", "buffer_size=500"]
 

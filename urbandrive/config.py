@@ -19,7 +19,7 @@ from typing import Any
 
 import yaml
 
-from urbandrive.errors import ConfigError
+from urbandrive.errors import ConfigError, InputNotFoundError
 
 
 class Setting:
@@ -226,8 +226,8 @@ TRAFFIC_LEVELS = {"empty": 0.0, "regular": 5.0, "dense": 15.0}  # [vehicles / km
 def traffic_level(name: str) -> dict[str, Any]:
     """The ``traffic`` config section of a level; ValueError listing the levels."""
     if name not in TRAFFIC_LEVELS:
-        raise ValueError(f"unknown traffic level '{name}'; the levels are"
-                         f" {', '.join(TRAFFIC_LEVELS)}")
+        raise ConfigError(f"unknown traffic level '{name}'; the levels are"
+                          f" {', '.join(TRAFFIC_LEVELS)}")
     density = TRAFFIC_LEVELS[name]
     return {"vehicles": "auto" if density else 0, "density": density}
 
@@ -351,7 +351,7 @@ def parse_key_values(items: list[str] | tuple[str, ...], option: str) -> dict[st
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key.strip():
-            raise ValueError(f"{option} takes key=value, got '{item}'")
+            raise ConfigError(f"{option} takes key=value, got '{item}'")
         parsed[key.strip()] = yaml_load(text)
     return parsed
 
@@ -360,7 +360,7 @@ def load_yaml_config(path: str | Path) -> dict[str, Any]:
     """Read overrides from a YAML file (``yaml.safe_load``; never arbitrary objects)."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"config file not found: {path}")
+        raise InputNotFoundError(f"config file not found: {path}")
     data = yaml_load(path.read_text()) or {}
     if not isinstance(data, dict):
         raise ConfigError(f"config file {path} must hold a mapping at the top level")

@@ -16,7 +16,8 @@ class UrbandriveError(Exception):
 
 
 class ConfigError(UrbandriveError, ValueError):
-    """A configuration key or value is not valid."""
+    """A configuration key or value, a command-line option, or a combination of them is
+    not valid."""
 
 
 class NetworkError(UrbandriveError, ValueError):
@@ -42,6 +43,15 @@ class WorkerDiedError(UrbandriveError, RuntimeError):
 class CheckpointError(UrbandriveError, ValueError):
     """A saved model, VAE, dataset or run folder is not what it should be: not ours, from
     another setting, or incomplete."""
+
+
+class RunDirError(UrbandriveError, ValueError):
+    """A run or results folder cannot be used: it already holds a run, cannot be written,
+    has too little free space, or has nothing to report yet."""
+
+
+class ActionError(UrbandriveError, ValueError):
+    """An action given to the env is not two finite numbers (a diverged policy)."""
 
 
 class InputNotFoundError(UrbandriveError, FileNotFoundError):

@@ -15,15 +15,15 @@ procedural town of seed N (:mod:`urbandrive.netgen`), then checks it.
 
 from __future__ import annotations
 
-import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 from typing import Any
 
+from urbandrive.errors import InputNotFoundError
 from urbandrive.io import atomic_write
-from urbandrive.sim.network import Network, NetworkError, load_network
+from urbandrive.netbuild.binaries import sumo_tool
+from urbandrive.sim.network import Network, NetworkError
 
 SMALL_PART_SHARE = 0.5  # warn when the largest connected part has less of the km than this
 
@@ -43,23 +43,6 @@ OSM_OPTIONS = [
     "--osm.elevation", "false",  # the renderer draws a flat ground plane
     "--output.original-names", "true",
 ]
-
-
-def sumo_tool(name: str) -> str:
-    """Path of a SUMO command-line tool (netconvert, netgenerate, ...)."""
-    found = shutil.which(name)
-    if found:
-        return found
-    try:
-        import sumo  # the eclipse-sumo wheel ships the binaries
-
-        candidate = Path(sumo.SUMO_HOME) / "bin" / name
-        if candidate.exists():
-            return str(candidate)
-    except ImportError:
-        pass
-    raise FileNotFoundError(f"cannot find SUMO's '{name}': install the requirements"
-                            " (eclipse-sumo) or put SUMO's bin/ directory on PATH")
 
 
 def net_report(network: Network) -> dict[str, Any]:
@@ -130,7 +113,7 @@ def import_osm(osm: Path, out: Path, extra: list[str] | None = None) -> Path:
     """Convert an OSM file to a SUMO net at ``out`` (written atomically)."""
     osm = Path(osm)
     if not osm.is_file():
-        raise FileNotFoundError(f"OSM file not found: {osm}")
+        raise InputNotFoundError(f"OSM file not found: {osm}")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     partial = out.with_name(out.name + ".partial.net.xml")
@@ -148,79 +131,7 @@ def import_osm(osm: Path, out: Path, extra: list[str] | None = None) -> Path:
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    from urbandrive.cli import run_cli
+if __name__ == "__main__":  # the command itself lives in urbandrive.cli.nets
+    from urbandrive.cli.nets import main
 
-    return run_cli(_main, argv)
-
-
-PROG = "python -m urbandrive.nets"
-
-
-def _main(argv: list[str] | None) -> int:
-    from urbandrive.cli import Subcommand, dispatch
-
-    commands = {
-        "check": Subcommand("report on a .net.xml[.gz] (exit 2: unusable)", check_main),
-        "import-osm": Subcommand("convert an OSM file with netconvert, then check it",
-                                 import_osm_main),
-        "generate": Subcommand("build a procedural town from a seed (cached), then check it",
-                               generate_main),
-    }
-    return dispatch(PROG, commands, argv, description=__doc__)
-
-
-def check_main(argv: list[str]) -> int:
-    from urbandrive.cli import Parser
-
-    parser = Parser(prog=f"{PROG} check", description="report on a .net.xml[.gz]")
-    parser.add_argument("net", help="a .net.xml / .net.xml.gz path or a bundled town name")
-    parser.add_argument("--vclass", default="passenger", help="the ego's SUMO vClass")
-    parser.add_argument("--json", action="store_true", help="print the report as JSON")
-    args = parser.parse_args(argv)
-    return _print_report(args.net, args.vclass, args.json)
-
-
-def import_osm_main(argv: list[str]) -> int:
-    from urbandrive.cli import Parser
-
-    parser = Parser(prog=f"{PROG} import-osm", description="convert an OSM file with"
-                    " netconvert")
-    parser.add_argument("osm", type=Path,
-                        help="an .osm file (e.g. exported from openstreetmap.org)")
-    parser.add_argument("--out", type=Path, required=True, help="the .net.xml to write")
-    parser.add_argument("netconvert_options", nargs="*",
-                        help="extra netconvert options after '--'")
-    args = parser.parse_args(argv)
-    import_osm(args.osm, args.out, args.netconvert_options)
-    print(f"wrote {args.out}")
-    return _print_report(args.out, "passenger", False)
-
-
-def generate_main(argv: list[str]) -> int:
-    from urbandrive.cli import Parser, any_int
-    from urbandrive.config import load_yaml_config
-    from urbandrive.netgen import generate_town
-
-    parser = Parser(prog=f"{PROG} generate", description="a procedural town from a seed,"
-                    " built with netgenerate and netconvert (see urbandrive.netgen)")
-    parser.add_argument("--seed", type=any_int, required=True)
-    parser.add_argument("--out", type=Path, required=True,
-                        help="folder for town_s<seed>.net.xml and its spec")
-    parser.add_argument("--ranges", type=Path,
-                        help="YAML of generator ranges over urbandrive.netgen.GENERATOR_RANGES")
-    args = parser.parse_args(argv)
-    ranges = load_yaml_config(args.ranges) if args.ranges else None
-    net = generate_town(args.seed, ranges, args.out)
-    print(f"wrote {net}")
-    return _print_report(net, "passenger", False)
-
-
-def _print_report(net: str | Path, vclass: str, as_json: bool) -> int:
-    report = net_report(load_network(net, vclass))
-    print(json.dumps(report, indent=2) if as_json else format_report(report))
-    return 0
-
-
-if __name__ == "__main__":
     sys.exit(main())

@@ -32,6 +32,9 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from stable_baselines3.common.callbacks import BaseCallback
+from tqdm import tqdm
+
+from urbandrive.errors import ConfigError
 
 VALIDATION_SEED = 2000  # episode seeds of the periodic evaluation (the test uses 1000+)
 
@@ -48,10 +51,10 @@ class CompetenceSettings:
 
     def check(self) -> None:
         if not 0.0 < self.threshold <= 1.0:
-            raise ValueError(f"the success threshold must be in (0, 1], got {self.threshold}")
+            raise ConfigError(f"the success threshold must be in (0, 1], got {self.threshold}")
         if min(self.episodes, self.every) < 1 or self.start_after < 0:
-            raise ValueError("competence episodes and every must be positive, start_after"
-                             " not negative")
+            raise ConfigError("competence episodes and every must be positive, start_after"
+                              " not negative")
 
     @classmethod
     def from_config(cls, config: dict[str, Any]) -> CompetenceSettings:
@@ -184,8 +187,6 @@ class CompetenceStop(BaseCallback):
 
     def _worker_died(self) -> None:
         """Go on without the stop: the run still trains to its budget and loses nothing."""
-        from tqdm import tqdm
-
         self._process.join(timeout=5)
         if self.monitor.stop_signal is None:
             tqdm.write(f"the competence evaluation worker ended (exit code"

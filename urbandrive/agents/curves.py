@@ -3,15 +3,14 @@ each seed (thin) and a 95% confidence band across seeds, one colour per agent.""
 
 from __future__ import annotations
 
-import math
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
 from urbandrive.agents.run import RunDir
-
-T_95 = {1: 12.71, 2: 4.30, 3: 3.18, 4: 2.78, 5: 2.57, 6: 2.45, 7: 2.36, 8: 2.31, 9: 2.26}
+from urbandrive.errors import RunDirError
+from urbandrive.study.stats import mean_and_ci
 
 
 def agent_label(run: RunDir) -> str:
@@ -33,20 +32,6 @@ def returns(run: RunDir, window: int = 1) -> np.ndarray:
     return values
 
 
-def mean_and_ci(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per-episode mean and 95% CI half-width (Student t) over the runs that reached it."""
-    length = max(len(c) for c in curves)
-    table = np.full((len(curves), length), np.nan)
-    for i, curve in enumerate(curves):
-        table[i, : len(curve)] = curve
-    counts = np.sum(~np.isnan(table), axis=0)
-    mean = np.nanmean(table, axis=0)
-    std = np.nanstd(table, axis=0, ddof=1) if len(curves) > 1 else np.zeros(length)
-    t = np.array([T_95.get(int(n) - 1, 1.96) if n > 1 else math.nan for n in counts])
-    half = np.where(counts > 1, t * np.nan_to_num(std) / np.sqrt(np.maximum(counts, 1)), 0.0)
-    return np.arange(1, length + 1), mean, half
-
-
 def plot_curves(run_paths: list[str], out: str | Path, window: int = 1,
                 labels: dict[str, str] | None = None) -> dict[str, int]:
     """Write the PNG; returns the number of runs per agent label. Runs are grouped by
@@ -61,7 +46,7 @@ def plot_curves(run_paths: list[str], out: str | Path, window: int = 1,
         run = RunDir(path)
         curve = returns(run, window)
         if len(curve) == 0:
-            raise ValueError(f"{path} has no finished episodes in episodes.csv yet")
+            raise RunDirError(f"{path} has no finished episodes in episodes.csv yet")
         label = (labels or {}).get(path) or agent_label(run)
         groups[label].append(curve)
     fig, axis = plt.subplots(figsize=(7, 4))

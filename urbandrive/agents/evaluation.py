@@ -20,6 +20,7 @@ from urbandrive.config import overlay
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.envs.town_pool import make_lane_follow
+from urbandrive.errors import CheckpointError
 from urbandrive.io import default_file_mode
 from urbandrive.metrics import EpisodeRecord, EpisodeTracker
 
@@ -40,9 +41,9 @@ def load_agent(run: RunDir, env: LaneFollowEnv | None = None, trust: bool = Fals
     cls = check_algo(config["algo"], backend)
     path = run.model_path()
     if backend != "sb3" and not trust:
-        raise ValueError(f"{run.path} was trained with the {backend} backend, whose model"
-                         " files hold the policy as a pickle, which urbandrive cannot rebuild"
-                         " safely; if you trust this run, evaluate it with --trust-pickles")
+        raise CheckpointError(f"{run.path} was trained with the {backend} backend, whose model"
+                              " files hold the policy as a pickle, which urbandrive cannot rebuild"
+                              " safely; if you trust this run, evaluate it with --trust-pickles")
     stat = path.stat()
     key = (str(path.resolve()), stat.st_size, stat.st_mtime_ns, trust,
            None if env is None else str(env.observation_space))
@@ -54,7 +55,7 @@ def load_agent(run: RunDir, env: LaneFollowEnv | None = None, trust: bool = Fals
     except ValueError:
         raise
     except Exception as exc:  # noqa: BLE001 - zip, pickle and shape errors alike
-        raise ValueError(f"could not load the agent {path}: {exc}") from None
+        raise CheckpointError(f"could not load the agent {path}: {exc}") from None
     _LAST_LOADED.clear()
     _LAST_LOADED[key] = (model, config)
     return model, config
@@ -92,13 +93,13 @@ def safe_objects(cls, config: dict[str, Any], env: LaneFollowEnv, path: Path
     }
     saved_shape = data.get("observation_space", {}).get("_shape")
     if saved_shape is not None and tuple(saved_shape) != space.shape:
-        raise ValueError(f"the agent in {path} was trained on observations of shape"
-                         f" {tuple(saved_shape)}, this env gives {space.shape}")
+        raise CheckpointError(f"the agent in {path} was trained on observations of shape"
+                              f" {tuple(saved_shape)}, this env gives {space.shape}")
     unknown = sorted(pickled - set(known))
     if unknown:
-        raise ValueError(f"{path} holds pickled fields urbandrive cannot rebuild"
-                         f" ({', '.join(unknown)}); if you trust this run, evaluate it with"
-                         " --trust-pickles")
+        raise CheckpointError(f"{path} holds pickled fields urbandrive cannot rebuild"
+                              f" ({', '.join(unknown)}); if you trust this run, evaluate it with"
+                              " --trust-pickles")
     return {key: known[key] for key in pickled}
 
 
@@ -122,9 +123,9 @@ def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int
     channels_first = shape[-1:] + shape[:-1] if len(shape) == 3 else shape  # SB3's images
     if model.observation_space.shape not in (shape, channels_first):
         env.close()
-        raise ValueError(f"the agent in {run_path} expects observations of shape"
-                         f" {model.observation_space.shape}, the env gives"
-                         f" {env.observation_space.shape}")
+        raise CheckpointError(f"the agent in {run_path} expects observations of shape"
+                              f" {model.observation_space.shape}, the env gives"
+                              f" {env.observation_space.shape}")
     return episodes_with_policy(env, deterministic_policy(model), episodes, seed, video,
                                 on_episode=on_episode)
 

@@ -57,16 +57,16 @@ BACKENDS = ("sb3", "sbx")  # sbx: the SB3 authors' JAX port (pip install 'urband
 def check_algo(algo: str, backend: str = "sb3") -> type[BaseAlgorithm]:
     """The algorithm class of ``algo`` in ``backend``."""
     if algo not in ALGOS:
-        raise ValueError(f"unknown algo '{algo}'; choose one of {', '.join(ALGOS)}")
+        raise ConfigError(f"unknown algo '{algo}'; choose one of {', '.join(ALGOS)}")
     if backend == "sb3":
         return ALGOS[algo]
     if backend != "sbx":
-        raise ValueError(f"unknown backend '{backend}'; choose one of {', '.join(BACKENDS)}")
+        raise ConfigError(f"unknown backend '{backend}'; choose one of {', '.join(BACKENDS)}")
     try:
         import sbx
     except ImportError:
-        raise ValueError("the sbx backend needs the optional JAX packages: pip install"
-                         " 'urbandrive[sbx]' (or pip install sbx-rl)") from None
+        raise ConfigError("the sbx backend needs the optional JAX packages: pip install"
+                          " 'urbandrive[sbx]' (or pip install sbx-rl)") from None
     return {"sac": sbx.SAC, "ddpg": sbx.DDPG, "ppo": sbx.PPO}[algo]
 
 
@@ -77,8 +77,8 @@ def load_hyperparams(algo: str, obs_mode: str, overrides: list[str] | None = Non
     evaluated). A profile or override key that ``algo`` does not take is refused."""
     check_algo(algo)
     if obs_mode not in OBS_MODES:
-        raise ValueError(f"unknown observation mode '{obs_mode}'; choose one of"
-                         f" {', '.join(OBS_MODES)}")
+        raise ConfigError(f"unknown observation mode '{obs_mode}'; choose one of"
+                          f" {', '.join(OBS_MODES)}")
     params = overlay(algo_table(algo).get(obs_mode, {}), profile_layer(algo, profile),
                      strict=False)
     given = parse_key_values(overrides or [], "--hyperparams")
@@ -132,13 +132,13 @@ def build_model(algo: str, params: dict[str, Any], env: VecEnv, seed: int,
     cls = check_algo(algo, backend)
     kwargs = sb3_kwargs(params, env.action_space.shape[0])
     if backend != "sb3" and not isinstance(kwargs.get("policy", "MlpPolicy"), str):
-        raise ValueError(f"the {backend} backend takes SB3's policy names only, not"
-                         f" urbandrive's {kwargs['policy'].__name__} (the sb2 profile's DDPG)")
+        raise ConfigError(f"the {backend} backend takes SB3's policy names only, not"
+                          f" urbandrive's {kwargs['policy'].__name__} (the sb2 profile's DDPG)")
     try:
         return cls(env=env, seed=seed, tensorboard_log=tensorboard_log, verbose=0, **kwargs)
     except (TypeError, AssertionError, ValueError) as exc:  # SB3 asserts on some values
-        raise ValueError(f"bad hyperparameter for {algo}: {exc or type(exc).__name__}; check"
-                         " --hyperparams and the profile") from None
+        raise ConfigError(f"bad hyperparameter for {algo}: {exc or type(exc).__name__}; check"
+                          " --hyperparams and the profile") from None
 
 
 def sb3_kwargs(params: dict[str, Any], action_dim: int) -> dict[str, Any]:
@@ -154,8 +154,8 @@ def sb3_kwargs(params: dict[str, Any], action_dim: int) -> dict[str, Any]:
     name = policy_kwargs.pop("features_extractor", None)
     if name is not None:
         if name not in FEATURE_EXTRACTORS:
-            raise ValueError(f"unknown features_extractor '{name}'; choose one of"
-                             f" {', '.join(FEATURE_EXTRACTORS)}")
+            raise ConfigError(f"unknown features_extractor '{name}'; choose one of"
+                              f" {', '.join(FEATURE_EXTRACTORS)}")
         policy_kwargs["features_extractor_class"] = FEATURE_EXTRACTORS[name]
         policy_kwargs.setdefault("features_extractor_kwargs", {"features_dim": 64})
     if policy_kwargs:
@@ -179,7 +179,7 @@ def make_action_noise(spec: dict[str, Any] | None, action_dim: int):
                                             dt=spec.get("dt", 1e-2))
     if kind == "normal":
         return NormalActionNoise(zeros, spec["sigma"] * ones)
-    raise ValueError(f"unknown action_noise type '{kind}'; use ornstein_uhlenbeck or normal")
+    raise ConfigError(f"unknown action_noise type '{kind}'; use ornstein_uhlenbeck or normal")
 
 
 def _env_factory(env_config: dict[str, Any]):
@@ -212,10 +212,10 @@ def make_vec_env(env_config: dict[str, Any], n_envs: int, seed: int,
     observation encoded here in batches (``shm``, :mod:`urbandrive.agents.vector`), or
     SB3's ``SubprocVecEnv`` (``subproc``)."""
     if n_envs < 1:
-        raise ValueError(f"--n-envs must be at least 1, got {n_envs}")
+        raise ConfigError(f"--n-envs must be at least 1, got {n_envs}")
     if vectorizer not in VECTORIZERS:
-        raise ValueError(f"unknown vectorizer '{vectorizer}'; choose one of"
-                         f" {', '.join(VECTORIZERS)}")
+        raise ConfigError(f"unknown vectorizer '{vectorizer}'; choose one of"
+                          f" {', '.join(VECTORIZERS)}")
     if n_envs > 1 and vectorizer == "shm":
         from urbandrive.agents.vector import make_shared_memory_vec_env
 

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from urbandrive.drivers import DriverOptions, ScriptedDriver
+from urbandrive.errors import ConfigError
 from urbandrive.io import atomic_write, atomic_write_text
 
 IMITATION_SEED_OFFSET = 15_485_863  # imitation episodes draw other spawns than training's
@@ -64,21 +65,21 @@ class ImitationSettings:
 
     def __post_init__(self) -> None:
         if self.iterations < 1 or self.steps < 1 or self.epochs < 1 or self.batch_size < 1:
-            raise ValueError("imitation: iterations, steps, epochs and batch_size must be at"
-                             " least 1")
+            raise ConfigError("imitation: iterations, steps, epochs and batch_size must be at"
+                              " least 1")
         if self.expert_turns not in EXPERT_TURNS:
-            raise ValueError(f"imitation: expert_turns is one of {', '.join(EXPERT_TURNS)},"
-                             f" got {self.expert_turns!r}")
+            raise ConfigError(f"imitation: expert_turns is one of {', '.join(EXPERT_TURNS)},"
+                              f" got {self.expert_turns!r}")
         if not 0.0 <= self.expert_decay <= 1.0 or self.lr <= 0 or self.replan_distance <= 0:
-            raise ValueError("imitation: expert_decay is in [0, 1], lr and replan_distance"
-                             " are positive")
+            raise ConfigError("imitation: expert_decay is in [0, 1], lr and replan_distance"
+                              " are positive")
 
     @classmethod
     def from_config(cls, config: dict[str, Any]) -> ImitationSettings:
         unknown = set(config) - {f.name for f in dataclasses.fields(cls)}
         if unknown:
-            raise ValueError(f"imitation: unknown keys {sorted(unknown)}; they are"
-                             f" {', '.join(f.name for f in dataclasses.fields(cls))}")
+            raise ConfigError(f"imitation: unknown keys {sorted(unknown)}; they are"
+                              f" {', '.join(f.name for f in dataclasses.fields(cls))}")
         return cls(**config)
 
 

@@ -30,10 +30,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import gymnasium
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
+from urbandrive.errors import InputNotFoundError, RunDirError
 from urbandrive.io import atomic_write, atomic_write_text
 
 CSV_FIELDS = ["episode", "timesteps", "return", "length", "distance", "road_covered",
@@ -56,8 +58,8 @@ class RunDir:
     def create(self, config: dict[str, Any], argv: list[str]) -> None:
         """Start a new run; refuses a folder that already holds one."""
         if (self.path / "config.yml").exists():
-            raise ValueError(f"{self.path} already holds a run; resume it with --resume"
-                             f" {self.path}, or choose another --out")
+            raise RunDirError(f"{self.path} already holds a run; resume it with --resume"
+                              f" {self.path}, or choose another --out")
         self.check_writable()
         self.check_space(estimate_run_bytes(config))
         atomic_write_text(self.path / "config.yml", yaml.safe_dump(config, sort_keys=False))
@@ -71,20 +73,20 @@ class RunDir:
             atomic_write_text(self.path / ".write_test", "ok")
             (self.path / ".write_test").unlink()
         except OSError as exc:
-            raise ValueError(f"cannot write the run directory {self.path}: {exc}") from None
+            raise RunDirError(f"cannot write the run directory {self.path}: {exc}") from None
 
     def check_space(self, needed: int) -> None:
         """Fail before training if the disk cannot hold the run's checkpoints."""
         free = shutil.disk_usage(self.path).free
         if free < needed:
-            raise ValueError(f"the run directory {self.path} has {free / 1e9:.2f} GB free, but"
-                             f" this run's checkpoints need about {needed / 1e9:.2f} GB (replay"
-                             " buffer included); free some space or choose another --out")
+            raise RunDirError(f"the run directory {self.path} has {free / 1e9:.2f} GB free, but"
+                              f" this run's checkpoints need about {needed / 1e9:.2f} GB (replay"
+                              " buffer included); free some space or choose another --out")
 
     def load_config(self) -> dict[str, Any]:
         path = self.path / "config.yml"
         if not path.is_file():
-            raise FileNotFoundError(f"{self.path} is not a run directory (no config.yml)")
+            raise InputNotFoundError(f"{self.path} is not a run directory (no config.yml)")
         return yaml.safe_load(path.read_text())
 
     # -- episodes.csv ----------------------------------------------------------------
@@ -173,8 +175,8 @@ class RunDir:
             return self.path / "final.zip"
         state = self.state()
         if state is None:
-            raise FileNotFoundError(f"{self.path} has no model yet (no final.zip and no"
-                                    " checkpoint); train it with 'train.py agent'")
+            raise InputNotFoundError(f"{self.path} has no model yet (no final.zip and no"
+                                     " checkpoint); train it with 'train.py agent'")
         return self.path / state["checkpoint"]
 
     def _prune_checkpoints(self, keep: str) -> None:
@@ -211,7 +213,6 @@ def _save_model(model: BaseAlgorithm, path: Path) -> None:
 
 
 def versions() -> dict[str, str]:
-    import gymnasium
     import stable_baselines3
     import torch
 

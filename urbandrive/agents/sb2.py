@@ -23,6 +23,8 @@ from stable_baselines3.common.torch_layers import create_mlp
 from stable_baselines3.td3.policies import Actor, TD3Policy
 from torch import nn
 
+from urbandrive.errors import ConfigError
+
 
 class LateActionCritic(ContinuousCritic):
     """Q(s, a) with the action joined after ``action_layer`` hidden layers of the state."""
@@ -32,8 +34,8 @@ class LateActionCritic(ContinuousCritic):
         super().__init__(*args, **kwargs)
         net_arch: list[int] = kwargs["net_arch"]
         if not 0 <= action_layer <= len(net_arch):
-            raise ValueError(f"critic_action_layer must be in [0, {len(net_arch)}] for"
-                             f" net_arch {net_arch}, got {action_layer}")
+            raise ConfigError(f"critic_action_layer must be in [0, {len(net_arch)}] for"
+                              f" net_arch {net_arch}, got {action_layer}")
         self.action_layer = action_layer
         features_dim: int = kwargs["features_dim"]
         activation = kwargs.get("activation_fn", nn.ReLU)

@@ -19,6 +19,7 @@ from urbandrive.agents.factory import (
 from urbandrive.agents.run import RunDir
 from urbandrive.config import make_config, overlay
 from urbandrive.envs.town_pool import is_pool, pool_towns
+from urbandrive.errors import CheckpointError, ConfigError, InputNotFoundError, RunDirError
 from urbandrive.io import atomic_write_text, file_sha256
 from urbandrive.sim.network import load_network
 
@@ -37,21 +38,21 @@ def agent_config(algo: str, obs: str, net: str | dict, vae: str | None, seed: in
     budget of 0 episodes keeps the imitated agent as it is)."""
     check_algo(algo, backend)
     if demonstrations and (algo not in ("sac", "ddpg") or n_envs != 1 or is_pool(net)):
-        raise ValueError("--demonstrations needs an off-policy algorithm (sac, ddpg), one env"
-                         " (--n-envs 1) and one town")
+        raise ConfigError("--demonstrations needs an off-policy algorithm (sac, ddpg), one env"
+                          " (--n-envs 1) and one town")
     if imitation is not None:
         from urbandrive.agents.imitation import ImitationSettings
 
         ImitationSettings.from_config(imitation)  # a bad setting now, by name
         if algo != "sac" or n_envs != 1 or backend != "sb3":
-            raise ValueError("--imitate needs --algo sac, --n-envs 1 and the sb3 backend")
+            raise ConfigError("--imitate needs --algo sac, --n-envs 1 and the sb3 backend")
     if (episodes is None) == (steps is None):
-        raise ValueError("give the budget as --episodes N or as --steps N (one of them)")
+        raise ConfigError("give the budget as --episodes N or as --steps N (one of them)")
     if (episodes == 0 or steps == 0) and imitation is None:
-        raise ValueError("a budget of 0 episodes or steps trains nothing; it is for"
-                         " --imitate runs (the imitated agent alone)")
+        raise ConfigError("a budget of 0 episodes or steps trains nothing; it is for"
+                          " --imitate runs (the imitated agent alone)")
     if obs == "latent" and not vae:
-        raise ValueError("--obs latent needs --vae PATH (a checkpoint from 'train.py vae')")
+        raise ConfigError("--obs latent needs --vae PATH (a checkpoint from 'train.py vae')")
     observation: dict[str, Any] = {"type": obs}
     if obs == "latent":
         observation["vae"] = str(Path(vae).resolve()) if Path(vae).exists() else vae
@@ -64,12 +65,12 @@ def agent_config(algo: str, obs: str, net: str | dict, vae: str | None, seed: in
         load_network(net)  # a clear error now for a path that is no usable SUMO net
     params = load_hyperparams(algo, obs, hyperparams, profile)
     if n_envs > 1 and _episodic(params):
-        raise ValueError(f"{algo} trains between episodes (train_freq in episodes), which SB3"
-                         " supports with one env only; use --n-envs 1 or set"
-                         " --hyperparams train_freq=[N,step]")
+        raise ConfigError(f"{algo} trains between episodes (train_freq in episodes), which SB3"
+                          " supports with one env only; use --n-envs 1 or set"
+                          " --hyperparams train_freq=[N,step]")
     if vectorizer not in VECTORIZERS:
-        raise ValueError(f"unknown vectorizer '{vectorizer}'; choose one of"
-                         f" {', '.join(VECTORIZERS)}")
+        raise ConfigError(f"unknown vectorizer '{vectorizer}'; choose one of"
+                          f" {', '.join(VECTORIZERS)}")
     config = {"algo": algo, **({"backend": backend} if backend != "sb3" else {}),
               "obs": obs, "seed": seed, "profile": profile,
               "budget": {"episodes": episodes, "steps": steps}, "n_envs": n_envs,
@@ -94,9 +95,9 @@ def with_online_vae(config: dict[str, Any], run: RunDir, init: str, steps: int
     from urbandrive.vae.online import OnlineVAESettings, start_online_vae
 
     if config["obs"] != "latent" or config["n_envs"] != 1:
-        raise ValueError("--online-vae needs --obs latent and --n-envs 1")
+        raise ConfigError("--online-vae needs --obs latent and --n-envs 1")
     if (run.path / "config.yml").exists():
-        raise ValueError(f"{run.path} already holds a run; resume it with --resume")
+        raise RunDirError(f"{run.path} already holds a run; resume it with --resume")
     settings = OnlineVAESettings(init=init, steps=steps)
     run.check_writable()
     base = config["env"]["observation"]["vae"]
@@ -136,8 +137,8 @@ def _episodic(params: dict[str, Any]) -> bool:
 def _sha256(path: str) -> str:
     file = Path(path)
     if not file.is_file():
-        raise FileNotFoundError(f"VAE checkpoint not found: {path}. Train one with"
-                                " 'python train.py vae --data FRAMES.npz --out PATH'.")
+        raise InputNotFoundError(f"VAE checkpoint not found: {path}. Train one with"
+                                 " 'python train.py vae --data FRAMES.npz --out PATH'.")
     return file_sha256(file)
 
 
@@ -154,8 +155,8 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
     cls = check_algo(config["algo"], config.get("backend", "sb3"))
     if config["obs"] == "latent" and not config.get("online_vae") and \
             _sha256(config["env"]["observation"]["vae"]) != config.get("vae_sha256"):
-        raise ValueError(f"the VAE {config['env']['observation']['vae']} changed since the run"
-                         " started; restore it or start a new run")
+        raise CheckpointError(f"the VAE {config['env']['observation']['vae']} changed since the run"
+                              " started; restore it or start a new run")
     done = state["episodes"] if state else 0
     if state is not None and config.get("online_vae"):
         _restore_online_vae(run, state)
@@ -247,13 +248,13 @@ def load_initial_weights(model, spec: dict[str, Any]) -> None:
 
     path = Path(spec["model"])
     if not path.is_file() or file_sha256(path) != spec["sha256"]:
-        raise ValueError(f"the starting weights {path} are missing or changed since the run"
-                         " was created; start a new run")
+        raise CheckpointError(f"the starting weights {path} are missing or changed since the run"
+                              " was created; start a new run")
     try:
         _, params, variables = load_from_zip_file(path, device="cpu", load_data=False)
         model.set_parameters(params, exact_match=True, device="cpu")
     except (RuntimeError, KeyError, ValueError) as exc:
-        raise ValueError(f"the weights in {path} do not fit this agent: {exc}") from None
+        raise CheckpointError(f"the weights in {path} do not fit this agent: {exc}") from None
     if variables and "log_ent_coef" in variables and getattr(model, "log_ent_coef", None) \
             is not None:
         with torch.no_grad():

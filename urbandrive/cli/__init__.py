@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import pickle
 import sys
 import zipfile
@@ -19,9 +20,8 @@ from dataclasses import dataclass
 
 import yaml
 
-from urbandrive.agents import WorkerDiedError
 from urbandrive.config import TRAFFIC_LEVELS, traffic_level
-from urbandrive.sim.sumo import SimError
+from urbandrive.errors import ConfigError, UrbandriveError
 
 Main = Callable[[list[str]], int]
 
@@ -57,8 +57,8 @@ def dispatch(prog: str, commands: dict[str, Subcommand], argv: list[str] | None,
     unknown_word = bool(argv) and not argv[0].startswith("-") and not default_takes_words
     if default is None or unknown_word:
         named = f" '{argv[0]}'" if argv else ""
-        raise ValueError(f"{prog}: unknown command{named}; choose one of"
-                         f" {', '.join(commands)} ({prog} -h lists them)")
+        raise ConfigError(f"{prog}: unknown command{named}; choose one of"
+                          f" {', '.join(commands)} ({prog} -h lists them)")
     return commands[default].main()(argv)
 
 
@@ -124,16 +124,47 @@ def traffic_arg(text: str) -> int | str | dict:
     return value
 
 
+# -- logging --------------------------------------------------------------------------
+class _StderrHandler(logging.StreamHandler):
+    """Writes to whatever ``sys.stderr`` is when a record comes (a test's capture too)."""
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, _value) -> None:
+        pass
+
+
+def setup_logging(level: int = logging.INFO) -> None:
+    """The library's progress lines (the ``urbandrive.*`` loggers) as plain text on stderr,
+    one line per record. Set once; a second call (a CLI inside a CLI) changes nothing."""
+    logger = logging.getLogger("urbandrive")
+    if any(isinstance(handler, _StderrHandler) for handler in logger.handlers):
+        return
+    handler = _StderrHandler()
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    logger.addHandler(handler)
+    logger.setLevel(level)
+    logger.propagate = False
+
+
 # -- the error boundary ---------------------------------------------------------------
-USER_ERRORS = (FileNotFoundError, ValueError, SimError, PermissionError, WorkerDiedError,
-               IsADirectoryError, NotADirectoryError)
+# our errors, argparse's, and the OS's about a path the user gave
+USER_ERRORS = (UrbandriveError, argparse.ArgumentError, argparse.ArgumentTypeError,
+               FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError)
+# the libraries' errors about a file that is not what it should be
 INPUT_ERRORS = (zipfile.BadZipFile, yaml.YAMLError, pickle.UnpicklingError, EOFError)
 
 
 def run_cli(main: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
-    """Run ``main``. Our errors and the libraries' errors about bad input (a truncated zip,
-    bad YAML, a file that is no pickle) become one line on stderr and exit code 2; Ctrl-C
-    is exit 130. Anything else is a bug and keeps its traceback."""
+    """Run ``main`` with logging set up (:func:`setup_logging`). Our errors
+    (:class:`~urbandrive.errors.UrbandriveError`), argparse's, and the libraries' errors
+    about bad input (a truncated zip, bad YAML, a file that is no pickle) become one line
+    on stderr and exit code 2; Ctrl-C is exit 130. Anything else, a plain ``ValueError``
+    too, is a bug and keeps its traceback."""
+    setup_logging()
     try:
         return main(argv)
     except USER_ERRORS as exc:

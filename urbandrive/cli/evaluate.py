@@ -43,6 +43,7 @@ from urbandrive.cli import (
     traffic_arg,
 )
 from urbandrive.config import load_yaml_config
+from urbandrive.errors import ConfigError, UrbandriveError
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import METRICS_VERSION, EpisodeRecord, format_summary, summarize
 from urbandrive.netgen import town_label
@@ -103,7 +104,7 @@ def episodes_main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
     jobs = _jobs(args)
     if args.video and len(jobs) > 1:
-        raise ValueError("--video records one run on one net; give a single run and net")
+        raise ConfigError("--video records one run on one net; give a single run and net")
     results = _run_jobs(jobs, args)
     return _report(results, args)
 
@@ -150,11 +151,11 @@ def _jobs(args: argparse.Namespace) -> list[tuple[str, str | None]]:
         args.runs = [*args.runs, *(str(pretrained_run(name)) for name in args.pretrained)]
     if args.driver:
         if args.runs:
-            raise ValueError("give either run directories (or --pretrained) or --driver"
-                             " scripted, not both")
+            raise ConfigError("give either run directories (or --pretrained) or --driver"
+                              " scripted, not both")
         return [("scripted", net) for net in args.net or ["grid"]]
     if not args.runs:
-        raise ValueError("nothing to evaluate: give run directories or --driver scripted")
+        raise ConfigError("nothing to evaluate: give run directories or --driver scripted")
     for run in args.runs:  # clear errors for a folder that is no run or has no model
         RunDir(run).load_config()
         RunDir(run).model_path()
@@ -269,7 +270,7 @@ def _report(results, args: argparse.Namespace) -> int:
     for name, net, error in failed:
         print(f"failed: {name} on {net}: {error}", file=sys.stderr)
     if failed and not results:
-        raise ValueError(f"every evaluation failed; the first: {failed[0][2]}")
+        raise UrbandriveError(f"every evaluation failed; the first: {failed[0][2]}")
     return 1 if failed else 0
 
 

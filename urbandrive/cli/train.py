@@ -15,6 +15,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from tqdm import tqdm
 
 from urbandrive.agents.factory import BACKENDS, VECTORIZERS, worker_process_setup
 from urbandrive.agents.run import RunDir
@@ -42,6 +43,7 @@ from urbandrive.config import (
     traffic_section,
 )
 from urbandrive.drivers import DriverOptions
+from urbandrive.errors import ConfigError
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import format_summary, summarize
 from urbandrive.vae.data import (
@@ -308,7 +310,7 @@ def collect_main(argv: list[str]) -> int:
     nets = list(dict.fromkeys(args.net + [net for seeds in args.procedural
                                           for net in procedural_nets(seeds)]))
     if not nets:
-        raise ValueError("collect needs --net NET (repeatable) or --procedural FIRST LAST")
+        raise ConfigError("collect needs --net NET (repeatable) or --procedural FIRST LAST")
     return _collect(nets, args.frames, args.seed, Path(args.out),
                     load_yaml_config(args.config) if args.config else None,
                     driver_options(args.driver))
@@ -387,7 +389,7 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
         net = args.net
         if args.procedural:
             if args.net != "grid":
-                raise ValueError("give --net NET or --procedural FIRST LAST, not both")
+                raise ConfigError("give --net NET or --procedural FIRST LAST, not both")
             net = {"procedural": {"seeds": list(args.procedural)}}
         if args.init_from:
             config = fine_tune_config(args, argv if argv is not None else sys.argv[1:], net,
@@ -432,8 +434,8 @@ def fine_tune_config(args: argparse.Namespace, argv: list[str], net, episodes: i
     given = {a.split("=")[0] for a in argv}
     for flag, key in (("--algo", "algo"), ("--obs", "obs")):
         if flag in given and getattr(args, key) != src[key]:
-            raise ValueError(f"--init-from {args.init_from}: the agent is {key}"
-                             f" {src[key]}, not {getattr(args, key)}; drop {flag}")
+            raise ConfigError(f"--init-from {args.init_from}: the agent is {key}"
+                              f" {src[key]}, not {getattr(args, key)}; drop {flag}")
     observation = src["env"]["observation"]
     extras = overlay({"observation": {"latent_extras": observation.get("latent_extras", [])}},
                      overrides, strict=False)
@@ -443,8 +445,8 @@ def fine_tune_config(args: argparse.Namespace, argv: list[str], net, episodes: i
                           src.get("backend", "sb3"), args.vectorizer)
     mismatch = observation_mismatch(src, config)
     if mismatch:
-        raise ValueError(f"--init-from {args.init_from}: {mismatch}; the agent cannot take"
-                         " this observation (drop the override, or train from scratch)")
+        raise ConfigError(f"--init-from {args.init_from}: {mismatch}; the agent cannot take"
+                          " this observation (drop the override, or train from scratch)")
     load_hyperparams(src["algo"], src["obs"], args.hyperparams)  # bad keys, numbers: named
     config["hyperparams"] = {**src["hyperparams"],
                              **parse_key_values(args.hyperparams, "--hyperparams")}
@@ -584,8 +586,6 @@ def _evaluate_in_parallel(run: Path, episodes: int, seed: int = 1000) -> list:
     pipeline's own run, just written: its files are trusted."""
     from concurrent.futures import ProcessPoolExecutor
     from multiprocessing import Manager, get_context
-
-    from tqdm import tqdm
 
     from urbandrive.agents.evaluation import evaluate_run
 

@@ -20,6 +20,7 @@ import numpy as np
 from shapely.geometry import Point, Polygon
 
 from urbandrive.config import make_config, overlay
+from urbandrive.errors import ActionError
 from urbandrive.observations import ObservationType, make_observation
 from urbandrive.render.birdseye import BirdseyeView, TownRaster
 from urbandrive.render.cache import town_raster
@@ -415,11 +416,11 @@ class LaneFollowEnv(gym.Env):
         try:
             steer, throttle = (float(value) for value in np.ravel(action))
         except (TypeError, ValueError):
-            raise ValueError(f"action must have 2 values [steer, throttle], got shape"
-                             f" {np.shape(action)}") from None
+            raise ActionError(f"action must have 2 values [steer, throttle], got shape"
+                              f" {np.shape(action)}") from None
         if not (math.isfinite(steer) and math.isfinite(throttle)):
-            raise ValueError(f"action contains NaN or inf: {[steer, throttle]}. The policy has"
-                             " diverged; check its inputs and learning rate.")
+            raise ActionError(f"action contains NaN or inf: {[steer, throttle]}. The policy has"
+                              " diverged; check its inputs and learning rate.")
         steer = min(max(steer, -1.0), 1.0)
         limit = self._max_steer_change
         if limit is not None:

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from urbandrive.config import yaml_load
+from urbandrive.errors import ConfigError
 
 DEFAULT_PROFILE = "sb3"
 _FILES = resources.files(__name__)
@@ -35,11 +36,11 @@ def check_profile(profile: str) -> str:
     the profiles that exist otherwise."""
     if is_profile_file(profile):
         if not Path(profile).is_file():
-            raise ValueError(f"the hyperparameter profile file {profile} does not exist")
+            raise ConfigError(f"the hyperparameter profile file {profile} does not exist")
         return profile
     if profile not in profiles():
-        raise ValueError(f"unknown hyperparameter profile '{profile}'; the profiles are"
-                         f" {', '.join(profiles())}, or a profile file (NAME.yml)")
+        raise ConfigError(f"unknown hyperparameter profile '{profile}'; the profiles are"
+                          f" {', '.join(profiles())}, or a profile file (NAME.yml)")
     return profile
 
 
@@ -55,7 +56,7 @@ def profile_table(profile: str) -> dict[str, Any]:
     if is_profile_file(profile):
         table = yaml_load(Path(profile).read_text()) or {}
         if not isinstance(table, dict) or not all(isinstance(v, dict) for v in table.values()):
-            raise ValueError(f"the profile file {profile} must map algorithms (sac, ppo,"
-                             " ddpg) to hyperparameters")
+            raise ConfigError(f"the profile file {profile} must map algorithms (sac, ppo,"
+                              " ddpg) to hyperparameters")
         return table
     return yaml_load((_FILES / "profiles" / f"{profile}.yml").read_text()) or {}

@@ -8,23 +8,39 @@ from __future__ import annotations
 
 import functools
 import re
+import shutil
 import subprocess
 from collections.abc import Callable
 from pathlib import Path
 
-from urbandrive.errors import NetBuildError
+from urbandrive.errors import InputNotFoundError, NetBuildError
 
 # the header comment netconvert / netgenerate write, with its timestamp
 STAMP = re.compile(r"<!-- generated on \S+ by (Eclipse SUMO \w+ [^\n]*)")
 ERROR_LINES = 20  # a failed command's last output lines kept in the NetBuildError
 
 
+def sumo_tool(name: str) -> str:
+    """Path of a SUMO command-line tool (netconvert, netgenerate, ...): PATH first, then
+    the eclipse-sumo wheel's bin/. Raises InputNotFoundError (one line) if neither has it."""
+    found = shutil.which(name)
+    if found:
+        return found
+    try:
+        import sumo  # the eclipse-sumo wheel ships the binaries
+
+        candidate = Path(sumo.SUMO_HOME) / "bin" / name
+        if candidate.exists():
+            return str(candidate)
+    except ImportError:
+        pass
+    raise InputNotFoundError(f"cannot find SUMO's '{name}': install the requirements"
+                             " (eclipse-sumo) or put SUMO's bin/ directory on PATH")
+
+
 @functools.cache
 def tool(name: str) -> str:
-    """Path of a SUMO binary: PATH first, then the eclipse-sumo wheel's bin/.
-    Raises FileNotFoundError (with a one-line message) if it is not found."""
-    from urbandrive.nets import sumo_tool
-
+    """:func:`sumo_tool`, looked up once per name."""
     return sumo_tool(name)
 
 

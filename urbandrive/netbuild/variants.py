@@ -15,6 +15,7 @@ import os
 import tempfile
 from pathlib import Path
 
+from urbandrive.errors import ConfigError
 from urbandrive.netbuild.binaries import run
 
 VARIANTS: dict[str, list[str]] = {
@@ -28,8 +29,8 @@ def rebuild(net: str | Path, out: str | Path, variant: str) -> Path:
     """``net`` rebuilt from its nodes and edges as ``variant`` (a key of
     :data:`VARIANTS`) into ``out``, which appears whole or not at all."""
     if variant not in VARIANTS:
-        raise ValueError(f"unknown net variant '{variant}'; the variants are"
-                         f" {', '.join(VARIANTS)}")
+        raise ConfigError(f"unknown net variant '{variant}'; the variants are"
+                          f" {', '.join(VARIANTS)}")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=out.parent) as work:

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import yaml
 
+from urbandrive.errors import ConfigError
 from urbandrive.io import file_sha256
 
 PRETRAINED_DIR = Path(str(resources.files(__name__)))
@@ -38,8 +39,8 @@ def pretrained_names() -> list[str]:
 def pretrained_folder(name: str) -> Path:
     """The package folder of agent ``name``; ValueError listing the names that exist."""
     if name not in pretrained_names():
-        raise ValueError(f"unknown pretrained agent '{name}'; the pretrained agents are:"
-                         f" {', '.join(pretrained_names()) or 'none'}")
+        raise ConfigError(f"unknown pretrained agent '{name}'; the pretrained agents are:"
+                          f" {', '.join(pretrained_names()) or 'none'}")
     return PRETRAINED_DIR / name
 
 
@@ -76,6 +77,6 @@ def resolve_source(source: str) -> Path:
     path = Path(source)
     if path.is_dir() and (path / "config.yml").is_file():
         return path
-    raise ValueError(f"--init-from {source}: neither a pretrained agent"
-                     f" ({', '.join(pretrained_names()) or 'none shipped'}) nor a run"
-                     " directory with a config.yml")
+    raise ConfigError(f"--init-from {source}: neither a pretrained agent"
+                      f" ({', '.join(pretrained_names()) or 'none shipped'}) nor a run"
+                      " directory with a config.yml")

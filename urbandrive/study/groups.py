@@ -32,8 +32,8 @@ import numpy as np
 
 from urbandrive.io import atomic_write_text
 from urbandrive.netgen import town_label
-from urbandrive.study.report import mean_ci
 from urbandrive.study.spec import RunSpec, procedural_range, run_specs
+from urbandrive.study.stats import mean_ci
 
 ALL = "all held-out"
 

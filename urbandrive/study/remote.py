@@ -19,6 +19,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from urbandrive.io import atomic_write
 
 POLL = 1.0  # [s] how often a task looks for a new checkpoint and for a stop request
@@ -157,7 +159,6 @@ def run_task(job: dict[str, Any], store) -> dict[str, Any]:
     docstring). ``job``: the run's name, the driver's run folder, the files to send
     (driver path -> bytes), the evaluation's arguments and the driver's versions."""
     import ray
-    import yaml
 
     here = versions()
     if here != job["versions"]:

@@ -18,13 +18,15 @@ from typing import Any
 import numpy as np
 import yaml
 
-from urbandrive.agents.curves import T_95
+from urbandrive.errors import InputNotFoundError
 from urbandrive.hyperparams import DEFAULT_PROFILE
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import METRICS_VERSION
 from urbandrive.netgen import town_label
+from urbandrive.study.groups import write_group_report
 from urbandrive.study.reuse import reused_runs
 from urbandrive.study.spec import run_specs
+from urbandrive.study.stats import mean_ci
 
 PAPER_MULTIPLES = {("ddpg", "latent"): 2.15, ("ppo", "latent"): 2.15, ("sac", "latent"): 4.92}
 GOOD_SUCCESS = 0.8  # a seed "learns" when it succeeds this often on its training town
@@ -89,17 +91,6 @@ def gradient_steps(params: dict[str, Any], rows: list[dict[str, str]], n_envs: i
         if per_burst < 0:
             return bursts * every
     return per_burst * bursts
-
-
-def mean_ci(values: list[float]) -> tuple[float, float]:
-    """Mean and 95% CI half-width (Student t; nan for a single value)."""
-    data = np.array([v for v in values if v is not None and v == v], dtype=float)
-    if len(data) == 0:
-        return math.nan, math.nan
-    if len(data) == 1:
-        return float(data[0]), math.nan
-    half = T_95.get(len(data) - 1, 1.96) * data.std(ddof=1) / math.sqrt(len(data))
-    return float(data.mean()), float(half)
 
 
 def aggregate(per_run: dict[str, dict], specs: dict[str, Any], baseline: str | None
@@ -247,13 +238,11 @@ def write_report(results: Path, study: dict[str, Any]) -> str:
     per_run = {path.name: run_metrics(path) for path in sorted(raw.glob("*"))
                if path.name in specs and (path / "episodes.csv").is_file()}
     if not per_run:
-        raise FileNotFoundError(f"no archived runs in {raw}; run the study first")
+        raise InputNotFoundError(f"no archived runs in {raw}; run the study first")
     rows = aggregate(per_run, specs, study.get("baseline"))
     grouped = bool(study.get("eval_groups"))
     table = markdown_table(rows, study.get("eval_episodes", 20), matrix=not grouped)
     if grouped:  # too many towns for one table: groups.md, generalisation.png, matrix.csv
-        from urbandrive.study.groups import write_group_report
-
         write_group_report(Path(results), study)
     curves = _plot(raw, per_run, specs, Path(results))
     reused = {run: source for run, source in reused_runs(raw).items() if run in per_run}

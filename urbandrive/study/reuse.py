@@ -40,32 +40,6 @@ from urbandrive.study.archive import archive_run, is_archived, summary_is_curren
 from urbandrive.study.spec import RunSpec, load_study
 
 REUSED_FILE = "reused.json"
-ENTRY_KEYS = {"study", "accept_metrics_versions"}
-
-
-def check_reuse(study: dict[str, Any], path: str | Path) -> None:
-    """``reuse`` maps agents of this study to existing study YAMLs; each entry becomes
-    {study, accept_metrics_versions}."""
-    reuse = study["reuse"]
-    if not isinstance(reuse, dict):
-        raise ConfigError(f"{path}: reuse maps an agent to the study YAML whose archive"
-                          " holds its runs, e.g. 'reuse: {ddpg_pixels: studies/paper.yml}'")
-    unknown = set(reuse) - set(study["agents"])
-    if unknown:
-        raise ConfigError(f"{path}: reuse names agents {sorted(unknown)} that the study does"
-                          f" not define; it has {sorted(study['agents'])}")
-    for agent, entry in list(reuse.items()):
-        entry = {"study": entry} if isinstance(entry, str) else entry
-        versions = entry.get("accept_metrics_versions", []) if isinstance(entry, dict) else 0
-        if not isinstance(entry, dict) or set(entry) - ENTRY_KEYS or "study" not in entry \
-                or not isinstance(versions, list) or not all(isinstance(v, int) for v in versions):
-            raise ConfigError(f"{path}: reuse: {agent}: give a study YAML, or {{study: PATH,"
-                              " accept_metrics_versions: [N, ...]}")
-        if not Path(entry["study"]).is_file():
-            raise ConfigError(f"{path}: reuse: {agent}: no study file {entry['study']}")
-        if Path(entry["study"]).resolve() == Path(path).resolve():
-            raise ConfigError(f"{path}: reuse: {agent} names this study itself")
-        reuse[agent] = {"study": entry["study"], "accept_metrics_versions": versions}
 
 
 def import_reused_run(study: dict[str, Any], spec: RunSpec, config: dict[str, Any],

@@ -72,6 +72,9 @@ class RunSpec:
         return f"{self.agent}_{self.town_name}_s{self.seed}"
 
 
+REUSE_KEYS = {"study", "accept_metrics_versions"}  # the keys of one reuse entry
+
+
 def load_study(path: str | Path) -> dict[str, Any]:
     """The study config merged over :data:`STUDY_DEFAULTS`, checked."""
     given = load_yaml_config(path)
@@ -110,7 +113,6 @@ def load_study(path: str | Path) -> dict[str, Any]:
         missing = set(group["agents"]) - set(study["agents"])
         if missing:
             raise ConfigError(f"{path}: runs name undefined agents {sorted(missing)}")
-    from urbandrive.study.reuse import check_reuse
     from urbandrive.vae.train import VAETrainConfig
 
     check_reuse(study, path)
@@ -126,6 +128,31 @@ def load_study(path: str | Path) -> dict[str, Any]:
             raise ConfigError(f"{path}: '{town}' is no procedural range; write"
                               " procedural_FIRST-LAST with FIRST <= LAST, e.g. procedural_0-15")
     return study
+
+
+def check_reuse(study: dict[str, Any], path: str | Path) -> None:
+    """``reuse`` maps agents of this study to existing study YAMLs; each entry becomes
+    {study, accept_metrics_versions}."""
+    reuse = study["reuse"]
+    if not isinstance(reuse, dict):
+        raise ConfigError(f"{path}: reuse maps an agent to the study YAML whose archive"
+                          " holds its runs, e.g. 'reuse: {ddpg_pixels: studies/paper.yml}'")
+    unknown = set(reuse) - set(study["agents"])
+    if unknown:
+        raise ConfigError(f"{path}: reuse names agents {sorted(unknown)} that the study does"
+                          f" not define; it has {sorted(study['agents'])}")
+    for agent, entry in list(reuse.items()):
+        entry = {"study": entry} if isinstance(entry, str) else entry
+        versions = entry.get("accept_metrics_versions", []) if isinstance(entry, dict) else 0
+        if not isinstance(entry, dict) or set(entry) - REUSE_KEYS or "study" not in entry \
+                or not isinstance(versions, list) or not all(isinstance(v, int) for v in versions):
+            raise ConfigError(f"{path}: reuse: {agent}: give a study YAML, or {{study: PATH,"
+                              " accept_metrics_versions: [N, ...]}")
+        if not Path(entry["study"]).is_file():
+            raise ConfigError(f"{path}: reuse: {agent}: no study file {entry['study']}")
+        if Path(entry["study"]).resolve() == Path(path).resolve():
+            raise ConfigError(f"{path}: reuse: {agent} names this study itself")
+        reuse[agent] = {"study": entry["study"], "accept_metrics_versions": versions}
 
 
 PROCEDURAL = re.compile(r"^procedural_(\d+)-(\d+)$")

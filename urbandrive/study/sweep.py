@@ -58,6 +58,7 @@ from typing import Any
 import yaml
 
 from urbandrive.config import ConfigError, load_yaml_config, make_config, overlay
+from urbandrive.errors import InputNotFoundError
 from urbandrive.io import atomic_write_text
 
 SWEEP_DEFAULTS: dict[str, Any] = {
@@ -267,8 +268,8 @@ def run_sweep(config_path: str | Path, address: str | None = None) -> int:
     sweep = {**sweep, "path": str(config_path), "out": str(Path(sweep["out"]).resolve()),
              "vae": str(Path(sweep["vae"]).resolve()) if sweep["vae"] else None}
     if sweep["vae"] and not Path(sweep["vae"]).is_file():
-        raise FileNotFoundError(f"the sweep's VAE {sweep['vae']} does not exist; train one"
-                                " with train.py collect and train.py vae")
+        raise InputNotFoundError(f"the sweep's VAE {sweep['vae']} does not exist; train one"
+                                 " with train.py collect and train.py vae")
     trial_settings(sweep, {})  # a clear error now for a bad agent or profile
     os.environ.setdefault("RAY_CHDIR_TO_TRIAL_DIR", "0")
     connect_ray(ray, address)

@@ -24,6 +24,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from urbandrive.errors import ConfigError, RunDirError
 from urbandrive.io import atomic_write_text
 from urbandrive.study.groups import group_summary, pool_size, run_towns
 from urbandrive.study.spec import RunSpec, expand_towns, run_specs
@@ -37,8 +38,8 @@ def check_validation_nets(study: dict[str, Any]) -> list[str]:
     for name, towns in (("held out (eval_nets)", held_out), ("trained on (runs)", trained)):
         both = sorted(set(nets) & towns)
         if both:
-            raise ValueError(f"validation_nets: {', '.join(both[:3])} also "
-                             f"{name}; a validation town must be neither")
+            raise ConfigError(f"validation_nets: {', '.join(both[:3])} also "
+                              f"{name}; a validation town must be neither")
     return nets
 
 
@@ -64,8 +65,8 @@ def write_validation_report(results: Path, study: dict[str, Any]) -> dict[str, A
                          "dir": next(iter(json.loads(file.read_text()))),
                          "evaluation": run_towns(arm, file.name)})
     if not runs:
-        raise ValueError(f"no validation evaluations in {folder}; run"
-                         " train.py study --config ... --validate first")
+        raise RunDirError(f"no validation evaluations in {folder}; run"
+                          " train.py study --config ... --validate first")
     labels = list(dict.fromkeys(label for run in runs for label in run["evaluation"]))
     arms: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for run in runs:

@@ -28,6 +28,7 @@ import urbandrive
 from urbandrive.config import overlay, parse_key_values
 from urbandrive.drivers import DriverOptions, ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.errors import CheckpointError, ConfigError, InputNotFoundError
 from urbandrive.io import atomic_write
 
 # The collection driver keeps to the centre line through tight bends (inside_of_bends
@@ -47,7 +48,7 @@ def collect_frames(nets: Sequence[str], frames: int, seed: int = 0,
     """Drive each net in turn and record ``frames`` camera frames in total.
     Returns (frames, labels, traffic masks (N, H, W) bool, meta)."""
     if frames < 1:
-        raise ValueError(f"--frames must be at least 1, got {frames}")
+        raise ConfigError(f"--frames must be at least 1, got {frames}")
     rng = np.random.default_rng(seed)
     shares = np.diff(np.linspace(0, frames, len(nets) + 1).round().astype(int))
     chunks, label_chunks, mask_chunks, net_meta, camera = [], [], [], [], None
@@ -85,8 +86,8 @@ def driver_options(overrides: Sequence[str] = ()) -> DriverOptions:
     changes = parse_key_values(overrides, "--driver")
     unknown = [item for item in overrides if item.partition("=")[0].strip() not in known]
     if unknown:
-        raise ValueError(f"--driver takes key=value with a key among {sorted(known)};"
-                         f" got {', '.join(repr(item) for item in unknown)}")
+        raise ConfigError(f"--driver takes key=value with a key among {sorted(known)};"
+                          f" got {', '.join(repr(item) for item in unknown)}")
     return dataclasses.replace(COLLECT_DRIVER, **{
         key: tuple(value) if isinstance(value, list) else value for key, value in changes.items()})
 
@@ -143,8 +144,8 @@ def load_traffic_masks(path: str | Path) -> np.ndarray:
     """(N, H, W) bool: each frame's pixels drawn by other vehicles and signals."""
     with np.load(path, allow_pickle=False) as data:
         if "traffic_masks" not in data:
-            raise ValueError(f"{path} has no traffic masks (it was collected before they were"
-                             " recorded); collect it again with 'train.py collect'")
+            raise CheckpointError(f"{path} has no traffic masks (it was collected before they were"
+                                  " recorded); collect it again with 'train.py collect'")
         packed, width = data["traffic_masks"], data["frames"].shape[2]
     return np.unpackbits(packed, axis=2, count=width).astype(bool)
 
@@ -153,15 +154,15 @@ def load_frames(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
     """Read a dataset written by :func:`save_frames` (no pickles are loaded)."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"frame dataset not found: {path}. Make one with"
-                                " 'python train.py collect --out PATH'.")
+        raise InputNotFoundError(f"frame dataset not found: {path}. Make one with"
+                                 " 'python train.py collect --out PATH'.")
     try:
         with np.load(path, allow_pickle=False) as data:
             return data["frames"], json.loads(str(data["meta"]))
     except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ValueError(f"{path} is not a complete frame dataset made by 'train.py collect'"
-                         f" ({reason}); collect it again") from None
+        raise CheckpointError(f"{path} is not a complete frame dataset made by 'train.py collect'"
+                              f" ({reason}); collect it again") from None
 
 
 def load_datasets(paths: Sequence[str | Path]) -> tuple[np.ndarray, dict, list[dict]]:
@@ -170,10 +171,11 @@ def load_datasets(paths: Sequence[str | Path]) -> tuple[np.ndarray, dict, list[d
     for path in paths:
         frames, meta = load_frames(path)
         if metas and meta["camera"] != metas[0]["camera"]:
-            raise ValueError(f"{path} was recorded with camera {meta['camera']}, but {paths[0]}"
-                             f" with {metas[0]['camera']}; train on datasets of one camera.")
+            raise CheckpointError(f"{path} was recorded with camera {meta['camera']}, but"
+                                  f" {paths[0]} with {metas[0]['camera']}; train on datasets"
+                                  " of one camera.")
         chunks.append(frames)
         metas.append({**meta, "path": str(path)})
     if not chunks:
-        raise ValueError("no frame datasets given")
+        raise ConfigError("no frame datasets given")
     return np.concatenate(chunks), metas[0]["camera"], metas

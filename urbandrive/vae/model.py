@@ -20,6 +20,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from urbandrive.errors import CheckpointError, InputNotFoundError
 from urbandrive.io import atomic_write
 
 CHECKPOINT_FORMAT = "urbandrive-vae/1"
@@ -145,20 +146,20 @@ def load_vae(path: str | Path) -> tuple[VAE, dict[str, Any]]:
     """Rebuild a VAE from its checkpoint (no code from the file is ever executed)."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"VAE checkpoint not found: {path}. Train one with"
-                                " 'python train.py vae --data FRAMES.npz --out PATH'.")
+        raise InputNotFoundError(f"VAE checkpoint not found: {path}. Train one with"
+                                 " 'python train.py vae --data FRAMES.npz --out PATH'.")
     try:
         blob = torch.load(path, map_location="cpu", weights_only=True)
         meta = json.loads(blob["meta"])
         state = blob["state_dict"]
     except Exception as exc:  # noqa: BLE001 - pickle, zip and key errors alike
-        raise ValueError(f"{path} is not a urbandrive VAE checkpoint (torch could not read it"
-                         f" as one: {type(exc).__name__}). Train one with 'python train.py"
-                         " vae'.") from None
+        raise CheckpointError(f"{path} is not a urbandrive VAE checkpoint (torch could not read it"
+                              f" as one: {type(exc).__name__}). Train one with 'python train.py"
+                              " vae'.") from None
     if not isinstance(meta, dict) or meta.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{path} is not a urbandrive VAE checkpoint (format"
-                         f" {meta.get('format') if isinstance(meta, dict) else None!r},"
-                         f" expected {CHECKPOINT_FORMAT!r}).")
+        raise CheckpointError(f"{path} is not a urbandrive VAE checkpoint (format"
+                              f" {meta.get('format') if isinstance(meta, dict) else None!r},"
+                              f" expected {CHECKPOINT_FORMAT!r}).")
     model = VAE(**meta["kwargs"])
     model.load_state_dict(state)
     model.eval()
@@ -182,7 +183,7 @@ def check_camera(meta: dict[str, Any], camera: dict[str, Any], path: str | Path)
     if meta["camera"] != camera:
         differ = sorted(k for k in set(camera) | set(meta["camera"])
                         if camera.get(k) != meta["camera"].get(k))
-        raise ValueError(
+        raise CheckpointError(
             f"VAE {path} was trained on camera {meta['camera']}, but this env's camera is"
             f" {camera} (they differ in {', '.join(differ)}). Use the checkpoint's camera"
             " settings (observation.camera) or train a VAE on frames from this camera.")

@@ -25,6 +25,7 @@ import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
+from urbandrive.errors import ConfigError
 from urbandrive.vae.model import VAE, FrozenEncoder, frames_to_tensor, load_vae, save_vae
 
 ONLINE_VAE_FILE = "online_vae.pt"
@@ -42,8 +43,8 @@ class OnlineVAESettings:
     def from_config(cls, config: dict[str, Any]) -> OnlineVAESettings:
         unknown = set(config) - set(cls.__dataclass_fields__)
         if unknown or config.get("init", "scratch") not in ("scratch", "pretrained"):
-            raise ValueError(f"online_vae takes init (scratch | pretrained), steps,"
-                             f" batch_size, lr and buffer; got {config}")
+            raise ConfigError(f"online_vae takes init (scratch | pretrained), steps,"
+                              f" batch_size, lr and buffer; got {config}")
         return cls(**config)
 
 
@@ -76,11 +77,11 @@ class OnlineVAECallback(BaseCallback):
     def _on_training_start(self) -> None:
         envs = getattr(self.training_env, "envs", None)
         if not envs or len(envs) != 1:
-            raise ValueError("--online-vae trains the VAE in the training process: use"
-                             " --n-envs 1")
+            raise ConfigError("--online-vae trains the VAE in the training process: use"
+                              " --n-envs 1")
         self.observation = envs[0].unwrapped.observation_type
         if not hasattr(self.observation, "set_encoder"):
-            raise ValueError("--online-vae needs --obs latent")
+            raise ConfigError("--online-vae needs --obs latent")
         self.vae, self.meta = load_vae(self.path)
         self.vae.train()
         self.optimizer = torch.optim.Adam(self.vae.parameters(), lr=self.settings.lr)

@@ -17,15 +17,10 @@ and the label depends on which of them SUMO maps the car to, not on the image.
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from urbandrive.cli import Parser, any_int
-from urbandrive.io import atomic_write_text
 from urbandrive.vae.data import LABELS, load_frames, load_labels
 from urbandrive.vae.model import FrozenEncoder, check_camera, load_vae
 
@@ -126,24 +121,7 @@ def probe(vae_path: str, data_paths: list[str], seed: int = 0) -> dict:
             "split": f"80/20 by blocks of {BLOCK} frames, seed {seed}", "results": results}
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = Parser(prog="python -m urbandrive.vae.probe", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--vae", required=True)
-    parser.add_argument("--data", action="append", required=True)
-    parser.add_argument("--seed", type=any_int, default=0)
-    parser.add_argument("--out")
-    args = parser.parse_args(argv)
-    report = probe(args.vae, args.data, args.seed)
-    for path, row in report["results"].items():
-        print(f"{path}: R2 lateral offset {row['r2_lateral_offset']:.3f},"
-              f" heading error {row['r2_heading_error']:.3f} ({row['test_frames']} frames)")
-    if args.out:
-        atomic_write_text(args.out, json.dumps(report, indent=2))
-    return 0
+if __name__ == "__main__":  # the command itself lives in urbandrive.cli.probe
+    from urbandrive.cli.probe import entry
 
-
-if __name__ == "__main__":
-    from urbandrive.cli import run_cli
-
-    sys.exit(run_cli(main))
+    entry()

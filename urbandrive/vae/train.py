@@ -20,7 +20,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from urbandrive.errors import VAEQualityError
+from urbandrive.errors import CheckpointError, ConfigError, VAEQualityError
 from urbandrive.vae.model import VAE, frames_to_tensor, save_vae
 
 # A VAE whose reconstructions explain less of the pixel variance than this decodes every
@@ -62,15 +62,15 @@ class VAETrainConfig:
 
     def check(self) -> None:
         if self.epochs < 1 or self.batch_size < 1 or self.lr <= 0 or self.warmup < 0:
-            raise ValueError("epochs, batch_size and lr must be positive")
+            raise ConfigError("epochs, batch_size and lr must be positive")
         if self.traffic_weight < 0:
-            raise ValueError(f"traffic_weight must be at least 0, got {self.traffic_weight}")
+            raise ConfigError(f"traffic_weight must be at least 0, got {self.traffic_weight}")
         if not 0.0 < self.val_fraction < 0.5:
-            raise ValueError(f"val_fraction must be in (0, 0.5), got {self.val_fraction}")
+            raise ConfigError(f"val_fraction must be in (0, 0.5), got {self.val_fraction}")
         for name in ("stop_recon_r2", "stop_probe_r2", "min_recon_r2"):
             value = getattr(self, name)
             if value is not None and not 0.0 < value < 1.0:
-                raise ValueError(f"{name} must be in (0, 1), got {value}")
+                raise ConfigError(f"{name} must be in (0, 1), got {value}")
 
     @property
     def stops_on_quality(self) -> bool:
@@ -96,7 +96,7 @@ def split_indices(count: int, val_fraction: float, seed: int) -> tuple[np.ndarra
     order = np.random.default_rng(seed).permutation(count)
     n_val = max(1, int(round(count * val_fraction)))
     if count - n_val < 1:
-        raise ValueError(f"need at least 2 frames to train a VAE, got {count}")
+        raise CheckpointError(f"need at least 2 frames to train a VAE, got {count}")
     return order[n_val:], order[:n_val]
 
 
@@ -110,12 +110,12 @@ def train_vae(frames: np.ndarray, config: VAETrainConfig, progress: bool = True,
     config.check()
     if config.traffic_weight and (traffic_masks is None
                                   or traffic_masks.shape != frames.shape[:3]):
-        raise ValueError("traffic_weight needs the frames' traffic masks (a dataset from"
-                         " 'train.py collect')")
+        raise CheckpointError("traffic_weight needs the frames' traffic masks (a dataset from"
+                              " 'train.py collect')")
     masks = torch.from_numpy(traffic_masks) if config.traffic_weight else None
     if config.stop_probe_r2 is not None and (labels is None or len(labels) != len(frames)):
-        raise ValueError("stop_probe_r2 needs the frames' labels (a dataset from 'train.py"
-                         " collect')")
+        raise CheckpointError("stop_probe_r2 needs the frames' labels (a dataset from 'train.py"
+                              " collect')")
     torch.manual_seed(config.seed)
     torch.set_num_threads(os.cpu_count() or 1)
     data = torch.from_numpy(np.ascontiguousarray(frames))
