@@ -214,9 +214,13 @@ def test_the_cli_logs_the_librarys_progress_as_plain_lines(capsys):
     import logging
 
     def main(argv):
-        logging.getLogger("urbandrive.study.runner").info("start  a_run")
-        logging.getLogger("urbandrive.study.runner").debug("not shown")
+        logger = logging.getLogger("urbandrive.study.runner")
+        logger.info("start  a_run")
+        logger.debug("not shown")
+        logger.warning("skip   b_run: not trained yet")
         return 0
 
     assert run_cli(main, []) == 0
-    assert capsys.readouterr().err == "start  a_run\n"
+    captured = capsys.readouterr()
+    assert captured.out == "start  a_run\n"  # progress on stdout, as print had it
+    assert captured.err == "skip   b_run: not trained yet\n"

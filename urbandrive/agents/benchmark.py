@@ -19,6 +19,7 @@ traffic lights is marked so in the table, since its red-light column cannot coun
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +30,8 @@ from urbandrive.agents.run import RunDir
 from urbandrive.config import DEFAULT_CONFIG, TRAFFIC_LEVELS, traffic_level
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import EpisodeRecord
+
+logger = logging.getLogger(__name__)
 
 PENALTIES = {"collision": 0.60, "red_light": 0.70, "off_road": 0.65, "wrong_way": 0.65,
              "stuck": 0.80, "sim_error": 0.80}  # CARLA leaderboard factors where it has one
@@ -79,8 +82,8 @@ def run_benchmark(subject: str, towns: list[str], levels: list[str], episodes: i
                     **cell_summary(records, possible),
                     "records": [r.as_row() for r in records]}
             atomic_write_text(path, json.dumps(cell, indent=2))
-            print(f"{path.stem}: success {cell['success_rate'] * 100:.0f} %, score"
-                  f" {cell['driving_score']:.2f}", flush=True)
+            logger.info(f"{path.stem}: success {cell['success_rate'] * 100:.0f} %, score"
+                        f" {cell['driving_score']:.2f}")
     return write_report(subject, out)
 
 
@@ -116,7 +119,7 @@ def write_report(subject: str, out: Path) -> dict[str, Any]:
               "cells": cells}
     atomic_write_text(out / "benchmark.json", json.dumps(report, indent=2))
     atomic_write_text(out / "table.md", table)
-    print(table)
+    logger.info(table)
     return report
 
 

@@ -125,25 +125,27 @@ def traffic_arg(text: str) -> int | str | dict:
 
 
 # -- logging --------------------------------------------------------------------------
-class _StderrHandler(logging.StreamHandler):
-    """Writes to whatever ``sys.stderr`` is when a record comes (a test's capture too)."""
+class _ConsoleHandler(logging.Handler):
+    """Progress (INFO) to ``sys.stdout``, warnings and errors to ``sys.stderr``, as the
+    commands printed them; the streams are looked up per record (a test's capture too)."""
 
-    @property
-    def stream(self):
-        return sys.stderr
-
-    @stream.setter
-    def stream(self, _value) -> None:
-        pass
+    def emit(self, record: logging.LogRecord) -> None:
+        stream = sys.stderr if record.levelno >= logging.WARNING else sys.stdout
+        try:
+            stream.write(self.format(record) + "\n")
+            stream.flush()
+        except Exception:  # logging's own convention: report the record, never raise
+            self.handleError(record)
 
 
 def setup_logging(level: int = logging.INFO) -> None:
-    """The library's progress lines (the ``urbandrive.*`` loggers) as plain text on stderr,
-    one line per record. Set once; a second call (a CLI inside a CLI) changes nothing."""
+    """The library's messages (the ``urbandrive.*`` loggers) as plain lines, ``%(message)s``:
+    progress on stdout, warnings on stderr. Set once per process; a CLI inside a CLI (or
+    a second call) changes nothing."""
     logger = logging.getLogger("urbandrive")
-    if any(isinstance(handler, _StderrHandler) for handler in logger.handlers):
+    if any(isinstance(handler, _ConsoleHandler) for handler in logger.handlers):
         return
-    handler = _StderrHandler()
+    handler = _ConsoleHandler()
     handler.setFormatter(logging.Formatter("%(message)s"))
     logger.addHandler(handler)
     logger.setLevel(level)

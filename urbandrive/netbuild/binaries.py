@@ -7,6 +7,7 @@ first, then the eclipse-sumo wheel's bin/) the first time it is asked for.
 from __future__ import annotations
 
 import functools
+import logging
 import re
 import shutil
 import subprocess
@@ -14,6 +15,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 from urbandrive.errors import InputNotFoundError, NetBuildError
+
+logger = logging.getLogger(__name__)
 
 # the header comment netconvert / netgenerate write, with its timestamp
 STAMP = re.compile(r"<!-- generated on \S+ by (Eclipse SUMO \w+ [^\n]*)")
@@ -69,7 +72,7 @@ def run(
     rebuild is byte-identical."""
     name = Path(cmd[0]).name
     if show:
-        print(f"  [{shown(cwd)}] $ {' '.join([name, *cmd[1:]])}")
+        logger.info(f"  [{shown(cwd)}] $ {' '.join([name, *cmd[1:]])}")
     res = subprocess.run([tool(cmd[0]), *cmd[1:]], cwd=cwd, capture_output=True, text=True)
     lines = [
         line
@@ -78,7 +81,7 @@ def run(
     ]
     if show:
         for line in lines:
-            print(f"      {line}")
+            logger.info(f"      {line}")
     if res.returncode != 0:
         raise NetBuildError(
             "\n".join(

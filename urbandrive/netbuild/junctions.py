@@ -27,11 +27,14 @@ that yield wait at the stop line); see urbandrive/sumo_nets/README.md.
 
 from __future__ import annotations
 
+import logging
 import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from urbandrive.netbuild.analysis import junction_radii
+
+logger = logging.getLogger(__name__)
 
 BASE_RADIUS = 10.0  # [m] junction radius for right-angle corners (netconvert default: 4)
 BEND_RADIUS = 15.0  # [m] arc radius that replaces the corner of a bend (a 2-way node)
@@ -207,7 +210,7 @@ def shape_junctions(
         sharp = sorted(
             (math.degrees(b), n, r) for n, _, _, r, b in plans if math.degrees(b) >= 20
         )
-        print(
+        logger.info(
             f"      rounded {len(plans)} bends ({len(plans) - len(sharp)} under 20 deg"
             + (
                 f", {len(sharp)} of {sharp[0][0]:.0f}..{sharp[-1][0]:.0f} deg with r = "

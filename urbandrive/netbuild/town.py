@@ -9,6 +9,7 @@ branches of a raw (e.g. netgenerate) net that end in a dead end, to drop them.
 
 from __future__ import annotations
 
+import logging
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from pathlib import Path
@@ -20,6 +21,8 @@ from urbandrive.netbuild.junctions import (
     no_internal_junctions,
     shape_junctions,
 )
+
+logger = logging.getLogger(__name__)
 
 GROW_ROUNDS = 8  # at most this many rebuilds to grow junctions
 
@@ -59,7 +62,7 @@ def build_town(
         if not grown:
             break
         if show:
-            print(f"      grew {len(grown)} junctions")
+            logger.info(f"      grew {len(grown)} junctions")
     run(cmd, cwd, shown=shown)
     before = _connections(out)
     con = nod.with_name(nod.name.replace(".nod.xml", ".con.xml"))
@@ -67,7 +70,7 @@ def build_town(
     final = cmd[:-2] + ["-x", str(con.relative_to(cwd))] + cmd[-2:]
     run(final, cwd, show=show, shown=shown)
     if show:
-        print(f"      {count} connections built without internal junction (contPos 0)")
+        logger.info(f"      {count} connections built without internal junction (contPos 0)")
     if _connections(out) != before:
         raise NetBuildError(f"the connections of {out} changed in the last netconvert run")
 

@@ -35,6 +35,7 @@ env of its own, and nothing is imported into the workers before their task start
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import signal
 import sys
@@ -47,6 +48,8 @@ from urbandrive.study.archive import archive_run, archive_vae
 from urbandrive.study.remote import POLL, RunStore, run_task, versions, write_snapshot
 from urbandrive.study.runner import Study, run_lock
 from urbandrive.study.spec import RunSpec
+
+logger = logging.getLogger(__name__)
 
 RETRIES = 3  # tries of a run after its first, when its worker or node dies
 
@@ -134,8 +137,8 @@ class RayStudy(Study):
         self._import_reused()
         chosen, specs = self.chosen(), self.pending()
         where = self.address or "a local Ray"
-        print(f"study {self.config_path} on {where}: {len(chosen) - len(specs)} runs"
-              f" archived, {len(specs)} to do", flush=True)
+        logger.info(f"study {self.config_path} on {where}: {len(chosen) - len(specs)} runs"
+                    f" archived, {len(specs)} to do")
         failures: list[str] = []
         with self._stop_on_signals():
             vae = self.vae_path()
@@ -174,7 +177,7 @@ class RayStudy(Study):
     def _take_lock(self, locks: contextlib.ExitStack, spec: RunSpec) -> bool:
         held = locks.enter_context(run_lock(self.out / "locks" / f"{spec.name}.lock"))
         if not held:
-            print(f"skip   {spec.name}: another study process has it", flush=True)
+            logger.info(f"skip   {spec.name}: another study process has it")
         return held
 
     def _drive(self, ray, task, specs: list[RunSpec]) -> list[str]:
@@ -193,10 +196,10 @@ class RayStudy(Study):
                 try:
                     self._create_run(spec, self.out / spec.name)
                 except RuntimeError as exc:  # a config the run cannot take: named, skipped
-                    print(f"FAILED {spec.name}: {exc}", flush=True)
+                    logger.info(f"FAILED {spec.name}: {exc}")
                     failures.append(f"{spec.name}: {exc}")
                     continue
-                print(f"start  {spec.name}", flush=True)
+                logger.info(f"start  {spec.name}")
                 running[task.remote(self._job(spec, sent), self._store)] = spec
             if self._stopping:
                 waiting.clear()
@@ -214,7 +217,7 @@ class RayStudy(Study):
             result = ray.get(ref)
         except ray.exceptions.RayError as exc:
             text = _first_line(exc)
-            print(f"FAILED {spec.name}: {text}", flush=True)
+            logger.info(f"FAILED {spec.name}: {text}")
             return f"{spec.name}: {text}"
         log = self.out / "logs" / f"{spec.name}.log"
         log.parent.mkdir(parents=True, exist_ok=True)
@@ -225,7 +228,7 @@ class RayStudy(Study):
         run_dir = self.out / spec.name
         write_snapshot(run_dir, result["files"])
         archive_run(run_dir, self.results / "raw" / spec.name)
-        print(f"done   {spec.name}", flush=True)
+        logger.info(f"done   {spec.name}")
         return None
 
     def _files_to_send(self, specs: list[RunSpec]) -> dict[str, Any]:

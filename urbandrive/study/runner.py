@@ -26,6 +26,7 @@ Ctrl-C or SIGTERM stops the running trainings at their next episode with a check
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import signal
 import subprocess
@@ -55,6 +56,8 @@ from urbandrive.study.spec import (
     run_specs,
     training_towns,
 )
+
+logger = logging.getLogger(__name__)
 
 ONLINE_VAE_STEPS = 50  # VAE Adam steps after each rollout in the online-VAE ablation
 
@@ -119,8 +122,8 @@ class Study:
         chosen = self.chosen()
         self._import_reused()
         specs = self.pending()
-        print(f"study {self.config_path}: {len(chosen) - len(specs)} runs archived,"
-              f" {len(specs)} to do, {self.jobs} at a time", flush=True)
+        logger.info(f"study {self.config_path}: {len(chosen) - len(specs)} runs archived,"
+                    f" {len(specs)} to do, {self.jobs} at a time")
         failures: list[str] = []
         with self._stop_on_signals():
             try:
@@ -145,8 +148,8 @@ class Study:
                 config = run_config(self.study, spec, self.vae_path())
                 import_reused_run(self.study, spec, config, self.eval_nets(spec),
                                   self.results / "raw" / spec.name)
-                print(f"reused {spec.name} from {self.study['reuse'][spec.agent]['study']}",
-                      flush=True)
+                source = self.study["reuse"][spec.agent]["study"]
+                logger.info(f"reused {spec.name} from {source}")
 
     def reevaluate(self) -> int:
         """Evaluate the chosen archived runs again from their trained models, for those
@@ -157,10 +160,10 @@ class Study:
         here = [s for s in stale if (self.out / s.name / "final.zip").is_file()]
         for spec in stale:
             if spec not in here:
-                print(f"skip   {spec.name}: no {self.out / spec.name / 'final.zip'} here",
-                      file=sys.stderr)
-        print(f"study {self.config_path}: {len(here)} runs to evaluate again,"
-              f" {self.jobs} at a time", flush=True)
+                logger.warning(f"skip   {spec.name}: no {self.out / spec.name / 'final.zip'}"
+                               " here")
+        logger.info(f"study {self.config_path}: {len(here)} runs to evaluate again,"
+                    f" {self.jobs} at a time")
         with self._stop_on_signals(), ThreadPoolExecutor(max_workers=self.jobs) as pool:
             failures = [f for f in pool.map(self._reevaluate_one, here) if f]
         return self._finish(failures, skipped=len(stale) - len(here))
@@ -189,10 +192,10 @@ class Study:
                 continue  # to validate, or validated before
             why = (f"archived, but its model is not in {self.out}" if self.archived(spec)
                    else "not trained yet")
-            print(f"skip   {spec.name}: {why}", file=sys.stderr)
+            logger.warning(f"skip   {spec.name}: {why}")
         todo = [s for s in trained if not validation_file(self.results, s).is_file()]
-        print(f"study {self.config_path}: {len(todo)} runs to validate on {len(nets)} towns,"
-              f" {self.jobs} at a time", flush=True)
+        logger.info(f"study {self.config_path}: {len(todo)} runs to validate on {len(nets)}"
+                    f" towns, {self.jobs} at a time")
 
         def one(spec: RunSpec) -> str | None:
             def work(run_dir: Path, log: Path) -> None:
@@ -209,14 +212,14 @@ class Study:
         with self._stop_on_signals(), ThreadPoolExecutor(max_workers=self.jobs) as pool:
             failures = [f for f in pool.map(one, todo) if f]
         if self._stopping:
-            print("study stopped; run the same command again to resume", file=sys.stderr)
+            logger.warning("study stopped; run the same command again to resume")
             return 130
         for failure in failures:
-            print(f"failed: {failure}", file=sys.stderr)
+            logger.warning(f"failed: {failure}")
         if any(validation_file(self.results, s).is_file() for s in trained):
             report = write_validation_report(self.results, self.study)
-            print(f"chosen run: {report['chosen_run']}"
-                  f" (see {self.results / 'validation.md'})")
+            logger.info(f"chosen run: {report['chosen_run']}"
+                        f" (see {self.results / 'validation.md'})")
         return 1 if failures else 0
 
     @contextlib.contextmanager
@@ -232,11 +235,11 @@ class Study:
     def _finish(self, failures: list[str], skipped: int = 0) -> int:
         """The exit code; the report is rewritten unless the study was stopped."""
         if self._stopping:
-            print("study stopped; run the same command again to resume", file=sys.stderr)
+            logger.warning("study stopped; run the same command again to resume")
             return 130
         write_report(self.results, self.study)
         for failure in failures:
-            print(f"failed: {failure}", file=sys.stderr)
+            logger.warning(f"failed: {failure}")
         return 1 if failures or skipped else 0
 
     def _eval_current(self, spec: RunSpec) -> bool:
@@ -247,7 +250,7 @@ class Study:
             return None
 
         def work(run_dir: Path, log: Path) -> None:
-            print(f"eval   {spec.name}", flush=True)
+            logger.info(f"eval   {spec.name}")
             self._evaluate(spec, run_dir, log)
             replace_eval(run_dir, self.results / "raw" / spec.name)
 
@@ -305,8 +308,8 @@ class Study:
 
     def _stop(self, signum, _frame) -> None:
         self._stopping = True
-        print(f"study: {signal.Signals(signum).name}, stopping the runs after a checkpoint",
-              file=sys.stderr, flush=True)
+        logger.warning(f"study: {signal.Signals(signum).name}, stopping the runs after a"
+                       " checkpoint")
         with self._lock:
             for child in self._children:
                 child.send_signal(signal.SIGTERM)
@@ -337,7 +340,7 @@ class Study:
         def train_and_archive(run_dir: Path, log: Path) -> None:
             if self.archived(spec):  # by another study process, while we waited for it
                 return
-            print(f"start  {spec.name}", flush=True)
+            logger.info(f"start  {spec.name}")
             self._create_run(spec, run_dir)
             self._call(["agent", "--resume", str(run_dir)], log)
             self._evaluate(spec, run_dir, log)
@@ -354,15 +357,15 @@ class Study:
         try:
             with run_lock(self.out / "locks" / f"{spec.name}{lock}.lock") as held:
                 if not held:
-                    print(f"skip   {spec.name}: another study process has it", flush=True)
+                    logger.info(f"skip   {spec.name}: another study process has it")
                     return None
                 work(self.out / spec.name, self.out / "logs" / f"{spec.name}.log")
-            print(f"done   {spec.name}", flush=True)
+            logger.info(f"done   {spec.name}")
             return None
         except RuntimeError as exc:
             if self._stopping:
                 return None
-            print(f"FAILED {spec.name}: {exc}", flush=True)
+            logger.info(f"FAILED {spec.name}: {exc}")
             return f"{spec.name}: {exc}"
 
     def _create_run(self, spec: RunSpec, run_dir: Path) -> None:

@@ -47,6 +47,7 @@ import copy
 import csv
 import io
 import json
+import logging
 import math
 import os
 import subprocess
@@ -60,6 +61,8 @@ import yaml
 from urbandrive.config import ConfigError, load_yaml_config, make_config, overlay
 from urbandrive.errors import InputNotFoundError
 from urbandrive.io import atomic_write_text
+
+logger = logging.getLogger(__name__)
 
 SWEEP_DEFAULTS: dict[str, Any] = {
     "out": "runs/sweep",  # trial run folders and Tune's state (git-ignored)
@@ -278,11 +281,11 @@ def run_sweep(config_path: str | Path, address: str | None = None) -> int:
     finally:
         ray.shutdown()
     table = write_sweep_outputs(sweep, results)
-    print(table)
+    logger.info(table)
     failed = [result for result in results if result.error]
     for result in failed[:3]:  # the first lines of the first few: usually one cause
         lines = [line for line in str(result.error).splitlines() if line.strip()]
-        print(f"failed trial: {lines[-1] if lines else result.error}", file=sys.stderr)
+        logger.warning(f"failed trial: {lines[-1] if lines else result.error}")
     return 1 if failed else 0
 
 
@@ -301,7 +304,7 @@ def _fit(sweep: dict[str, Any]):
     name = Path(sweep["path"]).stem
     trainable = tune.with_resources(tune.with_parameters(run_trial, sweep=sweep), {"cpu": 1})
     if tune.Tuner.can_restore(storage / name):
-        print(f"resuming the sweep in {storage / name}", flush=True)
+        logger.info(f"resuming the sweep in {storage / name}")
         tuner = tune.Tuner.restore(str(storage / name), trainable, resume_unfinished=True,
                                    resume_errored=False, restart_errored=False)
     else:

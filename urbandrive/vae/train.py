@@ -8,9 +8,9 @@ Speed on a 2-core CPU comes from keeping the frames as one uint8 tensor in memor
 from __future__ import annotations
 
 import copy
+import logging
 import math
 import os
-import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -22,6 +22,8 @@ from tqdm import tqdm
 
 from urbandrive.errors import CheckpointError, ConfigError, VAEQualityError
 from urbandrive.vae.model import VAE, frames_to_tensor, save_vae
+
+logger = logging.getLogger(__name__)
 
 # A VAE whose reconstructions explain less of the pixel variance than this decodes every
 # frame to about the mean image: the plateau VAEs with a KL tolerance start on, and that
@@ -173,7 +175,7 @@ def _check_quality(recon_r2: float, epochs: int, least: float | None) -> None:
         raise VAEQualityError(f"the VAE is below min_recon_r2 {least} ({what}); train"
                               f" longer (--epochs), or with a lower --lr or a longer --warmup")
     if plateau:
-        print(f"warning: {what}", file=sys.stderr, flush=True)
+        logger.warning(f"warning: {what}")
 
 
 class _PixelWeights:
