@@ -9,7 +9,12 @@ from pathlib import Path
 import pytest
 
 import urbandrive  # noqa: F401  (registers the Gymnasium ids)
+from urbandrive.cli import setup_logging
 from urbandrive.envs.lane_follow import LaneFollowEnv
+
+# The library's messages as the CLIs show them (progress on stdout, warnings on stderr),
+# also for the library called in-process, where the tests read them with capsys.
+setup_logging()
 
 # Town rasters cached by the tests (and their child processes) go to a scratch folder.
 os.environ.setdefault("URBANDRIVE_CACHE_DIR", tempfile.mkdtemp(prefix="urbandrive-test-cache-"))

@@ -134,7 +134,7 @@ class _ConsoleHandler(logging.Handler):
         try:
             stream.write(self.format(record) + "\n")
             stream.flush()
-        except Exception:  # logging's own convention: report the record, never raise
+        except Exception:  # noqa: BLE001  (logging's convention: report, never raise)
             self.handleError(record)
 
 
