@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import logging
 import pickle
 import sys
@@ -157,7 +158,8 @@ def setup_logging(level: int = logging.INFO) -> None:
 USER_ERRORS = (UrbandriveError, argparse.ArgumentError, argparse.ArgumentTypeError,
                FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError)
 # the libraries' errors about a file that is not what it should be
-INPUT_ERRORS = (zipfile.BadZipFile, yaml.YAMLError, pickle.UnpicklingError, EOFError)
+INPUT_ERRORS = (zipfile.BadZipFile, yaml.YAMLError, json.JSONDecodeError, UnicodeDecodeError,
+                pickle.UnpicklingError, EOFError)
 
 
 def run_cli(main: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
