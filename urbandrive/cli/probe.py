@@ -15,7 +15,7 @@ from urbandrive.vae.probe import probe
 
 def main(argv: list[str] | None = None) -> int:
     parser = Parser(prog="python -m urbandrive.vae.probe", description=probe_module.__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+                    formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--vae", required=True)
     parser.add_argument("--data", action="append", required=True)
     parser.add_argument("--seed", type=any_int, default=0)
