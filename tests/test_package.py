@@ -62,10 +62,14 @@ KNOWN_CYCLES = [{"urbandrive.agents.factory", "urbandrive.agents.vector"}]  # cu
 
 
 def _module_paths() -> dict[str, Path]:
-    return {name: PACKAGE.parent / (name.replace(".", "/") + ".py")
-            if (PACKAGE.parent / (name.replace(".", "/") + ".py")).exists()
-            else PACKAGE.parent / name.replace(".", "/") / "__init__.py"
-            for name in _modules() if not name.startswith(OUTSIDE)}
+    """Module name -> its file, for the library's modules (not those in OUTSIDE)."""
+    paths = {}
+    for name in _modules():
+        stem = PACKAGE.parent / name.replace(".", "/")
+        if not name.startswith(OUTSIDE):
+            paths[name] = stem.with_suffix(".py") if stem.with_suffix(".py").exists() \
+                else stem / "__init__.py"
+    return paths
 
 
 def _is_guard(node: ast.AST, name: str) -> bool:
