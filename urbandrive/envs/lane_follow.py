@@ -24,6 +24,7 @@ from urbandrive.envs.infractions import Infractions, arrived, colliders, waiting
 from urbandrive.envs.signals import TrafficLights
 from urbandrive.envs.timing import NO_TIMER, NoTimer, StepTimer
 from urbandrive.envs.viewer import VIEWER_REACH, Viewer, hud_text
+from urbandrive.errors import ActionError, ConfigError
 from urbandrive.observations import ObservationType, make_observation
 from urbandrive.render.birdseye import TownRaster
 from urbandrive.render.cache import town_raster
@@ -62,7 +63,7 @@ class LaneFollowEnv(gym.Env):
         self.config = make_config(overlay(expand_shorthands(config), expand_shorthands(overrides),
                                           strict=False))
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"unknown render_mode '{render_mode}'; use one of"
+            raise ConfigError(f"unknown render_mode '{render_mode}'; use one of"
                              f" {self.metadata['render_modes']} or None")
         self.render_mode = render_mode
         if self.config["render"]["cv2_threads"] > 0:
@@ -272,7 +273,7 @@ class LaneFollowEnv(gym.Env):
         else:
             unknown = set(fixed) - {"lane", "s", "heading_offset"}
             if unknown or fixed.get("lane") not in self.network.lanes:
-                raise ValueError(f"options['spawn'] needs a drivable 'lane' id of this net and"
+                raise ConfigError(f"options['spawn'] needs a drivable 'lane' id of this net and"
                                  f" takes 's' [m] and 'heading_offset' [rad]; got {fixed!r}")
             lane = self.network.lanes[fixed["lane"]]
             s = float(fixed.get("s", lane.length / 2))
@@ -314,11 +315,11 @@ class LaneFollowEnv(gym.Env):
         try:
             steer, throttle = (float(value) for value in np.ravel(action))
         except (TypeError, ValueError):
-            raise ValueError(f"action must have 2 values [steer, throttle], got shape"
-                             f" {np.shape(action)}") from None
+            raise ActionError(f"action must have 2 values [steer, throttle], got shape"
+                              f" {np.shape(action)}") from None
         if not (math.isfinite(steer) and math.isfinite(throttle)):
-            raise ValueError(f"action contains NaN or inf: {[steer, throttle]}. The policy has"
-                             " diverged; check its inputs and learning rate.")
+            raise ActionError(f"action contains NaN or inf: {[steer, throttle]}. The policy has"
+                              " diverged; check its inputs and learning rate.")
         steer = min(max(steer, -1.0), 1.0)
         limit = self._max_steer_change
         if limit is not None:

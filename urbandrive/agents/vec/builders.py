@@ -20,7 +20,7 @@ from urbandrive.agents.vec.batched_latent import (
 )
 from urbandrive.agents.vec.shm_vec_env import SharedMemoryVecEnv
 from urbandrive.agents.vec.worker import worker_process_setup
-from urbandrive.config import DEFAULT_CONFIG, overlay
+from urbandrive.config import DEFAULT_CONFIG, ConfigError, overlay
 from urbandrive.envs.lane_follow import expand_shorthands
 from urbandrive.envs.town_pool import make_lane_follow
 from urbandrive.vae.model import FrozenEncoder, check_camera, load_vae_cached
@@ -55,10 +55,10 @@ def split_latent_config(env_config: dict[str, Any]) -> tuple[dict[str, Any], dic
     config = expand_shorthands(env_config)
     observation = overlay(DEFAULT_CONFIG["observation"], config.get("observation"))
     if observation["type"] != "latent":
-        raise ValueError(f"a batched latent env needs observation.type latent, got"
+        raise ConfigError(f"a batched latent env needs observation.type latent, got"
                          f" {observation['type']!r}")
     if not observation["vae"]:
-        raise ValueError("observation type 'latent' needs observation.vae, the path of a"
+        raise ConfigError("observation type 'latent' needs observation.vae, the path of a"
                          " checkpoint from 'python train.py vae'.")
     camera_only = {"type": "camera", "vae": None, "latent_extras": []}
     worker = overlay(config, {"observation": camera_only}, strict=False)
@@ -93,7 +93,7 @@ def make_shared_memory_vec_env(env_config: dict[str, Any], n_envs: int,
     ``latent`` observation is encoded in this process in batches unless
     ``batched_latent`` is False (then each worker encodes its own frames)."""
     if n_envs < 1:
-        raise ValueError(f"n_envs must be at least 1, got {n_envs}")
+        raise ConfigError(f"n_envs must be at least 1, got {n_envs}")
     observation = expand_shorthands(env_config).get("observation") or {}
     if batched_latent and observation.get("type") == "latent":
         return make_batched_latent_vec_env(env_config, n_envs, seed, start_method, monitor)
@@ -111,9 +111,9 @@ def make_vec_env(env_config: dict[str, Any], n_envs: int, seed: int,
     observation encoded here in batches (``shm``, :func:`make_shared_memory_vec_env`), or
     SB3's ``SubprocVecEnv`` (``subproc``)."""
     if n_envs < 1:
-        raise ValueError(f"--n-envs must be at least 1, got {n_envs}")
+        raise ConfigError(f"--n-envs must be at least 1, got {n_envs}")
     if vectorizer not in VECTORIZERS:
-        raise ValueError(f"unknown vectorizer '{vectorizer}'; choose one of"
+        raise ConfigError(f"unknown vectorizer '{vectorizer}'; choose one of"
                          f" {', '.join(VECTORIZERS)}")
     if n_envs > 1 and vectorizer == "shm":
         return make_shared_memory_vec_env(env_config, n_envs, seed)

@@ -19,10 +19,6 @@ from urbandrive.sim.network.area import LOCAL_AREA_LANES, LocalArea, RoadPieces,
 from urbandrive.sim.network.signals import SignalStops, signal_stops
 
 
-class NetworkError(ValueError):
-    """The network file cannot be used for driving."""
-
-
 @dataclass(frozen=True, eq=False)
 class Lane:
     """One lane's geometry. Arc lengths are geometric (along ``shape``) in metres."""
