@@ -190,7 +190,7 @@ def test_an_internal_bug_keeps_its_traceback(capsys):
 
 
 def test_every_error_class_is_under_the_base_and_keeps_its_builtin_base():
-    from urbandrive.agents.vector import VecWorkerDiedError
+    from urbandrive.agents.vec import VecWorkerDiedError
 
     import urbandrive.errors as errors
     from urbandrive.agents import WorkerDiedError

@@ -13,6 +13,7 @@ It reads ``.net.xml`` / ``.net.xml.gz`` files with :mod:`urbandrive.sim.netfile`
 talks to a running simulation. Only ``sim/sumo.py`` does that.
 """
 
+from urbandrive.errors import NetworkError
 from urbandrive.sim.network.area import LOCAL_AREA_LANES, LocalArea, RoadPieces, overhang
 from urbandrive.sim.network.loading import (
     BUNDLED_NETS_DIR,
@@ -28,7 +29,6 @@ from urbandrive.sim.network.model import (
     JunctionLink,
     Lane,
     Network,
-    NetworkError,
     offset_and_heading,
     signed_offset,
 )

@@ -13,9 +13,10 @@ from xml.parsers import expat
 
 import networkx as nx
 
+from urbandrive.errors import NetworkError
 from urbandrive.io import file_sha256
 from urbandrive.sim.netfile import NetFile, read_net_file
-from urbandrive.sim.network.model import Network, NetworkError
+from urbandrive.sim.network.model import Network
 from urbandrive.sim.network.records import (
     connections,
     drivable_lanes,
