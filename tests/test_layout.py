@@ -14,6 +14,7 @@ import urbandrive
 from urbandrive.agents.run import RunDir
 from urbandrive.hyperparams import check_profile, profile_table
 from urbandrive.results import results_path
+from urbandrive.sim.network import resolve_net_path
 from urbandrive.study.spec import load_study
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -74,6 +75,8 @@ def test_archives_and_profiles_named_by_their_old_paths_load(monkeypatch):
     old = "docs/results/sweep_ddpg_vae_grid/best.yml"  # as archived run configs name it
     assert check_profile(old) == old
     assert profile_table(old) == profile_table("results/sweep_ddpg_vae_grid/best.yml")
+    town = "docs/results/benchmark_scripted/town_s0.net.xml"  # as the benchmark's cells name it
+    assert resolve_net_path(town) == (ROOT / "results/benchmark_scripted/town_s0.net.xml")
 
 
 @pytest.fixture(scope="module")

@@ -61,7 +61,7 @@ class DriverOptions:
     #   (straight, else right, else left: one a learner can tell from the road ahead)
     inside_of_bends: bool = True  # drive tight bends (radius < SHIFT_RADIUS) on their
     #   inside, by half the front corner's outward sweep, so the car's nose stays on the
-    #   road in tight junctions (real cities: 90/75/85/85 % -> 100/90/95/100 %)
+    #   road in tight junctions (docs/networks.md)
 
 
 class ScriptedDriver:

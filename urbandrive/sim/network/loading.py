@@ -14,6 +14,7 @@ from xml.parsers import expat
 import networkx as nx
 
 from urbandrive.errors import NetworkError
+from urbandrive.results import results_path
 from urbandrive.io import file_sha256
 from urbandrive.sim.netfile import NetFile, read_net_file
 from urbandrive.sim.network.model import Network
@@ -35,7 +36,7 @@ def resolve_net_path(net: str | Path) -> Path:
     """A bundled town name (``"grid"``), a shipped real city's name (``"wildau"``) or a
     file path -> an existing file path."""
     text = str(net)
-    candidate = Path(text).expanduser()
+    candidate = results_path(Path(text).expanduser())  # an archive's old docs/ path too
     if not candidate.suffix and "/" not in text and "\\" not in text:
         candidate = BUNDLED_NETS_DIR / f"{text}.net.xml"
         for real in (REAL_NETS_DIR / f"{text}.net.xml", REAL_NETS_DIR / f"{text}.net.xml.gz"):
