@@ -128,10 +128,10 @@ def test_the_scripts_exit_2_without_a_traceback(tmp_path):
 
 
 def test_numbers_in_hyperparams_are_parsed_as_a_user_means_them(tmp_path):
-    from urbandrive.agents.train import agent_config
+    from urbandrive.agents.train import agent_config, run_draft
 
-    config = agent_config("sac", "camera", str(TINY_NET), None, 0, None, 10, 1,
-                          ["learning_rate=1e-3", "tau=3e-4"], None, 10)
+    config = agent_config(run_draft("sac", "camera", str(TINY_NET), 0, None, steps=10),
+                          ["learning_rate=1e-3", "tau=3e-4"])
     assert config["hyperparams"]["learning_rate"] == 0.001
     assert isinstance(config["hyperparams"]["tau"], float)
 

@@ -401,7 +401,7 @@ def _archive_by_hand(study_path, run):
     spec = next(s for s in run_specs(study) if s.name == run)
     raw = Path(study["results"]) / "raw" / run
     _write_run(raw.parent, run, "ddpg", "camera", [1.0, 2.0], [1.0, 2.0], 1.0, 0.5)
-    config = run_config(study, spec, Path(study["out"]) / "vae.pt")
+    config = run_config(study, spec, Path(study["out"]) / "vae.pt").to_dict()
     del config["profile"]
     (raw / "config.yml").write_text(yaml.safe_dump(config))
     summary = {"metrics_version": METRICS_VERSION, "episodes": study["eval_episodes"],

@@ -11,11 +11,12 @@ with a message that names the key and suggests the closest valid one.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import difflib
 import re
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, TypeVar
 
 import yaml
 
@@ -268,33 +269,40 @@ FREE_MAPPINGS = ("weights",)  # mappings whose keys are checked against the defa
 #                               whose values are numbers (reward weights)
 
 
-def overlay(*layers: Mapping[str, Any] | None, strict: bool = True) -> dict[str, Any]:
+def overlay(*layers: Mapping[str, Any] | None, strict: bool = True,
+            tagged: tuple[str, ...] = ()) -> dict[str, Any]:
     """Deep-merge ``layers`` left to right into a new dict (the inputs are not changed).
 
     Mappings merge key by key; any other value, lists included, replaces the one below.
     With ``strict`` every key of a later layer must exist in the first one (the schema),
-    or :class:`ConfigError` names it and suggests the closest valid key. This is the one
-    config merger of urbandrive: env config, study agents, hyperparameter profiles.
+    or :class:`ConfigError` names it and suggests the closest valid key. ``tagged`` names
+    keys whose mapping is chosen by its ``type`` (an action noise): one of another
+    ``type`` replaces the one below whole, one of the same type merges key by key. This
+    is the one config merger of urbandrive: env config, run configs, hyperparameters,
+    studies and sweeps.
     """
     merged = copy.deepcopy(dict(layers[0] or {})) if layers else {}
     for layer in layers[1:]:
-        merged = _overlay_one(merged, layer or {}, strict, "")
+        merged = _overlay_one(merged, layer or {}, strict, "", tagged)
     return merged
 
 
 def _overlay_one(base: dict[str, Any], over: Mapping[str, Any], strict: bool,
-                 path: str) -> dict[str, Any]:
+                 path: str, tagged: tuple[str, ...] = ()) -> dict[str, Any]:
     merged = dict(base)
     for key, value in over.items():
         where = f"{path}{key}"
         if strict and key not in merged:
             raise ConfigError(_unknown_key_message(where, key, merged))
         below = merged.get(key)
-        if isinstance(below, dict) and isinstance(value, Mapping):
+        if key in tagged and isinstance(below, Mapping) and isinstance(value, Mapping) \
+                and value.get("type", below.get("type")) != below.get("type"):
+            merged[key] = copy.deepcopy(dict(value))
+        elif isinstance(below, Mapping) and isinstance(value, Mapping):
             free = strict and key in FREE_MAPPINGS
-            merged[key] = (_merge_weights(below, value, where) if free
-                           else _overlay_one(below, value, strict, where + "."))
-        elif isinstance(below, dict) and strict:
+            merged[key] = (_merge_weights(dict(below), value, where) if free
+                           else _overlay_one(dict(below), value, strict, where + ".", tagged))
+        elif isinstance(below, Mapping) and strict:
             raise ConfigError(f"config key '{where}' must be a mapping, got {value!r}")
         else:
             merged[key] = copy.deepcopy(value)
@@ -382,3 +390,108 @@ def get_path(config: Mapping[str, Any], dotted: str) -> Any:
     for part in dotted.split("."):
         value = value[part]
     return value
+
+
+
+# -- typed configs ------------------------------------------------------------------------
+Typed = TypeVar("Typed", bound="TypedConfig")
+
+
+class TypedConfig(Mapping):
+    """Base of urbandrive's typed configs: a dataclass read strictly from a mapping (a
+    YAML file), written back as the same mapping, and read like one (``config["algo"]``,
+    ``config.get("profile")``) as well as by attribute.
+
+    - :attr:`OPTIONAL` fields are left out of the mapping while at their default, so that
+      a key an older file lacks stays absent;
+    - :attr:`REQUIRED` fields must be in a mapping read with :meth:`from_dict`;
+    - :attr:`NESTED` maps a field to the typed config its mapping is read as.
+
+    Unknown keys are refused with :class:`ConfigError`, naming the key and the known ones
+    (MetaDrive's strict config); :meth:`update` merges with :func:`overlay`.
+    """
+
+    OPTIONAL: ClassVar[tuple[str, ...]] = ()
+    REQUIRED: ClassVar[tuple[str, ...]] = ()
+    NESTED: ClassVar[dict[str, type[TypedConfig]]] = {}
+
+    @classmethod
+    def keys_known(cls) -> list[str]:
+        return [f.name for f in dataclasses.fields(cls)]
+
+    @classmethod
+    def default(cls, name: str) -> Any:
+        """The default of field ``name`` (what a parser's flag defaults to)."""
+        found = {f.name: f for f in dataclasses.fields(cls)}[name]
+        if found.default_factory is not dataclasses.MISSING:
+            return found.default_factory()
+        return found.default
+
+    @classmethod
+    def from_dict(cls: type[Typed], data: Mapping[str, Any] | None, where: str = "config",
+                  complete: bool = True) -> Typed:
+        """The config ``data`` holds; ConfigError for an unknown key, and with
+        ``complete`` for a missing :attr:`REQUIRED` one (else it takes its default)."""
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{where} must be a mapping, got {data!r}")
+        cls._check_keys(data, where)
+        missing = [name for name in cls.REQUIRED if name not in data and complete]
+        if missing:
+            raise ConfigError(f"{where} lacks {', '.join(missing)}")
+        return cls(**{key: cls._read(key, value, where) for key, value in data.items()})
+
+    @classmethod
+    def _check_keys(cls, data: Mapping[str, Any], where: str) -> None:
+        known = cls.keys_known()
+        for key in data:
+            if key not in known:
+                raise ConfigError(f"{where}: " + _unknown_key_message(str(key), key,
+                                                                      dict.fromkeys(known)))
+
+    @classmethod
+    def _read(cls, key: str, value: Any, where: str) -> Any:
+        nested = cls.NESTED.get(key)
+        if nested is None or isinstance(value, nested):
+            return value
+        return nested.from_dict(value, f"{where}: {key}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The plain mapping (what the YAML file holds), nested configs as dicts."""
+        return {key: value.to_dict() if isinstance(value, TypedConfig) else copy.deepcopy(value)
+                for key, value in self.items()}
+
+    def update(self: Typed, changes: Mapping[str, Any], where: str | None = None) -> Typed:
+        """Merge ``changes`` in place (mappings key by key, by :func:`overlay`; other
+        values replace); ConfigError naming an unknown key and ``where`` the changes come
+        from. Returns this config."""
+        where = where or type(self).__name__
+        self._check_keys(changes, where)
+        for key, value in changes.items():
+            below = getattr(self, key)
+            if isinstance(below, Mapping) and isinstance(value, Mapping):
+                value = overlay(dict(below), value, strict=False)
+            setattr(self, key, self._read(key, value, where))
+        return self
+
+    def _present(self) -> list[str]:
+        return [f.name for f in dataclasses.fields(self) if f.name not in self.OPTIONAL
+                or getattr(self, f.name) != self.default(f.name)]
+
+    def __getitem__(self, key: str) -> Any:
+        if key not in self._present():
+            raise KeyError(key)
+        return getattr(self, key)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._present())
+
+    def __len__(self) -> int:
+        return len(self._present())
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Mapping):
+            return NotImplemented
+        return self.to_dict() == (other.to_dict() if isinstance(other, TypedConfig)
+                                  else dict(other))
+
+    __hash__ = None  # type: ignore[assignment]  (mutable)

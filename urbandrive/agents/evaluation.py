@@ -268,3 +268,45 @@ def summary_row(run: str, net: str, summary: dict[str, Any]) -> dict[str, Any]:
             "return_std": summary["return_std"], "distance_mean": summary["distance_mean"],
             "lateral_rmse": summary["lateral_rmse"], "mean_speed": summary["mean_speed"],
             **{f"per_km_{k}": v for k, v in summary["infractions_per_km"].items()}}
+
+
+def evaluate_in_parallel(run: str | Path, episodes: int, seed: int = 1000) -> list:
+    """Evaluation episodes seed..seed+episodes-1 of a run whose files are trusted (one
+    this process wrote), split over two processes (one simulation each) when the machine
+    has two cores; the records in episode order."""
+    import queue
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import Manager, get_context
+
+    from tqdm import tqdm
+
+    jobs = min(2, os.cpu_count() or 1, episodes)
+    with tqdm(total=episodes, desc="evaluate", unit="ep", dynamic_ncols=True) as bar:
+        if jobs == 1:
+            return evaluate_run(run, None, episodes, seed, trust=True,
+                                on_episode=lambda _record: bar.update(1))
+        first = (episodes + 1) // 2
+        context = get_context("forkserver")
+        with Manager() as manager, ProcessPoolExecutor(jobs, mp_context=context) as pool:
+            done = manager.Queue()
+            halves = [pool.submit(_evaluate_part, run, count, start, done) for count, start
+                      in ((first, seed), (episodes - first, seed + first))]
+            received = 0
+            while received < episodes:
+                try:
+                    received += done.get(timeout=0.5)
+                    bar.update(1)
+                except queue.Empty:
+                    if all(half.done() for half in halves):
+                        break  # a part failed: its error is raised below
+            return [record for half in halves for record in half.result()]
+
+
+def _evaluate_part(run: str | Path, episodes: int, seed: int, done) -> list:
+    """One process's share of :func:`evaluate_in_parallel`; puts 1 on ``done`` per
+    episode."""
+    from urbandrive.agents.factory import worker_process_setup
+
+    worker_process_setup()
+    return evaluate_run(run, None, episodes, seed, trust=True,
+                        on_episode=lambda _record: done.put(1))

@@ -79,13 +79,21 @@ def load_hyperparams(algo: str, obs_mode: str, overrides: list[str] | None = Non
     if obs_mode not in OBS_MODES:
         raise ValueError(f"unknown observation mode '{obs_mode}'; choose one of"
                          f" {', '.join(OBS_MODES)}")
-    params = overlay(algo_table(algo).get(obs_mode, {}), profile_layer(algo, profile),
-                     strict=False)
     given = parse_key_values(overrides or [], "--hyperparams")
     _check_keys(algo, given, "--hyperparams")
     _check_numbers(given, "--hyperparams")
-    params.update(given)
-    return params
+    return merge_hyperparams(algo_table(algo).get(obs_mode, {}), profile_layer(algo, profile),
+                             given)
+
+
+TAGGED = ("action_noise",)  # hyperparameters whose mapping its "type" chooses
+
+
+def merge_hyperparams(*layers: dict[str, Any]) -> dict[str, Any]:
+    """Hyperparameter layers merged by :func:`overlay`: a mapping (``policy_kwargs``) key by
+    key, so an override keeps the keys it does not name (the camera agent's
+    ``features_extractor``); an ``action_noise`` of another type replaces the one below."""
+    return overlay(*layers, strict=False, tagged=TAGGED)
 
 
 def profile_layer(algo: str, profile: str) -> dict[str, Any]:

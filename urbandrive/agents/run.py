@@ -26,14 +26,14 @@ import platform
 import shlex
 import shutil
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
+from urbandrive.agents.run_config import RunConfig
 from urbandrive.io import atomic_write, atomic_write_text
 
 CSV_FIELDS = ["episode", "timesteps", "return", "length", "distance", "road_covered",
@@ -53,14 +53,16 @@ class RunDir:
         self.checkpoint_hooks: list[Callable[[Path, str], None]] = []
 
     # -- creation --------------------------------------------------------------------
-    def create(self, config: dict[str, Any], argv: list[str]) -> None:
+    def create(self, config: RunConfig | dict[str, Any], argv: list[str]) -> None:
         """Start a new run; refuses a folder that already holds one."""
+        if not isinstance(config, RunConfig):  # a mapping: the fields it lacks at their defaults
+            config = RunConfig.from_dict(config, complete=False)
         if (self.path / "config.yml").exists():
             raise ValueError(f"{self.path} already holds a run; resume it with --resume"
                              f" {self.path}, or choose another --out")
         self.check_writable()
         self.check_space(estimate_run_bytes(config))
-        atomic_write_text(self.path / "config.yml", yaml.safe_dump(config, sort_keys=False))
+        atomic_write_text(self.path / "config.yml", config.dump())
         atomic_write_text(self.path / "command.txt", shlex.join(argv) + "\n")
         atomic_write_text(self.path / "versions.json", json.dumps(versions(), indent=2))
 
@@ -81,11 +83,12 @@ class RunDir:
                              f" this run's checkpoints need about {needed / 1e9:.2f} GB (replay"
                              " buffer included); free some space or choose another --out")
 
-    def load_config(self) -> dict[str, Any]:
+    def load_config(self) -> RunConfig:
+        """The run's ``config.yml``."""
         path = self.path / "config.yml"
         if not path.is_file():
             raise FileNotFoundError(f"{self.path} is not a run directory (no config.yml)")
-        return yaml.safe_load(path.read_text())
+        return RunConfig.load(path)
 
     # -- episodes.csv ----------------------------------------------------------------
     @property
@@ -189,7 +192,7 @@ class RunDir:
                 path.unlink()
 
 
-def estimate_run_bytes(config: dict[str, Any]) -> int:
+def estimate_run_bytes(config: Mapping[str, Any]) -> int:
     """Rough disk need of a run [bytes]: the kept replay buffer (observations stored twice,
     as SB3 does), two model checkpoints and the final model, plus logs."""
     observation = config.get("env", {}).get("observation", {})

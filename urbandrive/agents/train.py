@@ -10,44 +10,45 @@ from typing import Any
 from urbandrive.agents import WorkerDiedError
 from urbandrive.agents.callbacks import TrainingMonitor
 from urbandrive.agents.factory import (
-    DEFAULT_PROFILE,
     VECTORIZERS,
     check_algo,
     load_hyperparams,
     make_vec_env,
+    merge_hyperparams,
 )
 from urbandrive.agents.run import RunDir
-from urbandrive.config import make_config, overlay
+from urbandrive.agents.run_config import Budget, RunConfig
+from urbandrive.config import make_config, overlay, parse_key_values
 from urbandrive.envs.town_pool import is_pool, pool_towns
 from urbandrive.io import atomic_write_text, file_sha256
 from urbandrive.sim.network import load_network
 
 
-def agent_config(algo: str, obs: str, net: str | dict, vae: str | None, seed: int,
-                 episodes: int | None, steps: int | None, n_envs: int,
-                 hyperparams: list[str] | None, env_overrides: dict[str, Any] | None,
-                 checkpoint_every: int, profile: str = DEFAULT_PROFILE,
-                 backend: str = "sb3", vectorizer: str = "shm",
-                 demonstrations: int = 0, imitation: dict[str, Any] | None = None
-                 ) -> dict[str, Any]:
-    """The full, self-contained description of a run (written as ``config.yml``).
-    ``demonstrations``: steps of the scripted driver put in the replay buffer before
-    learning (agents.demos; off-policy algorithms, one env, one town). ``imitation``:
-    DAgger from the scripted driver before learning (agents.imitation; SAC, one env; a
-    budget of 0 episodes keeps the imitated agent as it is)."""
-    check_algo(algo, backend)
-    if demonstrations and (algo not in ("sac", "ddpg") or n_envs != 1 or is_pool(net)):
+def agent_config(draft: RunConfig, hyperparams: list[str] | None = None,
+                 vae: str | None = None) -> RunConfig:
+    """The run ``draft`` describes, checked and completed: its env overrides (``net``
+    set) checked, the hyperparameters of its algorithm, observation and profile with the
+    ``key=value`` overrides ``hyperparams`` over them, and for a latent run ``vae`` (the
+    checkpoint's path) and its hash. ``draft.demonstrations``: steps of the scripted
+    driver put in the replay buffer before learning (agents.demos; off-policy algorithms,
+    one env, one town). ``draft.imitation``: DAgger from the scripted driver before
+    learning (agents.imitation; SAC, one env; a budget of 0 episodes keeps the imitated
+    agent as it is)."""
+    algo, obs, net, n_envs = draft.algo, draft.obs, draft.env.get("net"), draft.n_envs
+    episodes, steps = draft.budget.episodes, draft.budget.steps
+    check_algo(algo, draft.backend)
+    if draft.demonstrations and (algo not in ("sac", "ddpg") or n_envs != 1 or is_pool(net)):
         raise ValueError("--demonstrations needs an off-policy algorithm (sac, ddpg), one env"
                          " (--n-envs 1) and one town")
-    if imitation is not None:
+    if draft.imitation is not None:
         from urbandrive.agents.imitation import ImitationSettings
 
-        ImitationSettings.from_config(imitation)  # a bad setting now, by name
-        if algo != "sac" or n_envs != 1 or backend != "sb3":
+        ImitationSettings.from_config(draft.imitation)  # a bad setting now, by name
+        if algo != "sac" or n_envs != 1 or draft.backend != "sb3":
             raise ValueError("--imitate needs --algo sac, --n-envs 1 and the sb3 backend")
     if (episodes is None) == (steps is None):
         raise ValueError("give the budget as --episodes N or as --steps N (one of them)")
-    if (episodes == 0 or steps == 0) and imitation is None:
+    if (episodes == 0 or steps == 0) and draft.imitation is None:
         raise ValueError("a budget of 0 episodes or steps trains nothing; it is for"
                          " --imitate runs (the imitated agent alone)")
     if obs == "latent" and not vae:
@@ -55,76 +56,80 @@ def agent_config(algo: str, obs: str, net: str | dict, vae: str | None, seed: in
     observation: dict[str, Any] = {"type": obs}
     if obs == "latent":
         observation["vae"] = str(Path(vae).resolve()) if Path(vae).exists() else vae
-    env = overlay(env_overrides or {}, {"net": net, "observation": observation}, strict=False)
-    observation = env["observation"]
+    env = overlay(draft.env, {"observation": observation}, strict=False)
     make_config(env)  # validate before anything is written
     if is_pool(net):  # an empty pool or a bad range now; each town when it is drawn
         pool_towns(net)
     else:
         load_network(net)  # a clear error now for a path that is no usable SUMO net
-    params = load_hyperparams(algo, obs, hyperparams, profile)
+    params = load_hyperparams(algo, obs, hyperparams, draft.hyperparam_profile)
     if n_envs > 1 and _episodic(params):
         raise ValueError(f"{algo} trains between episodes (train_freq in episodes), which SB3"
                          " supports with one env only; use --n-envs 1 or set"
                          " --hyperparams train_freq=[N,step]")
+    vectorizer = draft.vectorizer or VECTORIZERS[0]
     if vectorizer not in VECTORIZERS:
         raise ValueError(f"unknown vectorizer '{vectorizer}'; choose one of"
                          f" {', '.join(VECTORIZERS)}")
-    config = {"algo": algo, **({"backend": backend} if backend != "sb3" else {}),
-              "obs": obs, "seed": seed, "profile": profile,
-              "budget": {"episodes": episodes, "steps": steps}, "n_envs": n_envs,
-              **({"vectorizer": vectorizer} if n_envs > 1 else {}),
-              "checkpoint_every": checkpoint_every, "hyperparams": params, "env": env,
-              **({"demonstrations": {"steps": demonstrations}} if demonstrations else {}),
-              **({"imitation": imitation} if imitation is not None else {})}
+    config = RunConfig.from_dict({**draft, "profile": draft.hyperparam_profile,
+                                  "vectorizer": vectorizer if n_envs > 1 else None,
+                                  "hyperparams": params, "env": env})
     if obs == "latent":
-        config["vae_sha256"] = _sha256(observation["vae"])
+        config.vae_sha256 = _sha256(observation["vae"])
         from urbandrive.vae.model import load_vae
 
         load_vae(observation["vae"])  # a clear error now for a file that is no VAE
     return config
 
 
-def with_online_vae(config: dict[str, Any], run: RunDir, init: str, steps: int
-                    ) -> dict[str, Any]:
+def run_draft(algo: str, obs: str, net: str | dict, seed: int, episodes: int | None,
+              **settings: Any) -> RunConfig:
+    """A :class:`RunConfig` to complete with :func:`agent_config`: ``net`` over the env
+    overrides ``settings["env"]``, the other ``settings`` as its fields."""
+    env = overlay(settings.pop("env", None) or {}, {"net": net}, strict=False)
+    budget = Budget(episodes, settings.pop("steps", None))
+    return RunConfig(algo=algo, obs=obs, seed=seed, budget=budget, env=env, **settings)
+
+
+def with_online_vae(config: RunConfig, run: RunDir, init: str, steps: int) -> RunConfig:
     """The online-VAE ablation: point the run at its own VAE file (written now, from the
     config's VAE) and record the ablation's settings. ``init``: scratch | pretrained."""
     from dataclasses import asdict
 
     from urbandrive.vae.online import OnlineVAESettings, start_online_vae
 
-    if config["obs"] != "latent" or config["n_envs"] != 1:
+    if config.obs != "latent" or config.n_envs != 1:
         raise ValueError("--online-vae needs --obs latent and --n-envs 1")
     if (run.path / "config.yml").exists():
         raise ValueError(f"{run.path} already holds a run; resume it with --resume")
     settings = OnlineVAESettings(init=init, steps=steps)
     run.check_writable()
-    base = config["env"]["observation"]["vae"]
-    path = start_online_vae(base, run.path, settings, config["seed"])
-    config = dict(config, online_vae=asdict(settings), vae_base=str(base),
-                  vae_base_sha256=config["vae_sha256"])
-    del config["vae_sha256"]
-    config["env"]["observation"]["vae"] = str(path.resolve())
+    base = config.vae
+    path = start_online_vae(base, run.path, settings, config.seed)
+    config = RunConfig.from_dict(config.to_dict())
+    config.update({"online_vae": asdict(settings), "vae_base": str(base),
+                   "vae_base_sha256": config.vae_sha256, "vae_sha256": None})
+    config.env["observation"]["vae"] = str(path.resolve())
     return config
 
 
-def _demonstrate(run: RunDir, model, vec, config: dict[str, Any]) -> None:
+def _demonstrate(run: RunDir, model, vec, config: RunConfig) -> None:
     """Fill the replay buffer with the scripted driver's steps; ``demonstrations.json``
     says what they were."""
     from urbandrive.agents.demos import fill_with_demonstrations
 
     report = fill_with_demonstrations(model, vec.envs[0].unwrapped,
-                                      int(config["demonstrations"]["steps"]), config["seed"])
+                                      int(config.demonstrations["steps"]), config.seed)
     atomic_write_text(run.path / "demonstrations.json", json.dumps(report, indent=2) + "\n")
 
 
-def _imitate(run: RunDir, model, vec, config: dict[str, Any]) -> float:
+def _imitate(run: RunDir, model, vec, config: RunConfig) -> float:
     """DAgger from the scripted driver (agents.imitation), resumed from ``imitation/``;
     its wall time [s]."""
     from urbandrive.agents.imitation import ImitationSettings, imitate
 
-    row = imitate(model, vec.envs[0], ImitationSettings.from_config(config["imitation"]),
-                  config["seed"], run.path / "imitation")
+    row = imitate(model, vec.envs[0], ImitationSettings.from_config(config.imitation),
+                  config.seed, run.path / "imitation")
     return float(row["wall_time"])
 
 
@@ -151,33 +156,33 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
     if state is not None and state.get("finished"):
         _complete_final(run, state)
         return state
-    cls = check_algo(config["algo"], config.get("backend", "sb3"))
-    if config["obs"] == "latent" and not config.get("online_vae") and \
-            _sha256(config["env"]["observation"]["vae"]) != config.get("vae_sha256"):
-        raise ValueError(f"the VAE {config['env']['observation']['vae']} changed since the run"
-                         " started; restore it or start a new run")
+    cls = check_algo(config.algo, config.backend)
+    if config.obs == "latent" and not config.online_vae and \
+            _sha256(config.vae) != config.vae_sha256:
+        raise ValueError(f"the VAE {config.vae} changed since the run started; restore it or"
+                         " start a new run")
     done = state["episodes"] if state else 0
-    if state is not None and config.get("online_vae"):
+    if state is not None and config.online_vae:
         _restore_online_vae(run, state)
-    vec = make_vec_env(config["env"], config["n_envs"], config["seed"] + 7919 * done,
-                       config.get("vectorizer", "subproc"))
+    vec = make_vec_env(config.env, config.n_envs, config.seed + 7919 * done,
+                       config.vectorizer or "subproc")
     try:
         if state is None:
-            model = build_model(config["algo"], config["hyperparams"], vec, config["seed"],
-                                str(run.path / "tb"), config.get("backend", "sb3"))
-            if config.get("init_from"):
-                load_initial_weights(model, config["init_from"])
-            if config.get("demonstrations"):
+            model = build_model(config.algo, config.hyperparams, vec, config.seed,
+                                str(run.path / "tb"), config.backend)
+            if config.init_from:
+                load_initial_weights(model, config.init_from)
+            if config.demonstrations:
                 _demonstrate(run, model, vec, config)
-            if config.get("imitation") is not None:
+            if config.imitation is not None:
                 wall = _imitate(run, model, vec, config)
                 if not _remaining_steps(config, model):  # the imitated agent alone
                     state = run.save_checkpoint(model, 0, wall, True)
                     run.save_final(model)
                     return state
         else:
-            model = _restore(cls, run, state, vec, config["seed"] + done)
-        monitor = TrainingMonitor(run, config["budget"]["episodes"], config["checkpoint_every"],
+            model = _restore(cls, run, state, vec, config.seed + done)
+        monitor = TrainingMonitor(run, config.budget.episodes, config.checkpoint_every,
                                   start_episode=done,
                                   start_wall=state["wall_time"] if state else 0.0,
                                   start_train=_last_train_time(run),
@@ -232,6 +237,40 @@ def observation_mismatch(source: dict[str, Any], config: dict[str, Any]) -> str 
     return None
 
 
+def fine_tune_config(source: str, draft: RunConfig, hyperparams: list[str] | None = None,
+                     vae: str | None = None, asked: dict[str, str] | None = None
+                     ) -> RunConfig:
+    """A new run's config that starts from the agent ``source`` (a pretrained agent's name
+    or a run directory): its algorithm, backend, profile, observation (VAE unless ``vae``
+    is given, extras, camera) and hyperparameters (``hyperparams`` over them), on
+    ``draft``'s net, env, seed, budget and envs. ``asked``: the algo and obs the user
+    asked for; one that contradicts the agent, or an observation it cannot take, is
+    refused by name."""
+    from urbandrive.pretrained import resolve_source
+
+    start = RunDir(resolve_source(source))
+    src = start.load_config()
+    for key, value in (asked or {}).items():
+        if value != src[key]:
+            raise ValueError(f"--init-from {source}: the agent is {key} {src[key]}, not"
+                             f" {value}; drop --{key}")
+    observation = src.env["observation"]
+    extras = {"observation": {"latent_extras": observation.get("latent_extras", [])}}
+    draft = RunConfig.from_dict({**draft, "algo": src.algo, "obs": src.obs,
+                                 "profile": src.hyperparam_profile, "backend": src.backend,
+                                 "env": overlay(extras, draft.env, strict=False)})
+    config = agent_config(draft, [], vae or observation.get("vae"))
+    mismatch = observation_mismatch(src, config)
+    if mismatch:
+        raise ValueError(f"--init-from {source}: {mismatch}; the agent cannot take"
+                         " this observation (drop the override, or train from scratch)")
+    load_hyperparams(src.algo, src.obs, hyperparams)  # bad keys, numbers: named
+    config.hyperparams = merge_hyperparams(
+        src.hyperparams, parse_key_values(hyperparams or [], "--hyperparams"))
+    config.init_from = init_from(source, start.model_path())
+    return config
+
+
 def init_from(source: str, model: Path) -> dict[str, Any]:
     """``config["init_from"]``: where the starting weights come from, and their hash."""
     return {"source": source, "model": str(Path(model).resolve()),
@@ -260,14 +299,14 @@ def load_initial_weights(model, spec: dict[str, Any]) -> None:
             model.log_ent_coef.copy_(variables["log_ent_coef"])
 
 
-def _competence(config: dict[str, Any], monitor: TrainingMonitor) -> list:
+def _competence(config: RunConfig, monitor: TrainingMonitor) -> list:
     """The competence stop's callback, for runs configured with ``competence``."""
-    if not config.get("competence"):
+    if not config.competence:
         return []
     from urbandrive.agents.competence import CompetenceSettings, CompetenceStop
 
     return [CompetenceStop(monitor, config, CompetenceSettings.from_config(
-        config["competence"]))]
+        config.competence))]
 
 
 def _complete_final(run: RunDir, state: dict[str, Any]) -> None:
@@ -301,11 +340,11 @@ def _record_competence(run: RunDir, state: dict[str, Any], stop) -> dict[str, An
     return state
 
 
-def _dead_worker_message(vec, run: RunDir, config: dict[str, Any], episodes: int) -> str:
+def _dead_worker_message(vec, run: RunDir, config: RunConfig, episodes: int) -> str:
     processes = getattr(vec, "processes", [])
     dead = [f"worker {i} (pid {p.pid}, exit code {p.exitcode})"
             for i, p in enumerate(processes) if not p.is_alive()] or ["a worker"]
-    env = config["env"]
+    env = config.env
     return (f"{', '.join(dead)} of the SubprocVecEnv died while training {run.path}"
             f" (env: net {env['net']}, observation {env['observation']['type']}). A"
             f" checkpoint at episode {episodes} was written; continue with: python train.py"
@@ -332,14 +371,14 @@ def _restore(cls, run: RunDir, state: dict[str, Any], vec, seed: int):
     return model
 
 
-def _remaining_steps(config: dict[str, Any], model) -> int:
-    budget = config["budget"]
-    if budget["steps"] is not None:
-        return max(int(budget["steps"]) - int(model.num_timesteps), 0)
-    if not budget["episodes"]:
+def _remaining_steps(config: RunConfig, model) -> int:
+    budget = config.budget
+    if budget.steps is not None:
+        return max(int(budget.steps) - int(model.num_timesteps), 0)
+    if not budget.episodes:
         return 0
-    max_steps = make_config(config["env"])["termination"]["max_episode_steps"]
-    return int(budget["episodes"]) * max_steps * config["n_envs"] + 1  # the callback stops
+    max_steps = make_config(config.env)["termination"]["max_episode_steps"]
+    return int(budget.episodes) * max_steps * config.n_envs + 1  # the callback stops
 
 
 
@@ -349,14 +388,14 @@ def _last_train_time(run: RunDir) -> float:
     return float(rows[-1]["train_time"]) if rows else 0.0
 
 
-def _online_vae(run: RunDir, config: dict[str, Any], done: int) -> list:
+def _online_vae(run: RunDir, config: RunConfig, done: int) -> list:
     """The online-VAE ablation's callback, for runs configured with ``online_vae``."""
-    if not config.get("online_vae"):
+    if not config.online_vae:
         return []
     from urbandrive.vae.online import ONLINE_VAE_FILE, OnlineVAECallback, OnlineVAESettings
 
-    settings = OnlineVAESettings.from_config(config["online_vae"])
-    return [OnlineVAECallback(run.path / ONLINE_VAE_FILE, settings, config["seed"] + done,
+    settings = OnlineVAESettings.from_config(config.online_vae)
+    return [OnlineVAECallback(run.path / ONLINE_VAE_FILE, settings, config.seed + done,
                               run)]
 
 

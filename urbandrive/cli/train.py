@@ -1,24 +1,27 @@
 """``python train.py [COMMAND] [options]`` (also ``urbandrive train``): train urbandrive
-models. With no command, the pipeline: the main job on one town."""
+models. With no command, the pipeline: the main job on one town (urbandrive/pipeline.py,
+its settings in urbandrive/profiles/main_job.yml). The parsers only: every command calls
+the library."""
 
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import queue
-import shutil
 import sys
 import time
-from dataclasses import fields, replace
+from dataclasses import fields
 from pathlib import Path
 
-import cv2
-import numpy as np
-
-from urbandrive.agents.factory import BACKENDS, VECTORIZERS, worker_process_setup
+from urbandrive.agents.competence import CompetenceSettings
+from urbandrive.agents.factory import ALGOS, BACKENDS, OBS_MODES, VECTORIZERS
 from urbandrive.agents.run import RunDir
-from urbandrive.agents.train import agent_config, train_agent, with_online_vae
+from urbandrive.agents.run_config import DEFAULT_EPISODES, RunConfig
+from urbandrive.agents.train import (
+    agent_config,
+    fine_tune_config,
+    run_draft,
+    train_agent,
+    with_online_vae,
+)
 from urbandrive.cli import (
     Parser,
     Subcommand,
@@ -33,27 +36,19 @@ from urbandrive.cli import (
     traffic_arg,
     unit_fraction,
 )
-from urbandrive.config import (
-    LATENT_EXTRAS,
-    load_yaml_config,
-    make_config,
-    overlay,
-    parse_key_values,
-    traffic_section,
+from urbandrive.config import LATENT_EXTRAS, load_yaml_config, overlay, traffic_section
+from urbandrive.hyperparams import DEFAULT_PROFILE
+from urbandrive.pipeline import (
+    MainJob,
+    collect,
+    competence_stop,
+    main_job_profile,
+    run_pipeline,
+    train_vae_file,
 )
-from urbandrive.drivers import DriverOptions
-from urbandrive.io import atomic_write_text
-from urbandrive.metrics import format_summary, summarize
-from urbandrive.vae.data import (
-    COLLECT_DRIVER,
-    collect_frames,
-    driver_options,
-    load_datasets,
-    load_labels,
-    load_traffic_masks,
-    save_frames,
-)
-from urbandrive.vae.train import VAETrainConfig, save_outputs, train_vae
+from urbandrive.vae.data import driver_options
+from urbandrive.vae.online import OnlineVAESettings
+from urbandrive.vae.train import VAETrainConfig
 
 
 def _parser(command: str, help_text: str) -> argparse.ArgumentParser:
@@ -61,46 +56,53 @@ def _parser(command: str, help_text: str) -> argparse.ArgumentParser:
 
 
 def pipeline_parser() -> argparse.ArgumentParser:
+    """``train.py pipeline`` (and ``train.py`` alone): every default is the main job's
+    profile's (urbandrive/profiles/main_job.yml)."""
+    job = main_job_profile()
+    vae = job.vae
     parser = _parser("pipeline", COMMANDS["pipeline"].help)
-    parser.add_argument("--net", default="grid", help="bundled town name or net path")
-    parser.add_argument("--frames", type=positive_int, default=10000)
-    parser.add_argument("--seed", type=any_int, default=0)
-    parser.add_argument("--data-dir", default="data", help="where frames go")
-    parser.add_argument("--model-dir", default="models", help="where the VAE goes")
+    parser.add_argument("--net", default=job.net, help="bundled town name or net path")
+    parser.add_argument("--frames", type=positive_int, default=job.frames)
+    parser.add_argument("--seed", type=any_int, default=job.seed)
+    parser.add_argument("--data-dir", default=job.data_dir, help="where frames go")
+    parser.add_argument("--model-dir", default=job.model_dir, help="where the VAE goes")
     parser.add_argument("--vae-stop-recon-r2", type=open_fraction,
-                        default=PIPELINE_VAE.stop_recon_r2,
+                        default=vae["stop_recon_r2"],
                         help="stop VAE training after the first epoch whose reconstructions"
                              " explain this share of the validation frames' pixel variance"
-                             f" (default {PIPELINE_VAE.stop_recon_r2}) ...")
+                             f" (default {vae['stop_recon_r2']}) ...")
     parser.add_argument("--vae-stop-probe-r2", type=open_fraction,
-                        default=PIPELINE_VAE.stop_probe_r2,
+                        default=vae["stop_probe_r2"],
                         help="... and whose latent predicts the lateral offset of held-out"
                              " episodes with a linear probe at this R^2 (default"
-                             f" {PIPELINE_VAE.stop_probe_r2})")
-    parser.add_argument("--vae-lr", type=positive_float, default=PIPELINE_VAE.lr,
-                        help=f"VAE learning rate (default {PIPELINE_VAE.lr}; the paper's"
+                             f" {vae['stop_probe_r2']})")
+    parser.add_argument("--vae-lr", type=positive_float, default=vae["lr"],
+                        help=f"VAE learning rate (default {vae['lr']}; the paper's"
                              " is 1e-4)")
-    parser.add_argument("--vae-epochs", type=positive_int, default=PIPELINE_VAE.epochs,
-                        help=f"most VAE epochs (default {PIPELINE_VAE.epochs})")
-    parser.add_argument("--vae-time-limit", type=positive_float,
+    parser.add_argument("--vae-epochs", type=positive_int, default=vae["epochs"],
+                        help=f"most VAE epochs (default {vae['epochs']})")
+    parser.add_argument("--vae-time-limit", type=positive_float, default=vae["time_limit"],
                         help="[s] also stop VAE training after the epoch that passes this"
                              " (off by default: a time limit makes the VAE depend on the"
                              " machine's speed)")
-    parser.add_argument("--vae-traffic-weight", type=non_negative_float, default=0.0,
+    parser.add_argument("--vae-traffic-weight", type=non_negative_float,
+                        default=vae["traffic_weight"],
                         help="extra loss weight of the pixels other vehicles and signals drew"
-                             " (default 0, the paper's plain loss)")
-    parser.add_argument("--run-dir", default="runs", help="where the agent's run goes")
-    parser.add_argument("--episodes", type=positive_int,
+                             f" (default {vae['traffic_weight']}, the paper's plain loss)")
+    parser.add_argument("--run-dir", default=job.run_dir, help="where the agent's run goes")
+    parser.add_argument("--episodes", type=positive_int, default=job.episodes,
                         help="a fixed SAC training budget in episodes (no stop on"
                              " competence)")
-    parser.add_argument("--max-episodes", type=positive_int, default=100,
-                        help="the SAC budget when it stops on competence (default 100)")
-    _competence_options(parser, default=1.0)
+    parser.add_argument("--max-episodes", type=positive_int, default=job.max_episodes,
+                        help="the SAC budget when it stops on competence (default"
+                             f" {job.max_episodes})")
+    _competence_options(parser, job.stop_at_success, job.competence_episodes)
     parser.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
-                        help="override the SAC settings (urbandrive/hyperparams/sac.yml)")
-    _backend_option(parser)
-    parser.add_argument("--eval-episodes", type=positive_int, default=20)
-    _demonstrations_option(parser)
+                        help="override the SAC settings (urbandrive/hyperparams/sac.yml and"
+                             " the profile's)")
+    _backend_option(parser, job.backend)
+    parser.add_argument("--eval-episodes", type=positive_int, default=job.eval_episodes)
+    _demonstrations_option(parser, job.demonstrations)
     parser.add_argument("--config", help="YAML file of env overrides for every step (frames,"
                         " training, evaluation), e.g. traffic; its name joins the frames', VAE's"
                         " and run's names")
@@ -108,21 +110,36 @@ def pipeline_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _demonstrations_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--demonstrations", type=non_negative_int, default=0,
+def pipeline_settings(args: argparse.Namespace) -> MainJob:
+    """The main job's settings: the profile's, with the options over them."""
+    vae = {key: getattr(args, f"vae_{key}") for key in
+           ("lr", "epochs", "stop_recon_r2", "stop_probe_r2", "time_limit", "traffic_weight")}
+    return main_job_profile().update({
+        "net": args.net, "frames": args.frames, "seed": args.seed, "data_dir": args.data_dir,
+        "model_dir": args.model_dir, "run_dir": args.run_dir, "vae": vae,
+        "episodes": args.episodes, "max_episodes": args.max_episodes,
+        "stop_at_success": args.stop_at_success,
+        "competence_episodes": args.competence_episodes, "hyperparams": args.hyperparams,
+        "backend": args.backend, "eval_episodes": args.eval_episodes,
+        "demonstrations": args.demonstrations, "config": args.config, "fresh": args.fresh})
+
+
+def _demonstrations_option(parser: argparse.ArgumentParser, default: int) -> None:
+    parser.add_argument("--demonstrations", type=non_negative_int, default=default,
                         metavar="STEPS",
                         help="steps of the noisy scripted driver put in the replay buffer"
-                             " before learning (SAC, DDPG; default 0, none)")
+                             f" before learning (SAC, DDPG; default {default}, none)")
 
 
-def _backend_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--backend", choices=BACKENDS, default="sb3",
+def _backend_option(parser: argparse.ArgumentParser, default: str) -> None:
+    parser.add_argument("--backend", choices=BACKENDS, default=default,
                         help="sb3: Stable-Baselines3 (PyTorch, the default); sbx: its JAX"
                              " port, optional (pip install 'urbandrive[sbx]'), see"
                              " docs/bench/grad_step.md")
 
 
-def _competence_options(parser: argparse.ArgumentParser, default: float | None) -> None:
+def _competence_options(parser: argparse.ArgumentParser, default: float | None,
+                        episodes: int) -> None:
     """The stop on competence (agents/competence.py)."""
     on = f"default {default}" if default else "off by default"
     parser.add_argument("--stop-at-success", type=unit_fraction, default=default,
@@ -130,8 +147,9 @@ def _competence_options(parser: argparse.ArgumentParser, default: float | None) 
                         " episodes, from episode 10) whose periodic evaluation, run in a second"
                         f" process, succeeds at least this often (0-1, {on}; 1.0: every"
                         " episode); the snapshot that passed is the agent kept")
-    parser.add_argument("--competence-episodes", type=positive_int, default=10,
-                        help="deterministic episodes per periodic evaluation (default 10)")
+    parser.add_argument("--competence-episodes", type=positive_int, default=episodes,
+                        help=f"deterministic episodes per periodic evaluation (default"
+                             f" {episodes})")
 
 
 def collect_parser() -> argparse.ArgumentParser:
@@ -179,8 +197,8 @@ def vae_parser() -> argparse.ArgumentParser:
 
 def agent_parser() -> argparse.ArgumentParser:
     parser = _parser("agent", COMMANDS["agent"].help)
-    parser.add_argument("--algo", choices=["sac", "ppo", "ddpg"], default="sac")
-    parser.add_argument("--obs", choices=["latent", "camera"], default="latent",
+    parser.add_argument("--algo", choices=list(ALGOS), default=RunConfig.default("algo"))
+    parser.add_argument("--obs", choices=list(OBS_MODES), default=RunConfig.default("obs"),
                         help="latent: frozen VAE; camera: the raw-pixel baseline")
     parser.add_argument("--net", default="grid", help="bundled town name or net path")
     parser.add_argument("--procedural", nargs=2, type=any_int, metavar=("FIRST", "LAST"),
@@ -189,19 +207,19 @@ def agent_parser() -> argparse.ArgumentParser:
     parser.add_argument("--vae", help="VAE checkpoint (for --obs latent)")
     budget = parser.add_mutually_exclusive_group()
     budget.add_argument("--episodes", type=non_negative_int,
-                        help="training budget in episodes (default 100; 0 with --imitate:"
-                             " the imitated agent alone)")
+                        help=f"training budget in episodes (default {DEFAULT_EPISODES}; 0"
+                             " with --imitate: the imitated agent alone)")
     budget.add_argument("--steps", type=positive_int, help="training budget in env steps")
-    parser.add_argument("--seed", type=any_int, default=0)
-    parser.add_argument("--n-envs", type=positive_int, default=1,
+    parser.add_argument("--seed", type=any_int, default=RunConfig.default("seed"))
+    parser.add_argument("--n-envs", type=positive_int, default=RunConfig.default("n_envs"),
                         help="envs, one worker process each when more than 1")
-    parser.add_argument("--vectorizer", choices=VECTORIZERS, default="shm",
+    parser.add_argument("--vectorizer", choices=VECTORIZERS, default=VECTORIZERS[0],
                         help="for --n-envs above 1: shm (workers on shared memory, a latent"
                              " encoded in batches; the default) or subproc (SB3's"
                              " SubprocVecEnv)")
-    _competence_options(parser, default=None)
-    _backend_option(parser)
-    parser.add_argument("--profile", default="sb3",
+    _competence_options(parser, None, CompetenceSettings.episodes)
+    _backend_option(parser, RunConfig.default("backend"))
+    parser.add_argument("--profile", default=DEFAULT_PROFILE,
                         help="hyperparameter profile: sb3 (the paper's values over SB3's"
                              " defaults), sb2 (over the original Stable Baselines' defaults,"
                              " as the paper ran), or a profile file such as a sweep's best.yml")
@@ -215,12 +233,13 @@ def agent_parser() -> argparse.ArgumentParser:
                         help="the paper's ablation: train the run's own copy of --vae between"
                              " episodes on the agent's frames, from new weights (scratch) or"
                              " from --vae's (pretrained)")
-    parser.add_argument("--online-vae-steps", type=positive_int, default=50,
+    parser.add_argument("--online-vae-steps", type=positive_int,
+                        default=OnlineVAESettings.steps,
                         help="VAE Adam steps after each rollout (default 50)")
     parser.add_argument("--traffic", type=traffic_arg, metavar="N",
                         help="background SUMO vehicles: a number, 'auto' for the town's"
                              " default density, or a level (empty, regular, dense); default 0")
-    _demonstrations_option(parser)
+    _demonstrations_option(parser, 0)
     parser.add_argument("--imitate", type=positive_int, metavar="ITERATIONS",
                         help="first learn from the scripted driver by DAgger, this many"
                              " iterations (SAC; urbandrive/agents/imitation.py)")
@@ -230,7 +249,8 @@ def agent_parser() -> argparse.ArgumentParser:
                         default="random",
                         help="the expert's junction moves: random (as the env's), or"
                              " straight, else right, else left")
-    parser.add_argument("--checkpoint-every", type=positive_int, default=10,
+    parser.add_argument("--checkpoint-every", type=positive_int,
+                        default=RunConfig.default("checkpoint_every"),
                         help="[episodes]")
     parser.add_argument("--out", help="run directory (default runs/<algo>_<obs>_<net>_s<seed>)")
     parser.add_argument("--resume", metavar="RUN",
@@ -300,7 +320,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def pipeline_main(argv: list[str]) -> int:
-    return _pipeline(pipeline_parser().parse_args(argv))
+    run_pipeline(pipeline_settings(pipeline_parser().parse_args(argv)),
+                 ["python", "train.py", *sys.argv[1:]])
+    return 0
 
 
 def collect_main(argv: list[str]) -> int:
@@ -309,15 +331,17 @@ def collect_main(argv: list[str]) -> int:
                                           for net in procedural_nets(seeds)]))
     if not nets:
         raise ValueError("collect needs --net NET (repeatable) or --procedural FIRST LAST")
-    return _collect(nets, args.frames, args.seed, Path(args.out),
-                    load_yaml_config(args.config) if args.config else None,
-                    driver_options(args.driver))
+    collect(nets, args.frames, args.seed, Path(args.out),
+            load_yaml_config(args.config) if args.config else None,
+            driver_options(args.driver))
+    return 0
 
 
 def vae_main(argv: list[str]) -> int:
     args = vae_parser().parse_args(argv)
     config = VAETrainConfig(**{f.name: getattr(args, f.name) for f in fields(VAETrainConfig)})
-    return _train_vae(args.data, Path(args.out), config)
+    train_vae_file(args.data, Path(args.out), config)
+    return 0
 
 
 def agent_main(argv: list[str]) -> int:
@@ -372,44 +396,22 @@ COMMANDS = {
 
 
 def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
     if args.resume:
         run = RunDir(args.resume)
         run.load_config()  # a clear error if it is not a run
     else:
-        episodes = args.episodes if args.episodes is not None or args.steps else 100
-        flags: dict = {}
-        if args.traffic is not None:
-            flags["traffic"] = traffic_section(args.traffic)
-        if args.latent_extras:
-            flags["observation"] = {"latent_extras": args.latent_extras}
-        overrides = overlay(load_yaml_config(args.config) if args.config else {}, flags,
-                            strict=False)
-        net = args.net
-        if args.procedural:
-            if args.net != "grid":
-                raise ValueError("give --net NET or --procedural FIRST LAST, not both")
-            net = {"procedural": {"seeds": list(args.procedural)}}
-        if args.init_from:
-            config = fine_tune_config(args, argv if argv is not None else sys.argv[1:], net,
-                                      episodes, overrides)
-        else:
-            config = agent_config(args.algo, args.obs, net, args.vae, args.seed, episodes,
-                                  args.steps, args.n_envs, args.hyperparams, overrides,
-                                  args.checkpoint_every, args.profile, args.backend,
-                                  args.vectorizer, args.demonstrations,
-                                  {"iterations": args.imitate, "steps": args.imitate_steps,
-                                   **({"expert_turns": args.imitate_turns}
-                                      if args.imitate_turns != "random" else {})}
-                                  if args.imitate else None)
+        config = _agent_run_config(args, argv)
         name = Path(args.net).name.split(".")[0] if not args.procedural else \
             "procedural_{}-{}".format(*args.procedural)
-        run = RunDir(args.out or f"runs/{config['algo']}_{config['obs']}_{name}_s{args.seed}")
-        competence = _competence_settings(args)
+        run = RunDir(args.out or f"runs/{config.algo}_{config.obs}_{name}_s{args.seed}")
+        competence = competence_stop(args.stop_at_success, args.episodes,
+                                     args.competence_episodes)
         if competence is not None:
-            config["competence"] = competence.as_config()
+            config.competence = competence.as_config()
         if args.online_vae:
             config = with_online_vae(config, run, args.online_vae, args.online_vae_steps)
-        run.create(config, ["python", "train.py", *(sys.argv[1:] if argv is None else argv)])
+        run.create(config, ["python", "train.py", *argv])
     start = time.perf_counter()
     state = train_agent(run)
     print(f"trained {state['episodes']} episodes, {state['timesteps']} steps in"
@@ -417,217 +419,36 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
     return 0
 
 
-def fine_tune_config(args: argparse.Namespace, argv: list[str], net, episodes: int | None,
-                     overrides: dict) -> dict:
-    """A new run's config that starts from ``--init-from``'s agent: its algorithm,
-    observation (VAE, extras, camera) and hyperparameters (``--hyperparams`` over them), on
-    this run's net and budget. A flag that contradicts the agent is refused by name."""
-    from urbandrive.agents.factory import load_hyperparams
-    from urbandrive.agents.train import init_from, observation_mismatch
-    from urbandrive.pretrained import resolve_source
-
-    source = resolve_source(args.init_from)
-    start = RunDir(source)
-    src = start.load_config()
-    given = {a.split("=")[0] for a in argv}
-    for flag, key in (("--algo", "algo"), ("--obs", "obs")):
-        if flag in given and getattr(args, key) != src[key]:
-            raise ValueError(f"--init-from {args.init_from}: the agent is {key}"
-                             f" {src[key]}, not {getattr(args, key)}; drop {flag}")
-    observation = src["env"]["observation"]
-    extras = overlay({"observation": {"latent_extras": observation.get("latent_extras", [])}},
-                     overrides, strict=False)
-    config = agent_config(src["algo"], src["obs"], net, args.vae or observation.get("vae"),
-                          args.seed, episodes, args.steps, args.n_envs, [], extras,
-                          args.checkpoint_every, src.get("profile", "sb3"),
-                          src.get("backend", "sb3"), args.vectorizer)
-    mismatch = observation_mismatch(src, config)
-    if mismatch:
-        raise ValueError(f"--init-from {args.init_from}: {mismatch}; the agent cannot take"
-                         " this observation (drop the override, or train from scratch)")
-    load_hyperparams(src["algo"], src["obs"], args.hyperparams)  # bad keys, numbers: named
-    config["hyperparams"] = {**src["hyperparams"],
-                             **parse_key_values(args.hyperparams, "--hyperparams")}
-    config["init_from"] = init_from(args.init_from, start.model_path())
-    return config
-
-
-def _train_vae(data_paths: list[str], out: Path, config: VAETrainConfig) -> int:
-    frames, camera, datasets = load_datasets(data_paths)
-    labels = np.concatenate([load_labels(path) for path in data_paths]) \
-        if config.stop_probe_r2 is not None else None
-    start = time.perf_counter()
-    masks = np.concatenate([load_traffic_masks(path) for path in data_paths]) \
-        if config.traffic_weight else None
-    model, history = train_vae(frames, config, labels=labels, traffic_masks=masks)
-    elapsed = time.perf_counter() - start
-    paths = save_outputs(out, model, camera, frames, history, config, datasets)
-    best = min(history, key=lambda h: h.val_loss)
-    print(f"trained on {len(frames)} frames in {elapsed:.0f} s ({len(history)} epochs);"
-          f" best validation MSE {best.val_mse:.5f} at epoch {best.epoch}")
-    for name, path in paths.items():
-        print(f"  {name:10s} {path}")
-    return 0
-
-
-def _collect(nets: list[str], frames: int, seed: int, out: Path,
-             overrides: dict | None = None, driver: DriverOptions = COLLECT_DRIVER) -> int:
-    start = time.perf_counter()
-    data, labels, masks, meta = collect_frames(nets, frames, seed, overrides, driver=driver)
-    path = save_frames(out, data, labels, meta, masks)
-    elapsed = time.perf_counter() - start
-    preview = path.with_suffix(".preview.png")
-    cv2.imwrite(str(preview), cv2.cvtColor(_contact_sheet(data), cv2.COLOR_RGB2BGR))
-    print(f"wrote {len(data)} frames {data.shape[1:]} to {path} in {elapsed:.1f} s"
-          f" ({len(data) / elapsed:.0f} frames/s); preview {preview}")
-    return 0
-
-
-# The default run gives the agent its speed and last action next to the latent: a single
-# frame does not show the speed, and without it SAC drives too fast for v_target and
-# crashes (0 % success after 100 episodes on grid; see README "Default run").
-PIPELINE_ENV = {"observation": {"latent_extras": ["speed", "action"]}}
-
-
-# The pipeline's SAC: the paper's settings with 300 gradient steps after every episode
-# instead of 600 (the slow seed 0 became competent at episode 20 instead of 100;
-# docs/bench/pipeline_utd300.md), and, on SB3, PyTorch's fused Adam (the same update in
-# fewer ops; a gradient step 1.44x cheaper, docs/bench/grad_step.md)
-PIPELINE_SAC = ["gradient_steps=300"]
-PIPELINE_SB3 = ["policy_kwargs={optimizer_kwargs: {fused: true}}"]
-
-# The pipeline's VAE: ten times the paper's learning rate, stopped by the probe (not by
-# wall time, so a seed gives the same VAE on any machine); see README "Default run".
-PIPELINE_VAE = VAETrainConfig(lr=1e-3, warmup=100, epochs=15, stop_recon_r2=0.8,
-                              stop_probe_r2=0.8)
-
-
-def _pipeline(args: argparse.Namespace) -> int:
-    """Frames -> VAE -> SAC on the latent -> evaluation, reusing finished steps."""
-    start, times = time.perf_counter(), {}
-    name = Path(args.net).name.split(".")[0]
-    overrides = load_yaml_config(args.config) if args.config else {}
-    make_config(overrides)  # a bad key or value now, before anything is written
-    if args.config:  # frames, VAE and run of another env are other files
-        name = f"{name}_{Path(args.config).name.split('.')[0]}"
-    frames = Path(args.data_dir) / f"frames_{name}.npz"
-    vae = Path(args.model_dir) / f"vae_{name}.pt"
-    run = RunDir(Path(args.run_dir) / f"sac_latent_{name}_s{args.seed}")
-    competence = _competence_settings(args)
-    if args.fresh or not frames.is_file():
-        _collect([args.net], args.frames, args.seed, frames, overrides or None)
-    else:
-        print(f"reusing frames {frames}")
-    times["collect"] = _lap(start)
-    if args.fresh or not vae.is_file():
-        config = replace(PIPELINE_VAE, seed=args.seed, lr=args.vae_lr, epochs=args.vae_epochs,
-                         stop_recon_r2=args.vae_stop_recon_r2,
-                         stop_probe_r2=args.vae_stop_probe_r2, time_limit=args.vae_time_limit,
-                         traffic_weight=args.vae_traffic_weight)
-        _train_vae([str(frames)], vae, config)
-    else:
-        print(f"reusing VAE {vae}")
-    times["vae"] = _lap(start, times)
-    if args.fresh and run.path.exists():
-        shutil.rmtree(run.path)
-    if not (run.path / "config.yml").exists():
-        config = agent_config("sac", "latent", args.net, str(vae), args.seed,
-                              args.episodes or args.max_episodes, None, 1,
-                              (PIPELINE_SB3 if args.backend == "sb3" else []) + PIPELINE_SAC
-                              + args.hyperparams,
-                              overlay(overrides, PIPELINE_ENV, strict=False), 10,
-                              backend=args.backend, demonstrations=args.demonstrations)
-        if competence is not None:
-            config["competence"] = competence.as_config()
-        run.create(config, ["python", "train.py", *sys.argv[1:]])
-    state = train_agent(run)
-    stopped = f", competent at episode {state['competent_at']} (the agent kept)" \
-        if state.get("competent_at") else ""
-    print(f"agent: {state['episodes']} episodes, {state['timesteps']} steps{stopped};"
-          f" run {run.path}")
-    times["agent"] = _lap(start, times)
-    summary = summarize(_evaluate_in_parallel(run.path, args.eval_episodes))
-    atomic_write_text(run.path / "eval.json", json.dumps(summary, indent=2))
-    times["evaluate"] = _lap(start, times)
-    print(f"== SAC + VAE on {args.net}, {args.eval_episodes} evaluation episodes\n"
-          f"{format_summary(summary)}")
-    steps = ", ".join(f"{step} {seconds:.0f} s" for step, seconds in times.items())
-    print(f"\nframes {frames}\nVAE {vae}\nrun {run.path} (eval.json, episodes.csv, final.zip)"
-          f"\ntotal {time.perf_counter() - start:.0f} s ({steps})")
-    return 0
-
-
-def _competence_settings(args: argparse.Namespace):
-    """The stop on competence from the options, or None: off, or a fixed ``--episodes``
-    budget (which wins, and says so)."""
-    from urbandrive.agents.competence import CompetenceSettings
-
-    if args.stop_at_success is None:
-        return None
-    if args.episodes is not None:
-        print(f"--episodes {args.episodes}: a fixed budget, no stop on competence")
-        return None
-    settings = CompetenceSettings(threshold=args.stop_at_success,
-                                  episodes=args.competence_episodes)
-    settings.check()
-    return settings
-
-
-def _lap(start: float, times: dict[str, float] | None = None) -> float:
-    """[s] since ``start`` less the steps already timed."""
-    return time.perf_counter() - start - sum((times or {}).values())
-
-
-def _evaluate_in_parallel(run: Path, episodes: int, seed: int = 1000) -> list:
-    """Evaluation episodes seed..seed+episodes-1, split over two processes (one
-    simulation each) when the machine has two cores; the records in episode order. The
-    pipeline's own run, just written: its files are trusted."""
-    from concurrent.futures import ProcessPoolExecutor
-    from multiprocessing import Manager, get_context
-
-    from tqdm import tqdm
-
-    from urbandrive.agents.evaluation import evaluate_run
-
-    jobs = min(2, os.cpu_count() or 1, episodes)
-    with tqdm(total=episodes, desc="evaluate", unit="ep", dynamic_ncols=True) as bar:
-        if jobs == 1:
-            return evaluate_run(run, None, episodes, seed, trust=True,
-                                on_episode=lambda _record: bar.update(1))
-        first = (episodes + 1) // 2
-        context = get_context("forkserver")
-        with Manager() as manager, ProcessPoolExecutor(jobs, mp_context=context) as pool:
-            done = manager.Queue()
-            halves = [pool.submit(_evaluate_part, run, count, start, done) for count, start
-                      in ((first, seed), (episodes - first, seed + first))]
-            received = 0
-            while received < episodes:
-                try:
-                    received += done.get(timeout=0.5)
-                    bar.update(1)
-                except queue.Empty:
-                    if all(half.done() for half in halves):
-                        break  # a part failed: its error is raised below
-            return [record for half in halves for record in half.result()]
-
-
-def _evaluate_part(run: Path, episodes: int, seed: int, done) -> list:
-    """One process's share of the evaluation; puts 1 on ``done`` per episode."""
-    from urbandrive.agents.evaluation import evaluate_run
-
-    worker_process_setup()
-    return evaluate_run(run, None, episodes, seed, trust=True,
-                        on_episode=lambda _record: done.put(1))
-
-
-def _contact_sheet(frames: np.ndarray, columns: int = 8, rows: int = 4) -> np.ndarray:
-    """A grid of evenly spaced frames, each shown at 2x."""
-    picks = np.linspace(0, len(frames) - 1, min(columns * rows, len(frames))).astype(int)
-    tiles = [cv2.resize(frames[i], None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)
-             for i in picks]
-    tiles += [np.zeros_like(tiles[0])] * (columns * rows - len(tiles))
-    return np.concatenate([np.concatenate(tiles[r * columns:(r + 1) * columns], axis=1)
-                           for r in range(rows)], axis=0)
+def _agent_run_config(args: argparse.Namespace, argv: list[str]) -> RunConfig:
+    """The new run's config from ``train.py agent``'s options."""
+    episodes = args.episodes if args.episodes is not None or args.steps else DEFAULT_EPISODES
+    flags: dict = {}
+    if args.traffic is not None:
+        flags["traffic"] = traffic_section(args.traffic)
+    if args.latent_extras:
+        flags["observation"] = {"latent_extras": args.latent_extras}
+    overrides = overlay(load_yaml_config(args.config) if args.config else {}, flags,
+                        strict=False)
+    net = args.net
+    if args.procedural:
+        if args.net != "grid":
+            raise ValueError("give --net NET or --procedural FIRST LAST, not both")
+        net = {"procedural": {"seeds": list(args.procedural)}}
+    common = {"env": overrides, "steps": args.steps, "n_envs": args.n_envs,
+              "checkpoint_every": args.checkpoint_every, "vectorizer": args.vectorizer}
+    if args.init_from:
+        given = {a.split("=")[0] for a in argv}
+        asked = {key: getattr(args, key) for key in ("algo", "obs") if f"--{key}" in given}
+        draft = run_draft(args.algo, args.obs, net, args.seed, episodes, **common)
+        return fine_tune_config(args.init_from, draft, args.hyperparams, args.vae, asked)
+    imitation = {"iterations": args.imitate, "steps": args.imitate_steps,
+                 **({"expert_turns": args.imitate_turns}
+                    if args.imitate_turns != "random" else {})} if args.imitate else None
+    draft = run_draft(args.algo, args.obs, net, args.seed, episodes, **common,
+                      profile=args.profile, backend=args.backend, imitation=imitation,
+                      demonstrations={"steps": args.demonstrations}
+                      if args.demonstrations else None)
+    return agent_config(draft, args.hyperparams, args.vae)
 
 
 if __name__ == "__main__":

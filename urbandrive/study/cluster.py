@@ -248,8 +248,8 @@ class RayStudy(Study):
         return {"run": spec.name, "driver_run": str((self.out / spec.name).resolve()),
                 "run_key": str(self.out / spec.name),  # as the local runner names the run
                 "files": sent, "eval_nets": nets,
-                "eval_args": ["--episodes", str(self.study["eval_episodes"]), "--seed",
-                              str(self.study["eval_seed"]), "--jobs", "1"],
+                "eval": {"episodes": self.study["eval_episodes"],
+                         "seed": self.study["eval_seed"], "jobs": 1},  # EvalSpec fields
                 "versions": versions()}
 
 

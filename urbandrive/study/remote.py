@@ -14,12 +14,12 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 from typing import Any
 
 from urbandrive.io import atomic_write
+from urbandrive.study.child import child_command, write_spec
 
 POLL = 1.0  # [s] how often a task looks for a new checkpoint and for a stop request
 KEEP_STEMS = 2  # checkpoint stems the driver's out/<run>/checkpoints keeps, as RunDir
@@ -155,7 +155,8 @@ def _local_paths(config: dict[str, Any], sent: dict[str, str], driver_run: str,
 def run_task(job: dict[str, Any], store) -> dict[str, Any]:
     """Train, evaluate and return one run (the body of the Ray task; see the module
     docstring). ``job``: the run's name, the driver's run folder, the files to send
-    (driver path -> bytes), the evaluation's arguments and the driver's versions."""
+    (driver path -> bytes), the evaluation's settings (EvalSpec fields) and the driver's
+    versions."""
     import ray
     import yaml
 
@@ -185,9 +186,9 @@ def run_task(job: dict[str, Any], store) -> dict[str, Any]:
         if stopped:
             return {"stopped": True, "node": node, "log": _read_log(log)}
         nets = [sent.get(net, net) for net in job["eval_nets"]]
-        _child(["-m", "urbandrive.cli.evaluate", str(run_dir),
-                *[arg for net in nets for arg in ("--net", net)], *job["eval_args"],
-                "--out", str(run_dir / "eval.json")], log)
+        spec = write_spec(root / "eval.yml", **job["eval"], net=nets,
+                          out=str(run_dir / "eval.json"))
+        _child(child_command("evaluate", run_dir, spec), log)
         _name_as_the_driver(run_dir / "eval.json", job["run_key"],
                             dict(zip(nets, job["eval_nets"], strict=True)))
         files = {name: (run_dir / name).read_bytes() for name in RESULT_FILES
@@ -206,11 +207,11 @@ def _name_as_the_driver(path: Path, run_key: str, nets: dict[str, str]) -> None:
     path.write_text(json.dumps(named, indent=2))
 
 
-def _child(args: list[str], log: Path) -> None:
-    """A CLI in a child process that dies with this worker; RuntimeError with its log's
-    tail if it fails."""
+def _child(command: list[str], log: Path) -> None:
+    """``command`` in a child process that dies with this worker; RuntimeError with its
+    log's tail if it fails."""
     with log.open("a") as handle:
-        code = subprocess.call([sys.executable, *args], stdout=handle, stderr=subprocess.STDOUT,
+        code = subprocess.call(command, stdout=handle, stderr=subprocess.STDOUT,
                                env=child_env(), preexec_fn=die_with_parent)
     if code != 0:
         raise RuntimeError(f"exit code {code}: {_tail(log)}")
@@ -232,16 +233,15 @@ def _tail(log: Path, lines: int = 5) -> str:
 
 
 def _train(run_dir: Path, log: Path, store, run: str, token: int) -> bool:
-    """``train.py agent --resume run_dir`` in a child; each new checkpoint goes to the
-    store. True if the driver asked it to stop (the child then writes a checkpoint, which
-    is sent before returning)."""
+    """The child that trains ``run_dir`` (:mod:`urbandrive.study.child`); each new
+    checkpoint goes to the store. True if the driver asked it to stop (the child then
+    writes a checkpoint, which is sent before returning)."""
     import ray
 
     sent_state = (run_dir / "state.json").read_bytes() if (run_dir / "state.json").is_file() \
         else None
     with log.open("a") as handle:
-        child = subprocess.Popen([sys.executable, "-m", "urbandrive.cli.train", "agent",
-                                  "--resume", str(run_dir)], stdout=handle,
+        child = subprocess.Popen(child_command("train", run_dir), stdout=handle,
                                  stderr=subprocess.STDOUT, env=child_env(),
                                  preexec_fn=die_with_parent)
         stop_sent = False

@@ -27,6 +27,7 @@ only on the version that trained it, so the report says which version that was.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -120,7 +121,7 @@ def import_reused_run(study: dict[str, Any], spec: RunSpec, config: dict[str, An
 
 def differing_keys(ours: Any, theirs: Any, prefix: str = "") -> list[str]:
     """Dotted paths where two configs differ."""
-    if isinstance(ours, dict) and isinstance(theirs, dict):
+    if isinstance(ours, Mapping) and isinstance(theirs, Mapping):  # RunConfig too
         return [path for key in sorted(set(ours) | set(theirs), key=str)
                 for path in differing_keys(ours.get(key), theirs.get(key), f"{prefix}{key}.")]
     return [] if ours == theirs else [prefix.rstrip(".")]

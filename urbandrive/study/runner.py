@@ -17,8 +17,9 @@
 4. The report (:mod:`urbandrive.study.report`) is written from the archived CSVs.
 
 The runner creates each run directory with its full ``config.yml``
-(:func:`urbandrive.study.spec.run_config`); the child process always runs
-``train.py agent --resume DIR``, so no config goes through the command line.
+(:func:`urbandrive.study.spec.run_config`); the child processes
+(:mod:`urbandrive.study.child`) take the run directory, and a spec file for an
+evaluation, so no config goes through the command line.
 
 Ctrl-C or SIGTERM stops the running trainings at their next episode with a checkpoint.
 """
@@ -27,6 +28,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -44,6 +46,7 @@ from urbandrive.study.archive import (
     is_archived,
     replace_eval,
 )
+from urbandrive.study.child import child_command, write_spec
 from urbandrive.study.report import write_report
 from urbandrive.study.spec import (
     PIXEL_COST,
@@ -198,10 +201,8 @@ class Study:
             def work(run_dir: Path, log: Path) -> None:
                 out = validation_file(self.results, spec)
                 out.parent.mkdir(parents=True, exist_ok=True)
-                self._call([str(run_dir), *(a for n in nets for a in ("--net", n)),
-                            "--episodes", str(self.study["validation_episodes"]), "--seed",
-                            str(self.study["eval_seed"]), "--jobs", "1", "--out", str(out)],
-                           log, module="urbandrive.cli.evaluate")
+                self._call(self._evaluation(spec, run_dir, nets, out, "validation",
+                                            self.study["validation_episodes"]), log)
 
             # a trained run's final.zip is complete: validate it beside its evaluation
             return None if self._stopping else self._attempt(spec, work, ".validation")
@@ -315,18 +316,15 @@ class Study:
     def _prepare_vae(self, vae: Path) -> None:
         frames = self.out / "frames.npz"
         towns = training_towns(self.study)
+        logs = self.out / "logs"
         if not frames.is_file():
-            nets = [arg for town in towns for arg in (
-                ("--procedural", *map(str, procedural_range(town))) if procedural_range(town)
-                else ("--net", town))]
-            self._call(["collect", *nets, "--frames", str(self.study["frames"]), "--out",
-                        str(frames)], self.out / "logs" / "collect.log", threads=0)
+            spec = write_spec(logs / "frames.yml", towns=towns, frames=self.study["frames"],
+                              seed=0)
+            self._call(child_command("frames", frames, spec), logs / "collect.log", threads=0)
         options = self.study["vae_options"] or {"time_limit": self.study["vae_time_limit"],
                                                 "epochs": self.study["vae_epochs"]}
-        flags = [arg for key, value in options.items()
-                 for arg in (f"--{key.replace('_', '-')}", str(value))]
-        self._call(["vae", "--data", str(frames), "--out", str(vae), *flags],
-                   self.out / "logs" / "vae.log", threads=0)
+        spec = write_spec(logs / "vae.yml", data=[str(frames)], options=dict(options))
+        self._call(child_command("vae", vae, spec), logs / "vae.log", threads=0)
 
     # -- one run -----------------------------------------------------------------------
     def _run_one(self, spec: RunSpec) -> str | None:
@@ -339,7 +337,7 @@ class Study:
                 return
             print(f"start  {spec.name}", flush=True)
             self._create_run(spec, run_dir)
-            self._call(["agent", "--resume", str(run_dir)], log)
+            self._call(child_command("train", run_dir), log)
             self._evaluate(spec, run_dir, log)
             archive_run(run_dir, self.results / "raw" / spec.name)
 
@@ -389,16 +387,23 @@ class Study:
         return expand_towns([*own, *self.study["eval_nets"]])
 
     def _evaluate(self, spec: RunSpec, run_dir: Path, log: Path) -> None:
-        """evaluate.py on :meth:`eval_nets`, into run_dir/eval.json."""
-        nets = [arg for net in self.eval_nets(spec) for arg in ("--net", net)]
-        self._call([str(run_dir), *nets, "--episodes", str(self.study["eval_episodes"]),
-                    "--seed", str(self.study["eval_seed"]), "--jobs", "1", "--out",
-                    str(run_dir / "eval.json")], log, module="urbandrive.cli.evaluate")
+        """The run on :meth:`eval_nets`, into run_dir/eval.json."""
+        self._call(self._evaluation(spec, run_dir, self.eval_nets(spec), run_dir /
+                                    "eval.json", "eval", self.study["eval_episodes"]), log)
 
-    def _call(self, args: list[str], log: Path, module: str = "urbandrive.cli.train",
-              threads: int = 1) -> None:
-        """Run a CLI in a child process, output appended to ``log``; RuntimeError if it
-        fails. ``threads`` caps torch's threads (0: as many as it likes)."""
+    def _evaluation(self, spec: RunSpec, run_dir: Path, nets: list[str], out: Path,
+                    kind: str, episodes: int) -> list[str]:
+        """The command of a child evaluating ``run_dir`` on ``nets`` into ``out``; its
+        spec is written beside the run's log."""
+        spec_file = write_spec(self.out / "logs" / f"{spec.name}.{kind}.yml", net=nets,
+                               episodes=episodes, seed=self.study["eval_seed"], jobs=1,
+                               out=str(out))
+        return child_command("evaluate", run_dir, spec_file)
+
+    def _call(self, command: list[str], log: Path, threads: int = 1) -> None:
+        """Run ``command`` (a :mod:`urbandrive.study.child`) in a child process, output
+        appended to ``log``; RuntimeError if it fails. ``threads`` caps torch's threads
+        (0: as many as it likes)."""
         if self._stopping:
             raise RuntimeError("stopping")
         log.parent.mkdir(parents=True, exist_ok=True)
@@ -406,9 +411,9 @@ class Study:
         if threads and self.jobs > 1:
             env.update(OMP_NUM_THREADS=str(threads), MKL_NUM_THREADS=str(threads))
         with log.open("a") as handle:
-            handle.write(f"$ python -m {module} {' '.join(args)}\n")
+            handle.write(f"$ {shlex.join(command)}\n")
             handle.flush()
-            child = subprocess.Popen([sys.executable, "-m", module, *args], stdout=handle,
+            child = subprocess.Popen(command, stdout=handle,
                                      stderr=subprocess.STDOUT, env=env,
                                      start_new_session=True)  # signals come from us only
             with self._lock:

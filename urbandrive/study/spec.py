@@ -1,6 +1,6 @@
 """A study's config and its runs: what to train, never how.
 
-A study YAML (``studies/*.yml``) is merged over :data:`STUDY_DEFAULTS` and checked by
+A study YAML (``studies/*.yml``) is read over :class:`StudyConfig`'s defaults and checked by
 :func:`load_study`; :func:`run_specs` expands it into one :class:`RunSpec` per (agent,
 town, seed), and :func:`run_config` gives a run's full ``config.yml``, which the runner
 writes into the run directory before the child process trains it.
@@ -9,46 +9,60 @@ writes into the run directory before the child process trains it.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from urbandrive.config import ConfigError, load_yaml_config, make_config, overlay
+from urbandrive.config import ConfigError, TypedConfig, load_yaml_config, make_config, overlay
 from urbandrive.hyperparams import DEFAULT_PROFILE, check_profile
+
+if TYPE_CHECKING:
+    from urbandrive.agents.run_config import RunConfig
 
 PIXEL_COST = 20.0  # a pixel episode's wall time over a latent one's (docs/bench/agents.json)
 
-STUDY_DEFAULTS: dict[str, Any] = {
-    "out": "runs/study",  # run directories with checkpoints (git-ignored)
-    "results": "docs/results/study",  # archived raw files and the report (committed)
-    "frames": 10000,  # VAE training frames, split evenly over the training towns
-    "vae_time_limit": 600.0,  # [s]
-    "vae_epochs": 30,
-    "vae_options": {},  # train.py vae options (e.g. {lr: 1e-3, warmup: 100, epochs: 15,
-    #                     stop_recon_r2: 0.8}); when given, they replace vae_time_limit and
-    #                     vae_epochs, so the VAE does not depend on wall time
-    "episodes": 100,  # training episodes per run
-    "checkpoint_every": 10,  # [episodes]
-    "eval_episodes": 20,
-    "eval_seed": 1000,
-    "eval_nets": [],  # towns no agent trains on, for the generalisation matrix; a town
-    #                   (here and in runs) may be procedural_A-B, the procedural towns of
-    #                   seeds A to B: a pool to train on, each of its towns to evaluate on
-    "eval_groups": {},  # name -> towns: held-out groups, reported by urbandrive/study/
-    #                     groups.py; their towns are added to eval_nets
-    "validation_nets": [],  # towns for choosing the final arm and the run to ship, never
-    #                         held out or trained on: train.py study --validate
-    #                         (urbandrive/study/validation.py)
-    "validation_episodes": 10,  # per validation town and run
-    "jobs": 2,  # runs at once, one torch thread each
-    "env": {},  # env overrides for every run (e.g. latent extras)
-    "agents": {},  # name -> {algo, obs, profile, hyperparams: [key=value, ...], env: {...}}; an
-    #                agent's env overrides go over the study's (lists are replaced)
-    "runs": [],  # [{towns: [...], agents: [...], seeds: [...]}, ...]
-    "baseline": None,  # the agent every other one is compared with
-    "reuse": {},  # agent -> another study YAML whose archive holds the same runs: copied
-    #               instead of trained, when the configs match (urbandrive/study/reuse.py)
-}
+@dataclass(eq=False)
+class StudyConfig(TypedConfig):
+    """A study YAML over these defaults (read like the YAML's mapping, too)."""
+
+    out: str = "runs/study"  # run directories with checkpoints (git-ignored)
+    results: str = "docs/results/study"  # archived raw files and the report (committed)
+    frames: int = 10000  # VAE training frames, split evenly over the training towns
+    vae_time_limit: float = 600.0  # [s]
+    vae_epochs: int = 30
+    vae_options: dict[str, Any] = field(default_factory=dict)  # train.py vae options (e.g.
+    #   {lr: 1e-3, warmup: 100, epochs: 15, stop_recon_r2: 0.8}); when given, they replace
+    #   vae_time_limit and vae_epochs, so the VAE does not depend on wall time
+    episodes: int = 100  # training episodes per run
+    checkpoint_every: int = 10  # [episodes]
+    eval_episodes: int = 20
+    eval_seed: int = 1000
+    eval_nets: list[str] = field(default_factory=list)  # towns no agent trains on, for the
+    #   generalisation matrix; a town (here and in runs) may be procedural_A-B, the
+    #   procedural towns of seeds A to B: a pool to train on, each of its towns to
+    #   evaluate on
+    eval_groups: dict[str, list[str]] = field(default_factory=dict)  # name -> towns:
+    #   held-out groups, reported by urbandrive/study/groups.py; their towns are added to
+    #   eval_nets
+    validation_nets: list[str] = field(default_factory=list)  # towns for choosing the final
+    #   arm and the run to ship, never held out or trained on: train.py study --validate
+    #   (urbandrive/study/validation.py)
+    validation_episodes: int = 10  # per validation town and run
+    jobs: int = 2  # runs at once, one torch thread each
+    env: dict[str, Any] = field(default_factory=dict)  # env overrides for every run (e.g.
+    #   latent extras)
+    agents: dict[str, dict[str, Any]] = field(default_factory=dict)  # name -> {algo, obs,
+    #   profile, hyperparams: [key=value, ...], env: {...}}; an agent's env overrides go
+    #   over the study's (lists are replaced)
+    runs: list[dict[str, Any]] = field(default_factory=list)  # [{towns: [...], agents:
+    #   [...], seeds: [...]}, ...]
+    baseline: str | None = None  # the agent every other one is compared with
+    reuse: dict[str, Any] = field(default_factory=dict)  # agent -> another study YAML
+    #   whose archive holds the same runs: copied instead of trained, when the configs
+    #   match (urbandrive/study/reuse.py)
+
+
+STUDY_DEFAULTS: dict[str, Any] = StudyConfig().to_dict()  # every key, with its default
 
 
 @dataclass(frozen=True)
@@ -72,16 +86,14 @@ class RunSpec:
         return f"{self.agent}_{self.town_name}_s{self.seed}"
 
 
-def load_study(path: str | Path) -> dict[str, Any]:
-    """The study config merged over :data:`STUDY_DEFAULTS`, checked."""
-    given = load_yaml_config(path)
-    overlay({key: None for key in STUDY_DEFAULTS}, {key: None for key in given})  # keys
-    study = {**STUDY_DEFAULTS, **given}
+def load_study(path: str | Path) -> StudyConfig:
+    """The study config over the defaults of :class:`StudyConfig`, checked."""
+    study = StudyConfig().update(load_yaml_config(path), str(path))  # unknown keys
     if not isinstance(study["eval_groups"], dict) or not all(
             isinstance(v, list) for v in study["eval_groups"].values()):
         raise ConfigError(f"{path}: eval_groups maps a group's name to a list of towns")
-    study["eval_nets"] = list(dict.fromkeys([*study["eval_nets"], *(
-        town for towns in study["eval_groups"].values() for town in towns)]))
+    study.eval_nets = list(dict.fromkeys([*study.eval_nets, *(
+        town for towns in study.eval_groups.values() for town in towns)]))
     if not study["agents"] or not study["runs"]:
         raise ConfigError(f"{path}: a study needs 'agents' and 'runs'")
     try:
@@ -181,11 +193,12 @@ def training_towns(study: dict[str, Any]) -> list[str]:
     return list(dict.fromkeys(town for group in study["runs"] for town in group["towns"]))
 
 
-def run_config(study: dict[str, Any], spec: RunSpec, vae: Path) -> dict[str, Any]:
+def run_config(study: StudyConfig, spec: RunSpec, vae: Path) -> RunConfig:
     """The full ``config.yml`` of ``spec``'s run, as ``train.py agent`` would write it."""
-    from urbandrive.agents.train import agent_config
+    from urbandrive.agents.train import agent_config, run_draft
 
-    return agent_config(spec.algo, spec.obs, town_net(spec.town), str(vae) if spec.obs == "latent"
-                        else None, spec.seed, study["episodes"], None, 1,
-                        list(spec.hyperparams), agent_env(study, spec.agent),
-                        study["checkpoint_every"], spec.profile)
+    draft = run_draft(spec.algo, spec.obs, town_net(spec.town), spec.seed, study["episodes"],
+                      env=agent_env(study, spec.agent),
+                      checkpoint_every=study["checkpoint_every"], profile=spec.profile)
+    return agent_config(draft, list(spec.hyperparams),
+                        str(vae) if spec.obs == "latent" else None)

@@ -1,6 +1,6 @@
 """Hyperparameter sweeps with Ray Tune: ``train.py tune --config sweeps/NAME.yml``.
 
-A sweep YAML (merged over :data:`SWEEP_DEFAULTS`) names one agent on one town and a search
+A sweep YAML (read over :class:`SweepConfig`'s defaults) names one agent on one town and a search
 space over its hyperparameters and env settings::
 
     agent: {algo: ddpg, obs: latent, profile: sb2, hyperparams: [...]}
@@ -22,8 +22,8 @@ space over its hyperparameters and env settings::
   once. ASHA stops trials early on ``metric``, the mean training return of the last 10
   episodes, reported after every episode (``grace_period`` and ``reduction_factor`` in
   episodes).
-- A trial is a run folder ``out/trials/<trial>/`` trained by ``train.py agent --resume`` in a
-  child process, with the sweep's ``seed``: trials differ in their settings only. The child
+- A trial is a run folder ``out/trials/<trial>/`` trained by :mod:`urbandrive.study.child` in
+  a child process, with the sweep's ``seed``: trials differ in their settings only. The child
   dies with its trial, so a trial ASHA stops leaves no process behind.
 - Each episode's row goes to Tune in the report, so the outputs are built from Tune's
   results alone: ``<results>/trials.csv`` and ``table.md`` (every trial, its settings, its
@@ -52,31 +52,39 @@ import os
 import subprocess
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from urbandrive.config import ConfigError, load_yaml_config, make_config, overlay
+from urbandrive.config import ConfigError, TypedConfig, load_yaml_config, make_config
 from urbandrive.io import atomic_write_text
 
-SWEEP_DEFAULTS: dict[str, Any] = {
-    "out": "runs/sweep",  # trial run folders and Tune's state (git-ignored)
-    "results": "docs/results/sweep",  # the table, curves and best settings (committed)
-    "agent": {},  # {algo, obs, profile, hyperparams: [key=value, ...]}
-    "net": "grid",
-    "vae": None,  # the VAE checkpoint, for obs latent
-    "env": {},  # env overrides of every trial
-    "episodes": 100,  # the budget of every trial
-    "n_trials": 20,
-    "seed": 0,  # the searcher's seed and every trial's training seed
-    "max_concurrent": 2,  # trials at once (one CPU each)
-    "metric": "return_mean10",  # mean training return of the last 10 episodes
-    "grace_period": 20,  # [episodes] ASHA's first rung
-    "reduction_factor": 3,
-    "checkpoint_every": 10,  # [episodes]
-    "space": {},
-}
+
+@dataclass(eq=False)
+class SweepConfig(TypedConfig):
+    """A sweep YAML over these defaults (read like the YAML's mapping, too)."""
+
+    out: str = "runs/sweep"  # trial run folders and Tune's state (git-ignored)
+    results: str = "docs/results/sweep"  # the table, curves and best settings (committed)
+    agent: dict[str, Any] = field(default_factory=dict)  # {algo, obs, profile,
+    #   hyperparams: [key=value, ...]}
+    net: str = "grid"
+    vae: str | None = None  # the VAE checkpoint, for obs latent
+    env: dict[str, Any] = field(default_factory=dict)  # env overrides of every trial
+    episodes: int = 100  # the budget of every trial
+    n_trials: int = 20
+    seed: int = 0  # the searcher's seed and every trial's training seed
+    max_concurrent: int = 2  # trials at once (one CPU each)
+    metric: str = "return_mean10"  # mean training return of the last 10 episodes
+    grace_period: int = 20  # [episodes] ASHA's first rung
+    reduction_factor: int = 3
+    checkpoint_every: int = 10  # [episodes]
+    space: dict[str, Any] = field(default_factory=dict)
+
+
+SWEEP_DEFAULTS: dict[str, Any] = SweepConfig().to_dict()  # every key, with its default
 SPACE_TYPES = {"uniform": ("low", "high"), "loguniform": ("low", "high"),
                "int": ("low", "high"), "choice": ("values",)}
 WINDOW = 10  # episodes in the reported means
@@ -84,12 +92,10 @@ ROW_FIELDS = ("return", "length", "distance", "road_covered", "success", "reason
 
 
 # -- the config -------------------------------------------------------------------------
-def load_sweep(path: str | Path) -> dict[str, Any]:
-    """The sweep config over :data:`SWEEP_DEFAULTS`, checked: unknown keys, the agent, the
+def load_sweep(path: str | Path) -> SweepConfig:
+    """The sweep config over :class:`SweepConfig`'s defaults, checked: unknown keys, the agent, the
     space's types and ranges, and each space key's place (hyperparams or env)."""
-    given = load_yaml_config(path)
-    overlay({key: None for key in SWEEP_DEFAULTS}, {key: None for key in given})  # keys
-    sweep = {**SWEEP_DEFAULTS, **given}
+    sweep = SweepConfig().update(load_yaml_config(path), str(path))  # unknown keys named
     agent = sweep["agent"]
     unknown = set(agent) - {"algo", "obs", "profile", "hyperparams"}
     if unknown or "algo" not in agent or "obs" not in agent:
@@ -197,26 +203,16 @@ def run_trial(sampled: dict[str, Any], sweep: dict[str, Any]) -> None:
     from ray import tune
 
     from urbandrive.agents.run import RunDir
-    from urbandrive.agents.train import agent_config
-
-    settings = trial_settings(sweep, sampled)
-    run = RunDir(Path(sweep["out"]) / "trials" / tune.get_context().get_trial_id())
-    if not (run.path / "config.yml").is_file():
-        agent = sweep["agent"]
-        base = trial_settings(sweep, {})["hyperparams"]
-        overrides = [f"{k}={json.dumps(v)}" for k, v in settings["hyperparams"].items()
-                     if base.get(k) != v]
-        config = agent_config(agent["algo"], agent["obs"], sweep["net"], sweep["vae"],
-                              int(sweep["seed"]), int(sweep["episodes"]), None, 1,
-                              [*agent.get("hyperparams", []), *overrides], settings["env"],
-                              int(sweep["checkpoint_every"]), agent.get("profile", "sb3"))
-        run.create(config, ["python", "train.py", "tune", "--config", sweep["path"]])
+    from urbandrive.study.child import child_command
     from urbandrive.study.remote import child_env, die_with_parent
 
+    run = RunDir(Path(sweep["out"]) / "trials" / tune.get_context().get_trial_id())
+    if not (run.path / "config.yml").is_file():
+        run.create(trial_config(sweep, sampled),
+                   ["python", "train.py", "tune", "--config", sweep["path"]])
     log = run.path / "train.log"
     with log.open("a") as handle:
-        child = subprocess.Popen([sys.executable, "-m", "urbandrive.cli.train", "agent",
-                                  "--resume", str(run.path)], stdout=handle,
+        child = subprocess.Popen(child_command("train", run.path), stdout=handle,
                                  stderr=subprocess.STDOUT, env=child_env(),
                                  preexec_fn=die_with_parent)
         reported = 0
@@ -235,6 +231,23 @@ def run_trial(sampled: dict[str, Any], sweep: dict[str, Any]) -> None:
                            f" {' | '.join(tail)}")
 
 
+def trial_config(sweep: dict[str, Any], sampled: dict[str, Any]):
+    """The run config of the trial that ``sampled`` chose: the agent's hyperparameters
+    with the sampled ones that differ from them as overrides, and its env settings."""
+    from urbandrive.agents.train import agent_config, run_draft
+
+    agent = sweep["agent"]
+    settings = trial_settings(sweep, sampled)
+    base = trial_settings(sweep, {})["hyperparams"]
+    overrides = [f"{k}={json.dumps(v)}" for k, v in settings["hyperparams"].items()
+                 if base.get(k) != v]
+    draft = run_draft(agent["algo"], agent["obs"], sweep["net"], int(sweep["seed"]),
+                      int(sweep["episodes"]), env=settings["env"],
+                      checkpoint_every=int(sweep["checkpoint_every"]),
+                      profile=agent.get("profile", "sb3"))
+    return agent_config(draft, [*agent.get("hyperparams", []), *overrides], sweep["vae"])
+
+
 def episode_metrics(rows: list[dict[str, str]]) -> dict[str, Any]:
     """What a trial reports after an episode: the episode's row and the means over the last
     :data:`WINDOW` episodes."""
@@ -243,10 +256,10 @@ def episode_metrics(rows: list[dict[str, str]]) -> dict[str, Any]:
                "return_mean10": sum(float(r["return"]) for r in last) / len(last),
                "success_mean10": sum(r["success"] in ("1", "True", "true") for r in last)
                / len(last)}
-    for field in ROW_FIELDS:
-        value = rows[-1].get(field, "")
-        metrics[f"row_{field}"] = value if field == "reason" else \
-            float(value in ("1", "True", "true")) if field == "success" else _number(value)
+    for name in ROW_FIELDS:
+        value = rows[-1].get(name, "")
+        metrics[f"row_{name}"] = value if name == "reason" else \
+            float(value in ("1", "True", "true")) if name == "success" else _number(value)
     return metrics
 
 
