@@ -275,8 +275,10 @@ def test_a_study_trains_on_a_procedural_pool_and_reports_held_out_groups(tmp_pat
     assert run_config(study, pool, checkpoint)["env"]["net"] == \
         {"procedural": {"seeds": [0, 1]}}
     assert Study(path).run() == 0
-    log = (tmp_path / "runs" / "logs" / "vae.log").read_text()
-    assert "--epochs 1 --lr 0.001" in log and "--time-limit" not in log
+    logs = tmp_path / "runs" / "logs"
+    spec = yaml.safe_load((logs / "vae.yml").read_text())  # the VAE child's settings
+    assert spec["options"] == {"epochs": 1, "lr": 1e-3}  # no time limit beside them
+    assert "(1 epochs)" in (logs / "vae.log").read_text()
     results = tmp_path / "results"
     matrix = list(csv.DictReader((results / "matrix.csv").open()))
     towns = {(row["run"].split("_")[2], row["town"]) for row in matrix}
