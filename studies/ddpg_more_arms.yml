@@ -22,8 +22,8 @@
 #                    Q; SB3's DDPG is TD3 with one critic): against the critic's
 #                    overestimation that can drive the actor to a full lock. Added after
 #                    the first two control runs were archived (5 % and 100 % on grid),
-#                    before any run of it; policy_kwargs are the sb2 profile's plus
-#                    n_critics, as an override replaces the profile's whole dict.
+#                    before any run of it; its policy_kwargs spell out the sb2
+#                    profile's as well as n_critics (an override merges into them).
 out: runs/study_paper_profiles
 results: docs/results/ddpg_more_arms
 frames: 10000

@@ -1,7 +1,7 @@
 # The main job (`python train.py`, the same as `train.py pipeline`): frames -> VAE -> SAC on
 # the latent -> evaluation, on one town. Every key is the default of the `train.py
-# pipeline` option of the same name (urbandrive/pipeline.py reads this file); README
-# "Main job" says why each value is what it is.
+# pipeline` option of the same name (urbandrive/pipeline.py reads this file); docs/agents.md
+# says why each value is what it is.
 net: grid
 frames: 10000          # camera frames of the noisy scripted driver, for the VAE
 seed: 0
