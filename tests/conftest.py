@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 import urbandrive  # noqa: F401  (registers the Gymnasium ids)
-from urbandrive.cli import setup_logging
+from urbandrive.console import setup_logging
 from urbandrive.envs.lane_follow import LaneFollowEnv
 
 # The library's messages as the CLIs show them (progress on stdout, warnings on stderr),

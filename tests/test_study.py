@@ -276,8 +276,10 @@ def test_a_study_trains_on_a_procedural_pool_and_reports_held_out_groups(tmp_pat
     assert run_config(study, pool, checkpoint)["env"]["net"] == \
         {"procedural": {"seeds": [0, 1]}}
     assert Study(path).run() == 0
-    log = (tmp_path / "runs" / "logs" / "vae.log").read_text()
-    assert "--epochs 1 --lr 0.001" in log and "--time-limit" not in log
+    logs = tmp_path / "runs" / "logs"
+    spec = yaml.safe_load((logs / "vae.yml").read_text())  # the VAE child's settings
+    assert spec["options"] == {"epochs": 1, "lr": 1e-3}  # no time limit beside them
+    assert "(1 epochs)" in (logs / "vae.log").read_text()
     results = tmp_path / "results"
     matrix = list(csv.DictReader((results / "matrix.csv").open()))
     towns = {(row["run"].split("_")[2], row["town"]) for row in matrix}
@@ -402,7 +404,7 @@ def _archive_by_hand(study_path, run):
     spec = next(s for s in run_specs(study) if s.name == run)
     raw = Path(study["results"]) / "raw" / run
     _write_run(raw.parent, run, "ddpg", "camera", [1.0, 2.0], [1.0, 2.0], 1.0, 0.5)
-    config = run_config(study, spec, Path(study["out"]) / "vae.pt")
+    config = run_config(study, spec, Path(study["out"]) / "vae.pt").to_dict()
     del config["profile"]
     (raw / "config.yml").write_text(yaml.safe_dump(config))
     summary = {"metrics_version": METRICS_VERSION, "episodes": study["eval_episodes"],

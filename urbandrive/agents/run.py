@@ -26,15 +26,15 @@ import platform
 import shlex
 import shutil
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 import gymnasium
-import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
+from urbandrive.agents.run_config import RunConfig
 from urbandrive.errors import InputNotFoundError, RunDirError
 from urbandrive.io import atomic_write, atomic_write_text
 from urbandrive.results import results_path
@@ -56,14 +56,16 @@ class RunDir:
         self.checkpoint_hooks: list[Callable[[Path, str], None]] = []
 
     # -- creation --------------------------------------------------------------------
-    def create(self, config: dict[str, Any], argv: list[str]) -> None:
+    def create(self, config: RunConfig | dict[str, Any], argv: list[str]) -> None:
         """Start a new run; refuses a folder that already holds one."""
+        if not isinstance(config, RunConfig):  # a mapping: the fields it lacks at their defaults
+            config = RunConfig.from_dict(config, complete=False)
         if (self.path / "config.yml").exists():
             raise RunDirError(f"{self.path} already holds a run; resume it with --resume"
                               f" {self.path}, or choose another --out")
         self.check_writable()
         self.check_space(estimate_run_bytes(config))
-        atomic_write_text(self.path / "config.yml", yaml.safe_dump(config, sort_keys=False))
+        atomic_write_text(self.path / "config.yml", config.dump())
         atomic_write_text(self.path / "command.txt", shlex.join(argv) + "\n")
         atomic_write_text(self.path / "versions.json", json.dumps(versions(), indent=2))
 
@@ -84,11 +86,12 @@ class RunDir:
                               f" this run's checkpoints need about {needed / 1e9:.2f} GB (replay"
                               " buffer included); free some space or choose another --out")
 
-    def load_config(self) -> dict[str, Any]:
+    def load_config(self) -> RunConfig:
+        """The run's ``config.yml``."""
         path = self.path / "config.yml"
         if not path.is_file():
             raise InputNotFoundError(f"{self.path} is not a run directory (no config.yml)")
-        return yaml.safe_load(path.read_text())
+        return RunConfig.load(path)
 
     # -- episodes.csv ----------------------------------------------------------------
     @property
@@ -192,7 +195,7 @@ class RunDir:
                 path.unlink()
 
 
-def estimate_run_bytes(config: dict[str, Any]) -> int:
+def estimate_run_bytes(config: Mapping[str, Any]) -> int:
     """Rough disk need of a run [bytes]: the kept replay buffer (observations stored twice,
     as SB3 does), two model checkpoints and the final model, plus logs."""
     observation = config.get("env", {}).get("observation", {})

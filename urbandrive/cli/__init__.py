@@ -11,18 +11,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
-import logging
-import pickle
 import sys
-import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import yaml
-
 from urbandrive.config import TRAFFIC_LEVELS, traffic_level
-from urbandrive.errors import ConfigError, UrbandriveError
+from urbandrive.console import error_boundary, setup_logging  # noqa: F401  (re-exported)
+from urbandrive.errors import ConfigError
 
 Main = Callable[[list[str]], int]
 
@@ -125,58 +120,8 @@ def traffic_arg(text: str) -> int | str | dict:
     return value
 
 
-# -- logging --------------------------------------------------------------------------
-class _ConsoleHandler(logging.Handler):
-    """Progress (INFO) to ``sys.stdout``, warnings and errors to ``sys.stderr``, as the
-    commands printed them; the streams are looked up per record (a test's capture too)."""
-
-    def emit(self, record: logging.LogRecord) -> None:
-        stream = sys.stderr if record.levelno >= logging.WARNING else sys.stdout
-        try:
-            stream.write(self.format(record) + "\n")
-            stream.flush()
-        except Exception:  # noqa: BLE001  (logging's convention: report, never raise)
-            self.handleError(record)
-
-
-def setup_logging(level: int = logging.INFO) -> None:
-    """The library's messages (the ``urbandrive.*`` loggers) as plain lines, ``%(message)s``:
-    progress on stdout, warnings on stderr. Set once per process; a CLI inside a CLI (or
-    a second call) changes nothing."""
-    logger = logging.getLogger("urbandrive")
-    if any(isinstance(handler, _ConsoleHandler) for handler in logger.handlers):
-        return
-    handler = _ConsoleHandler()
-    handler.setFormatter(logging.Formatter("%(message)s"))
-    logger.addHandler(handler)
-    logger.setLevel(level)
-    logger.propagate = False
-
-
-# -- the error boundary ---------------------------------------------------------------
-# our errors, argparse's, and the OS's about a path the user gave
-USER_ERRORS = (UrbandriveError, argparse.ArgumentError, argparse.ArgumentTypeError,
-               FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError)
-# the libraries' errors about a file that is not what it should be
-INPUT_ERRORS = (zipfile.BadZipFile, yaml.YAMLError, json.JSONDecodeError, UnicodeDecodeError,
-                pickle.UnpicklingError, EOFError)
-
-
 def run_cli(main: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
-    """Run ``main`` with logging set up (:func:`setup_logging`). Our errors
-    (:class:`~urbandrive.errors.UrbandriveError`), argparse's, and the libraries' errors
-    about bad input (a truncated zip, bad YAML, a file that is no pickle) become one line
-    on stderr and exit code 2; Ctrl-C is exit 130. Anything else, a plain ``ValueError``
-    too, is a bug and keeps its traceback."""
-    setup_logging()
-    try:
-        return main(argv)
-    except USER_ERRORS as exc:
-        print(f"error: {exc}", file=sys.stderr)
-    except INPUT_ERRORS as exc:
-        print(f"error: unreadable input ({type(exc).__name__}: {exc}); check the file, or"
-              " write it again", file=sys.stderr)
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
-    return 2
+    """Run ``main`` inside the package's error boundary
+    (:func:`urbandrive.console.error_boundary`): our errors and bad input are one line and
+    exit code 2, Ctrl-C is 130, a bug keeps its traceback."""
+    return error_boundary(lambda: main(argv))

@@ -14,8 +14,8 @@ from xml.parsers import expat
 import networkx as nx
 
 from urbandrive.errors import NetworkError
-from urbandrive.results import results_path
 from urbandrive.io import file_sha256
+from urbandrive.results import results_path
 from urbandrive.sim.netfile import NetFile, read_net_file
 from urbandrive.sim.network.model import Network
 from urbandrive.sim.network.records import (
