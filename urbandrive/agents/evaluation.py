@@ -13,6 +13,7 @@ from typing import Any
 import cv2
 import gymnasium as gym
 import numpy as np
+from tqdm import tqdm
 
 from urbandrive.agents.factory import check_algo, sb3_kwargs
 from urbandrive.agents.run import RunDir
@@ -278,8 +279,6 @@ def evaluate_in_parallel(run: str | Path, episodes: int, seed: int = 1000) -> li
     import queue
     from concurrent.futures import ProcessPoolExecutor
     from multiprocessing import Manager, get_context
-
-    from tqdm import tqdm
 
     jobs = min(2, os.cpu_count() or 1, episodes)
     with tqdm(total=episodes, desc="evaluate", unit="ep", dynamic_ncols=True) as bar:
