@@ -1,4 +1,4 @@
-"""Time the main job as a new user runs it: ``python train.py`` in a fresh clone.
+"""Time the pipeline as a new user runs it: ``python train.py`` in a fresh clone.
 
     python benchmarks/pipeline_timing.py --seeds 0 1 2 --repeat 2 \\
         --out results/bench/pipeline.json

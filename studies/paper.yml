@@ -11,7 +11,7 @@ episodes: 100          # the paper's budget
 eval_episodes: 20
 eval_nets: [arterial, organic]   # towns no agent or VAE saw: the generalisation matrix
 jobs: 2                # two runs at once, one torch thread each
-# Latent agents also see their speed and last action (see README "Default run": with the
+# Latent agents also see their speed and last action (see README "Pipeline": with the
 # latent alone SAC reached 0 % success). The pixel baseline sees the camera frame only,
 # as in the paper.
 env:

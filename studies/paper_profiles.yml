@@ -11,7 +11,7 @@
 # input that differs), copied by the runner after it checks that (reuse, below;
 # urbandrive/study/reuse.py). They were trained with urbandrive 0.1.0 and evaluated with
 # metrics version 3, accepted here: version 4 only adds arrivals at dead-end lanes, and the
-# bundled towns have none (tests/test_nets.py). That saves about
+# bundled towns have none (tests/netbuild/test_nets.py). That saves about
 # 18 core-hours: a pixel run costs about 6 on this machine (results/bench/cnn_layouts.json).
 # The runner starts the longest runs first, the sb2 pixel baseline; to get the latent
 # agents' columns first, name them:

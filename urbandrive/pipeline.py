@@ -1,6 +1,6 @@
-"""The main job: frames -> VAE -> SAC on the latent -> evaluation, on one town, reusing
-the steps whose files exist. Its settings are :class:`MainJob`, whose defaults are the
-profile ``urbandrive/profiles/main_job.yml``; ``python train.py`` runs it with them.
+"""The pipeline: frames -> VAE -> SAC on the latent -> evaluation, on one town, reusing
+the steps whose files exist. Its settings are :class:`PipelineSettings`, whose defaults are the
+profile ``urbandrive/profiles/pipeline.yml``; ``python train.py`` runs it with them.
 """
 
 from __future__ import annotations
@@ -35,12 +35,12 @@ from urbandrive.vae.train import VAETrainConfig, save_outputs, train_vae
 
 logger = logging.getLogger(__name__)
 
-PROFILE = "main_job.yml"  # in urbandrive/profiles/
+PROFILE = "pipeline.yml"  # in urbandrive/profiles/
 
 
 @dataclass(eq=False)
-class MainJob(TypedConfig):
-    """The main job's settings; see ``urbandrive/profiles/main_job.yml`` for each."""
+class PipelineSettings(TypedConfig):
+    """The pipeline's settings; see ``urbandrive/profiles/pipeline.yml`` for each."""
 
     net: str = "grid"
     frames: int = 10000
@@ -77,13 +77,13 @@ class MainJob(TypedConfig):
         return f"{name}_{Path(self.config).name.split('.')[0]}" if self.config else name
 
 
-def main_job_profile() -> MainJob:
-    """The main job's settings as the profile file gives them."""
+def pipeline_profile() -> PipelineSettings:
+    """The pipeline's settings as the profile file gives them."""
     text = files("urbandrive.profiles").joinpath(PROFILE).read_text()
-    return MainJob.from_dict(yaml_load(text), f"urbandrive/profiles/{PROFILE}")
+    return PipelineSettings.from_dict(yaml_load(text), f"urbandrive/profiles/{PROFILE}")
 
 
-def run_pipeline(settings: MainJob, command: list[str]) -> dict[str, Any]:
+def run_pipeline(settings: PipelineSettings, command: list[str]) -> dict[str, Any]:
     """Frames -> VAE -> SAC on the latent -> evaluation, reusing finished steps (all redone
     with ``settings.fresh``). ``command``: the command line, for the run's command.txt.
     Returns the files and the evaluation's summary."""
@@ -129,8 +129,8 @@ def run_pipeline(settings: MainJob, command: list[str]) -> dict[str, Any]:
     return {"frames": frames, "vae": vae, "run": run.path, "summary": summary}
 
 
-def _agent_config(settings: MainJob, vae: Path, overrides: dict[str, Any], competence):
-    """The main job's SAC run: the profile's hyperparameters, then the user's."""
+def _agent_config(settings: PipelineSettings, vae: Path, overrides: dict[str, Any], competence):
+    """The pipeline's SAC run: the profile's hyperparameters, then the user's."""
     extra = settings.sb3_hyperparams if settings.backend == "sb3" else []
     draft = run_draft("sac", "latent", settings.net, settings.seed,
                       settings.episodes or settings.max_episodes,

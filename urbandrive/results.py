@@ -15,7 +15,7 @@ RESULTS = "results"  # the committed results' folder, at the repository root
 MOVED = {  # (old folder under docs/) -> its home now
     ("docs", "results"): (RESULTS,),
     ("docs", "bench"): (RESULTS, "bench"),
-    ("docs", "default_run"): (RESULTS, "default_run"),
+    ("docs", "default_run"): (RESULTS, "pipeline"),
     ("docs", "soak"): (RESULTS, "soak"),
     ("docs", "vae"): (RESULTS, "vae"),
     ("docs", "dev"): (RESULTS, "dev"),

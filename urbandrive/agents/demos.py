@@ -1,5 +1,5 @@
 """Demonstrations: the scripted driver's transitions in an off-policy agent's replay
-buffer before it learns (SAC, DDPG; the main job's lever against slow seeds).
+buffer before it learns (SAC, DDPG; the pipeline's lever against slow seeds).
 
 The driver drives the training env itself, so its observations are exactly the agent's
 (the camera latent and its extras), and every transition is stored as SB3 stores its

@@ -1,6 +1,6 @@
 """``python train.py [COMMAND] [options]`` (also ``urbandrive train``): train urbandrive
-models. With no command, the pipeline: the main job on one town (urbandrive/pipeline.py,
-its settings in urbandrive/profiles/main_job.yml). The parsers only: every command calls
+models. With no command, the pipeline on one town (urbandrive/pipeline.py,
+its settings in urbandrive/profiles/pipeline.yml). The parsers only: every command calls
 the library."""
 
 from __future__ import annotations
@@ -41,10 +41,10 @@ from urbandrive.config import LATENT_EXTRAS, load_yaml_config, overlay, traffic_
 from urbandrive.errors import ConfigError
 from urbandrive.hyperparams import DEFAULT_PROFILE
 from urbandrive.pipeline import (
-    MainJob,
+    PipelineSettings,
     collect,
     competence_stop,
-    main_job_profile,
+    pipeline_profile,
     run_pipeline,
     train_vae_file,
 )
@@ -58,9 +58,9 @@ def _parser(command: str, help_text: str) -> argparse.ArgumentParser:
 
 
 def pipeline_parser() -> argparse.ArgumentParser:
-    """``train.py pipeline`` (and ``train.py`` alone): every default is the main job's
-    profile's (urbandrive/profiles/main_job.yml)."""
-    job = main_job_profile()
+    """``train.py pipeline`` (and ``train.py`` alone): every default is the pipeline's
+    profile's (urbandrive/profiles/pipeline.yml)."""
+    job = pipeline_profile()
     vae = job.vae
     parser = _parser("pipeline", COMMANDS["pipeline"].help)
     parser.add_argument("--net", default=job.net, help="bundled town name or net path")
@@ -112,11 +112,11 @@ def pipeline_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def pipeline_settings(args: argparse.Namespace) -> MainJob:
-    """The main job's settings: the profile's, with the options over them."""
+def pipeline_settings(args: argparse.Namespace) -> PipelineSettings:
+    """The pipeline's settings: the profile's, with the options over them."""
     vae = {key: getattr(args, f"vae_{key}") for key in
            ("lr", "epochs", "stop_recon_r2", "stop_probe_r2", "time_limit", "traffic_weight")}
-    return main_job_profile().update({
+    return pipeline_profile().update({
         "net": args.net, "frames": args.frames, "seed": args.seed, "data_dir": args.data_dir,
         "model_dir": args.model_dir, "run_dir": args.run_dir, "vae": vae,
         "episodes": args.episodes, "max_episodes": args.max_episodes,
@@ -254,7 +254,7 @@ def agent_parser() -> argparse.ArgumentParser:
     parser.add_argument("--checkpoint-every", type=positive_int,
                         default=RunConfig.default("checkpoint_every"),
                         help="[episodes]")
-    parser.add_argument("--out", help="run directory (default runs/<algo>_<obs>_<net>_s<seed>)")
+    parser.add_argument("--out", help="run directory (pipelines/<algo>_<obs>_<net>_s<seed>)")
     parser.add_argument("--resume", metavar="RUN",
                         help="continue a run from its last checkpoint")
     parser.add_argument("--init-from", metavar="AGENT",
@@ -383,7 +383,7 @@ def tune_main(argv: list[str]) -> int:
 
 
 COMMANDS = {
-    "pipeline": Subcommand("the main job on one town: frames, VAE, SAC on the latent,"
+    "pipeline": Subcommand("the pipeline on one town: frames, VAE, SAC on the latent,"
                            " evaluation (reuses finished steps; --fresh redoes them)",
                            pipeline_main),
     "collect": Subcommand("record front-camera frames with the noisy scripted driver",

@@ -1,1 +1,1 @@
-"""Settings files of urbandrive's jobs (package data): main_job.yml, the main job's."""
+"""Settings files of urbandrive's jobs (package data): pipeline.yml, the pipeline's."""

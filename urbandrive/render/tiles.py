@@ -24,7 +24,7 @@ pixels do not depend on when a tile was read.
 A town that fits one raster is not tiled (``render.tiles: auto``), so its pixels are
 those of the whole raster. A tiled town's pixels differ from a whole raster's only
 where OpenCV's anti-aliased filling depends on the image's offset: a level or two at
-a few stroke edges (measured in ``tests/test_tiles.py``).
+a few stroke edges (measured in ``tests/render/test_tiles.py``).
 """
 
 from __future__ import annotations

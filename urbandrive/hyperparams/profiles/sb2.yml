@@ -4,7 +4,7 @@
 # observation mode, and policy_kwargs merge key by key. The paper's own values (in
 # <algo>.yml) stay wherever it gives them: DDPG's tau 0.005, batch 64 and buffer 10,000
 # stand, not SB2's 0.001, 128 and 50,000. Read from stable_baselines/{ddpg,sac}/policies.py
-# and ddpg.py. Every switch is tested in tests/test_profiles.py.
+# and ddpg.py. Every switch is tested in tests/hyperparams/test_profiles.py.
 ddpg:
   policy: sb2_ddpg             # urbandrive.agents.sb2.SB2DDPGPolicy
   policy_kwargs:

@@ -16,7 +16,7 @@ from urbandrive.cli.probe import main as probe_main
 from urbandrive.cli.train import main as train_main
 from urbandrive.errors import UrbandriveError
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 MAINS = {"train": train_main, "evaluate": evaluate_main, "urbandrive": urbandrive_main,
          "nets": nets_main, "probe": probe_main}
 

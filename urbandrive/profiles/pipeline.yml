@@ -1,4 +1,4 @@
-# The main job (`python train.py`, the same as `train.py pipeline`): frames -> VAE -> SAC on
+# The pipeline (`python train.py`, the same as `train.py pipeline`): frames -> VAE -> SAC on
 # the latent -> evaluation, on one town. Every key is the default of the `train.py
 # pipeline` option of the same name (urbandrive/pipeline.py reads this file); docs/agents.md
 # says why each value is what it is.

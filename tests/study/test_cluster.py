@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from tests.conftest import TINY_NET
-from tests.test_study import _toy_study as study_toy
+from tests.study.test_study import _toy_study as study_toy
 
 ray = pytest.importorskip("ray")
 from ray.cluster_utils import Cluster  # noqa: E402

@@ -15,7 +15,7 @@ from urbandrive.config import ConfigError, overlay
 from urbandrive.study.spec import StudyConfig, load_study, run_specs
 from urbandrive.study.sweep import SweepConfig
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 ARCHIVES = ("docs/results", "results")  # raw results, before and after their move
 
 
@@ -108,12 +108,12 @@ def test_the_archived_study_runs_have_the_hyperparameters_the_merge_gives_today(
     assert checked > 100
 
 
-def test_the_main_jobs_defaults_are_its_profiles():
+def test_the_pipelines_defaults_are_its_profiles():
     from urbandrive.cli.train import pipeline_parser, pipeline_settings
-    from urbandrive.pipeline import main_job_profile
+    from urbandrive.pipeline import pipeline_profile
 
     settings = pipeline_settings(pipeline_parser().parse_args([]))
-    assert settings.to_dict() == main_job_profile().to_dict()
+    assert settings.to_dict() == pipeline_profile().to_dict()
     assert settings.vae_config.lr == 1e-3 and settings.vae_config.stop_probe_r2 == 0.8
     assert settings.env == {"observation": {"latent_extras": ["speed", "action"]}}
 

@@ -16,7 +16,7 @@ from urbandrive.cli import run_cli
 from urbandrive.cli.evaluate import main as evaluate_main
 from urbandrive.cli.train import main as train_main
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TINY_BUDGET = {
     "sac": ["gradient_steps=4", "learning_starts=16", "buffer_size=500", "batch_size=16"],
     "ddpg": ["gradient_steps=4", "learning_starts=16", "buffer_size=500", "batch_size=16"],
@@ -277,7 +277,7 @@ def test_pipeline_end_to_end_on_a_tiny_budget(tmp_path, capsys):
     assert "SAC + VAE" in out and "success rate" in out
     run = RunDir(tmp_path / "r" / "sac_latent_tiny_s0")
     assert (run.path / "eval.json").is_file() and run.state()["episodes"] == 2
-    hyper = run.load_config()["hyperparams"]  # the pipeline's SAC (README "Default run")
+    hyper = run.load_config()["hyperparams"]  # the pipeline's SAC (README "Pipeline")
     assert hyper["gradient_steps"] == 300 and hyper["policy_kwargs"]["optimizer_kwargs"] == {
         "fused": True}
     assert train_main(args) == 0  # a second call reuses frames, VAE and the finished run

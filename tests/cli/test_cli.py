@@ -9,7 +9,7 @@ import pytest
 
 from tests.conftest import FIXTURES, TINY_NET
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def run(*args, cwd=ROOT):
@@ -24,7 +24,7 @@ def run(*args, cwd=ROOT):
 ])
 def test_bad_net_gives_one_line_and_exit_2(net, message, capsys, tmp_path):
     """What train.py and evaluate.py do, in this process (run_cli is their whole
-    ``__main__``; tests/test_cli_errors.py runs the scripts themselves)."""
+    ``__main__``; tests/cli/test_cli_errors.py runs the scripts themselves)."""
     from urbandrive.cli import run_cli
     from urbandrive.cli.evaluate import main as evaluate_main
     from urbandrive.cli.train import main as train_main

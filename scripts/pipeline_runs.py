@@ -1,13 +1,13 @@
-"""The default run's results (``python train.py``, seeds 0-2), from the repo root:
+"""The pipeline's results (``python train.py``, seeds 0-2), from the repo root:
 
-    python scripts/default_run.py reevaluate   # evaluate the three agents again
-    python scripts/default_run.py summarize    # summary.json + table.md
+    python scripts/pipeline_runs.py reevaluate   # evaluate the three agents again
+    python scripts/pipeline_runs.py summarize    # summary.json + table.md
 
 ``reevaluate`` evaluates the runs as the pipeline does (20 episodes, seeds 1000-1019),
 after a change of the metrics, and rewrites each run's eval.json, keeping the
-per-episode records in results/default_run/. ``summarize`` collects the runs' results
-(``runs/sac_latent_grid_s{0,1,2}``, with the pipelines' logs ``results/default_run/seed{N}.log``)
-into results/default_run/summary.json and the table table.md.
+per-episode records in results/pipeline/. ``summarize`` collects the runs' results
+(``runs/sac_latent_grid_s{0,1,2}``, with the pipelines' logs ``results/pipeline/seed{N}.log``)
+into results/pipeline/summary.json and the table table.md.
 """
 
 import argparse
@@ -23,7 +23,7 @@ from urbandrive.cli import Parser
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import summarize
 
-HERE = Path("results/default_run")
+HERE = Path("results/pipeline")
 SEEDS = (0, 1, 2)
 
 
@@ -74,7 +74,7 @@ def summarize_runs() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = Parser(prog="python scripts/default_run.py",
+    parser = Parser(prog="python scripts/pipeline_runs.py",
                                      description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("step", choices=["reevaluate", "summarize"])
