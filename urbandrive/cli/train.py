@@ -48,6 +48,7 @@ from urbandrive.pipeline import (
     run_pipeline,
     train_vae_file,
 )
+from urbandrive.towns import town_paths
 from urbandrive.vae.data import driver_options
 from urbandrive.vae.online import OnlineVAESettings
 from urbandrive.vae.train import VAETrainConfig
@@ -310,11 +311,7 @@ def procedural_nets(seeds: list[int] | None) -> list[str]:
     """The net paths of the procedural towns of seeds ``[first, last]`` (built, cached)."""
     if not seeds:
         return []
-    from urbandrive.envs.town_pool import pool_towns
-    from urbandrive.netgen import generate_town
-
-    pool_towns({"procedural": {"seeds": list(seeds)}})  # an empty range is named
-    return [str(generate_town(seed)) for seed in range(seeds[0], seeds[1] + 1)]
+    return town_paths([{"procedural": {"seeds": list(seeds)}}])  # an empty range is named
 
 
 def main(argv: list[str] | None = None) -> int:

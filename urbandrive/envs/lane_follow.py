@@ -38,6 +38,7 @@ from urbandrive.sim.traffic import (
     BackgroundTraffic,
     traffic_count,
 )
+from urbandrive.towns import town_file
 
 ACTION_NAMES = ("steer", "throttle")  # steer > 0 turns right; throttle < 0 brakes
 MIN_SENSE_RANGE = 60.0  # [m] the env's own use of nearby vehicles: spawn clearance (up to
@@ -64,11 +65,11 @@ class LaneFollowEnv(gym.Env):
                                           strict=False))
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError(f"unknown render_mode '{render_mode}'; use one of"
-                             f" {self.metadata['render_modes']} or None")
+                              f" {self.metadata['render_modes']} or None")
         self.render_mode = render_mode
         if self.config["render"]["cv2_threads"] > 0:
             cv2.setNumThreads(self.config["render"]["cv2_threads"])
-        self.network: Network = load_network(self.config["net"],
+        self.network: Network = load_network(town_file(self.config["net"]),
                                              self.config["ego"]["vtype"]["vclass"])
         self.dt: float = self.config["sim"]["step_length"]  # [s]
         self.limits = self._limits_from_config()

@@ -1,8 +1,9 @@
 """A pool of towns behind one env: each reset draws a town from ``np_random``.
 
-``gym.make("urbandrive/LaneFollow-v0", net=["grid", "curvy", "my.net.xml"])`` or
-``net={"procedural": {"seeds": [0, 499], "ranges": {...}}}`` (seeds inclusive; the
-towns of :mod:`urbandrive.netgen`, built on first use and cached). Every town runs the
+``gym.make("urbandrive/LaneFollow-v0", net=["grid", "curvy", "my.net.xml"])``,
+``net="procedural_0-499"`` or ``net={"procedural": {"seeds": [0, 499], "ranges": {...}}}``
+(seeds inclusive; the towns of :mod:`urbandrive.netgen`, built on first use and cached;
+every way to write towns is in :mod:`urbandrive.towns`). Every town runs the
 same config, so the spaces are the same; ``info["town"]`` names the town of the episode.
 
 The pool keeps one :class:`LaneFollowEnv` per town it has used, up to ``pool_size``
@@ -22,42 +23,25 @@ import gymnasium as gym
 
 from urbandrive.config import ConfigError, overlay
 from urbandrive.envs.lane_follow import LaneFollowEnv, expand_shorthands
+from urbandrive.towns import Town, names_several, parse_towns
 
 POOL_SIZE = 8  # towns kept loaded per process
 
 
 def is_pool(net: Any) -> bool:
-    """Whether a ``net`` setting names several towns (a list, or a procedural range)."""
-    return isinstance(net, (list, tuple, dict))
+    """Whether a ``net`` setting names several towns (a list, a mapping, or a
+    ``procedural_A-B`` range; :mod:`urbandrive.towns`)."""
+    return names_several(net)
 
 
-def pool_towns(net: Any) -> list[Any]:
-    """The towns a ``net`` setting names: names or paths, or ``("procedural", seed,
-    ranges)`` entries, built only when first drawn. ConfigError for an empty pool."""
-    if isinstance(net, dict):
-        unknown = set(net) - {"procedural"}
-        spec = net.get("procedural")
-        if unknown or not isinstance(spec, dict) or set(spec) - {"seeds", "ranges"}:
-            raise ConfigError(f"net as a mapping takes {{procedural: {{seeds: [first, last],"
-                              f" ranges: {{...}}}}}}, got {net!r}")
-        seeds = spec.get("seeds")
-        if (not isinstance(seeds, (list, tuple)) or len(seeds) != 2
-                or not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds)
-                or seeds[0] > seeds[1]):
-            raise ConfigError(f"net.procedural.seeds is [first, last] with first <= last,"
-                              f" got {seeds!r}: the procedural range is empty")
-        from urbandrive.netgen import check_ranges
-
-        check_ranges(spec.get("ranges"))
-        return [("procedural", seed, spec.get("ranges")) for seed in
-                range(seeds[0], seeds[1] + 1)]
-    towns = list(net)
-    if not towns:
-        raise ConfigError("net is an empty list of towns; give at least one name or path")
-    from urbandrive.sim.network import resolve_net_path
-
-    for town in towns:  # a missing file now, by name; each net is parsed when first drawn
-        resolve_net_path(str(town))
+def pool_towns(net: Any) -> list[Town]:
+    """The towns a ``net`` setting names; procedural ones are built only when first drawn,
+    a named net is looked up now (a missing file, by name). ConfigError for an empty
+    pool."""
+    towns = parse_towns(net)
+    for town in towns:
+        if town.seed is None:
+            town.path()
     return towns
 
 
@@ -87,13 +71,7 @@ class TownPoolEnv(gym.Env):
 
     def town_net(self, index: int) -> str:
         """The net of town ``index`` (a procedural town is built on first use)."""
-        town = self.towns[index]
-        if isinstance(town, tuple):
-            from urbandrive.netgen import generate_town
-
-            _, seed, ranges = town
-            return str(generate_town(seed, ranges))
-        return str(town)
+        return str(self.towns[index].path())
 
     def _env_for(self, index: int) -> LaneFollowEnv:
         if index in self._loaded:

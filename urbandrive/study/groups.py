@@ -32,8 +32,9 @@ import numpy as np
 
 from urbandrive.io import atomic_write_text
 from urbandrive.netgen import town_label
-from urbandrive.study.spec import RunSpec, procedural_range, run_specs
+from urbandrive.study.spec import RunSpec, run_specs
 from urbandrive.study.stats import mean_ci
+from urbandrive.towns import parse_towns
 
 ALL = "all held-out"
 
@@ -43,19 +44,14 @@ def group_labels(groups: dict[str, list[str]]) -> dict[str, list[str]]:
     ``grid``, a real city's name)."""
     labels = {}
     for name, towns in groups.items():
-        found: list[str] = []
-        for town in towns:
-            seeds = procedural_range(town)
-            found += [f"procedural_{s}" for s in range(seeds[0], seeds[1] + 1)] if seeds \
-                else [town_label(town)]
+        found = [one.label for town in towns for one in parse_towns(town)]
         labels[name] = list(dict.fromkeys(found))
     return labels
 
 
 def pool_size(spec: RunSpec) -> int:
     """Towns in a run's training pool (1 for a single named town)."""
-    seeds = procedural_range(spec.town)
-    return seeds[1] - seeds[0] + 1 if seeds else 1
+    return len(parse_towns(spec.town))
 
 
 def run_towns(raw: Path, file: str = "eval.json") -> dict[str, dict[str, Any]]:

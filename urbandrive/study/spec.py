@@ -8,7 +8,6 @@ writes into the run directory before the child process trains it.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -16,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 from urbandrive.config import ConfigError, TypedConfig, load_yaml_config, make_config, overlay
 from urbandrive.hyperparams import DEFAULT_PROFILE, check_profile
 from urbandrive.results import results_path
+from urbandrive.towns import procedural_seeds, town_paths
 
 if TYPE_CHECKING:
     from urbandrive.agents.run_config import RunConfig
@@ -137,10 +137,10 @@ def load_study(path: str | Path) -> StudyConfig:
                           f" they are {', '.join(VAETrainConfig.__dataclass_fields__)}")
     for town in [t for g in study["runs"] for t in g["towns"]] + list(study["eval_nets"]) + \
             list(study["validation_nets"]):
-        seeds = procedural_range(town)
-        if str(town).startswith("procedural_") and (seeds is None or seeds[0] > seeds[1]):
-            raise ConfigError(f"{path}: '{town}' is no procedural range; write"
-                              " procedural_FIRST-LAST with FIRST <= LAST, e.g. procedural_0-15")
+        try:
+            procedural_seeds(town)
+        except ConfigError as exc:
+            raise ConfigError(f"{path}: {exc}") from None
     return study
 
 
@@ -169,14 +169,10 @@ def check_reuse(study: dict[str, Any], path: str | Path) -> None:
         reuse[agent] = {"study": entry["study"], "accept_metrics_versions": versions}
 
 
-PROCEDURAL = re.compile(r"^procedural_(\d+)-(\d+)$")
-
-
 def procedural_range(town: str) -> tuple[int, int] | None:
-    """``"procedural_0-15"`` (the procedural towns of seeds 0 to 15) -> (0, 15); None for
-    a town name or path."""
-    match = PROCEDURAL.match(str(town))
-    return (int(match[1]), int(match[2])) if match else None
+    """``"procedural_0-15"`` -> (0, 15), ``"procedural_7"`` -> (7, 7); None for a town
+    name or path (:func:`urbandrive.towns.procedural_seeds`)."""
+    return procedural_seeds(town)
 
 
 def town_net(town: str) -> str | dict[str, Any]:
@@ -188,14 +184,7 @@ def town_net(town: str) -> str | dict[str, Any]:
 def expand_towns(towns: list[str]) -> list[str]:
     """Towns to evaluate on, each ``procedural_A-B`` replaced by its towns' net files
     (built and cached on first use), in order, without repeats."""
-    from urbandrive.netgen import generate_town
-
-    nets: list[str] = []
-    for town in towns:
-        seeds = procedural_range(town)
-        nets += [str(generate_town(s)) for s in range(seeds[0], seeds[1] + 1)] if seeds \
-            else [town]
-    return list(dict.fromkeys(nets))
+    return town_paths(towns)
 
 
 def agent_env(study: dict[str, Any], agent: str) -> dict[str, Any]:
