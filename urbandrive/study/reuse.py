@@ -57,7 +57,7 @@ def import_reused_run(study: dict[str, Any], spec: RunSpec, config: dict[str, An
         raise ConfigError(f"{where}: {source_raw} holds no archived run; run that study"
                           f" first, or drop '{spec.agent}' from reuse to train it here")
     archived = yaml.safe_load((source_raw / "config.yml").read_text())
-    archived.setdefault("profile", DEFAULT_PROFILE)  # archives from before profiles
+    archived.setdefault("profile", DEFAULT_PROFILE)  # an archive without one ran the default
     differences = differing_keys(config, archived)
     if differences:
         raise ConfigError(f"{where}: its config differs from this study's in"

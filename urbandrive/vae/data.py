@@ -32,8 +32,7 @@ from urbandrive.errors import CheckpointError, ConfigError, InputNotFoundError
 from urbandrive.io import atomic_write
 
 # The collection driver keeps to the centre line through tight bends (inside_of_bends
-# off): its frames, and so the pipeline's VAE and agent, stay those the timings in
-# results/bench/pipeline.md measured.
+# off), so the pipeline's frames do not depend on the driver's rule for tight bends.
 COLLECT_DRIVER = DriverOptions(target_speed=6.0, speed_range=(2.0, 8.3), steer_noise=0.03,
                                drift_rate=0.15, drift_offset=(0.5, 1.3),
                                inside_of_bends=False)
