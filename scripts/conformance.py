@@ -2,6 +2,10 @@
 bring, in one multi-net evaluation.
 
     python scripts/conformance.py [--episodes 20] [--jobs 2] [--out results/conformance]
+    python scripts/conformance.py --route --episodes 10 --out results/conformance_route
+
+``--route`` plans a route in every episode (``route.enabled``) and the driver follows it:
+the table adds off_route endings and the mean route completion.
 
 The corpus (built into ``<cache>/conformance/``, reused when there):
   - the bundled towns as shipped, and rebuilt with netconvert's defaults (turnarounds);
@@ -77,6 +81,7 @@ def summarise(report: dict, nets: dict[str, tuple[str, str]]) -> dict:
         endings = Counter(e["reason"] for e in runs)
         per_net[name] = {"group": group, "episodes": len(runs),
                          "success_rate": summary["success_rate"],
+                         "route_completion": summary.get("route_completion_mean"),
                          "km": summary["total_km"],
                          "infractions_per_km": summary["infractions_per_km"],
                          "endings": dict(sorted(endings.items()))}
@@ -92,16 +97,20 @@ def summarise(report: dict, nets: dict[str, tuple[str, str]]) -> dict:
 
 
 def table(summary: dict) -> str:
+    routed = any(r.get("route_completion") is not None for r in summary["nets"].values())
+    extra = " route completion |" if routed else ""
     lines = [f"Scripted reference driver on the conformance corpus: {summary['episodes']}"
              f" episodes, {summary['success_rate'] * 100:.1f} % success, worst net"
              f" {summary['worst_net_success'] * 100:.0f} %.", "",
-             "| net | group | success | off_road / km | wrong_way / km | endings |",
-             "|---|---|---|---|---|---|"]
+             f"| net | group | success | off_road / km | wrong_way / km |{extra} endings |",
+             "|---|---|---|---|---|" + ("---|" if routed else "") + "---|"]
     for name, r in summary["nets"].items():
         per_km = r["infractions_per_km"]
         endings = ", ".join(f"{k} {v}" for k, v in r["endings"].items())
+        completion = f" {r['route_completion'] * 100:.0f} % |" if routed else ""
         lines.append(f"| {name} | {r['group']} | {r['success_rate'] * 100:.0f} % |"
-                     f" {per_km['off_road']:.2f} | {per_km['wrong_way']:.2f} | {endings} |")
+                     f" {per_km['off_road']:.2f} | {per_km['wrong_way']:.2f} |{completion}"
+                     f" {endings} |")
     return "\n".join(lines) + "\n"
 
 
@@ -112,6 +121,8 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", default="results/conformance")
+    parser.add_argument("--route", action="store_true",
+                        help="plan a route in every episode; the driver follows it")
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -120,6 +131,10 @@ def main() -> int:
     built = time.perf_counter() - start
     argv = ["--driver", "scripted", "--episodes", str(args.episodes), "--seed", str(args.seed),
             "--jobs", str(args.jobs), "--out", str(out / "eval.json")]
+    if args.route:
+        config = out / "route.yml"
+        atomic_write_text(config, "route: {enabled: true}\n")
+        argv += ["--config", str(config)]
     for net in nets:
         argv += ["--net", net]
     status = evaluate_main(argv)

@@ -101,10 +101,13 @@ def densities(where: str, value: Any) -> None:
                           f" vehicles per km, e.g. [0, 5, 15], got {value!r}")
 
 
-LATENT_EXTRAS = ("speed", "speed_fraction", "action")  # what a latent observation can append
-INFRACTIONS = ("off_road", "wrong_way", "collision", "stuck", "red_light", "sim_error")
+# what a latent observation can append; command and route_points need route.enabled
+LATENT_EXTRAS = ("speed", "speed_fraction", "action", "command", "route_points")
+INFRACTIONS = ("off_road", "wrong_way", "collision", "stuck", "red_light", "sim_error",
+               "off_route")
 # red_light is counted (info["red_lights"], eval metrics) and ends an episode only when
-# listed in termination.terminate_on; sim_error (SUMO lost the ego) always ends it.
+# listed in termination.terminate_on; sim_error (SUMO lost the ego) always ends it;
+# off_route (a legal move off the planned route) happens only with route.enabled.
 PIXELS = whole(8, 2048)  # [px] a view's width or height
 
 SCHEMA: dict[str, Any] = {
@@ -209,8 +212,15 @@ SCHEMA: dict[str, Any] = {
         #   a red light never does
         "wrong_way_grace": Setting(1.0),  # [s] tolerated driving against the lane
         "offroad_margin": Setting(0.25),  # [m] footprint may overhang the drivable area
-        "terminate_on": Setting(["off_road", "wrong_way", "collision", "stuck"],
+        "terminate_on": Setting(["off_road", "wrong_way", "collision", "stuck", "off_route"],
                                 subset_of(INFRACTIONS, "infractions")),  # red_light too
+    },
+    "route": {  # a route planned at reset and told to the agent (urbandrive/route.py)
+        "enabled": Setting(False),  # off: the paper's task, no route (LaneFollow-v0)
+        "points": Setting(3, whole(1, 8)),  # junction exits ahead in info and route_points
+        "point_noise": Setting(0.0, in_range(0.0, 100.0)),  # [m] std of each point's offset
+        "point_scale": Setting(50.0, positive),  # [m] route_points are metres over this
+        "length": Setting(250.0, positive),  # [m] driven along the route = completion 1
     },
     "success": {  # an episode succeeds when it reaches max_episode_steps with no ending
         #           infraction and the ego has been on this much distinct road

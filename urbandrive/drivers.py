@@ -1,5 +1,6 @@
-"""A scripted pure-pursuit driver: follows lane centrelines, takes random legal turns,
-and slows down to stop behind a vehicle on its path.
+"""A scripted pure-pursuit driver: follows lane centrelines, takes random legal turns
+(or the env's route, when it plans one), and slows down to stop behind a vehicle on
+its path.
 
 It stands in for the paper's human driver when collecting frames, serves as a
 baseline, and drives the tests. It reads the env's privileged state (pose, lane,
@@ -16,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.route import TURN_MARGIN, move_radius
 from urbandrive.sim.network import Connection, Lane
 
 PLAN_AHEAD = 60.0  # [m] keep at least this much path ahead of the ego
@@ -23,8 +25,6 @@ LANE_CHANGE_LENGTH = 25.0  # [m] length of a blended lane change
 MAX_LATERAL_ACCEL = 1.25  # [m/s^2] slows down for curves
 LOOK_AHEAD_MOVES = 2  # a move is avoided when it leads only to moves the car cannot steer
 TURN_PREFERENCE = {"s": 0, "r": 1, "R": 2, "l": 3, "L": 4}  # SUMO's link directions
-TURN_MARGIN = 1.25  # a move is drivable when its mean radius is this many times the car's
-#                     smallest turning radius
 FOLLOW_DECEL = 3.0  # [m/s^2] comfortable braking for a vehicle on the path ahead
 FOLLOW_GAP = 3.0  # [m] bumper gap kept to it when stopped
 FOLLOW_RANGE = 40.0  # [m] vehicles farther along the path are ignored
@@ -57,6 +57,8 @@ class DriverOptions:
     drift_rate: float = 0.0  # [1/s] rate of starting a deliberate drift
     drift_offset: tuple[float, float] = (0.6, 1.4)  # [m] drift size range, either side
     drift_duration: tuple[float, float] = (1.0, 3.0)  # [s] time held at the offset
+    follow_route: bool = True  # take the env's route where it plans one (off: its own
+    #   turns, as without a route, e.g. to record off_route endings)
     turns: str = "random"  # which legal move at a junction: random, or prefer_straight
     #   (straight, else right, else left: one a learner can tell from the road ahead)
     inside_of_bends: bool = True  # drive tight bends (radius < SHIFT_RADIUS) on their
@@ -85,6 +87,7 @@ class ScriptedDriver:
         # the planned moves in driving order, each with the edge it leaves (by edge: the
         # ego may still be on a sibling lane while it changes lanes)
         self._moves: list[tuple[str, Connection]] = []
+        self._junctions = 0  # junctions planned: the env's route step they follow
         self._tail_lane = lane
         self._rebuild(keep_place=False)
         self._index, self._s = 0, 0.0  # segment index and arc length [m] of the ego
@@ -119,18 +122,36 @@ class ScriptedDriver:
     def _append_next_lane(self) -> None:
         network = self.env.network
         lane = self._tail_lane
-        moves = self._moves_from(lane)
+        wanted = self._route_edge()
+        moves = self._moves_toward(lane, wanted)
         if not moves:
-            lane, moves = self._change_to_lane_with_moves(lane)
+            lane, moves = self._change_to_lane_with_moves(lane, wanted)
         if not moves:  # the net ends here (or only turns back): drive to the end and
             self._path_ends = True  # arrive (the env ends the episode as "arrived")
             return
         move = self._pick(moves)
         self._moves.append((lane.edge_id, move))  # its light decides at the stop line
+        self._junctions += 1
         self._chunks.extend(network.lanes[via].shape for via in move.via_lanes)
         self._tail_lane = network.lanes[move.to_lane]
         self._chunks.append(self._tail_lane.shape)
         self._rebuild()
+
+    def _route_edge(self) -> str | None:
+        """The edge the env's route takes at the next junction to plan (None without a
+        route; "" past the route's dead end)."""
+        route = getattr(self.env, "route", None)
+        if route is None or not self.options.follow_route:
+            return None
+        step = route.step(self._junctions)
+        return step.to_edge if step is not None else ""
+
+    def _moves_toward(self, lane: Lane, edge: str | None) -> list[Connection]:
+        """The moves from ``lane``; with a route, those onto its next ``edge``."""
+        moves = self._moves_from(lane)
+        if edge is None:
+            return moves
+        return [m for m in moves if self.env.network.lanes[m.to_lane].edge_id == edge]
 
     def _moves_from(self, lane: Lane) -> list[Connection]:
         """The moves this driver considers at the end of ``lane``: never a turnaround
@@ -178,34 +199,22 @@ class ScriptedDriver:
         return not onward or any(self._drivable(m, depth - 1) for m in onward)
 
     def _mean_radius(self, move: Connection) -> float:
-        """The mean turning radius [m] of a move's path through its junction lanes (a net
-        without internal links has the network's bridging lanes): its length over its
-        heading change (inf when straight). Published nets have right turns of 1-3 m
-        radius that no car steers."""
-        if not move.via_lanes:
-            return math.inf
-        points = np.concatenate([self.env.network.lanes[via].shape for via in move.via_lanes])
-        steps = np.diff(points, axis=0)
-        steps = steps[np.hypot(*steps.T) > 1e-6]
-        if len(steps) < 2:
-            return math.inf
-        start, end = (math.atan2(v[1], v[0]) for v in (steps[0], steps[-1]))
-        turn = abs((end - start + math.pi) % (2 * math.pi) - math.pi)  # [rad]
-        length = float(np.hypot(*steps.T).sum())
-        return length / turn if turn > 1e-3 else math.inf
+        return move_radius(self.env.network, move)
 
-    def _change_to_lane_with_moves(self, lane: Lane) -> tuple[Lane, list[Connection]]:
+    def _change_to_lane_with_moves(self, lane: Lane, edge: str | None = None
+                                   ) -> tuple[Lane, list[Connection]]:
         """Blend the tail of the path from ``lane`` onto the nearest sibling lane that has
-        a way on (a lane change), and return that lane and its moves."""
+        a way on (onto the route's ``edge``, with a route: a lane change), and return that
+        lane and its moves."""
         network = self.env.network
         siblings = [network.lanes[i] for i in network.edge_lanes.get(lane.edge_id, [])]
-        siblings = [s for s in siblings if self._moves_from(s)]
+        siblings = [s for s in siblings if self._moves_toward(s, edge)]
         if not siblings:
             return lane, []
         target = min(siblings, key=lambda s: abs(s.index - lane.index))
         ego_s = self._s if len(self._chunks) == 1 else 0.0  # the ego is on this chunk
         self._chunks[-1] = _blend(lane, target, ego_s)
-        return target, self._moves_from(target)
+        return target, self._moves_toward(target, edge)
 
     def _project(self, point: np.ndarray) -> tuple[int, float]:
         """Segment index and arc length [m] of ``point``'s projection on the path, searched

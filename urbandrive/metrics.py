@@ -41,6 +41,7 @@ class EpisodeRecord:
     red_lights: int = 0  # junctions entered on red (counted, ends the episode only if set)
     road_covered: float = math.nan  # [m] distinct road the ego was on (info["road_covered"])
     success: bool = False  # the env's verdict: time limit, no infraction, enough road covered
+    route_completion: float = math.nan  # of route.length driven along the route (routes on)
 
     def as_row(self) -> dict[str, Any]:
         return asdict(self)
@@ -76,7 +77,8 @@ class EpisodeTracker:
             wall_time=time.perf_counter() - self._start,
             red_lights=int(info.get("red_lights", 0)),
             road_covered=float(info.get("road_covered", math.nan)),
-            success=bool(info.get("success", False)))
+            success=bool(info.get("success", False)),
+            route_completion=float(info.get("route", {}).get("completion", math.nan)))
         self.reset()
         return record
 
@@ -104,7 +106,14 @@ def summarize(records: list[EpisodeRecord]) -> dict[str, Any]:
         "arrivals": sum(r.reason == "arrived" for r in records),
         "lateral_rmse": float(np.sqrt(np.mean([r.lateral_rmse ** 2 for r in records]))),
         "mean_speed": float(np.mean([r.mean_speed for r in records])),  # [m/s]
+        **_route_summary(records),
     }
+
+
+def _route_summary(records: list[EpisodeRecord]) -> dict[str, float]:
+    """The mean route completion, where the episodes followed a route (else nothing)."""
+    completions = [r.route_completion for r in records if math.isfinite(r.route_completion)]
+    return {"route_completion_mean": float(np.mean(completions))} if completions else {}
 
 
 def format_summary(summary: dict[str, Any]) -> str:
@@ -120,6 +129,8 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"road covered        {summary['road_covered_mean']:.0f} m / episode (distinct)",
         f"lane-centre RMSE    {summary['lateral_rmse']:.2f} m",
         f"mean speed          {summary['mean_speed'] * 3.6:.1f} km/h",
+        *([f"route completion    {summary['route_completion_mean'] * 100:.0f} %"]
+          if "route_completion_mean" in summary else []),
         f"infractions / km    {infractions}",
     ]
     return "\n".join(lines)

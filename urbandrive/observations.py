@@ -14,10 +14,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from gymnasium import spaces
 
-from urbandrive.config import LATENT_EXTRAS, ConfigError
+from urbandrive.config import DEFAULT_CONFIG, LATENT_EXTRAS, ConfigError
 from urbandrive.render.birdseye import BirdseyeView
 from urbandrive.render.camera import CameraSpec, FrontCamera
 from urbandrive.render.randomize import CameraRandomizer
+from urbandrive.route import COMMANDS, command_one_hot
 
 if TYPE_CHECKING:
     from urbandrive.envs.lane_follow import LaneFollowEnv
@@ -26,7 +27,9 @@ CURVATURE_LOOKAHEAD = 10.0  # [m] window for the kinematics curvature estimate
 SENSE_MARGIN = 10.0  # [m] vehicles this far beyond a view's reach are reported too
 LATENT_BOUND = 1000.0  # latent means are O(1); the box is finite so checkers accept it
 # values each latent extra appends, in the order they are appended
-LATENT_EXTRA_SIZES = dict(zip(LATENT_EXTRAS, (1, 1, 2), strict=True))
+ROUTE_POINTS = DEFAULT_CONFIG["route"]["points"]  # junction exits in route_points
+# values per extra; route_points has two per point (route.points of them)
+LATENT_EXTRA_SIZES = dict(zip(LATENT_EXTRAS, (1, 1, 2, len(COMMANDS), 2), strict=True))
 
 
 class ObservationType:
@@ -182,7 +185,8 @@ class LatentObservation(CameraObservation):
         self.encoder = encoder
 
     def space(self) -> spaces.Box:
-        size = self.encoder.latent_dim + latent_extras_size(self.extras)
+        size = self.encoder.latent_dim + latent_extras_size(
+            self.extras, self.env.config["route"]["points"])
         return spaces.Box(-LATENT_BOUND, LATENT_BOUND, (size,), np.float32)
 
     def observe(self) -> np.ndarray:
@@ -192,19 +196,23 @@ class LatentObservation(CameraObservation):
         return np.concatenate([latent, latent_extras(self.env, self.extras)])
 
 
-def latent_extras_size(extras: Sequence[str]) -> int:
-    """How many values the ``latent_extras`` named append to the latent."""
+def latent_extras_size(extras: Sequence[str], route_points: int = ROUTE_POINTS) -> int:
+    """How many values the ``latent_extras`` named append to the latent (``route_points``:
+    the config's ``route.points``)."""
     unknown = sorted(set(extras) - set(LATENT_EXTRA_SIZES))
     if unknown:
-        raise ValueError(f"unknown latent_extras {unknown}; choose from"
-                         f" {list(LATENT_EXTRA_SIZES)}")
-    return sum(size for name, size in LATENT_EXTRA_SIZES.items() if name in extras)
+        raise ConfigError(f"unknown latent_extras {unknown}; choose from"
+                          f" {list(LATENT_EXTRA_SIZES)}")
+    return sum(size * (route_points if name == "route_points" else 1)
+               for name, size in LATENT_EXTRA_SIZES.items() if name in extras)
 
 
 def latent_extras(env: LaneFollowEnv, extras: Sequence[str]) -> np.ndarray:
     """What the latent observation appends to the latent, from the env's state, float32:
-    the speed [m/s], the speed as a fraction of the vType's top speed, the last action
-    (in that order, those named). The env's observation and the batched latent vec env
+    the speed [m/s], the speed as a fraction of the vType's top speed, the last action,
+    the next junction's command (one-hot, :data:`urbandrive.route.COMMANDS`), the
+    next junction exits [m] over ``route.point_scale`` (forward, left; in that order,
+    those named). The env's observation and the batched latent vec env
     (:mod:`urbandrive.agents.vec.batched_latent`) both take it from here."""
     parts: list[float] = []
     if "speed" in extras:
@@ -213,6 +221,10 @@ def latent_extras(env: LaneFollowEnv, extras: Sequence[str]) -> np.ndarray:
         parts.append(env.ego.speed / env.limits.max_speed)
     if "action" in extras:
         parts.extend(env.last_action)
+    if "command" in extras:
+        parts.extend(command_one_hot(env.route.command()))
+    if "route_points" in extras:
+        parts.extend(env.route_points(scaled=True).ravel().tolist())
     return np.array(parts, np.float32)
 
 OBSERVATION_TYPES: dict[str, type[ObservationType]] = {

@@ -29,6 +29,7 @@ from urbandrive.observations import ObservationType, make_observation
 from urbandrive.render.birdseye import TownRaster
 from urbandrive.render.cache import town_raster
 from urbandrive.render.signals import Signals
+from urbandrive.route import TURN_MARGIN, Route
 from urbandrive.sim.ego import BicycleModel, EgoState, VehicleLimits, wrap_angle
 from urbandrive.sim.network import Connection, Lane, Network, load_network, offset_and_heading
 from urbandrive.sim.sumo import NO_NEARBY, EgoReading, SimError, SumoSim
@@ -88,6 +89,8 @@ class LaneFollowEnv(gym.Env):
         self._viewer: Viewer | None = None
         self._timer: NoTimer = NO_TIMER  # time_parts() sets a StepTimer
         self._max_steer_change = self.config["ego"]["max_steer_change"]  # [per step]
+        self.route: Route | None = None  # this episode's, with route.enabled
+        self._check_route_extras()
         self._clear_episode()
 
     # -- public state, read by observations, drivers and metrics ---------------------
@@ -181,6 +184,7 @@ class LaneFollowEnv(gym.Env):
             with self._timer.part("sumo"):
                 reading = self._sim.move_ego(spawn)
         self._apply_reading(reading, moved_from=None)
+        self._start_route()
         self._observation.reset()
         return self._observe(), self._info({}, None)
 
@@ -198,6 +202,8 @@ class LaneFollowEnv(gym.Env):
             at_end = arrived(self.network, self.lane, self.lane_s, self.limits)
             if at_end and infraction == "off_road":
                 infraction = None  # it drove off the end of the net: arrived, as SUMO's own
+            if infraction is None and self.route is not None:
+                infraction = self._follow_route()
             if self.traffic.count:
                 self.traffic.top_up(self.np_random, avoid_edge=self.lane.edge_id)
         except SimError as exc:  # the episode ends; the next reset restarts SUMO
@@ -234,6 +240,56 @@ class LaneFollowEnv(gym.Env):
     def close(self) -> None:
         self._sim.close()
         self._needs_start = True
+
+    # -- the route -------------------------------------------------------------------
+    def _check_route_extras(self) -> None:
+        extras = set(self.config["observation"]["latent_extras"]) & {"command", "route_points"}
+        if extras and not self.config["route"]["enabled"]:
+            raise ConfigError(f"latent_extras {sorted(extras)} tell the agent its route; set"
+                              " route.enabled (e.g. route={'enabled': True}) to plan one")
+
+    def _start_route(self) -> None:
+        """Plan this episode's route from the ego's edge (with route.enabled)."""
+        settings = self.config["route"]
+        if not settings["enabled"]:
+            return
+        model = self._model
+        smallest = model.wheelbase / math.tan(model.max_steer)  # [m] turning radius
+        self.route = Route(self.network, self.np_random, TURN_MARGIN * smallest,
+                           settings["point_noise"])
+        self.route.start(self.lane.edge_id)
+        self._route_origin = self.lane_s  # [m] where on its first edge the ego started
+
+    def _follow_route(self) -> str | None:
+        """``off_route`` when the ego took a legal move off the route; when that does not
+        end the episode, the route is planned again from the ego's edge."""
+        if self.route.advance(self.lane):
+            return None
+        if "off_route" not in self.config["termination"]["terminate_on"]:
+            driven = self.route.driven
+            self.route.start(self.lane.edge_id)
+            self.route.driven, self._route_origin = driven, 0.0
+        return "off_route"
+
+    def route_completion(self) -> float:
+        """Distance driven along the route over ``route.length``, at most 1 (nan without
+        a route)."""
+        if self.route is None:
+            return math.nan
+        along = self.route.completion_distance(self.lane, self.lane_s) - self._route_origin
+        self._route_along = max(self._route_along, along)  # [m] the farthest yet
+        return min(self._route_along / self.config["route"]["length"], 1.0)
+
+    def route_points(self, scaled: bool = False) -> np.ndarray:
+        """(route.points, 2) [m] the next junction exits, forward and left of the ego;
+        ``scaled``: over ``route.point_scale``, as the ``route_points`` extra."""
+        settings = self.config["route"]
+        points = self.route.points(self.ego.x, self.ego.y, self.ego.yaw, settings["points"])
+        return points / settings["point_scale"] if scaled else points
+
+    def _route_info(self) -> dict[str, Any]:
+        return {"command": self.route.command(), "points": self.route_points().tolist(),
+                "completion": self.route_completion()}
 
     # -- internals -------------------------------------------------------------------
     def _limits_from_config(self) -> VehicleLimits:
@@ -311,6 +367,8 @@ class LaneFollowEnv(gym.Env):
         self.ego = getattr(self, "ego", EgoState(0.0, 0.0, 0.0, 0.0))
         self.lane, self.lane_s, self.lateral_offset, self.heading_error = None, 0.0, 0.0, 0.0
         self.lane_heading = 0.0
+        self._route_origin = 0.0  # [m] where on its first route edge the ego started
+        self._route_along = 0.0  # [m] the farthest it has driven along the route
 
     def _checked_action(self, action) -> tuple[float, float]:
         try:
@@ -381,7 +439,7 @@ class LaneFollowEnv(gym.Env):
         return float(sum(weights[name] * value for name, value in terms.items()))
 
     def _info(self, terms: dict[str, float], infraction: str | None) -> dict[str, Any]:
-        return {
+        info = {
             "rewards": terms,
             "infraction": infraction,
             "collision_with": self._collision_with[0] if self._collision_with else None,
@@ -396,6 +454,9 @@ class LaneFollowEnv(gym.Env):
             "pose": (self.ego.x, self.ego.y, self.ego.yaw),  # [m, m, rad]
             "episode_step": self.steps,
         }
+        if self.route is not None:
+            info["route"] = self._route_info()  # command, points [m], completion
+        return info
 
     def _render_frame(self) -> np.ndarray:
         """Front view and bird's-eye view side by side, 256 px high, with a HUD line."""

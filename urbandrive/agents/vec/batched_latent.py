@@ -20,7 +20,12 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 )
 
 from urbandrive.agents.vec.shm_vec_env import STEP_INFO_KEYS
-from urbandrive.observations import LATENT_BOUND, latent_extras, latent_extras_size
+from urbandrive.observations import (
+    LATENT_BOUND,
+    ROUTE_POINTS,
+    latent_extras,
+    latent_extras_size,
+)
 
 EXTRAS_KEY = "latent_extras"  # the info key the camera workers put the latent extras in
 
@@ -31,7 +36,7 @@ class LatentExtrasInfo(gym.Wrapper):
 
     def __init__(self, env: gym.Env, extras: Sequence[str]) -> None:
         super().__init__(env)
-        latent_extras_size(extras)
+        latent_extras_size(extras)  # an unknown name, by name
         self.extras = list(extras)
 
     def reset(self, **kwargs):
@@ -59,14 +64,15 @@ class BatchedLatentVecEnv(VecEnvWrapper):
     :param extras: the ``latent_extras`` names, as in the env config
     """
 
-    def __init__(self, venv: VecEnv, encoder, extras: Sequence[str] = ()) -> None:
+    def __init__(self, venv: VecEnv, encoder, extras: Sequence[str] = (),
+                 route_points: int = ROUTE_POINTS) -> None:
         frames = venv.observation_space
         if not (isinstance(frames, spaces.Box) and frames.dtype == np.uint8
                 and len(frames.shape) == 3 and frames.shape[2] == 3):
             raise ValueError(f"BatchedLatentVecEnv needs camera frames, uint8 (H, W, 3), got"
                              f" {frames}")
         self.encoder, self.extras, self.bound = encoder, list(extras), LATENT_BOUND
-        size = encoder.latent_dim + latent_extras_size(self.extras)
+        size = encoder.latent_dim + latent_extras_size(self.extras, route_points)
         space = spaces.Box(-LATENT_BOUND, LATENT_BOUND, (size,), np.float32)
         super().__init__(venv, observation_space=space)
 
@@ -107,10 +113,11 @@ class BatchedLatentVecEnv(VecEnvWrapper):
         return np.concatenate([latents, np.stack(extras)], axis=1, dtype=np.float32)
 
 
-def latent_info_keys(extras: Sequence[str]) -> dict[str, int]:
+def latent_info_keys(extras: Sequence[str], route_points: int = ROUTE_POINTS
+                     ) -> dict[str, int]:
     """``info_keys`` for a :class:`SharedMemoryVecEnv` of :class:`LatentExtrasInfo` envs."""
     keys = dict.fromkeys(STEP_INFO_KEYS, 1)
-    size = latent_extras_size(extras)
+    size = latent_extras_size(extras, route_points)
     if size:
         keys[EXTRAS_KEY] = size
     return keys

@@ -74,10 +74,11 @@ def make_batched_latent_vec_env(env_config: dict[str, Any], n_envs: int,
     model, meta = load_vae_cached(observation["vae"])  # a bad checkpoint fails here
     check_camera(meta, observation["camera"], observation["vae"])
     extras = list(observation["latent_extras"])
+    points = overlay(DEFAULT_CONFIG["route"], worker.get("route"))["points"]
     venv = SharedMemoryVecEnv([env_fn(worker, extras, monitor) for _ in range(n_envs)],
-                              start_method, info_keys=latent_info_keys(extras))
+                              start_method, info_keys=latent_info_keys(extras, points))
     try:
-        vec = BatchedLatentVecEnv(venv, FrozenEncoder(model), extras)
+        vec = BatchedLatentVecEnv(venv, FrozenEncoder(model), extras, points)
     except BaseException:
         venv.close()
         raise

@@ -1,0 +1,115 @@
+"""Routes the agent can see (urbandrive.route): planned at reset, followed by the
+scripted driver, told as a command and junction exits, off_route when left."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import urbandrive  # noqa: F401  (registers the ids)
+from urbandrive.agents.evaluation import evaluate_scripted
+from urbandrive.drivers import DriverOptions, ScriptedDriver
+from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.errors import ConfigError
+from urbandrive.metrics import summarize
+from urbandrive.route import COMMANDS
+
+ROUTE = {"route": {"enabled": True}}
+
+
+def _drive(env, driver, steps=1000):
+    infos = []
+    for _ in range(steps):
+        _, _, terminated, truncated, info = env.step(driver.act())
+        infos.append(info)
+        if terminated or truncated:
+            break
+    return infos
+
+
+@pytest.mark.parametrize("net", ["grid", "lights", "organic"])
+def test_the_scripted_driver_follows_the_route_through_its_junctions(net):
+    env = gym.make("urbandrive/RouteFollow-v0", net=net, observation="kinematics")
+    try:
+        _, info = env.reset(seed=3)
+        assert info["route"]["command"] in COMMANDS and len(info["route"]["points"]) == 3
+        driver = ScriptedDriver(env.unwrapped, np.random.default_rng(0))
+        driver.reset()
+        infos = _drive(env, driver)
+        route = env.unwrapped.route
+        assert infos[-1]["reason"] in ("time_limit", "arrived") and infos[-1]["success"]
+        assert route.passed >= 2  # it drove through junctions, each the route's
+        completions = [i["route"]["completion"] for i in infos]
+        assert completions == sorted(completions) and completions[-1] > 0.5
+    finally:
+        env.close()
+
+
+def test_the_same_seed_plans_the_same_route_and_points_come_in_the_ego_frame():
+    routes = []
+    for _ in range(2):
+        env = LaneFollowEnv(net="grid", observation="kinematics",
+                            route={"enabled": True, "point_noise": 2.0})
+        _, info = env.reset(seed=11)
+        routes.append([(s.edge, s.to_edge, s.command, s.exit_point)
+                       for s in (env.route.step(i) for i in range(6))])
+        forward, left = info["route"]["points"][0]
+        x, y = env.route.step(0).exit_point
+        assert math.isclose(math.hypot(forward, left), math.hypot(x - env.ego.x, y - env.ego.y))
+        env.close()
+    assert routes[0] == routes[1]
+
+
+def test_leaving_the_route_is_off_route_and_ends_the_episode_by_default():
+    ends = []
+    for terminate_on in (None, ["off_road", "wrong_way", "collision", "stuck"]):
+        config = {**ROUTE, "termination": {"terminate_on": terminate_on}} if terminate_on \
+            else ROUTE
+        env = LaneFollowEnv(net="grid", observation="kinematics", **config)
+        driver = ScriptedDriver(env, np.random.default_rng(5), DriverOptions(follow_route=False))
+        reasons, off_route = [], 0
+        for seed in range(6):
+            env.reset(seed=seed)
+            driver.reset()
+            infos = _drive(env, driver)
+            off_route += sum(i["infraction"] == "off_route" for i in infos)
+            reasons.append(infos[-1]["reason"])
+        env.close()
+        ends.append((reasons, off_route))
+    (ended, counted), (kept, counted_kept) = ends
+    assert "off_route" in ended and counted == ended.count("off_route")
+    assert "off_route" not in kept and counted_kept > 0  # counted, the route planned again
+
+
+def test_route_extras_join_the_latent_and_need_a_route(checkpoint):
+    observation = {"type": "latent", "vae": str(checkpoint),
+                   "latent_extras": ["speed", "command", "route_points"]}
+    env = LaneFollowEnv(net="grid", observation=observation, route={"enabled": True,
+                                                                    "points": 2})
+    try:
+        obs, info = env.reset(seed=0)
+        latent = env.observation_type.encoder.latent_dim
+        assert obs.shape == (latent + 1 + len(COMMANDS) + 4,)
+        command = obs[latent + 1:latent + 1 + len(COMMANDS)]
+        assert command.sum() == 1 and COMMANDS[int(command.argmax())] == info["route"]["command"]
+        scale = env.config["route"]["point_scale"]
+        assert np.allclose(obs[-4:], np.ravel(info["route"]["points"]) / scale, atol=1e-5)
+    finally:
+        env.close()
+    with pytest.raises(ConfigError, match="route.enabled"):
+        LaneFollowEnv(net="grid", observation=observation)
+
+
+def test_the_paper_task_has_no_route_and_the_benchmark_reports_completion():
+    env = LaneFollowEnv(net="grid", observation="kinematics")
+    try:
+        _, info = env.reset(seed=0)
+        assert env.route is None and "route" not in info
+    finally:
+        env.close()
+    summary = summarize(evaluate_scripted("grid", 2, 0, ROUTE))
+    assert summary["success_rate"] == 1.0 and summary["route_completion_mean"] > 0.5
+    assert "route_completion_mean" not in summarize(evaluate_scripted("grid", 1, 0))

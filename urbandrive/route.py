@@ -1,0 +1,210 @@
+"""A route the agent can see: planned at reset over the net's edges, told as a command
+for the next junction and the next few junction exits in the ego's frame.
+
+The route is a sequence of edges from the one the ego starts on. At each junction it
+takes one of the edges the net leads on to from any lane of the current edge, drawn from
+the env's ``np_random``: never a turnaround, and never a move tighter than the car can
+steer where another exists (as the scripted driver). It is planned a few junctions ahead
+and extended as the ego passes them, so it never runs out; at a dead end (no way on, or
+only a turnaround) it ends, and the ego arrives there.
+
+**Commands.** Each junction on the route has a command, from SUMO's direction of the
+move (the most common over the lanes' moves between the two edges): ``straight`` (s),
+``left`` (l, L), ``right`` (r, R); ``follow`` where the edge has only one way on, so
+there is nothing to choose. In a roundabout every junction is its own command:
+``straight`` stays on the ring, ``right`` leaves it (SUMO's directions on a right-hand
+ring). A junction of more than four ways has the same three commands; two exits that
+both read ``left`` (or ``right``) are told apart only by the route points.
+
+**Route points.** The start of each of the next route edges after a junction (the
+middle of its lanes, where the junction ends), in the ego frame: metres forward and to
+the left. Each point carries a Gaussian offset of ``route.point_noise`` [m], drawn once
+when the point is planned, so that lane keeping still needs the camera. Past a dead end
+the last point repeats.
+
+**Off route.** The ego leaves the route when it enters an edge that a legal move leads
+to from the route's current edge, other than the route's next one (CARLA's route
+deviation). The env counts that as the infraction ``off_route``; it ends the episode
+when listed in ``termination.terminate_on`` (the default), else the route is planned
+again from where the ego is.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from urbandrive.sim.network import Connection, Lane, Network
+
+COMMANDS = ("follow", "left", "straight", "right")  # the one-hot order of the command
+DIRECTION_COMMANDS = {"s": "straight", "l": "left", "L": "left", "r": "right", "R": "right"}
+PLAN_JUNCTIONS = 8  # junctions planned ahead of the ego
+TURN_MARGIN = 1.25  # a move is drivable when its mean radius is this many times the car's
+#                     smallest turning radius (the scripted driver's rule too)
+LOOK_AHEAD = 2  # a next edge is avoided when it leads only to moves the car cannot steer
+
+
+@dataclass(frozen=True)
+class RouteStep:
+    """One junction of the route: from ``edge`` onto ``to_edge``."""
+
+    edge: str
+    to_edge: str
+    command: str  # one of COMMANDS
+    exit_point: tuple[float, float]  # [m] world x, y where ``to_edge`` starts, with noise
+
+
+class Route:
+    """The route of one episode (see the module docstring). ``min_radius`` [m]: the
+    tightest mean radius of a move the car is asked to steer where another exists."""
+
+    def __init__(self, network: Network, rng: np.random.Generator, min_radius: float,
+                 point_noise: float) -> None:
+        self.network, self.rng = network, rng
+        self.min_radius, self.point_noise = min_radius, point_noise
+        self.steps: list[RouteStep] = []  # every junction planned this episode, in order
+        self.passed = 0  # steps the ego has driven through
+        self.ends_at: str | None = None  # the dead-end edge where the route ends, if planned
+        self.start_edge = ""
+        self.driven = 0.0  # [m] along the route's edges already left behind
+
+    # -- planning ------------------------------------------------------------------
+    def start(self, edge: str) -> None:
+        """Plan a new route from ``edge`` (the episode's start, or where the ego left the
+        route)."""
+        self.steps, self.passed, self.ends_at, self.start_edge = [], 0, None, edge
+        self._plan()
+
+    def step(self, index: int) -> RouteStep | None:
+        """Junction ``index`` of the route (0: the first after its start), planned on
+        demand; None past a dead end."""
+        while len(self.steps) <= index and self.ends_at is None:
+            self._append()
+        return self.steps[index] if index < len(self.steps) else None
+
+    def _plan(self) -> None:
+        while len(self.steps) - self.passed < PLAN_JUNCTIONS and self.ends_at is None:
+            self._append()
+
+    def _append(self) -> None:
+        edge = self.steps[-1].to_edge if self.steps else self.start_edge
+        choices = self._next_edges(edge)
+        if not choices:
+            self.ends_at = edge
+            return
+        drivable = [e for e in choices if self._drivable(edge, e, LOOK_AHEAD)]
+        options = sorted(drivable or choices)
+        to_edge = options[int(self.rng.integers(len(options)))]
+        noise = self.rng.normal(0.0, self.point_noise, 2) if self.point_noise > 0 else (0, 0)
+        x, y = self._edge_start(to_edge)
+        command = "follow" if len(choices) == 1 else self._command(edge, to_edge)
+        self.steps.append(RouteStep(edge, to_edge, command,
+                                    (x + float(noise[0]), y + float(noise[1]))))
+
+    def _next_edges(self, edge: str) -> dict[str, list[Connection]]:
+        """Edge -> the lane moves from ``edge`` onto it (never turnarounds)."""
+        found: dict[str, list[Connection]] = {}
+        for lane_id in self.network.edge_lanes.get(edge, []):
+            for move in self.network.onward(lane_id):
+                found.setdefault(self.network.lanes[move.to_lane].edge_id, []).append(move)
+        return found
+
+    def _drivable(self, edge: str, to_edge: str, depth: int) -> bool:
+        moves = self._next_edges(edge)[to_edge]
+        if not any(move_radius(self.network, m) >= self.min_radius for m in moves):
+            return False
+        if depth <= 1:
+            return True
+        onward = self._next_edges(to_edge)
+        return not onward or any(self._drivable(to_edge, e, depth - 1) for e in onward)
+
+    def _command(self, edge: str, to_edge: str) -> str:
+        directions = Counter(m.direction for m in self._next_edges(edge)[to_edge])
+        return DIRECTION_COMMANDS.get(directions.most_common(1)[0][0], "straight")
+
+    def _edge_start(self, edge: str) -> tuple[float, float]:
+        lanes = [self.network.lanes[i] for i in self.network.edge_lanes[edge]]
+        start = np.mean([lane.shape[0] for lane in lanes], axis=0)
+        return float(start[0]), float(start[1])
+
+    # -- following -----------------------------------------------------------------
+    @property
+    def edge(self) -> str:
+        """The route edge the ego is on, or last was on (inside a junction)."""
+        return self.steps[self.passed - 1].to_edge if self.passed else self.start_edge
+
+    def advance(self, lane: Lane | None) -> bool:
+        """Follow the ego onto ``lane``; False when it took a legal move off the route
+        (the caller counts ``off_route``), True otherwise."""
+        if lane is None or lane.internal or lane.edge_id == self.edge:
+            return True
+        ahead = self.step(self.passed)
+        if ahead is not None and lane.edge_id == ahead.to_edge:
+            self.driven += self._edge_length(self.edge)
+            self.passed += 1
+            self._plan()
+            return True
+        # an edge no legal move leads to from the route's edge (e.g. the opposite lane):
+        # not a route choice; the other infractions judge it
+        return lane.edge_id not in self._next_edges(self.edge)
+
+    def _edge_length(self, edge: str) -> float:
+        return float(np.mean([self.network.lanes[i].length
+                              for i in self.network.edge_lanes[edge]]))
+
+    def command(self) -> str:
+        """The command of the next junction; ``follow`` before a dead end."""
+        ahead = self.step(self.passed)
+        return ahead.command if ahead is not None else "follow"
+
+    def points(self, x: float, y: float, yaw: float, count: int) -> np.ndarray:
+        """(count, 2) [m] the next ``count`` junction exits, forward and to the left of the
+        ego at (x, y) heading ``yaw``; past a dead end the last point repeats."""
+        exits = [s.exit_point for s in (self.step(self.passed + i) for i in range(count))
+                 if s is not None]
+        if not exits:
+            exits = [self._edge_end(self.edge)]
+        exits += [exits[-1]] * (count - len(exits))
+        d = np.asarray(exits, np.float64) - (x, y)
+        cos, sin = math.cos(yaw), math.sin(yaw)
+        return np.stack([d[:, 0] * cos + d[:, 1] * sin, -d[:, 0] * sin + d[:, 1] * cos], 1)
+
+    def _edge_end(self, edge: str) -> tuple[float, float]:
+        lanes = [self.network.lanes[i] for i in self.network.edge_lanes[edge]]
+        end = np.mean([lane.shape[-1] for lane in lanes], axis=0)
+        return float(end[0]), float(end[1])
+
+    def completion_distance(self, lane: Lane | None, lane_s: float) -> float:
+        """[m] driven along the route: the route edges left behind, and the arc length on
+        the current one (all of it inside the junction after it; the start edge counts
+        from its beginning)."""
+        if lane is not None and lane.internal:
+            return self.driven + self._edge_length(self.edge)
+        on_route = lane is not None and lane.edge_id == self.edge
+        return self.driven + (lane_s if on_route else 0.0)
+
+
+def move_radius(network: Network, move: Connection) -> float:
+    """The mean turning radius [m] of a move's path through its junction lanes (a net
+    without internal links has the network's bridging lanes): its length over its
+    heading change (inf when straight). Published nets have right turns of 1-3 m radius
+    that no car steers."""
+    if not move.via_lanes:
+        return math.inf
+    points = np.concatenate([network.lanes[via].shape for via in move.via_lanes])
+    steps = np.diff(points, axis=0)
+    steps = steps[np.hypot(*steps.T) > 1e-6]
+    if len(steps) < 2:
+        return math.inf
+    start, end = (math.atan2(v[1], v[0]) for v in (steps[0], steps[-1]))
+    turn = abs((end - start + math.pi) % (2 * math.pi) - math.pi)  # [rad]
+    length = float(np.hypot(*steps.T).sum())
+    return length / turn if turn > 1e-3 else math.inf
+
+
+def command_one_hot(command: str) -> list[float]:
+    """The command as four values in :data:`COMMANDS` order."""
+    return [float(command == name) for name in COMMANDS]
