@@ -44,6 +44,8 @@ DIRECTION_COMMANDS = {"s": "straight", "l": "left", "L": "left", "r": "right", "
 PLAN_JUNCTIONS = 8  # junctions planned ahead of the ego
 TURN_MARGIN = 1.25  # a move is drivable when its mean radius is this many times the car's
 #                     smallest turning radius (the scripted driver's rule too)
+SKIP_AHEAD = 4  # route junctions ahead the ego's edge is matched against: SUMO reports a
+#                 lane a few metres long (in a roundabout) for no step, or none
 LOOK_AHEAD = 2  # a next edge is avoided when it leads only to moves the car cannot steer
 
 
@@ -141,15 +143,26 @@ class Route:
         (the caller counts ``off_route``), True otherwise."""
         if lane is None or lane.internal or lane.edge_id == self.edge:
             return True
-        ahead = self.step(self.passed)
-        if ahead is not None and lane.edge_id == ahead.to_edge:
-            self.driven += self._edge_length(self.edge)
-            self.passed += 1
-            self._plan()
-            return True
+        for index in range(self.passed, self.passed + SKIP_AHEAD):
+            ahead = self.step(index)
+            if ahead is None:
+                break
+            if lane.edge_id == ahead.to_edge:  # passed (a short edge may be skipped)
+                self.driven += sum(self._step_length(s)
+                                   for s in self.steps[self.passed:index + 1])
+                self.passed = index + 1
+                self._plan()
+                return True
         # an edge no legal move leads to from the route's edge (e.g. the opposite lane):
         # not a route choice; the other infractions judge it
         return lane.edge_id not in self._next_edges(self.edge)
+
+    def _step_length(self, step: RouteStep) -> float:
+        """[m] an edge of the route and the junction after it (its moves' mean path)."""
+        moves = self._next_edges(step.edge)[step.to_edge]
+        junction = np.mean([sum(self.network.lanes[v].length for v in m.via_lanes)
+                            for m in moves])
+        return self._edge_length(step.edge) + float(junction)
 
     def _edge_length(self, edge: str) -> float:
         return float(np.mean([self.network.lanes[i].length

@@ -113,3 +113,19 @@ def test_the_paper_task_has_no_route_and_the_benchmark_reports_completion():
     summary = summarize(evaluate_scripted("grid", 2, 0, ROUTE))
     assert summary["success_rate"] == 1.0 and summary["route_completion_mean"] > 0.5
     assert "route_completion_mean" not in summarize(evaluate_scripted("grid", 1, 0))
+
+
+def test_a_roundabouts_short_edges_do_not_lose_the_route():
+    """SUMO reports no step on a ring edge a few metres long: the route still follows
+    the ego there (it matches the next junctions), and its length counts the ring."""
+    env = LaneFollowEnv(net="procedural_2000", observation="kinematics", **ROUTE)
+    driver = ScriptedDriver(env)
+    try:
+        for seed in (1001, 1005):  # episodes through a roundabout of this town
+            env.reset(seed=seed)
+            driver.reset()
+            infos = _drive(env, driver)
+            assert infos[-1]["reason"] == "time_limit", infos[-1]["reason"]
+            assert infos[-1]["route"]["completion"] == 1.0
+    finally:
+        env.close()
