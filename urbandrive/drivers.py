@@ -87,7 +87,8 @@ class ScriptedDriver:
         # the planned moves in driving order, each with the edge it leaves (by edge: the
         # ego may still be on a sibling lane while it changes lanes)
         self._moves: list[tuple[str, Connection]] = []
-        self._junctions = 0  # junctions planned: the env's route step they follow
+        route = getattr(env, "route", None)  # planned mid-episode: from the ego's route edge
+        self._junctions = route.passed if route is not None else 0  # the route step next
         self._tail_lane = lane
         self._rebuild(keep_place=False)
         self._index, self._s = 0, 0.0  # segment index and arc length [m] of the ego

@@ -18,7 +18,7 @@ from urbandrive.config import DEFAULT_CONFIG, LATENT_EXTRAS, ConfigError
 from urbandrive.render.birdseye import BirdseyeView
 from urbandrive.render.camera import CameraSpec, FrontCamera
 from urbandrive.render.randomize import CameraRandomizer
-from urbandrive.route import COMMANDS, command_one_hot
+from urbandrive.route import COMMANDS, PATH_DISTANCES, command_one_hot
 
 if TYPE_CHECKING:
     from urbandrive.envs.lane_follow import LaneFollowEnv
@@ -26,10 +26,10 @@ if TYPE_CHECKING:
 CURVATURE_LOOKAHEAD = 10.0  # [m] window for the kinematics curvature estimate
 SENSE_MARGIN = 10.0  # [m] vehicles this far beyond a view's reach are reported too
 LATENT_BOUND = 1000.0  # latent means are O(1); the box is finite so checkers accept it
-# values each latent extra appends, in the order they are appended
 ROUTE_POINTS = DEFAULT_CONFIG["route"]["points"]  # junction exits in route_points
-# values per extra; route_points has two per point (route.points of them)
-LATENT_EXTRA_SIZES = dict(zip(LATENT_EXTRAS, (1, 1, 2, len(COMMANDS), 2), strict=True))
+# values each latent extra appends, in the order appended; route_points: 2 per point
+LATENT_EXTRA_SIZES = dict(zip(LATENT_EXTRAS, (1, 1, 2, len(COMMANDS), 2,
+                                             2 * len(PATH_DISTANCES)), strict=True))
 
 
 class ObservationType:
@@ -132,22 +132,34 @@ class BirdseyeObservation(ObservationType):
 
 
 class KinematicsObservation(ObservationType):
-    """[speed [m/s], lateral offset [m, left +], heading error [rad], curvature ahead [1/m]].
+    """[speed [m/s], lateral offset [m, left +], heading error [rad], curvature ahead [1/m]],
+    then the ``latent_extras`` named (as the latent's; e.g. the route): privileged, for
+    scripted baselines and the diagnostic students of distillation.
 
     Curvature is the heading change over the next 10 m of the current lane (shorter
-    near the lane's end), for debugging and scripted baselines.
+    near the lane's end).
     """
 
     LOW = np.array([-50.0, -20.0, -math.pi, -1.0], np.float32)
     HIGH = np.array([50.0, 20.0, math.pi, 1.0], np.float32)
 
+    def __init__(self, env: LaneFollowEnv, config: dict[str, Any]) -> None:
+        super().__init__(env, config)
+        self.extras = list(config["latent_extras"])
+
     def space(self) -> spaces.Box:
-        return spaces.Box(self.LOW, self.HIGH, dtype=np.float32)
+        size = latent_extras_size(self.extras, self.env.config["route"]["points"])
+        low = np.concatenate([self.LOW, np.full(size, -LATENT_BOUND, np.float32)])
+        return spaces.Box(low, -low, dtype=np.float32)
 
     def observe(self) -> np.ndarray:
         env = self.env
         values = [env.ego.speed, env.lateral_offset, env.heading_error, self._curvature()]
-        return np.clip(np.array(values, np.float32), self.LOW, self.HIGH)
+        kinematics = np.clip(np.array(values, np.float32), self.LOW, self.HIGH)
+        if not self.extras:
+            return kinematics
+        extras = np.clip(latent_extras(env, self.extras), -LATENT_BOUND, LATENT_BOUND)
+        return np.concatenate([kinematics, extras])
 
     def _curvature(self) -> float:
         lane, s = self.env.lane, self.env.lane_s
@@ -225,6 +237,8 @@ def latent_extras(env: LaneFollowEnv, extras: Sequence[str]) -> np.ndarray:
         parts.extend(command_one_hot(env.route.command()))
     if "route_points" in extras:
         parts.extend(env.route_points(scaled=True).ravel().tolist())
+    if "route_path" in extras:
+        parts.extend(env.route_path(scaled=True).ravel().tolist())
     return np.array(parts, np.float32)
 
 OBSERVATION_TYPES: dict[str, type[ObservationType]] = {

@@ -31,6 +31,7 @@ again from where the ego is.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import Counter
 from dataclasses import dataclass
@@ -44,6 +45,7 @@ DIRECTION_COMMANDS = {"s": "straight", "l": "left", "L": "left", "r": "right", "
 PLAN_JUNCTIONS = 8  # junctions planned ahead of the ego
 TURN_MARGIN = 1.25  # a move is drivable when its mean radius is this many times the car's
 #                     smallest turning radius (the scripted driver's rule too)
+PATH_DISTANCES = (4.0, 8.0, 12.0, 18.0, 26.0)  # [m] ahead, of the privileged route_path
 SKIP_AHEAD = 4  # route junctions ahead the ego's edge is matched against: SUMO reports a
 #                 lane a few metres long (in a roundabout) for no step, or none
 LOOK_AHEAD = 2  # a next edge is avoided when it leads only to moves the car cannot steer
@@ -184,6 +186,58 @@ class Route:
         d = np.asarray(exits, np.float64) - (x, y)
         cos, sin = math.cos(yaw), math.sin(yaw)
         return np.stack([d[:, 0] * cos + d[:, 1] * sin, -d[:, 0] * sin + d[:, 1] * cos], 1)
+
+    def path_points(self, lane: Lane, s: float, x: float, y: float, yaw: float
+                    ) -> np.ndarray:
+        """(len(PATH_DISTANCES), 2) [m] points on the centre line of the route's lanes at
+        PATH_DISTANCES ahead of arc length ``s`` on ``lane``, forward and to the left of
+        the ego at (x, y) heading ``yaw``: the privileged path a diagnostic student sees
+        (the scripted driver's, without its lane changes). Past a dead end the lane's end
+        repeats."""
+        points, travelled, index = [], 0.0, self.passed
+        targets = list(PATH_DISTANCES)
+        for _ in range(64):
+            left = lane.length - s
+            while targets and targets[0] - travelled <= left:
+                points.append(lane.point_at(s + targets.pop(0) - travelled))
+            if not targets:
+                break
+            travelled += left
+            lane, index = self._lane_after(lane, index)
+            s = 0.0
+            if lane is None:
+                break
+        while len(points) < len(PATH_DISTANCES):
+            points.append(points[-1] if points else np.array([x, y]))
+        d = np.asarray(points, np.float64) - (x, y)
+        cos, sin = math.cos(yaw), math.sin(yaw)
+        return np.stack([d[:, 0] * cos + d[:, 1] * sin, -d[:, 0] * sin + d[:, 1] * cos], 1)
+
+    def _lane_after(self, lane: Lane, index: int) -> tuple[Lane | None, int]:
+        """The lane the route's path takes after ``lane`` and the route step after it."""
+        lanes = self.network.lanes
+        if lane.internal:
+            move = self._moves_by_via.get(lane.id)
+            if move is None:
+                return None, index
+            rest = move.via_lanes[move.via_lanes.index(lane.id) + 1:]
+            return lanes[rest[0] if rest else move.to_lane], index
+        ahead = self.step(index)
+        if ahead is None:
+            return None, index
+        siblings = [lane.id] + [i for i in self.network.edge_lanes.get(lane.edge_id, [])
+                                if i != lane.id]
+        for lane_id in siblings:  # this lane's move, else a sibling's (a lane change)
+            for move in self.network.onward(lane_id):
+                if lanes[move.to_lane].edge_id == ahead.to_edge:
+                    first = move.via_lanes[0] if move.via_lanes else move.to_lane
+                    return lanes[first], index + 1
+        return None, index
+
+    @functools.cached_property
+    def _moves_by_via(self) -> dict[str, Connection]:
+        return {via: move for moves in self.network.outgoing.values() for move in moves
+                for via in move.via_lanes}
 
     def _edge_end(self, edge: str) -> tuple[float, float]:
         lanes = [self.network.lanes[i] for i in self.network.edge_lanes[edge]]

@@ -130,3 +130,20 @@ def test_an_expert_preferring_straight_turns_the_same_way_whatever_its_random_st
                "random", s)) for s in (1, 2, 3))
     with pytest.raises(ValueError, match="expert_turns"):
         ImitationSettings(expert_turns="sideways")
+
+
+def test_a_privileged_student_sees_the_kinematics_and_the_route(tmp_path):
+    """The diagnostic student of distillation: --obs kinematics with the route's extras,
+    taught by DAgger; its observation is the lane pose, speed, curvature and route."""
+    config = tmp_path / "route.yml"
+    config.write_text("route: {enabled: true}\n"
+                      "observation: {latent_extras: [command, route_points]}\n")
+    out = tmp_path / "student"
+    assert train_main(["agent", "--algo", "sac", "--obs", "kinematics", "--net", "grid",
+                       "--imitate", "1", "--imitate-steps", "300", "--episodes", "0",
+                       "--config", str(config), "--out", str(out)]) == 0
+    saved = torch.load(next((out / "imitation").glob("*.pt")), weights_only=True)
+    assert saved["observations"].shape == (300, 4 + 4 + 6)  # kinematics, command, 3 points
+    command = saved["observations"][:, 4:8]
+    assert torch.all(command.sum(1) == 1)  # one-hot
+    assert (out / "final.zip").is_file()

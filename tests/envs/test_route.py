@@ -129,3 +129,46 @@ def test_a_roundabouts_short_edges_do_not_lose_the_route():
             assert infos[-1]["route"]["completion"] == 1.0
     finally:
         env.close()
+
+
+def test_a_driver_reset_mid_episode_goes_on_along_the_route():
+    """DAgger re-plans the expert where the student left its path: it picks the route up
+    at the junction the ego has reached."""
+    env = LaneFollowEnv(net="grid", observation="kinematics", **ROUTE)
+    driver = ScriptedDriver(env, np.random.default_rng(1))
+    try:
+        env.reset(seed=4)
+        driver.reset()
+        infos = _drive(env, driver, 400)
+        while env.lane.internal:
+            infos += _drive(env, driver, 1)
+        passed = env.route.passed
+        driver.reset()
+        infos += _drive(env, driver, 1000 - len(infos))
+        assert infos[-1]["reason"] == "time_limit" and env.route.passed > passed
+    finally:
+        env.close()
+
+
+def test_the_privileged_route_path_lies_ahead_along_the_route():
+    """route_path: the route's lane centre line 4-26 m ahead; each point no farther from
+    the ego than its distance along the path (a chord), and in the observation."""
+    from urbandrive.route import PATH_DISTANCES
+
+    observation = {"type": "kinematics", "latent_extras": ["route_path"]}
+    env = LaneFollowEnv(net="organic", observation=observation, **ROUTE)
+    driver = ScriptedDriver(env, np.random.default_rng(2))
+    try:
+        obs, _ = env.reset(seed=2)
+        driver.reset()
+        for _ in range(400):
+            path = env.route_path()
+            chords = np.hypot(path[:, 0], path[:, 1])
+            assert (chords <= np.array(PATH_DISTANCES) + 2.5).all()  # lane_s is ~2 m ahead
+            assert (path[:, 0] > -2.0).all()  # ahead of the ego
+            assert np.allclose(obs[-len(path) * 2:], (path / 50.0).ravel(), atol=1e-4)
+            obs, _, terminated, truncated, _ = env.step(driver.act())
+            if terminated or truncated:
+                break
+    finally:
+        env.close()

@@ -44,7 +44,10 @@ class SplitRateDDPG(DDPG):
 
 
 ALGOS: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "ppo": PPO, "ddpg": SplitRateDDPG}
-OBS_MODES = ("latent", "camera")
+OBS_MODES = ("latent", "camera", "kinematics")
+# the hyperparameter table of each observation mode: kinematics (the privileged lane pose,
+# a diagnostic student's input) is a small vector, as the latent
+HYPERPARAM_MODES = {"latent": "latent", "camera": "camera", "kinematics": "latent"}
 FEATURE_EXTRACTORS = {"paper_cnn": PaperCNN}
 POLICIES = {"sb2_ddpg": SB2DDPGPolicy}  # policy names beyond SB3's own (MlpPolicy, ...)
 
@@ -80,7 +83,8 @@ def load_hyperparams(algo: str, obs_mode: str, overrides: list[str] | None = Non
     given = parse_key_values(overrides or [], "--hyperparams")
     _check_keys(algo, given, "--hyperparams")
     _check_numbers(given, "--hyperparams")
-    return merge_hyperparams(algo_table(algo).get(obs_mode, {}), profile_layer(algo, profile),
+    return merge_hyperparams(algo_table(algo).get(HYPERPARAM_MODES[obs_mode], {}),
+                             profile_layer(algo, profile),
                              given)
 
 

@@ -243,7 +243,8 @@ class LaneFollowEnv(gym.Env):
 
     # -- the route -------------------------------------------------------------------
     def _check_route_extras(self) -> None:
-        extras = set(self.config["observation"]["latent_extras"]) & {"command", "route_points"}
+        extras = set(self.config["observation"]["latent_extras"]) & {"command", "route_points",
+                                                                     "route_path"}
         if extras and not self.config["route"]["enabled"]:
             raise ConfigError(f"latent_extras {sorted(extras)} tell the agent its route; set"
                               " route.enabled (e.g. route={'enabled': True}) to plan one")
@@ -286,6 +287,13 @@ class LaneFollowEnv(gym.Env):
         settings = self.config["route"]
         points = self.route.points(self.ego.x, self.ego.y, self.ego.yaw, settings["points"])
         return points / settings["point_scale"] if scaled else points
+
+    def route_path(self, scaled: bool = False) -> np.ndarray:
+        """(len(PATH_DISTANCES), 2) [m] the route's lane centre line ahead of the ego,
+        forward and left (privileged); ``scaled``: over ``route.point_scale``."""
+        points = self.route.path_points(self.lane, self.lane_s, self.ego.x, self.ego.y,
+                                        self.ego.yaw)
+        return points / self.config["route"]["point_scale"] if scaled else points
 
     def _route_info(self) -> dict[str, Any]:
         return {"command": self.route.command(), "points": self.route_points().tolist(),
