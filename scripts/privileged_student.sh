@@ -9,7 +9,8 @@
 #   bash scripts/privileged_student.sh ARM [RUN_DIR]   # from the repository root; resumable
 #
 # Training towns: procedural 0-63, as the generalisation study's largest arm. Raw output:
-# results/privileged_student/ARM/ (imitation.csv, config.yml, eval.json, eval.csv, times).
+# results/privileged_student/ARM/ (imitation.csv, config.yml, eval.json, eval.csv,
+# train_towns.json, times).
 set -euo pipefail
 arm=$1
 run=${2:-runs/privileged_student_$arm}
@@ -28,6 +29,9 @@ args=()
 for net in "${nets[@]}"; do args+=(--net "$net"); done
 python evaluate.py "$run" "${args[@]}" --episodes 10 --seed 1000 --jobs 2 \
     --out "$results/eval.json" --csv "$results/eval.csv"
+# four of its own training towns: does the student fit what it was taught?
+python evaluate.py "$run" --net procedural_0 --net procedural_1 --net procedural_2 \
+    --net procedural_3 --episodes 10 --seed 1000 --jobs 2 --out "$results/train_towns.json"
 cp "$run/imitation.csv" "$run/config.yml" "$results/"
 echo "{\"train_s\": $((trained - start)), \"evaluate_s\": $(($(date +%s) - trained))}" \
     > "$results/times.json"
