@@ -101,10 +101,10 @@ def densities(where: str, value: Any) -> None:
                           f" vehicles per km, e.g. [0, 5, 15], got {value!r}")
 
 
-# what a latent observation can append; command, route_points and route_path (privileged:
-# the route's lane centre line ahead) need route.enabled
+# what a latent observation can append; command, route_points and route_path(_near)
+# (privileged: the route's lane centre line ahead) need route.enabled
 LATENT_EXTRAS = ("speed", "speed_fraction", "action", "command", "route_points",
-                 "route_path")
+                 "route_path", "route_path_near")
 INFRACTIONS = ("off_road", "wrong_way", "collision", "stuck", "red_light", "sim_error",
                "off_route")
 # red_light is counted (info["red_lights"], eval metrics) and ends an episode only when

@@ -18,7 +18,7 @@ from urbandrive.config import DEFAULT_CONFIG, LATENT_EXTRAS, ConfigError
 from urbandrive.render.birdseye import BirdseyeView
 from urbandrive.render.camera import CameraSpec, FrontCamera
 from urbandrive.render.randomize import CameraRandomizer
-from urbandrive.route import COMMANDS, PATH_DISTANCES, command_one_hot
+from urbandrive.route import COMMANDS, NEAR_PATH_DISTANCES, PATH_DISTANCES, command_one_hot
 
 if TYPE_CHECKING:
     from urbandrive.envs.lane_follow import LaneFollowEnv
@@ -29,7 +29,8 @@ LATENT_BOUND = 1000.0  # latent means are O(1); the box is finite so checkers ac
 ROUTE_POINTS = DEFAULT_CONFIG["route"]["points"]  # junction exits in route_points
 # values each latent extra appends, in the order appended; route_points: 2 per point
 LATENT_EXTRA_SIZES = dict(zip(LATENT_EXTRAS, (1, 1, 2, len(COMMANDS), 2,
-                                             2 * len(PATH_DISTANCES)), strict=True))
+                                             2 * len(PATH_DISTANCES),
+                                             2 * len(NEAR_PATH_DISTANCES)), strict=True))
 
 
 class ObservationType:
@@ -239,6 +240,8 @@ def latent_extras(env: LaneFollowEnv, extras: Sequence[str]) -> np.ndarray:
         parts.extend(env.route_points(scaled=True).ravel().tolist())
     if "route_path" in extras:
         parts.extend(env.route_path(scaled=True).ravel().tolist())
+    if "route_path_near" in extras:
+        parts.extend(env.route_path(scaled=True, distances=NEAR_PATH_DISTANCES).ravel())
     return np.array(parts, np.float32)
 
 OBSERVATION_TYPES: dict[str, type[ObservationType]] = {

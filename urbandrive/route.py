@@ -46,6 +46,7 @@ PLAN_JUNCTIONS = 8  # junctions planned ahead of the ego
 TURN_MARGIN = 1.25  # a move is drivable when its mean radius is this many times the car's
 #                     smallest turning radius (the scripted driver's rule too)
 PATH_DISTANCES = (4.0, 8.0, 12.0, 18.0, 26.0)  # [m] ahead, of the privileged route_path
+NEAR_PATH_DISTANCES = (1.0, 2.0, 3.0, 4.0, 6.0, 9.0, 13.0, 20.0)  # [m] of route_path_near
 SKIP_AHEAD = 4  # route junctions ahead the ego's edge is matched against: SUMO reports a
 #                 lane a few metres long (in a roundabout) for no step, or none
 LOOK_AHEAD = 2  # a next edge is avoided when it leads only to moves the car cannot steer
@@ -187,15 +188,15 @@ class Route:
         cos, sin = math.cos(yaw), math.sin(yaw)
         return np.stack([d[:, 0] * cos + d[:, 1] * sin, -d[:, 0] * sin + d[:, 1] * cos], 1)
 
-    def path_points(self, lane: Lane, s: float, x: float, y: float, yaw: float
-                    ) -> np.ndarray:
-        """(len(PATH_DISTANCES), 2) [m] points on the centre line of the route's lanes at
-        PATH_DISTANCES ahead of arc length ``s`` on ``lane``, forward and to the left of
+    def path_points(self, lane: Lane, s: float, x: float, y: float, yaw: float,
+                    distances: tuple[float, ...] = PATH_DISTANCES) -> np.ndarray:
+        """(len(distances), 2) [m] points on the centre line of the route's lanes at
+        ``distances`` ahead of arc length ``s`` on ``lane``, forward and to the left of
         the ego at (x, y) heading ``yaw``: the privileged path a diagnostic student sees
         (the scripted driver's, without its lane changes). Past a dead end the lane's end
         repeats."""
         points, travelled, index = [], 0.0, self.passed
-        targets = list(PATH_DISTANCES)
+        targets = list(distances)
         for _ in range(64):
             left = lane.length - s
             while targets and targets[0] - travelled <= left:
@@ -207,7 +208,7 @@ class Route:
             s = 0.0
             if lane is None:
                 break
-        while len(points) < len(PATH_DISTANCES):
+        while len(points) < len(distances):
             points.append(points[-1] if points else np.array([x, y]))
         d = np.asarray(points, np.float64) - (x, y)
         cos, sin = math.cos(yaw), math.sin(yaw)

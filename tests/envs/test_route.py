@@ -172,3 +172,19 @@ def test_the_privileged_route_path_lies_ahead_along_the_route():
                 break
     finally:
         env.close()
+
+
+def test_the_near_route_path_starts_a_metre_ahead():
+    from urbandrive.route import NEAR_PATH_DISTANCES
+
+    observation = {"type": "kinematics", "latent_extras": ["route_path_near"]}
+    env = LaneFollowEnv(net="grid", observation=observation, **ROUTE)
+    try:
+        obs, _ = env.reset(seed=1)
+        near = env.route_path(distances=NEAR_PATH_DISTANCES)
+        assert obs.shape == (4 + 2 * len(NEAR_PATH_DISTANCES),)
+        assert np.allclose(obs[4:], (near / 50.0).ravel(), atol=1e-4)
+        steps = np.hypot(*np.diff(near, axis=0).T)  # consecutive points along a straight
+        assert np.allclose(steps, np.diff(NEAR_PATH_DISTANCES), atol=0.05)
+    finally:
+        env.close()

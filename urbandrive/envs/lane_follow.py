@@ -29,7 +29,7 @@ from urbandrive.observations import ObservationType, make_observation
 from urbandrive.render.birdseye import TownRaster
 from urbandrive.render.cache import town_raster
 from urbandrive.render.signals import Signals
-from urbandrive.route import TURN_MARGIN, Route
+from urbandrive.route import PATH_DISTANCES, TURN_MARGIN, Route
 from urbandrive.sim.ego import BicycleModel, EgoState, VehicleLimits, wrap_angle
 from urbandrive.sim.network import Connection, Lane, Network, load_network, offset_and_heading
 from urbandrive.sim.sumo import NO_NEARBY, EgoReading, SimError, SumoSim
@@ -243,8 +243,8 @@ class LaneFollowEnv(gym.Env):
 
     # -- the route -------------------------------------------------------------------
     def _check_route_extras(self) -> None:
-        extras = set(self.config["observation"]["latent_extras"]) & {"command", "route_points",
-                                                                     "route_path"}
+        extras = set(self.config["observation"]["latent_extras"]) & {
+            "command", "route_points", "route_path", "route_path_near"}
         if extras and not self.config["route"]["enabled"]:
             raise ConfigError(f"latent_extras {sorted(extras)} tell the agent its route; set"
                               " route.enabled (e.g. route={'enabled': True}) to plan one")
@@ -288,11 +288,13 @@ class LaneFollowEnv(gym.Env):
         points = self.route.points(self.ego.x, self.ego.y, self.ego.yaw, settings["points"])
         return points / settings["point_scale"] if scaled else points
 
-    def route_path(self, scaled: bool = False) -> np.ndarray:
-        """(len(PATH_DISTANCES), 2) [m] the route's lane centre line ahead of the ego,
-        forward and left (privileged); ``scaled``: over ``route.point_scale``."""
+    def route_path(self, scaled: bool = False,
+                   distances: tuple[float, ...] = PATH_DISTANCES) -> np.ndarray:
+        """(len(distances), 2) [m] the route's lane centre line ``distances`` ahead of the
+        ego's lane position, forward and left (privileged); ``scaled``: over
+        ``route.point_scale``."""
         points = self.route.path_points(self.lane, self.lane_s, self.ego.x, self.ego.y,
-                                        self.ego.yaw)
+                                        self.ego.yaw, distances)
         return points / self.config["route"]["point_scale"] if scaled else points
 
     def _route_info(self) -> dict[str, Any]:
