@@ -3,16 +3,8 @@ watching for drift and leaks.
 
 ``urbandrive soak --steps 1000000 --out results/soak/soak.json``
 
-The env cycles through the towns (a new env per town, the old one closed), with
-background traffic at the town's default density and the camera observation. Each
-episode is driven by the scripted driver or by random actions (alternating), and
-random episodes hold each action for a random number of steps, full lock included.
-Every ``--every`` steps it records steps/s, resident memory (RSS), open file
-descriptors and child processes. After warm-up (the first pass over all towns) the
-targets are: the heap (anonymous RSS) grows by at most 10 %, descriptors and children
-stay flat, and no SUMO error escapes (episodes ending in ``sim_error`` are counted, not
-raised). Exit code 1 when a target is missed. The soak itself is
-:mod:`urbandrive.diagnostics.soak`.
+What it drives, what it records and its targets (exit code 1 when one is missed) are
+in :mod:`urbandrive.diagnostics.soak`, the soak itself.
 """
 
 from __future__ import annotations
