@@ -6,7 +6,12 @@
 # and the six real cities, 10 episodes each (seeds 1000-1009), with a route each episode.
 # If the student misses 95 %, the loop or the labels are wrong, not the perception.
 #
-#   bash scripts/privileged_student.sh ARM [RUN_DIR]   # from the repository root; resumable
+#   bash scripts/privileged_student.sh ARM [RUN_DIR [TRAIN FLAGS...]]   # resumable
+#
+# (from the repository root). TRAIN FLAGS go to train.py agent (e.g. --imitate-noise 0.1);
+# NAME=... names the results folder (default: ARM); ITERATIONS=... the DAgger
+# iterations (default 6); OBS=latent and CONFIG=studies/student_latent.yml (with --vae
+# in TRAIN FLAGS) run the same loop and evaluation for a camera student on a VAE.
 #
 # Training towns: procedural 0-63, as the generalisation study's largest arm. Raw output:
 # results/privileged_student/ARM/ (imitation.csv, config.yml, eval.json, eval.csv,
@@ -14,12 +19,13 @@
 set -euo pipefail
 arm=$1
 run=${2:-runs/privileged_student_$arm}
-results=results/privileged_student/$arm
+shift $(( $# < 2 ? $# : 2 ))
+results=results/privileged_student/${NAME:-$arm}
 mkdir -p "$results"
 start=$(date +%s)
-python train.py agent --algo sac --obs kinematics --net procedural_0-63 --seed 0 \
-    --imitate 6 --imitate-steps 20000 --episodes 0 \
-    --config "studies/privileged_student_$arm.yml" --out "$run" \
+python train.py agent --algo sac --obs "${OBS:-kinematics}" --net procedural_0-63 --seed 0 \
+    --imitate "${ITERATIONS:-6}" --imitate-steps 20000 --episodes 0 \
+    --config "${CONFIG:-studies/privileged_student_$arm.yml}" --out "$run" "$@" \
   || python train.py agent --resume "$run"
 trained=$(date +%s)
 nets=(grid lights curvy arterial organic)

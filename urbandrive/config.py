@@ -102,9 +102,10 @@ def densities(where: str, value: Any) -> None:
 
 
 # what a latent observation can append; command, route_points and route_path(_near)
-# (privileged: the route's lane centre line ahead) need route.enabled
+# (privileged: the route's lane centre line ahead) need route.enabled; affordances
+# (privileged: urbandrive/affordances.py) works with and without a route
 LATENT_EXTRAS = ("speed", "speed_fraction", "action", "command", "route_points",
-                 "route_path", "route_path_near")
+                 "route_path", "route_path_near", "affordances")
 INFRACTIONS = ("off_road", "wrong_way", "collision", "stuck", "red_light", "sim_error",
                "off_route")
 # red_light is counted (info["red_lights"], eval metrics) and ends an episode only when
@@ -222,7 +223,12 @@ SCHEMA: dict[str, Any] = {
         "points": Setting(3, whole(1, 8)),  # junction exits ahead in info and route_points
         "point_noise": Setting(0.0, in_range(0.0, 100.0)),  # [m] std of each point's offset
         "point_scale": Setting(50.0, positive),  # [m] route_points are metres over this
+        "path_scale": Setting(5.0, positive),  # [m] route_path(_near) are metres over this
+        #   (points 1-26 m ahead: values of order 1, as the lane pose's)
         "length": Setting(250.0, positive),  # [m] driven along the route = completion 1
+    },
+    "affordances": {  # per-frame affordances (urbandrive/affordances.py)
+        "enabled": Setting(False),  # info["affordances"] each step, by name
     },
     "success": {  # an episode succeeds when it reaches max_episode_steps with no ending
         #           infraction and the ego has been on this much distinct road

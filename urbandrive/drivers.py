@@ -17,11 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from urbandrive.envs.lane_follow import LaneFollowEnv
-from urbandrive.route import TURN_MARGIN, move_radius
+from urbandrive.route import LANE_CHANGE_LENGTH, TURN_MARGIN, lane_change_points, move_radius
 from urbandrive.sim.network import Connection, Lane
 
 PLAN_AHEAD = 60.0  # [m] keep at least this much path ahead of the ego
-LANE_CHANGE_LENGTH = 25.0  # [m] length of a blended lane change
 MAX_LATERAL_ACCEL = 1.25  # [m/s^2] slows down for curves
 LOOK_AHEAD_MOVES = 2  # a move is avoided when it leads only to moves the car cannot steer
 TURN_PREFERENCE = {"s": 0, "r": 1, "R": 2, "l": 3, "L": 4}  # SUMO's link directions
@@ -130,7 +129,7 @@ class ScriptedDriver:
         if not moves:  # the net ends here (or only turns back): drive to the end and
             self._path_ends = True  # arrive (the env ends the episode as "arrived")
             return
-        move = self._pick(moves)
+        move = self._pick(moves, along_route=wanted is not None)
         self._moves.append((lane.edge_id, move))  # its light decides at the stop line
         self._junctions += 1
         self._chunks.extend(network.lanes[via].shape for via in move.via_lanes)
@@ -175,11 +174,14 @@ class ScriptedDriver:
             self._index = min(int(np.searchsorted(self._cum, self._s, side="right")) - 1,
                               len(self._cum) - 2)
 
-    def _pick(self, moves: list[Connection]) -> Connection:
+    def _pick(self, moves: list[Connection], along_route: bool = False) -> Connection:
         """A random move (never a turnaround: ``moves`` has none), never a turn tighter than
-        the car can steer where another move exists."""
+        the car can steer where another move exists; ``along_route``: the first of them
+        (the lane the route's path takes, :meth:`urbandrive.route.Route.move_after`)."""
         drivable = [m for m in moves if self._drivable(m, LOOK_AHEAD_MOVES)]
         moves = drivable or moves
+        if along_route:
+            return moves[0]
         if self.options.turns == "prefer_straight":
             return min(moves, key=lambda m: TURN_PREFERENCE.get(m.direction, 9))
         return moves[int(self.rng.integers(len(moves)))]
@@ -473,15 +475,10 @@ def _resample(points: np.ndarray, spacing: float) -> np.ndarray:
 
 
 def _blend(source: Lane, target: Lane, ego_s: float = 0.0) -> np.ndarray:
-    """``source``'s centreline easing onto ``target``'s over its last stretch, which
-    starts no earlier than ``ego_s`` [m] (an ego placed late on a lane with no way on
-    changes lanes from where it stands, not from behind it)."""
+    """``source``'s centreline easing onto ``target``'s over its last LANE_CHANGE_LENGTH,
+    which starts no earlier than ``ego_s`` [m] (an ego placed late on a lane with no way
+    on changes lanes from where it stands, not from behind it)."""
     count = max(len(source.shape) * 4, 20)
     s = np.linspace(0.0, source.length, count)
-    start = min(max(source.length - LANE_CHANGE_LENGTH, ego_s, 0.0), source.length)
-    t = np.clip((s - start) / max(source.length - start, 1e-6), 0.0, 1.0)
-    w = t * t * (3 - 2 * t)  # smoothstep
-    scale = target.length / max(source.length, 1e-6)
-    a = np.array([source.point_at(v) for v in s])
-    b = np.array([target.point_at(v * scale) for v in s])
-    return (1 - w)[:, None] * a + w[:, None] * b
+    start = max(source.length - LANE_CHANGE_LENGTH, ego_s, 0.0)
+    return lane_change_points(source, target, s, start)

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from gymnasium import spaces
 
+from urbandrive.affordances import AFFORDANCES, affordance_vector
 from urbandrive.config import DEFAULT_CONFIG, LATENT_EXTRAS, ConfigError
 from urbandrive.render.birdseye import BirdseyeView
 from urbandrive.render.camera import CameraSpec, FrontCamera
@@ -30,7 +31,8 @@ ROUTE_POINTS = DEFAULT_CONFIG["route"]["points"]  # junction exits in route_poin
 # values each latent extra appends, in the order appended; route_points: 2 per point
 LATENT_EXTRA_SIZES = dict(zip(LATENT_EXTRAS, (1, 1, 2, len(COMMANDS), 2,
                                              2 * len(PATH_DISTANCES),
-                                             2 * len(NEAR_PATH_DISTANCES)), strict=True))
+                                             2 * len(NEAR_PATH_DISTANCES),
+                                             len(AFFORDANCES)), strict=True))
 
 
 class ObservationType:
@@ -242,6 +244,8 @@ def latent_extras(env: LaneFollowEnv, extras: Sequence[str]) -> np.ndarray:
         parts.extend(env.route_path(scaled=True).ravel().tolist())
     if "route_path_near" in extras:
         parts.extend(env.route_path(scaled=True, distances=NEAR_PATH_DISTANCES).ravel())
+    if "affordances" in extras:
+        parts.extend(affordance_vector(env).tolist())
     return np.array(parts, np.float32)
 
 OBSERVATION_TYPES: dict[str, type[ObservationType]] = {

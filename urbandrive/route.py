@@ -22,6 +22,11 @@ the left. Each point carries a Gaussian offset of ``route.point_noise`` [m], dra
 when the point is planned, so that lane keeping still needs the camera. Past a dead end
 the last point repeats.
 
+**Junction lanes.** Where a junction's lanes overlap, SUMO puts the ego on any of
+them; with a route, the env puts it on the route's own junction lane when that lane
+holds the ego (:meth:`Route.junction_lane`), so that its lane pose, its path ahead and
+the wrong-way judgement follow the route and not a neighbouring move.
+
 **Off route.** The ego leaves the route when it enters an edge that a legal move leads
 to from the route's current edge, other than the route's next one (CARLA's route
 deviation). The env counts that as the infraction ``off_route``; it ends the episode
@@ -31,14 +36,13 @@ again from where the ego is.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
 
-from urbandrive.sim.network import Connection, Lane, Network
+from urbandrive.sim.network import Connection, Lane, Network, signed_offset
 
 COMMANDS = ("follow", "left", "straight", "right")  # the one-hot order of the command
 DIRECTION_COMMANDS = {"s": "straight", "l": "left", "L": "left", "r": "right", "R": "right"}
@@ -49,6 +53,8 @@ PATH_DISTANCES = (4.0, 8.0, 12.0, 18.0, 26.0)  # [m] ahead, of the privileged ro
 NEAR_PATH_DISTANCES = (1.0, 2.0, 3.0, 4.0, 6.0, 9.0, 13.0, 20.0)  # [m] of route_path_near
 SKIP_AHEAD = 4  # route junctions ahead the ego's edge is matched against: SUMO reports a
 #                 lane a few metres long (in a roundabout) for no step, or none
+LANE_CHANGE_LENGTH = 25.0  # [m] a lane change the route needs eases over this much of
+#                             the lane before the junction (the scripted driver's too)
 LOOK_AHEAD = 2  # a next edge is avoided when it leads only to moves the car cannot steer
 
 
@@ -171,6 +177,28 @@ class Route:
         return float(np.mean([self.network.lanes[i].length
                               for i in self.network.edge_lanes[edge]]))
 
+    def junction_lane(self, lane: Lane, x: float, y: float) -> tuple[Lane, float] | None:
+        """Inside a junction, the route's own junction lane under (x, y) [m] and the arc
+        length [m] there, where SUMO put the ego on another one (a junction's lanes
+        overlap where they start, and SUMO picks one of them); None where ``lane`` is the
+        route's or no route lane holds the point (within half its width)."""
+        ahead = self.step(self.passed)
+        if ahead is None or not lane.internal:
+            return None
+        lanes = self.network.lanes
+        vias = {via for move in self._next_edges(self.edge).get(ahead.to_edge, [])
+                for via in move.via_lanes}
+        if lane.id in vias:
+            return None
+        best: tuple[Lane, float] | None = None
+        nearest = math.inf
+        for via in sorted(vias):  # across the lane (the ego's centre may be short of it)
+            s, _ = lanes[via].project(x, y)
+            distance = abs(signed_offset(lanes[via], s, x, y))
+            if distance <= 0.5 * lanes[via].width and distance < nearest:
+                best, nearest = (lanes[via], s), distance
+        return best
+
     def command(self) -> str:
         """The command of the next junction; ``follow`` before a dead end."""
         ahead = self.step(self.passed)
@@ -192,19 +220,21 @@ class Route:
                     distances: tuple[float, ...] = PATH_DISTANCES) -> np.ndarray:
         """(len(distances), 2) [m] points on the centre line of the route's lanes at
         ``distances`` ahead of arc length ``s`` on ``lane``, forward and to the left of
-        the ego at (x, y) heading ``yaw``: the privileged path a diagnostic student sees
-        (the scripted driver's, without its lane changes). Past a dead end the lane's end
-        repeats."""
+        the ego at (x, y) heading ``yaw``: the privileged path a diagnostic student sees.
+        It is the scripted driver's path before smoothing: where the route needs another
+        lane of the edge, it eases onto it over the lane's last LANE_CHANGE_LENGTH, as
+        the driver does. Past a dead end the lane's end repeats."""
         points, travelled, index = [], 0.0, self.passed
         targets = list(distances)
         for _ in range(64):
+            change = self.lane_change(lane, index)
             left = lane.length - s
             while targets and targets[0] - travelled <= left:
-                points.append(lane.point_at(s + targets.pop(0) - travelled))
+                points.append(lane_change_point(lane, change, s + targets.pop(0) - travelled))
             if not targets:
                 break
             travelled += left
-            lane, index = self._lane_after(lane, index)
+            lane, index = self._lane_after(change or lane, index)
             s = 0.0
             if lane is None:
                 break
@@ -214,31 +244,56 @@ class Route:
         cos, sin = math.cos(yaw), math.sin(yaw)
         return np.stack([d[:, 0] * cos + d[:, 1] * sin, -d[:, 0] * sin + d[:, 1] * cos], 1)
 
+    def lane_change(self, lane: Lane, index: int) -> Lane | None:
+        """The sibling lane the route's path eases onto over the end of the normal
+        ``lane`` (the nearest one with a move onto the edge of route step ``index``),
+        where ``lane`` itself has none; None where no lane change is needed."""
+        ahead = self.step(index)
+        if lane.internal or ahead is None:
+            return None
+        lanes = self.network.lanes
+
+        def reaches(lane_id: str) -> bool:
+            return any(lanes[m.to_lane].edge_id == ahead.to_edge
+                       for m in self.network.onward(lane_id))
+
+        if reaches(lane.id):
+            return None
+        siblings = [lanes[i] for i in self.network.edge_lanes.get(lane.edge_id, [])
+                    if i != lane.id and reaches(i)]
+        return min(siblings, key=lambda o: abs(o.index - lane.index)) if siblings else None
+
     def _lane_after(self, lane: Lane, index: int) -> tuple[Lane | None, int]:
         """The lane the route's path takes after ``lane`` and the route step after it."""
         lanes = self.network.lanes
         if lane.internal:
-            move = self._moves_by_via.get(lane.id)
+            move = self.network.move_by_via.get(lane.id)
             if move is None:
                 return None, index
             rest = move.via_lanes[move.via_lanes.index(lane.id) + 1:]
             return lanes[rest[0] if rest else move.to_lane], index
+        move = self.move_after(lane, index)
+        if move is None:
+            return None, index
+        return lanes[move.via_lanes[0] if move.via_lanes else move.to_lane], index + 1
+
+    def move_after(self, lane: Lane, index: int) -> Connection | None:
+        """The move the route takes at the end of the normal ``lane`` onto the edge of its
+        step ``index``: this lane's own, else a sibling lane's (a lane change; None past a
+        dead end or where no lane of the edge leads there)."""
         ahead = self.step(index)
         if ahead is None:
-            return None, index
+            return None
+        lanes = self.network.lanes
         siblings = [lane.id] + [i for i in self.network.edge_lanes.get(lane.edge_id, [])
                                 if i != lane.id]
-        for lane_id in siblings:  # this lane's move, else a sibling's (a lane change)
-            for move in self.network.onward(lane_id):
-                if lanes[move.to_lane].edge_id == ahead.to_edge:
-                    first = move.via_lanes[0] if move.via_lanes else move.to_lane
-                    return lanes[first], index + 1
-        return None, index
-
-    @functools.cached_property
-    def _moves_by_via(self) -> dict[str, Connection]:
-        return {via: move for moves in self.network.outgoing.values() for move in moves
-                for via in move.via_lanes}
+        for lane_id in siblings:
+            moves = [m for m in self.network.onward(lane_id)
+                     if lanes[m.to_lane].edge_id == ahead.to_edge]
+            if moves:  # the first the car can steer, as the scripted driver takes
+                return next((m for m in moves
+                             if move_radius(self.network, m) >= self.min_radius), moves[0])
+        return None
 
     def _edge_end(self, edge: str) -> tuple[float, float]:
         lanes = [self.network.lanes[i] for i in self.network.edge_lanes[edge]]
@@ -253,6 +308,30 @@ class Route:
             return self.driven + self._edge_length(self.edge)
         on_route = lane is not None and lane.edge_id == self.edge
         return self.driven + (lane_s if on_route else 0.0)
+
+
+def lane_change_point(source: Lane, target: Lane | None, s: float) -> np.ndarray:
+    """The point at arc length ``s`` [m] of ``source`` on a path that eases onto the
+    sibling lane ``target`` over ``source``'s last LANE_CHANGE_LENGTH (a smoothstep in
+    the lateral blend; ``target`` None: ``source``'s centre line)."""
+    return lane_change_points(source, target, np.array([s]))[0]
+
+
+def lane_change_points(source: Lane, target: Lane | None, s: np.ndarray,
+                       start: float | None = None) -> np.ndarray:
+    """(len(s), 2) points of :func:`lane_change_point`; ``start`` [m]: where on
+    ``source`` the change begins (default: LANE_CHANGE_LENGTH before its end)."""
+    a = np.array([source.point_at(v) for v in s])
+    if target is None:
+        return a
+    if start is None:
+        start = max(source.length - LANE_CHANGE_LENGTH, 0.0)
+    start = min(max(start, 0.0), source.length)
+    t = np.clip((s - start) / max(source.length - start, 1e-6), 0.0, 1.0)
+    w = t * t * (3 - 2 * t)  # smoothstep
+    scale = target.length / max(source.length, 1e-6)
+    b = np.array([target.point_at(v * scale) for v in s])
+    return (1 - w)[:, None] * a + w[:, None] * b
 
 
 def move_radius(network: Network, move: Connection) -> float:

@@ -2,6 +2,7 @@
 real renderer and VAE, and real torch updates at a tiny budget."""
 
 import csv
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -147,3 +148,32 @@ def test_a_privileged_student_sees_the_kinematics_and_the_route(tmp_path):
     command = saved["observations"][:, 4:8]
     assert torch.all(command.sum(1) == 1)  # one-hot
     assert (out / "final.zip").is_file()
+
+
+def test_dart_noise_moves_the_driven_car_but_keeps_the_labels_clean(tmp_path):
+    """--imitate-noise: the expert's driven steering carries noise (the car wanders off
+    the centre line), its labels are the clean expert's (they steer back)."""
+    from urbandrive.agents.imitation import _drive
+    from urbandrive.envs.lane_follow import LaneFollowEnv
+
+    offsets = {}
+    for noise in (0.0, 0.3):
+        env = LaneFollowEnv(net="grid", observation="kinematics")
+        try:
+            settings = ImitationSettings(iterations=1, steps=300, steer_noise=noise)
+            # share 1.0: the expert drives every step, so no student is asked; actions
+            # in [-1, 1] are their own scaled labels
+            model = SimpleNamespace(policy=SimpleNamespace(scale_action=lambda a: a))
+            observations, labels, _ = _drive(model, env, settings, 1.0,
+                                             np.random.default_rng(0), 5)
+        finally:
+            env.close()
+        offsets[noise] = np.abs(observations[:, 1]).mean()  # [m] lateral offset
+        # the clean expert's labels steer towards the centre line: against the offset
+        wide = np.abs(observations[:, 1]) > 0.3
+        if noise:
+            assert wide.any()
+            assert np.corrcoef(observations[wide, 1], labels[wide, 0])[0, 1] > 0.3
+    assert offsets[0.3] > 2 * offsets[0.0]
+    with pytest.raises(ValueError, match="steer_noise"):
+        ImitationSettings(steer_noise=2.0)

@@ -166,7 +166,7 @@ def test_the_privileged_route_path_lies_ahead_along_the_route():
             chords = np.hypot(path[:, 0], path[:, 1])
             assert (chords <= np.array(PATH_DISTANCES) + 2.5).all()  # lane_s is ~2 m ahead
             assert (path[:, 0] > -2.0).all()  # ahead of the ego
-            assert np.allclose(obs[-len(path) * 2:], (path / 50.0).ravel(), atol=1e-4)
+            assert np.allclose(obs[-len(path) * 2:], (path / 5.0).ravel(), atol=1e-4)
             obs, _, terminated, truncated, _ = env.step(driver.act())
             if terminated or truncated:
                 break
@@ -183,7 +183,7 @@ def test_the_near_route_path_starts_a_metre_ahead():
         obs, _ = env.reset(seed=1)
         near = env.route_path(distances=NEAR_PATH_DISTANCES)
         assert obs.shape == (4 + 2 * len(NEAR_PATH_DISTANCES),)
-        assert np.allclose(obs[4:], (near / 50.0).ravel(), atol=1e-4)
+        assert np.allclose(obs[4:], (near / 5.0).ravel(), atol=1e-4)
         steps = np.hypot(*np.diff(near, axis=0).T)  # consecutive points along a straight
         assert np.allclose(steps, np.diff(NEAR_PATH_DISTANCES), atol=0.05)
     finally:

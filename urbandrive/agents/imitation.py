@@ -6,9 +6,10 @@ only what its observation gives (the frozen VAE's latent and its extras). As in
 DAgger (Ross et al., 2011) keeps the student's data on the student's own mistakes:
 
 1. iteration ``i`` drives ``steps`` env steps; each step, the expert drives with
-   probability ``expert_decay ** i`` (all of iteration 0) and the student's
-   deterministic action otherwise; every observation is labelled with the expert's
-   action there;
+   probability ``expert_decay ** i`` (all of iteration 0; the β schedule) and the
+   student's deterministic action otherwise; every observation is labelled with the
+   expert's clean action there. With ``steer_noise``, the expert's driven steering
+   carries Gaussian noise (DART), so its data shows recoveries;
 2. the labels of all iterations so far train the policy's deterministic action
    (SAC's actor: ``tanh`` of its mean) by mean squared error, ``epochs`` passes.
 
@@ -62,6 +63,8 @@ class ImitationSettings:
     replan_distance: float = 2.0  # [m] the expert plans again when the ego is this far off
     expert_turns: str = "random"  # the expert's junction moves (DriverOptions.turns):
     #   random, or prefer_straight (a choice the student can tell from the road ahead)
+    steer_noise: float = 0.0  # std of Gaussian steering noise on the actions the expert
+    #   drives (DART, Laskey et al. 2017); its labels stay clean
 
     def __post_init__(self) -> None:
         if self.iterations < 1 or self.steps < 1 or self.epochs < 1 or self.batch_size < 1:
@@ -73,6 +76,8 @@ class ImitationSettings:
         if not 0.0 <= self.expert_decay <= 1.0 or self.lr <= 0 or self.replan_distance <= 0:
             raise ConfigError("imitation: expert_decay is in [0, 1], lr and replan_distance"
                               " are positive")
+        if not 0.0 <= self.steer_noise <= 1.0:
+            raise ConfigError(f"imitation: steer_noise is in [0, 1], got {self.steer_noise}")
 
     @classmethod
     def from_config(cls, config: dict[str, Any]) -> ImitationSettings:
@@ -133,7 +138,9 @@ def _drive(model, env, settings: ImitationSettings, share: float,
         observations.append(np.asarray(obs, np.float32))
         labels.append(model.policy.scale_action(expert))
         if rng.random() < share:
-            action = expert
+            action = expert.copy()
+            if settings.steer_noise:
+                action[0] = np.clip(action[0] + rng.normal(0.0, settings.steer_noise), -1, 1)
         else:
             student_drove = True
             with torch.no_grad():

@@ -248,6 +248,9 @@ def agent_parser() -> argparse.ArgumentParser:
                              " iterations (SAC; urbandrive/agents/imitation.py)")
     parser.add_argument("--imitate-steps", type=positive_int, default=10_000, metavar="STEPS",
                         help="env steps per DAgger iteration (default 10,000)")
+    parser.add_argument("--imitate-noise", type=float, default=0.0, metavar="STD",
+                        help="std of Gaussian steering noise on the expert's driven actions,"
+                             " its labels kept clean (DART); default 0")
     parser.add_argument("--imitate-turns", choices=["random", "prefer_straight"],
                         default="random",
                         help="the expert's junction moves: random (as the env's), or"
@@ -442,7 +445,9 @@ def _agent_run_config(args: argparse.Namespace, argv: list[str]) -> RunConfig:
         return fine_tune_config(args.init_from, draft, args.hyperparams, args.vae, asked)
     imitation = {"iterations": args.imitate, "steps": args.imitate_steps,
                  **({"expert_turns": args.imitate_turns}
-                    if args.imitate_turns != "random" else {})} if args.imitate else None
+                    if args.imitate_turns != "random" else {}),
+                 **({"steer_noise": args.imitate_noise} if args.imitate_noise else {})
+                 } if args.imitate else None
     draft = run_draft(args.algo, args.obs, net, args.seed, episodes, **common,
                       profile=args.profile, backend=args.backend, imitation=imitation,
                       demonstrations={"steps": args.demonstrations}

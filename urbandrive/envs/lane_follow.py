@@ -19,6 +19,7 @@ import cv2
 import gymnasium as gym
 import numpy as np
 
+from urbandrive.affordances import affordances
 from urbandrive.config import make_config, overlay
 from urbandrive.envs.infractions import Infractions, arrived, colliders, waiting_for_traffic
 from urbandrive.envs.signals import TrafficLights
@@ -81,6 +82,7 @@ class LaneFollowEnv(gym.Env):
         self.traffic = BackgroundTraffic(self._sim, self.network,
                                          traffic_count(self.config, self.network))
         self._check_red_lights = self.network.has_traffic_lights
+        self._with_affordances = bool(self.config["affordances"]["enabled"])
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         area = self.network.prepared_area(self.config["termination"]["offroad_margin"])
         self._infractions = Infractions(self, area, self._check_red_lights)
@@ -292,10 +294,10 @@ class LaneFollowEnv(gym.Env):
                    distances: tuple[float, ...] = PATH_DISTANCES) -> np.ndarray:
         """(len(distances), 2) [m] the route's lane centre line ``distances`` ahead of the
         ego's lane position, forward and left (privileged); ``scaled``: over
-        ``route.point_scale``."""
+        ``route.path_scale``."""
         points = self.route.path_points(self.lane, self.lane_s, self.ego.x, self.ego.y,
                                         self.ego.yaw, distances)
-        return points / self.config["route"]["point_scale"] if scaled else points
+        return points / self.config["route"]["path_scale"] if scaled else points
 
     def _route_info(self) -> dict[str, Any]:
         return {"command": self.route.command(), "points": self.route_points().tolist(),
@@ -377,6 +379,7 @@ class LaneFollowEnv(gym.Env):
         self.ego = getattr(self, "ego", EgoState(0.0, 0.0, 0.0, 0.0))
         self.lane, self.lane_s, self.lateral_offset, self.heading_error = None, 0.0, 0.0, 0.0
         self.lane_heading = 0.0
+        self.route = None  # planned again once the ego stands on its lane
         self._route_origin = 0.0  # [m] where on its first route edge the ego started
         self._route_along = 0.0  # [m] the farthest it has driven along the route
 
@@ -408,6 +411,10 @@ class LaneFollowEnv(gym.Env):
             self.lane_s = max(front_s - 0.5 * self.limits.length, 0.0)
         else:  # off every lane: our own geometry
             lane, self.lane_s, _ = self.network.nearest_lane(self.ego.x, self.ego.y)
+        if self.route is not None and lane.internal:  # SUMO's pick of overlapping lanes
+            on_route = self.route.junction_lane(lane, self.ego.x, self.ego.y)
+            if on_route is not None:
+                lane, self.lane_s = on_route
         self.lane = lane
         self.lateral_offset, self.lane_heading = offset_and_heading(lane, self.lane_s,
                                                                     self.ego.x, self.ego.y)
@@ -466,6 +473,8 @@ class LaneFollowEnv(gym.Env):
         }
         if self.route is not None:
             info["route"] = self._route_info()  # command, points [m], completion
+        if self._with_affordances and self.lane is not None:
+            info["affordances"] = affordances(self)  # by name, in their units
         return info
 
     def _render_frame(self) -> np.ndarray:

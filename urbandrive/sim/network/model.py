@@ -95,6 +95,16 @@ class Lane:
         return (along >= reach_along and along + reach_along <= cum[i + 1] - cum[i]
                 and abs(left) + reach_left <= 0.5 * self.width)
 
+    def project(self, x: float, y: float) -> tuple[float, float]:
+        """Arc length [m] of the centreline point nearest (x, y), and its distance [m]."""
+        starts = self.shape[:-1]
+        steps = np.diff(self.shape, axis=0)
+        length2 = np.maximum((steps * steps).sum(axis=1), 1e-12)
+        t = np.clip(((np.array([x, y]) - starts) * steps).sum(axis=1) / length2, 0.0, 1.0)
+        distance = np.hypot(*(starts + t[:, None] * steps - (x, y)).T)
+        i = int(np.argmin(distance))
+        return float(self.cum[i] + t[i] * math.sqrt(length2[i])), float(distance[i])
+
     def point_at(self, s: float) -> np.ndarray:
         """Centreline point at arc length ``s`` [m], clamped to the lane."""
         x, y, _ = self.pose_at(s)
@@ -185,6 +195,12 @@ class Network:
     def junction_exits(self) -> dict[str, str]:
         """Junction lane -> the normal lane its move leads to."""
         return {via: move.to_lane for moves in self.outgoing.values() for move in moves
+                for via in move.via_lanes}
+
+    @functools.cached_property
+    def move_by_via(self) -> dict[str, Connection]:
+        """Junction lane -> the move it belongs to."""
+        return {via: move for moves in self.outgoing.values() for move in moves
                 for via in move.via_lanes}
 
     def junction_lanes(self, lane_id: str) -> frozenset[str]:

@@ -1,0 +1,128 @@
+"""Per-frame affordances (urbandrive.affordances) from real SUMO runs, and the route's
+own junction lanes where SUMO's overlap."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from urbandrive.affordances import AFFORDANCES, RANGE, SCALE, affordances
+from urbandrive.drivers import ScriptedDriver
+from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.errors import ConfigError
+
+
+def _drive(env: LaneFollowEnv, steps: int, seed: int = 3):
+    """(info, observation) after each step of the scripted driver."""
+    observation, _ = env.reset(seed=seed)
+    driver = ScriptedDriver(env, np.random.default_rng(0))
+    driver.reset()
+    seen = []
+    for _ in range(steps):
+        observation, _, terminated, truncated, info = env.step(driver.act())
+        seen.append((info, observation))
+        if terminated or truncated:
+            break
+    return seen
+
+
+def test_the_light_ahead_and_its_stop_line_come_with_the_junction_distance():
+    env = LaneFollowEnv(net="lights", observation="kinematics", affordances={"enabled": True},
+                        route={"enabled": True})
+    try:
+        seen = [info["affordances"] for info, _ in _drive(env, 400)]
+    finally:
+        env.close()
+    lit = [a for a in seen if a["stop_distance"] < RANGE]
+    assert lit, "the ego never had a light ahead on 'lights'"
+    for a in seen:
+        lamps = a["signal_red"] + a["signal_amber"] + a["signal_green"]
+        assert lamps == (1.0 if a["stop_distance"] < RANGE else 0.0)
+        assert 0.0 <= a["junction_distance"] <= RANGE
+    # every junction of 'lights' has a light: on its approach the stop line is the lane's end
+    approach = [a for a in lit if 0.0 < a["junction_distance"] < RANGE]
+    assert approach and all(abs(a["stop_distance"] - a["junction_distance"]) < 1e-6
+                            for a in approach)
+    falling = [b["stop_distance"] - a["stop_distance"] for a, b in zip(lit, lit[1:], strict=False)
+               if b["stop_distance"] > 0.5 and a["stop_distance"] > 0.5]
+    assert np.median(falling) < 0  # it comes closer as the ego drives
+
+
+def test_the_lead_gap_is_the_bumper_gap_to_a_vehicle_on_the_path():
+    env = LaneFollowEnv(net="grid", observation="kinematics", affordances={"enabled": True},
+                        traffic={"vehicles": 60})
+    checked = 0
+    try:
+        env.reset(seed=0)
+        driver = ScriptedDriver(env, np.random.default_rng(0))
+        driver.reset()
+        for _ in range(300):
+            _, _, terminated, truncated, info = env.step(driver.act())
+            a = info["affordances"]
+            if a["lead_gap"] < RANGE:
+                ahead = [row for (lane, _pos), row in zip(env.nearby_lanes, env.nearby.tolist(),
+                                                          strict=True) if lane == env.lane.id]
+                reach = 0.5 * env.limits.length
+                gaps = [math.hypot(row[0] - env.ego.x, row[1] - env.ego.y) - reach
+                        - 0.5 * row[4] for row in ahead]
+                if gaps:  # on the ego's own (straight) lane: the straight-line gap
+                    assert min(abs(g - a["lead_gap"]) for g in gaps) < 1.0
+                    checked += 1
+            if terminated or truncated:
+                break
+    finally:
+        env.close()
+    assert checked > 0
+
+
+def test_the_affordances_extra_is_the_info_values_scaled():
+    env = LaneFollowEnv(net="lights", affordances={"enabled": True},
+                        observation={"type": "kinematics", "latent_extras": ["affordances"]})
+    try:
+        assert env.observation_space.shape == (4 + len(AFFORDANCES),)
+        for info, observation in _drive(env, 60):
+            expected = np.array([info["affordances"][n] for n in AFFORDANCES]) * SCALE
+            np.testing.assert_allclose(observation[4:], expected, rtol=1e-5, atol=1e-6)
+    finally:
+        env.close()
+
+
+def test_affordances_are_left_out_of_info_unless_enabled():
+    env = LaneFollowEnv(net="grid", observation="kinematics")
+    try:
+        _, info = env.reset(seed=0)
+        assert "affordances" not in info
+        assert set(affordances(env)) == set(AFFORDANCES)
+    finally:
+        env.close()
+    with pytest.raises(ConfigError, match="enabled"):
+        LaneFollowEnv(net="grid", observation="kinematics", affordances={"enable": True})
+
+
+@pytest.mark.parametrize("net", ["grid", "organic"])
+def test_inside_a_junction_the_ego_is_on_the_routes_own_lane(net):
+    env = LaneFollowEnv(net=net, observation="kinematics", route={"enabled": True})
+    inside = 0
+    try:
+        env.reset(seed=5)
+        driver = ScriptedDriver(env, np.random.default_rng(0))
+        driver.reset()
+        for _ in range(600):
+            before = env.route.passed
+            ahead = env.route.step(before)
+            _, _, terminated, truncated, _ = env.step(driver.act())
+            lane = env.lane
+            if lane.internal and env.route.passed == before and ahead is not None:
+                moves = [m for lane_id in env.network.edge_lanes[ahead.edge]
+                         for m in env.network.onward(lane_id)
+                         if env.network.lanes[m.to_lane].edge_id == ahead.to_edge]
+                vias = {v for m in moves for v in m.via_lanes}
+                assert lane.id in vias
+                inside += 1
+            if terminated or truncated:
+                break
+    finally:
+        env.close()
+    assert inside > 10

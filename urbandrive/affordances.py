@@ -1,0 +1,169 @@
+"""Per-frame affordances: the few quantities a driver needs, read from the env's
+privileged state (Sauer et al. 2018, conditional affordance learning; Toromanoff et al.
+2020, implicit affordances). They label recorded frames, the ``affordances`` extra gives
+them to privileged students, and ``info["affordances"]`` carries them with
+``affordances.enabled``.
+
+**The path ahead.** With a route, the route's lanes (the route's own move at each
+junction); without one, the ego's lane and at each junction its straightest move
+(SUMO's direction ``s``, else the first listed), the road a lane follower keeps to.
+
+**The values** (:data:`AFFORDANCES`, in the ``affordances`` extra's order):
+
+- ``lateral_offset`` [m, left +] and ``heading_error`` [rad] to the lane the ego is on;
+- ``curvature`` [1/m]: the heading change of the path over the next ``CURVE_AHEAD`` m,
+  over that distance;
+- ``junction_distance`` [m]: from the front bumper to the end of the ego's lane (0 in a
+  junction), at most ``RANGE``;
+- ``lead_gap`` [m]: bumper to bumper, to the nearest vehicle on the path ahead, at most
+  ``RANGE`` (``RANGE``: none), and ``lead_speed`` [m/s]: its speed less the ego's (0:
+  none);
+- ``signal_red``, ``signal_amber``, ``signal_green``: the state of the first light on
+  the path ahead within ``RANGE`` (all 0: none; SUMO's red-amber counts as red), and
+  ``stop_distance`` [m]: from the front bumper to its stop line (``RANGE``: none).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from urbandrive.sim.network import Connection, Lane
+
+if TYPE_CHECKING:
+    from urbandrive.envs.lane_follow import LaneFollowEnv
+
+AFFORDANCES = ("lateral_offset", "heading_error", "curvature", "junction_distance",
+               "lead_gap", "lead_speed", "signal_red", "signal_amber", "signal_green",
+               "stop_distance")
+RANGE = 60.0  # [m] the farthest junction, lead vehicle and light reported
+CURVE_AHEAD = 10.0  # [m] the curvature's window
+SCALE = np.array([1.0, 1.0, 10.0, 1 / RANGE, 1 / RANGE, 0.1, 1.0, 1.0, 1.0, 1 / RANGE],
+                 np.float32)  # the extra's scale: each value of order 1
+SIGNAL_STATES = {"r": "red", "u": "red", "y": "amber", "Y": "amber", "g": "green",
+                 "G": "green"}  # SUMO's link states; off and blinking count as none
+
+
+def lanes_ahead(env: LaneFollowEnv, horizon: float = RANGE
+                ) -> list[tuple[Lane, float, Connection | None]]:
+    """The lanes of the path ahead (see the module docstring) that start within
+    ``horizon`` [m] of the ego's centre: each with the distance [m] from the ego's
+    centre to its start (minus the ego's arc length on its own lane), and the move that
+    enters it from a normal lane (None otherwise)."""
+    lane = env.lane
+    if lane is None:
+        return []
+    found: list[tuple[Lane, float, Connection | None]] = [(lane, -env.lane_s, None)]
+    offset, index = lane.length - env.lane_s, None
+    route = env.route
+    if route is not None:
+        index = route.passed
+    for _ in range(32):
+        if offset > horizon:
+            break
+        lane, move, index = _next_lane(env, lane, index)
+        if lane is None:
+            break
+        found.append((lane, offset, move))
+        offset += lane.length
+    return found
+
+
+def _next_lane(env: LaneFollowEnv, lane: Lane, index: int | None
+               ) -> tuple[Lane | None, Connection | None, int | None]:
+    """The path's lane after ``lane``, the move entering it (from a normal lane) and the
+    route step after it (None without a route)."""
+    network = env.network
+    if lane.internal:
+        move = network.move_by_via.get(lane.id)
+        if move is None:
+            return None, None, index
+        rest = move.via_lanes[move.via_lanes.index(lane.id) + 1:]
+        return network.lanes[rest[0] if rest else move.to_lane], None, index
+    if index is not None:
+        move = env.route.move_after(lane, index)
+        index += 1
+    else:
+        moves = network.onward(lane.id)
+        move = next((m for m in moves if m.direction == "s"), moves[0] if moves else None)
+    if move is None:
+        return None, None, index
+    first = move.via_lanes[0] if move.via_lanes else move.to_lane
+    return network.lanes[first], move, index
+
+
+def affordances(env: LaneFollowEnv) -> dict[str, float]:
+    """The affordances of the env's current state (module docstring), by name."""
+    half = 0.5 * env.limits.length  # [m] the ego's centre to its bumpers
+    ahead = lanes_ahead(env)
+    lane = env.lane
+    values = dict.fromkeys(AFFORDANCES, 0.0)
+    values["lateral_offset"] = float(env.lateral_offset)
+    values["heading_error"] = float(env.heading_error)
+    values["curvature"] = _curvature(ahead, env.lane_s)
+    junction = 0.0 if lane is None or lane.internal else lane.length - env.lane_s - half
+    values["junction_distance"] = float(min(max(junction, 0.0), RANGE))
+    values["lead_gap"], values["lead_speed"] = _lead(env, ahead, half)
+    state, stop = _signal(env, ahead, half)
+    if state:
+        values[f"signal_{state}"] = 1.0
+    values["stop_distance"] = stop
+    return values
+
+
+def affordance_vector(env: LaneFollowEnv) -> np.ndarray:
+    """:func:`affordances` in :data:`AFFORDANCES` order, times ``SCALE`` (float32)."""
+    found = affordances(env)
+    return np.array([found[name] for name in AFFORDANCES], np.float32) * SCALE
+
+
+def _curvature(ahead: list[tuple[Lane, float, Connection | None]], lane_s: float) -> float:
+    """[1/m] the heading change from the ego to CURVE_AHEAD along the path."""
+    if not ahead:
+        return 0.0
+    start = ahead[0][0].heading_at(lane_s)
+    end = start
+    for lane, offset, _move in ahead:
+        s = CURVE_AHEAD - offset
+        if s < 0:
+            break
+        end = lane.heading_at(min(s, lane.length))
+        if s <= lane.length:
+            break
+    return math.remainder(end - start, math.tau) / CURVE_AHEAD
+
+
+def _lead(env: LaneFollowEnv, ahead: list[tuple[Lane, float, Connection | None]],
+          half: float) -> tuple[float, float]:
+    """(gap [m], speed difference [m/s]) to the nearest vehicle on the path ahead."""
+    if not env.nearby_lanes:
+        return RANGE, 0.0
+    starts = {lane.id: (lane, offset) for lane, offset, _move in ahead}
+    best, speed = RANGE, 0.0
+    for (lane_id, pos), row in zip(env.nearby_lanes, env.nearby.tolist(), strict=True):
+        if lane_id not in starts:
+            continue
+        lane, offset = starts[lane_id]
+        rear = offset + lane.geometric_pos(pos) - row[4]  # [m] its rear from our centre
+        gap = rear - half
+        if -row[4] < gap < best:  # ahead of our front bumper (or overlapping it)
+            best, speed = max(gap, 0.0), row[3] - env.ego.speed
+    return float(best), float(speed)
+
+
+def _signal(env: LaneFollowEnv, ahead: list[tuple[Lane, float, Connection | None]],
+            half: float) -> tuple[str, float]:
+    """The first light on the path ahead: its state (red, amber, green; "" none) and the
+    distance [m] from the front bumper to its stop line."""
+    for _lane, offset, move in ahead:
+        if move is None or not move.tls:
+            continue
+        stop = offset - half
+        if stop > RANGE:
+            break
+        state = SIGNAL_STATES.get(env.move_signal(move), "")
+        if state:
+            return state, float(max(stop, 0.0))
+    return "", RANGE
