@@ -54,13 +54,13 @@ def test_driver_is_reproducible(make_env):
 
 
 def _window_turn_limit_ok(path, radius):
-    from urbandrive.drivers import SMOOTH_SPACING, SMOOTH_WINDOW, _window_turns
+    from urbandrive.route import SMOOTH_SPACING, SMOOTH_WINDOW, _window_turns
 
     return _window_turns(path).max() <= SMOOTH_WINDOW * SMOOTH_SPACING / radius + 1e-6
 
 
 def test_a_bend_tighter_than_the_car_steers_is_smoothed_and_others_are_left_alone():
-    from urbandrive.drivers import steerable
+    from urbandrive.route import steerable
 
     corner = np.array([[0.0, 0.0], [20.0, 0.0], [20.5, 0.2], [21.0, 1.0], [21.2, 2.0],
                        [21.2, 20.0]])  # a left turn of 90 degrees within about 2.5 m
@@ -77,7 +77,7 @@ def test_a_bend_tighter_than_the_car_steers_is_smoothed_and_others_are_left_alon
 @pytest.mark.parametrize("net", bundled_towns())
 def test_no_move_of_a_bundled_town_needs_smoothing(net):
     """Their junctions were shaped for a car, so their trajectories do not change."""
-    from urbandrive.drivers import TURN_MARGIN, steerable
+    from urbandrive.route import TURN_MARGIN, steerable
     from urbandrive.sim.network import load_network
 
     network = load_network(net)

@@ -17,7 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from urbandrive.envs.lane_follow import LaneFollowEnv
-from urbandrive.route import LANE_CHANGE_LENGTH, TURN_MARGIN, lane_change_points, move_radius
+from urbandrive.route import (
+    LANE_CHANGE_LENGTH,
+    TURN_MARGIN,
+    lane_change_points,
+    move_radius,
+    steerable,
+)
 from urbandrive.sim.network import Connection, Lane
 
 PLAN_AHEAD = 60.0  # [m] keep at least this much path ahead of the ego
@@ -29,13 +35,8 @@ FOLLOW_GAP = 3.0  # [m] bumper gap kept to it when stopped
 FOLLOW_RANGE = 40.0  # [m] vehicles farther along the path are ignored
 STOP_LINE_GAP = 1.0  # [m] the front bumper stops this far before a red stop line
 PATH_HALF_WIDTH = 1.6  # [m] a vehicle this close to the path is on it
-SMOOTH_SPACING = 0.5  # [m] a path with a bend tighter than the car steers is resampled at
-#                       this spacing and smoothed there (published nets have junction
-#                       lanes that turn 90 degrees within 2-3 m)
 MAX_INSIDE_SHIFT = 0.6  # [m]
 SHIFT_RADIUS = 8.0  # [m] only bends tighter than this are driven on their inside
-SMOOTH_WINDOW = 4  # [segments] bends are measured over 2 m of path
-SMOOTH_ROUNDS = 200  # most smoothing passes
 SIGNAL_RANGE = 60.0  # [m] stop lines this far ahead are watched (a stop from 14 m/s at
 #                      FOLLOW_DECEL takes 33 m)
 YIELD_RANGE = 30.0  # [m] this far before its stop line the ego looks at the junction
@@ -439,39 +440,6 @@ class ScriptedDriver:
         self._drift += (self._drift_target - self._drift) * min(dt / 0.8, 1.0)
         if opts.speed_range is not None and rng.random() < dt / opts.speed_change_every:
             self._speed_target = rng.uniform(*opts.speed_range)
-
-
-def steerable(points: np.ndarray, radius: float) -> np.ndarray:
-    """``points`` (a path) unchanged when no bend of it is tighter than ``radius`` [m]
-    (the heading change over any SMOOTH_WINDOW of its length); else resampled every
-    SMOOTH_SPACING and smoothed around its tight bends until none is (or SMOOTH_ROUNDS
-    passes), which cuts their corners the way a driver would."""
-    path = _resample(points, SMOOTH_SPACING)
-    limit = SMOOTH_WINDOW * SMOOTH_SPACING / radius  # [rad] most turn within a window
-    if len(path) < SMOOTH_WINDOW + 2 or _window_turns(path).max() <= limit:
-        return points
-    for _ in range(SMOOTH_ROUNDS):
-        tight = np.flatnonzero(_window_turns(path) > limit) + 1  # window starts
-        if len(tight) == 0:
-            break
-        near = np.unique(np.clip(tight[:, None] + np.arange(-2, SMOOTH_WINDOW + 2), 1,
-                                 len(path) - 2))
-        path[near] += 0.5 * (0.5 * (path[near - 1] + path[near + 1]) - path[near])
-    return path
-
-
-def _window_turns(path: np.ndarray) -> np.ndarray:
-    """Heading change [rad] over each SMOOTH_WINDOW consecutive segments of a path."""
-    steps = np.diff(path, axis=0)
-    headings = np.arctan2(steps[:, 1], steps[:, 0])
-    turns = np.abs((np.diff(headings) + math.pi) % (2 * math.pi) - math.pi)
-    return np.convolve(turns, np.ones(SMOOTH_WINDOW - 1), mode="valid")
-
-
-def _resample(points: np.ndarray, spacing: float) -> np.ndarray:
-    cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(points, axis=0).T))])
-    s = np.linspace(0.0, cum[-1], max(int(cum[-1] / spacing) + 1, 2))
-    return np.stack([np.interp(s, cum, points[:, 0]), np.interp(s, cum, points[:, 1])], axis=1)
 
 
 def _blend(source: Lane, target: Lane, ego_s: float = 0.0) -> np.ndarray:

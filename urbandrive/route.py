@@ -55,6 +55,11 @@ SKIP_AHEAD = 4  # route junctions ahead the ego's edge is matched against: SUMO 
 #                 lane a few metres long (in a roundabout) for no step, or none
 LANE_CHANGE_LENGTH = 25.0  # [m] a lane change the route needs eases over this much of
 #                             the lane before the junction (the scripted driver's too)
+SMOOTH_SPACING = 0.5  # [m] a path with a bend tighter than the car steers is resampled at
+#                       this spacing and smoothed there (published nets have junction
+#                       lanes that turn 90 degrees within 2-3 m)
+SMOOTH_WINDOW = 4  # [segments] bends are measured over 2 m of path
+SMOOTH_ROUNDS = 200  # most smoothing passes
 LOOK_AHEAD = 2  # a next edge is avoided when it leads only to moves the car cannot steer
 
 
@@ -308,6 +313,39 @@ class Route:
             return self.driven + self._edge_length(self.edge)
         on_route = lane is not None and lane.edge_id == self.edge
         return self.driven + (lane_s if on_route else 0.0)
+
+
+def steerable(points: np.ndarray, radius: float) -> np.ndarray:
+    """``points`` (a path) unchanged when no bend of it is tighter than ``radius`` [m]
+    (the heading change over any SMOOTH_WINDOW of its length); else resampled every
+    SMOOTH_SPACING and smoothed around its tight bends until none is (or SMOOTH_ROUNDS
+    passes), which cuts their corners the way a driver would."""
+    path = _resample(points, SMOOTH_SPACING)
+    limit = SMOOTH_WINDOW * SMOOTH_SPACING / radius  # [rad] most turn within a window
+    if len(path) < SMOOTH_WINDOW + 2 or _window_turns(path).max() <= limit:
+        return points
+    for _ in range(SMOOTH_ROUNDS):
+        tight = np.flatnonzero(_window_turns(path) > limit) + 1  # window starts
+        if len(tight) == 0:
+            break
+        near = np.unique(np.clip(tight[:, None] + np.arange(-2, SMOOTH_WINDOW + 2), 1,
+                                 len(path) - 2))
+        path[near] += 0.5 * (0.5 * (path[near - 1] + path[near + 1]) - path[near])
+    return path
+
+
+def _window_turns(path: np.ndarray) -> np.ndarray:
+    """Heading change [rad] over each SMOOTH_WINDOW consecutive segments of a path."""
+    steps = np.diff(path, axis=0)
+    headings = np.arctan2(steps[:, 1], steps[:, 0])
+    turns = np.abs((np.diff(headings) + math.pi) % (2 * math.pi) - math.pi)
+    return np.convolve(turns, np.ones(SMOOTH_WINDOW - 1), mode="valid")
+
+
+def _resample(points: np.ndarray, spacing: float) -> np.ndarray:
+    cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(points, axis=0).T))])
+    s = np.linspace(0.0, cum[-1], max(int(cum[-1] / spacing) + 1, 2))
+    return np.stack([np.interp(s, cum, points[:, 0]), np.interp(s, cum, points[:, 1])], axis=1)
 
 
 def lane_change_point(source: Lane, target: Lane | None, s: float) -> np.ndarray:
