@@ -154,7 +154,7 @@ SCHEMA: dict[str, Any] = {
         "junction_margin": Setting(8.0),  # [m] keep spawns this far from both lane ends
     },
     "observation": {
-        "type": Setting("camera"),  # camera | birdseye | kinematics | latent
+        "type": Setting("camera"),  # camera | birdseye | kinematics | latent | semantic
         "vae": Setting(None),  # latent only: path of a VAE checkpoint from 'train.py vae'
         "latent_extras": Setting([], subset_of(LATENT_EXTRAS, "entries")),  # latent only:
         #   append any of "speed" [m/s], "speed_fraction" (of the top speed), "action"

@@ -70,6 +70,7 @@ class CameraObservation(ObservationType):
         self.camera = FrontCamera(env.town_raster(), self.spec)
         self.randomizer = CameraRandomizer(config["randomize"])
         self._plain_frame: np.ndarray | None = None  # the last frame, before randomisation
+        self._semantic = None  # the semantic pass's camera, made on first use
 
     def reset(self) -> None:
         if self.randomizer.enabled:
@@ -94,6 +95,20 @@ class CameraObservation(ObservationType):
         self.last_frame = frame
         return frame
 
+    def semantic(self) -> tuple[np.ndarray, np.ndarray]:
+        """The semantic pass of the last frame (:mod:`urbandrive.render.semantic`): (H, W)
+        uint8 class ids and (H, W) float32 depth [m], aligned with it pixel for pixel.
+        Rendered on demand (for datasets), never on the step path."""
+        from urbandrive.render.semantic import SemanticCamera
+
+        if self._semantic is None or self._semantic.camera is not self.camera:
+            self._semantic = SemanticCamera(self.camera, self.env.network)
+        env = self.env
+        ego = env.ego
+        signals = env.signals_near(self.spec.fade_end, behind=2.0)  # as observe() drew them
+        return self._semantic.render(ego.x, ego.y, ego.yaw, (env.nearby_ids, env.nearby),
+                                     signals)
+
     def traffic_mask(self) -> np.ndarray:
         """(H, W) bool: the pixels of the last frame that other vehicles and traffic signals
         drew (the frame against the same view rendered without them). Costs one more
@@ -106,6 +121,25 @@ class CameraObservation(ObservationType):
         ego = env.ego
         road_only = self.camera.render(ego.x, ego.y, ego.yaw)
         return (road_only != self._plain_frame).any(axis=2)
+
+
+class SemanticObservation(CameraObservation):
+    """The front camera's semantic pass (:mod:`urbandrive.render.semantic`), as CARLA's
+    segmentation and depth cameras give it: uint8, H x W x 2, channel 0 the class id
+    (:data:`urbandrive.render.semantic.CLASSES`), channel 1 the depth in DEPTH_UNIT
+    steps (at most 255). Privileged: the renderer's ground truth, not a camera image."""
+
+    DEPTH_UNIT = 0.5  # [m]
+
+    def space(self) -> spaces.Box:
+        spec = self.camera.spec
+        return spaces.Box(0, 255, (spec.height, spec.width, 2), np.uint8)
+
+    def observe(self) -> np.ndarray:
+        classes, depth = self.semantic()
+        steps = np.minimum(np.rint(depth / self.DEPTH_UNIT), 255).astype(np.uint8)
+        self.last_frame = np.stack([classes, steps], axis=2)
+        return self.last_frame
 
 
 class BirdseyeObservation(ObservationType):
@@ -252,6 +286,7 @@ OBSERVATION_TYPES: dict[str, type[ObservationType]] = {
     "camera": CameraObservation,
     "birdseye": BirdseyeObservation,
     "kinematics": KinematicsObservation,
+    "semantic": SemanticObservation,
     "latent": LatentObservation,
 }
 

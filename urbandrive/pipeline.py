@@ -187,12 +187,16 @@ def train_vae_file(data_paths: list[str], out: Path, config: VAETrainConfig) -> 
 
 
 def collect(nets: list[str], frames: int, seed: int, out: Path,
-            overrides: dict | None = None, driver: DriverOptions = COLLECT_DRIVER) -> Path:
+            overrides: dict | None = None, driver: DriverOptions = COLLECT_DRIVER,
+            semantic: bool = False) -> Path:
     """Record ``frames`` camera frames on ``nets`` into ``out`` (.npz) with a contact
-    sheet beside it; prints what it wrote."""
+    sheet beside it (``semantic``: with each frame's semantic pass and affordances);
+    prints what it wrote."""
     start = time.perf_counter()
-    data, labels, masks, meta = collect_frames(nets, frames, seed, overrides, driver=driver)
-    path = save_frames(out, data, labels, meta, masks)
+    passes: dict | None = {} if semantic else None
+    data, labels, masks, meta = collect_frames(nets, frames, seed, overrides, driver=driver,
+                                               semantic=passes)
+    path = save_frames(out, data, labels, meta, masks, passes)
     elapsed = time.perf_counter() - start
     preview = path.with_suffix(".preview.png")
     cv2.imwrite(str(preview), cv2.cvtColor(contact_sheet(data), cv2.COLOR_RGB2BGR))

@@ -170,6 +170,9 @@ def collect_parser() -> argparse.ArgumentParser:
     parser.add_argument("--driver", nargs="+", default=[], metavar="KEY=VALUE",
                         help="collection driver overrides, e.g. steer_noise=0.06"
                              " drift_rate=0.3 (see DriverOptions)")
+    parser.add_argument("--semantic", action="store_true",
+                        help="also record each frame's semantic pass (classes, depth) and"
+                             " affordances (urbandrive/render/semantic.py)")
     return parser
 
 
@@ -248,6 +251,9 @@ def agent_parser() -> argparse.ArgumentParser:
                              " iterations (SAC; urbandrive/agents/imitation.py)")
     parser.add_argument("--imitate-steps", type=positive_int, default=10_000, metavar="STEPS",
                         help="env steps per DAgger iteration (default 10,000)")
+    parser.add_argument("--imitate-epochs", type=positive_int, metavar="N",
+                        help="passes over all labels after each DAgger iteration (default"
+                             " 10)")
     parser.add_argument("--imitate-noise", type=float, default=0.0, metavar="STD",
                         help="std of Gaussian steering noise on the expert's driven actions,"
                              " its labels kept clean (DART); default 0")
@@ -335,7 +341,7 @@ def collect_main(argv: list[str]) -> int:
         raise ConfigError("collect needs --net NET (repeatable) or --procedural FIRST LAST")
     collect(nets, args.frames, args.seed, Path(args.out),
             load_yaml_config(args.config) if args.config else None,
-            driver_options(args.driver))
+            driver_options(args.driver), semantic=args.semantic)
     return 0
 
 
@@ -446,7 +452,8 @@ def _agent_run_config(args: argparse.Namespace, argv: list[str]) -> RunConfig:
     imitation = {"iterations": args.imitate, "steps": args.imitate_steps,
                  **({"expert_turns": args.imitate_turns}
                     if args.imitate_turns != "random" else {}),
-                 **({"steer_noise": args.imitate_noise} if args.imitate_noise else {})
+                 **({"steer_noise": args.imitate_noise} if args.imitate_noise else {}),
+                 **({"epochs": args.imitate_epochs} if args.imitate_epochs else {})
                  } if args.imitate else None
     draft = run_draft(args.algo, args.obs, net, args.seed, episodes, **common,
                       profile=args.profile, backend=args.backend, imitation=imitation,

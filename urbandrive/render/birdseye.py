@@ -93,11 +93,13 @@ class TownPlan:
     origin_x: float  # [m]
     origin_y: float  # [m]
     strokes: tuple[_Stroke, ...]
+    background: tuple[int, int, int] = GRASS
+    line_type: int = cv2.LINE_AA  # cv2.LINE_8 for a raster of class ids (semantic pass)
 
     def paint(self, rows: np.ndarray, first_row: int) -> None:
         """Paint raster rows ``first_row:first_row + len(rows)`` into ``rows``."""
         grass_row = np.empty((self.shape[1], 3), np.uint8)
-        grass_row[:] = GRASS
+        grass_row[:] = self.background
         rows[:] = grass_row  # row by row: 20x faster than broadcasting a colour tuple
         shift = np.array([0, first_row * _ONE], np.int32)
         for stroke in self.strokes:
@@ -107,9 +109,9 @@ class TownPlan:
             rings = [ring - shift for ring in source]
             if stroke.thickness:
                 cv2.polylines(rows, rings, False, stroke.color, stroke.thickness,
-                              cv2.LINE_AA, _SHIFT)
+                              self.line_type, _SHIFT)
             else:
-                cv2.fillPoly(rows, rings, stroke.color, cv2.LINE_AA, _SHIFT)
+                cv2.fillPoly(rows, rings, stroke.color, self.line_type, _SHIFT)
 
     def area_rings(self, pieces: RoadPieces, x0: int, y0: int, x1: int, y1: int
                    ) -> tuple[np.ndarray, ...]:

@@ -49,14 +49,19 @@ NO_SIGNALS = Signals(np.zeros((0, 5)), np.zeros((0, 4)), np.zeros(0, np.int8))
 
 
 def draw_signals(frame: np.ndarray, painter: VehiclePainter, world_to_camera: np.ndarray,
-                 lens: np.ndarray, signals: Signals) -> None:
+                 lens: np.ndarray, signals: Signals,
+                 palette: dict[str | int, int] | None = None) -> None:
     """Posts and lamp heads into a camera ``frame`` (in place), as flat uprights facing the
     lens (at a roadside post's size the box's sides are a pixel or two), farthest first.
     A head is drawn lit only from the side its lane comes from, dark from behind; an
     upright under half a pixel high is left out. The few signals near the ego are
-    projected one by one in plain floats: numpy's per-call cost exceeds their arithmetic."""
+    projected one by one in plain floats: numpy's per-call cost exceeds their arithmetic.
+    ``palette`` (the semantic pass): each upright filled with the value of its kind
+    ("post", "dark" for a head seen from behind, or its ``SIGNAL_*`` state), without
+    haze or anti-aliasing."""
     forward = (-float(world_to_camera[0, 1]), float(world_to_camera[0, 0]))  # lens heading
-    uprights = _uprights(signals, painter, forward, (float(lens[0]), float(lens[1])))
+    uprights = _uprights(signals, painter, forward, (float(lens[0]), float(lens[1])),
+                         kinds=palette is not None)
     if not uprights:
         return
     projection = painter.k @ world_to_camera  # (3, 4) world [m] -> homogeneous pixels
@@ -77,15 +82,21 @@ def draw_signals(frame: np.ndarray, painter: VehiclePainter, world_to_camera: np
                                     (half_w, low, w_low + half_w * r2),
                                     (half_w, high, w_high + half_w * r2),
                                     (-half_w, high, w_high - half_w * r2))]
+        if palette is not None:
+            value = palette[paint]
+            cv2.fillConvexPoly(frame, np.array(corners, np.int32), (value, value, value),
+                               cv2.LINE_8, SHIFT)
+            continue
         fade = min(max((dist - fade_start) / fade_span, 0.0), 1.0)
         shade = [(1 - fade) * lit + fade * far for lit, far in zip(paint, haze, strict=True)]
         cv2.fillConvexPoly(frame, np.array(corners, np.int32), shade, cv2.LINE_AA, SHIFT)
 
 
 def _uprights(signals: Signals, painter: VehiclePainter, forward: tuple[float, float],
-              lens: tuple[float, float]) -> list:
+              lens: tuple[float, float], kinds: bool = False) -> list:
     """(distance [m], centre (x, y, z) [m], half width and half height [m], RGB) of each
-    post and lamp head in view; posts first, each a centimetre behind its heads."""
+    post and lamp head in view; posts first, each a centimetre behind its heads.
+    ``kinds``: the kind ("post", "dark" or the state) in place of the RGB."""
     focal, half_fov_tan = float(painter.k[0, 0]), painter.half_fov_tan
     reach = painter.fade_start + painter.fade_span
     posts, lamps = [], []
@@ -100,12 +111,13 @@ def _uprights(signals: Signals, painter: VehiclePainter, forward: tuple[float, f
         post_height = HEAD_BASE + (heads - 1) * HEAD_STEP
         if level == 0 and focal * post_height / along >= 1.0:
             posts.append((dist + 0.01, (x, y, post_height / 2), POST_SIZE[1] / 2,
-                          post_height / 2, POST))
+                          post_height / 2, "post" if kinds else POST))
         if focal * HEAD_SIZE[2] / along >= 0.5:
             facing = math.cos(yaw) * dx + math.sin(yaw) * dy > 0
             lamps.append((dist, (x, y, HEAD_BASE + level * HEAD_STEP + HEAD_SIZE[2] / 2),
                           HEAD_SIZE[1] / 2, HEAD_SIZE[2] / 2,
-                          LAMP[state] if facing else POST))
+                          (state if facing else "dark") if kinds else
+                          (LAMP[state] if facing else POST)))
     return posts + lamps
 
 

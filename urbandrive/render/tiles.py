@@ -42,7 +42,6 @@ import numpy as np
 
 from urbandrive.io import default_file_mode
 from urbandrive.render.birdseye import (
-    GRASS,
     SUBPIXEL_BITS,
     SUBPIXEL_ONE,
     TownPlan,
@@ -105,7 +104,7 @@ class TilePainter:
         size = self.tile_px
         side = size + 2 * PAINT_MARGIN
         canvas = np.empty((side, side, 3), np.uint8)
-        canvas[:] = GRASS
+        canvas[:] = self.plan.background
         x0 = (col * size - PAINT_MARGIN) * SUBPIXEL_ONE  # [fixed-point px] the canvas' corner
         y0 = (row * size - PAINT_MARGIN) * SUBPIXEL_ONE
         x1, y1 = x0 + side * SUBPIXEL_ONE, y0 + side * SUBPIXEL_ONE
@@ -120,9 +119,9 @@ class TilePainter:
             rings = [ring - shift for ring in rings]
             if stroke.thickness:
                 cv2.polylines(canvas, rings, False, stroke.color, stroke.thickness,
-                              cv2.LINE_AA, SUBPIXEL_BITS)
+                              self.plan.line_type, SUBPIXEL_BITS)
             else:
-                cv2.fillPoly(canvas, rings, stroke.color, cv2.LINE_AA, SUBPIXEL_BITS)
+                cv2.fillPoly(canvas, rings, stroke.color, self.plan.line_type, SUBPIXEL_BITS)
         return np.ascontiguousarray(canvas[PAINT_MARGIN:-PAINT_MARGIN,
                                            PAINT_MARGIN:-PAINT_MARGIN])
 
@@ -233,7 +232,7 @@ class TiledRaster(TownRaster):
             return self._tiles[key]
         if not self._in_town(row, col):
             tile = np.empty((self.tile_px, self.tile_px, 3), np.uint8)
-            tile[:] = GRASS  # beyond the town
+            tile[:] = self.plan.background  # beyond the town
             entry = (tile, half_resolution(tile))
         else:
             future = self._pending.pop(key, None) or \

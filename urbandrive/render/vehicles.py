@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import zlib
+from collections.abc import Callable
 
 import cv2
 import numpy as np
@@ -76,12 +77,15 @@ class VehiclePainter:
         self.fade_start, self.fade_span = fade_start, max(fade_end - fade_start, 1e-6)
 
     def draw(self, frame: np.ndarray, world_to_camera: np.ndarray, camera_position: np.ndarray,
-             ids: tuple[str, ...], boxes: np.ndarray) -> None:
+             ids: tuple[str, ...], boxes: np.ndarray,
+             flat: Callable[[float], float] | None = None) -> None:
         """Fill the visible faces of ``boxes`` into ``frame`` (in place).
 
         ``world_to_camera`` is 3x4 (x right, y down, z forward); ``camera_position`` is the
         lens in world coordinates [m]. Plain-float culling first: most boxes around the
-        ego are behind it, beside the view or lost in the haze."""
+        ego are behind it, beside the view or lost in the haze. ``flat``: each box is
+        filled with ``flat(distance [m])`` instead, unshaded, unhazed and without
+        anti-aliasing (a class id or a depth, for the semantic pass)."""
         forward = -world_to_camera[0, 1], world_to_camera[0, 0]  # the lens's heading on
         #                                                          the ground (x, y)
         lens_x, lens_y = float(camera_position[0]), float(camera_position[1])
@@ -96,7 +100,14 @@ class VehiclePainter:
                     and distance - radius < self.fade_start + self.fade_span):
                 shown.append((distance, n))
         for distance, n in sorted(shown, reverse=True):  # painter's order: far to near
-            self._draw_box(frame, world_to_camera, camera_position, ids[n], boxes[n], distance)
+            if flat is None:
+                self._draw_box(frame, world_to_camera, camera_position, ids[n], boxes[n],
+                               distance)
+            else:
+                x, y, yaw, _speed, length, width, height = boxes[n].tolist()
+                self.draw_solid(frame, world_to_camera, camera_position,
+                                (x, y, yaw, length, width, height), 0.0, None, distance,
+                                value=flat(distance))
 
     def _draw_box(self, frame: np.ndarray, world_to_camera: np.ndarray,
                   camera_position: np.ndarray, vehicle_id: str, box: np.ndarray,
@@ -106,11 +117,11 @@ class VehiclePainter:
                         height), 0.0, vehicle_colour(vehicle_id), distance)
 
     def draw_solid(self, frame: np.ndarray, world_to_camera: np.ndarray,
-                   camera_position: np.ndarray, box, base: float, colour: np.ndarray,
-                   distance: float, lit: bool = False) -> None:
+                   camera_position: np.ndarray, box, base: float, colour: np.ndarray | None,
+                   distance: float, lit: bool = False, value: float | None = None) -> None:
         """One box (x, y, yaw, length, width, height) from ``base`` [m] up, its visible
         faces filled in ``colour`` (RGB), shaded by the sun unless ``lit``, hazed with
-        distance."""
+        distance; with ``value``, filled with it alone (no shade, haze or anti-aliasing)."""
         x, y, yaw, length, width, height = box
         c, s = math.cos(yaw), math.sin(yaw)
         to_world = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -126,14 +137,19 @@ class VehiclePainter:
         lens_x, lens_y = lx * c + ly * s, -lx * s + ly * c
         facing = (camera_position[2] > base + height, lens_x > length / 2,
                   lens_x < -length / 2, lens_y > width / 2, lens_y < -width / 2)
-        fade = min(max((distance - self.fade_start) / self.fade_span, 0.0), 1.0)
-        paint = (1 - fade) * colour
-        haze = fade * self.haze
+        if value is None:
+            fade = min(max((distance - self.fade_start) / self.fade_span, 0.0), 1.0)
+            paint = (1 - fade) * colour
+            haze = fade * self.haze
         for face, (nx, ny, nz), visible in zip(_FACES, _NORMALS.tolist(), facing, strict=False):
             if not visible:
                 continue
             polygon = self._clipped_pixels(camera[face]) if cut else pixels[face]
             if polygon is None:
+                continue
+            if value is not None:
+                cv2.fillConvexPoly(frame, np.round(polygon).astype(np.int32),
+                                   (value, value, value), cv2.LINE_8, _SHIFT)
                 continue
             light = (nx * c - ny * s) * LIGHT[0] + (nx * s + ny * c) * LIGHT[1] + nz * LIGHT[2]
             shade = 1.0 if lit else 0.45 + 0.55 * max(light, 0.0)

@@ -9,7 +9,11 @@ entry (nets and their hashes, camera config, seed and frame count) and per-frame
 junction-internal lane) that the linear probe uses; the VAE never sees them. A
 ``traffic_masks`` entry (bit-packed along the width) marks each frame's pixels that
 other vehicles and traffic signals drew, for a reconstruction loss that weighs them
-(``VAETrainConfig.traffic_weight``).
+(``VAETrainConfig.traffic_weight``). With ``semantic``, each frame's semantic pass
+(``classes``, (N, H, W) uint8; ``depth``, (N, H, W) float16 [m]; see
+:mod:`urbandrive.render.semantic`) and its affordances (``affordances``, (N, 10)
+float32 in :data:`urbandrive.affordances.AFFORDANCES` order, unscaled) are recorded too,
+the training targets of an encoder that carries what driving needs.
 """
 
 from __future__ import annotations
@@ -25,11 +29,13 @@ import numpy as np
 from tqdm import tqdm
 
 import urbandrive
+from urbandrive.affordances import AFFORDANCES, affordances
 from urbandrive.config import overlay, parse_key_values
 from urbandrive.drivers import DriverOptions, ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.errors import CheckpointError, ConfigError, InputNotFoundError
 from urbandrive.io import atomic_write
+from urbandrive.render.semantic import CLASSES
 
 # The collection driver keeps to the centre line through tight bends (inside_of_bends
 # off), so the pipeline's frames do not depend on the driver's rule for tight bends.
@@ -42,22 +48,29 @@ LABELS = ("lateral_offset", "heading_error", "speed", "on_junction")
 
 def collect_frames(nets: Sequence[str], frames: int, seed: int = 0,
                    env_overrides: dict[str, Any] | None = None,
-                   progress: bool = True, driver: DriverOptions = COLLECT_DRIVER
+                   progress: bool = True, driver: DriverOptions = COLLECT_DRIVER,
+                   semantic: dict[str, np.ndarray] | None = None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
     """Drive each net in turn and record ``frames`` camera frames in total.
-    Returns (frames, labels, traffic masks (N, H, W) bool, meta)."""
+    Returns (frames, labels, traffic masks (N, H, W) bool, meta). A ``semantic`` dict is
+    filled with the frames' ``classes``, ``depth`` and ``affordances`` (module
+    docstring)."""
     if frames < 1:
         raise ConfigError(f"--frames must be at least 1, got {frames}")
     rng = np.random.default_rng(seed)
     shares = np.diff(np.linspace(0, frames, len(nets) + 1).round().astype(int))
     chunks, label_chunks, mask_chunks, net_meta, camera = [], [], [], [], None
+    passes: list[dict[str, np.ndarray]] = []
     envs = [LaneFollowEnv(**_collect_overrides(net, env_overrides)) for net in nets[:1]]
     bar = tqdm(total=frames, desc="collect", unit="frame", disable=not progress)
     for index, (net, share) in enumerate(zip(nets, shares, strict=True)):
         env = envs[0] if index == 0 else LaneFollowEnv(**_collect_overrides(net, env_overrides))
         try:
+            part: dict[str, np.ndarray] | None = {} if semantic is not None else None
             frames_part, labels_part, masks_part = _drive_and_record(env, int(share), rng, bar,
-                                                                     driver)
+                                                                     driver, part)
+            if part is not None:
+                passes.append(part)
             chunks.append(frames_part)
             label_chunks.append(labels_part)
             mask_chunks.append(masks_part)
@@ -69,6 +82,9 @@ def collect_frames(nets: Sequence[str], frames: int, seed: int = 0,
     meta = {"nets": net_meta, "camera": camera, "seed": seed, "frames": frames,
             "driver": dataclasses.asdict(driver), "labels": list(LABELS),
             "urbandrive": urbandrive.__version__}
+    if semantic is not None:
+        semantic.update({key: np.concatenate([p[key] for p in passes]) for key in passes[0]})
+        meta["semantic"] = {"classes": list(CLASSES), "affordances": list(AFFORDANCES)}
     return (np.concatenate(chunks), np.concatenate(label_chunks), np.concatenate(mask_chunks),
             meta)
 
@@ -92,11 +108,16 @@ def driver_options(overrides: Sequence[str] = ()) -> DriverOptions:
 
 
 def _drive_and_record(env: LaneFollowEnv, count: int, rng: np.random.Generator,
-                      bar: tqdm, options: DriverOptions
+                      bar: tqdm, options: DriverOptions,
+                      semantic: dict[str, np.ndarray] | None = None
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     frames = np.empty((count, *env.observation_space.shape), np.uint8)
     labels = np.empty((count, len(LABELS)), np.float32)
     masks = np.empty(frames.shape[:3], bool)
+    if semantic is not None:
+        semantic["classes"] = np.empty(frames.shape[:3], np.uint8)
+        semantic["depth"] = np.empty(frames.shape[:3], np.float16)
+        semantic["affordances"] = np.empty((count, len(AFFORDANCES)), np.float32)
     camera = env.observation_type
     driver = ScriptedDriver(env, rng, options)
     obs, info = env.reset(seed=int(rng.integers(2**31 - 1)))  # later resets only re-place
@@ -109,6 +130,10 @@ def _drive_and_record(env: LaneFollowEnv, count: int, rng: np.random.Generator,
         frames[i] = obs
         labels[i] = _labels(info)
         masks[i] = camera.traffic_mask()
+        if semantic is not None:
+            semantic["classes"][i], semantic["depth"][i] = camera.semantic()
+            found = affordances(env)
+            semantic["affordances"][i] = [found[name] for name in AFFORDANCES]
         obs, _, terminated, truncated, info = env.step(driver.act())
         done = terminated or truncated
         bar.update(1)
@@ -121,12 +146,15 @@ def _labels(info: dict[str, Any]) -> list[float]:
 
 
 def save_frames(path: str | Path, frames: np.ndarray, labels: np.ndarray,
-                meta: dict[str, Any], traffic_masks: np.ndarray | None = None) -> Path:
-    """Write frames, labels, traffic masks ((N, H, W) bool, optional) and metadata to
-    ``path`` (.npz) atomically."""
+                meta: dict[str, Any], traffic_masks: np.ndarray | None = None,
+                semantic: dict[str, np.ndarray] | None = None) -> Path:
+    """Write frames, labels, traffic masks ((N, H, W) bool, optional), the semantic
+    pass and affordances (optional, as :func:`collect_frames` fills them) and metadata
+    to ``path`` (.npz) atomically."""
     path = Path(path)
     extra = {} if traffic_masks is None else {
         "traffic_masks": np.packbits(traffic_masks, axis=2)}
+    extra.update(semantic or {})
     with atomic_write(path) as handle:
         np.savez(handle, frames=frames, labels=labels, meta=np.array(json.dumps(meta)),
                  **extra)
@@ -137,6 +165,16 @@ def load_labels(path: str | Path) -> np.ndarray:
     """The per-frame labels of a dataset (columns named by ``meta["labels"]``)."""
     with np.load(path, allow_pickle=False) as data:
         return data["labels"]
+
+
+def load_semantic(path: str | Path) -> dict[str, np.ndarray]:
+    """A dataset's semantic pass and affordances: ``classes``, ``depth`` and
+    ``affordances`` (see the module docstring)."""
+    with np.load(path, allow_pickle=False) as data:
+        if "classes" not in data:
+            raise CheckpointError(f"{path} has no semantic pass; collect it again with"
+                                  " 'train.py collect --semantic'")
+        return {key: data[key] for key in ("classes", "depth", "affordances")}
 
 
 def load_traffic_masks(path: str | Path) -> np.ndarray:
