@@ -28,6 +28,7 @@ from urbandrive.vae.data import (
     collect_frames,
     load_datasets,
     load_labels,
+    load_semantic,
     load_traffic_masks,
     save_frames,
 )
@@ -175,7 +176,9 @@ def train_vae_file(data_paths: list[str], out: Path, config: VAETrainConfig) -> 
     start = time.perf_counter()
     masks = np.concatenate([load_traffic_masks(path) for path in data_paths]) \
         if config.traffic_weight else None
-    model, history = train_vae(frames, config, labels=labels, traffic_masks=masks)
+    semantic = _load_semantic(data_paths) if config.town_encoder else None
+    model, history = train_vae(frames, config, labels=labels, traffic_masks=masks,
+                               semantic=semantic)
     elapsed = time.perf_counter() - start
     paths = save_outputs(out, model, camera, frames, history, config, datasets)
     best = min(history, key=lambda h: h.val_loss)
@@ -184,6 +187,12 @@ def train_vae_file(data_paths: list[str], out: Path, config: VAETrainConfig) -> 
     for name, path in paths.items():
         logger.info(f"  {name:10s} {path}")
     return out
+
+
+def _load_semantic(data_paths: list[str]) -> dict[str, np.ndarray]:
+    """The datasets' semantic passes and affordances, concatenated in their order."""
+    parts = [load_semantic(path) for path in data_paths]
+    return {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
 
 
 def collect(nets: list[str], frames: int, seed: int, out: Path,

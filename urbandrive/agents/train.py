@@ -51,7 +51,10 @@ def agent_config(draft: RunConfig, hyperparams: list[str] | None = None,
         raise ConfigError("--obs latent needs --vae PATH (a checkpoint from 'train.py vae')")
     observation: dict[str, Any] = {"type": obs}
     if obs == "latent":
-        observation["vae"] = str(Path(vae).resolve()) if Path(vae).exists() else vae
+        from urbandrive.vae.model import vae_path
+
+        found = vae_path(vae)  # a path, or a shipped VAE's name (--vae town)
+        observation["vae"] = str(found.resolve()) if found.exists() else vae
     env = overlay(draft.env, {"observation": observation}, strict=False)
     make_config(env)  # validate before anything is written
     if is_pool(net):  # an empty pool or a bad range now; each town when it is drawn

@@ -23,8 +23,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     report = probe(args.vae, args.data, args.seed)
     for path, row in report["results"].items():
+        traffic = "".join(f", {key} {row[key]:.3f}" for key in ("r2_lead_gap", "signal_accuracy")
+                          if row.get(key) is not None)
         print(f"{path}: R2 lateral offset {row['r2_lateral_offset']:.3f},"
-              f" heading error {row['r2_heading_error']:.3f} ({row['test_frames']} frames)")
+              f" heading error {row['r2_heading_error']:.3f} ({row['test_frames']} frames)"
+              f"{traffic}")
     if args.out:
         atomic_write_text(args.out, json.dumps(report, indent=2))
     return 0

@@ -194,7 +194,7 @@ def vae_parser() -> argparse.ArgumentParser:
             kind = any_int
         elif field.name == "warmup":
             kind = non_negative_int
-        elif field.name == "traffic_weight":
+        elif field.name.endswith("_weight"):
             kind = non_negative_float
         parser.add_argument(flag, type=VAE_OPTION_TYPES.get(kind, kind), default=value,
                             help=f"(default {value})")

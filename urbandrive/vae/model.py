@@ -2,6 +2,11 @@
 transposed-conv decoder. Works for any frame size of at least 46 px a side (smaller
 frames are padded).
 
+A town encoder is the same VAE with heads that learn what driving needs (issue: an
+encoder that carries the road): the decoder's last layer also gives the semantic pass's
+class logits and its depth, and a linear head on the latent mean gives the per-frame
+affordances. The encoder, and so the latent an agent sees and its cost, is the paper's.
+
 Checkpoints are one ``.pt`` file holding plain tensors and a JSON string (constructor
 arguments, the camera config of the frames, training summary), loaded with
 ``torch.load(weights_only=True)`` so that a file can never run code.
@@ -46,10 +51,14 @@ class VAE(nn.Module):
     """
 
     def __init__(self, height: int = 64, width: int = 64, latent_dim: int = 64,
-                 kl_tolerance: float = 0.5) -> None:
+                 kl_tolerance: float = 0.5, classes: int = 0, depth: bool = False,
+                 affordances: int = 0) -> None:
         super().__init__()
         self.kwargs = {"height": height, "width": width, "latent_dim": latent_dim,
                        "kl_tolerance": kl_tolerance}
+        if classes or depth or affordances:  # a town encoder's heads (module docstring)
+            self.kwargs.update(classes=classes, depth=depth, affordances=affordances)
+        self.classes, self.depth, self.affordances = classes, bool(depth), affordances
         self.height, self.width, self.latent_dim = height, width, latent_dim
         self.kl_tolerance = kl_tolerance  # free nats per latent dimension
         rows, cols = conv_sizes(height), conv_sizes(width)
@@ -64,15 +73,17 @@ class VAE(nn.Module):
         self.fc_mu = nn.Linear(flat, latent_dim)
         self.fc_logvar = nn.Linear(flat, latent_dim)
         self.fc_decode = nn.Linear(latent_dim, flat)
-        self.decoder = nn.Sequential(*self._decoder_layers(rows, cols))
+        self.decoder = nn.Sequential(*self._decoder_layers(rows, cols,
+                                                           3 + classes + int(depth)))
+        self.fc_affordances = nn.Linear(latent_dim, affordances) if affordances else None
         # per-pixel output bias (logits); set to the mean training frame before training so
         # the decoder only has to learn deviations from it (see init_output_bias)
         self.output_bias = nn.Parameter(torch.zeros(3, self.padded[0], self.padded[1]))
 
     @staticmethod
-    def _decoder_layers(rows: list[int], cols: list[int]) -> list[nn.Module]:
+    def _decoder_layers(rows: list[int], cols: list[int], out: int = 3) -> list[nn.Module]:
         layers: list[nn.Module] = []
-        outs = (*CHANNELS[-2::-1], 3)
+        outs = (*CHANNELS[-2::-1], out)
         for i, (channels_in, channels_out) in enumerate(zip(CHANNELS[::-1], outs,
                                                             strict=True)):
             target = len(CHANNELS) - 1 - i  # the encoder size this layer restores
@@ -91,9 +102,19 @@ class VAE(nn.Module):
         return self.fc_mu(features), self.fc_logvar(features)
 
     def decode(self, z: torch.Tensor) -> torch.Tensor:
+        """The RGB frame (N, 3, H, W) in [0, 1]."""
+        return self.decode_all(z)[0]
+
+    def decode_all(self, z: torch.Tensor
+                   ) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor | None]:
+        """(RGB in [0, 1], class logits (N, classes, H, W) or None, depth (N, H, W) over
+        DEPTH_SCALE or None)."""
         grid = self.fc_decode(z).view(-1, CHANNELS[-1], *self.grid)
-        logits = self.decoder(grid) + self.output_bias
-        return torch.sigmoid(logits[..., : self.height, : self.width])
+        out = self.decoder(grid)[..., : self.height, : self.width]
+        rgb = torch.sigmoid(out[:, :3] + self.output_bias[:, : self.height, : self.width])
+        classes = out[:, 3:3 + self.classes] if self.classes else None
+        depth = torch.sigmoid(out[:, 3 + self.classes]) if self.depth else None
+        return rgb, classes, depth
 
     @torch.no_grad()
     def init_output_bias(self, mean_frame: torch.Tensor) -> None:
@@ -107,19 +128,60 @@ class VAE(nn.Module):
         z = mu + torch.randn_like(mu) * torch.exp(0.5 * logvar)  # reparameterisation
         return self.decode(z), mu, logvar
 
-    def loss(self, x: torch.Tensor, pixel_weights: torch.Tensor | None = None
+    def loss(self, x: torch.Tensor, pixel_weights: torch.Tensor | None = None,
+             targets: TownTargets | None = None
              ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(total, reconstruction, KL), each a batch mean of per-image sums. The KL term
         counts only above ``kl_tolerance * latent_dim`` (World-Models style).
-        ``pixel_weights`` (N, 1, H, W) scale each pixel's squared error (1 = the paper's)."""
-        reconstruction, mu, logvar = self(x)
+        ``pixel_weights`` (N, 1, H, W) scale each pixel's squared error (1 = the paper's).
+        ``targets``: a town encoder's class, depth and affordance terms join the
+        reconstruction, each with its weight (:class:`TownTargets`)."""
+        mu, logvar = self.encode(x)
+        z = mu + torch.randn_like(mu) * torch.exp(0.5 * logvar)  # reparameterisation
+        reconstruction, class_logits, depth = self.decode_all(z)
         squared = F.mse_loss(reconstruction, x, reduction="none")
         if pixel_weights is not None:
             squared = squared * pixel_weights
         recon = squared.sum(dim=(1, 2, 3)).mean()
+        if targets is not None:
+            recon = recon + targets.loss(self, mu, class_logits, depth)
         kl = (-0.5 * (1 + logvar - mu.pow(2) - logvar.exp()).sum(dim=1)).mean()
         floor = torch.tensor(self.kl_tolerance * self.latent_dim, device=x.device)
         return recon + torch.maximum(kl, floor), recon, kl
+
+
+DEPTH_SCALE = 100.0  # [m] a town encoder's depth head predicts depth over this
+
+
+class TownTargets:
+    """What a town encoder learns beside the RGB frame, for one batch: the semantic
+    pass's classes ((N, H, W) int64) by per-class weighted cross-entropy, its depth
+    ((N, H, W) [m]) by squared error over DEPTH_SCALE, and the affordances ((N, A),
+    scaled as the ``affordances`` extra) by squared error from a linear head on the
+    latent mean, each a per-image sum times its weight."""
+
+    def __init__(self, classes: torch.Tensor | None, depth: torch.Tensor | None,
+                 affordances: torch.Tensor | None, class_weights: torch.Tensor | None,
+                 weights: tuple[float, float, float]) -> None:
+        self.classes, self.depth, self.affordances = classes, depth, affordances
+        self.class_weights = class_weights
+        self.weights = weights  # classes, depth, affordances
+
+    def loss(self, model: VAE, mu: torch.Tensor, class_logits: torch.Tensor | None,
+             depth: torch.Tensor | None) -> torch.Tensor:
+        w_classes, w_depth, w_affordances = self.weights
+        total = mu.new_zeros(())
+        if class_logits is not None and self.classes is not None and w_classes:
+            ce = F.cross_entropy(class_logits, self.classes, weight=self.class_weights,
+                                 reduction="none")
+            total = total + w_classes * ce.sum(dim=(1, 2)).mean()
+        if depth is not None and self.depth is not None and w_depth:
+            error = (depth - self.depth / DEPTH_SCALE) ** 2
+            total = total + w_depth * error.sum(dim=(1, 2)).mean()
+        if model.fc_affordances is not None and self.affordances is not None and w_affordances:
+            error = (model.fc_affordances(mu) - self.affordances) ** 2
+            total = total + w_affordances * error.sum(dim=1).mean()
+        return total
 
 
 def frames_to_tensor(frames: np.ndarray | torch.Tensor) -> torch.Tensor:
@@ -142,12 +204,33 @@ def save_vae(path: str | Path, model: VAE, camera: dict[str, Any],
     return path
 
 
+SHIPPED_VAES = Path(__file__).resolve().parent.parent / "pretrained" / "vaes"  # NAME.pt
+
+
+def shipped_vaes() -> list[str]:
+    """The names of the VAEs shipped with the package (``--vae NAME``)."""
+    return sorted(p.stem for p in SHIPPED_VAES.glob("*.pt")) if SHIPPED_VAES.is_dir() else []
+
+
+def vae_path(name_or_path: str | Path) -> Path:
+    """A checkpoint's path: ``name_or_path`` itself, or for the name of a shipped VAE
+    (``town``: the town encoder) its file in the package."""
+    path = Path(name_or_path)
+    shipped = SHIPPED_VAES / f"{name_or_path}.pt"
+    if not path.is_file() and path.name == str(name_or_path) and shipped.is_file():
+        return shipped
+    return path
+
+
 def load_vae(path: str | Path) -> tuple[VAE, dict[str, Any]]:
-    """Rebuild a VAE from its checkpoint (no code from the file is ever executed)."""
-    path = Path(path)
+    """Rebuild a VAE from its checkpoint (no code from the file is ever executed);
+    ``path`` may name a shipped VAE (:func:`vae_path`)."""
+    path = vae_path(path)
     if not path.is_file():
+        names = ", ".join(shipped_vaes()) or "none"
         raise InputNotFoundError(f"VAE checkpoint not found: {path}. Train one with"
-                                 " 'python train.py vae --data FRAMES.npz --out PATH'.")
+                                 " 'python train.py vae --data FRAMES.npz --out PATH', or"
+                                 f" name a shipped one ({names}).")
     try:
         blob = torch.load(path, map_location="cpu", weights_only=True)
         meta = json.loads(blob["meta"])
@@ -171,7 +254,7 @@ _CACHE: dict[tuple[str, float], tuple[VAE, dict[str, Any]]] = {}
 
 def load_vae_cached(path: str | Path) -> tuple[VAE, dict[str, Any]]:
     """:func:`load_vae`, once per process and file version (envs share the model)."""
-    resolved = Path(path).expanduser().resolve()
+    resolved = vae_path(Path(path).expanduser()).resolve()
     key = (str(resolved), resolved.stat().st_mtime if resolved.is_file() else 0.0)
     if key not in _CACHE:
         _CACHE[key] = load_vae(resolved)

@@ -13,6 +13,11 @@ transfer.
 
 Frames on junction-internal lanes are left out: there several internal lanes overlap,
 and the label depends on which of them SUMO maps the car to, not on the image.
+
+Where every dataset was collected with ``--semantic``, two traffic probes join, fitted on
+all of the first dataset's frames and scored on each further one's: the lead vehicle's
+gap where one is within 30 m (R^2), and the light ahead, red or green, within 40 m (the
+accuracy of a linear classifier, the sign of a ridge fit on +-1).
 """
 
 from __future__ import annotations
@@ -21,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from urbandrive.vae.data import LABELS, load_frames, load_labels
+from urbandrive.affordances import AFFORDANCES
+from urbandrive.vae.data import LABELS, load_frames, load_labels, load_semantic
 from urbandrive.vae.model import FrozenEncoder, check_camera, load_vae
 
 TARGETS = ("lateral_offset", "heading_error")
@@ -98,6 +104,53 @@ def probe_scores(latents: np.ndarray, labels: np.ndarray, seed: int = 0,
             ridge, alpha, len(test))
 
 
+LEAD_RANGE = 30.0  # [m] the lead-vehicle probe's frames: a lead vehicle this close
+SIGNAL_RANGE = 40.0  # [m] the signal probe's frames: a red or green light this close
+
+
+def traffic_targets(affordances: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The traffic probes' frames and targets from a dataset's affordances
+    (``vae.data.load_semantic``): ``lead_gap`` [m] where a lead vehicle is within
+    LEAD_RANGE, and ``signal`` (+1 red, -1 green) where a red or green light is within
+    SIGNAL_RANGE. Each: (frame indices, target)."""
+    names = list(AFFORDANCES)
+    gap = affordances[:, names.index("lead_gap")]
+    red = affordances[:, names.index("signal_red")] > 0
+    green = affordances[:, names.index("signal_green")] > 0
+    near = affordances[:, names.index("stop_distance")] < SIGNAL_RANGE
+    lead = np.flatnonzero(gap < LEAD_RANGE)
+    lit = np.flatnonzero(near & (red | green))
+    return {"lead_gap": (lead, gap[lead]),
+            "signal": (lit, np.where(red[lit], 1.0, -1.0))}
+
+
+def traffic_probe(latents: list[np.ndarray], affordances: list[np.ndarray]) -> dict:
+    """Ridge probes for the lead gap (R^2) and the light's colour (accuracy of the sign of
+    a ridge fit on +-1: a linear classifier), fitted on the first dataset's frames and
+    scored on each further one's (frame counts alongside)."""
+    fitted = traffic_targets(affordances[0])
+    models = {}
+    for name, (index, target) in fitted.items():
+        if len(index) >= 20 and np.unique(target).size > 1:
+            models[name] = fit_ridge(latents[0][index], target[:, None], 1.0)
+    rows = []
+    for latent, found in zip(latents[1:], affordances[1:], strict=True):
+        row: dict[str, float | int | None] = {}
+        for name, (index, target) in traffic_targets(found).items():
+            row[f"{name}_frames"] = len(index)
+            if name not in models or len(index) == 0:
+                row["r2_lead_gap" if name == "lead_gap" else "signal_accuracy"] = None
+                continue
+            guess = predict_ridge(models[name], latent[index])[:, 0]
+            if name == "lead_gap":
+                row["r2_lead_gap"] = float(r_squared(target[:, None], guess[:, None])[0])
+            else:
+                row["signal_accuracy"] = float((np.sign(guess) == target).mean())
+        rows.append(row)
+    return {"fitted_frames": {name: len(index) for name, (index, _) in fitted.items()},
+            "results": rows}
+
+
 def encode_all(encoder: FrozenEncoder, frames: np.ndarray, batch: int = 500) -> np.ndarray:
     """Latent means of uint8 frames, in batches."""
     return np.concatenate([encoder(frames[i:i + batch]) for i in range(0, len(frames), batch)])
@@ -108,17 +161,27 @@ def probe(vae_path: str, data_paths: list[str], seed: int = 0) -> dict:
     model, meta = load_vae(vae_path)
     encoder = FrozenEncoder(model)
     results, ridge, alpha = {}, None, None
+    latents, affordances = [], []
     for path in data_paths:
         frames, data_meta = load_frames(path)
         check_camera(meta, data_meta["camera"], vae_path)
-        scores, fitted, chosen, count = probe_scores(encode_all(encoder, frames),
-                                                     load_labels(path), seed, ridge)
+        latent = encode_all(encoder, frames)
+        scores, fitted, chosen, count = probe_scores(latent, load_labels(path), seed, ridge)
         if ridge is None:
             ridge, alpha = fitted, chosen
         nets = [Path(n["path"]).name for n in data_meta["nets"]]
         results[str(path)] = {"nets": nets, "test_frames": count, **scores}
-    return {"vae": str(vae_path), "fitted_on": str(data_paths[0]), "ridge_alpha": alpha,
-            "split": f"80/20 by blocks of {BLOCK} frames, seed {seed}", "results": results}
+        if "semantic" in data_meta:
+            latents.append(latent)
+            affordances.append(load_semantic(path)["affordances"])
+    report = {"vae": str(vae_path), "fitted_on": str(data_paths[0]), "ridge_alpha": alpha,
+              "split": f"80/20 by blocks of {BLOCK} frames, seed {seed}", "results": results}
+    if len(latents) == len(data_paths) > 1:  # every dataset has its affordances
+        traffic = traffic_probe(latents, affordances)
+        for path, row in zip(data_paths[1:], traffic["results"], strict=True):
+            results[str(path)].update(row)
+        report["traffic_fitted_frames"] = traffic["fitted_frames"]
+    return report
 
 
 if __name__ == "__main__":  # the command itself lives in urbandrive.cli.probe

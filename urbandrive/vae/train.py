@@ -21,7 +21,8 @@ import torch
 from tqdm import tqdm
 
 from urbandrive.errors import CheckpointError, ConfigError, VAEQualityError
-from urbandrive.vae.model import VAE, frames_to_tensor, save_vae
+from urbandrive.render.semantic import CLASSES
+from urbandrive.vae.model import VAE, TownTargets, frames_to_tensor, save_vae
 
 logger = logging.getLogger(__name__)
 
@@ -60,19 +61,32 @@ class VAETrainConfig:
     # times in the reconstruction loss (0: the paper's plain loss). Needs datasets with
     # traffic masks (vae.data.load_traffic_masks).
     traffic_weight: float = 0.0
+    # A town encoder (vae.model.TownTargets): the weights of its class (cross-entropy per
+    # pixel, classes weighted by inverse square-root frequency), depth and affordance
+    # terms beside the reconstruction (0: the term and its head are off). Needs datasets
+    # with the semantic pass ('train.py collect --semantic').
+    class_weight: float = 0.0
+    depth_weight: float = 0.0
+    affordance_weight: float = 0.0
     seed: int = 0
 
     def check(self) -> None:
         if self.epochs < 1 or self.batch_size < 1 or self.lr <= 0 or self.warmup < 0:
             raise ConfigError("epochs, batch_size and lr must be positive")
-        if self.traffic_weight < 0:
-            raise ConfigError(f"traffic_weight must be at least 0, got {self.traffic_weight}")
+        for name in ("traffic_weight", "class_weight", "depth_weight", "affordance_weight"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"{name} must be at least 0, got {getattr(self, name)}")
         if not 0.0 < self.val_fraction < 0.5:
             raise ConfigError(f"val_fraction must be in (0, 0.5), got {self.val_fraction}")
         for name in ("stop_recon_r2", "stop_probe_r2", "min_recon_r2"):
             value = getattr(self, name)
             if value is not None and not 0.0 < value < 1.0:
                 raise ConfigError(f"{name} must be in (0, 1), got {value}")
+
+    @property
+    def town_encoder(self) -> bool:
+        """Whether any semantic target is on (a town encoder, not the paper's VAE)."""
+        return bool(self.class_weight or self.depth_weight or self.affordance_weight)
 
     @property
     def stops_on_quality(self) -> bool:
@@ -103,13 +117,19 @@ def split_indices(count: int, val_fraction: float, seed: int) -> tuple[np.ndarra
 
 
 def train_vae(frames: np.ndarray, config: VAETrainConfig, progress: bool = True,
-              labels: np.ndarray | None = None, traffic_masks: np.ndarray | None = None
+              labels: np.ndarray | None = None, traffic_masks: np.ndarray | None = None,
+              semantic: dict[str, np.ndarray] | None = None
               ) -> tuple[VAE, list[EpochStats]]:
     """Train on uint8 frames (N, H, W, 3); return the best model by validation loss, or,
     with ``config.stop_recon_r2`` / ``stop_probe_r2``, the first epoch's model that passes
     (the probe uses ``labels``, the frames' label columns, ``vae.data.load_labels``), else
-    the best. ``config.traffic_weight`` needs ``traffic_masks`` (N, H, W) bool."""
+    the best. ``config.traffic_weight`` needs ``traffic_masks`` (N, H, W) bool; a town
+    encoder's weights need ``semantic`` (``vae.data.load_semantic``)."""
     config.check()
+    if config.town_encoder and (semantic is None or len(semantic["classes"]) != len(frames)):
+        raise CheckpointError("class_weight, depth_weight and affordance_weight need the"
+                              " frames' semantic pass (a dataset from 'train.py collect"
+                              " --semantic')")
     if config.traffic_weight and (traffic_masks is None
                                   or traffic_masks.shape != frames.shape[:3]):
         raise CheckpointError("traffic_weight needs the frames' traffic masks (a dataset from"
@@ -122,7 +142,9 @@ def train_vae(frames: np.ndarray, config: VAETrainConfig, progress: bool = True,
     torch.set_num_threads(os.cpu_count() or 1)
     data = torch.from_numpy(np.ascontiguousarray(frames))
     train_idx, val_idx = split_indices(len(data), config.val_fraction, config.seed)
-    model = VAE(frames.shape[1], frames.shape[2], config.latent_dim, config.kl_tolerance)
+    targets = _Targets(semantic, config, train_idx) if config.town_encoder else None
+    model = VAE(frames.shape[1], frames.shape[2], config.latent_dim, config.kl_tolerance,
+                **(targets.heads if targets is not None else {}))
     model.init_output_bias(frames_to_tensor(data[train_idx[:2000]]).mean(dim=0))
     model = model.to(memory_format=torch.channels_last)
     optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
@@ -136,8 +158,9 @@ def train_vae(frames: np.ndarray, config: VAETrainConfig, progress: bool = True,
     for epoch in range(1, config.epochs + 1):
         sums = _train_epoch(model, optimiser, schedule, data, rng.permutation(train_idx),
                             config.batch_size, epoch, progress,
-                            _PixelWeights(masks, config.traffic_weight))
-        val_loss, val_mse = evaluate_vae(model, data[val_idx], config.batch_size)
+                            _PixelWeights(masks, config.traffic_weight), targets)
+        val_loss, val_mse = evaluate_vae(model, data[val_idx], config.batch_size,
+                                         targets, val_idx)
         scores = {"recon_r2": 1.0 - val_mse / variance}
         if config.stop_probe_r2 is not None:
             scores.update(latent_probe(model, data, labels, config.seed))
@@ -178,6 +201,36 @@ def _check_quality(recon_r2: float, epochs: int, least: float | None) -> None:
         logger.warning(f"warning: {what}")
 
 
+class _Targets:
+    """A town encoder's targets over the whole dataset, cut into batches by index."""
+
+    def __init__(self, semantic: dict[str, np.ndarray], config: VAETrainConfig,
+                 train_idx: np.ndarray) -> None:
+        from urbandrive.affordances import SCALE
+
+        self.classes = torch.from_numpy(semantic["classes"])
+        self.depth = torch.from_numpy(semantic["depth"].astype(np.float32))
+        self.affordances = torch.from_numpy(semantic["affordances"] * SCALE)
+        self.weights = (config.class_weight, config.depth_weight, config.affordance_weight)
+        count = len(CLASSES)
+        sample = semantic["classes"][train_idx[:2000]]
+        frequency = np.bincount(sample.ravel(), minlength=count) / sample.size
+        present = frequency > 0
+        weights = np.zeros(count)
+        weights[present] = 1.0 / np.sqrt(frequency[present])
+        weights *= present.sum() / weights.sum()  # mean 1 over the classes present
+        self.class_weights = torch.tensor(weights, dtype=torch.float32)
+        self.heads = {"classes": count if config.class_weight else 0,
+                      "depth": bool(config.depth_weight),
+                      "affordances": self.affordances.shape[1] if config.affordance_weight
+                      else 0}
+
+    def __call__(self, index: np.ndarray) -> TownTargets:
+        index = torch.as_tensor(index)
+        return TownTargets(self.classes[index].long(), self.depth[index],
+                           self.affordances[index], self.class_weights, self.weights)
+
+
 class _PixelWeights:
     """Per-pixel loss weights of a batch: 1 + weight on the masked pixels, or None."""
 
@@ -192,7 +245,8 @@ class _PixelWeights:
 
 def _train_epoch(model: VAE, optimiser: torch.optim.Optimizer, schedule, data: torch.Tensor,
                  order: np.ndarray, batch_size: int, epoch: int,
-                 progress: bool, weights: _PixelWeights) -> tuple[float, float, float]:
+                 progress: bool, weights: _PixelWeights, targets: _Targets | None = None
+                 ) -> tuple[float, float, float]:
     model.train()
     totals = np.zeros(3)
     batches = range(0, len(order), batch_size)
@@ -200,7 +254,8 @@ def _train_epoch(model: VAE, optimiser: torch.optim.Optimizer, schedule, data: t
                leave=False)
     for count, begin in enumerate(bar, start=1):
         index = order[begin:begin + batch_size]
-        loss, recon, kl = model.loss(frames_to_tensor(data[index]), weights(index))
+        loss, recon, kl = model.loss(frames_to_tensor(data[index]), weights(index),
+                                     targets(index) if targets is not None else None)
         optimiser.zero_grad(set_to_none=True)
         loss.backward()
         optimiser.step()
@@ -243,13 +298,16 @@ def latent_probe(model: VAE, data: torch.Tensor, labels: np.ndarray, seed: int,
 
 @torch.inference_mode()
 def evaluate_vae(model: VAE, frames: torch.Tensor | np.ndarray,
-                 batch_size: int = 200) -> tuple[float, float]:
-    """(loss, per-pixel MSE of the mean reconstruction) over uint8 frames."""
+                 batch_size: int = 200, targets: _Targets | None = None,
+                 index: np.ndarray | None = None) -> tuple[float, float]:
+    """(loss, per-pixel MSE of the mean reconstruction) over uint8 frames (a town
+    encoder's loss with its ``targets`` at the frames' dataset ``index``)."""
     model.eval()
     loss_sum, sq_sum, count = 0.0, 0.0, 0
     for begin in range(0, len(frames), batch_size):
         x = frames_to_tensor(frames[begin:begin + batch_size])
-        loss, _, _ = model.loss(x)
+        batch_targets = None if targets is None else targets(index[begin:begin + batch_size])
+        loss, _, _ = model.loss(x, targets=batch_targets)
         mu, _ = model.encode(x)
         sq_sum += float(((model.decode(mu) - x) ** 2).sum())
         loss_sum += float(loss) * len(x)
