@@ -52,7 +52,8 @@ class LaneFollowEnv(gym.Env):
 
     Keyword arguments override :data:`urbandrive.config.DEFAULT_CONFIG`, e.g.
     ``LaneFollowEnv(net="curvy", observation={"type": "birdseye"})``;
-    ``observation="kinematics"`` is short for ``observation={"type": "kinematics"}``.
+    ``observation="kinematics"`` (any type's name) is short for
+    ``observation={"type": "kinematics"}``.
     ``config`` and the keyword arguments merge deeply, keywords last.
 
     :param config: a nested dict of overrides (see :data:`~urbandrive.config.DEFAULT_CONFIG`)
