@@ -22,6 +22,7 @@ from urbandrive.route import (
     TURN_MARGIN,
     lane_change_points,
     move_radius,
+    pursuit_lookahead,
     steerable,
 )
 from urbandrive.sim.network import Connection, Lane
@@ -245,7 +246,7 @@ class ScriptedDriver:
         self._index, self._s = self._project(position)
         self._extend()
         self._update_randomness(env.dt)
-        lookahead = float(np.clip(1.0 + 0.4 * abs(ego.speed), 2.0, 10.0))  # [m]
+        lookahead = pursuit_lookahead(ego.speed)  # [m]
         shift = self._inside_shift(self._s + lookahead) if self.options.inside_of_bends \
             else 0.0
         target = self._point_at(self._s + lookahead, self._drift + shift)

@@ -19,7 +19,13 @@ from urbandrive.config import DEFAULT_CONFIG, LATENT_EXTRAS, ConfigError
 from urbandrive.render.birdseye import BirdseyeView
 from urbandrive.render.camera import CameraSpec, FrontCamera
 from urbandrive.render.randomize import CameraRandomizer
-from urbandrive.route import COMMANDS, NEAR_PATH_DISTANCES, PATH_DISTANCES, command_one_hot
+from urbandrive.route import (
+    COMMANDS,
+    NEAR_PATH_DISTANCES,
+    PATH_DISTANCES,
+    command_one_hot,
+    pursuit_lookahead,
+)
 
 if TYPE_CHECKING:
     from urbandrive.envs.lane_follow import LaneFollowEnv
@@ -31,7 +37,7 @@ ROUTE_POINTS = DEFAULT_CONFIG["route"]["points"]  # junction exits in route_poin
 # values each latent extra appends, in the order appended; route_points: 2 per point
 LATENT_EXTRA_SIZES = dict(zip(LATENT_EXTRAS, (1, 1, 2, len(COMMANDS), 2,
                                              2 * len(PATH_DISTANCES),
-                                             2 * len(NEAR_PATH_DISTANCES),
+                                             2 * len(NEAR_PATH_DISTANCES), 2,
                                              len(AFFORDANCES)), strict=True))
 
 
@@ -278,6 +284,9 @@ def latent_extras(env: LaneFollowEnv, extras: Sequence[str]) -> np.ndarray:
         parts.extend(env.route_path(scaled=True).ravel().tolist())
     if "route_path_near" in extras:
         parts.extend(env.route_path(scaled=True, distances=NEAR_PATH_DISTANCES).ravel())
+    if "route_pursuit" in extras:  # the route's point where pure pursuit aims
+        ahead = pursuit_lookahead(env.ego.speed) - 0.5 * env.vehicle_model.wheelbase
+        parts.extend(env.route_path(scaled=True, distances=(max(ahead, 0.5),)).ravel())
     if "affordances" in extras:
         parts.extend(affordance_vector(env).tolist())
     return np.array(parts, np.float32)

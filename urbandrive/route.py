@@ -348,6 +348,12 @@ def _resample(points: np.ndarray, spacing: float) -> np.ndarray:
     return np.stack([np.interp(s, cum, points[:, 0]), np.interp(s, cum, points[:, 1])], axis=1)
 
 
+def pursuit_lookahead(speed: float) -> float:
+    """[m] how far ahead of its rear axle the scripted driver's pure pursuit aims at
+    ``speed`` [m/s] (the ``route_pursuit`` extra shows the route's point there)."""
+    return min(max(1.0 + 0.4 * abs(speed), 2.0), 10.0)
+
+
 def lane_change_point(source: Lane, target: Lane | None, s: float) -> np.ndarray:
     """The point at arc length ``s`` [m] of ``source`` on a path that eases onto the
     sibling lane ``target`` over ``source``'s last LANE_CHANGE_LENGTH (a smoothstep in

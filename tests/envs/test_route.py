@@ -188,3 +188,27 @@ def test_the_near_route_path_starts_a_metre_ahead():
         assert np.allclose(steps, np.diff(NEAR_PATH_DISTANCES), atol=0.05)
     finally:
         env.close()
+
+
+def test_the_pursuit_point_is_the_route_path_where_the_driver_aims():
+    """route_pursuit: the route's path at the scripted driver's pure-pursuit lookahead for
+    the ego's speed (from the rear axle), over route.path_scale."""
+    from urbandrive.route import pursuit_lookahead
+
+    observation = {"type": "kinematics", "latent_extras": ["route_pursuit"]}
+    env = LaneFollowEnv(net="curvy", observation=observation, **ROUTE)
+    driver = ScriptedDriver(env, np.random.default_rng(0))
+    try:
+        obs, _ = env.reset(seed=4)
+        driver.reset()
+        for _ in range(200):
+            obs, _, terminated, truncated, _ = env.step(driver.act())
+            ahead = pursuit_lookahead(env.ego.speed) - 0.5 * env.vehicle_model.wheelbase
+            point = env.route_path(distances=(ahead,))[0]
+            assert np.allclose(obs[4:6], point / 5.0, atol=1e-5)
+            assert 0.0 < point[0] <= 10.0  # ahead of the ego, within the longest lookahead
+            if terminated or truncated:
+                break
+        assert pursuit_lookahead(0.0) == 2.0 and pursuit_lookahead(30.0) == 10.0
+    finally:
+        env.close()
