@@ -129,6 +129,27 @@ class CameraObservation(ObservationType):
         return (road_only != self._plain_frame).any(axis=2)
 
 
+class CameraWithExtrasObservation(CameraObservation):
+    """The front view with ``latent_extras`` (``type: camera`` with extras named): a
+    Dict of ``image`` (RGB uint8, H x W x 3) and ``extras`` (float32, as the latent's),
+    for an agent that learns its own image features beside the speed and the route
+    (SB3's MultiInputPolicy)."""
+
+    def __init__(self, env: LaneFollowEnv, config: dict[str, Any]) -> None:
+        super().__init__(env, config)
+        self.extras = list(config["latent_extras"])
+
+    def space(self) -> spaces.Dict:
+        size = latent_extras_size(self.extras, self.env.config["route"]["points"])
+        return spaces.Dict({"image": super().space(),
+                            "extras": spaces.Box(-LATENT_BOUND, LATENT_BOUND, (size,),
+                                                 np.float32)})
+
+    def observe(self) -> dict[str, np.ndarray]:
+        extras = np.clip(latent_extras(self.env, self.extras), -LATENT_BOUND, LATENT_BOUND)
+        return {"image": super().observe(), "extras": extras.astype(np.float32)}
+
+
 class SemanticObservation(CameraObservation):
     """The front camera's semantic pass (:mod:`urbandrive.render.semantic`), as CARLA's
     segmentation and depth cameras give it: uint8, H x W x 2, channel 0 the class id
@@ -306,4 +327,6 @@ def make_observation(env: LaneFollowEnv, config: dict[str, Any]) -> ObservationT
     if name not in OBSERVATION_TYPES:
         raise ConfigError(f"unknown observation type '{name}'; choose one of"
                           f" {', '.join(OBSERVATION_TYPES)}.")
+    if name == "camera" and config["latent_extras"]:
+        return CameraWithExtrasObservation(env, config)
     return OBSERVATION_TYPES[name](env, config)

@@ -177,3 +177,25 @@ def test_dart_noise_moves_the_driven_car_but_keeps_the_labels_clean(tmp_path):
     assert offsets[0.3] > 2 * offsets[0.0]
     with pytest.raises(ValueError, match="steer_noise"):
         ImitationSettings(steer_noise=2.0)
+
+
+def test_a_camera_student_with_the_route_trains_by_dagger_and_evaluates(tmp_path):
+    """--obs camera with extras: a Dict observation (the frame, the speed and the route),
+    SB3's MultiInputPolicy with the paper's CNN beside the extras, taught by DAgger
+    (frames kept as uint8) and evaluated like any run."""
+    from urbandrive.agents.evaluation import evaluate_run
+
+    config = tmp_path / "camera_route.yml"
+    config.write_text("route: {enabled: true, point_noise: 2.0}\n"
+                      "observation: {latent_extras: [speed, command, route_points]}\n")
+    out = tmp_path / "camera_student"
+    assert train_main(["agent", "--algo", "sac", "--obs", "camera", "--net", "grid",
+                       "--imitate", "1", "--imitate-steps", "120", "--episodes", "0",
+                       "--hyperparams", "buffer_size=1000",
+                       "--config", str(config), "--out", str(out)]) == 0
+    saved = torch.load(next((out / "imitation").glob("*.pt")), weights_only=True)
+    assert saved["observations"]["image"].shape == (120, 64, 64, 3)
+    assert saved["observations"]["image"].dtype == torch.uint8
+    assert saved["observations"]["extras"].shape == (120, 1 + 4 + 6)
+    records = evaluate_run(out, "grid", episodes=1, seed=0)
+    assert len(records) == 1 and records[0].length > 0

@@ -65,18 +65,23 @@ def load_agent(run: RunDir, env: LaneFollowEnv | None = None, trust: bool = Fals
 def safe_objects(cls, config: dict[str, Any], env: LaneFollowEnv, path: Path
                  ) -> dict[str, Any]:
     """Replacements for every pickled field of the model zip at ``path``."""
-    from stable_baselines3.common.buffers import ReplayBuffer, RolloutBuffer
-    from stable_baselines3.common.preprocessing import is_image_space
+    from stable_baselines3.common.buffers import (
+        DictReplayBuffer,
+        DictRolloutBuffer,
+        ReplayBuffer,
+        RolloutBuffer,
+    )
     from stable_baselines3.common.utils import ConstantSchedule
 
     with zipfile.ZipFile(path) as archive:
         data = json.loads(archive.read("data"))
     pickled = {key for key, value in data.items()
                if isinstance(value, dict) and ":serialized:" in value}
-    params = sb3_kwargs(config["hyperparams"], env.action_space.shape[0])
+    dict_obs = isinstance(env.observation_space, gym.spaces.Dict)
+    params = sb3_kwargs(config["hyperparams"], env.action_space.shape[0], dict_obs)
     space = env.observation_space
-    if is_image_space(space) and space.shape[-1] in (1, 3):  # SB3 stores images CHW
-        space = gym.spaces.Box(0, 255, (space.shape[-1], *space.shape[:-1]), space.dtype)
+    space = gym.spaces.Dict({key: _as_stored(sub) for key, sub in space.spaces.items()}) \
+        if dict_obs else _as_stored(space)
     policy_kwargs = dict(params.get("policy_kwargs", {}))
     if config["algo"] == "ddpg":
         policy_kwargs.setdefault("n_critics", 1)  # as SB3's DDPG sets it
@@ -88,7 +93,8 @@ def safe_objects(cls, config: dict[str, Any], env: LaneFollowEnv, path: Path
         "lr_schedule": ConstantSchedule(0.0), "clip_range": ConstantSchedule(0.2),
         "clip_range_vf": None, "action_noise": None, "train_freq": params.get(
             "train_freq", (1, "step")),
-        "replay_buffer_class": ReplayBuffer, "rollout_buffer_class": RolloutBuffer,
+        "replay_buffer_class": DictReplayBuffer if dict_obs else ReplayBuffer,
+        "rollout_buffer_class": DictRolloutBuffer if dict_obs else RolloutBuffer,
         "_last_obs": None, "_last_episode_starts": None, "_last_original_obs": None,
         "ep_info_buffer": None, "ep_success_buffer": None,
     }
@@ -102,6 +108,15 @@ def safe_objects(cls, config: dict[str, Any], env: LaneFollowEnv, path: Path
                               f" ({', '.join(unknown)}); if you trust this run, evaluate it with"
                               " --trust-pickles")
     return {key: known[key] for key in pickled}
+
+
+def _as_stored(space: gym.spaces.Space) -> gym.spaces.Space:
+    """An observation (sub)space as SB3 stores it in a model: images channels first."""
+    from stable_baselines3.common.preprocessing import is_image_space
+
+    if is_image_space(space) and space.shape[-1] in (1, 3):
+        return gym.spaces.Box(0, 255, (space.shape[-1], *space.shape[:-1]), space.dtype)
+    return space
 
 
 def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int,
@@ -121,8 +136,16 @@ def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int
         env.close()
         raise
     shape = env.observation_space.shape
-    channels_first = shape[-1:] + shape[:-1] if len(shape) == 3 else shape  # SB3's images
-    if model.observation_space.shape not in (shape, channels_first):
+    channels_first = shape[-1:] + shape[:-1] if shape and len(shape) == 3 else shape
+    if isinstance(env.observation_space, gym.spaces.Dict):  # a camera with extras
+        expected = {key: _as_stored(sub).shape for key, sub in env.observation_space.items()}
+        given = {key: sub.shape for key, sub in model.observation_space.items()} \
+            if isinstance(model.observation_space, gym.spaces.Dict) else None
+        if given != expected:
+            env.close()
+            raise CheckpointError(f"the agent in {run_path} expects observations {given},"
+                                  f" the env gives {expected}")
+    elif model.observation_space.shape not in (shape, channels_first):
         env.close()
         raise CheckpointError(f"the agent in {run_path} expects observations of shape"
                               f" {model.observation_space.shape}, the env gives"

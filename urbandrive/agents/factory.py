@@ -9,13 +9,14 @@ import copy
 import inspect
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from stable_baselines3 import DDPG, PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 from stable_baselines3.common.vec_env import VecEnv
 
-from urbandrive.agents.features import PaperCNN
+from urbandrive.agents.features import PaperCNN, PaperCNNWithExtras
 from urbandrive.agents.sb2 import SB2DDPGPolicy
 from urbandrive.config import ConfigError, overlay, parse_key_values
 from urbandrive.hyperparams import DEFAULT_PROFILE, algo_table, profile_table
@@ -49,6 +50,10 @@ OBS_MODES = ("latent", "camera", "kinematics")
 # a diagnostic student's input) is a small vector, as the latent
 HYPERPARAM_MODES = {"latent": "latent", "camera": "camera", "kinematics": "latent"}
 FEATURE_EXTRACTORS = {"paper_cnn": PaperCNN}
+# a camera observation with extras is a Dict ({"image", "extras"}): its policy and image
+# features are these
+DICT_POLICY = "MultiInputPolicy"
+DICT_EXTRACTORS = {"paper_cnn": PaperCNNWithExtras}
 POLICIES = {"sb2_ddpg": SB2DDPGPolicy}  # policy names beyond SB3's own (MlpPolicy, ...)
 
 
@@ -140,7 +145,8 @@ def build_model(algo: str, params: dict[str, Any], env: VecEnv, seed: int,
                 tensorboard_log: str | None = None, backend: str = "sb3") -> BaseAlgorithm:
     """Construct the agent; unknown hyperparameter names are reported by name."""
     cls = check_algo(algo, backend)
-    kwargs = sb3_kwargs(params, env.action_space.shape[0])
+    kwargs = sb3_kwargs(params, env.action_space.shape[0],
+                        isinstance(env.observation_space, gym.spaces.Dict))
     if backend != "sb3" and not isinstance(kwargs.get("policy", "MlpPolicy"), str):
         raise ConfigError(f"the {backend} backend takes SB3's policy names only, not"
                           f" urbandrive's {kwargs['policy'].__name__} (the sb2 profile's DDPG)")
@@ -151,9 +157,14 @@ def build_model(algo: str, params: dict[str, Any], env: VecEnv, seed: int,
                           " --hyperparams and the profile") from None
 
 
-def sb3_kwargs(params: dict[str, Any], action_dim: int) -> dict[str, Any]:
-    """YAML-friendly hyperparameters -> SB3 constructor arguments."""
+def sb3_kwargs(params: dict[str, Any], action_dim: int, dict_obs: bool = False
+               ) -> dict[str, Any]:
+    """YAML-friendly hyperparameters -> SB3 constructor arguments; ``dict_obs``: for a
+    camera observation with extras (SB3's MultiInputPolicy, the image's extractor with
+    the extras beside it)."""
     kwargs = copy.deepcopy(params)
+    if dict_obs and kwargs.get("policy") == "CnnPolicy":
+        kwargs["policy"] = DICT_POLICY
     if kwargs.get("policy") in POLICIES:
         kwargs["policy"] = POLICIES[kwargs["policy"]]
     if isinstance(kwargs.get("train_freq"), list):
@@ -166,7 +177,8 @@ def sb3_kwargs(params: dict[str, Any], action_dim: int) -> dict[str, Any]:
         if name not in FEATURE_EXTRACTORS:
             raise ConfigError(f"unknown features_extractor '{name}'; choose one of"
                               f" {', '.join(FEATURE_EXTRACTORS)}")
-        policy_kwargs["features_extractor_class"] = FEATURE_EXTRACTORS[name]
+        policy_kwargs["features_extractor_class"] = (DICT_EXTRACTORS if dict_obs
+                                                     else FEATURE_EXTRACTORS)[name]
         policy_kwargs.setdefault("features_extractor_kwargs", {"features_dim": 64})
     if policy_kwargs:
         kwargs["policy_kwargs"] = policy_kwargs

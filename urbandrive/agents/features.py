@@ -42,3 +42,18 @@ class PaperCNN(BaseFeaturesExtractor):
                                              mode="replicate")
         observations = observations.contiguous(memory_format=self.memory_format)
         return self.linear(self.cnn(observations))
+
+
+class PaperCNNWithExtras(BaseFeaturesExtractor):
+    """A camera observation with extras (``{"image", "extras"}``: the frame, and e.g.
+    the speed and the route): :class:`PaperCNN` on the image, its 64 features followed
+    by the extras as they are."""
+
+    def __init__(self, observation_space: spaces.Dict, features_dim: int = 64,
+                 channels_last: bool = True) -> None:
+        extras = int(observation_space["extras"].shape[0])
+        super().__init__(observation_space, features_dim + extras)
+        self.image = PaperCNN(observation_space["image"], features_dim, channels_last)
+
+    def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        return torch.cat([self.image(observations["image"]), observations["extras"]], dim=1)

@@ -102,8 +102,7 @@ def imitate(model, env, settings: ImitationSettings, seed: int, folder: Path
         share = settings.expert_decay ** iteration
         new_obs, new_labels, stats = _drive(model, env, settings, share, rng,
                                             seed + IMITATION_SEED_OFFSET + iteration)
-        observations = np.concatenate([observations, new_obs]) if len(observations) \
-            else new_obs
+        observations = _concatenate(observations, new_obs)
         labels = np.concatenate([labels, new_labels]) if len(labels) else new_labels
         loss = _fit(model, observations, labels, settings, rng)
         wall += time.perf_counter() - began
@@ -135,7 +134,7 @@ def _drive(model, env, settings: ImitationSettings, share: float,
                 and not lane.internal:
             driver.reset()  # the student took another way: lead along the ego's road
             expert = driver.act()
-        observations.append(np.asarray(obs, np.float32))
+        observations.append(_stored(obs))
         labels.append(model.policy.scale_action(expert))
         if rng.random() < share:
             action = expert.copy()
@@ -144,7 +143,7 @@ def _drive(model, env, settings: ImitationSettings, share: float,
         else:
             student_drove = True
             with torch.no_grad():
-                scaled = model.actor(torch.as_tensor(obs[None], dtype=torch.float32),
+                scaled = model.actor(_model_input(_stack([_stored(obs)])),
                                      deterministic=True).numpy()[0]
             action = model.policy.unscale_action(scaled)
         obs, _, terminated, truncated, info = env.step(action)
@@ -157,10 +156,54 @@ def _drive(model, env, settings: ImitationSettings, share: float,
             driver.reset()
     stats = {"episodes": episodes, "successes": successes,
              "student_episodes": student_episodes}
-    return np.stack(observations), np.stack(labels).astype(np.float32), stats
+    return _stack(observations), np.stack(labels).astype(np.float32), stats
 
 
-def _fit(model, observations: np.ndarray, labels: np.ndarray,
+Observations = np.ndarray | dict[str, np.ndarray]  # a camera with extras gives a Dict
+
+
+def _stored(obs) -> Observations:
+    """One observation as kept: float32, or a Dict's arrays (a frame stays uint8)."""
+    if isinstance(obs, dict):
+        return {key: np.array(value) for key, value in obs.items()}
+    return np.asarray(obs, np.float32)
+
+
+def _stack(items: list) -> Observations:
+    if isinstance(items[0], dict):
+        return {key: np.stack([item[key] for item in items]) for key in items[0]}
+    return np.stack(items)
+
+
+def _concatenate(first: Observations, second: Observations) -> Observations:
+    if isinstance(second, dict):
+        if not isinstance(first, dict):  # nothing saved yet
+            return second
+        return {key: np.concatenate([first[key], second[key]]) for key in second}
+    return np.concatenate([first, second]) if len(first) else second
+
+
+def _count(observations: Observations) -> int:
+    return len(next(iter(observations.values())) if isinstance(observations, dict)
+               else observations)
+
+
+def _model_input(batch: Observations, index=None):
+    """A batch as SB3's actor takes it: float32 tensors, a frame (N, H, W, 3) uint8 as
+    (N, 3, H, W), which the policy scales (SB3 transposes images when it wraps the env)."""
+    import torch
+
+    if isinstance(batch, dict):
+        out = {}
+        for key, value in batch.items():
+            value = value if index is None else value[index]
+            tensor = torch.as_tensor(value)
+            out[key] = tensor.permute(0, 3, 1, 2) if tensor.ndim == 4 else tensor.float()
+        return out
+    return torch.as_tensor(batch if index is None else batch[index], dtype=torch.float32)
+
+
+def _fit(model, observations: Observations, labels: np.ndarray,
          settings: ImitationSettings, rng: np.random.Generator) -> float:
     """``epochs`` passes of mean squared error on the actor's deterministic action; the
     last pass's mean loss."""
@@ -168,14 +211,14 @@ def _fit(model, observations: np.ndarray, labels: np.ndarray,
 
     actor = model.actor
     optimiser = torch.optim.Adam(actor.parameters(), lr=settings.lr)
-    inputs = torch.as_tensor(observations)
     targets = torch.as_tensor(labels).clamp(-0.99, 0.99)  # tanh reaches +-1 only at infinity
     losses: list[float] = []
     for _ in range(settings.epochs):
         losses = []
-        for batch in torch.as_tensor(rng.permutation(len(inputs))).split(settings.batch_size):
-            loss = torch.nn.functional.mse_loss(actor(inputs[batch], deterministic=True),
-                                                targets[batch])
+        for batch in torch.as_tensor(rng.permutation(len(targets))).split(settings.batch_size):
+            loss = torch.nn.functional.mse_loss(
+                actor(_model_input(observations, batch.numpy()), deterministic=True),
+                targets[batch])
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
@@ -188,8 +231,10 @@ def _save(folder: Path, iteration: int, model, observations: np.ndarray,
     import torch
 
     buffer = io.BytesIO()
+    kept = ({key: torch.as_tensor(value) for key, value in observations.items()}
+            if isinstance(observations, dict) else torch.as_tensor(observations))
     torch.save({"iteration": iteration, "actor": model.actor.state_dict(),
-                "observations": torch.as_tensor(observations),
+                "observations": kept,
                 "labels": torch.as_tensor(labels), "wall_time": wall}, buffer)
     with atomic_write(folder / f"iteration_{iteration:03d}.pt") as handle:
         handle.write(buffer.getvalue())
@@ -220,5 +265,8 @@ def _resume(folder: Path, model) -> tuple[int, np.ndarray, np.ndarray, float]:
         return 0, np.empty((0,)), np.empty((0,)), 0.0
     state = torch.load(saved[-1], weights_only=True)
     model.actor.load_state_dict(state["actor"])
-    return (int(state["iteration"]) + 1, state["observations"].numpy(),
-            state["labels"].numpy(), float(state["wall_time"]))
+    saved_obs = state["observations"]
+    observations = ({key: value.numpy() for key, value in saved_obs.items()}
+                    if isinstance(saved_obs, dict) else saved_obs.numpy())
+    return (int(state["iteration"]) + 1, observations, state["labels"].numpy(),
+            float(state["wall_time"]))
