@@ -6,7 +6,9 @@ and 128 x 128 frames.
 
     python benchmarks/semantic_cost.py [--steps 1000] [--out results/semantic/cost.json]
 
-Run it on a quiet machine: the figures are wall times of one process.
+The figures are wall times of one process; the machine's load average before and after
+is recorded beside them (the parts are timed at the same poses, so their ratios hold
+on a busy machine too).
 """
 
 from __future__ import annotations
@@ -61,9 +63,13 @@ def main() -> int:
     parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--out", type=Path, default=Path("results/semantic/cost.json"))
     args = parser.parse_args()
+    before = os.getloadavg()[0]
     rows = [measure(vehicles, size, args.steps) for size in (64, 128) for vehicles in (0, 30)]
     result = {"machine": {"cpu": platform.processor() or platform.machine(),
-                          "cores": os.cpu_count()}, "rows": rows}
+                          "cores": os.cpu_count(),
+                          "load_average_1min": [round(before, 2),
+                                                round(os.getloadavg()[0], 2)]},
+              "rows": rows}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(args.out, json.dumps(result, indent=2) + "\n")
     for row in rows:
