@@ -155,9 +155,10 @@ SCHEMA: dict[str, Any] = {
     },
     "observation": {
         "type": Setting("camera"),  # camera | birdseye | kinematics | latent | semantic
-        "vae": Setting(None),  # latent only: path of a VAE checkpoint from 'train.py vae'
-        "latent_extras": Setting([], subset_of(LATENT_EXTRAS, "entries")),  # latent only:
-        #   append any of "speed" [m/s], "speed_fraction" (of the top speed), "action"
+        "vae": Setting(None),  # latent only: a VAE checkpoint's path (or a shipped one's name)
+        "latent_extras": Setting([], subset_of(LATENT_EXTRAS, "entries")),  # latent and
+        #   kinematics: append any of "speed" [m/s], "speed_fraction" (of the top speed),
+        #   "action", the route's, "affordances"; camera: a Dict of the frame and these
         "camera": {
             "width": Setting(64, PIXELS),  # [px]
             "height": Setting(64, PIXELS),  # [px]
