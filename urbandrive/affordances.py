@@ -77,11 +77,8 @@ def _next_lane(env: LaneFollowEnv, lane: Lane, index: int | None
     route step after it (None without a route)."""
     network = env.network
     if lane.internal:
-        move = network.move_by_via.get(lane.id)
-        if move is None:
-            return None, None, index
-        rest = move.via_lanes[move.via_lanes.index(lane.id) + 1:]
-        return network.lanes[rest[0] if rest else move.to_lane], None, index
+        after = network.after_junction_lane(lane.id)
+        return (network.lanes[after] if after else None), None, index
     if index is not None:
         move = env.route.move_after(lane, index)
         index += 1
@@ -90,8 +87,7 @@ def _next_lane(env: LaneFollowEnv, lane: Lane, index: int | None
         move = next((m for m in moves if m.direction == "s"), moves[0] if moves else None)
     if move is None:
         return None, None, index
-    first = move.via_lanes[0] if move.via_lanes else move.to_lane
-    return network.lanes[first], move, index
+    return network.lanes[move.first_lane], move, index
 
 
 def affordances(env: LaneFollowEnv) -> dict[str, float]:

@@ -270,17 +270,13 @@ class Route:
 
     def _lane_after(self, lane: Lane, index: int) -> tuple[Lane | None, int]:
         """The lane the route's path takes after ``lane`` and the route step after it."""
-        lanes = self.network.lanes
         if lane.internal:
-            move = self.network.move_by_via.get(lane.id)
-            if move is None:
-                return None, index
-            rest = move.via_lanes[move.via_lanes.index(lane.id) + 1:]
-            return lanes[rest[0] if rest else move.to_lane], index
+            after = self.network.after_junction_lane(lane.id)
+            return (self.network.lanes[after] if after else None), index
         move = self.move_after(lane, index)
         if move is None:
             return None, index
-        return lanes[move.via_lanes[0] if move.via_lanes else move.to_lane], index + 1
+        return self.network.lanes[move.first_lane], index + 1
 
     def move_after(self, lane: Lane, index: int) -> Connection | None:
         """The move the route takes at the end of the normal ``lane`` onto the edge of its

@@ -198,10 +198,13 @@ class FrontCamera:
         to_vehicle = np.linalg.inv(self._vehicle_to_image())
         return np.linalg.inv(self._vehicle_to_raster(x, y, yaw) @ to_vehicle)
 
-    def _vehicle_to_raster(self, x: float, y: float, yaw: float) -> np.ndarray:
-        """3x3 map from the vehicle frame's ground [m] to raster pixels."""
-        c, s, k = math.cos(yaw), math.sin(yaw), self.raster.px_per_m
-        ox, oy = self.raster.origin_x, self.raster.origin_y
+    def _vehicle_to_raster(self, x: float, y: float, yaw: float,
+                           raster: TownRaster | None = None) -> np.ndarray:
+        """3x3 map from the vehicle frame's ground [m] to the pixels of ``raster`` (default:
+        the camera's own; the semantic pass samples a class raster of the same town)."""
+        raster = raster or self.raster
+        c, s, k = math.cos(yaw), math.sin(yaw), raster.px_per_m
+        ox, oy = raster.origin_x, raster.origin_y
         # vehicle frame -> world -> raster pixel, as one affine matrix
         vehicle_to_raster = np.array([[k * c, -k * s, k * (x - ox)],
                                       [-k * s, -k * c, k * (oy - y)],

@@ -107,6 +107,8 @@ class SemanticCamera:
                                      DEPTH_MAX).astype(np.float32)
         self._ground_rows = ground
         self._image_from_vehicle = camera._vehicle_to_image()  # ground [m] -> pixel
+        self._image_to_vehicle = np.linalg.inv(self._image_from_vehicle)
+        self._near = max(nearest_ground(camera) - 1.0, NEAR)  # [m] the view's near edge
         self.raster = class_raster(network, camera.raster.px_per_m)
         self._areas = _ground_areas(network)
         self._reach = spec.fade_end  # [m] the farthest ground drawn
@@ -125,11 +127,7 @@ class SemanticCamera:
         if first < spec.height:
             raster = self.raster
             raster.follow(x, y)
-            c, s_, k = math.cos(yaw), math.sin(yaw), raster.px_per_m
-            vehicle_to_raster = np.array([[k * c, -k * s_, k * (x - raster.origin_x)],
-                                          [-k * s_, -k * c, k * (raster.origin_y - y)],
-                                          [0.0, 0.0, 1.0]])
-            to_raster = vehicle_to_raster @ np.linalg.inv(self._image_from_vehicle) @ \
+            to_raster = camera._vehicle_to_raster(x, y, yaw, raster) @ self._image_to_vehicle @ \
                 np.array([[1.0, 0.0, 0.0], [0.0, 1.0, first], [0.0, 0.0, 1.0]])
             ground = cv2.warpPerspective(raster.image, to_raster,
                                          (spec.width, spec.height - first),
@@ -183,7 +181,7 @@ class SemanticCamera:
         """The ground the camera sees, as a world polygon (the view's trapezoid from the
         near plane to ``fade_end``, a metre wider each side)."""
         spec, far = self.camera.spec, self._reach
-        near = max(nearest_ground(self.camera) - 1.0, NEAR)
+        near = self._near
         spread = self._half_fov_tan
         corners = [(near, -near * spread - 1), (far, -far * spread - 1),
                    (far, far * spread + 1), (near, near * spread + 1)]

@@ -132,6 +132,11 @@ class Connection:
     foes: tuple[int, ...] = ()  # links of the junction whose paths cross or merge with it
     turns_back: bool = False  # a turnaround: SUMO's "t", or onto an edge that ends where
 
+    @property
+    def first_lane(self) -> str:
+        """The lane the move enters first: its first junction lane, or its target."""
+        return self.via_lanes[0] if self.via_lanes else self.to_lane
+
 
 @dataclass(frozen=True, slots=True)
 class JunctionLink:
@@ -202,6 +207,15 @@ class Network:
         """Junction lane -> the move it belongs to."""
         return {via: move for moves in self.outgoing.values() for move in moves
                 for via in move.via_lanes}
+
+    def after_junction_lane(self, lane_id: str) -> str | None:
+        """The lane after junction lane ``lane_id`` along its move (the move's next
+        junction lane, or its target); None for a lane of no move."""
+        move = self.move_by_via.get(lane_id)
+        if move is None:
+            return None
+        rest = move.via_lanes[move.via_lanes.index(lane_id) + 1:]
+        return rest[0] if rest else move.to_lane
 
     def junction_lanes(self, lane_id: str) -> frozenset[str]:
         """The lanes of the junctions at the end of ``lane_id``: every drivable link's
