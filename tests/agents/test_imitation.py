@@ -133,17 +133,23 @@ def test_an_expert_preferring_straight_turns_the_same_way_whatever_its_random_st
         ImitationSettings(expert_turns="sideways")
 
 
+def _train_student(tmp_path, obs: str, config_text: str, steps: int, *flags: str):
+    """A one-iteration DAgger run on grid with the env config ``config_text``: its run
+    directory and its saved iteration."""
+    config = tmp_path / f"{obs}.yml"
+    config.write_text(config_text)
+    out = tmp_path / f"{obs}_student"
+    assert train_main(["agent", "--algo", "sac", "--obs", obs, "--net", "grid",
+                       "--imitate", "1", "--imitate-steps", str(steps), "--episodes", "0",
+                       *flags, "--config", str(config), "--out", str(out)]) == 0
+    return out, torch.load(next((out / "imitation").glob("*.pt")), weights_only=True)
+
+
 def test_a_privileged_student_sees_the_kinematics_and_the_route(tmp_path):
     """The diagnostic student of distillation: --obs kinematics with the route's extras,
     taught by DAgger; its observation is the lane pose, speed, curvature and route."""
-    config = tmp_path / "route.yml"
-    config.write_text("route: {enabled: true}\n"
-                      "observation: {latent_extras: [command, route_points]}\n")
-    out = tmp_path / "student"
-    assert train_main(["agent", "--algo", "sac", "--obs", "kinematics", "--net", "grid",
-                       "--imitate", "1", "--imitate-steps", "300", "--episodes", "0",
-                       "--config", str(config), "--out", str(out)]) == 0
-    saved = torch.load(next((out / "imitation").glob("*.pt")), weights_only=True)
+    out, saved = _train_student(tmp_path, "kinematics", "route: {enabled: true}\n"
+                                "observation: {latent_extras: [command, route_points]}\n", 300)
     assert saved["observations"].shape == (300, 4 + 4 + 6)  # kinematics, command, 3 points
     command = saved["observations"][:, 4:8]
     assert torch.all(command.sum(1) == 1)  # one-hot
@@ -185,15 +191,9 @@ def test_a_camera_student_with_the_route_trains_by_dagger_and_evaluates(tmp_path
     (frames kept as uint8) and evaluated like any run."""
     from urbandrive.agents.evaluation import evaluate_run
 
-    config = tmp_path / "camera_route.yml"
-    config.write_text("route: {enabled: true, point_noise: 2.0}\n"
-                      "observation: {latent_extras: [speed, command, route_points]}\n")
-    out = tmp_path / "camera_student"
-    assert train_main(["agent", "--algo", "sac", "--obs", "camera", "--net", "grid",
-                       "--imitate", "1", "--imitate-steps", "120", "--episodes", "0",
-                       "--hyperparams", "buffer_size=1000",
-                       "--config", str(config), "--out", str(out)]) == 0
-    saved = torch.load(next((out / "imitation").glob("*.pt")), weights_only=True)
+    out, saved = _train_student(tmp_path, "camera", "route: {enabled: true, point_noise: 2.0}\n"
+                                "observation: {latent_extras: [speed, command, route_points]}\n",
+                                120, "--hyperparams", "buffer_size=1000")
     assert saved["observations"]["image"].shape == (120, 64, 64, 3)
     assert saved["observations"]["image"].dtype == torch.uint8
     assert saved["observations"]["extras"].shape == (120, 1 + 4 + 6)

@@ -14,18 +14,22 @@ from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.errors import ConfigError
 
 
-def _drive(env: LaneFollowEnv, steps: int, seed: int = 3):
-    """(info, observation) after each step of the scripted driver."""
-    observation, _ = env.reset(seed=seed)
+def _steps(env: LaneFollowEnv, steps: int, seed: int = 3):
+    """(info, observation) after each step of the scripted driver, the env's state
+    current at each."""
+    env.reset(seed=seed)
     driver = ScriptedDriver(env, np.random.default_rng(0))
     driver.reset()
-    seen = []
     for _ in range(steps):
         observation, _, terminated, truncated, info = env.step(driver.act())
-        seen.append((info, observation))
+        yield info, observation
         if terminated or truncated:
             break
-    return seen
+
+
+def _drive(env: LaneFollowEnv, steps: int, seed: int = 3):
+    """Every (info, observation) of :func:`_steps`."""
+    return list(_steps(env, steps, seed))
 
 
 def test_the_light_ahead_and_its_stop_line_come_with_the_junction_distance():
@@ -55,11 +59,7 @@ def test_the_lead_gap_is_the_bumper_gap_to_a_vehicle_on_the_path():
                         traffic={"vehicles": 60})
     checked = 0
     try:
-        env.reset(seed=0)
-        driver = ScriptedDriver(env, np.random.default_rng(0))
-        driver.reset()
-        for _ in range(300):
-            _, _, terminated, truncated, info = env.step(driver.act())
+        for info, _ in _steps(env, 300, seed=0):
             a = info["affordances"]
             if a["lead_gap"] < RANGE:
                 ahead = [row for (lane, _pos), row in zip(env.nearby_lanes, env.nearby.tolist(),
@@ -70,8 +70,6 @@ def test_the_lead_gap_is_the_bumper_gap_to_a_vehicle_on_the_path():
                 if gaps:  # on the ego's own (straight) lane: the straight-line gap
                     assert min(abs(g - a["lead_gap"]) for g in gaps) < 1.0
                     checked += 1
-            if terminated or truncated:
-                break
     finally:
         env.close()
     assert checked > 0
@@ -104,25 +102,17 @@ def test_affordances_are_left_out_of_info_unless_enabled():
 @pytest.mark.parametrize("net", ["grid", "organic"])
 def test_inside_a_junction_the_ego_is_on_the_routes_own_lane(net):
     env = LaneFollowEnv(net=net, observation="kinematics", route={"enabled": True})
-    inside = 0
+    inside, before = 0, 0  # the route step ahead before each step (planned steps stay)
     try:
-        env.reset(seed=5)
-        driver = ScriptedDriver(env, np.random.default_rng(0))
-        driver.reset()
-        for _ in range(600):
-            before = env.route.passed
-            ahead = env.route.step(before)
-            _, _, terminated, truncated, _ = env.step(driver.act())
-            lane = env.lane
+        for _ in _steps(env, 600, seed=5):
+            ahead, lane = env.route.step(before), env.lane
             if lane.internal and env.route.passed == before and ahead is not None:
                 moves = [m for lane_id in env.network.edge_lanes[ahead.edge]
                          for m in env.network.onward(lane_id)
                          if env.network.lanes[m.to_lane].edge_id == ahead.to_edge]
-                vias = {v for m in moves for v in m.via_lanes}
-                assert lane.id in vias
+                assert lane.id in {v for m in moves for v in m.via_lanes}
                 inside += 1
-            if terminated or truncated:
-                break
+            before = env.route.passed
     finally:
         env.close()
     assert inside > 10
