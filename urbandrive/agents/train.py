@@ -53,7 +53,7 @@ def agent_config(draft: RunConfig, hyperparams: list[str] | None = None,
     if obs == "latent":
         from urbandrive.vae.model import vae_path
 
-        found = vae_path(vae)  # a path, or a shipped VAE's name (--vae town)
+        found = vae_path(vae)  # a path, or a shipped VAE's name
         observation["vae"] = str(found.resolve()) if found.exists() else vae
     env = overlay(draft.env, {"observation": observation}, strict=False)
     make_config(env)  # validate before anything is written

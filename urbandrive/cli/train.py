@@ -210,8 +210,8 @@ def agent_parser() -> argparse.ArgumentParser:
     parser.add_argument("--procedural", nargs=2, type=any_int, metavar=("FIRST", "LAST"),
                         help="train on the pool of procedural towns of these seeds instead"
                              " of --net (a town drawn at every reset)")
-    parser.add_argument("--vae", help="VAE checkpoint (for --obs latent), or a shipped"
-                        " VAE's name: town (the town encoder)")
+    parser.add_argument("--vae", help="VAE checkpoint (for --obs latent), or the name of one"
+                        " shipped in urbandrive/pretrained/vaes/")
     budget = parser.add_mutually_exclusive_group()
     budget.add_argument("--episodes", type=non_negative_int,
                         help=f"training budget in episodes (default {DEFAULT_EPISODES}; 0"
