@@ -130,6 +130,10 @@ SCHEMA: dict[str, Any] = {
         #                                                  used when vehicles is "auto"
         "mix": Setting([], densities),  # [vehicles / km] a traffic mix: each reset draws
         #   one of these densities from np_random (e.g. [0, 5, 15]); overrides vehicles
+        "pedestrians": Setting(0, vehicle_count),  # SUMO persons walking between random
+        #   places of the sidewalks (none on a net without); "auto" = density x km
+        "pedestrian_density": Setting(10.0, in_range(0.0, 1000.0)),  # [persons / km of
+        #   sidewalk], used when pedestrians is "auto"
     },
     "ego": {
         "vtype": {  # written into a SUMO vType; the env reads the limits back from SUMO
@@ -227,6 +231,8 @@ SCHEMA: dict[str, Any] = {
         "path_scale": Setting(5.0, positive),  # [m] route_path(_near) are metres over this
         #   (points 1-26 m ahead: values of order 1, as the lane pose's)
         "length": Setting(250.0, positive),  # [m] driven along the route = completion 1
+        "in_sumo": Setting(True),  # SUMO drives the ego's route too: its approach to the
+        #   next junction registers, and SUMO's vehicles give way where it has priority
     },
     "affordances": {  # per-frame affordances (urbandrive/affordances.py)
         "enabled": Setting(False),  # info["affordances"] each step, by name
@@ -241,15 +247,23 @@ SCHEMA: dict[str, Any] = {
 # The NoCrash-style traffic levels, by name, wherever a traffic density is asked for
 # (``--traffic regular``, the benchmark's cells)
 TRAFFIC_LEVELS = {"empty": 0.0, "regular": 5.0, "dense": 15.0}  # [vehicles / km of lane]
+# [persons / km of sidewalk] at each level. NoCrash puts 50 (regular) and 250 (dense)
+# pedestrians in CARLA's Town01, about 8.6 km of sidewalk (4.3 km of two-way road):
+# about 6 and 29 per km; Town02's 50 and 150 on about 3.6 km are 14 and 42 per km.
+PEDESTRIAN_LEVELS = {"empty": 0.0, "regular": 10.0, "dense": 30.0}
 
 
-def traffic_level(name: str) -> dict[str, Any]:
-    """The ``traffic`` config section of a level; ValueError listing the levels."""
+def traffic_level(name: str, pedestrians: bool = True) -> dict[str, Any]:
+    """The ``traffic`` config section of a level: its vehicles and, unless
+    ``pedestrians`` is False, its pedestrians (as NoCrash's levels have); ConfigError
+    listing the levels."""
     if name not in TRAFFIC_LEVELS:
         raise ConfigError(f"unknown traffic level '{name}'; the levels are"
                           f" {', '.join(TRAFFIC_LEVELS)}")
     density = TRAFFIC_LEVELS[name]
-    return {"vehicles": "auto" if density else 0, "density": density}
+    walkers = PEDESTRIAN_LEVELS[name] if pedestrians else 0.0
+    return {"vehicles": "auto" if density else 0, "density": density,
+            "pedestrians": "auto" if walkers else 0, "pedestrian_density": walkers}
 
 
 def traffic_section(traffic: int | str | Mapping[str, Any]) -> dict[str, Any]:

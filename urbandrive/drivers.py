@@ -25,6 +25,7 @@ from urbandrive.route import (
     pursuit_lookahead,
     steerable,
 )
+from urbandrive.sim import is_person
 from urbandrive.sim.network import Connection, Lane
 
 PLAN_AHEAD = 60.0  # [m] keep at least this much path ahead of the ego
@@ -45,6 +46,8 @@ YIELD_TIME = 4.0  # [s] it waits for a vehicle that would reach a link it gives 
 #                   sooner than this,
 YIELD_CLOSE = 5.0  # [m] or that moves this close before that link's stop line
 MOVING = 0.5  # [m/s] a vehicle slower than this inside the junction is waiting itself
+STEPPING_ON = 2.0  # [m] a walking pedestrian this close to an end of a crossing the ego
+#                    gives way to is about to step on it
 
 
 @dataclass
@@ -370,7 +373,8 @@ class ScriptedDriver:
         and its foes which links cross it. Not clear: a vehicle moving on a crossing
         link inside the junction (or waiting there on one the move gives way to), or
         one about to enter a link the move gives way to. At a light, a protected green
-        ("G") gives way to none."""
+        ("G") gives way to none. Pedestrians: one walking on a crossing the move crosses
+        (or standing on one it gives way to), or walking up to one it gives way to."""
         env = self.env
         if not env.nearby_lanes or env.lane is None or env.lane.internal:
             return math.inf
@@ -388,14 +392,36 @@ class ScriptedDriver:
         gives_way = set() if protected else set(move.yields_to)
         inside = {via: i for i in move.foes if i in links for via in links[i].via_lanes}
         approach = {links[i].from_lane for i in gives_way if i in links}
-        for (lane_id, pos), row in zip(env.nearby_lanes, env.nearby.tolist(), strict=True):
+        crossings = network.move_crossings(move)  # crossing lane -> its link index
+        for object_id, (lane_id, pos), row in zip(env.nearby_ids, env.nearby_lanes,
+                                                   env.nearby.tolist(), strict=True):
             speed = abs(row[3])  # [m/s]
-            if lane_id in inside:
+            if crossings and is_person(object_id):
+                if not self._crossing_clear(crossings, gives_way, lane_id, row[0], row[1],
+                                            speed):
+                    return False
+            elif lane_id in inside:
                 if speed > MOVING or inside[lane_id] in gives_way:
                     return False
             elif lane_id in approach and speed > MOVING:
                 remaining = network.lanes[lane_id].sumo_length - pos  # [m] to its stop line
                 if remaining < YIELD_CLOSE or remaining < speed * YIELD_TIME:
+                    return False
+        return True
+
+    def _crossing_clear(self, crossings: dict[str, int], gives_way: set[int], lane_id: str,
+                        x: float, y: float, speed: float) -> bool:
+        """False for a pedestrian who walks on a crossing of the move (or stands on one
+        the move gives way to), or walks up to the end of one it gives way to."""
+        if lane_id in crossings:
+            return speed <= MOVING and crossings[lane_id] not in gives_way
+        if speed <= MOVING:
+            return True
+        network = self.env.network
+        for crossing_id, index in crossings.items():
+            if index in gives_way:
+                ends = network.crossing_lanes[crossing_id].shape[[0, -1]]
+                if float(np.hypot(ends[:, 0] - x, ends[:, 1] - y).min()) < STEPPING_ON:
                     return False
         return True
 

@@ -171,6 +171,10 @@ class Route:
         # not a route choice; the other infractions judge it
         return lane.edge_id not in self._next_edges(self.edge)
 
+    def edges_ahead(self) -> list[str]:
+        """The route's edges from the ego's (:attr:`edge`) through those planned ahead."""
+        return [self.edge, *(step.to_edge for step in self.steps[self.passed:])]
+
     def _step_length(self, step: RouteStep) -> float:
         """[m] an edge of the route and the junction after it (its moves' mean path)."""
         moves = self._next_edges(step.edge)[step.to_edge]

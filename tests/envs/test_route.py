@@ -38,10 +38,19 @@ def test_the_scripted_driver_follows_the_route_through_its_junctions(net):
         assert info["route"]["command"] in COMMANDS and len(info["route"]["points"]) == 3
         driver = ScriptedDriver(env.unwrapped, np.random.default_rng(0))
         driver.reset()
-        infos = _drive(env, driver)
-        route = env.unwrapped.route
+        unwrapped, told = env.unwrapped, []  # does SUMO hold the route ahead (in_sumo)?
+        infos = []
+        for _ in range(1000):
+            _, _, terminated, truncated, info = env.step(driver.act())
+            infos.append(info)
+            if not unwrapped.lane.internal and unwrapped.lane.edge_id == unwrapped.route.edge:
+                told.append(unwrapped._sim.ego_route() == tuple(unwrapped.route.edges_ahead()))
+            if terminated or truncated:
+                break
+        route = unwrapped.route
         assert infos[-1]["reason"] in ("time_limit", "arrived") and infos[-1]["success"]
         assert route.passed >= 2  # it drove through junctions, each the route's
+        assert len(told) > 100 and all(told)
         completions = [i["route"]["completion"] for i in infos]
         assert completions == sorted(completions) and completions[-1] > 0.5
     finally:

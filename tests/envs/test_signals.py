@@ -146,7 +146,7 @@ def test_the_benchmark_runs_every_cell_resumes_and_names_bad_levels(tmp_path, ca
     report = json.loads((out / "benchmark.json").read_text())
     assert {c["level"] for c in report["cells"]} == {"empty", "dense"}
     assert all(0.0 <= c["driving_score"] <= 1.0 for c in report["cells"])
-    assert "(no lights)" in (out / "table.md").read_text()
+    assert "(no lights, no pedestrians)" in (out / "table.md").read_text()
     cell = out / "cells" / "tiny_empty.json"
     before = cell.stat().st_mtime_ns
     assert run_cli(evaluate_main, args) == 0  # resumes: finished cells are kept

@@ -1,6 +1,7 @@
 """Background traffic on real SUMO: density, reactions to the ego, collisions, red lights."""
 
 import hashlib
+import math
 
 import gymnasium as gym
 import numpy as np
@@ -341,6 +342,50 @@ def test_scripted_driver_gives_way_at_a_junction():
         env.close()
     assert seen_inside and left_at is not None and entered_at is not None
     assert entered_at >= left_at and waited > 0
+
+
+def _minor_car_speed(in_sumo: bool) -> float:
+    """The ego drives its route straight over a junction where its move has priority; a
+    car on a link that gives way to it arrives at about the same time. Returns the car's
+    lowest speed [m/s] before it entered the junction."""
+    from urbandrive.drivers import ScriptedDriver
+
+    env = LaneFollowEnv(net="grid", observation="kinematics",
+                        route={"enabled": True, "in_sumo": in_sumo})
+    try:
+        minor_lane, link, priority_move = _yield_scene(env.network)
+        lane = env.network.lanes[link.from_lane]
+        onward = env.network.lanes[priority_move.to_lane].edge_id
+        for seed in range(40):  # a start whose route goes straight on
+            env.reset(seed=seed, options=_spawn(link.from_lane, lane.length - 45.0))
+            if env.route.step(0).to_edge == onward:
+                break
+        driver = ScriptedDriver(env, np.random.default_rng(0))
+        driver.reset()
+        move = next(m for m in env.network.outgoing[minor_lane] if m.direction == "s")
+        env._sim.add_vehicle_at("minor", minor_lane, env.network.lanes[minor_lane].sumo_length
+                                - 35.0, 10.0, onward=(env.network.lanes[move.to_lane].edge_id,))
+        lowest, entered_at, left_at = math.inf, None, None
+        for step in range(200):  # 20 s
+            _, _, terminated, _, info = env.step(driver.act())
+            assert not terminated, info["reason"]
+            lanes = dict(zip(env.nearby_ids, env.nearby_lanes, strict=True))
+            if entered_at is None and "minor" in lanes:
+                lowest = min(lowest, env._sim.vehicle_speed("minor"))
+                entered_at = step if lanes["minor"][0] in move.via_lanes else None
+            if left_at is None and env.lane.edge_id == onward:
+                left_at = step
+    finally:
+        env.close()
+    assert env.route.step(0).to_edge == onward and entered_at is not None and left_at
+    return lowest
+
+
+def test_sumo_traffic_gives_way_to_the_ego_once_sumo_holds_its_route():
+    """route.in_sumo: SUMO registers the ego's approach, so a car on a link that gives
+    way to the ego's move stops for it; unaware of the route, it drives on at speed."""
+    assert _minor_car_speed(in_sumo=True) < 0.5
+    assert _minor_car_speed(in_sumo=False) > 5.0
 
 
 def test_waiting_in_a_queue_is_not_stuck_until_the_wait_timeout():

@@ -6,7 +6,10 @@ A cell is (town, traffic level); each runs the same seeded start points (``--epi
 25 by default, seeds ``--seed`` + i) for a trained run or the scripted driver. An
 episode succeeds only as the env's success (the time limit or an arrival, no ending
 infraction, 100 m of road covered) with no red light run on the way. Traffic levels are
-densities of SUMO vehicles per km of drivable lane (:data:`TRAFFIC_LEVELS`).
+densities of SUMO vehicles per km of drivable lane (:data:`TRAFFIC_LEVELS`) and of
+pedestrians per km of sidewalk (:data:`PEDESTRIAN_LEVELS`; ``--no-pedestrians`` leaves
+them out; a town without sidewalks has none). A collision with a pedestrian is a
+collision.
 
 Every cell is written to ``DIR/cells/<town>_<level>.json`` as it finishes (atomically),
 so an interrupted benchmark resumes cell by cell; ``DIR/benchmark.json`` and
@@ -30,6 +33,7 @@ from urbandrive.agents.run import RunDir
 from urbandrive.config import DEFAULT_CONFIG, TRAFFIC_LEVELS, traffic_level
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import EpisodeRecord
+from urbandrive.sim.traffic import pedestrian_count, traffic_count
 
 logger = logging.getLogger(__name__)
 
@@ -63,8 +67,11 @@ def cell_summary(records: list[EpisodeRecord], possible: float) -> dict[str, Any
 
 
 def run_benchmark(subject: str, towns: list[str], levels: list[str], episodes: int,
-                  seed: int, out: Path) -> dict[str, Any]:
-    """Every (town, level) cell not already in ``out/cells``; returns the whole report."""
+                  seed: int, out: Path, overrides: dict | None = None,
+                  pedestrians: bool = True) -> dict[str, Any]:
+    """Every (town, level) cell not already in ``out/cells``; returns the whole report.
+    ``overrides``: env settings for every cell (e.g. a route), over the subject's own;
+    ``pedestrians``: the levels with their pedestrians (else vehicles only)."""
     from urbandrive.sim.network import load_network
 
     possible = (DEFAULT_CONFIG["termination"]["max_episode_steps"]
@@ -72,13 +79,17 @@ def run_benchmark(subject: str, towns: list[str], levels: list[str], episodes: i
     cells = out / "cells"
     cells.mkdir(parents=True, exist_ok=True)
     for town in towns:
-        lights = load_network(town).has_traffic_lights
+        network = load_network(town)
+        lights = network.has_traffic_lights
         for level in levels:
             path = cells / f"{Path(town).name.split('.')[0]}_{level}.json"
             if path.is_file():
                 continue
-            records = _episodes(subject, town, episodes, seed, traffic_level(level))
+            traffic = traffic_level(level, pedestrians)
+            records = _episodes(subject, town, episodes, seed, traffic, overrides)
             cell = {"town": town, "level": level, "traffic_lights": lights,
+                    "vehicles": traffic_count({"traffic": {**traffic, "mix": []}}, network),
+                    "pedestrians": pedestrian_count({"traffic": traffic}, network),
                     **cell_summary(records, possible),
                     "records": [r.as_row() for r in records]}
             atomic_write_text(path, json.dumps(cell, indent=2))
@@ -87,11 +98,11 @@ def run_benchmark(subject: str, towns: list[str], levels: list[str], episodes: i
     return write_report(subject, out)
 
 
-def _episodes(subject: str, town: str, episodes: int, seed: int,
-              traffic: dict[str, Any]) -> list[EpisodeRecord]:
+def _episodes(subject: str, town: str, episodes: int, seed: int, traffic: dict[str, Any],
+              overrides: dict | None) -> list[EpisodeRecord]:
     if subject == "scripted":
-        return evaluate_scripted(town, episodes, seed, traffic=traffic)
-    return evaluate_run(subject, town, episodes, seed, traffic=traffic)
+        return evaluate_scripted(town, episodes, seed, overrides, traffic=traffic)
+    return evaluate_run(subject, town, episodes, seed, traffic=traffic, overrides=overrides)
 
 
 def write_report(subject: str, out: Path) -> dict[str, Any]:
@@ -107,8 +118,11 @@ def write_report(subject: str, out: Path) -> dict[str, Any]:
              "", "| town | " + " | ".join(levels) + " |", "|---|" + "---|" * len(levels)]
     for town in towns:
         name = Path(town).name.split(".")[0]
-        mark = "" if any(by[k]["traffic_lights"] for k in by if k[0] == town) else \
-            " (no lights)"
+        marks = [] if any(by[k]["traffic_lights"] for k in by if k[0] == town) else \
+            ["no lights"]
+        if not any(by[k].get("pedestrians", 0) for k in by if k[0] == town):
+            marks.append("no pedestrians")
+        mark = f" ({', '.join(marks)})" if marks else ""
         row = [f"{by[(town, lv)]['success_rate'] * 100:.0f} %, score"
                f" {by[(town, lv)]['driving_score']:.2f}, {by[(town, lv)]['collisions_per_km']:.2f}"
                f" coll/km, {by[(town, lv)]['red_lights_per_km']:.2f} red/km"

@@ -121,13 +121,14 @@ def _as_stored(space: gym.spaces.Space) -> gym.spaces.Space:
 
 def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int,
                  video: str | Path | None = None, traffic: int | str | dict | None = None,
-                 trust: bool = False, on_episode=None) -> list[EpisodeRecord]:
+                 trust: bool = False, on_episode=None,
+                 overrides: dict | None = None) -> list[EpisodeRecord]:
     """Episodes of a trained agent with deterministic actions; episode i uses seed+i.
-    ``net`` and ``traffic`` (vehicles, or "auto") replace the run's own settings.
-    ``on_episode(record)`` is called after each episode."""
+    ``net``, ``traffic`` (vehicles, or "auto") and ``overrides`` (env settings) replace
+    the run's own settings. ``on_episode(record)`` is called after each episode."""
     run = RunDir(run_path)
     config = run.load_config()
-    env_config = overlay(config["env"], {"net": net} if net else {},
+    env_config = overlay(config["env"], overrides or {}, {"net": net} if net else {},
                          traffic_layer(traffic), strict=False)
     env = make_lane_follow(env_config, render_mode="rgb_array" if video else None)
     try:

@@ -92,7 +92,13 @@ def episodes_main(argv: list[str]) -> int:
 
 def benchmark_main(argv: list[str]) -> int:
     from urbandrive.agents.benchmark import run_benchmark, training_town
-    from urbandrive.config import TRAFFIC_LEVELS, traffic_level
+    from urbandrive.config import (
+        DEFAULT_CONFIG,
+        TRAFFIC_LEVELS,
+        load_yaml_config,
+        overlay,
+        traffic_level,
+    )
 
     parser = Parser(prog="evaluate.py benchmark", description=COMMANDS["benchmark"].help)
     parser.add_argument("subject", help="a run folder, or 'scripted' for the scripted driver")
@@ -103,7 +109,13 @@ def benchmark_main(argv: list[str]) -> int:
                         help="levels (default: all)")
     parser.add_argument("--episodes", type=positive_int, default=25, help="per cell")
     parser.add_argument("--seed", type=any_int, default=1000)
+    parser.add_argument("--config", help="YAML env overrides for every cell (e.g. a route:"
+                        " 'route: {enabled: true}'), over the subject's own settings")
+    parser.add_argument("--no-pedestrians", action="store_true",
+                        help="levels without their pedestrians (vehicles only)")
     args = parser.parse_args(argv)
+    overrides = load_yaml_config(args.config) if args.config else None
+    overlay(DEFAULT_CONFIG, overrides)  # an unknown key: a clear error before any cell
     if args.subject != "scripted":
         RunDir(args.subject).load_config()  # a clear error for a folder that is no run
     levels = args.traffic or list(TRAFFIC_LEVELS)
@@ -111,7 +123,8 @@ def benchmark_main(argv: list[str]) -> int:
         traffic_level(level)
     own = training_town(args.subject)
     towns = args.net or list(dict.fromkeys([own, "organic" if own != "organic" else "grid"]))
-    run_benchmark(args.subject, towns, levels, args.episodes, args.seed, Path(args.out))
+    run_benchmark(args.subject, towns, levels, args.episodes, args.seed, Path(args.out),
+                  overrides, pedestrians=not args.no_pedestrians)
     return 0
 
 

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 from shapely.geometry import Point, Polygon
 from shapely.prepared import PreparedGeometry
 
+from urbandrive.sim import is_person
 from urbandrive.sim.ego import EgoState, VehicleLimits
 from urbandrive.sim.network import Lane, LocalArea, Network, overhang
 from urbandrive.sim.sumo import EgoReading
@@ -80,7 +81,8 @@ class Infractions:
 def waiting_for_traffic(env: LaneFollowEnv) -> bool:
     """A vehicle is stopped close ahead of the ego (a queue), or the ego is before the end
     of its lane, within ``JUNCTION_WAIT_RANGE``, and another vehicle is on a lane entering
-    or crossing the junction there (see :meth:`LaneFollowEnv.waiting_for_traffic`)."""
+    or crossing the junction there, or a pedestrian on one of its crossings or walking
+    areas (see :meth:`LaneFollowEnv.waiting_for_traffic`)."""
     if not env.nearby_ids:
         return False
     ego, half = env.ego, 0.5 * env.limits.length
@@ -94,7 +96,21 @@ def waiting_for_traffic(env: LaneFollowEnv) -> bool:
     if lane is None or lane.internal or lane.length - env.lane_s > JUNCTION_WAIT_RANGE:
         return False
     busy = env.network.junction_lanes(lane.id)
-    return any(other != lane.id and other in busy for other, _pos in env.nearby_lanes)
+    junctions = {move.junction for move in env.network.outgoing.get(lane.id, ())}
+    return any((other != lane.id and other in busy) or
+               (is_person(object_id) and walkway_junction(other) in junctions)
+               for object_id, (other, _pos) in zip(env.nearby_ids, env.nearby_lanes,
+                                                   strict=True))
+
+
+def walkway_junction(lane_id: str) -> str:
+    """The junction of a crossing or walking area lane (":J_c0_0", ":J_w1_0": "J"); ""
+    for any other lane."""
+    if not lane_id.startswith(":"):
+        return ""
+    edge, _, _index = lane_id.rpartition("_")
+    junction, _, kind = edge.rpartition("_")
+    return junction[1:] if kind[:1] in ("c", "w") and kind[1:].isdigit() else ""
 
 
 def arrived(network: Network, lane: Lane | None, lane_s: float, limits: VehicleLimits) -> bool:

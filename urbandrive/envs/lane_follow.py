@@ -38,6 +38,8 @@ from urbandrive.sim.traffic import (
     SPAWN_BRAKING,
     SPAWN_CLEARANCE,
     BackgroundTraffic,
+    Pedestrians,
+    pedestrian_count,
     traffic_count,
 )
 from urbandrive.towns import town_file
@@ -82,6 +84,8 @@ class LaneFollowEnv(gym.Env):
                             self.config["sim"]["time_to_teleport"], self._sense_range())
         self.traffic = BackgroundTraffic(self._sim, self.network,
                                          traffic_count(self.config, self.network))
+        self.pedestrians = Pedestrians(self._sim, self.network,
+                                       pedestrian_count(self.config, self.network))
         self._check_red_lights = self.network.has_traffic_lights
         self._with_affordances = bool(self.config["affordances"]["enabled"])
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -181,6 +185,7 @@ class LaneFollowEnv(gym.Env):
             self.traffic.count = traffic_count(self.config, self.network, self.np_random)
             self.traffic.trim()
         self.traffic.top_up(self.np_random, avoid_edge=spawn_edge)
+        self.pedestrians.top_up(self.np_random)
         with self._timer.part("sumo"):
             reading = self._sim.move_ego(spawn)
         if self._clear_spawn(reading):
@@ -209,6 +214,8 @@ class LaneFollowEnv(gym.Env):
                 infraction = self._follow_route()
             if self.traffic.count:
                 self.traffic.top_up(self.np_random, avoid_edge=self.lane.edge_id)
+            if self.pedestrians.count:
+                self.pedestrians.top_up(self.np_random)
         except SimError as exc:  # the episode ends; the next reset restarts SUMO
             warnings.warn(f"episode ended with sim_error: {exc}", RuntimeWarning, stacklevel=2)
             infraction, at_end = "sim_error", False
@@ -263,16 +270,26 @@ class LaneFollowEnv(gym.Env):
                            settings["point_noise"])
         self.route.start(self.lane.edge_id)
         self._route_origin = self.lane_s  # [m] where on its first edge the ego started
+        self._route_to_sumo()
+
+    def _route_to_sumo(self) -> None:
+        """With route.in_sumo, SUMO's route of the ego is this one from its edge on."""
+        if self.config["route"]["in_sumo"]:
+            self._sim.set_ego_route(self.route.edges_ahead())
 
     def _follow_route(self) -> str | None:
         """``off_route`` when the ego took a legal move off the route; when that does not
         end the episode, the route is planned again from the ego's edge."""
+        passed = self.route.passed
         if self.route.advance(self.lane):
+            if self.route.passed != passed:  # onto the route's next edge: plan extended
+                self._route_to_sumo()
             return None
         if "off_route" not in self.config["termination"]["terminate_on"]:
             driven = self.route.driven
             self.route.start(self.lane.edge_id)
             self.route.driven, self._route_origin = driven, 0.0
+            self._route_to_sumo()
         return "off_route"
 
     def route_completion(self) -> float:
@@ -325,6 +342,7 @@ class LaneFollowEnv(gym.Env):
         ego = self.config["ego"]
         self._sim.start(int(self.np_random.integers(0, 2**31 - 1)))
         self.traffic.restart()
+        self.pedestrians.restart()
         first_lane = self.network.lanes[self.network.spawn_lanes[0]]
         self.limits = self._sim.add_ego(ego["vtype"], first_lane.edge_id)
         self._model = BicycleModel(self.limits, ego["wheelbase"],

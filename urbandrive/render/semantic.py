@@ -9,7 +9,8 @@ centre (nearest sample, no supersampling); on top of that, projected from the ne
 geometry, the junction areas (over road), the pedestrian crossings and the signal stop
 lines (over road and markings); then the
 signal posts and lamp heads (lit heads by state, posts and heads seen from behind as
-``pole``) and the other vehicles, in the same painter's order as the frame. Ground
+``pole``) and the other vehicles and pedestrians, in the same painter's order as the
+frame. Ground
 beyond the camera's haze (``fade_end``) and the sky are ``void``.
 
 **Depth** [m, float32]: the flat-ground forward distance of each ground pixel (from the
@@ -51,10 +52,12 @@ from urbandrive.render.signals import (
 )
 from urbandrive.render.tiles import TiledRaster
 from urbandrive.render.vehicles import NEAR
+from urbandrive.sim import is_person
 from urbandrive.sim.network import Network
 
 CLASSES = ("void", "terrain", "road", "junction", "marking", "stop_line", "sidewalk",
-           "crossing", "vehicle", "pole", "lamp_red", "lamp_amber", "lamp_green")
+           "crossing", "vehicle", "pole", "lamp_red", "lamp_amber", "lamp_green",
+           "pedestrian")
 CLASS_ID = {name: index for index, name in enumerate(CLASSES)}
 DEPTH_MAX = 100.0  # [m]
 SIGNAL_CLASSES = {"post": CLASS_ID["pole"], "dark": CLASS_ID["pole"],
@@ -145,10 +148,11 @@ class SemanticCamera:
             if draw_lights:
                 draw_signals(classes, painter, matrix, lens, signals, SIGNAL_CLASSES)
             if draw_vehicles:
-                vehicle = float(CLASS_ID["vehicle"])
-                painter.draw(classes, matrix, lens, *vehicles, flat=lambda _d: vehicle)
+                vehicle, person = float(CLASS_ID["vehicle"]), float(CLASS_ID["pedestrian"])
+                painter.draw(classes, matrix, lens, *vehicles,
+                             flat=lambda _d, i: person if is_person(i) else vehicle)
                 painter.draw(depth, matrix, lens, *vehicles,
-                             flat=lambda d: min(d, DEPTH_MAX))
+                             flat=lambda d, _i: min(d, DEPTH_MAX))
         return classes, depth
 
     def _overlay_areas(self, classes: np.ndarray, x: float, y: float, yaw: float,

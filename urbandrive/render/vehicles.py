@@ -1,4 +1,6 @@
-"""Other vehicles as shaded 3-D boxes in the camera, and as footprints from above.
+"""Other vehicles and pedestrians as shaded 3-D boxes in the camera, and as footprints
+from above (a pedestrian is a walker's box, ``sim.sumo.PERSON_SIZE``, in a colour of
+clothes).
 
 Boxes come as rows of ``sim.sumo.NEARBY_COLUMNS`` (centre x, y [m], yaw [rad], speed,
 length, width, height [m]). In the camera, each box's faces that look towards the
@@ -16,12 +18,16 @@ from collections.abc import Callable
 import cv2
 import numpy as np
 
+from urbandrive.sim import is_person
+
 NEAR = 0.3  # [m] near clipping plane, in front of the lens
 _SHIFT = 4  # sub-pixel bits for cv2 polygon filling
 _ONE = 1 << _SHIFT
 PALETTE = np.array([[200, 200, 205], [40, 60, 130], [150, 30, 30], [48, 48, 54],
                     [230, 230, 225], [90, 110, 90], [190, 150, 40], [110, 110, 120]],
                    np.float64)  # car paints, RGB
+CLOTHES = np.array([[60, 60, 70], [170, 40, 40], [40, 90, 160], [200, 170, 60],
+                    [90, 70, 50], [220, 220, 215], [50, 120, 70]], np.float64)  # RGB
 LIGHT = (0.45, 0.3, 0.84)  # towards the sun (world x, y, z), unit length
 # corner k of a box: bit 0 set = back, bit 1 = right, bit 2 = top
 _CORNER_SIGNS = np.array([[fx, fy, fz] for fz in (0, 1) for fy in (1, -1) for fx in (1, -1)],
@@ -36,8 +42,10 @@ _NORMALS = np.array([[0, 0, 1], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]], n
 
 
 def vehicle_colour(vehicle_id: str) -> np.ndarray:
-    """A paint colour (RGB, 0-255) that stays the same for a vehicle id in every process."""
-    return PALETTE[zlib.crc32(vehicle_id.encode()) % len(PALETTE)]
+    """A paint colour (RGB, 0-255) that stays the same for a vehicle id in every process;
+    a pedestrian's is a colour of clothes."""
+    colours = CLOTHES if is_person(vehicle_id) else PALETTE
+    return colours[zlib.crc32(vehicle_id.encode()) % len(colours)]
 
 
 def box_corners_3d(boxes: np.ndarray) -> np.ndarray:
@@ -78,14 +86,15 @@ class VehiclePainter:
 
     def draw(self, frame: np.ndarray, world_to_camera: np.ndarray, camera_position: np.ndarray,
              ids: tuple[str, ...], boxes: np.ndarray,
-             flat: Callable[[float], float] | None = None) -> None:
+             flat: Callable[[float, str], float] | None = None) -> None:
         """Fill the visible faces of ``boxes`` into ``frame`` (in place).
 
         ``world_to_camera`` is 3x4 (x right, y down, z forward); ``camera_position`` is the
         lens in world coordinates [m]. Plain-float culling first: most boxes around the
         ego are behind it, beside the view or lost in the haze. ``flat``: each box is
         filled with ``flat(distance [m])`` instead, unshaded, unhazed and without
-        anti-aliasing (a class id or a depth, for the semantic pass)."""
+        anti-aliasing (a class id or a depth, for the semantic pass), given the box's
+        distance [m] and id."""
         forward = -world_to_camera[0, 1], world_to_camera[0, 0]  # the lens's heading on
         #                                                          the ground (x, y)
         lens_x, lens_y = float(camera_position[0]), float(camera_position[1])
@@ -107,7 +116,7 @@ class VehiclePainter:
                 x, y, yaw, _speed, length, width, height = boxes[n].tolist()
                 self.draw_solid(frame, world_to_camera, camera_position,
                                 (x, y, yaw, length, width, height), 0.0, None, distance,
-                                value=flat(distance))
+                                value=flat(distance, ids[n]))
 
     def _draw_box(self, frame: np.ndarray, world_to_camera: np.ndarray,
                   camera_position: np.ndarray, vehicle_id: str, box: np.ndarray,

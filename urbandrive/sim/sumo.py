@@ -18,15 +18,21 @@ import numpy as np
 from libsumo import constants as tc
 
 from urbandrive.errors import SimError
+from urbandrive.sim import is_person
 from urbandrive.sim.ego import EgoState, VehicleLimits, sumo_angle_to_yaw, yaw_to_sumo_angle
 
 EGO_ID = "ego"
 EGO_TYPE = "urbandrive_ego"
 EGO_ROUTE = "urbandrive_ego_route"
 TRAFFIC_TYPE = "urbandrive_traffic"
+PERSON_TYPE = "urbandrive_pedestrian"
+PERSON_SIZE = {"length": 0.5, "width": 0.6, "height": 1.75}  # [m] a walker's box (SUMO's
+#   default person is 0.215 x 0.478: the body alone, without the stride and the arms)
 NEARBY_COLUMNS = ("x", "y", "yaw", "speed", "length", "width", "height")  # EgoReading.nearby
 _NEARBY_VARS = (tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_LENGTH, tc.VAR_WIDTH,
                 tc.VAR_HEIGHT, tc.VAR_LANE_ID, tc.VAR_LANEPOSITION)
+_PERSON_VARS = (tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_LANE_ID,
+                tc.VAR_LANEPOSITION)  # a person's box is PERSON_SIZE
 NO_NEARBY = np.zeros((0, len(NEARBY_COLUMNS)))
 INVALID = -(2**30) + 1  # values at or below this are SUMO's "no value" markers
 MATCH_RADIUS = 5.0  # [m] moveToXY maps the ego to lanes this close (SUMO's default 100 m
@@ -63,6 +69,7 @@ class SumoSim:
         self.time_to_teleport = time_to_teleport  # [s]
         self.sense_range = sense_range  # [m] other vehicles this close are reported
         self._others = False  # any vehicle besides the ego was added (then sense them)
+        self._persons = False  # any person was added (then sense them too)
         self._running = False
         self._ego_length = 0.0  # [m]
 
@@ -131,8 +138,12 @@ class SumoSim:
         libsumo.vehicle.add(EGO_ID, EGO_ROUTE, typeID=EGO_TYPE, departSpeed="0")
         libsumo.vehicle.setSpeedMode(EGO_ID, 0)  # no SUMO safety checks on the ego's speed
         libsumo.vehicle.setLaneChangeMode(EGO_ID, 0)
-        self._others = False
+        self._others = self._persons = False
         libsumo.vehicletype.copy("DEFAULT_VEHTYPE", TRAFFIC_TYPE)
+        libsumo.vehicletype.copy("DEFAULT_PEDTYPE", PERSON_TYPE)
+        libsumo.vehicletype.setLength(PERSON_TYPE, PERSON_SIZE["length"])
+        libsumo.vehicletype.setWidth(PERSON_TYPE, PERSON_SIZE["width"])
+        libsumo.vehicletype.setHeight(PERSON_TYPE, PERSON_SIZE["height"])
         self._ego_length = libsumo.vehicletype.getLength(EGO_TYPE)
         return VehicleLimits(
             length=self._ego_length,
@@ -158,6 +169,25 @@ class SumoSim:
             return self._read_ego(state.speed)
         except libsumo.TraCIException as exc:
             raise SimError(f"SUMO lost the ego vehicle: {exc}") from None
+
+    def set_ego_route(self, edges: list[str]) -> bool:
+        """Give SUMO the ego's route ahead, from the edge it is on: its approach to the next
+        junction then registers there, so SUMO's vehicles give way where the ego has
+        priority. SUMO keeps it while ``moveToXY`` finds the ego on its edges (and replaces
+        it by the ego's edge alone otherwise). False when SUMO refused it (the ego is not on
+        ``edges[0]``)."""
+        self._require_running()
+        try:
+            libsumo.vehicle.setRoute(EGO_ID, edges)
+        except libsumo.TraCIException:
+            return False
+        return True
+
+    def ego_route(self) -> tuple[str, ...]:
+        """The ego's route ahead as SUMO holds it now: its edges from the ego's on."""
+        self._require_running()
+        index = max(libsumo.vehicle.getRouteIndex(EGO_ID), 0)
+        return tuple(libsumo.vehicle.getRoute(EGO_ID))[index:]
 
     def _read_ego(self, commanded_speed: float) -> EgoReading:
         front_x, front_y = libsumo.vehicle.getPosition(EGO_ID)
@@ -188,6 +218,15 @@ class SumoSim:
                                              self.sense_range, _NEARBY_VARS)
             self._others = True
 
+    def _sense_persons(self) -> None:
+        """Subscribe to the persons around the ego too, once the first one is added: they
+        come with the vehicles (one result per id), as rows of the same columns."""
+        self._sense_others()
+        if not self._persons:
+            libsumo.vehicle.subscribeContext(EGO_ID, tc.CMD_GET_PERSON_VARIABLE,
+                                             self.sense_range, _PERSON_VARS)
+            self._persons = True
+
     def _nearby(self) -> tuple[tuple[str, ...], np.ndarray, tuple[tuple[str, float], ...]]:
         """Other vehicles within the sense range, from the ego's context subscription:
         ids, boxes, and (lane, lane position) of each."""
@@ -201,12 +240,17 @@ class SumoSim:
             if vehicle_id == EGO_ID:
                 continue
             (front_x, front_y), angle = values[tc.VAR_POSITION], values[tc.VAR_ANGLE]
-            yaw, length = sumo_angle_to_yaw(angle), values[tc.VAR_LENGTH]
+            yaw = sumo_angle_to_yaw(angle)
+            if tc.VAR_LENGTH in values:
+                length, width, height = (values[tc.VAR_LENGTH], values[tc.VAR_WIDTH],
+                                         values[tc.VAR_HEIGHT])
+            else:  # a person
+                length, width, height = (PERSON_SIZE[k] for k in ("length", "width", "height"))
             ids.append(vehicle_id)
             lanes.append((values[tc.VAR_LANE_ID], values[tc.VAR_LANEPOSITION]))
             rows.append((front_x - 0.5 * length * math.cos(yaw),
                          front_y - 0.5 * length * math.sin(yaw), yaw, values[tc.VAR_SPEED],
-                         length, values[tc.VAR_WIDTH], values[tc.VAR_HEIGHT]))
+                         length, width, height))
         return tuple(ids), np.array(rows, dtype=np.float64), tuple(lanes)
 
     def _ego_colliders(self) -> tuple[str, ...]:
@@ -252,8 +296,12 @@ class SumoSim:
             libsumo.vehicle.setSpeed(vehicle_id, speed)
 
     def remove_vehicle(self, vehicle_id: str) -> None:
-        """Take a vehicle out of the simulation (it counts as gone at once)."""
-        libsumo.vehicle.remove(vehicle_id)
+        """Take a vehicle, or a person (an id of PERSON_PREFIX), out of the simulation (it
+        counts as gone at once)."""
+        if is_person(vehicle_id):
+            libsumo.person.remove(vehicle_id)
+        else:
+            libsumo.vehicle.remove(vehicle_id)
 
     def traffic_ids(self) -> list[str]:
         """Ids of the other vehicles in the simulation, oldest first (the ego left out)."""
@@ -266,7 +314,32 @@ class SumoSim:
     def traffic_count(self) -> int:
         """Other vehicles in the simulation, those waiting to be inserted included."""
         self._require_running()
-        return libsumo.simulation.getMinExpectedNumber() - 1  # all but the ego
+        persons = libsumo.person.getIDCount() if self._persons else 0  # SUMO counts them too
+        return libsumo.simulation.getMinExpectedNumber() - 1 - persons  # all but the ego
+
+    # -- pedestrians -----------------------------------------------------------------
+    def add_person(self, person_id: str, from_edge: str, to_edge: str, pos: float) -> bool:
+        """Add a SUMO person at ``pos`` [m] along ``from_edge`` who walks SUMO's
+        pedestrian route to ``to_edge`` (over sidewalks, crossings and walking areas).
+        False when no walk connects them."""
+        self._require_running()
+        try:
+            stages = libsumo.simulation.findIntermodalRoute(from_edge, to_edge,
+                                                            pType=PERSON_TYPE)
+            if not stages or not any(len(stage.edges) for stage in stages):
+                return False
+            self._sense_persons()
+            libsumo.person.add(person_id, from_edge, pos, typeID=PERSON_TYPE)
+            for stage in stages:
+                libsumo.person.appendStage(person_id, stage)
+        except libsumo.TraCIException:  # e.g. an edge without a sidewalk
+            return False
+        return True
+
+    def person_count(self) -> int:
+        """Persons in the simulation (one added is counted at once)."""
+        self._require_running()
+        return libsumo.person.getIDCount()
 
     def vehicle_speed(self, vehicle_id: str) -> float:
         """Current speed of any vehicle [m/s]."""

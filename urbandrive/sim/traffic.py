@@ -1,9 +1,12 @@
-"""Background traffic: how many SUMO vehicles, where they depart and where they head.
+"""Background traffic: how many SUMO vehicles and pedestrians, where they depart and
+where they head.
 
-SUMO drives them (car following, right of way, lane changes, traffic lights). This
-module only decides the trips, from the env's ``np_random``, and keeps the count up:
-a vehicle that arrives, or that the env removes, is replaced at once by a new one on
-a fresh random trip. Trips start and end on the net's largest strongly connected part.
+SUMO drives them (car following, right of way, lane changes, traffic lights; walking on
+sidewalks, crossings and walking areas). This module only decides the trips, from the
+env's ``np_random``, and keeps the count up: a vehicle or person that arrives, or that
+the env removes, is replaced at once by a new one on a fresh random trip. Vehicle trips
+start and end on the net's largest strongly connected part; walks start at a random
+place of a sidewalk and end on another one. A net without sidewalks has no pedestrians.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from urbandrive.sim import PERSON_PREFIX
 from urbandrive.sim.network import Network
 from urbandrive.sim.sumo import SumoSim
 
@@ -33,6 +37,18 @@ def traffic_count(config: dict, network: Network, rng: np.random.Generator | Non
     if vehicles == "auto":
         return int(round(config["traffic"]["density"] * network.drivable_km))
     return int(vehicles)
+
+
+def pedestrian_count(config: dict, network: Network) -> int:
+    """The number of pedestrians ``config["traffic"]`` asks for on ``network`` (none
+    without sidewalks)."""
+    if not network.sidewalks:
+        return 0
+    persons = config["traffic"]["pedestrians"]
+    if persons == "auto":
+        km = sum(lane.length for lane in network.sidewalks) / 1000.0  # [km] of sidewalk
+        return int(round(config["traffic"]["pedestrian_density"] * km))
+    return int(persons)
 
 
 class BackgroundTraffic:
@@ -75,6 +91,43 @@ class BackgroundTraffic:
             vehicle_id = f"traffic.{self._serial}"
             self._serial += 1
             if self.sim.add_traffic_vehicle(vehicle_id, self._edges[start], self._edges[end]):
+                return True
+        return False
+
+
+class Pedestrians:
+    """Keeps ``count`` SUMO persons walking between random places of the sidewalks."""
+
+    def __init__(self, sim: SumoSim, network: Network, count: int) -> None:
+        self.sim = sim
+        self.count = count
+        sidewalks: dict[str, float] = {}
+        for lane in network.sidewalks:  # [m] of sidewalk per edge
+            sidewalks[lane.edge_id] = max(sidewalks.get(lane.edge_id, 0.0), lane.length)
+        self._edges = sorted(sidewalks)
+        lengths = np.array([sidewalks[e] for e in self._edges])
+        self._lengths = lengths
+        self._weights = lengths / lengths.sum() if len(lengths) else lengths
+        self._serial = 0  # person ids are "ped.<serial>", never reused in one sim
+
+    def restart(self) -> None:
+        """Forget the old simulation's persons (call after the simulation restarts)."""
+        self._serial = 0
+
+    def top_up(self, rng: np.random.Generator) -> int:
+        """Add persons until ``count`` walk; return how many were added."""
+        if self.count <= 0 or len(self._edges) < 2:
+            return 0
+        missing = self.count - self.sim.person_count()
+        return sum(self._add_one(rng) for _ in range(missing))
+
+    def _add_one(self, rng: np.random.Generator) -> bool:
+        for _ in range(TRIP_TRIES):
+            start, end = rng.choice(len(self._edges), size=2, replace=False, p=self._weights)
+            person_id = f"{PERSON_PREFIX}{self._serial}"
+            self._serial += 1
+            pos = float(rng.uniform(0.0, self._lengths[start]))  # [m] along its sidewalk
+            if self.sim.add_person(person_id, self._edges[start], self._edges[end], pos):
                 return True
         return False
 

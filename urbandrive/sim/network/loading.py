@@ -20,6 +20,7 @@ from urbandrive.sim.netfile import NetFile, read_net_file
 from urbandrive.sim.network.model import Network
 from urbandrive.sim.network.records import (
     connections,
+    crossing_links,
     drivable_lanes,
     junction_shapes,
     lanes_by_edge,
@@ -114,7 +115,7 @@ def _build_network(net: NetFile, path: Path, sha256: str, vclass: str,
     outgoing, junction_links = connections(net, lanes)
     network = Network(
         path=path, sha256=sha256, vclass=vclass, lanes=lanes,
-        outgoing=outgoing, junction_links=junction_links,
+        outgoing=outgoing, junction_links=junction_links, crossing_links=crossing_links(net),
         bounds=(float(xmin), float(ymin), float(xmax), float(ymax)),
         junction_shapes=junction_shapes(net),
         sidewalks=pedestrian_lanes(net, function="normal"),

@@ -164,6 +164,9 @@ class Network:
     lefthand: bool = False  # the net drives on the left
     # junction -> {link index: its drivable link}, from the net's right-of-way requests
     junction_links: dict[str, dict[int, JunctionLink]] = field(default_factory=dict)
+    # junction -> {link index: the pedestrian crossing lane of that link}; a move whose
+    # foes hold the index crosses that crossing
+    crossing_links: dict[str, dict[int, str]] = field(default_factory=dict)
     spawn_lanes: list[str] = field(default_factory=list)  # largest strongly connected part
     component_sizes: list[int] = field(default_factory=list)  # lanes per strongly connected
     #                                                           part, largest first
@@ -227,6 +230,18 @@ class Network:
                 for link in self.junction_links.get(junction, {}).values()
                 for lane in (link.from_lane, *link.via_lanes))
         return self._junction_lanes[lane_id]
+
+    @functools.cached_property
+    def crossing_lanes(self) -> dict[str, Lane]:
+        """The pedestrian crossings by lane id."""
+        return {lane.id: lane for lane in self.crossings}
+
+    def move_crossings(self, move: Connection) -> dict[str, int]:
+        """The pedestrian crossings ``move`` crosses: crossing lane -> its link index."""
+        links = self.crossing_links.get(move.junction)
+        if not links:
+            return {}
+        return {links[i]: i for i in move.foes if i in links}
 
     @property
     def spawn_edges(self) -> list[str]:

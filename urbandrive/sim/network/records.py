@@ -164,6 +164,19 @@ def _right_of_way(net: NetFile) -> dict[int, tuple[str, int, tuple[int, ...], tu
     return found
 
 
+def crossing_links(net: NetFile) -> dict[str, dict[int, str]]:
+    """Each junction's pedestrian crossings by link index (the crossing lane each
+    walking area's link enters), in SUMO's link numbering."""
+    found: dict[str, dict[int, str]] = {}
+    for junction in net.junctions:
+        if not junction.responses:
+            continue
+        for index, conn in enumerate(_junction_link_order(net, junction)):
+            if net.lane_edge[conn.to_lane].function == "crossing":
+                found.setdefault(junction.id, {})[index] = conn.to_lane
+    return found
+
+
 def _junction_link_order(net: NetFile, junction: JunctionRecord) -> list[ConnectionRecord]:
     order = []
     for lane_id in junction.inc_lanes:
