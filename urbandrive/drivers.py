@@ -48,6 +48,10 @@ YIELD_CLOSE = 5.0  # [m] or that moves this close before that link's stop line
 MOVING = 0.5  # [m/s] a vehicle slower than this inside the junction is waiting itself
 STEPPING_ON = 2.0  # [m] a walking pedestrian this close to an end of a crossing the ego
 #                    gives way to is about to step on it
+CROSSING_GAP = 1.0  # [m] the front bumper stops this far before a crossing not clear
+LANE_CHANGE_GAP = 3.0  # [m] bumper gap a lane change needs on the target lane
+LANE_CHANGE_TIME = 3.0  # [s] and none coming up behind that would close it this soon
+LANE_CHANGE_BEGUN = 0.5  # [m] off the lane centre: a lane change has begun (it goes on)
 
 
 @dataclass
@@ -68,6 +72,8 @@ class DriverOptions:
     inside_of_bends: bool = True  # drive tight bends (radius < SHIFT_RADIUS) on their
     #   inside, by half the front corner's outward sweep, so the car's nose stays on the
     #   road in tight junctions (docs/networks.md)
+    gives_way_to_pedestrians: bool = True  # wait at crossings (off: drives on, e.g. to
+    #   record what a driver blind to pedestrians runs into)
 
 
 class ScriptedDriver:
@@ -91,6 +97,9 @@ class ScriptedDriver:
         # the planned moves in driving order, each with the edge it leaves (by edge: the
         # ego may still be on a sibling lane while it changes lanes)
         self._moves: list[tuple[str, Connection]] = []
+        # planned lane changes: (source lane, target lane, lane position [m] on the source
+        # where the path starts to ease onto the target)
+        self._lane_changes: list[tuple[str, str, float]] = []
         route = getattr(env, "route", None)  # planned mid-episode: from the ego's route edge
         self._junctions = route.passed if route is not None else 0  # the route step next
         self._tail_lane = lane
@@ -222,6 +231,7 @@ class ScriptedDriver:
         target = min(siblings, key=lambda s: abs(s.index - lane.index))
         ego_s = self._s if len(self._chunks) == 1 else 0.0  # the ego is on this chunk
         self._chunks[-1] = _blend(lane, target, ego_s)
+        self._lane_changes.append((lane.id, target.id, blend_start(lane, ego_s)))
         return target, self._moves_toward(target, edge)
 
     def _project(self, point: np.ndarray) -> tuple[int, float]:
@@ -258,7 +268,8 @@ class ScriptedDriver:
         wheel = math.atan2(2.0 * model.wheelbase * math.sin(alpha), lookahead)
         steer = -wheel / model.max_steer + self._noise
         speed_goal = min(self._speed_target, self._curve_speed(), self._follow_speed(),
-                         self._signal_speed(), self._yield_speed())
+                         self._signal_speed(), self._yield_speed(), self._crossing_speed(),
+                         self._lane_change_speed())
         throttle = float(np.clip(1.0 * (speed_goal - ego.speed), -1.0, 1.0))
         return np.array([np.clip(steer, -1.0, 1.0), throttle], dtype=np.float32)
 
@@ -373,8 +384,7 @@ class ScriptedDriver:
         and its foes which links cross it. Not clear: a vehicle moving on a crossing
         link inside the junction (or waiting there on one the move gives way to), or
         one about to enter a link the move gives way to. At a light, a protected green
-        ("G") gives way to none. Pedestrians: one walking on a crossing the move crosses
-        (or standing on one it gives way to), or walking up to one it gives way to."""
+        ("G") gives way to none (pedestrians: :meth:`_crossing_speed`)."""
         env = self.env
         if not env.nearby_lanes or env.lane is None or env.lane.internal:
             return math.inf
@@ -392,15 +402,9 @@ class ScriptedDriver:
         gives_way = set() if protected else set(move.yields_to)
         inside = {via: i for i in move.foes if i in links for via in links[i].via_lanes}
         approach = {links[i].from_lane for i in gives_way if i in links}
-        crossings = network.move_crossings(move)  # crossing lane -> its link index
-        for object_id, (lane_id, pos), row in zip(env.nearby_ids, env.nearby_lanes,
-                                                   env.nearby.tolist(), strict=True):
+        for (lane_id, pos), row in zip(env.nearby_lanes, env.nearby.tolist(), strict=True):
             speed = abs(row[3])  # [m/s]
-            if crossings and is_person(object_id):
-                if not self._crossing_clear(crossings, gives_way, lane_id, row[0], row[1],
-                                            speed):
-                    return False
-            elif lane_id in inside:
+            if lane_id in inside:
                 if speed > MOVING or inside[lane_id] in gives_way:
                     return False
             elif lane_id in approach and speed > MOVING:
@@ -409,20 +413,113 @@ class ScriptedDriver:
                     return False
         return True
 
-    def _crossing_clear(self, crossings: dict[str, int], gives_way: set[int], lane_id: str,
-                        x: float, y: float, speed: float) -> bool:
-        """False for a pedestrian who walks on a crossing of the move (or stands on one
-        the move gives way to), or walks up to the end of one it gives way to."""
-        if lane_id in crossings:
-            return speed <= MOVING and crossings[lane_id] not in gives_way
-        if speed <= MOVING:
-            return True
-        network = self.env.network
-        for crossing_id, index in crossings.items():
-            if index in gives_way:
-                ends = network.crossing_lanes[crossing_id].shape[[0, -1]]
-                if float(np.hypot(ends[:, 0] - x, ends[:, 1] - y).min()) < STEPPING_ON:
+    def _crossing_speed(self) -> float:
+        """Highest speed [m/s] from which the ego still stops CROSSING_GAP before a
+        pedestrian crossing on its path that is not clear: a pedestrian walks on it (or
+        stands on one the move gives way to), or walks up to an end of one the move gives
+        way to (inf when none within YIELD_RANGE is; one the ego is already on is
+        driven over)."""
+        env = self.env
+        if not self.options.gives_way_to_pedestrians or env.lane is None:
+            return math.inf
+        persons = [(lane_id, row) for object_id, (lane_id, _pos), row in
+                   zip(env.nearby_ids, env.nearby_lanes, env.nearby.tolist(), strict=True)
+                   if is_person(object_id)]
+        if not persons:
+            return math.inf
+        best = math.inf
+        for move in self._moves_on_path(YIELD_RANGE):
+            protected = bool(move.tls) and env.move_signal(move) == "G"
+            gives_way = set() if protected else set(move.yields_to)
+            for crossing_id, index in env.network.move_crossings(move).items():
+                if self._crossing_clear(crossing_id, index in gives_way, persons):
+                    continue
+                gap = self._gap_to(env.network.crossing_lanes[crossing_id])
+                if gap is not None:
+                    best = min(best, math.sqrt(2.0 * FOLLOW_DECEL
+                                               * max(gap - CROSSING_GAP, 0.0)))
+        return best
+
+    def _moves_on_path(self, horizon: float) -> list[Connection]:
+        """The move the ego is inside (in a junction), then those within ``horizon``."""
+        env = self.env
+        inside = [move for _edge, move in self._moves[:1]
+                  if env.lane.internal and env.lane.id in move.via_lanes]
+        return inside + [move for _gap, move in self.moves_ahead(horizon)]
+
+    def _crossing_clear(self, crossing_id: str, gives_way: bool,
+                        persons: list[tuple[str, list[float]]]) -> bool:
+        ends = self.env.network.crossing_lanes[crossing_id].shape[[0, -1]]
+        for lane_id, (x, y, _yaw, speed, *_size) in persons:
+            walking = abs(speed) > MOVING
+            if lane_id == crossing_id:
+                if walking or gives_way:
                     return False
+            elif walking and gives_way and \
+                    float(np.hypot(ends[:, 0] - x, ends[:, 1] - y).min()) < STEPPING_ON:
+                return False
+        return True
+
+    def _gap_to(self, crossing: Lane) -> float | None:
+        """[m] from the ego's front bumper along its path to where the path enters the
+        crossing's strip; None when the path does not cross it within YIELD_RANGE ahead or
+        the front is already on it."""
+        start = max(int(np.searchsorted(self._cum, self._s, side="right")) - 1, 0)
+        stop = min(int(np.searchsorted(self._cum, self._s + YIELD_RANGE, side="right")) + 1,
+                   len(self._points))
+        points = self._points[start:stop]
+        if len(points) < 2:
+            return None
+        a, b = crossing.shape[0], crossing.shape[-1]
+        ab = b - a
+        t = np.clip(((points - a) @ ab) / max(float(ab @ ab), 1e-9), 0.0, 1.0)
+        inside = np.hypot(*(a + t[:, None] * ab - points).T) < 0.5 * crossing.width
+        if not inside.any():
+            return None
+        first = int(np.argmax(inside))
+        front = 0.5 * self.env.limits.length - 0.5 * self.env.vehicle_model.wheelbase
+        gap = self._cum[start + first] - self._s - front  # the path runs at the rear axle
+        return gap if gap > 0.0 else None
+
+    def _lane_change_speed(self) -> float:
+        """Highest speed [m/s] from which the ego still stops before a planned lane change
+        starts while the target lane is not clear beside and behind it (inf otherwise;
+        once the change has started it goes on)."""
+        env = self.env
+        lane = env.lane
+        if lane is None or lane.internal or not self._lane_changes or not env.nearby_ids:
+            return math.inf
+        for source, target, start in self._lane_changes:
+            ahead = start - env.lane_s - 0.5 * env.limits.length  # [m] front to the start
+            started = ahead < 0.0 and abs(env.lateral_offset) > LANE_CHANGE_BEGUN
+            if source != lane.id or started or self._lanes_clear(lane, target):
+                continue
+            return math.sqrt(2.0 * FOLLOW_DECEL * max(ahead - STOP_LINE_GAP, 0.0))
+        return math.inf
+
+    def _lanes_clear(self, source: Lane, target: str) -> bool:
+        """No vehicle beside the ego or coming up behind it within LANE_CHANGE_TIME on
+        ``target`` or a lane between it and ``source``, or on a junction lane onto one
+        (lanes of the ego's edge: lane positions compare)."""
+        env = self.env
+        network, half = env.network, 0.5 * env.limits.length
+        low, high = sorted((source.index, network.lanes[target].index))
+        crossed = {i for i in network.edge_lanes[source.edge_id]
+                   if low <= network.lanes[i].index <= high} - {source.id}
+        for (lane_id, pos), (_x, _y, _yaw, speed, length, *_rest) in zip(
+                env.nearby_lanes, env.nearby.tolist(), strict=True):
+            if lane_id in crossed:
+                front = network.lanes[lane_id].geometric_pos(pos)  # [m] along that lane
+            else:
+                move = network.move_by_via.get(lane_id)
+                if move is None or move.to_lane not in crossed:
+                    continue
+                rest = move.via_lanes[move.via_lanes.index(lane_id):]
+                front = pos - sum(network.lanes[v].sumo_length for v in rest)  # before it
+            offset = front - 0.5 * length - env.lane_s  # [m] its centre ahead of the ego's
+            if -(half + 0.5 * length + LANE_CHANGE_GAP + speed * LANE_CHANGE_TIME) < offset \
+                    < half + 0.5 * length + LANE_CHANGE_GAP:
+                return False
         return True
 
     def _follow_speed(self) -> float:
@@ -440,7 +537,11 @@ class ScriptedDriver:
         seg = b - a
         seg_len2 = np.maximum((seg ** 2).sum(axis=1), 1e-9)
         best = math.inf
-        for x, y, _yaw, _speed, length, _width, _height in env.nearby.tolist():
+        blind = not self.options.gives_way_to_pedestrians
+        for object_id, (x, y, _yaw, _speed, length, _width, _height) in zip(
+                env.nearby_ids, env.nearby.tolist(), strict=True):
+            if blind and is_person(object_id):
+                continue
             t = np.clip(((x - a[:, 0]) * seg[:, 0] + (y - a[:, 1]) * seg[:, 1]) / seg_len2,
                         0.0, 1.0)
             distance = np.hypot(a[:, 0] + t * seg[:, 0] - x, a[:, 1] + t * seg[:, 1] - y)
@@ -475,5 +576,9 @@ def _blend(source: Lane, target: Lane, ego_s: float = 0.0) -> np.ndarray:
     on changes lanes from where it stands, not from behind it)."""
     count = max(len(source.shape) * 4, 20)
     s = np.linspace(0.0, source.length, count)
-    start = max(source.length - LANE_CHANGE_LENGTH, ego_s, 0.0)
-    return lane_change_points(source, target, s, start)
+    return lane_change_points(source, target, s, blend_start(source, ego_s))
+
+
+def blend_start(source: Lane, ego_s: float = 0.0) -> float:
+    """[m] where on ``source`` a lane change off it starts to ease over (see _blend)."""
+    return max(source.length - LANE_CHANGE_LENGTH, ego_s, 0.0)

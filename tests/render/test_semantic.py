@@ -10,6 +10,7 @@ from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.render.birdseye import GRASS, ROAD, WHITE, YELLOW
 from urbandrive.render.semantic import CLASS_ID, CLASSES, DEPTH_MAX, class_raster
+from urbandrive.render.vehicles import CLOTHES
 from urbandrive.vae.data import collect_frames, load_semantic, save_frames
 
 CLASS_COLOURS = {CLASS_ID["terrain"]: GRASS, CLASS_ID["road"]: ROAD}
@@ -18,9 +19,9 @@ SAME_GROUND = {CLASS_ID["terrain"]: (CLASS_ID["terrain"],),  # the overlays on r
                                   CLASS_ID["crossing"], CLASS_ID["stop_line"])}
 
 
-def _scenes(net: str, steps: int, vehicles: int = 0, every: int = 10):
+def _scenes(net: str, steps: int, vehicles: int = 0, every: int = 10, pedestrians: int = 0):
     """(frame, classes, depth) every ``every`` steps of the scripted driver."""
-    env = LaneFollowEnv(net=net, traffic={"vehicles": vehicles},
+    env = LaneFollowEnv(net=net, traffic={"vehicles": vehicles, "pedestrians": pedestrians},
                         observation={"camera": {"supersample": 1}})
     try:
         frame, _ = env.reset(seed=4)
@@ -84,6 +85,21 @@ def test_vehicles_lights_junctions_and_stop_lines_are_their_classes():
     for name in ("road", "junction", "marking", "stop_line", "vehicle", "pole"):
         assert seen[CLASS_ID[name]], name
     assert seen[[CLASS_ID["lamp_red"], CLASS_ID["lamp_amber"], CLASS_ID["lamp_green"]]].any()
+
+
+def test_pedestrians_are_drawn_in_clothes_and_are_their_class():
+    """Where the pass says pedestrian, the frame shows a walker in a colour of clothes
+    (not the road or the grass behind): they are drawn, and aligned with the pass."""
+    drawn = 0
+    for frame, classes, _depth in _scenes("arterial", 300, every=3, pedestrians=600):
+        person = classes == CLASS_ID["pedestrian"]
+        if person.sum() >= 4:
+            pixels = frame[person].astype(float)
+            near_clothes = np.abs(pixels[:, None, :] - CLOTHES[None]).sum(axis=2).min(axis=1)
+            near_ground = np.abs(pixels[:, None, :] - np.array([ROAD, GRASS], float)[None]
+                                 ).sum(axis=2).min(axis=1)
+            drawn += int((near_clothes < near_ground).mean() > 0.5)
+    assert drawn >= 3
 
 
 def test_the_semantic_observation_gives_classes_and_depth_as_channels():

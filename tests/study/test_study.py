@@ -63,8 +63,9 @@ def test_toy_study_runs_resumes_and_reports(tmp_path):
     assert pixels["status"] == "started" and 0 < pixels["episodes"] < 6  # stopped mid-way
     assert pixels["budget"] == 6 and not (tmp_path / "results" / "raw" / names[0]).exists()
     # the fast latent run is stopped mid-way too, unless the machine let it finish its
-    # training (then its evaluation is what the signal stopped) or also its evaluation
-    assert (latent["status"] == "started" and 0 < latent["episodes"] < 6) or \
+    # training (then its evaluation, or the step that marks it trained, is what the
+    # signal stopped) or also its evaluation
+    assert (latent["status"] == "started" and 0 < latent["episodes"] <= 6) or \
         latent["status"] in ("trained", "archived"), latent
     process = _study_process(path)  # the same command resumes and finishes
     output, _ = process.communicate(timeout=400)
