@@ -20,7 +20,13 @@ junction); without one, the ego's lane and at each junction its straightest move
   none);
 - ``signal_red``, ``signal_amber``, ``signal_green``: the state of the first light on
   the path ahead within ``RANGE`` (all 0: none; SUMO's red-amber counts as red), and
-  ``stop_distance`` [m]: from the front bumper to its stop line (``RANGE``: none).
+  ``stop_distance`` [m]: from the front bumper to its stop line (``RANGE``: none);
+- ``give_way``: 1 when a junction of the path whose stop line is within
+  ``YIELD_RANGE`` ahead is not clear for the path's move by SUMO's right of way (a
+  vehicle on a foe link inside it, or about to reach a link the move gives way to;
+  :mod:`urbandrive.right_of_way`), else 0;
+- ``crossing_busy``: 1 when a pedestrian crossing of the path's moves (the one the ego
+  is inside, and those within ``YIELD_RANGE``) is not clear, else 0.
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from urbandrive.right_of_way import blocked_crossings, junction_clear, nearby_persons
 from urbandrive.sim.network import Connection, Lane
 
 if TYPE_CHECKING:
@@ -37,11 +44,13 @@ if TYPE_CHECKING:
 
 AFFORDANCES = ("lateral_offset", "heading_error", "curvature", "junction_distance",
                "lead_gap", "lead_speed", "signal_red", "signal_amber", "signal_green",
-               "stop_distance")
+               "stop_distance", "give_way", "crossing_busy")
 RANGE = 60.0  # [m] the farthest junction, lead vehicle and light reported
 CURVE_AHEAD = 10.0  # [m] the curvature's window
-SCALE = np.array([1.0, 1.0, 10.0, 1 / RANGE, 1 / RANGE, 0.1, 1.0, 1.0, 1.0, 1 / RANGE],
-                 np.float32)  # the extra's scale: each value of order 1
+SCALE = np.array([1.0, 1.0, 10.0, 1 / RANGE, 1 / RANGE, 0.1, 1.0, 1.0, 1.0, 1 / RANGE, 1.0,
+                  1.0], np.float32)  # the extra's scale: each value of order 1
+YIELD_RANGE = 30.0  # [m] junctions and crossings this far ahead are judged (the
+#                     scripted driver's range)
 SIGNAL_STATES = {"r": "red", "u": "red", "y": "amber", "Y": "amber", "g": "green",
                  "G": "green"}  # SUMO's link states; off and blinking count as none
 
@@ -106,6 +115,7 @@ def affordances(env: LaneFollowEnv) -> dict[str, float]:
     if state:
         values[f"signal_{state}"] = 1.0
     values["stop_distance"] = stop
+    values["give_way"], values["crossing_busy"] = _right_of_way(env, ahead, half)
     return values
 
 
@@ -147,6 +157,24 @@ def _lead(env: LaneFollowEnv, ahead: list[tuple[Lane, float, Connection | None]]
         if -row[4] < gap < best:  # ahead of our front bumper (or overlapping it)
             best, speed = max(gap, 0.0), row[3] - env.ego.speed
     return float(best), float(speed)
+
+
+def _right_of_way(env: LaneFollowEnv, ahead: list[tuple[Lane, float, Connection | None]],
+                  half: float) -> tuple[float, float]:
+    """(give_way, crossing_busy) of the path's moves ahead (module docstring)."""
+    if not env.nearby_ids or env.lane is None:
+        return 0.0, 0.0
+    moves = [move for _lane, offset, move in ahead
+             if move is not None and offset - half < YIELD_RANGE]
+    give_way = not env.lane.internal and any(not junction_clear(env, m) for m in moves)
+    persons = nearby_persons(env)
+    if persons:
+        inside = env.network.move_by_via.get(env.lane.id) if env.lane.internal else None
+        busy = any(blocked_crossings(env, m, persons)
+                   for m in ([inside] if inside else []) + moves)
+    else:
+        busy = False
+    return float(give_way), float(busy)
 
 
 def _signal(env: LaneFollowEnv, ahead: list[tuple[Lane, float, Connection | None]],

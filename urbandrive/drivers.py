@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.right_of_way import blocked_crossings, junction_clear, nearby_persons
 from urbandrive.route import (
     LANE_CHANGE_LENGTH,
     TURN_MARGIN,
@@ -42,12 +43,6 @@ SHIFT_RADIUS = 8.0  # [m] only bends tighter than this are driven on their insid
 SIGNAL_RANGE = 60.0  # [m] stop lines this far ahead are watched (a stop from 14 m/s at
 #                      FOLLOW_DECEL takes 33 m)
 YIELD_RANGE = 30.0  # [m] this far before its stop line the ego looks at the junction
-YIELD_TIME = 4.0  # [s] it waits for a vehicle that would reach a link it gives way to
-#                   sooner than this,
-YIELD_CLOSE = 5.0  # [m] or that moves this close before that link's stop line
-MOVING = 0.5  # [m/s] a vehicle slower than this inside the junction is waiting itself
-STEPPING_ON = 2.0  # [m] a walking pedestrian this close to an end of a crossing the ego
-#                    gives way to is about to step on it
 CROSSING_GAP = 1.0  # [m] the front bumper stops this far before a crossing not clear
 LANE_CHANGE_GAP = 3.0  # [m] bumper gap a lane change needs on the target lane
 LANE_CHANGE_TIME = 3.0  # [s] and none coming up behind that would close it this soon
@@ -380,60 +375,32 @@ class ScriptedDriver:
     def _yield_speed(self) -> float:
         """Highest speed [m/s] from which the ego still stops before the stop line of a
         planned move while its junction is not clear (inf when every one within
-        YIELD_RANGE is): SUMO's right of way says which links the move gives way to,
-        and its foes which links cross it. Not clear: a vehicle moving on a crossing
-        link inside the junction (or waiting there on one the move gives way to), or
-        one about to enter a link the move gives way to. At a light, a protected green
-        ("G") gives way to none (pedestrians: :meth:`_crossing_speed`)."""
+        YIELD_RANGE is; :mod:`urbandrive.right_of_way`; pedestrians:
+        :meth:`_crossing_speed`)."""
         env = self.env
         if not env.nearby_lanes or env.lane is None or env.lane.internal:
             return math.inf
         best = math.inf
         for gap, move in self.moves_ahead(YIELD_RANGE):
-            if not move.foes or self._junction_clear(
-                    move, protected=bool(move.tls) and env.move_signal(move) == "G"):
-                continue
-            best = min(best, math.sqrt(2.0 * FOLLOW_DECEL * max(gap - STOP_LINE_GAP, 0.0)))
+            if not junction_clear(env, move):
+                best = min(best, math.sqrt(2.0 * FOLLOW_DECEL
+                                           * max(gap - STOP_LINE_GAP, 0.0)))
         return best
-
-    def _junction_clear(self, move: Connection, protected: bool) -> bool:
-        network, env = self.env.network, self.env
-        links = network.junction_links.get(move.junction, {})
-        gives_way = set() if protected else set(move.yields_to)
-        inside = {via: i for i in move.foes if i in links for via in links[i].via_lanes}
-        approach = {links[i].from_lane for i in gives_way if i in links}
-        for (lane_id, pos), row in zip(env.nearby_lanes, env.nearby.tolist(), strict=True):
-            speed = abs(row[3])  # [m/s]
-            if lane_id in inside:
-                if speed > MOVING or inside[lane_id] in gives_way:
-                    return False
-            elif lane_id in approach and speed > MOVING:
-                remaining = network.lanes[lane_id].sumo_length - pos  # [m] to its stop line
-                if remaining < YIELD_CLOSE or remaining < speed * YIELD_TIME:
-                    return False
-        return True
 
     def _crossing_speed(self) -> float:
         """Highest speed [m/s] from which the ego still stops CROSSING_GAP before a
-        pedestrian crossing on its path that is not clear: a pedestrian walks on it (or
-        stands on one the move gives way to), or walks up to an end of one the move gives
-        way to (inf when none within YIELD_RANGE is; one the ego is already on is
-        driven over)."""
+        pedestrian crossing on its path that is not clear (:mod:`urbandrive.right_of_way`;
+        inf when none within YIELD_RANGE is; one the ego is already on is driven
+        over)."""
         env = self.env
         if not self.options.gives_way_to_pedestrians or env.lane is None:
             return math.inf
-        persons = [(lane_id, row) for object_id, (lane_id, _pos), row in
-                   zip(env.nearby_ids, env.nearby_lanes, env.nearby.tolist(), strict=True)
-                   if is_person(object_id)]
+        persons = nearby_persons(env)
         if not persons:
             return math.inf
         best = math.inf
         for move in self._moves_on_path(YIELD_RANGE):
-            protected = bool(move.tls) and env.move_signal(move) == "G"
-            gives_way = set() if protected else set(move.yields_to)
-            for crossing_id, index in env.network.move_crossings(move).items():
-                if self._crossing_clear(crossing_id, index in gives_way, persons):
-                    continue
+            for crossing_id in blocked_crossings(env, move, persons):
                 gap = self._gap_to(env.network.crossing_lanes[crossing_id])
                 if gap is not None:
                     best = min(best, math.sqrt(2.0 * FOLLOW_DECEL
@@ -446,19 +413,6 @@ class ScriptedDriver:
         inside = [move for _edge, move in self._moves[:1]
                   if env.lane.internal and env.lane.id in move.via_lanes]
         return inside + [move for _gap, move in self.moves_ahead(horizon)]
-
-    def _crossing_clear(self, crossing_id: str, gives_way: bool,
-                        persons: list[tuple[str, list[float]]]) -> bool:
-        ends = self.env.network.crossing_lanes[crossing_id].shape[[0, -1]]
-        for lane_id, (x, y, _yaw, speed, *_size) in persons:
-            walking = abs(speed) > MOVING
-            if lane_id == crossing_id:
-                if walking or gives_way:
-                    return False
-            elif walking and gives_way and \
-                    float(np.hypot(ends[:, 0] - x, ends[:, 1] - y).min()) < STEPPING_ON:
-                return False
-        return True
 
     def _gap_to(self, crossing: Lane) -> float | None:
         """[m] from the ego's front bumper along its path to where the path enters the

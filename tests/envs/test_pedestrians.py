@@ -4,6 +4,7 @@ them with the vehicles, a touch is a collision, the scripted driver waits for th
 import numpy as np
 import pytest
 
+from urbandrive.affordances import affordances
 from urbandrive.config import PEDESTRIAN_LEVELS, traffic_level
 from urbandrive.drivers import DriverOptions, ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
@@ -71,7 +72,7 @@ def _drive_to_the_walker(gives_way: bool, start_before_end: float):
         driver.reset()
         _walker(env, start_before_end)
         onward = env.network.lanes[env.network.outgoing[LANE][0].to_lane].edge_id
-        on_crossing, waited, passed = 0, 0, False
+        on_crossing, waited, busy, passed = 0, 0, 0, False
         for _ in range(300):
             _, _, terminated, _, info = env.step(driver.act())
             if terminated:
@@ -80,18 +81,20 @@ def _drive_to_the_walker(gives_way: bool, start_before_end: float):
             if lanes.get("ped.walker", ("",))[0] == CROSSING:
                 on_crossing += 1
                 waited += abs(env.ego.speed) < 0.3
+                busy += affordances(env)["crossing_busy"] == 1.0
             passed |= env.lane.edge_id == onward
     finally:
         env.close()
-    return info, env._collision_with, on_crossing, waited, passed
+    return info, env._collision_with, on_crossing, waited, passed, busy
 
 
 @pytest.mark.parametrize("start_before_end", [3.0, 5.0])
 def test_the_scripted_driver_waits_for_a_pedestrian_who_a_blind_one_hits(start_before_end):
     """Touching a pedestrian is a collision; the scripted driver stands before the
     crossing while they walk over it, then drives on."""
-    info, hit, _, _, _ = _drive_to_the_walker(False, start_before_end)
+    info, hit, *_ = _drive_to_the_walker(False, start_before_end)
     assert info.get("reason") == "collision" and hit == ("ped.walker",)
-    info, _, on_crossing, waited, passed = _drive_to_the_walker(True, start_before_end)
+    info, _, on_crossing, waited, passed, busy = _drive_to_the_walker(True, start_before_end)
     assert "reason" not in info or info["reason"] == "time_limit"
     assert on_crossing > 10 and waited > 5 and passed
+    assert busy >= waited  # the affordance says so while the ego waits

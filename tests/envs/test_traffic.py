@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from tests.netgen import grid_net
+from urbandrive.affordances import affordances
 from urbandrive.config import ConfigError
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.sim.traffic import box_corners, overlapping, traffic_count
@@ -325,10 +326,11 @@ def test_scripted_driver_gives_way_at_a_junction():
         onward = env.network.lanes[other.to_lane].edge_id
         env._sim.add_vehicle_at("crossing", link.from_lane, crossing.sumo_length - 45.0,
                                 10.0, onward=(onward,))
-        seen_inside, left_at, entered_at, waited = False, None, None, 0
+        seen_inside, left_at, entered_at, waited, give_way = False, None, None, 0, 0
         for step in range(300):
             _, _, terminated, truncated, info = env.step(driver.act())
             assert not (terminated or truncated), info["reason"]
+            give_way += affordances(env)["give_way"] == 1.0
             lanes = dict(zip(env.nearby_ids, env.nearby_lanes, strict=True))
             inside = "crossing" in lanes and lanes["crossing"][0] in link.via_lanes
             seen_inside |= inside
@@ -341,7 +343,7 @@ def test_scripted_driver_gives_way_at_a_junction():
     finally:
         env.close()
     assert seen_inside and left_at is not None and entered_at is not None
-    assert entered_at >= left_at and waited > 0
+    assert entered_at >= left_at and waited > 0 and give_way > 0
 
 
 def _minor_car_speed(in_sumo: bool) -> float:
