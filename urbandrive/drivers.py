@@ -43,6 +43,7 @@ SHIFT_RADIUS = 8.0  # [m] only bends tighter than this are driven on their insid
 SIGNAL_RANGE = 60.0  # [m] stop lines this far ahead are watched (a stop from 14 m/s at
 #                      FOLLOW_DECEL takes 33 m)
 YIELD_RANGE = 30.0  # [m] this far before its stop line the ego looks at the junction
+PERSON_AHEAD = 1.5  # [s] a walker where they will be this soon is on the path already
 CROSSING_GAP = 1.0  # [m] the front bumper stops this far before a crossing not clear
 LANE_CHANGE_GAP = 3.0  # [m] bumper gap a lane change needs on the target lane
 LANE_CHANGE_TIME = 3.0  # [s] and none coming up behind that would close it this soon
@@ -478,7 +479,8 @@ class ScriptedDriver:
 
     def _follow_speed(self) -> float:
         """Highest speed [m/s] from which the ego can still stop FOLLOW_GAP behind the
-        nearest vehicle on its planned path (inf when the path is clear)."""
+        nearest vehicle on its planned path, or a pedestrian on it now or PERSON_AHEAD
+        from now at their pace (inf when the path is clear)."""
         env = self.env
         if not env.nearby_ids:
             return math.inf
@@ -492,18 +494,23 @@ class ScriptedDriver:
         seg_len2 = np.maximum((seg ** 2).sum(axis=1), 1e-9)
         best = math.inf
         blind = not self.options.gives_way_to_pedestrians
-        for object_id, (x, y, _yaw, _speed, length, _width, _height) in zip(
+        for object_id, (x, y, yaw, speed, length, _width, _height) in zip(
                 env.nearby_ids, env.nearby.tolist(), strict=True):
-            if blind and is_person(object_id):
-                continue
-            t = np.clip(((x - a[:, 0]) * seg[:, 0] + (y - a[:, 1]) * seg[:, 1]) / seg_len2,
-                        0.0, 1.0)
-            distance = np.hypot(a[:, 0] + t * seg[:, 0] - x, a[:, 1] + t * seg[:, 1] - y)
-            i = int(np.argmin(distance))
-            along = (self._cum[start + i] + t[i] * math.sqrt(seg_len2[i]) - self._s
-                     - 0.5 * env.vehicle_model.wheelbase)  # from the ego's centre, not rear axle
-            if distance[i] < PATH_HALF_WIDTH and along > 0:
-                best = min(best, along - 0.5 * (env.limits.length + length))
+            places = [(x, y)]
+            if is_person(object_id):  # where a walker is now and will soon be
+                if blind:
+                    continue
+                places.append((x + speed * PERSON_AHEAD * math.cos(yaw),
+                               y + speed * PERSON_AHEAD * math.sin(yaw)))
+            for px, py in places:
+                t = np.clip(((px - a[:, 0]) * seg[:, 0] + (py - a[:, 1]) * seg[:, 1])
+                            / seg_len2, 0.0, 1.0)
+                distance = np.hypot(a[:, 0] + t * seg[:, 0] - px, a[:, 1] + t * seg[:, 1] - py)
+                i = int(np.argmin(distance))
+                along = (self._cum[start + i] + t[i] * math.sqrt(seg_len2[i]) - self._s
+                         - 0.5 * env.vehicle_model.wheelbase)  # from the centre, not rear axle
+                if distance[i] < PATH_HALF_WIDTH and along > 0:
+                    best = min(best, along - 0.5 * (env.limits.length + length))
         if best == math.inf:
             return math.inf
         return math.sqrt(2.0 * FOLLOW_DECEL * max(best - FOLLOW_GAP, 0.0))
