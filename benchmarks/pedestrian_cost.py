@@ -1,7 +1,9 @@
 """What pedestrians cost per env step: the scripted driver on ``arterial`` (the bundled
 town with sidewalks and crossings) with a route, at each NoCrash-style level's vehicles,
 with and without its pedestrians (config.PEDESTRIAN_LEVELS), for the kinematics and the
-camera observations. Median step time (the driver's own time left out), same seeds.
+camera observations. Median step time (the driver's own time left out), same seeds, and
+the share of the step spent in SUMO (moving the ego, SUMO's step, reading back), in the
+checks and in the observation (``LaneFollowEnv.time_parts``).
 
     python benchmarks/pedestrian_cost.py [--steps 1500] [--out results/bench/pedestrian_cost.json]
 
@@ -29,6 +31,7 @@ def measure(level: str, pedestrians: bool, observation: str, steps: int) -> dict
     env = LaneFollowEnv(net="arterial", observation=observation, route={"enabled": True},
                         traffic=traffic_level(level, pedestrians))
     times = []
+    parts = env.time_parts()  # seconds in SUMO (move, step, read back), checks, observe
     try:
         env.reset(seed=0)
         driver = ScriptedDriver(env, np.random.default_rng(0))
@@ -47,7 +50,9 @@ def measure(level: str, pedestrians: bool, observation: str, steps: int) -> dict
     return {"net": "arterial", "level": level, "with_pedestrians": pedestrians,
             "observation": observation, "steps": steps, **counts,
             "median_step_ms": round(1e3 * float(np.median(times)), 3),
-            "mean_step_ms": round(1e3 * float(np.mean(times)), 3)}
+            "mean_step_ms": round(1e3 * float(np.mean(times)), 3),
+            **{f"{part}_share": round(seconds / sum(times), 3)
+               for part, seconds in parts.items()}}
 
 
 def main() -> int:

@@ -17,7 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from urbandrive.envs.lane_follow import LaneFollowEnv
-from urbandrive.right_of_way import blocked_crossings, junction_clear, nearby_persons
+from urbandrive.right_of_way import (
+    blocked_crossings,
+    junction_clear,
+    nearby_persons,
+    people_at,
+)
 from urbandrive.route import (
     LANE_CHANGE_LENGTH,
     TURN_MARGIN,
@@ -43,7 +48,8 @@ SHIFT_RADIUS = 8.0  # [m] only bends tighter than this are driven on their insid
 SIGNAL_RANGE = 60.0  # [m] stop lines this far ahead are watched (a stop from 14 m/s at
 #                      FOLLOW_DECEL takes 33 m)
 YIELD_RANGE = 30.0  # [m] this far before its stop line the ego looks at the junction
-PERSON_AHEAD = 1.5  # [s] a walker where they will be this soon is on the path already
+CAUTIOUS_SPEED = 3.0  # [m/s] over a crossing with people at its ends (who may step on)
+PERSON_AHEAD = 2.0  # [s] a walker where they will be this soon is on the path already
 CROSSING_GAP = 1.0  # [m] the front bumper stops this far before a crossing not clear
 LANE_CHANGE_GAP = 3.0  # [m] bumper gap a lane change needs on the target lane
 LANE_CHANGE_TIME = 3.0  # [s] and none coming up behind that would close it this soon
@@ -392,7 +398,7 @@ class ScriptedDriver:
         """Highest speed [m/s] from which the ego still stops CROSSING_GAP before a
         pedestrian crossing on its path that is not clear (:mod:`urbandrive.right_of_way`;
         inf when none within YIELD_RANGE is; one the ego is already on is driven
-        over)."""
+        over), and passes one with people at its ends at CAUTIOUS_SPEED at most."""
         env = self.env
         if not self.options.gives_way_to_pedestrians or env.lane is None:
             return math.inf
@@ -401,11 +407,16 @@ class ScriptedDriver:
             return math.inf
         best = math.inf
         for move in self._moves_on_path(YIELD_RANGE):
-            for crossing_id in blocked_crossings(env, move, persons):
+            blocked = blocked_crossings(env, move, persons)
+            for crossing_id in env.network.move_crossings(move):
+                if crossing_id not in blocked and not people_at(env, crossing_id, persons):
+                    continue
                 gap = self._gap_to(env.network.crossing_lanes[crossing_id])
-                if gap is not None:
-                    best = min(best, math.sqrt(2.0 * FOLLOW_DECEL
-                                               * max(gap - CROSSING_GAP, 0.0)))
+                if gap is None:
+                    continue
+                slowest = 0.0 if crossing_id in blocked else CAUTIOUS_SPEED
+                best = min(best, math.sqrt(slowest ** 2 + 2.0 * FOLLOW_DECEL
+                                           * max(gap - CROSSING_GAP, 0.0)))
         return best
 
     def _moves_on_path(self, horizon: float) -> list[Connection]:

@@ -11,7 +11,8 @@ protected green ("G") gives way to none.
 
 **Crossings.** A move crosses the crossings among its foes (``Network.move_crossings``).
 One is not clear while a pedestrian walks on it, or stands on one the move gives way
-to, or walks up to (within STEPPING_ON of) an end of one the move gives way to.
+to, or walks within STEPPING_ON of one of its ends (about to step on; one who gives way
+to the ego stops there, and is then no reason to wait).
 """
 
 from __future__ import annotations
@@ -77,6 +78,15 @@ def blocked_crossings(env: LaneFollowEnv, move: Connection, persons: Persons) ->
             if not crossing_clear(env, crossing_id, index in gives_way, persons)]
 
 
+def people_at(env: LaneFollowEnv, crossing_id: str, persons: Persons) -> bool:
+    """A pedestrian is on the crossing or within STEPPING_ON of one of its ends, walking
+    or waiting (who may step on: a careful driver passes slowly)."""
+    ends = env.network.crossing_lanes[crossing_id].shape[[0, -1]]
+    return any(lane_id == crossing_id or
+               float(np.hypot(ends[:, 0] - x, ends[:, 1] - y).min()) < STEPPING_ON
+               for lane_id, (x, y, *_rest) in persons)
+
+
 def crossing_clear(env: LaneFollowEnv, crossing_id: str, gives_way: bool,
                    persons: Persons) -> bool:
     ends = env.network.crossing_lanes[crossing_id].shape[[0, -1]]
@@ -85,7 +95,7 @@ def crossing_clear(env: LaneFollowEnv, crossing_id: str, gives_way: bool,
         if lane_id == crossing_id:
             if walking or gives_way:
                 return False
-        elif walking and gives_way and \
+        elif walking and \
                 float(np.hypot(ends[:, 0] - x, ends[:, 1] - y).min()) < STEPPING_ON:
             return False
     return True
