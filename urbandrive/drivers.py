@@ -48,7 +48,8 @@ SHIFT_RADIUS = 8.0  # [m] only bends tighter than this are driven on their insid
 SIGNAL_RANGE = 60.0  # [m] stop lines this far ahead are watched (a stop from 14 m/s at
 #                      FOLLOW_DECEL takes 33 m)
 YIELD_RANGE = 30.0  # [m] this far before its stop line the ego looks at the junction
-CAUTIOUS_SPEED = 3.0  # [m/s] over a crossing with people at its ends (who may step on)
+CAUTIOUS_SPEED = 2.0  # [m/s] over a crossing with people at its ends (who may step on),
+CAUTIOUS_GAP = 3.0  # [m] from this far before it
 PERSON_AHEAD = 2.0  # [s] a walker where they will be this soon is on the path already
 CROSSING_GAP = 1.0  # [m] the front bumper stops this far before a crossing not clear
 LANE_CHANGE_GAP = 3.0  # [m] bumper gap a lane change needs on the target lane
@@ -414,9 +415,12 @@ class ScriptedDriver:
                 gap = self._gap_to(env.network.crossing_lanes[crossing_id])
                 if gap is None:
                     continue
-                slowest = 0.0 if crossing_id in blocked else CAUTIOUS_SPEED
-                best = min(best, math.sqrt(slowest ** 2 + 2.0 * FOLLOW_DECEL
-                                           * max(gap - CROSSING_GAP, 0.0)))
+                if crossing_id in blocked:
+                    speed = math.sqrt(2.0 * FOLLOW_DECEL * max(gap - CROSSING_GAP, 0.0))
+                else:  # at CAUTIOUS_SPEED from CAUTIOUS_GAP before it: it can still stop
+                    speed = math.sqrt(CAUTIOUS_SPEED ** 2 + 2.0 * FOLLOW_DECEL
+                                      * max(gap - CAUTIOUS_GAP, 0.0))
+                best = min(best, speed)
         return best
 
     def _moves_on_path(self, horizon: float) -> list[Connection]:
