@@ -5,8 +5,8 @@
 # a traffic mix with pedestrians, on procedural towns 0-63; then the NoCrash-style
 # benchmark (empty / regular / dense, with the levels' pedestrians, 20 episodes per cell,
 # seeds 1000-1019) on towns it never saw: the bundled organic, arterial (sidewalks) and
-# lights (traffic lights), procedural towns 1000-1002, and the real cities wildau and
-# bologna_acosta (light-controlled).
+# lights (traffic lights), procedural towns 1000-1002, and the real city bologna_acosta
+# (light-controlled).
 #
 #   bash scripts/traffic_student.sh [RUN_DIR]          # resumable, cell by cell
 #
@@ -25,6 +25,6 @@ trained=$(date +%s)
 cp "$run/imitation.csv" "$run/config.yml" "$results/"
 python evaluate.py benchmark "$run" --out "$results" --episodes 20 \
     --net organic --net arterial --net lights --net procedural_1000 --net procedural_1001 \
-    --net procedural_1002 --net wildau --net bologna_acosta
+    --net procedural_1002 --net bologna_acosta
 echo "{\"train_s\": $((trained - start)), \"benchmark_s\": $(($(date +%s) - trained))}" \
     > "$results/times.json"

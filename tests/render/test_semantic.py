@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from urbandrive.affordances import AFFORDANCES
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.render.birdseye import GRASS, ROAD, WHITE, YELLOW
@@ -122,7 +123,8 @@ def test_datasets_record_the_pass_and_the_affordances(tmp_path, count):
     path = save_frames(tmp_path / "frames.npz", frames, labels, meta, masks, passes)
     loaded = load_semantic(path)
     assert loaded["classes"].shape == frames.shape[:3]
-    assert loaded["depth"].dtype == np.float16 and loaded["affordances"].shape == (count, 10)
+    assert loaded["depth"].dtype == np.float16
+    assert loaded["affordances"].shape == (count, len(AFFORDANCES))
     assert meta["semantic"]["classes"] == list(CLASSES)
     # the affordances' lateral offset is the label's
     assert np.allclose(loaded["affordances"][:, 0], labels[:, 0], atol=1e-5)

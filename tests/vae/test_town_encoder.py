@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from urbandrive.affordances import AFFORDANCES
 from urbandrive.errors import CheckpointError, InputNotFoundError
 from urbandrive.render.semantic import CLASSES
 from urbandrive.vae import model as vae_model
@@ -41,9 +42,10 @@ def test_a_town_encoder_learns_its_targets_and_keeps_the_papers_encoder(tmp_path
     frames, passes, meta = semantic_frames
     torch.manual_seed(0)
     untrained = vae_model.VAE(64, 64, 64, 0.5, classes=len(CLASSES), depth=True,
-                              affordances=10)
+                              affordances=len(AFFORDANCES))
     model, history = train_vae(frames, TOWN, progress=False, semantic=passes)
-    assert model.classes == len(CLASSES) and model.depth and model.affordances == 10
+    assert model.classes == len(CLASSES) and model.depth
+    assert model.affordances == len(AFFORDANCES)
     assert _target_loss(model, frames, passes) < 0.7 * _target_loss(untrained, frames, passes)
     path = save_vae(tmp_path / "town.pt", model, meta["camera"])
     loaded, _ = load_vae(path)

@@ -73,13 +73,14 @@ def run_benchmark(subject: str, towns: list[str], levels: list[str], episodes: i
     ``overrides``: env settings for every cell (e.g. a route), over the subject's own;
     ``pedestrians``: the levels with their pedestrians (else vehicles only)."""
     from urbandrive.sim.network import load_network
+    from urbandrive.towns import town_file
 
     possible = (DEFAULT_CONFIG["termination"]["max_episode_steps"]
                 * DEFAULT_CONFIG["sim"]["step_length"] * DEFAULT_CONFIG["reward"]["v_target"])
     cells = out / "cells"
     cells.mkdir(parents=True, exist_ok=True)
     for town in towns:
-        network = load_network(town)
+        network = load_network(town_file(town))  # a bundled, real or procedural name
         lights = network.has_traffic_lights
         for level in levels:
             path = cells / f"{Path(town).name.split('.')[0]}_{level}.json"
