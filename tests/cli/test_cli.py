@@ -88,3 +88,19 @@ def test_every_traffic_option_takes_the_levels_by_name(level, tmp_path):
     assert evaluate_main(["--driver", "scripted", "--net", "grid", "--traffic", level,
                           "--episodes", "1", "--out", str(out)]) == 0
     assert json.loads(out.read_text())["scripted"]["grid"]["summary"]["episodes"] == 1
+
+
+def test_an_agent_config_file_names_the_towns_unless_net_does(tmp_path):
+    """train.py agent --config FILE takes FILE's net (a town, or a procedural pool with
+    its ranges); --net, when given, wins."""
+    import yaml
+
+    from urbandrive.cli.train import _agent_run_config, agent_parser
+
+    config = tmp_path / "env.yml"
+    config.write_text(yaml.safe_dump({"net": str(TINY_NET)}))
+    for extra, expected in (([], str(TINY_NET)), (["--net", "grid"], "grid")):
+        argv = ["--algo", "sac", "--obs", "kinematics", "--config", str(config),
+                "--out", str(tmp_path / "run"), *extra]
+        args = agent_parser().parse_args(argv)
+        assert _agent_run_config(args, argv).env["net"] == expected

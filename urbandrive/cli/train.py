@@ -439,6 +439,8 @@ def _agent_run_config(args: argparse.Namespace, argv: list[str]) -> RunConfig:
     overrides = overlay(load_yaml_config(args.config) if args.config else {}, flags,
                         strict=False)
     net = args.net
+    if "net" in overrides and "--net" not in {a.split("=")[0] for a in argv}:
+        net = overrides.pop("net")  # the config file's town(s), unless --net names them
     if args.procedural:
         if args.net != "grid":
             raise ConfigError("give --net NET or --procedural FIRST LAST, not both")
