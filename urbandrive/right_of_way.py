@@ -81,21 +81,28 @@ def blocked_crossings(env: LaneFollowEnv, move: Connection, persons: Persons) ->
 def people_at(env: LaneFollowEnv, crossing_id: str, persons: Persons) -> bool:
     """A pedestrian is on the crossing or within STEPPING_ON of one of its ends, walking
     or waiting (who may step on: a careful driver passes slowly)."""
-    ends = env.network.crossing_lanes[crossing_id].shape[[0, -1]]
-    return any(lane_id == crossing_id or
-               float(np.hypot(ends[:, 0] - x, ends[:, 1] - y).min()) < STEPPING_ON
+    ends = _ends(env, crossing_id)
+    return any(lane_id == crossing_id or _at_an_end(ends, x, y)
                for lane_id, (x, y, *_rest) in persons)
+
+
+def _ends(env: LaneFollowEnv, crossing_id: str) -> np.ndarray:
+    return env.network.crossing_lanes[crossing_id].shape[[0, -1]]
+
+
+def _at_an_end(ends: np.ndarray, x: float, y: float) -> bool:
+    """(x, y) is within STEPPING_ON of one of a crossing's two ``ends``."""
+    return float(np.hypot(ends[:, 0] - x, ends[:, 1] - y).min()) < STEPPING_ON
 
 
 def crossing_clear(env: LaneFollowEnv, crossing_id: str, gives_way: bool,
                    persons: Persons) -> bool:
-    ends = env.network.crossing_lanes[crossing_id].shape[[0, -1]]
+    ends = _ends(env, crossing_id)
     for lane_id, (x, y, _yaw, speed, *_size) in persons:
         walking = abs(speed) > MOVING
         if lane_id == crossing_id:
             if walking or gives_way:
                 return False
-        elif walking and \
-                float(np.hypot(ends[:, 0] - x, ends[:, 1] - y).min()) < STEPPING_ON:
+        elif walking and _at_an_end(ends, x, y):
             return False
     return True
