@@ -38,6 +38,7 @@ PLAN_AHEAD = 60.0  # [m] keep at least this much path ahead of the ego
 MAX_LATERAL_ACCEL = 1.25  # [m/s^2] slows down for curves
 LOOK_AHEAD_MOVES = 2  # a move is avoided when it leads only to moves the car cannot steer
 TURN_PREFERENCE = {"s": 0, "r": 1, "R": 2, "l": 3, "L": 4}  # SUMO's link directions
+HAZARDS = ("signal", "yield", "crossing", "follow")  # what the ego may have to stop for
 FOLLOW_DECEL = 3.0  # [m/s^2] comfortable braking for a vehicle on the path ahead
 FOLLOW_GAP = 3.0  # [m] bumper gap kept to it when stopped
 FOLLOW_RANGE = 40.0  # [m] vehicles farther along the path are ignored
@@ -112,6 +113,10 @@ class ScriptedDriver:
         self._drift, self._drift_target, self._drift_left = 0.0, 0.0, 0.0
         self._noise = 0.0
         self._speed_target = self.options.target_speed
+        # as of the last act, the speed limit [m/s] each hazard sets (inf: none): a light
+        # that says stop, a junction or a crossing not clear, a vehicle or walker on the
+        # path (HAZARDS)
+        self.hazard_limits: dict[str, float] = dict.fromkeys(HAZARDS, math.inf)
         self._extend()
 
     def _rebuild(self, keep_place: bool = True) -> None:
@@ -270,9 +275,11 @@ class ScriptedDriver:
         alpha = math.atan2(math.sin(alpha), math.cos(alpha))
         wheel = math.atan2(2.0 * model.wheelbase * math.sin(alpha), lookahead)
         steer = -wheel / model.max_steer + self._noise
-        speed_goal = min(self._speed_target, self._curve_speed(), self._follow_speed(),
-                         self._signal_speed(), self._yield_speed(), self._crossing_speed(),
-                         self._lane_change_speed())
+        self.hazard_limits = {"signal": self._signal_speed(), "yield": self._yield_speed(),
+                              "crossing": self._crossing_speed(),
+                              "follow": self._follow_speed()}
+        speed_goal = min(self._speed_target, self._curve_speed(), self._lane_change_speed(),
+                         *self.hazard_limits.values())
         throttle = float(np.clip(1.0 * (speed_goal - ego.speed), -1.0, 1.0))
         return np.array([np.clip(steer, -1.0, 1.0), throttle], dtype=np.float32)
 

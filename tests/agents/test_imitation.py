@@ -170,8 +170,8 @@ def test_dart_noise_moves_the_driven_car_but_keeps_the_labels_clean(tmp_path):
             # share 1.0: the expert drives every step, so no student is asked; actions
             # in [-1, 1] are their own scaled labels
             model = SimpleNamespace(policy=SimpleNamespace(scale_action=lambda a: a))
-            observations, labels, _ = _drive(model, env, settings, 1.0,
-                                             np.random.default_rng(0), 5)
+            observations, labels, _, _ = _drive(model, env, settings, 1.0,
+                                                np.random.default_rng(0), 5)
         finally:
             env.close()
         offsets[noise] = np.abs(observations[:, 1]).mean()  # [m] lateral offset
@@ -183,6 +183,29 @@ def test_dart_noise_moves_the_driven_car_but_keeps_the_labels_clean(tmp_path):
     assert offsets[0.3] > 2 * offsets[0.0]
     with pytest.raises(ValueError, match="steer_noise"):
         ImitationSettings(steer_noise=2.0)
+
+
+def test_hazard_weight_weighs_the_steps_where_the_expert_must_stop_ahead():
+    """hazard_weight: the steps before a red light (the expert's stop ahead) weigh W,
+    the others 1; on them the expert's labels brake more."""
+    from urbandrive.agents.imitation import _drive
+    from urbandrive.envs.lane_follow import LaneFollowEnv
+
+    env = LaneFollowEnv(net="lights", observation="kinematics")
+    try:
+        settings = ImitationSettings(iterations=1, steps=800, hazard_weight=5.0)
+        model = SimpleNamespace(policy=SimpleNamespace(scale_action=lambda a: a))
+        _, labels, weights, _ = _drive(model, env, settings, 1.0, np.random.default_rng(0), 7)
+    finally:
+        env.close()
+    assert set(np.unique(weights)) == {1.0, 5.0}
+    hazard = weights == 5.0
+    assert labels[hazard, 1].mean() < labels[~hazard, 1].mean() - 0.1  # throttle: brakes
+    with pytest.raises(ValueError, match="hazard_weight"):
+        ImitationSettings(hazard_weight=0.5)
+    with pytest.raises(ValueError, match="hazards are some of"):
+        ImitationSettings.from_config({"hazards": ["potholes"]})
+    assert ImitationSettings.from_config({"hazards": ["follow"]}).hazards == ("follow",)
 
 
 def test_a_camera_student_with_the_route_trains_by_dagger_and_evaluates(tmp_path):

@@ -11,7 +11,12 @@ DAgger (Ross et al., 2011) keeps the student's data on the student's own mistake
    expert's clean action there. With ``steer_noise``, the expert's driven steering
    carries Gaussian noise (DART), so its data shows recoveries;
 2. the labels of all iterations so far train the policy's deterministic action
-   (SAC's actor: ``tanh`` of its mean) by mean squared error, ``epochs`` passes.
+   (SAC's actor: ``tanh`` of its mean) by mean squared error, ``epochs`` passes. With
+   ``hazard_weight``, the steps where one of ``hazards`` is ahead (``signal``: a light
+   that says stop, ``yield``: a junction not clear, ``crossing``: a crossing not clear,
+   ``follow``: a vehicle or walker on the path within 40 m; those that set the expert a
+   speed limit, :attr:`ScriptedDriver.hazard_limits`) weigh that many times the others:
+   they are few, and a student that brakes late on them runs the light or hits the car.
 
 The expert's junction moves are random, as the env's, or with ``expert_turns:
 prefer_straight`` straight, else right, else left: a choice the student can tell from
@@ -32,6 +37,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from urbandrive.drivers import DriverOptions, ScriptedDriver
+from urbandrive.drivers import HAZARDS, DriverOptions, ScriptedDriver
 from urbandrive.errors import ConfigError
 from urbandrive.io import atomic_write, atomic_write_text
 
@@ -65,6 +71,9 @@ class ImitationSettings:
     #   random, or prefer_straight (a choice the student can tell from the road ahead)
     steer_noise: float = 0.0  # std of Gaussian steering noise on the actions the expert
     #   drives (DART, Laskey et al. 2017); its labels stay clean
+    hazard_weight: float = 1.0  # the loss weight of a step with one of hazards ahead,
+    #   the others weighing 1
+    hazards: tuple[str, ...] = ("signal", "yield", "crossing")  # of drivers.HAZARDS
 
     def __post_init__(self) -> None:
         if self.iterations < 1 or self.steps < 1 or self.epochs < 1 or self.batch_size < 1:
@@ -76,6 +85,12 @@ class ImitationSettings:
         if not 0.0 <= self.expert_decay <= 1.0 or self.lr <= 0 or self.replan_distance <= 0:
             raise ConfigError("imitation: expert_decay is in [0, 1], lr and replan_distance"
                               " are positive")
+        if not set(self.hazards) <= set(HAZARDS) or not self.hazards:
+            raise ConfigError(f"imitation: hazards are some of {', '.join(HAZARDS)}, got"
+                              f" {list(self.hazards)}")
+        if not 1.0 <= self.hazard_weight <= 100.0:
+            raise ConfigError("imitation: hazard_weight is in [1, 100], got"
+                              f" {self.hazard_weight}")
         if not 0.0 <= self.steer_noise <= 1.0:
             raise ConfigError(f"imitation: steer_noise is in [0, 1], got {self.steer_noise}")
 
@@ -85,6 +100,8 @@ class ImitationSettings:
         if unknown:
             raise ConfigError(f"imitation: unknown keys {sorted(unknown)}; they are"
                               f" {', '.join(f.name for f in dataclasses.fields(cls))}")
+        if "hazards" in config:
+            config = {**config, "hazards": tuple(config["hazards"])}
         return cls(**config)
 
 
@@ -94,29 +111,31 @@ def imitate(model, env, settings: ImitationSettings, seed: int, folder: Path
     resuming from ``folder``'s last saved iteration. Returns the last log row (only
     ``wall_time`` when every iteration was done before)."""
     folder.mkdir(parents=True, exist_ok=True)
-    start, observations, labels, wall = _resume(folder, model)
+    start, observations, labels, weights, wall = _resume(folder, model)
     row: dict[str, Any] = {"wall_time": wall}  # all iterations done already
     for iteration in range(start, settings.iterations):
         began = time.perf_counter()
         rng = np.random.default_rng([seed + IMITATION_SEED_OFFSET, iteration])
         share = settings.expert_decay ** iteration
-        new_obs, new_labels, stats = _drive(model, env, settings, share, rng,
-                                            seed + IMITATION_SEED_OFFSET + iteration)
+        new_obs, new_labels, new_weights, stats = _drive(
+            model, env, settings, share, rng, seed + IMITATION_SEED_OFFSET + iteration)
         observations = _concatenate(observations, new_obs)
         labels = np.concatenate([labels, new_labels]) if len(labels) else new_labels
-        loss = _fit(model, observations, labels, settings, rng)
+        weights = np.concatenate([weights, new_weights])
+        loss = _fit(model, observations, labels, weights, settings, rng)
         wall += time.perf_counter() - began
         row = {"iteration": iteration, "expert_share": round(share, 6),
                "steps": settings.steps, "samples": len(labels), **stats,
                "loss": round(loss, 6), "wall_time": round(wall, 3)}
-        _save(folder, iteration, model, observations, labels, wall, row)
+        _save(folder, iteration, model, observations, labels, weights, wall, row)
     return row
 
 
 def _drive(model, env, settings: ImitationSettings, share: float,
            rng: np.random.Generator, reset_seed: int
-           ) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
-    """One iteration's steps: observations and the expert's (scaled) actions there."""
+           ) -> tuple[Observations, np.ndarray, np.ndarray, dict[str, int]]:
+    """One iteration's steps: observations, the expert's (scaled) actions there and
+    their loss weights."""
     import torch
 
     expert_env = env.unwrapped  # a pool forwards ego, lane and network of its town
@@ -124,7 +143,7 @@ def _drive(model, env, settings: ImitationSettings, share: float,
                             dataclasses.replace(EXPERT, turns=settings.expert_turns))
     obs, _ = env.reset(seed=reset_seed)
     driver.reset()
-    observations, labels = [], []
+    observations, labels, weights = [], [], []
     episodes = successes = student_episodes = 0
     student_drove = False
     for _ in range(settings.steps):
@@ -136,6 +155,8 @@ def _drive(model, env, settings: ImitationSettings, share: float,
             expert = driver.act()
         observations.append(_stored(obs))
         labels.append(model.policy.scale_action(expert))
+        hazard = any(driver.hazard_limits[h] < math.inf for h in settings.hazards)
+        weights.append(settings.hazard_weight if hazard else 1.0)
         if rng.random() < share:
             action = expert.copy()
             if settings.steer_noise:
@@ -156,7 +177,8 @@ def _drive(model, env, settings: ImitationSettings, share: float,
             driver.reset()
     stats = {"episodes": episodes, "successes": successes,
              "student_episodes": student_episodes}
-    return _stack(observations), np.stack(labels).astype(np.float32), stats
+    return (_stack(observations), np.stack(labels).astype(np.float32),
+            np.asarray(weights, np.float32), stats)
 
 
 Observations = np.ndarray | dict[str, np.ndarray]  # a camera with extras gives a Dict
@@ -203,22 +225,24 @@ def _model_input(batch: Observations, index=None):
     return torch.as_tensor(batch if index is None else batch[index], dtype=torch.float32)
 
 
-def _fit(model, observations: Observations, labels: np.ndarray,
+def _fit(model, observations: Observations, labels: np.ndarray, weights: np.ndarray,
          settings: ImitationSettings, rng: np.random.Generator) -> float:
-    """``epochs`` passes of mean squared error on the actor's deterministic action; the
-    last pass's mean loss."""
+    """``epochs`` passes of weighted mean squared error on the actor's deterministic
+    action (each batch normalised by its weights); the last pass's mean loss."""
     import torch
 
     actor = model.actor
     optimiser = torch.optim.Adam(actor.parameters(), lr=settings.lr)
     targets = torch.as_tensor(labels).clamp(-0.99, 0.99)  # tanh reaches +-1 only at infinity
+    sample_weights = torch.as_tensor(weights, dtype=torch.float32)
     losses: list[float] = []
     for _ in range(settings.epochs):
         losses = []
         for batch in torch.as_tensor(rng.permutation(len(targets))).split(settings.batch_size):
-            loss = torch.nn.functional.mse_loss(
-                actor(_model_input(observations, batch.numpy()), deterministic=True),
-                targets[batch])
+            errors = (actor(_model_input(observations, batch.numpy()), deterministic=True)
+                      - targets[batch]).square().mean(dim=1)
+            batch_weights = sample_weights[batch]
+            loss = (errors * batch_weights).sum() / batch_weights.sum()
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
@@ -226,8 +250,9 @@ def _fit(model, observations: Observations, labels: np.ndarray,
     return float(np.mean(losses))
 
 
-def _save(folder: Path, iteration: int, model, observations: np.ndarray,
-          labels: np.ndarray, wall: float, row: dict[str, Any]) -> None:
+def _save(folder: Path, iteration: int, model, observations: Observations,
+          labels: np.ndarray, weights: np.ndarray, wall: float, row: dict[str, Any]
+          ) -> None:
     import torch
 
     buffer = io.BytesIO()
@@ -235,7 +260,8 @@ def _save(folder: Path, iteration: int, model, observations: np.ndarray,
             if isinstance(observations, dict) else torch.as_tensor(observations))
     torch.save({"iteration": iteration, "actor": model.actor.state_dict(),
                 "observations": kept,
-                "labels": torch.as_tensor(labels), "wall_time": wall}, buffer)
+                "labels": torch.as_tensor(labels), "weights": torch.as_tensor(weights),
+                "wall_time": wall}, buffer)
     with atomic_write(folder / f"iteration_{iteration:03d}.pt") as handle:
         handle.write(buffer.getvalue())
     for old in sorted(folder.glob("iteration_*.pt"))[:-1]:
@@ -256,17 +282,22 @@ def _log_rows(log: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(handle))
 
 
-def _resume(folder: Path, model) -> tuple[int, np.ndarray, np.ndarray, float]:
-    """The next iteration, the data so far and the wall time, from the last saved one."""
+def _resume(folder: Path, model
+            ) -> tuple[int, Observations, np.ndarray, np.ndarray, float]:
+    """The next iteration, the data so far (observations, labels, weights) and the wall
+    time, from the last saved one (weights 1 where it saved none)."""
     import torch
 
     saved = sorted(folder.glob("iteration_*.pt"))
     if not saved:
-        return 0, np.empty((0,)), np.empty((0,)), 0.0
+        return 0, np.empty((0,)), np.empty((0,)), np.empty((0,), np.float32), 0.0
     state = torch.load(saved[-1], weights_only=True)
     model.actor.load_state_dict(state["actor"])
     saved_obs = state["observations"]
     observations = ({key: value.numpy() for key, value in saved_obs.items()}
                     if isinstance(saved_obs, dict) else saved_obs.numpy())
-    return (int(state["iteration"]) + 1, observations, state["labels"].numpy(),
+    labels = state["labels"].numpy()
+    weights = state["weights"].numpy() if "weights" in state else \
+        np.ones(len(labels), np.float32)
+    return (int(state["iteration"]) + 1, observations, labels, weights,
             float(state["wall_time"]))

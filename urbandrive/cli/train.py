@@ -38,6 +38,7 @@ from urbandrive.cli import (
     unit_fraction,
 )
 from urbandrive.config import LATENT_EXTRAS, load_yaml_config, overlay, traffic_section
+from urbandrive.drivers import HAZARDS
 from urbandrive.errors import ConfigError
 from urbandrive.hyperparams import DEFAULT_PROFILE
 from urbandrive.pipeline import (
@@ -258,6 +259,13 @@ def agent_parser() -> argparse.ArgumentParser:
     parser.add_argument("--imitate-noise", type=float, default=0.0, metavar="STD",
                         help="std of Gaussian steering noise on the expert's driven actions,"
                              " its labels kept clean (DART); default 0")
+    parser.add_argument("--imitate-hazard-weight", type=float, default=1.0, metavar="W",
+                        help="loss weight of the DAgger steps with a hazard ahead (see"
+                             " --imitate-hazards); default 1")
+    parser.add_argument("--imitate-hazards", nargs="+", choices=list(HAZARDS),
+                        metavar="HAZARD",
+                        help="what --imitate-hazard-weight weighs: signal, yield, crossing,"
+                             " follow (default: signal yield crossing)")
     parser.add_argument("--imitate-turns", choices=["random", "prefer_straight"],
                         default="random",
                         help="the expert's junction moves: random (as the env's), or"
@@ -456,7 +464,10 @@ def _agent_run_config(args: argparse.Namespace, argv: list[str]) -> RunConfig:
                  **({"expert_turns": args.imitate_turns}
                     if args.imitate_turns != "random" else {}),
                  **({"steer_noise": args.imitate_noise} if args.imitate_noise else {}),
-                 **({"epochs": args.imitate_epochs} if args.imitate_epochs else {})
+                 **({"epochs": args.imitate_epochs} if args.imitate_epochs else {}),
+                 **({"hazard_weight": args.imitate_hazard_weight}
+                    if args.imitate_hazard_weight != 1.0 else {}),
+                 **({"hazards": args.imitate_hazards} if args.imitate_hazards else {})
                  } if args.imitate else None
     draft = run_draft(args.algo, args.obs, net, args.seed, episodes, **common,
                       profile=args.profile, backend=args.backend, imitation=imitation,

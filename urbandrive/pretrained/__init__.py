@@ -4,7 +4,7 @@ Each agent is a folder ``urbandrive/pretrained/<name>/``:
 
 ```
 agent.zip    the SB3 model (loaded without unpickling, as any run: agents/evaluation.py)
-vae.pt       its VAE (torch weights_only)
+vae.pt       its VAE (torch weights_only); only for an agent that sees a VAE's latent
 config.yml   the run's config, its VAE path written as "vae.pt"
 card.md      what it was trained on, how, and where its measured results are
 ```
@@ -27,13 +27,23 @@ from urbandrive.errors import ConfigError
 from urbandrive.io import file_sha256
 
 PRETRAINED_DIR = Path(str(resources.files(__name__)))
-FILES = ("agent.zip", "vae.pt", "config.yml")
+FILES = ("agent.zip", "config.yml")  # every agent's; vae.pt where its config names one
+
+
+def _complete(folder: Path) -> bool:
+    if not all((folder / name).is_file() for name in FILES):
+        return False
+    return not _uses_vae(yaml.safe_load((folder / "config.yml").read_text())) \
+        or (folder / "vae.pt").is_file()
+
+
+def _uses_vae(config: dict) -> bool:
+    return bool(config.get("env", {}).get("observation", {}).get("vae"))
 
 
 def pretrained_names() -> list[str]:
     """The shipped agents' names."""
-    return sorted(p.name for p in PRETRAINED_DIR.iterdir()
-                  if p.is_dir() and all((p / name).is_file() for name in FILES))
+    return sorted(p.name for p in PRETRAINED_DIR.iterdir() if p.is_dir() and _complete(p))
 
 
 def pretrained_folder(name: str) -> Path:
@@ -55,7 +65,8 @@ def pretrained_run(name: str) -> Path:
     if (run / "final.zip").is_file():
         return run
     config = yaml.safe_load((folder / "config.yml").read_text())
-    config["env"]["observation"]["vae"] = str((folder / "vae.pt").resolve())
+    if _uses_vae(config):
+        config["env"]["observation"]["vae"] = str((folder / "vae.pt").resolve())
     run.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f".{name}-", dir=run.parent) as scratch:
         work = Path(scratch) / "run"
