@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results/traffic_ship"
 PACKAGE = ROOT / "urbandrive/pretrained/traffic"
 ARMS = ("traffic_student", "traffic_student_lights", "traffic_student_hazard",
-        "traffic_student_follow")
+        "traffic_student_follow", "traffic_student_near")
 VALIDATION_TOWN = "bologna_acosta"
 HELD_OUT = ("bologna_pasubio", "hamburg_tavf", "berlin_doerpfeldstr", "organic")
 WITH_SIDEWALKS = ("berlin_doerpfeldstr",)

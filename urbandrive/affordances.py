@@ -27,6 +27,14 @@ junction); without one, the ego's lane and at each junction its straightest move
   :mod:`urbandrive.right_of_way`), else 0;
 - ``crossing_busy``: 1 when a pedestrian crossing of the path's moves (the one the ego
   is inside, and those within ``YIELD_RANGE``) is not clear, else 0.
+
+**Near the ego** (:data:`NEAR_AFFORDANCES`, the ``affordances_near`` extra): the same
+distances where braking is decided, each of order 1 within a few metres where the
+``affordances`` extra's are of order 0.1: ``exp(-d / NEAR_SCALE)`` of the junction, the
+lead vehicle and the stop line, and the deceleration [m/s^2, over ``DECEL_SCALE``] that
+stops the ego at the lead vehicle (``closing speed^2 / (2 gap)``, 0 when it is not
+closing) and at a stop line whose light says stop (``speed^2 / (2 distance)``, 0 when
+none does).
 """
 
 from __future__ import annotations
@@ -49,6 +57,10 @@ RANGE = 60.0  # [m] the farthest junction, lead vehicle and light reported
 CURVE_AHEAD = 10.0  # [m] the curvature's window
 SCALE = np.array([1.0, 1.0, 10.0, 1 / RANGE, 1 / RANGE, 0.1, 1.0, 1.0, 1.0, 1 / RANGE, 1.0,
                   1.0], np.float32)  # the extra's scale: each value of order 1
+NEAR_AFFORDANCES = ("junction_near", "lead_near", "stop_near", "lead_decel", "stop_decel")
+NEAR_SCALE = 10.0  # [m] the near encoding's length
+DECEL_SCALE = 4.0  # [m/s^2] the decelerations' scale (hard braking for a car is ~8)
+MIN_GAP = 0.5  # [m] the least gap a deceleration is computed over
 YIELD_RANGE = 30.0  # [m] junctions and crossings this far ahead are judged (the
 #                     scripted driver's range)
 SIGNAL_STATES = {"r": "red", "u": "red", "y": "amber", "Y": "amber", "g": "green",
@@ -119,10 +131,27 @@ def affordances(env: LaneFollowEnv) -> dict[str, float]:
     return values
 
 
-def affordance_vector(env: LaneFollowEnv) -> np.ndarray:
-    """:func:`affordances` in :data:`AFFORDANCES` order, times ``SCALE`` (float32)."""
-    found = affordances(env)
+def affordance_vector(env: LaneFollowEnv, found: dict[str, float] | None = None
+                      ) -> np.ndarray:
+    """:func:`affordances` (or ``found``, as it returns them) in :data:`AFFORDANCES`
+    order, times ``SCALE`` (float32)."""
+    found = affordances(env) if found is None else found
     return np.array([found[name] for name in AFFORDANCES], np.float32) * SCALE
+
+
+def near_vector(speed: float, found: dict[str, float]) -> np.ndarray:
+    """:data:`NEAR_AFFORDANCES` (module docstring) from the ego's ``speed`` [m/s] and
+    its :func:`affordances` ``found`` (float32)."""
+    closing = max(-found["lead_speed"], 0.0)  # [m/s]
+    lead_gap, stop = found["lead_gap"], found["stop_distance"]  # [m]
+    says_stop = found["signal_red"] or found["signal_amber"]
+    return np.array([
+        math.exp(-found["junction_distance"] / NEAR_SCALE), math.exp(-lead_gap / NEAR_SCALE),
+        math.exp(-stop / NEAR_SCALE),
+        closing ** 2 / (2.0 * max(lead_gap, MIN_GAP)) / DECEL_SCALE if lead_gap < RANGE
+        else 0.0,
+        speed ** 2 / (2.0 * max(stop, MIN_GAP)) / DECEL_SCALE if says_stop else 0.0,
+    ], np.float32)
 
 
 def _curvature(ahead: list[tuple[Lane, float, Connection | None]], lane_s: float) -> float:

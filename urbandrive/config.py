@@ -103,9 +103,11 @@ def densities(where: str, value: Any) -> None:
 
 # what a latent observation can append; command, route_points, route_path(_near) and
 # route_pursuit (privileged: the route's path ahead) need route.enabled; affordances
-# (privileged: urbandrive/affordances.py) works with and without a route
+# and affordances_near (privileged: urbandrive/affordances.py) work with and without a
+# route
 LATENT_EXTRAS = ("speed", "speed_fraction", "action", "command", "route_points",
-                 "route_path", "route_path_near", "route_pursuit", "affordances")
+                 "route_path", "route_path_near", "route_pursuit", "affordances",
+                 "affordances_near")
 INFRACTIONS = ("off_road", "wrong_way", "collision", "stuck", "red_light", "sim_error",
                "off_route")
 # red_light is counted (info["red_lights"], eval metrics) and ends an episode only when

@@ -14,7 +14,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from gymnasium import spaces
 
-from urbandrive.affordances import AFFORDANCES, affordance_vector
+from urbandrive.affordances import (
+    AFFORDANCES,
+    NEAR_AFFORDANCES,
+    affordance_vector,
+    affordances,
+    near_vector,
+)
 from urbandrive.config import DEFAULT_CONFIG, LATENT_EXTRAS, ConfigError
 from urbandrive.render.birdseye import BirdseyeView
 from urbandrive.render.camera import CameraSpec, FrontCamera
@@ -38,7 +44,8 @@ ROUTE_POINTS = DEFAULT_CONFIG["route"]["points"]  # junction exits in route_poin
 LATENT_EXTRA_SIZES = dict(zip(LATENT_EXTRAS, (1, 1, 2, len(COMMANDS), 2,
                                              2 * len(PATH_DISTANCES),
                                              2 * len(NEAR_PATH_DISTANCES), 2,
-                                             len(AFFORDANCES)), strict=True))
+                                             len(AFFORDANCES), len(NEAR_AFFORDANCES)),
+                              strict=True))
 
 
 class ObservationType:
@@ -308,8 +315,12 @@ def latent_extras(env: LaneFollowEnv, extras: Sequence[str]) -> np.ndarray:
     if "route_pursuit" in extras:  # the route's point where pure pursuit aims
         ahead = pursuit_lookahead(env.ego.speed) - 0.5 * env.vehicle_model.wheelbase
         parts.extend(env.route_path(scaled=True, distances=(max(ahead, 0.5),)).ravel())
-    if "affordances" in extras:
-        parts.extend(affordance_vector(env).tolist())
+    if "affordances" in extras or "affordances_near" in extras:
+        found = affordances(env)
+        if "affordances" in extras:
+            parts.extend(affordance_vector(env, found).tolist())
+        if "affordances_near" in extras:
+            parts.extend(near_vector(env.ego.speed, found).tolist())
     return np.array(parts, np.float32)
 
 OBSERVATION_TYPES: dict[str, type[ObservationType]] = {

@@ -8,7 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from urbandrive.affordances import AFFORDANCES, RANGE, SCALE, affordances
+from urbandrive.affordances import (
+    AFFORDANCES,
+    DECEL_SCALE,
+    NEAR_AFFORDANCES,
+    RANGE,
+    SCALE,
+    affordances,
+)
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.errors import ConfigError
@@ -83,6 +90,31 @@ def test_the_affordances_extra_is_the_info_values_scaled():
         for info, observation in _drive(env, 60):
             expected = np.array([info["affordances"][n] for n in AFFORDANCES]) * SCALE
             np.testing.assert_allclose(observation[4:], expected, rtol=1e-5, atol=1e-6)
+    finally:
+        env.close()
+
+
+def test_the_near_extra_brings_the_stop_line_close_and_the_braking_it_needs():
+    """affordances_near: exp(-d / 10 m) of the stop line, and the deceleration that stops
+    the ego there while its light says stop; the scripted driver brakes at about 3 m/s^2,
+    so the deceleration it would need stays near that on its approach to a red light."""
+    env = LaneFollowEnv(net="lights", affordances={"enabled": True},
+                        observation={"type": "kinematics",
+                                     "latent_extras": ["affordances", "affordances_near"]})
+    try:
+        assert env.observation_space.shape == (4 + len(AFFORDANCES) + len(NEAR_AFFORDANCES),)
+        needed = []
+        for info, observation in _drive(env, 120, seed=2):  # a red light at once
+            found, near = info["affordances"], observation[4 + len(AFFORDANCES):]
+            assert np.all((near[:3] >= 0) & (near[:3] <= 1))
+            np.testing.assert_allclose(near[2], math.exp(-found["stop_distance"] / 10.0),
+                                       rtol=1e-5)
+            if found["signal_red"] and 2.0 < found["stop_distance"] < 10.0:
+                needed.append(near[4] * DECEL_SCALE)  # [m/s^2]
+            if not (found["signal_red"] or found["signal_amber"]):
+                assert near[4] == 0.0
+        assert needed, "the ego never came up to a red light on 'lights'"
+        assert 1.0 < np.median(needed) < 4.0
     finally:
         env.close()
 
