@@ -9,15 +9,19 @@ towns, and shipping it as ``urbandrive/pretrained/traffic/`` (issue 41, item 4).
    ``studies/generalist.yml``: the highest mean success over its empty, regular and dense
    cells, ties broken by fewer red lights per km. The rule was fixed before the third arm
    ran; the held-out towns play no part. -> ``results/traffic_ship/validation.json``.
-2. **Held-out benchmark** of the chosen run (NoCrash levels, 20 episodes per cell, seeds
-   1000-1019; resumable cell by cell): :data:`HELD_OUT`, the real light-controlled
-   cities no training or choice saw (``berlin_doerpfeldstr`` has sidewalks, so its
-   levels bring pedestrians; it is run once more without them), and ``organic``, the
-   new bundled town. -> ``results/traffic_ship/heldout/`` (and ``heldout_no_pedestrians/``).
-3. With ``--package`` only: ``urbandrive/pretrained/traffic/`` with ``agent.zip`` (the
-   run's ``final.zip``), ``config.yml`` and ``card.md`` with the held-out table, whatever
-   it says. The agent is privileged: it sees the lane pose, the route and the
-   affordances from the simulator, not the camera, so it has no ``vae.pt``.
+2. **Seeds.** The chosen arm trained again with seeds 1 and 2 (its own command, the seed
+   and the run folder changed: ``runs/<arm>_s<seed>``; resumable).
+3. **Held-out benchmark** of each seed's run (NoCrash levels, 20 episodes per cell,
+   episode seeds 1000-1019; resumable cell by cell): :data:`HELD_OUT`, the real
+   light-controlled cities no training or choice saw (``berlin_doerpfeldstr`` has
+   sidewalks, so its levels bring pedestrians; it is run once more without them), and
+   ``organic``, the new bundled town. -> ``results/traffic_ship/heldout_s<seed>/`` (and
+   ``heldout_no_pedestrians_s<seed>/``), ``summary.md`` over the seeds.
+4. With ``--package`` only: ``urbandrive/pretrained/traffic/`` with ``agent.zip`` (seed
+   0's ``final.zip``, the seed fixed before any result), ``config.yml`` and ``card.md``
+   with the held-out tables, whatever they say. The agent is privileged: it sees the lane
+   pose, the route and the affordances from the simulator, not the camera, so it has no
+   ``vae.pt``.
 """
 
 from __future__ import annotations
@@ -35,12 +39,14 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results/traffic_ship"
 PACKAGE = ROOT / "urbandrive/pretrained/traffic"
 ARMS = ("traffic_student", "traffic_student_lights", "traffic_student_hazard",
-        "traffic_student_follow", "traffic_student_near")
+        "traffic_student_follow", "traffic_student_near", "traffic_student_near_signals",
+        "traffic_student_near_long")
 VALIDATION_TOWN = "bologna_acosta"
 HELD_OUT = ("bologna_pasubio", "hamburg_tavf", "berlin_doerpfeldstr", "organic")
 WITH_SIDEWALKS = ("berlin_doerpfeldstr",)
 LEVELS = ("empty", "regular", "dense")
 EPISODES, SEED = 20, 1000
+SEEDS = (0, 1, 2)
 
 
 def validation_scores() -> dict[str, dict[str, float]]:
@@ -71,6 +77,27 @@ def choose() -> str:
     return chosen
 
 
+def seed_run(arm: str, seed: int) -> Path:
+    """The arm's run for ``seed`` (seed 0: the arm's own), trained here when it is not
+    finished: the arm's command with another seed and folder, or its resume."""
+    own = ROOT / "runs" / arm
+    if seed == 0:
+        return own
+    run = ROOT / "runs" / f"{arm}_s{seed}"
+    if (run / "final.zip").is_file():
+        return run
+    if (run / "config.yml").is_file():
+        subprocess.run([sys.executable, "train.py", "agent", "--resume", str(run)], cwd=ROOT,
+                       check=True)
+        return run
+    words = (own / "command.txt").read_text().split()[2:]  # less "python train.py"
+    words = words[1:] if words[0] == "agent" else words
+    words[words.index("--seed") + 1] = str(seed)
+    words[words.index("--out") + 1] = str(run.relative_to(ROOT))
+    subprocess.run([sys.executable, "train.py", "agent", *words], cwd=ROOT, check=True)
+    return run
+
+
 def benchmark(run: Path, nets: tuple[str, ...], out: Path, pedestrians: bool = True) -> None:
     args = [sys.executable, "evaluate.py", "benchmark", str(run), "--out", str(out),
             "--episodes", str(EPISODES), "--seed", str(SEED)]
@@ -91,7 +118,31 @@ def reuse_cells(arm: str, out: Path, town: str) -> None:
             shutil.copyfile(cell, out / "cells" / cell.name)
 
 
-def package(arm: str, held_out_table: str, plain_table: str) -> None:
+def seeds_summary(arm: str) -> str:
+    """Per held-out town and level, the success of each seed, and the collisions and red
+    lights per km over the seeds (summary.md)."""
+    rows = ["| town | level | success per seed | collisions per km | red lights per km |",
+            "|---|---|---|---|---|"]
+    for folder, mark in (("heldout", ""), ("heldout_no_pedestrians", " (no pedestrians)")):
+        towns = HELD_OUT if folder == "heldout" else WITH_SIDEWALKS
+        for town in towns:
+            for level in LEVELS:
+                cells = [RESULTS / f"{folder}_s{s}/cells/{town}_{level}.json" for s in SEEDS]
+                found = [json.loads(c.read_text()) for c in cells if c.is_file()]
+                if not found:
+                    continue
+                km = sum(c["km"] for c in found)
+                collisions = sum(c["collisions_per_km"] * c["km"] for c in found) / km
+                reds = sum(c["red_lights_per_km"] * c["km"] for c in found) / km
+                success = " / ".join(f"{100 * c['success_rate']:.0f} %" for c in found)
+                rows.append(f"| {town}{mark} | {level} | {success} | {collisions:.2f} |"
+                            f" {reds:.2f} |")
+    return (f"The traffic student `{arm}`, seeds {', '.join(map(str, SEEDS))}, on the held-out"
+            " towns (20 episodes per cell; per km over the seeds' episodes).\n\n"
+            + "\n".join(rows) + "\n")
+
+
+def package(arm: str, summary: str, shipped: str, shipped_plain: str) -> None:
     run = ROOT / "runs" / arm
     config = yaml.safe_load((run / "config.yml").read_text())
     PACKAGE.mkdir(parents=True, exist_ok=True)
@@ -103,7 +154,7 @@ def package(arm: str, held_out_table: str, plain_table: str) -> None:
         arm=arm, imitation=json.dumps(config["imitation"]), seed=config["seed"],
         net=json.dumps(config["env"]["net"]), traffic=json.dumps(config["env"]["traffic"]),
         extras=", ".join(config["env"]["observation"]["latent_extras"]),
-        minutes=wall / 60.0, table=held_out_table, plain=plain_table)
+        minutes=wall / 60.0, summary=summary, shipped=shipped, plain=shipped_plain)
     (PACKAGE / "card.md").write_text(card)
 
 
@@ -114,13 +165,20 @@ def main() -> None:
     args = parser.parse_args()
     arm = choose()
     print(f"chosen on {VALIDATION_TOWN}: {arm}")
-    run = ROOT / "runs" / arm
-    held_out, plain = RESULTS / "heldout", RESULTS / "heldout_no_pedestrians"
-    reuse_cells(arm, held_out, "organic")
-    benchmark(run, HELD_OUT, held_out)
-    benchmark(run, WITH_SIDEWALKS, plain, pedestrians=False)
+    for seed in SEEDS:
+        run = seed_run(arm, seed)
+        held_out = RESULTS / f"heldout_s{seed}"
+        if seed == 0:
+            reuse_cells(arm, held_out, "organic")
+        benchmark(run, HELD_OUT, held_out)
+        benchmark(run, WITH_SIDEWALKS, RESULTS / f"heldout_no_pedestrians_s{seed}",
+                  pedestrians=False)
+    summary = seeds_summary(arm)
+    (RESULTS / "summary.md").write_text(summary)
+    print(summary)
     if args.package:
-        package(arm, (held_out / "table.md").read_text(), (plain / "table.md").read_text())
+        package(arm, summary, (RESULTS / "heldout_s0/table.md").read_text(),
+                (RESULTS / "heldout_no_pedestrians_s0/table.md").read_text())
 
 
 if __name__ == "__main__":

@@ -41,6 +41,9 @@ def test_smoke_every_algo_and_observation(tmp_path, checkpoint, algo, obs):
     run = RunDir(out)
     for name in ("config.yml", "command.txt", "versions.json", "final.zip", "state.json"):
         assert (out / name).is_file(), name
+    # the command that made the run, runnable again as it stands (train.py's default
+    # command is the pipeline, so "agent" is part of it)
+    assert (out / "command.txt").read_text().startswith("python train.py agent --")
     assert run.state()["timesteps"] >= 64 and run.state()["finished"]
     config = run.load_config()
     assert config["algo"] == algo and config["obs"] == obs

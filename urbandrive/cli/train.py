@@ -428,7 +428,7 @@ def _agent(args: argparse.Namespace, argv: list[str] | None) -> int:
             config.competence = competence.as_config()
         if args.online_vae:
             config = with_online_vae(config, run, args.online_vae, args.online_vae_steps)
-        run.create(config, ["python", "train.py", *argv])
+        run.create(config, ["python", "train.py", "agent", *argv])
     start = time.perf_counter()
     state = train_agent(run)
     print(f"trained {state['episodes']} episodes, {state['timesteps']} steps in"
