@@ -136,6 +136,9 @@ SCHEMA: dict[str, Any] = {
         #   places of the sidewalks (none on a net without); "auto" = density x km
         "pedestrian_density": Setting(10.0, in_range(0.0, 1000.0)),  # [persons / km of
         #   sidewalk], used when pedestrians is "auto"
+        "radius": Setting(2000.0, in_range(0.0, 1e6)),  # [m] trips start and end within
+        #   this of the ego's spawn, densities count that region (0: the whole net;
+        #   urbandrive/sim/traffic.py)
     },
     "ego": {
         "vtype": {  # written into a SUMO vType; the env reads the limits back from SUMO

@@ -445,3 +445,39 @@ def test_the_collision_term_rewards_the_crash_step():
                                       steps=200)
     assert info["reason"] == "collision" and info["rewards"]["collision"] == 1.0
     assert reward == -50.0
+
+
+def test_traffic_keeps_to_a_region_around_the_ego_on_a_net_larger_than_its_radius():
+    """traffic.radius: trips start and end within it of the spawn and the density counts
+    only that region; a reset that moves the region empties the old one. The default
+    radius (2 km) covers every bundled town, so their traffic is the whole net's."""
+    import libsumo
+
+    from urbandrive.config import make_config
+
+    whole = make_config({"traffic": {"vehicles": "auto", "radius": 0.0}})
+    env = LaneFollowEnv(net="arterial", observation="kinematics",
+                        traffic={"vehicles": "auto", "radius": 400.0})
+    try:
+        all_count = traffic_count(whole, env.network)
+        spawns = []
+        for seed in (1, 2, 3, 4):
+            env.reset(seed=seed)
+            for _ in range(3):
+                env.step(np.array([0.0, 0.0], np.float32))
+            spawn = np.array([env.ego.x, env.ego.y])
+            spawns.append(spawn)
+            assert 0 < env.traffic.count < all_count
+            far = [np.hypot(*(np.array(libsumo.vehicle.getPosition(v)) - spawn))
+                   for v in libsumo.vehicle.getIDList() if v.startswith("traffic.")]
+            # departed on region edges (centres within 400 m), a few metres driven since
+            assert far and max(far) < 400.0 + 150.0, max(far)
+        assert max(np.hypot(*(a - b)) for a in spawns for b in spawns) > 400.0  # it moved
+    finally:
+        env.close()
+    env = LaneFollowEnv(net="arterial", observation="kinematics", traffic={"vehicles": "auto"})
+    try:
+        env.reset(seed=1)
+        assert env.traffic.count == all_count  # the default radius: the whole net
+    finally:
+        env.close()

@@ -181,9 +181,7 @@ class LaneFollowEnv(gym.Env):
         spawn = self._spawn_state((options or {}).get("spawn"))
         self._clear_episode()
         spawn_edge = self.network.nearest_lane(spawn.x, spawn.y)[0].edge_id
-        if self.config["traffic"]["mix"]:  # this episode's density
-            self.traffic.count = traffic_count(self.config, self.network, self.np_random)
-            self.traffic.trim()
+        self._focus_traffic(spawn.x, spawn.y)
         self.traffic.top_up(self.np_random, avoid_edge=spawn_edge)
         self.pedestrians.top_up(self.np_random)
         with self._timer.part("sumo"):
@@ -195,6 +193,24 @@ class LaneFollowEnv(gym.Env):
         self._start_route()
         self._observation.reset()
         return self._observe(), self._info({}, None)
+
+    def _focus_traffic(self, x: float, y: float) -> None:
+        """The traffic's region around the spawn (x, y) [m] and this episode's counts
+        (:mod:`urbandrive.sim.traffic`): a region that moved is emptied and filled anew."""
+        settings = self.config["traffic"]
+        share, moved = self.traffic.region.focus(x, y, settings["radius"])
+        walk_share, walk_moved = self.pedestrians.region.focus(x, y, settings["radius"])
+        if moved:
+            self.traffic.clear()
+        if walk_moved:
+            self.pedestrians.clear()
+            self.pedestrians.count = pedestrian_count(self.config, self.network, walk_share)
+        if settings["mix"]:  # this episode's density
+            self.traffic.count = traffic_count(self.config, self.network, self.np_random,
+                                               share)
+            self.traffic.trim()
+        elif moved:
+            self.traffic.count = traffic_count(self.config, self.network, share=share)
 
     def step(self, action):
         steer, throttle = self._checked_action(action)

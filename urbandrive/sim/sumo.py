@@ -336,6 +336,11 @@ class SumoSim:
             return False
         return True
 
+    def person_ids(self) -> list[str]:
+        """Ids of the persons in the simulation."""
+        self._require_running()
+        return list(libsumo.person.getIDList())
+
     def person_count(self) -> int:
         """Persons in the simulation (one added is counted at once)."""
         self._require_running()
