@@ -104,3 +104,18 @@ def test_the_generalist_refuses_an_observation_it_cannot_take(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and "latent_extras" in err, err
     assert not (tmp_path / "x").exists()
+
+
+def test_the_shipped_traffic_student_drives_a_net_it_never_saw_in_traffic(tmp_path):
+    """--pretrained traffic: a privileged student (no VAE) that plans a route on any net;
+    here arterial, in regular traffic with its pedestrians."""
+    assert "traffic" in pretrained_names()
+    folder = pretrained_folder("traffic")
+    assert not (folder / "vae.pt").exists() and (folder / "card.md").is_file()
+    out = tmp_path / "eval.json"
+    assert evaluate_main(["--pretrained", "traffic", "--net", "arterial", "--traffic",
+                          "regular", "--episodes", "1", "--seed", "1000",
+                          "--out", str(out)]) == 0
+    (per_net,) = json.loads(out.read_text()).values()
+    (summary,) = (r["summary"] for r in per_net.values())
+    assert summary["episodes"] == 1 and summary["total_km"] > 0.1

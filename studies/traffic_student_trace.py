@@ -1,0 +1,128 @@
+"""Why a traffic student fails: its fit on its own DAgger data, and traces of its red
+lights and collisions beside the teacher's labels (docs/traffic.md).
+
+    python studies/traffic_student_trace.py fit RUN      # -> results/traffic_ship/fit_<run>.json
+    python studies/traffic_student_trace.py trace RUN --net lights --traffic empty --episodes 6
+        # -> results/traffic_ship/trace_<run>_<net>_<traffic>.txt
+
+``fit``: on the run's last saved DAgger iteration (all its labels), the share of steps
+with a red light within 12 m and with hard-braking labels (throttle < -0.9), and on the
+steps closing on a vehicle at more than 4 m/s within 8 m, the mean label and the mean
+action of the student.
+
+``trace``: the student drives (deterministic) episodes seeded from 1000 at a NoCrash
+level, the clean scripted teacher labelling each step beside it (planning again when the
+student leaves its path, as in DAgger); for each red light run and each collision, the
+last 20 steps: speed [m/s], the light (red, amber) and stop-line distance [m], the lead
+gap [m] and speed difference [m/s], and the student's and teacher's actions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "results/traffic_ship"
+
+
+def fit(run: Path) -> dict:
+    import torch
+
+    from urbandrive.affordances import AFFORDANCES, RANGE
+    from urbandrive.agents.evaluation import load_agent
+    from urbandrive.agents.run import RunDir
+
+    saved = sorted((run / "imitation").glob("iteration_*.pt"))[-1]
+    state = torch.load(saved, weights_only=True)
+    observations, labels = state["observations"].numpy(), state["labels"].numpy()
+    model, config = load_agent(RunDir(run))
+    with torch.no_grad():
+        actions = model.actor(torch.as_tensor(observations), deterministic=True).numpy()
+    extras = config["env"]["observation"]["latent_extras"]
+    start = len(observations[0]) - len(AFFORDANCES) - (5 if "affordances_near" in extras else 0)
+    found = {name: observations[:, start + i] for i, name in enumerate(AFFORDANCES)}
+    gap, closing = found["lead_gap"] * RANGE, -found["lead_speed"] * 10.0  # [m], [m/s]
+    red_near = (found["signal_red"] > 0.5) & (found["stop_distance"] * RANGE < 12.0)
+    close = (gap < 8.0) & (closing > 4.0)
+    return {"run": str(run.relative_to(ROOT)), "iteration_file": saved.name,
+            "steps": len(labels), "red_light_within_12m_share": float(red_near.mean()),
+            "hard_braking_label_share": float((labels[:, 1] < -0.9).mean()),
+            "closing_fast_within_8m_steps": int(close.sum()),
+            "closing_fast_label_throttle": float(labels[close, 1].mean()),
+            "closing_fast_student_throttle": float(actions[close, 1].mean()),
+            "throttle_mse": float(((actions[:, 1] - labels[:, 1].clip(-0.99, 0.99)) ** 2)
+                                  .mean())}
+
+
+def trace(run: Path, net: str, level: str, episodes: int) -> str:
+    from urbandrive.agents.evaluation import deterministic_policy, load_agent
+    from urbandrive.agents.imitation import EXPERT
+    from urbandrive.agents.run import RunDir
+    from urbandrive.config import overlay, traffic_level
+    from urbandrive.drivers import ScriptedDriver
+    from urbandrive.envs.town_pool import make_lane_follow
+
+    config = RunDir(run).load_config()
+    env = make_lane_follow(overlay(config["env"], {"net": net, "affordances": {"enabled": True},
+                                                   "traffic": {**traffic_level(level),
+                                                               "mix": []}}, strict=False))
+    model, _ = load_agent(RunDir(run), env)
+    policy = deterministic_policy(model)
+    teacher = ScriptedDriver(env.unwrapped, np.random.default_rng(0), EXPERT)
+    lines = [f"{run.name} on {net}, {level}: speed, red, amber, stop line, lead gap,"
+             " lead speed difference, student [steer, throttle], teacher [steer, throttle]"]
+    try:
+        for episode in range(episodes):
+            obs, _ = env.reset(seed=1000 + episode)
+            teacher.reset()
+            recent: deque = deque(maxlen=20)
+            done = False
+            while not done:
+                action, label = policy(obs), teacher.act()
+                lane = env.unwrapped.lane
+                if teacher.distance_from_path() > 2.0 and lane is not None and not lane.internal:
+                    teacher.reset()
+                    label = teacher.act()
+                obs, _, terminated, truncated, info = env.step(action)
+                done = terminated or truncated
+                a = info["affordances"]
+                recent.append(f"  {env.unwrapped.ego.speed:4.1f} {a['signal_red']:.0f}"
+                              f" {a['signal_amber']:.0f} {a['stop_distance']:5.1f}"
+                              f" {a['lead_gap']:5.1f} {a['lead_speed']:5.1f}"
+                              f"  [{action[0]:+.2f} {action[1]:+.2f}]"
+                              f"  [{label[0]:+.2f} {label[1]:+.2f}]")
+                if info["red_light"] or info.get("reason") == "collision":
+                    what = "red light" if info["red_light"] else "collision"
+                    lines += [f"episode {episode}: {what}", *recent]
+    finally:
+        env.close()
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("what", choices=["fit", "trace"])
+    parser.add_argument("run", type=Path)
+    parser.add_argument("--net", default="lights")
+    parser.add_argument("--traffic", default="empty")
+    parser.add_argument("--episodes", type=int, default=6)
+    args = parser.parse_args()
+    run = args.run.resolve()
+    OUT.mkdir(parents=True, exist_ok=True)
+    if args.what == "fit":
+        report = fit(run)
+        (OUT / f"fit_{run.name}.json").write_text(json.dumps(report, indent=1) + "\n")
+        print(json.dumps(report, indent=1))
+    else:
+        text = trace(run, args.net, args.traffic, args.episodes)
+        (OUT / f"trace_{run.name}_{args.net}_{args.traffic}.txt").write_text(text)
+        print(text)
+
+
+if __name__ == "__main__":
+    main()
