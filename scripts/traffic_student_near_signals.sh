@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# The privileged student in traffic, sixth arm: the fifth arm's inputs (the affordances_near extra) with the third arm's hazards (signal, yield, crossing; weight 5), the two that helped most
+# The privileged student in traffic, sixth arm: the fifth arm's inputs (the
+# affordances_near extra) with the third arm's hazards (signal, yield, crossing; weight
+# 5), the two that helped most
 # (studies/privileged_student_traffic_near.yml); then the same benchmark (20 episodes per
 # cell, seeds 1000-1019) on lights, bologna_acosta and organic.
 #
