@@ -2,6 +2,8 @@
 towns, and shipping it as ``urbandrive/pretrained/traffic/`` (issue 41, item 4).
 
     python studies/traffic_ship.py [--package]
+    python studies/traffic_ship.py --seed 1 & python studies/traffic_ship.py --seed 2
+        # one seed's steps only (2 and 3), e.g. two at once on two cores
 
 1. **Choice.** Every arm of the privileged traffic student (:data:`ARMS`, each a
    ``scripts/traffic_student*.sh`` run with its benchmark in ``results/<arm>/``) is judged
@@ -162,10 +164,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--package", action="store_true",
                         help="also write urbandrive/pretrained/traffic/")
+    parser.add_argument("--seed", type=int, action="append", choices=SEEDS,
+                        help="only this seed's training and benchmark (default: all)")
     args = parser.parse_args()
     arm = choose()
     print(f"chosen on {VALIDATION_TOWN}: {arm}")
-    for seed in SEEDS:
+    for seed in args.seed or SEEDS:
         run = seed_run(arm, seed)
         held_out = RESULTS / f"heldout_s{seed}"
         if seed == 0:
@@ -173,6 +177,8 @@ def main() -> None:
         benchmark(run, HELD_OUT, held_out)
         benchmark(run, WITH_SIDEWALKS, RESULTS / f"heldout_no_pedestrians_s{seed}",
                   pedestrians=False)
+    if args.seed:
+        return
     summary = seeds_summary(arm)
     (RESULTS / "summary.md").write_text(summary)
     print(summary)
