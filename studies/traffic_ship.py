@@ -17,8 +17,10 @@ towns, and shipping it as ``urbandrive/pretrained/traffic/`` (issue 41, item 4).
    episode seeds 1000-1019; resumable cell by cell): :data:`HELD_OUT`, the real
    light-controlled cities no training or choice saw (``berlin_doerpfeldstr`` has
    sidewalks, so its levels bring pedestrians; it is run once more without them), and
-   ``organic``, the new bundled town. -> ``results/traffic_ship/heldout_s<seed>/`` (and
-   ``heldout_no_pedestrians_s<seed>/``), ``summary.md`` over the seeds.
+   ``organic``, the new bundled town of the traffic benchmark (not held out: every arm
+   was benchmarked and traced there, so the summary marks it).
+   -> ``results/traffic_ship/heldout_s<seed>/`` (and ``heldout_no_pedestrians_s<seed>/``),
+   ``summary.md`` over the seeds.
 4. With ``--package`` only: ``urbandrive/pretrained/traffic/`` with ``agent.zip`` (seed
    0's ``final.zip``, the seed fixed before any result), ``config.yml`` and ``card.md``
    with the held-out tables, whatever they say. The agent is privileged: it sees the lane
@@ -46,6 +48,7 @@ ARMS = ("traffic_student", "traffic_student_lights", "traffic_student_hazard",
 VALIDATION_TOWN = "bologna_acosta"
 HELD_OUT = ("bologna_pasubio", "hamburg_tavf", "berlin_doerpfeldstr", "organic")
 WITH_SIDEWALKS = ("berlin_doerpfeldstr",)
+SEEN = ("organic",)  # benchmarked for every arm: reported, not held out
 LEVELS = ("empty", "regular", "dense")
 EPISODES, SEED = 20, 1000
 SEEDS = (0, 1, 2)
@@ -128,6 +131,7 @@ def seeds_summary(arm: str) -> str:
     for folder, mark in (("heldout", ""), ("heldout_no_pedestrians", " (no pedestrians)")):
         towns = HELD_OUT if folder == "heldout" else WITH_SIDEWALKS
         for town in towns:
+            seen = " (seen by the arms)" if town in SEEN else ""
             for level in LEVELS:
                 cells = [RESULTS / f"{folder}_s{s}/cells/{town}_{level}.json" for s in SEEDS]
                 found = [json.loads(c.read_text()) for c in cells if c.is_file()]
@@ -137,7 +141,7 @@ def seeds_summary(arm: str) -> str:
                 collisions = sum(c["collisions_per_km"] * c["km"] for c in found) / km
                 reds = sum(c["red_lights_per_km"] * c["km"] for c in found) / km
                 success = " / ".join(f"{100 * c['success_rate']:.0f} %" for c in found)
-                rows.append(f"| {town}{mark} | {level} | {success} | {collisions:.2f} |"
+                rows.append(f"| {town}{mark}{seen} | {level} | {success} | {collisions:.2f} |"
                             f" {reds:.2f} |")
     return (f"The traffic student `{arm}`, seeds {', '.join(map(str, SEEDS))}, on the held-out"
             " towns (20 episodes per cell; per km over the seeds' episodes).\n\n"
