@@ -31,6 +31,7 @@ WHAT = {
     "traffic_student_near_signals": "+ hazard weight 5 (signal, yield, crossing) +"
                                     " affordances_near",
     "traffic_student_near_long": "as the one above, 10 DAgger iterations",
+    "traffic_student_closing": "hazard weight 5 (signal, yield, crossing, closing)",
 }
 
 

@@ -14,7 +14,10 @@ action of the student.
 level, the clean scripted teacher labelling each step beside it (planning again when the
 student leaves its path, as in DAgger); for each red light run and each collision, the
 last 20 steps: speed [m/s], the light (red, amber) and stop-line distance [m], the lead
-gap [m] and speed difference [m/s], and the student's and teacher's actions.
+gap [m] and speed difference [m/s], and the student's and teacher's actions. At a
+collision, also the student's throttle on the window's first observation with a lead
+vehicle within 15 m, its lead gap replaced by 60 (none), 10, 2 and 0.5 m: how much it
+uses the gap.
 """
 
 from __future__ import annotations
@@ -30,6 +33,32 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "results/traffic_ship"
 
 
+def affordance_start(observation_size: int, extras: list[str]) -> int:
+    """Where the ``affordances`` extra starts in a kinematics observation that ends
+    with it (and with ``affordances_near`` after it, when named)."""
+    from urbandrive.affordances import AFFORDANCES, NEAR_AFFORDANCES
+
+    near = len(NEAR_AFFORDANCES) if "affordances_near" in extras else 0
+    return observation_size - len(AFFORDANCES) - near
+
+
+def gap_response(model, observation: np.ndarray, start: int) -> str:
+    """The actor's throttle with the observation's lead gap set to a few values."""
+    import torch
+
+    from urbandrive.affordances import AFFORDANCES, SCALE
+
+    index = start + AFFORDANCES.index("lead_gap")
+    parts = []
+    for gap in (60.0, 10.0, 2.0, 0.5):  # [m]
+        changed = observation.copy()
+        changed[index] = gap * SCALE[AFFORDANCES.index("lead_gap")]
+        with torch.no_grad():
+            throttle = model.actor(torch.as_tensor(changed[None]), deterministic=True)[0, 1]
+        parts.append(f"gap {gap:g} m: {float(throttle):+.2f}")
+    return "  student's throttle with the lead gap set to " + ", ".join(parts)
+
+
 def fit(run: Path) -> dict:
     import torch
 
@@ -43,8 +72,8 @@ def fit(run: Path) -> dict:
     model, config = load_agent(RunDir(run))
     with torch.no_grad():
         actions = model.actor(torch.as_tensor(observations), deterministic=True).numpy()
-    extras = config["env"]["observation"]["latent_extras"]
-    start = len(observations[0]) - len(AFFORDANCES) - (5 if "affordances_near" in extras else 0)
+    start = affordance_start(len(observations[0]),
+                             config["env"]["observation"]["latent_extras"])
     found = {name: observations[:, start + i] for i, name in enumerate(AFFORDANCES)}
     gap, closing = found["lead_gap"] * RANGE, -found["lead_speed"] * 10.0  # [m], [m/s]
     red_near = (found["signal_red"] > 0.5) & (found["stop_distance"] * RANGE < 12.0)
@@ -74,6 +103,8 @@ def trace(run: Path, net: str, level: str, episodes: int) -> str:
     model, _ = load_agent(RunDir(run), env)
     policy = deterministic_policy(model)
     teacher = ScriptedDriver(env.unwrapped, np.random.default_rng(0), EXPERT)
+    start = affordance_start(env.observation_space.shape[0],
+                             config["env"]["observation"]["latent_extras"])
     lines = [f"{run.name} on {net}, {level}: speed, red, amber, stop line, lead gap,"
              " lead speed difference, student [steer, throttle], teacher [steer, throttle]"]
     try:
@@ -81,8 +112,10 @@ def trace(run: Path, net: str, level: str, episodes: int) -> str:
             obs, _ = env.reset(seed=1000 + episode)
             teacher.reset()
             recent: deque = deque(maxlen=20)
+            closing: deque = deque(maxlen=20)  # observations with a lead within 15 m
             done = False
             while not done:
+                closing.append(obs if obs[start + 4] * 60.0 < 15.0 else None)
                 action, label = policy(obs), teacher.act()
                 lane = env.unwrapped.lane
                 if teacher.distance_from_path() > 2.0 and lane is not None and not lane.internal:
@@ -99,6 +132,9 @@ def trace(run: Path, net: str, level: str, episodes: int) -> str:
                 if info["red_light"] or info.get("reason") == "collision":
                     what = "red light" if info["red_light"] else "collision"
                     lines += [f"episode {episode}: {what}", *recent]
+                    first = next((o for o in closing if o is not None), None)
+                    if what == "collision" and first is not None:
+                        lines.append(gap_response(model, first, start))
     finally:
         env.close()
     return "\n".join(lines) + "\n"

@@ -2,6 +2,7 @@
 real renderer and VAE, and real torch updates at a tiny budget."""
 
 import csv
+import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -206,6 +207,13 @@ def test_hazard_weight_weighs_the_steps_where_the_expert_must_stop_ahead():
     with pytest.raises(ValueError, match="hazards are some of"):
         ImitationSettings.from_config({"hazards": ["potholes"]})
     assert ImitationSettings.from_config({"hazards": ["follow"]}).hazards == ("follow",)
+    from urbandrive.agents.imitation import _hazard_ahead
+
+    limits = {"signal": math.inf, "yield": math.inf, "crossing": math.inf, "follow": 9.0}
+    assert _hazard_ahead(limits, ("follow",), 7.0)  # a vehicle within 40 m of the path
+    assert not _hazard_ahead(limits, ("closing",), 7.0)  # ... whose limit does not bind
+    assert _hazard_ahead({**limits, "follow": 5.0}, ("closing",), 7.0)  # it binds
+    assert not _hazard_ahead(limits, ("signal", "yield", "crossing"), 7.0)
 
 
 def test_a_camera_student_with_the_route_trains_by_dagger_and_evaluates(tmp_path):

@@ -14,8 +14,9 @@ DAgger (Ross et al., 2011) keeps the student's data on the student's own mistake
    (SAC's actor: ``tanh`` of its mean) by mean squared error, ``epochs`` passes. With
    ``hazard_weight``, the steps where one of ``hazards`` is ahead (``signal``: a light
    that says stop, ``yield``: a junction not clear, ``crossing``: a crossing not clear,
-   ``follow``: a vehicle or walker on the path within 40 m; those that set the expert a
-   speed limit, :attr:`ScriptedDriver.hazard_limits`) weigh that many times the others:
+   ``follow``: a vehicle or walker on the path within 40 m, ``closing``: one whose limit
+   binds, below the ego's speed plus ``CLOSING_MARGIN``; from the speed limits the
+   expert sets itself, :attr:`ScriptedDriver.hazard_limits`) weigh that many times the others:
    they are few, and a student that brakes late on them runs the light or hits the car.
 
 The expert's junction moves are random, as the env's, or with ``expert_turns:
@@ -52,6 +53,8 @@ from urbandrive.io import atomic_write, atomic_write_text
 IMITATION_SEED_OFFSET = 15_485_863  # imitation episodes draw other spawns than training's
 EXPERT = DriverOptions(target_speed=7.5)  # [m/s] clean: no noise, no drift
 EXPERT_TURNS = ("random", "prefer_straight")
+HAZARD_NAMES = (*HAZARDS, "closing")  # what hazard_weight may weigh (module docstring)
+CLOSING_MARGIN = 1.0  # [m/s] "closing": the follow limit is below the speed plus this
 LOG_FIELDS = ["iteration", "expert_share", "steps", "samples", "episodes", "successes",
               "student_episodes", "loss", "wall_time"]
 
@@ -73,7 +76,7 @@ class ImitationSettings:
     #   drives (DART, Laskey et al. 2017); its labels stay clean
     hazard_weight: float = 1.0  # the loss weight of a step with one of hazards ahead,
     #   the others weighing 1
-    hazards: tuple[str, ...] = ("signal", "yield", "crossing")  # of drivers.HAZARDS
+    hazards: tuple[str, ...] = ("signal", "yield", "crossing")  # of HAZARD_NAMES
 
     def __post_init__(self) -> None:
         if self.iterations < 1 or self.steps < 1 or self.epochs < 1 or self.batch_size < 1:
@@ -85,8 +88,8 @@ class ImitationSettings:
         if not 0.0 <= self.expert_decay <= 1.0 or self.lr <= 0 or self.replan_distance <= 0:
             raise ConfigError("imitation: expert_decay is in [0, 1], lr and replan_distance"
                               " are positive")
-        if not set(self.hazards) <= set(HAZARDS) or not self.hazards:
-            raise ConfigError(f"imitation: hazards are some of {', '.join(HAZARDS)}, got"
+        if not set(self.hazards) <= set(HAZARD_NAMES) or not self.hazards:
+            raise ConfigError(f"imitation: hazards are some of {', '.join(HAZARD_NAMES)}, got"
                               f" {list(self.hazards)}")
         if not 1.0 <= self.hazard_weight <= 100.0:
             raise ConfigError("imitation: hazard_weight is in [1, 100], got"
@@ -155,7 +158,7 @@ def _drive(model, env, settings: ImitationSettings, share: float,
             expert = driver.act()
         observations.append(_stored(obs))
         labels.append(model.policy.scale_action(expert))
-        hazard = any(driver.hazard_limits[h] < math.inf for h in settings.hazards)
+        hazard = _hazard_ahead(driver.hazard_limits, settings.hazards, expert_env.ego.speed)
         weights.append(settings.hazard_weight if hazard else 1.0)
         if rng.random() < share:
             action = expert.copy()
@@ -179,6 +182,18 @@ def _drive(model, env, settings: ImitationSettings, share: float,
              "student_episodes": student_episodes}
     return (_stack(observations), np.stack(labels).astype(np.float32),
             np.asarray(weights, np.float32), stats)
+
+
+def _hazard_ahead(limits: dict[str, float], hazards: tuple[str, ...], speed: float) -> bool:
+    """Whether one of ``hazards`` is ahead, by the expert's speed ``limits`` [m/s] and
+    the ego's ``speed`` [m/s] (module docstring)."""
+    for name in hazards:
+        if name == "closing":
+            if limits["follow"] < speed + CLOSING_MARGIN:
+                return True
+        elif limits[name] < math.inf:
+            return True
+    return False
 
 
 Observations = np.ndarray | dict[str, np.ndarray]  # a camera with extras gives a Dict

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from urbandrive.agents.competence import CompetenceSettings
 from urbandrive.agents.factory import ALGOS, BACKENDS, OBS_MODES
+from urbandrive.agents.imitation import HAZARD_NAMES
 from urbandrive.agents.run import RunDir
 from urbandrive.agents.run_config import DEFAULT_EPISODES, RunConfig
 from urbandrive.agents.train import (
@@ -38,7 +39,6 @@ from urbandrive.cli import (
     unit_fraction,
 )
 from urbandrive.config import LATENT_EXTRAS, load_yaml_config, overlay, traffic_section
-from urbandrive.drivers import HAZARDS
 from urbandrive.errors import ConfigError
 from urbandrive.hyperparams import DEFAULT_PROFILE
 from urbandrive.pipeline import (
@@ -262,10 +262,10 @@ def agent_parser() -> argparse.ArgumentParser:
     parser.add_argument("--imitate-hazard-weight", type=float, default=1.0, metavar="W",
                         help="loss weight of the DAgger steps with a hazard ahead (see"
                              " --imitate-hazards); default 1")
-    parser.add_argument("--imitate-hazards", nargs="+", choices=list(HAZARDS),
+    parser.add_argument("--imitate-hazards", nargs="+", choices=list(HAZARD_NAMES),
                         metavar="HAZARD",
                         help="what --imitate-hazard-weight weighs: signal, yield, crossing,"
-                             " follow (default: signal yield crossing)")
+                             " follow, closing (default: signal yield crossing)")
     parser.add_argument("--imitate-turns", choices=["random", "prefer_straight"],
                         default="random",
                         help="the expert's junction moves: random (as the env's), or"
