@@ -7,7 +7,8 @@ Per arm (``studies/traffic_ship.py``'s ARMS, each benchmarked by its
 success empty / regular / dense, then collisions and red lights per km over the three
 cells' episodes. ``bologna_acosta`` is the validation town the ship script chooses on;
 ``lights`` and ``organic`` were looked at too, so neither is a held-out town for the
-shipped agent.
+shipped agent. :data:`AFTER_CHOICE` are arms run after the ship script's choice (shown,
+not chosen from).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ sys.path.insert(0, str(ROOT / "studies"))
 from traffic_ship import ARMS, LEVELS, RESULTS, VALIDATION_TOWN  # noqa: E402
 
 TOWNS = (VALIDATION_TOWN, "lights", "organic")
+AFTER_CHOICE = ("traffic_student_closing",)
 WHAT = {
     "traffic_student": "procedural towns without lights",
     "traffic_student_lights": "half the towns lit",
@@ -52,10 +54,11 @@ def main() -> None:
              " collisions and red lights per km over the three cells.", "",
              "| arm | what changed | " + " | ".join(TOWNS) + " |",
              "|---|---|" + "---|" * len(TOWNS)]
-    for arm in ARMS:
+    for arm in (*ARMS, *AFTER_CHOICE):
         if not (ROOT / f"results/{arm}/cells").is_dir():
             continue
-        lines.append(f"| `{arm}` | {WHAT[arm]} | "
+        after = " (after the choice)" if arm in AFTER_CHOICE else ""
+        lines.append(f"| `{arm}`{after} | {WHAT[arm]} | "
                      + " | ".join(cell_text(arm, t) for t in TOWNS) + " |")
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "arms.md").write_text("\n".join(lines) + "\n")
