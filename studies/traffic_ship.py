@@ -104,7 +104,8 @@ def seed_run(arm: str, seed: int) -> Path:
 
 
 def benchmark(run: Path, nets: tuple[str, ...], out: Path, pedestrians: bool = True) -> None:
-    args = [sys.executable, "evaluate.py", "benchmark", str(run), "--out", str(out),
+    args = [sys.executable, "evaluate.py", "benchmark", str(run.relative_to(ROOT)),
+            "--out", str(out.relative_to(ROOT)),
             "--episodes", str(EPISODES), "--seed", str(SEED)]
     for net in nets:
         args += ["--net", net]
