@@ -23,7 +23,8 @@ sys.path.insert(0, str(ROOT / "studies"))
 from traffic_ship import ARMS, LEVELS, RESULTS, VALIDATION_TOWN  # noqa: E402
 
 TOWNS = (VALIDATION_TOWN, "lights", "organic")
-AFTER_CHOICE = ("traffic_student_closing", "traffic_student_hazard20")
+AFTER_CHOICE = ("traffic_student_closing", "traffic_student_hazard20",
+                "traffic_student_signal20")
 WHAT = {
     "traffic_student": "procedural towns without lights",
     "traffic_student_lights": "half the towns lit",
@@ -35,6 +36,7 @@ WHAT = {
     "traffic_student_near_long": "as the one above, 10 DAgger iterations",
     "traffic_student_closing": "hazard weight 5 (signal, yield, crossing, closing)",
     "traffic_student_hazard20": "hazard weight 20 (signal, yield, crossing)",
+    "traffic_student_signal20": "hazard weight 20 (signal only)",
 }
 
 
