@@ -9,13 +9,5 @@
 #
 # Raw output: results/traffic_student_near_signals/.
 set -euo pipefail
-run=${1:-runs/traffic_student_near_signals}
-results=results/traffic_student_near_signals
-mkdir -p "$results"
-python train.py agent --algo sac --obs kinematics --seed 0 \
-    --imitate 6 --imitate-steps 20000 --imitate-noise 0.1 --imitate-hazard-weight 5 \
-    --episodes 0 --config studies/privileged_student_traffic_near.yml --out "$run" \
-  || python train.py agent --resume "$run"
-cp "$run/imitation.csv" "$run/config.yml" "$results/"
-python evaluate.py benchmark "$run" --out "$results" --episodes 20 \
-    --net lights --net bologna_acosta --net organic
+bash scripts/traffic_student_arm.sh traffic_student_near_signals studies/privileged_student_traffic_near.yml 6 \
+    "${1:-runs/traffic_student_near_signals}" --imitate-hazard-weight 5

@@ -10,13 +10,5 @@
 #
 # Raw output: results/traffic_student_signal20/.
 set -euo pipefail
-run=${1:-runs/traffic_student_signal20}
-results=results/traffic_student_signal20
-mkdir -p "$results"
-python train.py agent --algo sac --obs kinematics --seed 0 \
-    --imitate 6 --imitate-steps 20000 --imitate-noise 0.1 --imitate-hazard-weight 20 --imitate-hazards signal \
-    --episodes 0 --config studies/privileged_student_traffic_lights.yml --out "$run" \
-  || python train.py agent --resume "$run"
-cp "$run/imitation.csv" "$run/config.yml" "$results/"
-python evaluate.py benchmark "$run" --out "$results" --episodes 20 \
-    --net lights --net bologna_acosta --net organic
+bash scripts/traffic_student_arm.sh traffic_student_signal20 studies/privileged_student_traffic_lights.yml 6 \
+    "${1:-runs/traffic_student_signal20}" --imitate-hazard-weight 20 --imitate-hazards signal
