@@ -5,6 +5,6 @@
 # regular level's pedestrians where the town has sidewalks. The teacher is the scripted
 # driver, which gives way by SUMO's right of way and waits for pedestrians; SUMO holds
 # the ego's route, so its vehicles give way to the ego.
-route: {enabled: true}
+route: {enabled: true, path_line: centre}  # as its runs had (before 2026-12-24)
 observation: {latent_extras: [command, route_points, route_path, route_path_near, affordances]}
 traffic: {mix: [0, 5, 15], pedestrians: auto, pedestrian_density: 10.0}

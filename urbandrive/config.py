@@ -235,6 +235,9 @@ SCHEMA: dict[str, Any] = {
         "point_scale": Setting(50.0, positive),  # [m] route_points are metres over this
         "path_scale": Setting(5.0, positive),  # [m] route_path(_near) are metres over this
         #   (points 1-26 m ahead: values of order 1, as the lane pose's)
+        "path_line": Setting("driving", one_of(("driving", "centre"))),  # route_path(_near,
+        #   _pursuit): the scripted driver's driving line, or the lane centre lines
+        #   (LaneFollowEnv.route_path)
         "length": Setting(250.0, positive),  # [m] driven along the route = completion 1
         "in_sumo": Setting(True),  # SUMO drives the ego's route too: its approach to the
         #   next junction registers, and SUMO's vehicles give way where it has priority

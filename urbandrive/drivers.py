@@ -26,6 +26,7 @@ from urbandrive.right_of_way import (
 from urbandrive.route import (
     LANE_CHANGE_LENGTH,
     TURN_MARGIN,
+    inside_shift,
     lane_change_points,
     move_radius,
     pursuit_lookahead,
@@ -44,8 +45,6 @@ FOLLOW_GAP = 3.0  # [m] bumper gap kept to it when stopped
 FOLLOW_RANGE = 40.0  # [m] vehicles farther along the path are ignored
 STOP_LINE_GAP = 1.0  # [m] the front bumper stops this far before a red stop line
 PATH_HALF_WIDTH = 1.6  # [m] a vehicle this close to the path is on it
-MAX_INSIDE_SHIFT = 0.6  # [m]
-SHIFT_RADIUS = 8.0  # [m] only bends tighter than this are driven on their inside
 SIGNAL_RANGE = 60.0  # [m] stop lines this far ahead are watched (a stop from 14 m/s at
 #                      FOLLOW_DECEL takes 33 m)
 YIELD_RANGE = 30.0  # [m] this far before its stop line the ego looks at the junction
@@ -56,6 +55,8 @@ CROSSING_GAP = 1.0  # [m] the front bumper stops this far before a crossing not 
 LANE_CHANGE_GAP = 3.0  # [m] bumper gap a lane change needs on the target lane
 LANE_CHANGE_TIME = 3.0  # [s] and none coming up behind that would close it this soon
 LANE_CHANGE_BEGUN = 0.5  # [m] off the lane centre: a lane change has begun (it goes on)
+BLEND_SPACING = 0.5  # [m] a lane change's path has a point this often (coarser, its
+#                      corners read as bends tight enough to drive on their inside)
 
 
 @dataclass
@@ -109,7 +110,7 @@ class ScriptedDriver:
         self._tail_lane = lane
         self._rebuild(keep_place=False)
         self._index, self._s = 0, 0.0  # segment index and arc length [m] of the ego
-        self._index, self._s = self._project(np.array([env.ego.x, env.ego.y]))
+        self._index, self._s = self._project(np.array([env.ego.x, env.ego.y]), everywhere=True)
         self._drift, self._drift_target, self._drift_left = 0.0, 0.0, 0.0
         self._noise = 0.0
         self._speed_target = self.options.target_speed
@@ -242,11 +243,13 @@ class ScriptedDriver:
         self._lane_changes.append((lane.id, target.id, blend_start(lane, ego_s)))
         return target, self._moves_toward(target, edge)
 
-    def _project(self, point: np.ndarray) -> tuple[int, float]:
+    def _project(self, point: np.ndarray, everywhere: bool = False) -> tuple[int, float]:
         """Segment index and arc length [m] of ``point``'s projection on the path, searched
-        a little behind and ahead of the last one."""
-        start = max(self._index - 2, 0)
-        stop = min(self._index + 40, len(self._points) - 1)
+        a little behind and ahead of the last one (``everywhere``: on all of it, as at
+        reset, where the ego may stand far along a lane of many points)."""
+        start = 0 if everywhere else max(self._index - 2, 0)
+        stop = len(self._points) - 1 if everywhere else \
+            min(self._index + 40, len(self._points) - 1)
         a, b = self._points[start:stop], self._points[start + 1:stop + 1]
         ab = b - a
         length2 = np.maximum((ab * ab).sum(axis=1), 1e-12)
@@ -295,18 +298,7 @@ class ScriptedDriver:
         """[m, left +] towards the inside of a tight bend at ``s``: half of how far the
         front outer corner sweeps beyond the path there, at most MAX_INSIDE_SHIFT."""
         a, b, c = (self._point_at(v, 0.0) for v in (s - 1.0, s, s + 1.0))
-        turn = math.remainder(math.atan2(c[1] - b[1], c[0] - b[0])
-                              - math.atan2(b[1] - a[1], b[0] - a[0]), math.tau)
-        if abs(turn) < 1e-3:
-            return 0.0
-        env = self.env
-        radius = 1.0 / abs(turn)  # [m] over 1 m of path
-        if radius > SHIFT_RADIUS:
-            return 0.0
-        half_width = 0.5 * env.limits.width
-        reach = 0.5 * (env.vehicle_model.wheelbase + env.limits.length)  # rear axle to front
-        sweep = math.hypot(radius + half_width, reach) - radius - half_width
-        return math.copysign(min(0.5 * sweep, MAX_INSIDE_SHIFT), turn)
+        return inside_shift(a, b, c, *self.env.inside_reach())
 
     def _point_at(self, s: float, lateral: float) -> np.ndarray:
         """Path point at arc length ``s`` [m], shifted ``lateral`` [m] to the left."""
@@ -557,7 +549,7 @@ def _blend(source: Lane, target: Lane, ego_s: float = 0.0) -> np.ndarray:
     """``source``'s centreline easing onto ``target``'s over its last LANE_CHANGE_LENGTH,
     which starts no earlier than ``ego_s`` [m] (an ego placed late on a lane with no way
     on changes lanes from where it stands, not from behind it)."""
-    count = max(len(source.shape) * 4, 20)
+    count = max(len(source.shape) * 4, int(source.length / BLEND_SPACING) + 1, 20)
     s = np.linspace(0.0, source.length, count)
     return lane_change_points(source, target, s, blend_start(source, ego_s))
 

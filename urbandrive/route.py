@@ -61,6 +61,20 @@ SMOOTH_SPACING = 0.5  # [m] a path with a bend tighter than the car steers is re
 SMOOTH_WINDOW = 4  # [segments] bends are measured over 2 m of path
 SMOOTH_ROUNDS = 200  # most smoothing passes
 LOOK_AHEAD = 2  # a next edge is avoided when it leads only to moves the car cannot steer
+MAX_INSIDE_SHIFT = 0.6  # [m] most a driving line lies inside a tight bend's centre line
+SHIFT_RADIUS = 8.0  # [m] only bends tighter than this are driven on their inside
+LINE_BEHIND = 10.0  # [m] the driving line is smoothed from this far behind the ego
+LINE_AHEAD = 10.0  # [m] and to this far past the farthest point asked for
+JOINED = 1.5  # [m] a lane that ends this near another's start leads onto it
+
+
+@dataclass(frozen=True)
+class DrivingCar:
+    """What the driving line depends on, of the car [m]."""
+
+    half_width: float
+    reach: float  # from the rear axle to the front bumper
+    min_radius: float  # the tightest bend it steers (TURN_MARGIN times its smallest)
 
 
 @dataclass(frozen=True)
@@ -186,27 +200,31 @@ class Route:
         return float(np.mean([self.network.lanes[i].length
                               for i in self.network.edge_lanes[edge]]))
 
-    def junction_lane(self, lane: Lane, x: float, y: float) -> tuple[Lane, float] | None:
+    def junction_lane(self, lane: Lane, x: float, y: float, came_from: Lane | None = None
+                      ) -> tuple[Lane, float] | None:
         """Inside a junction, the route's own junction lane under (x, y) [m] and the arc
         length [m] there, where SUMO put the ego on another one (a junction's lanes
         overlap where they start, and SUMO picks one of them); None where ``lane`` is the
-        route's or no route lane holds the point (within half its width)."""
+        route's or no route lane holds the point (within half its width). With
+        ``came_from`` (the normal lane the ego entered the junction from), the lanes of
+        the one move the scripted driver takes from it come first (:meth:`move_after`);
+        else any move onto the route's next edge will do."""
         ahead = self.step(self.passed)
         if ahead is None or not lane.internal:
             return None
         lanes = self.network.lanes
+        move = self.move_after(came_from, self.passed) if came_from is not None else None
+        if move is not None:
+            if lane.id in move.via_lanes:
+                return None
+            found = _lane_under(x, y, [lanes[via] for via in move.via_lanes])
+            if found is not None:
+                return found
         vias = {via for move in self._next_edges(self.edge).get(ahead.to_edge, [])
                 for via in move.via_lanes}
         if lane.id in vias:
             return None
-        best: tuple[Lane, float] | None = None
-        nearest = math.inf
-        for via in sorted(vias):  # across the lane (the ego's centre may be short of it)
-            s, _ = lanes[via].project(x, y)
-            distance = abs(signed_offset(lanes[via], s, x, y))
-            if distance <= 0.5 * lanes[via].width and distance < nearest:
-                best, nearest = (lanes[via], s), distance
-        return best
+        return _lane_under(x, y, [lanes[via] for via in sorted(vias)])
 
     def command(self) -> str:
         """The command of the next junction; ``follow`` before a dead end."""
@@ -226,20 +244,31 @@ class Route:
         return np.stack([d[:, 0] * cos + d[:, 1] * sin, -d[:, 0] * sin + d[:, 1] * cos], 1)
 
     def path_points(self, lane: Lane, s: float, x: float, y: float, yaw: float,
-                    distances: tuple[float, ...] = PATH_DISTANCES) -> np.ndarray:
+                    distances: tuple[float, ...] = PATH_DISTANCES,
+                    car: DrivingCar | None = None, behind: Lane | None = None
+                    ) -> np.ndarray:
         """(len(distances), 2) [m] points on the centre line of the route's lanes at
         ``distances`` ahead of arc length ``s`` on ``lane``, forward and to the left of
         the ego at (x, y) heading ``yaw``: the privileged path a diagnostic student sees.
         It is the scripted driver's path before smoothing: where the route needs another
         lane of the edge, it eases onto it over the lane's last LANE_CHANGE_LENGTH, as
-        the driver does. Past a dead end the lane's end repeats."""
+        the driver does. Past a dead end the lane's end repeats. A negative ``s`` (the
+        ego's centre not yet on the lane its front is on) runs back along the lane
+        ``behind`` it, else along its first segment. With ``car``, the points lie on
+        the line the scripted driver drives: smoothed where the car cannot steer the
+        lanes and moved towards the inside of bends tighter than SHIFT_RADIUS
+        (:func:`inside_shift`)."""
+        if car is not None:
+            return self._driving_line(lane, s, x, y, yaw, distances, car, behind)
         points, travelled, index = [], 0.0, self.passed
         targets = list(distances)
         for _ in range(64):
             change = self.lane_change(lane, index)
             left = lane.length - s
             while targets and targets[0] - travelled <= left:
-                points.append(lane_change_point(lane, change, s + targets.pop(0) - travelled))
+                at = s + targets.pop(0) - travelled
+                points.append(lane_change_point(lane, change, at) if at >= 0.0
+                              else _before_start(lane, at, behind))
             if not targets:
                 break
             travelled += left
@@ -252,6 +281,37 @@ class Route:
         d = np.asarray(points, np.float64) - (x, y)
         cos, sin = math.cos(yaw), math.sin(yaw)
         return np.stack([d[:, 0] * cos + d[:, 1] * sin, -d[:, 0] * sin + d[:, 1] * cos], 1)
+
+    def _driving_line(self, lane: Lane, s: float, x: float, y: float, yaw: float,
+                      distances: tuple[float, ...], car: DrivingCar,
+                      behind: Lane | None) -> np.ndarray:
+        """:meth:`path_points` as the scripted driver drives them (ego frame): the path
+        from LINE_BEHIND behind the ego to 2 m past the farthest distance, sampled every
+        SMOOTH_SPACING, smoothed where the car cannot steer it (:func:`steerable`), read
+        from the ego's projection on it, each point moved inside tight bends."""
+        count = math.ceil((max(distances) + LINE_AHEAD + LINE_BEHIND) / SMOOTH_SPACING) + 1
+        grid = tuple(-LINE_BEHIND + SMOOTH_SPACING * np.arange(count))
+        raw = self.path_points(lane, s, x, y, yaw, grid, behind=behind)
+        line = steerable(raw, car.min_radius)
+        cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(line, axis=0).T))])
+        if line is raw:  # nothing to smooth: the ego's place is on the grid
+            here = float(cum[int(round(LINE_BEHIND / SMOOTH_SPACING))])
+        else:  # [m] the ego's projection on the smoothed line
+            here = _projection(line[: 4 * int(LINE_BEHIND / SMOOTH_SPACING) + 2], cum)
+
+        def at(v: float) -> np.ndarray:
+            return np.array([np.interp(here + v, cum, line[:, 0]),
+                             np.interp(here + v, cum, line[:, 1])])
+
+        points = []
+        for d in distances:
+            a, b, c = at(d - 1.0), at(d), at(d + 1.0)
+            shift = inside_shift(a, b, c, car.half_width, car.reach)
+            direction = c - a
+            norm = float(np.hypot(*direction))
+            left = np.array([-direction[1], direction[0]]) / max(norm, 1e-9)
+            points.append(b + shift * left)
+        return np.asarray(points)
 
     def lane_change(self, lane: Lane, index: int) -> Lane | None:
         """The sibling lane the route's path eases onto over the end of the normal
@@ -315,6 +375,65 @@ class Route:
         return self.driven + (lane_s if on_route else 0.0)
 
 
+def _lane_under(x: float, y: float, candidates: list[Lane]) -> tuple[Lane, float] | None:
+    """The lane of ``candidates`` whose centre line lies nearest (x, y) [m], within half
+    its width (measured across it: the ego's centre may be short of it), and the arc
+    length there; None when none holds the point."""
+    best: tuple[Lane, float] | None = None
+    nearest = math.inf
+    for lane in candidates:
+        s, _ = lane.project(x, y)
+        distance = abs(signed_offset(lane, s, x, y))
+        if distance <= 0.5 * lane.width and distance < nearest:
+            best, nearest = (lane, s), distance
+    return best
+
+
+def _projection(line: np.ndarray, cum: np.ndarray) -> float:
+    """Arc length [m] along ``line`` (its ``cum``) of the point nearest the origin."""
+    a, ab = line[:-1], np.diff(line, axis=0)
+    length2 = np.maximum((ab * ab).sum(axis=1), 1e-12)
+    t = np.clip(-(a * ab).sum(axis=1) / length2, 0.0, 1.0)
+    i = int(np.argmin(np.hypot(*(a + t[:, None] * ab).T)))
+    return float(cum[i] + t[i] * math.sqrt(length2[i]))
+
+
+def _before_start(lane: Lane, s: float, behind: Lane | None = None) -> np.ndarray:
+    """The point ``-s`` [m] before ``lane``'s start: on the lane ``behind`` it where that
+    one ends there, else along ``lane``'s first segment."""
+    x, y, heading = lane.pose_at(0.0)
+    if behind is not None and math.dist(behind.shape[-1], (x, y)) < JOINED:
+        return behind.point_at(behind.length + s)
+    return np.array([x + s * math.cos(heading), y + s * math.sin(heading)])
+
+
+def signed_position(lane: Lane, x: float, y: float) -> float:
+    """[m] the arc length of (x, y) along ``lane``; negative (along its first segment)
+    for a point before its start."""
+    s, _ = lane.project(x, y)
+    if s > 0.0:
+        return s
+    x0, y0, heading = lane.pose_at(0.0)
+    return min((x - x0) * math.cos(heading) + (y - y0) * math.sin(heading), 0.0)
+
+
+def inside_shift(a: np.ndarray, b: np.ndarray, c: np.ndarray, half_width: float,
+                 reach: float) -> float:
+    """[m, left +] how far a car aims inside the bend through the path points a, b, c
+    (1 m apart): half of how far its front outer corner (``reach`` [m] ahead of the rear
+    axle, ``half_width`` [m] out) sweeps beyond the path there, at most
+    MAX_INSIDE_SHIFT; 0 for bends wider than SHIFT_RADIUS."""
+    turn = math.remainder(math.atan2(c[1] - b[1], c[0] - b[0])
+                          - math.atan2(b[1] - a[1], b[0] - a[0]), math.tau)
+    if abs(turn) < 1e-3:
+        return 0.0
+    radius = 1.0 / abs(turn)  # [m] over 1 m of path
+    if radius > SHIFT_RADIUS:
+        return 0.0
+    sweep = math.hypot(radius + half_width, reach) - radius - half_width
+    return math.copysign(min(0.5 * sweep, MAX_INSIDE_SHIFT), turn)
+
+
 def steerable(points: np.ndarray, radius: float) -> np.ndarray:
     """``points`` (a path) unchanged when no bend of it is tighter than ``radius`` [m]
     (the heading change over any SMOOTH_WINDOW of its length); else resampled every
@@ -376,6 +495,15 @@ def lane_change_points(source: Lane, target: Lane | None, s: np.ndarray,
     scale = target.length / max(source.length, 1e-6)
     b = np.array([target.point_at(v * scale) for v in s])
     return (1 - w)[:, None] * a + w[:, None] * b
+
+
+def blend_position(source: Lane, target: Lane, x: float, y: float, guess: float) -> float:
+    """[m] the arc length on ``source`` whose point of the lane change onto ``target``
+    (:func:`lane_change_points`) lies nearest (x, y), searched within 10 m of ``guess``
+    (a lane change across several lanes moves its points along as well as across)."""
+    s = np.clip(guess + np.arange(-10.0, 10.01, 0.25), 0.0, source.length)
+    points = lane_change_points(source, target, s)
+    return float(s[int(np.argmin(np.hypot(points[:, 0] - x, points[:, 1] - y)))])
 
 
 def move_radius(network: Network, move: Connection) -> float:

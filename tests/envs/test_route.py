@@ -221,3 +221,66 @@ def test_the_pursuit_point_is_the_route_path_where_the_driver_aims():
         assert pursuit_lookahead(0.0) == 2.0 and pursuit_lookahead(30.0) == 10.0
     finally:
         env.close()
+
+
+def _pursuit_error(net: str, path_line: str, steps: int = 500) -> float:
+    """RMS gap between the scripted driver's steering and pure pursuit on the route
+    path's point where it aims (scripts/path_label_check.py)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
+    from path_label_check import pursuit_from_path
+
+    env = LaneFollowEnv(net=net, observation="kinematics",
+                        route={"enabled": True, "path_line": path_line})
+    driver = ScriptedDriver(env, np.random.default_rng(0))
+    errors = []
+    try:
+        env.reset(seed=1000)
+        driver.reset()
+        for _ in range(steps):
+            action = driver.act()
+            errors.append(float(action[0]) - pursuit_from_path(env))
+            *_, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                break
+    finally:
+        env.close()
+    return float(np.sqrt(np.mean(np.square(errors))))
+
+
+def test_the_driving_line_shows_the_path_the_scripted_driver_steers_by():
+    """On a procedural town's junctions (lanes entered front first, tight bends), the
+    steering the driving line implies is closer to the driver's label than the centre
+    line's, and close to it."""
+    driving = _pursuit_error("procedural_1000", "driving")
+    centre = _pursuit_error("procedural_1000", "centre")
+    assert driving < 0.06 < centre, (driving, centre)
+
+
+def test_a_negative_lane_position_extends_the_lane_backwards_and_a_lane_change_is_found():
+    from urbandrive.route import _before_start, blend_position, lane_change_points
+
+    env = LaneFollowEnv(net="arterial", observation="kinematics", **ROUTE)
+    try:
+        env.reset(seed=0)
+        network = env.network
+        lane = network.lanes[network.spawn_lanes[0]]
+        x, y, heading = lane.pose_at(0.0)
+        back = _before_start(lane, -2.0)
+        assert np.allclose(back, (x - 2 * math.cos(heading), y - 2 * math.sin(heading)))
+        lane, target = next(
+            (network.lanes[ids[0]], network.lanes[ids[1]])
+            for ids in network.edge_lanes.values() if len(ids) > 1
+            and not network.lanes[ids[0]].internal and network.lanes[ids[0]].length > 30)
+        s = lane.length - 5.0  # [m] well into the lane change's easing
+        px, py = lane_change_points(lane, target, np.array([s]))[0]
+        assert abs(blend_position(lane, target, px, py, s - 6.0) - s) <= 0.25
+    finally:
+        env.close()
+
+
+def test_an_unknown_path_line_is_a_config_error():
+    with pytest.raises(ConfigError, match="path_line"):
+        LaneFollowEnv(net="grid", route={"enabled": True, "path_line": "middle"})

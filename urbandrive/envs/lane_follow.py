@@ -30,7 +30,14 @@ from urbandrive.observations import ObservationType, make_observation
 from urbandrive.render.birdseye import TownRaster
 from urbandrive.render.cache import town_raster
 from urbandrive.render.signals import Signals
-from urbandrive.route import PATH_DISTANCES, TURN_MARGIN, Route
+from urbandrive.route import (
+    PATH_DISTANCES,
+    TURN_MARGIN,
+    DrivingCar,
+    Route,
+    blend_position,
+    signed_position,
+)
 from urbandrive.sim.ego import BicycleModel, EgoState, VehicleLimits, wrap_angle
 from urbandrive.sim.network import Connection, Lane, Network, load_network, offset_and_heading
 from urbandrive.sim.sumo import NO_NEARBY, EgoReading, SimError, SumoSim
@@ -326,12 +333,50 @@ class LaneFollowEnv(gym.Env):
 
     def route_path(self, scaled: bool = False,
                    distances: tuple[float, ...] = PATH_DISTANCES) -> np.ndarray:
-        """(len(distances), 2) [m] the route's lane centre line ``distances`` ahead of the
-        ego's lane position, forward and left (privileged); ``scaled``: over
-        ``route.path_scale``."""
-        points = self.route.path_points(self.lane, self.lane_s, self.ego.x, self.ego.y,
-                                        self.ego.yaw, distances)
+        """(len(distances), 2) [m] the route's path ``distances`` ahead of the ego's
+        centre, forward and left (privileged); ``scaled``: over ``route.path_scale``.
+
+        ``route.path_line`` says which path. ``driving`` (the default) is the line the
+        scripted driver steers along. It starts from the ego's centre even before the
+        centre reaches the lane that SUMO has put the front on. Through a lane change it
+        stays on the easing path from the lane the ego entered the edge on. In a junction
+        it follows the driver's move, not the overlapping lane SUMO may report. It lies
+        inside bends tighter than 8 m. ``centre``: the route's lane centre lines from
+        the lane SUMO reports and the clamped lane position (agents trained before
+        2026-12-24)."""
+        if not self._uses_driving_line:
+            points = self.route.path_points(self.lane, self.lane_s, self.ego.x, self.ego.y,
+                                            self.ego.yaw, distances)
+        else:
+            lane, s = self._path_start()
+            behind = self._last_normal_lane if lane.internal else self._lane_before
+            points = self.route.path_points(lane, s, self.ego.x, self.ego.y, self.ego.yaw,
+                                            distances, car=self._driving_car(),
+                                            behind=behind)
         return points / self.config["route"]["path_scale"] if scaled else points
+
+    def inside_reach(self) -> tuple[float, float]:
+        """[m] half the ego's width, and the reach from its rear axle to its front
+        (what :func:`urbandrive.route.inside_shift` needs)."""
+        return (0.5 * self.limits.width,
+                0.5 * (self.vehicle_model.wheelbase + self.limits.length))
+
+    def _driving_car(self) -> DrivingCar:
+        model = self.vehicle_model
+        return DrivingCar(*self.inside_reach(),
+                          TURN_MARGIN * model.wheelbase / math.tan(model.max_steer))
+
+    def _path_start(self) -> tuple[Lane, float]:
+        """The lane and signed arc length [m] of the ego's centre that the driving line
+        starts from: the lane the ego entered this edge on while the route eases from it
+        onto the lane the ego is on now (a lane change under way)."""
+        lane, entry = self.lane, self._edge_entry
+        if entry is not None and entry is not lane and not lane.internal \
+                and entry.edge_id == lane.edge_id \
+                and self.route.lane_change(entry, self.route.passed) is lane:
+            guess = entry.project(self.ego.x, self.ego.y)[0]
+            return entry, blend_position(entry, lane, self.ego.x, self.ego.y, guess)
+        return lane, self._lane_s_signed
 
     def _route_info(self) -> dict[str, Any]:
         return {"command": self.route.command(), "points": self.route_points().tolist(),
@@ -413,6 +458,11 @@ class LaneFollowEnv(gym.Env):
         self._collision_with: tuple[str, ...] = ()
         self.ego = getattr(self, "ego", EgoState(0.0, 0.0, 0.0, 0.0))
         self.lane, self.lane_s, self.lateral_offset, self.heading_error = None, 0.0, 0.0, 0.0
+        self._lane_s_signed = 0.0  # [m] lane_s before clamping at the lane's start
+        self._edge_entry: Lane | None = None  # the lane the ego entered its edge on
+        self._last_normal_lane: Lane | None = None  # the last normal lane it was on
+        self._lane_before: Lane | None = None  # the lane before the one it is on
+        self._uses_driving_line = self.config["route"]["path_line"] == "driving"
         self.lane_heading = 0.0
         self.route = None  # planned again once the ego stands on its lane
         self._route_origin = 0.0  # [m] where on its first route edge the ego started
@@ -443,13 +493,23 @@ class LaneFollowEnv(gym.Env):
         lane = self.network.lanes.get(reading.lane_id)
         if lane is not None:  # SUMO's lane and position are of the front bumper
             front_s = lane.geometric_pos(reading.lane_pos)
-            self.lane_s = max(front_s - 0.5 * self.limits.length, 0.0)
+            self._lane_s_signed = front_s - 0.5 * self.limits.length  # [m] < 0: the
+            self.lane_s = max(self._lane_s_signed, 0.0)  # centre is not on it yet
         else:  # off every lane: our own geometry
             lane, self.lane_s, _ = self.network.nearest_lane(self.ego.x, self.ego.y)
+            self._lane_s_signed = self.lane_s
         if self.route is not None and lane.internal:  # SUMO's pick of overlapping lanes
-            on_route = self.route.junction_lane(lane, self.ego.x, self.ego.y)
+            came_from = self._last_normal_lane if self._uses_driving_line else None
+            on_route = self.route.junction_lane(lane, self.ego.x, self.ego.y, came_from)
             if on_route is not None:
                 lane, self.lane_s = on_route
+                self._lane_s_signed = signed_position(lane, self.ego.x, self.ego.y)
+        if self.lane is not None and lane.id != self.lane.id:
+            self._lane_before = self.lane  # the lane the ego was on before this one
+        if not lane.internal:
+            self._last_normal_lane = lane  # the normal lane it was on last
+            if previous_lane is None or previous_lane.edge_id != lane.edge_id:
+                self._edge_entry = lane  # the lane the ego entered this edge on
         self.lane = lane
         self.lateral_offset, self.lane_heading = offset_and_heading(lane, self.lane_s,
                                                                     self.ego.x, self.ego.y)

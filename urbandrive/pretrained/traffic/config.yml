@@ -21,6 +21,7 @@ hyperparams:
 env:
   route:
     enabled: true
+    path_line: centre
   observation:
     latent_extras:
     - command

@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# The traffic student on the driving line (studies/privileged_student_traffic_line.yml):
+# the shipped arm's recipe (hazard weight 5, 6 iterations) with route.path_line driving.
+#
+#   bash scripts/traffic_student_line.sh [RUN_DIR]
+#
+# Raw output: results/traffic_student_line/.
+set -euo pipefail
+bash scripts/traffic_student_arm.sh traffic_student_line studies/privileged_student_traffic_line.yml 6 \
+    "${1:-runs/traffic_student_line}" --imitate-hazard-weight 5
