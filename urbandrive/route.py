@@ -78,6 +78,30 @@ class DrivingCar:
 
 
 @dataclass(frozen=True)
+class DrivingLine:
+    """A stretch of the line the scripted driver drives (:meth:`Route.driving_line`)."""
+
+    line: np.ndarray  # (N, 2) [m] ego frame
+    cum: np.ndarray  # (N,) [m] arc length at each point
+    here: float  # [m] the ego's place along it
+    reach: float  # [m] how far ahead of the ego it may be read
+
+    def points(self, distances: tuple[float, ...], car: DrivingCar) -> np.ndarray:
+        """(len(distances), 2) [m] its points ``distances`` ahead of the ego, each moved
+        towards the inside of a bend tighter than SHIFT_RADIUS (:func:`inside_shift`,
+        from the points 1 m before and after it)."""
+        d = self.here + np.asarray(distances, np.float64)
+        a, b, c = (np.stack([np.interp(v, self.cum, self.line[:, 0]),
+                             np.interp(v, self.cum, self.line[:, 1])], axis=1)
+                   for v in (d - 1.0, d, d + 1.0))
+        shift = inside_shifts(a, b, c, car.half_width, car.reach)
+        direction = c - a
+        norm = np.maximum(np.hypot(*direction.T), 1e-9)
+        left = np.stack([-direction[:, 1], direction[:, 0]], axis=1) / norm[:, None]
+        return b + shift[:, None] * left
+
+
+@dataclass(frozen=True)
 class RouteStep:
     """One junction of the route: from ``edge`` onto ``to_edge``."""
 
@@ -260,36 +284,44 @@ class Route:
         (:func:`inside_shift`)."""
         if car is not None:
             return self._driving_line(lane, s, x, y, yaw, distances, car, behind)
-        points, travelled, index = [], 0.0, self.passed
-        targets = list(distances)
+        targets = np.asarray(distances, np.float64)  # ascending
+        points = np.empty((len(targets), 2))
+        done, travelled, index, first = 0, 0.0, self.passed, lane
         for _ in range(64):
             change = self.lane_change(lane, index)
             left = lane.length - s
-            while targets and targets[0] - travelled <= left:
-                at = s + targets.pop(0) - travelled
-                points.append(lane_change_point(lane, change, at) if at >= 0.0
-                              else _before_start(lane, at, behind))
-            if not targets:
+            end = done + int(np.searchsorted(targets[done:] - travelled, left, side="right"))
+            at = s + targets[done:end] - travelled
+            points[done:end] = lane_change_points(lane, change, np.maximum(at, 0.0))
+            if lane is first and (at < 0.0).any():
+                back = at < 0.0
+                points[done:end][back] = [_before_start(lane, v, behind) for v in at[back]]
+            done = end
+            if done == len(targets):
                 break
             travelled += left
             lane, index = self._lane_after(change or lane, index)
             s = 0.0
             if lane is None:
                 break
-        while len(points) < len(distances):
-            points.append(points[-1] if points else np.array([x, y]))
-        d = np.asarray(points, np.float64) - (x, y)
+        points[done:] = points[done - 1] if done else (x, y)
+        d = points - (x, y)
         cos, sin = math.cos(yaw), math.sin(yaw)
         return np.stack([d[:, 0] * cos + d[:, 1] * sin, -d[:, 0] * sin + d[:, 1] * cos], 1)
 
     def _driving_line(self, lane: Lane, s: float, x: float, y: float, yaw: float,
                       distances: tuple[float, ...], car: DrivingCar,
                       behind: Lane | None) -> np.ndarray:
-        """:meth:`path_points` as the scripted driver drives them (ego frame): the path
-        from LINE_BEHIND behind the ego to 2 m past the farthest distance, sampled every
-        SMOOTH_SPACING, smoothed where the car cannot steer it (:func:`steerable`), read
-        from the ego's projection on it, each point moved inside tight bends."""
-        count = math.ceil((max(distances) + LINE_AHEAD + LINE_BEHIND) / SMOOTH_SPACING) + 1
+        """:meth:`path_points` as the scripted driver drives them (ego frame)."""
+        line = self.driving_line(lane, s, x, y, yaw, car, behind, max(distances))
+        return line.points(distances, car)
+
+    def driving_line(self, lane: Lane, s: float, x: float, y: float, yaw: float,
+                     car: DrivingCar, behind: Lane | None, reach: float) -> DrivingLine:
+        """The line the scripted driver drives, in the ego frame, from LINE_BEHIND behind
+        the ego to LINE_AHEAD past ``reach`` [m]: the route's path sampled every
+        SMOOTH_SPACING and smoothed where the car cannot steer it (:func:`steerable`)."""
+        count = math.ceil((reach + LINE_AHEAD + LINE_BEHIND) / SMOOTH_SPACING) + 1
         grid = tuple(-LINE_BEHIND + SMOOTH_SPACING * np.arange(count))
         raw = self.path_points(lane, s, x, y, yaw, grid, behind=behind)
         line = steerable(raw, car.min_radius)
@@ -298,20 +330,7 @@ class Route:
             here = float(cum[int(round(LINE_BEHIND / SMOOTH_SPACING))])
         else:  # [m] the ego's projection on the smoothed line
             here = _projection(line[: 4 * int(LINE_BEHIND / SMOOTH_SPACING) + 2], cum)
-
-        def at(v: float) -> np.ndarray:
-            return np.array([np.interp(here + v, cum, line[:, 0]),
-                             np.interp(here + v, cum, line[:, 1])])
-
-        points = []
-        for d in distances:
-            a, b, c = at(d - 1.0), at(d), at(d + 1.0)
-            shift = inside_shift(a, b, c, car.half_width, car.reach)
-            direction = c - a
-            norm = float(np.hypot(*direction))
-            left = np.array([-direction[1], direction[0]]) / max(norm, 1e-9)
-            points.append(b + shift * left)
-        return np.asarray(points)
+        return DrivingLine(line, cum, here, reach)
 
     def lane_change(self, lane: Lane, index: int) -> Lane | None:
         """The sibling lane the route's path eases onto over the end of the normal
@@ -434,6 +453,18 @@ def inside_shift(a: np.ndarray, b: np.ndarray, c: np.ndarray, half_width: float,
     return math.copysign(min(0.5 * sweep, MAX_INSIDE_SHIFT), turn)
 
 
+def inside_shifts(a: np.ndarray, b: np.ndarray, c: np.ndarray, half_width: float,
+                  reach: float) -> np.ndarray:
+    """:func:`inside_shift` for (N, 2) arrays of points at once."""
+    turn = np.remainder(np.arctan2(c[:, 1] - b[:, 1], c[:, 0] - b[:, 0])
+                        - np.arctan2(b[:, 1] - a[:, 1], b[:, 0] - a[:, 0]) + math.pi,
+                        math.tau) - math.pi
+    radius = 1.0 / np.maximum(np.abs(turn), 1e-3)  # [m] over 1 m of path
+    sweep = np.hypot(radius + half_width, reach) - radius - half_width
+    shift = np.copysign(np.minimum(0.5 * sweep, MAX_INSIDE_SHIFT), turn)
+    return np.where((np.abs(turn) >= 1e-3) & (radius <= SHIFT_RADIUS), shift, 0.0)
+
+
 def steerable(points: np.ndarray, radius: float) -> np.ndarray:
     """``points`` (a path) unchanged when no bend of it is tighter than ``radius`` [m]
     (the heading change over any SMOOTH_WINDOW of its length); else resampled every
@@ -484,7 +515,7 @@ def lane_change_points(source: Lane, target: Lane | None, s: np.ndarray,
                        start: float | None = None) -> np.ndarray:
     """(len(s), 2) points of :func:`lane_change_point`; ``start`` [m]: where on
     ``source`` the change begins (default: LANE_CHANGE_LENGTH before its end)."""
-    a = np.array([source.point_at(v) for v in s])
+    a = lane_points(source, s)
     if target is None:
         return a
     if start is None:
@@ -493,8 +524,16 @@ def lane_change_points(source: Lane, target: Lane | None, s: np.ndarray,
     t = np.clip((s - start) / max(source.length - start, 1e-6), 0.0, 1.0)
     w = t * t * (3 - 2 * t)  # smoothstep
     scale = target.length / max(source.length, 1e-6)
-    b = np.array([target.point_at(v * scale) for v in s])
+    b = lane_points(target, s * scale)
     return (1 - w)[:, None] * a + w[:, None] * b
+
+
+def lane_points(lane: Lane, s: np.ndarray) -> np.ndarray:
+    """(len(s), 2) centre line points [m] of ``lane`` at arc lengths ``s`` (clamped to
+    the lane): :meth:`Lane.point_at` for many at once."""
+    s = np.clip(s, 0.0, lane.cum[-1])
+    return np.stack([np.interp(s, lane.cum, lane.shape[:, 0]),
+                     np.interp(s, lane.cum, lane.shape[:, 1])], axis=1)
 
 
 def blend_position(source: Lane, target: Lane, x: float, y: float, guess: float) -> float:

@@ -34,6 +34,7 @@ from urbandrive.route import (
     PATH_DISTANCES,
     TURN_MARGIN,
     DrivingCar,
+    DrivingLine,
     Route,
     blend_position,
     signed_position,
@@ -348,12 +349,24 @@ class LaneFollowEnv(gym.Env):
             points = self.route.path_points(self.lane, self.lane_s, self.ego.x, self.ego.y,
                                             self.ego.yaw, distances)
         else:
-            lane, s = self._path_start()
-            behind = self._last_normal_lane if lane.internal else self._lane_before
-            points = self.route.path_points(lane, s, self.ego.x, self.ego.y, self.ego.yaw,
-                                            distances, car=self._driving_car(),
-                                            behind=behind)
+            points = self._current_driving_line(max(distances)).points(
+                distances, self._driving_car())
         return points / self.config["route"]["path_scale"] if scaled else points
+
+    def _current_driving_line(self, reach: float) -> DrivingLine:
+        """The driving line at the ego's pose, computed once per pose (the observation
+        reads it for several extras)."""
+        key = (id(self.route), self.ego.x, self.ego.y, self.ego.yaw)
+        cached = self._line_cache
+        if cached is not None and cached[0] == key and cached[1].reach >= reach:
+            return cached[1]
+        lane, s = self._path_start()
+        behind = self._last_normal_lane if lane.internal else self._lane_before
+        line = self.route.driving_line(lane, s, self.ego.x, self.ego.y, self.ego.yaw,
+                                       self._driving_car(), behind,
+                                       max(reach, max(PATH_DISTANCES)))
+        self._line_cache = (key, line)
+        return line
 
     def inside_reach(self) -> tuple[float, float]:
         """[m] half the ego's width, and the reach from its rear axle to its front
@@ -462,6 +475,7 @@ class LaneFollowEnv(gym.Env):
         self._edge_entry: Lane | None = None  # the lane the ego entered its edge on
         self._last_normal_lane: Lane | None = None  # the last normal lane it was on
         self._lane_before: Lane | None = None  # the lane before the one it is on
+        self._line_cache: tuple[tuple, DrivingLine] | None = None
         self._uses_driving_line = self.config["route"]["path_line"] == "driving"
         self.lane_heading = 0.0
         self.route = None  # planned again once the ego stands on its lane
