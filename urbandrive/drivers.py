@@ -74,7 +74,7 @@ class DriverOptions:
     #   turns, as without a route, e.g. to record off_route endings)
     turns: str = "random"  # which legal move at a junction: random, or prefer_straight
     #   (straight, else right, else left: one a learner can tell from the road ahead)
-    inside_of_bends: bool = True  # drive tight bends (radius < SHIFT_RADIUS) on their
+    inside_of_bends: bool = True  # drive tight bends (radius < route.SHIFT_RADIUS) on their
     #   inside, by half the front corner's outward sweep, so the car's nose stays on the
     #   road in tight junctions (docs/networks.md)
     gives_way_to_pedestrians: bool = True  # wait at crossings (off: drives on, e.g. to

@@ -62,7 +62,8 @@ SMOOTH_WINDOW = 4  # [segments] bends are measured over 2 m of path
 SMOOTH_ROUNDS = 200  # most smoothing passes
 LOOK_AHEAD = 2  # a next edge is avoided when it leads only to moves the car cannot steer
 MAX_INSIDE_SHIFT = 0.6  # [m] most a driving line lies inside a tight bend's centre line
-SHIFT_RADIUS = 8.0  # [m] only bends tighter than this are driven on their inside
+SHIFT_RADIUS = 10.0  # [m] only bends tighter than this are driven on their inside,
+SHIFT_FULL_RADIUS = 6.0  # [m] and those tighter than this by the whole shift
 LINE_BEHIND = 10.0  # [m] the driving line is smoothed from this far behind the ego
 LINE_AHEAD = 10.0  # [m] and to this far past the farthest point asked for
 JOINED = 1.5  # [m] a lane that ends this near another's start leads onto it
@@ -441,16 +442,11 @@ def inside_shift(a: np.ndarray, b: np.ndarray, c: np.ndarray, half_width: float,
     """[m, left +] how far a car aims inside the bend through the path points a, b, c
     (1 m apart): half of how far its front outer corner (``reach`` [m] ahead of the rear
     axle, ``half_width`` [m] out) sweeps beyond the path there, at most
-    MAX_INSIDE_SHIFT; 0 for bends wider than SHIFT_RADIUS."""
-    turn = math.remainder(math.atan2(c[1] - b[1], c[0] - b[0])
-                          - math.atan2(b[1] - a[1], b[0] - a[0]), math.tau)
-    if abs(turn) < 1e-3:
-        return 0.0
-    radius = 1.0 / abs(turn)  # [m] over 1 m of path
-    if radius > SHIFT_RADIUS:
-        return 0.0
-    sweep = math.hypot(radius + half_width, reach) - radius - half_width
-    return math.copysign(min(0.5 * sweep, MAX_INSIDE_SHIFT), turn)
+    MAX_INSIDE_SHIFT. All of it in bends tighter than SHIFT_FULL_RADIUS, none in bends
+    wider than SHIFT_RADIUS, and a linear taper between: a shift that set in at once
+    would jerk the steering."""
+    return float(inside_shifts(np.asarray(a)[None], np.asarray(b)[None],
+                               np.asarray(c)[None], half_width, reach)[0])
 
 
 def inside_shifts(a: np.ndarray, b: np.ndarray, c: np.ndarray, half_width: float,
@@ -461,8 +457,8 @@ def inside_shifts(a: np.ndarray, b: np.ndarray, c: np.ndarray, half_width: float
                         math.tau) - math.pi
     radius = 1.0 / np.maximum(np.abs(turn), 1e-3)  # [m] over 1 m of path
     sweep = np.hypot(radius + half_width, reach) - radius - half_width
-    shift = np.copysign(np.minimum(0.5 * sweep, MAX_INSIDE_SHIFT), turn)
-    return np.where((np.abs(turn) >= 1e-3) & (radius <= SHIFT_RADIUS), shift, 0.0)
+    taper = np.clip((SHIFT_RADIUS - radius) / (SHIFT_RADIUS - SHIFT_FULL_RADIUS), 0.0, 1.0)
+    return np.copysign(np.minimum(0.5 * sweep, MAX_INSIDE_SHIFT), turn) * taper
 
 
 def steerable(points: np.ndarray, radius: float) -> np.ndarray:

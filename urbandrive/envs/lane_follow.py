@@ -342,7 +342,7 @@ class LaneFollowEnv(gym.Env):
         centre reaches the lane that SUMO has put the front on. Through a lane change it
         stays on the easing path from the lane the ego entered the edge on. In a junction
         it follows the driver's move, not the overlapping lane SUMO may report. It lies
-        inside bends tighter than 8 m. ``centre``: the route's lane centre lines from
+        inside bends tighter than 10 m. ``centre``: the route's lane centre lines from
         the lane SUMO reports and the clamped lane position (agents trained before
         2026-12-24)."""
         if not self._uses_driving_line:
