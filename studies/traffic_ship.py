@@ -21,6 +21,13 @@ towns, and shipping it as ``urbandrive/pretrained/traffic/`` (issue 41, item 4).
    was benchmarked and traced there, so the summary marks it).
    -> ``results/traffic_ship/heldout_s<seed>/`` (and ``heldout_no_pedestrians_s<seed>/``),
    ``summary.md`` over the seeds.
+**Generations.** ``--generation line`` runs the same steps once more, after the env's
+route path became the scripted driver's driving line (``route.path_line: driving``,
+2026-12-24): the candidates are the shipped arm and the arm trained on the driving
+line (:data:`LINE_ARMS`), the rule the same, the results in
+``results/traffic_ship_line/``. The rule was fixed before that arm's validation cells
+were read. With ``--package``, the winner is shipped, whichever it is.
+
 4. With ``--package`` only: ``urbandrive/pretrained/traffic/`` with ``agent.zip`` (seed
    0's ``final.zip``, the seed fixed before any result), ``config.yml`` and ``card.md``
    with the held-out tables, whatever they say. The agent is privileged: it sees the lane
@@ -45,6 +52,9 @@ PACKAGE = ROOT / "urbandrive/pretrained/traffic"
 ARMS = ("traffic_student", "traffic_student_lights", "traffic_student_hazard",
         "traffic_student_follow", "traffic_student_near", "traffic_student_near_signals",
         "traffic_student_near_long")
+LINE_ARMS = ("traffic_student_hazard", "traffic_student_line_taper")
+GENERATIONS = {"centre": (ARMS, RESULTS), "line": (LINE_ARMS, ROOT / "results/traffic_ship_line")}
+COMMAND = "python studies/traffic_ship.py"
 VALIDATION_TOWN = "bologna_acosta"
 HELD_OUT = ("bologna_pasubio", "hamburg_tavf", "berlin_doerpfeldstr", "organic")
 WITH_SIDEWALKS = ("berlin_doerpfeldstr",)
@@ -161,7 +171,8 @@ def package(arm: str, summary: str, shipped: str, shipped_plain: str) -> None:
         arm=arm, imitation=json.dumps(config["imitation"]), seed=config["seed"],
         net=json.dumps(config["env"]["net"]), traffic=json.dumps(config["env"]["traffic"]),
         extras=", ".join(config["env"]["observation"]["latent_extras"]),
-        minutes=wall / 60.0, summary=summary, shipped=shipped, plain=shipped_plain)
+        minutes=wall / 60.0, summary=summary, shipped=shipped, plain=shipped_plain,
+        results=RESULTS.relative_to(ROOT), command=COMMAND)
     (PACKAGE / "card.md").write_text(card)
 
 
@@ -171,7 +182,13 @@ def main() -> None:
                         help="also write urbandrive/pretrained/traffic/")
     parser.add_argument("--seed", type=int, action="append", choices=SEEDS,
                         help="only this seed's training and benchmark (default: all)")
+    parser.add_argument("--generation", choices=tuple(GENERATIONS), default="centre",
+                        help="which candidates and results folder (see the docstring)")
     args = parser.parse_args()
+    global ARMS, RESULTS, COMMAND  # the generation's candidates and folder, for every step
+    ARMS, RESULTS = GENERATIONS[args.generation]
+    COMMAND = "python studies/traffic_ship.py" + (
+        "" if args.generation == "centre" else f" --generation {args.generation}")
     arm = choose()
     print(f"chosen on {VALIDATION_TOWN}: {arm}")
     for seed in args.seed or SEEDS:
