@@ -25,6 +25,8 @@ from traffic_ship import ARMS, LEVELS, RESULTS, VALIDATION_TOWN  # noqa: E402
 TOWNS = (VALIDATION_TOWN, "lights", "organic")
 AFTER_CHOICE = ("traffic_student_closing", "traffic_student_hazard20",
                 "traffic_student_signal20")
+LINE = ("traffic_student_line", "traffic_student_line_taper")  # the driving line's arms
+#   (studies/traffic_ship.py --generation line)
 WHAT = {
     "traffic_student": "procedural towns without lights",
     "traffic_student_lights": "half the towns lit",
@@ -37,6 +39,9 @@ WHAT = {
     "traffic_student_closing": "hazard weight 5 (signal, yield, crossing, closing)",
     "traffic_student_hazard20": "hazard weight 20 (signal, yield, crossing)",
     "traffic_student_signal20": "hazard weight 20 (signal only)",
+    "traffic_student_line": "the shipped arm's recipe on the driving line"
+                            " (route.path_line driving)",
+    "traffic_student_line_taper": "as the one above, the driver's inside shift tapered",
 }
 
 
@@ -57,10 +62,11 @@ def main() -> None:
              " collisions and red lights per km over the three cells.", "",
              "| arm | what changed | " + " | ".join(TOWNS) + " |",
              "|---|---|" + "---|" * len(TOWNS)]
-    for arm in (*ARMS, *AFTER_CHOICE):
+    for arm in (*ARMS, *AFTER_CHOICE, *LINE):
         if not (ROOT / f"results/{arm}/cells").is_dir():
             continue
-        after = " (after the choice)" if arm in AFTER_CHOICE else ""
+        after = " (after the choice)" if arm in AFTER_CHOICE else \
+            " (driving line)" if arm in LINE else ""
         lines.append(f"| `{arm}`{after} | {WHAT[arm]} | "
                      + " | ".join(cell_text(arm, t) for t in TOWNS) + " |")
     RESULTS.mkdir(parents=True, exist_ok=True)
