@@ -154,9 +154,15 @@ def seeds_summary(arm: str) -> str:
                 success = " / ".join(f"{100 * c['success_rate']:.0f} %" for c in found)
                 rows.append(f"| {town}{mark}{seen} | {level} | {success} | {collisions:.2f} |"
                             f" {reds:.2f} |")
+    cities = [json.loads((RESULTS / f"heldout_s{s}/cells/{town}_{level}.json").read_text())
+              ["success_rate"] for s in SEEDS for town in HELD_OUT if town not in SEEN
+              for level in LEVELS
+              if (RESULTS / f"heldout_s{s}/cells/{town}_{level}.json").is_file()]
+    mean = (f"\nMean success over the held-out cities' cells and seeds (with pedestrians):"
+            f" {100 * sum(cities) / len(cities):.0f} %.\n") if cities else ""
     return (f"The traffic student `{arm}`, seeds {', '.join(map(str, SEEDS))}, on the held-out"
             " towns (20 episodes per cell; per km over the seeds' episodes).\n\n"
-            + "\n".join(rows) + "\n")
+            + "\n".join(rows) + "\n" + mean)
 
 
 def package(arm: str, summary: str, shipped: str, shipped_plain: str) -> None:

@@ -21,7 +21,7 @@ hyperparams:
 env:
   route:
     enabled: true
-    path_line: centre
+    path_line: driving
   observation:
     latent_extras:
     - command
