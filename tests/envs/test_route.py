@@ -284,3 +284,27 @@ def test_a_negative_lane_position_extends_the_lane_backwards_and_a_lane_change_i
 def test_an_unknown_path_line_is_a_config_error():
     with pytest.raises(ConfigError, match="path_line"):
         LaneFollowEnv(net="grid", route={"enabled": True, "path_line": "middle"})
+
+
+def test_overlapping_junction_lanes_keep_the_ego_on_its_route_in_sumo():
+    """Replayed actions drive the ego through a junction of procedural_16 where another
+    move's lane overlaps its own. Unhinted, SUMO mapped the ego onto that lane, gave it
+    that move's route, and crashed (segfault) in its next step. With the env's lane as
+    the hint, the ego stays on its lane and drives on."""
+    import json
+    from pathlib import Path
+
+    record = json.loads((Path(__file__).parents[1] / "fixtures/junction_remap_actions.json")
+                        .read_text())
+    env = LaneFollowEnv(net=record["net"], observation="kinematics", **ROUTE)
+    try:
+        env.reset(seed=record["seed"])
+        lanes = []
+        for action in record["actions"]:
+            env.step(np.array(action, np.float32))
+            lanes.append(env.lane.id)
+        *_, info = env.step(np.array(record["actions"][-1], np.float32))
+        assert ":D5_6_0" not in lanes[-5:]  # the other move's lane
+        assert lanes[-2] == ":D5_3_0" and env.lane.id in (":D5_3_0", "D5D6_0")
+    finally:
+        env.close()

@@ -226,7 +226,7 @@ class LaneFollowEnv(gym.Env):
         try:
             with timer.part("sumo"):
                 reading = self._sim.move_ego(self._model.step(previous, steer, throttle,
-                                                              self.dt))
+                                                              self.dt), self._lane_hint())
             self._apply_reading(reading, moved_from=previous)
             with timer.part("checks"):
                 infraction = self._infractions.check(bool(self._collision_with),
@@ -367,6 +367,14 @@ class LaneFollowEnv(gym.Env):
                                        max(reach, max(PATH_DISTANCES)))
         self._line_cache = (key, line)
         return line
+
+    def _lane_hint(self) -> tuple[str, int] | None:
+        """The ego's lane, for SUMO to map it onto where lanes overlap, while SUMO holds
+        the ego's route (route.in_sumo): mapped onto another move's junction lane, the
+        ego would get that move's route, and SUMO may crash on its next step."""
+        if self.route is None or self.lane is None or not self.config["route"]["in_sumo"]:
+            return None
+        return self.lane.edge_id, self.lane.index
 
     def inside_reach(self) -> tuple[float, float]:
         """[m] half the ego's width, and the reach from its rear axle to its front

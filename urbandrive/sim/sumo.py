@@ -154,14 +154,19 @@ class SumoSim:
             max_speed=libsumo.vehicletype.getMaxSpeed(EGO_TYPE),
         )
 
-    def move_ego(self, state: EgoState) -> EgoReading:
-        """Put the ego at ``state`` (centre pose), advance SUMO one step, read it back."""
+    def move_ego(self, state: EgoState, hint: tuple[str, int] | None = None) -> EgoReading:
+        """Put the ego at ``state`` (centre pose), advance SUMO one step, read it back.
+        ``hint`` (an edge and lane index): where lanes overlap, SUMO maps the ego onto
+        that one. Where the ego holds a route and SUMO maps it onto an overlapping
+        junction lane of another move, SUMO replaces the route, and its next step may
+        crash (libsumo 1.28.0, seen in a procedural town's junction)."""
         self._require_running()
         half = 0.5 * self._ego_length
         front_x = state.x + half * math.cos(state.yaw)  # SUMO positions the front bumper
         front_y = state.y + half * math.sin(state.yaw)
+        edge, index = hint if hint is not None else ("", -1)
         try:
-            libsumo.vehicle.moveToXY(EGO_ID, "", -1, front_x, front_y,
+            libsumo.vehicle.moveToXY(EGO_ID, edge, index, front_x, front_y,
                                      yaw_to_sumo_angle(state.yaw), keepRoute=2,
                                      matchThreshold=MATCH_RADIUS)
             libsumo.vehicle.setSpeed(EGO_ID, max(state.speed, 0.0))
