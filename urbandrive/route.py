@@ -270,8 +270,7 @@ class Route:
 
     def path_points(self, lane: Lane, s: float, x: float, y: float, yaw: float,
                     distances: tuple[float, ...] = PATH_DISTANCES,
-                    car: DrivingCar | None = None, behind: Lane | None = None
-                    ) -> np.ndarray:
+                    behind: Lane | None = None) -> np.ndarray:
         """(len(distances), 2) [m] points on the centre line of the route's lanes at
         ``distances`` ahead of arc length ``s`` on ``lane``, forward and to the left of
         the ego at (x, y) heading ``yaw``: the privileged path a diagnostic student sees.
@@ -279,12 +278,8 @@ class Route:
         lane of the edge, it eases onto it over the lane's last LANE_CHANGE_LENGTH, as
         the driver does. Past a dead end the lane's end repeats. A negative ``s`` (the
         ego's centre not yet on the lane its front is on) runs back along the lane
-        ``behind`` it, else along its first segment. With ``car``, the points lie on
-        the line the scripted driver drives: smoothed where the car cannot steer the
-        lanes and moved towards the inside of bends tighter than SHIFT_RADIUS
-        (:func:`inside_shift`)."""
-        if car is not None:
-            return self._driving_line(lane, s, x, y, yaw, distances, car, behind)
+        ``behind`` it, else along its first segment. The line the scripted driver
+        drives: :meth:`driving_line`."""
         targets = np.asarray(distances, np.float64)  # ascending
         points = np.empty((len(targets), 2))
         done, travelled, index, first = 0, 0.0, self.passed, lane
@@ -309,13 +304,6 @@ class Route:
         d = points - (x, y)
         cos, sin = math.cos(yaw), math.sin(yaw)
         return np.stack([d[:, 0] * cos + d[:, 1] * sin, -d[:, 0] * sin + d[:, 1] * cos], 1)
-
-    def _driving_line(self, lane: Lane, s: float, x: float, y: float, yaw: float,
-                      distances: tuple[float, ...], car: DrivingCar,
-                      behind: Lane | None) -> np.ndarray:
-        """:meth:`path_points` as the scripted driver drives them (ego frame)."""
-        line = self.driving_line(lane, s, x, y, yaw, car, behind, max(distances))
-        return line.points(distances, car)
 
     def driving_line(self, lane: Lane, s: float, x: float, y: float, yaw: float,
                      car: DrivingCar, behind: Lane | None, reach: float) -> DrivingLine:
@@ -500,17 +488,13 @@ def pursuit_lookahead(speed: float) -> float:
     return min(max(1.0 + 0.4 * abs(speed), 2.0), 10.0)
 
 
-def lane_change_point(source: Lane, target: Lane | None, s: float) -> np.ndarray:
-    """The point at arc length ``s`` [m] of ``source`` on a path that eases onto the
-    sibling lane ``target`` over ``source``'s last LANE_CHANGE_LENGTH (a smoothstep in
-    the lateral blend; ``target`` None: ``source``'s centre line)."""
-    return lane_change_points(source, target, np.array([s]))[0]
-
-
 def lane_change_points(source: Lane, target: Lane | None, s: np.ndarray,
                        start: float | None = None) -> np.ndarray:
-    """(len(s), 2) points of :func:`lane_change_point`; ``start`` [m]: where on
-    ``source`` the change begins (default: LANE_CHANGE_LENGTH before its end)."""
+    """(len(s), 2) points at arc lengths ``s`` [m] of ``source`` on a path that eases
+    onto the sibling lane ``target`` over ``source``'s last LANE_CHANGE_LENGTH (a
+    smoothstep in the lateral blend; ``target`` None: ``source``'s centre line);
+    ``start`` [m]: where on ``source`` the change begins (default: LANE_CHANGE_LENGTH
+    before its end)."""
     a = lane_points(source, s)
     if target is None:
         return a

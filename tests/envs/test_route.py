@@ -225,29 +225,14 @@ def test_the_pursuit_point_is_the_route_path_where_the_driver_aims():
 
 def _pursuit_error(net: str, path_line: str, steps: int = 500) -> float:
     """RMS gap between the scripted driver's steering and pure pursuit on the route
-    path's point where it aims (scripts/path_label_check.py)."""
+    path's point where it aims, over one episode (scripts/path_label_check.py)."""
     import sys
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
-    from path_label_check import pursuit_from_path
+    from path_label_check import check
 
-    env = LaneFollowEnv(net=net, observation="kinematics",
-                        route={"enabled": True, "path_line": path_line})
-    driver = ScriptedDriver(env, np.random.default_rng(0))
-    errors = []
-    try:
-        env.reset(seed=1000)
-        driver.reset()
-        for _ in range(steps):
-            action = driver.act()
-            errors.append(float(action[0]) - pursuit_from_path(env))
-            *_, terminated, truncated, _ = env.step(action)
-            if terminated or truncated:
-                break
-    finally:
-        env.close()
-    return float(np.sqrt(np.mean(np.square(errors))))
+    return check(net, path_line, episodes=1, steps=steps)["steer_rmse"]
 
 
 def test_the_driving_line_shows_the_path_the_scripted_driver_steers_by():
