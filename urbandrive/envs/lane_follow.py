@@ -383,9 +383,7 @@ class LaneFollowEnv(gym.Env):
                 0.5 * (self.vehicle_model.wheelbase + self.limits.length))
 
     def _driving_car(self) -> DrivingCar:
-        model = self.vehicle_model
-        return DrivingCar(*self.inside_reach(),
-                          TURN_MARGIN * model.wheelbase / math.tan(model.max_steer))
+        return DrivingCar(*self.inside_reach(), self.route.min_radius)  # the route's own
 
     def _path_start(self) -> tuple[Lane, float]:
         """The lane and signed arc length [m] of the ego's centre that the driving line
