@@ -51,6 +51,7 @@ TURN_MARGIN = 1.25  # a move is drivable when its mean radius is this many times
 #                     smallest turning radius (the scripted driver's rule too)
 PATH_DISTANCES = (4.0, 8.0, 12.0, 18.0, 26.0)  # [m] ahead, of the privileged route_path
 NEAR_PATH_DISTANCES = (1.0, 2.0, 3.0, 4.0, 6.0, 9.0, 13.0, 20.0)  # [m] of route_path_near
+SKIPPABLE_LENGTH = 5.0  # [m] an edge this short may pass under the ego between two steps
 SKIP_AHEAD = 4  # route junctions ahead the ego's edge is matched against: SUMO reports a
 #                 lane a few metres long (in a roundabout) for no step, or none
 LANE_CHANGE_LENGTH = 25.0  # [m] a lane change the route needs eases over this much of
@@ -194,7 +195,10 @@ class Route:
     def advance(self, lane: Lane | None) -> bool:
         """Follow the ego onto ``lane``; False when it took a legal move off the route
         (the caller counts ``off_route``), True otherwise."""
-        if lane is None or lane.internal or lane.edge_id == self.edge:
+        if lane is not None and lane.internal:
+            self._catch_up_in_junction(lane)
+            return True
+        if lane is None or lane.edge_id == self.edge:
             return True
         for index in range(self.passed, self.passed + SKIP_AHEAD):
             ahead = self.step(index)
@@ -206,9 +210,44 @@ class Route:
                 self.passed = index + 1
                 self._plan()
                 return True
-        # an edge no legal move leads to from the route's edge (e.g. the opposite lane):
-        # not a route choice; the other infractions judge it
-        return lane.edge_id not in self._next_edges(self.edge)
+        # an edge no legal move leads to from the route's edge, nor from one the ego may
+        # have crossed unreported (e.g. the opposite lane): not a route choice; the other
+        # infractions judge it
+        return not any(lane.edge_id in self._next_edges(edge)
+                       for edge in self._edges_maybe_crossed())
+
+    def _edges_maybe_crossed(self) -> list[str]:
+        """The route's edge and those after it short enough (SKIPPABLE_LENGTH) that SUMO
+        may never report the ego on them, as a roundabout's ring pieces between the
+        junctions of its entries."""
+        edges = [self.edge]
+        for index in range(self.passed, self.passed + SKIP_AHEAD):
+            ahead = self.step(index)
+            if ahead is None or self._edge_length(ahead.to_edge) >= SKIPPABLE_LENGTH:
+                break
+            edges.append(ahead.to_edge)
+        return edges
+
+    def _catch_up_in_junction(self, lane: Lane) -> None:
+        """In the junction after a route edge the ego never was reported on (shorter than
+        a step's travel, as between a roundabout's entries), count that edge as passed:
+        else the path ahead would be looked up from the edge before it."""
+        move = self.network.move_by_via.get(lane.id)
+        if move is None:
+            return
+        target = self.network.lanes[move.to_lane].edge_id
+        for index in range(self.passed + 1, self.passed + SKIP_AHEAD):
+            ahead = self.step(index)
+            if ahead is None:
+                return
+            if ahead.to_edge == target and any(
+                    move in self.network.outgoing.get(i, ())
+                    for i in self.network.edge_lanes.get(ahead.edge, [])):
+                self.driven += sum(self._step_length(s)
+                                   for s in self.steps[self.passed:index])
+                self.passed = index
+                self._plan()
+                return
 
     def edges_ahead(self) -> list[str]:
         """The route's edges from the ego's (:attr:`edge`) through those planned ahead."""
@@ -249,7 +288,26 @@ class Route:
                 for via in move.via_lanes}
         if lane.id in vias:
             return None
-        return _lane_under(x, y, [lanes[via] for via in sorted(vias)])
+        found = _lane_under(x, y, [lanes[via] for via in sorted(vias)])
+        if found is not None:
+            return found
+        later = set(self._vias_past_short_edges())  # a roundabout's next junction
+        if lane.id in later:
+            return None
+        return _lane_under(x, y, [lanes[via] for via in sorted(later)])
+
+    def _vias_past_short_edges(self) -> list[str]:
+        """The junction lanes of the route's moves after its next edge, while the edges
+        before them are short enough to pass unreported (:meth:`_edges_maybe_crossed`)."""
+        crossed = self._edges_maybe_crossed()
+        vias = []
+        for index, edge in enumerate(crossed[1:], start=self.passed + 1):
+            ahead = self.step(index)
+            if ahead is None:
+                break
+            vias.extend(via for move in self._next_edges(edge).get(ahead.to_edge, [])
+                        for via in move.via_lanes)
+        return vias
 
     def command(self) -> str:
         """The command of the next junction; ``follow`` before a dead end."""
@@ -344,7 +402,13 @@ class Route:
         """The lane the route's path takes after ``lane`` and the route step after it."""
         if lane.internal:
             after = self.network.after_junction_lane(lane.id)
-            return (self.network.lanes[after] if after else None), index
+            if after is None:
+                return None, index
+            onto = self.network.lanes[after]
+            ahead = self.step(index)
+            if not onto.internal and ahead is not None and ahead.to_edge == onto.edge_id:
+                index += 1  # the path started inside the junction onto step index's edge
+            return onto, index
         move = self.move_after(lane, index)
         if move is None:
             return None, index
@@ -385,12 +449,14 @@ class Route:
 
 def _lane_under(x: float, y: float, candidates: list[Lane]) -> tuple[Lane, float] | None:
     """The lane of ``candidates`` whose centre line lies nearest (x, y) [m], within half
-    its width (measured across it: the ego's centre may be short of it), and the arc
-    length there; None when none holds the point."""
+    its width (measured across it: the ego's centre may be short of it, but not past its
+    end), and the arc length there; None when none holds the point."""
     best: tuple[Lane, float] | None = None
     nearest = math.inf
     for lane in candidates:
-        s, _ = lane.project(x, y)
+        s, beside = lane.project(x, y)
+        if s >= lane.length - 1e-6 and beside > 0.5 * lane.width:
+            continue  # past its end (the next junction's lanes may lie there)
         distance = abs(signed_offset(lane, s, x, y))
         if distance <= 0.5 * lane.width and distance < nearest:
             best, nearest = (lane, s), distance

@@ -140,6 +140,55 @@ def test_a_roundabouts_short_edges_do_not_lose_the_route():
         env.close()
 
 
+def test_in_a_roundabout_the_route_path_goes_on_and_the_lane_is_where_the_ego_is():
+    """A procedural roundabout's ring edges are 0.2 m long, so SUMO reports the ego on
+    its junction lanes only: the path ahead still runs past the next ring piece, and
+    the env does not hold the ego on a junction lane whose end it has passed."""
+    env = LaneFollowEnv(net="procedural_2000", observation="kinematics", **ROUTE)
+    driver = ScriptedDriver(env)
+    ring_steps = 0
+    try:
+        for seed in (1001, 1005):
+            env.reset(seed=seed)
+            driver.reset()
+            for _ in range(1000):
+                _, _, terminated, truncated, _ = env.step(driver.act())
+                lane = env.lane
+                assert lane.project(env.ego.x, env.ego.y)[1] < 2.5, lane.id
+                if lane.id.startswith(":rb"):
+                    ring_steps += 1
+                    path = env.route_path()  # 18 and 26 m along it: not cut short
+                    assert np.hypot(*(path[-1] - path[-2])) > 2.0, (lane.id, path)
+                if terminated or truncated:
+                    break
+    finally:
+        env.close()
+    assert ring_steps > 50
+
+
+def test_leaving_a_roundabout_early_is_off_route():
+    """A driver that takes its own exits leaves the route there, though SUMO never
+    reported it on the ring piece it left from: the route knows where the ego is."""
+    env = LaneFollowEnv(net="procedural_2000", observation="kinematics", **ROUTE)
+    driver = ScriptedDriver(env, np.random.default_rng(2), DriverOptions(follow_route=False))
+    reasons = []
+    try:
+        for seed in range(1000, 1012):
+            env.reset(seed=seed)
+            driver.reset()
+            for _ in range(1000):
+                _, _, terminated, truncated, info = env.step(driver.act())
+                lane = env.lane
+                if not (terminated or truncated) and not lane.internal:
+                    assert lane.edge_id == env.route.edge, (lane.id, env.route.edge)
+                if terminated or truncated:
+                    reasons.append(info["reason"])
+                    break
+    finally:
+        env.close()
+    assert "off_route" in reasons
+
+
 def test_a_driver_reset_mid_episode_goes_on_along_the_route():
     """DAgger re-plans the expert where the student left its path: it picks the route up
     at the junction the ego has reached."""
