@@ -21,8 +21,8 @@ from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.io import atomic_write_text
 from urbandrive.route import pursuit_lookahead
 
-NETS = ("grid", "organic", "procedural_1000", "bologna_pasubio", "hamburg_tavf",
-        "berlin_doerpfeldstr")
+NETS = ("grid", "organic", "procedural_1000", "procedural_2000", "bologna_pasubio",
+        "hamburg_tavf", "berlin_doerpfeldstr")  # procedural_2000: a roundabout
 
 
 def pursuit_from_path(env: LaneFollowEnv) -> float:
