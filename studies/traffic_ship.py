@@ -27,13 +27,15 @@ route path became the scripted driver's driving line (``route.path_line: driving
 line (:data:`LINE_ARMS`), the rule the same, the results in
 ``results/traffic_ship_line/``. The rule was fixed before that arm's validation cells
 were read. With ``--package``, the winner is shipped, whichever it is.
-``--generation roundabout`` runs them after the roundabout fix of the route (CHANGELOG,
-2026-12-24): the candidates are the shipped agent, benchmarked again on the validation
-town with the fixed env (``traffic_student_line_taper_rbenv``, the run
-``runs/traffic_student_line_taper``), and the shipped recipe trained again with the
-fixed env (``traffic_student_rb``). If the shipped agent wins, it stays and nothing is
-trained or benchmarked. The rule is the same, fixed before either was benchmarked;
-results in ``results/traffic_ship_rb/``.
+``--generation roundabout`` runs them after the roundabout fixes of the route and of
+the affordances' path ahead (CHANGELOG, 2026-12-24): the candidates are the shipped
+agent, benchmarked again on the validation town with the fixed env
+(``traffic_student_line_taper_rbenv``, the run ``runs/traffic_student_line_taper``),
+and the shipped recipe trained again with the fixed env (``traffic_student_rb2``). If
+the shipped agent wins, it stays and nothing is trained or benchmarked. The rule is
+the same, fixed before either was benchmarked; results in ``results/traffic_ship_rb/``.
+(``traffic_student_rb``, the recipe trained after the route's fix only, is reported
+beside them, not a candidate: its env still cut the affordances' path short.)
 
 4. With ``--package`` only: ``urbandrive/pretrained/traffic/`` with ``agent.zip`` (seed
    0's ``final.zip``, the seed fixed before any result), ``config.yml`` and ``card.md``
@@ -60,7 +62,7 @@ ARMS = ("traffic_student", "traffic_student_lights", "traffic_student_hazard",
         "traffic_student_follow", "traffic_student_near", "traffic_student_near_signals",
         "traffic_student_near_long")
 LINE_ARMS = ("traffic_student_hazard", "traffic_student_line_taper")
-ROUNDABOUT_ARMS = ("traffic_student_line_taper_rbenv", "traffic_student_rb")
+ROUNDABOUT_ARMS = ("traffic_student_line_taper_rbenv", "traffic_student_rb2")
 SHIPPED_AGAIN = {"traffic_student_line_taper_rbenv"}  # the shipped agent, benchmarked again
 GENERATIONS = {"centre": (ARMS, RESULTS), "line": (LINE_ARMS, ROOT / "results/traffic_ship_line"),
                "roundabout": (ROUNDABOUT_ARMS, ROOT / "results/traffic_ship_rb")}

@@ -99,7 +99,12 @@ def _next_lane(env: LaneFollowEnv, lane: Lane, index: int | None
     network = env.network
     if lane.internal:
         after = network.after_junction_lane(lane.id)
-        return (network.lanes[after] if after else None), None, index
+        if after is None:
+            return None, None, index
+        onto = network.lanes[after]
+        if index is not None:
+            index = env.route.step_after_junction(onto, index)
+        return onto, None, index
     if index is not None:
         move = env.route.move_after(lane, index)
         index += 1

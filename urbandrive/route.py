@@ -405,14 +405,20 @@ class Route:
             if after is None:
                 return None, index
             onto = self.network.lanes[after]
-            ahead = self.step(index)
-            if not onto.internal and ahead is not None and ahead.to_edge == onto.edge_id:
-                index += 1  # the path started inside the junction onto step index's edge
-            return onto, index
+            return onto, self.step_after_junction(onto, index)
         move = self.move_after(lane, index)
         if move is None:
             return None, index
         return self.network.lanes[move.first_lane], index + 1
+
+    def step_after_junction(self, onto: Lane, index: int) -> int:
+        """The route step after the lane ``onto`` that a junction lane leads to, for a path
+        looked up from inside the junction of step ``index``: the next one when ``onto``
+        is that step's edge (the route counts it passed only once the ego is on it)."""
+        ahead = self.step(index)
+        if not onto.internal and ahead is not None and ahead.to_edge == onto.edge_id:
+            return index + 1
+        return index
 
     def move_after(self, lane: Lane, index: int) -> Connection | None:
         """The move the route takes at the end of the normal ``lane`` onto the edge of its

@@ -15,6 +15,7 @@ from urbandrive.affordances import (
     RANGE,
     SCALE,
     affordances,
+    lanes_ahead,
 )
 from urbandrive.drivers import ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
@@ -148,3 +149,27 @@ def test_inside_a_junction_the_ego_is_on_the_routes_own_lane(net):
     finally:
         env.close()
     assert inside > 10
+
+
+def test_from_a_junction_lane_the_path_ahead_goes_on_past_a_short_next_edge():
+    """In a procedural roundabout the ring edges between junctions are 0.2 m long: from
+    a ring's junction lane, the lanes ahead (lead vehicle, light, curvature) still run
+    along the route past the next junction, as the route path does."""
+    env = LaneFollowEnv(net="procedural_2000", observation="kinematics",
+                        route={"enabled": True})
+    reach = []
+    try:
+        for seed in (1001, 1005):  # episodes through the town's roundabout
+            env.reset(seed=seed)
+            driver = ScriptedDriver(env)
+            driver.reset()
+            for _ in range(600):
+                if env.lane.id.startswith(":rb"):
+                    ahead = lanes_ahead(env)
+                    reach.append(ahead[-1][1] + ahead[-1][0].length)  # [m] to its end
+                *_, terminated, truncated, _ = env.step(driver.act())
+                if terminated or truncated:
+                    break
+    finally:
+        env.close()
+    assert len(reach) > 50 and min(reach) >= 30.0, min(reach)
