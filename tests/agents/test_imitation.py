@@ -230,3 +230,29 @@ def test_a_camera_student_with_the_route_trains_by_dagger_and_evaluates(tmp_path
     assert saved["observations"]["extras"].shape == (120, 1 + 4 + 6)
     records = evaluate_run(out, "grid", episodes=1, seed=0)
     assert len(records) == 1 and records[0].length > 0
+
+
+def test_a_standardised_student_takes_its_input_statistics_from_the_experts_first_data(
+        tmp_path):
+    """With the ``standardise`` extractor, DAgger fixes the inputs' mean and std from
+    iteration 0's expert data; they are saved with the agent and evaluation uses them."""
+    from urbandrive.agents.evaluation import evaluate_run, load_agent
+
+    out = tmp_path / "standardised"
+    assert train_main(["agent", "--algo", "sac", "--obs", "kinematics", "--net",
+                       str(TINY_NET), "--imitate", "2", "--imitate-steps", "120",
+                       "--episodes", "0", "--hyperparams",
+                       "policy_kwargs={features_extractor: standardise}",
+                       "--out", str(out)]) == 0
+    saved = torch.load(next((out / "imitation").glob("*.pt")), weights_only=True)
+    first = saved["observations"][:120]
+    model, _ = load_agent(RunDir(out))
+    extractor = model.actor.features_extractor
+    assert bool(extractor.fitted)
+    assert torch.allclose(extractor.mean, first.mean(dim=0), atol=1e-5)
+    assert torch.allclose(extractor.std, first.std(dim=0).clamp_min(extractor.MIN_STD),
+                          atol=1e-5)
+    critic = model.critic.features_extractor
+    assert critic is not extractor and torch.equal(critic.mean, extractor.mean)
+    records = evaluate_run(out, None, episodes=1, seed=0)
+    assert len(records) == 1 and records[0].length > 0

@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from urbandrive.agents.factory import load_hyperparams, sb3_kwargs
-from urbandrive.agents.features import PaperCNN
+from urbandrive.agents.features import PaperCNN, Standardised
 from urbandrive.agents.run_config import RunConfig
 from urbandrive.config import ConfigError, overlay
 from urbandrive.study.spec import StudyConfig, load_study, run_specs
@@ -77,6 +77,16 @@ def test_hyperparams_policy_kwargs_keep_the_camera_agents_extractor():
         kwargs = sb3_kwargs(params, action_dim=2)["policy_kwargs"]
         assert kwargs["features_extractor_class"] is PaperCNN
         assert kwargs["net_arch"] == [32, 32]
+
+
+def test_the_standardise_extractor_is_for_vector_observations_only():
+    params = load_hyperparams("sac", "kinematics",
+                              ["policy_kwargs={features_extractor: standardise}"])
+    kwargs = sb3_kwargs(params, action_dim=2)["policy_kwargs"]
+    assert kwargs["features_extractor_class"] is Standardised
+    assert "features_extractor_kwargs" not in kwargs
+    with pytest.raises(ConfigError, match="vector observation"):
+        sb3_kwargs(params, action_dim=2, dict_obs=True)
 
 
 def test_an_action_noise_of_another_type_replaces_the_one_below():

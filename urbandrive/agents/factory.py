@@ -16,7 +16,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 from stable_baselines3.common.vec_env import VecEnv
 
-from urbandrive.agents.features import PaperCNN, PaperCNNWithExtras
+from urbandrive.agents.features import PaperCNN, PaperCNNWithExtras, Standardised
 from urbandrive.agents.sb2 import SB2DDPGPolicy
 from urbandrive.config import ConfigError, overlay, parse_key_values
 from urbandrive.hyperparams import DEFAULT_PROFILE, algo_table, profile_table
@@ -49,7 +49,8 @@ OBS_MODES = ("latent", "camera", "kinematics")
 # the hyperparameter table of each observation mode: kinematics (the privileged lane pose,
 # a diagnostic student's input) is a small vector, as the latent
 HYPERPARAM_MODES = {"latent": "latent", "camera": "camera", "kinematics": "latent"}
-FEATURE_EXTRACTORS = {"paper_cnn": PaperCNN}
+FEATURE_EXTRACTORS = {"paper_cnn": PaperCNN, "standardise": Standardised}
+VECTOR_ONLY = {"standardise"}  # extractors of a vector observation (no Dict)
 # a camera observation with extras is a Dict ({"image", "extras"}): its policy and image
 # features are these
 DICT_POLICY = "MultiInputPolicy"
@@ -177,9 +178,15 @@ def sb3_kwargs(params: dict[str, Any], action_dim: int, dict_obs: bool = False
         if name not in FEATURE_EXTRACTORS:
             raise ConfigError(f"unknown features_extractor '{name}'; choose one of"
                               f" {', '.join(FEATURE_EXTRACTORS)}")
-        policy_kwargs["features_extractor_class"] = (DICT_EXTRACTORS if dict_obs
-                                                     else FEATURE_EXTRACTORS)[name]
-        policy_kwargs.setdefault("features_extractor_kwargs", {"features_dim": 64})
+        if name in VECTOR_ONLY:
+            if dict_obs:
+                raise ConfigError(f"features_extractor '{name}' is for a vector observation"
+                                  " (kinematics, latent), not a camera with extras")
+            policy_kwargs["features_extractor_class"] = FEATURE_EXTRACTORS[name]
+        else:
+            policy_kwargs["features_extractor_class"] = (DICT_EXTRACTORS if dict_obs
+                                                         else FEATURE_EXTRACTORS)[name]
+            policy_kwargs.setdefault("features_extractor_kwargs", {"features_dim": 64})
     if policy_kwargs:
         kwargs["policy_kwargs"] = policy_kwargs
     return kwargs

@@ -1,5 +1,7 @@
-"""The pixel baseline's feature extractor: the VAE encoder's four conv layers and a
-64-unit dense layer (like the VAE's latent layer), trained end to end by the agent.
+"""Feature extractors by name (``policy_kwargs: {features_extractor: NAME}``):
+``paper_cnn``, the pixel baseline's (the VAE encoder's four conv layers and a 64-unit
+dense layer, like the VAE's latent layer, trained end to end by the agent), and
+``standardise``, a vector observation standardised by fixed statistics.
 
 The frames go into the convolutions in channels-last memory, so oneDNN's CPU kernels run
 in that layout (the weights stay in PyTorch's default one, which SB3's orthogonal
@@ -7,6 +9,8 @@ initialisation needs): a pixel DDPG gradient step takes less time that way than 
 NCHW (results/bench/cnn_layouts.json); the outputs are the same to float rounding."""
 
 from __future__ import annotations
+
+import math
 
 import torch
 from gymnasium import spaces
@@ -57,3 +61,32 @@ class PaperCNNWithExtras(BaseFeaturesExtractor):
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
         return torch.cat([self.image(observations["image"]), observations["extras"]], dim=1)
+
+
+class Standardised(BaseFeaturesExtractor):
+    """A vector observation standardised input by input, ``(obs - mean) / std`` clipped
+    to +-CLIP, for an MLP policy. The statistics are buffers, saved with the weights:
+    the identity until :meth:`fit` sets them once from data (DAgger does, from its first
+    iteration's expert data), then fixed, so later training sees the same inputs.
+    Features: as many as the observation has (``features_dim`` is ignored)."""
+
+    MIN_STD = 0.1  # an input (nearly) constant in the data is scaled at most 10 times
+    CLIP = 10.0
+
+    def __init__(self, observation_space: spaces.Box, features_dim: int | None = None):
+        size = int(math.prod(observation_space.shape))
+        super().__init__(observation_space, size)
+        self.register_buffer("mean", torch.zeros(size))
+        self.register_buffer("std", torch.ones(size))
+        self.register_buffer("fitted", torch.zeros((), dtype=torch.bool))
+
+    def fit(self, observations: torch.Tensor) -> None:
+        """Set the statistics from ``observations`` (N, *shape)."""
+        flat = observations.reshape(len(observations), -1).float()
+        self.mean.copy_(flat.mean(dim=0))
+        self.std.copy_(flat.std(dim=0).clamp_min(self.MIN_STD))
+        self.fitted.fill_(True)
+
+    def forward(self, observations: torch.Tensor) -> torch.Tensor:
+        flat = observations.reshape(len(observations), -1)
+        return ((flat - self.mean) / self.std).clamp(-self.CLIP, self.CLIP)

@@ -27,6 +27,10 @@ expert planned (the ego more than
 ``replan_distance`` from the expert's path, off a junction), the expert plans again from
 the ego's lane, so its labels always lead along the road the ego is on.
 
+A policy with the ``standardise`` features extractor gets its input statistics from
+iteration 0's expert data, fixed from then on (``--hyperparams
+'policy_kwargs={features_extractor: standardise}'``).
+
 Each iteration is saved (``imitation/iteration_NNN.pt``: the actor's weights and the
 data so far, torch ``weights_only``), so a stopped run resumes at the next iteration
 with the same result; ``imitation.csv`` logs each iteration. The steps do not count
@@ -115,6 +119,8 @@ def imitate(model, env, settings: ImitationSettings, seed: int, folder: Path
     ``wall_time`` when every iteration was done before)."""
     folder.mkdir(parents=True, exist_ok=True)
     start, observations, labels, weights, wall = _resume(folder, model)
+    if start > 0:  # the critics' statistics are not saved with the actor's
+        _fit_input_statistics(model, _first(observations, settings.steps))
     row: dict[str, Any] = {"wall_time": wall}  # all iterations done already
     for iteration in range(start, settings.iterations):
         began = time.perf_counter()
@@ -123,6 +129,8 @@ def imitate(model, env, settings: ImitationSettings, seed: int, folder: Path
         new_obs, new_labels, new_weights, stats = _drive(
             model, env, settings, share, rng, seed + IMITATION_SEED_OFFSET + iteration)
         observations = _concatenate(observations, new_obs)
+        if iteration == 0:
+            _fit_input_statistics(model, observations)
         labels = np.concatenate([labels, new_labels]) if len(labels) else new_labels
         weights = np.concatenate([weights, new_weights])
         loss = _fit(model, observations, labels, weights, settings, rng)
@@ -184,6 +192,22 @@ def _drive(model, env, settings: ImitationSettings, share: float,
             np.asarray(weights, np.float32), stats)
 
 
+def _fit_input_statistics(model, observations: Observations) -> None:
+    """Fix the statistics of the policy's standardising extractors (the
+    ``standardise`` features extractor, actor's and critics' alike) from the first
+    iteration's expert data."""
+    import torch
+
+    from urbandrive.agents.features import Standardised
+
+    if isinstance(observations, dict):
+        return
+    data = torch.as_tensor(observations, dtype=torch.float32)
+    for module in model.policy.modules():
+        if isinstance(module, Standardised) and not bool(module.fitted):
+            module.fit(data)
+
+
 def _hazard_ahead(limits: dict[str, float], hazards: tuple[str, ...], speed: float) -> bool:
     """Whether one of ``hazards`` is ahead, by the expert's speed ``limits`` [m/s] and
     the ego's ``speed`` [m/s] (module docstring)."""
@@ -218,6 +242,12 @@ def _concatenate(first: Observations, second: Observations) -> Observations:
             return second
         return {key: np.concatenate([first[key], second[key]]) for key in second}
     return np.concatenate([first, second]) if len(first) else second
+
+
+def _first(observations: Observations, count: int) -> Observations:
+    if isinstance(observations, dict):
+        return {key: value[:count] for key, value in observations.items()}
+    return observations[:count]
 
 
 def _count(observations: Observations) -> int:
