@@ -233,9 +233,12 @@ class Route:
         a step's travel, as between a roundabout's entries), count that edge as passed:
         else the path ahead would be looked up from the edge before it."""
         move = self.network.move_by_via.get(lane.id)
-        if move is None:
+        next_step = self.step(self.passed)
+        if move is None or next_step is None:
             return
         target = self.network.lanes[move.to_lane].edge_id
+        if target == next_step.to_edge:
+            return  # the route's next move (a route round a ring meets its edges again)
         for index in range(self.passed + 1, self.passed + SKIP_AHEAD):
             ahead = self.step(index)
             if ahead is None:

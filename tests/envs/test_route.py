@@ -166,6 +166,24 @@ def test_in_a_roundabout_the_route_path_goes_on_and_the_lane_is_where_the_ego_is
     assert ring_steps > 50
 
 
+def test_a_route_round_a_ring_is_not_taken_for_a_skipped_lap():
+    """A route may meet a ring's edges twice within a few junctions (once round the
+    roundabout and on): the junction lane of its next move is not read as the ego
+    having skipped a lap, so the scripted driver stays on its route."""
+    env = LaneFollowEnv(net="procedural_2000", observation="kinematics", **ROUTE)
+    driver = ScriptedDriver(env)
+    try:
+        for seed in (1015, 1018, 1031):  # routes with a ring edge twice in 5 steps
+            env.reset(seed=seed)
+            edges = [step.to_edge for step in env.route.steps]
+            assert any(e in edges[i + 1:i + 5] for i, e in enumerate(edges))
+            driver.reset()
+            infos = _drive(env, driver)
+            assert all(i["infraction"] != "off_route" for i in infos), seed
+    finally:
+        env.close()
+
+
 def test_leaving_a_roundabout_early_is_off_route():
     """A driver that takes its own exits leaves the route there, though SUMO never
     reported it on the ring piece it left from: the route knows where the ego is."""
