@@ -36,6 +36,11 @@ the shipped agent wins, it stays and nothing is trained or benchmarked. The rule
 the same, fixed before either was benchmarked; results in ``results/traffic_ship_rb/``.
 (``traffic_student_rb``, the recipe trained after the route's fix only, is reported
 beside them, not a candidate: its env still cut the affordances' path short.)
+``--generation std`` runs them for the shipped recipe with standardised inputs (the
+``standardise`` features extractor, ``scripts/traffic_student_std.sh``): the candidates
+are the shipped ``traffic_student_rb2`` and ``traffic_student_std``, the rule the same,
+fixed before the latter's validation cells were read; results in
+``results/traffic_ship_std/``.
 
 4. With ``--package`` only: ``urbandrive/pretrained/traffic/`` with ``agent.zip`` (seed
    0's ``final.zip``, the seed fixed before any result), ``config.yml`` and ``card.md``
@@ -48,6 +53,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import shutil
 import subprocess
 import sys
@@ -63,9 +69,14 @@ ARMS = ("traffic_student", "traffic_student_lights", "traffic_student_hazard",
         "traffic_student_near_long")
 LINE_ARMS = ("traffic_student_hazard", "traffic_student_line_taper")
 ROUNDABOUT_ARMS = ("traffic_student_line_taper_rbenv", "traffic_student_rb2")
-SHIPPED_AGAIN = {"traffic_student_line_taper_rbenv"}  # the shipped agent, benchmarked again
-GENERATIONS = {"centre": (ARMS, RESULTS), "line": (LINE_ARMS, ROOT / "results/traffic_ship_line"),
-               "roundabout": (ROUNDABOUT_ARMS, ROOT / "results/traffic_ship_rb")}
+STD_ARMS = ("traffic_student_rb2", "traffic_student_std")
+# per generation: its candidates, its folder, and the shipped agent among them (which,
+# when chosen, stays: nothing is trained or benchmarked)
+GENERATIONS = {"centre": (ARMS, RESULTS, None),
+               "line": (LINE_ARMS, ROOT / "results/traffic_ship_line", None),
+               "roundabout": (ROUNDABOUT_ARMS, ROOT / "results/traffic_ship_rb",
+                              "traffic_student_line_taper_rbenv"),
+               "std": (STD_ARMS, ROOT / "results/traffic_ship_std", "traffic_student_rb2")}
 COMMAND = "python studies/traffic_ship.py"
 VALIDATION_TOWN = "bologna_acosta"
 HELD_OUT = ("bologna_pasubio", "hamburg_tavf", "berlin_doerpfeldstr", "organic")
@@ -117,7 +128,7 @@ def seed_run(arm: str, seed: int) -> Path:
         subprocess.run([sys.executable, "train.py", "agent", "--resume", str(run)], cwd=ROOT,
                        check=True)
         return run
-    words = (own / "command.txt").read_text().split()[2:]  # less "python train.py"
+    words = shlex.split((own / "command.txt").read_text())[2:]  # less "python train.py"
     words = words[1:] if words[0] == "agent" else words
     words[words.index("--seed") + 1] = str(seed)
     words[words.index("--out") + 1] = str(run.relative_to(ROOT))
@@ -204,12 +215,12 @@ def main() -> None:
                         help="which candidates and results folder (see the docstring)")
     args = parser.parse_args()
     global ARMS, RESULTS, COMMAND  # the generation's candidates and folder, for every step
-    ARMS, RESULTS = GENERATIONS[args.generation]
+    ARMS, RESULTS, shipped = GENERATIONS[args.generation]
     COMMAND = "python studies/traffic_ship.py" + (
         "" if args.generation == "centre" else f" --generation {args.generation}")
     arm = choose()
     print(f"chosen on {VALIDATION_TOWN}: {arm}")
-    if arm in SHIPPED_AGAIN:
+    if arm == shipped:
         print("the shipped agent is chosen: it stays, nothing to train or benchmark")
         return
     for seed in args.seed or SEEDS:
