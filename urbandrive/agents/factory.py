@@ -17,6 +17,7 @@ from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckA
 from stable_baselines3.common.vec_env import VecEnv
 
 from urbandrive.agents.features import PaperCNN, PaperCNNWithExtras, Standardised
+from urbandrive.agents.perception import Perceived
 from urbandrive.agents.sb2 import SB2DDPGPolicy
 from urbandrive.config import ConfigError, overlay, parse_key_values
 from urbandrive.hyperparams import DEFAULT_PROFILE, algo_table, profile_table
@@ -54,7 +55,8 @@ VECTOR_ONLY = {"standardise"}  # extractors of a vector observation (no Dict)
 # a camera observation with extras is a Dict ({"image", "extras"}): its policy and image
 # features are these
 DICT_POLICY = "MultiInputPolicy"
-DICT_EXTRACTORS = {"paper_cnn": PaperCNNWithExtras}
+DICT_EXTRACTORS = {"paper_cnn": PaperCNNWithExtras, "perceive": Perceived}
+DICT_ONLY = {"perceive"}  # extractors of a camera observation with extras only
 POLICIES = {"sb2_ddpg": SB2DDPGPolicy}  # policy names beyond SB3's own (MlpPolicy, ...)
 
 
@@ -175,10 +177,17 @@ def sb3_kwargs(params: dict[str, Any], action_dim: int, dict_obs: bool = False
     policy_kwargs = kwargs.get("policy_kwargs") or {}
     name = policy_kwargs.pop("features_extractor", None)
     if name is not None:
-        if name not in FEATURE_EXTRACTORS:
+        known = {**FEATURE_EXTRACTORS, **DICT_EXTRACTORS}
+        if name not in known:
             raise ConfigError(f"unknown features_extractor '{name}'; choose one of"
-                              f" {', '.join(FEATURE_EXTRACTORS)}")
-        if name in VECTOR_ONLY:
+                              f" {', '.join(known)}")
+        if name in DICT_ONLY:
+            if not dict_obs or "features_extractor_kwargs" not in policy_kwargs:
+                raise ConfigError(f"features_extractor '{name}' is the camera student's of"
+                                  " train.py agent --obs camera --imitate-policy RUN, which"
+                                  " sets it up")
+            policy_kwargs["features_extractor_class"] = DICT_EXTRACTORS[name]
+        elif name in VECTOR_ONLY:
             if dict_obs:
                 raise ConfigError(f"features_extractor '{name}' is for a vector observation"
                                   " (kinematics, latent), not a camera with extras")

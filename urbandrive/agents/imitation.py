@@ -31,6 +31,11 @@ A policy with the ``standardise`` features extractor gets its input statistics f
 iteration 0's expert data, fixed from then on (``--hyperparams
 'policy_kwargs={features_extractor: standardise}'``).
 
+With ``policy_from`` (a privileged student's model, :mod:`urbandrive.agents.perception`)
+the camera student keeps that student's policy and step 2 trains its perception
+instead: the mean squared error of the privileged inputs it predicts, in the policy's
+standardised units, against the simulator's values recorded with each frame.
+
 Each iteration is saved (``imitation/iteration_NNN.pt``: the actor's weights and the
 data so far, torch ``weights_only``), so a stopped run resumes at the next iteration
 with the same result; ``imitation.csv`` logs each iteration. The steps do not count
@@ -81,6 +86,10 @@ class ImitationSettings:
     hazard_weight: float = 1.0  # the loss weight of a step with one of hazards ahead,
     #   the others weighing 1
     hazards: tuple[str, ...] = ("signal", "yield", "crossing")  # of HAZARD_NAMES
+    policy_from: str | None = None  # a privileged student's model zip: keep its policy
+    #   and learn to perceive its inputs (agents.perception)
+    policy_sha256: str | None = None  # that file's hash, checked when the run starts
+    privileged: tuple[str, ...] = ()  # that student's latent_extras
 
     def __post_init__(self) -> None:
         if self.iterations < 1 or self.steps < 1 or self.epochs < 1 or self.batch_size < 1:
@@ -107,8 +116,9 @@ class ImitationSettings:
         if unknown:
             raise ConfigError(f"imitation: unknown keys {sorted(unknown)}; they are"
                               f" {', '.join(f.name for f in dataclasses.fields(cls))}")
-        if "hazards" in config:
-            config = {**config, "hazards": tuple(config["hazards"])}
+        for key in ("hazards", "privileged"):
+            if key in config:
+                config = {**config, key: tuple(config[key])}
         return cls(**config)
 
 
@@ -118,7 +128,7 @@ def imitate(model, env, settings: ImitationSettings, seed: int, folder: Path
     resuming from ``folder``'s last saved iteration. Returns the last log row (only
     ``wall_time`` when every iteration was done before)."""
     folder.mkdir(parents=True, exist_ok=True)
-    start, observations, labels, weights, wall = _resume(folder, model)
+    start, observations, labels, weights, targets, wall = _resume(folder, model)
     if start > 0:  # the critics' statistics are not saved with the actor's
         _fit_input_statistics(model, _first(observations, settings.steps))
     row: dict[str, Any] = {"wall_time": wall}  # all iterations done already
@@ -126,35 +136,40 @@ def imitate(model, env, settings: ImitationSettings, seed: int, folder: Path
         began = time.perf_counter()
         rng = np.random.default_rng([seed + IMITATION_SEED_OFFSET, iteration])
         share = settings.expert_decay ** iteration
-        new_obs, new_labels, new_weights, stats = _drive(
+        new_obs, new_labels, new_weights, new_targets, stats = _drive(
             model, env, settings, share, rng, seed + IMITATION_SEED_OFFSET + iteration)
         observations = _concatenate(observations, new_obs)
+        targets = np.concatenate([targets, new_targets]) if len(targets) else new_targets
         if iteration == 0:
             _fit_input_statistics(model, observations)
         labels = np.concatenate([labels, new_labels]) if len(labels) else new_labels
         weights = np.concatenate([weights, new_weights])
-        loss = _fit(model, observations, labels, weights, settings, rng)
+        loss = (_fit_perception(model, observations, targets, weights, settings, rng)
+                if settings.policy_from else
+                _fit(model, observations, labels, weights, settings, rng))
         wall += time.perf_counter() - began
         row = {"iteration": iteration, "expert_share": round(share, 6),
                "steps": settings.steps, "samples": len(labels), **stats,
                "loss": round(loss, 6), "wall_time": round(wall, 3)}
-        _save(folder, iteration, model, observations, labels, weights, wall, row)
+        _save(folder, iteration, model, observations, labels, weights, targets, wall, row)
     return row
 
 
 def _drive(model, env, settings: ImitationSettings, share: float,
            rng: np.random.Generator, reset_seed: int
-           ) -> tuple[Observations, np.ndarray, np.ndarray, dict[str, int]]:
-    """One iteration's steps: observations, the expert's (scaled) actions there and
-    their loss weights."""
+           ) -> tuple[Observations, np.ndarray, np.ndarray, np.ndarray, dict[str, int]]:
+    """One iteration's steps: observations, the expert's (scaled) actions there, their
+    loss weights, and with ``policy_from`` the privileged inputs there (else empty)."""
     import torch
+
+    from urbandrive.agents.perception import privileged_vector
 
     expert_env = env.unwrapped  # a pool forwards ego, lane and network of its town
     driver = ScriptedDriver(expert_env, rng,
                             dataclasses.replace(EXPERT, turns=settings.expert_turns))
     obs, _ = env.reset(seed=reset_seed)
     driver.reset()
-    observations, labels, weights = [], [], []
+    observations, labels, weights, targets = [], [], [], []
     episodes = successes = student_episodes = 0
     student_drove = False
     for _ in range(settings.steps):
@@ -166,6 +181,8 @@ def _drive(model, env, settings: ImitationSettings, share: float,
             expert = driver.act()
         observations.append(_stored(obs))
         labels.append(model.policy.scale_action(expert))
+        if settings.policy_from:
+            targets.append(privileged_vector(expert_env, settings.privileged))
         hazard = _hazard_ahead(driver.hazard_limits, settings.hazards, expert_env.ego.speed)
         weights.append(settings.hazard_weight if hazard else 1.0)
         if rng.random() < share:
@@ -189,7 +206,8 @@ def _drive(model, env, settings: ImitationSettings, share: float,
     stats = {"episodes": episodes, "successes": successes,
              "student_episodes": student_episodes}
     return (_stack(observations), np.stack(labels).astype(np.float32),
-            np.asarray(weights, np.float32), stats)
+            np.asarray(weights, np.float32),
+            np.stack(targets) if targets else np.empty((0,), np.float32), stats)
 
 
 def _fit_input_statistics(model, observations: Observations) -> None:
@@ -295,9 +313,44 @@ def _fit(model, observations: Observations, labels: np.ndarray, weights: np.ndar
     return float(np.mean(losses))
 
 
+def _fit_perception(model, observations: Observations, targets: np.ndarray,
+                    weights: np.ndarray, settings: ImitationSettings,
+                    rng: np.random.Generator) -> float:
+    """``epochs`` passes of weighted mean squared error of the perceive extractor's
+    predicted inputs against the privileged ones, in the policy's standardised units (its
+    policy stays as the privileged student left it); the last pass's mean loss."""
+    import torch
+    from stable_baselines3.common.preprocessing import preprocess_obs
+
+    from urbandrive.agents.perception import perceiver
+
+    extractor = perceiver(model)
+    if extractor is None:
+        raise ConfigError("imitation.policy_from needs the perceive features extractor")
+    optimiser = torch.optim.Adam(extractor.perception_parameters(), lr=settings.lr)
+    with torch.no_grad():
+        wanted = extractor.targets(torch.as_tensor(targets, dtype=torch.float32))
+    sample_weights = torch.as_tensor(weights, dtype=torch.float32)
+    losses: list[float] = []
+    for _ in range(settings.epochs):
+        losses = []
+        for batch in torch.as_tensor(rng.permutation(len(wanted))).split(settings.batch_size):
+            inputs = preprocess_obs(_model_input(observations, batch.numpy()),
+                                    model.actor.observation_space,
+                                    normalize_images=model.actor.normalize_images)
+            errors = (extractor.perceive(inputs) - wanted[batch]).square().mean(dim=1)
+            batch_weights = sample_weights[batch]
+            loss = (errors * batch_weights).sum() / batch_weights.sum()
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+            losses.append(loss.item())
+    return float(np.mean(losses))
+
+
 def _save(folder: Path, iteration: int, model, observations: Observations,
-          labels: np.ndarray, weights: np.ndarray, wall: float, row: dict[str, Any]
-          ) -> None:
+          labels: np.ndarray, weights: np.ndarray, targets: np.ndarray, wall: float,
+          row: dict[str, Any]) -> None:
     import torch
 
     buffer = io.BytesIO()
@@ -306,7 +359,7 @@ def _save(folder: Path, iteration: int, model, observations: Observations,
     torch.save({"iteration": iteration, "actor": model.actor.state_dict(),
                 "observations": kept,
                 "labels": torch.as_tensor(labels), "weights": torch.as_tensor(weights),
-                "wall_time": wall}, buffer)
+                "targets": torch.as_tensor(targets), "wall_time": wall}, buffer)
     with atomic_write(folder / f"iteration_{iteration:03d}.pt") as handle:
         handle.write(buffer.getvalue())
     for old in sorted(folder.glob("iteration_*.pt"))[:-1]:
@@ -328,14 +381,16 @@ def _log_rows(log: Path) -> list[dict[str, str]]:
 
 
 def _resume(folder: Path, model
-            ) -> tuple[int, Observations, np.ndarray, np.ndarray, float]:
-    """The next iteration, the data so far (observations, labels, weights) and the wall
-    time, from the last saved one (weights 1 where it saved none)."""
+            ) -> tuple[int, Observations, np.ndarray, np.ndarray, np.ndarray, float]:
+    """The next iteration, the data so far (observations, labels, weights, privileged
+    targets) and the wall time, from the last saved one (weights 1 where it saved
+    none)."""
     import torch
 
     saved = sorted(folder.glob("iteration_*.pt"))
     if not saved:
-        return 0, np.empty((0,)), np.empty((0,)), np.empty((0,), np.float32), 0.0
+        empty = np.empty((0,), np.float32)
+        return 0, np.empty((0,)), np.empty((0,)), empty, empty, 0.0
     state = torch.load(saved[-1], weights_only=True)
     model.actor.load_state_dict(state["actor"])
     saved_obs = state["observations"]
@@ -344,5 +399,6 @@ def _resume(folder: Path, model
     labels = state["labels"].numpy()
     weights = state["weights"].numpy() if "weights" in state else \
         np.ones(len(labels), np.float32)
-    return (int(state["iteration"]) + 1, observations, labels, weights,
+    targets = state["targets"].numpy() if "targets" in state else np.empty((0,), np.float32)
+    return (int(state["iteration"]) + 1, observations, labels, weights, targets,
             float(state["wall_time"]))

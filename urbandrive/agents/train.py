@@ -62,6 +62,10 @@ def agent_config(draft: RunConfig, hyperparams: list[str] | None = None,
     else:
         load_network(net)  # a clear error now for a path that is no usable SUMO net
     params = load_hyperparams(algo, obs, hyperparams, draft.hyperparam_profile)
+    imitation = draft.imitation
+    if imitation is not None and imitation.get("policy_from") \
+            and not imitation.get("policy_sha256"):
+        imitation, params = _perceive_config(imitation, params, env)
     if n_envs > 1 and _episodic(params):
         raise ConfigError(f"{algo} trains between episodes (train_freq in episodes), which SB3"
                           " supports with one env only; use --n-envs 1 or set"
@@ -70,7 +74,8 @@ def agent_config(draft: RunConfig, hyperparams: list[str] | None = None,
     if vectorizer not in VECTORIZERS:
         raise ConfigError(f"unknown vectorizer '{vectorizer}'; choose one of"
                           f" {', '.join(VECTORIZERS)}")
-    config = RunConfig.from_dict({**draft, "profile": draft.hyperparam_profile,
+    config = RunConfig.from_dict({**draft, "imitation": imitation,
+                                   "profile": draft.hyperparam_profile,
                                    "vectorizer": vectorizer if n_envs > 1 else None,
                                    "hyperparams": params, "env": env})
     if obs == "latent":
@@ -79,6 +84,32 @@ def agent_config(draft: RunConfig, hyperparams: list[str] | None = None,
 
         load_vae(observation["vae"])  # a clear error now for a file that is no VAE
     return config
+
+
+def _perceive_config(imitation: dict[str, Any], params: dict[str, Any],
+                     env: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A camera student keeping a privileged student's policy (agents.perception): the
+    imitation settings with that model's path, hash and inputs, and the hyperparameters
+    with the perceive features extractor."""
+    from urbandrive.agents.perception import policy_source
+
+    resolved = make_config(env)
+    observation = resolved["observation"]
+    if observation["type"] != "camera" or not observation["latent_extras"]:
+        raise ConfigError("--imitate-policy needs --obs camera with latent_extras (e.g."
+                          " speed, action, command, route_points)")
+    source = policy_source(imitation["policy_from"])
+    if source["route_points"] != resolved["route"]["points"]:
+        raise ConfigError(f"--imitate-policy: the privileged run has {source['route_points']}"
+                          f" route points, this run {resolved['route']['points']}; make"
+                          " route.points equal")
+    imitation = {**imitation, "policy_from": source["model"],
+                 "policy_sha256": source["sha256"], "privileged": source["privileged"]}
+    kwargs = {"visible": list(observation["latent_extras"]),
+              "privileged": source["privileged"], "route_points": source["route_points"]}
+    policy_kwargs = {**(params.get("policy_kwargs") or {}), "features_extractor": "perceive",
+                     "features_extractor_kwargs": kwargs}
+    return imitation, {**params, "policy_kwargs": policy_kwargs}
 
 
 def run_draft(algo: str, obs: str, net: str | dict, seed: int, episodes: int | None,
@@ -174,6 +205,11 @@ def train_agent(run: RunDir, progress: bool = True) -> dict[str, Any]:
             if config.demonstrations:
                 _demonstrate(run, model, vec, config)
             if config.imitation is not None:
+                if config.imitation.get("policy_from"):
+                    from urbandrive.agents.perception import load_policy
+
+                    load_policy(model, {"model": config.imitation["policy_from"],
+                                        "sha256": config.imitation["policy_sha256"]})
                 wall = _imitate(run, model, vec, config)
                 if not _remaining_steps(config, model):  # the imitated agent alone
                     state = run.save_checkpoint(model, 0, wall, True)

@@ -270,6 +270,11 @@ def agent_parser() -> argparse.ArgumentParser:
                         default="random",
                         help="the expert's junction moves: random (as the env's), or"
                              " straight, else right, else left")
+    parser.add_argument("--imitate-policy", metavar="RUN",
+                        help="with --imitate and --obs camera: keep the policy of RUN (a"
+                             " privileged student: --obs kinematics, the standardise"
+                             " features extractor) and learn to perceive its inputs from"
+                             " the camera (urbandrive.agents.perception)")
     parser.add_argument("--checkpoint-every", type=positive_int,
                         default=RunConfig.default("checkpoint_every"),
                         help="[episodes]")
@@ -467,8 +472,11 @@ def _agent_run_config(args: argparse.Namespace, argv: list[str]) -> RunConfig:
                  **({"epochs": args.imitate_epochs} if args.imitate_epochs else {}),
                  **({"hazard_weight": args.imitate_hazard_weight}
                     if args.imitate_hazard_weight != 1.0 else {}),
-                 **({"hazards": args.imitate_hazards} if args.imitate_hazards else {})
+                 **({"hazards": args.imitate_hazards} if args.imitate_hazards else {}),
+                 **({"policy_from": args.imitate_policy} if args.imitate_policy else {})
                  } if args.imitate else None
+    if args.imitate_policy and not args.imitate:
+        raise ConfigError("--imitate-policy needs --imitate ITERATIONS")
     draft = run_draft(args.algo, args.obs, net, args.seed, episodes, **common,
                       profile=args.profile, backend=args.backend, imitation=imitation,
                       demonstrations={"steps": args.demonstrations}
