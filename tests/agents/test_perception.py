@@ -105,9 +105,41 @@ def test_perception_training_lowers_its_error(tmp_path, teacher):
 
     before = error()
     settings = ImitationSettings(epochs=20, batch_size=50, policy_from="x", privileged=("x",))
-    _fit_perception(model, observations, targets, np.ones(len(targets), np.float32),
-                    settings, np.random.default_rng(0))
+    head = {k: v.clone() for k, v in model.actor.state_dict().items()
+            if not k.startswith("features_extractor.")}
+    _fit_perception(model, observations, targets, saved["labels"].numpy(),
+                    np.ones(len(targets), np.float32), settings, np.random.default_rng(0))
     assert error() < 0.5 * before
+    for key, value in head.items():  # the kept policy stays as it was
+        assert torch.equal(model.actor.state_dict()[key], value), key
+
+
+def test_an_action_weight_fine_tunes_the_kept_policy_on_the_perceived_inputs(tmp_path,
+                                                                              teacher):
+    from urbandrive.agents.evaluation import load_agent
+    from urbandrive.agents.imitation import ImitationSettings, _fit_perception, _model_input
+
+    code, out = _student(tmp_path, teacher, "--imitate-action-weight", "10")
+    assert code == 0
+    assert RunDir(out).load_config().imitation["action_weight"] == 10.0
+    saved = torch.load(next((out / "imitation").glob("*.pt")), weights_only=True)
+    observations = {key: value.numpy() for key, value in saved["observations"].items()}
+    labels = saved["labels"].numpy()
+    model, _ = load_agent(RunDir(out))
+
+    def action_error() -> float:
+        with torch.no_grad():
+            acted = model.actor(_model_input(observations), deterministic=True)
+            return float((acted - torch.as_tensor(labels).clamp(-0.99, 0.99)).square().mean())
+
+    mu = model.actor.mu.weight.clone()
+    before = action_error()
+    settings = ImitationSettings(epochs=20, batch_size=50, policy_from="x", privileged=("x",),
+                                 action_weight=10.0)
+    _fit_perception(model, observations, saved["targets"].numpy(), labels,
+                    np.ones(len(labels), np.float32), settings, np.random.default_rng(0))
+    assert action_error() < 0.7 * before
+    assert not torch.equal(model.actor.mu.weight, mu)
 
 
 def test_a_run_that_cannot_lend_its_policy_is_refused_by_name(tmp_path, teacher, capsys):

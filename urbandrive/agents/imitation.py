@@ -90,6 +90,8 @@ class ImitationSettings:
     #   and learn to perceive its inputs (agents.perception)
     policy_sha256: str | None = None  # that file's hash, checked when the run starts
     privileged: tuple[str, ...] = ()  # that student's latent_extras
+    action_weight: float = 0.0  # with policy_from: the weight of the action's squared
+    #   error beside the perception's; above 0 the kept policy is fine-tuned too
 
     def __post_init__(self) -> None:
         if self.iterations < 1 or self.steps < 1 or self.epochs < 1 or self.batch_size < 1:
@@ -107,6 +109,9 @@ class ImitationSettings:
         if not 1.0 <= self.hazard_weight <= 100.0:
             raise ConfigError("imitation: hazard_weight is in [1, 100], got"
                               f" {self.hazard_weight}")
+        if not 0.0 <= self.action_weight <= 1000.0:
+            raise ConfigError(f"imitation: action_weight is in [0, 1000], got"
+                              f" {self.action_weight}")
         if not 0.0 <= self.steer_noise <= 1.0:
             raise ConfigError(f"imitation: steer_noise is in [0, 1], got {self.steer_noise}")
 
@@ -144,7 +149,8 @@ def imitate(model, env, settings: ImitationSettings, seed: int, folder: Path
             _fit_input_statistics(model, observations)
         labels = np.concatenate([labels, new_labels]) if len(labels) else new_labels
         weights = np.concatenate([weights, new_weights])
-        loss = (_fit_perception(model, observations, targets, weights, settings, rng)
+        loss = (_fit_perception(model, observations, targets, labels, weights, settings,
+                                rng)
                 if settings.policy_from else
                 _fit(model, observations, labels, weights, settings, rng))
         wall += time.perf_counter() - began
@@ -314,10 +320,11 @@ def _fit(model, observations: Observations, labels: np.ndarray, weights: np.ndar
 
 
 def _fit_perception(model, observations: Observations, targets: np.ndarray,
-                    weights: np.ndarray, settings: ImitationSettings,
+                    labels: np.ndarray, weights: np.ndarray, settings: ImitationSettings,
                     rng: np.random.Generator) -> float:
     """``epochs`` passes of weighted mean squared error of the perceive extractor's
-    predicted inputs against the privileged ones, in the policy's standardised units (its
+    predicted inputs against the privileged ones, in the policy's standardised units,
+    plus ``action_weight`` times the actor's against the expert's ``labels`` (with 0, the
     policy stays as the privileged student left it); the last pass's mean loss."""
     import torch
     from stable_baselines3.common.preprocessing import preprocess_obs
@@ -327,9 +334,12 @@ def _fit_perception(model, observations: Observations, targets: np.ndarray,
     extractor = perceiver(model)
     if extractor is None:
         raise ConfigError("imitation.policy_from needs the perceive features extractor")
-    optimiser = torch.optim.Adam(extractor.perception_parameters(), lr=settings.lr)
+    parameters = (list(model.actor.parameters()) if settings.action_weight
+                  else extractor.perception_parameters())
+    optimiser = torch.optim.Adam(parameters, lr=settings.lr)
     with torch.no_grad():
         wanted = extractor.targets(torch.as_tensor(targets, dtype=torch.float32))
+    actions = torch.as_tensor(labels).clamp(-0.99, 0.99)
     sample_weights = torch.as_tensor(weights, dtype=torch.float32)
     losses: list[float] = []
     for _ in range(settings.epochs):
@@ -339,6 +349,11 @@ def _fit_perception(model, observations: Observations, targets: np.ndarray,
                                     model.actor.observation_space,
                                     normalize_images=model.actor.normalize_images)
             errors = (extractor.perceive(inputs) - wanted[batch]).square().mean(dim=1)
+            if settings.action_weight:
+                acted = model.actor(_model_input(observations, batch.numpy()),
+                                    deterministic=True)
+                errors = errors + settings.action_weight * (
+                    acted - actions[batch]).square().mean(dim=1)
             batch_weights = sample_weights[batch]
             loss = (errors * batch_weights).sum() / batch_weights.sum()
             optimiser.zero_grad()

@@ -275,6 +275,10 @@ def agent_parser() -> argparse.ArgumentParser:
                              " privileged student: --obs kinematics, the standardise"
                              " features extractor) and learn to perceive its inputs from"
                              " the camera (urbandrive.agents.perception)")
+    parser.add_argument("--imitate-action-weight", type=float, default=0.0, metavar="W",
+                        help="with --imitate-policy: also fit the actions, weighing their"
+                             " squared error W beside the perception's (the kept policy is"
+                             " fine-tuned too); default 0")
     parser.add_argument("--checkpoint-every", type=positive_int,
                         default=RunConfig.default("checkpoint_every"),
                         help="[episodes]")
@@ -473,7 +477,9 @@ def _agent_run_config(args: argparse.Namespace, argv: list[str]) -> RunConfig:
                  **({"hazard_weight": args.imitate_hazard_weight}
                     if args.imitate_hazard_weight != 1.0 else {}),
                  **({"hazards": args.imitate_hazards} if args.imitate_hazards else {}),
-                 **({"policy_from": args.imitate_policy} if args.imitate_policy else {})
+                 **({"policy_from": args.imitate_policy} if args.imitate_policy else {}),
+                 **({"action_weight": args.imitate_action_weight}
+                    if args.imitate_action_weight else {})
                  } if args.imitate else None
     if args.imitate_policy and not args.imitate:
         raise ConfigError("--imitate-policy needs --imitate ITERATIONS")
