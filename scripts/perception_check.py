@@ -91,13 +91,36 @@ def scores(predicted: np.ndarray, wanted: np.ndarray, names: list[str]) -> dict:
     return out
 
 
+TABLE_INPUTS = ("curvature", "junction_distance", "path_12m_y", "path_26m_y")
+
+
+def table(result: dict) -> str:
+    """Per town: the pose's RMSE in its units, and R² of a few inputs (perception.md)."""
+    rows = ["| town | held out | lateral offset RMSE [m] | heading error RMSE [rad] | "
+            + " | ".join(f"{name} R²" for name in TABLE_INPUTS) + " |",
+            "|---|---|---|---|" + "---|" * len(TABLE_INPUTS)]
+    for net, town in result["towns"].items():
+        inputs = town["inputs"]
+        r2 = " | ".join("-" if inputs[n]["r2"] is None else f"{inputs[n]['r2']:.2f}"
+                        for n in TABLE_INPUTS)
+        rows.append(f"| {net} | {'yes' if town['held_out'] else 'no'} |"
+                    f" {inputs['lateral_offset']['rmse']:.2f} |"
+                    f" {inputs['heading_error']['rmse']:.3f} | {r2} |")
+    return "\n".join(rows) + "\n"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--episodes", type=int, default=3)
     parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--table-only", action="store_true",
+                        help="only write perception.md beside --out from its JSON")
     args = parser.parse_args()
+    if args.table_only:
+        atomic_write_text(args.out.with_suffix(".md"), table(json.loads(args.out.read_text())))
+        return
     run = RunDir(args.run)
     model, _ = load_agent(run)
     extractor = model.actor.features_extractor
@@ -118,6 +141,7 @@ def main() -> None:
     atomic_write_text(args.out, json.dumps({
         "run": str(args.run), "episodes": args.episodes, "steps": args.steps,
         "steering_noise": NOISE, "towns": towns}, indent=1) + "\n")
+    atomic_write_text(args.out.with_suffix(".md"), table(json.loads(args.out.read_text())))
 
 
 if __name__ == "__main__":
