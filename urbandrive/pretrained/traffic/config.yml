@@ -18,6 +18,8 @@ hyperparams:
   - episode
   gradient_steps: 600
   learning_starts: 100
+  policy_kwargs:
+    features_extractor: standardise
 env:
   route:
     enabled: true
