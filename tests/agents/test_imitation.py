@@ -171,8 +171,8 @@ def test_dart_noise_moves_the_driven_car_but_keeps_the_labels_clean(tmp_path):
             # share 1.0: the expert drives every step, so no student is asked; actions
             # in [-1, 1] are their own scaled labels
             model = SimpleNamespace(policy=SimpleNamespace(scale_action=lambda a: a))
-            observations, labels, _, _ = _drive(model, env, settings, 1.0,
-                                                np.random.default_rng(0), 5)
+            observations, labels, _, _, _ = _drive(model, env, settings, 1.0,
+                                                   np.random.default_rng(0), 5)
         finally:
             env.close()
         offsets[noise] = np.abs(observations[:, 1]).mean()  # [m] lateral offset
@@ -196,7 +196,7 @@ def test_hazard_weight_weighs_the_steps_where_the_expert_must_stop_ahead():
     try:
         settings = ImitationSettings(iterations=1, steps=800, hazard_weight=5.0)
         model = SimpleNamespace(policy=SimpleNamespace(scale_action=lambda a: a))
-        _, labels, weights, _ = _drive(model, env, settings, 1.0, np.random.default_rng(0), 7)
+        _, labels, weights, _, _ = _drive(model, env, settings, 1.0, np.random.default_rng(0), 7)
     finally:
         env.close()
     assert set(np.unique(weights)) == {1.0, 5.0}
