@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
+import yaml
 from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
@@ -35,6 +36,7 @@ from torch import nn
 from urbandrive.agents.features import PaperCNN, Standardised
 from urbandrive.config import LATENT_EXTRAS
 from urbandrive.errors import CheckpointError, ConfigError
+from urbandrive.io import file_sha256
 
 if TYPE_CHECKING:
     from urbandrive.envs.lane_follow import LaneFollowEnv
@@ -140,9 +142,6 @@ def privileged_vector(env: LaneFollowEnv, privileged: Sequence[str]) -> np.ndarr
 def policy_source(run: str | Path) -> dict[str, Any]:
     """What a camera student needs of the privileged run ``run``: its model's path, the
     privileged extras and route points. A clear error for a run that cannot serve."""
-    import yaml
-
-    from urbandrive.io import file_sha256
 
     folder = Path(run)
     model = folder / "final.zip"
@@ -172,8 +171,6 @@ def load_policy(model, source: dict[str, Any]) -> None:
     camera student ``model``: the actor's layers after the features and the
     standardisation, its own CNN left as it is."""
     from stable_baselines3.common.save_util import load_from_zip_file
-
-    from urbandrive.io import file_sha256
 
     path = Path(source["model"])
     if not path.is_file() or file_sha256(path) != source["sha256"]:
