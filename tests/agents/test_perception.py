@@ -31,6 +31,14 @@ def teacher(tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="module")
+def student(tmp_path_factory, teacher):
+    """A camera student of ``teacher``, 2 short DAgger iterations (its run directory)."""
+    code, out = _student(tmp_path_factory.mktemp("student"), teacher)
+    assert code == 0
+    return out
+
+
 def _student(tmp_path, teacher, *flags: str):
     config = tmp_path / "camera.yml"
     config.write_text(CAMERA)
@@ -43,12 +51,11 @@ def _student(tmp_path, teacher, *flags: str):
     return code, out
 
 
-def test_the_camera_student_keeps_the_privileged_policy_and_learns_its_inputs(tmp_path,
+def test_the_camera_student_keeps_the_privileged_policy_and_learns_its_inputs(student,
                                                                              teacher):
     from urbandrive.agents.evaluation import evaluate_run, load_agent
 
-    code, out = _student(tmp_path, teacher)
-    assert code == 0
+    out = student
     saved = torch.load(next((out / "imitation").glob("*.pt")), weights_only=True)
     images, extras, targets = (saved["observations"]["image"],
                                saved["observations"]["extras"], saved["targets"])
@@ -83,14 +90,13 @@ def test_the_camera_student_keeps_the_privileged_policy_and_learns_its_inputs(tm
     assert len(records) == 1 and records[0].length > 0
 
 
-def test_perception_training_lowers_its_error(tmp_path, teacher):
+def test_perception_training_lowers_its_error(student):
     from stable_baselines3.common.preprocessing import preprocess_obs
 
     from urbandrive.agents.evaluation import load_agent
     from urbandrive.agents.imitation import ImitationSettings, _fit_perception, _model_input
 
-    code, out = _student(tmp_path, teacher)
-    assert code == 0
+    out = student
     saved = torch.load(next((out / "imitation").glob("*.pt")), weights_only=True)
     observations = {key: value.numpy() for key, value in saved["observations"].items()}
     targets = saved["targets"].numpy()
