@@ -301,22 +301,14 @@ def _fit(model, observations: Observations, labels: np.ndarray, weights: np.ndar
     import torch
 
     actor = model.actor
-    optimiser = torch.optim.Adam(actor.parameters(), lr=settings.lr)
     targets = torch.as_tensor(labels).clamp(-0.99, 0.99)  # tanh reaches +-1 only at infinity
-    sample_weights = torch.as_tensor(weights, dtype=torch.float32)
-    losses: list[float] = []
-    for _ in range(settings.epochs):
-        losses = []
-        for batch in torch.as_tensor(rng.permutation(len(targets))).split(settings.batch_size):
-            errors = (actor(_model_input(observations, batch.numpy()), deterministic=True)
-                      - targets[batch]).square().mean(dim=1)
-            batch_weights = sample_weights[batch]
-            loss = (errors * batch_weights).sum() / batch_weights.sum()
-            optimiser.zero_grad()
-            loss.backward()
-            optimiser.step()
-            losses.append(loss.item())
-    return float(np.mean(losses))
+
+    def errors(batch: np.ndarray):
+        acted = actor(_model_input(observations, batch), deterministic=True)
+        return (acted - targets[batch]).square().mean(dim=1)
+
+    return _weighted_epochs(torch.optim.Adam(actor.parameters(), lr=settings.lr), errors,
+                            weights, settings, rng)
 
 
 def _fit_perception(model, observations: Observations, targets: np.ndarray,
@@ -334,28 +326,43 @@ def _fit_perception(model, observations: Observations, targets: np.ndarray,
     extractor = perceiver(model)
     if extractor is None:
         raise ConfigError("imitation.policy_from needs the perceive features extractor")
-    parameters = (list(model.actor.parameters()) if settings.action_weight
+    actor = model.actor
+    parameters = (list(actor.parameters()) if settings.action_weight
                   else extractor.perception_parameters())
-    optimiser = torch.optim.Adam(parameters, lr=settings.lr)
     with torch.no_grad():
         wanted = extractor.targets(torch.as_tensor(targets, dtype=torch.float32))
     actions = torch.as_tensor(labels).clamp(-0.99, 0.99)
+
+    def errors(batch: np.ndarray):
+        inputs = preprocess_obs(_model_input(observations, batch), actor.observation_space,
+                                normalize_images=actor.normalize_images)
+        predicted = extractor.perceive(inputs)
+        found = (predicted - wanted[batch]).square().mean(dim=1)
+        if settings.action_weight:  # SAC's deterministic action on the same prediction
+            features = extractor.assemble(inputs["extras"], predicted)
+            acted = torch.tanh(actor.mu(actor.latent_pi(features)))
+            found = found + settings.action_weight * (
+                acted - actions[batch]).square().mean(dim=1)
+        return found
+
+    return _weighted_epochs(torch.optim.Adam(parameters, lr=settings.lr), errors, weights,
+                            settings, rng)
+
+
+def _weighted_epochs(optimiser, errors, weights: np.ndarray, settings: ImitationSettings,
+                     rng: np.random.Generator) -> float:
+    """``epochs`` passes in shuffled batches, each step on the batch's ``errors(indices)``
+    (per sample) weighted by ``weights`` and normalised by their sum; the last pass's
+    mean loss."""
+    import torch
+
     sample_weights = torch.as_tensor(weights, dtype=torch.float32)
     losses: list[float] = []
     for _ in range(settings.epochs):
         losses = []
-        for batch in torch.as_tensor(rng.permutation(len(wanted))).split(settings.batch_size):
-            inputs = preprocess_obs(_model_input(observations, batch.numpy()),
-                                    model.actor.observation_space,
-                                    normalize_images=model.actor.normalize_images)
-            errors = (extractor.perceive(inputs) - wanted[batch]).square().mean(dim=1)
-            if settings.action_weight:
-                acted = model.actor(_model_input(observations, batch.numpy()),
-                                    deterministic=True)
-                errors = errors + settings.action_weight * (
-                    acted - actions[batch]).square().mean(dim=1)
+        for batch in torch.as_tensor(rng.permutation(len(weights))).split(settings.batch_size):
             batch_weights = sample_weights[batch]
-            loss = (errors * batch_weights).sum() / batch_weights.sum()
+            loss = (errors(batch.numpy()) * batch_weights).sum() / batch_weights.sum()
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()

@@ -118,8 +118,10 @@ class Perceived(BaseFeaturesExtractor):
     def perception_parameters(self) -> list[nn.Parameter]:
         return [*self.image.parameters(), *self.head.parameters()]
 
-    def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        extras = observations["extras"].float()
+    def assemble(self, extras: torch.Tensor, predicted: torch.Tensor) -> torch.Tensor:
+        """The policy's standardised input vector from the ``extras`` and the
+        :meth:`perceive` output ``predicted``."""
+        extras = extras.float()
         standard = self.standardise
         out = torch.empty((len(extras), self.features_dim), dtype=extras.dtype,
                           device=extras.device)
@@ -127,9 +129,11 @@ class Perceived(BaseFeaturesExtractor):
         out[:, self.copied] = ((copied - standard.mean[self.copied])
                                / standard.std[self.copied]).clamp(-standard.CLIP,
                                                                   standard.CLIP)
-        out[:, self.predicted] = self.perceive(observations).clamp(-standard.CLIP,
-                                                                   standard.CLIP)
+        out[:, self.predicted] = predicted.clamp(-standard.CLIP, standard.CLIP)
         return out
+
+    def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        return self.assemble(observations["extras"], self.perceive(observations))
 
 
 def privileged_vector(env: LaneFollowEnv, privileged: Sequence[str]) -> np.ndarray:
