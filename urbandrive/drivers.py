@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from urbandrive.envs.lane_follow import LaneFollowEnv
+from urbandrive.errors import ConfigError
 from urbandrive.right_of_way import (
     blocked_crossings,
     junction_clear,
@@ -79,6 +80,16 @@ class DriverOptions:
     #   road in tight junctions (docs/networks.md)
     gives_way_to_pedestrians: bool = True  # wait at crossings (off: drives on, e.g. to
     #   record what a driver blind to pedestrians runs into)
+    stop_margin: float = 0.0  # [m] stop this much farther before a stop line whose light
+    #   says stop, beyond STOP_LINE_GAP (a teacher's margin for a student's misjudgement)
+    stop_approach: float = 0.0  # [1/s] before such a line, drive at most this times the
+    #   distance left to the stop point (0: off): a slow last approach, so the speed a
+    #   student is taught falls smoothly to 0 rather than from the sqrt profile's steep end
+
+    def __post_init__(self) -> None:
+        if self.stop_margin < 0 or self.stop_approach < 0:
+            raise ConfigError("driver options: stop_margin [m] and stop_approach [1/s] are at"
+                              f" least 0, got {self.stop_margin} and {self.stop_approach}")
 
 
 class ScriptedDriver:
@@ -366,7 +377,8 @@ class ScriptedDriver:
     def _signal_speed(self) -> float:
         """Highest speed [m/s] from which the ego still stops STOP_LINE_GAP before the
         stop line of a planned move whose light says stop: red, red-yellow, or yellow
-        while it can still stop at FOLLOW_DECEL (inf when none does)."""
+        while it can still stop at FOLLOW_DECEL (inf when none does); the options'
+        ``stop_margin`` and ``stop_approach`` shape the stop."""
         env = self.env
         best = math.inf
         for gap, move in self.moves_ahead(SIGNAL_RANGE):
@@ -376,8 +388,16 @@ class ScriptedDriver:
             gap -= STOP_LINE_GAP
             if state in ("r", "u") or (state in ("y", "Y") and
                                        gap > env.ego.speed ** 2 / (2.0 * FOLLOW_DECEL)):
-                best = min(best, math.sqrt(2.0 * FOLLOW_DECEL * max(gap, 0.0)))
+                best = min(best, self._stop_speed(gap - self.options.stop_margin))
         return best
+
+    def _stop_speed(self, left: float) -> float:
+        """Highest speed [m/s] from which the ego stops within ``left`` [m] at FOLLOW_DECEL,
+        or by the options' slow last approach."""
+        left = max(left, 0.0)
+        speed = math.sqrt(2.0 * FOLLOW_DECEL * left)
+        rate = self.options.stop_approach
+        return min(speed, rate * left) if rate > 0 else speed
 
     def _yield_speed(self) -> float:
         """Highest speed [m/s] from which the ego still stops before the stop line of a

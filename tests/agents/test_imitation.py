@@ -134,6 +134,22 @@ def test_an_expert_preferring_straight_turns_the_same_way_whatever_its_random_st
         ImitationSettings(expert_turns="sideways")
 
 
+def test_the_expert_takes_driver_option_overrides_and_names_a_bad_one():
+    """imitation.expert (--imitate-expert KEY=VALUE) reaches the expert's DriverOptions."""
+    settings = ImitationSettings(expert_turns="prefer_straight",
+                                 expert={"stop_margin": 2.0, "stop_approach": 1.0})
+    options = settings.expert_options()
+    assert (options.stop_margin, options.stop_approach, options.turns) == (
+        2.0, 1.0, "prefer_straight")
+    assert options.target_speed == ImitationSettings().expert_options().target_speed
+    with pytest.raises(ValueError, match="stop_brake"):
+        ImitationSettings(expert={"stop_brake": 1.0})
+    with pytest.raises(ValueError, match="expert_turns"):
+        ImitationSettings(expert={"turns": "random"})
+    with pytest.raises(ValueError, match="stop_margin"):
+        ImitationSettings(expert={"stop_margin": -2.0})
+
+
 def _train_student(tmp_path, obs: str, config_text: str, steps: int, *flags: str):
     """A one-iteration DAgger run on grid with the env config ``config_text``: its run
     directory and its saved iteration."""

@@ -236,3 +236,38 @@ def test_lights_holds_no_move_red_for_a_whole_wait_timeout():
                 best = max(best, run)
             longest = max(longest, min(best, cycle))
     assert 0 < longest < DEFAULT_CONFIG["termination"]["wait_timeout"]
+
+
+def test_a_stop_margin_and_a_slow_approach_stop_the_driver_earlier_and_gently(lights_net):
+    """DriverOptions.stop_margin moves the stop back by its length; stop_approach caps
+    the speed by the distance left, so the last metres are driven slowly."""
+    from urbandrive.drivers import STOP_LINE_GAP, DriverOptions, ScriptedDriver
+
+    def stop_at_red(options: DriverOptions) -> tuple[float, float]:
+        """[m] of the front bumper before the stop line once stopped, and the fastest
+        speed [m/s] within 1 m of the stop point on the way."""
+        env = LaneFollowEnv(net=str(lights_net), observation="kinematics")
+        try:
+            index = _facing_a_stop_line(env, before=45.0)
+            lane = env.network.lanes[env.network.signal_stops.lanes[index]]
+            tls = env.network.signal_stops.tls[index]
+            env.sim.set_signal_states(tls, "r" * len(env.sim.signal_states(tls)))
+            driver = ScriptedDriver(env, options=options)
+            driver.reset()
+            near = 0.0
+            for _ in range(200):
+                env.step(driver.act())
+                left = lane.length - env.lane_s - env.limits.length / 2
+                if left - STOP_LINE_GAP - options.stop_margin < 1.0:
+                    near = max(near, env.ego.speed)
+            assert env.red_lights == 0 and env.ego.speed < 0.3
+            return left, near
+        finally:
+            env.close()
+
+    plain, plain_near = stop_at_red(DriverOptions())
+    margin, margin_near = stop_at_red(DriverOptions(stop_margin=2.0, stop_approach=1.0))
+    assert margin - plain == pytest.approx(2.0, abs=0.6), (plain, margin)
+    assert margin_near < 1.5 < plain_near, (margin_near, plain_near)
+    with pytest.raises(ValueError, match="stop_margin"):
+        DriverOptions(stop_margin=-1.0)

@@ -92,6 +92,8 @@ class ImitationSettings:
     privileged: tuple[str, ...] = ()  # that student's latent_extras
     action_weight: float = 0.0  # with policy_from: the weight of the action's squared
     #   error beside the perception's; above 0 the kept policy is fine-tuned too
+    expert: dict[str, Any] = dataclasses.field(default_factory=dict)  # DriverOptions
+    #   overrides for the expert, e.g. {stop_margin: 2.0} (turns: expert_turns)
 
     def __post_init__(self) -> None:
         if self.iterations < 1 or self.steps < 1 or self.epochs < 1 or self.batch_size < 1:
@@ -114,6 +116,23 @@ class ImitationSettings:
                               f" {self.action_weight}")
         if not 0.0 <= self.steer_noise <= 1.0:
             raise ConfigError(f"imitation: steer_noise is in [0, 1], got {self.steer_noise}")
+        self.expert_options()  # raises on an unknown or bad override
+
+    def expert_options(self) -> DriverOptions:
+        """The expert's driver: EXPERT with ``expert_turns`` and the ``expert`` overrides."""
+        known = {f.name for f in dataclasses.fields(DriverOptions)} - {"turns"}
+        unknown = sorted(set(self.expert) - known)
+        if unknown:
+            raise ConfigError(f"imitation: expert takes DriverOptions fields"
+                              f" ({', '.join(sorted(known))}; the turns are expert_turns),"
+                              f" got {unknown}")
+        changes = {key: tuple(value) if isinstance(value, list) else value
+                   for key, value in self.expert.items()}
+        try:
+            return dataclasses.replace(EXPERT, turns=self.expert_turns, **changes)
+        except TypeError as error:
+            raise ConfigError(f"imitation: a bad expert override in {self.expert}: {error}"
+                              ) from None
 
     @classmethod
     def from_config(cls, config: dict[str, Any]) -> ImitationSettings:
@@ -171,8 +190,7 @@ def _drive(model, env, settings: ImitationSettings, share: float,
     from urbandrive.agents.perception import privileged_vector
 
     expert_env = env.unwrapped  # a pool forwards ego, lane and network of its town
-    driver = ScriptedDriver(expert_env, rng,
-                            dataclasses.replace(EXPERT, turns=settings.expert_turns))
+    driver = ScriptedDriver(expert_env, rng, settings.expert_options())
     obs, _ = env.reset(seed=reset_seed)
     driver.reset()
     observations, labels, weights, targets = [], [], [], []

@@ -38,7 +38,13 @@ from urbandrive.cli import (
     traffic_arg,
     unit_fraction,
 )
-from urbandrive.config import LATENT_EXTRAS, load_yaml_config, overlay, traffic_section
+from urbandrive.config import (
+    LATENT_EXTRAS,
+    load_yaml_config,
+    overlay,
+    parse_key_values,
+    traffic_section,
+)
 from urbandrive.errors import ConfigError
 from urbandrive.hyperparams import DEFAULT_PROFILE
 from urbandrive.pipeline import (
@@ -279,6 +285,9 @@ def agent_parser() -> argparse.ArgumentParser:
                         help="with --imitate-policy: also fit the actions, weighing their"
                              " squared error W beside the perception's (the kept policy is"
                              " fine-tuned too); default 0")
+    parser.add_argument("--imitate-expert", nargs="+", default=[], metavar="KEY=VALUE",
+                        help="DriverOptions overrides for the expert, e.g. stop_margin=2.0"
+                             " stop_approach=1.0 (its labels at red lights)")
     parser.add_argument("--checkpoint-every", type=positive_int,
                         default=RunConfig.default("checkpoint_every"),
                         help="[episodes]")
@@ -480,6 +489,8 @@ def _agent_run_config(args: argparse.Namespace, argv: list[str]) -> RunConfig:
                  **({"policy_from": args.imitate_policy} if args.imitate_policy else {}),
                  **({"action_weight": args.imitate_action_weight}
                     if args.imitate_action_weight else {})
+                 **({"expert": parse_key_values(args.imitate_expert, "--imitate-expert")}
+                    if args.imitate_expert else {}),
                  } if args.imitate else None
     if args.imitate_policy and not args.imitate:
         raise ConfigError("--imitate-policy needs --imitate ITERATIONS")
