@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import torch
+import yaml
 
 from tests.conftest import TINY_NET
 from urbandrive.agents.imitation import ImitationSettings, imitate
@@ -166,7 +167,10 @@ def test_a_privileged_student_sees_the_kinematics_and_the_route(tmp_path):
     """The diagnostic student of distillation: --obs kinematics with the route's extras,
     taught by DAgger; its observation is the lane pose, speed, curvature and route."""
     out, saved = _train_student(tmp_path, "kinematics", "route: {enabled: true}\n"
-                                "observation: {latent_extras: [command, route_points]}\n", 300)
+                                "observation: {latent_extras: [command, route_points]}\n", 300,
+                                "--imitate-expert", "stop_margin=2.0")
+    config = yaml.safe_load((out / "config.yml").read_text())
+    assert config["imitation"]["expert"] == {"stop_margin": 2.0}
     assert saved["observations"].shape == (300, 4 + 4 + 6)  # kinematics, command, 3 points
     command = saved["observations"][:, 4:8]
     assert torch.all(command.sum(1) == 1)  # one-hot

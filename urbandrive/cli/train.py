@@ -488,7 +488,7 @@ def _agent_run_config(args: argparse.Namespace, argv: list[str]) -> RunConfig:
                  **({"hazards": args.imitate_hazards} if args.imitate_hazards else {}),
                  **({"policy_from": args.imitate_policy} if args.imitate_policy else {}),
                  **({"action_weight": args.imitate_action_weight}
-                    if args.imitate_action_weight else {})
+                    if args.imitate_action_weight else {}),
                  **({"expert": parse_key_values(args.imitate_expert, "--imitate-expert")}
                     if args.imitate_expert else {}),
                  } if args.imitate else None
