@@ -40,7 +40,11 @@ beside them, not a candidate: its env still cut the affordances' path short.)
 ``standardise`` features extractor, ``scripts/traffic_student_std.sh``): the candidates
 are the shipped ``traffic_student_rb2`` and ``traffic_student_std``, the rule the same,
 fixed before the latter's validation cells were read; results in
-``results/traffic_ship_std/``.
+``results/traffic_ship_std/``. ``--generation stop``: the shipped ``traffic_student_std``
+against ``traffic_student_stop``, the same recipe taught by an expert that stops 2 m
+farther before a red line and approaches it slowly (``scripts/traffic_student_stop.sh``),
+the rule the same, fixed before the latter's validation cells were read; results in
+``results/traffic_ship_stop/``.
 
 4. With ``--package`` only: ``urbandrive/pretrained/traffic/`` with ``agent.zip`` (seed
    0's ``final.zip``, the seed fixed before any result), ``config.yml`` and ``card.md``
@@ -70,13 +74,15 @@ ARMS = ("traffic_student", "traffic_student_lights", "traffic_student_hazard",
 LINE_ARMS = ("traffic_student_hazard", "traffic_student_line_taper")
 ROUNDABOUT_ARMS = ("traffic_student_line_taper_rbenv", "traffic_student_rb2")
 STD_ARMS = ("traffic_student_rb2", "traffic_student_std")
+STOP_ARMS = ("traffic_student_std", "traffic_student_stop")
 # per generation: its candidates, its folder, and the shipped agent among them (which,
 # when chosen, stays: nothing is trained or benchmarked)
 GENERATIONS = {"centre": (ARMS, RESULTS, None),
                "line": (LINE_ARMS, ROOT / "results/traffic_ship_line", None),
                "roundabout": (ROUNDABOUT_ARMS, ROOT / "results/traffic_ship_rb",
                               "traffic_student_line_taper_rbenv"),
-               "std": (STD_ARMS, ROOT / "results/traffic_ship_std", "traffic_student_rb2")}
+               "std": (STD_ARMS, ROOT / "results/traffic_ship_std", "traffic_student_rb2"),
+               "stop": (STOP_ARMS, ROOT / "results/traffic_ship_stop", "traffic_student_std")}
 COMMAND = "python studies/traffic_ship.py"
 VALIDATION_TOWN = "bologna_acosta"
 HELD_OUT = ("bologna_pasubio", "hamburg_tavf", "berlin_doerpfeldstr", "organic")
