@@ -68,10 +68,11 @@ def cell_summary(records: list[EpisodeRecord], possible: float) -> dict[str, Any
 
 def run_benchmark(subject: str, towns: list[str], levels: list[str], episodes: int,
                   seed: int, out: Path, overrides: dict | None = None,
-                  pedestrians: bool = True) -> dict[str, Any]:
+                  pedestrians: bool = True, shield: bool = False) -> dict[str, Any]:
     """Every (town, level) cell not already in ``out/cells``; returns the whole report.
     ``overrides``: env settings for every cell (e.g. a route), over the subject's own;
-    ``pedestrians``: the levels with their pedestrians (else vehicles only)."""
+    ``pedestrians``: the levels with their pedestrians (else vehicles only); ``shield``:
+    a run's student with the emergency-brake shield (:mod:`urbandrive.agents.shield`)."""
     from urbandrive.sim.network import load_network
     from urbandrive.towns import town_file
 
@@ -87,7 +88,7 @@ def run_benchmark(subject: str, towns: list[str], levels: list[str], episodes: i
             if path.is_file():
                 continue
             traffic = traffic_level(level, pedestrians)
-            records = _episodes(subject, town, episodes, seed, traffic, overrides)
+            records = _episodes(subject, town, episodes, seed, traffic, overrides, shield)
             cell = {"town": town, "level": level, "traffic_lights": lights,
                     "vehicles": traffic_count({"traffic": {**traffic, "mix": []}}, network),
                     "pedestrians": pedestrian_count({"traffic": traffic}, network),
@@ -100,10 +101,11 @@ def run_benchmark(subject: str, towns: list[str], levels: list[str], episodes: i
 
 
 def _episodes(subject: str, town: str, episodes: int, seed: int, traffic: dict[str, Any],
-              overrides: dict | None) -> list[EpisodeRecord]:
+              overrides: dict | None, shield: bool = False) -> list[EpisodeRecord]:
     if subject == "scripted":
         return evaluate_scripted(town, episodes, seed, overrides, traffic=traffic)
-    return evaluate_run(subject, town, episodes, seed, traffic=traffic, overrides=overrides)
+    return evaluate_run(subject, town, episodes, seed, traffic=traffic, overrides=overrides,
+                        shield=shield)
 
 
 def write_report(subject: str, out: Path) -> dict[str, Any]:

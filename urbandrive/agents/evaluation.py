@@ -122,14 +122,18 @@ def _as_stored(space: gym.spaces.Space) -> gym.spaces.Space:
 def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int,
                  video: str | Path | None = None, traffic: int | str | dict | None = None,
                  trust: bool = False, on_episode=None,
-                 overrides: dict | None = None) -> list[EpisodeRecord]:
+                 overrides: dict | None = None, shield: bool = False) -> list[EpisodeRecord]:
     """Episodes of a trained agent with deterministic actions; episode i uses seed+i.
     ``net``, ``traffic`` (vehicles, or "auto") and ``overrides`` (env settings) replace
-    the run's own settings. ``on_episode(record)`` is called after each episode."""
+    the run's own settings. ``on_episode(record)`` is called after each episode.
+    ``shield``: the emergency-brake shield on its throttle (:mod:`urbandrive.agents.shield`)."""
+    from urbandrive.agents.shield import BrakeShield, shielded
+
     run = RunDir(run_path)
     config = run.load_config()
     env_config = overlay(config["env"], overrides or {}, {"net": net} if net else {},
                          traffic_layer(traffic), strict=False)
+    brake = BrakeShield.for_env_config(env_config) if shield else None
     env = make_lane_follow(env_config, render_mode="rgb_array" if video else None)
     try:
         model, config = load_agent(run, env, trust)
@@ -151,8 +155,9 @@ def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int
         raise CheckpointError(f"the agent in {run_path} expects observations of shape"
                               f" {model.observation_space.shape}, the env gives"
                               f" {env.observation_space.shape}")
-    return episodes_with_policy(env, deterministic_policy(model), episodes, seed, video,
-                                on_episode=on_episode)
+    policy = deterministic_policy(model)
+    return episodes_with_policy(env, policy if brake is None else shielded(policy, brake),
+                                episodes, seed, video, on_episode=on_episode)
 
 
 def deterministic_policy(model):

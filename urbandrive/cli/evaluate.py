@@ -33,6 +33,7 @@ from urbandrive.cli import (
     run_cli,
     traffic_arg,
 )
+from urbandrive.errors import ConfigError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -92,6 +93,7 @@ def episodes_main(argv: list[str]) -> int:
 
 def benchmark_main(argv: list[str]) -> int:
     from urbandrive.agents.benchmark import run_benchmark, training_town
+    from urbandrive.agents.shield import BrakeShield
     from urbandrive.config import (
         DEFAULT_CONFIG,
         TRAFFIC_LEVELS,
@@ -113,18 +115,25 @@ def benchmark_main(argv: list[str]) -> int:
                         " 'route: {enabled: true}'), over the subject's own settings")
     parser.add_argument("--no-pedestrians", action="store_true",
                         help="levels without their pedestrians (vehicles only)")
+    parser.add_argument("--shield", action="store_true",
+                        help="a privileged student with the emergency-brake shield on its"
+                             " throttle (urbandrive/agents/shield.py)")
     args = parser.parse_args(argv)
     overrides = load_yaml_config(args.config) if args.config else None
     overlay(DEFAULT_CONFIG, overrides)  # an unknown key: a clear error before any cell
     if args.subject != "scripted":
-        RunDir(args.subject).load_config()  # a clear error for a folder that is no run
+        config = RunDir(args.subject).load_config()  # a clear error for a folder that is no run
+        if args.shield:
+            BrakeShield.for_env_config(config["env"])  # and for a student it cannot shield
+    elif args.shield:
+        raise ConfigError("--shield is for a run's student; the scripted driver brakes itself")
     levels = args.traffic or list(TRAFFIC_LEVELS)
     for level in levels:
         traffic_level(level)
     own = training_town(args.subject)
     towns = args.net or list(dict.fromkeys([own, "organic" if own != "organic" else "grid"]))
     run_benchmark(args.subject, towns, levels, args.episodes, args.seed, Path(args.out),
-                  overrides, pedestrians=not args.no_pedestrians)
+                  overrides, pedestrians=not args.no_pedestrians, shield=args.shield)
     return 0
 
 
