@@ -44,7 +44,13 @@ fixed before the latter's validation cells were read; results in
 against ``traffic_student_stop``, the same recipe taught by an expert that stops 2 m
 farther before a red line and approaches it slowly (``scripts/traffic_student_stop.sh``),
 the rule the same, fixed before the latter's validation cells were read; results in
-``results/traffic_ship_stop/``.
+``results/traffic_ship_stop/``. ``--generation shield``: the shipped
+``traffic_student_std`` alone and with the emergency-brake shield
+(``urbandrive/agents/shield.py``, ``evaluate.py benchmark --shield``), and
+``traffic_student_stop`` with it (:data:`SHIELDED`: an arm and the run it shields; each
+seed's run is the unshielded arm's), the rule the same, fixed before the shielded arms'
+validation cells were read; results in ``results/traffic_ship_shield/``. A shielded
+winner ships with ``shield: true`` in its config, so evaluating it applies the shield.
 
 4. With ``--package`` only: ``urbandrive/pretrained/traffic/`` with ``agent.zip`` (seed
    0's ``final.zip``, the seed fixed before any result), ``config.yml`` and ``card.md``
@@ -75,6 +81,10 @@ LINE_ARMS = ("traffic_student_hazard", "traffic_student_line_taper")
 ROUNDABOUT_ARMS = ("traffic_student_line_taper_rbenv", "traffic_student_rb2")
 STD_ARMS = ("traffic_student_rb2", "traffic_student_std")
 STOP_ARMS = ("traffic_student_std", "traffic_student_stop")
+SHIELD_ARMS = ("traffic_student_std", "traffic_student_std_shield",
+               "traffic_student_stop_shield")
+SHIELDED = {"traffic_student_std_shield": "traffic_student_std",  # arm: its run's arm
+            "traffic_student_stop_shield": "traffic_student_stop"}
 # per generation: its candidates, its folder, and the shipped agent among them (which,
 # when chosen, stays: nothing is trained or benchmarked)
 GENERATIONS = {"centre": (ARMS, RESULTS, None),
@@ -82,7 +92,9 @@ GENERATIONS = {"centre": (ARMS, RESULTS, None),
                "roundabout": (ROUNDABOUT_ARMS, ROOT / "results/traffic_ship_rb",
                               "traffic_student_line_taper_rbenv"),
                "std": (STD_ARMS, ROOT / "results/traffic_ship_std", "traffic_student_rb2"),
-               "stop": (STOP_ARMS, ROOT / "results/traffic_ship_stop", "traffic_student_std")}
+               "stop": (STOP_ARMS, ROOT / "results/traffic_ship_stop", "traffic_student_std"),
+               "shield": (SHIELD_ARMS, ROOT / "results/traffic_ship_shield",
+                          "traffic_student_std")}
 COMMAND = "python studies/traffic_ship.py"
 VALIDATION_TOWN = "bologna_acosta"
 HELD_OUT = ("bologna_pasubio", "hamburg_tavf", "berlin_doerpfeldstr", "organic")
@@ -91,6 +103,10 @@ SEEN = ("organic",)  # benchmarked for every arm: reported, not held out
 LEVELS = ("empty", "regular", "dense")
 EPISODES, SEED = 20, 1000
 SEEDS = (0, 1, 2)
+SHIELD_NOTE = ("- **Shield:** its throttle passes an emergency-brake shield, a rule on its own"
+               " inputs that\n  brakes when the lead vehicle or a red light needs more than"
+               " 2.5 m/s^2 to stop for\n  (`urbandrive/agents/shield.py`; `shield: true` in"
+               " its config). Below that the student\n  drives alone.\n")
 
 
 def validation_scores() -> dict[str, dict[str, float]]:
@@ -123,7 +139,9 @@ def choose() -> str:
 
 def seed_run(arm: str, seed: int) -> Path:
     """The arm's run for ``seed`` (seed 0: the arm's own), trained here when it is not
-    finished: the arm's command with another seed and folder, or its resume."""
+    finished: the arm's command with another seed and folder, or its resume. A shielded
+    arm's run is its unshielded arm's."""
+    arm = SHIELDED.get(arm, arm)
     own = ROOT / "runs" / arm
     if seed == 0:
         return own
@@ -142,10 +160,11 @@ def seed_run(arm: str, seed: int) -> Path:
     return run
 
 
-def benchmark(run: Path, nets: tuple[str, ...], out: Path, pedestrians: bool = True) -> None:
+def benchmark(run: Path, nets: tuple[str, ...], out: Path, pedestrians: bool = True,
+              shield: bool = False) -> None:
     args = [sys.executable, "evaluate.py", "benchmark", str(run.relative_to(ROOT)),
             "--out", str(out.relative_to(ROOT)),
-            "--episodes", str(EPISODES), "--seed", str(SEED)]
+            "--episodes", str(EPISODES), "--seed", str(SEED), *(["--shield"] if shield else [])]
     for net in nets:
         args += ["--net", net]
     if not pedestrians:
@@ -195,8 +214,10 @@ def seeds_summary(arm: str) -> str:
 
 
 def package(arm: str, summary: str, shipped: str, shipped_plain: str) -> None:
-    run = ROOT / "runs" / arm
+    run = ROOT / "runs" / SHIELDED.get(arm, arm)
     config = yaml.safe_load((run / "config.yml").read_text())
+    if arm in SHIELDED:
+        config["shield"] = True  # evaluating the shipped agent applies the shield
     PACKAGE.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(run / "final.zip", PACKAGE / "agent.zip")
     (PACKAGE / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
@@ -207,7 +228,8 @@ def package(arm: str, summary: str, shipped: str, shipped_plain: str) -> None:
         net=json.dumps(config["env"]["net"]), traffic=json.dumps(config["env"]["traffic"]),
         extras=", ".join(config["env"]["observation"]["latent_extras"]),
         minutes=wall / 60.0, summary=summary, shipped=shipped, plain=shipped_plain,
-        results=RESULTS.relative_to(ROOT), command=COMMAND)
+        results=RESULTS.relative_to(ROOT), command=COMMAND,
+        shield=SHIELD_NOTE if arm in SHIELDED else "")
     (PACKAGE / "card.md").write_text(card)
 
 
@@ -234,9 +256,10 @@ def main() -> None:
         held_out = RESULTS / f"heldout_s{seed}"
         if seed == 0:
             reuse_cells(arm, held_out, "organic")
-        benchmark(run, HELD_OUT, held_out)
+        shield = arm in SHIELDED
+        benchmark(run, HELD_OUT, held_out, shield=shield)
         benchmark(run, WITH_SIDEWALKS, RESULTS / f"heldout_no_pedestrians_s{seed}",
-                  pedestrians=False)
+                  pedestrians=False, shield=shield)
     if args.seed:
         return
     summary = seeds_summary(arm)

@@ -52,10 +52,11 @@ class RunConfig(TypedConfig):
     online_vae: dict[str, Any] | None = None  # the online-VAE ablation (vae/online.py)
     vae_base: str | None = None  # online VAE: the VAE it started from, and its hash
     vae_base_sha256: str | None = None
+    shield: bool = False  # evaluation applies the emergency-brake shield (agents/shield.py)
 
     OPTIONAL: ClassVar[tuple[str, ...]] = (
         "backend", "profile", "vectorizer", "demonstrations", "imitation", "vae_sha256",
-        "init_from", "competence", "online_vae", "vae_base", "vae_base_sha256")
+        "init_from", "competence", "online_vae", "vae_base", "vae_base_sha256", "shield")
     REQUIRED: ClassVar[tuple[str, ...]] = ("algo", "obs", "seed", "budget", "n_envs",
                                            "checkpoint_every", "hyperparams", "env")
     NESTED: ClassVar[dict[str, type[TypedConfig]]] = {"budget": Budget}
