@@ -40,7 +40,15 @@ BATCH = 256
 ARMS = {  # loss, learning-rate schedule, learning rate
     "mse": {"loss": "mse", "schedule": "constant", "lr": 1e-3},  # the DAgger loop's fit
     "huber_cosine": {"loss": "huber", "schedule": "cosine", "lr": 1e-3},
+    # a learning-curve point: half the training blocks (every other one), the same
+    # validation, to tell whether more frames would help
+    "huber_cosine_half": {"loss": "huber", "schedule": "cosine", "lr": 1e-3, "share": 0.5},
 }
+
+
+def arm_share(arm: str) -> float:
+    """The share of the training blocks the arm fits on."""
+    return float(ARMS[arm].get("share", 1.0))
 
 
 def splits(count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -150,15 +158,19 @@ def main() -> None:
     space = model.actor.observation_space
     data = load(args.run, model)
     train, validation = splits(len(data["wanted"]))
+    if arm_share(args.arm) < 1.0:  # every k-th training block
+        every = round(1.0 / arm_share(args.arm))
+        train = train[(train // BLOCK) % every == 0]
     extractor = fresh_perception(teacher)
     names = column_names(extractor)
-    arm = ARMS[args.arm]
+    arm = {key: value for key, value in ARMS[args.arm].items() if key != "share"}
     optimiser = torch.optim.Adam(extractor.perception_parameters(), lr=arm["lr"])
     steps = args.epochs * math.ceil(len(train) / BATCH)
     schedule = (torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, steps)
                 if arm["schedule"] == "cosine" else None)
     rng = np.random.default_rng(0)
-    result = {"run": str(args.run), "data": data["file"], "arm": args.arm, **arm,
+    result = {"run": str(args.run), "data": data["file"], "arm": args.arm,
+              "share": arm_share(args.arm), **arm,
               "training_frames": len(train), "validation_frames": len(validation),
               "epochs": []}
     began = time.perf_counter()
