@@ -133,7 +133,8 @@ def choose() -> str:
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "validation.json").write_text(json.dumps(
         {"validation_town": VALIDATION_TOWN, "levels": LEVELS, "scores": scores,
-         "chosen": chosen, "run": f"runs/{chosen}"}, indent=1) + "\n")
+         "chosen": chosen, "run": f"runs/{SHIELDED.get(chosen, chosen)}",
+         "shield": chosen in SHIELDED}, indent=1) + "\n")
     return chosen
 
 
