@@ -8,7 +8,7 @@ success empty / regular / dense, then collisions and red lights per km over the 
 cells' episodes. ``bologna_acosta`` is the validation town the ship script chooses on;
 ``lights`` and ``organic`` were looked at too, so neither is a held-out town for the
 shipped agent. :data:`AFTER_CHOICE` are arms run after the ship script's choice (shown,
-not chosen from).
+not chosen from); :data:`LINE` and :data:`LATER` are the later generations' candidates.
 """
 
 from __future__ import annotations
@@ -27,6 +27,8 @@ AFTER_CHOICE = ("traffic_student_closing", "traffic_student_hazard20",
                 "traffic_student_signal20")
 LINE = ("traffic_student_line", "traffic_student_line_taper")  # the driving line's arms
 #   (studies/traffic_ship.py --generation line)
+LATER = ("traffic_student_std", "traffic_student_stop", "traffic_student_std_shield",
+         "traffic_student_stop_shield")  # the generations std, stop and shield
 WHAT = {
     "traffic_student": "procedural towns without lights",
     "traffic_student_lights": "half the towns lit",
@@ -42,6 +44,11 @@ WHAT = {
     "traffic_student_line": "the shipped arm's recipe on the driving line"
                             " (route.path_line driving)",
     "traffic_student_line_taper": "as the one above, the driver's inside shift tapered",
+    "traffic_student_std": "the recipe with standardised inputs (shipped)",
+    "traffic_student_stop": "as the one above, taught a stop 2 m farther back, approached"
+                            " slowly",
+    "traffic_student_std_shield": "the shipped one with the emergency-brake shield",
+    "traffic_student_stop_shield": "the stop one with the emergency-brake shield",
 }
 
 
@@ -62,11 +69,11 @@ def main() -> None:
              " collisions and red lights per km over the three cells.", "",
              "| arm | what changed | " + " | ".join(TOWNS) + " |",
              "|---|---|" + "---|" * len(TOWNS)]
-    for arm in (*ARMS, *AFTER_CHOICE, *LINE):
+    for arm in (*ARMS, *AFTER_CHOICE, *LINE, *LATER):
         if not (ROOT / f"results/{arm}/cells").is_dir():
             continue
         after = " (after the choice)" if arm in AFTER_CHOICE else \
-            " (driving line)" if arm in LINE else ""
+            " (driving line)" if arm in LINE else " (later)" if arm in LATER else ""
         lines.append(f"| `{arm}`{after} | {WHAT[arm]} | "
                      + " | ".join(cell_text(arm, t) for t in TOWNS) + " |")
     RESULTS.mkdir(parents=True, exist_ok=True)
