@@ -56,11 +56,14 @@ def pretrained_folder(name: str) -> Path:
 
 def pretrained_run(name: str) -> Path:
     """A run directory for agent ``name`` (``config.yml`` and ``final.zip``), made once per
-    agent version in the user cache, atomically."""
+    agent version (its weights and its config) in the user cache, atomically."""
+    import hashlib
+
     from urbandrive.render.cache import cache_dir
 
     folder = pretrained_folder(name)
-    key = file_sha256(folder / "agent.zip")[:12]
+    key = hashlib.sha256((file_sha256(folder / "agent.zip")
+                          + file_sha256(folder / "config.yml")).encode()).hexdigest()[:12]
     run = cache_dir() / "pretrained" / f"{name}_{key}"
     if (run / "final.zip").is_file():
         return run
