@@ -479,3 +479,24 @@ def test_a_study_reuses_the_same_run_from_another_studys_archive(tmp_path, capsy
         load_study(_pixel_study(tmp_path, "bad", reuse={"ddpg_pixels": "nowhere.yml"}))
     with pytest.raises(ConfigError, match="accept_metrics_versions"):
         load_study(_pixel_study(tmp_path, "bad", reuse={"ddpg_pixels": {"from": "x.yml"}}))
+
+
+def test_a_study_can_use_a_given_vae_and_names_one_that_is_missing(tmp_path, checkpoint):
+    """``vae:`` in a study: every latent run uses that checkpoint as it is (no frames, no
+    VAE training); a missing one stops the study with the file named."""
+    from urbandrive.errors import InputNotFoundError
+
+    config = yaml.safe_load(_toy_study(tmp_path).read_text())
+    config["vae"] = str(checkpoint)
+    path = tmp_path / "given_vae.yml"
+    path.write_text(yaml.safe_dump(config))
+    study = Study(path)
+    assert study.vae_path() == Path(checkpoint)
+    latent = next(s for s in run_specs(load_study(path)) if s.obs == "latent")
+    assert run_config(load_study(path), latent, study.vae_path())["env"]["observation"][
+        "vae"] == str(Path(checkpoint).resolve())
+    config["vae"] = str(tmp_path / "nowhere.pt")
+    path.write_text(yaml.safe_dump(config))
+    with pytest.raises(InputNotFoundError, match="nowhere.pt"):
+        Study(path).run()
+    assert not (tmp_path / "runs" / "frames.npz").exists()

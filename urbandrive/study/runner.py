@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from urbandrive.config import ConfigError
+from urbandrive.errors import InputNotFoundError
 from urbandrive.study.archive import (
     archive_run,
     archive_vae,
@@ -131,6 +132,10 @@ class Study:
             try:
                 vae = self.vae_path()
                 if any(s.obs == "latent" for s in specs) and not vae.is_file():
+                    if self.study["vae"]:
+                        raise InputNotFoundError(
+                            f"the study's vae {vae} is not there: build it first (for the"
+                            " town encoder: bash studies/town_encoder.sh)")
                     self._prepare_vae(vae)
                 archive_vae(vae, self.results)
                 with ThreadPoolExecutor(max_workers=self.jobs) as pool:
@@ -304,7 +309,8 @@ class Study:
         return is_archived(self.results / "raw" / spec.name)
 
     def vae_path(self) -> Path:
-        return self.out / "vae.pt"
+        """The study's own VAE in its ``out``, or the checkpoint its ``vae`` names."""
+        return Path(self.study["vae"]) if self.study["vae"] else self.out / "vae.pt"
 
     def _stop(self, signum, _frame) -> None:
         self._stopping = True

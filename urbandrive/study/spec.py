@@ -34,6 +34,9 @@ class StudyConfig(TypedConfig):
     vae_options: dict[str, Any] = field(default_factory=dict)  # train.py vae options (e.g.
     #   {lr: 1e-3, warmup: 100, epochs: 15, stop_recon_r2: 0.8}); when given, they replace
     #   vae_time_limit and vae_epochs, so the VAE does not depend on wall time
+    vae: str | None = None  # a VAE checkpoint every latent run uses as it is (e.g. the
+    #   town encoder, runs/town_encoder/town.pt from studies/town_encoder.sh); None: the
+    #   study collects frames and trains its own
     episodes: int = 100  # training episodes per run
     checkpoint_every: int = 10  # [episodes]
     eval_episodes: int = 20
