@@ -50,7 +50,12 @@ the rule the same, fixed before the latter's validation cells were read; results
 ``traffic_student_stop`` with it (:data:`SHIELDED`: an arm and the run it shields; each
 seed's run is the unshielded arm's), the rule the same, fixed before the shielded arms'
 validation cells were read; results in ``results/traffic_ship_shield/``. A shielded
-winner ships with ``shield: true`` in its config, so evaluating it applies the shield.
+winner ships with its rules in its config (``shield: brake``), so evaluating it applies
+the shield. ``--generation yield``: the shielded student against the same with the
+shield's ``brake_yield`` rules (also giving way at a junction that is not clear;
+``scripts/traffic_student_shield.sh``), after traces of the shielded student's remaining
+collisions on ``hamburg_tavf``; the rule the same, fixed before the new arm's validation
+cells were read; results in ``results/traffic_ship_yield/``.
 
 4. With ``--package`` only: ``urbandrive/pretrained/traffic/`` with ``agent.zip`` (seed
    0's ``final.zip``, the seed fixed before any result), ``config.yml`` and ``card.md``
@@ -83,8 +88,11 @@ STD_ARMS = ("traffic_student_rb2", "traffic_student_std")
 STOP_ARMS = ("traffic_student_std", "traffic_student_stop")
 SHIELD_ARMS = ("traffic_student_std", "traffic_student_std_shield",
                "traffic_student_stop_shield")
-SHIELDED = {"traffic_student_std_shield": "traffic_student_std",  # arm: its run's arm
-            "traffic_student_stop_shield": "traffic_student_stop"}
+YIELD_ARMS = ("traffic_student_std_shield", "traffic_student_std_yield")
+SHIELDED = {  # a shielded arm: its run's arm and the shield's rules
+    "traffic_student_std_shield": ("traffic_student_std", "brake"),
+    "traffic_student_stop_shield": ("traffic_student_stop", "brake"),
+    "traffic_student_std_yield": ("traffic_student_std", "brake_yield")}
 # per generation: its candidates, its folder, and the shipped agent among them (which,
 # when chosen, stays: nothing is trained or benchmarked)
 GENERATIONS = {"centre": (ARMS, RESULTS, None),
@@ -94,7 +102,9 @@ GENERATIONS = {"centre": (ARMS, RESULTS, None),
                "std": (STD_ARMS, ROOT / "results/traffic_ship_std", "traffic_student_rb2"),
                "stop": (STOP_ARMS, ROOT / "results/traffic_ship_stop", "traffic_student_std"),
                "shield": (SHIELD_ARMS, ROOT / "results/traffic_ship_shield",
-                          "traffic_student_std")}
+                          "traffic_student_std"),
+               "yield": (YIELD_ARMS, ROOT / "results/traffic_ship_yield",
+                         "traffic_student_std_shield")}
 COMMAND = "python studies/traffic_ship.py"
 VALIDATION_TOWN = "bologna_acosta"
 HELD_OUT = ("bologna_pasubio", "hamburg_tavf", "berlin_doerpfeldstr", "organic")
@@ -104,9 +114,11 @@ LEVELS = ("empty", "regular", "dense")
 EPISODES, SEED = 20, 1000
 SEEDS = (0, 1, 2)
 SHIELD_NOTE = ("- **Shield:** its throttle passes an emergency-brake shield, a rule on its own"
-               " inputs that\n  brakes when the lead vehicle or a red light needs more than"
-               " 2.5 m/s^2 to stop for\n  (`urbandrive/agents/shield.py`; `shield: true` in"
-               " its config). Below that the student\n  drives alone.\n")
+               " inputs that\n  brakes when {what} needs more than 2.5 m/s^2 to stop for"
+               "\n  (`urbandrive/agents/shield.py`, rules `{rules}`, named in its config)."
+               " Below that the\n  student drives alone.\n")
+SHIELD_WHAT = {"brake": "the lead vehicle or a red light",
+               "brake_yield": "the lead vehicle, a red light or a junction that is not clear"}
 
 
 def validation_scores() -> dict[str, dict[str, float]]:
@@ -133,7 +145,7 @@ def choose() -> str:
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "validation.json").write_text(json.dumps(
         {"validation_town": VALIDATION_TOWN, "levels": LEVELS, "scores": scores,
-         "chosen": chosen, "run": f"runs/{SHIELDED.get(chosen, chosen)}",
+         "chosen": chosen, "run": f"runs/{SHIELDED.get(chosen, (chosen,))[0]}",
          "shield": chosen in SHIELDED}, indent=1) + "\n")
     return chosen
 
@@ -142,7 +154,7 @@ def seed_run(arm: str, seed: int) -> Path:
     """The arm's run for ``seed`` (seed 0: the arm's own), trained here when it is not
     finished: the arm's command with another seed and folder, or its resume. A shielded
     arm's run is its unshielded arm's."""
-    arm = SHIELDED.get(arm, arm)
+    arm = SHIELDED.get(arm, (arm,))[0]
     own = ROOT / "runs" / arm
     if seed == 0:
         return own
@@ -162,10 +174,11 @@ def seed_run(arm: str, seed: int) -> Path:
 
 
 def benchmark(run: Path, nets: tuple[str, ...], out: Path, pedestrians: bool = True,
-              shield: bool = False) -> None:
+              shield: str | None = None) -> None:
     args = [sys.executable, "evaluate.py", "benchmark", str(run.relative_to(ROOT)),
             "--out", str(out.relative_to(ROOT)),
-            "--episodes", str(EPISODES), "--seed", str(SEED), *(["--shield"] if shield else [])]
+            "--episodes", str(EPISODES), "--seed", str(SEED),
+            *(["--shield", shield] if shield else [])]
     for net in nets:
         args += ["--net", net]
     if not pedestrians:
@@ -215,10 +228,10 @@ def seeds_summary(arm: str) -> str:
 
 
 def package(arm: str, summary: str, shipped: str, shipped_plain: str) -> None:
-    run = ROOT / "runs" / SHIELDED.get(arm, arm)
+    run = ROOT / "runs" / SHIELDED.get(arm, (arm,))[0]
     config = yaml.safe_load((run / "config.yml").read_text())
     if arm in SHIELDED:
-        config["shield"] = True  # evaluating the shipped agent applies the shield
+        config["shield"] = SHIELDED[arm][1]  # evaluating the shipped agent applies it
     PACKAGE.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(run / "final.zip", PACKAGE / "agent.zip")
     (PACKAGE / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
@@ -230,7 +243,8 @@ def package(arm: str, summary: str, shipped: str, shipped_plain: str) -> None:
         extras=", ".join(config["env"]["observation"]["latent_extras"]),
         minutes=wall / 60.0, summary=summary, shipped=shipped, plain=shipped_plain,
         results=RESULTS.relative_to(ROOT), command=COMMAND,
-        shield=SHIELD_NOTE if arm in SHIELDED else "")
+        shield=SHIELD_NOTE.format(what=SHIELD_WHAT[SHIELDED[arm][1]], rules=SHIELDED[arm][1])
+        if arm in SHIELDED else "")
     (PACKAGE / "card.md").write_text(card)
 
 
@@ -257,7 +271,7 @@ def main() -> None:
         held_out = RESULTS / f"heldout_s{seed}"
         if seed == 0:
             reuse_cells(arm, held_out, "organic")
-        shield = arm in SHIELDED
+        shield = SHIELDED[arm][1] if arm in SHIELDED else None
         benchmark(run, HELD_OUT, held_out, shield=shield)
         benchmark(run, WITH_SIDEWALKS, RESULTS / f"heldout_no_pedestrians_s{seed}",
                   pedestrians=False, shield=shield)

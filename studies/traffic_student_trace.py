@@ -3,7 +3,8 @@ lights and collisions beside the teacher's labels (docs/traffic.md).
 
     python studies/traffic_student_trace.py fit RUN      # -> results/traffic_ship/fit_<run>.json
     python studies/traffic_student_trace.py trace RUN --net lights --traffic empty --episodes 6
-        # -> results/traffic_ship/trace_<run>_<net>_<traffic>.txt
+        # -> results/traffic_ship/trace_<run>_<net>_<traffic>.txt (--shield: with the
+        #    emergency-brake shield, trace_<run>_shield_<net>_<traffic>.txt)
 
 ``fit``: on the run's last saved DAgger iteration (all its labels), the share of steps
 with a red light within 12 m and with hard-braking labels (throttle < -0.9), and on the
@@ -88,10 +89,11 @@ def fit(run: Path) -> dict:
                                   .mean())}
 
 
-def trace(run: Path, net: str, level: str, episodes: int) -> str:
+def trace(run: Path, net: str, level: str, episodes: int, shield: bool = False) -> str:
     from urbandrive.agents.evaluation import deterministic_policy, load_agent
     from urbandrive.agents.imitation import EXPERT
     from urbandrive.agents.run import RunDir
+    from urbandrive.agents.shield import BrakeShield, shielded
     from urbandrive.config import overlay, traffic_level
     from urbandrive.drivers import ScriptedDriver
     from urbandrive.envs.town_pool import make_lane_follow
@@ -102,10 +104,13 @@ def trace(run: Path, net: str, level: str, episodes: int) -> str:
                                                                "mix": []}}, strict=False))
     model, _ = load_agent(RunDir(run), env)
     policy = deterministic_policy(model)
+    if shield:
+        policy = shielded(policy, BrakeShield.for_env_config(config["env"]))
     teacher = ScriptedDriver(env.unwrapped, np.random.default_rng(0), EXPERT)
     start = affordance_start(env.observation_space.shape[0],
                              config["env"]["observation"]["latent_extras"])
-    lines = [f"{run.name} on {net}, {level}: speed, red, amber, stop line, lead gap,"
+    lines = [f"{run.name}{' with the shield' if shield else ''} on {net}, {level}: speed,"
+             " red, amber, stop line, lead gap,"
              " lead speed difference, student [steer, throttle], teacher [steer, throttle]"]
     try:
         for episode in range(episodes):
@@ -130,10 +135,11 @@ def trace(run: Path, net: str, level: str, episodes: int) -> str:
                               f"  [{action[0]:+.2f} {action[1]:+.2f}]"
                               f"  [{label[0]:+.2f} {label[1]:+.2f}]")
                 if info["red_light"] or info.get("reason") == "collision":
-                    what = "red light" if info["red_light"] else "collision"
+                    what = "red light" if info["red_light"] else \
+                        f"collision with {info.get('collision_with')}"
                     lines += [f"episode {episode}: {what}", *recent]
                     first = next((o for o in closing if o is not None), None)
-                    if what == "collision" and first is not None:
+                    if what.startswith("collision") and first is not None:
                         lines.append(gap_response(model, first, start))
     finally:
         env.close()
@@ -147,6 +153,8 @@ def main() -> None:
     parser.add_argument("--net", default="lights")
     parser.add_argument("--traffic", default="empty")
     parser.add_argument("--episodes", type=int, default=6)
+    parser.add_argument("--shield", action="store_true",
+                        help="the student with the emergency-brake shield")
     args = parser.parse_args()
     run = args.run.resolve()
     OUT.mkdir(parents=True, exist_ok=True)
@@ -155,8 +163,9 @@ def main() -> None:
         (OUT / f"fit_{run.name}.json").write_text(json.dumps(report, indent=1) + "\n")
         print(json.dumps(report, indent=1))
     else:
-        text = trace(run, args.net, args.traffic, args.episodes)
-        (OUT / f"trace_{run.name}_{args.net}_{args.traffic}.txt").write_text(text)
+        text = trace(run, args.net, args.traffic, args.episodes, args.shield)
+        shield = "_shield" if args.shield else ""
+        (OUT / f"trace_{run.name}{shield}_{args.net}_{args.traffic}.txt").write_text(text)
         print(text)
 
 

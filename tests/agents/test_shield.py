@@ -92,3 +92,17 @@ def test_the_shield_names_a_student_it_cannot_read(capsys):
     code = run_cli(evaluate_main, ["benchmark", "scripted", "--out", "/nonexistent/x",
                                    "--shield"])
     assert code != 0 and "scripted driver brakes itself" in capsys.readouterr().err
+
+
+def test_brake_yield_also_stops_before_a_junction_that_is_not_clear():
+    config = {**CONFIG, "route": {"points": 3}}
+    plain = BrakeShield.for_env_config(config)
+    yields = BrakeShield.for_env_config(config, "brake_yield")
+    coast = np.array([0.0, 0.0], np.float32)
+    busy = _observation(7.0, give_way=1.0, junction_distance=9.0)  # needs 3.1 m/s^2
+    assert np.array_equal(plain.limit(busy, coast), coast)
+    assert yields.limit(busy, coast)[1] < -0.6
+    inside = _observation(7.0, give_way=1.0, junction_distance=0.0)  # already in it
+    assert np.array_equal(yields.limit(inside, coast), coast)
+    with pytest.raises(ConfigError, match="brake_yield"):
+        BrakeShield.for_env_config(config, "swerve")

@@ -68,7 +68,7 @@ def cell_summary(records: list[EpisodeRecord], possible: float) -> dict[str, Any
 
 def run_benchmark(subject: str, towns: list[str], levels: list[str], episodes: int,
                   seed: int, out: Path, overrides: dict | None = None,
-                  pedestrians: bool = True, shield: bool = False) -> dict[str, Any]:
+                  pedestrians: bool = True, shield: bool | str = False) -> dict[str, Any]:
     """Every (town, level) cell not already in ``out/cells``; returns the whole report.
     ``overrides``: env settings for every cell (e.g. a route), over the subject's own;
     ``pedestrians``: the levels with their pedestrians (else vehicles only); ``shield``:
@@ -101,7 +101,7 @@ def run_benchmark(subject: str, towns: list[str], levels: list[str], episodes: i
 
 
 def _episodes(subject: str, town: str, episodes: int, seed: int, traffic: dict[str, Any],
-              overrides: dict | None, shield: bool = False) -> list[EpisodeRecord]:
+              overrides: dict | None, shield: bool | str = False) -> list[EpisodeRecord]:
     if subject == "scripted":
         return evaluate_scripted(town, episodes, seed, overrides, traffic=traffic)
     return evaluate_run(subject, town, episodes, seed, traffic=traffic, overrides=overrides,

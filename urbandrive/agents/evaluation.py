@@ -122,20 +122,23 @@ def _as_stored(space: gym.spaces.Space) -> gym.spaces.Space:
 def evaluate_run(run_path: str | Path, net: str | None, episodes: int, seed: int,
                  video: str | Path | None = None, traffic: int | str | dict | None = None,
                  trust: bool = False, on_episode=None,
-                 overrides: dict | None = None, shield: bool = False) -> list[EpisodeRecord]:
+                 overrides: dict | None = None, shield: bool | str = False
+                 ) -> list[EpisodeRecord]:
     """Episodes of a trained agent with deterministic actions; episode i uses seed+i.
     ``net``, ``traffic`` (vehicles, or "auto") and ``overrides`` (env settings) replace
     the run's own settings. ``on_episode(record)`` is called after each episode.
-    ``shield``: the emergency-brake shield on its throttle (:mod:`urbandrive.agents.shield`),
-    as a run whose config says ``shield: true`` always has it."""
+    ``shield``: the emergency-brake shield on its throttle (:mod:`urbandrive.agents.shield`;
+    True or a rule set's name), as a run whose config names one (``shield: true`` or
+    ``shield: brake_yield``) always has it."""
     from urbandrive.agents.shield import BrakeShield, shielded
 
     run = RunDir(run_path)
     config = run.load_config()
     env_config = overlay(config["env"], overrides or {}, {"net": net} if net else {},
                          traffic_layer(traffic), strict=False)
-    brake = BrakeShield.for_env_config(env_config) if shield or config.get("shield") \
-        else None
+    rules = shield or config.get("shield")  # True: the default rules
+    brake = BrakeShield.for_env_config(env_config, *([rules] if isinstance(rules, str) else [])
+                                       ) if rules else None
     env = make_lane_follow(env_config, render_mode="rgb_array" if video else None)
     try:
         model, config = load_agent(run, env, trust)

@@ -52,7 +52,8 @@ class RunConfig(TypedConfig):
     online_vae: dict[str, Any] | None = None  # the online-VAE ablation (vae/online.py)
     vae_base: str | None = None  # online VAE: the VAE it started from, and its hash
     vae_base_sha256: str | None = None
-    shield: bool = False  # evaluation applies the emergency-brake shield (agents/shield.py)
+    shield: bool | str = False  # evaluation applies the emergency-brake shield
+    #   (agents/shield.py): true (its default rules) or a rule set's name
 
     OPTIONAL: ClassVar[tuple[str, ...]] = (
         "backend", "profile", "vectorizer", "demonstrations", "imitation", "vae_sha256",

@@ -16,12 +16,19 @@ brake harder:
   even at 1.5 times its full brake is left to the student (braking then would leave it
   in the junction).
 
+- **Giving way** (rule set ``brake_yield`` only): when the junction ahead is not clear
+  for the path's move (the ``give_way`` affordance), the deceleration that stops the
+  ego ``STOP_MARGIN`` before the end of its lane (``junction_distance``), as the
+  scripted driver waits at the stop line; a junction it cannot stop before even at
+  1.5 times its full brake, or one it is already inside, is left to the student.
+
 Above ``TRIGGER`` [m/s^2] (the scripted driver brakes at 3) the throttle becomes at most
 ``-needed / full brake`` (full brake: the ego's ``decel``). Within ``HOLD_ZONE`` of either
 stop point (a red line, or the margin behind a vehicle it still closes on) it is at most
 ``-HOLD``, so the ego does not creep over. Otherwise the student drives alone.
-``evaluate.py benchmark --shield`` applies it; a camera student has no such
-inputs, and asking for it there is an error.
+``evaluate.py benchmark --shield [RULES]`` applies it, :data:`RULES` ``brake`` (the lead
+vehicle and the light; the default) or ``brake_yield`` (also giving way); a camera student
+has no such inputs, and asking for it there is an error.
 """
 
 from __future__ import annotations
@@ -42,6 +49,7 @@ LEAST_ROOM = 0.25  # [m] the least distance a deceleration is computed over
 TOO_LATE = 1.5  # a red line needing this times the full brake is left to the student
 HOLD_ZONE = 0.5  # [m] this close to a stop point the shield holds the brake
 HOLD = 0.5  # the throttle held there is at most -HOLD
+RULES = ("brake", "brake_yield")  # the rule sets (module docstring)
 
 
 @dataclass(frozen=True)
@@ -50,11 +58,15 @@ class BrakeShield:
 
     affordances: int  # index of the affordances extra's first value
     full_brake: float  # [m/s^2] the ego's deceleration at throttle -1
+    give_way: bool = False  # also stop before a junction that is not clear
 
     @classmethod
-    def for_env_config(cls, config: dict[str, Any]) -> BrakeShield:
-        """The shield for an env config; a clear error when its observation lacks the
-        inputs it reads."""
+    def for_env_config(cls, config: dict[str, Any], rules: str = "brake") -> BrakeShield:
+        """The shield of ``rules`` (:data:`RULES`) for an env config; a clear error when
+        its observation lacks the inputs it reads."""
+        if rules not in RULES:
+            raise ConfigError(f"the shield's rules are one of {', '.join(RULES)}, got"
+                              f" {rules!r}")
         from urbandrive.agents.perception import observation_slots
 
         observation = config.get("observation", {})
@@ -70,7 +82,7 @@ class BrakeShield:
                 break
             start += size
         brake = float(config.get("ego", {}).get("vtype", {}).get("decel", 4.5))
-        return cls(start, brake)
+        return cls(start, brake, give_way=rules == "brake_yield")
 
     def needed(self, observation: np.ndarray) -> tuple[float, bool]:
         """[m/s^2] the deceleration the lead vehicle or the light calls for (0: none),
@@ -93,6 +105,13 @@ class BrakeShield:
             if (red and stop <= TOO_LATE * self.full_brake) or amber:
                 needed = max(needed, stop)
                 hold = hold or (red and room < HOLD_ZONE)
+        junction = named["junction_distance"]  # [m] to the end of the ego's lane; 0 inside
+        if self.give_way and named["give_way"] > 0.5 and 0 < junction < RANGE - 1e-3:
+            room = junction - STOP_MARGIN
+            stop = speed ** 2 / (2.0 * max(room, LEAST_ROOM))
+            if stop <= TOO_LATE * self.full_brake:
+                needed = max(needed, stop)
+                hold = hold or room < HOLD_ZONE
         return needed, hold
 
     def limit(self, observation: np.ndarray, action: np.ndarray) -> np.ndarray:

@@ -93,6 +93,7 @@ def episodes_main(argv: list[str]) -> int:
 
 def benchmark_main(argv: list[str]) -> int:
     from urbandrive.agents.benchmark import run_benchmark, training_town
+    from urbandrive.agents.shield import RULES as SHIELD_RULES
     from urbandrive.agents.shield import BrakeShield
     from urbandrive.config import (
         DEFAULT_CONFIG,
@@ -115,16 +116,19 @@ def benchmark_main(argv: list[str]) -> int:
                         " 'route: {enabled: true}'), over the subject's own settings")
     parser.add_argument("--no-pedestrians", action="store_true",
                         help="levels without their pedestrians (vehicles only)")
-    parser.add_argument("--shield", action="store_true",
+    parser.add_argument("--shield", nargs="?", const="brake", default=None,
+                        choices=list(SHIELD_RULES), metavar="RULES",
                         help="a privileged student with the emergency-brake shield on its"
-                             " throttle (urbandrive/agents/shield.py)")
+                             " throttle: brake (the lead vehicle and red lights; the"
+                             " default) or brake_yield (also giving way)"
+                             " (urbandrive/agents/shield.py)")
     args = parser.parse_args(argv)
     overrides = load_yaml_config(args.config) if args.config else None
     overlay(DEFAULT_CONFIG, overrides)  # an unknown key: a clear error before any cell
     if args.subject != "scripted":
         config = RunDir(args.subject).load_config()  # a clear error for a folder that is no run
-        if args.shield:
-            BrakeShield.for_env_config(config["env"])  # and for a student it cannot shield
+        if args.shield:  # and a clear error for a student it cannot shield
+            BrakeShield.for_env_config(config["env"], args.shield)
     elif args.shield:
         raise ConfigError("--shield is for a run's student; the scripted driver brakes itself")
     levels = args.traffic or list(TRAFFIC_LEVELS)
@@ -133,7 +137,7 @@ def benchmark_main(argv: list[str]) -> int:
     own = training_town(args.subject)
     towns = args.net or list(dict.fromkeys([own, "organic" if own != "organic" else "grid"]))
     run_benchmark(args.subject, towns, levels, args.episodes, args.seed, Path(args.out),
-                  overrides, pedestrians=not args.no_pedestrians, shield=args.shield)
+                  overrides, pedestrians=not args.no_pedestrians, shield=args.shield or False)
     return 0
 
 
