@@ -5,6 +5,7 @@ import json
 
 import pytest
 import torch
+import yaml
 from stable_baselines3.common.save_util import load_from_zip_file
 
 from tests.conftest import TINY_NET
@@ -12,7 +13,7 @@ from urbandrive.agents.run import RunDir
 from urbandrive.cli import run_cli
 from urbandrive.cli.evaluate import main as evaluate_main
 from urbandrive.cli.train import main as train_main
-from urbandrive.pretrained import pretrained_folder, pretrained_names
+from urbandrive.pretrained import pretrained_folder, pretrained_names, pretrained_run
 
 FAST = ["gradient_steps=4", "learning_starts=16", "buffer_size=500", "batch_size=16"]
 
@@ -119,3 +120,6 @@ def test_the_shipped_traffic_student_drives_a_net_it_never_saw_in_traffic(tmp_pa
     (per_net,) = json.loads(out.read_text()).values()
     (summary,) = (r["summary"] for r in per_net.values())
     assert summary["episodes"] == 1 and summary["total_km"] > 0.1
+    # it ships with its emergency-brake shield, which evaluating it applies
+    assert yaml.safe_load((pretrained_run("traffic") / "config.yml").read_text())[
+        "shield"] == "brake"

@@ -51,3 +51,4 @@ imitation:
   steps: 20000
   steer_noise: 0.1
   hazard_weight: 5.0
+shield: brake
