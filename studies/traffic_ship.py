@@ -55,7 +55,13 @@ the shield. ``--generation yield``: the shielded student against the same with t
 shield's ``brake_yield`` rules (also giving way at a junction that is not clear;
 ``scripts/traffic_student_shield.sh``), after traces of the shielded student's remaining
 collisions on ``hamburg_tavf``; the rule the same, fixed before the new arm's validation
-cells were read; results in ``results/traffic_ship_yield/``.
+cells were read; results in ``results/traffic_ship_yield/``. ``--generation path``: the
+shipped shielded student against ``traffic_student_path`` (the recipe with the
+``path_obstacle`` extra, ``scripts/traffic_student_path.sh``) alone and with the shield's
+``brake_path`` rules, after a trace of the shipped agent's collisions on the validation
+town found the teacher braking for cars the lane-based lead gap missed; the rule the
+same, fixed before the new arms' validation cells were read; results in
+``results/traffic_ship_path/``.
 
 4. With ``--package`` only: ``urbandrive/pretrained/traffic/`` with ``agent.zip`` (seed
    0's ``final.zip``, the seed fixed before any result), ``config.yml`` and ``card.md``
@@ -89,10 +95,13 @@ STOP_ARMS = ("traffic_student_std", "traffic_student_stop")
 SHIELD_ARMS = ("traffic_student_std", "traffic_student_std_shield",
                "traffic_student_stop_shield")
 YIELD_ARMS = ("traffic_student_std_shield", "traffic_student_std_yield")
+PATH_ARMS = ("traffic_student_std_shield", "traffic_student_path",
+             "traffic_student_path_shield")
 SHIELDED = {  # a shielded arm: its run's arm and the shield's rules
     "traffic_student_std_shield": ("traffic_student_std", "brake"),
     "traffic_student_stop_shield": ("traffic_student_stop", "brake"),
-    "traffic_student_std_yield": ("traffic_student_std", "brake_yield")}
+    "traffic_student_std_yield": ("traffic_student_std", "brake_yield"),
+    "traffic_student_path_shield": ("traffic_student_path", "brake_path")}
 # per generation: its candidates, its folder, and the shipped agent among them (which,
 # when chosen, stays: nothing is trained or benchmarked)
 GENERATIONS = {"centre": (ARMS, RESULTS, None),
@@ -104,7 +113,9 @@ GENERATIONS = {"centre": (ARMS, RESULTS, None),
                "shield": (SHIELD_ARMS, ROOT / "results/traffic_ship_shield",
                           "traffic_student_std"),
                "yield": (YIELD_ARMS, ROOT / "results/traffic_ship_yield",
-                         "traffic_student_std_shield")}
+                         "traffic_student_std_shield"),
+               "path": (PATH_ARMS, ROOT / "results/traffic_ship_path",
+                        "traffic_student_std_shield")}
 COMMAND = "python studies/traffic_ship.py"
 VALIDATION_TOWN = "bologna_acosta"
 HELD_OUT = ("bologna_pasubio", "hamburg_tavf", "berlin_doerpfeldstr", "organic")
@@ -118,7 +129,9 @@ SHIELD_NOTE = ("- **Shield:** its throttle passes an emergency-brake shield, a r
                "\n  (`urbandrive/agents/shield.py`, rules `{rules}`, named in its config)."
                " Below that the\n  student drives alone.\n")
 SHIELD_WHAT = {"brake": "the lead vehicle or a red light",
-               "brake_yield": "the lead vehicle, a red light or a junction that is not clear"}
+               "brake_yield": "the lead vehicle, a red light or a junction that is not clear",
+               "brake_path": "the lead vehicle, a vehicle or walker on its driving line or a"
+                             " red light"}
 
 
 def validation_scores() -> dict[str, dict[str, float]]:

@@ -111,7 +111,8 @@ def trace(run: Path, net: str, level: str, episodes: int, shield: bool = False) 
                              config["env"]["observation"]["latent_extras"])
     lines = [f"{run.name}{' with the shield' if shield else ''} on {net}, {level}: speed,"
              " red, amber, stop line, lead gap,"
-             " lead speed difference, student [steer, throttle], teacher [steer, throttle]"]
+             " lead speed difference, student [steer, throttle], teacher [steer, throttle],"
+             " the teacher's hazard that limits its speed below 20 m/s (- none)"]
     try:
         for episode in range(episodes):
             obs, _ = env.reset(seed=1000 + episode)
@@ -129,11 +130,14 @@ def trace(run: Path, net: str, level: str, episodes: int, shield: bool = False) 
                 obs, _, terminated, truncated, info = env.step(action)
                 done = terminated or truncated
                 a = info["affordances"]
+                limits = teacher.hazard_limits
+                binding = min(limits, key=limits.get)  # the hazard that slows it most
                 recent.append(f"  {env.unwrapped.ego.speed:4.1f} {a['signal_red']:.0f}"
                               f" {a['signal_amber']:.0f} {a['stop_distance']:5.1f}"
                               f" {a['lead_gap']:5.1f} {a['lead_speed']:5.1f}"
                               f"  [{action[0]:+.2f} {action[1]:+.2f}]"
-                              f"  [{label[0]:+.2f} {label[1]:+.2f}]")
+                              f"  [{label[0]:+.2f} {label[1]:+.2f}]"
+                              f"  {binding if limits[binding] < 20 else '-'}")
                 if info["red_light"] or info.get("reason") == "collision":
                     what = "red light" if info["red_light"] else \
                         f"collision with {info.get('collision_with')}"

@@ -35,6 +35,13 @@ lead vehicle and the stop line, and the deceleration [m/s^2, over ``DECEL_SCALE`
 stops the ego at the lead vehicle (``closing speed^2 / (2 gap)``, 0 when it is not
 closing) and at a stop line whose light says stop (``speed^2 / (2 distance)``, 0 when
 none does).
+
+**On the driving line** (:data:`PATH_OBSTACLE`, the ``path_obstacle`` extra, with a
+route): the nearest vehicle, or walker where they are now or ``PERSON_AHEAD`` s from now,
+within ``PATH_HALF_WIDTH`` of the route's driving line over the next ``PATH_RANGE`` m, found
+by geometry as the scripted driver finds what it follows, whichever lane SUMO puts it on
+(a car crossing the path in a junction, or cutting in from the next lane): the bumper gap
+[m] (``RANGE``: none) and its speed along the line less the ego's [m/s] (0: none).
 """
 
 from __future__ import annotations
@@ -58,6 +65,12 @@ CURVE_AHEAD = 10.0  # [m] the curvature's window
 SCALE = np.array([1.0, 1.0, 10.0, 1 / RANGE, 1 / RANGE, 0.1, 1.0, 1.0, 1.0, 1 / RANGE, 1.0,
                   1.0], np.float32)  # the extra's scale: each value of order 1
 NEAR_AFFORDANCES = ("junction_near", "lead_near", "stop_near", "lead_decel", "stop_decel")
+PATH_OBSTACLE = ("obstacle_gap", "obstacle_speed")  # the path_obstacle extra
+PATH_SCALE = np.array([1 / RANGE, 0.1], np.float32)  # its scale: each value of order 1
+PATH_STEP = 2.0  # [m] the driving line is sampled this often
+PATH_RANGE = 40.0  # [m] this far along it (the scripted driver's follow range)
+PATH_HALF_WIDTH = 1.6  # [m] a vehicle this close to the line is on it (the driver's)
+PERSON_AHEAD = 2.0  # [s] a walker where they will be this soon is on it already
 NEAR_SCALE = 10.0  # [m] the near encoding's length
 DECEL_SCALE = 4.0  # [m/s^2] the decelerations' scale (hard braking for a car is ~8)
 MIN_GAP = 0.5  # [m] the least gap a deceleration is computed over
@@ -225,3 +238,46 @@ def _signal(env: LaneFollowEnv, ahead: list[tuple[Lane, float, Connection | None
         if state:
             return state, float(max(stop, 0.0))
     return "", RANGE
+
+
+def path_obstacle(env: LaneFollowEnv) -> tuple[float, float]:
+    """(gap [m], speed difference [m/s]) to the nearest vehicle or walker on the route's
+    driving line ahead (module docstring)."""
+    from urbandrive.sim import is_person
+
+    if not env.nearby_ids:
+        return RANGE, 0.0
+    distances = tuple(np.arange(PATH_STEP, PATH_RANGE + 1e-6, PATH_STEP))
+    line = np.vstack([[0.0, 0.0], env.route_path(distances=distances)])  # ego frame [m]
+    a, b = line[:-1], line[1:]
+    seg = b - a
+    length2 = np.maximum((seg ** 2).sum(axis=1), 1e-9)
+    along_start = np.concatenate([[0.0], np.cumsum(np.sqrt(length2))])[:-1]
+    ego = env.ego
+    cos, sin = math.cos(ego.yaw), math.sin(ego.yaw)
+    half = 0.5 * env.limits.length
+    best, speed = RANGE, 0.0
+    for object_id, (x, y, yaw, its_speed, length, _w, _h) in zip(
+            env.nearby_ids, env.nearby.tolist(), strict=True):
+        places = [(x, y)]
+        if is_person(object_id):
+            places.append((x + its_speed * PERSON_AHEAD * math.cos(yaw),
+                           y + its_speed * PERSON_AHEAD * math.sin(yaw)))
+        for px, py in places:
+            dx, dy = px - ego.x, py - ego.y
+            point = np.array([dx * cos + dy * sin, -dx * sin + dy * cos])
+            t = np.clip(((point - a) * seg).sum(axis=1) / length2, 0.0, 1.0)
+            distance = np.hypot(*(a + t[:, None] * seg - point).T)
+            i = int(np.argmin(distance))
+            along = along_start[i] + t[i] * math.sqrt(length2[i])
+            gap = along - half - 0.5 * length
+            if distance[i] < PATH_HALF_WIDTH and along > 0 and gap < best:
+                heading = math.atan2(seg[i, 1], seg[i, 0]) + ego.yaw
+                best = max(gap, 0.0)
+                speed = its_speed * math.cos(yaw - heading) - ego.speed
+    return float(best), float(speed)
+
+
+def path_obstacle_vector(env: LaneFollowEnv) -> np.ndarray:
+    """:func:`path_obstacle` as the ``path_obstacle`` extra (float32, scaled)."""
+    return np.array(path_obstacle(env), np.float32) * PATH_SCALE

@@ -101,13 +101,14 @@ def densities(where: str, value: Any) -> None:
                           f" vehicles per km, e.g. [0, 5, 15], got {value!r}")
 
 
-# what a latent observation can append; command, route_points, route_path(_near) and
-# route_pursuit (privileged: the route's path ahead) need route.enabled; affordances
+# what a latent observation can append; command, route_points, route_path(_near),
+# route_pursuit (privileged: the route's path ahead) and path_obstacle (privileged: the
+# nearest vehicle or walker on the route's driving line) need route.enabled; affordances
 # and affordances_near (privileged: urbandrive/affordances.py) work with and without a
 # route
 LATENT_EXTRAS = ("speed", "speed_fraction", "action", "command", "route_points",
                  "route_path", "route_path_near", "route_pursuit", "affordances",
-                 "affordances_near")
+                 "affordances_near", "path_obstacle")
 INFRACTIONS = ("off_road", "wrong_way", "collision", "stuck", "red_light", "sim_error",
                "off_route")
 # red_light is counted (info["red_lights"], eval metrics) and ends an episode only when

@@ -17,9 +17,11 @@ from gymnasium import spaces
 from urbandrive.affordances import (
     AFFORDANCES,
     NEAR_AFFORDANCES,
+    PATH_OBSTACLE,
     affordance_vector,
     affordances,
     near_vector,
+    path_obstacle_vector,
 )
 from urbandrive.config import DEFAULT_CONFIG, LATENT_EXTRAS, ConfigError
 from urbandrive.render.birdseye import BirdseyeView
@@ -44,7 +46,8 @@ ROUTE_POINTS = DEFAULT_CONFIG["route"]["points"]  # junction exits in route_poin
 LATENT_EXTRA_SIZES = dict(zip(LATENT_EXTRAS, (1, 1, 2, len(COMMANDS), 2,
                                              2 * len(PATH_DISTANCES),
                                              2 * len(NEAR_PATH_DISTANCES), 2,
-                                             len(AFFORDANCES), len(NEAR_AFFORDANCES)),
+                                             len(AFFORDANCES), len(NEAR_AFFORDANCES),
+                                             len(PATH_OBSTACLE)),
                               strict=True))
 
 
@@ -321,6 +324,8 @@ def latent_extras(env: LaneFollowEnv, extras: Sequence[str]) -> np.ndarray:
             parts.extend(affordance_vector(env, found).tolist())
         if "affordances_near" in extras:
             parts.extend(near_vector(env.ego.speed, found).tolist())
+    if "path_obstacle" in extras:
+        parts.extend(path_obstacle_vector(env).tolist())
     return np.array(parts, np.float32)
 
 OBSERVATION_TYPES: dict[str, type[ObservationType]] = {

@@ -106,3 +106,18 @@ def test_brake_yield_also_stops_before_a_junction_that_is_not_clear():
     assert np.array_equal(yields.limit(inside, coast), coast)
     with pytest.raises(ConfigError, match="brake_yield"):
         BrakeShield.for_env_config(config, "swerve")
+
+
+def test_brake_path_brakes_for_a_car_on_the_driving_line_that_is_not_the_lead():
+    from urbandrive.affordances import PATH_SCALE
+
+    config = {"observation": {"type": "kinematics",
+                              "latent_extras": ["affordances", "path_obstacle"]},
+              "route": {"enabled": True}}
+    shield = BrakeShield.for_env_config(config, "brake_path")
+    crossing = np.concatenate([_observation(7.0), np.array([8.0, -7.0]) * PATH_SCALE])
+    coast = np.array([0.0, 0.0], np.float32)
+    assert shield.limit(crossing, coast)[1] < -0.8  # no lead, a stopped car on the line
+    assert np.array_equal(BrakeShield.for_env_config(config).limit(crossing, coast), coast)
+    with pytest.raises(ConfigError, match="path_obstacle"):
+        BrakeShield.for_env_config(CONFIG, "brake_path")

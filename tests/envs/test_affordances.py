@@ -173,3 +173,37 @@ def test_from_a_junction_lane_the_path_ahead_goes_on_past_a_short_next_edge():
     finally:
         env.close()
     assert len(reach) > 50 and min(reach) >= 30.0, min(reach)
+
+
+def test_the_path_obstacle_is_what_the_scripted_driver_follows():
+    """path_obstacle: the nearest vehicle on the route's driving line, found by geometry as
+    the scripted driver finds what it follows; wherever the driver has a vehicle to follow
+    (on a real city in dense traffic), the extra sees one too."""
+    from urbandrive.affordances import PATH_OBSTACLE, PATH_SCALE
+    from urbandrive.config import traffic_level
+
+    env = LaneFollowEnv(net="bologna_acosta", route={"enabled": True},
+                        observation={"type": "kinematics", "latent_extras": ["path_obstacle"]},
+                        traffic={**traffic_level("dense", pedestrians=False), "mix": []})
+    env.reset(seed=0)
+    driver = ScriptedDriver(env, np.random.default_rng(0))
+    driver.reset()
+    following = seen = 0
+    try:
+        for _ in range(500):
+            action = driver.act()
+            observation = env.observation_type.observe()
+            if math.isfinite(driver.hazard_limits["follow"]):  # a vehicle on its path
+                following += 1
+                seen += observation[4] / PATH_SCALE[0] < RANGE - 1e-3
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset(seed=1)
+                driver.reset()
+    finally:
+        env.close()
+    assert len(observation) == 4 + len(PATH_OBSTACLE)
+    assert following > 10 and seen >= 0.9 * following, (seen, following)
+    with pytest.raises(ConfigError, match="route.enabled"):
+        LaneFollowEnv(net="grid", observation={"type": "kinematics",
+                                               "latent_extras": ["path_obstacle"]})

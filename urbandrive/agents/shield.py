@@ -16,6 +16,10 @@ brake harder:
   even at 1.5 times its full brake is left to the student (braking then would leave it
   in the junction).
 
+- **A vehicle or walker on the driving line** (rule set ``brake_path``, for a student
+  with the ``path_obstacle`` extra): as for the lead vehicle, with the nearest one
+  within 1.6 m of the route's driving line, whichever lane it is on (a car crossing the
+  path in a junction, or cutting in), as the scripted driver follows.
 - **Giving way** (rule set ``brake_yield`` only): when the junction ahead is not clear
   for the path's move (the ``give_way`` affordance), the deceleration that stops the
   ego ``STOP_MARGIN`` before the end of its lane (``junction_distance``), as the
@@ -27,8 +31,9 @@ Above ``TRIGGER`` [m/s^2] (the scripted driver brakes at 3) the throttle becomes
 stop point (a red line, or the margin behind a vehicle it still closes on) it is at most
 ``-HOLD``, so the ego does not creep over. Otherwise the student drives alone.
 ``evaluate.py benchmark --shield [RULES]`` applies it, :data:`RULES` ``brake`` (the lead
-vehicle and the light; the default) or ``brake_yield`` (also giving way); a camera student
-has no such inputs, and asking for it there is an error.
+vehicle and the light; the default), ``brake_yield`` (also giving way) or ``brake_path``
+(also what is on the driving line); a camera student has no such inputs, and asking for
+it there is an error.
 """
 
 from __future__ import annotations
@@ -39,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from urbandrive.affordances import AFFORDANCES, RANGE, SCALE
+from urbandrive.affordances import AFFORDANCES, PATH_SCALE, RANGE, SCALE
 from urbandrive.errors import ConfigError
 
 TRIGGER = 2.5  # [m/s^2] the shield brakes when stopping needs more than this
@@ -49,7 +54,7 @@ LEAST_ROOM = 0.25  # [m] the least distance a deceleration is computed over
 TOO_LATE = 1.5  # a red line needing this times the full brake is left to the student
 HOLD_ZONE = 0.5  # [m] this close to a stop point the shield holds the brake
 HOLD = 0.5  # the throttle held there is at most -HOLD
-RULES = ("brake", "brake_yield")  # the rule sets (module docstring)
+RULES = ("brake", "brake_yield", "brake_path")  # the rule sets (module docstring)
 
 
 @dataclass(frozen=True)
@@ -59,6 +64,7 @@ class BrakeShield:
     affordances: int  # index of the affordances extra's first value
     full_brake: float  # [m/s^2] the ego's deceleration at throttle -1
     give_way: bool = False  # also stop before a junction that is not clear
+    path_obstacle: int | None = None  # index of the path_obstacle extra (brake_path)
 
     @classmethod
     def for_env_config(cls, config: dict[str, Any], rules: str = "brake") -> BrakeShield:
@@ -75,14 +81,17 @@ class BrakeShield:
             raise ConfigError("--shield reads the lead vehicle and the light from the"
                               " observation: it needs --obs kinematics with the affordances"
                               f" extra (this run: {observation.get('type')}, extras {extras})")
-        start = 0
+        starts, position = {}, 0
         for name, size in observation_slots(extras, int(config.get("route", {}).get(
                 "points", 3)), kinematics=True):
-            if name == "affordances":
-                break
-            start += size
+            starts[name] = position
+            position += size
+        if rules == "brake_path" and "path_obstacle" not in starts:
+            raise ConfigError("--shield brake_path reads the path_obstacle extra; this run's"
+                              f" student does not see it (extras {extras})")
         brake = float(config.get("ego", {}).get("vtype", {}).get("decel", 4.5))
-        return cls(start, brake, give_way=rules == "brake_yield")
+        return cls(starts["affordances"], brake, give_way=rules == "brake_yield",
+                   path_obstacle=starts["path_obstacle"] if rules == "brake_path" else None)
 
     def needed(self, observation: np.ndarray) -> tuple[float, bool]:
         """[m/s^2] the deceleration the lead vehicle or the light calls for (0: none),
@@ -96,6 +105,13 @@ class BrakeShield:
             room = named["lead_gap"] - FOLLOW_MARGIN  # [m]
             needed = closing ** 2 / (2.0 * max(room, LEAST_ROOM))
             hold = room < HOLD_ZONE
+        if self.path_obstacle is not None:
+            gap, relative = (observation[self.path_obstacle:self.path_obstacle + 2]
+                             / PATH_SCALE).tolist()  # [m], [m/s]
+            if gap < RANGE - 1e-3 and -relative > 0:
+                room = gap - FOLLOW_MARGIN
+                needed = max(needed, relative ** 2 / (2.0 * max(room, LEAST_ROOM)))
+                hold = hold or room < HOLD_ZONE
         distance = named["stop_distance"]  # [m] to the light's stop line
         if distance < RANGE - 1e-3:
             room = distance - STOP_MARGIN

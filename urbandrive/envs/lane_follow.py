@@ -278,7 +278,8 @@ class LaneFollowEnv(gym.Env):
     # -- the route -------------------------------------------------------------------
     def _check_route_extras(self) -> None:
         extras = set(self.config["observation"]["latent_extras"]) & {
-            "command", "route_points", "route_path", "route_path_near", "route_pursuit"}
+            "command", "route_points", "route_path", "route_path_near", "route_pursuit",
+            "path_obstacle"}
         if extras and not self.config["route"]["enabled"]:
             raise ConfigError(f"latent_extras {sorted(extras)} tell the agent its route; set"
                               " route.enabled (e.g. route={'enabled': True}) to plan one")
