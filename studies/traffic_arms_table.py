@@ -28,8 +28,8 @@ AFTER_CHOICE = ("traffic_student_closing", "traffic_student_hazard20",
 LINE = ("traffic_student_line", "traffic_student_line_taper")  # the driving line's arms
 #   (studies/traffic_ship.py --generation line)
 LATER = ("traffic_student_std", "traffic_student_stop", "traffic_student_std_shield",
-         "traffic_student_stop_shield", "traffic_student_std_yield")  # the generations
-#   std, stop, shield and yield
+         "traffic_student_stop_shield", "traffic_student_std_yield", "traffic_student_path",
+         "traffic_student_path_shield")  # the generations std, stop, shield, yield, path
 WHAT = {
     "traffic_student": "procedural towns without lights",
     "traffic_student_lights": "half the towns lit",
@@ -51,6 +51,8 @@ WHAT = {
     "traffic_student_std_shield": "the shipped one with the emergency-brake shield",
     "traffic_student_stop_shield": "the stop one with the emergency-brake shield",
     "traffic_student_std_yield": "the shipped one with the shield's brake_yield rules",
+    "traffic_student_path": "the std recipe with the path_obstacle extra",
+    "traffic_student_path_shield": "that one with the shield's brake_path rules",
 }
 
 
