@@ -31,6 +31,7 @@ env:
     - route_path
     - route_path_near
     - affordances
+    - path_obstacle
     type: kinematics
   traffic:
     mix:
@@ -51,4 +52,4 @@ imitation:
   steps: 20000
   steer_noise: 0.1
   hazard_weight: 5.0
-shield: brake
+shield: brake_path
