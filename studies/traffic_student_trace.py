@@ -3,8 +3,9 @@ lights and collisions beside the teacher's labels (docs/traffic.md).
 
     python studies/traffic_student_trace.py fit RUN      # -> results/traffic_ship/fit_<run>.json
     python studies/traffic_student_trace.py trace RUN --net lights --traffic empty --episodes 6
-        # -> results/traffic_ship/trace_<run>_<net>_<traffic>.txt (--shield: with the
-        #    emergency-brake shield, trace_<run>_shield_<net>_<traffic>.txt)
+        # -> results/traffic_ship/trace_<run>_<net>_<traffic>.txt (--shield [RULES]: with
+        #    the emergency-brake shield, trace_<run>_shield_<net>_<traffic>.txt for brake,
+        #    trace_<run>_<RULES>_<net>_<traffic>.txt for another rule set)
 
 ``fit``: on the run's last saved DAgger iteration (all its labels), the share of steps
 with a red light within 12 m and with hard-braking labels (throttle < -0.9), and on the
@@ -89,7 +90,7 @@ def fit(run: Path) -> dict:
                                   .mean())}
 
 
-def trace(run: Path, net: str, level: str, episodes: int, shield: bool = False) -> str:
+def trace(run: Path, net: str, level: str, episodes: int, shield: str | None = None) -> str:
     from urbandrive.agents.evaluation import deterministic_policy, load_agent
     from urbandrive.agents.imitation import EXPERT
     from urbandrive.agents.run import RunDir
@@ -105,7 +106,7 @@ def trace(run: Path, net: str, level: str, episodes: int, shield: bool = False) 
     model, _ = load_agent(RunDir(run), env)
     policy = deterministic_policy(model)
     if shield:
-        policy = shielded(policy, BrakeShield.for_env_config(config["env"]))
+        policy = shielded(policy, BrakeShield.for_env_config(config["env"], shield))
     teacher = ScriptedDriver(env.unwrapped, np.random.default_rng(0), EXPERT)
     start = affordance_start(env.observation_space.shape[0],
                              config["env"]["observation"]["latent_extras"])
@@ -157,8 +158,10 @@ def main() -> None:
     parser.add_argument("--net", default="lights")
     parser.add_argument("--traffic", default="empty")
     parser.add_argument("--episodes", type=int, default=6)
-    parser.add_argument("--shield", action="store_true",
-                        help="the student with the emergency-brake shield")
+    parser.add_argument("--shield", nargs="?", const="brake", default=None, metavar="RULES",
+                        choices=["brake", "brake_yield", "brake_path"],
+                        help="the student with the emergency-brake shield (default rules:"
+                             " brake)")
     args = parser.parse_args()
     run = args.run.resolve()
     OUT.mkdir(parents=True, exist_ok=True)
@@ -168,7 +171,8 @@ def main() -> None:
         print(json.dumps(report, indent=1))
     else:
         text = trace(run, args.net, args.traffic, args.episodes, args.shield)
-        shield = "_shield" if args.shield else ""
+        shield = "" if not args.shield else "_shield" if args.shield == "brake" else \
+            f"_{args.shield}"
         (OUT / f"trace_{run.name}{shield}_{args.net}_{args.traffic}.txt").write_text(text)
         print(text)
 
