@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from urbandrive.affordances import PATH_HALF_WIDTH, PERSON_AHEAD  # shared with path_obstacle
 from urbandrive.envs.lane_follow import LaneFollowEnv
 from urbandrive.errors import ConfigError
 from urbandrive.right_of_way import (
@@ -45,13 +46,11 @@ FOLLOW_DECEL = 3.0  # [m/s^2] comfortable braking for a vehicle on the path ahea
 FOLLOW_GAP = 3.0  # [m] bumper gap kept to it when stopped
 FOLLOW_RANGE = 40.0  # [m] vehicles farther along the path are ignored
 STOP_LINE_GAP = 1.0  # [m] the front bumper stops this far before a red stop line
-PATH_HALF_WIDTH = 1.6  # [m] a vehicle this close to the path is on it
 SIGNAL_RANGE = 60.0  # [m] stop lines this far ahead are watched (a stop from 14 m/s at
 #                      FOLLOW_DECEL takes 33 m)
 YIELD_RANGE = 30.0  # [m] this far before its stop line the ego looks at the junction
 CAUTIOUS_SPEED = 2.0  # [m/s] over a crossing with people at its ends (who may step on),
 CAUTIOUS_GAP = 3.0  # [m] from this far before it
-PERSON_AHEAD = 2.0  # [s] a walker where they will be this soon is on the path already
 CROSSING_GAP = 1.0  # [m] the front bumper stops this far before a crossing not clear
 LANE_CHANGE_GAP = 3.0  # [m] bumper gap a lane change needs on the target lane
 LANE_CHANGE_TIME = 3.0  # [s] and none coming up behind that would close it this soon
