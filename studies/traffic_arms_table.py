@@ -29,7 +29,8 @@ LINE = ("traffic_student_line", "traffic_student_line_taper")  # the driving lin
 #   (studies/traffic_ship.py --generation line)
 LATER = ("traffic_student_std", "traffic_student_stop", "traffic_student_std_shield",
          "traffic_student_stop_shield", "traffic_student_std_yield", "traffic_student_path",
-         "traffic_student_path_shield")  # the generations std, stop, shield, yield, path
+         "traffic_student_path_shield", "traffic_student_path_hold")
+#   the generations std, stop, shield, yield, path, hold
 WHAT = {
     "traffic_student": "procedural towns without lights",
     "traffic_student_lights": "half the towns lit",
@@ -53,6 +54,8 @@ WHAT = {
     "traffic_student_std_yield": "the shipped one with the shield's brake_yield rules",
     "traffic_student_path": "the std recipe with the path_obstacle extra",
     "traffic_student_path_shield": "that one with the shield's brake_path rules",
+    "traffic_student_path_hold": "that one with the shield's brake_hold rules (no creeping"
+                                 " while standing)",
 }
 
 

@@ -61,7 +61,12 @@ shipped shielded student against ``traffic_student_path`` (the recipe with the
 ``brake_path`` rules, after a trace of the shipped agent's collisions on the validation
 town found the teacher braking for cars the lane-based lead gap missed; the rule the
 same, fixed before the new arms' validation cells were read; results in
-``results/traffic_ship_path/``.
+``results/traffic_ship_path/``. ``--generation hold``: the shipped path student with
+``brake_path`` against the same run with the shield's ``brake_hold`` rules (also holding
+the brake while standing close behind a vehicle or walker), after a trace of the shipped
+agent on the validation town found a stopped ego creeping into the car ahead (the
+shield held only while the ego closed on it); the rule the same, fixed before the new
+arm's validation cells were read; results in ``results/traffic_ship_hold/``.
 
 4. With ``--package`` only: ``urbandrive/pretrained/traffic/`` with ``agent.zip`` (seed
    0's ``final.zip``, the seed fixed before any result), ``config.yml`` and ``card.md``
@@ -97,11 +102,13 @@ SHIELD_ARMS = ("traffic_student_std", "traffic_student_std_shield",
 YIELD_ARMS = ("traffic_student_std_shield", "traffic_student_std_yield")
 PATH_ARMS = ("traffic_student_std_shield", "traffic_student_path",
              "traffic_student_path_shield")
+HOLD_ARMS = ("traffic_student_path_shield", "traffic_student_path_hold")
 SHIELDED = {  # a shielded arm: its run's arm and the shield's rules
     "traffic_student_std_shield": ("traffic_student_std", "brake"),
     "traffic_student_stop_shield": ("traffic_student_stop", "brake"),
     "traffic_student_std_yield": ("traffic_student_std", "brake_yield"),
-    "traffic_student_path_shield": ("traffic_student_path", "brake_path")}
+    "traffic_student_path_shield": ("traffic_student_path", "brake_path"),
+    "traffic_student_path_hold": ("traffic_student_path", "brake_hold")}
 # per generation: its candidates, its folder, and the shipped agent among them (which,
 # when chosen, stays: nothing is trained or benchmarked)
 GENERATIONS = {"centre": (ARMS, RESULTS, None),
@@ -115,7 +122,9 @@ GENERATIONS = {"centre": (ARMS, RESULTS, None),
                "yield": (YIELD_ARMS, ROOT / "results/traffic_ship_yield",
                          "traffic_student_std_shield"),
                "path": (PATH_ARMS, ROOT / "results/traffic_ship_path",
-                        "traffic_student_std_shield")}
+                        "traffic_student_std_shield"),
+               "hold": (HOLD_ARMS, ROOT / "results/traffic_ship_hold",
+                        "traffic_student_path_shield")}
 COMMAND = "python studies/traffic_ship.py"
 VALIDATION_TOWN = "bologna_acosta"
 HELD_OUT = ("bologna_pasubio", "hamburg_tavf", "berlin_doerpfeldstr", "organic")
@@ -131,7 +140,10 @@ SHIELD_NOTE = ("- **Shield:** its throttle passes an emergency-brake shield, a r
 SHIELD_WHAT = {"brake": "the lead vehicle or a red light",
                "brake_yield": "the lead vehicle, a red light or a junction that is not clear",
                "brake_path": "the lead vehicle, a vehicle or walker on its driving line or a"
-                             " red light"}
+                             " red light",
+               "brake_hold": "the lead vehicle, a vehicle or walker on its driving line or a"
+                             " red light (and it holds the brake while standing close behind"
+                             " one)"}
 
 
 def validation_scores() -> dict[str, dict[str, float]]:

@@ -26,10 +26,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from collections import deque
 from pathlib import Path
 
 import numpy as np
+
+from urbandrive.agents.shield import RULES
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "results/traffic_ship"
@@ -59,6 +62,17 @@ def gap_response(model, observation: np.ndarray, start: int) -> str:
             throttle = model.actor(torch.as_tensor(changed[None]), deterministic=True)[0, 1]
         parts.append(f"gap {gap:g} m: {float(throttle):+.2f}")
     return "  student's throttle with the lead gap set to " + ", ".join(parts)
+
+
+def collider_place(pose: tuple[float, float, float], other: list[float]) -> str:
+    """Where the other was, in the ego's frame, on the step before a collision."""
+    x, y, yaw = pose  # [m], [m], [rad]
+    dx, dy = other[0] - x, other[1] - y
+    ahead = dx * math.cos(yaw) + dy * math.sin(yaw)
+    left = -dx * math.sin(yaw) + dy * math.cos(yaw)
+    turn = math.degrees((other[2] - yaw + math.pi) % (2 * math.pi) - math.pi)
+    return (f"  the other, a step before: {ahead:+.1f} m ahead, {left:+.1f} m left, heading"
+            f" {turn:+.0f} deg, {other[3]:.1f} m/s")
 
 
 def fit(run: Path) -> dict:
@@ -91,6 +105,7 @@ def fit(run: Path) -> dict:
 
 
 def trace(run: Path, net: str, level: str, episodes: int, shield: str | None = None) -> str:
+    from urbandrive.affordances import path_obstacle
     from urbandrive.agents.evaluation import deterministic_policy, load_agent
     from urbandrive.agents.imitation import EXPERT
     from urbandrive.agents.run import RunDir
@@ -105,14 +120,16 @@ def trace(run: Path, net: str, level: str, episodes: int, shield: str | None = N
                                                                "mix": []}}, strict=False))
     model, _ = load_agent(RunDir(run), env)
     policy = deterministic_policy(model)
-    if shield:
-        policy = shielded(policy, BrakeShield.for_env_config(config["env"], shield))
+    guard = BrakeShield.for_env_config(config["env"], shield) if shield else None
+    if guard is not None:
+        policy = shielded(policy, guard)
     teacher = ScriptedDriver(env.unwrapped, np.random.default_rng(0), EXPERT)
     start = affordance_start(env.observation_space.shape[0],
                              config["env"]["observation"]["latent_extras"])
     lines = [f"{run.name}{' with the shield' if shield else ''} on {net}, {level}: speed,"
              " red, amber, stop line, lead gap,"
-             " lead speed difference, student [steer, throttle], teacher [steer, throttle],"
+             " lead speed difference, path obstacle gap and speed difference, shield's"
+             " needed deceleration and hold, student [steer, throttle], teacher [steer, throttle],"
              " the teacher's hazard that limits its speed below 20 m/s (- none)"]
     try:
         for episode in range(episodes):
@@ -124,6 +141,12 @@ def trace(run: Path, net: str, level: str, episodes: int, shield: str | None = N
             while not done:
                 closing.append(obs if obs[start + 4] * 60.0 < 15.0 else None)
                 action, label = policy(obs), teacher.act()
+                needed, hold = guard.needed(obs) if guard is not None else (0.0, False)
+                before = dict(zip(env.unwrapped.nearby_ids, env.unwrapped.nearby.tolist(),
+                                  strict=True))
+                ego = env.unwrapped.ego
+                pose = (ego.x, ego.y, ego.yaw)
+                on_path = path_obstacle(env.unwrapped) if env.unwrapped.route else (60.0, 0.0)
                 lane = env.unwrapped.lane
                 if teacher.distance_from_path() > 2.0 and lane is not None and not lane.internal:
                     teacher.reset()
@@ -136,6 +159,8 @@ def trace(run: Path, net: str, level: str, episodes: int, shield: str | None = N
                 recent.append(f"  {env.unwrapped.ego.speed:4.1f} {a['signal_red']:.0f}"
                               f" {a['signal_amber']:.0f} {a['stop_distance']:5.1f}"
                               f" {a['lead_gap']:5.1f} {a['lead_speed']:5.1f}"
+                              f" {on_path[0]:5.1f} {on_path[1]:5.1f}"
+                              f" {needed:4.1f} {'H' if hold else '.'}"
                               f"  [{action[0]:+.2f} {action[1]:+.2f}]"
                               f"  [{label[0]:+.2f} {label[1]:+.2f}]"
                               f"  {binding if limits[binding] < 20 else '-'}")
@@ -143,6 +168,9 @@ def trace(run: Path, net: str, level: str, episodes: int, shield: str | None = N
                     what = "red light" if info["red_light"] else \
                         f"collision with {info.get('collision_with')}"
                     lines += [f"episode {episode}: {what}", *recent]
+                    other = before.get(info.get("collision_with"))
+                    if other is not None:
+                        lines.append(collider_place(pose, other))
                     first = next((o for o in closing if o is not None), None)
                     if what.startswith("collision") and first is not None:
                         lines.append(gap_response(model, first, start))
@@ -159,7 +187,7 @@ def main() -> None:
     parser.add_argument("--traffic", default="empty")
     parser.add_argument("--episodes", type=int, default=6)
     parser.add_argument("--shield", nargs="?", const="brake", default=None, metavar="RULES",
-                        choices=["brake", "brake_yield", "brake_path"],
+                        choices=list(RULES),
                         help="the student with the emergency-brake shield (default rules:"
                              " brake)")
     args = parser.parse_args()

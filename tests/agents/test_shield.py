@@ -121,3 +121,25 @@ def test_brake_path_brakes_for_a_car_on_the_driving_line_that_is_not_the_lead():
     assert np.array_equal(BrakeShield.for_env_config(config).limit(crossing, coast), coast)
     with pytest.raises(ConfigError, match="path_obstacle"):
         BrakeShield.for_env_config(CONFIG, "brake_path")
+
+
+def test_brake_hold_keeps_a_standing_ego_behind_what_is_close_ahead():
+    """brake_path lets a stopped ego creep (it no longer closes); brake_hold does not,
+    and lets it go once the gap has opened."""
+    from urbandrive.affordances import PATH_SCALE
+
+    config = {"observation": {"type": "kinematics",
+                              "latent_extras": ["affordances", "path_obstacle"]},
+              "route": {"enabled": True}}
+    path, hold = (BrakeShield.for_env_config(config, rules)
+                  for rules in ("brake_path", "brake_hold"))
+    go = np.array([0.0, 0.6], np.float32)
+    for standing in (_observation(0.0, lead_gap=2.2, lead_speed=0.0),
+                     np.concatenate([_observation(0.0), np.array([2.1, 0.2]) * PATH_SCALE])):
+        if len(standing) == len(_observation(0.0)):
+            standing = np.concatenate([standing, np.array([RANGE, 0.0]) * PATH_SCALE])
+        assert np.array_equal(path.limit(standing, go), go)
+        assert hold.limit(standing, go)[1] <= -0.5
+    opened = np.concatenate([_observation(0.0, lead_gap=4.0, lead_speed=1.0),
+                             np.array([RANGE, 0.0]) * PATH_SCALE])
+    assert np.array_equal(hold.limit(opened, go), go)

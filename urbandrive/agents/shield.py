@@ -20,6 +20,10 @@ brake harder:
   with the ``path_obstacle`` extra): as for the lead vehicle, with the nearest one
   within 1.6 m of the route's driving line, whichever lane it is on (a car crossing the
   path in a junction, or cutting in), as the scripted driver follows.
+- **Standing** (rule set ``brake_hold``: ``brake_path``, and this): within ``HOLD_ZONE``
+  of the margin behind a vehicle or walker ahead (on its lane or on the driving line) it
+  holds the brake even when the ego no longer closes on it, so a stopped ego does not
+  creep into a queue or a car crossing its path; it goes once the gap opens.
 - **Giving way** (rule set ``brake_yield`` only): when the junction ahead is not clear
   for the path's move (the ``give_way`` affordance), the deceleration that stops the
   ego ``STOP_MARGIN`` before the end of its lane (``junction_distance``), as the
@@ -31,8 +35,9 @@ Above ``TRIGGER`` [m/s^2] (the scripted driver brakes at 3) the throttle becomes
 stop point (a red line, or the margin behind a vehicle it still closes on) it is at most
 ``-HOLD``, so the ego does not creep over. Otherwise the student drives alone.
 ``evaluate.py benchmark --shield [RULES]`` applies it, :data:`RULES` ``brake`` (the lead
-vehicle and the light; the default), ``brake_yield`` (also giving way) or ``brake_path``
-(also what is on the driving line); a camera student has no such inputs, and asking for
+vehicle and the light; the default), ``brake_yield`` (also giving way), ``brake_path``
+(also what is on the driving line) or ``brake_hold`` (``brake_path``, holding while
+standing close behind); a camera student has no such inputs, and asking for
 it there is an error.
 """
 
@@ -54,7 +59,7 @@ LEAST_ROOM = 0.25  # [m] the least distance a deceleration is computed over
 TOO_LATE = 1.5  # a red line needing this times the full brake is left to the student
 HOLD_ZONE = 0.5  # [m] this close to a stop point the shield holds the brake
 HOLD = 0.5  # the throttle held there is at most -HOLD
-RULES = ("brake", "brake_yield", "brake_path")  # the rule sets (module docstring)
+RULES = ("brake", "brake_yield", "brake_path", "brake_hold")  # the rule sets (module docstring)
 
 
 @dataclass(frozen=True)
@@ -65,6 +70,7 @@ class BrakeShield:
     full_brake: float  # [m/s^2] the ego's deceleration at throttle -1
     give_way: bool = False  # also stop before a junction that is not clear
     path_obstacle: int | None = None  # index of the path_obstacle extra (brake_path)
+    hold_standing: bool = False  # hold close behind an obstacle even when not closing
 
     @classmethod
     def for_env_config(cls, config: dict[str, Any], rules: str = "brake") -> BrakeShield:
@@ -86,12 +92,14 @@ class BrakeShield:
                 "points", 3)), kinematics=True):
             starts[name] = position
             position += size
-        if rules == "brake_path" and "path_obstacle" not in starts:
-            raise ConfigError("--shield brake_path reads the path_obstacle extra; this run's"
+        on_path = rules in ("brake_path", "brake_hold")
+        if on_path and "path_obstacle" not in starts:
+            raise ConfigError(f"--shield {rules} reads the path_obstacle extra; this run's"
                               f" student does not see it (extras {extras})")
         brake = float(config.get("ego", {}).get("vtype", {}).get("decel", 4.5))
         return cls(starts["affordances"], brake, give_way=rules == "brake_yield",
-                   path_obstacle=starts["path_obstacle"] if rules == "brake_path" else None)
+                   path_obstacle=starts["path_obstacle"] if on_path else None,
+                   hold_standing=rules == "brake_hold")
 
     def needed(self, observation: np.ndarray) -> tuple[float, bool]:
         """[m/s^2] the deceleration the lead vehicle or the light calls for (0: none),
@@ -101,17 +109,18 @@ class BrakeShield:
         named = dict(zip(AFFORDANCES, values.tolist(), strict=True))
         needed, hold = 0.0, False
         closing = -named["lead_speed"]  # [m/s] the lead's speed less the ego's, negated
-        if named["lead_gap"] < RANGE - 1e-3 and closing > 0:
-            room = named["lead_gap"] - FOLLOW_MARGIN  # [m]
-            needed = closing ** 2 / (2.0 * max(room, LEAST_ROOM))
-            hold = room < HOLD_ZONE
+        obstacles = [(named["lead_gap"], closing)]  # [m], [m/s]
         if self.path_obstacle is not None:
             gap, relative = (observation[self.path_obstacle:self.path_obstacle + 2]
                              / PATH_SCALE).tolist()  # [m], [m/s]
-            if gap < RANGE - 1e-3 and -relative > 0:
-                room = gap - FOLLOW_MARGIN
-                needed = max(needed, relative ** 2 / (2.0 * max(room, LEAST_ROOM)))
-                hold = hold or room < HOLD_ZONE
+            obstacles.append((gap, -relative))
+        for gap, closes in obstacles:
+            if gap >= RANGE - 1e-3:
+                continue
+            room = gap - FOLLOW_MARGIN  # [m]
+            if closes > 0:
+                needed = max(needed, closes ** 2 / (2.0 * max(room, LEAST_ROOM)))
+            hold = hold or (room < HOLD_ZONE and (closes > 0 or self.hold_standing))
         distance = named["stop_distance"]  # [m] to the light's stop line
         if distance < RANGE - 1e-3:
             room = distance - STOP_MARGIN

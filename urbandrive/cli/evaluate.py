@@ -120,8 +120,9 @@ def benchmark_main(argv: list[str]) -> int:
                         choices=list(SHIELD_RULES), metavar="RULES",
                         help="a privileged student with the emergency-brake shield on its"
                              " throttle: brake (the lead vehicle and red lights; the"
-                             " default) or brake_yield (also giving way)"
-                             " (urbandrive/agents/shield.py)")
+                             " default), brake_yield (also giving way), brake_path (also what is on"
+                             " the driving line) or brake_hold (brake_path, and no creeping"
+                             " while standing close behind) (urbandrive/agents/shield.py)")
     args = parser.parse_args(argv)
     overrides = load_yaml_config(args.config) if args.config else None
     overlay(DEFAULT_CONFIG, overrides)  # an unknown key: a clear error before any cell
