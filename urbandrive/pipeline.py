@@ -21,6 +21,7 @@ from urbandrive.agents.run import RunDir
 from urbandrive.agents.train import agent_config, run_draft, train_agent
 from urbandrive.config import TypedConfig, load_yaml_config, make_config, overlay, yaml_load
 from urbandrive.drivers import DriverOptions
+from urbandrive.errors import CheckpointError
 from urbandrive.io import atomic_write_text
 from urbandrive.metrics import format_summary, summarize
 from urbandrive.vae.data import (
@@ -190,9 +191,19 @@ def train_vae_file(data_paths: list[str], out: Path, config: VAETrainConfig) -> 
 
 
 def _load_semantic(data_paths: list[str]) -> dict[str, np.ndarray]:
-    """The datasets' semantic passes and affordances, concatenated in their order."""
+    """The datasets' semantic passes and affordances, concatenated in their order; their
+    affordances must be the same ones."""
     parts = [load_semantic(path) for path in data_paths]
-    return {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
+    names = [part.pop("affordance_names").tolist() for part in parts]
+    if any(other != names[0] for other in names[1:]):
+        raise CheckpointError("the frame datasets record different affordances ("
+                              + "; ".join(f"{p}: {', '.join(n)}" for p, n in
+                                          zip(data_paths, names, strict=True))
+                              + "); collect them again with one version of 'train.py"
+                              " collect --semantic'")
+    joined = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
+    joined["affordance_names"] = np.array(names[0])
+    return joined
 
 
 def collect(nets: list[str], frames: int, seed: int, out: Path,

@@ -128,3 +128,29 @@ def test_datasets_record_the_pass_and_the_affordances(tmp_path, count):
     assert meta["semantic"]["classes"] == list(CLASSES)
     # the affordances' lateral offset is the label's
     assert np.allclose(loaded["affordances"][:, 0], labels[:, 0], atol=1e-5)
+
+
+def test_a_dataset_recorded_with_fewer_affordances_keeps_their_names(tmp_path):
+    """A dataset collected before an affordance was added trains a town encoder on the
+    ones it has; mixing it with a newer one is a clear error."""
+    from urbandrive.errors import CheckpointError
+    from urbandrive.pipeline import _load_semantic
+    from urbandrive.vae.train import VAETrainConfig, _Targets
+
+    passes: dict = {}
+    frames, labels, masks, meta = collect_frames(["lights"], 20, seed=2, progress=False,
+                                                 semantic=passes)
+    new = save_frames(tmp_path / "new.npz", frames, labels, meta, masks, passes)
+    older = {**passes, "affordances": passes["affordances"][:, :10]}
+    old_meta = {**meta, "semantic": {**meta["semantic"],
+                                     "affordances": list(AFFORDANCES[:10])}}
+    old = save_frames(tmp_path / "old.npz", frames, labels, old_meta, masks, older)
+    loaded = _load_semantic([str(old), str(old)])
+    assert loaded["affordances"].shape == (40, 10)
+    assert loaded["affordance_names"].tolist() == list(AFFORDANCES[:10])
+    targets = _Targets(loaded, VAETrainConfig(affordance_weight=1.0), np.arange(40))
+    assert targets.heads["affordances"] == 10
+    assert np.allclose(targets.affordances[:20, 3].numpy(),
+                       passes["affordances"][:, 3] / 60.0)  # junction_distance's scale
+    with pytest.raises(CheckpointError, match="different affordances"):
+        _load_semantic([str(old), str(new)])

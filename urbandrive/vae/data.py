@@ -11,8 +11,10 @@ junction-internal lane) that the linear probe uses; the VAE never sees them. A
 other vehicles and traffic signals drew, for a reconstruction loss that weighs them
 (``VAETrainConfig.traffic_weight``). With ``semantic``, each frame's semantic pass
 (``classes``, (N, H, W) uint8; ``depth``, (N, H, W) float16 [m]; see
-:mod:`urbandrive.render.semantic`) and its affordances (``affordances``, (N, 10)
-float32 in :data:`urbandrive.affordances.AFFORDANCES` order, unscaled) are recorded too,
+:mod:`urbandrive.render.semantic`) and its affordances (``affordances``, (N, A)
+float32 in :data:`urbandrive.affordances.AFFORDANCES` order, unscaled, their names in
+``meta["semantic"]["affordances"]``: a dataset recorded before an affordance was added
+keeps its own, and :func:`load_semantic` names them) are recorded too,
 the training targets of an encoder that carries what driving needs.
 """
 
@@ -168,13 +170,22 @@ def load_labels(path: str | Path) -> np.ndarray:
 
 
 def load_semantic(path: str | Path) -> dict[str, np.ndarray]:
-    """A dataset's semantic pass and affordances: ``classes``, ``depth`` and
-    ``affordances`` (see the module docstring)."""
+    """A dataset's semantic pass and affordances: ``classes``, ``depth``,
+    ``affordances`` and ``affordance_names`` (the affordances' columns, as recorded; see
+    the module docstring)."""
     with np.load(path, allow_pickle=False) as data:
         if "classes" not in data:
             raise CheckpointError(f"{path} has no semantic pass; collect it again with"
                                   " 'train.py collect --semantic'")
-        return {key: data[key] for key in ("classes", "depth", "affordances")}
+        found = {key: data[key] for key in ("classes", "depth", "affordances")}
+        names = json.loads(str(data["meta"])).get("semantic", {}).get("affordances")
+    names = list(names or AFFORDANCES[:found["affordances"].shape[1]])
+    if len(names) != found["affordances"].shape[1] or not set(names) <= set(AFFORDANCES):
+        raise CheckpointError(f"{path}: its affordances ({names}) do not match its columns or"
+                              " this version's; collect it again with 'train.py collect"
+                              " --semantic'")
+    found["affordance_names"] = np.array(names)
+    return found
 
 
 def load_traffic_masks(path: str | Path) -> np.ndarray:

@@ -22,6 +22,7 @@ accuracy of a linear classifier, the sign of a ridge fit on +-1).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -108,12 +109,13 @@ LEAD_RANGE = 30.0  # [m] the lead-vehicle probe's frames: a lead vehicle this cl
 SIGNAL_RANGE = 40.0  # [m] the signal probe's frames: a red or green light this close
 
 
-def traffic_targets(affordances: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def traffic_targets(affordances: np.ndarray, names: Sequence[str] = AFFORDANCES
+                    ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """The traffic probes' frames and targets from a dataset's affordances
     (``vae.data.load_semantic``): ``lead_gap`` [m] where a lead vehicle is within
     LEAD_RANGE, and ``signal`` (+1 red, -1 green) where a red or green light is within
-    SIGNAL_RANGE. Each: (frame indices, target)."""
-    names = list(AFFORDANCES)
+    SIGNAL_RANGE. Each: (frame indices, target). ``names``: the affordances' columns."""
+    names = list(names)
     gap = affordances[:, names.index("lead_gap")]
     red = affordances[:, names.index("signal_red")] > 0
     green = affordances[:, names.index("signal_green")] > 0
@@ -124,11 +126,13 @@ def traffic_targets(affordances: np.ndarray) -> dict[str, tuple[np.ndarray, np.n
             "signal": (lit, np.where(red[lit], 1.0, -1.0))}
 
 
-def traffic_probe(latents: list[np.ndarray], affordances: list[np.ndarray]) -> dict:
+def traffic_probe(latents: list[np.ndarray],
+                  affordances: list[tuple[np.ndarray, list[str]]]) -> dict:
     """Ridge probes for the lead gap (R^2) and the light's colour (accuracy of the sign of
     a ridge fit on +-1: a linear classifier), fitted on the first dataset's frames and
-    scored on each further one's (frame counts alongside)."""
-    fitted = traffic_targets(affordances[0])
+    scored on each further one's (frame counts alongside). ``affordances``: per dataset,
+    its affordances and their names."""
+    fitted = traffic_targets(*affordances[0])
     models = {}
     for name, (index, target) in fitted.items():
         if len(index) >= 20 and np.unique(target).size > 1:
@@ -136,7 +140,7 @@ def traffic_probe(latents: list[np.ndarray], affordances: list[np.ndarray]) -> d
     rows = []
     for latent, found in zip(latents[1:], affordances[1:], strict=True):
         row: dict[str, float | int | None] = {}
-        for name, (index, target) in traffic_targets(found).items():
+        for name, (index, target) in traffic_targets(*found).items():
             row[f"{name}_frames"] = len(index)
             if name not in models or len(index) == 0:
                 row["r2_lead_gap" if name == "lead_gap" else "signal_accuracy"] = None
@@ -173,7 +177,8 @@ def probe(vae_path: str, data_paths: list[str], seed: int = 0) -> dict:
         results[str(path)] = {"nets": nets, "test_frames": count, **scores}
         if "semantic" in data_meta:
             latents.append(latent)
-            affordances.append(load_semantic(path)["affordances"])
+            found = load_semantic(path)
+            affordances.append((found["affordances"], found["affordance_names"].tolist()))
     report = {"vae": str(vae_path), "fitted_on": str(data_paths[0]), "ridge_alpha": alpha,
               "split": f"80/20 by blocks of {BLOCK} frames, seed {seed}", "results": results}
     if len(latents) == len(data_paths) > 1:  # every dataset has its affordances

@@ -206,11 +206,13 @@ class _Targets:
 
     def __init__(self, semantic: dict[str, np.ndarray], config: VAETrainConfig,
                  train_idx: np.ndarray) -> None:
-        from urbandrive.affordances import SCALE
+        from urbandrive.affordances import AFFORDANCES, SCALE
 
+        names = semantic.get("affordance_names", AFFORDANCES)  # the dataset's columns
+        scale = SCALE[[AFFORDANCES.index(str(name)) for name in names]]
         self.classes = torch.from_numpy(semantic["classes"])
         self.depth = torch.from_numpy(semantic["depth"].astype(np.float32))
-        self.affordances = torch.from_numpy(semantic["affordances"] * SCALE)
+        self.affordances = torch.from_numpy(semantic["affordances"] * scale)
         self.weights = (config.class_weight, config.depth_weight, config.affordance_weight)
         count = len(CLASSES)
         sample = semantic["classes"][train_idx[:2000]]
