@@ -43,6 +43,10 @@ ARMS = {  # loss, learning-rate schedule, learning rate
     # a learning-curve point: half the training blocks (every other one), the same
     # validation, to tell whether more frames would help
     "huber_cosine_half": {"loss": "huber", "schedule": "cosine", "lr": 1e-3, "share": 0.5},
+    # a stronger bias near the car: the frame's ground view (urbandrive.agents.ground_view)
+    # stacked on it as three more channels, so the lane's markings run along the columns
+    "ground_huber_cosine": {"loss": "huber", "schedule": "cosine", "lr": 1e-3,
+                            "ground": True},
 }
 
 
@@ -58,12 +62,33 @@ def splits(count: int) -> tuple[np.ndarray, np.ndarray]:
     return np.flatnonzero(~validation), np.flatnonzero(validation)
 
 
-def fresh_perception(extractor: Perceived) -> Perceived:
-    """A copy of ``extractor``'s structure and standardisation with new weights (seed 0)."""
+class GroundPerceived(Perceived):
+    """:class:`Perceived` whose CNN reads the frame and its ground view, stacked."""
+
+    def __init__(self, observation_space, visible, privileged, route_points: int,
+                 ground: torch.nn.Module) -> None:
+        from gymnasium import spaces
+        image = observation_space["image"]
+        stacked = spaces.Box(0, 255, (2 * image.shape[0], *image.shape[1:]), np.uint8)
+        super().__init__(spaces.Dict({**observation_space.spaces, "image": stacked}), visible,
+                         privileged, route_points=route_points)
+        self.ground = ground
+
+    def perceive(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        image = observations["image"]
+        return super().perceive({**observations,
+                                 "image": torch.cat([image, self.ground(image)], dim=1)})
+
+
+def fresh_perception(extractor: Perceived, ground: torch.nn.Module | None = None
+                     ) -> Perceived:
+    """A copy of ``extractor``'s structure and standardisation with new weights (seed 0);
+    with ``ground``, a :class:`GroundPerceived`."""
     torch.manual_seed(0)
-    fresh = Perceived(extractor._observation_space, extractor.visible_names,
-                      extractor.privileged_names,
-                      route_points=_route_points(extractor))
+    kind = Perceived if ground is None else GroundPerceived
+    fresh = kind(extractor._observation_space, extractor.visible_names,
+                 extractor.privileged_names, route_points=_route_points(extractor),
+                 **({} if ground is None else {"ground": ground}))
     fresh.standardise.load_state_dict(extractor.standardise.state_dict())
     return fresh
 
@@ -153,7 +178,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    model, _ = load_agent(RunDir(args.run))
+    model, config = load_agent(RunDir(args.run))
     teacher = model.actor.features_extractor
     space = model.actor.observation_space
     data = load(args.run, model)
@@ -161,9 +186,17 @@ def main() -> None:
     if arm_share(args.arm) < 1.0:  # every k-th training block
         every = round(1.0 / arm_share(args.arm))
         train = train[(train // BLOCK) % every == 0]
-    extractor = fresh_perception(teacher)
+    ground = None
+    if ARMS[args.arm].get("ground"):
+        from urbandrive.agents.ground_view import GroundView
+        from urbandrive.config import make_config
+        from urbandrive.render.camera import CameraSpec
+        camera = make_config(config["env"])["observation"]["camera"]
+        ground = GroundView(CameraSpec.from_config(camera))
+    extractor = fresh_perception(teacher, ground)
     names = column_names(extractor)
-    arm = {key: value for key, value in ARMS[args.arm].items() if key != "share"}
+    arm = {key: value for key, value in ARMS[args.arm].items()
+           if key not in ("share", "ground")}
     optimiser = torch.optim.Adam(extractor.perception_parameters(), lr=arm["lr"])
     steps = args.epochs * math.ceil(len(train) / BATCH)
     schedule = (torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, steps)

@@ -62,6 +62,23 @@ class CameraSpec:
                          [0.0, f, (self.height * scale - 1) / 2],
                          [0.0, 0.0, 1.0]])
 
+    def mount(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rotation from the vehicle frame (x forward, y left, z up) to camera axes (x right,
+        y down, z forward), and the lens position in the vehicle frame [m]."""
+        forward, left, up = np.eye(3)
+        pitch = math.radians(self.pitch_deg)
+        cp, sp = math.cos(pitch), math.sin(pitch)
+        rotation = np.stack([-left, -sp * forward - cp * up, cp * forward - sp * up])
+        return rotation, np.array([self.offset_x, self.offset_y, self.mount_height])
+
+    def ground_to_image(self) -> np.ndarray:
+        """3x3 homography: ground point in the vehicle frame (x forward, y left) [m] ->
+        output image pixel. Constant for a camera rigidly mounted on the car."""
+        rotation, centre = self.mount()
+        translation = -rotation @ centre
+        return self.intrinsics() @ np.column_stack([rotation[:, 0], rotation[:, 1],
+                                                    translation])
+
     def ground_distance(self, rows: np.ndarray, scale: int = 1) -> np.ndarray:
         """Forward ground distance [m] seen by each image row; inf at or above the horizon."""
         f, cy = self.focal(scale), (self.height * scale - 1) / 2
@@ -155,21 +172,10 @@ class FrontCamera:
         return slice(self._first_ground_row, max(last, self._first_ground_row))
 
     def _mount(self) -> tuple[np.ndarray, np.ndarray]:
-        """Rotation from the vehicle frame (x forward, y left, z up) to camera axes (x right,
-        y down, z forward), and the lens position in the vehicle frame [m]."""
-        spec = self.spec
-        forward, left, up = np.eye(3)
-        cp, sp = math.cos(self._pitch), math.sin(self._pitch)
-        rotation = np.stack([-left, -sp * forward - cp * up, cp * forward - sp * up])
-        return rotation, np.array([spec.offset_x, spec.offset_y, spec.mount_height])
+        return self.spec.mount()
 
     def _vehicle_to_image(self) -> np.ndarray:
-        """3x3 homography: ground point in the vehicle frame (x forward, y left) [m] ->
-        output image pixel. Constant for a camera rigidly mounted on the car."""
-        rotation, centre = self._mount()
-        translation = -rotation @ centre
-        return self.spec.intrinsics() @ np.column_stack([rotation[:, 0], rotation[:, 1],
-                                                         translation])
+        return self.spec.ground_to_image()
 
     def world_to_camera(self, x: float, y: float, yaw: float) -> tuple[np.ndarray, np.ndarray]:
         """3x4 map from world points [m] to camera coordinates (x right, y down, z forward)
