@@ -495,6 +495,9 @@ def test_a_study_can_use_a_given_vae_and_names_one_that_is_missing(tmp_path, che
     latent = next(s for s in run_specs(load_study(path)) if s.obs == "latent")
     assert run_config(load_study(path), latent, study.vae_path())["env"]["observation"][
         "vae"] == str(Path(checkpoint).resolve())
+    config["vae"] = "town"  # a shipped VAE, by name
+    path.write_text(yaml.safe_dump(config))
+    assert Study(path).vae_path().is_file()
     config["vae"] = str(tmp_path / "nowhere.pt")
     path.write_text(yaml.safe_dump(config))
     with pytest.raises(InputNotFoundError, match="nowhere.pt"):

@@ -71,3 +71,15 @@ def test_a_shipped_vae_is_found_by_name(tmp_path, monkeypatch, semantic_frames):
     assert found["camera"] == meta["camera"] and model.latent_dim == 64
     with pytest.raises(InputNotFoundError, match="mytown"):
         load_vae("nosuchtown")
+
+
+def test_the_town_encoder_ships_as_vae_town():
+    """`--vae town` is the shipped town encoder: the paper's encoder with its heads, for
+    the default camera."""
+    from urbandrive.config import make_config
+
+    model, meta = load_vae("town")
+    assert model.latent_dim == 64 and model.classes > 0 and model.depth  # 13: no walkers yet
+    assert meta["camera"] == make_config()["observation"]["camera"]
+    frame = np.zeros((1, 64, 64, 3), np.uint8)
+    assert FrozenEncoder(model)(frame).shape == (1, 64)

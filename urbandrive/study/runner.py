@@ -309,8 +309,11 @@ class Study:
         return is_archived(self.results / "raw" / spec.name)
 
     def vae_path(self) -> Path:
-        """The study's own VAE in its ``out``, or the checkpoint its ``vae`` names."""
-        return Path(self.study["vae"]) if self.study["vae"] else self.out / "vae.pt"
+        """The study's own VAE in its ``out``, or the checkpoint its ``vae`` names (a path,
+        or a shipped VAE's name such as ``town``)."""
+        from urbandrive.vae.model import vae_path
+
+        return vae_path(self.study["vae"]) if self.study["vae"] else self.out / "vae.pt"
 
     def _stop(self, signum, _frame) -> None:
         self._stopping = True
