@@ -11,7 +11,11 @@ same ``STEPS`` batches of ``BATCH`` frames from seed 0:
 
 - ``few_towns``: towns 0-39, all 100 frames each (4,000 frames);
 - ``many_towns``: towns 0-199, the first 20 frames of each (4,000 frames);
-- ``all``: towns 0-199, all their frames (20,000).
+- ``all``: towns 0-199, all their frames (20,000);
+- ``many_towns_spread``: towns 0-199, every fifth frame of each (4,000 frames). Added
+  after ``many_towns`` ran: a drive's first 20 frames start at the lane's centre, before
+  the collection driver's drifts, so that arm's lateral offsets are narrower than the
+  other arms' and than the held-out frames'.
 
     python scripts/perception_diversity.py --arm many_towns \\
         --out results/privileged_student/perception_diversity/many_towns.json
@@ -37,13 +41,16 @@ TRAIN = Path("runs/town_encoder/procedural.npz")
 HELD_OUT = Path("runs/probe_heldout/procedural.npz")
 PER_TOWN = 100  # frames per town in TRAIN, consecutive
 STEPS, BATCH = 1500, 128
-ARMS = {"few_towns": (40, 100), "many_towns": (200, 20), "all": (200, 100)}  # towns, frames
+ARMS = {"few_towns": (40, 100, 1), "many_towns": (200, 20, 1), "all": (200, 100, 1),
+        "many_towns_spread": (200, 20, 5)}  # towns, frames per town, frame stride
 TARGETS = ("lateral_offset", "heading_error")
 
 
-def chosen_frames(towns: int, per_town: int) -> np.ndarray:
-    """Indices of the first ``per_town`` frames of each of the first ``towns`` towns."""
-    return (np.arange(towns)[:, None] * PER_TOWN + np.arange(per_town)[None]).ravel()
+def chosen_frames(towns: int, per_town: int, stride: int = 1) -> np.ndarray:
+    """Indices of ``per_town`` frames, every ``stride``-th from the first, of each of the
+    first ``towns`` towns."""
+    return (np.arange(towns)[:, None] * PER_TOWN
+            + stride * np.arange(per_town)[None]).ravel()
 
 
 def tensors(frames: np.ndarray) -> torch.Tensor:
@@ -89,7 +96,9 @@ def main() -> None:
                            for i in range(0, len(held_images), 500)]).numpy() * std + mean
     error = guess - held_targets
     result = {"arm": args.arm, "towns": ARMS[args.arm][0], "frames_per_town":
-              ARMS[args.arm][1], "training_frames": len(index), "steps": STEPS,
+              ARMS[args.arm][1], "frame_stride": ARMS[args.arm][2],
+              "training_frames": len(index), "training_lateral_offset_std":
+              float(targets[:, 0].std()), "steps": STEPS,
               "batch": BATCH, "wall_s": round(time.perf_counter() - began, 1),
               "final_train_loss": float(np.mean(losses[-100:])),
               "held_out_frames": int(len(held_images))}
