@@ -122,4 +122,4 @@ def test_the_shipped_traffic_student_drives_a_net_it_never_saw_in_traffic(tmp_pa
     assert summary["episodes"] == 1 and summary["total_km"] > 0.1
     # it ships with its emergency-brake shield, which evaluating it applies
     assert yaml.safe_load((pretrained_run("traffic") / "config.yml").read_text())[
-        "shield"] == "brake_path"
+        "shield"] == "brake_hold"

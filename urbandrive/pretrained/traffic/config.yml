@@ -52,4 +52,4 @@ imitation:
   steps: 20000
   steer_noise: 0.1
   hazard_weight: 5.0
-shield: brake_path
+shield: brake_hold
