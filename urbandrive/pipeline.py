@@ -208,14 +208,14 @@ def _load_semantic(data_paths: list[str]) -> dict[str, np.ndarray]:
 
 def collect(nets: list[str], frames: int, seed: int, out: Path,
             overrides: dict | None = None, driver: DriverOptions = COLLECT_DRIVER,
-            semantic: bool = False) -> Path:
+            semantic: bool = False, stride: int = 1) -> Path:
     """Record ``frames`` camera frames on ``nets`` into ``out`` (.npz) with a contact
-    sheet beside it (``semantic``: with each frame's semantic pass and affordances);
-    prints what it wrote."""
+    sheet beside it (``semantic``: with each frame's semantic pass and affordances; one
+    frame every ``stride`` steps); prints what it wrote."""
     start = time.perf_counter()
     passes: dict | None = {} if semantic else None
     data, labels, masks, meta = collect_frames(nets, frames, seed, overrides, driver=driver,
-                                               semantic=passes)
+                                               semantic=passes, stride=stride)
     path = save_frames(out, data, labels, meta, masks, passes)
     elapsed = time.perf_counter() - start
     preview = path.with_suffix(".preview.png")

@@ -45,6 +45,10 @@ def test_collection_is_reproducible_and_varied():
     assert np.array_equal(first[0], second[0])
     lateral = first[1][:, 0]
     assert lateral.std() > 0.05  # the noisy driver puts off-centre views in the data
+    # with a stride, the same drive, one frame every 3 steps
+    strided = collect_frames([str(TINY_NET)], 40, seed=9, progress=False, stride=3)
+    assert np.array_equal(strided[0], first[0][::3]) and strided[3]["stride"] == 3
+    assert np.array_equal(strided[1], first[1][::3])
 
 
 @pytest.mark.parametrize("size", [(64, 64), (80, 160), (48, 72)])

@@ -180,6 +180,9 @@ def collect_parser() -> argparse.ArgumentParser:
     parser.add_argument("--semantic", action="store_true",
                         help="also record each frame's semantic pass (classes, depth) and"
                              " affordances (urbandrive/render/semantic.py)")
+    parser.add_argument("--stride", type=positive_int, default=1, metavar="K",
+                        help="record one frame every K steps (default 1), so a town's few"
+                             " frames spread over a longer drive")
     return parser
 
 
@@ -368,7 +371,7 @@ def collect_main(argv: list[str]) -> int:
         raise ConfigError("collect needs --net NET (repeatable) or --procedural FIRST LAST")
     collect(nets, args.frames, args.seed, Path(args.out),
             load_yaml_config(args.config) if args.config else None,
-            driver_options(args.driver), semantic=args.semantic)
+            driver_options(args.driver), semantic=args.semantic, stride=args.stride)
     return 0
 
 

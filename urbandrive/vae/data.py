@@ -51,14 +51,17 @@ LABELS = ("lateral_offset", "heading_error", "speed", "on_junction")
 def collect_frames(nets: Sequence[str], frames: int, seed: int = 0,
                    env_overrides: dict[str, Any] | None = None,
                    progress: bool = True, driver: DriverOptions = COLLECT_DRIVER,
-                   semantic: dict[str, np.ndarray] | None = None
+                   semantic: dict[str, np.ndarray] | None = None, stride: int = 1
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-    """Drive each net in turn and record ``frames`` camera frames in total.
+    """Drive each net in turn and record ``frames`` camera frames in total, one every
+    ``stride`` steps (a larger stride spreads a town's few frames over a longer drive).
     Returns (frames, labels, traffic masks (N, H, W) bool, meta). A ``semantic`` dict is
     filled with the frames' ``classes``, ``depth`` and ``affordances`` (module
     docstring)."""
     if frames < 1:
         raise ConfigError(f"--frames must be at least 1, got {frames}")
+    if stride < 1:
+        raise ConfigError(f"--stride must be at least 1, got {stride}")
     rng = np.random.default_rng(seed)
     shares = np.diff(np.linspace(0, frames, len(nets) + 1).round().astype(int))
     chunks, label_chunks, mask_chunks, net_meta, camera = [], [], [], [], None
@@ -70,7 +73,7 @@ def collect_frames(nets: Sequence[str], frames: int, seed: int = 0,
         try:
             part: dict[str, np.ndarray] | None = {} if semantic is not None else None
             frames_part, labels_part, masks_part = _drive_and_record(env, int(share), rng, bar,
-                                                                     driver, part)
+                                                                     driver, part, stride)
             if part is not None:
                 passes.append(part)
             chunks.append(frames_part)
@@ -82,6 +85,7 @@ def collect_frames(nets: Sequence[str], frames: int, seed: int = 0,
             env.close()
     bar.close()
     meta = {"nets": net_meta, "camera": camera, "seed": seed, "frames": frames,
+            "stride": stride,
             "driver": dataclasses.asdict(driver), "labels": list(LABELS),
             "urbandrive": urbandrive.__version__}
     if semantic is not None:
@@ -111,7 +115,7 @@ def driver_options(overrides: Sequence[str] = ()) -> DriverOptions:
 
 def _drive_and_record(env: LaneFollowEnv, count: int, rng: np.random.Generator,
                       bar: tqdm, options: DriverOptions,
-                      semantic: dict[str, np.ndarray] | None = None
+                      semantic: dict[str, np.ndarray] | None = None, stride: int = 1
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     frames = np.empty((count, *env.observation_space.shape), np.uint8)
     labels = np.empty((count, len(LABELS)), np.float32)
@@ -125,20 +129,22 @@ def _drive_and_record(env: LaneFollowEnv, count: int, rng: np.random.Generator,
     obs, info = env.reset(seed=int(rng.integers(2**31 - 1)))  # later resets only re-place
     driver.reset()
     done = False
-    for i in range(count):
+    for step in range(count * stride):
         if done:
             obs, info = env.reset()
             driver.reset()
-        frames[i] = obs
-        labels[i] = _labels(info)
-        masks[i] = camera.traffic_mask()
-        if semantic is not None:
-            semantic["classes"][i], semantic["depth"][i] = camera.semantic()
-            found = affordances(env)
-            semantic["affordances"][i] = [found[name] for name in AFFORDANCES]
+        if step % stride == 0:
+            i = step // stride
+            frames[i] = obs
+            labels[i] = _labels(info)
+            masks[i] = camera.traffic_mask()
+            if semantic is not None:
+                semantic["classes"][i], semantic["depth"][i] = camera.semantic()
+                found = affordances(env)
+                semantic["affordances"][i] = [found[name] for name in AFFORDANCES]
+            bar.update(1)
         obs, _, terminated, truncated, info = env.step(driver.act())
         done = terminated or truncated
-        bar.update(1)
     return frames, labels, masks
 
 
