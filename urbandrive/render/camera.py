@@ -111,7 +111,7 @@ class FrontCamera:
         self._haze_gain = np.ascontiguousarray(np.broadcast_to(
             self._gain[rows, None, None], (rows.stop - rows.start, spec.width, 3)))
         self._haze_bias = self._bias[rows]
-        self._rotation, self._lens = self._mount()
+        self._rotation, self._lens = self.spec.mount()
         self._painter = VehiclePainter(spec.intrinsics(), (spec.width, spec.height), HAZE,
                                        spec.fade_start, spec.fade_end)
 
@@ -121,7 +121,7 @@ class FrontCamera:
         frame ground, raster level). See GROUND_BANDS."""
         spec, first = self.spec, self._first_ground_row
         distance = spec.ground_distance(np.arange(spec.height) + 0.5)  # lower pixel edge
-        output_to_vehicle = np.linalg.inv(self._vehicle_to_image())
+        output_to_vehicle = np.linalg.inv(self.spec.ground_to_image())
         bands, start = [], first
         for beyond, (fx, fy), level in GROUND_BANDS:
             stop = int(np.clip(np.argmax(distance < beyond) if (distance < beyond).any()
@@ -171,12 +171,6 @@ class FrontCamera:
         last = self.spec.height - int(np.argmin(plain[::-1])) if not plain.all() else 0
         return slice(self._first_ground_row, max(last, self._first_ground_row))
 
-    def _mount(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.spec.mount()
-
-    def _vehicle_to_image(self) -> np.ndarray:
-        return self.spec.ground_to_image()
-
     def world_to_camera(self, x: float, y: float, yaw: float) -> tuple[np.ndarray, np.ndarray]:
         """3x4 map from world points [m] to camera coordinates (x right, y down, z forward)
         [m] for the vehicle centre (x, y) and yaw, and the lens position in the world."""
@@ -201,7 +195,7 @@ class FrontCamera:
 
     def homography(self, x: float, y: float, yaw: float) -> np.ndarray:
         """3x3 homography: raster pixel -> output image pixel, for the ego pose."""
-        to_vehicle = np.linalg.inv(self._vehicle_to_image())
+        to_vehicle = np.linalg.inv(self.spec.ground_to_image())
         return np.linalg.inv(self._vehicle_to_raster(x, y, yaw) @ to_vehicle)
 
     def _vehicle_to_raster(self, x: float, y: float, yaw: float,

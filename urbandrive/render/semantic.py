@@ -109,7 +109,7 @@ class SemanticCamera:
         self._row_depth = np.minimum(np.where(np.isfinite(distance), distance, DEPTH_MAX),
                                      DEPTH_MAX).astype(np.float32)
         self._ground_rows = ground
-        self._image_from_vehicle = camera._vehicle_to_image()  # ground [m] -> pixel
+        self._image_from_vehicle = camera.spec.ground_to_image()  # ground [m] -> pixel
         self._image_to_vehicle = np.linalg.inv(self._image_from_vehicle)
         self._near = max(nearest_ground(camera) - 1.0, NEAR)  # [m] the view's near edge
         self.raster = class_raster(network, camera.raster.px_per_m)
