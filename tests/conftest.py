@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -16,8 +18,13 @@ from urbandrive.envs.lane_follow import LaneFollowEnv
 # also for the library called in-process, where the tests read them with capsys.
 setup_logging()
 
-# Town rasters cached by the tests (and their child processes) go to a scratch folder.
-os.environ.setdefault("URBANDRIVE_CACHE_DIR", tempfile.mkdtemp(prefix="urbandrive-test-cache-"))
+# Town rasters cached by the tests (and their child processes) go to a scratch folder,
+# removed when the test run ends (the rasters of a run take about 650 MB).
+if "URBANDRIVE_CACHE_DIR" not in os.environ:
+    _scratch_cache = tempfile.mkdtemp(prefix="urbandrive-test-cache-")
+    os.environ["URBANDRIVE_CACHE_DIR"] = _scratch_cache
+    _owner = os.getpid()  # forked workers inherit the hook; only this process cleans up
+    atexit.register(lambda: os.getpid() == _owner and shutil.rmtree(_scratch_cache, True))
 
 FIXTURES = Path(__file__).parent / "fixtures"
 TINY_NET = FIXTURES / "tiny.net.xml"

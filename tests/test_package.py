@@ -245,9 +245,11 @@ def wheel_env(tmp_path_factory):
     from the test interpreter's site-packages (a path entry, so its editable-install hook
     is not loaded)."""
     folder = tmp_path_factory.mktemp("wheel")
-    subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps",
-                    "--no-build-isolation", "-q", "-w", str(folder / "dist")], check=True,
-                   capture_output=True)
+    # With build isolation, as a user builds it: the test venv's own setuptools may be
+    # older than the build-system's (python -m venv on 3.11 seeds setuptools 65).
+    built = subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps",
+                            "-q", "-w", str(folder / "dist")], capture_output=True, text=True)
+    assert built.returncode == 0, built.stdout[-3000:] + built.stderr[-3000:]
     wheel = next((folder / "dist").glob("urbandrive-*.whl"))
     target = folder / "venv"
     venv.EnvBuilder(with_pip=True).create(target)
@@ -256,8 +258,9 @@ def wheel_env(tmp_path_factory):
                            "['purelib'])"], capture_output=True, text=True, check=True)
     deps = [p for p in sys.path if p.endswith("site-packages")]
     (Path(site.stdout.strip()) / "urbandrive_deps.pth").write_text("\n".join(deps) + "\n")
-    subprocess.run([str(python), "-m", "pip", "install", "-q", "--no-deps", str(wheel)],
-                   check=True, capture_output=True)
+    installed = subprocess.run([str(python), "-m", "pip", "install", "-q", "--no-deps",
+                                str(wheel)], capture_output=True, text=True)
+    assert installed.returncode == 0, installed.stderr[-3000:]
     return target, folder
 
 
