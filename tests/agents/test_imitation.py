@@ -206,6 +206,28 @@ def test_dart_noise_moves_the_driven_car_but_keeps_the_labels_clean(tmp_path):
         ImitationSettings(steer_noise=2.0)
 
 
+def test_episode_steps_ends_each_collection_episode_early():
+    """episode_steps: an iteration's drive is cut into episodes of that many steps (the
+    clean expert on grid ends none of them itself), each from a fresh reset."""
+    from urbandrive.agents.imitation import _drive
+    from urbandrive.envs.lane_follow import LaneFollowEnv
+
+    env = LaneFollowEnv(net="grid", observation="kinematics")
+    try:
+        settings = ImitationSettings(iterations=1, steps=200, episode_steps=50)
+        model = SimpleNamespace(policy=SimpleNamespace(scale_action=lambda a: a))
+        observations, *_, stats = _drive(model, env, settings, 1.0,
+                                         np.random.default_rng(0), 5)
+        assert env.steps == 0  # the last episode's end reset the env
+    finally:
+        env.close()
+    assert stats["episodes"] == 4 and stats["successes"] == 0
+    speeds = observations[:, 0]  # [m/s] each episode starts from a standstill again
+    assert all(speeds[start] < speeds[start + 40] for start in (0, 50, 100, 150))
+    with pytest.raises(ValueError, match="episode_steps"):
+        ImitationSettings(episode_steps=0)
+
+
 def test_hazard_weight_weighs_the_steps_where_the_expert_must_stop_ahead():
     """hazard_weight: the steps before a red light (the expert's stop ahead) weigh W,
     the others 1; on them the expert's labels brake more."""

@@ -5,11 +5,12 @@ only what its observation gives (the frozen VAE's latent and its extras). As in
 "learning by cheating" (Chen et al., 2019), the privileged driver is the teacher, and
 DAgger (Ross et al., 2011) keeps the student's data on the student's own mistakes:
 
-1. iteration ``i`` drives ``steps`` env steps; each step, the expert drives with
-   probability ``expert_decay ** i`` (all of iteration 0; the β schedule) and the
-   student's deterministic action otherwise; every observation is labelled with the
-   expert's clean action there. With ``steer_noise``, the expert's driven steering
-   carries Gaussian noise (DART), so its data shows recoveries;
+1. iteration ``i`` drives ``steps`` env steps (in episodes of at most
+   ``episode_steps``, when set, so that a town pool shows more towns); each step, the
+   expert drives with probability ``expert_decay ** i`` (all of iteration 0; the β
+   schedule) and the student's deterministic action otherwise; every observation is
+   labelled with the expert's clean action there. With ``steer_noise``, the expert's
+   driven steering carries Gaussian noise (DART), so its data shows recoveries;
 2. the labels of all iterations so far train the policy's deterministic action
    (SAC's actor: ``tanh`` of its mean) by mean squared error, ``epochs`` passes. With
    ``hazard_weight``, the steps where one of ``hazards`` is ahead (``signal``: a light
@@ -94,11 +95,16 @@ class ImitationSettings:
     #   error beside the perception's; above 0 the kept policy is fine-tuned too
     expert: dict[str, Any] = dataclasses.field(default_factory=dict)  # DriverOptions
     #   overrides for the expert, e.g. {stop_margin: 2.0} (turns: expert_turns)
+    episode_steps: int | None = None  # end a collection episode after this many steps
+    #   (none: the env's own end), so that an iteration visits more towns of a pool
 
     def __post_init__(self) -> None:
         if self.iterations < 1 or self.steps < 1 or self.epochs < 1 or self.batch_size < 1:
             raise ConfigError("imitation: iterations, steps, epochs and batch_size must be at"
                               " least 1")
+        if self.episode_steps is not None and self.episode_steps < 1:
+            raise ConfigError(f"imitation: episode_steps is at least 1 (or unset), got"
+                              f" {self.episode_steps}")
         if self.expert_turns not in EXPERT_TURNS:
             raise ConfigError(f"imitation: expert_turns is one of {', '.join(EXPERT_TURNS)},"
                               f" got {self.expert_turns!r}")
@@ -196,6 +202,7 @@ def _drive(model, env, settings: ImitationSettings, share: float,
     observations, labels, weights, targets = [], [], [], []
     episodes = successes = student_episodes = 0
     student_drove = False
+    episode_step = 0
     for _ in range(settings.steps):
         expert = driver.act()
         lane = expert_env.lane
@@ -220,7 +227,11 @@ def _drive(model, env, settings: ImitationSettings, share: float,
                                      deterministic=True).numpy()[0]
             action = model.policy.unscale_action(scaled)
         obs, _, terminated, truncated, info = env.step(action)
+        episode_step += 1
+        if episode_step == settings.episode_steps:
+            truncated = True  # the collection's own end: the next episode, another town
         if terminated or truncated:
+            episode_step = 0
             episodes += 1
             successes += bool(info.get("success"))
             student_episodes += student_drove

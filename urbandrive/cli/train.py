@@ -262,6 +262,10 @@ def agent_parser() -> argparse.ArgumentParser:
                              " iterations (SAC; urbandrive/agents/imitation.py)")
     parser.add_argument("--imitate-steps", type=positive_int, default=10_000, metavar="STEPS",
                         help="env steps per DAgger iteration (default 10,000)")
+    parser.add_argument("--imitate-episode-steps", type=positive_int, metavar="STEPS",
+                        help="end each DAgger collection episode after STEPS steps, so that"
+                             " an iteration visits more towns of a pool (default: the env's"
+                             " own end)")
     parser.add_argument("--imitate-epochs", type=positive_int, metavar="N",
                         help="passes over all labels after each DAgger iteration (default"
                              " 10)")
@@ -486,6 +490,8 @@ def _agent_run_config(args: argparse.Namespace, argv: list[str]) -> RunConfig:
                     if args.imitate_turns != "random" else {}),
                  **({"steer_noise": args.imitate_noise} if args.imitate_noise else {}),
                  **({"epochs": args.imitate_epochs} if args.imitate_epochs else {}),
+                 **({"episode_steps": args.imitate_episode_steps}
+                    if args.imitate_episode_steps else {}),
                  **({"hazard_weight": args.imitate_hazard_weight}
                     if args.imitate_hazard_weight != 1.0 else {}),
                  **({"hazards": args.imitate_hazards} if args.imitate_hazards else {}),
