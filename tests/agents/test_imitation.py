@@ -221,7 +221,7 @@ def test_episode_steps_ends_each_collection_episode_early():
         assert env.steps == 0  # the last episode's end reset the env
     finally:
         env.close()
-    assert stats["episodes"] == 4 and stats["successes"] == 0
+    assert stats["episodes"] == 4 and stats["successes"] == 0 and stats["towns"] == 1
     speeds = observations[:, 0]  # [m/s] each episode starts from a standstill again
     assert all(speeds[start] < speeds[start + 40] for start in (0, 50, 100, 150))
     with pytest.raises(ValueError, match="episode_steps"):

@@ -66,7 +66,7 @@ EXPERT_TURNS = ("random", "prefer_straight")
 HAZARD_NAMES = (*HAZARDS, "closing")  # what hazard_weight may weigh (module docstring)
 CLOSING_MARGIN = 1.0  # [m/s] "closing": the follow limit is below the speed plus this
 LOG_FIELDS = ["iteration", "expert_share", "steps", "samples", "episodes", "successes",
-              "student_episodes", "loss", "wall_time"]
+              "student_episodes", "loss", "wall_time", "towns"]  # towns: distinct ones drawn
 
 
 @dataclass(frozen=True)
@@ -197,7 +197,8 @@ def _drive(model, env, settings: ImitationSettings, share: float,
 
     expert_env = env.unwrapped  # a pool forwards ego, lane and network of its town
     driver = ScriptedDriver(expert_env, rng, settings.expert_options())
-    obs, _ = env.reset(seed=reset_seed)
+    obs, info = env.reset(seed=reset_seed)
+    towns = {info.get("town")}  # a pool names the town it drew (one env: None)
     driver.reset()
     observations, labels, weights, targets = [], [], [], []
     episodes = successes = student_episodes = 0
@@ -236,10 +237,11 @@ def _drive(model, env, settings: ImitationSettings, share: float,
             successes += bool(info.get("success"))
             student_episodes += student_drove
             student_drove = False
-            obs, _ = env.reset()
+            obs, info = env.reset()
+            towns.add(info.get("town"))
             driver.reset()
     stats = {"episodes": episodes, "successes": successes,
-             "student_episodes": student_episodes}
+             "student_episodes": student_episodes, "towns": len(towns)}
     return (_stack(observations), np.stack(labels).astype(np.float32),
             np.asarray(weights, np.float32),
             np.stack(targets) if targets else np.empty((0,), np.float32), stats)
