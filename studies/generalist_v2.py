@@ -249,10 +249,14 @@ def main() -> None:
     parser.add_argument("--seeds", nargs="+", type=int)
     args = parser.parse_args()
     spec = load_spec()
-    if args.action == "run":
-        run_all(spec, args)
-    elif args.action == "validate":
-        validate_all(spec, args)
+    try:
+        if args.action == "run":
+            run_all(spec, args)
+        elif args.action == "validate":
+            validate_all(spec, args)
+    except subprocess.CalledProcessError as failed:  # the child said why, above
+        raise SystemExit(f"stopped: {' '.join(failed.cmd[1:4])} ... exited with"
+                         f" {failed.returncode}") from None
     print(report(spec), end="")
 
 

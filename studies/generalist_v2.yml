@@ -20,7 +20,7 @@
 # - validation (choosing the run to ship): procedural_900-919 and bologna_acosta, 5 episodes.
 out: runs/generalist_v2
 results: results/generalist_v2
-policy: runs/privileged_student_line_dart_rb_std/final.zip  # the kept privileged policy:
+policy: runs/privileged_student_line_dart_rb_std  # the kept privileged policy (a run folder):
 #   bash scripts/privileged_student.sh line_dart_rb_std ... (docs/generalist.md)
 config: studies/student_perceive.yml  # the camera student's env: the route as it may see it
 train_flags: [--algo, sac, --obs, camera, --episodes, "0", --imitate, "4",
