@@ -1,6 +1,8 @@
 """What a trained student costs per step, on one core: its deterministic action from one
 observation (the policy alone, not the env's step), timed over real observations of one
-of its towns (issue 40's target: at most 1 ms).
+of its towns (issue 40's target: at most 1 ms). Two ways: SB3's ``model.predict``, and
+the evaluation's own path (:func:`urbandrive.agents.evaluation.deterministic_policy`,
+which sets the modules' mode once instead of on every call).
 
     python scripts/student_step_cost.py RUN [RUN ...] --out results/.../step_cost.json
 """
@@ -16,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from urbandrive.agents.evaluation import load_agent
+from urbandrive.agents.evaluation import deterministic_policy, load_agent
 from urbandrive.agents.run import RunDir
 from urbandrive.envs.town_pool import make_lane_follow
 
@@ -38,23 +40,30 @@ def observations(config: dict, count: int) -> list:
     return found
 
 
+def timed(act, found: list) -> dict:
+    """Median, mean and 95th percentile [ms] of ``act`` over ``found`` after a warm-up."""
+    times = []
+    with torch.no_grad():
+        for index, obs in enumerate(found):
+            began = time.perf_counter()
+            act(obs)
+            if index >= WARMUP:
+                times.append(time.perf_counter() - began)
+    return {"median_ms": round(1e3 * statistics.median(times), 3),
+            "mean_ms": round(1e3 * statistics.fmean(times), 3),
+            "p95_ms": round(1e3 * sorted(times)[int(0.95 * len(times))], 3),
+            "steps": len(times)}
+
+
 def step_cost(run: Path) -> dict:
     model, _ = load_agent(RunDir(run))
     config = RunDir(run).load_config().env
     config = {**config, "net": "grid"}
     found = observations(config, WARMUP + TIMED)
-    times = []
-    with torch.no_grad():
-        for index, obs in enumerate(found):
-            began = time.perf_counter()
-            model.predict(obs, deterministic=True)
-            if index >= WARMUP:
-                times.append(time.perf_counter() - began)
-    return {"run": str(run), "observation": config["observation"]["type"],
-            "median_ms": round(1e3 * statistics.median(times), 3),
-            "mean_ms": round(1e3 * statistics.fmean(times), 3),
-            "p95_ms": round(1e3 * sorted(times)[int(0.95 * len(times))], 3),
-            "steps": len(times)}
+    predict = timed(lambda obs: model.predict(obs, deterministic=True), found)
+    evaluation = timed(deterministic_policy(model), found)
+    return {"run": str(run), "observation": config["observation"]["type"], **predict,
+            "evaluation_path": evaluation}
 
 
 def main() -> None:
@@ -65,7 +74,8 @@ def main() -> None:
     torch.set_num_threads(1)
     rows = [step_cost(run) for run in args.runs]
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"threads": 1, "what": "model.predict, one observation",
+    args.out.write_text(json.dumps({"threads": 1, "what": "model.predict, one observation;"
+                                    " evaluation_path: the evaluation's own",
                                     "runs": rows}, indent=1) + "\n")
     for row in rows:
         print(row)

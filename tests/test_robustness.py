@@ -110,6 +110,7 @@ def test_truncated_gzip_net(tmp_path):
         load_network(path)
 
 
+@pytest.mark.slow  # the default run stays under 10 min on 2 cores
 def test_short_soak_holds_memory_descriptors_and_processes():
     result = soak(steps=16_000, every=2_000, towns=["grid", "curvy"], steps_per_town=4_000,
                   seed=3, observation="kinematics")
@@ -170,6 +171,7 @@ def _kill_a_worker_mid_run(tmp_path, vectorizer):
     return process, err, run
 
 
+@pytest.mark.slow  # the default run stays under 10 min on 2 cores
 def test_a_killed_shared_memory_worker_is_restarted_and_the_run_finishes(tmp_path):
     """The default vectorizer replaces a worker that dies; only its episode is lost."""
     import json
@@ -183,6 +185,7 @@ def test_a_killed_shared_memory_worker_is_restarted_and_the_run_finishes(tmp_pat
     assert [int(r.split(",")[0]) for r in rows] == list(range(1, 17))
 
 
+@pytest.mark.slow  # the default run stays under 10 min on 2 cores
 def test_a_killed_subproc_worker_gives_a_clear_error_and_the_run_resumes(tmp_path):
     process, err, run = _kill_a_worker_mid_run(tmp_path, "subproc")
     assert process.returncode == 2

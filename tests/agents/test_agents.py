@@ -150,7 +150,8 @@ def _wait_for_checkpoint(run: RunDir, proc, timeout=120):
     raise AssertionError(f"no checkpoint appeared: {proc.communicate()[1][-2000:]}")
 
 
-@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGKILL])
+@pytest.mark.parametrize("stop", [pytest.param(signal.SIGTERM, marks=pytest.mark.slow),
+                                  signal.SIGKILL])  # SIGTERM: slow, the gentler case
 def test_interrupted_run_resumes_to_its_budget(tmp_path, checkpoint, stop):
     out = tmp_path / "run"
     args = ["agent", "--algo", "sac", "--obs", "latent", "--vae", str(checkpoint), "--net",

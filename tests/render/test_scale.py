@@ -19,6 +19,7 @@ def city(tmp_path_factory):
                     "1", "--default.junctions.radius", "8", number=16, length=200.0)
 
 
+@pytest.mark.slow  # the default run stays under 10 min on 2 cores
 def test_city_sized_net_is_built_once_then_mapped(city):
     # three fresh processes sharing an empty cache (the third after the cache's pages
     first, second, cold, grid = scale_rows(city)  # are dropped), then grid's, for reference

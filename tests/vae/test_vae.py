@@ -72,6 +72,7 @@ def test_training_reduces_validation_loss():
     assert history[-1].val_loss < before
 
 
+@pytest.mark.slow  # the default run stays under 10 min on 2 cores
 def test_a_vae_on_the_mean_image_plateau_is_reported_or_refused(tmp_path, capsys):
     frames, _, _, _ = collect_frames([str(TINY_NET)], 200, seed=1, progress=False)
     config = VAETrainConfig(epochs=2, batch_size=50, lr=1e-3)  # too short to leave it
@@ -229,6 +230,7 @@ def test_latent_carries_the_road(tmp_path):
     assert scores["r2_heading_error"] >= 0.8
 
 
+@pytest.mark.slow  # the default run stays under 10 min on 2 cores
 def test_probe_stop_is_reproducible_and_records_the_probe(dataset):
     """The pipeline's VAE stops on the latent probe, not on wall time: the same seed gives
     the same weights, and each epoch's held-out R^2 is in the history."""
