@@ -9,8 +9,9 @@
 #   the training towns changing. DAgger's collection episodes end after 200 steps, so that
 #   its 80,000 steps visit about 400 town draws: about 64, 220 and 390 distinct towns of
 #   the three pools.
-# - the towns: nested procedural pools of seeds 2000 on (no study trains, validates or
-#   holds out there), with every generator feature as drawn per seed, plus the training
+# - the towns: nested procedural pools of seeds 2000 on (no other study trains, validates
+#   or holds out there; the scripted driver's conformance corpus rebuilds 2000-2019),
+#   with every generator feature as drawn per seed, plus the training
 #   split of the real cities (wildau, bad_hersfeld; the town encoder's too), each a town
 #   of the pool as any other;
 # - 3 seeds per arm; the held-out groups and their evaluation are studies/generalist.yml's

@@ -9,6 +9,7 @@ vertices rounded off so that a sampled curve measures as that curve).
 
 from __future__ import annotations
 
+import functools
 import gzip
 import math
 import xml.etree.ElementTree as ET
@@ -130,13 +131,19 @@ def _fillet(points: np.ndarray, tolerance: float, step: float) -> np.ndarray:
         p0 = v - t * u0
         normal = np.array([-u0[1], u0[0]]) * math.copysign(1.0, turn)
         centre = p0 + radius * normal
-        for k in range(n + 1):
-            ang = turn * k / n
-            c, s_ = math.cos(ang), math.sin(ang)
-            r0 = p0 - centre
-            out.append(centre + np.array([c * r0[0] - s_ * r0[1], s_ * r0[0] + c * r0[1]]))
+        out.extend(_arc(centre, p0 - centre, turn, n))
     out.append(points[-1])
     return np.array(out)
+
+
+def _arc(centre: np.ndarray, r0: np.ndarray, turn: float, n: int) -> np.ndarray:
+    """``n + 1`` points of the arc about ``centre`` from ``centre + r0`` through ``turn``
+    [rad]; the angles' cosines and sines by ``math``, one by one, so that the points are
+    bit for bit those of a loop over them."""
+    angles = [turn * k / n for k in range(n + 1)]
+    c = np.array([math.cos(a) for a in angles])
+    s = np.array([math.sin(a) for a in angles])
+    return centre + np.column_stack([c * r0[0] - s * r0[1], s * r0[0] + c * r0[1]])
 
 
 def min_turn_radius(
@@ -233,10 +240,18 @@ def junction_radii(path: Path | str) -> dict[str, tuple[float, str]]:
     out: dict[str, tuple[float, str]] = {}
     for lane_id, pts in junction_paths(path):
         node = lane_id[1:].rsplit("_", 2)[0]  # internal lane ids are :NODE_INDEX_LANE
-        r = min_turn_radius(pts)
+        pts = np.ascontiguousarray(pts, dtype=float)
+        r = _path_turn_radius(pts.tobytes(), len(pts))
         if node not in out or r < out[node][0]:
             out[node] = (r, lane_id)
     return out
+
+
+@functools.lru_cache(maxsize=50_000)
+def _path_turn_radius(raw: bytes, count: int) -> float:
+    """min_turn_radius of a junction path given as its points' bytes: the junctions a
+    growth round left as they were are measured once, not again each round."""
+    return min_turn_radius(np.frombuffer(raw).reshape(count, 2))
 
 
 def min_junction_radius(path: Path | str) -> tuple[float, str]:
