@@ -19,6 +19,10 @@
 # - references: that study's 64-town SAC + RGB-VAE arm (its 3 seeds' archived eval.json)
 #   and the scripted driver (results/generalist/references/scripted);
 # - validation (choosing the run to ship): procedural_900-919 and bologna_acosta, 5 episodes.
+#   The run with the highest mean validation success ships as --pretrained generalist if
+#   that is above the shipped generalist's on the same towns, episodes and seed (both
+#   evaluated the same way); otherwise the shipped generalist stays. The held-out towns
+#   play no part in it.
 out: runs/generalist_v2
 results: results/generalist_v2
 policy: runs/privileged_student_line_dart_rb_std  # the kept privileged policy (a run folder):
