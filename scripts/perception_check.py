@@ -115,6 +115,10 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--episodes", type=int, default=3)
     parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--training", nargs="+", default=list(TRAINING), metavar="NET",
+                        help="towns the run trained on, checked and marked so (default:"
+                             " procedural_0 procedural_1); the other towns checked are"
+                             " the held-out list less these")
     parser.add_argument("--table-only", action="store_true",
                         help="only write perception.md beside --out from its JSON")
     args = parser.parse_args()
@@ -129,13 +133,14 @@ def main() -> None:
     predicted_names = [names[i] for i in extractor.predicted.tolist()]
     std = extractor.standardise.std[extractor.predicted].numpy()
     towns = {}
-    for net in (*TRAINING, *HELD_OUT):
+    held_out = [net for net in HELD_OUT if net not in args.training]
+    for net in (*args.training, *held_out):
         predicted, wanted, _ = drive(model, config, net, args.episodes, args.steps)
         town = scores(predicted, wanted, predicted_names)
         for name in ("lateral_offset", "heading_error"):  # also in metres and radians
             i = predicted_names.index(name)
             town[name]["rmse"] = round(float(town[name]["rmse_std"] * std[i]), 4)
-        towns[net] = {"steps": len(wanted), "held_out": net in HELD_OUT, "inputs": town}
+        towns[net] = {"steps": len(wanted), "held_out": net in held_out, "inputs": town}
         pose = {n: town[n]["r2"] for n in ("lateral_offset", "heading_error", "curvature")}
         print(net, len(wanted), pose, flush=True)
     atomic_write_text(args.out, json.dumps({
