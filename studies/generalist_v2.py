@@ -11,8 +11,10 @@ resumes from its last iteration) and evaluates it on the held-out groups
 give them different ``--arms`` or ``--seeds`` (a run another process holds is skipped,
 by a lock file in the run folder). Raw output, per run, in
 ``results/generalist_v2/raw/<arm>_s<seed>/``: ``eval.json`` (held out), ``imitation.csv``
-(DAgger's log with its wall time), ``config.yml``, and ``validation.json`` after
-``validate``. ``report`` writes ``groups.md`` and ``groups.json`` from those files and
+(DAgger's log with its wall time), ``config.yml`` and ``validation.json``. ``run``
+validates each run as soon as it is trained, before the held-out evaluation, so that its
+figures outlive its run folder; ``validate`` does it for runs trained before that.
+``report`` writes ``groups.md`` and ``groups.json`` from those files and
 the references' (``urbandrive/study/groups.py``'s group summary: each town weighs the
 same, mean over seeds with a 95 % CI).
 """
@@ -152,17 +154,24 @@ def run_all(spec: dict[str, Any], args: argparse.Namespace) -> None:
             print(f"train {run.name}", flush=True)
             train(spec, arm, seed)
             archive(spec, run)
+            print(f"validate {run.name}", flush=True)
+            validate(spec, run)
             print(f"evaluate {run.name}", flush=True)
             evaluate(run, towns, spec["eval_episodes"], spec["eval_seed"], eval_file)
 
 
-def validate_all(spec: dict[str, Any], args: argparse.Namespace) -> None:
+def validate(spec: dict[str, Any], run: Path) -> None:
+    """The run's validation figures (the ship rule's), beside its held-out ones."""
     towns = [t.label for name in spec["validation_nets"] for t in parse_towns(name)]
+    out = ROOT / spec["results"] / "raw" / run.name / "validation.json"
+    evaluate(run, towns, spec["validation_episodes"], spec["eval_seed"], out)
+
+
+def validate_all(spec: dict[str, Any], args: argparse.Namespace) -> None:
     for arm, seed in chosen(spec, args):
         run = ROOT / spec["out"] / run_name(arm, seed)
-        out = ROOT / spec["results"] / "raw" / run.name / "validation.json"
         if (run / "final.zip").is_file():
-            evaluate(run, towns, spec["validation_episodes"], spec["eval_seed"], out)
+            validate(spec, run)
 
 
 def training_time(raw: Path) -> float | None:
