@@ -26,7 +26,10 @@
 out: runs/generalist_v2
 results: results/generalist_v2
 policy: runs/privileged_student_line_dart_rb_std  # the kept privileged policy (a run folder):
-#   bash scripts/privileged_student.sh line_dart_rb_std ... (docs/generalist.md)
+#   bash scripts/privileged_student.sh line ... (docs/generalist.md, `line_dart_rb_std`).
+#   towns_1024 seed 0 kept the first build; the machine then lost runs/, and the later runs
+#   keep a rebuild by the same command (2026-12-25; its DAgger losses differ in the fourth
+#   digit: code changed since). Recorded here when it happened, before any of them ran.
 config: studies/student_perceive.yml  # the camera student's env: the route as it may see it
 train_flags: [--algo, sac, --obs, camera, --episodes, "0", --imitate, "4",
               --imitate-steps, "20000", --imitate-noise, "0.1", --imitate-epochs, "3",
