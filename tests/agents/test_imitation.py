@@ -298,3 +298,47 @@ def test_a_standardised_student_takes_its_input_statistics_from_the_experts_firs
     assert critic is not extractor and torch.equal(critic.mean, extractor.mean)
     records = evaluate_run(out, None, episodes=1, seed=0)
     assert len(records) == 1 and records[0].length > 0
+
+
+def test_input_noise_trains_a_standardised_student_on_noisy_perceived_inputs(tmp_path):
+    """--imitate-input-noise: the noise goes on the blocks a camera must perceive (the
+    lane pose and the affordances here; not the speed, the command or the route points),
+    on the standardised features the actor reads; with std 0 it is the actor's own
+    deterministic action. A policy or an observation that cannot take it is named."""
+    from urbandrive.agents.evaluation import load_agent
+    from urbandrive.agents.imitation import InputNoise, _deterministic_action, _input_noise
+    from urbandrive.envs.lane_follow import LaneFollowEnv
+
+    env_config = {"route": {"enabled": True},
+                  "observation": {"type": "kinematics",
+                                  "latent_extras": ["command", "route_points", "affordances"]}}
+    out, saved = _train_student(
+        tmp_path, "kinematics", yaml.safe_dump({k: v for k, v in env_config.items()}), 200,
+        "--imitate-input-noise", "0.5", "--hyperparams",
+        "policy_kwargs={features_extractor: standardise}")
+    assert yaml.safe_load((out / "config.yml").read_text())["imitation"]["input_noise"] == 0.5
+    model, _ = load_agent(RunDir(out))
+    env = LaneFollowEnv({"net": "grid", **env_config})
+    try:
+        noise = _input_noise(model, env, ImitationSettings(input_noise=0.5))
+        with pytest.raises(ValueError, match="route_path"):
+            _input_noise(model, env, ImitationSettings(input_noise=0.5,
+                                                       noisy_inputs=("route_path",)))
+    finally:
+        env.close()
+    command, points = 4, 6  # one-hot command, 3 junction exits (x, y)
+    affordances = saved["observations"].shape[1] - 4 - command - points
+    assert noise.indices == (1, 2, 3, *range(4 + command + points, 4 + command + points
+                                             + affordances))
+    inputs = saved["observations"][:64].float()
+    with torch.no_grad():
+        clean = model.actor(inputs, deterministic=True)
+        same = _deterministic_action(model.actor, inputs, InputNoise(noise.indices, 0.0),
+                                     np.random.default_rng(0))
+        noisy = _deterministic_action(model.actor, inputs, noise, np.random.default_rng(0))
+    assert torch.allclose(clean, same, atol=1e-6)
+    assert (noisy - clean).abs().mean() > 1e-3
+    with pytest.raises(ValueError, match="privileged student"):
+        ImitationSettings(input_noise=0.1, policy_from="runs/x/final.zip")
+    with pytest.raises(ValueError, match="input_noise"):
+        ImitationSettings(input_noise=-1.0)

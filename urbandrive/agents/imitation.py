@@ -31,6 +31,11 @@ the ego's lane, so its labels always lead along the road the ego is on.
 A policy with the ``standardise`` features extractor gets its input statistics from
 iteration 0's expert data, fixed from then on (``--hyperparams
 'policy_kwargs={features_extractor: standardise}'``).
+With ``input_noise`` such a policy (a privileged student) acts and is fitted on its
+``noisy_inputs`` (by default what a camera student must perceive, ``PERCEIVED_INPUTS``:
+the lane pose, the route's path ahead, the affordances) with Gaussian noise of that std in the standardised
+units, drawn from the iteration's generator; its labels stay the expert's. The camera
+student that keeps it then meets perception errors the policy has seen.
 
 With ``policy_from`` (a privileged student's model, :mod:`urbandrive.agents.perception`)
 the camera student keeps that student's policy and step 2 trains its perception
@@ -63,6 +68,8 @@ from urbandrive.io import atomic_write, atomic_write_text
 IMITATION_SEED_OFFSET = 15_485_863  # imitation episodes draw other spawns than training's
 EXPERT = DriverOptions(target_speed=7.5)  # [m/s] clean: no noise, no drift
 EXPERT_TURNS = ("random", "prefer_straight")
+PERCEIVED_INPUTS = ("pose", "route_path", "route_path_near", "affordances")  # what a
+#   camera student must perceive of a privileged student's inputs (input_noise's default)
 HAZARD_NAMES = (*HAZARDS, "closing")  # what hazard_weight may weigh (module docstring)
 CLOSING_MARGIN = 1.0  # [m/s] "closing": the follow limit is below the speed plus this
 LOG_FIELDS = ["iteration", "expert_share", "steps", "samples", "episodes", "successes",
@@ -97,6 +104,12 @@ class ImitationSettings:
     #   overrides for the expert, e.g. {stop_margin: 2.0} (turns: expert_turns)
     episode_steps: int | None = None  # end a collection episode after this many steps
     #   (none: the env's own end), so that an iteration visits more towns of a pool
+    input_noise: float = 0.0  # std of Gaussian noise on a privileged student's
+    #   noisy_inputs, in its standardise extractor's units, where it acts and where it is
+    #   fitted: a policy for inputs a camera perceives with errors (module docstring)
+    noisy_inputs: tuple[str, ...] | None = None  # the observation blocks
+    #   (perception.observation_slots names) input_noise perturbs; none: those of
+    #   PERCEIVED_INPUTS the observation has
 
     def __post_init__(self) -> None:
         if self.iterations < 1 or self.steps < 1 or self.epochs < 1 or self.batch_size < 1:
@@ -122,6 +135,11 @@ class ImitationSettings:
                               f" {self.action_weight}")
         if not 0.0 <= self.steer_noise <= 1.0:
             raise ConfigError(f"imitation: steer_noise is in [0, 1], got {self.steer_noise}")
+        if not 0.0 <= self.input_noise <= 5.0:
+            raise ConfigError(f"imitation: input_noise is in [0, 5], got {self.input_noise}")
+        if self.input_noise and self.policy_from:
+            raise ConfigError("imitation: input_noise is for a privileged student; a camera"
+                              " student (policy_from) perceives its own errors")
         self.expert_options()  # raises on an unknown or bad override
 
     def expert_options(self) -> DriverOptions:
@@ -146,7 +164,7 @@ class ImitationSettings:
         if unknown:
             raise ConfigError(f"imitation: unknown keys {sorted(unknown)}; they are"
                               f" {', '.join(f.name for f in dataclasses.fields(cls))}")
-        for key in ("hazards", "privileged"):
+        for key in ("hazards", "privileged", "noisy_inputs"):
             if key in config:
                 config = {**config, key: tuple(config[key])}
         return cls(**config)
@@ -158,6 +176,7 @@ def imitate(model, env, settings: ImitationSettings, seed: int, folder: Path
     resuming from ``folder``'s last saved iteration. Returns the last log row (only
     ``wall_time`` when every iteration was done before)."""
     folder.mkdir(parents=True, exist_ok=True)
+    noise = _input_noise(model, env, settings)
     start, observations, labels, weights, targets, wall = _resume(folder, model)
     if start > 0:  # the critics' statistics are not saved with the actor's
         _fit_input_statistics(model, _first(observations, settings.steps))
@@ -167,7 +186,7 @@ def imitate(model, env, settings: ImitationSettings, seed: int, folder: Path
         rng = np.random.default_rng([seed + IMITATION_SEED_OFFSET, iteration])
         share = settings.expert_decay ** iteration
         new_obs, new_labels, new_weights, new_targets, stats = _drive(
-            model, env, settings, share, rng, seed + IMITATION_SEED_OFFSET + iteration)
+            model, env, settings, share, rng, seed + IMITATION_SEED_OFFSET + iteration, noise)
         observations = _concatenate(observations, new_obs)
         targets = np.concatenate([targets, new_targets]) if len(targets) else new_targets
         if iteration == 0:
@@ -177,7 +196,7 @@ def imitate(model, env, settings: ImitationSettings, seed: int, folder: Path
         loss = (_fit_perception(model, observations, targets, labels, weights, settings,
                                 rng)
                 if settings.policy_from else
-                _fit(model, observations, labels, weights, settings, rng))
+                _fit(model, observations, labels, weights, settings, rng, noise))
         wall += time.perf_counter() - began
         row = {"iteration": iteration, "expert_share": round(share, 6),
                "steps": settings.steps, "samples": len(labels), **stats,
@@ -186,8 +205,64 @@ def imitate(model, env, settings: ImitationSettings, seed: int, folder: Path
     return row
 
 
+@dataclass(frozen=True)
+class InputNoise:
+    """Gaussian noise of ``std`` on the standardised inputs at ``indices``
+    (``ImitationSettings.input_noise``)."""
+
+    indices: tuple[int, ...]
+    std: float
+
+
+def _input_noise(model, env, settings: ImitationSettings) -> InputNoise | None:
+    """The noise ``settings`` asks for on ``model``'s inputs in ``env``, or None; a clear
+    error where the policy or the observation cannot take it."""
+    if not settings.input_noise:
+        return None
+    from urbandrive.agents.features import Standardised
+    from urbandrive.agents.perception import observation_slots, slot_indices
+    from urbandrive.config import DEFAULT_CONFIG, overlay
+
+    if not isinstance(getattr(getattr(model, "actor", None), "features_extractor", None),
+                      Standardised):
+        raise ConfigError("imitation: input_noise needs a SAC policy with the standardise"
+                          " features extractor (--hyperparams 'policy_kwargs="
+                          "{features_extractor: standardise}')")
+    config = overlay(DEFAULT_CONFIG, env.unwrapped.config, strict=False)
+    observation = config["observation"]
+    if observation["type"] != "kinematics":
+        raise ConfigError(f"imitation: input_noise is for --obs kinematics (a privileged"
+                          f" student), got {observation['type']}")
+    slots = observation_slots(observation["latent_extras"], config["route"]["points"],
+                              kinematics=True)
+    names = [name for name, _ in slots]
+    wanted = settings.noisy_inputs
+    if wanted is None:
+        wanted = tuple(name for name in PERCEIVED_INPUTS if name in names)
+    unknown = sorted(set(wanted) - set(names))
+    if unknown or not wanted:
+        raise ConfigError(f"imitation: noisy_inputs {unknown or list(wanted)} are not blocks"
+                          f" of the observation, which are {names}")
+    return InputNoise(tuple(slot_indices(slots, set(wanted))), settings.input_noise)
+
+
+def _deterministic_action(actor, inputs, noise: InputNoise | None,
+                          rng: np.random.Generator):
+    """SAC's deterministic action (``tanh`` of its mean) on ``inputs``; with ``noise``,
+    on its standardised features with that noise added at its indices."""
+    import torch
+
+    if noise is None:
+        return actor(inputs, deterministic=True)
+    features = actor.features_extractor(inputs)
+    draw = torch.zeros_like(features)
+    draw[:, list(noise.indices)] = torch.as_tensor(
+        rng.normal(0.0, noise.std, (len(features), len(noise.indices))), dtype=features.dtype)
+    return torch.tanh(actor.mu(actor.latent_pi(features + draw)))
+
+
 def _drive(model, env, settings: ImitationSettings, share: float,
-           rng: np.random.Generator, reset_seed: int
+           rng: np.random.Generator, reset_seed: int, noise: InputNoise | None = None
            ) -> tuple[Observations, np.ndarray, np.ndarray, np.ndarray, dict[str, int]]:
     """One iteration's steps: observations, the expert's (scaled) actions there, their
     loss weights, and with ``policy_from`` the privileged inputs there (else empty)."""
@@ -224,8 +299,8 @@ def _drive(model, env, settings: ImitationSettings, share: float,
         else:
             student_drove = True
             with torch.no_grad():
-                scaled = model.actor(_model_input(_stack([_stored(obs)])),
-                                     deterministic=True).numpy()[0]
+                scaled = _deterministic_action(
+                    model.actor, _model_input(_stack([_stored(obs)])), noise, rng).numpy()[0]
             action = model.policy.unscale_action(scaled)
         obs, _, terminated, truncated, info = env.step(action)
         episode_step += 1
@@ -326,16 +401,18 @@ def _model_input(batch: Observations, index=None):
 
 
 def _fit(model, observations: Observations, labels: np.ndarray, weights: np.ndarray,
-         settings: ImitationSettings, rng: np.random.Generator) -> float:
+         settings: ImitationSettings, rng: np.random.Generator,
+         noise: InputNoise | None = None) -> float:
     """``epochs`` passes of weighted mean squared error on the actor's deterministic
-    action (each batch normalised by its weights); the last pass's mean loss."""
+    action (each batch normalised by its weights; on noisy inputs with ``noise``); the
+    last pass's mean loss."""
     import torch
 
     actor = model.actor
     targets = torch.as_tensor(labels).clamp(-0.99, 0.99)  # tanh reaches +-1 only at infinity
 
     def errors(batch: np.ndarray):
-        acted = actor(_model_input(observations, batch), deterministic=True)
+        acted = _deterministic_action(actor, _model_input(observations, batch), noise, rng)
         return (acted - targets[batch]).square().mean(dim=1)
 
     return _weighted_epochs(torch.optim.Adam(actor.parameters(), lr=settings.lr), errors,

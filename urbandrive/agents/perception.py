@@ -64,7 +64,7 @@ def observation_slots(extras: Sequence[str], route_points: int, kinematics: bool
     return slots
 
 
-def _indices(slots: list[tuple[str, int]], names: set[str]) -> list[int]:
+def slot_indices(slots: list[tuple[str, int]], names: set[str]) -> list[int]:
     """The positions of the named slots' values in the vector ``slots`` lays out."""
     out, start = [], 0
     for name, size in slots:
@@ -97,10 +97,10 @@ class Perceived(BaseFeaturesExtractor):
                               f" are {sum(n for _, n in visible_slots)} values, got {extras}")
         shared = {name for name, _ in visible_slots} & {name for name, _ in teacher_slots}
         self.visible_names, self.privileged_names = list(visible), list(privileged)
-        self.register_buffer("from_extras", torch.tensor(_indices(visible_slots, shared)))
-        self.register_buffer("copied", torch.tensor(_indices(teacher_slots, shared)))
+        self.register_buffer("from_extras", torch.tensor(slot_indices(visible_slots, shared)))
+        self.register_buffer("copied", torch.tensor(slot_indices(teacher_slots, shared)))
         predicted = {name for name, _ in teacher_slots} - shared
-        self.register_buffer("predicted", torch.tensor(_indices(teacher_slots, predicted)))
+        self.register_buffer("predicted", torch.tensor(slot_indices(teacher_slots, predicted)))
         self.image = PaperCNN(observation_space["image"], IMAGE_FEATURES, channels_last)
         self.head = nn.Sequential(nn.Linear(IMAGE_FEATURES + extras, HIDDEN), nn.ReLU(),
                                   nn.Linear(HIDDEN, len(self.predicted)))

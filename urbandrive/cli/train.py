@@ -272,6 +272,11 @@ def agent_parser() -> argparse.ArgumentParser:
     parser.add_argument("--imitate-noise", type=float, default=0.0, metavar="STD",
                         help="std of Gaussian steering noise on the expert's driven actions,"
                              " its labels kept clean (DART); default 0")
+    parser.add_argument("--imitate-input-noise", type=float, default=0.0, metavar="STD",
+                        help="a privileged student (--obs kinematics, the standardise"
+                             " extractor) acts and is fitted with Gaussian noise of STD (its"
+                             " standardised units) on the inputs a camera must perceive;"
+                             " default 0")
     parser.add_argument("--imitate-hazard-weight", type=float, default=1.0, metavar="W",
                         help="loss weight of the DAgger steps with a hazard ahead (see"
                              " --imitate-hazards); default 1")
@@ -489,6 +494,8 @@ def _agent_run_config(args: argparse.Namespace, argv: list[str]) -> RunConfig:
                  **({"expert_turns": args.imitate_turns}
                     if args.imitate_turns != "random" else {}),
                  **({"steer_noise": args.imitate_noise} if args.imitate_noise else {}),
+                 **({"input_noise": args.imitate_input_noise}
+                    if args.imitate_input_noise else {}),
                  **({"epochs": args.imitate_epochs} if args.imitate_epochs else {}),
                  **({"episode_steps": args.imitate_episode_steps}
                     if args.imitate_episode_steps else {}),
