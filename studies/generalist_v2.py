@@ -51,6 +51,18 @@ def load_spec() -> dict[str, Any]:
     return spec
 
 
+def arm_towns(spec: dict[str, Any], arm: str) -> list[str]:
+    """An arm's training towns: its list, or its mapping's ``towns``."""
+    value = spec["arms"][arm]
+    return list(value["towns"] if isinstance(value, dict) else value)
+
+
+def arm_policy(spec: dict[str, Any], arm: str) -> str:
+    """The kept privileged policy of an arm: its mapping's ``policy``, else the study's."""
+    value = spec["arms"][arm]
+    return value.get("policy", spec["policy"]) if isinstance(value, dict) else spec["policy"]
+
+
 def run_name(arm: str, seed: int) -> str:
     return f"{arm}_s{seed}"
 
@@ -71,11 +83,11 @@ def train(spec: dict[str, Any], arm: str, seed: int) -> Path:
         return run
     run.parent.mkdir(parents=True, exist_ok=True)
     config = yaml.safe_load((ROOT / spec["config"]).read_text())
-    config["net"] = spec["arms"][arm]
+    config["net"] = arm_towns(spec, arm)
     arm_config = run.parent / f"{run.name}.config.yml"
     atomic_write_text(arm_config, yaml.safe_dump(config, sort_keys=False))
     subprocess.run([sys.executable, "train.py", "agent", *spec["train_flags"], "--seed",
-                    str(seed), "--imitate-policy", str(ROOT / spec["policy"]), "--config",
+                    str(seed), "--imitate-policy", str(ROOT / arm_policy(spec, arm)), "--config",
                     str(arm_config), "--out", str(run)], cwd=ROOT, check=True)
     return run
 
@@ -187,7 +199,8 @@ def report(spec: dict[str, Any]) -> str:
     results = ROOT / spec["results"]
     groups = spec["groups"]
     rows = []
-    for arm, pool in spec["arms"].items():
+    for arm in spec["arms"]:
+        pool = arm_towns(spec, arm)
         raws = [results / "raw" / run_name(arm, s) for s in spec["seeds"]]
         done = [raw for raw in raws if (raw / "eval.json").is_file()]
         if not done:

@@ -38,6 +38,20 @@ arms:
   towns_64: [procedural_2000-2063, wildau, bad_hersfeld]
   towns_256: [procedural_2000-2255, wildau, bad_hersfeld]
   towns_1024: [procedural_2000-3023, wildau, bad_hersfeld]
+  # Added after towns_1024 seed 0 was evaluated, before any run of its own (2026-12-25):
+  # towns_1024's perception was far better than perceive's, yet it drove barely better,
+  # so the kept policy may be what fails on perception errors. The arm is towns_64 with
+  # a kept policy trained on noisy perceived inputs (imitation.input_noise 0.3, the
+  # standardised units; about the median perception error of the route path points in
+  # results/generalist_v2/perception/towns_1024_s0.json), built by
+  #   NAME=line_dart_rb_std_noise bash scripts/privileged_student.sh line \
+  #       runs/privileged_student_line_dart_rb_std_noise --imitate-noise 0.1 \
+  #       --hyperparams 'policy_kwargs={features_extractor: standardise}' \
+  #       --imitate-input-noise 0.3
+  # Its comparison is towns_64, seed for seed.
+  towns_64_noisy_policy:
+    towns: [procedural_2000-2063, wildau, bad_hersfeld]
+    policy: runs/privileged_student_line_dart_rb_std_noise
 seeds: [0, 1, 2]
 eval_episodes: 10
 eval_seed: 1000
