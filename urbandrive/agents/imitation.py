@@ -31,11 +31,13 @@ the ego's lane, so its labels always lead along the road the ego is on.
 A policy with the ``standardise`` features extractor gets its input statistics from
 iteration 0's expert data, fixed from then on (``--hyperparams
 'policy_kwargs={features_extractor: standardise}'``).
+
 With ``input_noise`` such a policy (a privileged student) acts and is fitted on its
 ``noisy_inputs`` (by default what a camera student must perceive, ``PERCEIVED_INPUTS``:
-the lane pose, the route's path ahead, the affordances) with Gaussian noise of that std in the standardised
-units, drawn from the iteration's generator; its labels stay the expert's. The camera
-student that keeps it then meets perception errors the policy has seen.
+the lane pose, the route's path ahead, the affordances) with Gaussian noise of that std
+in the standardised units, drawn from the iteration's generator; its labels stay the
+expert's. The camera student that keeps it then meets perception errors the policy has
+seen.
 
 With ``policy_from`` (a privileged student's model, :mod:`urbandrive.agents.perception`)
 the camera student keeps that student's policy and step 2 trains its perception
