@@ -30,7 +30,7 @@ import torch
 from stable_baselines3.common.preprocessing import preprocess_obs
 
 from urbandrive.agents.evaluation import load_agent
-from urbandrive.agents.perception import privileged_vector
+from urbandrive.agents.perception import action_from_features, privileged_vector
 from urbandrive.agents.run import RunDir
 from urbandrive.drivers import DriverOptions, ScriptedDriver
 from urbandrive.envs.lane_follow import LaneFollowEnv
@@ -53,7 +53,7 @@ def _actions(model, obs: dict, truth: np.ndarray) -> tuple[np.ndarray, np.ndarra
         acted = []
         for predicted in (perceived, true_inputs):
             features = extractor.assemble(inputs["extras"], predicted)
-            acted.append(torch.tanh(actor.mu(actor.latent_pi(features)))[0].numpy())
+            acted.append(action_from_features(actor, features)[0].numpy())
     return acted[0], acted[1], perceived[0].numpy()
 
 

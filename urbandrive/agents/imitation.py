@@ -254,13 +254,15 @@ def _deterministic_action(actor, inputs, noise: InputNoise | None,
     on its standardised features with that noise added at its indices."""
     import torch
 
+    from urbandrive.agents.perception import action_from_features
+
     if noise is None:
         return actor(inputs, deterministic=True)
     features = actor.features_extractor(inputs)
     draw = torch.zeros_like(features)
     draw[:, list(noise.indices)] = torch.as_tensor(
         rng.normal(0.0, noise.std, (len(features), len(noise.indices))), dtype=features.dtype)
-    return torch.tanh(actor.mu(actor.latent_pi(features + draw)))
+    return action_from_features(actor, features + draw)
 
 
 def _drive(model, env, settings: ImitationSettings, share: float,
@@ -431,7 +433,7 @@ def _fit_perception(model, observations: Observations, targets: np.ndarray,
     import torch
     from stable_baselines3.common.preprocessing import preprocess_obs
 
-    from urbandrive.agents.perception import perceiver
+    from urbandrive.agents.perception import action_from_features, perceiver
 
     extractor = perceiver(model)
     if extractor is None:
@@ -450,7 +452,7 @@ def _fit_perception(model, observations: Observations, targets: np.ndarray,
         found = (predicted - wanted[batch]).square().mean(dim=1)
         if settings.action_weight:  # SAC's deterministic action on the same prediction
             features = extractor.assemble(inputs["extras"], predicted)
-            acted = torch.tanh(actor.mu(actor.latent_pi(features)))
+            acted = action_from_features(actor, features)
             found = found + settings.action_weight * (
                 acted - actions[batch]).square().mean(dim=1)
         return found

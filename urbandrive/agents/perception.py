@@ -136,6 +136,12 @@ class Perceived(BaseFeaturesExtractor):
         return self.assemble(observations["extras"], self.perceive(observations))
 
 
+def action_from_features(actor, features: torch.Tensor) -> torch.Tensor:
+    """SAC's deterministic action (``tanh`` of its mean, scaled to [-1, 1]) on features
+    already extracted, e.g. assembled from perceived or noisy inputs."""
+    return torch.tanh(actor.mu(actor.latent_pi(features)))
+
+
 def privileged_vector(env: LaneFollowEnv, privileged: Sequence[str]) -> np.ndarray:
     """The privileged student's observation in ``env``'s current state (float32)."""
     from urbandrive.observations import KinematicsObservation
